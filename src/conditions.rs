@@ -1,0 +1,97 @@
+//! The paper's conditions on the constants, with verdicts: Theorem 1's collision-free
+//! condition f_y^max < M_b (eq. `M_b-m_a>fy`) and Section IV's controllability line
+//! f_y^max ≥ N·(M_b − m_a).
+
+use serde::Serialize;
+
+use crate::model::ModelParams;
+
+/// Verdicts for one set of constants and swarm size.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Conditions {
+    /// Swarm size N.
+    pub n_sheep: usize,
+    /// The true sup_{d>0} |f_y(d)|.
+    pub f_y_max: f64,
+    /// The paper's γ1/ℓ_y (equal to `f_y_max` when ℓ_y ≤ 1).
+    pub f_y_max_paper: f64,
+    /// M_b.
+    pub big_m_b: f64,
+    /// f_y^max < M_b.
+    pub theorem1: bool,
+    /// N·(M_b − m_a).
+    pub controllability_bound: f64,
+    /// f_y^max ≥ N·(M_b − m_a).
+    pub controllable: bool,
+    /// 2/(m_a·N): explicit Euler's stability limit on the attraction's eigenvalue −m_a·N.
+    pub explicit_step_limit: f64,
+}
+
+fn holds(b: bool) -> &'static str {
+    if b {
+        "holds"
+    } else {
+        "FAILS"
+    }
+}
+
+impl Conditions {
+    /// Evaluate the conditions.
+    pub fn of(p: &ModelParams, n_sheep: usize) -> Self {
+        let f_y_max = p.f_y_max();
+        let bound = n_sheep as f64 * (p.big_m_b - p.m_a);
+        Conditions {
+            n_sheep,
+            f_y_max,
+            f_y_max_paper: p.f_y_max_paper(),
+            big_m_b: p.big_m_b,
+            theorem1: f_y_max < p.big_m_b,
+            controllability_bound: bound,
+            controllable: f_y_max >= bound,
+            explicit_step_limit: 2.0 / (p.m_a * n_sheep as f64),
+        }
+    }
+
+    /// One line for event logs.
+    pub fn one_line(&self) -> String {
+        format!(
+            "Theorem 1 {} (f_y^max = {:.6} vs M_b = {}); controllability {} (f_y^max vs N(M_b − m_a) = {})",
+            holds(self.theorem1),
+            self.f_y_max,
+            self.big_m_b,
+            holds(self.controllable),
+            self.controllability_bound
+        )
+    }
+
+    /// The multi-line report printed by `shepherd check` and before `shepherd run`.
+    pub fn report(&self) -> String {
+        let mut s = String::new();
+        s.push_str(&format!(
+            "Theorem 1 (collision-free): f_y^max = {:.6} {} M_b = {} → {}\n",
+            self.f_y_max,
+            if self.theorem1 { "<" } else { "≥" },
+            self.big_m_b,
+            holds(self.theorem1)
+        ));
+        if (self.f_y_max - self.f_y_max_paper).abs() > 1e-12 * self.f_y_max {
+            s.push_str(&format!(
+                "  note: l_y > 1, so the near law peaks at d = 1: f_y^max = {:.6}, not γ1/ℓ_y = {:.6}\n",
+                self.f_y_max, self.f_y_max_paper
+            ));
+        }
+        s.push_str(&format!(
+            "Controllability (Sec. IV): f_y^max = {:.6} {} N(M_b − m_a) = {} (N = {}) → {}\n",
+            self.f_y_max,
+            if self.controllable { "≥" } else { "<" },
+            self.controllability_bound,
+            self.n_sheep,
+            holds(self.controllable)
+        ));
+        s.push_str(&format!(
+            "Stiffness: attraction eigenvalue −m_a·N; explicit steps stable below ≈ 2/(m_a·N) = {:.3e}\n",
+            self.explicit_step_limit
+        ));
+        s
+    }
+}

@@ -1,0 +1,61 @@
+//! The proposed Lyapunov controller of Theorem 2 (eq. `uy`).
+//!
+//! u_y = γ·ê_y·[(K1 + |x_T|)·|w_T| + (|x_T|² + |x_T|·|y| + K1·|x_T − y|)/|x_T − y|²], with
+//! e_y = K1·x_T − y (eq. `ey`), ê_y = e_y/|e_y| and γ = γ(x_T, y). It is a unit-vector
+//! (sliding-mode) law: off the surface e_y = 0 it drives |e_y| to zero in finite time.
+//!
+//! Two points where eq. `uy` is not defined, and what this crate does there:
+//! - e_y = 0: ê_y has no direction. We use the Filippov equivalent control u_y = K1·ẋ_T, the
+//!   unique velocity that keeps e_y = 0.
+//! - x_T = y: the 1/|x_T − y|² term is infinite. The law returns NaN, so a run that reaches
+//!   it stops with `non_finite` at that time instead of inventing a value.
+
+use super::{norm, ControlInput, Controller};
+use crate::model::{forces::gamma_of, ModelParams, Vec2};
+
+/// The Lyapunov controller of eq. `uy`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lyapunov {
+    /// Model constants (γ1, γ2, ℓ_y, K1 are used).
+    pub params: ModelParams,
+}
+
+impl Lyapunov {
+    /// The switching gain G = |u_y| off the surface.
+    pub fn gain(&self, s: &ControlInput) -> f64 {
+        let p = &self.params;
+        let d = norm([s.x_t[0] - s.y[0], s.x_t[1] - s.y[1]]);
+        if d == 0.0 {
+            return f64::NAN;
+        }
+        let nx = norm(s.x_t);
+        let gamma = gamma_of(p, d);
+        gamma * ((p.k1 + nx) * norm(s.w_t) + (nx * nx + nx * norm(s.y) + p.k1 * d) / (d * d))
+    }
+}
+
+impl Controller for Lyapunov {
+    fn name(&self) -> &'static str {
+        "lyapunov"
+    }
+
+    fn control(&self, s: &ControlInput) -> Vec2 {
+        let k1 = self.params.k1;
+        let e = [k1 * s.x_t[0] - s.y[0], k1 * s.x_t[1] - s.y[1]];
+        let ne = norm(e);
+        if ne == 0.0 {
+            return [k1 * s.xdot_t[0], k1 * s.xdot_t[1]];
+        }
+        let g = self.gain(s) / ne;
+        [g * e[0], g * e[1]]
+    }
+
+    fn sliding_gain(&self, s: &ControlInput) -> Option<f64> {
+        Some(self.gain(s))
+    }
+}
+
+/// V = ½|x_T|² + |e_y| (eq. `V>0`), with e_y = K1·x_T − y.
+pub fn lyapunov_v(k1: f64, x_t: Vec2, y: Vec2) -> f64 {
+    0.5 * (x_t[0] * x_t[0] + x_t[1] * x_t[1]) + norm([k1 * x_t[0] - y[0], k1 * x_t[1] - y[1]])
+}

@@ -1,0 +1,287 @@
+//! The bridge from this crate's [`Integrator`] to the Dormand–Prince codes of `ode_solvers`.
+//!
+//! `ode_solvers` integrates a whole interval per call and reports accepted steps through
+//! `solout`, which may stop it on a step boundary. The adapter calls it once per output
+//! interval (so every output lands on an exact solver endpoint, with no interpolation error)
+//! and turns `solout` into the step monitor. It carries the step size over from one call to the
+//! next, disables the crate's stiffness abort unless asked (this system is stiff by nature,
+//! see the README), and uses sparse output so nothing is stored but the interval's steps.
+
+use nalgebra::DVector;
+use ode_solvers::dop_shared::{IntegrationError, Stats, System};
+use serde::{Deserialize, Serialize};
+
+use super::{IntegrateError, Integrator, Rhs, StepMonitor};
+
+/// Settings shared by the adaptive methods.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveOptions {
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+    /// Largest step allowed; 0 means only the output interval bounds it.
+    pub h_max: f64,
+    /// Keep `ode_solvers`' stiffness test, which aborts with an error when it fires.
+    pub stiffness_check: bool,
+}
+
+impl Default for AdaptiveOptions {
+    fn default() -> Self {
+        AdaptiveOptions { rtol: 1e-6, atol: 1e-9, h_max: 0.0, stiffness_check: false }
+    }
+}
+
+/// The parts of a Dormand–Prince code of `ode_solvers` the adapter needs.
+pub trait OdeSolversMethod: Send {
+    /// Method name.
+    const NAME: &'static str;
+
+    /// Integrate `f` from `(t0, y0)` to `t1` with sparse output; `h0 = 0` lets the code choose.
+    fn integrate<F: System<f64, DVector<f64>>>(
+        f: F,
+        t0: f64,
+        t1: f64,
+        y0: DVector<f64>,
+        o: &AdaptiveOptions,
+        h0: f64,
+    ) -> Result<Stats, IntegrationError>;
+}
+
+/// Check for stiffness at every step when asked (the adapter's calls are short, so the
+/// crate's default of every 1000th step would never test); never otherwise.
+pub(crate) fn n_stiff(o: &AdaptiveOptions) -> u32 {
+    if o.stiffness_check {
+        1
+    } else {
+        u32::MAX
+    }
+}
+
+/// What the `solout` hook sees of the run.
+struct Bridge<'a, 'm> {
+    rhs: &'a dyn Rhs,
+    monitor: Option<&'a mut StepMonitor<'m>>,
+    t_prev: f64,
+    y_prev: &'a mut Vec<f64>,
+    t: f64,
+    y: &'a mut Vec<f64>,
+    h_last: f64,
+    h_full: f64,
+    stopped: bool,
+}
+
+impl System<f64, DVector<f64>> for &mut Bridge<'_, '_> {
+    fn system(&self, t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+        self.rhs.eval(t, y.as_slice(), dy.as_mut_slice());
+    }
+
+    fn solout(&mut self, t: f64, y: &DVector<f64>, _dy: &DVector<f64>) -> bool {
+        std::mem::swap(self.y, self.y_prev);
+        self.t_prev = self.t;
+        self.y.copy_from_slice(y.as_slice());
+        self.t = t;
+        self.h_full = self.h_full.max(self.h_last);
+        self.h_last = t - self.t_prev;
+        let stop = self.monitor.as_mut().is_some_and(|m| m(t, y.as_slice()));
+        self.stopped = stop;
+        stop
+    }
+}
+
+/// An `ode_solvers` method behind the [`Integrator`] trait.
+pub struct Adaptive<M: OdeSolversMethod> {
+    opts: AdaptiveOptions,
+    t: f64,
+    y: Vec<f64>,
+    t_prev: f64,
+    y_prev: Vec<f64>,
+    scratch: Vec<f64>,
+    h_last: f64,
+    h_next: f64,
+    accepted: u64,
+    rejected: u64,
+    _method: std::marker::PhantomData<M>,
+}
+
+impl<M: OdeSolversMethod> Adaptive<M> {
+    /// The method with options `opts` for a system of dimension `dim`.
+    pub fn new(opts: AdaptiveOptions, dim: usize) -> Self {
+        Adaptive {
+            opts,
+            t: 0.0,
+            y: vec![0.0; dim],
+            t_prev: 0.0,
+            y_prev: vec![0.0; dim],
+            scratch: vec![0.0; dim],
+            h_last: 0.0,
+            h_next: 0.0,
+            accepted: 0,
+            rejected: 0,
+            _method: std::marker::PhantomData,
+        }
+    }
+
+    /// Options in force.
+    pub fn options(&self) -> &AdaptiveOptions {
+        &self.opts
+    }
+}
+
+fn convert(e: IntegrationError, t: f64) -> IntegrateError {
+    match e {
+        IntegrationError::StiffnessDetected { x } => IntegrateError::Stiffness { t: x },
+        IntegrationError::StepSizeUnderflow { x } => IntegrateError::StepSizeUnderflow { t: x },
+        // The adapter passes u32::MAX as the step limit; the driver enforces its own.
+        IntegrationError::MaxNumStepReached { x, .. } => {
+            IntegrateError::StepSizeUnderflow { t: if x.is_finite() { x } else { t } }
+        }
+    }
+}
+
+/// Gaps shorter than this (relative to t) are closed without a solver call, which would
+/// otherwise report a step-size underflow.
+fn negligible(gap: f64, t: f64) -> bool {
+    gap <= 1e-13 * t.abs().max(1.0)
+}
+
+impl<M: OdeSolversMethod> Integrator for Adaptive<M> {
+    fn name(&self) -> &'static str {
+        M::NAME
+    }
+
+    fn reset(&mut self, t0: f64, y0: &[f64]) {
+        self.t = t0;
+        self.t_prev = t0;
+        self.y.copy_from_slice(y0);
+        self.y_prev.copy_from_slice(y0);
+        // After an event the dynamics change (e.g. sliding entry): let the code pick h again.
+        self.h_next = 0.0;
+    }
+
+    fn advance(
+        &mut self,
+        rhs: &dyn Rhs,
+        t_target: f64,
+        monitor: &mut StepMonitor<'_>,
+    ) -> Result<(), IntegrateError> {
+        if negligible(t_target - self.t, t_target) {
+            self.t = t_target;
+            return Ok(());
+        }
+        let y0 = DVector::from_column_slice(&self.y);
+        let (t0, h0) = (self.t, self.h_next.min(t_target - self.t));
+        let mut bridge = Bridge {
+            rhs,
+            monitor: Some(monitor),
+            t_prev: self.t_prev,
+            y_prev: &mut self.y_prev,
+            t: t0,
+            y: &mut self.y,
+            h_last: self.h_last,
+            h_full: 0.0,
+            stopped: false,
+        };
+        let result = M::integrate(&mut bridge, t0, t_target, y0, &self.opts, h0);
+        let (t, t_prev, h_last, h_full, stopped) =
+            (bridge.t, bridge.t_prev, bridge.h_last, bridge.h_full, bridge.stopped);
+        self.t_prev = t_prev;
+        self.h_last = h_last;
+        let stats = result.map_err(|e| convert(e, t))?;
+        self.accepted += u64::from(stats.accepted_steps);
+        self.rejected += u64::from(stats.rejected_steps);
+        // The last step of a call is cut to land on t_target; carry the last full one.
+        self.h_next = h_full.max(h_last);
+        self.t = if stopped { t } else { t_target };
+        Ok(())
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn step_start(&self) -> (f64, &[f64]) {
+        (self.t_prev, &self.y_prev)
+    }
+
+    fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
+        if negligible(t - self.t_prev, t) {
+            out.copy_from_slice(&self.y_prev);
+            return Ok(());
+        }
+        let mut dummy = vec![0.0; self.y.len()];
+        let mut bridge = Bridge {
+            rhs,
+            monitor: None,
+            t_prev: self.t_prev,
+            y_prev: &mut dummy,
+            t: self.t_prev,
+            y: &mut self.scratch,
+            h_last: 0.0,
+            h_full: 0.0,
+            stopped: false,
+        };
+        let y0 = DVector::from_column_slice(&self.y_prev);
+        let h0 = t - self.t_prev;
+        M::integrate(&mut bridge, self.t_prev, t, y0, &self.opts, h0)
+            .map_err(|e| convert(e, t))?;
+        out.copy_from_slice(&self.scratch);
+        Ok(())
+    }
+
+    fn steps(&self) -> (u64, u64) {
+        (self.accepted, self.rejected)
+    }
+
+    fn last_step_size(&self) -> f64 {
+        self.h_last
+    }
+}
+
+/// Implement [`OdeSolversMethod`] for a marker type from one `ode_solvers` code and its
+/// step-control constants (safety factor, β, smallest and largest step ratio).
+macro_rules! ode_solvers_method {
+    ($marker:ident, $name:literal, $code:path, $safety:expr, $beta:expr, $fac_min:expr, $fac_max:expr) => {
+        impl $crate::integrate::adaptive::OdeSolversMethod for $marker {
+            const NAME: &'static str = $name;
+
+            fn integrate<F: ode_solvers::dop_shared::System<f64, nalgebra::DVector<f64>>>(
+                f: F,
+                t0: f64,
+                t1: f64,
+                y0: nalgebra::DVector<f64>,
+                o: &$crate::integrate::AdaptiveOptions,
+                h0: f64,
+            ) -> Result<ode_solvers::dop_shared::Stats, ode_solvers::dop_shared::IntegrationError>
+            {
+                use $code as Code;
+                let h_max = if o.h_max > 0.0 { o.h_max } else { t1 - t0 };
+                let mut s = Code::from_param(
+                    f,
+                    t0,
+                    t1,
+                    t1 - t0,
+                    y0,
+                    o.rtol,
+                    o.atol,
+                    $safety,
+                    $beta,
+                    $fac_min,
+                    $fac_max,
+                    h_max,
+                    h0.min(h_max),
+                    u32::MAX,
+                    $crate::integrate::adaptive::n_stiff(o),
+                    ode_solvers::dop_shared::OutputType::Sparse,
+                );
+                s.integrate()
+            }
+        }
+    };
+}
+pub(crate) use ode_solvers_method;

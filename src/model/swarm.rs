@@ -1,0 +1,218 @@
+//! The swarm's right-hand side kernel (eq. `dot xi`): the hot loop of every run.
+//!
+//! State layout ([`Layout`]) is structure-of-arrays, `[x₁…x_N, y₁…y_N, shepherd_x, shepherd_y]`,
+//! so the pair loop reads and writes unit-stride slices the compiler can vectorise.
+//! Costs per evaluation: the attraction is O(N) through
+//! Σ_{j≠i} −m_a(x_i − x_j) = −m_a(N·x_i − Σ_j x_j); the repulsion visits each pair once
+//! (φ_b is odd, so f_ij = −f_ji); the shepherd term is O(N). Nothing allocates.
+
+use super::forces::{f_y_scale, Vec2};
+use super::ModelParams;
+
+/// Lanes of the pair loop; four f64 fill one AVX register or two SSE2 ones.
+const LANES: usize = 4;
+
+/// Where each quantity lives in the flat state vector of a swarm of `n` sheep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    /// Number of sheep N.
+    pub n: usize,
+}
+
+impl Layout {
+    /// Length of the state vector, 2N + 2.
+    pub fn len(&self) -> usize {
+        2 * self.n + 2
+    }
+
+    /// Always false: a swarm has a shepherd.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Sheep x-coordinates.
+    pub fn xs<'a>(&self, s: &'a [f64]) -> &'a [f64] {
+        &s[..self.n]
+    }
+
+    /// Sheep y-coordinates.
+    pub fn ys<'a>(&self, s: &'a [f64]) -> &'a [f64] {
+        &s[self.n..2 * self.n]
+    }
+
+    /// Position of sheep `i`.
+    pub fn sheep(&self, s: &[f64], i: usize) -> Vec2 {
+        [s[i], s[self.n + i]]
+    }
+
+    /// Position of the shepherd y.
+    pub fn shepherd(&self, s: &[f64]) -> Vec2 {
+        [s[2 * self.n], s[2 * self.n + 1]]
+    }
+
+    /// Overwrite the shepherd's position.
+    pub fn set_shepherd(&self, s: &mut [f64], y: Vec2) {
+        s[2 * self.n] = y[0];
+        s[2 * self.n + 1] = y[1];
+    }
+
+    /// Pack sheep positions and the shepherd into a state vector.
+    pub fn pack(&self, sheep: &[Vec2], shepherd: Vec2) -> Vec<f64> {
+        assert_eq!(sheep.len(), self.n, "sheep count does not match the layout");
+        let mut s = vec![0.0; self.len()];
+        for (i, p) in sheep.iter().enumerate() {
+            s[i] = p[0];
+            s[self.n + i] = p[1];
+        }
+        self.set_shepherd(&mut s, shepherd);
+        s
+    }
+}
+
+/// The sheep dynamics of Section II for a fixed swarm size.
+#[derive(Debug, Clone)]
+pub struct Swarm {
+    /// Model constants.
+    pub params: ModelParams,
+    /// State layout.
+    pub layout: Layout,
+}
+
+/// s(r²) with φ_b(x) = s·x (eq. `phi_b_bounded`), branch-free so the pair loop vectorises.
+#[inline(always)]
+fn repulsion_scale(r2: f64, lb2: f64, m_b: f64, big_m_b: f64) -> f64 {
+    let inv = 1.0 / r2;
+    let far = m_b * inv;
+    let near = big_m_b * inv.sqrt();
+    let s = if r2 > lb2 { far } else { near };
+    // φ_b(0) = 0: coincident sheep have no direction to push; the collision event reports them.
+    if r2 > 0.0 {
+        s
+    } else {
+        0.0
+    }
+}
+
+impl Swarm {
+    /// A swarm of `n` sheep with constants `params`.
+    pub fn new(params: ModelParams, n: usize) -> Self {
+        Swarm { params, layout: Layout { n } }
+    }
+
+    /// f_ai + f_bi (eqs. `fai`, `fbi_bounded`) for every sheep, written into `(fx, fy)`.
+    pub fn interactions(&self, xs: &[f64], ys: &[f64], fx: &mut [f64], fy: &mut [f64]) {
+        let n = self.layout.n;
+        debug_assert!(xs.len() == n && ys.len() == n && fx.len() == n && fy.len() == n);
+        let p = &self.params;
+        let (sx, sy) = (xs.iter().sum::<f64>(), ys.iter().sum::<f64>());
+        let nf = n as f64;
+        for i in 0..n {
+            fx[i] = -p.m_a * (nf * xs[i] - sx);
+            fy[i] = -p.m_a * (nf * ys[i] - sy);
+        }
+        let lb2 = p.l_b * p.l_b;
+        let (m_b, big_m_b) = (p.m_b, p.big_m_b);
+        for i in 0..n {
+            let (xi, yi) = (xs[i], ys[i]);
+            let (fx_head, fx_tail) = fx.split_at_mut(i + 1);
+            let (fy_head, fy_tail) = fy.split_at_mut(i + 1);
+            let (xj, yj) = (&xs[i + 1..], &ys[i + 1..]);
+            let mut ax = [0.0; LANES];
+            let mut ay = [0.0; LANES];
+            let body = xj.len() / LANES * LANES;
+            for (((xc, yc), fxc), fyc) in xj[..body]
+                .chunks_exact(LANES)
+                .zip(yj[..body].chunks_exact(LANES))
+                .zip(fx_tail[..body].chunks_exact_mut(LANES))
+                .zip(fy_tail[..body].chunks_exact_mut(LANES))
+            {
+                for l in 0..LANES {
+                    let dx = xi - xc[l];
+                    let dy = yi - yc[l];
+                    let s = repulsion_scale(dx * dx + dy * dy, lb2, m_b, big_m_b);
+                    ax[l] += s * dx;
+                    ay[l] += s * dy;
+                    fxc[l] -= s * dx;
+                    fyc[l] -= s * dy;
+                }
+            }
+            let (mut rx, mut ry) = (0.0, 0.0);
+            for k in body..xj.len() {
+                let dx = xi - xj[k];
+                let dy = yi - yj[k];
+                let s = repulsion_scale(dx * dx + dy * dy, lb2, m_b, big_m_b);
+                rx += s * dx;
+                ry += s * dy;
+                fx_tail[k] -= s * dx;
+                fy_tail[k] -= s * dy;
+            }
+            fx_head[i] += (ax[0] + ax[1]) + (ax[2] + ax[3]) + rx;
+            fy_head[i] += (ay[0] + ay[1]) + (ay[2] + ay[3]) + ry;
+        }
+    }
+
+    /// w_i = f_ai + f_bi for one sheep (eq. `wt` for i = T), in O(N).
+    pub fn interaction_on(&self, xs: &[f64], ys: &[f64], i: usize) -> Vec2 {
+        let p = &self.params;
+        let lb2 = p.l_b * p.l_b;
+        let (xi, yi) = (xs[i], ys[i]);
+        let (mut wx, mut wy) = (0.0, 0.0);
+        for (j, (&xj, &yj)) in xs.iter().zip(ys).enumerate() {
+            if j == i {
+                continue;
+            }
+            let (dx, dy) = (xi - xj, yi - yj);
+            let s = repulsion_scale(dx * dx + dy * dy, lb2, p.m_b, p.big_m_b) - p.m_a;
+            wx += s * dx;
+            wy += s * dy;
+        }
+        [wx, wy]
+    }
+
+    /// Add the shepherd's repulsion f_yi (eq. `fyi`) from a shepherd at `y` to every sheep.
+    pub fn add_shepherd(&self, xs: &[f64], ys: &[f64], y: Vec2, fx: &mut [f64], fy: &mut [f64]) {
+        for i in 0..self.layout.n {
+            let (dx, dy) = (xs[i] - y[0], ys[i] - y[1]);
+            let s = f_y_scale(&self.params, dx * dx + dy * dy);
+            fx[i] += s * dx;
+            fy[i] += s * dy;
+        }
+    }
+
+    /// The shepherd's repulsion on one sheep at `x` from a shepherd at `y`.
+    pub fn shepherd_force(&self, x: Vec2, y: Vec2) -> Vec2 {
+        let (dx, dy) = (x[0] - y[0], x[1] - y[1]);
+        let s = f_y_scale(&self.params, dx * dx + dy * dy);
+        [s * dx, s * dy]
+    }
+
+    /// The sheep velocities ẋ_i (eq. `dot xi`) for shepherd position `y`, into `dxs, dys`.
+    pub fn sheep_velocity(&self, state: &[f64], y: Vec2, dxs: &mut [f64], dys: &mut [f64]) {
+        let (xs, ys) = (self.layout.xs(state), self.layout.ys(state));
+        self.interactions(xs, ys, dxs, dys);
+        self.add_shepherd(xs, ys, y, dxs, dys);
+    }
+}
+
+/// The smallest pairwise distance between sheep, min_{i≠j} |x_i − x_j| (∞ for one sheep).
+pub fn min_pair_distance(xs: &[f64], ys: &[f64]) -> f64 {
+    let n = xs.len();
+    let mut best = [f64::INFINITY; LANES];
+    let mut rest = f64::INFINITY;
+    for i in 0..n {
+        let (xi, yi) = (xs[i], ys[i]);
+        let (xj, yj) = (&xs[i + 1..], &ys[i + 1..]);
+        let body = xj.len() / LANES * LANES;
+        for (xc, yc) in xj[..body].chunks_exact(LANES).zip(yj[..body].chunks_exact(LANES)) {
+            for l in 0..LANES {
+                let (dx, dy) = (xi - xc[l], yi - yc[l]);
+                best[l] = best[l].min(dx * dx + dy * dy);
+            }
+        }
+        for k in body..xj.len() {
+            let (dx, dy) = (xi - xj[k], yi - yj[k]);
+            rest = rest.min(dx * dx + dy * dy);
+        }
+    }
+    best.iter().fold(rest, |a, &b| a.min(b)).sqrt()
+}

@@ -1,0 +1,188 @@
+//! The problem: model + controller + shepherd dynamics + initial state + time span.
+//!
+//! A [`Problem`] is immutable and cheap to clone; [`crate::simulate`] solves it with any
+//! integrator. It also owns the right-hand side ([`ShepherdingRhs`]) and the O(N)
+//! diagnostics the driver needs at output times and events (V, e_y, sliding margin).
+
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use crate::control::{lyapunov_v, norm, ControlInput, Controller};
+use crate::integrate::Rhs;
+use crate::model::{Layout, ModelParams, Swarm, Vec2};
+
+/// How the shepherd's ẏ = u_y is integrated.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "dynamics")]
+pub enum ShepherdDynamics {
+    /// ẏ = u_y as written, integrated as ODE state.
+    Raw,
+    /// The Filippov solution of a sliding-mode law: integrate `Raw` until the sliding surface
+    /// e_y = 0 is reached (|e_y| ≤ `tol`, or e_y reverses within a step), then keep
+    /// y = K1·x_T by the equivalent control ẏ = K1·ẋ_T while the sliding margin stays ≥ 0.
+    IdealSliding {
+        /// Reaching tolerance on |e_y| (length units).
+        tol: f64,
+    },
+}
+
+impl ShepherdDynamics {
+    /// Name used in configs and summaries.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ShepherdDynamics::Raw => "raw",
+            ShepherdDynamics::IdealSliding { .. } => "ideal_sliding",
+        }
+    }
+}
+
+/// Which vector field is in force right now.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// ẏ = u_y from the controller.
+    Raw,
+    /// On the sliding surface: ẏ = K1·ẋ_T (equivalent control).
+    Sliding,
+}
+
+/// A shepherding problem, ready to solve.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// Experiment name (file stem or preset name).
+    pub name: String,
+    /// The sheep model.
+    pub swarm: Swarm,
+    /// The shepherd's control law.
+    pub controller: Arc<dyn Controller>,
+    /// How ẏ is integrated.
+    pub dynamics: ShepherdDynamics,
+    /// Index of the target sheep T.
+    pub target: usize,
+    /// Initial state in [`Layout`] order.
+    pub initial: Vec<f64>,
+    /// Seed of the random placement, if any.
+    pub seed: Option<u64>,
+    /// End of the time span.
+    pub t_max: f64,
+    /// Stop when |x_T| falls below this radius.
+    pub stop_radius: f64,
+    /// Spacing of output samples in simulated time.
+    pub output_interval: f64,
+    /// A collision is a pairwise distance below this.
+    pub collision_distance: f64,
+    /// Limit on accepted steps (None: none).
+    pub max_steps: Option<u64>,
+}
+
+impl Problem {
+    /// State layout.
+    pub fn layout(&self) -> Layout {
+        self.swarm.layout
+    }
+
+    /// Model constants.
+    pub fn params(&self) -> &ModelParams {
+        &self.swarm.params
+    }
+
+    /// What the controller sees at `state`, in O(N) (only the target's forces are needed).
+    pub fn control_input(&self, state: &[f64]) -> ControlInput {
+        let l = self.layout();
+        let (xs, ys) = (l.xs(state), l.ys(state));
+        let x_t = l.sheep(state, self.target);
+        let y = l.shepherd(state);
+        let w_t = self.swarm.interaction_on(xs, ys, self.target);
+        let f_yt = self.swarm.shepherd_force(x_t, y);
+        ControlInput { x_t, y, w_t, xdot_t: [w_t[0] + f_yt[0], w_t[1] + f_yt[1]] }
+    }
+
+    /// e_y = K1·x_T − y (eq. `ey`).
+    pub fn tracking_error(&self, state: &[f64]) -> Vec2 {
+        let l = self.layout();
+        let (x_t, y) = (l.sheep(state, self.target), l.shepherd(state));
+        let k1 = self.params().k1;
+        [k1 * x_t[0] - y[0], k1 * x_t[1] - y[1]]
+    }
+
+    /// V = ½|x_T|² + |e_y| (eq. `V>0`).
+    pub fn lyapunov_v(&self, state: &[f64]) -> f64 {
+        let l = self.layout();
+        lyapunov_v(self.params().k1, l.sheep(state, self.target), l.shepherd(state))
+    }
+
+    /// |x_T|.
+    pub fn target_distance(&self, state: &[f64]) -> f64 {
+        norm(self.layout().sheep(state, self.target))
+    }
+
+    /// The shepherd's velocity under `mode`.
+    pub fn shepherd_velocity(&self, state: &[f64], mode: Mode) -> Vec2 {
+        let c = self.control_input(state);
+        match mode {
+            Mode::Raw => self.controller.control(&c),
+            Mode::Sliding => {
+                let k1 = self.params().k1;
+                [k1 * c.xdot_t[0], k1 * c.xdot_t[1]]
+            }
+        }
+    }
+
+    /// The sliding margin |u_y| − K1·|ẋ_T| for a sliding-mode controller, else `None`.
+    pub fn sliding_margin(&self, state: &[f64]) -> Option<f64> {
+        let c = self.control_input(state);
+        self.controller
+            .sliding_gain(&c)
+            .map(|g| g - self.params().k1 * norm(c.xdot_t))
+    }
+
+    /// Put the shepherd on the sliding surface, y := K1·x_T.
+    pub fn project_onto_surface(&self, state: &mut [f64]) {
+        let l = self.layout();
+        let x_t = l.sheep(state, self.target);
+        let k1 = self.params().k1;
+        l.set_shepherd(state, [k1 * x_t[0], k1 * x_t[1]]);
+    }
+
+    /// The right-hand side in `mode`.
+    pub fn rhs(&self, mode: Mode) -> ShepherdingRhs<'_> {
+        ShepherdingRhs { problem: self, mode }
+    }
+}
+
+/// ẋ_i = f_ai + f_bi + f_yi (eq. `dot xi`) and ẏ = u_y (eq. `u_y`) or its equivalent control.
+#[derive(Debug, Clone, Copy)]
+pub struct ShepherdingRhs<'a> {
+    problem: &'a Problem,
+    mode: Mode,
+}
+
+impl Rhs for ShepherdingRhs<'_> {
+    fn dim(&self) -> usize {
+        self.problem.layout().len()
+    }
+
+    fn eval(&self, _t: f64, state: &[f64], d: &mut [f64]) {
+        let p = self.problem;
+        let l = p.layout();
+        let n = l.n;
+        let (xs, ys) = (l.xs(state), l.ys(state));
+        let y = l.shepherd(state);
+        let (dsheep, dshepherd) = d.split_at_mut(2 * n);
+        let (dxs, dys) = dsheep.split_at_mut(n);
+        p.swarm.interactions(xs, ys, dxs, dys);
+        let w_t = [dxs[p.target], dys[p.target]];
+        p.swarm.add_shepherd(xs, ys, y, dxs, dys);
+        let xdot_t = [dxs[p.target], dys[p.target]];
+        let u = match self.mode {
+            Mode::Sliding => [p.params().k1 * xdot_t[0], p.params().k1 * xdot_t[1]],
+            Mode::Raw => {
+                let x_t = [xs[p.target], ys[p.target]];
+                p.controller.control(&ControlInput { x_t, y, w_t, xdot_t })
+            }
+        };
+        dshepherd[0] = u[0];
+        dshepherd[1] = u[1];
+    }
+}
