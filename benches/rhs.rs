@@ -1,1 +1,36 @@
-fn main() {}
+//! Cost of one right-hand-side evaluation (eq. `dot xi` + eq. `uy`) and per sheep pair.
+//!
+//! Swarms are Section V's constants with a random non-overlapping placement; the shepherd
+//! sits near the swarm so the near-field law is exercised.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use shepherd::config::Experiment;
+use shepherd::integrate::Rhs;
+use shepherd::Mode;
+
+fn rhs(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rhs");
+    for n in [10usize, 50, 200, 1000] {
+        let side = 17.0 * (n as f64 / 200.0).sqrt().max(1.0);
+        let exp = Experiment::load(
+            None,
+            &[format!("scenario.n_sheep={n}"), format!("scenario.side={side}"), "scenario.min_separation=0.3".into()],
+        )
+        .expect("bench experiment");
+        let problem = exp.problem().expect("bench problem");
+        let f = problem.rhs(Mode::Raw);
+        let y = problem.initial.clone();
+        let mut dy = vec![0.0; y.len()];
+        let pairs = (n * (n - 1) / 2) as u64;
+        g.throughput(Throughput::Elements(pairs));
+        g.bench_with_input(BenchmarkId::new("eval", n), &n, |b, _| {
+            b.iter(|| f.eval(0.0, black_box(&y), black_box(&mut dy)))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, rhs);
+criterion_main!(benches);

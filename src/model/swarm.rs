@@ -9,8 +9,10 @@
 use super::forces::{f_y_scale, Vec2};
 use super::ModelParams;
 
-/// Lanes of the pair loop; four f64 fill one AVX register or two SSE2 ones.
+/// Lanes of the fixed-order sums; four f64 fill one AVX register or two SSE2 ones.
 const LANES: usize = 4;
+/// Pairs per block of the repulsion loop (two 512-byte stack buffers).
+const BLOCK: usize = 64;
 
 /// Where each quantity lives in the flat state vector of a swarm of `n` sheep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -78,19 +80,14 @@ pub struct Swarm {
     pub layout: Layout,
 }
 
-/// s(r²) with φ_b(x) = s·x (eq. `phi_b_bounded`), branch-free so the pair loop vectorises.
+/// s(r²) with φ_b(x) = s·x (eq. `phi_b_bounded`), in one branch-free expression:
+/// s = m_b / max(|x|², ℓ_b·|x|) is m_b/|x|² beyond ℓ_b and m_b/(ℓ_b·|x|) = M_b/|x| inside
+/// (eq. `MB=`), so both cases, and continuity at ℓ_b, come from the same formula and the
+/// pair loop vectorises. The floor on the denominator makes φ_b(0) = 0 (0·finite) instead of
+/// NaN: coincident sheep have no direction to push; the collision event reports them.
 #[inline(always)]
-fn repulsion_scale(r2: f64, lb2: f64, m_b: f64, big_m_b: f64) -> f64 {
-    let inv = 1.0 / r2;
-    let far = m_b * inv;
-    let near = big_m_b * inv.sqrt();
-    let s = if r2 > lb2 { far } else { near };
-    // φ_b(0) = 0: coincident sheep have no direction to push; the collision event reports them.
-    if r2 > 0.0 {
-        s
-    } else {
-        0.0
-    }
+fn repulsion_scale(r2: f64, l_b: f64, m_b: f64) -> f64 {
+    m_b / r2.max(l_b * r2.sqrt()).max(1e-300)
 }
 
 impl Swarm {
@@ -110,51 +107,50 @@ impl Swarm {
             fx[i] = -p.m_a * (nf * xs[i] - sx);
             fy[i] = -p.m_a * (nf * ys[i] - sy);
         }
-        let lb2 = p.l_b * p.l_b;
-        let (m_b, big_m_b) = (p.m_b, p.big_m_b);
+        let (l_b, m_b) = (p.l_b, p.m_b);
+        // Per sheep i, the pairs (i, j > i) in blocks: a map that the compiler vectorises
+        // (forces, scattered into f_j) writes f_ij to stack buffers, then a fixed 4-lane sum
+        // adds them into f_i. A running sum inside the map would serialise it.
+        let mut px = [0.0f64; BLOCK];
+        let mut py = [0.0f64; BLOCK];
         for i in 0..n {
             let (xi, yi) = (xs[i], ys[i]);
             let (fx_head, fx_tail) = fx.split_at_mut(i + 1);
             let (fy_head, fy_tail) = fy.split_at_mut(i + 1);
-            let (xj, yj) = (&xs[i + 1..], &ys[i + 1..]);
-            let mut ax = [0.0; LANES];
-            let mut ay = [0.0; LANES];
-            let body = xj.len() / LANES * LANES;
-            for (((xc, yc), fxc), fyc) in xj[..body]
-                .chunks_exact(LANES)
-                .zip(yj[..body].chunks_exact(LANES))
-                .zip(fx_tail[..body].chunks_exact_mut(LANES))
-                .zip(fy_tail[..body].chunks_exact_mut(LANES))
+            let mut acc = [0.0f64; 2 * LANES];
+            for (((xc, yc), fxc), fyc) in xs[i + 1..]
+                .chunks(BLOCK)
+                .zip(ys[i + 1..].chunks(BLOCK))
+                .zip(fx_tail.chunks_mut(BLOCK))
+                .zip(fy_tail.chunks_mut(BLOCK))
             {
-                for l in 0..LANES {
-                    let dx = xi - xc[l];
-                    let dy = yi - yc[l];
-                    let s = repulsion_scale(dx * dx + dy * dy, lb2, m_b, big_m_b);
-                    ax[l] += s * dx;
-                    ay[l] += s * dy;
-                    fxc[l] -= s * dx;
-                    fyc[l] -= s * dy;
+                let m = xc.len().min(yc.len()).min(fxc.len()).min(fyc.len());
+                for k in 0..m {
+                    let dx = xi - xc[k];
+                    let dy = yi - yc[k];
+                    let s = repulsion_scale(dx * dx + dy * dy, l_b, m_b);
+                    px[k] = s * dx;
+                    py[k] = s * dy;
+                    fxc[k] -= s * dx;
+                    fyc[k] -= s * dy;
+                }
+                px[m..].fill(0.0);
+                py[m..].fill(0.0);
+                for c in 0..BLOCK / LANES {
+                    for l in 0..LANES {
+                        acc[l] += px[LANES * c + l];
+                        acc[LANES + l] += py[LANES * c + l];
+                    }
                 }
             }
-            let (mut rx, mut ry) = (0.0, 0.0);
-            for k in body..xj.len() {
-                let dx = xi - xj[k];
-                let dy = yi - yj[k];
-                let s = repulsion_scale(dx * dx + dy * dy, lb2, m_b, big_m_b);
-                rx += s * dx;
-                ry += s * dy;
-                fx_tail[k] -= s * dx;
-                fy_tail[k] -= s * dy;
-            }
-            fx_head[i] += (ax[0] + ax[1]) + (ax[2] + ax[3]) + rx;
-            fy_head[i] += (ay[0] + ay[1]) + (ay[2] + ay[3]) + ry;
+            fx_head[i] += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+            fy_head[i] += (acc[4] + acc[5]) + (acc[6] + acc[7]);
         }
     }
 
     /// w_i = f_ai + f_bi for one sheep (eq. `wt` for i = T), in O(N).
     pub fn interaction_on(&self, xs: &[f64], ys: &[f64], i: usize) -> Vec2 {
         let p = &self.params;
-        let lb2 = p.l_b * p.l_b;
         let (xi, yi) = (xs[i], ys[i]);
         let (mut wx, mut wy) = (0.0, 0.0);
         for (j, (&xj, &yj)) in xs.iter().zip(ys).enumerate() {
@@ -162,7 +158,7 @@ impl Swarm {
                 continue;
             }
             let (dx, dy) = (xi - xj, yi - yj);
-            let s = repulsion_scale(dx * dx + dy * dy, lb2, p.m_b, p.big_m_b) - p.m_a;
+            let s = repulsion_scale(dx * dx + dy * dy, p.l_b, p.m_b) - p.m_a;
             wx += s * dx;
             wy += s * dy;
         }
