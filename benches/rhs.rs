@@ -16,7 +16,11 @@ fn rhs(c: &mut Criterion) {
         let side = 17.0 * (n as f64 / 200.0).sqrt().max(1.0);
         let exp = Experiment::load(
             None,
-            &[format!("scenario.n_sheep={n}"), format!("scenario.side={side}"), "scenario.min_separation=0.3".into()],
+            &[
+                format!("scenario.n_sheep={n}"),
+                format!("scenario.side={side}"),
+                "scenario.min_separation=0.3".into(),
+            ],
         )
         .expect("bench experiment");
         let problem = exp.problem().expect("bench problem");

@@ -38,7 +38,15 @@ fn err<T>(msg: impl Into<String>) -> Result<T, ConfigError> {
     Err(ConfigError(msg.into()))
 }
 
-const SECTIONS: [&str; 7] = ["model", "controller", "shepherd", "scenario", "integrator", "run", "output"];
+const SECTIONS: [&str; 7] = [
+    "model",
+    "controller",
+    "shepherd",
+    "scenario",
+    "integrator",
+    "run",
+    "output",
+];
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -209,12 +217,19 @@ pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), ConfigE
         return Ok(());
     }
     let Some((section, key)) = path.split_once('.') else {
-        return err(format!("--set {assignment}: expected section.key=value (e.g. run.t_max=50)"));
+        return err(format!(
+            "--set {assignment}: expected section.key=value (e.g. run.t_max=50)"
+        ));
     };
     if !SECTIONS.contains(&section) {
-        return err(format!("--set {assignment}: unknown section [{section}] (sections: {})", SECTIONS.join(", ")));
+        return err(format!(
+            "--set {assignment}: unknown section [{section}] (sections: {})",
+            SECTIONS.join(", ")
+        ));
     }
-    let entry = table.entry(section.to_string()).or_insert_with(|| Value::Table(Table::new()));
+    let entry = table
+        .entry(section.to_string())
+        .or_insert_with(|| Value::Table(Table::new()));
     match entry {
         Value::Table(t) => {
             t.insert(key.to_string(), value);
@@ -227,10 +242,12 @@ pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), ConfigE
 fn section<T: DeserializeOwned + Default>(table: &Table, name: &str) -> Result<T, ConfigError> {
     match table.get(name) {
         None => Ok(T::default()),
-        Some(Value::Table(t)) => t
-            .clone()
-            .try_into()
-            .map_err(|e: toml::de::Error| ConfigError(format!("[{name}]: {}", e.message().trim().replace('\n', " ")))),
+        Some(Value::Table(t)) => t.clone().try_into().map_err(|e: toml::de::Error| {
+            ConfigError(format!(
+                "[{name}]: {}",
+                e.message().trim().replace('\n', " ")
+            ))
+        }),
         Some(_) => err(format!("{name} must be a table ([{name}])")),
     }
 }
@@ -265,11 +282,20 @@ impl Experiment {
     /// Read an experiment file, apply overrides, validate.
     pub fn load(path: Option<&Path>, overrides: &[String]) -> Result<Self, ConfigError> {
         let (text, origin, stem, base) = match path {
-            None => (DEFAULT_EXPERIMENT.to_string(), "default experiment".to_string(), "fig1a".to_string(), PathBuf::from(".")),
+            None => (
+                DEFAULT_EXPERIMENT.to_string(),
+                "default experiment".to_string(),
+                "fig1a".to_string(),
+                PathBuf::from("."),
+            ),
             Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| ConfigError(format!("cannot read experiment {}: {e}", p.display())))?;
-                let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into());
+                let text = std::fs::read_to_string(p).map_err(|e| {
+                    ConfigError(format!("cannot read experiment {}: {e}", p.display()))
+                })?;
+                let stem = p
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "experiment".into());
                 let base = p.parent().map(Path::to_path_buf).unwrap_or_default();
                 (text, p.display().to_string(), stem, base)
             }
@@ -286,13 +312,20 @@ impl Experiment {
     pub fn from_table(table: Table, stem: &str, base: &Path) -> Result<Self, ConfigError> {
         for k in table.keys() {
             if k != "name" && !SECTIONS.contains(&k.as_str()) {
-                return err(format!("unknown section or key `{k}` (sections: {}; top-level key: name)", SECTIONS.join(", ")));
+                return err(format!(
+                    "unknown section or key `{k}` (sections: {}; top-level key: name)",
+                    SECTIONS.join(", ")
+                ));
             }
         }
         let name = match table.get("name") {
             None => stem.to_string(),
             Some(Value::String(s)) if is_file_name(s) => s.clone(),
-            Some(v) => return err(format!("name must be a plain file name (letters, digits, - _ .), got {v}")),
+            Some(v) => {
+                return err(format!(
+                    "name must be a plain file name (letters, digits, - _ .), got {v}"
+                ))
+            }
         };
         let mut warnings = Vec::new();
         let model_spec: ModelSpec = section(&table, "model")?;
@@ -314,11 +347,18 @@ impl Experiment {
                     c3: non_negative("controller.c3", c.c3.unwrap_or(d.c3))?,
                 })
             }
-            other => return err(format!("controller.law = \"{other}\" is not a controller (lyapunov, farthest)")),
+            other => {
+                return err(format!(
+                    "controller.law = \"{other}\" is not a controller (lyapunov, farthest)"
+                ))
+            }
         };
 
         let sh: RawShepherd = section(&table, "shepherd")?;
-        let sliding_tol = positive("shepherd.sliding_tol", sh.sliding_tol.unwrap_or(DEFAULT_SLIDING_TOL))?;
+        let sliding_tol = positive(
+            "shepherd.sliding_tol",
+            sh.sliding_tol.unwrap_or(DEFAULT_SLIDING_TOL),
+        )?;
         let (dynamics, dynamics_auto) = match (sh.dynamics.as_deref().unwrap_or("auto"), law) {
             ("auto", Law::Lyapunov) => (ShepherdDynamics::IdealSliding { tol: sliding_tol }, true),
             ("auto", Law::Farthest(_)) => (ShepherdDynamics::Raw, true),
@@ -332,8 +372,15 @@ impl Experiment {
 
         let s: RawScenario = section(&table, "scenario")?;
         let target = count("scenario.target", s.target.unwrap_or(0))? as usize;
-        let shepherd_start = finite_point("scenario.shepherd_start", s.shepherd_start.unwrap_or([17.0, 17.0]))?;
-        let placement = match s.placement.as_deref().unwrap_or(if s.csv.is_some() { "csv" } else { "random" }) {
+        let shepherd_start = finite_point(
+            "scenario.shepherd_start",
+            s.shepherd_start.unwrap_or([17.0, 17.0]),
+        )?;
+        let placement = match s.placement.as_deref().unwrap_or(if s.csv.is_some() {
+            "csv"
+        } else {
+            "random"
+        }) {
             "random" => {
                 if s.csv.is_some() {
                     return err("scenario.csv is given but scenario.placement = \"random\"; use placement = \"csv\"");
@@ -346,31 +393,56 @@ impl Experiment {
                     n_sheep,
                     seed: count("scenario.seed", s.seed.unwrap_or(1))?,
                     side: positive("scenario.side", s.side.unwrap_or(17.0))?,
-                    min_separation: non_negative("scenario.min_separation", s.min_separation.unwrap_or(0.5))?,
-                    target_start: finite_point("scenario.target_start", s.target_start.unwrap_or([13.0, 14.0]))?,
+                    min_separation: non_negative(
+                        "scenario.min_separation",
+                        s.min_separation.unwrap_or(0.5),
+                    )?,
+                    target_start: finite_point(
+                        "scenario.target_start",
+                        s.target_start.unwrap_or([13.0, 14.0]),
+                    )?,
                 }
             }
             "csv" => {
                 let Some(path) = s.csv else {
                     return err("scenario.placement = \"csv\" needs scenario.csv = \"file.csv\"");
                 };
-                for (given, key) in [(s.n_sheep.is_some(), "n_sheep"), (s.seed.is_some(), "seed"), (s.target_start.is_some(), "target_start"), (s.side.is_some(), "side"), (s.min_separation.is_some(), "min_separation")] {
+                for (given, key) in [
+                    (s.n_sheep.is_some(), "n_sheep"),
+                    (s.seed.is_some(), "seed"),
+                    (s.target_start.is_some(), "target_start"),
+                    (s.side.is_some(), "side"),
+                    (s.min_separation.is_some(), "min_separation"),
+                ] {
                     if given {
-                        warnings.push(format!("scenario.{key} does not apply to a CSV placement and is ignored"));
+                        warnings.push(format!(
+                            "scenario.{key} does not apply to a CSV placement and is ignored"
+                        ));
                     }
                 }
-                let full = if Path::new(&path).is_absolute() { PathBuf::from(&path) } else { base.join(&path) };
+                let full = if Path::new(&path).is_absolute() {
+                    PathBuf::from(&path)
+                } else {
+                    base.join(&path)
+                };
                 let positions = read_positions(&full)?;
                 Placement::Csv { path, positions }
             }
-            other => return err(format!("scenario.placement = \"{other}\" is not a placement (random, csv)")),
+            other => {
+                return err(format!(
+                    "scenario.placement = \"{other}\" is not a placement (random, csv)"
+                ))
+            }
         };
         let n = match &placement {
             Placement::Random { n_sheep, .. } => *n_sheep,
             Placement::Csv { positions, .. } => positions.len(),
         };
         if target >= n {
-            return err(format!("scenario.target = {target} is out of range for {n} sheep (0..{})", n - 1));
+            return err(format!(
+                "scenario.target = {target} is out of range for {n} sheep (0..{})",
+                n - 1
+            ));
         }
 
         let i: RawIntegrator = section(&table, "integrator")?;
@@ -378,7 +450,9 @@ impl Experiment {
         let adaptive = matches!(method, "dopri5" | "dop853");
         let given = |b: bool, k: &str, w: &mut Vec<String>| {
             if b {
-                w.push(format!("integrator.{k} does not apply to {method} and is ignored"));
+                w.push(format!(
+                    "integrator.{k} does not apply to {method} and is ignored"
+                ));
             }
         };
         let integrator = match method {
@@ -386,7 +460,11 @@ impl Experiment {
                 given(i.rtol.is_some(), "rtol", &mut warnings);
                 given(i.atol.is_some(), "atol", &mut warnings);
                 given(i.h_max.is_some(), "h_max", &mut warnings);
-                given(i.stiffness_check.is_some(), "stiffness_check", &mut warnings);
+                given(
+                    i.stiffness_check.is_some(),
+                    "stiffness_check",
+                    &mut warnings,
+                );
                 let dt = positive("integrator.dt", i.dt.unwrap_or(DEFAULT_DT))?;
                 if method == "euler" {
                     IntegratorSpec::Euler { dt }
@@ -426,7 +504,10 @@ impl Experiment {
         let t_max = positive("run.t_max", r.t_max.unwrap_or(200.0))?;
         let output_interval = positive("run.output_interval", r.output_interval.unwrap_or(0.05))?;
         let stop_radius = non_negative("run.stop_radius", r.stop_radius.unwrap_or(0.1))?;
-        let collision_distance = non_negative("run.collision_distance", r.collision_distance.unwrap_or(1e-9))?;
+        let collision_distance = non_negative(
+            "run.collision_distance",
+            r.collision_distance.unwrap_or(1e-9),
+        )?;
         if t_max / output_interval > 1e8 {
             return err(format!("run.output_interval = {output_interval} gives more than 1e8 samples over t_max = {t_max}"));
         }
@@ -479,9 +560,20 @@ impl Experiment {
     pub fn sheep_positions(&self) -> Result<Vec<Vec2>, ConfigError> {
         match &self.placement {
             Placement::Csv { positions, .. } => Ok(positions.clone()),
-            Placement::Random { n_sheep, seed, side, min_separation, target_start } => {
-                place_random(*n_sheep, self.target, *seed, *side, *min_separation, *target_start)
-            }
+            Placement::Random {
+                n_sheep,
+                seed,
+                side,
+                min_separation,
+                target_start,
+            } => place_random(
+                *n_sheep,
+                self.target,
+                *seed,
+                *side,
+                *min_separation,
+                *target_start,
+            ),
         }
     }
 
@@ -527,55 +619,128 @@ impl Experiment {
         let mut s = String::new();
         let w = &mut s;
         use std::fmt::Write;
-        let _ = writeln!(w, "# shepherd experiment (resolved). Equation labels refer to Deng, Li, Ogura, Wakamiya,");
-        let _ = writeln!(w, "# \"Collision-free shepherding\". Unknown keys are errors.");
+        let _ = writeln!(
+            w,
+            "# shepherd experiment (resolved). Equation labels refer to Deng, Li, Ogura, Wakamiya,"
+        );
+        let _ = writeln!(
+            w,
+            "# \"Collision-free shepherding\". Unknown keys are errors."
+        );
         let _ = writeln!(w, "name = \"{}\"\n", self.name);
-        let _ = writeln!(w, "[model]  # Section II; any two of m_b, M_b, l_b fix the third (eq. MB=)");
-        let _ = writeln!(w, "m_a = {:?}  # attraction gain, phi_a(x) = -m_a x (eq. phia)", m.m_a);
-        let _ = writeln!(w, "m_b = {:?}  # far repulsion m_b x/|x|^2 (eq. phi_b_bounded)", m.m_b);
-        let _ = writeln!(w, "M_b = {:?}  # near repulsion bound M_b x/|x| inside l_b", m.big_m_b);
+        let _ = writeln!(
+            w,
+            "[model]  # Section II; any two of m_b, M_b, l_b fix the third (eq. MB=)"
+        );
+        let _ = writeln!(
+            w,
+            "m_a = {:?}  # attraction gain, phi_a(x) = -m_a x (eq. phia)",
+            m.m_a
+        );
+        let _ = writeln!(
+            w,
+            "m_b = {:?}  # far repulsion m_b x/|x|^2 (eq. phi_b_bounded)",
+            m.m_b
+        );
+        let _ = writeln!(
+            w,
+            "M_b = {:?}  # near repulsion bound M_b x/|x| inside l_b",
+            m.big_m_b
+        );
         let _ = writeln!(w, "# l_b = {:?}  (derived: m_b / M_b)", m.l_b);
         let _ = writeln!(w, "gamma1 = {:?}  # shepherd far gain (eq. fyi)", m.gamma1);
         let _ = writeln!(w, "l_y = {:?}  # shepherd near-field radius", m.l_y);
-        let _ = writeln!(w, "# gamma2 = {:?}  (derived: gamma1 e^(1/l_y), eq. gamma_epsilon)", m.gamma2);
-        let _ = writeln!(w, "K1 = {:?}  # desired shepherd position y_d = K1 x_T\n", m.k1);
+        let _ = writeln!(
+            w,
+            "# gamma2 = {:?}  (derived: gamma1 e^(1/l_y), eq. gamma_epsilon)",
+            m.gamma2
+        );
+        let _ = writeln!(
+            w,
+            "K1 = {:?}  # desired shepherd position y_d = K1 x_T\n",
+            m.k1
+        );
         let _ = writeln!(w, "[controller]");
         match self.law {
             Law::Lyapunov => {
-                let _ = writeln!(w, "law = \"lyapunov\"  # lyapunov (eq. uy) | farthest (baseline)");
+                let _ = writeln!(
+                    w,
+                    "law = \"lyapunov\"  # lyapunov (eq. uy) | farthest (baseline)"
+                );
                 let d = Farthest::default();
                 let _ = writeln!(w, "# c1 = {:?}, c2 = {:?}, c3 = {:?}  (farthest gains, ours: the paper gives none)\n", d.c1, d.c2, d.c3);
             }
             Law::Farthest(f) => {
-                let _ = writeln!(w, "law = \"farthest\"  # lyapunov (eq. uy) | farthest (baseline)");
+                let _ = writeln!(
+                    w,
+                    "law = \"farthest\"  # lyapunov (eq. uy) | farthest (baseline)"
+                );
                 let _ = writeln!(w, "c1 = {:?}  # approach the target", f.c1);
                 let _ = writeln!(w, "c2 = {:?}  # do not overrun it", f.c2);
                 let _ = writeln!(w, "c3 = {:?}  # stay on the far side of the goal\n", f.c3);
             }
         }
         let _ = writeln!(w, "[shepherd]");
-        let dyn_name = if self.dynamics_auto { "auto" } else { self.dynamics.name() };
-        let _ = writeln!(w, "dynamics = \"{dyn_name}\"  # auto (= {}) | raw | ideal_sliding", self.dynamics.name());
-        let _ = writeln!(w, "sliding_tol = {:?}  # |e_y| at which ideal sliding starts\n", self.sliding_tol);
+        let dyn_name = if self.dynamics_auto {
+            "auto"
+        } else {
+            self.dynamics.name()
+        };
+        let _ = writeln!(
+            w,
+            "dynamics = \"{dyn_name}\"  # auto (= {}) | raw | ideal_sliding",
+            self.dynamics.name()
+        );
+        let _ = writeln!(
+            w,
+            "sliding_tol = {:?}  # |e_y| at which ideal sliding starts\n",
+            self.sliding_tol
+        );
         let _ = writeln!(w, "[scenario]");
         match &self.placement {
-            Placement::Random { n_sheep, seed, side, min_separation, target_start } => {
+            Placement::Random {
+                n_sheep,
+                seed,
+                side,
+                min_separation,
+                target_start,
+            } => {
                 let _ = writeln!(w, "placement = \"random\"  # random | csv");
                 let _ = writeln!(w, "n_sheep = {n_sheep}");
                 let _ = writeln!(w, "seed = {seed}  # PCG64 seed of the placement");
                 let _ = writeln!(w, "side = {side:?}  # sheep uniform in [0, side]^2");
-                let _ = writeln!(w, "min_separation = {min_separation:?}  # no two sheep closer at t = 0");
-                let _ = writeln!(w, "target_start = [{:?}, {:?}]  # x_T(0)", target_start[0], target_start[1]);
+                let _ = writeln!(
+                    w,
+                    "min_separation = {min_separation:?}  # no two sheep closer at t = 0"
+                );
+                let _ = writeln!(
+                    w,
+                    "target_start = [{:?}, {:?}]  # x_T(0)",
+                    target_start[0], target_start[1]
+                );
             }
             Placement::Csv { path, .. } => {
                 let _ = writeln!(w, "placement = \"csv\"  # random | csv");
-                let _ = writeln!(w, "csv = {}  # header x,y; one sheep per row", Value::String(path.clone()));
+                let _ = writeln!(
+                    w,
+                    "csv = {}  # header x,y; one sheep per row",
+                    Value::String(path.clone())
+                );
             }
         }
         let _ = writeln!(w, "target = {}  # index of the target sheep T", self.target);
-        let _ = writeln!(w, "shepherd_start = [{:?}, {:?}]  # y(0)\n", self.shepherd_start[0], self.shepherd_start[1]);
+        let _ = writeln!(
+            w,
+            "shepherd_start = [{:?}, {:?}]  # y(0)\n",
+            self.shepherd_start[0], self.shepherd_start[1]
+        );
         let _ = writeln!(w, "[integrator]");
-        let _ = writeln!(w, "method = \"{}\"  # {}", self.integrator.name(), IntegratorSpec::NAMES.join(" | "));
+        let _ = writeln!(
+            w,
+            "method = \"{}\"  # {}",
+            self.integrator.name(),
+            IntegratorSpec::NAMES.join(" | ")
+        );
         match &self.integrator {
             IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } => {
                 let _ = writeln!(w, "dt = {dt:?}  # fixed step; stable below about 2/(m_a N)");
@@ -583,19 +748,51 @@ impl Experiment {
             IntegratorSpec::Dopri5(o) | IntegratorSpec::Dop853(o) => {
                 let _ = writeln!(w, "rtol = {:?}", o.rtol);
                 let _ = writeln!(w, "atol = {:?}", o.atol);
-                let _ = writeln!(w, "h_max = {:?}  # 0: bounded by the output interval only", o.h_max);
-                let _ = writeln!(w, "stiffness_check = {}  # true: abort when ode_solvers' stiffness test fires", o.stiffness_check);
+                let _ = writeln!(
+                    w,
+                    "h_max = {:?}  # 0: bounded by the output interval only",
+                    o.h_max
+                );
+                let _ = writeln!(
+                    w,
+                    "stiffness_check = {}  # true: abort when ode_solvers' stiffness test fires",
+                    o.stiffness_check
+                );
             }
         }
-        let _ = writeln!(w, "max_steps = {}  # accepted-step limit, 0 = none\n", self.max_steps.unwrap_or(0));
+        let _ = writeln!(
+            w,
+            "max_steps = {}  # accepted-step limit, 0 = none\n",
+            self.max_steps.unwrap_or(0)
+        );
         let _ = writeln!(w, "[run]");
         let _ = writeln!(w, "t_max = {:?}", self.t_max);
-        let _ = writeln!(w, "stop_radius = {:?}  # stop when |x_T| < stop_radius", self.stop_radius);
-        let _ = writeln!(w, "output_interval = {:?}  # samples every this much simulated time", self.output_interval);
-        let _ = writeln!(w, "collision_distance = {:?}  # a collision: two sheep closer than this\n", self.collision_distance);
+        let _ = writeln!(
+            w,
+            "stop_radius = {:?}  # stop when |x_T| < stop_radius",
+            self.stop_radius
+        );
+        let _ = writeln!(
+            w,
+            "output_interval = {:?}  # samples every this much simulated time",
+            self.output_interval
+        );
+        let _ = writeln!(
+            w,
+            "collision_distance = {:?}  # a collision: two sheep closer than this\n",
+            self.collision_distance
+        );
         let _ = writeln!(w, "[output]");
-        let _ = writeln!(w, "dir = {}", Value::String(self.out_dir.display().to_string()));
-        let _ = writeln!(w, "csv = {}  # write <dir>/<name>.csv (one row per sample)", self.write_csv);
+        let _ = writeln!(
+            w,
+            "dir = {}",
+            Value::String(self.out_dir.display().to_string())
+        );
+        let _ = writeln!(
+            w,
+            "csv = {}  # write <dir>/<name>.csv (one row per sample)",
+            self.write_csv
+        );
         s
     }
 }
@@ -609,17 +806,29 @@ fn non_negative(what: &str, v: f64) -> Result<f64, ConfigError> {
 }
 
 fn is_file_name(s: &str) -> bool {
-    !s.is_empty() && s != "." && s != ".." && s.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+    !s.is_empty()
+        && s != "."
+        && s != ".."
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
 }
 
 /// Read sheep positions from a CSV file with header `x,y`.
 pub fn read_positions(path: &Path) -> Result<Vec<Vec2>, ConfigError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| ConfigError(format!("cannot read scenario CSV {}: {e}", path.display())))?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
     match lines.next() {
         Some((_, h)) if h.split(',').map(str::trim).eq(["x", "y"]) => {}
-        Some((_, h)) => return err(format!("{}: header must be `x,y`, got `{h}`", path.display())),
+        Some((_, h)) => {
+            return err(format!(
+                "{}: header must be `x,y`, got `{h}`",
+                path.display()
+            ))
+        }
         None => return err(format!("{}: empty scenario CSV", path.display())),
     }
     let mut out = Vec::new();
@@ -629,13 +838,28 @@ pub fn read_positions(path: &Path) -> Result<Vec<Vec2>, ConfigError> {
         match fields.as_slice() {
             [x, y] => match (parse(x), parse(y)) {
                 (Some(x), Some(y)) => out.push([x, y]),
-                _ => return err(format!("{}:{}: expected two finite numbers, got `{line}`", path.display(), i + 1)),
+                _ => {
+                    return err(format!(
+                        "{}:{}: expected two finite numbers, got `{line}`",
+                        path.display(),
+                        i + 1
+                    ))
+                }
             },
-            _ => return err(format!("{}:{}: expected `x,y`, got `{line}`", path.display(), i + 1)),
+            _ => {
+                return err(format!(
+                    "{}:{}: expected `x,y`, got `{line}`",
+                    path.display(),
+                    i + 1
+                ))
+            }
         }
     }
     if out.is_empty() {
-        return err(format!("{}: no sheep (rows after the header)", path.display()));
+        return err(format!(
+            "{}: no sheep (rows after the header)",
+            path.display()
+        ));
     }
     Ok(out)
 }
@@ -658,7 +882,10 @@ pub fn place_random(
         let mut ok = false;
         for _ in 0..ATTEMPTS_PER_SHEEP {
             let p = [rng.random::<f64>() * side, rng.random::<f64>() * side];
-            if placed.iter().all(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) >= min2) {
+            if placed
+                .iter()
+                .all(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) >= min2)
+            {
                 placed.push(p);
                 ok = true;
                 break;

@@ -62,16 +62,16 @@ struct ExperimentArgs {
     #[arg(long)]
     integrator: Option<String>,
     /// Fixed step for euler/rk4 (integrator.dt).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     dt: Option<f64>,
     /// Relative tolerance for dopri5/dop853 (integrator.rtol).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     rtol: Option<f64>,
     /// Absolute tolerance for dopri5/dop853 (integrator.atol).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     atol: Option<f64>,
     /// End time (run.t_max).
-    #[arg(long = "t-max")]
+    #[arg(long = "t-max", allow_hyphen_values = true)]
     t_max: Option<f64>,
     /// Output folder (output.dir).
     #[arg(long)]
@@ -103,13 +103,24 @@ impl ExperimentArgs {
         };
         flag("scenario.n_sheep", self.sheep.map(|v| v.to_string()));
         flag("scenario.seed", self.seed.map(|v| v.to_string()));
-        flag("controller.law", self.controller.as_ref().map(|v| format!("\"{v}\"")));
-        flag("integrator.method", self.integrator.as_ref().map(|v| format!("\"{v}\"")));
+        flag(
+            "controller.law",
+            self.controller.as_ref().map(|v| format!("\"{v}\"")),
+        );
+        flag(
+            "integrator.method",
+            self.integrator.as_ref().map(|v| format!("\"{v}\"")),
+        );
         flag("integrator.dt", self.dt.map(|v| format!("{v:?}")));
         flag("integrator.rtol", self.rtol.map(|v| format!("{v:?}")));
         flag("integrator.atol", self.atol.map(|v| format!("{v:?}")));
         flag("run.t_max", self.t_max.map(|v| format!("{v:?}")));
-        flag("output.dir", self.out.as_ref().map(|v| toml::Value::String(v.display().to_string()).to_string()));
+        flag(
+            "output.dir",
+            self.out
+                .as_ref()
+                .map(|v| toml::Value::String(v.display().to_string()).to_string()),
+        );
         // Generic --set comes last so it wins over the named flags.
         sets.extend(self.set.iter().cloned());
         let exp = Experiment::load(self.experiment.as_deref(), &sets)?;
@@ -153,7 +164,11 @@ impl Observer for Progress {
 }
 
 fn print_human(exp: &Experiment, s: &Summary, csv: Option<&PathBuf>) {
-    println!("stop:               {} at t = {}", s.stop_reason.as_str(), s.t_end);
+    println!(
+        "stop:               {} at t = {}",
+        s.stop_reason.as_str(),
+        s.t_end
+    );
     if let Some(f) = &s.failure {
         println!("failure:            {f}");
     }
@@ -164,8 +179,13 @@ fn print_human(exp: &Experiment, s: &Summary, csv: Option<&PathBuf>) {
     println!("Lyapunov V:         {:.6} → {:.6}", s.V_initial, s.V_final);
     println!("min pair distance:  {:.6}", s.min_pair_distance);
     match s.sliding_entry_time {
-        Some(t) => println!("sliding:            entered at t = {t:.6e}, {} exits", s.sliding_exits),
-        None if exp.dynamics.name() == "ideal_sliding" => println!("sliding:            never reached"),
+        Some(t) => println!(
+            "sliding:            entered at t = {t:.6e}, {} exits",
+            s.sliding_exits
+        ),
+        None if exp.dynamics.name() == "ideal_sliding" => {
+            println!("sliding:            never reached")
+        }
         None => {}
     }
     println!(
@@ -186,14 +206,21 @@ fn run(args: &RunArgs) -> Result<u8, (u8, String)> {
     let mut csv_path = None;
     if exp.write_csv && !args.no_csv {
         std::fs::create_dir_all(&exp.out_dir).map_err(|e| {
-            (EXIT_BAD_INPUT, format!("cannot create output folder {}: {e}", exp.out_dir.display()))
+            (
+                EXIT_BAD_INPUT,
+                format!("cannot create output folder {}: {e}", exp.out_dir.display()),
+            )
         })?;
         let path = unused_path(&exp.out_dir, &exp.name, "csv");
         observers.push(Box::new(CsvRecorder::new(&path)));
         csv_path = Some(path);
     }
     if !args.quiet && std::io::stderr().is_terminal() {
-        observers.push(Box::new(Progress { t_max: exp.t_max, last: Instant::now(), shown: false }));
+        observers.push(Box::new(Progress {
+            t_max: exp.t_max,
+            last: Instant::now(),
+            shown: false,
+        }));
     }
     if !args.json {
         println!(
@@ -203,7 +230,9 @@ fn run(args: &RunArgs) -> Result<u8, (u8, String)> {
             problem.dynamics.name(),
             exp.integrator.describe(),
             exp.n_sheep(),
-            exp.seed().map(|s| format!(", seed {s}")).unwrap_or_default()
+            exp.seed()
+                .map(|s| format!(", seed {s}"))
+                .unwrap_or_default()
         );
         print!("{}", conditions.report());
     }
@@ -213,9 +242,13 @@ fn run(args: &RunArgs) -> Result<u8, (u8, String)> {
             conditions.f_y_max, conditions.big_m_b
         );
     }
-    let summary = simulate(&problem, &exp.integrator, &mut observers).map_err(|e| (1, e.to_string()))?;
+    let summary =
+        simulate(&problem, &exp.integrator, &mut observers).map_err(|e| (1, e.to_string()))?;
     if args.json {
-        println!("{}", serde_json::to_string(&summary).expect("summary serialises"));
+        println!(
+            "{}",
+            serde_json::to_string(&summary).expect("summary serialises")
+        );
     } else {
         print_human(&exp, &summary, csv_path.as_ref());
     }

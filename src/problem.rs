@@ -95,7 +95,12 @@ impl Problem {
         let y = l.shepherd(state);
         let w_t = self.swarm.interaction_on(xs, ys, self.target);
         let f_yt = self.swarm.shepherd_force(x_t, y);
-        ControlInput { x_t, y, w_t, xdot_t: [w_t[0] + f_yt[0], w_t[1] + f_yt[1]] }
+        ControlInput {
+            x_t,
+            y,
+            w_t,
+            xdot_t: [w_t[0] + f_yt[0], w_t[1] + f_yt[1]],
+        }
     }
 
     /// e_y = K1·x_T − y (eq. `ey`).
@@ -109,7 +114,11 @@ impl Problem {
     /// V = ½|x_T|² + |e_y| (eq. `V>0`).
     pub fn lyapunov_v(&self, state: &[f64]) -> f64 {
         let l = self.layout();
-        lyapunov_v(self.params().k1, l.sheep(state, self.target), l.shepherd(state))
+        lyapunov_v(
+            self.params().k1,
+            l.sheep(state, self.target),
+            l.shepherd(state),
+        )
     }
 
     /// |x_T|.
@@ -147,7 +156,10 @@ impl Problem {
 
     /// The right-hand side in `mode`.
     pub fn rhs(&self, mode: Mode) -> ShepherdingRhs<'_> {
-        ShepherdingRhs { problem: self, mode }
+        ShepherdingRhs {
+            problem: self,
+            mode,
+        }
     }
 }
 
@@ -179,7 +191,12 @@ impl Rhs for ShepherdingRhs<'_> {
             Mode::Sliding => [p.params().k1 * xdot_t[0], p.params().k1 * xdot_t[1]],
             Mode::Raw => {
                 let x_t = [xs[p.target], ys[p.target]];
-                p.controller.control(&ControlInput { x_t, y, w_t, xdot_t })
+                p.controller.control(&ControlInput {
+                    x_t,
+                    y,
+                    w_t,
+                    xdot_t,
+                })
             }
         };
         dshepherd[0] = u[0];

@@ -48,7 +48,10 @@ pub enum StopReason {
 impl StopReason {
     /// Whether the run failed numerically (as opposed to ending for a physical reason).
     pub fn is_failure(&self) -> bool {
-        matches!(self, StopReason::NonFinite | StopReason::MaxSteps | StopReason::SolverFailure)
+        matches!(
+            self,
+            StopReason::NonFinite | StopReason::MaxSteps | StopReason::SolverFailure
+        )
     }
 
     /// snake_case name, as in the JSON summary.
@@ -170,7 +173,12 @@ struct Fired {
 
 impl Fired {
     fn any(&self) -> bool {
-        self.non_finite || self.target || self.collision || self.entry || self.exit || self.max_steps
+        self.non_finite
+            || self.target
+            || self.collision
+            || self.entry
+            || self.exit
+            || self.max_steps
     }
 }
 
@@ -204,7 +212,6 @@ impl Watch<'_> {
         }
         let l = p.layout();
         let d = min_pair_distance(l.xs(y), l.ys(y));
-        self.min_dist = self.min_dist.min(d);
         f.collision = d < p.collision_distance;
         f.target = p.target_distance(y) < p.stop_radius;
         match (self.mode, self.sliding_dynamics) {
@@ -223,6 +230,11 @@ impl Watch<'_> {
         }
         f.max_steps = p.max_steps.is_some_and(|m| self.steps >= m);
         self.fired = f;
+        // A step that an event cuts short is not kept past the event: the driver accounts
+        // for the located state instead.
+        if !(f.collision || f.target || f.entry || f.exit) {
+            self.min_dist = self.min_dist.min(d);
+        }
         f.any()
     }
 }
@@ -335,7 +347,11 @@ impl Run<'_, '_> {
             tracking_error: norm(p.tracking_error(state)),
             min_pair_distance: min_pair,
             shepherd_velocity: p.shepherd_velocity(state, self.mode),
-            sliding_margin: if self.mode == Mode::Sliding { p.sliding_margin(state) } else { None },
+            sliding_margin: if self.mode == Mode::Sliding {
+                p.sliding_margin(state)
+            } else {
+                None
+            },
             step_size: self.integ.last_step_size(),
             rhs_evals: self.count.get(),
         };
@@ -406,7 +422,11 @@ pub fn simulate(
 
     let (stop_reason, failure) = 'run: {
         if problem.target_distance(&state) < problem.stop_radius {
-            run.event(0.0, EventKind::TargetReached, "|x_T| < r_stop at t = 0".into())?;
+            run.event(
+                0.0,
+                EventKind::TargetReached,
+                "|x_T| < r_stop at t = 0".into(),
+            )?;
             break 'run (StopReason::TargetReached, None);
         }
         if let Some(tol) = sliding_dynamics {
@@ -416,7 +436,11 @@ pub fn simulate(
                 problem.project_onto_surface(&mut state);
                 run.mode = Mode::Sliding;
                 run.sliding_entry_time = Some(0.0);
-                run.event(0.0, EventKind::SlidingEntry, "on the sliding surface at t = 0".into())?;
+                run.event(
+                    0.0,
+                    EventKind::SlidingEntry,
+                    "on the sliding surface at t = 0".into(),
+                )?;
             }
         }
         run.integ.reset(0.0, &state);
@@ -427,14 +451,22 @@ pub fn simulate(
         let mut repeats = 0u32;
         loop {
             let t_target = (k as f64 * problem.output_interval).min(problem.t_max);
-            let rhs = Counted { rhs: problem.rhs(run.mode), count: &count };
-            let advanced = run.integ.advance(&rhs, t_target, &mut |_, y| watch.check(y));
+            let rhs = Counted {
+                rhs: problem.rhs(run.mode),
+                count: &count,
+            };
+            let advanced = run
+                .integ
+                .advance(&rhs, t_target, &mut |_, y| watch.check(y));
             if let Err(e) = advanced {
                 t = run.integ.t();
                 state.copy_from_slice(run.integ.state());
                 let msg = e.to_string();
                 run.event(t, EventKind::SolverFailure, msg.clone())?;
-                break 'run (StopReason::SolverFailure, Some(format!("{} failed: {msg}", spec.name())));
+                break 'run (
+                    StopReason::SolverFailure,
+                    Some(format!("{} failed: {msg}", spec.name())),
+                );
             }
             let fired = watch.fired;
             if !fired.any() {
@@ -442,7 +474,11 @@ pub fn simulate(
                 state.copy_from_slice(run.integ.state());
                 run.sample(t, &state, SampleKind::Grid)?;
                 if t >= problem.t_max {
-                    run.event(t, EventKind::TMax, format!("t_max = {} reached", problem.t_max))?;
+                    run.event(
+                        t,
+                        EventKind::TMax,
+                        format!("t_max = {} reached", problem.t_max),
+                    )?;
                     break 'run (StopReason::TMax, None);
                 }
                 k += 1;
@@ -466,9 +502,16 @@ pub fn simulate(
                 run.event(t, EventKind::NonFinite, msg.clone())?;
                 break 'run (StopReason::NonFinite, Some(msg));
             }
-            let event_fn = EventFunctions { problem, e_start: watch.e_start, tol: sliding_dynamics };
+            let event_fn = EventFunctions {
+                problem,
+                e_start: watch.e_start,
+                tol: sliding_dynamics,
+            };
             let tol_t = 4.0 * f64::EPSILON * tb.abs().max(1.0);
-            let rhs = Counted { rhs: problem.rhs(run.mode), count: &count };
+            let rhs = Counted {
+                rhs: problem.rhs(run.mode),
+                count: &count,
+            };
             let mut candidates: Vec<(f64, Located)> = Vec::new();
             let mut locate_error = None;
             for (on, which) in [
@@ -513,9 +556,7 @@ pub fn simulate(
                     Some(format!("{} failed locating an event: {msg}", spec.name())),
                 );
             }
-            let Some(&(t_star, which)) = candidates
-                .iter()
-                .min_by(|a, b| a.0.total_cmp(&b.0))
+            let Some(&(t_star, which)) = candidates.iter().min_by(|a, b| a.0.total_cmp(&b.0))
             else {
                 // Only the step limit fired.
                 t = tb;
@@ -599,7 +640,10 @@ pub fn simulate(
             run.integ.reset(t, &state);
             watch.restart(&state, run.mode);
             if fired.max_steps {
-                let msg = format!("max_steps = {} reached at t = {t}", problem.max_steps.unwrap_or(0));
+                let msg = format!(
+                    "max_steps = {} reached at t = {t}",
+                    problem.max_steps.unwrap_or(0)
+                );
                 run.event(t, EventKind::MaxSteps, msg.clone())?;
                 break 'run (StopReason::MaxSteps, Some(msg));
             }
@@ -651,7 +695,10 @@ fn describe_component(i: usize, n: usize, target: usize) -> String {
 
 fn singular_hint(problem: &Problem, last_finite: &[f64]) -> String {
     let l = problem.layout();
-    let (x_t, y) = (l.sheep(last_finite, problem.target), l.shepherd(last_finite));
+    let (x_t, y) = (
+        l.sheep(last_finite, problem.target),
+        l.shepherd(last_finite),
+    );
     let d = norm([x_t[0] - y[0], x_t[1] - y[1]]);
     if d < 1e-6 {
         format!("; the shepherd was {d:.2e} from the target, where the control law is singular")

@@ -24,7 +24,11 @@ pub struct Farthest {
 
 impl Default for Farthest {
     fn default() -> Self {
-        Farthest { c1: 2.0, c2: 0.5, c3: 1.0 }
+        Farthest {
+            c1: 2.0,
+            c2: 0.5,
+            c3: 1.0,
+        }
     }
 }
 

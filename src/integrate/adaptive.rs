@@ -29,7 +29,12 @@ pub struct AdaptiveOptions {
 
 impl Default for AdaptiveOptions {
     fn default() -> Self {
-        AdaptiveOptions { rtol: 1e-6, atol: 1e-9, h_max: 0.0, stiffness_check: false }
+        AdaptiveOptions {
+            rtol: 1e-6,
+            atol: 1e-9,
+            h_max: 0.0,
+            stiffness_check: false,
+        }
     }
 }
 
@@ -134,9 +139,9 @@ fn convert(e: IntegrationError, t: f64) -> IntegrateError {
         IntegrationError::StiffnessDetected { x } => IntegrateError::Stiffness { t: x },
         IntegrationError::StepSizeUnderflow { x } => IntegrateError::StepSizeUnderflow { t: x },
         // The adapter passes u32::MAX as the step limit; the driver enforces its own.
-        IntegrationError::MaxNumStepReached { x, .. } => {
-            IntegrateError::StepSizeUnderflow { t: if x.is_finite() { x } else { t } }
-        }
+        IntegrationError::MaxNumStepReached { x, .. } => IntegrateError::StepSizeUnderflow {
+            t: if x.is_finite() { x } else { t },
+        },
     }
 }
 
@@ -184,8 +189,13 @@ impl<M: OdeSolversMethod> Integrator for Adaptive<M> {
             stopped: false,
         };
         let result = M::integrate(&mut bridge, t0, t_target, y0, &self.opts, h0);
-        let (t, t_prev, h_last, h_full, stopped) =
-            (bridge.t, bridge.t_prev, bridge.h_last, bridge.h_full, bridge.stopped);
+        let (t, t_prev, h_last, h_full, stopped) = (
+            bridge.t,
+            bridge.t_prev,
+            bridge.h_last,
+            bridge.h_full,
+            bridge.stopped,
+        );
         self.t_prev = t_prev;
         self.h_last = h_last;
         let stats = result.map_err(|e| convert(e, t))?;
@@ -228,8 +238,7 @@ impl<M: OdeSolversMethod> Integrator for Adaptive<M> {
         };
         let y0 = DVector::from_column_slice(&self.y_prev);
         let h0 = t - self.t_prev;
-        M::integrate(&mut bridge, self.t_prev, t, y0, &self.opts, h0)
-            .map_err(|e| convert(e, t))?;
+        M::integrate(&mut bridge, self.t_prev, t, y0, &self.opts, h0).map_err(|e| convert(e, t))?;
         out.copy_from_slice(&self.scratch);
         Ok(())
     }

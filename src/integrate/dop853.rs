@@ -10,4 +10,12 @@ pub struct Dop853Method;
 /// Dormand–Prince 8(5,3) behind the [`super::Integrator`] trait.
 pub type Dop853 = Adaptive<Dop853Method>;
 
-ode_solvers_method!(Dop853Method, "dop853", ode_solvers::Dop853, 0.9, 0.0, 0.333, 6.0);
+ode_solvers_method!(
+    Dop853Method,
+    "dop853",
+    ode_solvers::Dop853,
+    0.9,
+    0.0,
+    0.333,
+    6.0
+);

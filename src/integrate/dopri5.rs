@@ -10,4 +10,12 @@ pub struct Dopri5Method;
 /// Dormand–Prince 5(4) behind the [`super::Integrator`] trait.
 pub type Dopri5 = Adaptive<Dopri5Method>;
 
-ode_solvers_method!(Dopri5Method, "dopri5", ode_solvers::Dopri5, 0.9, 0.04, 0.2, 10.0);
+ode_solvers_method!(
+    Dopri5Method,
+    "dopri5",
+    ode_solvers::Dopri5,
+    0.9,
+    0.04,
+    0.2,
+    10.0
+);

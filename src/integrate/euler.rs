@@ -14,7 +14,10 @@ pub struct Euler {
 impl Euler {
     /// Euler with step `dt` for a system of dimension `dim`.
     pub fn new(dt: f64, dim: usize) -> Self {
-        Euler { core: FixedStepCore::new(dt, dim), k: vec![0.0; dim] }
+        Euler {
+            core: FixedStepCore::new(dt, dim),
+            k: vec![0.0; dim],
+        }
     }
 }
 
@@ -41,7 +44,8 @@ impl Integrator for Euler {
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError> {
         let k = &mut self.k;
-        self.core.advance(t_target, monitor, |t, h, y0, y1| step(rhs, k, t, h, y0, y1));
+        self.core
+            .advance(t_target, monitor, |t, h, y0, y1| step(rhs, k, t, h, y0, y1));
         Ok(())
     }
 

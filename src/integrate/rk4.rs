@@ -27,7 +27,13 @@ impl Rk4 {
         let z = vec![0.0; dim];
         Rk4 {
             core: FixedStepCore::new(dt, dim),
-            st: Stages { k1: z.clone(), k2: z.clone(), k3: z.clone(), k4: z.clone(), tmp: z },
+            st: Stages {
+                k1: z.clone(),
+                k2: z.clone(),
+                k3: z.clone(),
+                k4: z.clone(),
+                tmp: z,
+            },
         }
     }
 }
@@ -68,7 +74,9 @@ impl Integrator for Rk4 {
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError> {
         let st = &mut self.st;
-        self.core.advance(t_target, monitor, |t, h, y0, y1| step(rhs, st, t, h, y0, y1));
+        self.core.advance(t_target, monitor, |t, h, y0, y1| {
+            step(rhs, st, t, h, y0, y1)
+        });
         Ok(())
     }
 

@@ -82,7 +82,9 @@ fn positive(name: &str, v: f64) -> Result<f64, String> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(format!("model.{name} must be a positive finite number, got {v}"))
+        Err(format!(
+            "model.{name} must be a positive finite number, got {v}"
+        ))
     }
 }
 
@@ -135,9 +137,20 @@ impl ModelParams {
             None => derived_gamma2,
         };
         if !derived_gamma2.is_finite() {
-            return Err(format!("model: gamma2 = gamma1·e^(1/l_y) overflows for l_y = {l_y}"));
+            return Err(format!(
+                "model: gamma2 = gamma1·e^(1/l_y) overflows for l_y = {l_y}"
+            ));
         }
-        Ok(ModelParams { m_a, m_b, big_m_b, l_b, gamma1, gamma2, l_y, k1 })
+        Ok(ModelParams {
+            m_a,
+            m_b,
+            big_m_b,
+            l_b,
+            gamma1,
+            gamma2,
+            l_y,
+            k1,
+        })
     }
 
     /// The spec that resolves to these parameters (all keys explicit).

@@ -93,7 +93,10 @@ fn repulsion_scale(r2: f64, l_b: f64, m_b: f64) -> f64 {
 impl Swarm {
     /// A swarm of `n` sheep with constants `params`.
     pub fn new(params: ModelParams, n: usize) -> Self {
-        Swarm { params, layout: Layout { n } }
+        Swarm {
+            params,
+            layout: Layout { n },
+        }
     }
 
     /// f_ai + f_bi (eqs. `fai`, `fbi_bounded`) for every sheep, written into `(fx, fy)`.
@@ -199,7 +202,10 @@ pub fn min_pair_distance(xs: &[f64], ys: &[f64]) -> f64 {
         let (xi, yi) = (xs[i], ys[i]);
         let (xj, yj) = (&xs[i + 1..], &ys[i + 1..]);
         let body = xj.len() / LANES * LANES;
-        for (xc, yc) in xj[..body].chunks_exact(LANES).zip(yj[..body].chunks_exact(LANES)) {
+        for (xc, yc) in xj[..body]
+            .chunks_exact(LANES)
+            .zip(yj[..body].chunks_exact(LANES))
+        {
             for l in 0..LANES {
                 let (dx, dy) = (xi - xc[l], yi - yc[l]);
                 best[l] = best[l].min(dx * dx + dy * dy);

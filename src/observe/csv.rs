@@ -30,9 +30,16 @@ impl CsvRecorder {
     /// A recorder that will write `path` (created at `begin`).
     pub fn new(path: impl Into<PathBuf>) -> Self {
         let path = path.into();
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let partial = path.with_file_name(format!(".{name}.partial"));
-        CsvRecorder { path, partial, out: None }
+        CsvRecorder {
+            path,
+            partial,
+            out: None,
+        }
     }
 
     /// Where the finished file goes.
@@ -51,7 +58,9 @@ impl Observer for CsvRecorder {
     }
 
     fn observe(&mut self, s: &Sample<'_>) -> Result<(), ObserveError> {
-        let Some(w) = self.out.as_mut() else { return Ok(()) };
+        let Some(w) = self.out.as_mut() else {
+            return Ok(());
+        };
         let x_t = s.layout.sheep(s.state, s.target);
         let y = s.layout.shepherd(s.state);
         let kind = match s.kind {

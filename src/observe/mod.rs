@@ -213,7 +213,10 @@ pub struct TracePoint {
 impl Trace {
     /// A trace that also keeps full states.
     pub fn with_states() -> Self {
-        Trace { keep_states: true, ..Trace::default() }
+        Trace {
+            keep_states: true,
+            ..Trace::default()
+        }
     }
 }
 

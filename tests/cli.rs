@@ -1,0 +1,336 @@
+//! The real binary in a temporary folder: exit codes, one-line errors, JSON, determinism.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn shepherd(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_shepherd"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("binary runs")
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+}
+
+#[test]
+fn default_run_prints_a_json_summary_with_the_documented_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = shepherd(dir.path(), &["run", "--json", "--t-max", "5"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    for key in [
+        "integrator",
+        "controller",
+        "shepherd_dynamics",
+        "n_sheep",
+        "seed",
+        "t_end",
+        "stop_reason",
+        "x_T_final",
+        "x_T_norm_final",
+        "V_initial",
+        "V_final",
+        "min_pair_distance",
+        "rhs_evals",
+        "steps_accepted",
+        "steps_rejected",
+        "wall_s",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["integrator"], "dopri5");
+    assert_eq!(v["controller"], "lyapunov");
+    assert_eq!(v["shepherd_dynamics"], "ideal_sliding");
+    assert_eq!(v["n_sheep"], 10);
+    assert_eq!(v["stop_reason"], "t_max");
+    assert!(v["V_final"].as_f64().unwrap() < v["V_initial"].as_f64().unwrap());
+    let csv = std::fs::read_to_string(dir.path().join("recordings/fig1a.csv")).unwrap();
+    let grid = csv
+        .lines()
+        .filter(|l| l.split(',').nth(1) == Some("grid"))
+        .count();
+    assert_eq!(grid, 101, "samples at 0, 0.05, …, 5");
+    assert!(
+        csv.lines().any(|l| l.contains(",event,sliding,")),
+        "the sliding entry is a row"
+    );
+    // A second run does not overwrite the first recording.
+    let again = shepherd(dir.path(), &["run", "--json", "--t-max", "1"]);
+    assert!(again.status.success());
+    assert!(dir.path().join("recordings/fig1a-2.csv").exists());
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("recordings/fig1a.csv")).unwrap(),
+        csv
+    );
+}
+
+#[test]
+fn same_inputs_give_bit_identical_summaries_except_wall_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "run",
+        "--json",
+        "--no-csv",
+        "--controller",
+        "farthest",
+        "--t-max",
+        "20",
+        "--seed",
+        "7",
+    ];
+    let mut a = json(&shepherd(dir.path(), &args));
+    let mut b = json(&shepherd(dir.path(), &args));
+    a.as_object_mut().unwrap().remove("wall_s");
+    b.as_object_mut().unwrap().remove("wall_s");
+    assert_eq!(a.to_string(), b.to_string());
+    let mut c = json(&shepherd(
+        dir.path(),
+        &[
+            "run",
+            "--json",
+            "--no-csv",
+            "--controller",
+            "farthest",
+            "--t-max",
+            "20",
+            "--seed",
+            "8",
+        ],
+    ));
+    c.as_object_mut().unwrap().remove("wall_s");
+    assert_ne!(
+        a.to_string(),
+        c.to_string(),
+        "a different seed is a different run"
+    );
+}
+
+#[test]
+fn check_exits_0_when_theorem_1_holds_and_1_when_it_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let ok = shepherd(dir.path(), &["check"]);
+    assert_eq!(ok.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&ok.stdout);
+    assert!(
+        text.contains("Theorem 1") && text.contains("holds") && text.contains("Controllability")
+    );
+    let bad = shepherd(dir.path(), &["check", "--set", "model.gamma1=6"]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stdout).contains("FAILS"));
+    // l_y > 1: the true supremum, not γ1/ℓ_y, is reported.
+    let far = shepherd(dir.path(), &["check", "--set", "model.l_y=2"]);
+    assert!(
+        String::from_utf8_lossy(&far.stdout).contains("0.606531"),
+        "{}",
+        String::from_utf8_lossy(&far.stdout)
+    );
+    // run warns but does not refuse.
+    let run = shepherd(
+        dir.path(),
+        &[
+            "run",
+            "--no-csv",
+            "--set",
+            "model.gamma1=11",
+            "--t-max",
+            "0.5",
+        ],
+    );
+    assert_eq!(run.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("warning: Theorem 1"));
+}
+
+#[test]
+fn config_prints_a_commented_experiment_that_loads_back_identically() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = shepherd(
+        dir.path(),
+        &["config", "--controller", "farthest", "--sheep", "23"],
+    );
+    assert!(first.status.success());
+    let text = String::from_utf8(first.stdout).unwrap();
+    assert!(text.contains("# ") && text.contains("[integrator]") && text.contains("n_sheep = 23"));
+    std::fs::write(dir.path().join("mine.toml"), &text).unwrap();
+    let second = shepherd(dir.path(), &["config", "mine.toml"]);
+    assert!(
+        second.status.success(),
+        "{}",
+        String::from_utf8_lossy(&second.stderr)
+    );
+    assert_eq!(String::from_utf8(second.stdout).unwrap(), text);
+}
+
+#[test]
+fn csv_scenarios_are_read_with_the_target_by_row_index() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("sheep.csv"), "x,y\n1,1\n13,14\n2,3\n").unwrap();
+    std::fs::write(
+        dir.path().join("exp.toml"),
+        "[scenario]\nplacement = \"csv\"\ncsv = \"sheep.csv\"\ntarget = 1\n[run]\nt_max = 0.5\n",
+    )
+    .unwrap();
+    let out = shepherd(dir.path(), &["run", "exp.toml", "--json", "--no-csv"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    assert_eq!(v["n_sheep"], 3);
+    assert_eq!(v["seed"], serde_json::Value::Null);
+    assert!(
+        (v["V_initial"].as_f64().unwrap()
+            - (0.5 * (13f64 * 13.0 + 14.0 * 14.0) + (19.5f64 - 17.0).hypot(21.0 - 17.0)))
+        .abs()
+            < 1e-12
+    );
+}
+
+#[test]
+fn a_numerical_failure_exits_3_and_says_when_and_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = shepherd(
+        dir.path(),
+        &["run", "--no-csv", "--set", "integrator.max_steps=20"],
+    );
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("failed numerically") && err.contains("max_steps = 20 reached at t ="),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("syntax.toml"), "[model\nm_a = 1\n").unwrap();
+    std::fs::write(d.join("unknown_key.toml"), "[model]\nm_x = 1.0\n").unwrap();
+    std::fs::write(d.join("unknown_section.toml"), "[modle]\nm_a = 1.0\n").unwrap();
+    std::fs::write(d.join("wrong_type.toml"), "[run]\nt_max = \"long\"\n").unwrap();
+    std::fs::write(
+        d.join("nocsv.toml"),
+        "[scenario]\nplacement = \"csv\"\ncsv = \"missing.csv\"\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("header.csv"), "a,b\n1,2\n").unwrap();
+    std::fs::write(
+        d.join("badheader.toml"),
+        "[scenario]\ncsv = \"header.csv\"\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("row.csv"), "x,y\n1,2\n3,zz\n").unwrap();
+    std::fs::write(d.join("badrow.toml"), "[scenario]\ncsv = \"row.csv\"\n").unwrap();
+    std::fs::write(d.join("dup.csv"), "x,y\n1,2\n1,2\n").unwrap();
+    std::fs::write(d.join("dup.toml"), "[scenario]\ncsv = \"dup.csv\"\n").unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["run", "nope.toml"], "cannot read experiment"),
+        (&["run", "syntax.toml"], "syntax.toml:1"),
+        (&["run", "unknown_key.toml"], "m_x"),
+        (&["run", "unknown_section.toml"], "modle"),
+        (&["run", "wrong_type.toml"], "[run]"),
+        (&["run", "--set", "model.m_a=-1"], "model.m_a"),
+        (
+            &[
+                "run",
+                "--set",
+                "model.M_b=3",
+                "--set",
+                "model.m_b=5",
+                "--set",
+                "model.l_b=0.5",
+            ],
+            "inconsistent",
+        ),
+        (&["run", "--set", "model.gamma2=3"], "gamma_epsilon"),
+        (&["run", "--controller", "sheepdog"], "controller.law"),
+        (&["run", "--integrator", "rk45"], "integrator.method"),
+        (
+            &["run", "--integrator", "rk4", "--dt", "0"],
+            "integrator.dt",
+        ),
+        (&["run", "--rtol", "-1e-6"], "integrator.rtol"),
+        (&["run", "--sheep", "0"], "n_sheep"),
+        (&["run", "--set", "scenario.target=10"], "scenario.target"),
+        (&["run", "--t-max", "-5"], "run.t_max"),
+        (
+            &["run", "--set", "run.output_interval=0"],
+            "run.output_interval",
+        ),
+        (&["run", "--set", "t_max=5"], "section.key=value"),
+        (&["run", "--set", "sim.t_max=5"], "unknown section"),
+        (&["run", "--set", "run.t_max"], "section.key=value"),
+        (
+            &[
+                "run",
+                "--controller",
+                "farthest",
+                "--set",
+                "shepherd.dynamics=\"ideal_sliding\"",
+            ],
+            "sliding-mode",
+        ),
+        (
+            &["run", "--set", "shepherd.dynamics=\"magic\""],
+            "shepherd.dynamics",
+        ),
+        (
+            &[
+                "run",
+                "--sheep",
+                "2000",
+                "--set",
+                "scenario.min_separation=2",
+            ],
+            "cannot place",
+        ),
+        (&["run", "nocsv.toml"], "cannot read scenario CSV"),
+        (&["run", "badheader.toml"], "header must be"),
+        (&["run", "badrow.toml"], "row.csv:3"),
+        (&["run", "dup.toml"], "apart"),
+        (
+            &["run", "--set", "scenario.shepherd_start=[13.0, 14.0]"],
+            "singular",
+        ),
+        (&["run", "--sheep", "many"], "invalid value"),
+        (&["run", "--frobnicate"], "--frobnicate"),
+        (&["check", "--set", "model.K1=0"], "model.K1"),
+    ];
+    for (args, needle) in cases {
+        let out = shepherd(d, args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: exit {:?}, stderr {err}",
+            out.status.code()
+        );
+        assert!(
+            err.contains(needle),
+            "{args:?}: stderr lacks {needle:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        let first_error = err.lines().find(|l| l.contains("error")).unwrap_or("");
+        assert!(
+            first_error.contains(needle) || err.lines().count() <= 3,
+            "{args:?}: {err}"
+        );
+        assert!(
+            out.stdout.is_empty() || !String::from_utf8_lossy(&out.stdout).contains("stop:"),
+            "{args:?} ran"
+        );
+    }
+    assert!(
+        !d.join("recordings").exists(),
+        "nothing written for bad input"
+    );
+}

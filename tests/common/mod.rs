@@ -1,0 +1,75 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::sync::Arc;
+
+use shepherd::config::Experiment;
+use shepherd::control::{ControlInput, Controller};
+use shepherd::integrate::IntegratorSpec;
+use shepherd::model::{Layout, ModelParams, Swarm, Vec2};
+use shepherd::observe::Trace;
+use shepherd::{simulate, Problem, ShepherdDynamics, Summary};
+
+/// A shepherd that stands still: makes the sheep dynamics solvable by hand.
+#[derive(Debug)]
+pub struct StandStill;
+
+impl Controller for StandStill {
+    fn name(&self) -> &'static str {
+        "stand_still"
+    }
+    fn control(&self, _s: &ControlInput) -> Vec2 {
+        [0.0, 0.0]
+    }
+}
+
+/// A problem built by hand: `sheep` with the target at index 0, a motionless shepherd at `y`.
+pub fn still_problem(params: ModelParams, sheep: &[Vec2], y: Vec2, t_max: f64) -> Problem {
+    let layout = Layout { n: sheep.len() };
+    Problem {
+        name: "hand".into(),
+        swarm: Swarm::new(params, sheep.len()),
+        controller: Arc::new(StandStill),
+        dynamics: ShepherdDynamics::Raw,
+        target: 0,
+        initial: layout.pack(sheep, y),
+        seed: None,
+        t_max,
+        stop_radius: 0.1,
+        output_interval: 0.05,
+        collision_distance: 1e-9,
+        max_steps: None,
+    }
+}
+
+/// The default experiment with overrides.
+pub fn experiment(sets: &[&str]) -> Experiment {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Experiment::load(None, &sets).expect("valid test experiment")
+}
+
+/// Run with a trace that keeps states.
+pub fn run_traced(p: &Problem, spec: &IntegratorSpec) -> (Summary, Trace) {
+    let mut trace = Trace::with_states();
+    let s = simulate(p, spec, &mut trace).expect("simulation runs");
+    (s, trace)
+}
+
+/// Max-norm distance between two states.
+pub fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Least-squares slope of log(err) against log(h).
+pub fn log_slope(h: &[f64], err: &[f64]) -> f64 {
+    let xs: Vec<f64> = h.iter().map(|v| v.ln()).collect();
+    let ys: Vec<f64> = err.iter().map(|v| v.ln()).collect();
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let num: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let den: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    num / den
+}

@@ -1,0 +1,151 @@
+//! Orders of convergence on smooth problems with known solutions, tolerance behaviour of the
+//! adaptive methods, exact landing on target times, and located states.
+
+mod common;
+
+use shepherd::integrate::{AdaptiveOptions, IntegratorSpec, Rhs};
+
+/// y'' = −y as a first-order system; y(t) = (cos t, −sin t) from (1, 0).
+struct Oscillator;
+impl Rhs for Oscillator {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn eval(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+        d[0] = y[1];
+        d[1] = -y[0];
+    }
+}
+
+/// A damped rotation ẏ = A y, A = [[−a, w], [−w, −a]]: y(t) = e^{−at} R(wt) y0.
+struct DampedRotation;
+const A: f64 = 0.3;
+const W: f64 = 2.0;
+impl Rhs for DampedRotation {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn eval(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+        d[0] = -A * y[0] + W * y[1];
+        d[1] = -W * y[0] - A * y[1];
+    }
+}
+
+fn damped_exact(t: f64) -> [f64; 2] {
+    let e = (-A * t).exp();
+    [e * (W * t).cos(), -e * (W * t).sin()]
+}
+
+fn error_at(spec: &IntegratorSpec, rhs: &dyn Rhs, t_end: f64, exact: [f64; 2]) -> f64 {
+    let mut m = spec.build(2);
+    m.reset(0.0, &[1.0, 0.0]);
+    m.advance(rhs, t_end, &mut |_, _| false).unwrap();
+    assert_eq!(
+        m.t(),
+        t_end,
+        "{} must land exactly on the target time",
+        m.name()
+    );
+    common::max_diff(m.state(), &exact)
+}
+
+fn observed_order(make: fn(f64) -> IntegratorSpec, dts: &[f64]) -> f64 {
+    let t_end: f64 = 1.0;
+    let exact = [t_end.cos(), -t_end.sin()];
+    let errs: Vec<f64> = dts
+        .iter()
+        .map(|&dt| error_at(&make(dt), &Oscillator, t_end, exact))
+        .collect();
+    common::log_slope(dts, &errs)
+}
+
+#[test]
+fn euler_is_first_order() {
+    let order = observed_order(|dt| IntegratorSpec::Euler { dt }, &[4e-3, 2e-3, 1e-3, 5e-4]);
+    assert!((order - 1.0).abs() < 0.1, "euler order {order}");
+}
+
+#[test]
+fn rk4_is_fourth_order() {
+    let order = observed_order(|dt| IntegratorSpec::Rk4 { dt }, &[0.1, 0.05, 0.025, 0.0125]);
+    assert!((order - 4.0).abs() < 0.3, "rk4 order {order}");
+}
+
+#[test]
+fn fixed_step_methods_shorten_the_last_step_onto_the_target() {
+    for spec in [
+        IntegratorSpec::Euler { dt: 0.3 },
+        IntegratorSpec::Rk4 { dt: 0.3 },
+    ] {
+        let mut m = spec.build(2);
+        m.reset(0.0, &[1.0, 0.0]);
+        let mut times = Vec::new();
+        m.advance(&Oscillator, 1.0, &mut |t, _| {
+            times.push(t);
+            false
+        })
+        .unwrap();
+        assert_eq!(times.len(), 4);
+        assert_eq!(*times.last().unwrap(), 1.0);
+        assert!((m.last_step_size() - 0.1).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn adaptive_errors_fall_with_the_tolerance() {
+    for make in [
+        IntegratorSpec::Dopri5 as fn(AdaptiveOptions) -> IntegratorSpec,
+        IntegratorSpec::Dop853,
+    ] {
+        let mut last = f64::INFINITY;
+        for tol in [1e-4, 1e-6, 1e-8, 1e-10] {
+            let spec = make(AdaptiveOptions {
+                rtol: tol,
+                atol: tol,
+                ..Default::default()
+            });
+            let err = error_at(&spec, &DampedRotation, 5.0, damped_exact(5.0));
+            assert!(
+                err < last,
+                "{} tol {tol}: error {err} not below {last}",
+                spec.name()
+            );
+            assert!(err < 100.0 * tol, "{} tol {tol}: error {err}", spec.name());
+            last = err;
+        }
+    }
+}
+
+#[test]
+fn state_at_retakes_the_last_step_with_the_method_itself() {
+    for spec in [
+        IntegratorSpec::Rk4 { dt: 0.01 },
+        IntegratorSpec::Dopri5(AdaptiveOptions {
+            rtol: 1e-10,
+            atol: 1e-12,
+            ..Default::default()
+        }),
+        IntegratorSpec::Dop853(AdaptiveOptions {
+            rtol: 1e-10,
+            atol: 1e-12,
+            ..Default::default()
+        }),
+    ] {
+        let mut m = spec.build(2);
+        m.reset(0.0, &[1.0, 0.0]);
+        m.advance(&DampedRotation, 1.0, &mut |t, _| t > 0.5)
+            .unwrap();
+        let (ta, _) = m.step_start();
+        let tb = m.t();
+        assert!(
+            ta < tb && tb < 1.0,
+            "{}: stopped early inside the interval",
+            m.name()
+        );
+        let tm = 0.5 * (ta + tb);
+        let mut out = [0.0; 2];
+        m.state_at(&DampedRotation, tm, &mut out).unwrap();
+        let err = common::max_diff(&out, &damped_exact(tm));
+        assert!(err < 1e-8, "{}: located state error {err}", m.name());
+    }
+}
