@@ -137,9 +137,10 @@ impl Swarm {
                     fxc[k] -= s * dx;
                     fyc[k] -= s * dy;
                 }
-                px[m..].fill(0.0);
-                py[m..].fill(0.0);
-                for c in 0..BLOCK / LANES {
+                let used = m.div_ceil(LANES) * LANES;
+                px[m..used].fill(0.0);
+                py[m..used].fill(0.0);
+                for c in 0..used / LANES {
                     for l in 0..LANES {
                         acc[l] += px[LANES * c + l];
                         acc[LANES + l] += py[LANES * c + l];
