@@ -182,6 +182,8 @@ pub struct Experiment {
     pub warnings: Vec<String>,
 }
 
+/// Largest swarm accepted (the pair kernel is O(N²): 10⁵ sheep is ~15 s per RHS call here).
+pub const MAX_SHEEP: usize = 100_000;
 /// Default fixed step (both fixed-step methods).
 pub const DEFAULT_DT: f64 = 1e-4;
 /// Default step limit for adaptive methods.
@@ -386,8 +388,10 @@ impl Experiment {
                     return err("scenario.csv is given but scenario.placement = \"random\"; use placement = \"csv\"");
                 }
                 let n_sheep = count("scenario.n_sheep", s.n_sheep.unwrap_or(10))? as usize;
-                if n_sheep == 0 {
-                    return err("scenario.n_sheep must be at least 1");
+                if n_sheep == 0 || n_sheep > MAX_SHEEP {
+                    return err(format!(
+                        "scenario.n_sheep must be between 1 and {MAX_SHEEP}, got {n_sheep}"
+                    ));
                 }
                 Placement::Random {
                     n_sheep,

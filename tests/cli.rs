@@ -260,6 +260,11 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         ),
         (&["run", "--rtol", "-1e-6"], "integrator.rtol"),
         (&["run", "--sheep", "0"], "n_sheep"),
+        (&["run", "--sheep", "1000000000"], "n_sheep must be between"),
+        (
+            &["run", "--set", "scenario.target_start=[nan, 1.0]"],
+            "target_start",
+        ),
         (&["run", "--set", "scenario.target=10"], "scenario.target"),
         (&["run", "--t-max", "-5"], "run.t_max"),
         (
