@@ -561,16 +561,7 @@ pub fn simulate(
                 // Only the step limit fired.
                 t = tb;
                 state.copy_from_slice(run.integ.state());
-                let msg = format!(
-                    "max_steps = {} reached at t = {t}{}",
-                    problem.max_steps.unwrap_or(0),
-                    if run.mode == Mode::Raw && sliding_dynamics.is_none() {
-                        " (a sliding-mode law integrated raw chatters and crawls; \
-                         try shepherd.dynamics = \"ideal_sliding\")"
-                    } else {
-                        ""
-                    }
-                );
+                let msg = max_steps_message(problem, sliding_dynamics.is_some(), t, &state);
                 run.sample(t, &state, SampleKind::Event)?;
                 run.event(t, EventKind::MaxSteps, msg.clone())?;
                 break 'run (StopReason::MaxSteps, Some(msg));
@@ -640,10 +631,7 @@ pub fn simulate(
             run.integ.reset(t, &state);
             watch.restart(&state, run.mode);
             if fired.max_steps {
-                let msg = format!(
-                    "max_steps = {} reached at t = {t}",
-                    problem.max_steps.unwrap_or(0)
-                );
+                let msg = max_steps_message(problem, sliding_dynamics.is_some(), t, &state);
                 run.event(t, EventKind::MaxSteps, msg.clone())?;
                 break 'run (StopReason::MaxSteps, Some(msg));
             }
@@ -681,6 +669,21 @@ pub fn simulate(
     };
     run.observer.finish(&summary)?;
     Ok(summary)
+}
+
+/// The step-limit message, with a hint when a sliding-mode law is integrated raw (it chatters).
+fn max_steps_message(problem: &Problem, ideal_sliding: bool, t: f64, state: &[f64]) -> String {
+    let raw_sliding_law = !ideal_sliding && problem.sliding_margin(state).is_some();
+    format!(
+        "max_steps = {} reached at t = {t}{}",
+        problem.max_steps.unwrap_or(0),
+        if raw_sliding_law {
+            " (a sliding-mode law integrated raw chatters and crawls; \
+             try shepherd.dynamics = \"ideal_sliding\")"
+        } else {
+            ""
+        }
+    )
 }
 
 fn describe_component(i: usize, n: usize, target: usize) -> String {

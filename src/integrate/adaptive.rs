@@ -127,11 +127,6 @@ impl<M: OdeSolversMethod> Adaptive<M> {
             _method: std::marker::PhantomData,
         }
     }
-
-    /// Options in force.
-    pub fn options(&self) -> &AdaptiveOptions {
-        &self.opts
-    }
 }
 
 fn convert(e: IntegrationError, t: f64) -> IntegrateError {
