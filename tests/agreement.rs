@@ -12,6 +12,27 @@ fn final_state(p: &Problem, spec: &IntegratorSpec) -> Vec<f64> {
     trace.states.last().unwrap().clone()
 }
 
+/// Assert that the final-state error against `reference` falls at every dt; return the last.
+fn converging_error(
+    p: &Problem,
+    reference: &[f64],
+    dts: &[f64],
+    method: impl Fn(f64) -> IntegratorSpec,
+) -> f64 {
+    let mut last = f64::INFINITY;
+    for &dt in dts {
+        let spec = method(dt);
+        let e = common::max_diff(&final_state(p, &spec), reference);
+        assert!(
+            e < last,
+            "{} dt {dt}: error {e} did not fall (previous {last})",
+            spec.name()
+        );
+        last = e;
+    }
+    last
+}
+
 fn tight(rtol: f64) -> AdaptiveOptions {
     AdaptiveOptions {
         rtol,
@@ -33,26 +54,14 @@ fn baseline_n10_adaptive_codes_agree_and_fixed_step_methods_converge_towards_the
     let gap = common::max_diff(&d5, &d8);
     assert!(gap < 1e-7, "dopri5 vs dop853 at rtol 1e-10: {gap}");
 
-    let mut last = f64::INFINITY;
-    for dt in [4e-4, 2e-4, 1e-4] {
-        let e = common::max_diff(&final_state(&p, &IntegratorSpec::Rk4 { dt }), &d8);
-        assert!(
-            e < last,
-            "rk4 dt {dt}: error {e} did not fall (previous {last})"
-        );
-        last = e;
-    }
-    assert!(last < 1e-6, "rk4 dt 1e-4 error {last}");
-    let mut last = f64::INFINITY;
-    for dt in [4e-5, 2e-5, 1e-5] {
-        let e = common::max_diff(&final_state(&p, &IntegratorSpec::Euler { dt }), &d8);
-        assert!(
-            e < last,
-            "euler dt {dt}: error {e} did not fall (previous {last})"
-        );
-        last = e;
-    }
-    assert!(last < 1e-2, "euler dt 1e-5 error {last}");
+    let rk4 = converging_error(&p, &d8, &[4e-4, 2e-4, 1e-4], |dt| IntegratorSpec::Rk4 {
+        dt,
+    });
+    assert!(rk4 < 1e-6, "rk4 dt 1e-4 error {rk4}");
+    let euler = converging_error(&p, &d8, &[4e-5, 2e-5, 1e-5], |dt| IntegratorSpec::Euler {
+        dt,
+    });
+    assert!(euler < 1e-2, "euler dt 1e-5 error {euler}");
 }
 
 #[test]

@@ -75,25 +75,8 @@ fn default_run_prints_a_json_summary_with_the_documented_fields() {
 #[test]
 fn same_inputs_give_bit_identical_summaries_except_wall_time() {
     let dir = tempfile::tempdir().unwrap();
-    let args = [
-        "run",
-        "--json",
-        "--no-csv",
-        "--controller",
-        "farthest",
-        "--t-max",
-        "20",
-        "--seed",
-        "7",
-    ];
-    let mut a = json(&shepherd(dir.path(), &args));
-    let mut b = json(&shepherd(dir.path(), &args));
-    a.as_object_mut().unwrap().remove("wall_s");
-    b.as_object_mut().unwrap().remove("wall_s");
-    assert_eq!(a.to_string(), b.to_string());
-    let mut c = json(&shepherd(
-        dir.path(),
-        &[
+    let summary = |seed: &str| {
+        let args = [
             "run",
             "--json",
             "--no-csv",
@@ -102,10 +85,14 @@ fn same_inputs_give_bit_identical_summaries_except_wall_time() {
             "--t-max",
             "20",
             "--seed",
-            "8",
-        ],
-    ));
-    c.as_object_mut().unwrap().remove("wall_s");
+            seed,
+        ];
+        let mut v = json(&shepherd(dir.path(), &args));
+        v.as_object_mut().unwrap().remove("wall_s");
+        v
+    };
+    let (a, b, c) = (summary("7"), summary("7"), summary("8"));
+    assert_eq!(a.to_string(), b.to_string());
     assert_ne!(
         a.to_string(),
         c.to_string(),
