@@ -104,6 +104,8 @@ struct RawRun {
 struct RawOutput {
     dir: Option<String>,
     csv: Option<bool>,
+    rrd: Option<bool>,
+    mcap: Option<bool>,
 }
 
 /// Which shepherd law.
@@ -178,6 +180,10 @@ pub struct Experiment {
     pub out_dir: PathBuf,
     /// Write the CSV time series.
     pub write_csv: bool,
+    /// Write the Rerun recording.
+    pub write_rrd: bool,
+    /// Write the MCAP recording.
+    pub write_mcap: bool,
     /// Settings given that the chosen method or law does not use.
     pub warnings: Vec<String>,
 }
@@ -451,7 +457,7 @@ impl Experiment {
 
         let i: RawIntegrator = section(&table, "integrator")?;
         let method = i.method.as_deref().unwrap_or("dopri5");
-        let adaptive = matches!(method, "dopri5" | "dop853");
+        let adaptive = matches!(method, "dopri5" | "dop853" | "bdf");
         let given = |b: bool, k: &str, w: &mut Vec<String>| {
             if b {
                 w.push(format!(
@@ -476,8 +482,16 @@ impl Experiment {
                     IntegratorSpec::Rk4 { dt }
                 }
             }
-            "dopri5" | "dop853" => {
+            "dopri5" | "dop853" | "bdf" => {
                 given(i.dt.is_some(), "dt", &mut warnings);
+                if method == "bdf" {
+                    given(i.h_max.is_some(), "h_max", &mut warnings);
+                    given(
+                        i.stiffness_check.is_some(),
+                        "stiffness_check",
+                        &mut warnings,
+                    );
+                }
                 let d = AdaptiveOptions::default();
                 let o = AdaptiveOptions {
                     rtol: positive("integrator.rtol", i.rtol.unwrap_or(d.rtol))?,
@@ -485,10 +499,10 @@ impl Experiment {
                     h_max: non_negative("integrator.h_max", i.h_max.unwrap_or(d.h_max))?,
                     stiffness_check: i.stiffness_check.unwrap_or(d.stiffness_check),
                 };
-                if method == "dopri5" {
-                    IntegratorSpec::Dopri5(o)
-                } else {
-                    IntegratorSpec::Dop853(o)
+                match method {
+                    "dopri5" => IntegratorSpec::Dopri5(o),
+                    "dop853" => IntegratorSpec::Dop853(o),
+                    _ => IntegratorSpec::Bdf(o),
                 }
             }
             other => {
@@ -537,6 +551,8 @@ impl Experiment {
             collision_distance,
             out_dir,
             write_csv: o.csv.unwrap_or(true),
+            write_rrd: o.rrd.unwrap_or(true),
+            write_mcap: o.mcap.unwrap_or(true),
             warnings,
         };
         // Build once so that placement errors surface at load time.
@@ -763,6 +779,10 @@ impl Experiment {
                     o.stiffness_check
                 );
             }
+            IntegratorSpec::Bdf(o) => {
+                let _ = writeln!(w, "rtol = {:?}", o.rtol);
+                let _ = writeln!(w, "atol = {:?}", o.atol);
+            }
         }
         let _ = writeln!(
             w,
@@ -796,6 +816,16 @@ impl Experiment {
             w,
             "csv = {}  # write <dir>/<name>.csv (one row per sample)",
             self.write_csv
+        );
+        let _ = writeln!(
+            w,
+            "rrd = {}  # write <dir>/<name>.rrd (Rerun)",
+            self.write_rrd
+        );
+        let _ = writeln!(
+            w,
+            "mcap = {}  # write <dir>/<name>.mcap (Foxglove)",
+            self.write_mcap
         );
         s
     }

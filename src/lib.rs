@@ -26,8 +26,10 @@ pub mod control;
 pub mod integrate;
 pub mod model;
 pub mod observe;
+pub mod plot;
 pub mod problem;
 pub mod simulate;
+pub mod study;
 
 pub use problem::{Mode, Problem, ShepherdDynamics};
-pub use simulate::{simulate, SimError, StopReason, Summary};
+pub use simulate::{simulate, simulate_with, Limits, SimError, StopReason, Summary};

@@ -202,4 +202,35 @@ impl Rhs for ShepherdingRhs<'_> {
         dshepherd[0] = u[0];
         dshepherd[1] = u[1];
     }
+
+    /// Sheep rows analytic ([`crate::model::Swarm::jac_vec`]). Shepherd rows: sliding,
+    /// K1 times the target's rows (ẏ = K1·ẋ_T); raw, a forward difference of the control law
+    /// along v (the law's own derivative is long and is not where the stiffness is).
+    fn jac_vec(&self, _t: f64, state: &[f64], v: &[f64], out: &mut [f64]) {
+        let p = self.problem;
+        let n = p.layout().n;
+        p.swarm.jac_vec(state, v, out);
+        match self.mode {
+            Mode::Sliding => {
+                let k1 = p.params().k1;
+                out[2 * n] = k1 * out[p.target];
+                out[2 * n + 1] = k1 * out[n + p.target];
+            }
+            Mode::Raw => {
+                let norm_v = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                if norm_v == 0.0 {
+                    out[2 * n] = 0.0;
+                    out[2 * n + 1] = 0.0;
+                    return;
+                }
+                let norm_y = state.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                let eps = f64::EPSILON.sqrt() * (1.0 + norm_y) / norm_v;
+                let shifted: Vec<f64> = state.iter().zip(v).map(|(a, b)| a + eps * b).collect();
+                let u0 = p.controller.control(&p.control_input(state));
+                let u1 = p.controller.control(&p.control_input(&shifted));
+                out[2 * n] = (u1[0] - u0[0]) / eps;
+                out[2 * n + 1] = (u1[1] - u0[1]) / eps;
+            }
+        }
+    }
 }

@@ -16,9 +16,11 @@
 //! message that says when. Stopping is data ([`StopReason`]); only observer failures are errors.
 
 use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::conditions::Conditions;
 use crate::control::norm;
@@ -28,7 +30,7 @@ use crate::observe::{Event, EventKind, ObserveError, Observer, RunMeta, Sample, 
 use crate::problem::{Mode, Problem, ShepherdDynamics, ShepherdingRhs};
 
 /// Why a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
     /// |x_T| fell below the stop radius.
@@ -43,6 +45,10 @@ pub enum StopReason {
     MaxSteps,
     /// The integrator could not continue (step-size underflow, stiffness abort).
     SolverFailure,
+    /// The run was interrupted from outside (Ctrl-C).
+    Interrupted,
+    /// The wall-time budget ([`Limits::max_wall`]) ran out.
+    WallLimit,
 }
 
 impl StopReason {
@@ -63,13 +69,15 @@ impl StopReason {
             StopReason::NonFinite => "non_finite",
             StopReason::MaxSteps => "max_steps",
             StopReason::SolverFailure => "solver_failure",
+            StopReason::Interrupted => "interrupted",
+            StopReason::WallLimit => "wall_limit",
         }
     }
 }
 
 /// What a run did, in numbers. Identical inputs give identical summaries except `wall_s`.
 #[allow(non_snake_case)]
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Experiment name.
     pub name: String,
@@ -144,6 +152,17 @@ impl From<ObserveError> for SimError {
     }
 }
 
+/// Limits from outside the problem: an interrupt flag and a wall-time budget. Both are
+/// checked at every accepted step; a run that hits one ends at that step's end with its
+/// files finished.
+#[derive(Debug, Clone, Default)]
+pub struct Limits {
+    /// Set (e.g. by a Ctrl-C handler) to end the run as `interrupted`.
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Wall-clock budget in seconds; the run ends as `wall_limit` past it.
+    pub max_wall: Option<f64>,
+}
+
 /// Counts evaluations so every method reports them the same way.
 struct Counted<'a> {
     rhs: ShepherdingRhs<'a>,
@@ -158,6 +177,9 @@ impl Rhs for Counted<'_> {
         self.count.set(self.count.get() + 1);
         self.rhs.eval(t, y, dy);
     }
+    fn jac_vec(&self, t: f64, y: &[f64], v: &[f64], out: &mut [f64]) {
+        self.rhs.jac_vec(t, y, v, out);
+    }
 }
 
 /// Which watched conditions fired on the last step.
@@ -169,6 +191,7 @@ struct Fired {
     entry: bool,
     exit: bool,
     max_steps: bool,
+    halt: Option<StopReason>,
 }
 
 impl Fired {
@@ -179,6 +202,7 @@ impl Fired {
             || self.entry
             || self.exit
             || self.max_steps
+            || self.halt.is_some()
     }
 }
 
@@ -192,6 +216,8 @@ struct Watch<'p> {
     min_dist: f64,
     steps: u64,
     fired: Fired,
+    limits: &'p Limits,
+    wall: Instant,
 }
 
 impl Watch<'_> {
@@ -229,6 +255,18 @@ impl Watch<'_> {
             _ => {}
         }
         f.max_steps = p.max_steps.is_some_and(|m| self.steps >= m);
+        if self
+            .limits
+            .interrupt
+            .as_ref()
+            .is_some_and(|i| i.load(Ordering::Relaxed))
+        {
+            f.halt = Some(StopReason::Interrupted);
+        } else if let Some(w) = self.limits.max_wall {
+            if self.steps.is_multiple_of(32) && self.wall.elapsed().as_secs_f64() > w {
+                f.halt = Some(StopReason::WallLimit);
+            }
+        }
         self.fired = f;
         // A step that an event cuts short is not kept past the event: the driver accounts
         // for the located state instead.
@@ -374,6 +412,16 @@ pub fn simulate(
     spec: &IntegratorSpec,
     observer: &mut dyn Observer,
 ) -> Result<Summary, SimError> {
+    simulate_with(problem, spec, observer, &Limits::default())
+}
+
+/// [`simulate`] under outside [`Limits`] (interrupt flag, wall-time budget).
+pub fn simulate_with(
+    problem: &Problem,
+    spec: &IntegratorSpec,
+    observer: &mut dyn Observer,
+    limits: &Limits,
+) -> Result<Summary, SimError> {
     let wall = Instant::now();
     let layout = problem.layout();
     let count = Cell::new(0u64);
@@ -418,6 +466,8 @@ pub fn simulate(
         min_dist,
         steps: 0,
         fired: Fired::default(),
+        limits,
+        wall,
     };
 
     let (stop_reason, failure) = 'run: {
@@ -485,6 +535,27 @@ pub fn simulate(
                 continue;
             }
             watch.fired = Fired::default();
+            if let Some(reason) = fired.halt.filter(|_| {
+                !(fired.non_finite || fired.target || fired.collision || fired.entry || fired.exit)
+            }) {
+                t = run.integ.t();
+                state.copy_from_slice(run.integ.state());
+                let (kind, msg) = match reason {
+                    StopReason::Interrupted => {
+                        (EventKind::Interrupted, format!("interrupted at t = {t}"))
+                    }
+                    _ => (
+                        EventKind::WallLimit,
+                        format!(
+                            "wall-time limit of {} s reached at t = {t}",
+                            limits.max_wall.unwrap_or(0.0)
+                        ),
+                    ),
+                };
+                run.sample(t, &state, SampleKind::Event)?;
+                run.event(t, kind, msg.clone())?;
+                break 'run (reason, Some(msg));
+            }
             let (ta, ya) = run.integ.step_start();
             let ya = ya.to_vec();
             let tb = run.integ.t();

@@ -21,6 +21,7 @@
 //! ```
 
 mod adaptive;
+mod bdf;
 mod dop853;
 mod dopri5;
 mod euler;
@@ -31,6 +32,7 @@ use std::fmt;
 use serde::Serialize;
 
 pub use adaptive::{Adaptive, AdaptiveOptions, OdeSolversMethod};
+pub use bdf::Bdf;
 pub use dop853::{Dop853, Dop853Method};
 pub use dopri5::{Dopri5, Dopri5Method};
 pub use euler::Euler;
@@ -43,6 +45,25 @@ pub trait Rhs {
     fn dim(&self) -> usize;
     /// Write f(t, y) into `dy`.
     fn eval(&self, t: f64, y: &[f64], dy: &mut [f64]);
+
+    /// Write the Jacobian product (∂f/∂y)(t, y)·v into `out`, for implicit methods. The
+    /// default is a forward difference; systems with an analytic Jacobian override it.
+    fn jac_vec(&self, t: f64, y: &[f64], v: &[f64], out: &mut [f64]) {
+        let norm_v = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        if norm_v == 0.0 {
+            out.fill(0.0);
+            return;
+        }
+        let norm_y = y.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let eps = f64::EPSILON.sqrt() * (1.0 + norm_y) / norm_v;
+        let shifted: Vec<f64> = y.iter().zip(v).map(|(a, b)| a + eps * b).collect();
+        let mut f0 = vec![0.0; y.len()];
+        self.eval(t, y, &mut f0);
+        self.eval(t, &shifted, out);
+        for (o, f) in out.iter_mut().zip(&f0) {
+            *o = (*o - f) / eps;
+        }
+    }
 }
 
 /// Why an integrator could not continue.
@@ -57,6 +78,13 @@ pub enum IntegrateError {
     Stiffness {
         /// Time of the failure.
         t: f64,
+    },
+    /// An implicit solver failed (Newton divergence, too many error-test failures, …).
+    Solver {
+        /// Time of the failure.
+        t: f64,
+        /// The solver's message.
+        message: String,
     },
 }
 
@@ -75,6 +103,9 @@ impl fmt::Display for IntegrateError {
                  stiff (eigenvalue ≈ −m_a·N); set integrator.stiffness_check = false to go on, \
                  or use a fixed-step method with dt below 2/(m_a·N)"
             ),
+            IntegrateError::Solver { t, message } => {
+                write!(f, "the implicit solver failed at t = {t}: {message}")
+            }
         }
     }
 }
@@ -85,7 +116,7 @@ impl std::error::Error for IntegrateError {}
 pub type StepMonitor<'a> = dyn FnMut(f64, &[f64]) -> bool + 'a;
 
 /// One integration method.
-pub trait Integrator: Send {
+pub trait Integrator {
     /// The method's name.
     fn name(&self) -> &'static str;
 
@@ -139,11 +170,13 @@ pub enum IntegratorSpec {
     Dopri5(AdaptiveOptions),
     /// Dormand–Prince 8(5,3) from `ode_solvers`.
     Dop853(AdaptiveOptions),
+    /// Variable-order BDF (NDF) from `diffsol`, with the analytic Jacobian; for stiff swarms.
+    Bdf(AdaptiveOptions),
 }
 
 impl IntegratorSpec {
     /// Names accepted in configs and on the command line.
-    pub const NAMES: [&'static str; 4] = ["euler", "rk4", "dopri5", "dop853"];
+    pub const NAMES: [&'static str; 5] = ["euler", "rk4", "dopri5", "dop853", "bdf"];
 
     /// The method's name.
     pub fn name(&self) -> &'static str {
@@ -152,12 +185,16 @@ impl IntegratorSpec {
             IntegratorSpec::Rk4 { .. } => "rk4",
             IntegratorSpec::Dopri5(_) => "dopri5",
             IntegratorSpec::Dop853(_) => "dop853",
+            IntegratorSpec::Bdf(_) => "bdf",
         }
     }
 
     /// Whether the method chooses its own steps.
     pub fn is_adaptive(&self) -> bool {
-        matches!(self, IntegratorSpec::Dopri5(_) | IntegratorSpec::Dop853(_))
+        matches!(
+            self,
+            IntegratorSpec::Dopri5(_) | IntegratorSpec::Dop853(_) | IntegratorSpec::Bdf(_)
+        )
     }
 
     /// A short human description, e.g. `rk4 dt=1e-4` or `dopri5 rtol=1e-6 atol=1e-9`.
@@ -166,7 +203,7 @@ impl IntegratorSpec {
             IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } => {
                 format!("{} dt={dt:e}", self.name())
             }
-            IntegratorSpec::Dopri5(o) | IntegratorSpec::Dop853(o) => {
+            IntegratorSpec::Dopri5(o) | IntegratorSpec::Dop853(o) | IntegratorSpec::Bdf(o) => {
                 format!("{} rtol={:e} atol={:e}", self.name(), o.rtol, o.atol)
             }
         }
@@ -179,6 +216,7 @@ impl IntegratorSpec {
             IntegratorSpec::Rk4 { dt } => Box::new(Rk4::new(*dt, dim)),
             IntegratorSpec::Dopri5(o) => Box::new(Dopri5::new(o.clone(), dim)),
             IntegratorSpec::Dop853(o) => Box::new(Dop853::new(o.clone(), dim)),
+            IntegratorSpec::Bdf(o) => Box::new(Bdf::new(o.clone(), dim)),
         }
     }
 }

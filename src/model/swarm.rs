@@ -110,46 +110,7 @@ impl Swarm {
             fx[i] = -p.m_a * (nf * xs[i] - sx);
             fy[i] = -p.m_a * (nf * ys[i] - sy);
         }
-        let (l_b, m_b) = (p.l_b, p.m_b);
-        // Per sheep i, the pairs (i, j > i) in blocks: a map that the compiler vectorises
-        // (forces, scattered into f_j) writes f_ij to stack buffers, then a fixed 4-lane sum
-        // adds them into f_i. A running sum inside the map would serialise it.
-        let mut px = [0.0f64; BLOCK];
-        let mut py = [0.0f64; BLOCK];
-        for i in 0..n {
-            let (xi, yi) = (xs[i], ys[i]);
-            let (fx_head, fx_tail) = fx.split_at_mut(i + 1);
-            let (fy_head, fy_tail) = fy.split_at_mut(i + 1);
-            let mut acc = [0.0f64; 2 * LANES];
-            for (((xc, yc), fxc), fyc) in xs[i + 1..]
-                .chunks(BLOCK)
-                .zip(ys[i + 1..].chunks(BLOCK))
-                .zip(fx_tail.chunks_mut(BLOCK))
-                .zip(fy_tail.chunks_mut(BLOCK))
-            {
-                let m = xc.len().min(yc.len()).min(fxc.len()).min(fyc.len());
-                for k in 0..m {
-                    let dx = xi - xc[k];
-                    let dy = yi - yc[k];
-                    let s = repulsion_scale(dx * dx + dy * dy, l_b, m_b);
-                    px[k] = s * dx;
-                    py[k] = s * dy;
-                    fxc[k] -= s * dx;
-                    fyc[k] -= s * dy;
-                }
-                let used = m.div_ceil(LANES) * LANES;
-                px[m..used].fill(0.0);
-                py[m..used].fill(0.0);
-                for c in 0..used / LANES {
-                    for l in 0..LANES {
-                        acc[l] += px[LANES * c + l];
-                        acc[LANES + l] += py[LANES * c + l];
-                    }
-                }
-            }
-            fx_head[i] += (acc[0] + acc[1]) + (acc[2] + acc[3]);
-            fy_head[i] += (acc[4] + acc[5]) + (acc[6] + acc[7]);
-        }
+        kernel()(xs, ys, fx, fy, p.l_b, p.m_b);
     }
 
     /// w_i = f_ai + f_bi for one sheep (eq. `wt` for i = T), in O(N).
@@ -191,6 +152,162 @@ impl Swarm {
         let (xs, ys) = (self.layout.xs(state), self.layout.ys(state));
         self.interactions(xs, ys, dxs, dys);
         self.add_shepherd(xs, ys, y, dxs, dys);
+    }
+}
+
+/// The pair loop: adds Σ_{j≠i} φ_b(x_i − x_j) to (fx, fy), each pair visited once.
+type PairKernel = fn(&[f64], &[f64], &mut [f64], &mut [f64], f64, f64);
+
+static KERNEL: std::sync::OnceLock<(&'static str, PairKernel)> = std::sync::OnceLock::new();
+
+/// Which pair kernel this CPU runs: `avx512` where the CPU has AVX-512F, else `portable`
+/// (`SHEPHERD_KERNEL=portable` forces the portable one). They agree to a few ulps; each is
+/// deterministic.
+pub fn kernel_name() -> &'static str {
+    KERNEL.get_or_init(choose_kernel).0
+}
+
+fn choose_kernel() -> (&'static str, PairKernel) {
+    let forced_portable = std::env::var("SHEPHERD_KERNEL").is_ok_and(|v| v == "portable");
+    #[cfg(target_arch = "x86_64")]
+    if !forced_portable && std::arch::is_x86_feature_detected!("avx512f") {
+        return ("avx512", avx512::pair_forces);
+    }
+    let _ = forced_portable;
+    ("portable", pair_forces_portable)
+}
+
+#[inline]
+fn kernel() -> PairKernel {
+    KERNEL.get_or_init(choose_kernel).1
+}
+
+/// The portable pair loop, written so that the compiler vectorises it for any target.
+pub fn pair_forces_portable(
+    xs: &[f64],
+    ys: &[f64],
+    fx: &mut [f64],
+    fy: &mut [f64],
+    l_b: f64,
+    m_b: f64,
+) {
+    let n = xs.len();
+    // Per sheep i, the pairs (i, j > i) in blocks: a map that the compiler vectorises
+    // (forces, scattered into f_j) writes f_ij to stack buffers, then a fixed 4-lane sum
+    // adds them into f_i. A running sum inside the map would serialise it.
+    let mut px = [0.0f64; BLOCK];
+    let mut py = [0.0f64; BLOCK];
+    for i in 0..n {
+        let (xi, yi) = (xs[i], ys[i]);
+        let (fx_head, fx_tail) = fx.split_at_mut(i + 1);
+        let (fy_head, fy_tail) = fy.split_at_mut(i + 1);
+        let mut acc = [0.0f64; 2 * LANES];
+        for (((xc, yc), fxc), fyc) in xs[i + 1..]
+            .chunks(BLOCK)
+            .zip(ys[i + 1..].chunks(BLOCK))
+            .zip(fx_tail.chunks_mut(BLOCK))
+            .zip(fy_tail.chunks_mut(BLOCK))
+        {
+            let m = xc.len().min(yc.len()).min(fxc.len()).min(fyc.len());
+            for k in 0..m {
+                let dx = xi - xc[k];
+                let dy = yi - yc[k];
+                let s = repulsion_scale(dx * dx + dy * dy, l_b, m_b);
+                px[k] = s * dx;
+                py[k] = s * dy;
+                fxc[k] -= s * dx;
+                fyc[k] -= s * dy;
+            }
+            let used = m.div_ceil(LANES) * LANES;
+            px[m..used].fill(0.0);
+            py[m..used].fill(0.0);
+            for c in 0..used / LANES {
+                for l in 0..LANES {
+                    acc[l] += px[LANES * c + l];
+                    acc[LANES + l] += py[LANES * c + l];
+                }
+            }
+        }
+        fx_head[i] += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        fy_head[i] += (acc[4] + acc[5]) + (acc[6] + acc[7]);
+    }
+}
+
+/// The pair loop with AVX-512: eight pairs per instruction, and no divider. With
+/// q ≈ 1/|x| from the hardware estimate (`vrsqrt14pd`, 14 bits) refined by two Newton steps
+/// (≈ 52 bits), 1/max(|x|², ℓ_b|x|) = min(q², q/ℓ_b), so s = m_b·min(q², q/ℓ_b) is
+/// [`repulsion_scale`] without its division and square root.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use std::arch::x86_64::*;
+
+    /// Safe entry: only installed by `choose_kernel` after detecting AVX-512F.
+    pub(super) fn pair_forces(
+        xs: &[f64],
+        ys: &[f64],
+        fx: &mut [f64],
+        fy: &mut [f64],
+        l_b: f64,
+        m_b: f64,
+    ) {
+        assert!(std::arch::is_x86_feature_detected!("avx512f"));
+        // SAFETY: the CPU has AVX-512F (checked above and at selection).
+        unsafe { pair_forces_avx512(xs, ys, fx, fy, l_b, m_b) }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    unsafe fn pair_forces_avx512(
+        xs: &[f64],
+        ys: &[f64],
+        fx: &mut [f64],
+        fy: &mut [f64],
+        l_b: f64,
+        m_b: f64,
+    ) {
+        let n = xs.len();
+        assert!(ys.len() == n && fx.len() == n && fy.len() == n);
+        let inv_lb = _mm512_set1_pd(1.0 / l_b);
+        let mb = _mm512_set1_pd(m_b);
+        let half = _mm512_set1_pd(0.5);
+        let three_halves = _mm512_set1_pd(1.5);
+        // Coincident sheep: q = 1e150 keeps s·0 = 0, as the portable floor does.
+        let tiny = _mm512_set1_pd(1e-300);
+        for i in 0..n {
+            let xi = _mm512_set1_pd(xs[i]);
+            let yi = _mm512_set1_pd(ys[i]);
+            let mut ax = _mm512_setzero_pd();
+            let mut ay = _mm512_setzero_pd();
+            let mut j = i + 1;
+            while j < n {
+                let rem = n - j;
+                let mask: __mmask8 = if rem >= 8 { 0xff } else { (1u8 << rem) - 1 };
+                // SAFETY: masked loads and stores touch only indices j..min(j + 8, n).
+                unsafe {
+                    let xj = _mm512_maskz_loadu_pd(mask, xs.as_ptr().add(j));
+                    let yj = _mm512_maskz_loadu_pd(mask, ys.as_ptr().add(j));
+                    let dx = _mm512_sub_pd(xi, xj);
+                    let dy = _mm512_sub_pd(yi, yj);
+                    let r2 = _mm512_max_pd(_mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)), tiny);
+                    let h = _mm512_mul_pd(half, r2);
+                    let mut q = _mm512_rsqrt14_pd(r2);
+                    q = _mm512_mul_pd(q, _mm512_fnmadd_pd(_mm512_mul_pd(h, q), q, three_halves));
+                    q = _mm512_mul_pd(q, _mm512_fnmadd_pd(_mm512_mul_pd(h, q), q, three_halves));
+                    let inv = _mm512_min_pd(_mm512_mul_pd(q, q), _mm512_mul_pd(q, inv_lb));
+                    let s = _mm512_mul_pd(mb, inv);
+                    let sx = _mm512_maskz_mul_pd(mask, s, dx);
+                    let sy = _mm512_maskz_mul_pd(mask, s, dy);
+                    ax = _mm512_add_pd(ax, sx);
+                    ay = _mm512_add_pd(ay, sy);
+                    let fxj = _mm512_maskz_loadu_pd(mask, fx.as_ptr().add(j));
+                    let fyj = _mm512_maskz_loadu_pd(mask, fy.as_ptr().add(j));
+                    _mm512_mask_storeu_pd(fx.as_mut_ptr().add(j), mask, _mm512_sub_pd(fxj, sx));
+                    _mm512_mask_storeu_pd(fy.as_mut_ptr().add(j), mask, _mm512_sub_pd(fyj, sy));
+                }
+                j += 8;
+            }
+            fx[i] += _mm512_reduce_add_pd(ax);
+            fy[i] += _mm512_reduce_add_pd(ay);
+        }
     }
 }
 

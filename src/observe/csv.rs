@@ -114,3 +114,19 @@ pub fn unused_path(dir: &Path, name: &str, ext: &str) -> PathBuf {
         .find(|p| !p.exists())
         .expect("an unused name exists")
 }
+
+/// The first of `name`, `name-2`, `name-3`, … for which none of `dir/<stem>.<ext>` exists for
+/// any of `exts`, so that the files of one run share a stem and none is overwritten.
+pub fn unused_stem(dir: &Path, name: &str, exts: &[&str]) -> String {
+    let free = |stem: &str| {
+        exts.iter()
+            .all(|e| !dir.join(format!("{stem}.{e}")).exists())
+    };
+    if free(name) {
+        return name.to_string();
+    }
+    (2..)
+        .map(|k| format!("{name}-{k}"))
+        .find(|s| free(s))
+        .expect("an unused name exists")
+}

@@ -6,10 +6,19 @@
 //! observers is itself an observer that fans out.
 
 mod csv;
+mod files;
+mod mcap;
+mod rrd;
 
-pub use self::csv::{unused_path, CsvRecorder};
+pub use self::csv::{unused_path, unused_stem, CsvRecorder};
+pub use self::files::{recorders, Outputs, RunFiles};
+pub use self::mcap::McapRecorder;
+pub use self::rrd::{
+    open_stream, overlay_blueprint, run_blueprint, RrdRecorder, RrdSink, SHEEP_COLOR,
+    SHEPHERD_COLOR, TARGET_COLOR,
+};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::model::{Layout, Vec2};
 use crate::problem::Mode;
@@ -84,7 +93,7 @@ pub struct Sample<'a> {
 }
 
 /// Kinds of events the driver reports.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {
     /// The run starts (with the condition verdicts in the message).
@@ -105,10 +114,33 @@ pub enum EventKind {
     SolverFailure,
     /// The run ended at t_max.
     TMax,
+    /// The run was interrupted (Ctrl-C).
+    Interrupted,
+    /// The wall-time budget ran out.
+    WallLimit,
+}
+
+impl EventKind {
+    /// snake_case name, as in the JSON summary.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            EventKind::Start => "start",
+            EventKind::SlidingEntry => "sliding_entry",
+            EventKind::SlidingExit => "sliding_exit",
+            EventKind::TargetReached => "target_reached",
+            EventKind::Collision => "collision",
+            EventKind::NonFinite => "non_finite",
+            EventKind::MaxSteps => "max_steps",
+            EventKind::SolverFailure => "solver_failure",
+            EventKind::TMax => "t_max",
+            EventKind::Interrupted => "interrupted",
+            EventKind::WallLimit => "wall_limit",
+        }
+    }
 }
 
 /// One event, located in time.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     /// When.
     pub t: f64,
@@ -240,5 +272,21 @@ impl Observer for Trace {
     fn event(&mut self, e: &Event) -> Result<(), ObserveError> {
         self.events.push(e.clone());
         Ok(())
+    }
+}
+
+/// A borrowed observer observes, so callers can keep ownership (e.g. of a [`Trace`]).
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
+        (**self).begin(meta)
+    }
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<(), ObserveError> {
+        (**self).observe(sample)
+    }
+    fn event(&mut self, event: &Event) -> Result<(), ObserveError> {
+        (**self).event(event)
+    }
+    fn finish(&mut self, summary: &Summary) -> Result<(), ObserveError> {
+        (**self).finish(summary)
     }
 }

@@ -1,0 +1,262 @@
+//! Variable-order BDF (diffsol's NDF implementation, ode15s-style) with a dense LU of the
+//! analytic Jacobian: the stiff method, whose steps are limited by accuracy and not by the
+//! swarm's eigenvalue ≈ −m_a·N.
+//!
+//! diffsol's solver borrows its problem and calls closures, while our [`Integrator`] receives
+//! the right-hand side anew at every `advance`. The adapter therefore owns the problem on the
+//! heap next to the solver that borrows it ([`Live`]), and the closures reach the current
+//! right-hand side through a slot that is filled only for the duration of a call. The solver,
+//! its history and its Jacobian persist across output intervals; `reset` (after an event)
+//! starts a new one.
+
+use std::cell::Cell;
+use std::rc::Rc;
+
+use diffsol::{
+    Closure, ConstantClosure, NalgebraLU, NalgebraMat, OdeBuilder, OdeSolverEquations,
+    OdeSolverMethod, OdeSolverProblem, OdeSolverStopReason, UnitCallable,
+};
+
+use super::{AdaptiveOptions, IntegrateError, Integrator, Rhs, StepMonitor};
+
+type M = NalgebraMat<f64>;
+type RhsFn = Box<dyn Fn(&[f64], &[f64], f64, &mut [f64])>;
+type JacFn = Box<dyn Fn(&[f64], &[f64], f64, &[f64], &mut [f64])>;
+type InitFn = Box<dyn Fn(&[f64], f64, &mut [f64])>;
+type Eqn = OdeSolverEquations<
+    M,
+    Closure<M, RhsFn, JacFn>,
+    ConstantClosure<M, InitFn>,
+    UnitCallable<M>,
+    UnitCallable<M>,
+    UnitCallable<M>,
+    UnitCallable<M>,
+>;
+type Solver = diffsol::Bdf<'static, Eqn, NalgebraLU<f64>>;
+
+/// The right-hand side of the call in progress, as a lifetime-erased pointer.
+#[derive(Default)]
+struct RhsSlot(Cell<Option<*const (dyn Rhs + 'static)>>);
+
+impl RhsSlot {
+    fn with<R>(&self, f: impl FnOnce(&dyn Rhs) -> R) -> R {
+        let ptr = self
+            .0
+            .get()
+            .expect("diffsol calls the right-hand side only inside advance/state_at");
+        // SAFETY: the pointer is set by `Filled::new` from a reference that outlives the
+        // guard, and the guard clears it on drop, before that reference can end.
+        f(unsafe { &*ptr })
+    }
+}
+
+/// Fills the slot for the lifetime of the guard.
+struct Filled<'a>(&'a RhsSlot);
+
+impl<'a> Filled<'a> {
+    fn new(slot: &'a RhsSlot, rhs: &'a dyn Rhs) -> Self {
+        // SAFETY: only the lifetime is erased; `Drop` empties the slot before `rhs` expires.
+        let ptr: *const (dyn Rhs + 'static) = unsafe { std::mem::transmute(rhs as *const dyn Rhs) };
+        slot.0.set(Some(ptr));
+        Filled(slot)
+    }
+}
+
+impl Drop for Filled<'_> {
+    fn drop(&mut self) {
+        self.0 .0.set(None);
+    }
+}
+
+/// A solver and the problem it borrows. Field order matters: `solver` is dropped first.
+struct Live {
+    solver: Solver,
+    _problem: Box<OdeSolverProblem<Eqn>>,
+}
+
+impl Live {
+    fn new(
+        slot: &Rc<RhsSlot>,
+        opts: &AdaptiveOptions,
+        t0: f64,
+        y0: &[f64],
+    ) -> Result<Self, IntegrateError> {
+        let fail = |e: diffsol::DiffsolError| IntegrateError::Solver {
+            t: t0,
+            message: e.to_string(),
+        };
+        let (s1, s2) = (slot.clone(), slot.clone());
+        let rhs: RhsFn = Box::new(move |x, _p, t, y| s1.with(|r| r.eval(t, x, y)));
+        let jac: JacFn = Box::new(move |x, _p, t, v, y| s2.with(|r| r.jac_vec(t, x, v, y)));
+        let start = y0.to_vec();
+        let init: InitFn = Box::new(move |_p, _t, y| y.copy_from_slice(&start));
+        let mut problem = OdeBuilder::<M>::new()
+            .t0(t0)
+            .rtol(opts.rtol)
+            .atol([opts.atol])
+            .rhs_implicit(rhs, jac)
+            .init(init, y0.len())
+            .build()
+            .map_err(fail)?;
+        problem.ode_options.max_number_timesteps = usize::MAX;
+        let problem = Box::new(problem);
+        // SAFETY: the problem lives on the heap, is never moved out of its box nor mutated
+        // while `solver` exists, and `solver` is dropped before it (field order).
+        let borrowed: &'static OdeSolverProblem<Eqn> =
+            unsafe { &*(problem.as_ref() as *const OdeSolverProblem<Eqn>) };
+        let solver = borrowed.bdf::<NalgebraLU<f64>>().map_err(fail)?;
+        Ok(Live {
+            solver,
+            _problem: problem,
+        })
+    }
+}
+
+/// BDF from diffsol behind the [`Integrator`] trait.
+pub struct Bdf {
+    opts: AdaptiveOptions,
+    slot: Rc<RhsSlot>,
+    live: Option<Live>,
+    t: f64,
+    y: Vec<f64>,
+    t_prev: f64,
+    y_prev: Vec<f64>,
+    h_last: f64,
+    /// Steps and error-test failures of solvers finished by `reset`.
+    done: (u64, u64),
+}
+
+impl Bdf {
+    /// A BDF integrator for a system of dimension `dim`.
+    pub fn new(opts: AdaptiveOptions, dim: usize) -> Self {
+        Bdf {
+            opts,
+            slot: Rc::new(RhsSlot::default()),
+            live: None,
+            t: 0.0,
+            y: vec![0.0; dim],
+            t_prev: 0.0,
+            y_prev: vec![0.0; dim],
+            h_last: 0.0,
+            done: (0, 0),
+        }
+    }
+
+    fn live_counts(&self) -> (u64, u64) {
+        self.live.as_ref().map_or((0, 0), |l| {
+            let s = l.solver.get_statistics();
+            (
+                s.number_of_steps as u64,
+                s.number_of_error_test_failures as u64,
+            )
+        })
+    }
+}
+
+impl Integrator for Bdf {
+    fn name(&self) -> &'static str {
+        "bdf"
+    }
+
+    fn reset(&mut self, t0: f64, y0: &[f64]) {
+        let (a, r) = self.live_counts();
+        self.done = (self.done.0 + a, self.done.1 + r);
+        self.live = None;
+        self.t = t0;
+        self.t_prev = t0;
+        self.y.copy_from_slice(y0);
+        self.y_prev.copy_from_slice(y0);
+    }
+
+    fn advance(
+        &mut self,
+        rhs: &dyn Rhs,
+        t_target: f64,
+        monitor: &mut StepMonitor<'_>,
+    ) -> Result<(), IntegrateError> {
+        if t_target <= self.t {
+            return Ok(());
+        }
+        let slot = self.slot.clone();
+        let _filled = Filled::new(&slot, rhs);
+        if self.live.is_none() {
+            self.live = Some(Live::new(&self.slot, &self.opts, self.t, &self.y)?);
+        }
+        let live = self.live.as_mut().expect("just created");
+        let t_now = self.t;
+        live.solver
+            .set_stop_time(t_target)
+            .map_err(|e| IntegrateError::Solver {
+                t: t_now,
+                message: e.to_string(),
+            })?;
+        loop {
+            let before = live.solver.state().t;
+            self.t_prev = before;
+            self.y_prev.copy_from_slice(&self.y);
+            let reason = live.solver.step().map_err(|e| {
+                let msg = e.to_string();
+                if msg.contains("step size") || msg.contains("timestep") {
+                    IntegrateError::StepSizeUnderflow { t: before }
+                } else {
+                    IntegrateError::Solver {
+                        t: before,
+                        message: msg,
+                    }
+                }
+            })?;
+            let st = live.solver.state();
+            self.y.copy_from_slice(st.y.batch_as_slice(0));
+            self.t = match reason {
+                OdeSolverStopReason::TstopReached => t_target,
+                _ => st.t,
+            };
+            self.h_last = self.t - before;
+            if monitor(self.t, &self.y) {
+                return Ok(());
+            }
+            if matches!(reason, OdeSolverStopReason::TstopReached) {
+                return Ok(());
+            }
+        }
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn step_start(&self) -> (f64, &[f64]) {
+        (self.t_prev, &self.y_prev)
+    }
+
+    fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
+        let slot = self.slot.clone();
+        let _filled = Filled::new(&slot, rhs);
+        let Some(live) = self.live.as_ref() else {
+            out.copy_from_slice(&self.y);
+            return Ok(());
+        };
+        let y = live
+            .solver
+            .interpolate(t)
+            .map_err(|e| IntegrateError::Solver {
+                t,
+                message: e.to_string(),
+            })?;
+        out.copy_from_slice(y.batch_as_slice(0));
+        Ok(())
+    }
+
+    fn steps(&self) -> (u64, u64) {
+        let (a, r) = self.live_counts();
+        (self.done.0 + a, self.done.1 + r)
+    }
+
+    fn last_step_size(&self) -> f64 {
+        self.h_last
+    }
+}

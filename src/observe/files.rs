@@ -1,0 +1,102 @@
+//! The files of one recorded run: which recorders to attach and where they write.
+
+use std::path::{Path, PathBuf};
+
+use super::{
+    open_stream, run_blueprint, unused_stem, CsvRecorder, McapRecorder, ObserveError, Observer,
+    RrdRecorder, RrdSink,
+};
+
+/// Which files (and live viewer) a run writes.
+#[derive(Debug, Clone, Default)]
+pub struct Outputs {
+    /// `<stem>.csv`.
+    pub csv: bool,
+    /// `<stem>.rrd`.
+    pub rrd: bool,
+    /// `<stem>.mcap`.
+    pub mcap: bool,
+    /// Stream to a running Rerun viewer at this gRPC URL.
+    pub viewer: Option<String>,
+    /// Overwrite existing files instead of choosing a fresh stem.
+    pub force: bool,
+}
+
+/// Paths of the files a run writes.
+#[derive(Debug, Clone, Default)]
+pub struct RunFiles {
+    /// CSV time series.
+    pub csv: Option<PathBuf>,
+    /// Rerun recording.
+    pub rrd: Option<PathBuf>,
+    /// MCAP recording.
+    pub mcap: Option<PathBuf>,
+}
+
+impl RunFiles {
+    /// The files, in a fixed order.
+    pub fn iter(&self) -> impl Iterator<Item = &PathBuf> {
+        [&self.csv, &self.rrd, &self.mcap].into_iter().flatten()
+    }
+}
+
+/// Recorders for one run named `name` in `dir`, with `experiment_toml` stored in the
+/// recordings. The stem is `name`, or `name-2`, … if any of its files exists (unless
+/// `force`). Creates `dir`.
+pub fn recorders(
+    dir: &Path,
+    name: &str,
+    experiment_toml: &str,
+    outputs: &Outputs,
+) -> Result<(Vec<Box<dyn Observer>>, RunFiles), ObserveError> {
+    let mut exts = Vec::new();
+    for (on, ext) in [
+        (outputs.csv, "csv"),
+        (outputs.rrd, "rrd"),
+        (outputs.mcap, "mcap"),
+    ] {
+        if on {
+            exts.push(ext);
+        }
+    }
+    let mut observers: Vec<Box<dyn Observer>> = Vec::new();
+    let mut files = RunFiles::default();
+    if exts.is_empty() && outputs.viewer.is_none() {
+        return Ok((observers, files));
+    }
+    if !exts.is_empty() {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            ObserveError(format!(
+                "cannot create output folder {}: {e}",
+                dir.display()
+            ))
+        })?;
+    }
+    let stem = if outputs.force {
+        name.to_string()
+    } else {
+        unused_stem(dir, name, &exts)
+    };
+    let path = |ext: &str| dir.join(format!("{stem}.{ext}"));
+    if outputs.csv {
+        let p = path("csv");
+        observers.push(Box::new(CsvRecorder::new(&p)));
+        files.csv = Some(p);
+    }
+    if outputs.rrd || outputs.viewer.is_some() {
+        let file = outputs.rrd.then(|| path("rrd"));
+        let sink = RrdSink {
+            file: file.clone(),
+            viewer: outputs.viewer.clone(),
+        };
+        let rec = open_stream(&sink, &stem, &stem, run_blueprint())?;
+        observers.push(Box::new(RrdRecorder::new(rec, "", experiment_toml, true)));
+        files.rrd = file;
+    }
+    if outputs.mcap {
+        let p = path("mcap");
+        observers.push(Box::new(McapRecorder::new(&p, experiment_toml)));
+        files.mcap = Some(p);
+    }
+    Ok((observers, files))
+}

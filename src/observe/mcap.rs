@@ -1,0 +1,388 @@
+//! A run as an MCAP file for Foxglove: JSON messages with jsonschema schemas.
+//!
+//! | topic | schema | content |
+//! |---|---|---|
+//! | `/scene` | `foxglove.SceneUpdate` | sheep, target, shepherd as spheres; goal circle; frame `world` |
+//! | `/metrics` | `shepherd.Metrics` | V, min pair distance, \|x_T\|, \|e_y\|, shepherd speed, step size |
+//! | `/events` | `foxglove.Log` | located events and the stop reason |
+//! | `/config` | `shepherd.Config` | the resolved experiment (TOML), once |
+//!
+//! log_time = publish_time = simulated time in ns. The file is chunked (zstd) with summary and
+//! indexes; chunks are closed and flushed on a bounded interval of wall time, so a killed run
+//! leaves a file readable up to the last flush.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use mcap::records::MessageHeader;
+use mcap::{Compression, WriteOptions, Writer};
+
+use super::{Event, EventKind, ObserveError, Observer, RunMeta, Sample};
+use crate::simulate::Summary;
+
+const SCENE_SCHEMA: &str = r##"{
+ "title": "foxglove.SceneUpdate", "type": "object",
+ "$defs": {
+  "Time": {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}},
+  "Vector3": {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}},
+  "Quaternion": {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}},
+  "Pose": {"type": "object", "properties": {"position": {"$ref": "#/$defs/Vector3"}, "orientation": {"$ref": "#/$defs/Quaternion"}}},
+  "Color": {"type": "object", "properties": {"r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"}, "a": {"type": "number"}}},
+  "SpherePrimitive": {"type": "object", "properties": {"pose": {"$ref": "#/$defs/Pose"}, "size": {"$ref": "#/$defs/Vector3"}, "color": {"$ref": "#/$defs/Color"}}},
+  "LinePrimitive": {"type": "object", "properties": {"type": {"type": "integer"}, "pose": {"$ref": "#/$defs/Pose"}, "thickness": {"type": "number"}, "scale_invariant": {"type": "boolean"}, "points": {"type": "array", "items": {"$ref": "#/$defs/Vector3"}}, "color": {"$ref": "#/$defs/Color"}, "colors": {"type": "array", "items": {"$ref": "#/$defs/Color"}}, "indices": {"type": "array", "items": {"type": "integer"}}}},
+  "SceneEntity": {"type": "object", "properties": {
+    "timestamp": {"$ref": "#/$defs/Time"}, "frame_id": {"type": "string"}, "id": {"type": "string"},
+    "lifetime": {"$ref": "#/$defs/Time"}, "frame_locked": {"type": "boolean"},
+    "metadata": {"type": "array", "items": {"type": "object", "properties": {"key": {"type": "string"}, "value": {"type": "string"}}}},
+    "arrows": {"type": "array"}, "cubes": {"type": "array"},
+    "spheres": {"type": "array", "items": {"$ref": "#/$defs/SpherePrimitive"}},
+    "cylinders": {"type": "array"}, "lines": {"type": "array", "items": {"$ref": "#/$defs/LinePrimitive"}},
+    "triangles": {"type": "array"}, "texts": {"type": "array"}, "models": {"type": "array"}}}
+ },
+ "properties": {
+  "deletions": {"type": "array"},
+  "entities": {"type": "array", "items": {"$ref": "#/$defs/SceneEntity"}}
+ }
+}"##;
+
+const LOG_SCHEMA: &str = r##"{
+ "title": "foxglove.Log", "type": "object",
+ "properties": {
+  "timestamp": {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}},
+  "level": {"type": "integer", "description": "0 UNKNOWN, 1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL"},
+  "message": {"type": "string"}, "name": {"type": "string"}, "file": {"type": "string"}, "line": {"type": "integer", "minimum": 0}
+ }
+}"##;
+
+const METRICS_SCHEMA: &str = r##"{
+ "title": "shepherd.Metrics", "type": "object",
+ "properties": {
+  "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+  "t": {"type": "number", "description": "simulated time, s"},
+  "step": {"type": "integer"},
+  "V": {"type": "number", "description": "Lyapunov function 1/2 |x_T|^2 + |e_y|"},
+  "min_pair_distance": {"type": "number"},
+  "target_distance": {"type": "number", "description": "|x_T|"},
+  "tracking_error": {"type": "number", "description": "|e_y|"},
+  "shepherd_speed": {"type": "number"},
+  "sliding_margin": {"type": ["number", "null"]},
+  "step_size": {"type": "number"},
+  "rhs_evals": {"type": "integer"},
+  "mode": {"type": "string", "enum": ["raw", "sliding"]}
+ }
+}"##;
+
+const CONFIG_SCHEMA: &str = r##"{
+ "title": "shepherd.Config", "type": "object",
+ "properties": {"name": {"type": "string"}, "experiment_toml": {"type": "string"}}
+}"##;
+
+struct Channels {
+    scene: u16,
+    metrics: u16,
+    events: u16,
+    config: u16,
+}
+
+/// Writes one run to an MCAP file.
+pub struct McapRecorder {
+    path: PathBuf,
+    experiment_toml: String,
+    writer: Option<Writer<BufWriter<File>>>,
+    channels: Option<Channels>,
+    flush_every: Duration,
+    last_flush: Instant,
+    n: usize,
+    target: usize,
+    stop_radius: f64,
+    sequence: u32,
+    last_t: u64,
+    goal_sent: bool,
+    buf: String,
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> ObserveError {
+    ObserveError(format!("cannot write {}: {e}", path.display()))
+}
+
+/// Simulated seconds to ns; the log times must not decrease, so clamp at 0.
+fn nanos(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
+
+fn time_json(ns: u64) -> String {
+    format!(
+        "{{\"sec\":{},\"nsec\":{}}}",
+        ns / 1_000_000_000,
+        ns % 1_000_000_000
+    )
+}
+
+/// A JSON number; non-finite values become null (JSON has no NaN).
+fn num(out: &mut String, v: f64) {
+    if v.is_finite() {
+        let _ = write!(out, "{v}");
+    } else {
+        out.push_str("null");
+    }
+}
+
+fn rgba(rgb: [u8; 3]) -> String {
+    format!(
+        "{{\"r\":{:.4},\"g\":{:.4},\"b\":{:.4},\"a\":1}}",
+        rgb[0] as f64 / 255.0,
+        rgb[1] as f64 / 255.0,
+        rgb[2] as f64 / 255.0
+    )
+}
+
+const IDENTITY: &str = "\"orientation\":{\"x\":0,\"y\":0,\"z\":0,\"w\":1}";
+
+impl McapRecorder {
+    /// A recorder that will create `path` at `begin`.
+    pub fn new(path: impl Into<PathBuf>, experiment_toml: impl Into<String>) -> Self {
+        McapRecorder {
+            path: path.into(),
+            experiment_toml: experiment_toml.into(),
+            writer: None,
+            channels: None,
+            flush_every: Duration::from_secs(1),
+            last_flush: Instant::now(),
+            n: 0,
+            target: 0,
+            stop_radius: 0.0,
+            sequence: 0,
+            last_t: 0,
+            goal_sent: false,
+            buf: String::new(),
+        }
+    }
+
+    /// Close the chunk and flush the file at least this often (wall time). Default 1 s.
+    pub fn with_flush_interval(mut self, every: Duration) -> Self {
+        self.flush_every = every;
+        self
+    }
+
+    /// The file being written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn write(&mut self, channel: u16, t_ns: u64, data: &[u8]) -> Result<(), ObserveError> {
+        let Some(w) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        self.sequence += 1;
+        // Event samples can lie a rounding below the last grid time; keep log times monotone.
+        let t_ns = t_ns.max(self.last_t);
+        self.last_t = t_ns;
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
+        w.write_to_known_channel(&header, data)
+            .map_err(|e| io(&self.path, e))
+    }
+
+    fn sphere(out: &mut String, x: f64, y: f64, d: f64, color: &str) {
+        out.push_str("{\"pose\":{\"position\":{\"x\":");
+        num(out, x);
+        out.push_str(",\"y\":");
+        num(out, y);
+        let _ = write!(
+            out,
+            ",\"z\":0}},{IDENTITY}}},\"size\":{{\"x\":{d},\"y\":{d},\"z\":{d}}},\"color\":{color}}}"
+        );
+    }
+
+    fn entity(out: &mut String, stamp: &str, id: &str, spheres: &str, lines: &str) {
+        let _ = write!(
+            out,
+            "{{\"timestamp\":{stamp},\"frame_id\":\"world\",\"id\":\"{id}\",\
+             \"lifetime\":{{\"sec\":0,\"nsec\":0}},\"frame_locked\":false,\"metadata\":[],\
+             \"arrows\":[],\"cubes\":[],\"spheres\":[{spheres}],\"cylinders\":[],\
+             \"lines\":[{lines}],\"triangles\":[],\"texts\":[],\"models\":[]}}"
+        );
+    }
+}
+
+impl Observer for McapRecorder {
+    fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
+        self.n = meta.n_sheep;
+        self.target = meta.target;
+        self.stop_radius = meta.stop_radius;
+        let file = File::create(&self.path).map_err(|e| io(&self.path, e))?;
+        let mut w = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .profile("")
+            .library(concat!("shepherd ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(|e| io(&self.path, e))?;
+        let none = BTreeMap::new();
+        let mut channel = |schema: &str, data: &str, topic: &str| -> Result<u16, ObserveError> {
+            let sid = w
+                .add_schema(schema, "jsonschema", data.as_bytes())
+                .map_err(|e| io(&self.path, e))?;
+            w.add_channel(sid, topic, "json", &none)
+                .map_err(|e| io(&self.path, e))
+        };
+        let channels = Channels {
+            scene: channel("foxglove.SceneUpdate", SCENE_SCHEMA, "/scene")?,
+            metrics: channel("shepherd.Metrics", METRICS_SCHEMA, "/metrics")?,
+            events: channel("foxglove.Log", LOG_SCHEMA, "/events")?,
+            config: channel("shepherd.Config", CONFIG_SCHEMA, "/config")?,
+        };
+        let config = serde_json::json!({
+            "name": meta.name,
+            "experiment_toml": self.experiment_toml,
+        })
+        .to_string();
+        let config_channel = channels.config;
+        self.writer = Some(w);
+        self.channels = Some(channels);
+        self.write(config_channel, 0, config.as_bytes())?;
+        self.last_flush = Instant::now();
+        Ok(())
+    }
+
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), ObserveError> {
+        let Some(ch) = self.channels.as_ref() else {
+            return Ok(());
+        };
+        let (scene, metrics) = (ch.scene, ch.metrics);
+        let ns = nanos(s.t);
+        let stamp = time_json(ns);
+        let l = s.layout;
+        let (xs, ys) = (l.xs(s.state), l.ys(s.state));
+        let mut out = std::mem::take(&mut self.buf);
+        out.clear();
+        out.push_str("{\"deletions\":[],\"entities\":[");
+        let mut spheres = String::with_capacity(160 * self.n);
+        let grey = rgba(super::SHEEP_COLOR);
+        for i in (0..self.n).filter(|&i| i != self.target) {
+            if !spheres.is_empty() {
+                spheres.push(',');
+            }
+            Self::sphere(&mut spheres, xs[i], ys[i], 0.3, &grey);
+        }
+        Self::entity(&mut out, &stamp, "sheep", &spheres, "");
+        out.push(',');
+        spheres.clear();
+        Self::sphere(
+            &mut spheres,
+            xs[self.target],
+            ys[self.target],
+            0.45,
+            &rgba(super::TARGET_COLOR),
+        );
+        Self::entity(&mut out, &stamp, "target", &spheres, "");
+        out.push(',');
+        spheres.clear();
+        let y = l.shepherd(s.state);
+        Self::sphere(&mut spheres, y[0], y[1], 0.45, &rgba(super::SHEPHERD_COLOR));
+        Self::entity(&mut out, &stamp, "shepherd", &spheres, "");
+        if !self.goal_sent {
+            self.goal_sent = true;
+            // The goal and its stop circle, once (entities persist until replaced).
+            out.push(',');
+            let mut circle = format!(
+                "{{\"type\":1,\"pose\":{{\"position\":{{\"x\":0,\"y\":0,\"z\":0}},{IDENTITY}}},\
+                 \"thickness\":0.03,\"scale_invariant\":false,\"points\":["
+            );
+            for k in 0..64 {
+                let a = k as f64 / 64.0 * std::f64::consts::TAU;
+                if k > 0 {
+                    circle.push(',');
+                }
+                let _ = write!(
+                    circle,
+                    "{{\"x\":{},\"y\":{},\"z\":0}}",
+                    self.stop_radius * a.cos(),
+                    self.stop_radius * a.sin()
+                );
+            }
+            let green = rgba([44, 160, 44]);
+            let _ = write!(circle, "],\"color\":{green},\"colors\":[],\"indices\":[]}}");
+            spheres.clear();
+            Self::sphere(&mut spheres, 0.0, 0.0, 0.15, &green);
+            Self::entity(&mut out, &stamp, "goal", &spheres, &circle);
+        }
+        out.push_str("]}");
+        self.write(scene, ns, out.as_bytes())?;
+
+        out.clear();
+        let speed = s.shepherd_velocity[0].hypot(s.shepherd_velocity[1]);
+        let _ = write!(out, "{{\"timestamp\":{stamp},\"t\":");
+        num(&mut out, s.t);
+        let _ = write!(out, ",\"step\":{},\"V\":", s.step);
+        num(&mut out, s.v);
+        out.push_str(",\"min_pair_distance\":");
+        num(&mut out, s.min_pair_distance);
+        out.push_str(",\"target_distance\":");
+        num(&mut out, s.target_distance);
+        out.push_str(",\"tracking_error\":");
+        num(&mut out, s.tracking_error);
+        out.push_str(",\"shepherd_speed\":");
+        num(&mut out, speed);
+        out.push_str(",\"sliding_margin\":");
+        num(&mut out, s.sliding_margin.unwrap_or(f64::NAN));
+        out.push_str(",\"step_size\":");
+        num(&mut out, s.step_size);
+        let mode = match s.mode {
+            crate::problem::Mode::Raw => "raw",
+            crate::problem::Mode::Sliding => "sliding",
+        };
+        let _ = write!(out, ",\"rhs_evals\":{},\"mode\":\"{mode}\"}}", s.rhs_evals);
+        self.write(metrics, ns, out.as_bytes())?;
+        self.buf = out;
+        if self.last_flush.elapsed() >= self.flush_every {
+            if let Some(w) = self.writer.as_mut() {
+                w.flush().map_err(|e| io(&self.path, e))?;
+            }
+            self.last_flush = Instant::now();
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Event) -> Result<(), ObserveError> {
+        let Some(ch) = self.channels.as_ref() else {
+            return Ok(());
+        };
+        let channel = ch.events;
+        let level = match e.kind {
+            EventKind::Collision
+            | EventKind::NonFinite
+            | EventKind::MaxSteps
+            | EventKind::SolverFailure => 4,
+            EventKind::SlidingExit | EventKind::Interrupted | EventKind::WallLimit => 3,
+            _ => 2,
+        };
+        let ns = nanos(e.t);
+        let msg = serde_json::json!({
+            "timestamp": {"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000},
+            "level": level,
+            "message": format!("[{}] t = {}: {}", e.kind.as_str(), e.t, e.message),
+            "name": e.kind.as_str(),
+            "file": "",
+            "line": 0,
+        })
+        .to_string();
+        self.write(channel, ns, msg.as_bytes())
+    }
+
+    fn finish(&mut self, _summary: &Summary) -> Result<(), ObserveError> {
+        if let Some(mut w) = self.writer.take() {
+            w.finish().map_err(|e| io(&self.path, e))?;
+            let mut inner = w.into_inner();
+            std::io::Write::flush(&mut inner).map_err(|e| io(&self.path, e))?;
+        }
+        Ok(())
+    }
+}

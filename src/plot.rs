@@ -1,0 +1,378 @@
+//! Figures as PNG and SVG (plotters, pure-Rust text through ab_glyph and an embedded font).
+//!
+//! Two kinds: trajectory panels in the style of the paper's Fig. 1 (red target, blue shepherd,
+//! thin grey others, goal marked) and line plots (Fig. 2's mean curves, work-precision
+//! diagrams), each written to `<stem>.png` and `<stem>.svg`.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+/// DejaVu Sans (see `assets/fonts/DejaVuSans-LICENSE.txt`).
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The embedded font is valid; a failure here would be a build defect.
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .unwrap_or_else(|_| panic!("embedded font is not a valid TTF"));
+    });
+}
+
+/// An RGB colour.
+pub type Rgb = [u8; 3];
+
+/// Colours for up to ten curves (one per swarm size or method).
+pub const PALETTE: [Rgb; 10] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
+    [188, 189, 34],
+    [23, 190, 207],
+];
+
+fn rgb(c: Rgb) -> RGBColor {
+    RGBColor(c[0], c[1], c[2])
+}
+
+/// One trajectory panel.
+#[derive(Debug, Clone, Default)]
+pub struct Panel {
+    /// Title above the panel.
+    pub title: String,
+    /// Target path.
+    pub target: Vec<[f64; 2]>,
+    /// Shepherd path.
+    pub shepherd: Vec<[f64; 2]>,
+    /// Paths of the other sheep.
+    pub others: Vec<Vec<[f64; 2]>>,
+    /// Stop radius around the goal (origin).
+    pub stop_radius: f64,
+}
+
+/// One curve of a line plot.
+#[derive(Debug, Clone)]
+pub struct Curve {
+    /// Legend label.
+    pub label: String,
+    /// Colour.
+    pub color: Rgb,
+    /// Dashed (e.g. the baseline) or solid.
+    pub dashed: bool,
+    /// Draw markers at the points.
+    pub markers: bool,
+    /// (x, y) points.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A line plot.
+#[derive(Debug, Clone, Default)]
+pub struct LinePlot {
+    /// Title.
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// Logarithmic x axis.
+    pub log_x: bool,
+    /// Logarithmic y axis.
+    pub log_y: bool,
+    /// Curves.
+    pub curves: Vec<Curve>,
+}
+
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// Something drawable on any backend.
+trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
+}
+
+struct PanelsFigure<'a> {
+    panels: &'a [Panel],
+    cols: usize,
+}
+
+impl Figure for PanelsFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        draw_panels(root, self.panels, self.cols)
+    }
+}
+
+struct LinesFigure<'a>(&'a [LinePlot]);
+
+impl Figure for LinesFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let n = self.0.len().max(1);
+        for (area, p) in root.split_evenly((1, n)).iter().zip(self.0) {
+            draw_lines(area, p)?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes `<stem>.png` and `<stem>.svg`; returns both paths.
+fn both(stem: &Path, size: (u32, u32), fig: &impl Figure) -> Result<Vec<PathBuf>, String> {
+    register_font();
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    {
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        fig.draw(&root)
+            .map_err(|e| format!("cannot draw {}: {e}", png.display()))?;
+        root.present()
+            .map_err(|e| format!("cannot write {}: {e}", png.display()))?;
+    }
+    {
+        let root = SVGBackend::new(&svg, size).into_drawing_area();
+        fig.draw(&root)
+            .map_err(|e| format!("cannot draw {}: {e}", svg.display()))?;
+        root.present()
+            .map_err(|e| format!("cannot write {}: {e}", svg.display()))?;
+    }
+    Ok(vec![png, svg])
+}
+
+/// Bounds of all points of the panels, padded, as a square-ish box.
+fn panel_bounds(panels: &[Panel]) -> ((f64, f64), (f64, f64)) {
+    let (mut x0, mut x1, mut y0, mut y1) = (-1.0f64, 1.0f64, -1.0f64, 1.0f64);
+    for p in panels {
+        for q in p
+            .target
+            .iter()
+            .chain(&p.shepherd)
+            .chain(p.others.iter().flatten())
+        {
+            if q[0].is_finite() && q[1].is_finite() {
+                x0 = x0.min(q[0]);
+                x1 = x1.max(q[0]);
+                y0 = y0.min(q[1]);
+                y1 = y1.max(q[1]);
+            }
+        }
+    }
+    let pad = 0.04 * (x1 - x0).max(y1 - y0);
+    ((x0 - pad, x1 + pad), (y0 - pad, y1 + pad))
+}
+
+fn draw_panels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    panels: &[Panel],
+    cols: usize,
+) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let rows = panels.len().div_ceil(cols);
+    let areas = root.split_evenly((rows, cols));
+    let ((x0, x1), (y0, y1)) = panel_bounds(panels);
+    for (area, p) in areas.iter().zip(panels) {
+        let mut chart = ChartBuilder::on(area)
+            .caption(&p.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc("x")
+            .y_desc("y")
+            .light_line_style(RGBColor(235, 235, 235))
+            .label_style(("sans-serif", 13))
+            .draw()?;
+        let grey = RGBColor(160, 160, 160);
+        for path in &p.others {
+            chart.draw_series(LineSeries::new(
+                path.iter().map(|q| (q[0], q[1])),
+                grey.stroke_width(1),
+            ))?;
+        }
+        let red = rgb(crate::observe::TARGET_COLOR);
+        let blue = rgb(crate::observe::SHEPHERD_COLOR);
+        chart
+            .draw_series(LineSeries::new(
+                p.target.iter().map(|q| (q[0], q[1])),
+                red.stroke_width(2),
+            ))?
+            .label("target")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], red.stroke_width(2)));
+        chart
+            .draw_series(LineSeries::new(
+                p.shepherd.iter().map(|q| (q[0], q[1])),
+                blue.stroke_width(2),
+            ))?
+            .label("shepherd")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], blue.stroke_width(2)));
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                [(0.0, 0.0), (0.0, 0.0)],
+                grey.stroke_width(1),
+            )))?
+            .label("other sheep")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], grey.stroke_width(1)));
+        // Start markers (hollow) and end markers (filled).
+        for (path, c) in [(&p.target, red), (&p.shepherd, blue)] {
+            if let (Some(a), Some(b)) = (path.first(), path.last()) {
+                chart.draw_series([
+                    Circle::new((a[0], a[1]), 4, c.stroke_width(2)),
+                    Circle::new((b[0], b[1]), 4, c.filled()),
+                ])?;
+            }
+        }
+        let green = RGBColor(44, 160, 44);
+        chart.draw_series([Cross::new((0.0, 0.0), 6, green.stroke_width(2))])?;
+        let r = p.stop_radius;
+        chart.draw_series(LineSeries::new(
+            (0..=48).map(|k| {
+                let a = k as f64 / 48.0 * std::f64::consts::TAU;
+                (r * a.cos(), r * a.sin())
+            }),
+            green.stroke_width(1),
+        ))?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(200, 200, 200))
+            .label_font(("sans-serif", 13))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()?;
+    }
+    Ok(())
+}
+
+/// Trajectory panels in a grid of `cols` columns, written to `<stem>.png` and `<stem>.svg`.
+pub fn trajectories(stem: &Path, panels: &[Panel], cols: usize) -> Result<Vec<PathBuf>, String> {
+    let rows = panels.len().div_ceil(cols) as u32;
+    let size = (560 * cols as u32, 540 * rows);
+    both(stem, size, &PanelsFigure { panels, cols })
+}
+
+fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite() && (!log || *v > 0.0)) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return if log { (1e-3, 1.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        let (a, b) = (
+            lo.log10().floor(),
+            hi.log10().ceil().max(lo.log10().floor() + 1.0),
+        );
+        (10f64.powf(a), 10f64.powf(b))
+    } else {
+        let pad = 0.05 * (hi - lo).max(1e-12);
+        (lo - pad, hi + pad)
+    }
+}
+
+fn draw_lines<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    plot: &LinePlot,
+) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let xs = plot
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.0));
+    let ys = plot
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.1));
+    let (x0, x1) = range(xs, plot.log_x);
+    let (y0, y1) = range(ys, plot.log_y);
+    let mut builder = ChartBuilder::on(root);
+    builder
+        .caption(&plot.title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(44)
+        .y_label_area_size(64);
+    macro_rules! finish {
+        ($chart:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .x_desc(plot.x_label.as_str())
+                .y_desc(plot.y_label.as_str())
+                .light_line_style(RGBColor(235, 235, 235))
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 15))
+                .draw()?;
+            for c in &plot.curves {
+                let color = rgb(c.color);
+                let pts: Vec<(f64, f64)> = c
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|p| {
+                        p.0.is_finite()
+                            && p.1.is_finite()
+                            && (!plot.log_x || p.0 > 0.0)
+                            && (!plot.log_y || p.1 > 0.0)
+                    })
+                    .collect();
+                let style = color.stroke_width(2);
+                let dashed = c.dashed;
+                if dashed {
+                    chart
+                        .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))?
+                        .label(c.label.as_str())
+                        .legend(move |(x, y)| {
+                            plotters::element::DashedPathElement::new(
+                                [(x, y), (x + 22, y)],
+                                5,
+                                3,
+                                style,
+                            )
+                        });
+                } else {
+                    chart
+                        .draw_series(LineSeries::new(pts.clone(), style))?
+                        .label(c.label.as_str())
+                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 22, y)], style));
+                }
+                if c.markers {
+                    chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+                }
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(200, 200, 200))
+                .label_font(("sans-serif", 13))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()?;
+        }};
+    }
+    match (plot.log_x, plot.log_y) {
+        (false, false) => finish!(builder.build_cartesian_2d(x0..x1, y0..y1)?),
+        (true, false) => finish!(builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?),
+        (false, true) => finish!(builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?),
+        (true, true) => {
+            finish!(builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?)
+        }
+    }
+    Ok(())
+}
+
+/// A line plot written to `<stem>.png` and `<stem>.svg` (900×600).
+pub fn lines(stem: &Path, plot: &LinePlot) -> Result<Vec<PathBuf>, String> {
+    both(stem, (900, 600), &LinesFigure(std::slice::from_ref(plot)))
+}
+
+/// Several line plots side by side (760×560 each), written to `<stem>.png` and `<stem>.svg`.
+pub fn lines_side_by_side(stem: &Path, plots: &[LinePlot]) -> Result<Vec<PathBuf>, String> {
+    let n = plots.len().max(1) as u32;
+    both(stem, (760 * n, 560), &LinesFigure(plots))
+}

@@ -1,0 +1,502 @@
+//! The claims report: each of the paper's claims, what was run to test it, the numbers, and a
+//! verdict computed from those numbers.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::sweep::{outcomes, run_sweep, Manifest, RunRecord, SweepDef};
+use crate::conditions::Conditions;
+use crate::config::{ConfigError, Experiment};
+use crate::control::norm;
+use crate::observe::{Trace, TracePoint};
+use crate::problem::Mode;
+use crate::simulate::{simulate_with, Limits, StopReason};
+
+/// A verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// The simulations agree with the claim.
+    Holds,
+    /// They agree, with a qualification stated in the numbers.
+    HoldsWithCaveats,
+    /// They contradict it; the breaking cases are listed.
+    DoesNotHold,
+}
+
+impl Verdict {
+    /// Words for the report.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Verdict::Holds => "holds",
+            Verdict::HoldsWithCaveats => "holds with caveats",
+            Verdict::DoesNotHold => "does not hold",
+        }
+    }
+}
+
+/// One claim and its evidence.
+#[derive(Debug, Clone, Serialize)]
+pub struct Claim {
+    /// Short id.
+    pub id: String,
+    /// The claim, as the paper makes it.
+    pub claim: String,
+    /// What was run.
+    pub ran: String,
+    /// The numbers.
+    pub numbers: Vec<String>,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// Cases that break or qualify the claim (seed, N, …).
+    pub cases: Vec<String>,
+}
+
+/// What `shepherd claims` runs.
+#[derive(Debug, Clone)]
+pub struct ClaimsOptions {
+    /// Seeds per configuration (1..=seeds).
+    pub seeds: u64,
+    /// Swarm sizes for the Fig. 2 claim.
+    pub sizes: Vec<usize>,
+    /// Swarm sizes for the Theorem 1 and 2 runs.
+    pub theorem_sizes: Vec<usize>,
+    /// Use the records of an existing sweep folder for the Fig. 2 claim instead of running.
+    pub sweep_dir: Option<PathBuf>,
+    /// Folder for the claims' own sweep and recordings.
+    pub out: PathBuf,
+    /// Random off-surface states sampled for Theorem 2.
+    pub vdot_samples: usize,
+}
+
+fn base(sets: &[String]) -> Result<Experiment, ConfigError> {
+    let mut all = vec![
+        "output.csv=false".to_string(),
+        "output.rrd=false".to_string(),
+        "output.mcap=false".to_string(),
+    ];
+    all.extend(sets.iter().cloned());
+    Experiment::load(None, &all)
+}
+
+struct RunResult {
+    n: usize,
+    seed: u64,
+    stop: StopReason,
+    t_end: f64,
+    min_pair: f64,
+    samples: Vec<TracePoint>,
+}
+
+fn runs(
+    sizes: &[usize],
+    seeds: u64,
+    sets: &[String],
+    limits: &Limits,
+) -> Result<Vec<RunResult>, String> {
+    let tasks: Vec<(usize, u64)> = sizes
+        .iter()
+        .flat_map(|&n| (1..=seeds).map(move |s| (n, s)))
+        .collect();
+    tasks
+        .par_iter()
+        .map(|&(n, seed)| {
+            let mut s = sets.to_vec();
+            s.push(format!("scenario.n_sheep={n}"));
+            s.push(format!("scenario.seed={seed}"));
+            let exp = base(&s).map_err(|e| e.to_string())?;
+            let p = exp.problem().map_err(|e| e.to_string())?;
+            let mut trace = Trace::default();
+            let sum = simulate_with(&p, &exp.integrator, &mut trace, limits)
+                .map_err(|e| e.to_string())?;
+            Ok(RunResult {
+                n,
+                seed,
+                stop: sum.stop_reason,
+                t_end: sum.t_end,
+                min_pair: sum.min_pair_distance,
+                samples: trace.samples,
+            })
+        })
+        .collect()
+}
+
+fn theorem1(o: &ClaimsOptions, limits: &Limits) -> Result<(Claim, Vec<RunResult>), String> {
+    let exp = base(&[]).map_err(|e| e.to_string())?;
+    let c = Conditions::of(&exp.model, 10);
+    let held = runs(&o.theorem_sizes, o.seeds, &[], limits)?;
+    let min_held = held
+        .iter()
+        .map(|r| r.min_pair)
+        .fold(f64::INFINITY, f64::min);
+    let collided: Vec<&RunResult> = held
+        .iter()
+        .filter(|r| r.stop == StopReason::Collision)
+        .collect();
+    // Violate the condition: γ1 = 6 and 20 give f_y^max = 12 and 40 > M_b = 10.
+    let mut violated = Vec::new();
+    for g in [6.0, 20.0] {
+        let sets = vec![format!("model.gamma1={g:?}")];
+        let e = base(&sets).map_err(|e| e.to_string())?;
+        let cv = Conditions::of(&e.model, 10);
+        let rs = runs(&o.theorem_sizes, o.seeds, &sets, limits)?;
+        violated.push((g, cv.f_y_max, rs));
+    }
+    let mut numbers = vec![
+        format!(
+            "Section V constants: f_y^max = {} < M_b = {} ({}).",
+            c.f_y_max,
+            c.big_m_b,
+            if c.theorem1 { "condition holds" } else { "condition fails" }
+        ),
+        format!(
+            "{} runs (N ∈ {:?}, seeds 1–{}, lyapunov, to |x_T| < 0.1 or t = 200): smallest pairwise \
+             distance over all runs {:.4e}; collisions {}.",
+            held.len(),
+            o.theorem_sizes,
+            o.seeds,
+            min_held,
+            collided.len()
+        ),
+    ];
+    let mut cases = Vec::new();
+    for (g, fy, rs) in &violated {
+        let m = rs.iter().map(|r| r.min_pair).fold(f64::INFINITY, f64::min);
+        let worst = rs
+            .iter()
+            .min_by(|a, b| a.min_pair.total_cmp(&b.min_pair))
+            .expect("runs");
+        let coll = rs
+            .iter()
+            .filter(|r| r.stop == StopReason::Collision)
+            .count();
+        numbers.push(format!(
+            "Condition violated, γ1 = {g} (f_y^max = {fy} > M_b): smallest distance {m:.4e} \
+             (N = {}, seed {}), collisions {coll} of {} runs, compared with {min_held:.4e} when it holds.",
+            worst.n,
+            worst.seed,
+            rs.len()
+        ));
+        cases.push(format!(
+            "closest approach with γ1 = {g}: N = {}, seed {} (`shepherd run --set model.gamma1={g} --sheep {} --seed {}`)",
+            worst.n, worst.seed, worst.n, worst.seed
+        ));
+    }
+    let verdict = if !collided.is_empty() || min_held <= 0.0 {
+        for r in &collided {
+            cases.push(format!(
+                "collision: N = {}, seed {} at t = {}",
+                r.n, r.seed, r.t_end
+            ));
+        }
+        Verdict::DoesNotHold
+    } else {
+        Verdict::Holds
+    };
+    Ok((
+        Claim {
+            id: "theorem1".into(),
+            claim: "Theorem 1: if f_y^max < M_b, no two sheep collide (x_i(t) ≠ x_j(t) for all t).".into(),
+            ran: format!(
+                "{} seeded random swarms under the Section V constants, then the same swarms with γ1 raised until the condition fails.",
+                held.len()
+            ),
+            numbers,
+            verdict,
+            cases,
+        },
+        held,
+    ))
+}
+
+fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, String> {
+    // V̇ at random states off the sliding surface, with the raw law.
+    let exp = base(&[]).map_err(|e| e.to_string())?;
+    let mut rng = Pcg64::seed_from_u64(2024);
+    let mut negative = 0usize;
+    let mut worst = f64::NEG_INFINITY;
+    let mut worst_at = String::new();
+    let mut taken = 0usize;
+    let n = 10;
+    let mut e = exp.clone();
+    e.placement = match e.placement {
+        crate::config::Placement::Random {
+            side,
+            min_separation,
+            target_start,
+            ..
+        } => crate::config::Placement::Random {
+            n_sheep: n,
+            seed: 1,
+            side,
+            min_separation,
+            target_start,
+        },
+        p => p,
+    };
+    let p = e.problem().map_err(|e| e.to_string())?;
+    let l = p.layout();
+    let mut state = p.initial.clone();
+    let k1 = p.params().k1;
+    while taken < o.vdot_samples {
+        for v in state.iter_mut().take(2 * n) {
+            *v = rng.random_range(0.0..17.0);
+        }
+        let y = [rng.random_range(-5.0..25.0), rng.random_range(-5.0..25.0)];
+        l.set_shepherd(&mut state, y);
+        let ey = p.tracking_error(&state);
+        let ne = norm(ey);
+        if ne < 1e-3 {
+            continue;
+        }
+        let xt = l.sheep(&state, p.target);
+        if norm([xt[0] - y[0], xt[1] - y[1]]) < 1e-6 {
+            continue;
+        }
+        taken += 1;
+        let c = p.control_input(&state);
+        let u = p.controller.control(&c);
+        let de = [k1 * c.xdot_t[0] - u[0], k1 * c.xdot_t[1] - u[1]];
+        let vdot = xt[0] * c.xdot_t[0] + xt[1] * c.xdot_t[1] + (ey[0] * de[0] + ey[1] * de[1]) / ne;
+        if vdot < 0.0 {
+            negative += 1;
+        } else if vdot > worst {
+            worst = vdot;
+            worst_at = format!(
+                "x_T = ({:.3}, {:.3}), y = ({:.3}, {:.3})",
+                xt[0], xt[1], y[0], y[1]
+            );
+        }
+    }
+    // V along the real runs, split by mode.
+    let (mut rises_sliding, mut pairs_sliding, mut rises_raw, mut pairs_raw) = (0, 0, 0, 0);
+    let mut largest_rise: f64 = 0.0;
+    let mut rise_case = String::new();
+    for r in held {
+        for w in r.samples.windows(2) {
+            if w[1].t <= w[0].t {
+                continue;
+            }
+            let rose = w[1].v > w[0].v * (1.0 + 1e-12) + 1e-15;
+            let sliding = w[0].mode == Mode::Sliding && w[1].mode == Mode::Sliding;
+            if sliding {
+                pairs_sliding += 1;
+                rises_sliding += rose as usize;
+            } else {
+                pairs_raw += 1;
+                rises_raw += rose as usize;
+            }
+            if rose && w[1].v - w[0].v > largest_rise {
+                largest_rise = w[1].v - w[0].v;
+                rise_case = format!(
+                    "N = {}, seed {}: V rose by {:.3e} between t = {} and {} ({})",
+                    r.n,
+                    r.seed,
+                    largest_rise,
+                    w[0].t,
+                    w[1].t,
+                    if sliding { "sliding" } else { "not sliding" }
+                );
+            }
+        }
+    }
+    let numbers = vec![
+        format!(
+            "{negative} of {taken} random states off the surface (N = {n}, |e_y| ≥ 1e-3) have V̇ < 0{}.",
+            if negative < taken {
+                format!("; the largest V̇ ≥ 0 is {worst:.4e} at {worst_at}")
+            } else {
+                String::new()
+            }
+        ),
+        format!(
+            "Along {} real runs: V rose in {rises_raw} of {pairs_raw} sample intervals off the surface, and in {rises_sliding} of {pairs_sliding} while sliding (e_y = 0).",
+            held.len()
+        ),
+    ];
+    let mut cases = Vec::new();
+    if !rise_case.is_empty() {
+        cases.push(format!("largest rise: {rise_case}"));
+    }
+    let verdict = if negative < taken || rises_raw > 0 {
+        Verdict::DoesNotHold
+    } else if rises_sliding > 0 {
+        Verdict::HoldsWithCaveats
+    } else {
+        Verdict::Holds
+    };
+    Ok(Claim {
+        id: "theorem2".into(),
+        claim: "Theorem 2: with the controller (uy), V = ½|x_T|² + |e_y| decreases (V̇ < 0) away from x_T = 0, so the target converges to the goal.".into(),
+        ran: format!(
+            "V̇ at {taken} random off-surface states from the equations; V between consecutive samples of the Theorem 1 runs."
+        ),
+        numbers,
+        verdict,
+        cases,
+    })
+}
+
+fn fig2(o: &ClaimsOptions, limits: &Limits) -> Result<Claim, String> {
+    let (manifest, records): (Manifest, Vec<RunRecord>) = match &o.sweep_dir {
+        Some(d) => {
+            let m: Manifest = serde_json::from_str(
+                &std::fs::read_to_string(d.join("sweep.json"))
+                    .map_err(|e| format!("{}: not a sweep folder ({e})", d.display()))?,
+            )
+            .map_err(|e| format!("{}: {e}", d.display()))?;
+            let (r, _) = super::sweep::read_runs(&d.join("runs.jsonl"))?;
+            (m, r)
+        }
+        None => {
+            let sets = vec![
+                format!("sweep.seeds=[1, {}]", o.seeds),
+                format!(
+                    "sweep.n_sheep=[{}]",
+                    o.sizes
+                        .iter()
+                        .map(|n| n.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                "name=\"claims-fig2\"".to_string(),
+            ];
+            let def = SweepDef::load(None, &sets).map_err(|e| e.to_string())?;
+            let dir = o.out.join("claims-fig2");
+            let flag = limits
+                .interrupt
+                .clone()
+                .unwrap_or_else(|| Arc::new(AtomicBool::new(false)));
+            run_sweep(&def, &dir, (1, 1), flag, true)?;
+            let (r, _) = super::sweep::read_runs(&dir.join("runs.jsonl"))?;
+            (def.manifest(), r)
+        }
+    };
+    let outs = outcomes(&manifest, &records);
+    let mut numbers = Vec::new();
+    let mut cases = Vec::new();
+    let mut all_reach = true;
+    let mut beats = true;
+    let sizes: Vec<usize> = {
+        let mut s: Vec<usize> = outs.iter().map(|o| o.n_sheep).collect();
+        s.dedup();
+        s
+    };
+    let curves = super::sweep::mean_curves(&manifest, &records);
+    for n in &sizes {
+        let lyap = outs
+            .iter()
+            .find(|o| o.n_sheep == *n && o.controller == "lyapunov");
+        let far = outs
+            .iter()
+            .find(|o| o.n_sheep == *n && o.controller == "farthest");
+        let area = |c: &str| {
+            curves
+                .iter()
+                .find(|(m, cc, _)| m == n && cc == c)
+                .map(|(_, _, v)| v.iter().sum::<f64>() * manifest.grid)
+        };
+        if let Some(l) = lyap {
+            if l.reached < l.runs {
+                all_reach = false;
+                cases.push(format!(
+                    "proposed, N = {n}: seeds {:?} did not reach |x_T| < {} by t = {} (`shepherd run --sheep {n} --seed {}`)",
+                    l.not_reached_seeds, manifest.stop_radius, manifest.t_max, l.not_reached_seeds[0]
+                ));
+            }
+            let (al, af) = (area("lyapunov"), area("farthest"));
+            let better = match (al, af) {
+                (Some(a), Some(b)) => a < b,
+                _ => true,
+            };
+            beats &= better;
+            numbers.push(format!(
+                "N = {n}: proposed reached in {}/{} runs (95 % CI {:.2}–{:.2}), mean time {:.2}; baseline {}; ∫ mean |x_T| dt: proposed {}, baseline {}.",
+                l.reached,
+                l.runs,
+                l.success_ci95.0,
+                l.success_ci95.1,
+                l.time_to_reach_mean,
+                far.map(|f| format!("reached in {}/{} runs, mean time {:.2}", f.reached, f.runs, f.time_to_reach_mean))
+                    .unwrap_or_else(|| "not run".into()),
+                al.map_or("–".into(), |a| format!("{a:.2}")),
+                af.map_or("–".into(), |a| format!("{a:.2}")),
+            ));
+            if !better {
+                cases.push(format!(
+                    "N = {n}: the baseline's mean curve is lower than the proposed one"
+                ));
+            }
+        }
+    }
+    let verdict = match (all_reach, beats) {
+        (true, true) => Verdict::Holds,
+        _ => Verdict::DoesNotHold,
+    };
+    Ok(Claim {
+        id: "fig2".into(),
+        claim: "Fig. 2: the proposed method brings the target within |x_T| < 0.1 before t = 200 for every swarm size, and faster than the farthest-agent baseline.".into(),
+        ran: format!(
+            "{} runs: N ∈ {:?}, seeds {}–{}, both controllers (baseline gains C1, C2, C3 = 2, 0.5, 1){}.",
+            records.len(),
+            sizes,
+            manifest.seeds.first().copied().unwrap_or(0),
+            manifest.seeds.last().copied().unwrap_or(0),
+            o.sweep_dir
+                .as_ref()
+                .map(|d| format!(", read from {}", d.display()))
+                .unwrap_or_default()
+        ),
+        numbers,
+        verdict,
+        cases,
+    })
+}
+
+/// Runs every claim's simulations and returns the claims with verdicts.
+pub fn claims(o: &ClaimsOptions, interrupt: Arc<AtomicBool>) -> Result<Vec<Claim>, String> {
+    let limits = Limits {
+        interrupt: Some(interrupt),
+        max_wall: None,
+    };
+    let (t1, held) = theorem1(o, &limits)?;
+    let t2 = theorem2(o, &held)?;
+    let f2 = fig2(o, &limits)?;
+    Ok(vec![t1, t2, f2])
+}
+
+/// The report as Markdown.
+pub fn to_markdown(claims: &[Claim]) -> String {
+    let mut s = String::from("# Claims of the paper, checked by fresh simulations\n\n");
+    for c in claims {
+        let _ = writeln!(s, "## {} — **{}**\n", c.id, c.verdict.as_str());
+        let _ = writeln!(s, "*Claim.* {}\n", c.claim);
+        let _ = writeln!(s, "*Ran.* {}\n", c.ran);
+        for n in &c.numbers {
+            let _ = writeln!(s, "- {n}");
+        }
+        if !c.cases.is_empty() {
+            let _ = writeln!(s, "\n*Cases.*\n");
+            for k in &c.cases {
+                let _ = writeln!(s, "- {k}");
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Writes the Markdown report atomically.
+pub fn write_report(path: &Path, claims: &[Claim]) -> Result<(), String> {
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, to_markdown(claims))
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}

@@ -1,0 +1,61 @@
+//! Small statistics for studies: quantiles, means, binomial confidence intervals.
+
+/// Mean of the finite values (NaN if none).
+pub fn mean(v: &[f64]) -> f64 {
+    let f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if f.is_empty() {
+        return f64::NAN;
+    }
+    f.iter().sum::<f64>() / f.len() as f64
+}
+
+/// The q-quantile (0 ≤ q ≤ 1) of the finite values, linear between order statistics
+/// (type 7, as numpy's default). NaN if none.
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if f.is_empty() {
+        return f64::NAN;
+    }
+    f.sort_by(f64::total_cmp);
+    let h = q.clamp(0.0, 1.0) * (f.len() - 1) as f64;
+    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+    f[lo] + (h - lo as f64) * (f[hi] - f[lo])
+}
+
+/// Wilson score interval at 95 % for `k` successes out of `n` (honest at small n and at
+/// rates of 0 or 1, unlike the normal approximation).
+pub fn wilson95(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = 1.959_963_984_540_054f64;
+    let (k, n) = (k as f64, n as f64);
+    let p = k / n;
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_interpolate_like_numpy() {
+        let v = [4.0, 1.0, 3.0, 2.0];
+        assert_eq!(quantile(&v, 0.5), 2.5);
+        assert_eq!(quantile(&v, 0.0), 1.0);
+        assert_eq!(quantile(&v, 1.0), 4.0);
+        assert!((quantile(&v, 0.1) - 1.3).abs() < 1e-12);
+        assert!(quantile(&[], 0.5).is_nan());
+    }
+
+    #[test]
+    fn wilson_interval_contains_the_rate_and_stays_in_0_1() {
+        let (lo, hi) = wilson95(100, 100);
+        assert!(lo > 0.96 && lo < 1.0 && hi == 1.0);
+        let (lo, hi) = wilson95(50, 100);
+        assert!((lo - 0.4038).abs() < 1e-3 && (hi - 0.5962).abs() < 1e-3);
+    }
+}

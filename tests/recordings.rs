@@ -1,0 +1,382 @@
+//! Recordings read back with the formats' own readers: the rerun crate's decoder and the mcap
+//! crate's reader, and (in `external_readers_accept_the_files`) the independent Python
+//! readers and the `rerun` CLI.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rerun::external::re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+use rerun::{ComponentIdentifier, TimelineName};
+use shepherd::observe::{
+    open_stream, run_blueprint, McapRecorder, Observer, RrdRecorder, RrdSink, Trace,
+};
+use shepherd::simulate;
+
+/// Every chunk of an .rrd; stops at the first undecodable message (a file cut by a kill).
+fn rrd_chunks(path: &Path) -> (Vec<Chunk>, bool) {
+    let reader = BufReader::new(File::open(path).expect("rrd exists"));
+    let mut chunks = Vec::new();
+    let mut clean = true;
+    for msg in DecoderApp::decode_lazy(reader) {
+        match msg {
+            Ok(LogMsg::ArrowMsg(_, m)) => chunks.push(Chunk::from_arrow_msg(&m).expect("chunk")),
+            Ok(_) => {}
+            Err(_) => {
+                clean = false;
+                break;
+            }
+        }
+    }
+    (chunks, clean)
+}
+
+/// (sim_time ns, value) of a scalar entity, in time order.
+fn rrd_scalars(chunks: &[Chunk], entity: &str) -> Vec<(i64, f64)> {
+    let component: ComponentIdentifier = rerun::Scalars::descriptor_scalars().component;
+    let timeline = TimelineName::from("sim_time");
+    let mut out = Vec::new();
+    for c in chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == entity && !c.is_static())
+    {
+        let times = c.iter_component_indices(timeline, component);
+        let values = c.iter_slices::<f64>(component);
+        for ((t, _), v) in times.zip(values) {
+            out.push((t.as_i64(), v[0]));
+        }
+    }
+    out.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    out
+}
+
+fn rrd_rows(chunks: &[Chunk], entity: &str) -> usize {
+    chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == entity && !c.is_static())
+        .map(|c| c.num_rows())
+        .sum()
+}
+
+fn rrd_texts(chunks: &[Chunk], entity: &str) -> Vec<String> {
+    let component = rerun::TextLog::descriptor_text().component;
+    let mut out = Vec::new();
+    for c in chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == entity)
+    {
+        for texts in c.iter_slices::<String>(component) {
+            out.extend(texts.iter().map(|t| t.to_string()));
+        }
+    }
+    out
+}
+
+/// Messages per topic of an MCAP file, as JSON; `clean` is false when the file is cut.
+fn mcap_messages(path: &Path) -> (BTreeMap<String, Vec<(u64, serde_json::Value)>>, bool) {
+    let buf = std::fs::read(path).expect("mcap exists");
+    let mut out: BTreeMap<String, Vec<(u64, serde_json::Value)>> = BTreeMap::new();
+    let mut clean = true;
+    let options = enumset::enum_set!(mcap::read::Options::IgnoreEndMagic);
+    let stream = match mcap::MessageStream::new_with_options(&buf, options) {
+        Ok(s) => s,
+        Err(_) => return (out, false),
+    };
+    for m in stream {
+        match m {
+            Ok(m) => out
+                .entry(m.channel.topic.clone())
+                .or_default()
+                .push((m.log_time, serde_json::from_slice(&m.data).expect("JSON"))),
+            Err(_) => {
+                clean = false;
+                break;
+            }
+        }
+    }
+    (out, clean)
+}
+
+fn record(sets: &[&str], dir: &Path) -> (shepherd::Summary, Trace, PathBuf, PathBuf) {
+    let exp = common::experiment(sets);
+    let problem = exp.problem().unwrap();
+    let rrd = dir.join("run.rrd");
+    let mcap = dir.join("run.mcap");
+    let toml = exp.to_commented_toml();
+    let sink = RrdSink {
+        file: Some(rrd.clone()),
+        viewer: None,
+    };
+    let rec = open_stream(&sink, "run", "run", run_blueprint()).unwrap();
+    let mut trace = Trace::default();
+    let summary = {
+        let mut observers: Vec<Box<dyn Observer + '_>> = vec![
+            Box::new(RrdRecorder::new(rec, "", toml.clone(), true)),
+            Box::new(McapRecorder::new(&mcap, toml)),
+            Box::new(&mut trace),
+        ];
+        simulate(&problem, &exp.integrator, &mut observers).unwrap()
+    };
+    (summary, trace, rrd, mcap)
+}
+
+#[test]
+fn both_recordings_hold_exactly_what_the_run_computed() {
+    let dir = tempfile::tempdir().unwrap();
+    let (summary, trace, rrd, mcap) = record(&["run.t_max=6.0"], dir.path());
+    let n = trace.samples.len();
+    assert_eq!(n as u64, summary.samples);
+
+    let (chunks, clean) = rrd_chunks(&rrd);
+    assert!(clean, "the .rrd decodes to the end");
+    let ns = |t: f64| (t * 1e9).round() as i64;
+    let mut expected: Vec<(i64, f64)> = trace.samples.iter().map(|s| (ns(s.t), s.v)).collect();
+    expected.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    assert_eq!(rrd_scalars(&chunks, "/metrics/V"), expected);
+    let mut dist: Vec<(i64, f64)> = trace
+        .samples
+        .iter()
+        .map(|s| (ns(s.t), s.min_pair_distance))
+        .collect();
+    dist.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    assert_eq!(rrd_scalars(&chunks, "/metrics/min_pair_distance"), dist);
+    assert_eq!(rrd_rows(&chunks, "/world/sheep"), n, "one frame per sample");
+    assert_eq!(rrd_rows(&chunks, "/world/target"), n);
+    assert_eq!(rrd_rows(&chunks, "/world/shepherd"), n);
+    let events = rrd_texts(&chunks, "/events");
+    assert_eq!(events.len(), summary.events.len());
+    assert!(events.last().unwrap().contains("[t_max]"), "{events:?}");
+    assert!(events[0].contains("Theorem 1"), "{events:?}");
+
+    let (topics, clean) = mcap_messages(&mcap);
+    assert!(clean);
+    let buf = std::fs::read(&mcap).unwrap();
+    let s = mcap::Summary::read(&buf).unwrap().expect("summary section");
+    assert!(!s.chunk_indexes.is_empty(), "indexed chunks");
+    let metrics = &topics["/metrics"];
+    assert_eq!(metrics.len(), n);
+    for (m, p) in metrics.iter().zip(&trace.samples) {
+        assert_eq!(m.1["V"].as_f64().unwrap(), p.v);
+        assert_eq!(
+            m.1["min_pair_distance"].as_f64().unwrap(),
+            p.min_pair_distance
+        );
+        assert_eq!(m.0, ns(p.t).max(0) as u64);
+        let stamp = &m.1["timestamp"];
+        assert_eq!(
+            stamp["sec"].as_u64().unwrap() * 1_000_000_000 + stamp["nsec"].as_u64().unwrap(),
+            m.0
+        );
+    }
+    let scene = &topics["/scene"];
+    assert_eq!(scene.len(), n);
+    let first = &scene[0].1["entities"];
+    let sheep = first
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["id"] == "sheep")
+        .unwrap();
+    assert_eq!(
+        sheep["spheres"].as_array().unwrap().len(),
+        summary.n_sheep - 1
+    );
+    assert_eq!(sheep["frame_id"], "world");
+    assert_eq!(topics["/events"].len(), summary.events.len());
+    assert_eq!(topics["/config"].len(), 1);
+    assert!(topics["/config"][0].1["experiment_toml"]
+        .as_str()
+        .unwrap()
+        .contains("[model]"));
+}
+
+#[test]
+fn a_numerical_failure_is_the_last_event_of_finished_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let (summary, _, rrd, mcap) = record(&["integrator.max_steps=40", "run.t_max=5.0"], dir.path());
+    assert_eq!(summary.stop_reason.as_str(), "max_steps");
+    let (chunks, clean) = rrd_chunks(&rrd);
+    assert!(clean);
+    let events = rrd_texts(&chunks, "/events");
+    assert!(events.last().unwrap().contains("[max_steps]"), "{events:?}");
+    let (topics, clean) = mcap_messages(&mcap);
+    assert!(clean);
+    let last = &topics["/events"].last().unwrap().1;
+    assert_eq!(last["name"], "max_steps");
+    assert_eq!(last["level"], 4);
+}
+
+fn binary() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_shepherd"))
+}
+
+/// Starts a long Section V run (N = 200) writing into `dir`.
+fn long_run(dir: &Path) -> std::process::Child {
+    binary()
+        .args([
+            "run",
+            "experiments/section5.toml",
+            "--json",
+            "--no-csv",
+            "--set",
+            "run.output_interval=0.01",
+            "--out",
+        ])
+        .arg(dir)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary starts")
+}
+
+/// Waits until both files have data from at least two flushes.
+fn wait_for_flushes(dir: &Path) {
+    let start = Instant::now();
+    let size = |e: &str| {
+        std::fs::metadata(dir.join(format!("section5.{e}")))
+            .map(|m| m.len())
+            .unwrap_or(0)
+    };
+    while start.elapsed() < Duration::from_secs(60) {
+        if start.elapsed() > Duration::from_millis(3500) && size("rrd") > 0 && size("mcap") > 1000 {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    panic!("no flushed data after 60 s");
+}
+
+#[test]
+fn sigkill_leaves_files_readable_up_to_the_last_flush() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = long_run(dir.path());
+    wait_for_flushes(dir.path());
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let (chunks, _) = rrd_chunks(&dir.path().join("section5.rrd"));
+    let v = rrd_scalars(&chunks, "/metrics/V");
+    assert!(v.len() > 10, "V samples survive the kill: {}", v.len());
+    assert!(v.windows(2).all(|w| w[0].0 <= w[1].0) && v.iter().all(|p| p.1.is_finite()));
+    let (topics, _) = mcap_messages(&dir.path().join("section5.mcap"));
+    let m = topics.get("/metrics").map_or(0, Vec::len);
+    assert!(m > 10, "metrics survive the kill: {m}");
+}
+
+#[test]
+fn ctrl_c_finishes_both_files_and_the_summary_says_interrupted() {
+    let dir = tempfile::tempdir().unwrap();
+    let child = long_run(dir.path());
+    wait_for_flushes(dir.path());
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["stop_reason"], "interrupted");
+    let (chunks, clean) = rrd_chunks(&dir.path().join("section5.rrd"));
+    assert!(clean, "the .rrd decodes to its end");
+    let v = rrd_scalars(&chunks, "/metrics/V");
+    assert_eq!(v.len() as u64, summary["samples"].as_u64().unwrap());
+    let events = rrd_texts(&chunks, "/events");
+    assert!(events.last().unwrap().contains("[interrupted]"));
+    let buf = std::fs::read(dir.path().join("section5.mcap")).unwrap();
+    assert!(mcap::Summary::read(&buf).unwrap().is_some(), "MCAP summary");
+}
+
+#[test]
+fn recordings_are_never_overwritten_without_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let out = binary()
+            .args(["run", "--json", "--t-max", "0.5", "--out"])
+            .arg(dir.path())
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run(&[]);
+    run(&[]);
+    for f in ["fig1a.rrd", "fig1a.mcap", "fig1a-2.rrd", "fig1a-2.mcap"] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+    let before = std::fs::metadata(dir.path().join("fig1a.rrd"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(20));
+    run(&["--force"]);
+    let after = std::fs::metadata(dir.path().join("fig1a.rrd"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    assert!(after > before, "--force rewrites fig1a.rrd");
+    assert!(!dir.path().join("fig1a-3.rrd").exists());
+}
+
+/// The independent readers: `rerun rrd verify`, `rerun mcap check`, and a Python check that
+/// reads /metrics/V from the .rrd (rerun-sdk) and /metrics from the MCAP (mcap) and compares
+/// them with the run's JSON summary. `.ci/run` installs them (see the README's test command).
+#[test]
+fn external_readers_accept_the_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = binary()
+        .args(["run", "--json", "--no-csv", "--t-max", "8", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let summary = dir.path().join("summary.json");
+    std::fs::write(&summary, &out.stdout).unwrap();
+    let rrd = dir.path().join("fig1a.rrd");
+    let mcap = dir.path().join("fig1a.mcap");
+    let tool = |cmd: &mut Command, what: &str| {
+        let o = cmd.output().unwrap_or_else(|e| {
+            panic!("{what} not found ({e}): pip install rerun-sdk==0.36.3 mcap")
+        });
+        assert!(
+            o.status.success(),
+            "{what} failed:\n{}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    tool(
+        Command::new("rerun").args(["rrd", "verify"]).arg(&rrd),
+        "rerun rrd verify",
+    );
+    tool(
+        Command::new("rerun").args(["mcap", "check"]).arg(&mcap),
+        "rerun mcap check",
+    );
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/readers/check_recordings.py");
+    let report = tool(
+        Command::new("python3")
+            .arg(script)
+            .arg(&rrd)
+            .arg(&mcap)
+            .arg(&summary),
+        "tests/readers/check_recordings.py",
+    );
+    assert!(report.contains("ok"), "{report}");
+}
