@@ -8,6 +8,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use shepherd::config::Experiment;
 use shepherd::integrate::Rhs;
+use shepherd::model::{kernel_name, pair_forces_portable};
 use shepherd::Mode;
 
 fn rhs(c: &mut Criterion) {
@@ -32,8 +33,19 @@ fn rhs(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("eval", n), &n, |b, _| {
             b.iter(|| f.eval(0.0, black_box(&y), black_box(&mut dy)))
         });
+        // The pair loop alone, with the portable kernel, for comparison with the dispatched
+        // one (`shepherd::model::kernel_name()` says which that is).
+        let (xs, ys) = (&y[..n], &y[n..2 * n]);
+        let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+        let (l_b, m_b) = (problem.params().l_b, problem.params().m_b);
+        g.bench_with_input(BenchmarkId::new("pairs_portable", n), &n, |b, _| {
+            b.iter(|| {
+                pair_forces_portable(black_box(xs), black_box(ys), &mut fx, &mut fy, l_b, m_b)
+            })
+        });
     }
     g.finish();
+    eprintln!("dispatched pair kernel: {}", kernel_name());
 }
 
 criterion_group!(benches, rhs);

@@ -206,3 +206,34 @@ fn min_pair_distance_is_the_brute_force_minimum() {
         ));
     }
 }
+
+#[test]
+fn dispatched_and_portable_pair_kernels_agree_even_for_coincident_sheep() {
+    let p = p();
+    for n in [2usize, 9, 17, 200] {
+        let (mut xs, mut ys) = random_swarm(n, 40 + n as u64);
+        // Two coincident sheep: no direction, so no force between them (and no NaN).
+        xs[1] = xs[0];
+        ys[1] = ys[0];
+        let sw = Swarm::new(p, n);
+        let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+        sw.interactions(&xs, &ys, &mut fx, &mut fy);
+        let (mut px, mut py) = (vec![0.0; n], vec![0.0; n]);
+        shepherd::model::pair_forces_portable(&xs, &ys, &mut px, &mut py, p.l_b, p.m_b);
+        // `interactions` adds the attraction first; take it off again.
+        let (sx, sy): (f64, f64) = (xs.iter().sum(), ys.iter().sum());
+        for i in 0..n {
+            let ax = -p.m_a * (n as f64 * xs[i] - sx);
+            let ay = -p.m_a * (n as f64 * ys[i] - sy);
+            let (kx, ky) = (fx[i] - ax, fy[i] - ay);
+            assert!(kx.is_finite() && ky.is_finite());
+            let scale = 1.0 + px[i].abs().max(py[i].abs()) + ax.abs().max(ay.abs());
+            assert!(
+                (kx - px[i]).abs() < 1e-12 * scale && (ky - py[i]).abs() < 1e-12 * scale,
+                "{} kernel, n = {n}, i = {i}: {kx} vs {}",
+                shepherd::model::kernel_name(),
+                px[i]
+            );
+        }
+    }
+}

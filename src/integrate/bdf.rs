@@ -14,12 +14,13 @@ use std::rc::Rc;
 
 use diffsol::{
     Closure, ConstantClosure, NalgebraLU, NalgebraMat, OdeBuilder, OdeSolverEquations,
-    OdeSolverMethod, OdeSolverProblem, OdeSolverStopReason, UnitCallable,
+    OdeSolverMethod, OdeSolverProblem, UnitCallable, Vector,
 };
 
 use super::{AdaptiveOptions, IntegrateError, Integrator, Rhs, StepMonitor};
 
 type M = NalgebraMat<f64>;
+type Lu = NalgebraLU<f64>;
 type RhsFn = Box<dyn Fn(&[f64], &[f64], f64, &mut [f64])>;
 type JacFn = Box<dyn Fn(&[f64], &[f64], f64, &[f64], &mut [f64])>;
 type InitFn = Box<dyn Fn(&[f64], f64, &mut [f64])>;
@@ -32,7 +33,7 @@ type Eqn = OdeSolverEquations<
     UnitCallable<M>,
     UnitCallable<M>,
 >;
-type Solver = diffsol::Bdf<'static, Eqn, NalgebraLU<f64>>;
+type Solver = diffsol::Bdf<'static, Eqn, Lu>;
 
 /// The right-hand side of the call in progress, as a lifetime-erased pointer.
 #[derive(Default)]
@@ -104,11 +105,17 @@ impl Live {
         // while `solver` exists, and `solver` is dropped before it (field order).
         let borrowed: &'static OdeSolverProblem<Eqn> =
             unsafe { &*(problem.as_ref() as *const OdeSolverProblem<Eqn>) };
-        let solver = borrowed.bdf::<NalgebraLU<f64>>().map_err(fail)?;
+        let solver = borrowed.bdf::<Lu>().map_err(fail)?;
         Ok(Live {
             solver,
             _problem: problem,
         })
+    }
+}
+
+fn copy_out(v: &<M as diffsol::MatrixCommon>::V, out: &mut [f64]) {
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = v.get_index(i);
     }
 }
 
@@ -183,18 +190,32 @@ impl Integrator for Bdf {
             self.live = Some(Live::new(&self.slot, &self.opts, self.t, &self.y)?);
         }
         let live = self.live.as_mut().expect("just created");
-        let t_now = self.t;
-        live.solver
-            .set_stop_time(t_target)
-            .map_err(|e| IntegrateError::Solver {
-                t: t_now,
-                message: e.to_string(),
-            })?;
+        let interp = |live: &Live, t: f64, out: &mut [f64]| {
+            live.solver
+                .interpolate(t)
+                .map(|y| copy_out(&y, out))
+                .map_err(|e| IntegrateError::Solver {
+                    t,
+                    message: e.to_string(),
+                })
+        };
+        // Output times are read off the dense output; the solver never shortens a step to hit
+        // one, so its step size (and the factorised iteration matrix) survives the output grid.
         loop {
-            let before = live.solver.state().t;
-            self.t_prev = before;
+            let t_internal = live.solver.state().t;
+            if t_internal >= t_target {
+                self.t_prev = self.t;
+                self.y_prev.copy_from_slice(&self.y);
+                interp(live, t_target, &mut self.y)?;
+                self.t = t_target;
+                self.h_last = live.solver.state().h;
+                monitor(self.t, &self.y);
+                return Ok(());
+            }
+            self.t_prev = self.t;
             self.y_prev.copy_from_slice(&self.y);
-            let reason = live.solver.step().map_err(|e| {
+            let before = self.t;
+            live.solver.step().map_err(|e| {
                 let msg = e.to_string();
                 if msg.contains("step size") || msg.contains("timestep") {
                     IntegrateError::StepSizeUnderflow { t: before }
@@ -206,16 +227,17 @@ impl Integrator for Bdf {
                 }
             })?;
             let st = live.solver.state();
-            self.y.copy_from_slice(st.y.batch_as_slice(0));
-            self.t = match reason {
-                OdeSolverStopReason::TstopReached => t_target,
-                _ => st.t,
-            };
-            self.h_last = self.t - before;
-            if monitor(self.t, &self.y) {
-                return Ok(());
-            }
-            if matches!(reason, OdeSolverStopReason::TstopReached) {
+            self.h_last = st.h;
+            if st.t <= t_target {
+                self.t = st.t;
+                copy_out(st.y, &mut self.y);
+                if monitor(self.t, &self.y) || self.t == t_target {
+                    return Ok(());
+                }
+            } else {
+                interp(live, t_target, &mut self.y)?;
+                self.t = t_target;
+                monitor(self.t, &self.y);
                 return Ok(());
             }
         }
@@ -247,7 +269,7 @@ impl Integrator for Bdf {
                 t,
                 message: e.to_string(),
             })?;
-        out.copy_from_slice(y.batch_as_slice(0));
+        copy_out(&y, out);
         Ok(())
     }
 

@@ -1,0 +1,53 @@
+//! What recording costs: the Section V run (N = 200, default output interval 0.05) cut at
+//! t = 3, with no observer and with the Rerun and MCAP recorders attached, for the default
+//! explicit method and for BDF. The README quotes the ratio.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use shepherd::config::Experiment;
+use shepherd::observe::{open_stream, run_blueprint, McapRecorder, Observer, RrdRecorder, RrdSink};
+use shepherd::simulate;
+
+fn recording(c: &mut Criterion) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut g = c.benchmark_group("recording");
+    g.sample_size(10).measurement_time(Duration::from_secs(30));
+    for method in ["dopri5", "bdf"] {
+        let exp = Experiment::load(
+            Some(std::path::Path::new("experiments/section5.toml")),
+            &[
+                "run.t_max=3.0".into(),
+                format!("integrator.method=\"{method}\""),
+            ],
+        )
+        .expect("bench experiment");
+        let problem = exp.problem().expect("bench problem");
+        let toml = exp.to_commented_toml();
+        g.bench_with_input(BenchmarkId::new("none", method), &method, |b, _| {
+            b.iter(|| simulate(black_box(&problem), &exp.integrator, &mut ()).unwrap())
+        });
+        g.bench_with_input(BenchmarkId::new("rrd+mcap", method), &method, |b, _| {
+            b.iter(|| {
+                let sink = RrdSink {
+                    file: Some(dir.path().join("bench.rrd")),
+                    viewer: None,
+                };
+                let rec = open_stream(&sink, "bench", "bench", run_blueprint()).unwrap();
+                let mut obs: Vec<Box<dyn Observer>> = vec![
+                    Box::new(RrdRecorder::new(rec, "", toml.clone(), true)),
+                    Box::new(McapRecorder::new(
+                        dir.path().join("bench.mcap"),
+                        toml.clone(),
+                    )),
+                ];
+                simulate(black_box(&problem), &exp.integrator, &mut obs).unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, recording);
+criterion_main!(benches);
