@@ -38,6 +38,13 @@ fn rhs(c: &mut Criterion) {
         let (xs, ys) = (&y[..n], &y[n..2 * n]);
         let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
         let (l_b, m_b) = (problem.params().l_b, problem.params().m_b);
+        g.bench_with_input(BenchmarkId::new("interactions", n), &n, |b, _| {
+            b.iter(|| {
+                problem
+                    .swarm
+                    .interactions(black_box(xs), black_box(ys), &mut fx, &mut fy)
+            })
+        });
         g.bench_with_input(BenchmarkId::new("pairs_portable", n), &n, |b, _| {
             b.iter(|| {
                 pair_forces_portable(black_box(xs), black_box(ys), &mut fx, &mut fy, l_b, m_b)

@@ -233,10 +233,10 @@ pub fn pair_forces_portable(
     }
 }
 
-/// The pair loop with AVX-512: eight pairs per instruction, and no divider. With
-/// q ≈ 1/|x| from the hardware estimate (`vrsqrt14pd`, 14 bits) refined by two Newton steps
-/// (≈ 52 bits), 1/max(|x|², ℓ_b|x|) = min(q², q/ℓ_b), so s = m_b·min(q², q/ℓ_b) is
-/// [`repulsion_scale`] without its division and square root.
+/// The pair loop with AVX-512: eight pairs per instruction, two rows at a time, and no
+/// divider. With q ≈ 1/|x| from the hardware estimate (`vrsqrt14pd`, 14 bits) refined by one
+/// fourth-order correction (full precision), 1/max(|x|², ℓ_b|x|) = min(q², q/ℓ_b), so
+/// s = q·min(m_b·q, M_b) is [`repulsion_scale`] without its division and square root.
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use std::arch::x86_64::*;
@@ -266,18 +266,30 @@ mod avx512 {
     ) {
         let n = xs.len();
         assert!(ys.len() == n && fx.len() == n && fy.len() == n);
-        let inv_lb = _mm512_set1_pd(1.0 / l_b);
-        let mb = _mm512_set1_pd(m_b);
-        let half = _mm512_set1_pd(0.5);
-        let three_halves = _mm512_set1_pd(1.5);
-        // Coincident sheep: q = 1e150 keeps s·0 = 0, as the portable floor does.
-        let tiny = _mm512_set1_pd(1e-300);
-        for i in 0..n {
-            let xi = _mm512_set1_pd(xs[i]);
-            let yi = _mm512_set1_pd(ys[i]);
-            let mut ax = _mm512_setzero_pd();
-            let mut ay = _mm512_setzero_pd();
-            let mut j = i + 1;
+        let c = Consts {
+            m_b: _mm512_set1_pd(m_b),
+            big_m_b: _mm512_set1_pd(m_b / l_b),
+            half: _mm512_set1_pd(0.5),
+            one: _mm512_set1_pd(1.0),
+            c2: _mm512_set1_pd(0.375),
+            c3: _mm512_set1_pd(0.3125),
+            tiny: _mm512_set1_pd(1e-300),
+        };
+        // Two rows i, i+1 at a time share the loads of x_j and the update of f_j.
+        let mut i = 0;
+        while i + 1 < n {
+            let (x0, y0, x1, y1) = (xs[i], ys[i], xs[i + 1], ys[i + 1]);
+            let (dx, dy) = (x0 - x1, y0 - y1);
+            let s01 = super::repulsion_scale(dx * dx + dy * dy, l_b, m_b);
+            fx[i] += s01 * dx;
+            fy[i] += s01 * dy;
+            fx[i + 1] -= s01 * dx;
+            fy[i + 1] -= s01 * dy;
+            let (xi0, yi0) = (_mm512_set1_pd(x0), _mm512_set1_pd(y0));
+            let (xi1, yi1) = (_mm512_set1_pd(x1), _mm512_set1_pd(y1));
+            let (mut ax0, mut ay0) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+            let (mut ax1, mut ay1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+            let mut j = i + 2;
             while j < n {
                 let rem = n - j;
                 let mask: __mmask8 = if rem >= 8 { 0xff } else { (1u8 << rem) - 1 };
@@ -285,29 +297,65 @@ mod avx512 {
                 unsafe {
                     let xj = _mm512_maskz_loadu_pd(mask, xs.as_ptr().add(j));
                     let yj = _mm512_maskz_loadu_pd(mask, ys.as_ptr().add(j));
-                    let dx = _mm512_sub_pd(xi, xj);
-                    let dy = _mm512_sub_pd(yi, yj);
-                    let r2 = _mm512_max_pd(_mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)), tiny);
-                    let h = _mm512_mul_pd(half, r2);
-                    let mut q = _mm512_rsqrt14_pd(r2);
-                    q = _mm512_mul_pd(q, _mm512_fnmadd_pd(_mm512_mul_pd(h, q), q, three_halves));
-                    q = _mm512_mul_pd(q, _mm512_fnmadd_pd(_mm512_mul_pd(h, q), q, three_halves));
-                    let inv = _mm512_min_pd(_mm512_mul_pd(q, q), _mm512_mul_pd(q, inv_lb));
-                    let s = _mm512_mul_pd(mb, inv);
-                    let sx = _mm512_maskz_mul_pd(mask, s, dx);
-                    let sy = _mm512_maskz_mul_pd(mask, s, dy);
-                    ax = _mm512_add_pd(ax, sx);
-                    ay = _mm512_add_pd(ay, sy);
+                    let (sx0, sy0) = pair(&c, mask, xi0, yi0, xj, yj);
+                    let (sx1, sy1) = pair(&c, mask, xi1, yi1, xj, yj);
+                    ax0 = _mm512_add_pd(ax0, sx0);
+                    ay0 = _mm512_add_pd(ay0, sy0);
+                    ax1 = _mm512_add_pd(ax1, sx1);
+                    ay1 = _mm512_add_pd(ay1, sy1);
                     let fxj = _mm512_maskz_loadu_pd(mask, fx.as_ptr().add(j));
                     let fyj = _mm512_maskz_loadu_pd(mask, fy.as_ptr().add(j));
-                    _mm512_mask_storeu_pd(fx.as_mut_ptr().add(j), mask, _mm512_sub_pd(fxj, sx));
-                    _mm512_mask_storeu_pd(fy.as_mut_ptr().add(j), mask, _mm512_sub_pd(fyj, sy));
+                    let fxj = _mm512_sub_pd(_mm512_sub_pd(fxj, sx0), sx1);
+                    let fyj = _mm512_sub_pd(_mm512_sub_pd(fyj, sy0), sy1);
+                    _mm512_mask_storeu_pd(fx.as_mut_ptr().add(j), mask, fxj);
+                    _mm512_mask_storeu_pd(fy.as_mut_ptr().add(j), mask, fyj);
                 }
                 j += 8;
             }
-            fx[i] += _mm512_reduce_add_pd(ax);
-            fy[i] += _mm512_reduce_add_pd(ay);
+            fx[i] += _mm512_reduce_add_pd(ax0);
+            fy[i] += _mm512_reduce_add_pd(ay0);
+            fx[i + 1] += _mm512_reduce_add_pd(ax1);
+            fy[i + 1] += _mm512_reduce_add_pd(ay1);
+            i += 2;
         }
+    }
+
+    struct Consts {
+        m_b: __m512d,
+        big_m_b: __m512d,
+        half: __m512d,
+        one: __m512d,
+        c2: __m512d,
+        c3: __m512d,
+        tiny: __m512d,
+    }
+
+    /// φ_b(x_i − x_j) for eight j (zero outside `mask`).
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn pair(
+        c: &Consts,
+        mask: __mmask8,
+        xi: __m512d,
+        yi: __m512d,
+        xj: __m512d,
+        yj: __m512d,
+    ) -> (__m512d, __m512d) {
+        let dx = _mm512_sub_pd(xi, xj);
+        let dy = _mm512_sub_pd(yi, yj);
+        let r2 = _mm512_max_pd(_mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)), c.tiny);
+        // One fourth-order correction of the 14-bit estimate q₀: with e = 1 − r²q₀²,
+        // 1/r = q₀(1 − e)^{−1/2} = q₀(1 + e/2 + 3e²/8 + 5e³/16 + O(e⁴)), |e⁴| < 2⁻⁵⁶.
+        let q0 = _mm512_rsqrt14_pd(r2);
+        let e = _mm512_fnmadd_pd(_mm512_mul_pd(r2, q0), q0, c.one);
+        let poly = _mm512_fmadd_pd(_mm512_fmadd_pd(c.c3, e, c.c2), e, c.half);
+        let q = _mm512_fmadd_pd(_mm512_mul_pd(q0, poly), e, q0);
+        // s = min(m_b·q², M_b·q) = q·min(m_b·q, M_b).
+        let s = _mm512_mul_pd(q, _mm512_min_pd(_mm512_mul_pd(c.m_b, q), c.big_m_b));
+        (
+            _mm512_maskz_mul_pd(mask, s, dx),
+            _mm512_maskz_mul_pd(mask, s, dy),
+        )
     }
 }
 
