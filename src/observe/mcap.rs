@@ -131,6 +131,15 @@ fn num(out: &mut String, v: f64) {
     }
 }
 
+/// A JSON number at f32 precision (shortest round-trip form); non-finite becomes null.
+fn num32(out: &mut String, v: f32) {
+    if v.is_finite() {
+        let _ = write!(out, "{v}");
+    } else {
+        out.push_str("null");
+    }
+}
+
 fn rgba(rgb: [u8; 3]) -> String {
     format!(
         "{{\"r\":{:.4},\"g\":{:.4},\"b\":{:.4},\"a\":1}}",
@@ -191,11 +200,13 @@ impl McapRecorder {
             .map_err(|e| io(&self.path, e))
     }
 
+    /// Positions are written at f32 precision (as Rerun stores them): enough to draw, and
+    /// half the text of f64.
     fn sphere(out: &mut String, x: f64, y: f64, d: f64, color: &str) {
         out.push_str("{\"pose\":{\"position\":{\"x\":");
-        num(out, x);
+        num32(out, x as f32);
         out.push_str(",\"y\":");
-        num(out, y);
+        num32(out, y as f32);
         let _ = write!(
             out,
             ",\"z\":0}},{IDENTITY}}},\"size\":{{\"x\":{d},\"y\":{d},\"z\":{d}}},\"color\":{color}}}"
@@ -220,7 +231,8 @@ impl Observer for McapRecorder {
         self.stop_radius = meta.stop_radius;
         let file = File::create(&self.path).map_err(|e| io(&self.path, e))?;
         let mut w = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
+            // LZ4: a third of zstd's cost per byte here, and Foxglove reads both.
+            .compression(Some(Compression::Lz4))
             .profile("")
             .library(concat!("shepherd ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
