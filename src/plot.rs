@@ -277,6 +277,17 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     }
 }
 
+/// Axis numbers: plain in [0.01, 10⁴), else 1e-5 style.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-2..1e4).contains(&a) {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{v:.0e}")
+    }
+}
+
 fn draw_lines<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     plot: &LinePlot,
@@ -305,6 +316,8 @@ fn draw_lines<DB: DrawingBackend>(
                 .configure_mesh()
                 .x_desc(plot.x_label.as_str())
                 .y_desc(plot.y_label.as_str())
+                .x_label_formatter(&|v: &f64| tick(*v))
+                .y_label_formatter(&|v: &f64| tick(*v))
                 .light_line_style(RGBColor(235, 235, 235))
                 .label_style(("sans-serif", 13))
                 .axis_desc_style(("sans-serif", 15))

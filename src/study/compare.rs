@@ -439,13 +439,19 @@ pub fn compare(
             rs.iter().map(|r| r.rhs_evals as f64).collect()
         };
         let s = slope(&xs, &errs);
-        let against = if fixed { "dt" } else { "RHS evaluations" };
-        orders.push((
-            m.clone(),
-            dy.clone(),
-            against.to_string(),
-            if fixed { s } else { -s },
-        ));
+        if fixed {
+            orders.push((m.clone(), dy.clone(), "dt".to_string(), s));
+        } else {
+            orders.push((m.clone(), dy.clone(), "RHS evaluations".to_string(), -s));
+            // Tolerance proportionality: 1 when the error follows the tolerance.
+            let tols: Vec<f64> = rs.iter().map(|r| r.setting).collect();
+            orders.push((
+                m.clone(),
+                dy.clone(),
+                "tolerance".to_string(),
+                slope(&tols, &errs),
+            ));
+        }
     }
     let mut files = Vec::new();
     let csv_path = opts.out.join("results.csv");
@@ -607,7 +613,11 @@ pub fn table(c: &Comparison) -> String {
         ));
     }
     if !c.orders.is_empty() {
-        s.push_str("\nobserved order (log-log slope of the max state error):\n");
+        s.push_str(
+            "\nlog-log slope of the max state error (against dt: the observed order; against RHS \
+             evaluations: minus the order per unit work; against the tolerance: 1 if the error \
+             follows it):\n",
+        );
         for (m, d, against, o) in &c.orders {
             s.push_str(&format!("  {m:<7} {d:<14} {o:>6.2} against {against}\n"));
         }

@@ -102,8 +102,18 @@ pub fn fig1(
                 .map_err(|e| e.to_string())?;
             drop(observers);
             let law = problem.controller.name();
+            let outcome = match summary.stop_reason {
+                crate::StopReason::TargetReached => {
+                    format!("reached at t = {:.2}", summary.t_end)
+                }
+                crate::StopReason::TMax => format!(
+                    "|x_T| = {:.2} at t = {}",
+                    summary.x_T_norm_final, summary.t_end
+                ),
+                other => format!("{} at t = {:.2}", other.as_str(), summary.t_end),
+            };
             let title = format!(
-                "({}) {}, N = {}: {} at t = {:.2}",
+                "({}) {}, N = {}: {outcome}",
                 exp.name.chars().last().unwrap_or('?'),
                 if law == "lyapunov" {
                     "proposed"
@@ -111,8 +121,6 @@ pub fn fig1(
                     "baseline"
                 },
                 exp.n_sheep(),
-                summary.stop_reason.as_str().replace('_', " "),
-                summary.t_end
             );
             Ok(PanelRun {
                 experiment: exp.clone(),
