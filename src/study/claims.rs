@@ -436,6 +436,28 @@ fn fig2(o: &ClaimsOptions, limits: &Limits) -> Result<Claim, String> {
             }
         }
     }
+    // Where the proposed law's unsuccessful runs stop: the final |x_T|.
+    let stalled: Vec<f64> = records
+        .iter()
+        .filter(|r| {
+            r.task.controller == "lyapunov" && r.summary.stop_reason != StopReason::TargetReached
+        })
+        .map(|r| r.summary.x_T_norm_final)
+        .collect();
+    if !stalled.is_empty() {
+        let k1 = base(&[]).map(|e| e.model.k1).unwrap_or(f64::NAN);
+        let l_y = base(&[]).map(|e| e.model.l_y).unwrap_or(f64::NAN);
+        numbers.push(format!(
+            "The proposed law's {} unsuccessful runs end with |x_T| between {:.3} and {:.3} (median {:.3}); \
+             on the sliding surface y = K1·x_T the shepherd is (K1 − 1)|x_T| from the target, which is ℓ_y \
+             at |x_T| = ℓ_y/(K1 − 1) = {:.3}, where f_y switches to its weakening near-field law.",
+            stalled.len(),
+            super::stats::quantile(&stalled, 0.0),
+            super::stats::quantile(&stalled, 1.0),
+            super::stats::quantile(&stalled, 0.5),
+            l_y / (k1 - 1.0)
+        ));
+    }
     let verdict = match (all_reach, beats) {
         (true, true) => Verdict::Holds,
         _ => Verdict::DoesNotHold,

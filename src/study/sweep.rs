@@ -50,6 +50,8 @@ pub struct SweepDef {
     pub seeds: Vec<u64>,
     /// Aggregation grid spacing.
     pub grid: f64,
+    /// Integrator per controller law (`[sweep.methods]`); the base experiment's otherwise.
+    pub methods: BTreeMap<String, String>,
     /// The experiment every task starts from.
     pub base: Experiment,
     base_table: Table,
@@ -93,6 +95,9 @@ pub struct Manifest {
     pub seeds: Vec<u64>,
     /// Grid spacing.
     pub grid: f64,
+    /// Integrator per controller.
+    #[serde(default)]
+    pub methods: BTreeMap<String, String>,
     /// End time.
     pub t_max: f64,
     /// Stop radius.
@@ -108,6 +113,7 @@ struct RawSweep {
     controllers: Option<Vec<String>>,
     seeds: Option<Vec<i64>>,
     grid: Option<f64>,
+    methods: Option<BTreeMap<String, String>>,
 }
 
 fn bad<T>(msg: impl Into<String>) -> Result<T, ConfigError> {
@@ -210,12 +216,27 @@ impl SweepDef {
                 base.t_max
             ));
         }
+        let methods = raw.methods.unwrap_or_default();
+        for (law, m) in &methods {
+            if !controllers.contains(law) {
+                return bad(format!(
+                    "sweep.methods.{law}: \"{law}\" is not one of the sweep's controllers"
+                ));
+            }
+            if !crate::integrate::IntegratorSpec::NAMES.contains(&m.as_str()) {
+                return bad(format!(
+                    "sweep.methods.{law} = \"{m}\" is not a method ({})",
+                    crate::integrate::IntegratorSpec::NAMES.join(", ")
+                ));
+            }
+        }
         let def = SweepDef {
             name: base.name.clone(),
             sizes: dedup(sizes),
             controllers: dedup(controllers),
             seeds,
             grid,
+            methods,
             base,
             base_table: table,
             base_dir,
@@ -259,6 +280,12 @@ impl SweepDef {
             format!("scenario.seed={}", task.seed),
             format!("controller.law=\"{}\"", task.controller),
             "shepherd.dynamics=\"auto\"".to_string(),
+            format!(
+                "integrator.method=\"{}\"",
+                self.methods
+                    .get(&task.controller)
+                    .map_or(self.base.integrator.name(), String::as_str)
+            ),
             format!("run.output_interval={:?}", self.grid),
             format!(
                 "name=\"{}-N{}-{}-s{}\"",
@@ -284,6 +311,7 @@ impl SweepDef {
             controllers: self.controllers.clone(),
             seeds: self.seeds.clone(),
             grid: self.grid,
+            methods: self.methods.clone(),
             t_max: self.base.t_max,
             stop_radius: self.base.stop_radius,
             experiment: self.base.to_commented_toml(),
@@ -444,7 +472,11 @@ pub fn run_sweep(
         max_wall: None,
     };
     let failures: Mutex<Vec<String>> = Mutex::new(Vec::new());
-    todo.par_iter().for_each(|task| {
+    // Largest swarms first, one task per work unit: the long runs start early and the
+    // cores stay busy to the end.
+    let mut todo = todo;
+    todo.sort_by(|a, b| b.n_sheep.cmp(&a.n_sheep).then(a.cmp(b)));
+    todo.par_iter().with_max_len(1).for_each(|task| {
         if interrupt.load(Ordering::Relaxed) {
             return;
         }
