@@ -149,3 +149,38 @@ fn state_at_retakes_the_last_step_with_the_method_itself() {
         assert!(err < 1e-8, "{}: located state error {err}", m.name());
     }
 }
+
+/// An output interval of 100 000 steps is integrated in chunks (`ode_solvers` keeps every step
+/// of a call in memory): the solution and the step count are those of one long call.
+#[test]
+fn long_output_intervals_are_integrated_in_chunks_without_loss() {
+    for spec in [
+        IntegratorSpec::Dopri5(AdaptiveOptions {
+            h_max: 1e-5,
+            ..AdaptiveOptions::default()
+        }),
+        IntegratorSpec::Dop853(AdaptiveOptions {
+            h_max: 1e-5,
+            ..AdaptiveOptions::default()
+        }),
+    ] {
+        let mut integ = spec.build(2);
+        integ.reset(0.0, &[1.0, 0.0]);
+        let mut seen = 0u64;
+        integ
+            .advance(&Oscillator, 1.0, &mut |_, _| {
+                seen += 1;
+                false
+            })
+            .unwrap();
+        assert_eq!(integ.t(), 1.0);
+        let y = integ.state();
+        assert!((y[0] - 1f64.cos()).abs() < 1e-9 && (y[1] + 1f64.sin()).abs() < 1e-9);
+        let (accepted, _) = integ.steps();
+        assert_eq!(accepted, seen, "every accepted step is counted once");
+        assert!(
+            (99_990..=100_010).contains(&accepted),
+            "{accepted} steps of 1e-5"
+        );
+    }
+}

@@ -51,8 +51,14 @@ pub trait OdeSolversMethod: Send {
         y0: DVector<f64>,
         o: &AdaptiveOptions,
         h0: f64,
+        n_max: u32,
     ) -> Result<Stats, IntegrationError>;
 }
+
+/// Step attempts per `ode_solvers` call. Its sparse output keeps every accepted step of a
+/// call in memory, so a chattering interval of millions of steps would hold gigabytes; the
+/// adapter continues in chunks instead (one extra RHS evaluation per chunk).
+const CHUNK: u32 = 2_000;
 
 /// Check for stiffness at every step when asked (the adapter's calls are short, so the
 /// crate's default of every 1000th step would never test); never otherwise.
@@ -75,6 +81,7 @@ struct Bridge<'a, 'm> {
     h_last: f64,
     h_full: f64,
     stopped: bool,
+    accepted: u64,
 }
 
 impl System<f64, DVector<f64>> for &mut Bridge<'_, '_> {
@@ -89,6 +96,7 @@ impl System<f64, DVector<f64>> for &mut Bridge<'_, '_> {
         self.t = t;
         self.h_full = self.h_full.max(self.h_last);
         self.h_last = t - self.t_prev;
+        self.accepted += 1;
         let stop = self.monitor.as_mut().is_some_and(|m| m(t, y.as_slice()));
         self.stopped = stop;
         stop
@@ -133,7 +141,7 @@ fn convert(e: IntegrationError, t: f64) -> IntegrateError {
     match e {
         IntegrationError::StiffnessDetected { x } => IntegrateError::Stiffness { t: x },
         IntegrationError::StepSizeUnderflow { x } => IntegrateError::StepSizeUnderflow { t: x },
-        // The adapter passes u32::MAX as the step limit; the driver enforces its own.
+        // Only the adapter's chunking sets a step limit, and it handles that error itself.
         IntegrationError::MaxNumStepReached { x, .. } => IntegrateError::StepSizeUnderflow {
             t: if x.is_finite() { x } else { t },
         },
@@ -170,36 +178,55 @@ impl<M: OdeSolversMethod> Integrator for Adaptive<M> {
             self.t = t_target;
             return Ok(());
         }
-        let y0 = DVector::from_column_slice(&self.y);
-        let (t0, h0) = (self.t, self.h_next.min(t_target - self.t));
-        let mut bridge = Bridge {
-            rhs,
-            monitor: Some(monitor),
-            t_prev: self.t_prev,
-            y_prev: &mut self.y_prev,
-            t: t0,
-            y: &mut self.y,
-            h_last: self.h_last,
-            h_full: 0.0,
-            stopped: false,
-        };
-        let result = M::integrate(&mut bridge, t0, t_target, y0, &self.opts, h0);
-        let (t, t_prev, h_last, h_full, stopped) = (
-            bridge.t,
-            bridge.t_prev,
-            bridge.h_last,
-            bridge.h_full,
-            bridge.stopped,
-        );
-        self.t_prev = t_prev;
-        self.h_last = h_last;
-        let stats = result.map_err(|e| convert(e, t))?;
-        self.accepted += u64::from(stats.accepted_steps);
-        self.rejected += u64::from(stats.rejected_steps);
-        // The last step of a call is cut to land on t_target; carry the last full one.
-        self.h_next = h_full.max(h_last);
-        self.t = if stopped { t } else { t_target };
-        Ok(())
+        loop {
+            let y0 = DVector::from_column_slice(&self.y);
+            let (t0, h0) = (self.t, self.h_next.min(t_target - self.t));
+            let mut bridge = Bridge {
+                rhs,
+                monitor: Some(&mut *monitor),
+                t_prev: self.t_prev,
+                y_prev: &mut self.y_prev,
+                t: t0,
+                y: &mut self.y,
+                h_last: self.h_last,
+                h_full: 0.0,
+                stopped: false,
+                accepted: 0,
+            };
+            let result = M::integrate(&mut bridge, t0, t_target, y0, &self.opts, h0, CHUNK);
+            let (t, t_prev, h_last, h_full, stopped, accepted) = (
+                bridge.t,
+                bridge.t_prev,
+                bridge.h_last,
+                bridge.h_full,
+                bridge.stopped,
+                bridge.accepted,
+            );
+            self.t_prev = t_prev;
+            self.h_last = h_last;
+            // The last step of a call is cut to land on t_target; carry the last full one.
+            self.h_next = h_full.max(h_last);
+            match result {
+                Ok(stats) => {
+                    self.accepted += u64::from(stats.accepted_steps);
+                    self.rejected += u64::from(stats.rejected_steps);
+                    self.t = if stopped { t } else { t_target };
+                    return Ok(());
+                }
+                Err(IntegrationError::MaxNumStepReached { n_step, .. }) => {
+                    self.accepted += accepted;
+                    self.rejected += u64::from(n_step).saturating_sub(accepted);
+                    self.t = t;
+                    if stopped || negligible(t_target - t, t_target) {
+                        if !stopped {
+                            self.t = t_target;
+                        }
+                        return Ok(());
+                    }
+                }
+                Err(e) => return Err(convert(e, t)),
+            }
+        }
     }
 
     fn t(&self) -> f64 {
@@ -230,10 +257,12 @@ impl<M: OdeSolversMethod> Integrator for Adaptive<M> {
             h_last: 0.0,
             h_full: 0.0,
             stopped: false,
+            accepted: 0,
         };
         let y0 = DVector::from_column_slice(&self.y_prev);
         let h0 = t - self.t_prev;
-        M::integrate(&mut bridge, self.t_prev, t, y0, &self.opts, h0).map_err(|e| convert(e, t))?;
+        M::integrate(&mut bridge, self.t_prev, t, y0, &self.opts, h0, u32::MAX)
+            .map_err(|e| convert(e, t))?;
         out.copy_from_slice(&self.scratch);
         Ok(())
     }
@@ -261,6 +290,7 @@ macro_rules! ode_solvers_method {
                 y0: nalgebra::DVector<f64>,
                 o: &$crate::integrate::AdaptiveOptions,
                 h0: f64,
+                n_max: u32,
             ) -> Result<ode_solvers::dop_shared::Stats, ode_solvers::dop_shared::IntegrationError>
             {
                 use $code as Code;
@@ -279,7 +309,7 @@ macro_rules! ode_solvers_method {
                     $fac_max,
                     h_max,
                     h0.min(h_max),
-                    u32::MAX,
+                    n_max,
                     $crate::integrate::adaptive::n_stiff(o),
                     ode_solvers::dop_shared::OutputType::Sparse,
                 );

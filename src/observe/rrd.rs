@@ -445,6 +445,23 @@ impl Observer for RrdRecorder {
             env!("CARGO_PKG_VERSION"),
         );
         self.log_static("properties", &TextDocument::new(props))?;
+        // The same as recording properties (the viewer's recording panel shows them).
+        use rerun::components::Text;
+        let seed = meta.seed.map_or("none".to_string(), |s| s.to_string());
+        let n = meta.n_sheep.to_string();
+        let values = rerun::AnyValues::default()
+            .with_component::<Text>("name", [meta.name.as_str()])
+            .with_component::<Text>("seed", [seed.as_str()])
+            .with_component::<Text>("n_sheep", [n.as_str()])
+            .with_component::<Text>("controller", [meta.controller.as_str()])
+            .with_component::<Text>("integrator", [meta.integrator.as_str()])
+            .with_component::<Text>("shepherd_dynamics", [meta.shepherd_dynamics.as_str()])
+            .with_component::<Text>("shepherd_version", [env!("CARGO_PKG_VERSION")]);
+        let property = match self.prefix.trim_matches('/') {
+            "" => "shepherd".to_string(),
+            p => format!("shepherd/{}", p.replace('/', "_")),
+        };
+        self.rec.send_property(property, &values).map_err(rr_err)?;
         let c = |rgb: [u8; 3]| Color::from_rgb(rgb[0], rgb[1], rgb[2]);
         self.log_static(
             "world/sheep",
