@@ -151,7 +151,7 @@ fn theorem1(o: &ClaimsOptions, limits: &Limits) -> Result<(Claim, Vec<RunResult>
     }
     let mut numbers = vec![
         format!(
-            "Section V constants: f_y^max = {} < M_b = {} ({}).",
+            "Section V constants: f_y^max = {:.4} < M_b = {} ({}).",
             c.f_y_max,
             c.big_m_b,
             if c.theorem1 { "condition holds" } else { "condition fails" }
@@ -178,7 +178,7 @@ fn theorem1(o: &ClaimsOptions, limits: &Limits) -> Result<(Claim, Vec<RunResult>
             .filter(|r| r.stop == StopReason::Collision)
             .count();
         numbers.push(format!(
-            "Condition violated, γ1 = {g} (f_y^max = {fy} > M_b): smallest distance {m:.4e} \
+            "Condition violated, γ1 = {g} (f_y^max = {fy:.4} > M_b): smallest distance {m:.4e} \
              (N = {}, seed {}), collisions {coll} of {} runs, compared with {min_held:.4e} when it holds.",
             worst.n,
             worst.seed,
@@ -296,7 +296,7 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, String> {
             if rose && w[1].v - w[0].v > largest_rise {
                 largest_rise = w[1].v - w[0].v;
                 rise_case = format!(
-                    "N = {}, seed {}: V rose by {:.3e} between t = {} and {} ({})",
+                    "N = {}, seed {}: V rose by {:.3e} between t = {:.4} and {:.4} ({})",
                     r.n,
                     r.seed,
                     largest_rise,
@@ -334,7 +334,7 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, String> {
     };
     Ok(Claim {
         id: "theorem2".into(),
-        claim: "Theorem 2: with the controller (uy), V = ½|x_T|² + |e_y| decreases (V̇ < 0) away from x_T = 0, so the target converges to the goal.".into(),
+        claim: "Theorem 2: under the controller (uy), V = ½|x_T|² + |e_y| has V̇ < 0 (the proof's bound), so every set {V ≤ c} is forward invariant.".into(),
         ran: format!(
             "V̇ at {taken} random off-surface states from the equations; V between consecutive samples of the Theorem 1 runs."
         ),

@@ -659,7 +659,8 @@ pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
     let _ = manifest;
     groups
         .into_iter()
-        .map(|((n, c), rs)| {
+        .map(|((n, c), mut rs)| {
+            rs.sort_by_key(|r| r.task.seed);
             let reached: Vec<&&RunRecord> = rs
                 .iter()
                 .filter(|r| r.summary.stop_reason == StopReason::TargetReached)
