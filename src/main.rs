@@ -93,10 +93,19 @@ struct CompareArgs {
     )]
     dts: Vec<f64>,
     /// Tolerances of the adaptive methods: rtol = tol, atol = tol·atol-factor (comma-separated).
-    #[arg(long, value_delimiter = ',', default_value = "1e-4,1e-6,1e-8")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1e-4,1e-6,1e-8",
+        allow_hyphen_values = true
+    )]
     tol: Vec<f64>,
     /// atol = tol × this factor.
-    #[arg(long = "atol-factor", default_value_t = 1e-2)]
+    #[arg(
+        long = "atol-factor",
+        default_value_t = 1e-2,
+        allow_hyphen_values = true
+    )]
     atol_factor: f64,
     /// Shepherd dynamics (comma-separated): raw, ideal_sliding; default: the experiment's.
     #[arg(long, value_delimiter = ',')]
@@ -105,7 +114,7 @@ struct CompareArgs {
     #[arg(long)]
     reference: Option<String>,
     /// Stop any run after this many wall seconds (it becomes a row with reason wall_limit).
-    #[arg(long = "max-wall")]
+    #[arg(long = "max-wall", allow_hyphen_values = true)]
     max_wall: Option<f64>,
     /// Do not write compare.rrd.
     #[arg(long = "no-rrd")]

@@ -221,6 +221,15 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
     std::fs::write(d.join("dup.toml"), "[scenario]\ncsv = \"dup.csv\"\n").unwrap();
     let cases: &[(&[&str], &str)] = &[
         (&["run", "nope.toml"], "cannot read experiment"),
+        (
+            &["run", "--viewer", "rerun+http://127.0.0.1:9/proxy"],
+            "no Rerun viewer listens",
+        ),
+        (&["run", "--viewer", "localhost:9876"], "expected a URL"),
+        (&["compare", "--tol", "-1e-6"], "--tol"),
+        (&["compare", "--integrators", "rk5"], "unknown integrator"),
+        (&["compare", "--dynamics", "chaotic"], "not a dynamics"),
+        (&["compare", "--reference", "dop853"], "method:setting"),
         (&["run", "syntax.toml"], "syntax.toml:1"),
         (&["run", "unknown_key.toml"], "m_x"),
         (&["run", "unknown_section.toml"], "modle"),

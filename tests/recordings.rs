@@ -380,3 +380,72 @@ fn external_readers_accept_the_files() {
     );
     assert!(report.contains("ok"), "{report}");
 }
+
+/// `--viewer URL` streams the run to a running Rerun gRPC server: here the real `rerun` CLI,
+/// which saves what it receives (`rerun --port P --save FILE`).
+#[test]
+fn viewer_streaming_reaches_a_real_rerun_server() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let saved = dir.path().join("received.rrd");
+    let log = std::fs::File::create(dir.path().join("rerun.log")).unwrap();
+    let mut server = Command::new("rerun")
+        .args(["--port", &port.to_string(), "--save"])
+        .arg(&saved)
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .expect("the rerun CLI (pip install rerun-sdk==0.36.3)");
+    let start = Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "rerun did not listen"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let out = binary()
+        .args([
+            "run",
+            "--json",
+            "--t-max",
+            "3",
+            "--no-csv",
+            "--no-mcap",
+            "--out",
+        ])
+        .arg(dir.path())
+        .args(["--viewer", &format!("rerun+http://127.0.0.1:{port}/proxy")])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let samples = summary["samples"].as_u64().unwrap() as usize;
+    // The file copy was written as well.
+    let (chunks, _) = rrd_chunks(&dir.path().join("fig1a.rrd"));
+    assert_eq!(rrd_scalars(&chunks, "/metrics/V").len(), samples);
+    // Everything sent reaches the server: wait for it to be on disk, then stop the server.
+    let start = Instant::now();
+    loop {
+        let got = std::fs::metadata(&saved).is_ok_and(|m| m.len() > 0)
+            && rrd_scalars(&rrd_chunks(&saved).0, "/metrics/V").len() == samples;
+        if got {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the server did not get the run"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    server.kill().unwrap();
+    server.wait().unwrap();
+}

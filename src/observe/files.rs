@@ -49,6 +49,9 @@ pub fn recorders(
     experiment_toml: &str,
     outputs: &Outputs,
 ) -> Result<(Vec<Box<dyn Observer>>, RunFiles), ObserveError> {
+    if let Some(url) = &outputs.viewer {
+        check_viewer(url)?;
+    }
     let mut exts = Vec::new();
     for (on, ext) in [
         (outputs.csv, "csv"),
@@ -99,4 +102,30 @@ pub fn recorders(
         files.mcap = Some(p);
     }
     Ok((observers, files))
+}
+
+/// Refuses a viewer URL that nothing listens on, before the run starts: a stream that cannot
+/// connect would otherwise fail the run seconds in, with its files unfinished.
+fn check_viewer(url: &str) -> Result<(), ObserveError> {
+    use std::net::{TcpStream, ToSocketAddrs};
+    let bad = |why: &str| ObserveError(format!("--viewer {url}: {why}"));
+    let rest = url
+        .split_once("://")
+        .map(|(_, r)| r)
+        .ok_or_else(|| bad("expected a URL like rerun+http://127.0.0.1:9876/proxy"))?;
+    let authority = rest.split('/').next().unwrap_or_default();
+    let addrs: Vec<_> = authority
+        .to_socket_addrs()
+        .map_err(|e| bad(&format!("cannot resolve {authority}: {e}")))?
+        .collect();
+    let reachable = addrs
+        .iter()
+        .any(|a| TcpStream::connect_timeout(a, std::time::Duration::from_secs(2)).is_ok());
+    if reachable {
+        Ok(())
+    } else {
+        Err(bad(&format!(
+            "no Rerun viewer listens at {authority} (start one with `rerun`)"
+        )))
+    }
 }
