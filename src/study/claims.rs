@@ -517,8 +517,5 @@ pub fn to_markdown(claims: &[Claim]) -> String {
 
 /// Writes the Markdown report atomically.
 pub fn write_report(path: &Path, claims: &[Claim]) -> Result<(), String> {
-    let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, to_markdown(claims))
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+    super::write_atomic(path, to_markdown(claims).as_bytes())
 }

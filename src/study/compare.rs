@@ -417,13 +417,7 @@ pub fn compare(
     // Observed orders per (method, dynamics): against dt for fixed-step methods, against RHS
     // evaluations for adaptive ones (slope ≈ −order).
     let mut orders = Vec::new();
-    let mut keys: Vec<(String, String)> = rows
-        .iter()
-        .filter(|r| !r.is_reference)
-        .map(|r| (r.method.clone(), r.dynamics.clone()))
-        .collect();
-    keys.sort();
-    keys.dedup();
+    let keys = method_keys(&rows);
     for (m, dy) in &keys {
         let rs: Vec<&RunRow> = rows
             .iter()
@@ -479,6 +473,18 @@ pub fn compare(
     })
 }
 
+/// The (method, dynamics) pairs of the non-reference rows, sorted.
+fn method_keys(rows: &[RunRow]) -> Vec<(String, String)> {
+    let mut keys: Vec<(String, String)> = rows
+        .iter()
+        .filter(|r| !r.is_reference)
+        .map(|r| (r.method.clone(), r.dynamics.clone()))
+        .collect();
+    keys.sort();
+    keys.dedup();
+    keys
+}
+
 fn write_csv(path: &Path, rows: &[RunRow]) -> Result<(), String> {
     let mut s = String::from(
         "label,method,dynamics,setting,stop_reason,t_end,t_end_error,x_T_error_end,x_T_error_max,\
@@ -514,20 +520,11 @@ fn write_csv(path: &Path, rows: &[RunRow]) -> Result<(), String> {
             r.failure.replace('"', "'")
         ));
     }
-    let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, s)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+    super::write_atomic(path, s.as_bytes())
 }
 
 fn work_precision(out: &Path, exp: &Experiment, rows: &[RunRow]) -> Result<Vec<PathBuf>, String> {
-    let mut keys: Vec<(String, String)> = rows
-        .iter()
-        .filter(|r| !r.is_reference)
-        .map(|r| (r.method.clone(), r.dynamics.clone()))
-        .collect();
-    keys.sort();
-    keys.dedup();
+    let keys = method_keys(rows);
     let curves = |x: &dyn Fn(&RunRow) -> f64| -> Vec<Curve> {
         keys.iter()
             .enumerate()

@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 use toml::{Table, Value};
 
 use super::stats::{mean, quantile, wilson95};
+use super::write_atomic;
 use crate::config::{apply_override, parse_table, ConfigError, Experiment};
 use crate::observe::{ObserveError, Observer, Sample, SampleKind};
 use crate::plot::{self, Curve, LinePlot, PALETTE};
@@ -541,13 +542,6 @@ fn run_task(def: &SweepDef, task: &Task, limits: &Limits) -> Result<Option<RunRe
         summary,
         x_T: curve.values,
     }))
-}
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 /// Merges shard folders: their manifests must agree; records are combined (a task found in
