@@ -103,6 +103,8 @@ pub struct McapRecorder {
     last_t: u64,
     goal_sent: bool,
     buf: String,
+    spheres: String,
+    colors: [String; 3],
 }
 
 fn io(path: &Path, e: impl std::fmt::Display) -> ObserveError {
@@ -168,6 +170,12 @@ impl McapRecorder {
             last_t: 0,
             goal_sent: false,
             buf: String::new(),
+            spheres: String::new(),
+            colors: [
+                rgba(super::SHEEP_COLOR),
+                rgba(super::TARGET_COLOR),
+                rgba(super::SHEPHERD_COLOR),
+            ],
         }
     }
 
@@ -273,32 +281,28 @@ impl Observer for McapRecorder {
         let stamp = time_json(ns);
         let l = s.layout;
         let (xs, ys) = (l.xs(s.state), l.ys(s.state));
+        // Both text buffers are reused from sample to sample.
         let mut out = std::mem::take(&mut self.buf);
+        let mut spheres = std::mem::take(&mut self.spheres);
         out.clear();
+        spheres.clear();
+        let [grey, red, blue] = &self.colors;
         out.push_str("{\"deletions\":[],\"entities\":[");
-        let mut spheres = String::with_capacity(160 * self.n);
-        let grey = rgba(super::SHEEP_COLOR);
         for i in (0..self.n).filter(|&i| i != self.target) {
             if !spheres.is_empty() {
                 spheres.push(',');
             }
-            Self::sphere(&mut spheres, xs[i], ys[i], 0.3, &grey);
+            Self::sphere(&mut spheres, xs[i], ys[i], 0.3, grey);
         }
         Self::entity(&mut out, &stamp, "sheep", &spheres, "");
         out.push(',');
         spheres.clear();
-        Self::sphere(
-            &mut spheres,
-            xs[self.target],
-            ys[self.target],
-            0.45,
-            &rgba(super::TARGET_COLOR),
-        );
+        Self::sphere(&mut spheres, xs[self.target], ys[self.target], 0.45, red);
         Self::entity(&mut out, &stamp, "target", &spheres, "");
         out.push(',');
         spheres.clear();
         let y = l.shepherd(s.state);
-        Self::sphere(&mut spheres, y[0], y[1], 0.45, &rgba(super::SHEPHERD_COLOR));
+        Self::sphere(&mut spheres, y[0], y[1], 0.45, blue);
         Self::entity(&mut out, &stamp, "shepherd", &spheres, "");
         if !self.goal_sent {
             self.goal_sent = true;
@@ -354,6 +358,7 @@ impl Observer for McapRecorder {
         let _ = write!(out, ",\"rhs_evals\":{},\"mode\":\"{mode}\"}}", s.rhs_evals);
         self.write(metrics, ns, out.as_bytes())?;
         self.buf = out;
+        self.spheres = spheres;
         if self.last_flush.elapsed() >= self.flush_every {
             if let Some(w) = self.writer.as_mut() {
                 w.flush().map_err(|e| io(&self.path, e))?;

@@ -293,16 +293,11 @@ impl RrdRecorder {
             .map_err(rr_err)
     }
 
-    fn send_strips(
-        &self,
-        path: &str,
-        rows: &Rows<[f32; 2]>,
-        strip_len: &[usize],
-    ) -> Result<(), ObserveError> {
-        // One strip per row for the lead trails.
+    /// One strip per row (a lead trail as it grows), `rows.lengths` points each.
+    fn send_strips(&self, path: &str, rows: &Rows<[f32; 2]>) -> Result<(), ObserveError> {
         let mut strips = Vec::with_capacity(rows.lengths.len());
         let mut at = 0;
-        for &len in strip_len {
+        for &len in &rows.lengths {
             strips.push(rows.values[at..at + len].to_vec());
             at += len;
         }
@@ -344,8 +339,7 @@ impl RrdRecorder {
             ("shepherd", &self.shepherd_trail_rows),
         ] {
             for (seg, r) in rows {
-                let lens = r.lengths.clone();
-                self.send_strips(&format!("world/trails/{who}/{seg:05}"), r, &lens)?;
+                self.send_strips(&format!("world/trails/{who}/{seg:05}"), r)?;
             }
         }
         self.series.iter_mut().for_each(Rows::clear);
