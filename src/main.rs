@@ -563,6 +563,29 @@ fn claims(args: &ClaimsArgs) -> Result<u8, (u8, String)> {
     if args.seeds == 0 {
         return Err((EXIT_BAD_INPUT, "--seeds must be at least 1".into()));
     }
+    let max = shepherd::config::MAX_SHEEP;
+    for (flag, sizes) in [
+        ("--sizes", &args.sizes),
+        ("--theorem-sizes", &args.theorem_sizes),
+    ] {
+        if let Some(n) = sizes.iter().find(|&&n| n == 0 || n > max) {
+            return Err((
+                EXIT_BAD_INPUT,
+                format!("{flag}: {n} is not a swarm size (1 … {max})"),
+            ));
+        }
+    }
+    if let Some(d) = &args.from_sweep {
+        if !d.join("sweep.json").is_file() {
+            return Err((
+                EXIT_BAD_INPUT,
+                format!(
+                    "--from-sweep {}: not a sweep folder (no sweep.json)",
+                    d.display()
+                ),
+            ));
+        }
+    }
     threads(args.jobs)?;
     let opts = study::claims::ClaimsOptions {
         seeds: args.seeds,

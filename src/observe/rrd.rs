@@ -357,20 +357,26 @@ impl RrdRecorder {
     }
 
     /// Colour and width of a trail segment entity, logged when the segment starts.
-    fn style_segment(&self, path: &str, rgb: [u8; 3], radius: f32) -> Result<(), ObserveError> {
+    fn style_segment(
+        &self,
+        path: &str,
+        rgb: [u8; 3],
+        radius: f32,
+        draw_order: f32,
+    ) -> Result<(), ObserveError> {
         self.log_static(
             path,
             &LineStrips2D::update_fields()
                 .with_colors([Color::from_rgb(rgb[0], rgb[1], rgb[2])])
                 .with_radii([radius])
-                .with_draw_order(if rgb == SHEEP_COLOR { 5.0 } else { 20.0 }),
+                .with_draw_order(draw_order),
         )
     }
 
     fn send_others_segment(&mut self, t: f64, step: i64) -> Result<(), ObserveError> {
         let seg = self.others.first().map_or(0, |tr| tr.segment);
         let path = format!("world/trails/others/{seg:05}");
-        self.style_segment(&path, SHEEP_COLOR, 0.015)?;
+        self.style_segment(&path, SHEEP_COLOR, 0.015, 5.0)?;
         let strips: Vec<Vec<[f32; 2]>> = self.others.iter().map(|tr| tr.points.clone()).collect();
         let cols = LineStrips2D::new(strips)
             .columns([self.others.len()])
@@ -583,7 +589,7 @@ impl Observer for RrdRecorder {
             } else {
                 SHEPHERD_COLOR
             };
-            self.style_segment(&format!("world/trails/{who}/{seg:05}"), rgb, 0.05)?;
+            self.style_segment(&format!("world/trails/{who}/{seg:05}"), rgb, 0.05, 20.0)?;
         }
         let mut full = false;
         for (k, i) in (0..self.n).filter(|&i| i != self.target).enumerate() {

@@ -379,7 +379,7 @@ fn fig2(o: &ClaimsOptions, limits: &Limits) -> Result<Claim, String> {
             (def.manifest(), r)
         }
     };
-    let outs = outcomes(&manifest, &records);
+    let outs = outcomes(&records);
     let mut numbers = Vec::new();
     let mut cases = Vec::new();
     let mut all_reach = true;
@@ -445,8 +445,8 @@ fn fig2(o: &ClaimsOptions, limits: &Limits) -> Result<Claim, String> {
         .map(|r| r.summary.x_T_norm_final)
         .collect();
     if !stalled.is_empty() {
-        let k1 = base(&[]).map(|e| e.model.k1).unwrap_or(f64::NAN);
-        let l_y = base(&[]).map(|e| e.model.l_y).unwrap_or(f64::NAN);
+        let model = base(&[]).map_err(|e| e.to_string())?.model;
+        let (k1, l_y) = (model.k1, model.l_y);
         numbers.push(format!(
             "The proposed law's {} unsuccessful runs end with |x_T| between {:.3} and {:.3} (median {:.3}); \
              on the sliding surface y = K1·x_T the shepherd is (K1 − 1)|x_T| from the target, which is ℓ_y \

@@ -188,18 +188,26 @@ fn run_one(
 }
 
 /// (x_T error, state error) at the last common grid time and maxima over the common grid.
-fn errors(exp: &Experiment, run: &Trace, reference: &Trace) -> (f64, f64, f64, f64) {
+/// (t, sample index) of a trace's output-grid samples.
+fn grid_samples(t: &Trace) -> Vec<(f64, usize)> {
+    t.samples
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.kind == crate::observe::SampleKind::Grid)
+        .map(|(i, s)| (s.t, i))
+        .collect()
+}
+
+/// Errors of `run` against `reference`, whose grid samples are `b` ([`grid_samples`]).
+fn errors(
+    exp: &Experiment,
+    run: &Trace,
+    reference: &Trace,
+    b: &[(f64, usize)],
+) -> (f64, f64, f64, f64) {
     let n = exp.n_sheep();
     let target = exp.target;
-    let grid = |t: &Trace| -> Vec<(f64, usize)> {
-        t.samples
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s.kind == crate::observe::SampleKind::Grid)
-            .map(|(i, s)| (s.t, i))
-            .collect()
-    };
-    let (a, b) = (grid(run), grid(reference));
+    let a = grid_samples(run);
     let (mut xe_end, mut se_end, mut xe_max, mut se_max) = (f64::NAN, f64::NAN, 0.0f64, 0.0f64);
     let mut j = 0;
     for &(t, i) in &a {
@@ -384,9 +392,10 @@ pub fn compare(
         .map(|d| d.expect("every run done"))
         .collect();
     let ref_done = &done[0];
+    let ref_grid = grid_samples(&ref_done.trace);
     let mut rows = Vec::new();
     for (g, d) in points.iter().zip(&done) {
-        let (xe_end, se_end, xe_max, se_max) = errors(exp, &d.trace, &ref_done.trace);
+        let (xe_end, se_end, xe_max, se_max) = errors(exp, &d.trace, &ref_done.trace, &ref_grid);
         let (rs, ns, rr, nr) = v_rises(&d.trace);
         rows.push(RunRow {
             label: g.label(),

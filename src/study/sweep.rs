@@ -641,8 +641,8 @@ pub fn held_curves(records: &[&RunRecord], grid: f64, t_max: f64) -> Vec<Vec<f64
         .collect()
 }
 
-/// Per-group outcomes, in (N, controller) order.
-pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
+/// The records of each (N, controller) group, in seed order.
+fn by_group(records: &[RunRecord]) -> BTreeMap<(usize, String), Vec<&RunRecord>> {
     let mut groups: BTreeMap<(usize, String), Vec<&RunRecord>> = BTreeMap::new();
     for r in records {
         groups
@@ -650,11 +650,17 @@ pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
             .or_default()
             .push(r);
     }
-    let _ = manifest;
+    for rs in groups.values_mut() {
+        rs.sort_by_key(|r| r.task.seed);
+    }
     groups
+}
+
+/// Per-group outcomes, in (N, controller) order.
+pub fn outcomes(records: &[RunRecord]) -> Vec<Outcome> {
+    by_group(records)
         .into_iter()
-        .map(|((n, c), mut rs)| {
-            rs.sort_by_key(|r| r.task.seed);
+        .map(|((n, c), rs)| {
             let reached: Vec<&&RunRecord> = rs
                 .iter()
                 .filter(|r| r.summary.stop_reason == StopReason::TargetReached)
@@ -692,14 +698,7 @@ pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
 
 /// Mean |x_T(t)| curves per (N, controller).
 pub fn mean_curves(manifest: &Manifest, records: &[RunRecord]) -> Vec<(usize, String, Vec<f64>)> {
-    let mut groups: BTreeMap<(usize, String), Vec<&RunRecord>> = BTreeMap::new();
-    for r in records {
-        groups
-            .entry((r.task.n_sheep, r.task.controller.clone()))
-            .or_default()
-            .push(r);
-    }
-    groups
+    by_group(records)
         .into_iter()
         .map(|((n, c), rs)| {
             let curves = held_curves(&rs, manifest.grid, manifest.t_max);
@@ -718,15 +717,7 @@ pub fn aggregate(
     records: &[RunRecord],
     out: &Path,
 ) -> Result<Vec<PathBuf>, String> {
-    let mut records: Vec<RunRecord> = records.to_vec();
-    records.sort_by(|a, b| a.task.cmp(&b.task));
-    let mut groups: BTreeMap<(usize, String), Vec<&RunRecord>> = BTreeMap::new();
-    for r in &records {
-        groups
-            .entry((r.task.n_sheep, r.task.controller.clone()))
-            .or_default()
-            .push(r);
-    }
+    let groups = by_group(records);
     let mut csv = String::from("n_sheep,controller,t,runs,mean,median,p10,p90,reached_fraction\n");
     let mut series: Vec<Series> = Vec::new();
     for ((n, c), rs) in &groups {
@@ -771,7 +762,7 @@ pub fn aggregate(
     write_atomic(&summary_path, csv.as_bytes())?;
     files.push(summary_path);
 
-    let outs = outcomes(manifest, &records);
+    let outs = outcomes(records);
     let mut oc = String::from(
         "n_sheep,controller,runs,reached,success_rate,success_lo95,success_hi95,\
          time_to_reach_mean,time_to_reach_median,collisions,failures,min_pair_distance,not_reached_seeds\n",
