@@ -1,15 +1,40 @@
 //! Cost of one right-hand-side evaluation (eq. `dot xi` + eq. `uy`) and per sheep pair.
 //!
-//! Swarms are Section V's constants with a random non-overlapping placement; the shepherd
-//! sits near the swarm so the near-field law is exercised.
+//! Swarms are Section V's constants in two states: `placed`, the random non-overlapping
+//! placement (sparse: few pairs inside ℓ_b), and `herded`, the state a Section V run with the
+//! Lyapunov law reaches at t = 2 (the swarm contracted: nearly every pair inside ℓ_b), which
+//! is what an integrator meets for most of a run.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use shepherd::config::Experiment;
-use shepherd::integrate::Rhs;
+use shepherd::integrate::{IntegratorSpec, Rhs};
 use shepherd::model::{kernel_name, pair_forces_portable};
-use shepherd::Mode;
+use shepherd::observe::{ObserveError, Observer, Sample};
+use shepherd::{simulate, Mode};
+
+/// Keeps the last observed state.
+struct Last(Vec<f64>);
+
+impl Observer for Last {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), ObserveError> {
+        self.0.clear();
+        self.0.extend_from_slice(s.state);
+        Ok(())
+    }
+}
+
+/// Fraction of sheep pairs closer than `r`.
+fn pairs_within(y: &[f64], n: usize, r: f64) -> f64 {
+    let mut k = 0usize;
+    for i in 0..n {
+        for j in i + 1..n {
+            k += usize::from((y[i] - y[j]).hypot(y[n + i] - y[n + j]) < r);
+        }
+    }
+    k as f64 / (n * (n - 1) / 2) as f64
+}
 
 fn rhs(c: &mut Criterion) {
     let mut g = c.benchmark_group("rhs");
@@ -33,6 +58,27 @@ fn rhs(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("eval", n), &n, |b, _| {
             b.iter(|| f.eval(0.0, black_box(&y), black_box(&mut dy)))
         });
+        if n <= 200 {
+            let herd = Experiment::load(
+                Some(std::path::Path::new("experiments/section5.toml")),
+                &[format!("scenario.n_sheep={n}"), "run.t_max=2.0".into()],
+            )
+            .and_then(|e| e.problem())
+            .expect("herded experiment");
+            let mut last = Last(Vec::new());
+            let spec = IntegratorSpec::Bdf(Default::default());
+            simulate(&herd, &spec, &mut last).expect("herded run");
+            let h = last.0;
+            eprintln!(
+                "herded N = {n}: {:.0} % of pairs inside l_b, {:.0} % inside 2 l_b",
+                100.0 * pairs_within(&h, n, herd.params().l_b),
+                100.0 * pairs_within(&h, n, 2.0 * herd.params().l_b)
+            );
+            let fh = herd.rhs(Mode::Raw);
+            g.bench_with_input(BenchmarkId::new("eval_herded", n), &n, |b, _| {
+                b.iter(|| fh.eval(0.0, black_box(&h), black_box(&mut dy)))
+            });
+        }
         // The pair loop alone, with the portable kernel, for comparison with the dispatched
         // one (`shepherd::model::kernel_name()` says which that is).
         let (xs, ys) = (&y[..n], &y[n..2 * n]);

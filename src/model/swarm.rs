@@ -233,13 +233,26 @@ pub fn pair_forces_portable(
     }
 }
 
-/// The pair loop with AVX-512: eight pairs per instruction, two rows at a time, and no
-/// divider. With q ≈ 1/|x| from the hardware estimate (`vrsqrt14pd`, 14 bits) refined by one
-/// fourth-order correction (full precision), 1/max(|x|², ℓ_b|x|) = min(q², q/ℓ_b), so
-/// s = q·min(m_b·q, M_b) is [`repulsion_scale`] without its division and square root.
+/// The pair loop with AVX-512, tiled: sheep in blocks of eight, and a block pair (I, J) visited
+/// as eight lane rotations of J against I, so that each instruction works on eight pairs and
+/// both sides of every pair accumulate in full vectors. Row sums stay in registers for a
+/// whole pass over J (no horizontal sums, no short per-row loops whose exits mispredict);
+/// J's share goes to one scratch vector per rotation, unrotated once at the end.
+/// There is no divider: with q ≈ 1/|x| from the hardware estimate (`vrsqrt14pd`, 14 bits)
+/// refined by one fourth-order correction (full precision), 1/max(|x|², ℓ_b|x|) =
+/// q·min(q, 1/ℓ_b), so φ_b/m_b needs two more multiplies; m_b is applied once per sheep.
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use std::arch::x86_64::*;
+    use std::cell::RefCell;
+
+    /// Lanes per block.
+    const W: usize = 8;
+
+    thread_local! {
+        /// Rotated positions and rotated J-side sums, grown once per thread and size.
+        static SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    }
 
     /// Safe entry: only installed by `choose_kernel` after detecting AVX-512F.
     pub(super) fn pair_forces(
@@ -251,78 +264,24 @@ mod avx512 {
         m_b: f64,
     ) {
         assert!(std::arch::is_x86_feature_detected!("avx512f"));
-        // SAFETY: the CPU has AVX-512F (checked above and at selection).
-        unsafe { pair_forces_avx512(xs, ys, fx, fy, l_b, m_b) }
-    }
-
-    #[target_feature(enable = "avx512f")]
-    unsafe fn pair_forces_avx512(
-        xs: &[f64],
-        ys: &[f64],
-        fx: &mut [f64],
-        fy: &mut [f64],
-        l_b: f64,
-        m_b: f64,
-    ) {
         let n = xs.len();
         assert!(ys.len() == n && fx.len() == n && fy.len() == n);
-        let c = Consts {
-            m_b: _mm512_set1_pd(m_b),
-            big_m_b: _mm512_set1_pd(m_b / l_b),
-            half: _mm512_set1_pd(0.5),
-            one: _mm512_set1_pd(1.0),
-            c2: _mm512_set1_pd(0.375),
-            c3: _mm512_set1_pd(0.3125),
-            tiny: _mm512_set1_pd(1e-300),
-        };
-        // Two rows i, i+1 at a time share the loads of x_j and the update of f_j.
-        let mut i = 0;
-        while i + 1 < n {
-            let (x0, y0, x1, y1) = (xs[i], ys[i], xs[i + 1], ys[i + 1]);
-            let (dx, dy) = (x0 - x1, y0 - y1);
-            let s01 = super::repulsion_scale(dx * dx + dy * dy, l_b, m_b);
-            fx[i] += s01 * dx;
-            fy[i] += s01 * dy;
-            fx[i + 1] -= s01 * dx;
-            fy[i + 1] -= s01 * dy;
-            let (xi0, yi0) = (_mm512_set1_pd(x0), _mm512_set1_pd(y0));
-            let (xi1, yi1) = (_mm512_set1_pd(x1), _mm512_set1_pd(y1));
-            let (mut ax0, mut ay0) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-            let (mut ax1, mut ay1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-            let mut j = i + 2;
-            while j < n {
-                let rem = n - j;
-                let mask: __mmask8 = if rem >= 8 { 0xff } else { (1u8 << rem) - 1 };
-                // SAFETY: masked loads and stores touch only indices j..min(j + 8, n).
-                unsafe {
-                    let xj = _mm512_maskz_loadu_pd(mask, xs.as_ptr().add(j));
-                    let yj = _mm512_maskz_loadu_pd(mask, ys.as_ptr().add(j));
-                    let (sx0, sy0) = pair(&c, mask, xi0, yi0, xj, yj);
-                    let (sx1, sy1) = pair(&c, mask, xi1, yi1, xj, yj);
-                    ax0 = _mm512_add_pd(ax0, sx0);
-                    ay0 = _mm512_add_pd(ay0, sy0);
-                    ax1 = _mm512_add_pd(ax1, sx1);
-                    ay1 = _mm512_add_pd(ay1, sy1);
-                    let fxj = _mm512_maskz_loadu_pd(mask, fx.as_ptr().add(j));
-                    let fyj = _mm512_maskz_loadu_pd(mask, fy.as_ptr().add(j));
-                    let fxj = _mm512_sub_pd(_mm512_sub_pd(fxj, sx0), sx1);
-                    let fyj = _mm512_sub_pd(_mm512_sub_pd(fyj, sy0), sy1);
-                    _mm512_mask_storeu_pd(fx.as_mut_ptr().add(j), mask, fxj);
-                    _mm512_mask_storeu_pd(fy.as_mut_ptr().add(j), mask, fyj);
-                }
-                j += 8;
-            }
-            fx[i] += _mm512_reduce_add_pd(ax0);
-            fy[i] += _mm512_reduce_add_pd(ay0);
-            fx[i + 1] += _mm512_reduce_add_pd(ax1);
-            fy[i + 1] += _mm512_reduce_add_pd(ay1);
-            i += 2;
+        if n < 2 {
+            return;
         }
+        SCRATCH.with_borrow_mut(|scratch| {
+            let len = n.div_ceil(W) * BLOCK_SCRATCH;
+            if scratch.len() < len {
+                scratch.resize(len, 0.0);
+            }
+            // SAFETY: the CPU has AVX-512F (checked above and at selection); the slices
+            // have the lengths asserted above and the scratch holds a share for each block.
+            unsafe { tiled(xs, ys, fx, fy, l_b, m_b, &mut scratch[..len]) }
+        })
     }
 
     struct Consts {
-        m_b: __m512d,
-        big_m_b: __m512d,
+        inv_l_b: __m512d,
         half: __m512d,
         one: __m512d,
         c2: __m512d,
@@ -330,32 +289,150 @@ mod avx512 {
         tiny: __m512d,
     }
 
-    /// φ_b(x_i − x_j) for eight j (zero outside `mask`).
+    /// Lane `l` of rotation `r` of a block holds lane (l + r) mod 8.
     #[inline]
     #[target_feature(enable = "avx512f")]
-    fn pair(
+    fn rotation(r: usize) -> __m512i {
+        let idx: [i64; W] = std::array::from_fn(|l| ((l + r) % W) as i64);
+        // SAFETY: reads the eight indices of a local array.
+        unsafe { _mm512_loadu_epi64(idx.as_ptr()) }
+    }
+
+    /// Bit `l` set where lane l of block `b` is a sheep (the last block may be padded).
+    fn valid_lanes(b: usize, n: usize) -> u8 {
+        let have = (n - b * W).min(W);
+        (0xffu16 >> (W - have)) as u8
+    }
+
+    /// Scratch values per block: x and y rotations, then the x and y sums per rotation.
+    const BLOCK_SCRATCH: usize = 4 * W * W;
+    const RY: usize = W * W;
+    const SX: usize = 2 * W * W;
+    const SY: usize = 3 * W * W;
+
+    #[target_feature(enable = "avx512f")]
+    unsafe fn tiled(
+        xs: &[f64],
+        ys: &[f64],
+        fx: &mut [f64],
+        fy: &mut [f64],
+        l_b: f64,
+        m_b: f64,
+        scratch: &mut [f64],
+    ) {
+        let n = xs.len();
+        let nb = n.div_ceil(W);
+        let c = Consts {
+            inv_l_b: _mm512_set1_pd(1.0 / l_b),
+            half: _mm512_set1_pd(0.5),
+            one: _mm512_set1_pd(1.0),
+            c2: _mm512_set1_pd(0.375),
+            c3: _mm512_set1_pd(0.3125),
+            tiny: _mm512_set1_pd(1e-300),
+        };
+        // Block b owns scratch[b·256 ..][..256]; rotation r of each quantity sits at 8·r.
+        let base = scratch.as_mut_ptr();
+        let last_valid = valid_lanes(nb - 1, n);
+        // SAFETY (whole block): every pointer below is base + b·256 + (0, 64, 128 or 192)
+        // + 8·r with b < nb and r < 8, a whole vector inside the scratch; masked loads and
+        // stores touch only sheep that exist.
+        unsafe {
+            for b in 0..nb {
+                let m = valid_lanes(b, n);
+                let x = _mm512_maskz_loadu_pd(m, xs.as_ptr().add(b * W));
+                let y = _mm512_maskz_loadu_pd(m, ys.as_ptr().add(b * W));
+                let p = base.add(b * BLOCK_SCRATCH);
+                for r in 0..W {
+                    let idx = rotation(r);
+                    _mm512_storeu_pd(p.add(8 * r), _mm512_permutexvar_pd(idx, x));
+                    _mm512_storeu_pd(p.add(RY + 8 * r), _mm512_permutexvar_pd(idx, y));
+                    _mm512_storeu_pd(p.add(SX + 8 * r), _mm512_setzero_pd());
+                    _mm512_storeu_pd(p.add(SY + 8 * r), _mm512_setzero_pd());
+                }
+            }
+            for bi in 0..nb {
+                let pi = base.add(bi * BLOCK_SCRATCH);
+                let (xi, yi) = (_mm512_loadu_pd(pi), _mm512_loadu_pd(pi.add(RY)));
+                let (mut ax, mut ay) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+                // Within the block, rotations 1..7 meet every ordered pair once: accumulate
+                // the I side only, which counts each pair from both ends.
+                let vi = valid_lanes(bi, n);
+                for r in 1..W {
+                    let mask = vi & vi.rotate_right(r as u32);
+                    let xj = _mm512_loadu_pd(pi.add(8 * r));
+                    let yj = _mm512_loadu_pd(pi.add(RY + 8 * r));
+                    let (s, dx, dy) = scale(&c, mask, xi, yi, xj, yj);
+                    ax = _mm512_fmadd_pd(s, dx, ax);
+                    ay = _mm512_fmadd_pd(s, dy, ay);
+                }
+                for bj in bi + 1..nb {
+                    let vj = if bj + 1 == nb { last_valid } else { 0xff };
+                    let p = base.add(bj * BLOCK_SCRATCH);
+                    for r in 0..W {
+                        let mask = vj.rotate_right(r as u32);
+                        let xj = _mm512_loadu_pd(p.add(8 * r));
+                        let yj = _mm512_loadu_pd(p.add(RY + 8 * r));
+                        let (s, dx, dy) = scale(&c, mask, xi, yi, xj, yj);
+                        ax = _mm512_fmadd_pd(s, dx, ax);
+                        ay = _mm512_fmadd_pd(s, dy, ay);
+                        let (qx, qy) = (p.add(SX + 8 * r), p.add(SY + 8 * r));
+                        _mm512_storeu_pd(qx, _mm512_fnmadd_pd(s, dx, _mm512_loadu_pd(qx)));
+                        _mm512_storeu_pd(qy, _mm512_fnmadd_pd(s, dy, _mm512_loadu_pd(qy)));
+                    }
+                }
+                let (qx, qy) = (pi.add(SX), pi.add(SY));
+                _mm512_storeu_pd(qx, _mm512_add_pd(_mm512_loadu_pd(qx), ax));
+                _mm512_storeu_pd(qy, _mm512_add_pd(_mm512_loadu_pd(qy), ay));
+            }
+            let mb = _mm512_set1_pd(m_b);
+            for b in 0..nb {
+                let p = base.add(b * BLOCK_SCRATCH);
+                let (mut tx, mut ty) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+                for r in 0..W {
+                    // Slot l of rotation r holds sheep (l + r) mod 8: rotate back by 8 − r.
+                    let back = rotation((W - r) % W);
+                    let (qx, qy) = (p.add(SX + 8 * r), p.add(SY + 8 * r));
+                    tx = _mm512_add_pd(tx, _mm512_permutexvar_pd(back, _mm512_loadu_pd(qx)));
+                    ty = _mm512_add_pd(ty, _mm512_permutexvar_pd(back, _mm512_loadu_pd(qy)));
+                }
+                let m = valid_lanes(b, n);
+                let (px, py) = (fx.as_mut_ptr().add(b * W), fy.as_mut_ptr().add(b * W));
+                let gx = _mm512_fmadd_pd(mb, tx, _mm512_maskz_loadu_pd(m, px));
+                let gy = _mm512_fmadd_pd(mb, ty, _mm512_maskz_loadu_pd(m, py));
+                _mm512_mask_storeu_pd(px, m, gx);
+                _mm512_mask_storeu_pd(py, m, gy);
+            }
+        }
+    }
+
+    /// φ_b(x_i − x_j)/m_b = s·(dx, dy) for eight pairs; s is zero outside `mask`. The tiny
+    /// floor makes coincident sheep give s·0 = 0 instead of NaN.
+    #[inline(always)]
+    fn scale(
         c: &Consts,
         mask: __mmask8,
         xi: __m512d,
         yi: __m512d,
         xj: __m512d,
         yj: __m512d,
-    ) -> (__m512d, __m512d) {
-        let dx = _mm512_sub_pd(xi, xj);
-        let dy = _mm512_sub_pd(yi, yj);
-        let r2 = _mm512_max_pd(_mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy)), c.tiny);
-        // One fourth-order correction of the 14-bit estimate q₀: with e = 1 − r²q₀²,
-        // 1/r = q₀(1 − e)^{−1/2} = q₀(1 + e/2 + 3e²/8 + 5e³/16 + O(e⁴)), |e⁴| < 2⁻⁵⁶.
-        let q0 = _mm512_rsqrt14_pd(r2);
-        let e = _mm512_fnmadd_pd(_mm512_mul_pd(r2, q0), q0, c.one);
-        let poly = _mm512_fmadd_pd(_mm512_fmadd_pd(c.c3, e, c.c2), e, c.half);
-        let q = _mm512_fmadd_pd(_mm512_mul_pd(q0, poly), e, q0);
-        // s = min(m_b·q², M_b·q) = q·min(m_b·q, M_b).
-        let s = _mm512_mul_pd(q, _mm512_min_pd(_mm512_mul_pd(c.m_b, q), c.big_m_b));
-        (
-            _mm512_maskz_mul_pd(mask, s, dx),
-            _mm512_maskz_mul_pd(mask, s, dy),
-        )
+    ) -> (__m512d, __m512d, __m512d) {
+        // SAFETY: only reached from `tiled`, which runs with AVX-512F enabled.
+        unsafe {
+            let dx = _mm512_sub_pd(xi, xj);
+            let dy = _mm512_sub_pd(yi, yj);
+            let r2 = _mm512_fmadd_pd(dx, dx, _mm512_fmadd_pd(dy, dy, c.tiny));
+            // One fourth-order correction of the 14-bit estimate q₀: with e = 1 − r²q₀²,
+            // 1/r = q₀(1 − e)^{−1/2} = q₀(1 + e/2 + 3e²/8 + 5e³/16 + O(e⁴)), |e⁴| < 2⁻⁵².
+            let q0 = _mm512_rsqrt14_pd(r2);
+            let e = _mm512_fnmadd_pd(_mm512_mul_pd(r2, q0), q0, c.one);
+            // Evaluated as q₀ + (q₀e)·(1/2 + e·(3/8 + 5e/16)): q₀e and the inner factor in
+            // parallel, so the dependency chain is one multiply shorter than Horner's.
+            let q0e = _mm512_mul_pd(q0, e);
+            let w = _mm512_fmadd_pd(e, _mm512_fmadd_pd(c.c3, e, c.c2), c.half);
+            let q = _mm512_fmadd_pd(q0e, w, q0);
+            let s = _mm512_maskz_mul_pd(mask, q, _mm512_min_pd(q, c.inv_l_b));
+            (s, dx, dy)
+        }
     }
 }
 
