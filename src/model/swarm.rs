@@ -249,9 +249,15 @@ mod avx512 {
     /// Lanes per block.
     const W: usize = 8;
 
+    /// One vector of scratch, cache-line aligned: a 64-byte load that straddles two lines
+    /// costs two, and a plain `Vec<f64>` is only 16-byte aligned.
+    #[derive(Clone, Copy)]
+    #[repr(C, align(64))]
+    struct Line([f64; W]);
+
     thread_local! {
         /// Rotated positions and rotated J-side sums, grown once per thread and size.
-        static SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+        static SCRATCH: RefCell<Vec<Line>> = const { RefCell::new(Vec::new()) };
     }
 
     /// Safe entry: only installed by `choose_kernel` after detecting AVX-512F.
@@ -270,13 +276,14 @@ mod avx512 {
             return;
         }
         SCRATCH.with_borrow_mut(|scratch| {
-            let len = n.div_ceil(W) * BLOCK_SCRATCH;
-            if scratch.len() < len {
-                scratch.resize(len, 0.0);
+            let lines = n.div_ceil(W) * BLOCK_SCRATCH / W;
+            if scratch.len() < lines {
+                scratch.resize(lines, Line([0.0; W]));
             }
+            let base = scratch.as_mut_ptr().cast::<f64>();
             // SAFETY: the CPU has AVX-512F (checked above and at selection); the slices
             // have the lengths asserted above and the scratch holds a share for each block.
-            unsafe { tiled(xs, ys, fx, fy, l_b, m_b, &mut scratch[..len]) }
+            unsafe { tiled(xs, ys, fx, fy, l_b, m_b, base) }
         })
     }
 
@@ -310,6 +317,9 @@ mod avx512 {
     const SX: usize = 2 * W * W;
     const SY: usize = 3 * W * W;
 
+    /// # Safety
+    /// AVX-512F must be available, and `base` must point to ⌈n/8⌉·256 writable f64 aligned to
+    /// 64 bytes.
     #[target_feature(enable = "avx512f")]
     unsafe fn tiled(
         xs: &[f64],
@@ -318,7 +328,7 @@ mod avx512 {
         fy: &mut [f64],
         l_b: f64,
         m_b: f64,
-        scratch: &mut [f64],
+        base: *mut f64,
     ) {
         let n = xs.len();
         let nb = n.div_ceil(W);
@@ -330,8 +340,7 @@ mod avx512 {
             c3: _mm512_set1_pd(0.3125),
             tiny: _mm512_set1_pd(1e-300),
         };
-        // Block b owns scratch[b·256 ..][..256]; rotation r of each quantity sits at 8·r.
-        let base = scratch.as_mut_ptr();
+        // Block b owns base[b·256 ..][..256]; rotation r of each quantity sits at 8·r.
         let last_valid = valid_lanes(nb - 1, n);
         // SAFETY (whole block): every pointer below is base + b·256 + (0, 64, 128 or 192)
         // + 8·r with b < nb and r < 8, a whole vector inside the scratch; masked loads and
@@ -344,45 +353,49 @@ mod avx512 {
                 let p = base.add(b * BLOCK_SCRATCH);
                 for r in 0..W {
                     let idx = rotation(r);
-                    _mm512_storeu_pd(p.add(8 * r), _mm512_permutexvar_pd(idx, x));
-                    _mm512_storeu_pd(p.add(RY + 8 * r), _mm512_permutexvar_pd(idx, y));
-                    _mm512_storeu_pd(p.add(SX + 8 * r), _mm512_setzero_pd());
-                    _mm512_storeu_pd(p.add(SY + 8 * r), _mm512_setzero_pd());
+                    _mm512_store_pd(p.add(8 * r), _mm512_permutexvar_pd(idx, x));
+                    _mm512_store_pd(p.add(RY + 8 * r), _mm512_permutexvar_pd(idx, y));
+                    _mm512_store_pd(p.add(SX + 8 * r), _mm512_setzero_pd());
+                    _mm512_store_pd(p.add(SY + 8 * r), _mm512_setzero_pd());
                 }
             }
             for bi in 0..nb {
                 let pi = base.add(bi * BLOCK_SCRATCH);
-                let (xi, yi) = (_mm512_loadu_pd(pi), _mm512_loadu_pd(pi.add(RY)));
+                let (xi, yi) = (_mm512_load_pd(pi), _mm512_load_pd(pi.add(RY)));
                 let (mut ax, mut ay) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-                // Within the block, rotations 1..7 meet every ordered pair once: accumulate
-                // the I side only, which counts each pair from both ends.
+                // Within the block, rotations 1, 2, 3 meet every pair whose lanes are 1 to 3
+                // apart (mod 8) once, and the first half of rotation 4 the pairs 4 apart.
                 let vi = valid_lanes(bi, n);
-                for r in 1..W {
-                    let mask = vi & vi.rotate_right(r as u32);
-                    let xj = _mm512_loadu_pd(pi.add(8 * r));
-                    let yj = _mm512_loadu_pd(pi.add(RY + 8 * r));
+                for r in 1..=W / 2 {
+                    let half = if r == W / 2 { 0x0f } else { 0xff };
+                    let mask = vi & vi.rotate_right(r as u32) & half;
+                    let xj = _mm512_load_pd(pi.add(8 * r));
+                    let yj = _mm512_load_pd(pi.add(RY + 8 * r));
                     let (s, dx, dy) = scale(&c, mask, xi, yi, xj, yj);
                     ax = _mm512_fmadd_pd(s, dx, ax);
                     ay = _mm512_fmadd_pd(s, dy, ay);
+                    let (qx, qy) = (pi.add(SX + 8 * r), pi.add(SY + 8 * r));
+                    _mm512_store_pd(qx, _mm512_fnmadd_pd(s, dx, _mm512_load_pd(qx)));
+                    _mm512_store_pd(qy, _mm512_fnmadd_pd(s, dy, _mm512_load_pd(qy)));
                 }
                 for bj in bi + 1..nb {
                     let vj = if bj + 1 == nb { last_valid } else { 0xff };
                     let p = base.add(bj * BLOCK_SCRATCH);
                     for r in 0..W {
                         let mask = vj.rotate_right(r as u32);
-                        let xj = _mm512_loadu_pd(p.add(8 * r));
-                        let yj = _mm512_loadu_pd(p.add(RY + 8 * r));
+                        let xj = _mm512_load_pd(p.add(8 * r));
+                        let yj = _mm512_load_pd(p.add(RY + 8 * r));
                         let (s, dx, dy) = scale(&c, mask, xi, yi, xj, yj);
                         ax = _mm512_fmadd_pd(s, dx, ax);
                         ay = _mm512_fmadd_pd(s, dy, ay);
                         let (qx, qy) = (p.add(SX + 8 * r), p.add(SY + 8 * r));
-                        _mm512_storeu_pd(qx, _mm512_fnmadd_pd(s, dx, _mm512_loadu_pd(qx)));
-                        _mm512_storeu_pd(qy, _mm512_fnmadd_pd(s, dy, _mm512_loadu_pd(qy)));
+                        _mm512_store_pd(qx, _mm512_fnmadd_pd(s, dx, _mm512_load_pd(qx)));
+                        _mm512_store_pd(qy, _mm512_fnmadd_pd(s, dy, _mm512_load_pd(qy)));
                     }
                 }
                 let (qx, qy) = (pi.add(SX), pi.add(SY));
-                _mm512_storeu_pd(qx, _mm512_add_pd(_mm512_loadu_pd(qx), ax));
-                _mm512_storeu_pd(qy, _mm512_add_pd(_mm512_loadu_pd(qy), ay));
+                _mm512_store_pd(qx, _mm512_add_pd(_mm512_load_pd(qx), ax));
+                _mm512_store_pd(qy, _mm512_add_pd(_mm512_load_pd(qy), ay));
             }
             let mb = _mm512_set1_pd(m_b);
             for b in 0..nb {
@@ -392,8 +405,8 @@ mod avx512 {
                     // Slot l of rotation r holds sheep (l + r) mod 8: rotate back by 8 − r.
                     let back = rotation((W - r) % W);
                     let (qx, qy) = (p.add(SX + 8 * r), p.add(SY + 8 * r));
-                    tx = _mm512_add_pd(tx, _mm512_permutexvar_pd(back, _mm512_loadu_pd(qx)));
-                    ty = _mm512_add_pd(ty, _mm512_permutexvar_pd(back, _mm512_loadu_pd(qy)));
+                    tx = _mm512_add_pd(tx, _mm512_permutexvar_pd(back, _mm512_load_pd(qx)));
+                    ty = _mm512_add_pd(ty, _mm512_permutexvar_pd(back, _mm512_load_pd(qy)));
                 }
                 let m = valid_lanes(b, n);
                 let (px, py) = (fx.as_mut_ptr().add(b * W), fy.as_mut_ptr().add(b * W));
