@@ -457,7 +457,7 @@ impl Experiment {
 
         let i: RawIntegrator = section(&table, "integrator")?;
         let method = i.method.as_deref().unwrap_or("dopri5");
-        let adaptive = matches!(method, "dopri5" | "dop853" | "bdf");
+        let adaptive = matches!(method, "dopri5" | "dop853" | "bdf" | "rkc");
         let given = |b: bool, k: &str, w: &mut Vec<String>| {
             if b {
                 w.push(format!(
@@ -482,10 +482,12 @@ impl Experiment {
                     IntegratorSpec::Rk4 { dt }
                 }
             }
-            "dopri5" | "dop853" | "bdf" => {
+            "dopri5" | "dop853" | "bdf" | "rkc" => {
                 given(i.dt.is_some(), "dt", &mut warnings);
                 if method == "bdf" {
                     given(i.h_max.is_some(), "h_max", &mut warnings);
+                }
+                if method == "bdf" || method == "rkc" {
                     given(
                         i.stiffness_check.is_some(),
                         "stiffness_check",
@@ -502,6 +504,7 @@ impl Experiment {
                 match method {
                     "dopri5" => IntegratorSpec::Dopri5(o),
                     "dop853" => IntegratorSpec::Dop853(o),
+                    "rkc" => IntegratorSpec::Rkc(o),
                     _ => IntegratorSpec::Bdf(o),
                 }
             }
@@ -782,6 +785,15 @@ impl Experiment {
             IntegratorSpec::Bdf(o) => {
                 let _ = writeln!(w, "rtol = {:?}", o.rtol);
                 let _ = writeln!(w, "atol = {:?}", o.atol);
+            }
+            IntegratorSpec::Rkc(o) => {
+                let _ = writeln!(w, "rtol = {:?}", o.rtol);
+                let _ = writeln!(w, "atol = {:?}", o.atol);
+                let _ = writeln!(
+                    w,
+                    "h_max = {:?}  # 0: bounded by the output interval only",
+                    o.h_max
+                );
             }
         }
         let _ = writeln!(

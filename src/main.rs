@@ -78,11 +78,11 @@ enum Command {
 struct CompareArgs {
     #[command(flatten)]
     exp: ExperimentArgs,
-    /// Methods to compare (comma-separated): euler, rk4, dopri5, dop853, bdf.
+    /// Methods to compare (comma-separated): euler, rk4, dopri5, dop853, bdf, rkc.
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "euler,rk4,dopri5,dop853,bdf"
+        default_value = "euler,rk4,dopri5,dop853,bdf,rkc"
     )]
     integrators: Vec<String>,
     /// Step sizes of the fixed-step methods (comma-separated).
@@ -215,16 +215,16 @@ struct ExperimentArgs {
     /// Controller: lyapunov | farthest (controller.law).
     #[arg(long)]
     controller: Option<String>,
-    /// Integrator: euler | rk4 | dopri5 | dop853 (integrator.method).
+    /// Integrator: euler | rk4 | dopri5 | dop853 | bdf | rkc (integrator.method).
     #[arg(long)]
     integrator: Option<String>,
     /// Fixed step for euler/rk4 (integrator.dt).
     #[arg(long, allow_hyphen_values = true)]
     dt: Option<f64>,
-    /// Relative tolerance for dopri5/dop853 (integrator.rtol).
+    /// Relative tolerance of the adaptive methods (integrator.rtol).
     #[arg(long, allow_hyphen_values = true)]
     rtol: Option<f64>,
-    /// Absolute tolerance for dopri5/dop853 (integrator.atol).
+    /// Absolute tolerance of the adaptive methods (integrator.atol).
     #[arg(long, allow_hyphen_values = true)]
     atol: Option<f64>,
     /// End time (run.t_max).

@@ -107,6 +107,7 @@ fn adaptive_methods_agree_on_the_baseline_and_on_ideal_sliding() {
         for spec in [
             IntegratorSpec::Dopri5(tight(1e-10)),
             IntegratorSpec::Bdf(tight(1e-10)),
+            IntegratorSpec::Rkc(tight(1e-10)),
         ] {
             let (s, b) = final_state(&sets, &spec);
             assert_eq!(s.stop_reason.as_str(), "t_max");
@@ -124,6 +125,8 @@ fn every_adaptive_method_locates_the_same_stop_time() {
         IntegratorSpec::Dop853(tight(1e-10)),
         IntegratorSpec::Dopri5(tight(1e-10)),
         IntegratorSpec::Bdf(tight(1e-10)),
+        // Second order: its global error at a given tolerance is the largest of the four.
+        IntegratorSpec::Rkc(tight(1e-12)),
     ] {
         let (s, _) = final_state(&sets, &spec);
         assert_eq!(

@@ -26,6 +26,7 @@ mod dop853;
 mod dopri5;
 mod euler;
 mod rk4;
+mod rkc;
 
 use std::fmt;
 
@@ -37,6 +38,7 @@ pub use dop853::{Dop853, Dop853Method};
 pub use dopri5::{Dopri5, Dopri5Method};
 pub use euler::Euler;
 pub use rk4::Rk4;
+pub use rkc::Rkc;
 
 /// A first-order system ẏ = f(t, y). Implementations must be pure: adaptive methods evaluate
 /// stages of steps they later reject.
@@ -172,11 +174,14 @@ pub enum IntegratorSpec {
     Dop853(AdaptiveOptions),
     /// Variable-order BDF (NDF) from `diffsol`, with the analytic Jacobian; for stiff swarms.
     Bdf(AdaptiveOptions),
+    /// Runge–Kutta–Chebyshev, second order, explicit with as many stages as the spectral
+    /// radius asks; for stiff swarms.
+    Rkc(AdaptiveOptions),
 }
 
 impl IntegratorSpec {
     /// Names accepted in configs and on the command line.
-    pub const NAMES: [&'static str; 5] = ["euler", "rk4", "dopri5", "dop853", "bdf"];
+    pub const NAMES: [&'static str; 6] = ["euler", "rk4", "dopri5", "dop853", "bdf", "rkc"];
 
     /// The method's name.
     pub fn name(&self) -> &'static str {
@@ -186,6 +191,7 @@ impl IntegratorSpec {
             IntegratorSpec::Dopri5(_) => "dopri5",
             IntegratorSpec::Dop853(_) => "dop853",
             IntegratorSpec::Bdf(_) => "bdf",
+            IntegratorSpec::Rkc(_) => "rkc",
         }
     }
 
@@ -193,7 +199,10 @@ impl IntegratorSpec {
     pub fn is_adaptive(&self) -> bool {
         matches!(
             self,
-            IntegratorSpec::Dopri5(_) | IntegratorSpec::Dop853(_) | IntegratorSpec::Bdf(_)
+            IntegratorSpec::Dopri5(_)
+                | IntegratorSpec::Dop853(_)
+                | IntegratorSpec::Bdf(_)
+                | IntegratorSpec::Rkc(_)
         )
     }
 
@@ -203,7 +212,10 @@ impl IntegratorSpec {
             IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } => {
                 format!("{} dt={dt:e}", self.name())
             }
-            IntegratorSpec::Dopri5(o) | IntegratorSpec::Dop853(o) | IntegratorSpec::Bdf(o) => {
+            IntegratorSpec::Dopri5(o)
+            | IntegratorSpec::Dop853(o)
+            | IntegratorSpec::Bdf(o)
+            | IntegratorSpec::Rkc(o) => {
                 format!("{} rtol={:e} atol={:e}", self.name(), o.rtol, o.atol)
             }
         }
@@ -217,6 +229,7 @@ impl IntegratorSpec {
             IntegratorSpec::Dopri5(o) => Box::new(Dopri5::new(o.clone(), dim)),
             IntegratorSpec::Dop853(o) => Box::new(Dop853::new(o.clone(), dim)),
             IntegratorSpec::Bdf(o) => Box::new(Bdf::new(o.clone(), dim)),
+            IntegratorSpec::Rkc(o) => Box::new(Rkc::new(o.clone(), dim)),
         }
     }
 }

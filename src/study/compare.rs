@@ -55,9 +55,11 @@ pub fn spec_for(method: &str, setting: f64, atol_factor: f64) -> Result<Integrat
         "dopri5" => IntegratorSpec::Dopri5(adaptive(setting)),
         "dop853" => IntegratorSpec::Dop853(adaptive(setting)),
         "bdf" => IntegratorSpec::Bdf(adaptive(setting)),
+        "rkc" => IntegratorSpec::Rkc(adaptive(setting)),
         other => {
             return Err(format!(
-                "unknown integrator \"{other}\" (euler, rk4, dopri5, dop853, bdf)"
+                "unknown integrator \"{other}\" ({})",
+                IntegratorSpec::NAMES.join(", ")
             ))
         }
     })
@@ -288,9 +290,10 @@ pub fn compare(
         Some((spec, dynamics)) => GridPoint {
             setting: match spec {
                 IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } => *dt,
-                IntegratorSpec::Dopri5(o) | IntegratorSpec::Dop853(o) | IntegratorSpec::Bdf(o) => {
-                    o.rtol
-                }
+                IntegratorSpec::Dopri5(o)
+                | IntegratorSpec::Dop853(o)
+                | IntegratorSpec::Bdf(o)
+                | IntegratorSpec::Rkc(o) => o.rtol,
             },
             spec: spec.clone(),
             dynamics: *dynamics,
