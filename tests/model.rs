@@ -199,11 +199,12 @@ fn min_pair_distance_is_the_brute_force_minimum() {
                 brute = brute.min((xs[i] - xs[j]).hypot(ys[i] - ys[j]));
             }
         }
-        assert!(close(
+        for d in [
             shepherd::model::min_pair_distance(&xs, &ys),
-            brute,
-            1e-15
-        ));
+            shepherd::model::min_pair_distance_portable(&xs, &ys),
+        ] {
+            assert!(close(d, brute, 1e-15), "n = {n}: {d} vs {brute}");
+        }
     }
 }
 

@@ -10,8 +10,8 @@
 //! Each step costs s evaluations, nothing is factorised, and the C⁰ kinks of the force laws at
 //! ℓ_b and ℓ_y cost nothing but accuracy.
 //!
-//! ρ comes from a power iteration on [`Rhs::jac_vec`], warm-started from the last dominant
-//! direction, every [`RHO_EVERY`] steps and after a rejected step; the stage count uses 1.2·ρ.
+//! ρ comes from a power iteration on difference quotients of f, warm-started from the last dominant
+//! direction, every [`RHO_EVERY`] steps and after a step that failed badly; the stage count uses 1.2·ρ.
 
 use super::{AdaptiveOptions, IntegrateError, Integrator, Rhs, StepMonitor};
 
@@ -59,6 +59,7 @@ pub struct Rkc {
     accepted: u64,
     rejected: u64,
     stages_total: u64,
+    evals_rho: u64,
 }
 
 impl Rkc {
@@ -91,12 +92,18 @@ impl Rkc {
             accepted: 0,
             rejected: 0,
             stages_total: 0,
+            evals_rho: 0,
         }
     }
 
     /// Stages taken so far, summed over accepted and rejected steps.
     pub fn stages_total(&self) -> u64 {
         self.stages_total
+    }
+
+    /// Evaluations spent on spectral radius estimates.
+    pub fn evals_rho(&self) -> u64 {
+        self.evals_rho
     }
 
     /// The last spectral radius estimate (with its safety factor).
@@ -108,7 +115,9 @@ impl Rkc {
         self.opts.atol + self.opts.rtol * a.abs().max(b.abs())
     }
 
-    /// Power iteration on the Jacobian at (t, y): |J v| / |v| for the dominant direction v.
+    /// Power iteration on the Jacobian at (t, y), |J v| / |v| for the dominant direction v,
+    /// with J·v as a difference quotient of f (one evaluation per iteration, as in the
+    /// paper's code: cheaper than an analytic product, and 1 % is all the stage count needs).
     fn estimate_rho(&mut self, rhs: &dyn Rhs) {
         let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
         if norm(&self.eig) == 0.0 {
@@ -118,18 +127,27 @@ impl Rkc {
                 *e = 1.0 + 0.5 * ((i as f64) * 0.618_033_988_749_895).sin();
             }
         }
+        let ny = norm(&self.y);
+        // Perturbations of relative size √ε: small against the state, large against rounding.
+        let delta = f64::EPSILON.sqrt() * ny.max(1.0);
         let mut rho = 0.0;
         for it in 0..POWER_ITERATIONS {
-            let nv = norm(&self.eig);
-            rhs.jac_vec(self.t, &self.y, &self.eig, &mut self.work);
-            let nj = norm(&self.work);
+            let scale = delta / norm(&self.eig);
+            for ((p, y), e) in self.y_new.iter_mut().zip(&self.y).zip(&self.eig) {
+                *p = y + scale * e;
+            }
+            rhs.eval(self.t, &self.y_new, &mut self.work);
+            for ((w, f), e) in self.work.iter().zip(&self.f).zip(self.eig.iter_mut()) {
+                *e = w - f;
+            }
+            let nj = norm(&self.eig);
             if nj == 0.0 || !nj.is_finite() {
+                // No dominant direction (a linear-free f) or a bad state: start afresh later.
+                self.eig.fill(0.0);
                 break;
             }
-            let next = nj / nv;
-            for (e, w) in self.eig.iter_mut().zip(&self.work) {
-                *e = w / nj;
-            }
+            let next = nj / delta;
+            self.evals_rho += 1;
             let settled = it > 0 && (next - rho).abs() <= 0.01 * next;
             rho = next;
             if settled {
@@ -258,8 +276,9 @@ impl Rkc {
                 0.1
             };
             self.h_next = fac * h;
-            // A failed step may mean the spectrum grew: re-estimate unless just done.
-            if self.rho_age > 0 {
+            // A step that failed badly may mean the spectrum grew past the stages: estimate
+            // again (unless just done). Errors near 1 are accuracy, not stability.
+            if err > 10.0 && self.rho_age > 0 {
                 self.rho_age = RHO_EVERY;
             }
             if self.h_next <= 1e-14 * self.t.abs().max(1.0) {

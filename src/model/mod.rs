@@ -7,4 +7,6 @@ mod swarm;
 
 pub use forces::Vec2;
 pub use params::{section_v, ModelParams, ModelSpec};
-pub use swarm::{kernel_name, min_pair_distance, pair_forces_portable, Layout, Swarm};
+pub use swarm::{
+    kernel_name, min_pair_distance, min_pair_distance_portable, pair_forces_portable, Layout, Swarm,
+};

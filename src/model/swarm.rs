@@ -418,6 +418,40 @@ mod avx512 {
         }
     }
 
+    /// The smallest pair distance, eight pairs per instruction.
+    pub(super) fn min_pair_distance(xs: &[f64], ys: &[f64]) -> f64 {
+        assert!(std::arch::is_x86_feature_detected!("avx512f"));
+        assert_eq!(xs.len(), ys.len());
+        // SAFETY: the CPU has AVX-512F (checked above and at selection).
+        unsafe { min_r2(xs, ys) }.sqrt()
+    }
+
+    #[target_feature(enable = "avx512f")]
+    unsafe fn min_r2(xs: &[f64], ys: &[f64]) -> f64 {
+        let n = xs.len();
+        let mut best = _mm512_set1_pd(f64::INFINITY);
+        for i in 0..n {
+            let (xi, yi) = (_mm512_set1_pd(xs[i]), _mm512_set1_pd(ys[i]));
+            let mut j = i + 1;
+            while j < n {
+                let rem = n - j;
+                let mask: __mmask8 = if rem >= W { 0xff } else { (1u8 << rem) - 1 };
+                // SAFETY: masked loads touch only indices j..min(j + 8, n).
+                let (xj, yj) = unsafe {
+                    (
+                        _mm512_maskz_loadu_pd(mask, xs.as_ptr().add(j)),
+                        _mm512_maskz_loadu_pd(mask, ys.as_ptr().add(j)),
+                    )
+                };
+                let (dx, dy) = (_mm512_sub_pd(xi, xj), _mm512_sub_pd(yi, yj));
+                let r2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
+                best = _mm512_mask_min_pd(best, mask, best, r2);
+                j += W;
+            }
+        }
+        _mm512_reduce_min_pd(best)
+    }
+
     /// φ_b(x_i − x_j)/m_b = s·(dx, dy) for eight pairs; s is zero outside `mask`. The tiny
     /// floor makes coincident sheep give s·0 = 0 instead of NaN.
     #[inline(always)]
@@ -450,7 +484,17 @@ mod avx512 {
 }
 
 /// The smallest pairwise distance between sheep, min_{i≠j} |x_i − x_j| (∞ for one sheep).
+/// Runs on the same kernel choice as the pair loop; the kernels agree to an ulp.
 pub fn min_pair_distance(xs: &[f64], ys: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if kernel_name() == "avx512" {
+        return avx512::min_pair_distance(xs, ys);
+    }
+    min_pair_distance_portable(xs, ys)
+}
+
+/// [`min_pair_distance`] in portable code.
+pub fn min_pair_distance_portable(xs: &[f64], ys: &[f64]) -> f64 {
     let n = xs.len();
     let mut best = [f64::INFINITY; LANES];
     let mut rest = f64::INFINITY;

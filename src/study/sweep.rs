@@ -24,7 +24,6 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use toml::{Table, Value};
 
@@ -473,11 +472,17 @@ pub fn run_sweep(
         max_wall: None,
     };
     let failures: Mutex<Vec<String>> = Mutex::new(Vec::new());
-    // Largest swarms first, one task per work unit: the long runs start early and the
-    // cores stay busy to the end.
+    // One shared queue, costliest tasks first (cost grows as N², and the baseline rarely
+    // stops early): each worker takes the next task when it finishes one, so the long runs
+    // start at once and no core idles while another works through a tail of them. (A
+    // parallel iterator would split the list into per-thread halves instead.)
     let mut todo = todo;
-    todo.sort_by(|a, b| b.n_sheep.cmp(&a.n_sheep).then(a.cmp(b)));
-    todo.par_iter().with_max_len(1).for_each(|task| {
+    todo.sort_by(|a, b| {
+        let key = |t: &Task| (t.n_sheep, t.controller != "lyapunov");
+        key(b).cmp(&key(a)).then(a.cmp(b))
+    });
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let run_one = |task: &Task| {
         if interrupt.load(Ordering::Relaxed) {
             return;
         }
@@ -508,6 +513,17 @@ pub fn run_sweep(
                 failures.lock().expect("lock").push(e);
                 interrupt.store(true, Ordering::Relaxed);
             }
+        }
+    };
+    rayon::scope(|scope| {
+        for _ in 0..rayon::current_num_threads() {
+            scope.spawn(|_| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                match todo.get(i) {
+                    Some(task) => run_one(task),
+                    None => break,
+                }
+            });
         }
     });
     bar.finish_and_clear();
