@@ -110,7 +110,8 @@ struct CompareArgs {
     /// Shepherd dynamics (comma-separated): raw, ideal_sliding; default: the experiment's.
     #[arg(long, value_delimiter = ',')]
     dynamics: Vec<String>,
-    /// Reference run as method:setting, e.g. dop853:1e-12 (default: the tightest adaptive run).
+    /// Reference run as method:setting, e.g. dop853:1e-12, with ideal_sliding dynamics when
+    /// those are compared (default: the tightest adaptive run).
     #[arg(long)]
     reference: Option<String>,
     /// Stop any run after this many wall seconds (it becomes a row with reason wall_limit).
@@ -670,7 +671,11 @@ fn compare(args: &CompareArgs) -> Result<u8, (u8, String)> {
     let reference = match &args.reference {
         Some(r) => Some((
             study::compare::parse_reference(r, args.atol_factor).map_err(bad)?,
-            dynamics[0],
+            // The exact (Filippov) solution where it is compared: raw runs converge to it.
+            *dynamics
+                .iter()
+                .find(|d| d.name() == "ideal_sliding")
+                .unwrap_or(&dynamics[0]),
         )),
         None => None,
     };

@@ -197,6 +197,40 @@ fn a_numerical_failure_exits_3_and_says_when_and_why() {
 }
 
 #[test]
+fn compare_refuses_a_reference_that_did_not_finish_and_leaves_no_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("cmp");
+    // dop853 on the raw (chattering) law cannot get past t ≈ 1e-3 in half a second.
+    let out = shepherd(
+        dir.path(),
+        &[
+            "compare",
+            "--dynamics",
+            "raw",
+            "--integrators",
+            "euler",
+            "--dts",
+            "1e-3",
+            "--reference",
+            "dop853:1e-11",
+            "--max-wall",
+            "0.5",
+            "-q",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("the reference run") && err.contains("wall_limit"),
+        "{err}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&out_dir).unwrap().collect();
+    assert!(left.is_empty(), "files left behind: {left:?}");
+}
+
+#[test]
 fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

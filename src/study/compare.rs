@@ -395,6 +395,28 @@ pub fn compare(
         .map(|d| d.expect("every run done"))
         .collect();
     let ref_done = &done[0];
+    let complete = matches!(
+        ref_done.summary.stop_reason,
+        StopReason::TargetReached | StopReason::TMax | StopReason::Collision
+    );
+    if !complete || ref_done.summary.failure.is_some() {
+        drop(stream);
+        let _ = std::fs::remove_file(opts.out.join(".compare.rrd.partial"));
+        return Err(format!(
+            "the reference run ({}, {}) stopped at t = {} ({}){}: there is nothing to measure \
+             errors against; give a --reference that can finish, or a larger --max-wall",
+            points[0].spec.describe(),
+            points[0].dynamics.name(),
+            ref_done.summary.t_end,
+            ref_done.summary.stop_reason.as_str(),
+            ref_done
+                .summary
+                .failure
+                .as_deref()
+                .map(|f| format!(": {f}"))
+                .unwrap_or_default()
+        ));
+    }
     let ref_grid = grid_samples(&ref_done.trace);
     let mut rows = Vec::new();
     for (g, d) in points.iter().zip(&done) {
