@@ -1,5 +1,6 @@
-//! Whole runs: the explicit dopri5 against the implicit BDF on the Lyapunov controller with
-//! ideal sliding, N = 10, 50, 200 (Section V constants), so the crossover is measured.
+//! Whole runs: the explicit dopri5, the implicit BDF and the Chebyshev RKC on the Lyapunov
+//! controller with ideal sliding, N = 10, 50, 200 (Section V constants), so the crossovers
+//! are measured.
 //! N = 200 runs are cut at t = 5 to keep the benchmark short; the others run to t = 20.
 
 use std::hint::black_box;
@@ -14,7 +15,7 @@ fn runs(c: &mut Criterion) {
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     for n in [10usize, 50, 200] {
         let t_max = if n >= 200 { 5.0 } else { 20.0 };
-        for method in ["dopri5", "bdf"] {
+        for method in ["dopri5", "bdf", "rkc"] {
             let exp = Experiment::load(
                 Some(std::path::Path::new("experiments/section5.toml")),
                 &[

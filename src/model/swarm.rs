@@ -116,6 +116,10 @@ impl Swarm {
     /// w_i = f_ai + f_bi for one sheep (eq. `wt` for i = T), in O(N).
     pub fn interaction_on(&self, xs: &[f64], ys: &[f64], i: usize) -> Vec2 {
         let p = &self.params;
+        #[cfg(target_arch = "x86_64")]
+        if kernel_name() == "avx512" {
+            return avx512::interaction_on(xs, ys, i, p.l_b, p.m_b, p.m_a);
+        }
         let (xi, yi) = (xs[i], ys[i]);
         let (mut wx, mut wy) = (0.0, 0.0);
         for (j, (&xj, &yj)) in xs.iter().zip(ys).enumerate() {
@@ -416,6 +420,61 @@ mod avx512 {
                 _mm512_mask_storeu_pd(py, m, gy);
             }
         }
+    }
+
+    /// w_i = Σ_{j≠i} (φ_b − m_a)(x_i − x_j) for one sheep, eight j per instruction.
+    pub(super) fn interaction_on(
+        xs: &[f64],
+        ys: &[f64],
+        i: usize,
+        l_b: f64,
+        m_b: f64,
+        m_a: f64,
+    ) -> [f64; 2] {
+        assert!(std::arch::is_x86_feature_detected!("avx512f"));
+        assert!(ys.len() == xs.len() && i < xs.len());
+        // SAFETY: the CPU has AVX-512F (checked above and at selection).
+        unsafe { row(xs, ys, i, l_b, m_b, m_a) }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    unsafe fn row(xs: &[f64], ys: &[f64], i: usize, l_b: f64, m_b: f64, m_a: f64) -> [f64; 2] {
+        let n = xs.len();
+        let c = Consts {
+            inv_l_b: _mm512_set1_pd(1.0 / l_b),
+            half: _mm512_set1_pd(0.5),
+            one: _mm512_set1_pd(1.0),
+            c2: _mm512_set1_pd(0.375),
+            c3: _mm512_set1_pd(0.3125),
+            tiny: _mm512_set1_pd(1e-300),
+        };
+        let (xi, yi) = (_mm512_set1_pd(xs[i]), _mm512_set1_pd(ys[i]));
+        let (mut sx, mut sy) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+        let (mut dxs, mut dys) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+        let mut j = 0;
+        while j < n {
+            let rem = n - j;
+            let mut mask: __mmask8 = if rem >= W { 0xff } else { (1u8 << rem) - 1 };
+            if (j..j + W).contains(&i) {
+                mask &= !(1u8 << (i - j));
+            }
+            // SAFETY: masked loads touch only indices j..min(j + 8, n).
+            let (xj, yj) = unsafe {
+                (
+                    _mm512_maskz_loadu_pd(mask, xs.as_ptr().add(j)),
+                    _mm512_maskz_loadu_pd(mask, ys.as_ptr().add(j)),
+                )
+            };
+            let (s, dx, dy) = scale(&c, mask, xi, yi, xj, yj);
+            sx = _mm512_fmadd_pd(s, dx, sx);
+            sy = _mm512_fmadd_pd(s, dy, sy);
+            dxs = _mm512_mask_add_pd(dxs, mask, dxs, dx);
+            dys = _mm512_mask_add_pd(dys, mask, dys, dy);
+            j += W;
+        }
+        let (sx, sy) = (_mm512_reduce_add_pd(sx), _mm512_reduce_add_pd(sy));
+        let (dx, dy) = (_mm512_reduce_add_pd(dxs), _mm512_reduce_add_pd(dys));
+        [m_b * sx - m_a * dx, m_b * sy - m_a * dy]
     }
 
     /// The smallest pair distance, eight pairs per instruction.

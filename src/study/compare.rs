@@ -574,9 +574,14 @@ fn work_precision(out: &Path, exp: &Experiment, rows: &[RunRow]) -> Result<Vec<P
                     .map(|r| (x(r), r.state_error_max.max(1e-16)))
                     .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                // One colour per method, in every diagram; the dynamics is the line style.
+                let c = IntegratorSpec::NAMES
+                    .iter()
+                    .position(|n| n == m)
+                    .unwrap_or(i);
                 Curve {
                     label: format!("{m} ({d})"),
-                    color: PALETTE[i % PALETTE.len()],
+                    color: PALETTE[c % PALETTE.len()],
                     dashed: d == "raw",
                     markers: true,
                     points: pts,
