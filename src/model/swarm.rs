@@ -300,6 +300,21 @@ mod avx512 {
         tiny: __m512d,
     }
 
+    impl Consts {
+        #[inline]
+        #[target_feature(enable = "avx512f")]
+        fn new(l_b: f64) -> Self {
+            Consts {
+                inv_l_b: _mm512_set1_pd(1.0 / l_b),
+                half: _mm512_set1_pd(0.5),
+                one: _mm512_set1_pd(1.0),
+                c2: _mm512_set1_pd(0.375),
+                c3: _mm512_set1_pd(0.3125),
+                tiny: _mm512_set1_pd(1e-300),
+            }
+        }
+    }
+
     /// Lane `l` of rotation `r` of a block holds lane (l + r) mod 8.
     #[inline]
     #[target_feature(enable = "avx512f")]
@@ -336,14 +351,7 @@ mod avx512 {
     ) {
         let n = xs.len();
         let nb = n.div_ceil(W);
-        let c = Consts {
-            inv_l_b: _mm512_set1_pd(1.0 / l_b),
-            half: _mm512_set1_pd(0.5),
-            one: _mm512_set1_pd(1.0),
-            c2: _mm512_set1_pd(0.375),
-            c3: _mm512_set1_pd(0.3125),
-            tiny: _mm512_set1_pd(1e-300),
-        };
+        let c = Consts::new(l_b);
         // Block b owns base[b·256 ..][..256]; rotation r of each quantity sits at 8·r.
         let last_valid = valid_lanes(nb - 1, n);
         // SAFETY (whole block): every pointer below is base + b·256 + (0, 64, 128 or 192)
@@ -373,28 +381,14 @@ mod avx512 {
                 for r in 1..=W / 2 {
                     let half = if r == W / 2 { 0x0f } else { 0xff };
                     let mask = vi & vi.rotate_right(r as u32) & half;
-                    let xj = _mm512_load_pd(pi.add(8 * r));
-                    let yj = _mm512_load_pd(pi.add(RY + 8 * r));
-                    let (s, dx, dy) = scale(&c, mask, xi, yi, xj, yj);
-                    ax = _mm512_fmadd_pd(s, dx, ax);
-                    ay = _mm512_fmadd_pd(s, dy, ay);
-                    let (qx, qy) = (pi.add(SX + 8 * r), pi.add(SY + 8 * r));
-                    _mm512_store_pd(qx, _mm512_fnmadd_pd(s, dx, _mm512_load_pd(qx)));
-                    _mm512_store_pd(qy, _mm512_fnmadd_pd(s, dy, _mm512_load_pd(qy)));
+                    meet(&c, pi.add(8 * r), mask, xi, yi, &mut ax, &mut ay);
                 }
                 for bj in bi + 1..nb {
                     let vj = if bj + 1 == nb { last_valid } else { 0xff };
                     let p = base.add(bj * BLOCK_SCRATCH);
                     for r in 0..W {
                         let mask = vj.rotate_right(r as u32);
-                        let xj = _mm512_load_pd(p.add(8 * r));
-                        let yj = _mm512_load_pd(p.add(RY + 8 * r));
-                        let (s, dx, dy) = scale(&c, mask, xi, yi, xj, yj);
-                        ax = _mm512_fmadd_pd(s, dx, ax);
-                        ay = _mm512_fmadd_pd(s, dy, ay);
-                        let (qx, qy) = (p.add(SX + 8 * r), p.add(SY + 8 * r));
-                        _mm512_store_pd(qx, _mm512_fnmadd_pd(s, dx, _mm512_load_pd(qx)));
-                        _mm512_store_pd(qy, _mm512_fnmadd_pd(s, dy, _mm512_load_pd(qy)));
+                        meet(&c, p.add(8 * r), mask, xi, yi, &mut ax, &mut ay);
                     }
                 }
                 let (qx, qy) = (pi.add(SX), pi.add(SY));
@@ -440,14 +434,7 @@ mod avx512 {
     #[target_feature(enable = "avx512f")]
     unsafe fn row(xs: &[f64], ys: &[f64], i: usize, l_b: f64, m_b: f64, m_a: f64) -> [f64; 2] {
         let n = xs.len();
-        let c = Consts {
-            inv_l_b: _mm512_set1_pd(1.0 / l_b),
-            half: _mm512_set1_pd(0.5),
-            one: _mm512_set1_pd(1.0),
-            c2: _mm512_set1_pd(0.375),
-            c3: _mm512_set1_pd(0.3125),
-            tiny: _mm512_set1_pd(1e-300),
-        };
+        let c = Consts::new(l_b);
         let (xi, yi) = (_mm512_set1_pd(xs[i]), _mm512_set1_pd(ys[i]));
         let (mut sx, mut sy) = (_mm512_setzero_pd(), _mm512_setzero_pd());
         let (mut dxs, mut dys) = (_mm512_setzero_pd(), _mm512_setzero_pd());
@@ -509,6 +496,35 @@ mod avx512 {
             }
         }
         _mm512_reduce_min_pd(best)
+    }
+
+    /// One rotation of a block pair: the eight pairs of the I lanes (xi, yi) with the J
+    /// rotation whose positions sit at `q` (x at q, y at q + RY, sums at q + SX, q + SY);
+    /// the I side adds into (ax, ay), the J side into its rotation's sums.
+    ///
+    /// # Safety
+    /// AVX-512F must be enabled, and `q` must be rotation r of a block's scratch share, as
+    /// in [`tiled`].
+    #[inline(always)]
+    unsafe fn meet(
+        c: &Consts,
+        q: *mut f64,
+        mask: __mmask8,
+        xi: __m512d,
+        yi: __m512d,
+        ax: &mut __m512d,
+        ay: &mut __m512d,
+    ) {
+        // SAFETY: as documented; every access is one aligned vector of that share.
+        unsafe {
+            let (xj, yj) = (_mm512_load_pd(q), _mm512_load_pd(q.add(RY)));
+            let (s, dx, dy) = scale(c, mask, xi, yi, xj, yj);
+            *ax = _mm512_fmadd_pd(s, dx, *ax);
+            *ay = _mm512_fmadd_pd(s, dy, *ay);
+            let (qx, qy) = (q.add(SX), q.add(SY));
+            _mm512_store_pd(qx, _mm512_fnmadd_pd(s, dx, _mm512_load_pd(qx)));
+            _mm512_store_pd(qy, _mm512_fnmadd_pd(s, dy, _mm512_load_pd(qy)));
+        }
     }
 
     /// φ_b(x_i − x_j)/m_b = s·(dx, dy) for eight pairs; s is zero outside `mask`. The tiny
