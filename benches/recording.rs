@@ -7,8 +7,9 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use shepherd::config::Experiment;
-use shepherd::observe::{open_stream, run_blueprint, McapRecorder, Observer, RrdRecorder, RrdSink};
-use shepherd::simulate;
+use shepherd::observe::Observer;
+use shepherd::record::{open_stream, run_blueprint, McapRecorder, RrdRecorder, RrdSink};
+use shepherd::{simulate, Limits};
 
 fn recording(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -26,7 +27,15 @@ fn recording(c: &mut Criterion) {
         let problem = exp.problem().expect("bench problem");
         let toml = exp.to_commented_toml();
         g.bench_with_input(BenchmarkId::new("none", method), &method, |b, _| {
-            b.iter(|| simulate(black_box(&problem), &exp.integrator, &mut ()).unwrap())
+            b.iter(|| {
+                simulate(
+                    black_box(&problem),
+                    exp.integrator.build(problem.layout().len()).as_mut(),
+                    &mut (),
+                    &Limits::default(),
+                )
+                .unwrap()
+            })
         });
         g.bench_with_input(BenchmarkId::new("rrd+mcap", method), &method, |b, _| {
             b.iter(|| {
@@ -42,7 +51,13 @@ fn recording(c: &mut Criterion) {
                         toml.clone(),
                     )),
                 ];
-                simulate(black_box(&problem), &exp.integrator, &mut obs).unwrap()
+                simulate(
+                    black_box(&problem),
+                    exp.integrator.build(problem.layout().len()).as_mut(),
+                    &mut obs,
+                    &Limits::default(),
+                )
+                .unwrap()
             })
         });
     }

@@ -12,7 +12,7 @@ use shepherd::config::Experiment;
 use shepherd::integrate::{IntegratorSpec, Rhs};
 use shepherd::model::{kernel_name, pair_forces_portable};
 use shepherd::observe::{ObserveError, Observer, Sample};
-use shepherd::{simulate, Mode};
+use shepherd::{simulate, Limits, Mode};
 
 /// Keeps the last observed state.
 struct Last(Vec<f64>);
@@ -67,7 +67,13 @@ fn rhs(c: &mut Criterion) {
             .expect("herded experiment");
             let mut last = Last(Vec::new());
             let spec = IntegratorSpec::Bdf(Default::default());
-            simulate(&herd, &spec, &mut last).expect("herded run");
+            simulate(
+                &herd,
+                spec.build(herd.layout().len()).as_mut(),
+                &mut last,
+                &Limits::default(),
+            )
+            .expect("herded run");
             let h = last.0;
             eprintln!(
                 "herded N = {n}: {:.0} % of pairs inside l_b, {:.0} % inside 2 l_b",

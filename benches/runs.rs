@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use shepherd::config::Experiment;
-use shepherd::simulate;
+use shepherd::{simulate, Limits};
 
 fn runs(c: &mut Criterion) {
     let mut g = c.benchmark_group("run");
@@ -27,7 +27,15 @@ fn runs(c: &mut Criterion) {
             .expect("bench experiment");
             let problem = exp.problem().expect("bench problem");
             g.bench_with_input(BenchmarkId::new(method, n), &n, |b, _| {
-                b.iter(|| simulate(black_box(&problem), &exp.integrator, &mut ()).unwrap())
+                b.iter(|| {
+                    simulate(
+                        black_box(&problem),
+                        exp.integrator.build(problem.layout().len()).as_mut(),
+                        &mut (),
+                        &Limits::default(),
+                    )
+                    .unwrap()
+                })
             });
         }
     }

@@ -9,11 +9,19 @@
 use shepherd::config::Experiment;
 use shepherd::integrate::{AdaptiveOptions, IntegratorSpec};
 use shepherd::observe::Trace;
-use shepherd::simulate;
+use shepherd::{simulate, Limits};
 
 fn final_state(exp: &Experiment, spec: &IntegratorSpec) -> Vec<f64> {
     let mut trace = Trace::with_states();
-    simulate(&exp.problem().expect("problem"), spec, &mut trace).expect("run");
+    let problem = exp.problem().expect("problem");
+    let mut integrator = spec.build(problem.layout().len());
+    simulate(
+        &problem,
+        integrator.as_mut(),
+        &mut trace,
+        &Limits::default(),
+    )
+    .expect("run");
     trace.states.pop().expect("a sample")
 }
 

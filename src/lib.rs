@@ -3,18 +3,21 @@
 //! Simulate one shepherd guiding a target sheep through a swarm, as in Deng, Li, Ogura and
 //! Wakamiya, *Collision-free shepherding* (equation labels in the docs are the paper's).
 //!
-//! Data flows one way: an experiment file ([`config::Experiment`]) becomes a [`Problem`]
-//! (model + controller + initial state), which [`simulate()`] solves with an integrator
-//! ([`integrate::IntegratorSpec`]) while observers ([`observe::Observer`]) record samples and
-//! events; the result is a [`Summary`].
+//! Data flows one way: an experiment file ([`config`]) is validated into an
+//! [`config::Experiment`], which gives the [`Problem`] (model + controller + initial state),
+//! the integrator ([`integrate::IntegratorSpec`]) and the output settings; [`run::simulate`]
+//! integrates the problem while observers ([`observe`], the file recorders in [`record`])
+//! receive samples and events; the result is a [`run::Summary`]. Studies ([`study`]) are
+//! ensembles of such runs with a reduction.
 //!
 //! ```
-//! use shepherd::{config::Experiment, observe::Trace, simulate};
+//! use shepherd::{config::Experiment, observe::Trace, run::simulate};
 //! let mut exp = Experiment::default_experiment().unwrap();
 //! exp.t_max = 1.0;
 //! let problem = exp.problem().unwrap();
+//! let mut integrator = exp.integrator.build(problem.layout().len());
 //! let mut trace = Trace::default();
-//! let summary = simulate(&problem, &exp.integrator, &mut trace).unwrap();
+//! let summary = simulate(&problem, integrator.as_mut(), &mut trace, &exp.limits()).unwrap();
 //! assert_eq!(summary.stop_reason.as_str(), "t_max");
 //! assert!(summary.V_final < summary.V_initial);
 //! ```
@@ -23,13 +26,17 @@
 pub mod conditions;
 pub mod config;
 pub mod control;
+pub mod error;
 pub mod integrate;
 pub mod model;
+mod names;
 pub mod observe;
 pub mod plot;
 pub mod problem;
-pub mod simulate;
+pub mod record;
+pub mod run;
 pub mod study;
 
+pub use error::Error;
 pub use problem::{Mode, Problem, ShepherdDynamics};
-pub use simulate::{simulate, simulate_with, Limits, SimError, StopReason, Summary};
+pub use run::{simulate, Limits, SimError, StopReason, Summary};

@@ -11,6 +11,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
+use crate::error::FileError;
+
 /// DejaVu Sans (see `assets/fonts/DejaVuSans-LICENSE.txt`).
 static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
 
@@ -122,24 +124,33 @@ impl Figure for LinesFigure<'_> {
     }
 }
 
-/// Writes `<stem>.png` and `<stem>.svg`; returns both paths.
-fn both(stem: &Path, size: (u32, u32), fig: &impl Figure) -> Result<Vec<PathBuf>, String> {
+/// Writes `<stem>.png` and `<stem>.svg`, each drawn under a `.partial` name and renamed when
+/// complete; returns both paths.
+fn both(stem: &Path, size: (u32, u32), fig: &impl Figure) -> Result<Vec<PathBuf>, FileError> {
     register_font();
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
+    // The backends choose the encoding by extension, so the extension stays last.
+    let partial = |p: &Path, ext: &str| {
+        let name = p.file_stem().map(|s| s.to_string_lossy().into_owned());
+        p.with_file_name(format!(".{}.partial.{ext}", name.unwrap_or_default()))
+    };
+    let failed = |p: &Path, e: &dyn std::fmt::Display| {
+        FileError::new("write", p, std::io::Error::other(e.to_string()))
+    };
+    let (png_tmp, svg_tmp) = (partial(&png, "png"), partial(&svg, "svg"));
     {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
-        fig.draw(&root)
-            .map_err(|e| format!("cannot draw {}: {e}", png.display()))?;
-        root.present()
-            .map_err(|e| format!("cannot write {}: {e}", png.display()))?;
+        let root = BitMapBackend::new(&png_tmp, size).into_drawing_area();
+        fig.draw(&root).map_err(|e| failed(&png, &e))?;
+        root.present().map_err(|e| failed(&png, &e))?;
     }
     {
-        let root = SVGBackend::new(&svg, size).into_drawing_area();
-        fig.draw(&root)
-            .map_err(|e| format!("cannot draw {}: {e}", svg.display()))?;
-        root.present()
-            .map_err(|e| format!("cannot write {}: {e}", svg.display()))?;
+        let root = SVGBackend::new(&svg_tmp, size).into_drawing_area();
+        fig.draw(&root).map_err(|e| failed(&svg, &e))?;
+        root.present().map_err(|e| failed(&svg, &e))?;
+    }
+    for (tmp, path) in [(&png_tmp, &png), (&svg_tmp, &svg)] {
+        std::fs::rename(tmp, path).map_err(|e| FileError::new("rename", path, e))?;
     }
     Ok(vec![png, svg])
 }
@@ -196,8 +207,8 @@ fn draw_panels<DB: DrawingBackend>(
                 grey.stroke_width(1),
             ))?;
         }
-        let red = rgb(crate::observe::TARGET_COLOR);
-        let blue = rgb(crate::observe::SHEPHERD_COLOR);
+        let red = rgb(crate::record::TARGET_COLOR);
+        let blue = rgb(crate::record::SHEPHERD_COLOR);
         chart
             .draw_series(LineSeries::new(
                 p.target.iter().map(|q| (q[0], q[1])),
@@ -250,7 +261,7 @@ fn draw_panels<DB: DrawingBackend>(
 }
 
 /// Trajectory panels in a grid of `cols` columns, written to `<stem>.png` and `<stem>.svg`.
-pub fn trajectories(stem: &Path, panels: &[Panel], cols: usize) -> Result<Vec<PathBuf>, String> {
+pub fn trajectories(stem: &Path, panels: &[Panel], cols: usize) -> Result<Vec<PathBuf>, FileError> {
     let rows = panels.len().div_ceil(cols) as u32;
     let size = (560 * cols as u32, 540 * rows);
     both(stem, size, &PanelsFigure { panels, cols })
@@ -380,12 +391,12 @@ fn draw_lines<DB: DrawingBackend>(
 }
 
 /// A line plot written to `<stem>.png` and `<stem>.svg` (900×600).
-pub fn lines(stem: &Path, plot: &LinePlot) -> Result<Vec<PathBuf>, String> {
+pub fn lines(stem: &Path, plot: &LinePlot) -> Result<Vec<PathBuf>, FileError> {
     both(stem, (900, 600), &LinesFigure(std::slice::from_ref(plot)))
 }
 
 /// Several line plots side by side (760×560 each), written to `<stem>.png` and `<stem>.svg`.
-pub fn lines_side_by_side(stem: &Path, plots: &[LinePlot]) -> Result<Vec<PathBuf>, String> {
+pub fn lines_side_by_side(stem: &Path, plots: &[LinePlot]) -> Result<Vec<PathBuf>, FileError> {
     let n = plots.len().max(1) as u32;
     both(stem, (760 * n, 560), &LinesFigure(plots))
 }

@@ -1,8 +1,9 @@
 //! The problem: model + controller + shepherd dynamics + initial state + time span.
 //!
-//! A [`Problem`] is immutable and cheap to clone; [`crate::simulate`] solves it with any
+//! A [`Problem`] is immutable and cheap to clone; [`crate::run::simulate`] solves it with any
 //! integrator. It also owns the right-hand side ([`ShepherdingRhs`]) and the O(N)
-//! diagnostics the driver needs at output times and events (V, e_y, sliding margin).
+//! diagnostics the driver needs at output times and events (V, e_y, sliding margin). Limits
+//! from outside the problem (steps, wall time, interrupts) are [`crate::run::Limits`].
 
 use std::sync::Arc;
 
@@ -50,7 +51,8 @@ pub enum Mode {
 /// A shepherding problem, ready to solve.
 #[derive(Debug, Clone)]
 pub struct Problem {
-    /// Experiment name (file stem or preset name).
+    /// Experiment name (file stem or preset name), carried into the summary and recordings;
+    /// the integration never reads it.
     pub name: String,
     /// The sheep model.
     pub swarm: Swarm,
@@ -62,7 +64,7 @@ pub struct Problem {
     pub target: usize,
     /// Initial state in [`Layout`] order.
     pub initial: Vec<f64>,
-    /// Seed of the random placement, if any.
+    /// Seed of the random placement that made `initial`, if any (for the summary).
     pub seed: Option<u64>,
     /// End of the time span.
     pub t_max: f64,
@@ -72,8 +74,6 @@ pub struct Problem {
     pub output_interval: f64,
     /// A collision is a pairwise distance below this.
     pub collision_distance: f64,
-    /// Limit on accepted steps (None: none).
-    pub max_steps: Option<u64>,
 }
 
 impl Problem {

@@ -38,7 +38,10 @@ fn stop_event_is_located_to_1e_9_in_time() {
         assert!(s.x_T_norm_final <= 0.1 && s.x_T_norm_final > 0.1 - 1e-8);
         let last = trace.samples.last().unwrap();
         assert_eq!(last.kind, SampleKind::Event);
-        assert_eq!(trace.events.last().unwrap().kind, EventKind::TargetReached);
+        assert_eq!(
+            trace.events.last().unwrap().kind,
+            EventKind::Stop(StopReason::TargetReached)
+        );
         // The output grid before the event is intact: samples at k·0.05.
         let grid: Vec<f64> = trace
             .samples
@@ -145,13 +148,16 @@ fn an_overflowing_state_stops_the_run_as_non_finite_and_says_when() {
         s.x_T_final.iter().all(|v| v.is_finite()),
         "the summary keeps the last finite state"
     );
-    assert_eq!(trace.events.last().unwrap().kind, EventKind::NonFinite);
+    assert_eq!(
+        trace.events.last().unwrap().kind,
+        EventKind::Stop(StopReason::NonFinite)
+    );
 }
 
 #[test]
 fn the_step_limit_stops_the_run_with_max_steps() {
     let exp = common::experiment(&["integrator.max_steps=50"]);
-    let (s, _) = common::run_traced(&exp.problem().unwrap(), &exp.integrator);
+    let (s, _) = common::run_experiment(&exp);
     assert_eq!(s.stop_reason, StopReason::MaxSteps);
     assert_eq!(s.steps_accepted, 50);
     assert!(s.failure.unwrap().contains("max_steps = 50"));

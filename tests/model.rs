@@ -135,7 +135,7 @@ fn f_y_max_is_the_true_supremum_of_the_shepherd_force() {
 }
 
 fn random_swarm(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
-    let pos = shepherd::config::place_random(n, 0, seed, 4.0, 0.01, [1.0, 1.0]).unwrap();
+    let pos = shepherd::model::place_random(n, 0, seed, 4.0, 0.01, [1.0, 1.0]).unwrap();
     pos.iter().map(|q| (q[0], q[1])).unzip()
 }
 

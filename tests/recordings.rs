@@ -14,9 +14,8 @@ use std::time::{Duration, Instant};
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 use rerun::{ComponentIdentifier, TimelineName};
-use shepherd::observe::{
-    open_stream, run_blueprint, McapRecorder, Observer, RrdRecorder, RrdSink, Trace,
-};
+use shepherd::observe::{Observer, Trace};
+use shepherd::record::{open_stream, run_blueprint, McapRecorder, RrdRecorder, RrdSink};
 use shepherd::simulate;
 
 /// Every chunk of an .rrd; stops at the first undecodable message (a file cut by a kill).
@@ -121,7 +120,13 @@ fn record(sets: &[&str], dir: &Path) -> (shepherd::Summary, Trace, PathBuf, Path
             Box::new(McapRecorder::new(&mcap, toml)),
             Box::new(&mut trace),
         ];
-        simulate(&problem, &exp.integrator, &mut observers).unwrap()
+        simulate(
+            &problem,
+            exp.integrator.build(problem.layout().len()).as_mut(),
+            &mut observers,
+            &exp.limits(),
+        )
+        .unwrap()
     };
     (summary, trace, rrd, mcap)
 }

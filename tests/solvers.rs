@@ -3,11 +3,9 @@
 
 mod common;
 
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
-
-use shepherd::integrate::{AdaptiveOptions, IntegratorSpec, Rhs};
-use shepherd::study::compare::{compare, spec_for, CompareOptions, GridPoint};
+use shepherd::integrate::{AdaptiveOptions, IntegratorSpec, Method, Rhs};
+use shepherd::study::compare::{compare, CompareOptions, GridPoint};
+use shepherd::study::Ensemble;
 use shepherd::{Mode, ShepherdDynamics};
 
 fn tight(tol: f64) -> AdaptiveOptions {
@@ -150,7 +148,7 @@ fn the_fixed_step_methods_converge_towards_the_adaptive_solution() {
         let errs: Vec<f64> = [2e-3, 1e-3, 5e-4]
             .iter()
             .map(|&dt| {
-                let spec = spec_for(method, dt, 1e-2).unwrap();
+                let spec = method.parse::<Method>().unwrap().at(dt, 1e-2);
                 common::max_diff(&final_state(&sets, &spec).1, &reference)
             })
             .collect();
@@ -176,7 +174,7 @@ fn compare_writes_one_row_per_grid_point_with_a_zero_error_reference() {
     ] {
         for v in settings {
             grid.push(GridPoint {
-                spec: spec_for(m, v, 1e-2).unwrap(),
+                spec: m.parse::<Method>().unwrap().at(v, 1e-2),
                 dynamics,
                 setting: v,
             });
@@ -192,7 +190,8 @@ fn compare_writes_one_row_per_grid_point_with_a_zero_error_reference() {
         rrd: true,
         progress: false,
     };
-    let c = compare(&exp, &opts, Arc::new(AtomicBool::new(false))).unwrap();
+    let ensemble = Ensemble::new(None, Ensemble::no_interrupt());
+    let c = compare(&exp, &opts, &ensemble).unwrap();
     assert!(
         c.reference.starts_with("dop853 rtol=1e-10"),
         "{}",
@@ -212,7 +211,7 @@ fn compare_writes_one_row_per_grid_point_with_a_zero_error_reference() {
         let errs: Vec<f64> = c
             .rows
             .iter()
-            .filter(|r| r.method == m)
+            .filter(|r| r.method.as_str() == m)
             .map(|r| r.state_error_max)
             .collect();
         assert!(

@@ -1,11 +1,9 @@
 //! Sweeps (whole, resumed, sharded and merged), the Fig. 1 command and the claims report.
 
+use shepherd::study::sweep::{merge, run_sweep, SweepDef};
+use shepherd::study::Ensemble;
 use std::path::Path;
 use std::process::Command;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
-
-use shepherd::study::sweep::{merge, run_sweep, SweepDef};
 
 fn small_sweep() -> SweepDef {
     let sets: Vec<String> = [
@@ -21,8 +19,8 @@ fn small_sweep() -> SweepDef {
     SweepDef::load(None, &sets).expect("valid sweep")
 }
 
-fn flag() -> Arc<AtomicBool> {
-    Arc::new(AtomicBool::new(false))
+fn flag() -> Ensemble {
+    Ensemble::new(None, Ensemble::no_interrupt())
 }
 
 fn read(p: &Path) -> String {
@@ -35,7 +33,7 @@ fn a_sweep_gives_the_same_summary_whole_resumed_and_as_merged_shards() {
     assert_eq!(def.tasks().len(), 2 * 2 * 3);
     let root = tempfile::tempdir().unwrap();
     let whole = root.path().join("whole");
-    let r = run_sweep(&def, &whole, (1, 1), flag(), false).unwrap();
+    let r = run_sweep(&def, &whole, (1, 1), &flag()).unwrap();
     assert_eq!((r.total, r.ran, r.already_done), (12, 12, 0));
     let summary = read(&whole.join("summary.csv"));
     let lines: Vec<&str> = summary.lines().collect();
@@ -53,17 +51,17 @@ fn a_sweep_gives_the_same_summary_whole_resumed_and_as_merged_shards() {
     torn.push('\n');
     torn.push_str(&kept[5][..kept[5].len() / 2]);
     std::fs::write(resumed.join("runs.jsonl"), torn).unwrap();
-    let r = run_sweep(&def, &resumed, (1, 1), flag(), false).unwrap();
+    let r = run_sweep(&def, &resumed, (1, 1), &flag()).unwrap();
     assert_eq!((r.ran, r.already_done), (7, 5));
     assert_eq!(read(&resumed.join("summary.csv")), summary);
     // Running again does nothing new.
-    let r = run_sweep(&def, &resumed, (1, 1), flag(), false).unwrap();
+    let r = run_sweep(&def, &resumed, (1, 1), &flag()).unwrap();
     assert_eq!((r.ran, r.already_done), (0, 12));
 
     // Two disjoint shards, merged.
     let (a, b) = (root.path().join("shard1"), root.path().join("shard2"));
-    let ra = run_sweep(&def, &a, (1, 2), flag(), false).unwrap();
-    let rb = run_sweep(&def, &b, (2, 2), flag(), false).unwrap();
+    let ra = run_sweep(&def, &a, (1, 2), &flag()).unwrap();
+    let rb = run_sweep(&def, &b, (2, 2), &flag()).unwrap();
     assert_eq!(ra.total + rb.total, 12);
     let merged = root.path().join("merged");
     let (n, files) = merge(&[a, b], &merged).unwrap();
@@ -82,7 +80,7 @@ fn a_sweep_gives_the_same_summary_whole_resumed_and_as_merged_shards() {
 fn a_folder_of_another_sweep_is_refused() {
     let def = small_sweep();
     let dir = tempfile::tempdir().unwrap();
-    run_sweep(&def, dir.path(), (1, 2), flag(), false).unwrap();
+    run_sweep(&def, dir.path(), (1, 2), &flag()).unwrap();
     let other = SweepDef::load(
         None,
         &[
@@ -93,8 +91,8 @@ fn a_folder_of_another_sweep_is_refused() {
         ],
     )
     .unwrap();
-    let e = run_sweep(&other, dir.path(), (1, 1), flag(), false).unwrap_err();
-    assert!(e.contains("different sweep"), "{e}");
+    let e = run_sweep(&other, dir.path(), (1, 1), &flag()).unwrap_err();
+    assert!(e.to_string().contains("different sweep"), "{e}");
 }
 
 /// Width and height from a PNG's IHDR chunk.
@@ -136,7 +134,7 @@ fn figure_fig1_draws_four_panels_and_records_each() {
 fn a_sweep_plot_has_the_expected_size_and_bad_sweeps_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let def = small_sweep();
-    run_sweep(&def, dir.path(), (1, 1), flag(), false).unwrap();
+    run_sweep(&def, dir.path(), (1, 1), &flag()).unwrap();
     assert_eq!(png_size(&dir.path().join("small.png")), (900, 600));
     for (args, needle) in [
         (vec!["sweep", "--set", "sweep.seeds=[3, 1]"], "sweep.seeds"),

@@ -9,34 +9,9 @@
 
 use nalgebra::DVector;
 use ode_solvers::dop_shared::{IntegrationError, Stats, System};
-use serde::{Deserialize, Serialize};
 
-use super::{IntegrateError, Integrator, Rhs, StepMonitor};
-
-/// Settings shared by the adaptive methods.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AdaptiveOptions {
-    /// Relative tolerance.
-    pub rtol: f64,
-    /// Absolute tolerance.
-    pub atol: f64,
-    /// Largest step allowed; 0 means only the output interval bounds it.
-    pub h_max: f64,
-    /// Keep `ode_solvers`' stiffness test, which aborts with an error when it fires.
-    pub stiffness_check: bool,
-}
-
-impl Default for AdaptiveOptions {
-    fn default() -> Self {
-        AdaptiveOptions {
-            rtol: 1e-6,
-            atol: 1e-9,
-            h_max: 0.0,
-            stiffness_check: false,
-        }
-    }
-}
+use super::spec::describe_adaptive;
+use super::{AdaptiveOptions, IntegrateError, Integrator, Rhs, StepMonitor, StepState};
 
 /// The parts of a Dormand–Prince code of `ode_solvers` the adapter needs.
 pub trait OdeSolversMethod: Send {
@@ -70,15 +45,12 @@ pub(crate) fn n_stiff(o: &AdaptiveOptions) -> u32 {
     }
 }
 
-/// What the `solout` hook sees of the run.
+/// What the `solout` hook sees of the run: it moves the step state along with each accepted
+/// step and asks the monitor whether to stop.
 struct Bridge<'a, 'm> {
     rhs: &'a dyn Rhs,
     monitor: Option<&'a mut StepMonitor<'m>>,
-    t_prev: f64,
-    y_prev: &'a mut Vec<f64>,
-    t: f64,
-    y: &'a mut Vec<f64>,
-    h_last: f64,
+    state: &'a mut StepState,
     h_full: f64,
     stopped: bool,
     accepted: u64,
@@ -90,12 +62,13 @@ impl System<f64, DVector<f64>> for &mut Bridge<'_, '_> {
     }
 
     fn solout(&mut self, t: f64, y: &DVector<f64>, _dy: &DVector<f64>) -> bool {
-        std::mem::swap(self.y, self.y_prev);
-        self.t_prev = self.t;
-        self.y.copy_from_slice(y.as_slice());
-        self.t = t;
-        self.h_full = self.h_full.max(self.h_last);
-        self.h_last = t - self.t_prev;
+        let s = &mut *self.state;
+        std::mem::swap(&mut s.y, &mut s.y_prev);
+        s.t_prev = s.t;
+        s.y.copy_from_slice(y.as_slice());
+        s.t = t;
+        self.h_full = self.h_full.max(s.h_last);
+        s.h_last = t - s.t_prev;
         self.accepted += 1;
         let stop = self.monitor.as_mut().is_some_and(|m| m(t, y.as_slice()));
         self.stopped = stop;
@@ -106,15 +79,10 @@ impl System<f64, DVector<f64>> for &mut Bridge<'_, '_> {
 /// An `ode_solvers` method behind the [`Integrator`] trait.
 pub struct Adaptive<M: OdeSolversMethod> {
     opts: AdaptiveOptions,
-    t: f64,
-    y: Vec<f64>,
-    t_prev: f64,
-    y_prev: Vec<f64>,
-    scratch: Vec<f64>,
-    h_last: f64,
+    state: StepState,
+    /// The step state of a re-taken step (`state_at`), kept to avoid allocating.
+    probe: StepState,
     h_next: f64,
-    accepted: u64,
-    rejected: u64,
     _method: std::marker::PhantomData<M>,
 }
 
@@ -123,15 +91,9 @@ impl<M: OdeSolversMethod> Adaptive<M> {
     pub fn new(opts: AdaptiveOptions, dim: usize) -> Self {
         Adaptive {
             opts,
-            t: 0.0,
-            y: vec![0.0; dim],
-            t_prev: 0.0,
-            y_prev: vec![0.0; dim],
-            scratch: vec![0.0; dim],
-            h_last: 0.0,
+            state: StepState::new(dim),
+            probe: StepState::new(dim),
             h_next: 0.0,
-            accepted: 0,
-            rejected: 0,
             _method: std::marker::PhantomData,
         }
     }
@@ -159,11 +121,12 @@ impl<M: OdeSolversMethod> Integrator for Adaptive<M> {
         M::NAME
     }
 
+    fn describe(&self) -> String {
+        describe_adaptive(M::NAME, &self.opts)
+    }
+
     fn reset(&mut self, t0: f64, y0: &[f64]) {
-        self.t = t0;
-        self.t_prev = t0;
-        self.y.copy_from_slice(y0);
-        self.y_prev.copy_from_slice(y0);
+        self.state.reset(t0, y0);
         // After an event the dynamics change (e.g. sliding entry): let the code pick h again.
         self.h_next = 0.0;
     }
@@ -174,105 +137,74 @@ impl<M: OdeSolversMethod> Integrator for Adaptive<M> {
         t_target: f64,
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError> {
-        if negligible(t_target - self.t, t_target) {
-            self.t = t_target;
+        if negligible(t_target - self.state.t, t_target) {
+            self.state.t = t_target;
             return Ok(());
         }
         loop {
-            let y0 = DVector::from_column_slice(&self.y);
-            let (t0, h0) = (self.t, self.h_next.min(t_target - self.t));
+            let y0 = DVector::from_column_slice(&self.state.y);
+            let (t0, h0) = (self.state.t, self.h_next.min(t_target - self.state.t));
             let mut bridge = Bridge {
                 rhs,
                 monitor: Some(&mut *monitor),
-                t_prev: self.t_prev,
-                y_prev: &mut self.y_prev,
-                t: t0,
-                y: &mut self.y,
-                h_last: self.h_last,
+                state: &mut self.state,
                 h_full: 0.0,
                 stopped: false,
                 accepted: 0,
             };
             let result = M::integrate(&mut bridge, t0, t_target, y0, &self.opts, h0, CHUNK);
-            let (t, t_prev, h_last, h_full, stopped, accepted) = (
-                bridge.t,
-                bridge.t_prev,
-                bridge.h_last,
-                bridge.h_full,
-                bridge.stopped,
-                bridge.accepted,
-            );
-            self.t_prev = t_prev;
-            self.h_last = h_last;
+            let (h_full, stopped, accepted) = (bridge.h_full, bridge.stopped, bridge.accepted);
+            let s = &mut self.state;
             // The last step of a call is cut to land on t_target; carry the last full one.
-            self.h_next = h_full.max(h_last);
+            self.h_next = h_full.max(s.h_last);
             match result {
                 Ok(stats) => {
-                    self.accepted += u64::from(stats.accepted_steps);
-                    self.rejected += u64::from(stats.rejected_steps);
-                    self.t = if stopped { t } else { t_target };
+                    s.accepted += u64::from(stats.accepted_steps);
+                    s.rejected += u64::from(stats.rejected_steps);
+                    if !stopped {
+                        s.t = t_target;
+                    }
                     return Ok(());
                 }
                 Err(IntegrationError::MaxNumStepReached { n_step, .. }) => {
-                    self.accepted += accepted;
-                    self.rejected += u64::from(n_step).saturating_sub(accepted);
-                    self.t = t;
-                    if stopped || negligible(t_target - t, t_target) {
+                    s.accepted += accepted;
+                    s.rejected += u64::from(n_step).saturating_sub(accepted);
+                    if stopped || negligible(t_target - s.t, t_target) {
                         if !stopped {
-                            self.t = t_target;
+                            s.t = t_target;
                         }
                         return Ok(());
                     }
                 }
-                Err(e) => return Err(convert(e, t)),
+                Err(e) => return Err(convert(e, s.t)),
             }
         }
     }
 
-    fn t(&self) -> f64 {
-        self.t
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.y
-    }
-
-    fn step_start(&self) -> (f64, &[f64]) {
-        (self.t_prev, &self.y_prev)
-    }
-
     fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        if negligible(t - self.t_prev, t) {
-            out.copy_from_slice(&self.y_prev);
+        let (t_prev, y_prev) = (self.state.t_prev, &self.state.y_prev);
+        if negligible(t - t_prev, t) {
+            out.copy_from_slice(y_prev);
             return Ok(());
         }
-        let mut dummy = vec![0.0; self.y.len()];
+        self.probe.reset(t_prev, y_prev);
         let mut bridge = Bridge {
             rhs,
             monitor: None,
-            t_prev: self.t_prev,
-            y_prev: &mut dummy,
-            t: self.t_prev,
-            y: &mut self.scratch,
-            h_last: 0.0,
+            state: &mut self.probe,
             h_full: 0.0,
             stopped: false,
             accepted: 0,
         };
-        let y0 = DVector::from_column_slice(&self.y_prev);
-        let h0 = t - self.t_prev;
-        M::integrate(&mut bridge, self.t_prev, t, y0, &self.opts, h0, u32::MAX)
+        let y0 = DVector::from_column_slice(y_prev);
+        M::integrate(&mut bridge, t_prev, t, y0, &self.opts, t - t_prev, u32::MAX)
             .map_err(|e| convert(e, t))?;
-        out.copy_from_slice(&self.scratch);
+        out.copy_from_slice(&self.probe.y);
         Ok(())
     }
 
-    fn steps(&self) -> (u64, u64) {
-        (self.accepted, self.rejected)
-    }
-
-    fn last_step_size(&self) -> f64 {
-        self.h_last
+    fn step_state(&self) -> &StepState {
+        &self.state
     }
 }
 

@@ -13,11 +13,14 @@ use std::cell::Cell;
 use std::rc::Rc;
 
 use diffsol::{
-    Closure, ConstantClosure, NalgebraLU, NalgebraMat, OdeBuilder, OdeSolverEquations,
-    OdeSolverMethod, OdeSolverProblem, UnitCallable, Vector,
+    Closure, ConstantClosure, NalgebraLU, NalgebraMat, OdeBuilder, OdeEquations,
+    OdeSolverEquations, OdeSolverMethod, OdeSolverProblem, Op, UnitCallable, Vector,
 };
 
-use super::{AdaptiveOptions, IntegrateError, Integrator, Rhs, StepMonitor};
+use super::spec::describe_adaptive;
+use super::{
+    AdaptiveOptions, IntegrateError, Integrator, Rhs, SolverStats, StepMonitor, StepState,
+};
 
 type M = NalgebraMat<f64>;
 type Lu = NalgebraLU<f64>;
@@ -72,7 +75,7 @@ impl Drop for Filled<'_> {
 /// A solver and the problem it borrows. Field order matters: `solver` is dropped first.
 struct Live {
     solver: Solver,
-    _problem: Box<OdeSolverProblem<Eqn>>,
+    problem: Box<OdeSolverProblem<Eqn>>,
 }
 
 impl Live {
@@ -106,10 +109,19 @@ impl Live {
         let borrowed: &'static OdeSolverProblem<Eqn> =
             unsafe { &*(problem.as_ref() as *const OdeSolverProblem<Eqn>) };
         let solver = borrowed.bdf::<Lu>().map_err(fail)?;
-        Ok(Live {
-            solver,
-            _problem: problem,
-        })
+        Ok(Live { solver, problem })
+    }
+
+    /// Steps, error-test failures, Jacobian evaluations and LU factorisations so far.
+    fn counts(&self) -> [u64; 4] {
+        let s = self.solver.get_statistics();
+        let jac = self.problem.eqn.rhs().statistics().number_of_matrix_evals;
+        [
+            s.number_of_steps as u64,
+            s.number_of_error_test_failures as u64,
+            jac as u64,
+            s.number_of_linear_solver_setups as u64,
+        ]
     }
 }
 
@@ -124,13 +136,9 @@ pub struct Bdf {
     opts: AdaptiveOptions,
     slot: Rc<RhsSlot>,
     live: Option<Live>,
-    t: f64,
-    y: Vec<f64>,
-    t_prev: f64,
-    y_prev: Vec<f64>,
-    h_last: f64,
-    /// Steps and error-test failures of solvers finished by `reset`.
-    done: (u64, u64),
+    state: StepState,
+    /// Steps, error-test failures, Jacobians and factorisations of solvers ended by `reset`.
+    done: [u64; 4],
 }
 
 impl Bdf {
@@ -140,56 +148,45 @@ impl Bdf {
             opts,
             slot: Rc::new(RhsSlot::default()),
             live: None,
-            t: 0.0,
-            y: vec![0.0; dim],
-            t_prev: 0.0,
-            y_prev: vec![0.0; dim],
-            h_last: 0.0,
-            done: (0, 0),
+            state: StepState::new(dim),
+            done: [0; 4],
         }
     }
 
-    fn live_counts(&self) -> (u64, u64) {
-        self.live.as_ref().map_or((0, 0), |l| {
-            let s = l.solver.get_statistics();
-            (
-                s.number_of_steps as u64,
-                s.number_of_error_test_failures as u64,
-            )
-        })
-    }
-}
-
-impl Integrator for Bdf {
-    fn name(&self) -> &'static str {
-        "bdf"
+    /// Counts of all solvers so far: those ended by `reset` and the live one.
+    fn counts(&self) -> [u64; 4] {
+        let live = self.live.as_ref().map_or([0; 4], Live::counts);
+        std::array::from_fn(|i| self.done[i] + live[i])
     }
 
-    fn reset(&mut self, t0: f64, y0: &[f64]) {
-        let (a, r) = self.live_counts();
-        self.done = (self.done.0 + a, self.done.1 + r);
-        self.live = None;
-        self.t = t0;
-        self.t_prev = t0;
-        self.y.copy_from_slice(y0);
-        self.y_prev.copy_from_slice(y0);
+    /// Copy the step counts into the step state (the solver keeps its own).
+    fn sync_counts(&mut self) {
+        let [a, r, _, _] = self.counts();
+        self.state.accepted = a;
+        self.state.rejected = r;
     }
 
-    fn advance(
+    fn advance_solver(
         &mut self,
         rhs: &dyn Rhs,
         t_target: f64,
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError> {
-        if t_target <= self.t {
+        if t_target <= self.state.t {
             return Ok(());
         }
         let slot = self.slot.clone();
         let _filled = Filled::new(&slot, rhs);
         if self.live.is_none() {
-            self.live = Some(Live::new(&self.slot, &self.opts, self.t, &self.y)?);
+            self.live = Some(Live::new(
+                &self.slot,
+                &self.opts,
+                self.state.t,
+                &self.state.y,
+            )?);
         }
         let live = self.live.as_mut().expect("just created");
+        let s = &mut self.state;
         let interp = |live: &Live, t: f64, out: &mut [f64]| {
             live.solver
                 .interpolate(t)
@@ -204,17 +201,15 @@ impl Integrator for Bdf {
         loop {
             let t_internal = live.solver.state().t;
             if t_internal >= t_target {
-                self.t_prev = self.t;
-                self.y_prev.copy_from_slice(&self.y);
-                interp(live, t_target, &mut self.y)?;
-                self.t = t_target;
-                self.h_last = live.solver.state().h;
-                monitor(self.t, &self.y);
+                s.begin_step();
+                interp(live, t_target, &mut s.y)?;
+                s.t = t_target;
+                s.h_last = live.solver.state().h;
+                monitor(s.t, &s.y);
                 return Ok(());
             }
-            self.t_prev = self.t;
-            self.y_prev.copy_from_slice(&self.y);
-            let before = self.t;
+            s.begin_step();
+            let before = s.t;
             live.solver.step().map_err(|e| {
                 let msg = e.to_string();
                 if msg.contains("step size") || msg.contains("timestep") {
@@ -227,39 +222,54 @@ impl Integrator for Bdf {
                 }
             })?;
             let st = live.solver.state();
-            self.h_last = st.h;
+            s.h_last = st.h;
             if st.t <= t_target {
-                self.t = st.t;
-                copy_out(st.y, &mut self.y);
-                if monitor(self.t, &self.y) || self.t == t_target {
+                s.t = st.t;
+                copy_out(st.y, &mut s.y);
+                if monitor(s.t, &s.y) || s.t == t_target {
                     return Ok(());
                 }
             } else {
-                interp(live, t_target, &mut self.y)?;
-                self.t = t_target;
-                monitor(self.t, &self.y);
+                interp(live, t_target, &mut s.y)?;
+                s.t = t_target;
+                monitor(s.t, &s.y);
                 return Ok(());
             }
         }
     }
+}
 
-    fn t(&self) -> f64 {
-        self.t
+impl Integrator for Bdf {
+    fn name(&self) -> &'static str {
+        "bdf"
     }
 
-    fn state(&self) -> &[f64] {
-        &self.y
+    fn describe(&self) -> String {
+        describe_adaptive(self.name(), &self.opts)
     }
 
-    fn step_start(&self) -> (f64, &[f64]) {
-        (self.t_prev, &self.y_prev)
+    fn reset(&mut self, t0: f64, y0: &[f64]) {
+        self.done = self.counts();
+        self.live = None;
+        self.state.reset(t0, y0);
+    }
+
+    fn advance(
+        &mut self,
+        rhs: &dyn Rhs,
+        t_target: f64,
+        monitor: &mut StepMonitor<'_>,
+    ) -> Result<(), IntegrateError> {
+        let result = self.advance_solver(rhs, t_target, monitor);
+        self.sync_counts();
+        result
     }
 
     fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
         let slot = self.slot.clone();
         let _filled = Filled::new(&slot, rhs);
         let Some(live) = self.live.as_ref() else {
-            out.copy_from_slice(&self.y);
+            out.copy_from_slice(&self.state.y);
             return Ok(());
         };
         let y = live
@@ -273,12 +283,18 @@ impl Integrator for Bdf {
         Ok(())
     }
 
-    fn steps(&self) -> (u64, u64) {
-        let (a, r) = self.live_counts();
-        (self.done.0 + a, self.done.1 + r)
+    fn step_state(&self) -> &StepState {
+        &self.state
     }
 
-    fn last_step_size(&self) -> f64 {
-        self.h_last
+    fn stats(&self) -> SolverStats {
+        let [a, r, jac, lu] = self.counts();
+        SolverStats {
+            steps_accepted: a,
+            steps_rejected: r,
+            jacobian_evals: Some(jac),
+            lu_factorisations: Some(lu),
+            ..SolverStats::default()
+        }
     }
 }

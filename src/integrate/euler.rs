@@ -2,12 +2,13 @@
 //!
 //! Stable on the swarm only for h < 2/(m_a·N) (the attraction's eigenvalue is −m_a·N).
 
-use super::{FixedStepCore, IntegrateError, Integrator, Rhs, StepMonitor};
+use super::spec::describe_fixed;
+use super::{FixedStep, IntegrateError, Integrator, Rhs, StepMonitor, StepState};
 
 /// Forward Euler with a fixed step.
 #[derive(Debug, Clone)]
 pub struct Euler {
-    core: FixedStepCore,
+    fixed: FixedStep,
     k: Vec<f64>,
 }
 
@@ -15,7 +16,7 @@ impl Euler {
     /// Euler with step `dt` for a system of dimension `dim`.
     pub fn new(dt: f64, dim: usize) -> Self {
         Euler {
-            core: FixedStepCore::new(dt, dim),
+            fixed: FixedStep::new(dt, dim),
             k: vec![0.0; dim],
         }
     }
@@ -33,8 +34,12 @@ impl Integrator for Euler {
         "euler"
     }
 
+    fn describe(&self) -> String {
+        describe_fixed(self.name(), self.fixed.dt)
+    }
+
     fn reset(&mut self, t0: f64, y0: &[f64]) {
-        self.core.reset(t0, y0);
+        self.fixed.state.reset(t0, y0);
     }
 
     fn advance(
@@ -44,34 +49,19 @@ impl Integrator for Euler {
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError> {
         let k = &mut self.k;
-        self.core
+        self.fixed
             .advance(t_target, monitor, |t, h, y0, y1| step(rhs, k, t, h, y0, y1));
         Ok(())
     }
 
-    fn t(&self) -> f64 {
-        self.core.t
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.core.y
-    }
-
-    fn step_start(&self) -> (f64, &[f64]) {
-        (self.core.t_prev, &self.core.y_prev)
-    }
-
     fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        let t0 = self.core.t_prev;
-        step(rhs, &mut self.k, t0, t - t0, &self.core.y_prev, out);
+        let k = &mut self.k;
+        self.fixed
+            .state_at(t, out, |t0, h, y0, y1| step(rhs, k, t0, h, y0, y1));
         Ok(())
     }
 
-    fn steps(&self) -> (u64, u64) {
-        (self.core.accepted, 0)
-    }
-
-    fn last_step_size(&self) -> f64 {
-        self.core.h_last
+    fn step_state(&self) -> &StepState {
+        &self.fixed.state
     }
 }

@@ -1,11 +1,11 @@
 //! Integrators: advance a state through an [`Rhs`]; they know nothing of files, metrics or
 //! the model.
 //!
-//! Every method implements one small trait, [`Integrator`]. The driver ([`crate::simulate`])
-//! asks it to `advance` to the next output time, and watches each accepted step through a
-//! callback that may stop the integration at that step. To locate an event inside the last
-//! step, [`Integrator::state_at`] re-takes the step from its start to the requested time with
-//! the method itself, so located states are as accurate as stepped ones.
+//! Every method implements one small trait, [`Integrator`]: `reset`, `advance` to a target
+//! time (watching each accepted step through a callback that may stop it there), `state_at`
+//! inside the last step, and the [`StepState`] all methods keep alike, from which the trait
+//! reads t, the state, the step start and the counts. [`IntegratorSpec`] names a method with
+//! its settings and builds it; [`crate::run::simulate`] runs any `Integrator`, built-in or not.
 //!
 //! ```
 //! use shepherd::integrate::{IntegratorSpec, Rhs};
@@ -27,18 +27,20 @@ mod dopri5;
 mod euler;
 mod rk4;
 mod rkc;
-
-use std::fmt;
+mod spec;
+mod state;
 
 use serde::Serialize;
 
-pub use adaptive::{Adaptive, AdaptiveOptions, OdeSolversMethod};
+pub use adaptive::{Adaptive, OdeSolversMethod};
 pub use bdf::Bdf;
 pub use dop853::{Dop853, Dop853Method};
 pub use dopri5::{Dopri5, Dopri5Method};
 pub use euler::Euler;
 pub use rk4::Rk4;
 pub use rkc::Rkc;
+pub use spec::{AdaptiveOptions, IntegratorSpec, Method};
+pub use state::StepState;
 
 /// A first-order system ẏ = f(t, y). Implementations must be pure: adaptive methods evaluate
 /// stages of steps they later reject.
@@ -69,19 +71,30 @@ pub trait Rhs {
 }
 
 /// Why an integrator could not continue.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IntegrateError {
     /// The adaptive step size fell below what f64 can resolve at time `t`.
+    #[error(
+        "step size underflow at t = {t}: the solution is not resolvable at this tolerance \
+         (a chattering sliding-mode law integrated raw does this; try \
+         shepherd.dynamics = \"ideal_sliding\" or a fixed-step method)"
+    )]
     StepSizeUnderflow {
         /// Time of the failure.
         t: f64,
     },
     /// The stiffness test of the Dormand–Prince codes fired at time `t`.
+    #[error(
+        "the stiffness test fired at t = {t}: the swarm's attraction makes the system \
+         stiff (eigenvalue ≈ −m_a·N); set integrator.stiffness_check = false to go on, \
+         or use a fixed-step method with dt below 2/(m_a·N)"
+    )]
     Stiffness {
         /// Time of the failure.
         t: f64,
     },
     /// An implicit solver failed (Newton divergence, too many error-test failures, …).
+    #[error("the implicit solver failed at t = {t}: {message}")]
     Solver {
         /// Time of the failure.
         t: f64,
@@ -90,37 +103,36 @@ pub enum IntegrateError {
     },
 }
 
-impl fmt::Display for IntegrateError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            IntegrateError::StepSizeUnderflow { t } => write!(
-                f,
-                "step size underflow at t = {t}: the solution is not resolvable at this tolerance \
-                 (a chattering sliding-mode law integrated raw does this; try \
-                 shepherd.dynamics = \"ideal_sliding\" or a fixed-step method)"
-            ),
-            IntegrateError::Stiffness { t } => write!(
-                f,
-                "the stiffness test fired at t = {t}: the swarm's attraction makes the system \
-                 stiff (eigenvalue ≈ −m_a·N); set integrator.stiffness_check = false to go on, \
-                 or use a fixed-step method with dt below 2/(m_a·N)"
-            ),
-            IntegrateError::Solver { t, message } => {
-                write!(f, "the implicit solver failed at t = {t}: {message}")
-            }
-        }
-    }
-}
-
-impl std::error::Error for IntegrateError {}
-
 /// Called after each accepted step with (t, y); returning `true` stops the integration there.
 pub type StepMonitor<'a> = dyn FnMut(f64, &[f64]) -> bool + 'a;
+
+/// What a method did, beyond the step counts every method has; `None` where a count does not
+/// apply to the method.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct SolverStats {
+    /// Accepted steps.
+    pub steps_accepted: u64,
+    /// Rejected steps.
+    pub steps_rejected: u64,
+    /// Jacobian evaluations (implicit methods).
+    pub jacobian_evals: Option<u64>,
+    /// LU factorisations of the iteration matrix (implicit methods).
+    pub lu_factorisations: Option<u64>,
+    /// Stages, summed over all step attempts (RKC).
+    pub stages: Option<u64>,
+    /// Spectral-radius estimates (RKC).
+    pub rho_estimates: Option<u64>,
+}
 
 /// One integration method.
 pub trait Integrator {
     /// The method's name.
     fn name(&self) -> &'static str;
+
+    /// The method with its settings, e.g. `rk4 dt=1e-4`.
+    fn describe(&self) -> String {
+        self.name().to_string()
+    }
 
     /// Start (or restart, after an event) from `y0` at time `t0`.
     fn reset(&mut self, t0: f64, y0: &[f64]);
@@ -135,159 +147,101 @@ pub trait Integrator {
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError>;
 
-    /// Current time.
-    fn t(&self) -> f64;
-
-    /// Current state.
-    fn state(&self) -> &[f64];
-
-    /// Start time and state of the last accepted step.
-    fn step_start(&self) -> (f64, &[f64]);
-
-    /// The method's solution at `t` inside the last accepted step, written into `out`.
+    /// The method's solution at `t` inside the last accepted step, written into `out`: the
+    /// one-step methods re-take the step from its start to `t`, so a located state is as
+    /// accurate as a stepped one; BDF reads its dense output (the interpolant its own error
+    /// control covers).
     fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError>;
 
+    /// The step state (t, y, step start, step size, counts).
+    fn step_state(&self) -> &StepState;
+
+    /// Counts beyond accepted and rejected steps (Jacobians, factorisations, stages).
+    fn stats(&self) -> SolverStats {
+        let s = self.step_state();
+        SolverStats {
+            steps_accepted: s.accepted,
+            steps_rejected: s.rejected,
+            ..SolverStats::default()
+        }
+    }
+
+    /// Current time.
+    fn t(&self) -> f64 {
+        self.step_state().t
+    }
+
+    /// Current state.
+    fn state(&self) -> &[f64] {
+        &self.step_state().y
+    }
+
+    /// Start time and state of the last accepted step.
+    fn step_start(&self) -> (f64, &[f64]) {
+        let s = self.step_state();
+        (s.t_prev, &s.y_prev)
+    }
+
     /// Accepted and rejected steps so far.
-    fn steps(&self) -> (u64, u64);
+    fn steps(&self) -> (u64, u64) {
+        let s = self.step_state();
+        (s.accepted, s.rejected)
+    }
 
     /// Size of the last accepted step.
-    fn last_step_size(&self) -> f64;
-}
-
-/// A fully specified method with its settings; `build` makes the integrator.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "method", rename_all = "snake_case")]
-pub enum IntegratorSpec {
-    /// Forward Euler, fixed step `dt`.
-    Euler {
-        /// Step size.
-        dt: f64,
-    },
-    /// Classic fourth-order Runge–Kutta, fixed step `dt`.
-    Rk4 {
-        /// Step size.
-        dt: f64,
-    },
-    /// Dormand–Prince 5(4) from `ode_solvers`.
-    Dopri5(AdaptiveOptions),
-    /// Dormand–Prince 8(5,3) from `ode_solvers`.
-    Dop853(AdaptiveOptions),
-    /// Variable-order BDF (NDF) from `diffsol`, with the analytic Jacobian; for stiff swarms.
-    Bdf(AdaptiveOptions),
-    /// Runge–Kutta–Chebyshev, second order, explicit with as many stages as the spectral
-    /// radius asks; for stiff swarms.
-    Rkc(AdaptiveOptions),
-}
-
-impl IntegratorSpec {
-    /// Names accepted in configs and on the command line.
-    pub const NAMES: [&'static str; 6] = ["euler", "rk4", "dopri5", "dop853", "bdf", "rkc"];
-
-    /// The method's name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            IntegratorSpec::Euler { .. } => "euler",
-            IntegratorSpec::Rk4 { .. } => "rk4",
-            IntegratorSpec::Dopri5(_) => "dopri5",
-            IntegratorSpec::Dop853(_) => "dop853",
-            IntegratorSpec::Bdf(_) => "bdf",
-            IntegratorSpec::Rkc(_) => "rkc",
-        }
-    }
-
-    /// Whether the method chooses its own steps.
-    pub fn is_adaptive(&self) -> bool {
-        matches!(
-            self,
-            IntegratorSpec::Dopri5(_)
-                | IntegratorSpec::Dop853(_)
-                | IntegratorSpec::Bdf(_)
-                | IntegratorSpec::Rkc(_)
-        )
-    }
-
-    /// A short human description, e.g. `rk4 dt=1e-4` or `dopri5 rtol=1e-6 atol=1e-9`.
-    pub fn describe(&self) -> String {
-        match self {
-            IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } => {
-                format!("{} dt={dt:e}", self.name())
-            }
-            IntegratorSpec::Dopri5(o)
-            | IntegratorSpec::Dop853(o)
-            | IntegratorSpec::Bdf(o)
-            | IntegratorSpec::Rkc(o) => {
-                format!("{} rtol={:e} atol={:e}", self.name(), o.rtol, o.atol)
-            }
-        }
-    }
-
-    /// Make the integrator for a system of dimension `dim`.
-    pub fn build(&self, dim: usize) -> Box<dyn Integrator> {
-        match self {
-            IntegratorSpec::Euler { dt } => Box::new(Euler::new(*dt, dim)),
-            IntegratorSpec::Rk4 { dt } => Box::new(Rk4::new(*dt, dim)),
-            IntegratorSpec::Dopri5(o) => Box::new(Dopri5::new(o.clone(), dim)),
-            IntegratorSpec::Dop853(o) => Box::new(Dop853::new(o.clone(), dim)),
-            IntegratorSpec::Bdf(o) => Box::new(Bdf::new(o.clone(), dim)),
-            IntegratorSpec::Rkc(o) => Box::new(Rkc::new(o.clone(), dim)),
-        }
+    fn last_step_size(&self) -> f64 {
+        self.step_state().h_last
     }
 }
 
-/// Shared state of the fixed-step methods: current and step-start (t, y), step counter, and
-/// the rule that shortens the last step onto the target time.
+/// The fixed-step methods' loop: steps of `dt` until the target time, the last one shortened
+/// (or, within 1e-9·dt, stretched) to land exactly on it.
 #[derive(Debug, Clone)]
-pub(crate) struct FixedStepCore {
+pub(crate) struct FixedStep {
     pub dt: f64,
-    pub t: f64,
-    pub y: Vec<f64>,
-    pub t_prev: f64,
-    pub y_prev: Vec<f64>,
-    pub h_last: f64,
-    pub accepted: u64,
+    pub state: StepState,
 }
 
-impl FixedStepCore {
+impl FixedStep {
     pub fn new(dt: f64, dim: usize) -> Self {
-        FixedStepCore {
+        FixedStep {
             dt,
-            t: 0.0,
-            y: vec![0.0; dim],
-            t_prev: 0.0,
-            y_prev: vec![0.0; dim],
-            h_last: 0.0,
-            accepted: 0,
+            state: StepState::new(dim),
         }
     }
 
-    pub fn reset(&mut self, t0: f64, y0: &[f64]) {
-        self.t = t0;
-        self.t_prev = t0;
-        self.y.copy_from_slice(y0);
-        self.y_prev.copy_from_slice(y0);
-    }
-
-    /// Step with `step(t, h, y_in, y_out)` until `t_target`, the last step shortened (or, within
-    /// 1e-9·dt, stretched) to land exactly on it.
+    /// Step with `step(t, h, y_in, y_out)` until `t_target`.
     pub fn advance(
         &mut self,
         t_target: f64,
         monitor: &mut StepMonitor<'_>,
         mut step: impl FnMut(f64, f64, &[f64], &mut [f64]),
     ) {
-        while self.t < t_target {
-            let remaining = t_target - self.t;
+        let s = &mut self.state;
+        while s.t < t_target {
+            let remaining = t_target - s.t;
             let last = remaining <= self.dt * (1.0 + 1e-9);
             let h = if last { remaining } else { self.dt };
-            std::mem::swap(&mut self.y, &mut self.y_prev);
-            self.t_prev = self.t;
-            step(self.t_prev, h, &self.y_prev, &mut self.y);
-            self.t = if last { t_target } else { self.t_prev + h };
-            self.h_last = h;
-            self.accepted += 1;
-            if monitor(self.t, &self.y) {
+            std::mem::swap(&mut s.y, &mut s.y_prev);
+            s.t_prev = s.t;
+            step(s.t_prev, h, &s.y_prev, &mut s.y);
+            s.t = if last { t_target } else { s.t_prev + h };
+            s.h_last = h;
+            s.accepted += 1;
+            if monitor(s.t, &s.y) {
                 return;
             }
         }
+    }
+
+    /// Re-take the last step from its start to `t` with `step`.
+    pub fn state_at(
+        &self,
+        t: f64,
+        out: &mut [f64],
+        mut step: impl FnMut(f64, f64, &[f64], &mut [f64]),
+    ) {
+        let s = &self.state;
+        step(s.t_prev, t - s.t_prev, &s.y_prev, out);
     }
 }

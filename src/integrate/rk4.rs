@@ -2,7 +2,8 @@
 //!
 //! Stable on the swarm for h ≲ 2.785/(m_a·N), the method's reach on the negative real axis.
 
-use super::{FixedStepCore, IntegrateError, Integrator, Rhs, StepMonitor};
+use super::spec::describe_fixed;
+use super::{FixedStep, IntegrateError, Integrator, Rhs, StepMonitor, StepState};
 
 /// Stage buffers, allocated once.
 #[derive(Debug, Clone)]
@@ -17,7 +18,7 @@ struct Stages {
 /// Classic RK4 with a fixed step.
 #[derive(Debug, Clone)]
 pub struct Rk4 {
-    core: FixedStepCore,
+    fixed: FixedStep,
     st: Stages,
 }
 
@@ -26,7 +27,7 @@ impl Rk4 {
     pub fn new(dt: f64, dim: usize) -> Self {
         let z = vec![0.0; dim];
         Rk4 {
-            core: FixedStepCore::new(dt, dim),
+            fixed: FixedStep::new(dt, dim),
             st: Stages {
                 k1: z.clone(),
                 k2: z.clone(),
@@ -63,8 +64,12 @@ impl Integrator for Rk4 {
         "rk4"
     }
 
+    fn describe(&self) -> String {
+        describe_fixed(self.name(), self.fixed.dt)
+    }
+
     fn reset(&mut self, t0: f64, y0: &[f64]) {
-        self.core.reset(t0, y0);
+        self.fixed.state.reset(t0, y0);
     }
 
     fn advance(
@@ -74,35 +79,20 @@ impl Integrator for Rk4 {
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError> {
         let st = &mut self.st;
-        self.core.advance(t_target, monitor, |t, h, y0, y1| {
+        self.fixed.advance(t_target, monitor, |t, h, y0, y1| {
             step(rhs, st, t, h, y0, y1)
         });
         Ok(())
     }
 
-    fn t(&self) -> f64 {
-        self.core.t
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.core.y
-    }
-
-    fn step_start(&self) -> (f64, &[f64]) {
-        (self.core.t_prev, &self.core.y_prev)
-    }
-
     fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        let t0 = self.core.t_prev;
-        step(rhs, &mut self.st, t0, t - t0, &self.core.y_prev, out);
+        let st = &mut self.st;
+        self.fixed
+            .state_at(t, out, |t0, h, y0, y1| step(rhs, st, t0, h, y0, y1));
         Ok(())
     }
 
-    fn steps(&self) -> (u64, u64) {
-        (self.core.accepted, 0)
-    }
-
-    fn last_step_size(&self) -> f64 {
-        self.core.h_last
+    fn step_state(&self) -> &StepState {
+        &self.fixed.state
     }
 }

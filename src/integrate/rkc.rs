@@ -13,7 +13,10 @@
 //! ρ comes from a power iteration on difference quotients of f, warm-started from the last dominant
 //! direction, every [`RHO_EVERY`] steps and after a step that failed badly; the stage count uses 1.2·ρ.
 
-use super::{AdaptiveOptions, IntegrateError, Integrator, Rhs, StepMonitor};
+use super::spec::describe_adaptive;
+use super::{
+    AdaptiveOptions, IntegrateError, Integrator, Rhs, SolverStats, StepMonitor, StepState,
+};
 
 /// Damping of the Chebyshev stability polynomial.
 const DAMPING: f64 = 2.0 / 13.0;
@@ -31,12 +34,9 @@ const POWER_ITERATIONS: usize = 50;
 #[derive(Debug, Clone)]
 pub struct Rkc {
     opts: AdaptiveOptions,
-    t: f64,
-    y: Vec<f64>,
+    state: StepState,
     /// f(t, y) at the current state, reused as the first stage of the next step.
     f: Vec<f64>,
-    t_prev: f64,
-    y_prev: Vec<f64>,
     f_prev: Vec<f64>,
     have_f: bool,
     // Stage buffers.
@@ -50,16 +50,14 @@ pub struct Rkc {
     rho: f64,
     rho_age: u64,
     h_next: f64,
-    h_last: f64,
     /// Error and size of the last accepted step, for the predictive step control.
     err_prev: f64,
     h_prev: f64,
     rejected_last: bool,
     coef: Coefficients,
-    accepted: u64,
-    rejected: u64,
     stages_total: u64,
     evals_rho: u64,
+    rho_estimates: u64,
 }
 
 impl Rkc {
@@ -68,11 +66,8 @@ impl Rkc {
         let z = vec![0.0; dim];
         Rkc {
             opts,
-            t: 0.0,
-            y: z.clone(),
+            state: StepState::new(dim),
             f: z.clone(),
-            t_prev: 0.0,
-            y_prev: z.clone(),
             f_prev: z.clone(),
             have_f: false,
             y_new: z.clone(),
@@ -84,15 +79,13 @@ impl Rkc {
             rho: 0.0,
             rho_age: u64::MAX,
             h_next: 0.0,
-            h_last: 0.0,
             err_prev: 0.0,
             h_prev: 0.0,
             rejected_last: false,
             coef: Coefficients::default(),
-            accepted: 0,
-            rejected: 0,
             stages_total: 0,
             evals_rho: 0,
+            rho_estimates: 0,
         }
     }
 
@@ -127,16 +120,16 @@ impl Rkc {
                 *e = 1.0 + 0.5 * ((i as f64) * 0.618_033_988_749_895).sin();
             }
         }
-        let ny = norm(&self.y);
+        let ny = norm(&self.state.y);
         // Perturbations of relative size √ε: small against the state, large against rounding.
         let delta = f64::EPSILON.sqrt() * ny.max(1.0);
         let mut rho = 0.0;
         for it in 0..POWER_ITERATIONS {
             let scale = delta / norm(&self.eig);
-            for ((p, y), e) in self.y_new.iter_mut().zip(&self.y).zip(&self.eig) {
+            for ((p, y), e) in self.y_new.iter_mut().zip(&self.state.y).zip(&self.eig) {
                 *p = y + scale * e;
             }
-            rhs.eval(self.t, &self.y_new, &mut self.work);
+            rhs.eval(self.state.t, &self.y_new, &mut self.work);
             for ((w, f), e) in self.work.iter().zip(&self.f).zip(self.eig.iter_mut()) {
                 *e = w - f;
             }
@@ -156,6 +149,7 @@ impl Rkc {
         }
         self.rho = RHO_SAFETY * rho;
         self.rho_age = 0;
+        self.rho_estimates += 1;
     }
 
     /// Stages for a step of size h: the fewest with β(s) ≥ h·ρ, as in the paper,
@@ -222,9 +216,9 @@ impl Rkc {
         Self::step(
             rhs,
             &self.coef,
-            self.t,
+            self.state.t,
             h,
-            &self.y,
+            &self.state.y,
             &self.f,
             &mut self.y_new,
             &mut self.stage_a,
@@ -235,13 +229,14 @@ impl Rkc {
         self.stages_total += s as u64;
         // Error estimate of the paper: (12(y_n − y_{n+1}) + 6h(F_n + F_{n+1}))/15, RMS-scaled.
         let mut sum = 0.0;
-        for i in 0..self.y.len() {
-            let est =
-                (12.0 * (self.y[i] - self.y_new[i]) + 6.0 * h * (self.f[i] + self.f_new[i])) / 15.0;
-            let w = self.weight(self.y[i], self.y_new[i]);
+        for i in 0..self.state.y.len() {
+            let est = (12.0 * (self.state.y[i] - self.y_new[i])
+                + 6.0 * h * (self.f[i] + self.f_new[i]))
+                / 15.0;
+            let w = self.weight(self.state.y[i], self.y_new[i]);
             sum += (est / w) * (est / w);
         }
-        let err = (sum / self.y.len() as f64).sqrt();
+        let err = (sum / self.state.y.len() as f64).sqrt();
         if err <= 1.0 {
             // Step control of the paper: the basic 0.8·err^(−1/3), limited by the
             // predictive estimate from the previous accepted step.
@@ -254,21 +249,21 @@ impl Rkc {
             // No growth right after a rejection.
             let fac = fac.clamp(0.1, if self.rejected_last { 1.0 } else { 10.0 });
             self.rejected_last = false;
-            std::mem::swap(&mut self.y_prev, &mut self.y);
-            std::mem::swap(&mut self.y, &mut self.y_new);
+            std::mem::swap(&mut self.state.y_prev, &mut self.state.y);
+            std::mem::swap(&mut self.state.y, &mut self.y_new);
             std::mem::swap(&mut self.f_prev, &mut self.f);
             std::mem::swap(&mut self.f, &mut self.f_new);
-            self.t_prev = self.t;
-            self.t = t_new;
-            self.h_last = h;
+            self.state.t_prev = self.state.t;
+            self.state.t = t_new;
+            self.state.h_last = h;
             self.h_prev = h;
             self.err_prev = err.max(1e-10);
             self.h_next = fac * h;
-            self.accepted += 1;
+            self.state.accepted += 1;
             self.rho_age += 1;
             Ok(true)
         } else {
-            self.rejected += 1;
+            self.state.rejected += 1;
             self.rejected_last = true;
             let fac = if err.is_finite() {
                 (0.8 * err.powf(-1.0 / 3.0)).clamp(0.1, 0.9)
@@ -281,8 +276,8 @@ impl Rkc {
             if err > 10.0 && self.rho_age > 0 {
                 self.rho_age = RHO_EVERY;
             }
-            if self.h_next <= 1e-14 * self.t.abs().max(1.0) {
-                return Err(IntegrateError::StepSizeUnderflow { t: self.t });
+            if self.h_next <= 1e-14 * self.state.t.abs().max(1.0) {
+                return Err(IntegrateError::StepSizeUnderflow { t: self.state.t });
             }
             Ok(false)
         }
@@ -295,21 +290,21 @@ impl Rkc {
         if self.rho > 0.0 {
             h = h.min(1.0 / self.rho);
         }
-        for i in 0..self.y.len() {
-            self.y_new[i] = self.y[i] + h * self.f[i];
+        for i in 0..self.state.y.len() {
+            self.y_new[i] = self.state.y[i] + h * self.f[i];
         }
-        rhs.eval(self.t + h, &self.y_new, &mut self.f_new);
+        rhs.eval(self.state.t + h, &self.y_new, &mut self.f_new);
         let mut sum = 0.0;
-        for i in 0..self.y.len() {
-            let d = (self.f_new[i] - self.f[i]) / self.weight(self.y[i], self.y[i]);
+        for i in 0..self.state.y.len() {
+            let d = (self.f_new[i] - self.f[i]) / self.weight(self.state.y[i], self.state.y[i]);
             sum += d * d;
         }
-        let curvature = (sum / self.y.len() as f64).sqrt() / h;
+        let curvature = (sum / self.state.y.len() as f64).sqrt() / h;
         if curvature > 0.0 && curvature.is_finite() {
             // Euler's local error h²/2·|y''| at a tenth of the tolerance.
             h = h.min((0.2 / curvature).sqrt());
         }
-        h.max(1e-12 * self.t.abs().max(1.0))
+        h.max(1e-12 * self.state.t.abs().max(1.0))
     }
 
     fn h_max(&self, room: f64) -> f64 {
@@ -390,11 +385,12 @@ impl Integrator for Rkc {
         "rkc"
     }
 
+    fn describe(&self) -> String {
+        describe_adaptive(self.name(), &self.opts)
+    }
+
     fn reset(&mut self, t0: f64, y0: &[f64]) {
-        self.t = t0;
-        self.t_prev = t0;
-        self.y.copy_from_slice(y0);
-        self.y_prev.copy_from_slice(y0);
+        self.state.reset(t0, y0);
         self.have_f = false;
         // After an event the vector field may change (sliding entry): estimate again.
         self.rho_age = RHO_EVERY;
@@ -411,14 +407,14 @@ impl Integrator for Rkc {
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError> {
         if !self.have_f {
-            rhs.eval(self.t, &self.y, &mut self.f);
+            rhs.eval(self.state.t, &self.state.y, &mut self.f);
             self.f_prev.copy_from_slice(&self.f);
             self.have_f = true;
         }
-        while self.t < t_target {
-            let room = t_target - self.t;
+        while self.state.t < t_target {
+            let room = t_target - self.state.t;
             if room <= 1e-13 * t_target.abs().max(1.0) {
-                self.t = t_target;
+                self.state.t = t_target;
                 break;
             }
             if self.rho_age >= RHO_EVERY {
@@ -433,14 +429,14 @@ impl Integrator for Rkc {
             if last {
                 h = room;
             }
-            let t_new = if last { t_target } else { self.t + h };
+            let t_new = if last { t_target } else { self.state.t + h };
             let proposed = self.h_next;
             if self.attempt(rhs, h, t_new)? {
                 if last && h < proposed {
                     // A step cut to land on the target says nothing against the proposal.
                     self.h_next = self.h_next.max(proposed);
                 }
-                if monitor(self.t, &self.y) {
+                if monitor(self.state.t, &self.state.y) {
                     return Ok(());
                 }
             }
@@ -448,31 +444,19 @@ impl Integrator for Rkc {
         Ok(())
     }
 
-    fn t(&self) -> f64 {
-        self.t
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.y
-    }
-
-    fn step_start(&self) -> (f64, &[f64]) {
-        (self.t_prev, &self.y_prev)
-    }
-
     fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        let h = t - self.t_prev;
+        let h = t - self.state.t_prev;
         if h <= 0.0 {
-            out.copy_from_slice(&self.y_prev);
+            out.copy_from_slice(&self.state.y_prev);
             return Ok(());
         }
         self.coef.set(self.stages(h));
         Self::step(
             rhs,
             &self.coef,
-            self.t_prev,
+            self.state.t_prev,
             h,
-            &self.y_prev,
+            &self.state.y_prev,
             &self.f_prev,
             out,
             &mut self.stage_a,
@@ -482,11 +466,17 @@ impl Integrator for Rkc {
         Ok(())
     }
 
-    fn steps(&self) -> (u64, u64) {
-        (self.accepted, self.rejected)
+    fn step_state(&self) -> &StepState {
+        &self.state
     }
 
-    fn last_step_size(&self) -> f64 {
-        self.h_last
+    fn stats(&self) -> SolverStats {
+        SolverStats {
+            steps_accepted: self.state.accepted,
+            steps_rejected: self.state.rejected,
+            stages: Some(self.stages_total),
+            rho_estimates: Some(self.rho_estimates),
+            ..SolverStats::default()
+        }
     }
 }

@@ -1,12 +1,15 @@
-//! The shepherding swarm model of Section II: constants, force laws and the RHS kernel.
+//! The shepherding swarm model of Section II: constants, force laws, the RHS kernel and the
+//! initial placements.
 
 pub mod forces;
 mod jacobian;
 mod params;
+mod placement;
 mod swarm;
 
 pub use forces::Vec2;
 pub use params::{section_v, ModelParams, ModelSpec};
+pub use placement::{place_random, read_positions};
 pub use swarm::{
     kernel_name, min_pair_distance, min_pair_distance_portable, pair_forces_portable, Layout, Swarm,
 };

@@ -30,21 +30,29 @@ pub mod section_v {
 #[serde(deny_unknown_fields)]
 pub struct ModelSpec {
     /// Attraction gain m_a > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub m_a: Option<f64>,
     /// Far repulsion gain m_b > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub m_b: Option<f64>,
     /// Near repulsion bound M_b > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     #[serde(rename = "M_b")]
     pub big_m_b: Option<f64>,
     /// Repulsion switching radius ℓ_b > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub l_b: Option<f64>,
     /// Shepherd far gain γ1 > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma1: Option<f64>,
     /// Shepherd near gain γ2; derived from eq. `gamma_epsilon` unless given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma2: Option<f64>,
     /// Shepherd switching radius ℓ_y > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub l_y: Option<f64>,
     /// Desired-position gain K1 > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     #[serde(rename = "K1")]
     pub k1: Option<f64>,
 }

@@ -3,26 +3,16 @@
 //! The driver calls [`Observer::begin`] once, then [`Observer::observe`] at every output time
 //! and at every event's instant (in time order), [`Observer::event`] for each event, and
 //! [`Observer::finish`] once with the summary, also when the run failed. A `Vec` of boxed
-//! observers is itself an observer that fans out.
+//! observers is itself an observer that fans out. The recorders that write files are in
+//! [`crate::record`]; [`Trace`] keeps a run in memory.
 
-mod csv;
-mod files;
-mod mcap;
-mod rrd;
+use serde::Serialize;
 
-pub use self::csv::{unused_path, unused_stem, CsvRecorder};
-pub use self::files::{recorders, Outputs, RunFiles};
-pub use self::mcap::McapRecorder;
-pub use self::rrd::{
-    open_stream, overlay_blueprint, run_blueprint, RrdRecorder, RrdSink, SHEEP_COLOR,
-    SHEPHERD_COLOR, TARGET_COLOR,
-};
-
-use serde::{Deserialize, Serialize};
+pub use crate::error::ObserveError;
+pub use crate::run::{Event, EventKind, Summary};
 
 use crate::model::{Layout, Vec2};
 use crate::problem::Mode;
-use crate::simulate::Summary;
 
 /// What a recorder may want to know before the first sample.
 #[derive(Debug, Clone, Serialize)]
@@ -91,76 +81,6 @@ pub struct Sample<'a> {
     /// RHS evaluations so far.
     pub rhs_evals: u64,
 }
-
-/// Kinds of events the driver reports.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EventKind {
-    /// The run starts (with the condition verdicts in the message).
-    Start,
-    /// The shepherd reached the sliding surface e_y = 0.
-    SlidingEntry,
-    /// The sliding margin went negative; back to raw dynamics.
-    SlidingExit,
-    /// |x_T| fell below the stop radius.
-    TargetReached,
-    /// Two sheep came closer than the collision distance.
-    Collision,
-    /// The state stopped being finite.
-    NonFinite,
-    /// The step limit was reached.
-    MaxSteps,
-    /// The integrator could not go on.
-    SolverFailure,
-    /// The run ended at t_max.
-    TMax,
-    /// The run was interrupted (Ctrl-C).
-    Interrupted,
-    /// The wall-time budget ran out.
-    WallLimit,
-}
-
-impl EventKind {
-    /// snake_case name, as in the JSON summary.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            EventKind::Start => "start",
-            EventKind::SlidingEntry => "sliding_entry",
-            EventKind::SlidingExit => "sliding_exit",
-            EventKind::TargetReached => "target_reached",
-            EventKind::Collision => "collision",
-            EventKind::NonFinite => "non_finite",
-            EventKind::MaxSteps => "max_steps",
-            EventKind::SolverFailure => "solver_failure",
-            EventKind::TMax => "t_max",
-            EventKind::Interrupted => "interrupted",
-            EventKind::WallLimit => "wall_limit",
-        }
-    }
-}
-
-/// One event, located in time.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Event {
-    /// When.
-    pub t: f64,
-    /// What.
-    pub kind: EventKind,
-    /// Human-readable detail.
-    pub message: String,
-}
-
-/// An error an observer reports (e.g. a file that cannot be written).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ObserveError(pub String);
-
-impl std::fmt::Display for ObserveError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for ObserveError {}
 
 /// Something that watches a run.
 pub trait Observer {
@@ -288,5 +208,50 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn finish(&mut self, summary: &Summary) -> Result<(), ObserveError> {
         (**self).finish(summary)
+    }
+}
+
+/// A one-line progress report on stderr (simulated time, |x_T|, steps, RHS calls), redrawn at
+/// most every half second of wall time and cleared at the end.
+#[derive(Debug)]
+pub struct Progress {
+    t_max: f64,
+    last: std::time::Instant,
+    shown: bool,
+}
+
+impl Progress {
+    /// Progress towards `t_max`.
+    pub fn new(t_max: f64) -> Self {
+        Progress {
+            t_max,
+            last: std::time::Instant::now(),
+            shown: false,
+        }
+    }
+}
+
+impl Observer for Progress {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), ObserveError> {
+        if self.last.elapsed() >= std::time::Duration::from_millis(500) {
+            self.last = std::time::Instant::now();
+            self.shown = true;
+            eprint!(
+                "\r  t = {:>9.3} / {} ({:>3.0}%)  |x_T| = {:<10.4}  steps {:<9}  RHS {}   ",
+                s.t,
+                self.t_max,
+                100.0 * s.t / self.t_max,
+                s.target_distance,
+                s.step,
+                s.rhs_evals
+            );
+        }
+        Ok(())
+    }
+    fn finish(&mut self, _: &Summary) -> Result<(), ObserveError> {
+        if self.shown {
+            eprint!("\r{:<100}\r", "");
+        }
+        Ok(())
     }
 }

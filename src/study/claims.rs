@@ -3,21 +3,21 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
-use rayon::prelude::*;
 use serde::Serialize;
 
-use super::sweep::{outcomes, run_sweep, Manifest, RunRecord, SweepDef};
+use super::ensemble::Ensemble;
+use super::stats::{quantile, slid, v_rose, VRises};
+use super::sweep::{mean_curves, outcomes, read_runs, run_sweep, Manifest, RunRecord, SweepDef};
 use crate::conditions::Conditions;
-use crate::config::{ConfigError, Experiment};
+use crate::config::{ConfigError, Experiment, Law, Placement, MAX_SHEEP};
 use crate::control::norm;
+use crate::error::Error;
 use crate::observe::{Trace, TracePoint};
-use crate::problem::Mode;
-use crate::simulate::{simulate_with, Limits, StopReason};
+use crate::record::{create_dir, write_atomic};
+use crate::run::{simulate, Limits, StopReason};
 
 /// A verdict.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -76,14 +76,44 @@ pub struct ClaimsOptions {
     pub vdot_samples: usize,
 }
 
-fn base(sets: &[String]) -> Result<Experiment, ConfigError> {
-    let mut all = vec![
-        "output.csv=false".to_string(),
-        "output.rrd=false".to_string(),
-        "output.mcap=false".to_string(),
-    ];
-    all.extend(sets.iter().cloned());
-    Experiment::load(None, &all)
+impl ClaimsOptions {
+    /// Refuses options that cannot give evidence, before anything runs.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.seeds == 0 {
+            return Err(ConfigError("--seeds must be at least 1".into()));
+        }
+        for (flag, sizes) in [
+            ("--sizes", &self.sizes),
+            ("--theorem-sizes", &self.theorem_sizes),
+        ] {
+            if sizes.is_empty() {
+                return Err(ConfigError(format!("{flag}: give at least one swarm size")));
+            }
+            if let Some(n) = sizes.iter().find(|&&n| n == 0 || n > MAX_SHEEP) {
+                return Err(ConfigError(format!(
+                    "{flag}: {n} is not a swarm size (1 … {MAX_SHEEP})"
+                )));
+            }
+        }
+        if let Some(d) = &self.sweep_dir {
+            if !d.join("sweep.json").is_file() {
+                return Err(ConfigError(format!(
+                    "--from-sweep {}: not a sweep folder (no sweep.json)",
+                    d.display()
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The default experiment (Section V's constants), recording nothing.
+fn base() -> Result<Experiment, ConfigError> {
+    Experiment::default_experiment()?.with(|s| {
+        s.output.csv = false;
+        s.output.rrd = false;
+        s.output.mcap = false;
+    })
 }
 
 struct RunResult {
@@ -95,43 +125,61 @@ struct RunResult {
     samples: Vec<TracePoint>,
 }
 
+/// Runs `exp` for every size and seed 1..=seeds; results in (size, seed) order.
 fn runs(
+    exp: &Experiment,
     sizes: &[usize],
     seeds: u64,
-    sets: &[String],
-    limits: &Limits,
-) -> Result<Vec<RunResult>, String> {
+    ensemble: &Ensemble,
+) -> Result<Vec<RunResult>, Error> {
     let tasks: Vec<(usize, u64)> = sizes
         .iter()
         .flat_map(|&n| (1..=seeds).map(move |s| (n, s)))
         .collect();
-    tasks
-        .par_iter()
-        .map(|&(n, seed)| {
-            let mut s = sets.to_vec();
-            s.push(format!("scenario.n_sheep={n}"));
-            s.push(format!("scenario.seed={seed}"));
-            let exp = base(&s).map_err(|e| e.to_string())?;
-            let p = exp.problem().map_err(|e| e.to_string())?;
+    let mut results: Vec<Option<RunResult>> = (0..tasks.len()).map(|_| None).collect();
+    let ran = ensemble.run(
+        &tasks,
+        |&(n, _)| n as f64,
+        |&(n, seed), limits: &Limits| {
+            let exp = exp.with(|s| {
+                s.scenario.n_sheep = n as u64;
+                s.scenario.seed = seed;
+            })?;
+            let p = exp.problem()?;
             let mut trace = Trace::default();
-            let sum = simulate_with(&p, &exp.integrator, &mut trace, limits)
-                .map_err(|e| e.to_string())?;
-            Ok(RunResult {
+            let limits = Limits {
+                max_steps: exp.max_steps,
+                ..limits.clone()
+            };
+            let mut integrator = exp.integrator.build(p.layout().len());
+            let sum = simulate(&p, integrator.as_mut(), &mut trace, &limits)?;
+            if sum.stop_reason == StopReason::Interrupted {
+                return Ok(None);
+            }
+            Ok(Some(RunResult {
                 n,
                 seed,
                 stop: sum.stop_reason,
                 t_end: sum.t_end,
                 min_pair: sum.min_pair_distance,
                 samples: trace.samples,
-            })
-        })
-        .collect()
+            }))
+        },
+        |i, r| {
+            results[i] = Some(r?);
+            Ok(String::new())
+        },
+    )?;
+    if ran.interrupted {
+        return Err(Error::Interrupted("interrupted; no report written".into()));
+    }
+    Ok(results.into_iter().flatten().collect())
 }
 
-fn theorem1(o: &ClaimsOptions, limits: &Limits) -> Result<(Claim, Vec<RunResult>), String> {
-    let exp = base(&[]).map_err(|e| e.to_string())?;
+fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunResult>), Error> {
+    let exp = base()?;
     let c = Conditions::of(&exp.model, 10);
-    let held = runs(&o.theorem_sizes, o.seeds, &[], limits)?;
+    let held = runs(&exp, &o.theorem_sizes, o.seeds, ensemble)?;
     let min_held = held
         .iter()
         .map(|r| r.min_pair)
@@ -143,10 +191,9 @@ fn theorem1(o: &ClaimsOptions, limits: &Limits) -> Result<(Claim, Vec<RunResult>
     // Violate the condition: γ1 = 6 and 20 give f_y^max = 12 and 40 > M_b = 10.
     let mut violated = Vec::new();
     for g in [6.0, 20.0] {
-        let sets = vec![format!("model.gamma1={g:?}")];
-        let e = base(&sets).map_err(|e| e.to_string())?;
+        let e = exp.with(|s| s.model.gamma1 = Some(g))?;
         let cv = Conditions::of(&e.model, 10);
-        let rs = runs(&o.theorem_sizes, o.seeds, &sets, limits)?;
+        let rs = runs(&e, &o.theorem_sizes, o.seeds, ensemble)?;
         violated.push((g, cv.f_y_max, rs));
     }
     let mut numbers = vec![
@@ -216,9 +263,9 @@ fn theorem1(o: &ClaimsOptions, limits: &Limits) -> Result<(Claim, Vec<RunResult>
     ))
 }
 
-fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, String> {
+fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, Error> {
     // V̇ at random states off the sliding surface, with the raw law.
-    let exp = base(&[]).map_err(|e| e.to_string())?;
+    let exp = base()?;
     let mut rng = Pcg64::seed_from_u64(2024);
     let mut negative = 0usize;
     let mut worst = f64::NEG_INFINITY;
@@ -227,12 +274,12 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, String> {
     let n = 10;
     let mut e = exp.clone();
     e.placement = match e.placement {
-        crate::config::Placement::Random {
+        Placement::Random {
             side,
             min_separation,
             target_start,
             ..
-        } => crate::config::Placement::Random {
+        } => Placement::Random {
             n_sheep: n,
             seed: 1,
             side,
@@ -241,7 +288,7 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, String> {
         },
         p => p,
     };
-    let p = e.problem().map_err(|e| e.to_string())?;
+    let p = e.problem()?;
     let l = p.layout();
     let mut state = p.initial.clone();
     let k1 = p.params().k1;
@@ -276,23 +323,17 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, String> {
         }
     }
     // V along the real runs, split by mode.
-    let (mut rises_sliding, mut pairs_sliding, mut rises_raw, mut pairs_raw) = (0, 0, 0, 0);
+    let mut rises = VRises::default();
     let mut largest_rise: f64 = 0.0;
     let mut rise_case = String::new();
     for r in held {
-        for w in r.samples.windows(2) {
-            if w[1].t <= w[0].t {
-                continue;
-            }
-            let rose = w[1].v > w[0].v * (1.0 + 1e-12) + 1e-15;
-            let sliding = w[0].mode == Mode::Sliding && w[1].mode == Mode::Sliding;
-            if sliding {
-                pairs_sliding += 1;
-                rises_sliding += rose as usize;
-            } else {
-                pairs_raw += 1;
-                rises_raw += rose as usize;
-            }
+        let v = VRises::of(&r.samples);
+        rises.sliding += v.sliding;
+        rises.sliding_intervals += v.sliding_intervals;
+        rises.raw += v.raw;
+        rises.raw_intervals += v.raw_intervals;
+        for w in r.samples.windows(2).filter(|w| w[1].t > w[0].t) {
+            let (rose, sliding) = (v_rose(&w[0], &w[1]), slid(&w[0], &w[1]));
             if rose && w[1].v - w[0].v > largest_rise {
                 largest_rise = w[1].v - w[0].v;
                 rise_case = format!(
@@ -317,17 +358,21 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, String> {
             }
         ),
         format!(
-            "Along {} real runs: V rose in {rises_raw} of {pairs_raw} sample intervals off the surface, and in {rises_sliding} of {pairs_sliding} while sliding (e_y = 0).",
-            held.len()
+            "Along {} real runs: V rose in {} of {} sample intervals off the surface, and in {} of {} while sliding (e_y = 0).",
+            held.len(),
+            rises.raw,
+            rises.raw_intervals,
+            rises.sliding,
+            rises.sliding_intervals
         ),
     ];
     let mut cases = Vec::new();
     if !rise_case.is_empty() {
         cases.push(format!("largest rise: {rise_case}"));
     }
-    let verdict = if negative < taken || rises_raw > 0 {
+    let verdict = if negative < taken || rises.raw > 0 {
         Verdict::DoesNotHold
-    } else if rises_sliding > 0 {
+    } else if rises.sliding > 0 {
         Verdict::HoldsWithCaveats
     } else {
         Verdict::Holds
@@ -344,38 +389,34 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, String> {
     })
 }
 
-fn fig2(o: &ClaimsOptions, limits: &Limits) -> Result<Claim, String> {
+fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
     let (manifest, records): (Manifest, Vec<RunRecord>) = match &o.sweep_dir {
         Some(d) => {
-            let m: Manifest = serde_json::from_str(
-                &std::fs::read_to_string(d.join("sweep.json"))
-                    .map_err(|e| format!("{}: not a sweep folder ({e})", d.display()))?,
-            )
-            .map_err(|e| format!("{}: {e}", d.display()))?;
-            let (r, _) = super::sweep::read_runs(&d.join("runs.jsonl"))?;
+            let m: Manifest =
+                serde_json::from_str(&std::fs::read_to_string(d.join("sweep.json")).map_err(
+                    |e| ConfigError(format!("{}: not a sweep folder ({e})", d.display())),
+                )?)
+                .map_err(|e| ConfigError(format!("{}: {e}", d.display())))?;
+            let (r, _) = read_runs(&d.join("runs.jsonl"))?;
             (m, r)
         }
         None => {
-            let sets = vec![
-                format!("sweep.seeds=[1, {}]", o.seeds),
-                format!(
-                    "sweep.n_sheep=[{}]",
-                    o.sizes
-                        .iter()
-                        .map(|n| n.to_string())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-                "name=\"claims-fig2\"".to_string(),
-            ];
-            let def = SweepDef::load(None, &sets).map_err(|e| e.to_string())?;
+            let fig2 = SweepDef::load(None, &[])?.base.with(|s| {
+                s.name = Some("claims-fig2".into());
+                let sweep = s.sweep.get_or_insert_with(Default::default);
+                sweep.seeds = vec![1, o.seeds];
+                sweep.n_sheep = Some(o.sizes.iter().map(|&n| n as u64).collect());
+            })?;
+            let def = SweepDef::new(fig2)?;
             let dir = o.out.join("claims-fig2");
-            let flag = limits
-                .interrupt
-                .clone()
-                .unwrap_or_else(|| Arc::new(AtomicBool::new(false)));
-            run_sweep(&def, &dir, (1, 1), flag, true)?;
-            let (r, _) = super::sweep::read_runs(&dir.join("runs.jsonl"))?;
+            let report = run_sweep(&def, &dir, (1, 1), ensemble)?;
+            if report.interrupted {
+                return Err(Error::Interrupted(format!(
+                    "interrupted; the runs so far are kept in {}",
+                    dir.display()
+                )));
+            }
+            let (r, _) = read_runs(&dir.join("runs.jsonl"))?;
             (def.manifest(), r)
         }
     };
@@ -389,18 +430,18 @@ fn fig2(o: &ClaimsOptions, limits: &Limits) -> Result<Claim, String> {
         s.dedup();
         s
     };
-    let curves = super::sweep::mean_curves(&manifest, &records);
+    let curves = mean_curves(&manifest, &records);
     for n in &sizes {
         let lyap = outs
             .iter()
-            .find(|o| o.n_sheep == *n && o.controller == "lyapunov");
+            .find(|o| o.n_sheep == *n && o.controller == Law::Lyapunov);
         let far = outs
             .iter()
-            .find(|o| o.n_sheep == *n && o.controller == "farthest");
-        let area = |c: &str| {
+            .find(|o| o.n_sheep == *n && o.controller == Law::Farthest);
+        let area = |c: Law| {
             curves
                 .iter()
-                .find(|(m, cc, _)| m == n && cc == c)
+                .find(|(m, cc, _)| m == n && *cc == c)
                 .map(|(_, _, v)| v.iter().sum::<f64>() * manifest.grid)
         };
         if let Some(l) = lyap {
@@ -411,7 +452,7 @@ fn fig2(o: &ClaimsOptions, limits: &Limits) -> Result<Claim, String> {
                     l.not_reached_seeds, manifest.stop_radius, manifest.t_max, l.not_reached_seeds[0]
                 ));
             }
-            let (al, af) = (area("lyapunov"), area("farthest"));
+            let (al, af) = (area(Law::Lyapunov), area(Law::Farthest));
             let better = match (al, af) {
                 (Some(a), Some(b)) => a < b,
                 _ => true,
@@ -440,21 +481,21 @@ fn fig2(o: &ClaimsOptions, limits: &Limits) -> Result<Claim, String> {
     let stalled: Vec<f64> = records
         .iter()
         .filter(|r| {
-            r.task.controller == "lyapunov" && r.summary.stop_reason != StopReason::TargetReached
+            r.task.controller == Law::Lyapunov && r.summary.stop_reason != StopReason::TargetReached
         })
         .map(|r| r.summary.x_T_norm_final)
         .collect();
     if !stalled.is_empty() {
-        let model = base(&[]).map_err(|e| e.to_string())?.model;
+        let model = base()?.model;
         let (k1, l_y) = (model.k1, model.l_y);
         numbers.push(format!(
             "The proposed law's {} unsuccessful runs end with |x_T| between {:.3} and {:.3} (median {:.3}); \
              on the sliding surface y = K1·x_T the shepherd is (K1 − 1)|x_T| from the target, which is ℓ_y \
              at |x_T| = ℓ_y/(K1 − 1) = {:.3}, where f_y switches to its weakening near-field law.",
             stalled.len(),
-            super::stats::quantile(&stalled, 0.0),
-            super::stats::quantile(&stalled, 1.0),
-            super::stats::quantile(&stalled, 0.5),
+            quantile(&stalled, 0.0),
+            quantile(&stalled, 1.0),
+            quantile(&stalled, 0.5),
             l_y / (k1 - 1.0)
         ));
     }
@@ -482,15 +523,13 @@ fn fig2(o: &ClaimsOptions, limits: &Limits) -> Result<Claim, String> {
     })
 }
 
-/// Runs every claim's simulations and returns the claims with verdicts.
-pub fn claims(o: &ClaimsOptions, interrupt: Arc<AtomicBool>) -> Result<Vec<Claim>, String> {
-    let limits = Limits {
-        interrupt: Some(interrupt),
-        max_wall: None,
-    };
-    let (t1, held) = theorem1(o, &limits)?;
+/// Runs every claim's simulations on `ensemble` and returns the claims with verdicts.
+pub fn claims(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Vec<Claim>, Error> {
+    o.validate()?;
+    create_dir(&o.out)?;
+    let (t1, held) = theorem1(o, ensemble)?;
     let t2 = theorem2(o, &held)?;
-    let f2 = fig2(o, &limits)?;
+    let f2 = fig2(o, ensemble)?;
     Ok(vec![t1, t2, f2])
 }
 
@@ -516,6 +555,6 @@ pub fn to_markdown(claims: &[Claim]) -> String {
 }
 
 /// Writes the Markdown report atomically.
-pub fn write_report(path: &Path, claims: &[Claim]) -> Result<(), String> {
-    super::write_atomic(path, to_markdown(claims).as_bytes())
+pub fn write_report(path: &Path, claims: &[Claim]) -> Result<(), Error> {
+    Ok(write_atomic(path, to_markdown(claims).as_bytes())?)
 }

@@ -5,19 +5,21 @@
 //! at the last grid time both runs reach ("end") and as the maximum over the common grid.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
 
-use rayon::prelude::*;
 use serde::Serialize;
 
-use super::stats::mean;
-use crate::config::Experiment;
-use crate::integrate::{AdaptiveOptions, IntegratorSpec};
-use crate::observe::{open_stream, overlay_blueprint, Observer, RrdRecorder, RrdSink, Trace};
+use super::ensemble::Ensemble;
+use super::stats::{log_slope, VRises};
+use crate::config::{ConfigError, DynamicsChoice, Experiment, Law, DEFAULT_SLIDING_TOL};
+use crate::error::{Error, FileError};
+use crate::integrate::{IntegratorSpec, Method};
+use crate::observe::{Observer, SampleKind, Trace};
 use crate::plot::{self, Curve, LinePlot, PALETTE};
-use crate::problem::{Mode, ShepherdDynamics};
-use crate::simulate::{simulate_with, Limits, StopReason, Summary};
+use crate::problem::ShepherdDynamics;
+use crate::record::{
+    create_dir, open_stream, overlay_blueprint, write_atomic, RrdRecorder, RrdSink,
+};
+use crate::run::{simulate, Limits, StopReason, Summary};
 
 /// One point of the grid.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -42,41 +44,107 @@ impl GridPoint {
     }
 }
 
-/// The spec of `method` at `setting` (dt or tol; atol = tol·`atol_factor`).
-pub fn spec_for(method: &str, setting: f64, atol_factor: f64) -> Result<IntegratorSpec, String> {
-    let adaptive = |tol: f64| AdaptiveOptions {
-        rtol: tol,
-        atol: tol * atol_factor,
-        ..AdaptiveOptions::default()
-    };
-    Ok(match method {
-        "euler" => IntegratorSpec::Euler { dt: setting },
-        "rk4" => IntegratorSpec::Rk4 { dt: setting },
-        "dopri5" => IntegratorSpec::Dopri5(adaptive(setting)),
-        "dop853" => IntegratorSpec::Dop853(adaptive(setting)),
-        "bdf" => IntegratorSpec::Bdf(adaptive(setting)),
-        "rkc" => IntegratorSpec::Rkc(adaptive(setting)),
-        other => {
-            return Err(format!(
-                "unknown integrator \"{other}\" ({})",
-                IntegratorSpec::NAMES.join(", ")
-            ))
+/// The reference run: a method at its setting, and the dynamics it integrates.
+pub type Reference = (IntegratorSpec, ShepherdDynamics);
+
+/// A comparison as asked for on the command line: methods, their settings, the dynamics.
+#[derive(Debug, Clone)]
+pub struct CompareGrid {
+    /// Methods to compare.
+    pub methods: Vec<Method>,
+    /// Steps of the fixed-step methods.
+    pub dts: Vec<f64>,
+    /// Tolerances of the adaptive methods (rtol; atol = tol·`atol_factor`).
+    pub tols: Vec<f64>,
+    /// atol = tol × this.
+    pub atol_factor: f64,
+    /// Dynamics to compare; empty: the experiment's.
+    pub dynamics: Vec<DynamicsChoice>,
+    /// The reference as `method:setting`; default: the tightest adaptive grid point.
+    pub reference: Option<String>,
+}
+
+impl CompareGrid {
+    /// The grid points and the reference, checked against the experiment.
+    pub fn points(
+        &self,
+        exp: &Experiment,
+    ) -> Result<(Vec<GridPoint>, Option<Reference>), ConfigError> {
+        let positive =
+            |name: &str, v: &[f64]| match v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+                Some(x) => Err(ConfigError(format!(
+                    "--{name}: {x} is not a positive number"
+                ))),
+                None => Ok(()),
+            };
+        positive("dts", &self.dts)?;
+        positive("tol", &self.tols)?;
+        positive("atol-factor", &[self.atol_factor])?;
+        let tol = match exp.dynamics {
+            ShepherdDynamics::IdealSliding { tol } => tol,
+            ShepherdDynamics::Raw => DEFAULT_SLIDING_TOL,
+        };
+        let dynamics: Vec<ShepherdDynamics> = if self.dynamics.is_empty() {
+            vec![exp.dynamics]
+        } else {
+            self.dynamics
+                .iter()
+                .map(|d| match d {
+                    DynamicsChoice::Auto => Ok(exp.dynamics),
+                    DynamicsChoice::Raw => Ok(ShepherdDynamics::Raw),
+                    DynamicsChoice::IdealSliding if exp.law == Law::Lyapunov => {
+                        Ok(ShepherdDynamics::IdealSliding { tol })
+                    }
+                    DynamicsChoice::IdealSliding => Err(ConfigError(
+                        "--dynamics ideal_sliding needs the lyapunov controller".into(),
+                    )),
+                })
+                .collect::<Result<_, _>>()?
+        };
+        let mut grid = Vec::new();
+        for d in &dynamics {
+            for m in &self.methods {
+                let settings = if m.is_fixed_step() {
+                    &self.dts
+                } else {
+                    &self.tols
+                };
+                for &v in settings {
+                    grid.push(GridPoint {
+                        spec: m.at(v, self.atol_factor),
+                        dynamics: *d,
+                        setting: v,
+                    });
+                }
+            }
         }
-    })
+        let reference = match &self.reference {
+            Some(r) => Some((
+                parse_reference(r, self.atol_factor)?,
+                // The exact (Filippov) solution where it is compared: raw runs converge to it.
+                *dynamics
+                    .iter()
+                    .find(|d| d.name() == "ideal_sliding")
+                    .unwrap_or(&dynamics[0]),
+            )),
+            None => None,
+        };
+        Ok((grid, reference))
+    }
 }
 
 /// `method:setting`, e.g. `dop853:1e-12`.
-pub fn parse_reference(s: &str, atol_factor: f64) -> Result<IntegratorSpec, String> {
+pub fn parse_reference(s: &str, atol_factor: f64) -> Result<IntegratorSpec, ConfigError> {
+    let bad = |why: String| ConfigError(format!("--reference {s}: {why}"));
     let (m, v) = s
         .split_once(':')
-        .ok_or_else(|| format!("--reference {s}: expected method:setting, e.g. dop853:1e-12"))?;
-    let v: f64 = v
-        .parse()
-        .map_err(|_| format!("--reference {s}: {v} is not a number"))?;
+        .ok_or_else(|| bad("expected method:setting, e.g. dop853:1e-12".into()))?;
+    let v: f64 = v.parse().map_err(|_| bad(format!("{v} is not a number")))?;
     if !(v.is_finite() && v > 0.0) {
-        return Err(format!("--reference {s}: the setting must be positive"));
+        return Err(bad("the setting must be positive".into()));
     }
-    spec_for(m, v, atol_factor)
+    let method: Method = m.parse().map_err(bad)?;
+    Ok(method.at(v, atol_factor))
 }
 
 /// One run's measured results (one row of `results.csv`).
@@ -85,13 +153,13 @@ pub struct RunRow {
     /// Row label.
     pub label: String,
     /// Method.
-    pub method: String,
+    pub method: Method,
     /// Shepherd dynamics.
     pub dynamics: String,
     /// dt or tol.
     pub setting: f64,
     /// Stop reason.
-    pub stop_reason: String,
+    pub stop_reason: StopReason,
     /// Failure message, if any.
     pub failure: String,
     /// End time.
@@ -118,16 +186,45 @@ pub struct RunRow {
     pub min_pair_distance: f64,
     /// Whether the run ended in a collision.
     pub collision: bool,
-    /// Sample intervals where V rose, while sliding.
-    pub v_rises_sliding: u64,
-    /// Sample intervals while sliding.
-    pub v_intervals_sliding: u64,
-    /// Sample intervals where V rose, not sliding.
-    pub v_rises_raw: u64,
-    /// Sample intervals not sliding.
-    pub v_intervals_raw: u64,
+    /// Sample intervals in which V rose, split by sliding or not.
+    #[serde(skip)]
+    pub v_rises: VRises,
     /// Whether this row is the reference.
     pub is_reference: bool,
+}
+
+/// What an observed slope is taken against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Against {
+    /// The fixed step: the observed order.
+    Dt,
+    /// RHS evaluations: minus the order per unit work.
+    RhsEvals,
+    /// The tolerance: 1 when the error follows it.
+    Tolerance,
+}
+
+impl Against {
+    fn as_str(&self) -> &'static str {
+        match self {
+            Against::Dt => "dt",
+            Against::RhsEvals => "RHS evaluations",
+            Against::Tolerance => "tolerance",
+        }
+    }
+}
+
+/// A log-log slope of the max state error of one (method, dynamics).
+#[derive(Debug, Clone, Serialize)]
+pub struct Order {
+    /// Method.
+    pub method: Method,
+    /// Dynamics.
+    pub dynamics: String,
+    /// What the error is fitted against.
+    pub against: Against,
+    /// The slope (sign chosen so an order is positive).
+    pub slope: f64,
 }
 
 /// A finished comparison.
@@ -137,8 +234,8 @@ pub struct Comparison {
     pub reference: String,
     /// Rows, in grid order (the reference first).
     pub rows: Vec<RunRow>,
-    /// Observed orders: (method, dynamics, slope against dt or against RHS evaluations).
-    pub orders: Vec<(String, String, String, f64)>,
+    /// Observed orders.
+    pub orders: Vec<Order>,
     /// Files written.
     pub files: Vec<PathBuf>,
 }
@@ -148,7 +245,7 @@ pub struct CompareOptions {
     /// The grid.
     pub grid: Vec<GridPoint>,
     /// Reference (method, dynamics); the tightest adaptive grid point if `None`.
-    pub reference: Option<(IntegratorSpec, ShepherdDynamics)>,
+    pub reference: Option<Reference>,
     /// Wall-time bound per run.
     pub max_wall: Option<f64>,
     /// Output folder.
@@ -166,53 +263,63 @@ struct Done {
 
 fn run_one(
     exp: &Experiment,
-    spec: &IntegratorSpec,
-    dynamics: ShepherdDynamics,
+    g: &GridPoint,
     limits: &Limits,
-    rec: Option<(rerun::RecordingStream, String)>,
-) -> Result<Done, String> {
-    let mut problem = exp.problem().map_err(|e| e.to_string())?;
-    problem.dynamics = dynamics;
+    stream: Option<&rerun::RecordingStream>,
+) -> Result<Done, Error> {
+    let mut problem = exp.problem()?;
+    problem.dynamics = g.dynamics;
     let mut trace = Trace::with_states();
+    let limits = Limits {
+        max_steps: exp.max_steps,
+        ..limits.clone()
+    };
     let summary = {
         let mut obs: Vec<Box<dyn Observer + '_>> = vec![Box::new(&mut trace)];
-        if let Some((stream, label)) = rec {
+        if let Some(stream) = stream {
             obs.push(Box::new(RrdRecorder::new(
-                stream,
-                format!("runs/{label}/"),
+                stream.clone(),
+                format!("runs/{}/", g.label()),
                 String::new(),
                 false,
             )));
         }
-        simulate_with(&problem, spec, &mut obs, limits).map_err(|e| e.to_string())?
+        let mut integrator = g.spec.build(problem.layout().len());
+        simulate(&problem, integrator.as_mut(), &mut obs, &limits)?
     };
     Ok(Done { summary, trace })
 }
 
-/// (x_T error, state error) at the last common grid time and maxima over the common grid.
 /// (t, sample index) of a trace's output-grid samples.
 fn grid_samples(t: &Trace) -> Vec<(f64, usize)> {
     t.samples
         .iter()
         .enumerate()
-        .filter(|(_, s)| s.kind == crate::observe::SampleKind::Grid)
+        .filter(|(_, s)| s.kind == SampleKind::Grid)
         .map(|(i, s)| (s.t, i))
         .collect()
 }
 
+/// Errors of a run against the reference.
+struct Errors {
+    x_t_end: f64,
+    state_end: f64,
+    x_t_max: f64,
+    state_max: f64,
+}
+
 /// Errors of `run` against `reference`, whose grid samples are `b` ([`grid_samples`]).
-fn errors(
-    exp: &Experiment,
-    run: &Trace,
-    reference: &Trace,
-    b: &[(f64, usize)],
-) -> (f64, f64, f64, f64) {
+fn errors(exp: &Experiment, run: &Trace, reference: &Trace, b: &[(f64, usize)]) -> Errors {
     let n = exp.n_sheep();
     let target = exp.target;
-    let a = grid_samples(run);
-    let (mut xe_end, mut se_end, mut xe_max, mut se_max) = (f64::NAN, f64::NAN, 0.0f64, 0.0f64);
+    let mut e = Errors {
+        x_t_end: f64::NAN,
+        state_end: f64::NAN,
+        x_t_max: 0.0,
+        state_max: 0.0,
+    };
     let mut j = 0;
-    for &(t, i) in &a {
+    for (t, i) in grid_samples(run) {
         while j < b.len() && b[j].0 < t {
             j += 1;
         }
@@ -232,177 +339,111 @@ fn errors(
         let dy = ya[n + target] - yb[n + target];
         let xe = dx.hypot(dy);
         let xe = if xe.is_nan() { f64::INFINITY } else { xe };
-        xe_max = xe_max.max(xe);
-        se_max = se_max.max(se);
-        xe_end = xe;
-        se_end = se;
+        e.x_t_max = e.x_t_max.max(xe);
+        e.state_max = e.state_max.max(se);
+        e.x_t_end = xe;
+        e.state_end = se;
     }
-    (xe_end, se_end, xe_max, se_max)
+    e
 }
 
-fn v_rises(trace: &Trace) -> (u64, u64, u64, u64) {
-    let (mut rs, mut ns, mut rr, mut nr) = (0, 0, 0, 0);
-    for w in trace.samples.windows(2) {
-        if w[1].t <= w[0].t {
-            continue;
-        }
-        let rose = (w[1].v > w[0].v * (1.0 + 1e-12) + 1e-15) as u64;
-        if w[0].mode == Mode::Sliding && w[1].mode == Mode::Sliding {
-            ns += 1;
-            rs += rose;
-        } else {
-            nr += 1;
-            rr += rose;
-        }
+/// The reference point: the one asked for, or the tightest adaptive point of the grid (among
+/// equals, the highest-order method, ideal sliding first).
+fn reference_point(opts: &CompareOptions) -> Result<GridPoint, ConfigError> {
+    if let Some((spec, dynamics)) = &opts.reference {
+        return Ok(GridPoint {
+            setting: spec.setting(),
+            spec: spec.clone(),
+            dynamics: *dynamics,
+        });
     }
-    (rs, ns, rr, nr)
-}
-
-fn slope(xs: &[f64], ys: &[f64]) -> f64 {
-    let pts: Vec<(f64, f64)> = xs
+    let rank = |g: &GridPoint| match g.spec.method() {
+        Method::Dop853 => 0,
+        Method::Dopri5 => 1,
+        _ => 2,
+    };
+    opts.grid
         .iter()
-        .zip(ys)
-        .filter(|(x, y)| **x > 0.0 && **y > 0.0 && y.is_finite())
-        .map(|(x, y)| (x.ln(), y.ln()))
-        .collect();
-    if pts.len() < 2 {
-        return f64::NAN;
-    }
-    let mx = mean(&pts.iter().map(|p| p.0).collect::<Vec<_>>());
-    let my = mean(&pts.iter().map(|p| p.1).collect::<Vec<_>>());
-    let num: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let den: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    num / den
+        .filter(|g| g.spec.is_adaptive())
+        .min_by(|a, b| {
+            a.setting
+                .total_cmp(&b.setting)
+                .then(rank(a).cmp(&rank(b)))
+                .then(
+                    (a.dynamics.name() != "ideal_sliding")
+                        .cmp(&(b.dynamics.name() != "ideal_sliding")),
+                )
+        })
+        .cloned()
+        .ok_or_else(|| {
+            ConfigError(
+                "no adaptive method in the grid to serve as reference; give --reference".into(),
+            )
+        })
 }
 
-/// Runs the comparison and writes `results.csv`, the work-precision diagram and `compare.rrd`.
+/// Runs the comparison on `ensemble` and writes `results.csv`, the work-precision diagram and
+/// `compare.rrd`.
 pub fn compare(
     exp: &Experiment,
     opts: &CompareOptions,
-    interrupt: Arc<AtomicBool>,
-) -> Result<Comparison, String> {
+    ensemble: &Ensemble,
+) -> Result<Comparison, Error> {
     if opts.grid.is_empty() {
-        return Err("the comparison grid is empty".into());
+        return Err(ConfigError("the comparison grid is empty".into()).into());
     }
-    std::fs::create_dir_all(&opts.out)
-        .map_err(|e| format!("cannot create output folder {}: {e}", opts.out.display()))?;
-    let reference = match &opts.reference {
-        Some((spec, dynamics)) => GridPoint {
-            setting: match spec {
-                IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } => *dt,
-                IntegratorSpec::Dopri5(o)
-                | IntegratorSpec::Dop853(o)
-                | IntegratorSpec::Bdf(o)
-                | IntegratorSpec::Rkc(o) => o.rtol,
-            },
-            spec: spec.clone(),
-            dynamics: *dynamics,
-        },
-        None => {
-            // The tightest adaptive point; among equals, the highest-order method.
-            let rank = |g: &GridPoint| match g.spec {
-                IntegratorSpec::Dop853(_) => 0,
-                IntegratorSpec::Dopri5(_) => 1,
-                _ => 2,
-            };
-            opts.grid
-                .iter()
-                .filter(|g| g.spec.is_adaptive())
-                .min_by(|a, b| {
-                    a.setting
-                        .total_cmp(&b.setting)
-                        .then(rank(a).cmp(&rank(b)))
-                        .then(
-                            (a.dynamics.name() != "ideal_sliding")
-                                .cmp(&(b.dynamics.name() != "ideal_sliding")),
-                        )
-                })
-                .cloned()
-                .ok_or("no adaptive method in the grid to serve as reference; give --reference")?
-        }
-    };
+    let reference = reference_point(opts)?;
+    create_dir(&opts.out)?;
     let mut points: Vec<GridPoint> = vec![reference.clone()];
     points.extend(opts.grid.iter().filter(|g| **g != reference).cloned());
 
+    let partial_rrd = opts.out.join(".compare.rrd.partial");
     let stream = if opts.rrd {
         let sink = RrdSink {
-            file: Some(opts.out.join(".compare.rrd.partial")),
+            file: Some(partial_rrd.clone()),
             viewer: None,
         };
-        Some(
-            open_stream(
-                &sink,
-                &format!("compare-{}", exp.name),
-                &format!("compare-{}", exp.name),
-                overlay_blueprint(),
-            )
-            .map_err(|e| e.to_string())?,
-        )
-    } else {
-        None
-    };
-    if let Some(s) = &stream {
+        let name = format!("compare-{}", exp.name);
+        let s = open_stream(&sink, &name, &name, overlay_blueprint())?;
         let _ = s.log_static(
             "experiment",
             &rerun::TextDocument::new(exp.to_commented_toml()),
         );
-    }
-    let limits = Limits {
-        interrupt: Some(interrupt.clone()),
-        max_wall: opts.max_wall,
-    };
-    let bar = indicatif::ProgressBar::new(points.len() as u64);
-    if opts.progress {
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "compare [{bar:30}] {pos}/{len} runs  {elapsed_precise} elapsed  {msg}",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
+        Some(s)
     } else {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    let failures = Mutex::new(Vec::new());
-    let done: Vec<Option<Done>> = points
-        .par_iter()
-        .map(|g| {
-            if interrupt.load(Ordering::Relaxed) {
-                return None;
-            }
-            let rec = stream.as_ref().map(|s| (s.clone(), g.label()));
-            let r = run_one(exp, &g.spec, g.dynamics, &limits, rec);
-            bar.inc(1);
-            bar.set_message(g.label());
-            match r {
-                Ok(d) => Some(d),
-                Err(e) => {
-                    failures.lock().expect("lock").push(e);
-                    None
-                }
-            }
-        })
-        .collect();
-    bar.finish_and_clear();
-    if let Some(e) = failures.into_inner().expect("lock").into_iter().next() {
-        return Err(e);
-    }
-    if interrupt.load(Ordering::Relaxed) {
-        return Err("interrupted".into());
-    }
-    let done: Vec<Done> = done
-        .into_iter()
-        .map(|d| d.expect("every run done"))
-        .collect();
-    let ref_done = &done[0];
-    let complete = matches!(
-        ref_done.summary.stop_reason,
-        StopReason::TargetReached | StopReason::TMax | StopReason::Collision
+        None
+    };
+    let ensemble = ensemble.clone().with_max_wall(opts.max_wall);
+    let mut done: Vec<Option<Done>> = (0..points.len()).map(|_| None).collect();
+    let ran = ensemble.run(
+        &points,
+        |_| 0.0,
+        |g, limits| run_one(exp, g, limits, stream.as_ref()).map(Some),
+        |i, d| {
+            done[i] = Some(d?);
+            Ok(points[i].label())
+        },
     );
-    if !complete || ref_done.summary.failure.is_some() {
+    let discard = |stream: Option<rerun::RecordingStream>| {
         drop(stream);
-        let _ = std::fs::remove_file(opts.out.join(".compare.rrd.partial"));
-        return Err(format!(
+        let _ = std::fs::remove_file(&partial_rrd);
+    };
+    let ran = match ran {
+        Ok(r) => r,
+        Err(e) => {
+            discard(stream);
+            return Err(e);
+        }
+    };
+    if ran.interrupted || done.iter().any(Option::is_none) {
+        discard(stream);
+        return Err(Error::Interrupted("interrupted; nothing written".into()));
+    }
+    let done: Vec<Done> = done.into_iter().flatten().collect();
+    let ref_done = &done[0];
+    if !ref_done.summary.stop_reason.is_complete() || ref_done.summary.failure.is_some() {
+        discard(stream);
+        return Err(Error::study(format!(
             "the reference run ({}, {}) stopped at t = {} ({}){}: there is nothing to measure \
              errors against; give a --reference that can finish, or a larger --max-wall",
             points[0].spec.describe(),
@@ -415,84 +456,55 @@ pub fn compare(
                 .as_deref()
                 .map(|f| format!(": {f}"))
                 .unwrap_or_default()
-        ));
+        )));
     }
     let ref_grid = grid_samples(&ref_done.trace);
-    let mut rows = Vec::new();
-    for (g, d) in points.iter().zip(&done) {
-        let (xe_end, se_end, xe_max, se_max) = errors(exp, &d.trace, &ref_done.trace, &ref_grid);
-        let (rs, ns, rr, nr) = v_rises(&d.trace);
-        rows.push(RunRow {
-            label: g.label(),
-            method: g.spec.name().to_string(),
-            dynamics: g.dynamics.name().to_string(),
-            setting: g.setting,
-            stop_reason: d.summary.stop_reason.as_str().to_string(),
-            failure: d.summary.failure.clone().unwrap_or_default(),
-            t_end: d.summary.t_end,
-            t_end_error: (d.summary.t_end - ref_done.summary.t_end).abs(),
-            x_t_error_end: xe_end,
-            x_t_error_max: xe_max,
-            state_error_end: se_end,
-            state_error_max: se_max,
-            rhs_evals: d.summary.rhs_evals,
-            steps_accepted: d.summary.steps_accepted,
-            steps_rejected: d.summary.steps_rejected,
-            wall_s: d.summary.wall_s,
-            min_pair_distance: d.summary.min_pair_distance,
-            collision: d.summary.stop_reason == StopReason::Collision,
-            v_rises_sliding: rs,
-            v_intervals_sliding: ns,
-            v_rises_raw: rr,
-            v_intervals_raw: nr,
-            is_reference: std::ptr::eq(g, &points[0]),
-        });
-    }
-    // Observed orders per (method, dynamics): against dt for fixed-step methods, against RHS
-    // evaluations for adaptive ones (slope ≈ −order).
-    let mut orders = Vec::new();
-    let keys = method_keys(&rows);
-    for (m, dy) in &keys {
-        let rs: Vec<&RunRow> = rows
-            .iter()
-            .filter(|r| {
-                &r.method == m && &r.dynamics == dy && !r.is_reference && r.failure.is_empty()
-            })
-            .collect();
-        let errs: Vec<f64> = rs.iter().map(|r| r.state_error_max).collect();
-        let fixed = m == "euler" || m == "rk4";
-        let xs: Vec<f64> = if fixed {
-            rs.iter().map(|r| r.setting).collect()
-        } else {
-            rs.iter().map(|r| r.rhs_evals as f64).collect()
-        };
-        let s = slope(&xs, &errs);
-        if fixed {
-            orders.push((m.clone(), dy.clone(), "dt".to_string(), s));
-        } else {
-            orders.push((m.clone(), dy.clone(), "RHS evaluations".to_string(), -s));
-            // Tolerance proportionality: 1 when the error follows the tolerance.
-            let tols: Vec<f64> = rs.iter().map(|r| r.setting).collect();
-            orders.push((
-                m.clone(),
-                dy.clone(),
-                "tolerance".to_string(),
-                slope(&tols, &errs),
-            ));
-        }
-    }
+    let rows: Vec<RunRow> = points
+        .iter()
+        .zip(&done)
+        .enumerate()
+        .map(|(i, (g, d))| {
+            let e = errors(exp, &d.trace, &ref_done.trace, &ref_grid);
+            let s = &d.summary;
+            RunRow {
+                label: g.label(),
+                method: g.spec.method(),
+                dynamics: g.dynamics.name().to_string(),
+                setting: g.setting,
+                stop_reason: s.stop_reason,
+                failure: s.failure.clone().unwrap_or_default(),
+                t_end: s.t_end,
+                t_end_error: (s.t_end - ref_done.summary.t_end).abs(),
+                x_t_error_end: e.x_t_end,
+                x_t_error_max: e.x_t_max,
+                state_error_end: e.state_end,
+                state_error_max: e.state_max,
+                rhs_evals: s.rhs_evals,
+                steps_accepted: s.steps_accepted,
+                steps_rejected: s.steps_rejected,
+                wall_s: s.wall_s,
+                min_pair_distance: s.min_pair_distance,
+                collision: s.stop_reason == StopReason::Collision,
+                v_rises: VRises::of(&d.trace.samples),
+                is_reference: i == 0,
+            }
+        })
+        .collect();
+    let orders = orders(&rows);
     let mut files = Vec::new();
     let csv_path = opts.out.join("results.csv");
-    write_csv(&csv_path, &rows)?;
+    write_atomic(&csv_path, results_csv(&rows).as_bytes())?;
     files.push(csv_path);
     files.extend(work_precision(&opts.out, exp, &rows)?);
     if let Some(s) = stream {
-        s.flush_blocking().map_err(|e| e.to_string())?;
+        let path = opts.out.join("compare.rrd");
+        let failed = |e: &dyn std::fmt::Display| {
+            FileError::new("write", &path, std::io::Error::other(e.to_string()))
+        };
+        s.flush_blocking().map_err(|e| failed(&e))?;
         s.disconnect();
         drop(s);
-        let path = opts.out.join("compare.rrd");
-        std::fs::rename(opts.out.join(".compare.rrd.partial"), &path)
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        std::fs::rename(&partial_rrd, &path).map_err(|e| FileError::new("rename", &path, e))?;
         files.push(path);
     }
     Ok(Comparison {
@@ -507,19 +519,51 @@ pub fn compare(
     })
 }
 
+/// Observed orders per (method, dynamics): against dt for fixed-step methods; against RHS
+/// evaluations and against the tolerance for adaptive ones.
+fn orders(rows: &[RunRow]) -> Vec<Order> {
+    let mut orders = Vec::new();
+    for (m, dy) in method_keys(rows) {
+        let rs: Vec<&RunRow> = rows
+            .iter()
+            .filter(|r| {
+                r.method == m && r.dynamics == dy && !r.is_reference && r.failure.is_empty()
+            })
+            .collect();
+        let errs: Vec<f64> = rs.iter().map(|r| r.state_error_max).collect();
+        let settings: Vec<f64> = rs.iter().map(|r| r.setting).collect();
+        let mut push = |against, slope| {
+            orders.push(Order {
+                method: m,
+                dynamics: dy.clone(),
+                against,
+                slope,
+            })
+        };
+        if m.is_fixed_step() {
+            push(Against::Dt, log_slope(&settings, &errs));
+        } else {
+            let evals: Vec<f64> = rs.iter().map(|r| r.rhs_evals as f64).collect();
+            push(Against::RhsEvals, -log_slope(&evals, &errs));
+            push(Against::Tolerance, log_slope(&settings, &errs));
+        }
+    }
+    orders
+}
+
 /// The (method, dynamics) pairs of the non-reference rows, sorted.
-fn method_keys(rows: &[RunRow]) -> Vec<(String, String)> {
-    let mut keys: Vec<(String, String)> = rows
+fn method_keys(rows: &[RunRow]) -> Vec<(Method, String)> {
+    let mut keys: Vec<(Method, String)> = rows
         .iter()
         .filter(|r| !r.is_reference)
-        .map(|r| (r.method.clone(), r.dynamics.clone()))
+        .map(|r| (r.method, r.dynamics.clone()))
         .collect();
     keys.sort();
     keys.dedup();
     keys
 }
 
-fn write_csv(path: &Path, rows: &[RunRow]) -> Result<(), String> {
+fn results_csv(rows: &[RunRow]) -> String {
     let mut s = String::from(
         "label,method,dynamics,setting,stop_reason,t_end,t_end_error,x_T_error_end,x_T_error_max,\
          state_error_end,state_error_max,rhs_evals,steps_accepted,steps_rejected,wall_s,\
@@ -527,6 +571,7 @@ fn write_csv(path: &Path, rows: &[RunRow]) -> Result<(), String> {
          is_reference,failure\n",
     );
     for r in rows {
+        let v = &r.v_rises;
         s.push_str(&format!(
             "{},{},{},{:e},{},{},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{},{},{},{},\"{}\"\n",
             r.label,
@@ -546,27 +591,26 @@ fn write_csv(path: &Path, rows: &[RunRow]) -> Result<(), String> {
             r.wall_s,
             r.min_pair_distance,
             r.collision,
-            r.v_rises_sliding,
-            r.v_intervals_sliding,
-            r.v_rises_raw,
-            r.v_intervals_raw,
+            v.sliding,
+            v.sliding_intervals,
+            v.raw,
+            v.raw_intervals,
             r.is_reference,
             r.failure.replace('"', "'")
         ));
     }
-    super::write_atomic(path, s.as_bytes())
+    s
 }
 
-fn work_precision(out: &Path, exp: &Experiment, rows: &[RunRow]) -> Result<Vec<PathBuf>, String> {
+fn work_precision(out: &Path, exp: &Experiment, rows: &[RunRow]) -> Result<Vec<PathBuf>, Error> {
     let keys = method_keys(rows);
     let curves = |x: &dyn Fn(&RunRow) -> f64| -> Vec<Curve> {
         keys.iter()
-            .enumerate()
-            .map(|(i, (m, d))| {
+            .map(|(m, d)| {
                 let mut pts: Vec<(f64, f64)> = rows
                     .iter()
                     .filter(|r| {
-                        &r.method == m
+                        r.method == *m
                             && &r.dynamics == d
                             && !r.is_reference
                             && r.failure.is_empty()
@@ -575,10 +619,7 @@ fn work_precision(out: &Path, exp: &Experiment, rows: &[RunRow]) -> Result<Vec<P
                     .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 // One colour per method, in every diagram; the dynamics is the line style.
-                let c = IntegratorSpec::NAMES
-                    .iter()
-                    .position(|n| n == m)
-                    .unwrap_or(i);
+                let c = Method::ALL.iter().position(|n| n == m).unwrap_or(0);
                 Curve {
                     label: format!("{m} ({d})"),
                     color: PALETTE[c % PALETTE.len()],
@@ -608,7 +649,10 @@ fn work_precision(out: &Path, exp: &Experiment, rows: &[RunRow]) -> Result<Vec<P
             curves: curves(&|r| r.rhs_evals as f64),
         },
     ];
-    plot::lines_side_by_side(&out.join("work-precision"), &plots)
+    Ok(plot::lines_side_by_side(
+        &out.join("work-precision"),
+        &plots,
+    )?)
 }
 
 /// The table for stdout.
@@ -633,7 +677,7 @@ pub fn table(c: &Comparison) -> String {
         s.push_str(&format!(
             "{:<34} {:<15} {:>9.4} {:>10.2e} {:>10.2e} {:>10.2e} {:>10.2e} {:>11} {:>9} {:>8.3} {:>10.4} {:>4}/{:<4}{}\n",
             r.label,
-            r.stop_reason,
+            r.stop_reason.as_str(),
             r.t_end,
             r.t_end_error,
             r.x_t_error_end,
@@ -643,8 +687,8 @@ pub fn table(c: &Comparison) -> String {
             r.steps_accepted,
             r.wall_s,
             r.min_pair_distance,
-            r.v_rises_sliding,
-            r.v_rises_raw,
+            r.v_rises.sliding,
+            r.v_rises.raw,
             if r.is_reference { "  (reference)" } else { "" }
         ));
     }
@@ -654,8 +698,14 @@ pub fn table(c: &Comparison) -> String {
              evaluations: minus the order per unit work; against the tolerance: 1 if the error \
              follows it):\n",
         );
-        for (m, d, against, o) in &c.orders {
-            s.push_str(&format!("  {m:<7} {d:<14} {o:>6.2} against {against}\n"));
+        for o in &c.orders {
+            s.push_str(&format!(
+                "  {:<7} {:<14} {:>6.2} against {}\n",
+                o.method.as_str(),
+                o.dynamics,
+                o.slope,
+                o.against.as_str()
+            ));
         }
     }
     s

@@ -2,15 +2,14 @@
 //! same placement within each N), each run recorded, drawn as one 2×2 figure.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 
-use rayon::prelude::*;
-
-use crate::config::{parse_table, ConfigError, Experiment};
-use crate::observe::{recorders, ObserveError, Observer, Outputs, RunFiles, Sample};
+use super::ensemble::Ensemble;
+use crate::config::{ConfigError, Experiment, Law, Override, Source};
+use crate::error::Error;
+use crate::observe::{ObserveError, Observer, Sample};
 use crate::plot::{self, Panel};
-use crate::simulate::{simulate_with, Limits, Summary};
+use crate::record::{create_dir, recorders, Outputs, RunFiles};
+use crate::run::{simulate, Limits, StopReason, Summary};
 
 /// The panels of Fig. 1, as embedded experiment files (a)–(d).
 pub const FIG1: [(&str, &str); 4] = [
@@ -60,36 +59,37 @@ pub struct PanelRun {
 }
 
 /// The four experiments of Fig. 1 with `overrides` applied to each.
-pub fn fig1_experiments(overrides: &[String]) -> Result<Vec<Experiment>, ConfigError> {
+pub fn fig1_experiments(overrides: &[Override]) -> Result<Vec<Experiment>, ConfigError> {
     FIG1.iter()
         .map(|(stem, text)| {
-            let mut t = parse_table(text, stem)?;
-            for o in overrides {
-                crate::config::apply_override(&mut t, o)?;
-            }
-            Experiment::from_table(t, stem, Path::new("experiments"))
+            let source = Source {
+                text: text.to_string(),
+                origin: format!("{stem} (embedded)"),
+                stem: stem.to_string(),
+                base_dir: PathBuf::from("experiments"),
+            };
+            let (spec, _) = source.spec(overrides)?;
+            Experiment::resolve(spec, stem, &source.base_dir)
         })
         .collect()
 }
 
-/// Runs the panels in parallel, records each under `out`, and draws `out/fig1.{png,svg}`.
+/// Runs the panels on `ensemble`, records each under `out`, and draws `out/fig1.{png,svg}`.
 pub fn fig1(
     experiments: &[Experiment],
     out: &Path,
     outputs: &Outputs,
-    interrupt: Arc<AtomicBool>,
-) -> Result<(Vec<PanelRun>, Vec<PathBuf>), String> {
-    let limits = Limits {
-        interrupt: Some(interrupt),
-        max_wall: None,
-    };
-    let runs: Vec<Result<PanelRun, String>> = experiments
-        .par_iter()
-        .map(|exp| {
-            let problem = exp.problem().map_err(|e| e.to_string())?;
+    ensemble: &Ensemble,
+) -> Result<(Vec<PanelRun>, Vec<PathBuf>), Error> {
+    create_dir(out)?;
+    let mut runs: Vec<Option<PanelRun>> = (0..experiments.len()).map(|_| None).collect();
+    let ran = ensemble.run(
+        experiments,
+        |e| e.n_sheep() as f64,
+        |exp, limits| {
+            let problem = exp.problem()?;
             let (files_observers, files) =
-                recorders(out, &exp.name, &exp.to_commented_toml(), outputs)
-                    .map_err(|e| e.to_string())?;
+                recorders(out, &exp.name, &exp.to_commented_toml(), outputs)?;
             let mut paths = Paths::default();
             let mut observers: Vec<Box<dyn Observer + '_>> = Vec::new();
             observers.extend(
@@ -98,15 +98,18 @@ pub fn fig1(
                     .map(|o| o as Box<dyn Observer + '_>),
             );
             observers.push(Box::new(&mut paths));
-            let summary = simulate_with(&problem, &exp.integrator, &mut observers, &limits)
-                .map_err(|e| e.to_string())?;
+            let limits = Limits {
+                max_steps: exp.max_steps,
+                ..limits.clone()
+            };
+            let mut integrator = exp.integrator.build(problem.layout().len());
+            let summary = simulate(&problem, integrator.as_mut(), &mut observers, &limits)?;
             drop(observers);
-            let law = problem.controller.name();
             let outcome = match summary.stop_reason {
-                crate::StopReason::TargetReached => {
+                StopReason::TargetReached => {
                     format!("reached at t = {:.2}", summary.t_end)
                 }
-                crate::StopReason::TMax => format!(
+                StopReason::TMax => format!(
                     "|x_T| = {:.2} at t = {}",
                     summary.x_T_norm_final, summary.t_end
                 ),
@@ -115,14 +118,14 @@ pub fn fig1(
             let title = format!(
                 "({}) {}, N = {}: {outcome}",
                 exp.name.chars().last().unwrap_or('?'),
-                if law == "lyapunov" {
+                if exp.law == Law::Lyapunov {
                     "proposed"
                 } else {
                     "baseline"
                 },
                 exp.n_sheep(),
             );
-            Ok(PanelRun {
+            Ok(Some(PanelRun {
                 experiment: exp.clone(),
                 summary,
                 files,
@@ -133,12 +136,19 @@ pub fn fig1(
                     others: paths.others,
                     stop_radius: exp.stop_radius,
                 },
-            })
-        })
-        .collect();
-    let runs: Vec<PanelRun> = runs.into_iter().collect::<Result<_, _>>()?;
-    std::fs::create_dir_all(out)
-        .map_err(|e| format!("cannot create output folder {}: {e}", out.display()))?;
+            }))
+        },
+        |i, r| {
+            runs[i] = Some(r?);
+            Ok(experiments[i].name.clone())
+        },
+    )?;
+    if ran.interrupted {
+        return Err(Error::Interrupted(
+            "interrupted; the panels' recordings are finished, no figure drawn".into(),
+        ));
+    }
+    let runs: Vec<PanelRun> = runs.into_iter().flatten().collect();
     let panels: Vec<Panel> = runs.iter().map(|r| r.panel.clone()).collect();
     let images = plot::trajectories(&out.join("fig1"), &panels, 2)?;
     Ok((runs, images))

@@ -1,4 +1,8 @@
-//! Small statistics for studies: quantiles, means, binomial confidence intervals.
+//! Small statistics for studies: quantiles, means, binomial confidence intervals, log-log
+//! slopes, and the count of sample intervals in which V rose.
+
+use crate::observe::TracePoint;
+use crate::problem::Mode;
 
 /// Mean of the finite values (NaN if none).
 pub fn mean(v: &[f64]) -> f64 {
@@ -35,6 +39,67 @@ pub fn wilson95(k: usize, n: usize) -> (f64, f64) {
     let centre = (p + z * z / (2.0 * n)) / denom;
     let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
     ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// Least-squares slope of ln y against ln x over the points where both are positive and
+/// finite (NaN with fewer than two).
+pub fn log_slope(xs: &[f64], ys: &[f64]) -> f64 {
+    let pts: Vec<(f64, f64)> = xs
+        .iter()
+        .zip(ys)
+        .filter(|(x, y)| **x > 0.0 && **y > 0.0 && y.is_finite())
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return f64::NAN;
+    }
+    let mx = mean(&pts.iter().map(|p| p.0).collect::<Vec<_>>());
+    let my = mean(&pts.iter().map(|p| p.1).collect::<Vec<_>>());
+    let num: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let den: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    num / den
+}
+
+/// Sample intervals of a run in which V rose, split by whether the shepherd slid on e_y = 0
+/// through the interval (where Theorem 2's bound does not apply) or not.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct VRises {
+    /// Intervals with V rising, while sliding.
+    pub sliding: u64,
+    /// Intervals while sliding.
+    pub sliding_intervals: u64,
+    /// Intervals with V rising, not sliding.
+    pub raw: u64,
+    /// Intervals not sliding.
+    pub raw_intervals: u64,
+}
+
+/// Whether V rose from `a` to `b` by more than rounding.
+pub fn v_rose(a: &TracePoint, b: &TracePoint) -> bool {
+    b.v > a.v * (1.0 + 1e-12) + 1e-15
+}
+
+/// Whether the shepherd slid through the interval from `a` to `b`.
+pub fn slid(a: &TracePoint, b: &TracePoint) -> bool {
+    a.mode == Mode::Sliding && b.mode == Mode::Sliding
+}
+
+impl VRises {
+    /// Counts over the consecutive samples of one run (intervals of zero length skipped).
+    pub fn of(samples: &[TracePoint]) -> Self {
+        let mut r = VRises::default();
+        for w in samples.windows(2).filter(|w| w[1].t > w[0].t) {
+            let rose = u64::from(v_rose(&w[0], &w[1]));
+            if slid(&w[0], &w[1]) {
+                r.sliding_intervals += 1;
+                r.sliding += rose;
+            } else {
+                r.raw_intervals += 1;
+                r.raw += rose;
+            }
+        }
+        r
+    }
 }
 
 #[cfg(test)]

@@ -7,8 +7,8 @@ use shepherd::config::Experiment;
 use shepherd::control::{ControlInput, Controller};
 use shepherd::integrate::IntegratorSpec;
 use shepherd::model::{Layout, ModelParams, Swarm, Vec2};
-use shepherd::observe::Trace;
-use shepherd::{simulate, Problem, ShepherdDynamics, Summary};
+use shepherd::observe::{Observer, Trace};
+use shepherd::{simulate, Limits, Problem, ShepherdDynamics, Summary};
 
 /// A shepherd that stands still: makes the sheep dynamics solvable by hand.
 #[derive(Debug)]
@@ -38,7 +38,6 @@ pub fn still_problem(params: ModelParams, sheep: &[Vec2], y: Vec2, t_max: f64) -
         stop_radius: 0.1,
         output_interval: 0.05,
         collision_distance: 1e-9,
-        max_steps: None,
     }
 }
 
@@ -48,10 +47,16 @@ pub fn experiment(sets: &[&str]) -> Experiment {
     Experiment::load(None, &sets).expect("valid test experiment")
 }
 
+/// Solve `p` with the method `spec` (no outside limits), reporting to `observer`.
+pub fn solve(p: &Problem, spec: &IntegratorSpec, observer: &mut dyn Observer) -> Summary {
+    let mut integrator = spec.build(p.layout().len());
+    simulate(p, integrator.as_mut(), observer, &Limits::default()).expect("simulation runs")
+}
+
 /// Run with a trace that keeps states.
 pub fn run_traced(p: &Problem, spec: &IntegratorSpec) -> (Summary, Trace) {
     let mut trace = Trace::with_states();
-    let s = simulate(p, spec, &mut trace).expect("simulation runs");
+    let s = solve(p, spec, &mut trace);
     (s, trace)
 }
 
@@ -72,4 +77,13 @@ pub fn log_slope(h: &[f64], err: &[f64]) -> f64 {
     let num: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
     let den: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
     num / den
+}
+
+/// Run an experiment as `shepherd run` does (its own step limit), with a trace that keeps states.
+pub fn run_experiment(exp: &Experiment) -> (Summary, Trace) {
+    let p = exp.problem().expect("valid problem");
+    let mut integrator = exp.integrator.build(p.layout().len());
+    let mut trace = Trace::with_states();
+    let s = simulate(&p, integrator.as_mut(), &mut trace, &exp.limits()).expect("simulation runs");
+    (s, trace)
 }

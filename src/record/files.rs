@@ -3,9 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use super::{
-    open_stream, run_blueprint, unused_stem, CsvRecorder, McapRecorder, ObserveError, Observer,
-    RrdRecorder, RrdSink,
+    open_stream, run_blueprint, unused_stem, CsvRecorder, McapRecorder, RrdRecorder, RrdSink,
 };
+use crate::error::{ConfigError, Error, FileError};
+use crate::observe::Observer;
 
 /// Which files (and live viewer) a run writes.
 #[derive(Debug, Clone, Default)]
@@ -48,7 +49,7 @@ pub fn recorders(
     name: &str,
     experiment_toml: &str,
     outputs: &Outputs,
-) -> Result<(Vec<Box<dyn Observer>>, RunFiles), ObserveError> {
+) -> Result<(Vec<Box<dyn Observer>>, RunFiles), Error> {
     if let Some(url) = &outputs.viewer {
         check_viewer(url)?;
     }
@@ -68,12 +69,7 @@ pub fn recorders(
         return Ok((observers, files));
     }
     if !exts.is_empty() {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            ObserveError(format!(
-                "cannot create output folder {}: {e}",
-                dir.display()
-            ))
-        })?;
+        create_dir(dir)?;
     }
     let stem = if outputs.force {
         name.to_string()
@@ -106,9 +102,9 @@ pub fn recorders(
 
 /// Refuses a viewer URL that nothing listens on, before the run starts: a stream that cannot
 /// connect would otherwise fail the run seconds in, with its files unfinished.
-fn check_viewer(url: &str) -> Result<(), ObserveError> {
+fn check_viewer(url: &str) -> Result<(), ConfigError> {
     use std::net::{TcpStream, ToSocketAddrs};
-    let bad = |why: &str| ObserveError(format!("--viewer {url}: {why}"));
+    let bad = |why: &str| ConfigError(format!("--viewer {url}: {why}"));
     let rest = url
         .split_once("://")
         .map(|(_, r)| r)
@@ -128,4 +124,37 @@ fn check_viewer(url: &str) -> Result<(), ObserveError> {
             "no Rerun viewer listens at {authority} (start one with `rerun`)"
         )))
     }
+}
+
+/// Creates an output folder (and its parents); a path that exists but is not a folder, or
+/// cannot be created, is an unusable output location.
+pub fn create_dir(dir: &Path) -> Result<(), Error> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::output(format!(
+            "{} is not a folder; give --out a folder",
+            dir.display()
+        )));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| {
+        if crate::error::is_disk_full(&e) {
+            Error::File(FileError::new("create", dir, e))
+        } else {
+            Error::output(format!(
+                "cannot create output folder {}: {e}",
+                dir.display()
+            ))
+        }
+    })
+}
+
+/// Writes `path` through a hidden `.partial` sibling and a rename, so a reader never sees half
+/// a file under the final name.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(".{}.partial", name.unwrap_or_default()));
+    std::fs::write(&tmp, bytes).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        FileError::new("write", path, e)
+    })?;
+    std::fs::rename(&tmp, path).map_err(|e| FileError::new("rename", path, e))
 }

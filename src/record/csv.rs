@@ -7,9 +7,9 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use super::{ObserveError, Observer, Sample, SampleKind};
+use crate::error::FileError;
+use crate::observe::{ObserveError, Observer, RunMeta, Sample, SampleKind, Summary};
 use crate::problem::Mode;
-use crate::simulate::Summary;
 
 /// Writes `t, kind, mode, …` per sample to a CSV file.
 #[derive(Debug)]
@@ -23,7 +23,7 @@ const HEADER: &str = "t,kind,mode,step,target_x,target_y,shepherd_x,shepherd_y,V
 target_distance,tracking_error,min_pair_distance,shepherd_speed,sliding_margin,step_size,rhs_evals";
 
 fn io(path: &Path, e: std::io::Error) -> ObserveError {
-    ObserveError(format!("cannot write {}: {e}", path.display()))
+    FileError::new("write", path, e).into()
 }
 
 impl CsvRecorder {
@@ -49,7 +49,7 @@ impl CsvRecorder {
 }
 
 impl Observer for CsvRecorder {
-    fn begin(&mut self, _meta: &super::RunMeta) -> Result<(), ObserveError> {
+    fn begin(&mut self, _meta: &RunMeta) -> Result<(), ObserveError> {
         let f = File::create(&self.partial).map_err(|e| io(&self.partial, e))?;
         let mut w = BufWriter::new(f);
         writeln!(w, "{HEADER}").map_err(|e| io(&self.partial, e))?;

@@ -21,8 +21,7 @@ use std::time::{Duration, Instant};
 use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions, Writer};
 
-use super::{Event, EventKind, ObserveError, Observer, RunMeta, Sample};
-use crate::simulate::Summary;
+use crate::observe::{Event, ObserveError, Observer, RunMeta, Sample, Summary};
 
 const SCENE_SCHEMA: &str = r##"{
  "title": "foxglove.SceneUpdate", "type": "object",
@@ -108,7 +107,7 @@ pub struct McapRecorder {
 }
 
 fn io(path: &Path, e: impl std::fmt::Display) -> ObserveError {
-    ObserveError(format!("cannot write {}: {e}", path.display()))
+    ObserveError::Recording(format!("cannot write {}: {e}", path.display()))
 }
 
 /// Simulated seconds to ns; the log times must not decrease, so clamp at 0.
@@ -373,14 +372,7 @@ impl Observer for McapRecorder {
             return Ok(());
         };
         let channel = ch.events;
-        let level = match e.kind {
-            EventKind::Collision
-            | EventKind::NonFinite
-            | EventKind::MaxSteps
-            | EventKind::SolverFailure => 4,
-            EventKind::SlidingExit | EventKind::Interrupted | EventKind::WallLimit => 3,
-            _ => 2,
-        };
+        let level = e.kind.severity();
         let ns = nanos(e.t);
         let msg = serde_json::json!({
             "timestamp": {"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000},

@@ -24,8 +24,7 @@ use rerun::{
     TextDocument, TextLog, TimeColumn,
 };
 
-use super::{Event, EventKind, ObserveError, Observer, RunMeta, Sample};
-use crate::simulate::Summary;
+use crate::observe::{Event, ObserveError, Observer, RunMeta, Sample, Summary};
 
 /// Red target, blue shepherd, grey others, as in the paper's Fig. 1.
 pub const TARGET_COLOR: [u8; 3] = [214, 39, 40];
@@ -70,7 +69,9 @@ pub fn open_stream(
     recording_id: &str,
     blueprint: Blueprint,
 ) -> Result<RecordingStream, ObserveError> {
-    let err = |e: &dyn std::fmt::Display| ObserveError(format!("cannot open the recording: {e}"));
+    let err = |e: &dyn std::fmt::Display| {
+        ObserveError::Recording(format!("cannot open the recording: {e}"))
+    };
     let builder = RecordingStreamBuilder::new("shepherd")
         .recording_id(recording_id)
         .recording_name(recording_name)
@@ -79,11 +80,12 @@ pub fn open_stream(
     let grpc = |url: &str| -> Result<GrpcSink, ObserveError> {
         let uri = url
             .parse()
-            .map_err(|e| ObserveError(format!("bad viewer URL {url:?}: {e}")))?;
+            .map_err(|e| ObserveError::Recording(format!("bad viewer URL {url:?}: {e}")))?;
         Ok(GrpcSink::new(uri))
     };
     let file = |p: &Path| {
-        FileSink::new(p).map_err(|e| ObserveError(format!("cannot write {}: {e}", p.display())))
+        FileSink::new(p)
+            .map_err(|e| ObserveError::Recording(format!("cannot write {}: {e}", p.display())))
     };
     let rec = match (&sink.file, &sink.viewer) {
         (Some(p), None) => builder.set_sinks((file(p)?,)),
@@ -230,7 +232,7 @@ pub struct RrdRecorder {
 }
 
 fn rr_err(e: impl std::fmt::Display) -> ObserveError {
-    ObserveError(format!("Rerun recording failed: {e}"))
+    ObserveError::Recording(format!("Rerun recording failed: {e}"))
 }
 
 impl RrdRecorder {
@@ -407,15 +409,10 @@ fn push_trail_row(rows: &mut Vec<(usize, Rows<[f32; 2]>)>, trail: &Trail, t: f64
     r.lengths.push(trail.points.len());
 }
 
-fn level(kind: EventKind) -> &'static str {
-    match kind {
-        EventKind::Collision
-        | EventKind::NonFinite
-        | EventKind::MaxSteps
-        | EventKind::SolverFailure => TextLogLevel::ERROR,
-        EventKind::SlidingExit | EventKind::Interrupted | EventKind::WallLimit => {
-            TextLogLevel::WARN
-        }
+fn level(e: &Event) -> &'static str {
+    match e.kind.severity() {
+        4 => TextLogLevel::ERROR,
+        3 => TextLogLevel::WARN,
         _ => TextLogLevel::INFO,
     }
 }
@@ -608,7 +605,7 @@ impl Observer for RrdRecorder {
     fn event(&mut self, e: &Event) -> Result<(), ObserveError> {
         let text = format!("[{}] t = {}: {}", e.kind.as_str(), e.t, e.message);
         let cols = TextLog::new(text)
-            .with_level(level(e.kind))
+            .with_level(level(e))
             .columns_of_unit_batches()
             .map_err(rr_err)?;
         let step = self.sheep.steps.last().copied().unwrap_or(0);

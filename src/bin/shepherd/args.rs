@@ -1,0 +1,333 @@
+//! The command line's flags (clap), and how each becomes an experiment override or a
+//! study's settings. The help texts are the flags' documentation.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use shepherd::config::{ConfigError, DynamicsChoice, Law, Override};
+use shepherd::integrate::Method;
+
+/// A value parser from the choice enums' own `FromStr` (its refusal lists the choices).
+fn named<T: std::str::FromStr<Err = String>>(s: &str) -> Result<T, String> {
+    s.parse()
+}
+
+/// `--integrators`: a method, refused as an unknown integrator.
+fn integrator(s: &str) -> Result<Method, String> {
+    s.parse()
+        .map_err(|_| format!("unknown integrator \"{s}\" ({})", Method::choices()))
+}
+
+#[derive(Parser)]
+#[command(
+    name = "shepherd",
+    version,
+    about = "Simulate collision-free shepherding of a target sheep in a swarm (Deng, Li, Ogura, Wakamiya)",
+    long_about = "Simulate one shepherd guiding a target sheep to the origin through a swarm, with the \
+                  paper's model (Section II), its Lyapunov controller (eq. uy) or the farthest-agent \
+                  baseline, and a choice of ODE integrators.\n\n\
+                  Exit codes: 0 ok; 1 a checked condition fails (check) or a study could not compute \
+                  its result; 2 bad input, usage or output location (nothing written); 3 the run failed \
+                  numerically; 4 an output could not be written (e.g. disk full); 130 interrupted \
+                  (Ctrl-C; files are finished)."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run an experiment (the embedded Fig. 1a default if none is given) and print a summary.
+    #[command(allow_negative_numbers = true)]
+    Run(RunArgs),
+    /// Print the Theorem 1 and controllability verdicts; exit 1 if Theorem 1's condition fails.
+    #[command(allow_negative_numbers = true)]
+    Check(ExperimentArgs),
+    /// Print the fully resolved experiment (or sweep) as commented TOML, to start a new one from.
+    #[command(allow_negative_numbers = true)]
+    Config(ExperimentArgs),
+    /// Regenerate a figure of the paper (fig1: trajectories of the four panels, recorded).
+    Figure(FigureArgs),
+    /// Run a parameter sweep (the embedded Fig. 2 campaign if no file is given); resumable.
+    Sweep(SweepArgs),
+    /// Combine the folders of a sharded sweep into one summary and plot.
+    Merge(MergeArgs),
+    /// Check the paper's claims with fresh simulations and print a verdict for each.
+    #[command(allow_negative_numbers = true)]
+    Claims(ClaimsArgs),
+    /// Compare integrators on one experiment: error against a reference, cost, work-precision diagram.
+    #[command(allow_negative_numbers = true)]
+    Compare(CompareArgs),
+}
+
+#[derive(Args)]
+pub struct ExperimentArgs {
+    /// Experiment file (TOML); the embedded default (Fig. 1a) if omitted.
+    pub experiment: Option<PathBuf>,
+    /// Override any setting: section.key=value, e.g. --set model.gamma1=2 (repeatable; wins
+    /// over the named flags).
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Number of sheep (scenario.n_sheep).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub sheep: Option<i64>,
+    /// Placement seed (scenario.seed).
+    #[arg(long, allow_hyphen_values = true)]
+    pub seed: Option<i64>,
+    /// Controller: lyapunov | farthest (controller.law).
+    #[arg(long, value_parser = named::<Law>, value_name = "LAW")]
+    pub controller: Option<Law>,
+    /// Integrator: euler | rk4 | dopri5 | dop853 | bdf | rkc (integrator.method).
+    #[arg(long, value_parser = named::<Method>, value_name = "METHOD")]
+    pub integrator: Option<Method>,
+    /// Fixed step for euler/rk4 (integrator.dt).
+    #[arg(long, allow_hyphen_values = true)]
+    pub dt: Option<f64>,
+    /// Relative tolerance of the adaptive methods (integrator.rtol).
+    #[arg(long, allow_hyphen_values = true)]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance of the adaptive methods (integrator.atol).
+    #[arg(long, allow_hyphen_values = true)]
+    pub atol: Option<f64>,
+    /// End time (run.t_max).
+    #[arg(long = "t-max", allow_hyphen_values = true)]
+    pub t_max: Option<f64>,
+    /// Output folder (output.dir).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// The experiment key each named flag sets (for messages naming both).
+pub const FLAG_KEYS: &[(&str, &str)] = &[
+    ("--sheep", "scenario.n_sheep"),
+    ("--seed", "scenario.seed"),
+    ("--controller", "controller.law"),
+    ("--integrator", "integrator.method"),
+    ("--dt", "integrator.dt"),
+    ("--rtol", "integrator.rtol"),
+    ("--atol", "integrator.atol"),
+    ("--t-max", "run.t_max"),
+    ("--out", "output.dir"),
+];
+
+impl ExperimentArgs {
+    /// The named flags as overrides, then `--set` (which wins).
+    pub fn overrides(&self, out_is_output_dir: bool) -> Result<Vec<Override>, ConfigError> {
+        let mut o = Vec::new();
+        let mut int = |key: &str, v: Option<i64>| {
+            if let Some(v) = v {
+                o.push(Override::new(key, v));
+            }
+        };
+        int("scenario.n_sheep", self.sheep);
+        int("scenario.seed", self.seed);
+        if let Some(law) = self.controller {
+            o.push(Override::new("controller.law", law.as_str()));
+        }
+        if let Some(m) = self.integrator {
+            o.push(Override::new("integrator.method", m.as_str()));
+        }
+        for (key, v) in [
+            ("integrator.dt", self.dt),
+            ("integrator.rtol", self.rtol),
+            ("integrator.atol", self.atol),
+            ("run.t_max", self.t_max),
+        ] {
+            if let Some(v) = v {
+                o.push(Override::new(key, v));
+            }
+        }
+        if let (true, Some(dir)) = (out_is_output_dir, &self.out) {
+            o.push(Override::new("output.dir", dir.display().to_string()));
+        }
+        for s in &self.set {
+            o.push(Override::parse(s)?);
+        }
+        Ok(o)
+    }
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub exp: ExperimentArgs,
+    /// Print one JSON object (the summary) instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Do not write the CSV time series.
+    #[arg(long = "no-csv")]
+    pub no_csv: bool,
+    /// Do not write the Rerun recording (<out>/<name>.rrd).
+    #[arg(long = "no-rrd")]
+    pub no_rrd: bool,
+    /// Do not write the MCAP recording (<out>/<name>.mcap).
+    #[arg(long = "no-mcap")]
+    pub no_mcap: bool,
+    /// Also stream live to a running Rerun viewer (default URL: the viewer's own default).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = DEFAULT_VIEWER)]
+    pub viewer: Option<String>,
+    /// Overwrite existing recordings of the same name instead of choosing name-2, name-3, ….
+    #[arg(long)]
+    pub force: bool,
+    /// No progress line on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Where `rerun` listens by default.
+pub const DEFAULT_VIEWER: &str = "rerun+http://127.0.0.1:9876/proxy";
+
+#[derive(Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub exp: ExperimentArgs,
+    /// Methods to compare (comma-separated): euler, rk4, dopri5, dop853, bdf, rkc.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_parser = integrator,
+        default_value = "euler,rk4,dopri5,dop853,bdf,rkc"
+    )]
+    pub integrators: Vec<Method>,
+    /// Step sizes of the fixed-step methods (comma-separated).
+    #[arg(
+        long = "dts",
+        value_delimiter = ',',
+        default_value = "1e-3,5e-4,2.5e-4,1.25e-4",
+        allow_hyphen_values = true
+    )]
+    pub dts: Vec<f64>,
+    /// Tolerances of the adaptive methods: rtol = tol, atol = tol·atol-factor (comma-separated).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1e-4,1e-6,1e-8",
+        allow_hyphen_values = true
+    )]
+    pub tol: Vec<f64>,
+    /// atol = tol × this factor.
+    #[arg(
+        long = "atol-factor",
+        default_value_t = 1e-2,
+        allow_hyphen_values = true
+    )]
+    pub atol_factor: f64,
+    /// Shepherd dynamics (comma-separated): raw, ideal_sliding; default: the experiment's.
+    #[arg(long, value_delimiter = ',', value_parser = named::<DynamicsChoice>)]
+    pub dynamics: Vec<DynamicsChoice>,
+    /// Reference run as method:setting, e.g. dop853:1e-12, with ideal_sliding dynamics when
+    /// those are compared (default: the tightest adaptive run).
+    #[arg(long)]
+    pub reference: Option<String>,
+    /// Stop any run after this many wall seconds (it becomes a row with reason wall_limit).
+    #[arg(long = "max-wall", allow_hyphen_values = true)]
+    pub max_wall: Option<f64>,
+    /// Do not write compare.rrd.
+    #[arg(long = "no-rrd")]
+    pub no_rrd: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, short = 'j')]
+    pub jobs: Option<usize>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(Args)]
+pub struct FigureArgs {
+    /// Which figure: fig1.
+    #[arg(value_parser = ["fig1"])]
+    pub which: String,
+    /// Override a setting of every panel: section.key=value (repeatable).
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Output folder.
+    #[arg(long, default_value = "recordings/fig1")]
+    pub out: PathBuf,
+    /// Do not record the panels' runs (.rrd, .mcap).
+    #[arg(long = "no-record")]
+    pub no_record: bool,
+    /// Overwrite recordings of the same names.
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(Args)]
+pub struct SweepArgs {
+    /// Sweep file (an experiment file with a [sweep] section); the embedded Fig. 2 campaign if omitted.
+    pub sweep: Option<PathBuf>,
+    /// Override a setting: section.key=value, also sweep.n_sheep=[10,20], sweep.seeds=[1,10],
+    /// sweep.methods.farthest=rkc (repeatable).
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Output folder (default recordings/<name>); running again in the same folder resumes.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run only the K-th of M disjoint slices of the tasks (e.g. a Slurm array task).
+    #[arg(long, value_name = "K/M")]
+    pub shard: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long, short = 'j')]
+    pub jobs: Option<usize>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(Args)]
+pub struct MergeArgs {
+    /// Shard folders written by `shepherd sweep --shard`.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Output folder for the merged runs, summary and plot.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args)]
+pub struct ClaimsArgs {
+    /// Seeds per configuration.
+    #[arg(long, default_value_t = 10)]
+    pub seeds: u64,
+    /// Swarm sizes for the Fig. 2 claim (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "10,20,50,100,200")]
+    pub sizes: Vec<usize>,
+    /// Swarm sizes for the Theorem 1 and 2 runs (comma-separated).
+    #[arg(long = "theorem-sizes", value_delimiter = ',', default_value = "10,50")]
+    pub theorem_sizes: Vec<usize>,
+    /// Take the Fig. 2 evidence from a finished sweep folder instead of running one.
+    #[arg(long = "from-sweep")]
+    pub from_sweep: Option<PathBuf>,
+    /// Output folder (the report, and the claims' own sweep).
+    #[arg(long, default_value = "recordings/claims")]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long, short = 'j')]
+    pub jobs: Option<usize>,
+}
+
+/// A parser error on one line: the message, then the hint, without the usage block.
+pub fn one_line(e: &clap::Error) -> String {
+    let rendered = e.render().to_string();
+    let mut parts: Vec<String> = rendered
+        .lines()
+        .map(str::trim)
+        .filter(|l| {
+            !l.is_empty() && !l.starts_with("Usage:") && !l.starts_with("For more information")
+        })
+        .map(|l| l.strip_prefix("error: ").unwrap_or(l).to_string())
+        .collect();
+    if let Some(first) = parts.first_mut() {
+        for (flag, key) in FLAG_KEYS {
+            let at = format!("'{flag} ");
+            if first.contains(&at) || first.contains(&format!("'{flag}'")) {
+                *first = format!("{first} [{flag} sets {key}]");
+                break;
+            }
+        }
+    }
+    parts.push("see --help".into());
+    parts.join("; ")
+}

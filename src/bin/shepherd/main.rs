@@ -1,0 +1,359 @@
+//! The `shepherd` command line: flags → validated settings → one library call → exit code.
+
+mod args;
+
+/// `println!` that goes on when stdout is closed (`shepherd run | head`): the work and its
+/// files matter more than the rest of the report.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+use std::io::IsTerminal;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+
+use clap::Parser;
+
+use args::{Cli, Command};
+use shepherd::conditions::Conditions;
+use shepherd::config::{ConfigError, Experiment, Override};
+use shepherd::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
+use shepherd::observe::Progress;
+use shepherd::record::{recorders, Outputs, RunFiles};
+use shepherd::run::{simulate, StopReason, Summary};
+use shepherd::study::{self, compare, sweep, Ensemble};
+
+/// The process-wide Ctrl-C flag: the first Ctrl-C asks runs to stop and finish their files;
+/// a second one exits at once.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        let _ = ctrlc::set_handler(move || {
+            if f.swap(true, Ordering::SeqCst) {
+                std::process::exit(EXIT_INTERRUPTED as i32);
+            }
+        });
+        flag
+    })
+    .clone()
+}
+
+fn ensemble(jobs: Option<usize>) -> Result<Ensemble, Error> {
+    if jobs == Some(0) {
+        return Err(ConfigError("--jobs must be at least 1".into()).into());
+    }
+    Ok(Ensemble::new(jobs, interrupt_flag()))
+}
+
+/// Loads the experiment and prints its warnings.
+fn load(a: &args::ExperimentArgs, out_is_output_dir: bool) -> Result<Experiment, Error> {
+    let exp = Experiment::load_with(a.experiment.as_deref(), &a.overrides(out_is_output_dir)?)?;
+    for w in &exp.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(exp)
+}
+
+fn print_human(exp: &Experiment, s: &Summary, files: &RunFiles) {
+    out!("stop:               {} at t = {}", s.stop_reason, s.t_end);
+    if let Some(f) = &s.failure {
+        out!("failure:            {f}");
+    }
+    out!(
+        "target x_T:         ({:.6}, {:.6}), |x_T| = {:.6} (stop radius {})",
+        s.x_T_final[0],
+        s.x_T_final[1],
+        s.x_T_norm_final,
+        exp.stop_radius
+    );
+    out!("Lyapunov V:         {:.6} → {:.6}", s.V_initial, s.V_final);
+    out!("min pair distance:  {:.6}", s.min_pair_distance);
+    match s.sliding_entry_time {
+        Some(t) => out!(
+            "sliding:            entered at t = {t:.6e}, {} exits",
+            s.sliding_exits
+        ),
+        None if exp.dynamics.name() == "ideal_sliding" => {
+            out!("sliding:            never reached")
+        }
+        None => {}
+    }
+    out!(
+        "solver:             {} RHS evaluations, {} accepted / {} rejected steps, {:.3} s wall",
+        s.rhs_evals,
+        s.steps_accepted,
+        s.steps_rejected,
+        s.wall_s
+    );
+    for p in files.iter() {
+        out!("wrote:              {}", p.display());
+    }
+}
+
+fn run(a: &args::RunArgs) -> Result<u8, Error> {
+    let exp = load(&a.exp, true)?;
+    let problem = exp.problem()?;
+    let conditions = Conditions::of(&exp.model, exp.n_sheep());
+    let outputs = Outputs {
+        csv: exp.write_csv && !a.no_csv,
+        rrd: exp.write_rrd && !a.no_rrd,
+        mcap: exp.write_mcap && !a.no_mcap,
+        viewer: a.viewer.clone(),
+        force: a.force,
+    };
+    let (mut observers, files) =
+        recorders(&exp.out_dir, &exp.name, &exp.to_commented_toml(), &outputs)?;
+    if !a.quiet && std::io::stderr().is_terminal() {
+        observers.push(Box::new(Progress::new(exp.t_max)));
+    }
+    if !a.json {
+        out!(
+            "shepherd run: {} — {} ({}), {}, N = {}{}",
+            exp.name,
+            exp.law,
+            problem.dynamics.name(),
+            exp.integrator.describe(),
+            exp.n_sheep(),
+            exp.seed()
+                .map(|s| format!(", seed {s}"))
+                .unwrap_or_default()
+        );
+        out!("{}", conditions.report().trim_end());
+    }
+    if !conditions.theorem1 {
+        eprintln!(
+            "warning: Theorem 1's condition f_y^max < M_b fails ({} ≥ {}): collisions are not ruled out",
+            conditions.f_y_max, conditions.big_m_b
+        );
+    }
+    let limits = shepherd::Limits {
+        interrupt: Some(interrupt_flag()),
+        ..exp.limits()
+    };
+    let mut integrator = exp.integrator.build(problem.layout().len());
+    let summary = simulate(&problem, integrator.as_mut(), &mut observers, &limits)?;
+    if a.json {
+        out!(
+            "{}",
+            serde_json::to_string(&summary).expect("a summary serialises")
+        );
+    } else {
+        print_human(&exp, &summary, &files);
+    }
+    if summary.stop_reason == StopReason::Interrupted {
+        return Err(Error::Interrupted(format!(
+            "interrupted at t = {}; the recordings are finished",
+            summary.t_end
+        )));
+    }
+    if summary.stop_reason.is_failure() {
+        return Err(Error::Numerical(summary.failure.unwrap_or_default()));
+    }
+    Ok(0)
+}
+
+fn check(a: &args::ExperimentArgs) -> Result<u8, Error> {
+    let exp = load(a, true)?;
+    let c = Conditions::of(&exp.model, exp.n_sheep());
+    out!("{}: N = {}", exp.name, exp.n_sheep());
+    out!("{}", c.report().trim_end());
+    Ok(if c.theorem1 { 0 } else { EXIT_FAILED })
+}
+
+fn config(a: &args::ExperimentArgs) -> Result<u8, Error> {
+    out!("{}", load(a, true)?.to_commented_toml().trim_end());
+    Ok(0)
+}
+
+fn parse_sets(sets: &[String]) -> Result<Vec<Override>, Error> {
+    Ok(sets
+        .iter()
+        .map(|s| Override::parse(s))
+        .collect::<Result<_, _>>()?)
+}
+
+fn figure(a: &args::FigureArgs) -> Result<u8, Error> {
+    let exps = study::figures::fig1_experiments(&parse_sets(&a.set)?)?;
+    let outputs = Outputs {
+        csv: false,
+        rrd: !a.no_record,
+        mcap: !a.no_record,
+        viewer: None,
+        force: a.force,
+    };
+    eprintln!("shepherd figure fig1: running 4 panels …");
+    let (runs, images) = study::figures::fig1(&exps, &a.out, &outputs, &ensemble(None)?)?;
+    for r in &runs {
+        let s = &r.summary;
+        out!(
+            "{:<6} {:<9} N = {:<3} {:<15} t = {:<9.3} |x_T| = {:.4}  min pair distance {:.4}",
+            r.experiment.name,
+            s.controller,
+            s.n_sheep,
+            s.stop_reason.as_str(),
+            s.t_end,
+            s.x_T_norm_final,
+            s.min_pair_distance
+        );
+        for f in r.files.iter() {
+            out!("       wrote {}", f.display());
+        }
+    }
+    for f in images {
+        out!("wrote {}", f.display());
+    }
+    Ok(0)
+}
+
+fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
+    let def = sweep::SweepDef::load(a.sweep.as_deref(), &a.set)?;
+    let shard = match &a.shard {
+        Some(s) => sweep::parse_shard(s)?,
+        None => (1, 1),
+    };
+    let ensemble = ensemble(a.jobs)?.with_progress(def.name.clone(), !a.quiet);
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| def.base.out_dir.join(&def.name));
+    let laws: Vec<&str> = def.controllers.iter().map(|l| l.as_str()).collect();
+    eprintln!(
+        "shepherd sweep {}: N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {} threads, into {}",
+        def.name,
+        def.sizes,
+        laws,
+        def.seeds[0],
+        def.seeds[def.seeds.len() - 1],
+        def.tasks().len(),
+        if shard.1 > 1 {
+            format!(" (shard {}/{})", shard.0, shard.1)
+        } else {
+            String::new()
+        },
+        ensemble.jobs,
+        out.display()
+    );
+    let report = sweep::run_sweep(&def, &out, shard, &ensemble)?;
+    out!(
+        "{} of {} runs of this shard done ({} now, {} before)",
+        report.already_done + report.ran,
+        report.total,
+        report.ran,
+        report.already_done
+    );
+    for f in &report.files {
+        out!("wrote {}", f.display());
+    }
+    if report.interrupted {
+        return Err(Error::Interrupted(
+            "interrupted; run the same command again to resume".into(),
+        ));
+    }
+    Ok(0)
+}
+
+fn merge(a: &args::MergeArgs) -> Result<u8, Error> {
+    let (n, files) = sweep::merge(&a.dirs, &a.out)?;
+    out!("merged {n} runs from {} folders", a.dirs.len());
+    for f in &files {
+        out!("wrote {}", f.display());
+    }
+    Ok(0)
+}
+
+fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
+    let opts = study::claims::ClaimsOptions {
+        seeds: a.seeds,
+        sizes: a.sizes.clone(),
+        theorem_sizes: a.theorem_sizes.clone(),
+        sweep_dir: a.from_sweep.clone(),
+        out: a.out.clone(),
+        vdot_samples: 20_000,
+    };
+    opts.validate()?;
+    let ensemble = ensemble(a.jobs)?.with_progress("claims", true);
+    let claims = study::claims::claims(&opts, &ensemble)?;
+    out!("{}", study::claims::to_markdown(&claims).trim_end());
+    let path = a.out.join("claims.md");
+    study::claims::write_report(&path, &claims)?;
+    out!("wrote {}", path.display());
+    Ok(0)
+}
+
+fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
+    let exp = load(&a.exp, false)?;
+    if let Some(w) = a.max_wall.filter(|w| !(w.is_finite() && *w > 0.0)) {
+        return Err(ConfigError(format!("--max-wall: {w} is not a positive number")).into());
+    }
+    let grid = compare::CompareGrid {
+        methods: a.integrators.clone(),
+        dts: a.dts.clone(),
+        tols: a.tol.clone(),
+        atol_factor: a.atol_factor,
+        dynamics: a.dynamics.clone(),
+        reference: a.reference.clone(),
+    };
+    let (grid, reference) = grid.points(&exp)?;
+    let ensemble = ensemble(a.jobs)?.with_progress("compare", !a.quiet);
+    // --out names the comparison's own folder here.
+    let out = a
+        .exp
+        .out
+        .clone()
+        .unwrap_or_else(|| exp.out_dir.join(format!("compare-{}", exp.name)));
+    let opts = compare::CompareOptions {
+        grid,
+        reference,
+        max_wall: a.max_wall,
+        out,
+        rrd: !a.no_rrd,
+        progress: !a.quiet,
+    };
+    eprintln!(
+        "shepherd compare {}: N = {}, {} runs, {} threads",
+        exp.name,
+        exp.n_sheep(),
+        opts.grid.len() + usize::from(opts.reference.is_some()),
+        ensemble.jobs
+    );
+    let c = compare::compare(&exp, &opts, &ensemble)?;
+    out!("{}", compare::table(&c).trim_end());
+    for f in &c.files {
+        out!("wrote {}", f.display());
+    }
+    Ok(0)
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(), // --help, --version
+        Err(e) => {
+            eprintln!("shepherd: error: {}", args::one_line(&e));
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let result = match &cli.command {
+        Command::Run(a) => run(a),
+        Command::Check(a) => check(a),
+        Command::Config(a) => config(a),
+        Command::Figure(a) => figure(a),
+        Command::Sweep(a) => sweep(a),
+        Command::Merge(a) => merge(a),
+        Command::Claims(a) => claims(a),
+        Command::Compare(a) => compare(a),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("shepherd: error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

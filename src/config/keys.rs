@@ -1,0 +1,366 @@
+//! Every key of an experiment file, once: its path, what it means, and when it applies. The
+//! `shepherd config` listing is printed from this table (values from the experiment,
+//! defaults from the sections' `Default`), the "does not apply" warnings come from it, and a
+//! test checks it against the sections, so a key cannot be added without being documented.
+
+use std::fmt::Write as _;
+
+use toml::{Table, Value};
+
+use super::spec::{ExperimentSpec, Law, PlacementKind};
+use super::Experiment;
+use crate::integrate::Method;
+
+/// When a key applies, and how to say so when it does not.
+#[derive(Clone, Copy)]
+pub struct Applies {
+    /// Whether the key is used by this experiment.
+    pub when: fn(&ExperimentSpec) -> bool,
+    /// Who uses it, e.g. "the farthest baseline".
+    pub by: &'static str,
+}
+
+/// One key of an experiment file.
+#[derive(Clone, Copy)]
+pub struct Key {
+    /// `section.key` (or `name`).
+    pub path: &'static str,
+    /// What it means (equation labels are the paper's).
+    pub doc: &'static str,
+    /// `None`: always applies.
+    pub applies: Option<Applies>,
+    /// For keys whose value is derived when not given: the derived value and how.
+    pub derived: Option<Derived>,
+}
+
+/// A value derived from others when not given, and how.
+#[derive(Clone, Copy)]
+pub struct Derived {
+    /// The value in an experiment.
+    pub value: fn(&Experiment) -> Value,
+    /// How it is derived, e.g. "m_b / M_b".
+    pub how: &'static str,
+}
+
+const fn key(path: &'static str, doc: &'static str) -> Key {
+    Key {
+        path,
+        doc,
+        applies: None,
+        derived: None,
+    }
+}
+
+const fn only(mut k: Key, when: fn(&ExperimentSpec) -> bool, by: &'static str) -> Key {
+    k.applies = Some(Applies { when, by });
+    k
+}
+
+const fn derived(mut k: Key, value: fn(&Experiment) -> Value, how: &'static str) -> Key {
+    k.derived = Some(Derived { value, how });
+    k
+}
+
+fn farthest(s: &ExperimentSpec) -> bool {
+    s.controller.law == Law::Farthest
+}
+fn fixed_step(s: &ExperimentSpec) -> bool {
+    s.integrator.method.is_fixed_step()
+}
+fn adaptive(s: &ExperimentSpec) -> bool {
+    !fixed_step(s)
+}
+fn bounded_step(s: &ExperimentSpec) -> bool {
+    matches!(
+        s.integrator.method,
+        Method::Dopri5 | Method::Dop853 | Method::Rkc
+    )
+}
+fn dormand_prince(s: &ExperimentSpec) -> bool {
+    matches!(s.integrator.method, Method::Dopri5 | Method::Dop853)
+}
+/// The placement a scenario uses: csv if a file is given and none is named.
+pub(crate) fn placement(s: &ExperimentSpec) -> PlacementKind {
+    s.scenario.placement.unwrap_or(if s.scenario.csv.is_some() {
+        PlacementKind::Csv
+    } else {
+        PlacementKind::Random
+    })
+}
+fn random(s: &ExperimentSpec) -> bool {
+    placement(s) == PlacementKind::Random
+}
+fn csv(s: &ExperimentSpec) -> bool {
+    placement(s) == PlacementKind::Csv
+}
+
+/// The sections, in file order, with what each holds.
+pub const SECTIONS: &[(&str, &str)] = &[
+    (
+        "model",
+        "Section II; any two of m_b, M_b, l_b fix the third (eq. MB=)",
+    ),
+    ("controller", "lyapunov (eq. uy) or the farthest baseline"),
+    ("shepherd", "how the shepherd's ẏ = u_y is integrated"),
+    ("scenario", "the initial state"),
+    ("integrator", "the method and its settings"),
+    ("run", "the time span and the stopping rules"),
+    ("output", "the files `shepherd run` writes"),
+    (
+        "sweep",
+        "`shepherd sweep`: N × controllers × seeds, each run to t_max",
+    ),
+];
+
+/// Every key, in file order.
+pub const KEYS: &[Key] = &[
+    key(
+        "name",
+        "output files are named after it (default: the file's stem)",
+    ),
+    key("model.m_a", "attraction gain, φ_a(x) = −m_a·x (eq. phia)"),
+    key("model.m_b", "far repulsion m_b·x/|x|² (eq. phi_b_bounded)"),
+    key("model.M_b", "near repulsion bound M_b·x/|x| inside ℓ_b"),
+    derived(
+        key("model.l_b", "repulsion switching radius ℓ_b"),
+        |e| Value::Float(e.model.l_b),
+        "m_b / M_b",
+    ),
+    key("model.gamma1", "shepherd far gain γ1 (eq. fyi)"),
+    key("model.l_y", "shepherd near-field radius ℓ_y (eq. fyi)"),
+    derived(
+        key("model.gamma2", "shepherd near gain γ2"),
+        |e| Value::Float(e.model.gamma2),
+        "γ1·e^(1/ℓ_y), eq. gamma_epsilon",
+    ),
+    key(
+        "model.K1",
+        "desired shepherd position y_d = K1·x_T (eq. ey)",
+    ),
+    key(
+        "controller.law",
+        "lyapunov (eq. uy) | farthest (Tsunoda et al. 2018)",
+    ),
+    only(
+        key(
+            "controller.c1",
+            "baseline: approach the target (ours: the paper gives none)",
+        ),
+        farthest,
+        "the farthest baseline",
+    ),
+    only(
+        key("controller.c2", "baseline: do not overrun the target"),
+        farthest,
+        "the farthest baseline",
+    ),
+    only(
+        key(
+            "controller.c3",
+            "baseline: stay on the far side of the goal",
+        ),
+        farthest,
+        "the farthest baseline",
+    ),
+    key(
+        "shepherd.dynamics",
+        "auto (ideal_sliding for lyapunov, raw for farthest) | raw | ideal_sliding",
+    ),
+    key(
+        "shepherd.sliding_tol",
+        "|e_y| at which ideal sliding starts",
+    ),
+    key("scenario.placement", "random | csv"),
+    only(
+        key("scenario.n_sheep", "number of sheep N"),
+        random,
+        "a random placement",
+    ),
+    only(
+        key("scenario.seed", "PCG64 seed of the placement"),
+        random,
+        "a random placement",
+    ),
+    only(
+        key("scenario.side", "sheep uniform in [0, side]²"),
+        random,
+        "a random placement",
+    ),
+    only(
+        key("scenario.min_separation", "no two sheep closer at t = 0"),
+        random,
+        "a random placement",
+    ),
+    only(
+        key("scenario.target_start", "x_T(0)"),
+        random,
+        "a random placement",
+    ),
+    only(
+        key(
+            "scenario.csv",
+            "positions file: header x,y, one sheep per row",
+        ),
+        csv,
+        "a CSV placement",
+    ),
+    key("scenario.target", "index of the target sheep T"),
+    key("scenario.shepherd_start", "y(0)"),
+    key(
+        "integrator.method",
+        "euler | rk4 | dopri5 | dop853 | bdf | rkc",
+    ),
+    only(
+        key("integrator.dt", "fixed step; stable below about 2/(m_a N)"),
+        fixed_step,
+        "euler and rk4",
+    ),
+    only(
+        key("integrator.rtol", "relative tolerance"),
+        adaptive,
+        "the adaptive methods",
+    ),
+    only(
+        key("integrator.atol", "absolute tolerance"),
+        adaptive,
+        "the adaptive methods",
+    ),
+    only(
+        key(
+            "integrator.h_max",
+            "largest step; 0: bounded by the output interval only",
+        ),
+        bounded_step,
+        "dopri5, dop853 and rkc",
+    ),
+    only(
+        key(
+            "integrator.stiffness_check",
+            "true: abort when ode_solvers' stiffness test fires",
+        ),
+        dormand_prince,
+        "dopri5 and dop853",
+    ),
+    key("integrator.max_steps", "accepted-step limit, 0 = none"),
+    key("run.t_max", "end of the time span"),
+    key("run.stop_radius", "stop when |x_T| < stop_radius"),
+    key(
+        "run.output_interval",
+        "samples every this much simulated time",
+    ),
+    key(
+        "run.collision_distance",
+        "a collision: two sheep closer than this",
+    ),
+    key("output.dir", "the output folder"),
+    key("output.csv", "write <dir>/<name>.csv (one row per sample)"),
+    key("output.rrd", "write <dir>/<name>.rrd (Rerun)"),
+    key("output.mcap", "write <dir>/<name>.mcap (Foxglove)"),
+    key("sweep.n_sheep", "swarm sizes (default: scenario.n_sheep)"),
+    key("sweep.controllers", "laws, each run on every size and seed"),
+    key("sweep.seeds", "[first, last] placement seeds, inclusive"),
+    key("sweep.grid", "aggregation grid spacing of |x_T(t)|"),
+    key(
+        "sweep.methods",
+        "integrator per law, e.g. { farthest = \"rkc\" }; others take integrator.method",
+    ),
+];
+
+/// The key with this path, if any.
+pub fn find(path: &str) -> Option<&'static Key> {
+    KEYS.iter().find(|k| k.path == path)
+}
+
+/// The value at a dotted `path` of a table.
+pub fn lookup<'t>(table: &'t Table, path: &str) -> Option<&'t Value> {
+    let mut parts = path.split('.');
+    let mut v = table.get(parts.next()?)?;
+    for p in parts {
+        v = v.as_table()?.get(p)?;
+    }
+    Some(v)
+}
+
+/// A value as TOML, floats in their shortest exact form (`1e-9`, not `0.000000001`).
+fn show(v: &Value) -> String {
+    match v {
+        Value::Float(f) if f.is_nan() => "nan".into(),
+        Value::Float(f) if f.is_infinite() => if *f > 0.0 { "inf" } else { "-inf" }.into(),
+        Value::Float(f) => format!("{f:?}"),
+        Value::Array(a) => format!("[{}]", a.iter().map(show).collect::<Vec<_>>().join(", ")),
+        Value::Table(t) => format!(
+            "{{ {} }}",
+            t.iter()
+                .map(|(k, v)| format!(
+                    "{} = {}",
+                    Value::String(k.clone()).to_string().trim_matches('"'),
+                    show(v)
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        other => other.to_string(),
+    }
+}
+
+/// Warnings for keys given in `table` that `spec` does not use.
+pub fn unused(table: &Table, spec: &ExperimentSpec) -> Vec<String> {
+    KEYS.iter()
+        .filter_map(|k| {
+            let a = k.applies?;
+            (lookup(table, k.path).is_some() && !(a.when)(spec))
+                .then(|| format!("{} applies only to {} and is ignored", k.path, a.by))
+        })
+        .collect()
+}
+
+/// The experiment as a commented TOML file that loads back to the same experiment: every key
+/// with its value and meaning; derived values and keys that do not apply commented out.
+pub fn render(exp: &Experiment) -> String {
+    let spec = exp.canonical_spec();
+    let table = Table::try_from(&spec).expect("an experiment serialises to TOML");
+    let mut s = String::new();
+    s.push_str(
+        "# shepherd experiment (resolved). Equation labels refer to Deng, Li, Ogura, Wakamiya,\n\
+         # \"Collision-free shepherding\". Unknown keys are errors; `#` lines are not read.\n",
+    );
+    let line = |s: &mut String, k: &Key, v: &Value, off: Option<String>| {
+        let name = k.path.rsplit('.').next().unwrap_or(k.path);
+        let v = show(v);
+        let _ = match off {
+            None => writeln!(s, "{name} = {v}  # {}", k.doc),
+            Some(why) => writeln!(s, "# {name} = {v}  ({}; {why})", k.doc),
+        };
+    };
+    for k in KEYS.iter().filter(|k| !k.path.contains('.')) {
+        if let Some(v) = lookup(&table, k.path) {
+            line(&mut s, k, v, None);
+        }
+    }
+    for (section, doc) in SECTIONS {
+        if lookup(&table, section).is_none() {
+            continue;
+        }
+        let _ = writeln!(s, "\n[{section}]  # {doc}");
+        let prefix = format!("{section}.");
+        for k in KEYS.iter().filter(|k| k.path.starts_with(&prefix)) {
+            match (lookup(&table, k.path), k.derived) {
+                (Some(v), _) => {
+                    let off = k
+                        .applies
+                        .filter(|a| !(a.when)(&spec))
+                        .map(|a| format!("only for {}", a.by));
+                    line(&mut s, k, v, off);
+                }
+                (None, Some(d)) => line(
+                    &mut s,
+                    k,
+                    &(d.value)(exp),
+                    Some(format!("derived: {}", d.how)),
+                ),
+                (None, None) => {}
+            }
+        }
+    }
+    s
+}

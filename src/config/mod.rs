@@ -1,0 +1,542 @@
+//! Experiments: a TOML file (or the embedded default) → [`ExperimentSpec`] (typed sections,
+//! [`spec`]) → validated [`Experiment`] → [`Problem`], integrator and output settings.
+//!
+//! Overrides ([`Override`], from `--set` and the named flags) are applied to the file's table
+//! before it is read, so a flag and a file line are the same thing. Every error is one line
+//! that names the key and the offending value. `shepherd config` prints an experiment from the
+//! one key table ([`keys`]).
+
+pub mod keys;
+mod set;
+pub mod spec;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use toml::Table;
+
+pub use crate::error::ConfigError;
+pub use set::Override;
+pub use spec::{
+    DynamicsChoice, ExperimentSpec, Law, PlacementKind, DEFAULT_DT, DEFAULT_MAX_STEPS_ADAPTIVE,
+};
+
+use crate::control::{Controller, Farthest, Lyapunov};
+use crate::integrate::{AdaptiveOptions, IntegratorSpec, Method};
+use crate::model::{
+    min_pair_distance, place_random, read_positions, Layout, ModelParams, ModelSpec, Swarm, Vec2,
+};
+use crate::problem::{Problem, ShepherdDynamics};
+use crate::run::Limits;
+
+/// The embedded default experiment (Fig. 1a: N = 10, lyapunov, dopri5).
+pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/fig1a.toml");
+
+/// Largest swarm accepted (the pair kernel is O(N²): 10⁵ sheep is ~15 s per RHS call here).
+pub const MAX_SHEEP: usize = 100_000;
+/// Default reaching tolerance of ideal sliding.
+pub const DEFAULT_SLIDING_TOL: f64 = 1e-9;
+
+fn err<T>(msg: impl Into<String>) -> Result<T, ConfigError> {
+    Err(ConfigError(msg.into()))
+}
+
+/// Where the sheep start.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Placement {
+    /// Uniform in [0, side]², rejection-sampled to keep `min_separation`; the target is put at
+    /// `target_start`.
+    Random {
+        /// Number of sheep N.
+        n_sheep: usize,
+        /// PRNG seed (PCG64).
+        seed: u64,
+        /// Side of the square.
+        side: f64,
+        /// Smallest distance between any two sheep at t = 0.
+        min_separation: f64,
+        /// The target's start x_T(0).
+        target_start: Vec2,
+    },
+    /// Positions read from a CSV file with header `x,y`.
+    Csv {
+        /// The file, as written in the experiment.
+        path: String,
+        /// Its rows.
+        positions: Vec<Vec2>,
+    },
+}
+
+/// A validated experiment: every value resolved, nothing left to default.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Experiment {
+    /// The experiment as written (after overrides), from which it was resolved.
+    pub spec: ExperimentSpec,
+    /// Name used for output files.
+    pub name: String,
+    /// Model constants.
+    pub model: ModelParams,
+    /// Control law.
+    pub law: Law,
+    /// The baseline's gains (used by the farthest law).
+    pub gains: Farthest,
+    /// Shepherd dynamics.
+    pub dynamics: ShepherdDynamics,
+    /// Sliding reaching tolerance (used by `ideal_sliding`).
+    pub sliding_tol: f64,
+    /// Initial sheep positions.
+    pub placement: Placement,
+    /// Target index T.
+    pub target: usize,
+    /// Shepherd start y(0).
+    pub shepherd_start: Vec2,
+    /// Integration method.
+    pub integrator: IntegratorSpec,
+    /// Accepted-step limit.
+    pub max_steps: Option<u64>,
+    /// End of the time span.
+    pub t_max: f64,
+    /// Stop radius on |x_T|.
+    pub stop_radius: f64,
+    /// Output spacing.
+    pub output_interval: f64,
+    /// Collision threshold.
+    pub collision_distance: f64,
+    /// Output folder.
+    pub out_dir: PathBuf,
+    /// Write the CSV time series.
+    pub write_csv: bool,
+    /// Write the Rerun recording.
+    pub write_rrd: bool,
+    /// Write the MCAP recording.
+    pub write_mcap: bool,
+    /// Settings given that the chosen method or law does not use.
+    pub warnings: Vec<String>,
+    /// Folder that relative paths of the experiment (its CSV) are read from.
+    pub base_dir: PathBuf,
+}
+
+/// Parse TOML text into a table, with a one-line error naming the line.
+pub fn parse_table(text: &str, origin: &str) -> Result<Table, ConfigError> {
+    text.parse::<Table>().map_err(|e| {
+        let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
+        let msg = e.message().trim().replace('\n', " ");
+        match line {
+            Some(l) => ConfigError(format!("{origin}:{l}: {msg}")),
+            None => ConfigError(format!("{origin}: {msg}")),
+        }
+    })
+}
+
+/// Reads a typed spec from a table; errors name the section and key: `[run] t_max: …`.
+pub fn spec_from_table(table: Table, origin: &str) -> Result<ExperimentSpec, ConfigError> {
+    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let mut path: Vec<String> = e.path().iter().map(|s| s.to_string()).collect();
+        let msg = e.inner().to_string().replace('\n', " ");
+        let msg = msg.trim();
+        // The path is said once, in front.
+        let mut msg = match msg.rfind(" in `") {
+            Some(i) if msg.ends_with('`') => msg[..i].to_string(),
+            _ => msg.to_string(),
+        };
+        if let Some(rest) = msg.strip_prefix("unknown field") {
+            // The path ends with the unknown key itself, which the message names.
+            path.pop();
+            let what = if path.is_empty() {
+                "section or key"
+            } else {
+                "key"
+            };
+            msg = format!("unknown {what}{rest}");
+        }
+        match path.split_first() {
+            None => ConfigError(format!("{origin}: {msg}")),
+            Some((section, [])) => ConfigError(format!("{origin}: [{section}] {msg}")),
+            Some((section, rest)) => ConfigError(format!(
+                "{origin}: [{section}] {}: {msg}",
+                rest.join(".").replace(".[", "[")
+            )),
+        }
+    })
+}
+
+/// An experiment's text, where it came from, its default name and its folder.
+pub struct Source {
+    /// The TOML text.
+    pub text: String,
+    /// For messages: the file, or "default experiment".
+    pub origin: String,
+    /// The name an experiment without `name` takes.
+    pub stem: String,
+    /// Relative paths in the experiment are taken from here.
+    pub base_dir: PathBuf,
+}
+
+impl Source {
+    /// A file, or the embedded default experiment if `None`.
+    pub fn read(path: Option<&Path>) -> Result<Self, ConfigError> {
+        Self::read_or(path, DEFAULT_EXPERIMENT, "fig1a", "experiment")
+    }
+
+    /// A file, or an embedded text `default` named `stem` if `None`; `what` names the kind of
+    /// file in messages.
+    pub fn read_or(
+        path: Option<&Path>,
+        default: &str,
+        stem: &str,
+        what: &str,
+    ) -> Result<Self, ConfigError> {
+        Ok(match path {
+            None => Source {
+                text: default.to_string(),
+                origin: format!("default {what}"),
+                stem: stem.to_string(),
+                base_dir: PathBuf::from("."),
+            },
+            Some(p) => Source {
+                text: std::fs::read_to_string(p)
+                    .map_err(|e| ConfigError(format!("cannot read {what} {}: {e}", p.display())))?,
+                origin: p.display().to_string(),
+                stem: p
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| what.to_string()),
+                base_dir: p.parent().map(Path::to_path_buf).unwrap_or_default(),
+            },
+        })
+    }
+
+    /// The spec with `overrides` applied, and the table it was read from.
+    pub fn spec(&self, overrides: &[Override]) -> Result<(ExperimentSpec, Table), ConfigError> {
+        let mut table = parse_table(&self.text, &self.origin)?;
+        for o in overrides {
+            o.apply(&mut table)?;
+        }
+        Ok((spec_from_table(table.clone(), &self.origin)?, table))
+    }
+}
+
+fn positive(what: &str, v: f64) -> Result<f64, ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        err(format!("{what} must be a positive finite number, got {v}"))
+    }
+}
+
+fn non_negative(what: &str, v: f64) -> Result<f64, ConfigError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        err(format!("{what} must be a finite number ≥ 0, got {v}"))
+    }
+}
+
+fn finite_point(what: &str, p: Vec2) -> Result<Vec2, ConfigError> {
+    if p.iter().all(|v| v.is_finite()) {
+        Ok(p)
+    } else {
+        err(format!("{what} must be finite, got [{}, {}]", p[0], p[1]))
+    }
+}
+
+fn is_file_name(s: &str) -> bool {
+    !s.is_empty()
+        && s != "."
+        && s != ".."
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+}
+
+impl Experiment {
+    /// The embedded default experiment.
+    pub fn default_experiment() -> Result<Self, ConfigError> {
+        Experiment::load(None, &[])
+    }
+
+    /// Read an experiment file (the embedded default if `None`), apply `--set` overrides,
+    /// validate.
+    pub fn load(path: Option<&Path>, sets: &[String]) -> Result<Self, ConfigError> {
+        let overrides = sets
+            .iter()
+            .map(|s| Override::parse(s))
+            .collect::<Result<Vec<_>, _>>()?;
+        Experiment::load_with(path, &overrides)
+    }
+
+    /// [`Experiment::load`] with parsed overrides.
+    pub fn load_with(path: Option<&Path>, overrides: &[Override]) -> Result<Self, ConfigError> {
+        let source = Source::read(path)?;
+        let (spec, table) = source.spec(overrides)?;
+        let mut exp = Experiment::resolve(spec, &source.stem, &source.base_dir)?;
+        exp.warnings = keys::unused(&table, &exp.spec);
+        Ok(exp)
+    }
+
+    /// Validate a spec. `stem` names the experiment if it has no `name`; relative CSV paths
+    /// are taken from `base_dir`.
+    pub fn resolve(spec: ExperimentSpec, stem: &str, base_dir: &Path) -> Result<Self, ConfigError> {
+        let name = match &spec.name {
+            None => stem.to_string(),
+            Some(s) if is_file_name(s) => s.clone(),
+            Some(v) => {
+                return err(format!(
+                    "name must be a plain file name (letters, digits, - _ .), got \"{v}\""
+                ))
+            }
+        };
+        let model = ModelParams::resolve(&spec.model).map_err(ConfigError)?;
+
+        let c = &spec.controller;
+        let gains = match c.law {
+            Law::Farthest => Farthest {
+                c1: positive("controller.c1", c.c1)?,
+                c2: positive("controller.c2", c.c2)?,
+                c3: non_negative("controller.c3", c.c3)?,
+            },
+            // The proposed law ignores the baseline's gains (a warning says so).
+            Law::Lyapunov => Farthest::default(),
+        };
+        let sh = &spec.shepherd;
+        let sliding_tol = positive("shepherd.sliding_tol", sh.sliding_tol)?;
+        let sliding = ShepherdDynamics::IdealSliding { tol: sliding_tol };
+        let dynamics = match (sh.dynamics, c.law) {
+            (DynamicsChoice::Auto, Law::Lyapunov) => sliding,
+            (DynamicsChoice::Auto, Law::Farthest) => ShepherdDynamics::Raw,
+            (DynamicsChoice::Raw, _) => ShepherdDynamics::Raw,
+            (DynamicsChoice::IdealSliding, Law::Lyapunov) => sliding,
+            (DynamicsChoice::IdealSliding, Law::Farthest) => {
+                return err("shepherd.dynamics = \"ideal_sliding\" needs a sliding-mode law (lyapunov); the farthest baseline is always raw")
+            }
+        };
+
+        let s = &spec.scenario;
+        let target = s.target as usize;
+        let shepherd_start = finite_point("scenario.shepherd_start", s.shepherd_start)?;
+        let placement = match keys::placement(&spec) {
+            PlacementKind::Random => {
+                if s.csv.is_some() {
+                    return err("scenario.csv is given but scenario.placement = \"random\"; use placement = \"csv\"");
+                }
+                let n_sheep = usize::try_from(s.n_sheep).unwrap_or(usize::MAX);
+                if n_sheep == 0 || n_sheep > MAX_SHEEP {
+                    return err(format!(
+                        "scenario.n_sheep must be between 1 and {MAX_SHEEP}, got {}",
+                        s.n_sheep
+                    ));
+                }
+                Placement::Random {
+                    n_sheep,
+                    seed: s.seed,
+                    side: positive("scenario.side", s.side)?,
+                    min_separation: non_negative("scenario.min_separation", s.min_separation)?,
+                    target_start: finite_point("scenario.target_start", s.target_start)?,
+                }
+            }
+            PlacementKind::Csv => {
+                let Some(path) = s.csv.clone() else {
+                    return err("scenario.placement = \"csv\" needs scenario.csv = \"file.csv\"");
+                };
+                let full = if Path::new(&path).is_absolute() {
+                    PathBuf::from(&path)
+                } else {
+                    base_dir.join(&path)
+                };
+                let positions = read_positions(&full)?;
+                Placement::Csv { path, positions }
+            }
+        };
+        let n = match &placement {
+            Placement::Random { n_sheep, .. } => *n_sheep,
+            Placement::Csv { positions, .. } => positions.len(),
+        };
+        if s.target >= n as u64 {
+            return err(format!(
+                "scenario.target = {} is out of range for {n} sheep (0..{})",
+                s.target,
+                n - 1
+            ));
+        }
+
+        let i = &spec.integrator;
+        let integrator = if i.method.is_fixed_step() {
+            i.method.at(positive("integrator.dt", i.dt)?, 0.0)
+        } else {
+            let o = AdaptiveOptions {
+                rtol: positive("integrator.rtol", i.rtol)?,
+                atol: positive("integrator.atol", i.atol)?,
+                h_max: non_negative("integrator.h_max", i.h_max)?,
+                stiffness_check: i.stiffness_check,
+            };
+            match i.method {
+                Method::Dopri5 => IntegratorSpec::Dopri5(o),
+                Method::Dop853 => IntegratorSpec::Dop853(o),
+                Method::Rkc => IntegratorSpec::Rkc(o),
+                _ => IntegratorSpec::Bdf(o),
+            }
+        };
+        let max_steps = match i.max_steps {
+            Some(m) => Some(m).filter(|&m| m > 0),
+            None if integrator.is_adaptive() => Some(DEFAULT_MAX_STEPS_ADAPTIVE),
+            None => None,
+        };
+
+        let r = &spec.run;
+        let t_max = positive("run.t_max", r.t_max)?;
+        let output_interval = positive("run.output_interval", r.output_interval)?;
+        let stop_radius = non_negative("run.stop_radius", r.stop_radius)?;
+        let collision_distance = non_negative("run.collision_distance", r.collision_distance)?;
+        if t_max / output_interval > 1e8 {
+            return err(format!("run.output_interval = {output_interval} gives more than 1e8 samples over t_max = {t_max}"));
+        }
+
+        let o = &spec.output;
+        let e = Experiment {
+            name,
+            model,
+            law: c.law,
+            gains,
+            dynamics,
+            sliding_tol,
+            placement,
+            target,
+            shepherd_start,
+            integrator,
+            max_steps,
+            t_max,
+            stop_radius,
+            output_interval,
+            collision_distance,
+            out_dir: o.dir.clone(),
+            write_csv: o.csv,
+            write_rrd: o.rrd,
+            write_mcap: o.mcap,
+            warnings: Vec::new(),
+            base_dir: base_dir.to_path_buf(),
+            spec,
+        };
+        // Build once so that placement errors surface at load time.
+        e.problem()?;
+        Ok(e)
+    }
+
+    /// The same experiment with its spec changed by `edit`, validated again.
+    pub fn with(&self, edit: impl FnOnce(&mut ExperimentSpec)) -> Result<Self, ConfigError> {
+        let mut spec = self.spec.clone();
+        edit(&mut spec);
+        if spec.name.is_none() {
+            spec.name = Some(self.name.clone());
+        }
+        Experiment::resolve(spec, &self.name, &self.base_dir)
+    }
+
+    /// The spec that `shepherd config` prints: every value explicit, except the constants
+    /// derived from others (ℓ_b, γ2).
+    pub fn canonical_spec(&self) -> ExperimentSpec {
+        let m = &self.model;
+        let mut s = self.spec.clone();
+        s.name = Some(self.name.clone());
+        s.model = ModelSpec {
+            m_a: Some(m.m_a),
+            m_b: Some(m.m_b),
+            big_m_b: Some(m.big_m_b),
+            l_b: None,
+            gamma1: Some(m.gamma1),
+            gamma2: None,
+            l_y: Some(m.l_y),
+            k1: Some(m.k1),
+        };
+        s.scenario.placement = Some(keys::placement(&s));
+        s.integrator.max_steps = Some(self.max_steps.unwrap_or(0));
+        s
+    }
+
+    /// The experiment as a commented TOML file that loads back to the same experiment.
+    pub fn to_commented_toml(&self) -> String {
+        keys::render(self)
+    }
+
+    /// Number of sheep.
+    pub fn n_sheep(&self) -> usize {
+        match &self.placement {
+            Placement::Random { n_sheep, .. } => *n_sheep,
+            Placement::Csv { positions, .. } => positions.len(),
+        }
+    }
+
+    /// The placement seed, if random.
+    pub fn seed(&self) -> Option<u64> {
+        match self.placement {
+            Placement::Random { seed, .. } => Some(seed),
+            Placement::Csv { .. } => None,
+        }
+    }
+
+    /// The control law with its constants.
+    pub fn controller(&self) -> Arc<dyn Controller> {
+        match self.law {
+            Law::Lyapunov => Arc::new(Lyapunov { params: self.model }),
+            Law::Farthest => Arc::new(self.gains),
+        }
+    }
+
+    /// The limits the experiment sets (the step limit); callers add interrupts.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_steps: self.max_steps,
+            ..Limits::default()
+        }
+    }
+
+    /// Initial sheep positions.
+    pub fn sheep_positions(&self) -> Result<Vec<Vec2>, ConfigError> {
+        match &self.placement {
+            Placement::Csv { positions, .. } => Ok(positions.clone()),
+            Placement::Random {
+                n_sheep,
+                seed,
+                side,
+                min_separation,
+                target_start,
+            } => place_random(
+                *n_sheep,
+                self.target,
+                *seed,
+                *side,
+                *min_separation,
+                *target_start,
+            ),
+        }
+    }
+
+    /// The problem this experiment describes.
+    pub fn problem(&self) -> Result<Problem, ConfigError> {
+        let sheep = self.sheep_positions()?;
+        let layout = Layout { n: sheep.len() };
+        let (xs, ys): (Vec<f64>, Vec<f64>) = sheep.iter().map(|p| (p[0], p[1])).unzip();
+        let d0 = min_pair_distance(&xs, &ys);
+        if d0 <= self.collision_distance {
+            return err(format!(
+                "two sheep start {d0:e} apart, not more than run.collision_distance = {} (Theorem 1 needs x_i(0) ≠ x_j(0))",
+                self.collision_distance
+            ));
+        }
+        let x_t = sheep[self.target];
+        if x_t == self.shepherd_start {
+            return err("the shepherd starts on the target, where the control laws are singular");
+        }
+        Ok(Problem {
+            name: self.name.clone(),
+            swarm: Swarm::new(self.model, layout.n),
+            controller: self.controller(),
+            dynamics: self.dynamics,
+            target: self.target,
+            initial: layout.pack(&sheep, self.shepherd_start),
+            seed: self.seed(),
+            t_max: self.t_max,
+            stop_radius: self.stop_radius,
+            output_interval: self.output_interval,
+            collision_distance: self.collision_distance,
+        })
+    }
+}

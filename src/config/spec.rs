@@ -1,0 +1,288 @@
+//! The experiment as written: typed sections with their defaults, read from TOML by serde.
+//!
+//! Each section's `Default` is the one place its defaults live; a missing key takes it, an
+//! unknown key is refused. What the sections mean together (derived constants, which keys
+//! apply to which method) is decided by validation ([`super::Experiment::resolve`]); what each
+//! key means is said once, in [`super::keys::KEYS`].
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::Farthest;
+use crate::integrate::{AdaptiveOptions, Method};
+use crate::model::{ModelSpec, Vec2};
+use crate::names::named_enum;
+
+named_enum! {
+    /// A shepherd control law.
+    pub enum Law("controller") {
+        /// The proposed controller, eq. `uy`.
+        Lyapunov = "lyapunov",
+        /// The farthest-agent baseline (Tsunoda et al. 2018).
+        Farthest = "farthest",
+    }
+}
+
+named_enum! {
+    /// How the shepherd's ẏ is integrated, as chosen in a file.
+    pub enum DynamicsChoice("dynamics") {
+        /// `ideal_sliding` for a sliding-mode law (lyapunov), `raw` otherwise.
+        Auto = "auto",
+        /// ẏ = u_y as written.
+        Raw = "raw",
+        /// The Filippov solution: raw until the sliding surface, then ẏ = K1·ẋ_T.
+        IdealSliding = "ideal_sliding",
+    }
+}
+
+named_enum! {
+    /// Where the sheep start.
+    pub enum PlacementKind("placement") {
+        /// Uniform in [0, side]², at least `min_separation` apart.
+        Random = "random",
+        /// Read from a CSV file.
+        Csv = "csv",
+    }
+}
+
+/// An experiment file: sections, each optional.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentSpec {
+    /// Name of the output files (default: the file's stem).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Section II's constants.
+    #[serde(default)]
+    pub model: ModelSpec,
+    /// The shepherd's law.
+    #[serde(default)]
+    pub controller: ControllerSpec,
+    /// How ẏ is integrated.
+    #[serde(default)]
+    pub shepherd: ShepherdSpec,
+    /// The initial state.
+    #[serde(default)]
+    pub scenario: ScenarioSpec,
+    /// The method.
+    #[serde(default)]
+    pub integrator: IntegratorSection,
+    /// The time span and stopping rules.
+    #[serde(default)]
+    pub run: RunSpec,
+    /// Which files a run writes, and where.
+    #[serde(default)]
+    pub output: OutputSpec,
+    /// A campaign over this experiment (`shepherd sweep`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<SweepSpec>,
+}
+
+/// `[controller]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSpec {
+    /// The law.
+    pub law: Law,
+    /// Baseline approach gain C1.
+    pub c1: f64,
+    /// Baseline overrun-avoidance gain C2.
+    pub c2: f64,
+    /// Baseline far-side gain C3.
+    pub c3: f64,
+}
+
+impl Default for ControllerSpec {
+    fn default() -> Self {
+        let g = Farthest::default();
+        ControllerSpec {
+            law: Law::Lyapunov,
+            c1: g.c1,
+            c2: g.c2,
+            c3: g.c3,
+        }
+    }
+}
+
+/// `[shepherd]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShepherdSpec {
+    /// Raw or ideal-sliding dynamics.
+    pub dynamics: DynamicsChoice,
+    /// |e_y| at which ideal sliding starts.
+    pub sliding_tol: f64,
+}
+
+impl Default for ShepherdSpec {
+    fn default() -> Self {
+        ShepherdSpec {
+            dynamics: DynamicsChoice::Auto,
+            sliding_tol: 1e-9,
+        }
+    }
+}
+
+/// `[scenario]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScenarioSpec {
+    /// Random or CSV (default: csv if `csv` is given, else random).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub placement: Option<PlacementKind>,
+    /// Number of sheep N (random placement).
+    pub n_sheep: u64,
+    /// PCG64 seed of the placement.
+    pub seed: u64,
+    /// Sheep are uniform in [0, side]².
+    pub side: f64,
+    /// No two sheep closer at t = 0.
+    pub min_separation: f64,
+    /// Index of the target sheep T.
+    pub target: u64,
+    /// x_T(0) (random placement).
+    pub target_start: Vec2,
+    /// y(0).
+    pub shepherd_start: Vec2,
+    /// Positions file, header `x,y`, relative to the experiment file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub csv: Option<String>,
+}
+
+impl Default for ScenarioSpec {
+    fn default() -> Self {
+        ScenarioSpec {
+            placement: None,
+            n_sheep: 10,
+            seed: 1,
+            side: 17.0,
+            min_separation: 0.5,
+            target: 0,
+            target_start: [13.0, 14.0],
+            shepherd_start: [17.0, 17.0],
+            csv: None,
+        }
+    }
+}
+
+/// `[integrator]`: the method and every setting any method takes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IntegratorSection {
+    /// The method.
+    pub method: Method,
+    /// Fixed step (euler, rk4).
+    pub dt: f64,
+    /// Relative tolerance (adaptive methods).
+    pub rtol: f64,
+    /// Absolute tolerance (adaptive methods).
+    pub atol: f64,
+    /// Largest step, 0 = the output interval (dopri5, dop853, rkc).
+    pub h_max: f64,
+    /// Abort when ode_solvers' stiffness test fires (dopri5, dop853).
+    pub stiffness_check: bool,
+    /// Accepted-step limit, 0 = none (default: 2·10⁷ for adaptive methods, none otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<u64>,
+}
+
+/// Default fixed step (both fixed-step methods).
+pub const DEFAULT_DT: f64 = 1e-4;
+/// Default step limit of the adaptive methods.
+pub const DEFAULT_MAX_STEPS_ADAPTIVE: u64 = 20_000_000;
+
+impl Default for IntegratorSection {
+    fn default() -> Self {
+        let a = AdaptiveOptions::default();
+        IntegratorSection {
+            method: Method::Dopri5,
+            dt: DEFAULT_DT,
+            rtol: a.rtol,
+            atol: a.atol,
+            h_max: a.h_max,
+            stiffness_check: a.stiffness_check,
+            max_steps: None,
+        }
+    }
+}
+
+/// `[run]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunSpec {
+    /// End of the time span.
+    pub t_max: f64,
+    /// Stop when |x_T| < stop_radius.
+    pub stop_radius: f64,
+    /// Samples every this much simulated time.
+    pub output_interval: f64,
+    /// A collision: two sheep closer than this.
+    pub collision_distance: f64,
+}
+
+impl Default for RunSpec {
+    fn default() -> Self {
+        RunSpec {
+            t_max: 200.0,
+            stop_radius: 0.1,
+            output_interval: 0.05,
+            collision_distance: 1e-9,
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// The output folder.
+    pub dir: PathBuf,
+    /// Write `<dir>/<name>.csv`.
+    pub csv: bool,
+    /// Write `<dir>/<name>.rrd`.
+    pub rrd: bool,
+    /// Write `<dir>/<name>.mcap`.
+    pub mcap: bool,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            dir: PathBuf::from("recordings"),
+            csv: true,
+            rrd: true,
+            mcap: true,
+        }
+    }
+}
+
+/// `[sweep]`: the campaign's grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SweepSpec {
+    /// Swarm sizes (default: the experiment's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub n_sheep: Option<Vec<u64>>,
+    /// Control laws.
+    pub controllers: Vec<Law>,
+    /// First and last placement seed, inclusive.
+    pub seeds: Vec<u64>,
+    /// Aggregation grid spacing (simulated time).
+    pub grid: f64,
+    /// Integrator per law; a law without an entry takes the experiment's method.
+    pub methods: BTreeMap<Law, Method>,
+}
+
+impl Default for SweepSpec {
+    fn default() -> Self {
+        SweepSpec {
+            n_sheep: None,
+            controllers: vec![Law::Lyapunov, Law::Farthest],
+            seeds: vec![1, 100],
+            grid: 0.5,
+            methods: BTreeMap::new(),
+        }
+    }
+}

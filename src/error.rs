@@ -1,0 +1,159 @@
+//! Errors, typed by what went wrong and where, and the exit-code contract of the command line
+//! ([`Error::exit_code`], documented in the README's table).
+//!
+//! Stopping a run is not an error (it is a [`crate::run::StopReason`]); these are the things
+//! that keep a command from doing its work: bad input, an unusable output location, a file
+//! that cannot be written, a study whose result cannot be computed, an interrupt.
+
+use std::path::{Path, PathBuf};
+
+use crate::run::SimError;
+
+/// Exit code: a checked condition fails (`check`), or a study could not compute its result.
+pub const EXIT_FAILED: u8 = 1;
+/// Exit code: bad input, usage or output location; found before any work, nothing written.
+pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code: the run failed numerically (non-finite state, step limit, solver failure).
+pub const EXIT_NUMERICAL: u8 = 3;
+/// Exit code: an output could not be written (disk full, I/O error); nothing incomplete is
+/// left under a final name.
+pub const EXIT_WRITE_FAILED: u8 = 4;
+/// Exit code: interrupted by Ctrl-C (the files are finished).
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// A bad experiment, flag or file. Its message is one line that names the problem.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct ConfigError(pub String);
+
+impl ConfigError {
+    /// A config error with this message.
+    pub fn new(msg: impl Into<String>) -> Self {
+        ConfigError(msg.into())
+    }
+}
+
+/// A file that could not be read, written, created or renamed.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot {op} {}: {}", path.display(), describe_io(source))]
+pub struct FileError {
+    /// What was being done: "write", "create", "rename", "read", ….
+    pub op: &'static str,
+    /// The file.
+    pub path: PathBuf,
+    /// The cause.
+    #[source]
+    pub source: std::io::Error,
+}
+
+impl FileError {
+    /// `op` on `path` failed with `source`.
+    pub fn new(op: &'static str, path: impl AsRef<Path>, source: std::io::Error) -> Self {
+        FileError {
+            op,
+            path: path.as_ref().to_path_buf(),
+            source,
+        }
+    }
+
+    /// Whether the disk (or the quota) is full.
+    pub fn is_disk_full(&self) -> bool {
+        is_disk_full(&self.source)
+    }
+}
+
+/// Whether an I/O error means no space is left (ENOSPC, EDQUOT).
+pub fn is_disk_full(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded
+    ) || matches!(e.raw_os_error(), Some(28) | Some(122))
+}
+
+fn describe_io(e: &std::io::Error) -> String {
+    if is_disk_full(e) {
+        "no space left on the device (disk full)".to_string()
+    } else {
+        e.to_string()
+    }
+}
+
+/// A recorder could not do its work.
+#[derive(Debug, thiserror::Error)]
+pub enum ObserveError {
+    /// A file of the recording could not be written.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// The recording library failed, or a viewer could not be reached.
+    #[error("{0}")]
+    Recording(String),
+}
+
+impl ObserveError {
+    /// The file error inside, if any.
+    pub fn file(&self) -> Option<&FileError> {
+        match self {
+            ObserveError::File(f) => Some(f),
+            ObserveError::Recording(_) => None,
+        }
+    }
+}
+
+/// Everything a command can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Bad input: an experiment, a flag, a file that cannot be read.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The output location cannot be used (a file where a folder should be, a folder held by
+    /// another sweep or by another writer).
+    #[error("{0}")]
+    Output(String),
+    /// A file could not be written.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// A run could not be carried out (its recording failed).
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// A recorder failed before or outside a run.
+    #[error(transparent)]
+    Observe(#[from] ObserveError),
+    /// A study could not compute its result (its message says why).
+    #[error("{0}")]
+    Study(String),
+    /// The run failed numerically (its message says when and why).
+    #[error("the run failed numerically: {0}")]
+    Numerical(String),
+    /// Ctrl-C ended the work; what was finished is kept.
+    #[error("{0}")]
+    Interrupted(String),
+}
+
+impl Error {
+    /// An unusable output location.
+    pub fn output(msg: impl Into<String>) -> Self {
+        Error::Output(msg.into())
+    }
+
+    /// A study that could not compute its result.
+    pub fn study(msg: impl Into<String>) -> Self {
+        Error::Study(msg.into())
+    }
+
+    /// The exit code of the command line's contract (README, "Exit codes").
+    pub fn exit_code(&self) -> u8 {
+        let file = match self {
+            Error::File(f) => Some(f),
+            Error::Sim(SimError::Observer(o)) | Error::Observe(o) => o.file(),
+            _ => None,
+        };
+        match self {
+            Error::Config(_) | Error::Output(_) => EXIT_BAD_INPUT,
+            Error::Interrupted(_) => EXIT_INTERRUPTED,
+            Error::Study(_) => EXIT_FAILED,
+            Error::Numerical(_) => EXIT_NUMERICAL,
+            Error::Sim(_) | Error::Observe(_) if file.is_none() => EXIT_FAILED,
+            _ => EXIT_WRITE_FAILED,
+        }
+    }
+}

@@ -1,0 +1,556 @@
+//! The driver's loop, cut into its steps: [`Driver::begin`] (first sample, events at t = 0),
+//! [`Driver::advance`] to the next output time, [`Driver::locate`] the first event inside a
+//! step that fired, [`Driver::apply`] it, and [`Driver::finish`] with the summary. Every way a
+//! run can end goes through [`Driver::stop`], which takes the final sample and logs the stop.
+
+use std::cell::Cell;
+use std::time::Instant;
+
+use super::events::{locate, Fired, Located, Watch};
+use super::{Event, EventKind, Limits, SimError, StopReason, Summary};
+use crate::conditions::Conditions;
+use crate::control::norm;
+use crate::integrate::{IntegrateError, Integrator, Rhs};
+use crate::model::min_pair_distance;
+use crate::observe::{Observer, RunMeta, Sample, SampleKind};
+use crate::problem::{Mode, Problem, ShepherdDynamics, ShepherdingRhs};
+
+/// Counts evaluations so every method reports them the same way.
+struct Counted<'a> {
+    rhs: ShepherdingRhs<'a>,
+    count: &'a Cell<u64>,
+}
+
+impl Rhs for Counted<'_> {
+    fn dim(&self) -> usize {
+        self.rhs.dim()
+    }
+    fn eval(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.count.set(self.count.get() + 1);
+        self.rhs.eval(t, y, dy);
+    }
+    fn jac_vec(&self, t: f64, y: &[f64], v: &[f64], out: &mut [f64]) {
+        self.rhs.jac_vec(t, y, v, out);
+    }
+}
+
+/// Whether the run goes on after a step.
+pub(crate) enum Flow {
+    Continue,
+    Stop(Stop),
+}
+
+/// How a run ended: the reason and, for failures and outside limits, the message.
+pub(crate) struct Stop {
+    reason: StopReason,
+    failure: Option<String>,
+}
+
+/// Where a stopping run ends.
+enum At {
+    /// At the integrator's current point.
+    Current,
+    /// At the start of its last step (the step itself is not to be trusted).
+    StepStart,
+    /// Where the driver already is (a grid time or a located event).
+    Here,
+}
+
+pub(crate) struct Driver<'a> {
+    problem: &'a Problem,
+    integ: &'a mut dyn Integrator,
+    observer: &'a mut dyn Observer,
+    watch: Watch<'a>,
+    count: Cell<u64>,
+    sliding_tol: Option<f64>,
+    wall: Instant,
+    mode: Mode,
+    t: f64,
+    state: Vec<f64>,
+    /// Smallest pair distance at t = 0 and at located events (the watch keeps the steps').
+    min_dist: f64,
+    v_initial: f64,
+    samples: u64,
+    events: Vec<Event>,
+    sliding_entry_time: Option<f64>,
+    sliding_exits: u32,
+    /// Index k of the next output time k·Δt.
+    next_output: u64,
+    /// Events located without time advancing, in a row.
+    repeats: u32,
+    located: Vec<f64>,
+    probe: Vec<f64>,
+}
+
+impl<'a> Driver<'a> {
+    /// Tells the observer the run begins, logs the start, takes the first sample.
+    pub fn begin(
+        problem: &'a Problem,
+        integ: &'a mut dyn Integrator,
+        observer: &'a mut dyn Observer,
+        limits: &'a Limits,
+    ) -> Result<Self, SimError> {
+        let wall = Instant::now();
+        let layout = problem.layout();
+        let sliding_tol = match problem.dynamics {
+            ShepherdDynamics::IdealSliding { tol } => Some(tol),
+            ShepherdDynamics::Raw => None,
+        };
+        observer.begin(&RunMeta {
+            name: problem.name.clone(),
+            n_sheep: layout.n,
+            target: problem.target,
+            controller: problem.controller.name().to_string(),
+            shepherd_dynamics: problem.dynamics.name().to_string(),
+            integrator: integ.describe(),
+            seed: problem.seed,
+            stop_radius: problem.stop_radius,
+            t_max: problem.t_max,
+        })?;
+        let mut d = Driver {
+            problem,
+            integ,
+            observer,
+            watch: Watch::new(problem, limits, sliding_tol),
+            count: Cell::new(0),
+            sliding_tol,
+            wall,
+            mode: Mode::Raw,
+            t: 0.0,
+            state: problem.initial.clone(),
+            min_dist: f64::INFINITY,
+            v_initial: problem.lyapunov_v(&problem.initial),
+            samples: 0,
+            events: Vec::new(),
+            sliding_entry_time: None,
+            sliding_exits: 0,
+            next_output: 1,
+            repeats: 0,
+            located: vec![0.0; layout.len()],
+            probe: vec![0.0; layout.len()],
+        };
+        let conditions = Conditions::of(problem.params(), layout.n);
+        d.event(EventKind::Start, conditions.one_line())?;
+        d.min_dist = d.sample(SampleKind::Grid)?;
+        Ok(d)
+    }
+
+    /// The checks at t = 0: already at the goal, or already on the sliding surface.
+    pub fn start(&mut self) -> Result<Flow, SimError> {
+        let p = self.problem;
+        if p.target_distance(&self.state) < p.stop_radius {
+            return self.stop(
+                At::Here,
+                false,
+                StopReason::TargetReached,
+                "|x_T| < r_stop at t = 0".into(),
+                None,
+            );
+        }
+        if let Some(tol) = self.sliding_tol {
+            if norm(p.tracking_error(&self.state)) <= tol
+                && p.sliding_margin(&self.state).is_some_and(|m| m > 0.0)
+            {
+                p.project_onto_surface(&mut self.state);
+                self.mode = Mode::Sliding;
+                self.sliding_entry_time = Some(0.0);
+                self.event(
+                    EventKind::SlidingEntry,
+                    "on the sliding surface at t = 0".into(),
+                )?;
+            }
+        }
+        self.integ.reset(0.0, &self.state);
+        self.watch.restart(&self.state, self.mode);
+        Ok(Flow::Continue)
+    }
+
+    /// Integrate to the next output time; a step where something fired is handled there.
+    pub fn advance(&mut self) -> Result<Flow, SimError> {
+        let p = self.problem;
+        let t_target = (self.next_output as f64 * p.output_interval).min(p.t_max);
+        let rhs = Counted {
+            rhs: p.rhs(self.mode),
+            count: &self.count,
+        };
+        let watch = &mut self.watch;
+        let advanced = self
+            .integ
+            .advance(&rhs, t_target, &mut |_, y| watch.check(y));
+        if let Err(e) = advanced {
+            let msg = e.to_string();
+            let failure = format!("{} failed: {msg}", self.integ.name());
+            return self.stop(
+                At::Current,
+                false,
+                StopReason::SolverFailure,
+                msg,
+                Some(failure),
+            );
+        }
+        let fired = std::mem::take(&mut self.watch.fired);
+        if fired.any() {
+            return self.handle(fired);
+        }
+        self.t = t_target;
+        self.state.copy_from_slice(self.integ.state());
+        self.sample(SampleKind::Grid)?;
+        if self.t >= p.t_max {
+            let msg = format!("t_max = {} reached", p.t_max);
+            return self.stop(At::Here, false, StopReason::TMax, msg, None);
+        }
+        self.next_output += 1;
+        Ok(Flow::Continue)
+    }
+
+    /// A step where the watch fired: an outside limit, a non-finite state, located events, or
+    /// the step limit.
+    fn handle(&mut self, fired: Fired) -> Result<Flow, SimError> {
+        if let Some(reason) = fired
+            .halt
+            .filter(|_| !fired.non_finite && !fired.any_located())
+        {
+            let t = self.integ.t();
+            let msg = match reason {
+                StopReason::Interrupted => format!("interrupted at t = {t}"),
+                _ => format!(
+                    "wall-time limit of {} s reached at t = {t}",
+                    self.watch.max_wall().unwrap_or(0.0)
+                ),
+            };
+            return self.stop(At::Current, true, reason, msg.clone(), Some(msg));
+        }
+        if fired.non_finite {
+            let (ta, _) = self.integ.step_start();
+            let tb = self.integ.t();
+            let bad = self.integ.state().iter().position(|v| !v.is_finite());
+            let l = self.problem.layout();
+            let what = describe_component(bad.unwrap_or(0), l.n, self.problem.target);
+            let (_, ya) = self.integ.step_start();
+            let hint = singular_hint(self.problem, ya);
+            let msg = format!(
+                "the state became non-finite ({what}) in the step from t = {ta} to t = {tb}{hint}"
+            );
+            return self.stop(
+                At::StepStart,
+                true,
+                StopReason::NonFinite,
+                msg.clone(),
+                Some(msg),
+            );
+        }
+        let first = match self.locate(&fired) {
+            Ok(first) => first,
+            Err(e) => {
+                let msg = e.to_string();
+                let failure = format!("{} failed locating an event: {msg}", self.integ.name());
+                return self.stop(
+                    At::StepStart,
+                    false,
+                    StopReason::SolverFailure,
+                    msg,
+                    Some(failure),
+                );
+            }
+        };
+        let Some((t_star, which)) = first else {
+            // Only the step limit fired.
+            let msg = self.max_steps_message(self.integ.t(), self.integ.state());
+            return self.stop(
+                At::Current,
+                true,
+                StopReason::MaxSteps,
+                msg.clone(),
+                Some(msg),
+            );
+        };
+        if let Err(e) = self.move_to(t_star) {
+            let msg = e.to_string();
+            return self.stop(
+                At::StepStart,
+                false,
+                StopReason::SolverFailure,
+                msg.clone(),
+                Some(msg),
+            );
+        }
+        if let Flow::Stop(s) = self.apply(which)? {
+            return Ok(Flow::Stop(s));
+        }
+        if self.repeats > 100 {
+            let msg = format!("events repeat without time advancing at t = {}", self.t);
+            return self.stop(
+                At::Here,
+                false,
+                StopReason::SolverFailure,
+                msg.clone(),
+                Some(msg),
+            );
+        }
+        self.integ.reset(self.t, &self.state);
+        self.watch.restart(&self.state, self.mode);
+        if fired.max_steps {
+            let msg = self.max_steps_message(self.t, &self.state);
+            return self.stop(
+                At::Here,
+                false,
+                StopReason::MaxSteps,
+                msg.clone(),
+                Some(msg),
+            );
+        }
+        Ok(Flow::Continue)
+    }
+
+    /// The earliest crossing among the located events that fired, on the integrator's own
+    /// solution inside its last step; `None` if none fired.
+    fn locate(&mut self, fired: &Fired) -> Result<Option<(f64, Located)>, IntegrateError> {
+        let p = self.problem;
+        let (ta, ya) = self.integ.step_start();
+        let ya = ya.to_vec();
+        let tb = self.integ.t();
+        let yb = self.integ.state().to_vec();
+        let (e_start, tol) = (self.watch.e_start, self.sliding_tol.unwrap_or(0.0));
+        let tol_t = 4.0 * f64::EPSILON * tb.abs().max(1.0);
+        let rhs = Counted {
+            rhs: p.rhs(self.mode),
+            count: &self.count,
+        };
+        let mut first: Option<(f64, Located)> = None;
+        for (which, _) in Located::ALL.iter().zip(fired.located).filter(|(_, f)| *f) {
+            let g = |s: &[f64]| which.g(p, s, e_start, tol);
+            let (ga, gb) = (g(&ya), g(&yb));
+            let t_star = if ga <= 0.0 {
+                ta
+            } else if gb > 0.0 {
+                // Entry by reversal of e_y without a clean crossing of the located function:
+                // take the step end.
+                tb
+            } else {
+                let (integ, probe) = (&mut *self.integ, &mut self.probe);
+                locate((ta, ga), (tb, gb), tol_t, |tc| {
+                    integ.state_at(&rhs, tc, probe)?;
+                    Ok(g(probe))
+                })?
+            };
+            if first.is_none_or(|(t, _)| t_star < t) {
+                first = Some((t_star, *which));
+            }
+        }
+        Ok(first)
+    }
+
+    /// Move the run to the located time `t_star` inside the last step.
+    fn move_to(&mut self, t_star: f64) -> Result<(), IntegrateError> {
+        let (ta, ya) = self.integ.step_start();
+        let tb = self.integ.t();
+        if t_star >= tb {
+            self.located.copy_from_slice(self.integ.state());
+        } else if t_star <= ta {
+            self.located.copy_from_slice(ya);
+        } else {
+            let rhs = Counted {
+                rhs: self.problem.rhs(self.mode),
+                count: &self.count,
+            };
+            self.integ.state_at(&rhs, t_star, &mut self.located)?;
+        }
+        self.state.copy_from_slice(&self.located);
+        self.repeats = if t_star <= self.t {
+            self.repeats + 1
+        } else {
+            0
+        };
+        self.t = t_star;
+        let l = self.problem.layout();
+        self.min_dist = self
+            .min_dist
+            .min(min_pair_distance(l.xs(&self.state), l.ys(&self.state)));
+        Ok(())
+    }
+
+    /// Apply a located event at the current point: stop, or switch the dynamics.
+    fn apply(&mut self, which: Located) -> Result<Flow, SimError> {
+        let p = self.problem;
+        let t = self.t;
+        match which {
+            Located::Collision => {
+                let l = p.layout();
+                let d = min_pair_distance(l.xs(&self.state), l.ys(&self.state));
+                let msg = format!("two sheep within {d:.3e} of each other at t = {t}");
+                self.stop(At::Here, true, StopReason::Collision, msg, None)
+            }
+            Located::Target => {
+                let msg = format!("|x_T| = {} reached at t = {t}", p.stop_radius);
+                self.stop(At::Here, true, StopReason::TargetReached, msg, None)
+            }
+            Located::Entry => {
+                p.project_onto_surface(&mut self.state);
+                self.mode = Mode::Sliding;
+                self.sliding_entry_time.get_or_insert(t);
+                self.sample(SampleKind::Event)?;
+                let m = p.sliding_margin(&self.state).unwrap_or(f64::NAN);
+                self.event(
+                    EventKind::SlidingEntry,
+                    format!("sliding surface e_y = 0 reached at t = {t} (margin {m:.4e})"),
+                )?;
+                Ok(Flow::Continue)
+            }
+            Located::Exit => {
+                self.mode = Mode::Raw;
+                self.sliding_exits += 1;
+                self.sample(SampleKind::Event)?;
+                self.event(
+                    EventKind::SlidingExit,
+                    format!("sliding margin |u_y| − K1·|ẋ_T| < 0 at t = {t}; back to raw"),
+                )?;
+                Ok(Flow::Continue)
+            }
+        }
+    }
+
+    /// End the run: move to where it ends, take the last sample (if asked), log the stop.
+    fn stop(
+        &mut self,
+        at: At,
+        sample: bool,
+        reason: StopReason,
+        message: String,
+        failure: Option<String>,
+    ) -> Result<Flow, SimError> {
+        match at {
+            At::Current => {
+                self.t = self.integ.t();
+                self.state.copy_from_slice(self.integ.state());
+            }
+            At::StepStart => {
+                let (ta, ya) = self.integ.step_start();
+                self.t = ta;
+                self.state.copy_from_slice(ya);
+            }
+            At::Here => {}
+        }
+        if sample {
+            self.sample(SampleKind::Event)?;
+        }
+        self.event(EventKind::Stop(reason), message)?;
+        Ok(Flow::Stop(Stop { reason, failure }))
+    }
+
+    /// The summary; the observer finishes its files with it.
+    pub fn finish(self, stop: Stop) -> Result<Summary, SimError> {
+        let p = self.problem;
+        let layout = p.layout();
+        let (accepted, rejected) = self.integ.steps();
+        let x_t = layout.sheep(&self.state, p.target);
+        let summary = Summary {
+            name: p.name.clone(),
+            integrator: self.integ.name().to_string(),
+            integrator_settings: self.integ.describe(),
+            controller: p.controller.name().to_string(),
+            shepherd_dynamics: p.dynamics.name().to_string(),
+            n_sheep: layout.n,
+            seed: p.seed,
+            t_end: self.t,
+            stop_reason: stop.reason,
+            failure: stop.failure,
+            x_T_final: x_t,
+            x_T_norm_final: norm(x_t),
+            y_final: layout.shepherd(&self.state),
+            V_initial: self.v_initial,
+            V_final: p.lyapunov_v(&self.state),
+            min_pair_distance: self.min_dist.min(self.watch.min_dist),
+            sliding_entry_time: self.sliding_entry_time,
+            sliding_exits: self.sliding_exits,
+            rhs_evals: self.count.get(),
+            steps_accepted: accepted,
+            steps_rejected: rejected,
+            samples: self.samples,
+            wall_s: self.wall.elapsed().as_secs_f64(),
+            events: self.events,
+        };
+        self.observer.finish(&summary)?;
+        Ok(summary)
+    }
+
+    /// A sample of the current point; returns its smallest pair distance.
+    fn sample(&mut self, kind: SampleKind) -> Result<f64, SimError> {
+        let p = self.problem;
+        let l = p.layout();
+        let state = &self.state;
+        let min_pair = min_pair_distance(l.xs(state), l.ys(state));
+        self.observer.observe(&Sample {
+            t: self.t,
+            step: self.integ.steps().0,
+            kind,
+            state,
+            layout: l,
+            target: p.target,
+            mode: self.mode,
+            v: p.lyapunov_v(state),
+            target_distance: p.target_distance(state),
+            tracking_error: norm(p.tracking_error(state)),
+            min_pair_distance: min_pair,
+            shepherd_velocity: p.shepherd_velocity(state, self.mode),
+            sliding_margin: (self.mode == Mode::Sliding)
+                .then(|| p.sliding_margin(state))
+                .flatten(),
+            step_size: self.integ.last_step_size(),
+            rhs_evals: self.count.get(),
+        })?;
+        self.samples += 1;
+        Ok(min_pair)
+    }
+
+    fn event(&mut self, kind: EventKind, message: String) -> Result<(), SimError> {
+        let e = Event {
+            t: self.t,
+            kind,
+            message,
+        };
+        self.observer.event(&e)?;
+        self.events.push(e);
+        Ok(())
+    }
+
+    /// The step-limit message, with a hint when a sliding-mode law is integrated raw (it
+    /// chatters).
+    fn max_steps_message(&self, t: f64, state: &[f64]) -> String {
+        let raw_sliding_law =
+            self.sliding_tol.is_none() && self.problem.sliding_margin(state).is_some();
+        format!(
+            "max_steps = {} reached at t = {t}{}",
+            self.watch.max_steps().unwrap_or(0),
+            if raw_sliding_law {
+                " (a sliding-mode law integrated raw chatters and crawls; \
+                 try shepherd.dynamics = \"ideal_sliding\")"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
+fn describe_component(i: usize, n: usize, target: usize) -> String {
+    if i >= 2 * n {
+        "shepherd position".to_string()
+    } else {
+        let sheep = i % n;
+        let tag = if sheep == target { " (the target)" } else { "" };
+        format!("sheep {sheep}{tag}")
+    }
+}
+
+fn singular_hint(problem: &Problem, last_finite: &[f64]) -> String {
+    let l = problem.layout();
+    let (x_t, y) = (
+        l.sheep(last_finite, problem.target),
+        l.shepherd(last_finite),
+    );
+    let d = norm([x_t[0] - y[0], x_t[1] - y[1]]);
+    if d < 1e-6 {
+        format!("; the shepherd was {d:.2e} from the target, where the control law is singular")
+    } else {
+        String::new()
+    }
+}

@@ -1,0 +1,186 @@
+//! What a run reports: why it stopped ([`StopReason`]), the located events ([`Event`]) and the
+//! [`Summary`]. A leaf module: the driver builds these, the observers read them.
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::Vec2;
+use crate::names::named_enum;
+
+named_enum! {
+    /// Why a run ended.
+    pub enum StopReason("stop reason") {
+        /// |x_T| fell below the stop radius.
+        TargetReached = "target_reached",
+        /// The time span ended.
+        TMax = "t_max",
+        /// Two sheep met.
+        Collision = "collision",
+        /// The state became NaN or infinite.
+        NonFinite = "non_finite",
+        /// The accepted-step limit was reached.
+        MaxSteps = "max_steps",
+        /// The integrator could not continue (step-size underflow, stiffness abort).
+        SolverFailure = "solver_failure",
+        /// The run was interrupted from outside (Ctrl-C).
+        Interrupted = "interrupted",
+        /// The wall-time budget ran out.
+        WallLimit = "wall_limit",
+    }
+}
+
+impl StopReason {
+    /// Whether the run failed numerically (as opposed to ending for a physical reason or by a
+    /// limit from outside).
+    pub fn is_failure(&self) -> bool {
+        matches!(
+            self,
+            StopReason::NonFinite | StopReason::MaxSteps | StopReason::SolverFailure
+        )
+    }
+
+    /// Whether the run covered what it was asked to (the span, or up to a physical stop).
+    pub fn is_complete(&self) -> bool {
+        matches!(
+            self,
+            StopReason::TargetReached | StopReason::TMax | StopReason::Collision
+        )
+    }
+}
+
+/// What happened at an event: the run started, the shepherd entered or left the sliding
+/// surface, or the run stopped (for the reason given).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventKind {
+    /// The run starts (with the condition verdicts in the message).
+    Start,
+    /// The shepherd reached the sliding surface e_y = 0.
+    SlidingEntry,
+    /// The sliding margin went negative; back to raw dynamics.
+    SlidingExit,
+    /// The run stopped.
+    Stop(StopReason),
+}
+
+impl EventKind {
+    /// snake_case name, as in the JSON summary (a stop is named by its reason).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            EventKind::Start => "start",
+            EventKind::SlidingEntry => "sliding_entry",
+            EventKind::SlidingExit => "sliding_exit",
+            EventKind::Stop(r) => r.as_str(),
+        }
+    }
+
+    /// Severity for logs: 2 info, 3 warning, 4 error (the Foxglove `Log` levels).
+    pub fn severity(&self) -> u8 {
+        match self {
+            EventKind::Stop(r) if r.is_failure() || *r == StopReason::Collision => 4,
+            EventKind::SlidingExit
+            | EventKind::Stop(StopReason::Interrupted | StopReason::WallLimit) => 3,
+            _ => 2,
+        }
+    }
+}
+
+impl Serialize for EventKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+impl<'de> Deserialize<'de> for EventKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        Ok(match s.as_str() {
+            "start" => EventKind::Start,
+            "sliding_entry" => EventKind::SlidingEntry,
+            "sliding_exit" => EventKind::SlidingExit,
+            other => EventKind::Stop(other.parse().map_err(serde::de::Error::custom)?),
+        })
+    }
+}
+
+/// One event, located in time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    /// When.
+    pub t: f64,
+    /// What.
+    pub kind: EventKind,
+    /// Human-readable detail.
+    pub message: String,
+}
+
+/// What a run did, in numbers. Identical inputs give identical summaries except `wall_s`.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Experiment name.
+    pub name: String,
+    /// Integrator name.
+    pub integrator: String,
+    /// Integrator with settings.
+    pub integrator_settings: String,
+    /// Controller name.
+    pub controller: String,
+    /// Shepherd dynamics.
+    pub shepherd_dynamics: String,
+    /// Number of sheep.
+    pub n_sheep: usize,
+    /// Placement seed.
+    pub seed: Option<u64>,
+    /// Time the run ended.
+    pub t_end: f64,
+    /// Why it ended.
+    pub stop_reason: StopReason,
+    /// For numerical failures and outside limits: when and why.
+    pub failure: Option<String>,
+    /// Target position at the end.
+    pub x_T_final: Vec2,
+    /// |x_T| at the end.
+    pub x_T_norm_final: f64,
+    /// Shepherd position at the end.
+    pub y_final: Vec2,
+    /// V at t = 0.
+    pub V_initial: f64,
+    /// V at the end.
+    pub V_final: f64,
+    /// Smallest pairwise distance over all accepted steps, samples and events; infinite (null
+    /// in JSON) for a single sheep.
+    #[serde(with = "infinite_as_null")]
+    pub min_pair_distance: f64,
+    /// First sliding entry, if any.
+    pub sliding_entry_time: Option<f64>,
+    /// Number of sliding exits.
+    pub sliding_exits: u32,
+    /// RHS evaluations (including event location).
+    pub rhs_evals: u64,
+    /// Accepted steps.
+    pub steps_accepted: u64,
+    /// Rejected steps.
+    pub steps_rejected: u64,
+    /// Output samples delivered.
+    pub samples: u64,
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+    /// The located events, in time order.
+    pub events: Vec<Event>,
+}
+
+/// An f64 that may be +∞ (no pair to measure), written as JSON `null` and read back as +∞.
+mod infinite_as_null {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            v.serialize(s)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+    }
+}

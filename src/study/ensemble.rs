@@ -1,0 +1,182 @@
+//! The ensemble runner every study uses: a list of tasks, one shared queue (costliest first)
+//! over worker threads, a progress bar, Ctrl-C, and results streamed back to the caller.
+//!
+//! Workers take the next task when they finish one, so long runs start at once and no core
+//! idles while another works through a tail of them (a parallel iterator would split the list
+//! into fixed halves instead). Each result goes to the caller's sink on the calling thread as
+//! soon as it is done, in completion order; a task that panics comes back as an error, not a
+//! crash. A task that an interrupt ended is not reported; the runner says it was interrupted.
+
+use std::io::IsTerminal;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{mpsc, Arc};
+
+use crate::error::Error;
+use crate::run::Limits;
+
+/// How an ensemble runs: worker threads, the interrupt flag, the outside limits of each run,
+/// and the progress bar.
+#[derive(Debug, Clone)]
+pub struct Ensemble {
+    /// Worker threads.
+    pub jobs: usize,
+    /// Set by Ctrl-C: no new task starts and running ones end as `interrupted`.
+    pub interrupt: Arc<AtomicBool>,
+    /// Wall-time budget of each run.
+    pub max_wall: Option<f64>,
+    /// Label of the progress bar; `None` draws none.
+    pub progress: Option<String>,
+}
+
+/// What an ensemble did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Ran {
+    /// Tasks whose result reached the sink.
+    pub done: usize,
+    /// Whether the interrupt stopped it before every task was done.
+    pub interrupted: bool,
+}
+
+impl Ensemble {
+    /// An ensemble on `jobs` threads (all cores if `None`), with no progress bar.
+    pub fn new(jobs: Option<usize>, interrupt: Arc<AtomicBool>) -> Self {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        Ensemble {
+            jobs: jobs.unwrap_or(cores).max(1),
+            interrupt,
+            max_wall: None,
+            progress: None,
+        }
+    }
+
+    /// A fresh interrupt flag, for callers (tests, libraries) without Ctrl-C.
+    pub fn no_interrupt() -> Arc<AtomicBool> {
+        Arc::new(AtomicBool::new(false))
+    }
+
+    /// Draws a progress bar labelled `label` on stderr if `show` and stderr is a terminal.
+    pub fn with_progress(mut self, label: impl Into<String>, show: bool) -> Self {
+        self.progress = (show && std::io::stderr().is_terminal()).then(|| label.into());
+        self
+    }
+
+    /// A wall-time budget for each run.
+    pub fn with_max_wall(mut self, max_wall: Option<f64>) -> Self {
+        self.max_wall = max_wall;
+        self
+    }
+
+    /// The limits each run gets: the interrupt and the wall budget (a task adds its step limit).
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_steps: None,
+            max_wall: self.max_wall,
+            interrupt: Some(self.interrupt.clone()),
+        }
+    }
+
+    /// Runs `work` on every task, costliest first (`cost`, ties in list order), and hands each
+    /// result to `sink(index, result)`, which returns a note for the progress bar. `work`
+    /// returns `Ok(None)` for a run the interrupt ended. An error from the sink stops the
+    /// ensemble (running tasks are interrupted) and is returned.
+    pub fn run<T, R>(
+        &self,
+        tasks: &[T],
+        cost: impl Fn(&T) -> f64,
+        work: impl Fn(&T, &Limits) -> Result<Option<R>, Error> + Sync,
+        mut sink: impl FnMut(usize, Result<R, Error>) -> Result<String, Error>,
+    ) -> Result<Ran, Error>
+    where
+        T: Sync,
+        R: Send,
+    {
+        let mut order: Vec<usize> = (0..tasks.len()).collect();
+        order.sort_by(|&a, &b| cost(&tasks[b]).total_cmp(&cost(&tasks[a])).then(a.cmp(&b)));
+        let bar = self.bar(tasks.len());
+        let next = AtomicUsize::new(0);
+        let limits = self.limits();
+        let (tx, rx) = mpsc::channel::<(usize, Result<Option<R>, Error>)>();
+        let mut done = 0;
+        let mut failed: Option<Error> = None;
+        std::thread::scope(|scope| {
+            for _ in 0..self.jobs.min(tasks.len()) {
+                let tx = tx.clone();
+                let (order, next, limits, work) = (&order, &next, &limits, &work);
+                scope.spawn(move || loop {
+                    if self.interrupt.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                        break;
+                    };
+                    let result = catch_unwind(AssertUnwindSafe(|| work(&tasks[i], limits)))
+                        .unwrap_or_else(|p| {
+                            Err(Error::study(format!(
+                                "task {i} panicked: {}",
+                                panic_text(&p)
+                            )))
+                        });
+                    if tx.send((i, result)).is_err() {
+                        break;
+                    }
+                });
+            }
+            drop(tx);
+            for (i, result) in rx {
+                let result = match result {
+                    Ok(None) => continue,
+                    Ok(Some(r)) => Ok(r),
+                    Err(e) => Err(e),
+                };
+                if failed.is_some() {
+                    continue;
+                }
+                match sink(i, result) {
+                    Ok(note) => {
+                        done += 1;
+                        if let Some(b) = &bar {
+                            b.set_message(note);
+                            b.inc(1);
+                        }
+                    }
+                    Err(e) => {
+                        self.interrupt.store(true, Ordering::Relaxed);
+                        failed = Some(e);
+                    }
+                }
+            }
+        });
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        match failed {
+            Some(e) => Err(e),
+            None => Ok(Ran {
+                done,
+                interrupted: done < tasks.len() && self.interrupt.load(Ordering::Relaxed),
+            }),
+        }
+    }
+
+    fn bar(&self, len: usize) -> Option<indicatif::ProgressBar> {
+        let label = self.progress.as_ref()?;
+        let bar = indicatif::ProgressBar::new(len as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} [{bar:30}] {pos}/{len} runs  {elapsed_precise} elapsed, ETA {eta_precise}  {msg}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(label.clone());
+        Some(bar)
+    }
+}
+
+fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}

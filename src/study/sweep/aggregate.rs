@@ -1,0 +1,318 @@
+//! A sweep's reduction: from the records alone (sorted, so whole, resumed and merged folders
+//! agree byte for byte) to `summary.csv` (|x_T(t)| statistics on the grid), `outcomes.csv`
+//! (success rates with Wilson intervals, times, collisions, failures), the mean-curve plot and
+//! `<name>.rrd`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::def::Manifest;
+use super::store::RunRecord;
+use crate::config::Law;
+use crate::error::{Error, FileError};
+use crate::plot::{self, Curve, LinePlot, PALETTE};
+use crate::record::{open_stream, write_atomic, RrdSink};
+use crate::run::StopReason;
+use crate::study::stats::{mean, quantile, wilson95};
+
+/// Aggregate statistics of one (N, controller) group.
+#[derive(Debug, Clone, Serialize)]
+pub struct Outcome {
+    /// Swarm size.
+    pub n_sheep: usize,
+    /// Controller.
+    pub controller: Law,
+    /// Runs in the group.
+    pub runs: usize,
+    /// Runs that reached |x_T| < r_stop before t_max.
+    pub reached: usize,
+    /// Wilson 95 % interval of the success rate.
+    pub success_ci95: (f64, f64),
+    /// Mean time to reach, over the runs that reached.
+    pub time_to_reach_mean: f64,
+    /// Median time to reach.
+    pub time_to_reach_median: f64,
+    /// Runs that ended in a collision.
+    pub collisions: usize,
+    /// Runs that failed numerically.
+    pub failures: usize,
+    /// Smallest pair distance over all runs.
+    pub min_pair_distance: f64,
+    /// Seeds that did not reach.
+    pub not_reached_seeds: Vec<u64>,
+}
+
+/// |x_T| of each run on the full grid 0..=t_max, holding each run's last value after it
+/// stopped (as the paper's curves do).
+pub fn held_curves(records: &[&RunRecord], grid: f64, t_max: f64) -> Vec<Vec<f64>> {
+    let k = (t_max / grid).round() as usize + 1;
+    records
+        .iter()
+        .map(|r| {
+            let mut c = r.x_T.clone();
+            c.truncate(k);
+            let last = r.summary.x_T_norm_final;
+            c.resize(k, last);
+            c
+        })
+        .collect()
+}
+
+/// The records of each (N, controller) group, in seed order.
+fn by_group(records: &[RunRecord]) -> BTreeMap<(usize, Law), Vec<&RunRecord>> {
+    let mut groups: BTreeMap<(usize, Law), Vec<&RunRecord>> = BTreeMap::new();
+    for r in records {
+        groups
+            .entry((r.task.n_sheep, r.task.controller))
+            .or_default()
+            .push(r);
+    }
+    for rs in groups.values_mut() {
+        rs.sort_by_key(|r| r.task.seed);
+    }
+    groups
+}
+
+fn reached(r: &RunRecord) -> bool {
+    r.summary.stop_reason == StopReason::TargetReached
+}
+
+/// Per-group outcomes, in (N, controller) order.
+pub fn outcomes(records: &[RunRecord]) -> Vec<Outcome> {
+    by_group(records)
+        .into_iter()
+        .map(|((n_sheep, controller), rs)| {
+            let times: Vec<f64> = rs
+                .iter()
+                .filter(|r| reached(r))
+                .map(|r| r.summary.t_end)
+                .collect();
+            let count = |reason: StopReason| {
+                rs.iter()
+                    .filter(|r| r.summary.stop_reason == reason)
+                    .count()
+            };
+            Outcome {
+                n_sheep,
+                controller,
+                runs: rs.len(),
+                reached: times.len(),
+                success_ci95: wilson95(times.len(), rs.len()),
+                time_to_reach_mean: mean(&times),
+                time_to_reach_median: quantile(&times, 0.5),
+                collisions: count(StopReason::Collision),
+                failures: rs
+                    .iter()
+                    .filter(|r| r.summary.stop_reason.is_failure())
+                    .count(),
+                min_pair_distance: rs
+                    .iter()
+                    .map(|r| r.summary.min_pair_distance)
+                    .fold(f64::INFINITY, f64::min),
+                not_reached_seeds: rs
+                    .iter()
+                    .filter(|r| !reached(r))
+                    .map(|r| r.task.seed)
+                    .collect(),
+            }
+        })
+        .collect()
+}
+
+/// Mean |x_T(t)| curves per (N, controller).
+pub fn mean_curves(manifest: &Manifest, records: &[RunRecord]) -> Vec<(usize, Law, Vec<f64>)> {
+    by_group(records)
+        .into_iter()
+        .map(|((n, c), rs)| {
+            let curves = held_curves(&rs, manifest.grid, manifest.t_max);
+            let k = curves.first().map_or(0, Vec::len);
+            let m = (0..k)
+                .map(|i| mean(&curves.iter().map(|c| c[i]).collect::<Vec<_>>()))
+                .collect();
+            (n, c, m)
+        })
+        .collect()
+}
+
+/// The grid statistics of one group: times, and mean, median, 10 % and 90 % quantiles.
+struct Series {
+    n_sheep: usize,
+    controller: Law,
+    times: Vec<f64>,
+    stats: [Vec<f64>; 4],
+}
+
+const STATS: [&str; 4] = ["mean", "median", "p10", "p90"];
+
+/// Writes `summary.csv`, `outcomes.csv`, the Fig. 2 plot and `<name>.rrd` from the records.
+pub fn aggregate(
+    manifest: &Manifest,
+    records: &[RunRecord],
+    out: &Path,
+) -> Result<Vec<PathBuf>, Error> {
+    let mut csv = String::from("n_sheep,controller,t,runs,mean,median,p10,p90,reached_fraction\n");
+    let mut series: Vec<Series> = Vec::new();
+    for ((n, c), rs) in &by_group(records) {
+        let curves = held_curves(rs, manifest.grid, manifest.t_max);
+        let reach: Vec<Option<f64>> = rs
+            .iter()
+            .map(|r| reached(r).then_some(r.summary.t_end))
+            .collect();
+        let k = curves.first().map_or(0, Vec::len);
+        let mut s = Series {
+            n_sheep: *n,
+            controller: *c,
+            times: Vec::with_capacity(k),
+            stats: Default::default(),
+        };
+        for i in 0..k {
+            let t = i as f64 * manifest.grid;
+            let at: Vec<f64> = curves.iter().map(|c| c[i]).collect();
+            let stats = [
+                mean(&at),
+                quantile(&at, 0.5),
+                quantile(&at, 0.1),
+                quantile(&at, 0.9),
+            ];
+            let reached =
+                reach.iter().filter(|r| r.is_some_and(|x| x <= t)).count() as f64 / rs.len() as f64;
+            csv.push_str(&format!(
+                "{n},{c},{t},{},{},{},{},{},{reached}\n",
+                rs.len(),
+                stats[0],
+                stats[1],
+                stats[2],
+                stats[3]
+            ));
+            for (col, v) in s.stats.iter_mut().zip(stats) {
+                col.push(v);
+            }
+            s.times.push(t);
+        }
+        series.push(s);
+    }
+    let mut files = Vec::new();
+    let summary_path = out.join("summary.csv");
+    write_atomic(&summary_path, csv.as_bytes())?;
+    files.push(summary_path);
+
+    let mut oc = String::from(
+        "n_sheep,controller,runs,reached,success_rate,success_lo95,success_hi95,\
+         time_to_reach_mean,time_to_reach_median,collisions,failures,min_pair_distance,not_reached_seeds\n",
+    );
+    for o in &outcomes(records) {
+        oc.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            o.n_sheep,
+            o.controller,
+            o.runs,
+            o.reached,
+            o.reached as f64 / o.runs as f64,
+            o.success_ci95.0,
+            o.success_ci95.1,
+            o.time_to_reach_mean,
+            o.time_to_reach_median,
+            o.collisions,
+            o.failures,
+            o.min_pair_distance,
+            o.not_reached_seeds
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(" ")
+        ));
+    }
+    let oc_path = out.join("outcomes.csv");
+    write_atomic(&oc_path, oc.as_bytes())?;
+    files.push(oc_path);
+
+    let mut sizes: Vec<usize> = series.iter().map(|s| s.n_sheep).collect();
+    sizes.dedup();
+    let curves: Vec<Curve> = series
+        .iter()
+        .map(|s| {
+            let color =
+                PALETTE[sizes.iter().position(|n| *n == s.n_sheep).unwrap_or(0) % PALETTE.len()];
+            Curve {
+                label: format!("N = {}, {}", s.n_sheep, s.controller),
+                color,
+                dashed: s.controller != Law::Lyapunov,
+                markers: false,
+                points: s
+                    .times
+                    .iter()
+                    .copied()
+                    .zip(s.stats[0].iter().copied())
+                    .collect(),
+            }
+        })
+        .collect();
+    let plot = LinePlot {
+        title: format!(
+            "{}: mean |x_T(t)| over {} placements (solid: proposed, dashed: baseline)",
+            manifest.name,
+            manifest.seeds.len()
+        ),
+        x_label: "t".into(),
+        y_label: "mean |x_T|".into(),
+        log_x: false,
+        log_y: false,
+        curves,
+    };
+    files.extend(plot::lines(&out.join(&manifest.name), &plot)?);
+    files.push(write_curves_rrd(manifest, &series, out)?);
+    Ok(files)
+}
+
+fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Result<PathBuf, Error> {
+    use rerun::blueprint::{Blueprint, TimeSeriesView, Vertical};
+    let path = out.join(format!("{}.rrd", manifest.name));
+    let tmp = out.join(format!(".{}.rrd.partial", manifest.name));
+    let sink = RrdSink {
+        file: Some(tmp.clone()),
+        viewer: None,
+    };
+    let blueprint = Blueprint::new(Vertical::new([
+        TimeSeriesView::new("mean |x_T|")
+            .with_contents(["/sweep/*/*/mean"])
+            .into(),
+        TimeSeriesView::new("median and 10–90 % band")
+            .with_contents(["/sweep/**"])
+            .into(),
+    ]))
+    .with_auto_views(false);
+    let rec = open_stream(&sink, &manifest.name, &manifest.name, blueprint)?;
+    let err = |e: &dyn std::fmt::Display| {
+        FileError::new("write", &path, std::io::Error::other(e.to_string()))
+    };
+    for s in series {
+        let (n, c) = (s.n_sheep, s.controller);
+        for (stat, col) in STATS.iter().zip(&s.stats) {
+            let entity = format!("sweep/{c}/N{n}/{stat}");
+            rec.log_static(
+                entity.as_str(),
+                &rerun::SeriesLines::new().with_names([format!("N={n} {c} {stat}")]),
+            )
+            .map_err(|e| err(&e))?;
+            let scalars = rerun::Scalars::new(col.iter().copied())
+                .columns_of_unit_batches()
+                .map_err(|e| err(&e))?;
+            rec.send_columns(
+                entity.as_str(),
+                [rerun::TimeColumn::new_duration_secs(
+                    "sim_time",
+                    s.times.iter().copied(),
+                )],
+                scalars,
+            )
+            .map_err(|e| err(&e))?;
+        }
+    }
+    rec.flush_blocking().map_err(|e| err(&e))?;
+    rec.disconnect(); // drops the file sink, which writes the footer
+    drop(rec);
+    std::fs::rename(&tmp, &path).map_err(|e| FileError::new("rename", &path, e))?;
+    Ok(path)
+}

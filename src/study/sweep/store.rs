@@ -1,0 +1,96 @@
+//! A sweep folder's records: `runs.jsonl`, one line per finished run, appended and flushed as
+//! each run ends; a line torn by a kill is dropped when the folder is read again.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::def::Task;
+use crate::error::{ConfigError, Error, FileError};
+use crate::run::Summary;
+
+/// What the sweep keeps of one run (one line of `runs.jsonl`).
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// Which run.
+    #[serde(flatten)]
+    pub task: Task,
+    /// Its summary.
+    pub summary: Summary,
+    /// |x_T| on the grid k·grid up to the run's end.
+    pub x_T: Vec<f64>,
+}
+
+/// Reads `runs.jsonl`, ignoring a torn last line left by a kill. Returns the records and the
+/// byte length of the intact part.
+pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
+    let f = match File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
+        Err(e) => return Err(ConfigError(format!("cannot read {}: {e}", path.display()))),
+    };
+    let mut out = Vec::new();
+    let mut good = 0u64;
+    let mut reader = BufReader::new(f);
+    let mut line = String::new();
+    let mut lineno = 0;
+    loop {
+        line.clear();
+        let n = reader
+            .read_line(&mut line)
+            .map_err(|e| ConfigError(format!("cannot read {}: {e}", path.display())))?;
+        if n == 0 {
+            break;
+        }
+        lineno += 1;
+        if !line.ends_with('\n') {
+            break; // torn last line: dropped, and truncated before appending
+        }
+        let rec: RunRecord = serde_json::from_str(&line).map_err(|e| {
+            ConfigError(format!(
+                "{}:{lineno}: not a run record: {e}",
+                path.display()
+            ))
+        })?;
+        out.push(rec);
+        good += n as u64;
+    }
+    Ok((out, good))
+}
+
+/// Appends records to `runs.jsonl`, one flushed line each.
+pub struct RunLog {
+    path: PathBuf,
+    file: File,
+}
+
+impl RunLog {
+    /// Opens `path` for appending after its first `intact` bytes (a torn last line is cut).
+    pub fn open(path: &Path, intact: u64) -> Result<Self, Error> {
+        let io = |e| FileError::new("write", path, e);
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        // Drop a torn last line so appended records start on a line of their own.
+        file.set_len(intact).map_err(io)?;
+        Ok(RunLog {
+            path: path.to_path_buf(),
+            file,
+        })
+    }
+
+    /// Appends one record and flushes it.
+    pub fn append(&mut self, rec: &RunRecord) -> Result<(), Error> {
+        let mut line = serde_json::to_string(rec).expect("a record serialises");
+        line.push('\n');
+        self.file
+            .write_all(line.as_bytes())
+            .and_then(|_| self.file.flush())
+            .map_err(|e| FileError::new("write", &self.path, e).into())
+    }
+}
