@@ -55,15 +55,15 @@ macro_rules! named_enum {
         }
 
         impl std::str::FromStr for $name {
-            type Err = String;
-            fn from_str(s: &str) -> Result<Self, String> {
+            type Err = $crate::error::ConfigError;
+            fn from_str(s: &str) -> Result<Self, Self::Err> {
                 match s {
                     $($text => Ok($name::$variant),)+
-                    other => Err(format!(
+                    other => Err($crate::error::ConfigError(format!(
                         "\"{other}\" is not a {} ({})",
                         $what,
                         Self::choices()
-                    )),
+                    ))),
                 }
             }
         }

@@ -50,13 +50,14 @@ fn any_two_of_m_b_big_m_b_l_b_fix_the_third_and_inconsistent_triples_are_refused
         1e-15
     ));
     assert!(r(Some(5.0), Some(10.0), Some(0.5)).is_ok());
-    let e = r(Some(5.0), Some(10.0), Some(0.4)).unwrap_err();
+    let e = r(Some(5.0), Some(10.0), Some(0.4)).unwrap_err().to_string();
     assert!(e.contains("inconsistent"), "{e}");
     let g2 = ModelParams::resolve(&ModelSpec {
         gamma2: Some(7.0),
         ..Default::default()
     })
-    .unwrap_err();
+    .unwrap_err()
+    .to_string();
     assert!(g2.contains("gamma_epsilon"), "{g2}");
     assert!(ModelParams::resolve(&ModelSpec {
         m_a: Some(-1.0),

@@ -364,3 +364,75 @@ pub fn render(exp: &Experiment) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::spec::SweepSpec;
+    use crate::model::ModelSpec;
+
+    /// A spec with every optional key given, so that it serialises every key.
+    fn full() -> ExperimentSpec {
+        let mut s = ExperimentSpec {
+            name: Some("x".into()),
+            model: ModelSpec {
+                m_a: Some(1.0),
+                m_b: Some(1.0),
+                big_m_b: Some(1.0),
+                l_b: Some(1.0),
+                gamma1: Some(1.0),
+                gamma2: Some(1.0),
+                l_y: Some(1.0),
+                k1: Some(1.0),
+            },
+            sweep: Some(SweepSpec {
+                n_sheep: Some(vec![1]),
+                ..SweepSpec::default()
+            }),
+            ..ExperimentSpec::default()
+        };
+        s.scenario.placement = Some(PlacementKind::Random);
+        s.scenario.csv = Some("x.csv".into());
+        s.integrator.max_steps = Some(1);
+        s
+    }
+
+    #[test]
+    fn the_key_table_lists_exactly_the_keys_of_the_sections() {
+        let table = Table::try_from(full()).unwrap();
+        let mut serialised = Vec::new();
+        for (k, v) in &table {
+            match v {
+                Value::Table(t) => serialised.extend(t.keys().map(|key| format!("{k}.{key}"))),
+                _ => serialised.push(k.clone()),
+            }
+        }
+        serialised.sort();
+        let mut listed: Vec<String> = KEYS.iter().map(|k| k.path.to_string()).collect();
+        listed.sort();
+        assert_eq!(serialised, listed);
+        for k in KEYS {
+            let section = k.path.split('.').next().unwrap();
+            assert!(
+                !k.path.contains('.') || SECTIONS.iter().any(|(s, _)| *s == section),
+                "{} has no section",
+                k.path
+            );
+        }
+    }
+
+    #[test]
+    fn unused_keys_are_named_with_who_uses_them() {
+        let table: Table = "[controller]\nc1 = 3.0\n[integrator]\ndt = 1e-3\n"
+            .parse()
+            .unwrap();
+        let w = unused(&table, &ExperimentSpec::default());
+        assert_eq!(
+            w,
+            [
+                "controller.c1 applies only to the farthest baseline and is ignored",
+                "integrator.dt applies only to euler and rk4 and is ignored"
+            ]
+        );
+    }
+}

@@ -22,12 +22,14 @@ pub use spec::{
 };
 
 use crate::control::{Controller, Farthest, Lyapunov};
+use crate::error::Error;
 use crate::integrate::{AdaptiveOptions, IntegratorSpec, Method};
 use crate::model::{
     min_pair_distance, place_random, read_positions, Layout, ModelParams, ModelSpec, Swarm, Vec2,
 };
+use crate::observe::Observer;
 use crate::problem::{Problem, ShepherdDynamics};
-use crate::run::Limits;
+use crate::run::{simulate, Limits, Summary};
 
 /// The embedded default experiment (Fig. 1a: N = 10, lyapunov, dopri5).
 pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/fig1a.toml");
@@ -134,11 +136,9 @@ pub fn spec_from_table(table: Table, origin: &str) -> Result<ExperimentSpec, Con
         let mut path: Vec<String> = e.path().iter().map(|s| s.to_string()).collect();
         let msg = e.inner().to_string().replace('\n', " ");
         let msg = msg.trim();
-        // The path is said once, in front.
-        let mut msg = match msg.rfind(" in `") {
-            Some(i) if msg.ends_with('`') => msg[..i].to_string(),
-            _ => msg.to_string(),
-        };
+        // TOML's own message ends with the dotted key (`… in `run.t_max``); kept, it names
+        // the key as validation errors do.
+        let mut msg = msg.to_string();
         if let Some(rest) = msg.strip_prefix("unknown field") {
             // The path ends with the unknown key itself, which the message names.
             path.pop();
@@ -240,6 +240,108 @@ fn finite_point(what: &str, p: Vec2) -> Result<Vec2, ConfigError> {
     }
 }
 
+/// The baseline's gains (checked when the baseline runs) and the shepherd dynamics.
+fn resolve_controller(spec: &ExperimentSpec) -> Result<(Farthest, ShepherdDynamics), ConfigError> {
+    let c = &spec.controller;
+    let gains = match c.law {
+        Law::Farthest => Farthest {
+            c1: positive("controller.c1", c.c1)?,
+            c2: positive("controller.c2", c.c2)?,
+            c3: non_negative("controller.c3", c.c3)?,
+        },
+        // The proposed law ignores the baseline's gains (a warning says so).
+        Law::Lyapunov => Farthest::default(),
+    };
+    let sliding = ShepherdDynamics::IdealSliding {
+        tol: positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?,
+    };
+    let dynamics = match (spec.shepherd.dynamics, c.law) {
+        (DynamicsChoice::Auto | DynamicsChoice::IdealSliding, Law::Lyapunov) => sliding,
+        (DynamicsChoice::Auto | DynamicsChoice::Raw, _) => ShepherdDynamics::Raw,
+        (DynamicsChoice::IdealSliding, Law::Farthest) => {
+            return err("shepherd.dynamics = \"ideal_sliding\" needs a sliding-mode law (lyapunov); the farthest baseline is always raw")
+        }
+    };
+    Ok((gains, dynamics))
+}
+
+/// The initial positions: a random placement's parameters, or a CSV file's rows.
+fn resolve_placement(spec: &ExperimentSpec, base_dir: &Path) -> Result<Placement, ConfigError> {
+    let s = &spec.scenario;
+    let placement = match keys::placement(spec) {
+        PlacementKind::Random => {
+            if s.csv.is_some() {
+                return err("scenario.csv is given but scenario.placement = \"random\"; use placement = \"csv\"");
+            }
+            let n_sheep = usize::try_from(s.n_sheep).unwrap_or(usize::MAX);
+            if n_sheep == 0 || n_sheep > MAX_SHEEP {
+                return err(format!(
+                    "scenario.n_sheep must be between 1 and {MAX_SHEEP}, got {}",
+                    s.n_sheep
+                ));
+            }
+            Placement::Random {
+                n_sheep,
+                seed: s.seed,
+                side: positive("scenario.side", s.side)?,
+                min_separation: non_negative("scenario.min_separation", s.min_separation)?,
+                target_start: finite_point("scenario.target_start", s.target_start)?,
+            }
+        }
+        PlacementKind::Csv => {
+            let Some(path) = s.csv.clone() else {
+                return err("scenario.placement = \"csv\" needs scenario.csv = \"file.csv\"");
+            };
+            let full = if Path::new(&path).is_absolute() {
+                PathBuf::from(&path)
+            } else {
+                base_dir.join(&path)
+            };
+            let positions = read_positions(&full)?;
+            Placement::Csv { path, positions }
+        }
+    };
+    let n = match &placement {
+        Placement::Random { n_sheep, .. } => *n_sheep,
+        Placement::Csv { positions, .. } => positions.len(),
+    };
+    if s.target >= n as u64 {
+        return err(format!(
+            "scenario.target = {} is out of range for {n} sheep (0..{})",
+            s.target,
+            n - 1
+        ));
+    }
+    Ok(placement)
+}
+
+/// The method with its settings, and the step limit (by default 2·10⁷ for adaptive methods).
+fn resolve_integrator(spec: &ExperimentSpec) -> Result<(IntegratorSpec, Option<u64>), ConfigError> {
+    let i = &spec.integrator;
+    let integrator = if i.method.is_fixed_step() {
+        i.method.at(positive("integrator.dt", i.dt)?, 0.0)
+    } else {
+        let o = AdaptiveOptions {
+            rtol: positive("integrator.rtol", i.rtol)?,
+            atol: positive("integrator.atol", i.atol)?,
+            h_max: non_negative("integrator.h_max", i.h_max)?,
+            stiffness_check: i.stiffness_check,
+        };
+        match i.method {
+            Method::Dopri5 => IntegratorSpec::Dopri5(o),
+            Method::Dop853 => IntegratorSpec::Dop853(o),
+            Method::Rkc => IntegratorSpec::Rkc(o),
+            _ => IntegratorSpec::Bdf(o),
+        }
+    };
+    let max_steps = match i.max_steps {
+        Some(m) => Some(m).filter(|&m| m > 0),
+        None if integrator.is_adaptive() => Some(DEFAULT_MAX_STEPS_ADAPTIVE),
+        None => None,
+    };
+    Ok((integrator, max_steps))
+}
+
 fn is_file_name(s: &str) -> bool {
     !s.is_empty()
         && s != "."
@@ -285,132 +387,36 @@ impl Experiment {
                 ))
             }
         };
-        let model = ModelParams::resolve(&spec.model).map_err(ConfigError)?;
-
-        let c = &spec.controller;
-        let gains = match c.law {
-            Law::Farthest => Farthest {
-                c1: positive("controller.c1", c.c1)?,
-                c2: positive("controller.c2", c.c2)?,
-                c3: non_negative("controller.c3", c.c3)?,
-            },
-            // The proposed law ignores the baseline's gains (a warning says so).
-            Law::Lyapunov => Farthest::default(),
-        };
-        let sh = &spec.shepherd;
-        let sliding_tol = positive("shepherd.sliding_tol", sh.sliding_tol)?;
-        let sliding = ShepherdDynamics::IdealSliding { tol: sliding_tol };
-        let dynamics = match (sh.dynamics, c.law) {
-            (DynamicsChoice::Auto, Law::Lyapunov) => sliding,
-            (DynamicsChoice::Auto, Law::Farthest) => ShepherdDynamics::Raw,
-            (DynamicsChoice::Raw, _) => ShepherdDynamics::Raw,
-            (DynamicsChoice::IdealSliding, Law::Lyapunov) => sliding,
-            (DynamicsChoice::IdealSliding, Law::Farthest) => {
-                return err("shepherd.dynamics = \"ideal_sliding\" needs a sliding-mode law (lyapunov); the farthest baseline is always raw")
-            }
-        };
-
-        let s = &spec.scenario;
-        let target = s.target as usize;
-        let shepherd_start = finite_point("scenario.shepherd_start", s.shepherd_start)?;
-        let placement = match keys::placement(&spec) {
-            PlacementKind::Random => {
-                if s.csv.is_some() {
-                    return err("scenario.csv is given but scenario.placement = \"random\"; use placement = \"csv\"");
-                }
-                let n_sheep = usize::try_from(s.n_sheep).unwrap_or(usize::MAX);
-                if n_sheep == 0 || n_sheep > MAX_SHEEP {
-                    return err(format!(
-                        "scenario.n_sheep must be between 1 and {MAX_SHEEP}, got {}",
-                        s.n_sheep
-                    ));
-                }
-                Placement::Random {
-                    n_sheep,
-                    seed: s.seed,
-                    side: positive("scenario.side", s.side)?,
-                    min_separation: non_negative("scenario.min_separation", s.min_separation)?,
-                    target_start: finite_point("scenario.target_start", s.target_start)?,
-                }
-            }
-            PlacementKind::Csv => {
-                let Some(path) = s.csv.clone() else {
-                    return err("scenario.placement = \"csv\" needs scenario.csv = \"file.csv\"");
-                };
-                let full = if Path::new(&path).is_absolute() {
-                    PathBuf::from(&path)
-                } else {
-                    base_dir.join(&path)
-                };
-                let positions = read_positions(&full)?;
-                Placement::Csv { path, positions }
-            }
-        };
-        let n = match &placement {
-            Placement::Random { n_sheep, .. } => *n_sheep,
-            Placement::Csv { positions, .. } => positions.len(),
-        };
-        if s.target >= n as u64 {
-            return err(format!(
-                "scenario.target = {} is out of range for {n} sheep (0..{})",
-                s.target,
-                n - 1
-            ));
-        }
-
-        let i = &spec.integrator;
-        let integrator = if i.method.is_fixed_step() {
-            i.method.at(positive("integrator.dt", i.dt)?, 0.0)
-        } else {
-            let o = AdaptiveOptions {
-                rtol: positive("integrator.rtol", i.rtol)?,
-                atol: positive("integrator.atol", i.atol)?,
-                h_max: non_negative("integrator.h_max", i.h_max)?,
-                stiffness_check: i.stiffness_check,
-            };
-            match i.method {
-                Method::Dopri5 => IntegratorSpec::Dopri5(o),
-                Method::Dop853 => IntegratorSpec::Dop853(o),
-                Method::Rkc => IntegratorSpec::Rkc(o),
-                _ => IntegratorSpec::Bdf(o),
-            }
-        };
-        let max_steps = match i.max_steps {
-            Some(m) => Some(m).filter(|&m| m > 0),
-            None if integrator.is_adaptive() => Some(DEFAULT_MAX_STEPS_ADAPTIVE),
-            None => None,
-        };
-
+        let model = ModelParams::resolve(&spec.model)?;
+        let (gains, dynamics) = resolve_controller(&spec)?;
+        let placement = resolve_placement(&spec, base_dir)?;
+        let (integrator, max_steps) = resolve_integrator(&spec)?;
         let r = &spec.run;
         let t_max = positive("run.t_max", r.t_max)?;
         let output_interval = positive("run.output_interval", r.output_interval)?;
-        let stop_radius = non_negative("run.stop_radius", r.stop_radius)?;
-        let collision_distance = non_negative("run.collision_distance", r.collision_distance)?;
         if t_max / output_interval > 1e8 {
             return err(format!("run.output_interval = {output_interval} gives more than 1e8 samples over t_max = {t_max}"));
         }
-
-        let o = &spec.output;
         let e = Experiment {
             name,
             model,
-            law: c.law,
+            law: spec.controller.law,
             gains,
             dynamics,
-            sliding_tol,
+            sliding_tol: positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?,
             placement,
-            target,
-            shepherd_start,
+            target: spec.scenario.target as usize,
+            shepherd_start: finite_point("scenario.shepherd_start", spec.scenario.shepherd_start)?,
             integrator,
             max_steps,
             t_max,
-            stop_radius,
+            stop_radius: non_negative("run.stop_radius", r.stop_radius)?,
             output_interval,
-            collision_distance,
-            out_dir: o.dir.clone(),
-            write_csv: o.csv,
-            write_rrd: o.rrd,
-            write_mcap: o.mcap,
+            collision_distance: non_negative("run.collision_distance", r.collision_distance)?,
+            out_dir: spec.output.dir.clone(),
+            write_csv: spec.output.csv,
+            write_rrd: spec.output.rrd,
+            write_mcap: spec.output.mcap,
             warnings: Vec::new(),
             base_dir: base_dir.to_path_buf(),
             spec,
@@ -486,6 +492,18 @@ impl Experiment {
             max_steps: self.max_steps,
             ..Limits::default()
         }
+    }
+
+    /// Runs the experiment with its integrator under `outside` limits (interrupt, wall time)
+    /// and its own step limit, reporting to `observer`.
+    pub fn run(&self, observer: &mut dyn Observer, outside: &Limits) -> Result<Summary, Error> {
+        let problem = self.problem()?;
+        let limits = Limits {
+            max_steps: self.max_steps,
+            ..outside.clone()
+        };
+        let mut integrator = self.integrator.build(problem.layout().len());
+        Ok(simulate(&problem, integrator.as_mut(), observer, &limits)?)
     }
 
     /// Initial sheep positions.

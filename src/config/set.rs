@@ -116,3 +116,52 @@ fn split_assignment(s: &str) -> Option<(&str, &str)> {
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn set(assignments: &[&str]) -> Result<Table, ConfigError> {
+        let mut t = Table::new();
+        for a in assignments {
+            Override::parse(a)?.apply(&mut t)?;
+        }
+        Ok(t)
+    }
+
+    #[test]
+    fn overrides_reach_any_depth_and_read_values_as_toml() {
+        let t = set(&[
+            "sweep.methods.farthest=rkc",
+            "sweep.seeds=[1, 10]",
+            "name=run-7",
+            "scenario.target_start=[1.5,2]",
+            r#"sweep.vary."model.K1"=[1.5, 2]"#,
+            "run.t_max = 50",
+        ])
+        .unwrap();
+        let sweep = t["sweep"].as_table().unwrap();
+        assert_eq!(sweep["methods"]["farthest"].as_str(), Some("rkc"));
+        assert_eq!(sweep["seeds"].as_array().unwrap().len(), 2);
+        assert_eq!(sweep["vary"]["model.K1"].as_array().unwrap().len(), 2);
+        assert_eq!(t["name"].as_str(), Some("run-7"));
+        assert_eq!(t["run"]["t_max"].as_integer(), Some(50));
+    }
+
+    #[test]
+    fn bad_overrides_name_the_problem() {
+        for (a, needle) in [
+            ("t_max=5", "expected section.key=value"),
+            ("run.t_max", "expected section.key=value"),
+            ("sim.t_max=5", "unknown section [sim]"),
+            ("=5", "expected section.key=value"),
+        ] {
+            let e = set(&[a]).unwrap_err().to_string();
+            assert!(e.contains(needle), "{a}: {e}");
+        }
+        let e = set(&["run.t_max=5", "run.t_max.x=1"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("run.t_max is not a table"), "{e}");
+    }
+}

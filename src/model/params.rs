@@ -6,6 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::ConfigError;
+
 /// Relative tolerance when a user gives a derived constant explicitly (M_b, ℓ_b or γ2).
 const CONSISTENCY_RTOL: f64 = 1e-9;
 
@@ -86,13 +88,13 @@ impl Default for ModelParams {
     }
 }
 
-fn positive(name: &str, v: f64) -> Result<f64, String> {
+fn positive(name: &str, v: f64) -> Result<f64, ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(format!(
+        Err(ConfigError(format!(
             "model.{name} must be a positive finite number, got {v}"
-        ))
+        )))
     }
 }
 
@@ -105,7 +107,7 @@ impl ModelParams {
     ///
     /// With only one of the three given, m_b keeps its default (5) unless m_b is the one given,
     /// in which case ℓ_b keeps its default (0.5).
-    pub fn resolve(spec: &ModelSpec) -> Result<Self, String> {
+    pub fn resolve(spec: &ModelSpec) -> Result<Self, ConfigError> {
         use section_v::*;
         let check = |name: &str, v: Option<f64>| v.map(|v| positive(name, v)).transpose();
         let m_a = check("m_a", spec.m_a)?.unwrap_or(M_A);
@@ -118,10 +120,10 @@ impl ModelParams {
         let (m_b, big_m_b, l_b) = match (m_b, big, l_b) {
             (Some(m), Some(bm), Some(l)) => {
                 if !agrees(bm, m / l) {
-                    return Err(format!(
+                    return Err(ConfigError::new(format!(
                         "model: M_b = {bm} is inconsistent with m_b/l_b = {m}/{l} = {} (eq. MB=)",
                         m / l
-                    ));
+                    )));
                 }
                 (m, bm, l)
             }
@@ -136,18 +138,18 @@ impl ModelParams {
         let derived_gamma2 = gamma1 * (1.0 / l_y).exp();
         let gamma2 = match check("gamma2", spec.gamma2)? {
             Some(g2) if !agrees(g2, derived_gamma2) => {
-                return Err(format!(
+                return Err(ConfigError::new(format!(
                     "model: gamma2 = {g2} breaks eq. gamma_epsilon, which requires \
                      gamma1·e^(1/l_y) = {derived_gamma2}; omit gamma2 to derive it"
-                ))
+                )))
             }
             Some(g2) => g2,
             None => derived_gamma2,
         };
         if !derived_gamma2.is_finite() {
-            return Err(format!(
+            return Err(ConfigError::new(format!(
                 "model: gamma2 = gamma1·e^(1/l_y) overflows for l_y = {l_y}"
-            ));
+            )));
         }
         Ok(ModelParams {
             m_a,

@@ -12,12 +12,12 @@ use super::ensemble::Ensemble;
 use super::stats::{quantile, slid, v_rose, VRises};
 use super::sweep::{mean_curves, outcomes, read_runs, run_sweep, Manifest, RunRecord, SweepDef};
 use crate::conditions::Conditions;
-use crate::config::{ConfigError, Experiment, Law, Placement, MAX_SHEEP};
+use crate::config::{ConfigError, Experiment, Law, MAX_SHEEP};
 use crate::control::norm;
 use crate::error::Error;
 use crate::observe::{Trace, TracePoint};
 use crate::record::{create_dir, write_atomic};
-use crate::run::{simulate, Limits, StopReason};
+use crate::run::{Limits, StopReason};
 
 /// A verdict.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -145,14 +145,8 @@ fn runs(
                 s.scenario.n_sheep = n as u64;
                 s.scenario.seed = seed;
             })?;
-            let p = exp.problem()?;
             let mut trace = Trace::default();
-            let limits = Limits {
-                max_steps: exp.max_steps,
-                ..limits.clone()
-            };
-            let mut integrator = exp.integrator.build(p.layout().len());
-            let sum = simulate(&p, integrator.as_mut(), &mut trace, &limits)?;
+            let sum = exp.run(&mut trace, limits)?;
             if sum.stop_reason == StopReason::Interrupted {
                 return Ok(None);
             }
@@ -263,37 +257,36 @@ fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunRes
     ))
 }
 
-fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, Error> {
-    // V̇ at random states off the sliding surface, with the raw law.
-    let exp = base()?;
-    let mut rng = Pcg64::seed_from_u64(2024);
-    let mut negative = 0usize;
-    let mut worst = f64::NEG_INFINITY;
-    let mut worst_at = String::new();
-    let mut taken = 0usize;
-    let n = 10;
-    let mut e = exp.clone();
-    e.placement = match e.placement {
-        Placement::Random {
-            side,
-            min_separation,
-            target_start,
-            ..
-        } => Placement::Random {
-            n_sheep: n,
-            seed: 1,
-            side,
-            min_separation,
-            target_start,
-        },
-        p => p,
-    };
+/// V̇ at random states off the sliding surface, with the raw law.
+struct VdotSamples {
+    taken: usize,
+    negative: usize,
+    /// The largest V̇ ≥ 0 and where.
+    worst: f64,
+    worst_at: String,
+}
+
+/// Swarm size of the V̇ samples.
+const VDOT_N: usize = 10;
+
+fn vdot_off_surface(samples: usize) -> Result<VdotSamples, Error> {
+    let e = base()?.with(|s| {
+        s.scenario.n_sheep = VDOT_N as u64;
+        s.scenario.seed = 1;
+    })?;
     let p = e.problem()?;
     let l = p.layout();
     let mut state = p.initial.clone();
     let k1 = p.params().k1;
-    while taken < o.vdot_samples {
-        for v in state.iter_mut().take(2 * n) {
+    let mut rng = Pcg64::seed_from_u64(2024);
+    let mut r = VdotSamples {
+        taken: 0,
+        negative: 0,
+        worst: f64::NEG_INFINITY,
+        worst_at: String::new(),
+    };
+    while r.taken < samples {
+        for v in state.iter_mut().take(2 * VDOT_N) {
             *v = rng.random_range(0.0..17.0);
         }
         let y = [rng.random_range(-5.0..25.0), rng.random_range(-5.0..25.0)];
@@ -307,22 +300,26 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, Error> {
         if norm([xt[0] - y[0], xt[1] - y[1]]) < 1e-6 {
             continue;
         }
-        taken += 1;
+        r.taken += 1;
         let c = p.control_input(&state);
         let u = p.controller.control(&c);
         let de = [k1 * c.xdot_t[0] - u[0], k1 * c.xdot_t[1] - u[1]];
         let vdot = xt[0] * c.xdot_t[0] + xt[1] * c.xdot_t[1] + (ey[0] * de[0] + ey[1] * de[1]) / ne;
         if vdot < 0.0 {
-            negative += 1;
-        } else if vdot > worst {
-            worst = vdot;
-            worst_at = format!(
+            r.negative += 1;
+        } else if vdot > r.worst {
+            r.worst = vdot;
+            r.worst_at = format!(
                 "x_T = ({:.3}, {:.3}), y = ({:.3}, {:.3})",
                 xt[0], xt[1], y[0], y[1]
             );
         }
     }
-    // V along the real runs, split by mode.
+    Ok(r)
+}
+
+/// V along real runs: the rises, split by mode, and the largest rise as a case.
+fn v_along_runs(held: &[RunResult]) -> (VRises, String) {
     let mut rises = VRises::default();
     let mut largest_rise: f64 = 0.0;
     let mut rise_case = String::new();
@@ -348,6 +345,18 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, Error> {
             }
         }
     }
+    (rises, rise_case)
+}
+
+fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, Error> {
+    let VdotSamples {
+        taken,
+        negative,
+        worst,
+        worst_at,
+    } = vdot_off_surface(o.vdot_samples)?;
+    let n = VDOT_N;
+    let (rises, rise_case) = v_along_runs(held);
     let numbers = vec![
         format!(
             "{negative} of {taken} random states off the surface (N = {n}, |e_y| ≥ 1e-3) have V̇ < 0{}.",
@@ -389,8 +398,12 @@ fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, Error> {
     })
 }
 
-fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
-    let (manifest, records): (Manifest, Vec<RunRecord>) = match &o.sweep_dir {
+/// The Fig. 2 evidence: a finished sweep's records, or a reduced sweep of our own.
+fn fig2_evidence(
+    o: &ClaimsOptions,
+    ensemble: &Ensemble,
+) -> Result<(Manifest, Vec<RunRecord>), Error> {
+    Ok(match &o.sweep_dir {
         Some(d) => {
             let m: Manifest =
                 serde_json::from_str(&std::fs::read_to_string(d.join("sweep.json")).map_err(
@@ -419,7 +432,11 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
             let (r, _) = read_runs(&dir.join("runs.jsonl"))?;
             (def.manifest(), r)
         }
-    };
+    })
+}
+
+fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
+    let (manifest, records) = fig2_evidence(o, ensemble)?;
     let outs = outcomes(&records);
     let mut numbers = Vec::new();
     let mut cases = Vec::new();

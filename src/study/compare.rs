@@ -143,7 +143,7 @@ pub fn parse_reference(s: &str, atol_factor: f64) -> Result<IntegratorSpec, Conf
     if !(v.is_finite() && v > 0.0) {
         return Err(bad("the setting must be positive".into()));
     }
-    let method: Method = m.parse().map_err(bad)?;
+    let method: Method = m.parse().map_err(|e: ConfigError| bad(e.0))?;
     Ok(method.at(v, atol_factor))
 }
 
@@ -392,6 +392,9 @@ pub fn compare(
     if opts.grid.is_empty() {
         return Err(ConfigError("the comparison grid is empty".into()).into());
     }
+    if let Some(w) = opts.max_wall.filter(|w| !(w.is_finite() && *w > 0.0)) {
+        return Err(ConfigError(format!("--max-wall: {w} is not a positive number")).into());
+    }
     let reference = reference_point(opts)?;
     create_dir(&opts.out)?;
     let mut points: Vec<GridPoint> = vec![reference.clone()];
@@ -458,38 +461,7 @@ pub fn compare(
                 .unwrap_or_default()
         )));
     }
-    let ref_grid = grid_samples(&ref_done.trace);
-    let rows: Vec<RunRow> = points
-        .iter()
-        .zip(&done)
-        .enumerate()
-        .map(|(i, (g, d))| {
-            let e = errors(exp, &d.trace, &ref_done.trace, &ref_grid);
-            let s = &d.summary;
-            RunRow {
-                label: g.label(),
-                method: g.spec.method(),
-                dynamics: g.dynamics.name().to_string(),
-                setting: g.setting,
-                stop_reason: s.stop_reason,
-                failure: s.failure.clone().unwrap_or_default(),
-                t_end: s.t_end,
-                t_end_error: (s.t_end - ref_done.summary.t_end).abs(),
-                x_t_error_end: e.x_t_end,
-                x_t_error_max: e.x_t_max,
-                state_error_end: e.state_end,
-                state_error_max: e.state_max,
-                rhs_evals: s.rhs_evals,
-                steps_accepted: s.steps_accepted,
-                steps_rejected: s.steps_rejected,
-                wall_s: s.wall_s,
-                min_pair_distance: s.min_pair_distance,
-                collision: s.stop_reason == StopReason::Collision,
-                v_rises: VRises::of(&d.trace.samples),
-                is_reference: i == 0,
-            }
-        })
-        .collect();
+    let rows = rows(exp, &points, &done);
     let orders = orders(&rows);
     let mut files = Vec::new();
     let csv_path = opts.out.join("results.csv");
@@ -517,6 +489,43 @@ pub fn compare(
         orders,
         files,
     })
+}
+
+/// One row per run, its errors measured against the first (the reference).
+fn rows(exp: &Experiment, points: &[GridPoint], done: &[Done]) -> Vec<RunRow> {
+    let ref_done = &done[0];
+    let ref_grid = grid_samples(&ref_done.trace);
+    points
+        .iter()
+        .zip(done)
+        .enumerate()
+        .map(|(i, (g, d))| {
+            let e = errors(exp, &d.trace, &ref_done.trace, &ref_grid);
+            let s = &d.summary;
+            RunRow {
+                label: g.label(),
+                method: g.spec.method(),
+                dynamics: g.dynamics.name().to_string(),
+                setting: g.setting,
+                stop_reason: s.stop_reason,
+                failure: s.failure.clone().unwrap_or_default(),
+                t_end: s.t_end,
+                t_end_error: (s.t_end - ref_done.summary.t_end).abs(),
+                x_t_error_end: e.x_t_end,
+                x_t_error_max: e.x_t_max,
+                state_error_end: e.state_end,
+                state_error_max: e.state_max,
+                rhs_evals: s.rhs_evals,
+                steps_accepted: s.steps_accepted,
+                steps_rejected: s.steps_rejected,
+                wall_s: s.wall_s,
+                min_pair_distance: s.min_pair_distance,
+                collision: s.stop_reason == StopReason::Collision,
+                v_rises: VRises::of(&d.trace.samples),
+                is_reference: i == 0,
+            }
+        })
+        .collect()
 }
 
 /// Observed orders per (method, dynamics): against dt for fixed-step methods; against RHS

@@ -9,7 +9,7 @@ use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample};
 use crate::plot::{self, Panel};
 use crate::record::{create_dir, recorders, Outputs, RunFiles};
-use crate::run::{simulate, Limits, StopReason, Summary};
+use crate::run::{StopReason, Summary};
 
 /// The panels of Fig. 1, as embedded experiment files (a)–(d).
 pub const FIG1: [(&str, &str); 4] = [
@@ -87,7 +87,6 @@ pub fn fig1(
         experiments,
         |e| e.n_sheep() as f64,
         |exp, limits| {
-            let problem = exp.problem()?;
             let (files_observers, files) =
                 recorders(out, &exp.name, &exp.to_commented_toml(), outputs)?;
             let mut paths = Paths::default();
@@ -98,12 +97,7 @@ pub fn fig1(
                     .map(|o| o as Box<dyn Observer + '_>),
             );
             observers.push(Box::new(&mut paths));
-            let limits = Limits {
-                max_steps: exp.max_steps,
-                ..limits.clone()
-            };
-            let mut integrator = exp.integrator.build(problem.layout().len());
-            let summary = simulate(&problem, integrator.as_mut(), &mut observers, &limits)?;
+            let summary = exp.run(&mut observers, limits)?;
             drop(observers);
             let outcome = match summary.stop_reason {
                 StopReason::TargetReached => {

@@ -81,9 +81,9 @@ pub fn log_slope(h: &[f64], err: &[f64]) -> f64 {
 
 /// Run an experiment as `shepherd run` does (its own step limit), with a trace that keeps states.
 pub fn run_experiment(exp: &Experiment) -> (Summary, Trace) {
-    let p = exp.problem().expect("valid problem");
-    let mut integrator = exp.integrator.build(p.layout().len());
     let mut trace = Trace::with_states();
-    let s = simulate(&p, integrator.as_mut(), &mut trace, &exp.limits()).expect("simulation runs");
+    let s = exp
+        .run(&mut trace, &Limits::default())
+        .expect("simulation runs");
     (s, trace)
 }

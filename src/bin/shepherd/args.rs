@@ -9,14 +9,18 @@ use shepherd::config::{ConfigError, DynamicsChoice, Law, Override};
 use shepherd::integrate::Method;
 
 /// A value parser from the choice enums' own `FromStr` (its refusal lists the choices).
-fn named<T: std::str::FromStr<Err = String>>(s: &str) -> Result<T, String> {
+fn named<T: std::str::FromStr<Err = ConfigError>>(s: &str) -> Result<T, ConfigError> {
     s.parse()
 }
 
 /// `--integrators`: a method, refused as an unknown integrator.
-fn integrator(s: &str) -> Result<Method, String> {
-    s.parse()
-        .map_err(|_| format!("unknown integrator \"{s}\" ({})", Method::choices()))
+fn integrator(s: &str) -> Result<Method, ConfigError> {
+    s.parse().map_err(|_| {
+        ConfigError(format!(
+            "unknown integrator \"{s}\" ({})",
+            Method::choices()
+        ))
+    })
 }
 
 #[derive(Parser)]

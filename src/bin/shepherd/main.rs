@@ -1,15 +1,8 @@
 //! The `shepherd` command line: flags → validated settings → one library call → exit code.
 
+#[macro_use]
+mod report;
 mod args;
-
-/// `println!` that goes on when stdout is closed (`shepherd run | head`): the work and its
-/// files matter more than the rest of the report.
-macro_rules! out {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($t)*);
-    }};
-}
 
 use std::io::IsTerminal;
 use std::process::ExitCode;
@@ -23,8 +16,8 @@ use shepherd::conditions::Conditions;
 use shepherd::config::{ConfigError, Experiment, Override};
 use shepherd::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
 use shepherd::observe::Progress;
-use shepherd::record::{recorders, Outputs, RunFiles};
-use shepherd::run::{simulate, StopReason, Summary};
+use shepherd::record::{recorders, Outputs};
+use shepherd::run::StopReason;
 use shepherd::study::{self, compare, sweep, Ensemble};
 
 /// The process-wide Ctrl-C flag: the first Ctrl-C asks runs to stop and finish their files;
@@ -60,45 +53,8 @@ fn load(a: &args::ExperimentArgs, out_is_output_dir: bool) -> Result<Experiment,
     Ok(exp)
 }
 
-fn print_human(exp: &Experiment, s: &Summary, files: &RunFiles) {
-    out!("stop:               {} at t = {}", s.stop_reason, s.t_end);
-    if let Some(f) = &s.failure {
-        out!("failure:            {f}");
-    }
-    out!(
-        "target x_T:         ({:.6}, {:.6}), |x_T| = {:.6} (stop radius {})",
-        s.x_T_final[0],
-        s.x_T_final[1],
-        s.x_T_norm_final,
-        exp.stop_radius
-    );
-    out!("Lyapunov V:         {:.6} → {:.6}", s.V_initial, s.V_final);
-    out!("min pair distance:  {:.6}", s.min_pair_distance);
-    match s.sliding_entry_time {
-        Some(t) => out!(
-            "sliding:            entered at t = {t:.6e}, {} exits",
-            s.sliding_exits
-        ),
-        None if exp.dynamics.name() == "ideal_sliding" => {
-            out!("sliding:            never reached")
-        }
-        None => {}
-    }
-    out!(
-        "solver:             {} RHS evaluations, {} accepted / {} rejected steps, {:.3} s wall",
-        s.rhs_evals,
-        s.steps_accepted,
-        s.steps_rejected,
-        s.wall_s
-    );
-    for p in files.iter() {
-        out!("wrote:              {}", p.display());
-    }
-}
-
 fn run(a: &args::RunArgs) -> Result<u8, Error> {
     let exp = load(&a.exp, true)?;
-    let problem = exp.problem()?;
     let conditions = Conditions::of(&exp.model, exp.n_sheep());
     let outputs = Outputs {
         csv: exp.write_csv && !a.no_csv,
@@ -117,7 +73,7 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
             "shepherd run: {} — {} ({}), {}, N = {}{}",
             exp.name,
             exp.law,
-            problem.dynamics.name(),
+            exp.dynamics.name(),
             exp.integrator.describe(),
             exp.n_sheep(),
             exp.seed()
@@ -134,17 +90,16 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
     }
     let limits = shepherd::Limits {
         interrupt: Some(interrupt_flag()),
-        ..exp.limits()
+        ..shepherd::Limits::default()
     };
-    let mut integrator = exp.integrator.build(problem.layout().len());
-    let summary = simulate(&problem, integrator.as_mut(), &mut observers, &limits)?;
+    let summary = exp.run(&mut observers, &limits)?;
     if a.json {
         out!(
             "{}",
             serde_json::to_string(&summary).expect("a summary serialises")
         );
     } else {
-        print_human(&exp, &summary, &files);
+        report::human(&exp, &summary, &files);
     }
     if summary.stop_reason == StopReason::Interrupted {
         return Err(Error::Interrupted(format!(
@@ -276,7 +231,6 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
         out: a.out.clone(),
         vdot_samples: 20_000,
     };
-    opts.validate()?;
     let ensemble = ensemble(a.jobs)?.with_progress("claims", true);
     let claims = study::claims::claims(&opts, &ensemble)?;
     out!("{}", study::claims::to_markdown(&claims).trim_end());
@@ -288,9 +242,6 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
 
 fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
     let exp = load(&a.exp, false)?;
-    if let Some(w) = a.max_wall.filter(|w| !(w.is_finite() && *w > 0.0)) {
-        return Err(ConfigError(format!("--max-wall: {w} is not a positive number")).into());
-    }
     let grid = compare::CompareGrid {
         methods: a.integrators.clone(),
         dts: a.dts.clone(),

@@ -140,8 +140,11 @@ pub fn mean_curves(manifest: &Manifest, records: &[RunRecord]) -> Vec<(usize, La
 struct Series {
     n_sheep: usize,
     controller: Law,
+    runs: usize,
     times: Vec<f64>,
     stats: [Vec<f64>; 4],
+    /// Fraction of the runs that have reached the stop radius by each time.
+    reached: Vec<f64>,
 }
 
 const STATS: [&str; 4] = ["mean", "median", "p10", "p90"];
@@ -152,52 +155,76 @@ pub fn aggregate(
     records: &[RunRecord],
     out: &Path,
 ) -> Result<Vec<PathBuf>, Error> {
-    let mut csv = String::from("n_sheep,controller,t,runs,mean,median,p10,p90,reached_fraction\n");
-    let mut series: Vec<Series> = Vec::new();
-    for ((n, c), rs) in &by_group(records) {
-        let curves = held_curves(rs, manifest.grid, manifest.t_max);
-        let reach: Vec<Option<f64>> = rs
-            .iter()
-            .map(|r| reached(r).then_some(r.summary.t_end))
-            .collect();
-        let k = curves.first().map_or(0, Vec::len);
-        let mut s = Series {
-            n_sheep: *n,
-            controller: *c,
-            times: Vec::with_capacity(k),
-            stats: Default::default(),
-        };
-        for i in 0..k {
-            let t = i as f64 * manifest.grid;
-            let at: Vec<f64> = curves.iter().map(|c| c[i]).collect();
-            let stats = [
-                mean(&at),
-                quantile(&at, 0.5),
-                quantile(&at, 0.1),
-                quantile(&at, 0.9),
-            ];
-            let reached =
-                reach.iter().filter(|r| r.is_some_and(|x| x <= t)).count() as f64 / rs.len() as f64;
-            csv.push_str(&format!(
-                "{n},{c},{t},{},{},{},{},{},{reached}\n",
-                rs.len(),
-                stats[0],
-                stats[1],
-                stats[2],
-                stats[3]
-            ));
-            for (col, v) in s.stats.iter_mut().zip(stats) {
-                col.push(v);
-            }
-            s.times.push(t);
-        }
-        series.push(s);
-    }
+    let series = grid_series(manifest, records);
     let mut files = Vec::new();
     let summary_path = out.join("summary.csv");
-    write_atomic(&summary_path, csv.as_bytes())?;
+    write_atomic(&summary_path, summary_csv(&series).as_bytes())?;
     files.push(summary_path);
+    let oc_path = out.join("outcomes.csv");
+    write_atomic(&oc_path, outcomes_csv(records).as_bytes())?;
+    files.push(oc_path);
+    files.extend(mean_plot(manifest, &series, out)?);
+    files.push(write_curves_rrd(manifest, &series, out)?);
+    Ok(files)
+}
 
+/// The grid statistics of every group, with the fraction that has reached by each t.
+fn grid_series(manifest: &Manifest, records: &[RunRecord]) -> Vec<Series> {
+    by_group(records)
+        .iter()
+        .map(|((n, c), rs)| {
+            let curves = held_curves(rs, manifest.grid, manifest.t_max);
+            let reach: Vec<Option<f64>> = rs
+                .iter()
+                .map(|r| reached(r).then_some(r.summary.t_end))
+                .collect();
+            let k = curves.first().map_or(0, Vec::len);
+            let mut s = Series {
+                n_sheep: *n,
+                controller: *c,
+                runs: rs.len(),
+                times: Vec::with_capacity(k),
+                stats: Default::default(),
+                reached: Vec::with_capacity(k),
+            };
+            for i in 0..k {
+                let t = i as f64 * manifest.grid;
+                let at: Vec<f64> = curves.iter().map(|c| c[i]).collect();
+                let stats = [
+                    mean(&at),
+                    quantile(&at, 0.5),
+                    quantile(&at, 0.1),
+                    quantile(&at, 0.9),
+                ];
+                for (col, v) in s.stats.iter_mut().zip(stats) {
+                    col.push(v);
+                }
+                s.times.push(t);
+                s.reached.push(
+                    reach.iter().filter(|r| r.is_some_and(|x| x <= t)).count() as f64
+                        / rs.len() as f64,
+                );
+            }
+            s
+        })
+        .collect()
+}
+
+fn summary_csv(series: &[Series]) -> String {
+    let mut csv = String::from("n_sheep,controller,t,runs,mean,median,p10,p90,reached_fraction\n");
+    for s in series {
+        for (i, t) in s.times.iter().enumerate() {
+            let [m, med, p10, p90] = [0, 1, 2, 3].map(|k| s.stats[k][i]);
+            csv.push_str(&format!(
+                "{},{},{t},{},{m},{med},{p10},{p90},{}\n",
+                s.n_sheep, s.controller, s.runs, s.reached[i]
+            ));
+        }
+    }
+    csv
+}
+
+fn outcomes_csv(records: &[RunRecord]) -> String {
     let mut oc = String::from(
         "n_sheep,controller,runs,reached,success_rate,success_lo95,success_hi95,\
          time_to_reach_mean,time_to_reach_median,collisions,failures,min_pair_distance,not_reached_seeds\n",
@@ -224,10 +251,11 @@ pub fn aggregate(
                 .join(" ")
         ));
     }
-    let oc_path = out.join("outcomes.csv");
-    write_atomic(&oc_path, oc.as_bytes())?;
-    files.push(oc_path);
+    oc
+}
 
+/// Mean |x_T(t)|: solid for the proposed law, dashed for the baseline, one colour per N.
+fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<PathBuf>, Error> {
     let mut sizes: Vec<usize> = series.iter().map(|s| s.n_sheep).collect();
     sizes.dedup();
     let curves: Vec<Curve> = series
@@ -261,9 +289,7 @@ pub fn aggregate(
         log_y: false,
         curves,
     };
-    files.extend(plot::lines(&out.join(&manifest.name), &plot)?);
-    files.push(write_curves_rrd(manifest, &series, out)?);
-    Ok(files)
+    Ok(plot::lines(&out.join(&manifest.name), &plot)?)
 }
 
 fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Result<PathBuf, Error> {

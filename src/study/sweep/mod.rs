@@ -34,7 +34,7 @@ use crate::config::{ConfigError, Law};
 use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample, SampleKind};
 use crate::record::{create_dir, write_atomic};
-use crate::run::{simulate, Limits, StopReason};
+use crate::run::{Limits, StopReason};
 
 /// Collects |x_T| at grid samples.
 #[derive(Default)]
@@ -151,15 +151,8 @@ pub fn run_sweep(
 
 /// One task; `None` if it was interrupted (it is then not recorded).
 fn run_task(def: &SweepDef, task: &Task, limits: &Limits) -> Result<Option<RunRecord>, Error> {
-    let exp = def.experiment(task)?;
-    let problem = exp.problem()?;
     let mut curve = GridCurve::default();
-    let limits = Limits {
-        max_steps: exp.max_steps,
-        ..limits.clone()
-    };
-    let mut integrator = exp.integrator.build(problem.layout().len());
-    let summary = simulate(&problem, integrator.as_mut(), &mut curve, &limits)?;
+    let summary = def.experiment(task)?.run(&mut curve, limits)?;
     if summary.stop_reason == StopReason::Interrupted {
         return Ok(None);
     }
