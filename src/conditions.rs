@@ -25,6 +25,10 @@ pub struct Conditions {
     pub controllable: bool,
     /// 2/(m_a·N): explicit Euler's stability limit on the attraction's eigenvalue −m_a·N.
     pub explicit_step_limit: f64,
+    /// K1.
+    pub k1: f64,
+    /// K1 > 1: the proposed law's desired position y_d = K1·x_T lies behind the target.
+    pub behind_target: bool,
 }
 
 fn holds(b: bool) -> &'static str {
@@ -49,6 +53,8 @@ impl Conditions {
             controllability_bound: bound,
             controllable: f_y_max >= bound,
             explicit_step_limit: 2.0 / (p.m_a * n_sheep as f64),
+            k1: p.k1,
+            behind_target: p.k1 > 1.0,
         }
     }
 
@@ -87,6 +93,22 @@ impl Conditions {
             self.controllability_bound,
             self.n_sheep,
             holds(self.controllable)
+        ));
+        s.push_str(&format!(
+            "Desired position (eq. ey): K1 = {} {} 1, y_d = K1·x_T {} the target → {}{}\n",
+            self.k1,
+            if self.behind_target { ">" } else { "≤" },
+            if self.behind_target {
+                "behind"
+            } else {
+                "not behind"
+            },
+            holds(self.behind_target),
+            if self.behind_target {
+                ""
+            } else {
+                " (the lyapunov law refuses to run)"
+            }
         ));
         s.push_str(&format!(
             "Stiffness: attraction eigenvalue −m_a·N; explicit steps stable below ≈ 2/(m_a·N) = {:.3e}\n",

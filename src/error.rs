@@ -142,18 +142,13 @@ impl Error {
 
     /// The exit code of the command line's contract (README, "Exit codes").
     pub fn exit_code(&self) -> u8 {
-        let file = match self {
-            Error::File(f) => Some(f),
-            Error::Sim(SimError::Observer(o)) | Error::Observe(o) => o.file(),
-            _ => None,
-        };
         match self {
             Error::Config(_) | Error::Output(_) => EXIT_BAD_INPUT,
             Error::Interrupted(_) => EXIT_INTERRUPTED,
             Error::Study(_) => EXIT_FAILED,
             Error::Numerical(_) => EXIT_NUMERICAL,
-            Error::Sim(_) | Error::Observe(_) if file.is_none() => EXIT_FAILED,
-            _ => EXIT_WRITE_FAILED,
+            // A recording that could not be written, to a file or to a viewer.
+            Error::File(_) | Error::Sim(_) | Error::Observe(_) => EXIT_WRITE_FAILED,
         }
     }
 }

@@ -245,7 +245,7 @@ fn long_run(dir: &Path) -> std::process::Child {
 fn wait_for_flushes(dir: &Path) {
     let start = Instant::now();
     let size = |e: &str| {
-        std::fs::metadata(dir.join(format!("section5.{e}")))
+        std::fs::metadata(dir.join(format!(".section5.{e}.partial")))
             .map(|m| m.len())
             .unwrap_or(0)
     };
@@ -259,19 +259,61 @@ fn wait_for_flushes(dir: &Path) {
 }
 
 #[test]
-fn sigkill_leaves_files_readable_up_to_the_last_flush() {
+fn sigkill_leaves_partial_files_that_recover_finishes() {
     let dir = tempfile::tempdir().unwrap();
     let mut child = long_run(dir.path());
     wait_for_flushes(dir.path());
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
-    let (chunks, _) = rrd_chunks(&dir.path().join("section5.rrd"));
+    let d = dir.path();
+    for f in ["section5.rrd", "section5.mcap"] {
+        assert!(
+            !d.join(f).exists(),
+            "{f}: nothing unfinished under a final name"
+        );
+    }
+    let (rrd_partial, mcap_partial) = (
+        d.join(".section5.rrd.partial"),
+        d.join(".section5.mcap.partial"),
+    );
+    let (chunks, _) = rrd_chunks(&rrd_partial);
     let v = rrd_scalars(&chunks, "/metrics/V");
     assert!(v.len() > 10, "V samples survive the kill: {}", v.len());
     assert!(v.windows(2).all(|w| w[0].0 <= w[1].0) && v.iter().all(|p| p.1.is_finite()));
-    let (topics, _) = mcap_messages(&dir.path().join("section5.mcap"));
+    let (topics, _) = mcap_messages(&mcap_partial);
     let m = topics.get("/metrics").map_or(0, Vec::len);
     assert!(m > 10, "metrics survive the kill: {m}");
+
+    // `shepherd recover` finishes both: complete files with everything that was read.
+    let out = binary()
+        .arg("recover")
+        .args([&rrd_partial, &mcap_partial])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!rrd_partial.exists() && !mcap_partial.exists());
+    let (chunks, clean) = rrd_chunks(&d.join("section5.rrd"));
+    assert!(clean, "the recovered .rrd decodes to its end");
+    assert_eq!(rrd_scalars(&chunks, "/metrics/V"), v);
+    let verify = Command::new("rerun")
+        .args(["rrd", "verify"])
+        .arg(d.join("section5.rrd"))
+        .output()
+        .expect("the rerun CLI (pip install rerun-sdk==0.36.3)");
+    assert!(
+        verify.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
+    let buf = std::fs::read(d.join("section5.mcap")).unwrap();
+    assert!(mcap::Summary::read(&buf).unwrap().is_some(), "MCAP summary");
+    let (recovered, clean) = mcap_messages(&d.join("section5.mcap"));
+    assert!(clean);
+    assert_eq!(recovered["/metrics"].len(), m);
 }
 
 #[test]

@@ -64,7 +64,7 @@ fn a_sweep_gives_the_same_summary_whole_resumed_and_as_merged_shards() {
     let rb = run_sweep(&def, &b, (2, 2), &flag()).unwrap();
     assert_eq!(ra.total + rb.total, 12);
     let merged = root.path().join("merged");
-    let (n, files) = merge(&[a, b], &merged).unwrap();
+    let (n, files) = merge(&[a, b], &merged, false).unwrap();
     assert_eq!(n, 12);
     assert_eq!(read(&merged.join("summary.csv")), summary);
     assert_eq!(

@@ -252,6 +252,10 @@ pub const KEYS: &[Key] = &[
         "run.collision_distance",
         "a collision: two sheep closer than this",
     ),
+    key(
+        "run.max_wall",
+        "wall-clock budget in seconds (default none); past it the run ends as wall_limit",
+    ),
     key("output.dir", "the output folder"),
     key("output.csv", "write <dir>/<name>.csv (one row per sample)"),
     key("output.rrd", "write <dir>/<name>.rrd (Rerun)"),
@@ -319,6 +323,7 @@ pub fn unused(table: &Table, spec: &ExperimentSpec) -> Vec<String> {
 pub fn render(exp: &Experiment) -> String {
     let spec = exp.canonical_spec();
     let table = Table::try_from(&spec).expect("an experiment serialises to TOML");
+    let defaults = Table::try_from(ExperimentSpec::default()).expect("defaults serialise");
     let mut s = String::new();
     s.push_str(
         "# shepherd experiment (resolved). Equation labels refer to Deng, Li, Ogura, Wakamiya,\n\
@@ -345,13 +350,15 @@ pub fn render(exp: &Experiment) -> String {
         let prefix = format!("{section}.");
         for k in KEYS.iter().filter(|k| k.path.starts_with(&prefix)) {
             match (lookup(&table, k.path), k.derived) {
-                (Some(v), _) => {
-                    let off = k
-                        .applies
-                        .filter(|a| !(a.when)(&spec))
-                        .map(|a| format!("only for {}", a.by));
-                    line(&mut s, k, v, off);
-                }
+                (Some(v), _) => match k.applies.filter(|a| !(a.when)(&spec)) {
+                    // A key this experiment does not use is shown with its default: what
+                    // it was given has no effect (and was warned about).
+                    Some(a) => {
+                        let v = lookup(&defaults, k.path).unwrap_or(v);
+                        line(&mut s, k, v, Some(format!("only for {}", a.by)));
+                    }
+                    None => line(&mut s, k, v, None),
+                },
                 (None, Some(d)) => line(
                     &mut s,
                     k,
@@ -394,6 +401,7 @@ mod tests {
         s.scenario.placement = Some(PlacementKind::Random);
         s.scenario.csv = Some("x.csv".into());
         s.integrator.max_steps = Some(1);
+        s.run.max_wall = Some(1.0);
         s
     }
 

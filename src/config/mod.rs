@@ -36,6 +36,8 @@ pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/fig1a.toml"
 
 /// Largest swarm accepted (the pair kernel is O(N²): 10⁵ sheep is ~15 s per RHS call here).
 pub const MAX_SHEEP: usize = 100_000;
+/// Most steps a fixed-step run may need to reach t_max unless a step limit is given.
+pub const MAX_FIXED_STEPS: u64 = 1_000_000_000;
 /// Default reaching tolerance of ideal sliding.
 pub const DEFAULT_SLIDING_TOL: f64 = 1e-9;
 
@@ -96,6 +98,8 @@ pub struct Experiment {
     pub integrator: IntegratorSpec,
     /// Accepted-step limit.
     pub max_steps: Option<u64>,
+    /// Wall-clock budget of a run.
+    pub max_wall: Option<f64>,
     /// End of the time span.
     pub t_max: f64,
     /// Stop radius on |x_T|.
@@ -241,8 +245,19 @@ fn finite_point(what: &str, p: Vec2) -> Result<Vec2, ConfigError> {
 }
 
 /// The baseline's gains (checked when the baseline runs) and the shepherd dynamics.
-fn resolve_controller(spec: &ExperimentSpec) -> Result<(Farthest, ShepherdDynamics), ConfigError> {
+fn resolve_controller(
+    spec: &ExperimentSpec,
+    model: &ModelParams,
+) -> Result<(Farthest, ShepherdDynamics), ConfigError> {
     let c = &spec.controller;
+    if c.law == Law::Lyapunov && model.k1 <= 1.0 {
+        return err(format!(
+            "model.K1 = {} must be > 1 for the lyapunov law: its desired position y_d = K1·x_T \
+             (eq. ey) would put the shepherd {} the target, not behind it (Section V: K1 = 1.5)",
+            model.k1,
+            if model.k1 == 1.0 { "on" } else { "in front of" }
+        ));
+    }
     let gains = match c.law {
         Law::Farthest => Farthest {
             c1: positive("controller.c1", c.c1)?,
@@ -388,7 +403,7 @@ impl Experiment {
             }
         };
         let model = ModelParams::resolve(&spec.model)?;
-        let (gains, dynamics) = resolve_controller(&spec)?;
+        let (gains, dynamics) = resolve_controller(&spec, &model)?;
         let placement = resolve_placement(&spec, base_dir)?;
         let (integrator, max_steps) = resolve_integrator(&spec)?;
         let r = &spec.run;
@@ -397,6 +412,20 @@ impl Experiment {
         if t_max / output_interval > 1e8 {
             return err(format!("run.output_interval = {output_interval} gives more than 1e8 samples over t_max = {t_max}"));
         }
+        if let IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } = integrator {
+            // A step limit given explicitly says the user means it.
+            if t_max / dt > MAX_FIXED_STEPS as f64 && spec.integrator.max_steps.is_none() {
+                return err(format!(
+                    "integrator.dt = {dt:e} takes {:.1e} steps to run.t_max = {t_max}, more than \
+                     {MAX_FIXED_STEPS:.0e}; raise dt, or set integrator.max_steps to allow it",
+                    t_max / dt
+                ));
+            }
+        }
+        let max_wall = match r.max_wall {
+            Some(w) => Some(positive("run.max_wall", w)?),
+            None => None,
+        };
         let e = Experiment {
             name,
             model,
@@ -409,6 +438,7 @@ impl Experiment {
             shepherd_start: finite_point("scenario.shepherd_start", spec.scenario.shepherd_start)?,
             integrator,
             max_steps,
+            max_wall,
             t_max,
             stop_radius: non_negative("run.stop_radius", r.stop_radius)?,
             output_interval,
@@ -486,10 +516,11 @@ impl Experiment {
         }
     }
 
-    /// The limits the experiment sets (the step limit); callers add interrupts.
+    /// The limits the experiment sets (step limit, wall budget); callers add interrupts.
     pub fn limits(&self) -> Limits {
         Limits {
             max_steps: self.max_steps,
+            max_wall: self.max_wall,
             ..Limits::default()
         }
     }
@@ -498,9 +529,14 @@ impl Experiment {
     /// and its own step limit, reporting to `observer`.
     pub fn run(&self, observer: &mut dyn Observer, outside: &Limits) -> Result<Summary, Error> {
         let problem = self.problem()?;
+        let max_wall = match (self.max_wall, outside.max_wall) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
         let limits = Limits {
             max_steps: self.max_steps,
-            ..outside.clone()
+            max_wall,
+            interrupt: outside.interrupt.clone(),
         };
         let mut integrator = self.integrator.build(problem.layout().len());
         Ok(simulate(&problem, integrator.as_mut(), observer, &limits)?)

@@ -220,6 +220,9 @@ pub struct RunSpec {
     pub output_interval: f64,
     /// A collision: two sheep closer than this.
     pub collision_distance: f64,
+    /// Wall-clock budget of a run in seconds; the run ends as `wall_limit` past it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_wall: Option<f64>,
 }
 
 impl Default for RunSpec {
@@ -229,6 +232,7 @@ impl Default for RunSpec {
             stop_radius: 0.1,
             output_interval: 0.05,
             collision_distance: 1e-9,
+            max_wall: None,
         }
     }
 }

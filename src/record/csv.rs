@@ -1,12 +1,13 @@
 //! A CSV time series of a run's samples: one row per sample, written atomically.
 //!
-//! Rows go to a hidden `.partial` file that is renamed into place at `finish`, so a reader
-//! never sees a half-written file under the final name.
+//! Rows go to a hidden `.partial` file that is moved into place at `finish` ([`Partial`]), so
+//! a reader never sees a half-written file under the final name.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use super::partial::Partial;
 use crate::error::FileError;
 use crate::observe::{ObserveError, Observer, RunMeta, Sample, SampleKind, Summary};
 use crate::problem::Mode;
@@ -15,8 +16,8 @@ use crate::problem::Mode;
 #[derive(Debug)]
 pub struct CsvRecorder {
     path: PathBuf,
-    partial: PathBuf,
-    out: Option<BufWriter<File>>,
+    claimed: Option<(Partial, File)>,
+    out: Option<(Partial, BufWriter<File>)>,
 }
 
 const HEADER: &str = "t,kind,mode,step,target_x,target_y,shepherd_x,shepherd_y,V,\
@@ -27,17 +28,21 @@ fn io(path: &Path, e: std::io::Error) -> ObserveError {
 }
 
 impl CsvRecorder {
-    /// A recorder that will write `path` (created at `begin`).
+    /// A recorder that will write `path` (its partial file is claimed at `begin`; an
+    /// existing `path` is replaced when the run finishes).
     pub fn new(path: impl Into<PathBuf>) -> Self {
-        let path = path.into();
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let partial = path.with_file_name(format!(".{name}.partial"));
         CsvRecorder {
-            path,
-            partial,
+            path: path.into(),
+            claimed: None,
+            out: None,
+        }
+    }
+
+    /// A recorder for a partial file already claimed (see [`super::recorders`]).
+    pub fn claimed(partial: Partial, file: File) -> Self {
+        CsvRecorder {
+            path: partial.path().to_path_buf(),
+            claimed: Some((partial, file)),
             out: None,
         }
     }
@@ -50,15 +55,18 @@ impl CsvRecorder {
 
 impl Observer for CsvRecorder {
     fn begin(&mut self, _meta: &RunMeta) -> Result<(), ObserveError> {
-        let f = File::create(&self.partial).map_err(|e| io(&self.partial, e))?;
+        let (partial, f) = match self.claimed.take() {
+            Some(c) => c,
+            None => Partial::create(&self.path, true)?,
+        };
         let mut w = BufWriter::new(f);
-        writeln!(w, "{HEADER}").map_err(|e| io(&self.partial, e))?;
-        self.out = Some(w);
+        writeln!(w, "{HEADER}").map_err(|e| io(&self.path, e))?;
+        self.out = Some((partial, w));
         Ok(())
     }
 
     fn observe(&mut self, s: &Sample<'_>) -> Result<(), ObserveError> {
-        let Some(w) = self.out.as_mut() else {
+        let Some((_, w)) = self.out.as_mut() else {
             return Ok(());
         };
         let x_t = s.layout.sheep(s.state, s.target);
@@ -89,44 +97,15 @@ impl Observer for CsvRecorder {
             s.step_size,
             s.rhs_evals
         )
-        .map_err(|e| io(&self.partial, e))
+        .map_err(|e| io(&self.path, e))
     }
 
     fn finish(&mut self, _summary: &Summary) -> Result<(), ObserveError> {
-        if let Some(mut w) = self.out.take() {
-            w.flush().map_err(|e| io(&self.partial, e))?;
+        if let Some((partial, mut w)) = self.out.take() {
+            w.flush().map_err(|e| io(&self.path, e))?;
             drop(w);
-            std::fs::rename(&self.partial, &self.path).map_err(|e| io(&self.path, e))?;
+            partial.publish()?;
         }
         Ok(())
     }
-}
-
-/// `dir/name.ext`, or `dir/name-2.ext`, `dir/name-3.ext`, … if taken: recordings are never
-/// overwritten silently.
-pub fn unused_path(dir: &Path, name: &str, ext: &str) -> PathBuf {
-    let first = dir.join(format!("{name}.{ext}"));
-    if !first.exists() {
-        return first;
-    }
-    (2..)
-        .map(|k| dir.join(format!("{name}-{k}.{ext}")))
-        .find(|p| !p.exists())
-        .expect("an unused name exists")
-}
-
-/// The first of `name`, `name-2`, `name-3`, … for which none of `dir/<stem>.<ext>` exists for
-/// any of `exts`, so that the files of one run share a stem and none is overwritten.
-pub fn unused_stem(dir: &Path, name: &str, exts: &[&str]) -> String {
-    let free = |stem: &str| {
-        exts.iter()
-            .all(|e| !dir.join(format!("{stem}.{e}")).exists())
-    };
-    if free(name) {
-        return name.to_string();
-    }
-    (2..)
-        .map(|k| format!("{name}-{k}"))
-        .find(|s| free(s))
-        .expect("an unused name exists")
 }

@@ -2,9 +2,11 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{
-    open_stream, run_blueprint, unused_stem, CsvRecorder, McapRecorder, RrdRecorder, RrdSink,
-};
+use std::fs::File;
+use std::io::ErrorKind;
+
+use super::partial::Partial;
+use super::{open_stream, run_blueprint, CsvRecorder, McapRecorder, RrdRecorder, RrdSink};
 use crate::error::{ConfigError, Error, FileError};
 use crate::observe::Observer;
 
@@ -42,8 +44,10 @@ impl RunFiles {
 }
 
 /// Recorders for one run named `name` in `dir`, with `experiment_toml` stored in the
-/// recordings. The stem is `name`, or `name-2`, … if any of its files exists (unless
-/// `force`). Creates `dir`.
+/// recordings. The stem is `name`, or `name-2`, … : the first whose files (final or partial)
+/// do not exist, claimed by creating its partial files exclusively, so that two runs never
+/// write the same file. With `force`, the stem is `name` and finished files are replaced.
+/// Creates `dir`.
 pub fn recorders(
     dir: &Path,
     name: &str,
@@ -53,51 +57,96 @@ pub fn recorders(
     if let Some(url) = &outputs.viewer {
         check_viewer(url)?;
     }
-    let mut exts = Vec::new();
-    for (on, ext) in [
+    let exts: Vec<&str> = [
         (outputs.csv, "csv"),
         (outputs.rrd, "rrd"),
         (outputs.mcap, "mcap"),
-    ] {
-        if on {
-            exts.push(ext);
-        }
-    }
+    ]
+    .into_iter()
+    .filter_map(|(on, ext)| on.then_some(ext))
+    .collect();
     let mut observers: Vec<Box<dyn Observer>> = Vec::new();
     let mut files = RunFiles::default();
     if exts.is_empty() && outputs.viewer.is_none() {
         return Ok((observers, files));
     }
-    if !exts.is_empty() {
-        create_dir(dir)?;
-    }
-    let stem = if outputs.force {
-        name.to_string()
+    let (stem, mut claimed) = if exts.is_empty() {
+        (name.to_string(), Vec::new())
     } else {
-        unused_stem(dir, name, &exts)
+        create_dir(dir)?;
+        claim(dir, name, &exts, outputs.force)?
     };
-    let path = |ext: &str| dir.join(format!("{stem}.{ext}"));
-    if outputs.csv {
-        let p = path("csv");
-        observers.push(Box::new(CsvRecorder::new(&p)));
-        files.csv = Some(p);
+    let mut take = |ext: &str| {
+        let i = exts.iter().position(|e| *e == ext)?;
+        claimed[i].take()
+    };
+    if let Some((p, f)) = take("csv") {
+        files.csv = Some(p.path().to_path_buf());
+        observers.push(Box::new(CsvRecorder::claimed(p, f)));
     }
-    if outputs.rrd || outputs.viewer.is_some() {
-        let file = outputs.rrd.then(|| path("rrd"));
+    let rrd = take("rrd");
+    if rrd.is_some() || outputs.viewer.is_some() {
         let sink = RrdSink {
-            file: file.clone(),
+            file: rrd.as_ref().map(|(p, _)| p.partial().to_path_buf()),
             viewer: outputs.viewer.clone(),
         };
         let rec = open_stream(&sink, &stem, &stem, run_blueprint())?;
-        observers.push(Box::new(RrdRecorder::new(rec, "", experiment_toml, true)));
-        files.rrd = file;
+        let mut recorder = RrdRecorder::new(rec, "", experiment_toml, true);
+        if let Some((p, f)) = rrd {
+            drop(f); // the file sink opens it again
+            files.rrd = Some(p.path().to_path_buf());
+            recorder = recorder.publishing(p);
+        }
+        observers.push(Box::new(recorder));
     }
-    if outputs.mcap {
-        let p = path("mcap");
-        observers.push(Box::new(McapRecorder::new(&p, experiment_toml)));
-        files.mcap = Some(p);
+    if let Some((p, f)) = take("mcap") {
+        files.mcap = Some(p.path().to_path_buf());
+        observers.push(Box::new(McapRecorder::claimed(p, f, experiment_toml)));
     }
     Ok((observers, files))
+}
+
+/// A file claimed for writing, and its handle.
+type Claimed = (Partial, File);
+
+/// The first free stem among `name`, `name-2`, … and its claimed files, one per extension.
+fn claim(
+    dir: &Path,
+    name: &str,
+    exts: &[&str],
+    force: bool,
+) -> Result<(String, Vec<Option<Claimed>>), Error> {
+    for k in 1u32.. {
+        let stem = if k == 1 {
+            name.to_string()
+        } else {
+            format!("{name}-{k}")
+        };
+        let mut got = Vec::new();
+        for ext in exts {
+            match Partial::create(&dir.join(format!("{stem}.{ext}")), force) {
+                Ok(c) => got.push(Some(c)),
+                Err(e) if e.source.kind() == ErrorKind::AlreadyExists && !force => break,
+                Err(e) if e.source.kind() == ErrorKind::AlreadyExists => {
+                    got.iter().flatten().for_each(|(p, _)| p.discard());
+                    return Err(Error::output(format!(
+                        "{} is being written by another run (or was left by a killed one: \
+                         remove it, or run without --force)",
+                        e.path.display()
+                    )));
+                }
+                Err(e) => {
+                    got.iter().flatten().for_each(|(p, _)| p.discard());
+                    return Err(e.into());
+                }
+            }
+        }
+        if got.len() == exts.len() {
+            return Ok((stem, got));
+        }
+        got.iter().flatten().for_each(|(p, _)| p.discard());
+    }
+    unreachable!("some stem is free")
 }
 
 /// Refuses a viewer URL that nothing listens on, before the run starts: a stream that cannot
@@ -114,16 +163,37 @@ fn check_viewer(url: &str) -> Result<(), ConfigError> {
         .to_socket_addrs()
         .map_err(|e| bad(&format!("cannot resolve {authority}: {e}")))?
         .collect();
-    let reachable = addrs
+    let timeout = std::time::Duration::from_secs(2);
+    let Some(mut stream) = addrs
         .iter()
-        .any(|a| TcpStream::connect_timeout(a, std::time::Duration::from_secs(2)).is_ok());
-    if reachable {
+        .find_map(|a| TcpStream::connect_timeout(a, timeout).ok())
+    else {
+        return Err(bad(&format!(
+            "no Rerun viewer listens at {authority} (start one with `rerun`)"
+        )));
+    };
+    if speaks_http2(&mut stream, timeout) {
         Ok(())
     } else {
         Err(bad(&format!(
-            "no Rerun viewer listens at {authority} (start one with `rerun`)"
+            "what listens at {authority} is not a Rerun viewer (it does not answer gRPC)"
         )))
     }
+}
+
+/// Whether the peer answers the HTTP/2 connection preface with a SETTINGS frame, as every
+/// gRPC server (the Rerun viewer among them) does at once.
+fn speaks_http2(stream: &mut std::net::TcpStream, timeout: std::time::Duration) -> bool {
+    use std::io::{Read, Write};
+    const PREFACE: &[u8] = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
+    // An empty SETTINGS frame: length 0, type 4, no flags, stream 0.
+    const SETTINGS: [u8; 9] = [0, 0, 0, 4, 0, 0, 0, 0, 0];
+    let mut head = [0u8; 9];
+    stream.set_read_timeout(Some(timeout)).is_ok()
+        && stream.write_all(PREFACE).is_ok()
+        && stream.write_all(&SETTINGS).is_ok()
+        && stream.read_exact(&mut head).is_ok()
+        && head[3] == 4
 }
 
 /// Creates an output folder (and its parents); a path that exists but is not a folder, or
@@ -145,16 +215,4 @@ pub fn create_dir(dir: &Path) -> Result<(), Error> {
             ))
         }
     })
-}
-
-/// Writes `path` through a hidden `.partial` sibling and a rename, so a reader never sees half
-/// a file under the final name.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(".{}.partial", name.unwrap_or_default()));
-    std::fs::write(&tmp, bytes).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        FileError::new("write", path, e)
-    })?;
-    std::fs::rename(&tmp, path).map_err(|e| FileError::new("rename", path, e))
 }

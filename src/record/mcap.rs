@@ -19,7 +19,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use mcap::records::MessageHeader;
-use mcap::{Compression, WriteOptions, Writer};
+use mcap::{Compression, McapError, WriteOptions, Writer};
+
+use super::partial::Partial;
+use crate::error::FileError;
 
 use crate::observe::{Event, ObserveError, Observer, RunMeta, Sample, Summary};
 
@@ -90,6 +93,8 @@ struct Channels {
 /// Writes one run to an MCAP file.
 pub struct McapRecorder {
     path: PathBuf,
+    claimed: Option<(Partial, File)>,
+    partial: Option<Partial>,
     experiment_toml: String,
     writer: Option<Writer<BufWriter<File>>>,
     channels: Option<Channels>,
@@ -106,8 +111,12 @@ pub struct McapRecorder {
     colors: [String; 3],
 }
 
-fn io(path: &Path, e: impl std::fmt::Display) -> ObserveError {
-    ObserveError::Recording(format!("cannot write {}: {e}", path.display()))
+/// A writer error, as a file error when it is one (a full disk is then named as such).
+fn io(path: &Path, e: impl Into<McapError>) -> ObserveError {
+    match e.into() {
+        McapError::Io(e) => FileError::new("write", path, e).into(),
+        other => ObserveError::Recording(format!("cannot write {}: {other}", path.display())),
+    }
 }
 
 /// Simulated seconds to ns; the log times must not decrease, so clamp at 0.
@@ -153,10 +162,20 @@ fn rgba(rgb: [u8; 3]) -> String {
 const IDENTITY: &str = "\"orientation\":{\"x\":0,\"y\":0,\"z\":0,\"w\":1}";
 
 impl McapRecorder {
-    /// A recorder that will create `path` at `begin`.
+    /// A recorder for a partial file already claimed (see [`super::recorders`]).
+    pub fn claimed(partial: Partial, file: File, experiment_toml: impl Into<String>) -> Self {
+        let mut r = McapRecorder::new(partial.path().to_path_buf(), experiment_toml);
+        r.claimed = Some((partial, file));
+        r
+    }
+
+    /// A recorder that will write `path` (its partial file is claimed at `begin`; an
+    /// existing `path` is replaced when the run finishes).
     pub fn new(path: impl Into<PathBuf>, experiment_toml: impl Into<String>) -> Self {
         McapRecorder {
             path: path.into(),
+            claimed: None,
+            partial: None,
             experiment_toml: experiment_toml.into(),
             writer: None,
             channels: None,
@@ -236,7 +255,11 @@ impl Observer for McapRecorder {
         self.n = meta.n_sheep;
         self.target = meta.target;
         self.stop_radius = meta.stop_radius;
-        let file = File::create(&self.path).map_err(|e| io(&self.path, e))?;
+        let (partial, file) = match self.claimed.take() {
+            Some(c) => c,
+            None => Partial::create(&self.path, true)?,
+        };
+        self.partial = Some(partial);
         let mut w = WriteOptions::new()
             // LZ4: a third of zstd's cost per byte here, and Foxglove reads both.
             .compression(Some(Compression::Lz4))
@@ -391,6 +414,9 @@ impl Observer for McapRecorder {
             w.finish().map_err(|e| io(&self.path, e))?;
             let mut inner = w.into_inner();
             std::io::Write::flush(&mut inner).map_err(|e| io(&self.path, e))?;
+        }
+        if let Some(p) = self.partial.take() {
+            p.publish()?;
         }
         Ok(())
     }

@@ -1,16 +1,21 @@
 //! Recorders: observers that write a run to files — the CSV time series, the Rerun recording
 //! (`.rrd`, or a live viewer) and the MCAP file for Foxglove — and the choice of which files a
-//! run writes and under which names ([`recorders`]).
+//! run writes and under which names ([`recorders`]). Every file is written under a partial
+//! name and appears under its final name only complete ([`Partial`]).
 
 mod csv;
 mod files;
 mod mcap;
+mod partial;
+mod recover;
 mod rrd;
 
-pub use self::csv::{unused_path, unused_stem, CsvRecorder};
-pub use self::files::{create_dir, recorders, write_atomic, Outputs, RunFiles};
+pub use self::csv::CsvRecorder;
+pub use self::files::{create_dir, recorders, Outputs, RunFiles};
 pub use self::mcap::McapRecorder;
+pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};
+pub use self::recover::{recover, Recovered};
 pub use self::rrd::{
-    open_stream, overlay_blueprint, run_blueprint, RrdRecorder, RrdSink, SHEEP_COLOR,
+    close, open_stream, overlay_blueprint, run_blueprint, RrdRecorder, RrdSink, SHEEP_COLOR,
     SHEPHERD_COLOR, TARGET_COLOR,
 };

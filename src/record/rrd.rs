@@ -24,6 +24,8 @@ use rerun::{
     TextDocument, TextLog, TimeColumn,
 };
 
+use super::partial::Partial;
+use crate::error::FileError;
 use crate::observe::{Event, ObserveError, Observer, RunMeta, Sample, Summary};
 
 /// Red target, blue shepherd, grey others, as in the paper's Fig. 1.
@@ -213,6 +215,8 @@ pub struct RrdRecorder {
     prefix: String,
     experiment_toml: String,
     owns_stream: bool,
+    /// The `.rrd` file being written, published when the stream is closed.
+    partial: Option<Partial>,
     flush_every: Duration,
     last_flush: Instant,
     n: usize,
@@ -250,6 +254,7 @@ impl RrdRecorder {
             prefix: prefix.into(),
             experiment_toml: experiment_toml.into(),
             owns_stream,
+            partial: None,
             flush_every: Duration::from_secs(1),
             last_flush: Instant::now(),
             n: 0,
@@ -267,6 +272,13 @@ impl RrdRecorder {
             others: Vec::new(),
             samples: 0,
         }
+    }
+
+    /// The stream writes this partial file: `finish` closes the stream (`owns_stream`),
+    /// checks the file is complete and moves it to its final name.
+    pub fn publishing(mut self, partial: Partial) -> Self {
+        self.partial = Some(partial);
+        self
     }
 
     /// Send buffered data at least this often (wall time). Default 1 s.
@@ -351,9 +363,12 @@ impl RrdRecorder {
         self.shepherd_pos.clear();
         self.target_trail_rows.clear();
         self.shepherd_trail_rows.clear();
-        self.rec
-            .flush_with_timeout(Duration::from_secs(10))
-            .map_err(rr_err)?;
+        if let Err(e) = self.rec.flush_with_timeout(Duration::from_secs(10)) {
+            return Err(match &self.partial {
+                Some(p) => incomplete(p, &e.to_string()),
+                None => rr_err(e),
+            });
+        }
         self.last_flush = Instant::now();
         Ok(())
     }
@@ -633,12 +648,74 @@ impl Observer for RrdRecorder {
             &TextDocument::new(json).with_media_type("text/plain"),
         )?;
         if self.owns_stream {
-            self.rec
-                .flush_with_timeout(Duration::from_secs(30))
-                .map_err(rr_err)?;
-            // Dropping the sinks writes the footer.
-            self.rec.disconnect();
+            match self.partial.take() {
+                Some(p) => close(&self.rec, &p)?,
+                None => {
+                    self.rec
+                        .flush_with_timeout(Duration::from_secs(30))
+                        .map_err(rr_err)?;
+                    // Dropping the sinks writes the footer.
+                    self.rec.disconnect();
+                }
+            }
         }
         Ok(())
+    }
+}
+
+/// Flushes and closes a stream that writes the partial file `p`, checks that the file ends
+/// with Rerun's stream footer (the file sink's writer reports failures only to its log), and
+/// moves it to its final name. A file that is not complete stays under its partial name.
+pub fn close(rec: &RecordingStream, p: &Partial) -> Result<(), ObserveError> {
+    let flushed = rec.flush_with_timeout(Duration::from_secs(30));
+    // Dropping the sinks writes the footer.
+    rec.disconnect();
+    if let Err(e) = flushed {
+        return Err(incomplete(p, &e.to_string()));
+    }
+    if !ends_with_footer(p.partial()) {
+        return Err(incomplete(p, "its footer was not written"));
+    }
+    Ok(p.publish()?)
+}
+
+/// A complete `.rrd` stream ends with the stream footer: …, `RRF2`, `FOOT`, its entry count.
+fn ends_with_footer(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut tail = [0u8; 12];
+    std::fs::File::open(path)
+        .and_then(|mut f| {
+            f.seek(SeekFrom::End(-12))?;
+            f.read_exact(&mut tail)
+        })
+        .is_ok()
+        && &tail[..8] == b"RRF2FOOT"
+}
+
+/// The error for a recording that could not be completed: a full disk if the file system says
+/// so, else what the writer said.
+fn incomplete(p: &Partial, why: &str) -> ObserveError {
+    if disk_full(p.partial()) {
+        FileError::new("write", p.path(), std::io::Error::from_raw_os_error(28)).into()
+    } else {
+        ObserveError::Recording(format!(
+            "cannot write {}: {why} (the incomplete file is {})",
+            p.path().display(),
+            p.partial().display()
+        ))
+    }
+}
+
+/// Whether the file system holding `path` has (almost) no space left.
+fn disk_full(path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        rustix::fs::statvfs(dir).is_ok_and(|s| s.f_bavail.saturating_mul(s.f_frsize) < 1 << 16)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        false
     }
 }

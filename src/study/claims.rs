@@ -10,13 +10,15 @@ use serde::Serialize;
 
 use super::ensemble::Ensemble;
 use super::stats::{quantile, slid, v_rose, VRises};
-use super::sweep::{mean_curves, outcomes, read_runs, run_sweep, Manifest, RunRecord, SweepDef};
+use super::sweep::{
+    mean_curves, missing, outcomes, read_runs, run_sweep, Manifest, RunRecord, SweepDef,
+};
 use crate::conditions::Conditions;
 use crate::config::{ConfigError, Experiment, Law, MAX_SHEEP};
 use crate::control::norm;
 use crate::error::Error;
 use crate::observe::{Trace, TracePoint};
-use crate::record::{create_dir, write_atomic};
+use crate::record::{create_dir, write_atomic, FolderLock};
 use crate::run::{Limits, StopReason};
 
 /// A verdict.
@@ -29,6 +31,8 @@ pub enum Verdict {
     HoldsWithCaveats,
     /// They contradict it; the breaking cases are listed.
     DoesNotHold,
+    /// The runs that would decide it are not all there (an unfinished or partial sweep).
+    NotEnoughEvidence,
 }
 
 impl Verdict {
@@ -38,6 +42,7 @@ impl Verdict {
             Verdict::Holds => "holds",
             Verdict::HoldsWithCaveats => "holds with caveats",
             Verdict::DoesNotHold => "does not hold",
+            Verdict::NotEnoughEvidence => "not enough evidence",
         }
     }
 }
@@ -516,8 +521,21 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
             l_y / (k1 - 1.0)
         ));
     }
-    let verdict = match (all_reach, beats) {
-        (true, true) => Verdict::Holds,
+    let absent = missing(&manifest, &records);
+    if !absent.is_empty() {
+        numbers.insert(
+            0,
+            format!(
+                "Only {} of the sweep's {} runs are there (an unfinished or partially merged sweep): \
+                 the numbers below are not evidence for the claim.",
+                records.len(),
+                records.len() + absent.len()
+            ),
+        );
+    }
+    let verdict = match (absent.is_empty(), all_reach, beats) {
+        (false, _, _) => Verdict::NotEnoughEvidence,
+        (true, true, true) => Verdict::Holds,
         _ => Verdict::DoesNotHold,
     };
     Ok(Claim {
@@ -540,14 +558,19 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
     })
 }
 
-/// Runs every claim's simulations on `ensemble` and returns the claims with verdicts.
-pub fn claims(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Vec<Claim>, Error> {
+/// Runs every claim's simulations on `ensemble`, writes the report to `out/claims.md`, and
+/// returns the claims with verdicts and the report's path.
+pub fn claims(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Vec<Claim>, PathBuf), Error> {
     o.validate()?;
     create_dir(&o.out)?;
+    let _lock = FolderLock::acquire(&o.out, "claims")?;
     let (t1, held) = theorem1(o, ensemble)?;
     let t2 = theorem2(o, &held)?;
     let f2 = fig2(o, ensemble)?;
-    Ok(vec![t1, t2, f2])
+    let claims = vec![t1, t2, f2];
+    let path = o.out.join("claims.md");
+    write_report(&path, &claims)?;
+    Ok((claims, path))
 }
 
 /// The report as Markdown.

@@ -11,13 +11,14 @@ use serde::Serialize;
 use super::ensemble::Ensemble;
 use super::stats::{log_slope, VRises};
 use crate::config::{ConfigError, DynamicsChoice, Experiment, Law, DEFAULT_SLIDING_TOL};
-use crate::error::{Error, FileError};
+use crate::error::Error;
 use crate::integrate::{IntegratorSpec, Method};
 use crate::observe::{Observer, SampleKind, Trace};
 use crate::plot::{self, Curve, LinePlot, PALETTE};
 use crate::problem::ShepherdDynamics;
 use crate::record::{
-    create_dir, open_stream, overlay_blueprint, write_atomic, RrdRecorder, RrdSink,
+    close, create_dir, open_stream, overlay_blueprint, write_atomic, FolderLock, Partial,
+    RrdRecorder, RrdSink,
 };
 use crate::run::{simulate, Limits, StopReason, Summary};
 
@@ -272,7 +273,8 @@ fn run_one(
     let mut trace = Trace::with_states();
     let limits = Limits {
         max_steps: exp.max_steps,
-        ..limits.clone()
+        max_wall: limits.max_wall.or(exp.max_wall),
+        interrupt: limits.interrupt.clone(),
     };
     let summary = {
         let mut obs: Vec<Box<dyn Observer + '_>> = vec![Box::new(&mut trace)];
@@ -400,10 +402,15 @@ pub fn compare(
     let mut points: Vec<GridPoint> = vec![reference.clone()];
     points.extend(opts.grid.iter().filter(|g| **g != reference).cloned());
 
-    let partial_rrd = opts.out.join(".compare.rrd.partial");
-    let stream = if opts.rrd {
+    let _lock = FolderLock::acquire(&opts.out, "compare")?;
+    let rrd = if opts.rrd {
+        Some(Partial::create_held(&opts.out.join("compare.rrd"))?.0)
+    } else {
+        None
+    };
+    let stream = if let Some(p) = &rrd {
         let sink = RrdSink {
-            file: Some(partial_rrd.clone()),
+            file: Some(p.partial().to_path_buf()),
             viewer: None,
         };
         let name = format!("compare-{}", exp.name);
@@ -428,8 +435,12 @@ pub fn compare(
         },
     );
     let discard = |stream: Option<rerun::RecordingStream>| {
-        drop(stream);
-        let _ = std::fs::remove_file(&partial_rrd);
+        if let Some(s) = stream {
+            s.disconnect();
+        }
+        if let Some(p) = &rrd {
+            p.discard();
+        }
     };
     let ran = match ran {
         Ok(r) => r,
@@ -468,16 +479,9 @@ pub fn compare(
     write_atomic(&csv_path, results_csv(&rows).as_bytes())?;
     files.push(csv_path);
     files.extend(work_precision(&opts.out, exp, &rows)?);
-    if let Some(s) = stream {
-        let path = opts.out.join("compare.rrd");
-        let failed = |e: &dyn std::fmt::Display| {
-            FileError::new("write", &path, std::io::Error::other(e.to_string()))
-        };
-        s.flush_blocking().map_err(|e| failed(&e))?;
-        s.disconnect();
-        drop(s);
-        std::fs::rename(&partial_rrd, &path).map_err(|e| FileError::new("rename", &path, e))?;
-        files.push(path);
+    if let (Some(s), Some(p)) = (stream, &rrd) {
+        close(&s, p)?;
+        files.push(p.path().to_path_buf());
     }
     Ok(Comparison {
         reference: format!(

@@ -58,6 +58,9 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Combine the folders of a sharded sweep into one summary and plot.
     Merge(MergeArgs),
+    /// Finish recordings a killed run left as .<name>.partial (rrd, mcap, csv): write what
+    /// reached the disk as complete files under their final names.
+    Recover(RecoverArgs),
     /// Check the paper's claims with fresh simulations and print a verdict for each.
     #[command(allow_negative_numbers = true)]
     Claims(ClaimsArgs),
@@ -288,6 +291,16 @@ pub struct MergeArgs {
     /// Output folder for the merged runs, summary and plot.
     #[arg(long)]
     pub out: PathBuf,
+    /// Merge even if runs of the sweep are missing (the merged status.json says so).
+    #[arg(long)]
+    pub partial: bool,
+}
+
+#[derive(Args)]
+pub struct RecoverArgs {
+    /// Partial files, e.g. recordings/.fig1a.rrd.partial.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
 }
 
 #[derive(Args)]

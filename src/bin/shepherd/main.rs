@@ -142,6 +142,7 @@ fn figure(a: &args::FigureArgs) -> Result<u8, Error> {
         viewer: None,
         force: a.force,
     };
+    shepherd::record::create_dir(&a.out)?;
     eprintln!("shepherd figure fig1: running 4 panels …");
     let (runs, images) = study::figures::fig1(&exps, &a.out, &outputs, &ensemble(None)?)?;
     for r in &runs {
@@ -177,9 +178,10 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
         .out
         .clone()
         .unwrap_or_else(|| def.base.out_dir.join(&def.name));
+    let opened = sweep::open(&def, &out, shard)?;
     let laws: Vec<&str> = def.controllers.iter().map(|l| l.as_str()).collect();
     eprintln!(
-        "shepherd sweep {}: N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {} threads, into {}",
+        "shepherd sweep {}: N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {} to do, {} threads, into {}",
         def.name,
         def.sizes,
         laws,
@@ -191,10 +193,11 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
         } else {
             String::new()
         },
+        opened.todo(),
         ensemble.jobs,
         out.display()
     );
-    let report = sweep::run_sweep(&def, &out, shard, &ensemble)?;
+    let report = opened.run(&ensemble)?;
     out!(
         "{} of {} runs of this shard done ({} now, {} before)",
         report.already_done + report.ran,
@@ -214,10 +217,23 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
 }
 
 fn merge(a: &args::MergeArgs) -> Result<u8, Error> {
-    let (n, files) = sweep::merge(&a.dirs, &a.out)?;
+    let (n, files) = sweep::merge(&a.dirs, &a.out, a.partial)?;
     out!("merged {n} runs from {} folders", a.dirs.len());
     for f in &files {
         out!("wrote {}", f.display());
+    }
+    Ok(0)
+}
+
+fn recover(a: &args::RecoverArgs) -> Result<u8, Error> {
+    for f in &a.files {
+        let r = shepherd::record::recover(f)?;
+        out!(
+            "recovered {} messages of {} into {}",
+            r.messages,
+            f.display(),
+            r.path.display()
+        );
     }
     Ok(0)
 }
@@ -232,10 +248,8 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
         vdot_samples: 20_000,
     };
     let ensemble = ensemble(a.jobs)?.with_progress("claims", true);
-    let claims = study::claims::claims(&opts, &ensemble)?;
+    let (claims, path) = study::claims::claims(&opts, &ensemble)?;
     out!("{}", study::claims::to_markdown(&claims).trim_end());
-    let path = a.out.join("claims.md");
-    study::claims::write_report(&path, &claims)?;
     out!("wrote {}", path.display());
     Ok(0)
 }
@@ -266,6 +280,7 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
         rrd: !a.no_rrd,
         progress: !a.quiet,
     };
+    shepherd::record::create_dir(&opts.out)?;
     eprintln!(
         "shepherd compare {}: N = {}, {} runs, {} threads",
         exp.name,
@@ -297,6 +312,7 @@ fn main() -> ExitCode {
         Command::Figure(a) => figure(a),
         Command::Sweep(a) => sweep(a),
         Command::Merge(a) => merge(a),
+        Command::Recover(a) => recover(a),
         Command::Claims(a) => claims(a),
         Command::Compare(a) => compare(a),
     };

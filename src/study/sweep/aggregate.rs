@@ -13,7 +13,7 @@ use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, LinePlot, PALETTE};
-use crate::record::{open_stream, write_atomic, RrdSink};
+use crate::record::{close, open_stream, write_atomic, Partial, RrdSink};
 use crate::run::StopReason;
 use crate::study::stats::{mean, quantile, wilson95};
 
@@ -294,10 +294,10 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
 
 fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Result<PathBuf, Error> {
     use rerun::blueprint::{Blueprint, TimeSeriesView, Vertical};
-    let path = out.join(format!("{}.rrd", manifest.name));
-    let tmp = out.join(format!(".{}.rrd.partial", manifest.name));
+    let (partial, _) = Partial::create_held(&out.join(format!("{}.rrd", manifest.name)))?;
+    let path = partial.path().to_path_buf();
     let sink = RrdSink {
-        file: Some(tmp.clone()),
+        file: Some(partial.partial().to_path_buf()),
         viewer: None,
     };
     let blueprint = Blueprint::new(Vertical::new([
@@ -336,9 +336,6 @@ fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Resul
             .map_err(|e| err(&e))?;
         }
     }
-    rec.flush_blocking().map_err(|e| err(&e))?;
-    rec.disconnect(); // drops the file sink, which writes the footer
-    drop(rec);
-    std::fs::rename(&tmp, &path).map_err(|e| FileError::new("rename", &path, e))?;
+    close(&rec, &partial)?;
     Ok(path)
 }

@@ -156,19 +156,7 @@ impl SweepDef {
 
     /// Every task, in the fixed order (size, controller, seed).
     pub fn tasks(&self) -> Vec<Task> {
-        let mut out = Vec::new();
-        for &n_sheep in &self.sizes {
-            for &controller in &self.controllers {
-                for &seed in &self.seeds {
-                    out.push(Task {
-                        n_sheep,
-                        controller,
-                        seed,
-                    });
-                }
-            }
-        }
-        out
+        tasks(&self.sizes, &self.controllers, &self.seeds)
     }
 
     /// The method a law runs with.
@@ -212,6 +200,42 @@ impl SweepDef {
             experiment: self.base.to_commented_toml(),
         }
     }
+}
+
+impl Manifest {
+    /// Every task of the sweep, in the fixed order (size, controller, seed).
+    pub fn tasks(&self) -> Vec<Task> {
+        tasks(&self.sizes, &self.controllers, &self.seeds)
+    }
+}
+
+fn tasks(sizes: &[usize], controllers: &[Law], seeds: &[u64]) -> Vec<Task> {
+    let mut out = Vec::new();
+    for &n_sheep in sizes {
+        for &controller in controllers {
+            for &seed in seeds {
+                out.push(Task {
+                    n_sheep,
+                    controller,
+                    seed,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// How far a folder's share of a sweep has come (`status.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Status {
+    /// The slice of the tasks this folder runs, K of M (1 of 1: all).
+    pub shard: (usize, usize),
+    /// Tasks of the slice.
+    pub tasks: usize,
+    /// Tasks of the slice with a record.
+    pub done: usize,
+    /// Whether every task of the slice has its record.
+    pub complete: bool,
 }
 
 fn dedup<T: Ord + Clone>(v: Vec<T>) -> Vec<T> {

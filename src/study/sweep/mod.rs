@@ -26,14 +26,14 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 pub use aggregate::{aggregate, held_curves, mean_curves, outcomes, Outcome};
-pub use def::{parse_shard, Manifest, SweepDef, Task, DEFAULT_SWEEP};
+pub use def::{parse_shard, Manifest, Status, SweepDef, Task, DEFAULT_SWEEP};
 pub use store::{read_runs, RunLog, RunRecord};
 
 use super::ensemble::Ensemble;
 use crate::config::{ConfigError, Law};
 use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample, SampleKind};
-use crate::record::{create_dir, write_atomic};
+use crate::record::{create_dir, write_atomic, FolderLock};
 use crate::run::{Limits, StopReason};
 
 /// Collects |x_T| at grid samples.
@@ -78,15 +78,26 @@ fn read_manifest(dir: &Path) -> Result<Option<Manifest>, ConfigError> {
     }
 }
 
-/// Runs the tasks of `shard` (K, M) that `out/runs.jsonl` does not hold yet on `ensemble`,
-/// then aggregates what the folder holds.
-pub fn run_sweep(
-    def: &SweepDef,
-    out: &Path,
+/// A sweep folder held for one shard: validated, locked, its records read.
+pub struct Opened<'d> {
+    def: &'d SweepDef,
+    out: PathBuf,
     shard: (usize, usize),
-    ensemble: &Ensemble,
-) -> Result<SweepReport, Error> {
+    manifest: Manifest,
+    mine: Vec<Task>,
+    todo: Vec<Task>,
+    done_before: usize,
+    log: RunLog,
+    _lock: FolderLock,
+}
+
+/// Opens `out` for the tasks of `shard` (K, M): creates it or checks that it holds this sweep,
+/// takes its lock, and reads what `runs.jsonl` holds. Everything that could make the sweep
+/// refuse its folder is found here, before any run.
+pub fn open<'d>(def: &'d SweepDef, out: &Path, shard: (usize, usize)) -> Result<Opened<'d>, Error> {
     let manifest = def.manifest();
+    create_dir(out)?;
+    let lock = FolderLock::acquire(out, "sweep")?;
     match read_manifest(out)? {
         Some(old) if old != manifest => {
             return Err(Error::output(format!(
@@ -96,7 +107,6 @@ pub fn run_sweep(
         }
         Some(_) => {}
         None => {
-            create_dir(out)?;
             let text = serde_json::to_string_pretty(&manifest).expect("a manifest serialises");
             write_atomic(&out.join("sweep.json"), text.as_bytes())?;
         }
@@ -117,36 +127,87 @@ pub fn run_sweep(
         .filter(|t| !done_keys.contains(t))
         .cloned()
         .collect();
-    let mut log = RunLog::open(&runs_path, intact)?;
-    // Cost grows as N², and the baseline rarely stops early.
-    let cost =
-        |t: &Task| (t.n_sheep as f64) * 2.0 + f64::from(u8::from(t.controller != Law::Lyapunov));
-    let ran = ensemble.run(
-        &todo,
-        cost,
-        |task, limits| run_task(def, task, limits),
-        |i, rec| {
-            let rec = rec?;
-            log.append(&rec)?;
-            let t = &todo[i];
-            Ok(format!(
-                "last: N={} {} seed {} → {}",
-                t.n_sheep,
-                t.controller,
-                t.seed,
-                rec.summary.stop_reason.as_str()
-            ))
-        },
-    )?;
-    let (all, _) = read_runs(&runs_path)?;
-    let files = aggregate(&manifest, &all, out)?;
-    Ok(SweepReport {
-        total: mine.len(),
-        already_done: mine.iter().filter(|t| done_keys.contains(t)).count(),
-        ran: ran.done,
-        interrupted: ran.interrupted,
-        files,
+    Ok(Opened {
+        def,
+        out: out.to_path_buf(),
+        shard,
+        manifest,
+        done_before: mine.len() - todo.len(),
+        mine,
+        todo,
+        log: RunLog::open(&runs_path, intact)?,
+        _lock: lock,
     })
+}
+
+impl Opened<'_> {
+    /// Tasks of the shard still to run.
+    pub fn todo(&self) -> usize {
+        self.todo.len()
+    }
+
+    /// Tasks of the shard already recorded.
+    pub fn done_before(&self) -> usize {
+        self.done_before
+    }
+
+    /// Runs what is left on `ensemble`, then aggregates what the folder holds.
+    pub fn run(mut self, ensemble: &Ensemble) -> Result<SweepReport, Error> {
+        let (def, todo, log) = (self.def, &self.todo, &mut self.log);
+        // Cost grows as N², and the baseline rarely stops early.
+        let cost = |t: &Task| {
+            (t.n_sheep as f64) * 2.0 + f64::from(u8::from(t.controller != Law::Lyapunov))
+        };
+        let ran = ensemble.run(
+            todo,
+            cost,
+            |task, limits| run_task(def, task, limits),
+            |i, rec| {
+                let rec = rec?;
+                log.append(&rec)?;
+                let t = &todo[i];
+                Ok(format!(
+                    "last: N={} {} seed {} → {}",
+                    t.n_sheep,
+                    t.controller,
+                    t.seed,
+                    rec.summary.stop_reason.as_str()
+                ))
+            },
+        )?;
+        let out = &self.out;
+        let (all, _) = read_runs(&out.join("runs.jsonl"))?;
+        let present: BTreeSet<&Task> = all.iter().map(|r| &r.task).collect();
+        let done_now = self.mine.iter().filter(|t| present.contains(t)).count();
+        write_status(
+            out,
+            &Status {
+                shard: self.shard,
+                tasks: self.mine.len(),
+                done: done_now,
+                complete: done_now == self.mine.len(),
+            },
+        )?;
+        let files = aggregate(&self.manifest, &all, out)?;
+        Ok(SweepReport {
+            total: self.mine.len(),
+            already_done: self.done_before,
+            ran: ran.done,
+            interrupted: ran.interrupted,
+            files,
+        })
+    }
+}
+
+/// Runs the tasks of `shard` (K, M) that `out/runs.jsonl` does not hold yet on `ensemble`,
+/// then aggregates what the folder holds ([`open`], then [`Opened::run`]).
+pub fn run_sweep(
+    def: &SweepDef,
+    out: &Path,
+    shard: (usize, usize),
+    ensemble: &Ensemble,
+) -> Result<SweepReport, Error> {
+    open(def, out, shard)?.run(ensemble)
 }
 
 /// One task; `None` if it was interrupted (it is then not recorded).
@@ -163,12 +224,39 @@ fn run_task(def: &SweepDef, task: &Task, limits: &Limits) -> Result<Option<RunRe
     }))
 }
 
+fn write_status(dir: &Path, s: &Status) -> Result<(), Error> {
+    let text = serde_json::to_string_pretty(s).expect("a status serialises");
+    Ok(write_atomic(&dir.join("status.json"), text.as_bytes())?)
+}
+
+/// A folder's `status.json`, if it has one.
+pub fn read_status(dir: &Path) -> Option<Status> {
+    let text = std::fs::read_to_string(dir.join("status.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// The tasks of a sweep without a record in `records`.
+pub fn missing(manifest: &Manifest, records: &[RunRecord]) -> Vec<(usize, Task)> {
+    let present: BTreeSet<&Task> = records.iter().map(|r| &r.task).collect();
+    manifest
+        .tasks()
+        .into_iter()
+        .enumerate()
+        .filter(|(_, t)| !present.contains(t))
+        .collect()
+}
+
 /// Merges shard folders: their manifests must agree; records are combined (a task found in
-/// several folders must have the same outcome) and aggregated into `out`.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(usize, Vec<PathBuf>), Error> {
+/// several folders must have the same outcome) and aggregated into `out`. A set of folders
+/// that lacks runs of the sweep is refused, naming the missing shards, unless `partial`.
+pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool) -> Result<(usize, Vec<PathBuf>), Error> {
     let mut manifest: Option<Manifest> = None;
     let mut records: BTreeMap<Task, RunRecord> = BTreeMap::new();
+    let mut shards = BTreeSet::new();
     for d in dirs {
+        if let Some(s) = read_status(d) {
+            shards.insert(s.shard.1);
+        }
         let m = read_manifest(d)?.ok_or_else(|| {
             ConfigError(format!(
                 "{}: not a sweep folder (no sweep.json)",
@@ -201,8 +289,28 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(usize, Vec<PathBuf>), Erro
         }
     }
     let manifest = manifest.ok_or_else(|| ConfigError("merge needs at least one folder".into()))?;
-    create_dir(out)?;
     let all: Vec<RunRecord> = records.into_values().collect();
+    let absent = missing(&manifest, &all);
+    if !absent.is_empty() && !partial {
+        let total = manifest.tasks().len();
+        let which = match shards.iter().collect::<Vec<_>>().as_slice() {
+            // One shard count among the folders: say which slices lack runs.
+            [&m] => {
+                let ks: BTreeSet<usize> = absent.iter().map(|(i, _)| i % m + 1).collect();
+                let ks: Vec<String> = ks.iter().map(|k| format!("{k}/{m}")).collect();
+                format!(" (shards {} missing or unfinished)", ks.join(", "))
+            }
+            _ => String::new(),
+        };
+        return Err(ConfigError(format!(
+            "the folders hold {} of the sweep's {total} runs{which}; merge the other shards too, \
+             or give --partial to merge what is there",
+            total - absent.len()
+        ))
+        .into());
+    }
+    create_dir(out)?;
+    let _lock = FolderLock::acquire(out, "merge")?;
     let mut lines = String::new();
     for r in &all {
         lines.push_str(&serde_json::to_string(r).expect("a record serialises"));
@@ -214,6 +322,16 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(usize, Vec<PathBuf>), Erro
         serde_json::to_string_pretty(&manifest)
             .expect("a manifest serialises")
             .as_bytes(),
+    )?;
+    let tasks = manifest.tasks().len();
+    write_status(
+        out,
+        &Status {
+            shard: (1, 1),
+            tasks,
+            done: tasks - absent.len(),
+            complete: absent.is_empty(),
+        },
     )?;
     let files = aggregate(&manifest, &all, out)?;
     Ok((all.len(), files))

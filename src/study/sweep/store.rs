@@ -24,8 +24,9 @@ pub struct RunRecord {
     pub x_T: Vec<f64>,
 }
 
-/// Reads `runs.jsonl`, ignoring a torn last line left by a kill. Returns the records and the
-/// byte length of the intact part.
+/// Reads `runs.jsonl`, ignoring a torn last line left by a kill and any second record of a
+/// task (a task is counted once, by its first record). Returns the records and the byte length
+/// of the intact part.
 pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
     let f = match File::open(path) {
         Ok(f) => f,
@@ -33,6 +34,7 @@ pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
         Err(e) => return Err(ConfigError(format!("cannot read {}: {e}", path.display()))),
     };
     let mut out = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
     let mut good = 0u64;
     let mut reader = BufReader::new(f);
     let mut line = String::new();
@@ -55,7 +57,9 @@ pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
                 path.display()
             ))
         })?;
-        out.push(rec);
+        if seen.insert(rec.task.clone()) {
+            out.push(rec);
+        }
         good += n as u64;
     }
     Ok((out, good))
