@@ -7,8 +7,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use shepherd::config::Experiment;
-use shepherd::observe::Observer;
-use shepherd::record::{open_stream, run_blueprint, McapRecorder, RrdRecorder, RrdSink};
+use shepherd::record::{recorders, Outputs};
 use shepherd::{simulate, Limits};
 
 fn recording(c: &mut Criterion) {
@@ -39,18 +38,14 @@ fn recording(c: &mut Criterion) {
         });
         g.bench_with_input(BenchmarkId::new("rrd+mcap", method), &method, |b, _| {
             b.iter(|| {
-                let sink = RrdSink {
-                    file: Some(dir.path().join("bench.rrd")),
-                    viewer: None,
+                // As `shepherd run` records: partial files, then the final ones written again.
+                let outputs = Outputs {
+                    rrd: true,
+                    mcap: true,
+                    force: true,
+                    ..Outputs::default()
                 };
-                let rec = open_stream(&sink, "bench", "bench", run_blueprint()).unwrap();
-                let mut obs: Vec<Box<dyn Observer>> = vec![
-                    Box::new(RrdRecorder::new(rec, "", toml.clone(), true)),
-                    Box::new(McapRecorder::new(
-                        dir.path().join("bench.mcap"),
-                        toml.clone(),
-                    )),
-                ];
+                let (mut obs, _) = recorders(dir.path(), "bench", &toml, &outputs).unwrap();
                 simulate(
                     black_box(&problem),
                     exp.integrator.build(problem.layout().len()).as_mut(),

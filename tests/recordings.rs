@@ -15,7 +15,7 @@ use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 use rerun::{ComponentIdentifier, TimelineName};
 use shepherd::observe::{Observer, Trace};
-use shepherd::record::{open_stream, run_blueprint, McapRecorder, RrdRecorder, RrdSink};
+use shepherd::record::{open_stream, McapRecorder, RrdRecorder, RrdSink};
 use shepherd::simulate;
 
 /// Every chunk of an .rrd; stops at the first undecodable message (a file cut by a kill).
@@ -112,11 +112,11 @@ fn record(sets: &[&str], dir: &Path) -> (shepherd::Summary, Trace, PathBuf, Path
         file: Some(rrd.clone()),
         viewer: None,
     };
-    let rec = open_stream(&sink, "run", "run", run_blueprint()).unwrap();
+    let rec = open_stream(&sink, "run", "run").unwrap();
     let mut trace = Trace::default();
     let summary = {
         let mut observers: Vec<Box<dyn Observer + '_>> = vec![
-            Box::new(RrdRecorder::new(rec, "", toml.clone(), true)),
+            Box::new(RrdRecorder::new(rec, "", toml.clone(), true).with_run_layout("run")),
             Box::new(McapRecorder::new(&mcap, toml)),
             Box::new(&mut trace),
         ];
@@ -151,9 +151,13 @@ fn both_recordings_hold_exactly_what_the_run_computed() {
         .collect();
     dist.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
     assert_eq!(rrd_scalars(&chunks, "/metrics/min_pair_distance"), dist);
-    assert_eq!(rrd_rows(&chunks, "/world/sheep"), n, "one frame per sample");
-    assert_eq!(rrd_rows(&chunks, "/world/target"), n);
-    assert_eq!(rrd_rows(&chunks, "/world/shepherd"), n);
+    assert_eq!(
+        rrd_rows(&chunks, "/world/field/sheep"),
+        n,
+        "one frame per sample"
+    );
+    assert_eq!(rrd_rows(&chunks, "/world/field/target"), n);
+    assert_eq!(rrd_rows(&chunks, "/world/field/shepherd"), n);
     let events = rrd_texts(&chunks, "/events");
     assert_eq!(events.len(), summary.events.len());
     assert!(events.last().unwrap().contains("[t_max]"), "{events:?}");
@@ -495,4 +499,122 @@ fn viewer_streaming_reaches_a_real_rerun_server() {
     }
     server.kill().unwrap();
     server.wait().unwrap();
+}
+
+/// Runs Section V briefly through the binary with `dir` as its working folder, recording into
+/// `recordings/` there (a relative path, so that two folders record the same experiment text).
+fn recorded_run(dir: &Path, t_max: &str) -> (PathBuf, PathBuf) {
+    let experiment = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/section5.toml");
+    let out = binary()
+        .arg("run")
+        .arg(&experiment)
+        .args(["--no-csv", "-q", "--t-max", t_max])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (
+        dir.join("recordings/section5.rrd"),
+        dir.join("recordings/section5.mcap"),
+    )
+}
+
+#[test]
+fn identical_runs_record_byte_identical_files() {
+    // Long enough for several flushes of the partial files (a second of wall time apart), so
+    // the partial files' chunking differs between the runs; the final files must not.
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (rrd_a, mcap_a) = recorded_run(a.path(), "12");
+    let (rrd_b, mcap_b) = recorded_run(b.path(), "12");
+    for (x, y) in [(&rrd_a, &rrd_b), (&mcap_a, &mcap_b)] {
+        let (bx, by) = (std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
+        assert!(bx.len() > 100_000, "{}", x.display());
+        assert!(bx == by, "{} and {} differ", x.display(), y.display());
+    }
+    // No wall time in the recorded summary.
+    let (chunks, _) = rrd_chunks(&rrd_a);
+    let doc = rerun::TextDocument::descriptor_text().component;
+    let summary: Vec<String> = chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == "/summary")
+        .flat_map(|c| {
+            c.iter_slices::<String>(doc)
+                .flatten()
+                .map(|t| t.to_string())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert!(
+        summary.iter().any(|t| t.contains("\"stop_reason\"")),
+        "{summary:?}"
+    );
+    assert!(summary.iter().all(|t| !t.contains("wall_s")));
+}
+
+/// What the file opens with: +y up, framed, the time panel on sim_time, a window of the last
+/// seconds following the cursor; and the MCAP's messages valid against Foxglove's own schemas.
+#[test]
+fn the_recordings_open_as_the_paper_draws_and_validate_against_foxglove() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rrd, mcap) = recorded_run(dir.path(), "3");
+    let (chunks, clean) = rrd_chunks(&rrd);
+    assert!(clean);
+    let has = |entity: &str, component: &str| {
+        chunks.iter().any(|c| {
+            c.entity_path().to_string().ends_with(entity)
+                && c.components()
+                    .0
+                    .keys()
+                    .any(|k| k.to_string().contains(component))
+        })
+    };
+    assert!(
+        has("/world/field", "Transform3D:scale"),
+        "the field is mirrored to +y up"
+    );
+    assert!(
+        has("/world/field/grid/lines", "LineStrips2D:strips"),
+        "a grid"
+    );
+    assert!(has("/VisualBounds2D", "range"), "the views are framed");
+    assert!(
+        has("/VisibleTimeRanges", "ranges"),
+        "a window follows the cursor"
+    );
+    assert!(has("/time_panel", "timeline"), "the time panel is set");
+    let timeline = chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == "/time_panel")
+        .flat_map(|c| {
+            let comp = c
+                .components()
+                .0
+                .keys()
+                .find(|k| k.to_string().contains("timeline"))
+                .copied()
+                .unwrap();
+            c.iter_slices::<String>(comp)
+                .flatten()
+                .map(|t| t.to_string())
+                .collect::<Vec<_>>()
+        })
+        .collect::<Vec<_>>();
+    assert_eq!(timeline.last().map(String::as_str), Some("sim_time"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let check = Command::new("python3")
+        .arg(root.join("tests/readers/check_foxglove.py"))
+        .arg(&mcap)
+        .arg(root.join("tests/foxglove"))
+        .output()
+        .expect("python3 with mcap and jsonschema (see the README's test command)");
+    assert!(
+        check.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
 }

@@ -6,7 +6,7 @@ use std::fs::File;
 use std::io::ErrorKind;
 
 use super::partial::Partial;
-use super::{open_stream, run_blueprint, CsvRecorder, McapRecorder, RrdRecorder, RrdSink};
+use super::{open_stream, CsvRecorder, McapRecorder, RrdRecorder, RrdSink};
 use crate::error::{ConfigError, Error, FileError};
 use crate::observe::Observer;
 
@@ -90,8 +90,8 @@ pub fn recorders(
             file: rrd.as_ref().map(|(p, _)| p.partial().to_path_buf()),
             viewer: outputs.viewer.clone(),
         };
-        let rec = open_stream(&sink, &stem, &stem, run_blueprint())?;
-        let mut recorder = RrdRecorder::new(rec, "", experiment_toml, true);
+        let rec = open_stream(&sink, &stem, &stem)?;
+        let mut recorder = RrdRecorder::new(rec, "", experiment_toml, true).with_run_layout(&stem);
         if let Some((p, f)) = rrd {
             drop(f); // the file sink opens it again
             files.rrd = Some(p.path().to_path_buf());

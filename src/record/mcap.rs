@@ -7,22 +7,24 @@
 //! | `/events` | `foxglove.Log` | located events and the stop reason |
 //! | `/config` | `shepherd.Config` | the resolved experiment (TOML), once |
 //!
-//! log_time = publish_time = simulated time in ns. The file is chunked (zstd) with summary and
-//! indexes; chunks are closed and flushed on a bounded interval of wall time, so a killed run
-//! leaves a file readable up to the last flush.
+//! A Metadata record `shepherd` holds the resolved experiment and the version. log_time =
+//! publish_time = simulated time in ns. The partial file is chunked (LZ4), its chunks closed and
+//! flushed on a bounded interval of wall time, so a killed run leaves a file readable up to the
+//! last flush; at the end the final file is written again from it, chunked by size, with summary
+//! and indexes, so identical runs give identical bytes.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write as _};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use mcap::records::MessageHeader;
-use mcap::{Compression, McapError, WriteOptions, Writer};
+use mcap::{Compression, McapError, MessageStream, WriteOptions, Writer};
 
 use super::partial::Partial;
-use crate::error::FileError;
+use crate::error::{ConfigError, Error, FileError};
 
 use crate::observe::{Event, ObserveError, Observer, RunMeta, Sample, Summary};
 
@@ -287,6 +289,26 @@ impl Observer for McapRecorder {
         })
         .to_string();
         let config_channel = channels.config;
+        // The run's configuration where the MCAP format keeps it: a Metadata record.
+        let seed = meta.seed.map_or("none".to_string(), |s| s.to_string());
+        let fields: BTreeMap<String, String> = [
+            ("name", meta.name.as_str()),
+            ("experiment_toml", self.experiment_toml.as_str()),
+            ("shepherd_version", env!("CARGO_PKG_VERSION")),
+            ("controller", meta.controller.as_str()),
+            ("shepherd_dynamics", meta.shepherd_dynamics.as_str()),
+            ("integrator", meta.integrator.as_str()),
+            ("seed", seed.as_str()),
+            ("n_sheep", &meta.n_sheep.to_string()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+        w.write_metadata(&mcap::records::Metadata {
+            name: "shepherd".into(),
+            metadata: fields,
+        })
+        .map_err(|e| io(&self.path, e))?;
         self.writer = Some(w);
         self.channels = Some(channels);
         self.write(config_channel, 0, config.as_bytes())?;
@@ -416,8 +438,109 @@ impl Observer for McapRecorder {
             std::io::Write::flush(&mut inner).map_err(|e| io(&self.path, e))?;
         }
         if let Some(p) = self.partial.take() {
-            p.publish()?;
+            // The final file is written again from the partial one, chunked by size: the
+            // partial file's chunks end where the wall clock said to flush.
+            let finishing = p.path().with_file_name(format!(
+                ".{}.finishing",
+                p.path()
+                    .file_name()
+                    .map(|n| n.to_string_lossy())
+                    .unwrap_or_default()
+            ));
+            let (out, file) = Partial::create_via(p.path(), finishing, p.overwrites())?;
+            match rewrite(p.partial(), file, p.path(), false) {
+                Ok(_) => {
+                    out.publish()?;
+                    p.discard();
+                }
+                Err(e) => {
+                    out.discard();
+                    return Err(match e {
+                        Error::File(f) => f.into(),
+                        other => ObserveError::Recording(other.to_string()),
+                    });
+                }
+            }
         }
         Ok(())
     }
+}
+
+/// Writes the MCAP file `partial` again into `out` as a complete file: its metadata records and
+/// its messages, chunked by size (so chunk boundaries do not depend on when the recorder
+/// flushed, and identical runs give identical bytes), with summary and indexes. With
+/// `tolerant`, a file cut short is read up to the cut; otherwise a record that does not read is
+/// an error. Returns the number of messages.
+pub(crate) fn rewrite(
+    partial: &Path,
+    out: File,
+    path: &Path,
+    tolerant: bool,
+) -> Result<usize, Error> {
+    let bytes = std::fs::read(partial)
+        .map_err(|e| ConfigError(format!("cannot read {}: {e}", partial.display())))?;
+    let failed = |e: mcap::McapError| match e {
+        mcap::McapError::Io(e) => FileError::new("write", path, e),
+        e => FileError::new("write", path, std::io::Error::other(e.to_string())),
+    };
+    let options = enumset::enum_set!(mcap::read::Options::IgnoreEndMagic);
+    let mut w = WriteOptions::new()
+        .compression(Some(Compression::Lz4))
+        .profile("")
+        .library(concat!("shepherd ", env!("CARGO_PKG_VERSION")))
+        .create(BufWriter::new(out))
+        .map_err(failed)?;
+    // Metadata records lie between chunks; read them up to the cut.
+    if let Ok(records) = mcap::read::LinearReader::new_with_options(&bytes, options) {
+        for r in records {
+            match r {
+                Ok(mcap::records::Record::Metadata(m)) => w.write_metadata(&m).map_err(failed)?,
+                Ok(_) => {}
+                Err(_) if tolerant => break,
+                Err(e) => return Err(failed(e).into()),
+            }
+        }
+    }
+    let mut channels: HashMap<u16, u16> = HashMap::new();
+    let mut n = 0;
+    let stream = MessageStream::new_with_options(&bytes, options)
+        .map_err(|e| ConfigError(format!("{}: not an MCAP file ({e})", partial.display())))?;
+    for m in stream {
+        let m = match m {
+            Ok(m) => m,
+            Err(_) if tolerant => break, // the cut
+            Err(e) => return Err(failed(e).into()),
+        };
+        let ch = &m.channel;
+        let id = match channels.get(&ch.id) {
+            Some(&id) => id,
+            None => {
+                let schema = match &ch.schema {
+                    Some(s) => w
+                        .add_schema(&s.name, &s.encoding, &s.data)
+                        .map_err(failed)?,
+                    None => 0,
+                };
+                let id = w
+                    .add_channel(schema, &ch.topic, &ch.message_encoding, &ch.metadata)
+                    .map_err(failed)?;
+                channels.insert(ch.id, id);
+                id
+            }
+        };
+        let header = MessageHeader {
+            channel_id: id,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        w.write_to_known_channel(&header, &m.data).map_err(failed)?;
+        n += 1;
+    }
+    w.finish().map_err(failed)?;
+    let mut inner = w.into_inner();
+    inner
+        .flush()
+        .map_err(|e| FileError::new("write", path, e))?;
+    Ok(n)
 }

@@ -5,10 +5,12 @@
 
 mod csv;
 mod files;
+pub mod layout;
 mod mcap;
 mod partial;
 mod recover;
 mod rrd;
+mod rrd_file;
 
 pub use self::csv::CsvRecorder;
 pub use self::files::{create_dir, recorders, Outputs, RunFiles};
@@ -16,6 +18,6 @@ pub use self::mcap::McapRecorder;
 pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};
 pub use self::recover::{recover, Recovered};
 pub use self::rrd::{
-    close, open_stream, overlay_blueprint, run_blueprint, RrdRecorder, RrdSink, SHEEP_COLOR,
+    close, open_stream, overlay_layout, run_layout, Bounds, RrdRecorder, RrdSink, SHEEP_COLOR,
     SHEPHERD_COLOR, TARGET_COLOR,
 };

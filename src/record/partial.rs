@@ -76,6 +76,11 @@ impl Partial {
         &self.path
     }
 
+    /// Whether publishing replaces a file of the final name.
+    pub fn overwrites(&self) -> bool {
+        self.overwrite
+    }
+
     /// Moves the finished file to its final name. Without `overwrite`, a file that appeared
     /// there meanwhile is not replaced (the link fails) and the partial file stays.
     pub fn publish(&self) -> Result<(), FileError> {

@@ -6,15 +6,9 @@
 //! the messages of every complete chunk and the metadata records, with a summary and indexes.
 //! `.csv`: the complete rows.
 
-use std::collections::HashMap;
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
-
-use mcap::records::MessageHeader;
-use mcap::{Compression, MessageStream, WriteOptions};
-use rerun::external::re_log_encoding::{CrateVersion, DecoderApp, Encoder, EncodingOptions};
-use rerun::log::LogMsg;
 
 use super::partial::Partial;
 use crate::error::{ConfigError, Error, FileError};
@@ -76,11 +70,11 @@ pub fn recover(partial: &Path) -> Result<Recovered, Error> {
         ))
         .into());
     }
-    let input = File::open(partial).map_err(bad)?;
+    File::open(partial).map_err(bad)?;
     let (out, file) = claim(&target)?;
     let written = match ext {
-        "rrd" => rrd(input, file, out.path()),
-        "mcap" => mcap(partial, file, out.path()),
+        "rrd" => super::rrd_file::rewrite(partial, file, out.path(), true),
+        "mcap" => super::mcap::rewrite(partial, file, out.path(), true),
         _ => csv(partial, file, out.path()),
     };
     match written {
@@ -98,100 +92,6 @@ pub fn recover(partial: &Path) -> Result<Recovered, Error> {
             Err(e)
         }
     }
-}
-
-fn rrd(input: File, out: File, path: &Path) -> Result<usize, Error> {
-    let failed = |e: &dyn std::fmt::Display| {
-        FileError::new("write", path, std::io::Error::other(e.to_string()))
-    };
-    let mut enc = Encoder::new_eager(
-        CrateVersion::LOCAL,
-        EncodingOptions::PROTOBUF_COMPRESSED,
-        BufWriter::new(out),
-    )
-    .map_err(|e| failed(&e))?;
-    let mut n = 0;
-    for msg in DecoderApp::decode_lazy(BufReader::new(input)) {
-        let Ok(msg): Result<LogMsg, _> = msg else {
-            break; // the cut
-        };
-        enc.append(&msg).map_err(|e| failed(&e))?;
-        n += 1;
-    }
-    enc.finish().map_err(|e| failed(&e))?;
-    let mut w = enc.into_inner().map_err(|e| failed(&e))?;
-    w.flush().map_err(|e| FileError::new("write", path, e))?;
-    Ok(n)
-}
-
-fn mcap(partial: &Path, out: File, path: &Path) -> Result<usize, Error> {
-    let bytes = std::fs::read(partial)
-        .map_err(|e| ConfigError(format!("cannot read {}: {e}", partial.display())))?;
-    let failed = |e: mcap::McapError| match e {
-        mcap::McapError::Io(e) => FileError::new("write", path, e),
-        e => FileError::new("write", path, std::io::Error::other(e.to_string())),
-    };
-    let options = enumset::enum_set!(mcap::read::Options::IgnoreEndMagic);
-    let mut w = WriteOptions::new()
-        .compression(Some(Compression::Lz4))
-        .profile("")
-        .library(concat!(
-            "shepherd ",
-            env!("CARGO_PKG_VERSION"),
-            " (recovered)"
-        ))
-        .create(BufWriter::new(out))
-        .map_err(failed)?;
-    // Metadata records lie between chunks; read them up to the cut.
-    if let Ok(records) = mcap::read::LinearReader::new_with_options(&bytes, options) {
-        for r in records {
-            match r {
-                Ok(mcap::records::Record::Metadata(m)) => w.write_metadata(&m).map_err(failed)?,
-                Ok(_) => {}
-                Err(_) => break,
-            }
-        }
-    }
-    let mut channels: HashMap<u16, u16> = HashMap::new();
-    let mut n = 0;
-    let stream = MessageStream::new_with_options(&bytes, options)
-        .map_err(|e| ConfigError(format!("{}: not an MCAP file ({e})", partial.display())))?;
-    for m in stream {
-        let Ok(m) = m else {
-            break; // the cut
-        };
-        let ch = &m.channel;
-        let id = match channels.get(&ch.id) {
-            Some(&id) => id,
-            None => {
-                let schema = match &ch.schema {
-                    Some(s) => w
-                        .add_schema(&s.name, &s.encoding, &s.data)
-                        .map_err(failed)?,
-                    None => 0,
-                };
-                let id = w
-                    .add_channel(schema, &ch.topic, &ch.message_encoding, &ch.metadata)
-                    .map_err(failed)?;
-                channels.insert(ch.id, id);
-                id
-            }
-        };
-        let header = MessageHeader {
-            channel_id: id,
-            sequence: m.sequence,
-            log_time: m.log_time,
-            publish_time: m.publish_time,
-        };
-        w.write_to_known_channel(&header, &m.data).map_err(failed)?;
-        n += 1;
-    }
-    w.finish().map_err(failed)?;
-    let mut inner = w.into_inner();
-    inner
-        .flush()
-        .map_err(|e| FileError::new("write", path, e))?;
-    Ok(n)
 }
 
 fn csv(partial: &Path, mut out: File, path: &Path) -> Result<usize, Error> {

@@ -13,15 +13,13 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use rerun::blueprint::{
-    Blueprint, Horizontal, Spatial2DView, TextDocumentView, TextLogView, TimeSeriesView, Vertical,
-};
+use super::layout::{horizontal, tabs, vertical, view, Class, Layout};
 use rerun::components::TextLogLevel;
 use rerun::external::re_log_encoding::FileSink;
 use rerun::sink::GrpcSink;
 use rerun::{
     Color, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines,
-    TextDocument, TextLog, TimeColumn,
+    TextDocument, TextLog, TimeColumn, Transform3D,
 };
 
 use super::partial::Partial;
@@ -61,15 +59,12 @@ pub struct RrdSink {
     pub viewer: Option<String>,
 }
 
-/// Opens a recording stream shared by one or more [`RrdRecorder`]s.
-///
-/// `blueprint` is the layout the file opens with; see [`run_blueprint`] and
-/// [`overlay_blueprint`].
+/// Opens a recording stream shared by one or more [`RrdRecorder`]s. Its layout is sent by the
+/// recorders ([`run_layout`]) or by the study that shares it ([`overlay_layout`]).
 pub fn open_stream(
     sink: &RrdSink,
     recording_name: &str,
     recording_id: &str,
-    blueprint: Blueprint,
 ) -> Result<RecordingStream, ObserveError> {
     let err = |e: &dyn std::fmt::Display| {
         ObserveError::Recording(format!("cannot open the recording: {e}"))
@@ -77,8 +72,7 @@ pub fn open_stream(
     let builder = RecordingStreamBuilder::new("shepherd")
         .recording_id(recording_id)
         .recording_name(recording_name)
-        .send_properties(false)
-        .with_blueprint(blueprint);
+        .send_properties(false);
     let grpc = |url: &str| -> Result<GrpcSink, ObserveError> {
         let uri = url
             .parse()
@@ -103,63 +97,209 @@ pub fn open_stream(
     Ok(rec)
 }
 
-/// The layout of a single run: the world on the left; V, distances and the event log on the
-/// right.
-pub fn run_blueprint() -> Blueprint {
-    Blueprint::new(
-        Horizontal::new([
-            Spatial2DView::new("world").with_origin("/world").into(),
-            Vertical::new([
-                TimeSeriesView::new("Lyapunov V")
-                    .with_contents(["/metrics/V"])
-                    .into(),
-                TimeSeriesView::new("distances")
-                    .with_contents([
-                        "/metrics/min_pair_distance",
-                        "/metrics/target_distance",
-                        "/metrics/tracking_error",
-                    ])
-                    .into(),
-                TextLogView::new("events").with_origin("/events").into(),
-                TextDocumentView::new("experiment")
-                    .with_origin("/experiment")
-                    .into(),
-            ])
-            .with_row_shares([1.0, 1.0, 1.0, 0.6])
-            .into(),
-        ])
-        .with_column_shares([1.2, 1.0]),
-    )
-    .with_auto_views(false)
+/// The region the agents covered, in field coordinates (+y up).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// Smallest x and y.
+    pub min: [f64; 2],
+    /// Largest x and y.
+    pub max: [f64; 2],
 }
 
-/// The layout of several runs under `runs/<label>/`: all worlds overlaid, V and |x_T| of every
-/// run in one plot each.
-pub fn overlay_blueprint() -> Blueprint {
-    Blueprint::new(Horizontal::new([
-        Spatial2DView::new("trajectories")
-            .with_origin("/runs")
-            .with_contents([
-                "/runs/*/world/target/**",
-                "/runs/*/world/shepherd/**",
-                "/runs/*/world/trails/target/**",
-                "/runs/*/world/trails/shepherd/**",
-            ])
-            .into(),
-        Vertical::new([
-            TimeSeriesView::new("V")
-                .with_contents(["/runs/*/metrics/V"])
-                .into(),
-            TimeSeriesView::new("|x_T|")
-                .with_contents(["/runs/*/metrics/target_distance"])
-                .into(),
-            TextLogView::new("events")
-                .with_contents(["/runs/*/events"])
-                .into(),
-        ])
-        .into(),
-    ]))
-    .with_auto_views(false)
+impl Default for Bounds {
+    /// The goal alone.
+    fn default() -> Self {
+        Bounds {
+            min: [0.0, 0.0],
+            max: [0.0, 0.0],
+        }
+    }
+}
+
+impl Bounds {
+    /// Widens the bounds to include `p`.
+    pub fn include(&mut self, p: [f64; 2]) {
+        for (k, v) in p.into_iter().enumerate().filter(|(_, v)| v.is_finite()) {
+            self.min[k] = self.min[k].min(v);
+            self.max[k] = self.max[k].max(v);
+        }
+    }
+
+    /// The union of two regions.
+    pub fn union(mut self, other: Bounds) -> Bounds {
+        self.include(other.min);
+        self.include(other.max);
+        self
+    }
+
+    /// A square around the region with a margin, in view coordinates (y flipped, as the field
+    /// is shown with +y up): x and y ranges.
+    pub fn view_ranges(&self) -> ([f64; 2], [f64; 2]) {
+        let c = [
+            0.5 * (self.min[0] + self.max[0]),
+            0.5 * (self.min[1] + self.max[1]),
+        ];
+        let half = 0.5
+            * (self.max[0] - self.min[0])
+                .max(self.max[1] - self.min[1])
+                .max(1.0)
+            * 1.12;
+        ([c[0] - half, c[0] + half], [-c[1] - half, -c[1] + half])
+    }
+
+    /// A grid step giving 5–12 lines across the region: 1, 2 or 5 times a power of ten.
+    fn grid_step(&self) -> f64 {
+        let span = (self.max[0] - self.min[0])
+            .max(self.max[1] - self.min[1])
+            .max(1.0)
+            * 1.12;
+        let raw = span / 8.0;
+        let p = 10f64.powf(raw.log10().floor());
+        [1.0, 2.0, 5.0, 10.0]
+            .into_iter()
+            .map(|m| m * p)
+            .find(|s| span / s <= 12.0)
+            .unwrap_or(10.0 * p)
+    }
+}
+
+/// The layout of one run: the field with whole paths on the left; on the right the last
+/// five seconds of every agent (a window that follows the time cursor), V, the distances, and
+/// the event log with the experiment and the summary in tabs. Opens framed to `bounds`.
+pub fn run_layout(id: &str, bounds: &Bounds) -> Layout {
+    let (x, y) = bounds.view_ranges();
+    let recent = view(
+        Class::Spatial2D,
+        "last 5 s",
+        "/world",
+        &[
+            "+ /world/field",
+            "+ /world/field/sheep",
+            "+ /world/field/target",
+            "+ /world/field/shepherd",
+            "+ /world/field/goal",
+            "+ /world/field/grid/**",
+        ],
+    )
+    .bounds(x, y)
+    .window(5.0);
+    Layout {
+        id: id.to_string(),
+        root: horizontal(vec![
+            (
+                view(Class::Spatial2D, "world", "/world", &["+ /world/**"])
+                    .bounds(x, y)
+                    .node(),
+                1.25,
+            ),
+            (
+                vertical(vec![
+                    (recent.node(), 1.3),
+                    (
+                        view(Class::TimeSeries, "Lyapunov V", "/", &["+ /metrics/V"]).node(),
+                        0.8,
+                    ),
+                    (
+                        view(
+                            Class::TimeSeries,
+                            "distances",
+                            "/",
+                            &[
+                                "+ /metrics/min_pair_distance",
+                                "+ /metrics/target_distance",
+                                "+ /metrics/tracking_error",
+                            ],
+                        )
+                        .node(),
+                        0.8,
+                    ),
+                    (
+                        tabs(vec![
+                            view(Class::TextLog, "events", "/events", &["+ /events"]).node(),
+                            view(
+                                Class::TextDocument,
+                                "experiment",
+                                "/experiment",
+                                &["+ /experiment"],
+                            )
+                            .node(),
+                            view(Class::TextDocument, "summary", "/summary", &["+ /summary"])
+                                .node(),
+                        ]),
+                        0.9,
+                    ),
+                ]),
+                1.0,
+            ),
+        ]),
+    }
+}
+
+/// The layout of several runs under `runs/<label>/` (a comparison): the targets' and
+/// shepherds' paths of every run overlaid on the first run's field, V and |x_T| of every run,
+/// and their events. Each run's entities are named, so the views show exactly the runs.
+pub fn overlay_layout(id: &str, labels: &[String], bounds: &Bounds) -> Layout {
+    let (x, y) = bounds.view_ranges();
+    let per_run = |parts: &[&str]| -> Vec<String> {
+        labels
+            .iter()
+            .flat_map(|l| parts.iter().map(move |p| format!("+ /runs/{l}/{p}")))
+            .collect()
+    };
+    let mut world = per_run(&[
+        "world/field",
+        "world/field/target",
+        "world/field/shepherd",
+        "world/field/trails/target/**",
+        "world/field/trails/shepherd/**",
+    ]);
+    if let Some(first) = labels.first() {
+        world.push(format!("+ /runs/{first}/world/field/goal"));
+        world.push(format!("+ /runs/{first}/world/field/grid/**"));
+    }
+    let refs = |v: &[String]| {
+        v.iter()
+            .map(String::as_str)
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
+    let as_view = |class, name: &str, contents: Vec<String>| {
+        let c: Vec<&str> = contents.iter().map(String::as_str).collect();
+        view(class, name, "/runs", &c)
+    };
+    Layout {
+        id: id.to_string(),
+        root: horizontal(vec![
+            (
+                as_view(Class::Spatial2D, "trajectories", refs(&world))
+                    .bounds(x, y)
+                    .node(),
+                1.2,
+            ),
+            (
+                vertical(vec![
+                    (
+                        as_view(Class::TimeSeries, "V", per_run(&["metrics/V"])).node(),
+                        1.0,
+                    ),
+                    (
+                        as_view(
+                            Class::TimeSeries,
+                            "|x_T|",
+                            per_run(&["metrics/target_distance"]),
+                        )
+                        .node(),
+                        1.0,
+                    ),
+                    (
+                        as_view(Class::TextLog, "events", per_run(&["events"])).node(),
+                        0.8,
+                    ),
+                ]),
+                1.0,
+            ),
+        ]),
+    }
 }
 
 /// One trail being built from consecutive samples.
@@ -217,6 +357,13 @@ pub struct RrdRecorder {
     owns_stream: bool,
     /// The `.rrd` file being written, published when the stream is closed.
     partial: Option<Partial>,
+    /// Send the layout of one run (identified by this id) at the first sample and, framed to
+    /// the whole run, at the end.
+    layout: Option<String>,
+    /// In a comparison: the run's label (series names) and colour (paths, series).
+    overlay: Option<(String, [u8; 3])>,
+    /// What the agents covered so far.
+    bounds: Bounds,
     flush_every: Duration,
     last_flush: Instant,
     n: usize,
@@ -255,6 +402,9 @@ impl RrdRecorder {
             experiment_toml: experiment_toml.into(),
             owns_stream,
             partial: None,
+            layout: None,
+            overlay: None,
+            bounds: Bounds::default(),
             flush_every: Duration::from_secs(1),
             last_flush: Instant::now(),
             n: 0,
@@ -279,6 +429,24 @@ impl RrdRecorder {
     pub fn publishing(mut self, partial: Partial) -> Self {
         self.partial = Some(partial);
         self
+    }
+
+    /// Sends the layout of one run ([`run_layout`], identified by `id`), framed to the field.
+    pub fn with_run_layout(mut self, id: impl Into<String>) -> Self {
+        self.layout = Some(id.into());
+        self
+    }
+
+    /// One run of several on a shared stream: its series are named `label`, its target and
+    /// shepherd drawn in `color`.
+    pub fn in_overlay(mut self, label: impl Into<String>, color: [u8; 3]) -> Self {
+        self.overlay = Some((label.into(), color));
+        self
+    }
+
+    /// What the agents have covered so far.
+    pub fn bounds(&self) -> Bounds {
+        self.bounds
     }
 
     /// Send buffered data at least this often (wall time). Default 1 s.
@@ -345,15 +513,15 @@ impl RrdRecorder {
                 .send_columns(self.path("metrics/sliding_margin"), rows.indexes(), cols)
                 .map_err(rr_err)?;
         }
-        self.send_points("world/sheep", &self.sheep)?;
-        self.send_points("world/target", &self.target_pos)?;
-        self.send_points("world/shepherd", &self.shepherd_pos)?;
+        self.send_points("world/field/sheep", &self.sheep)?;
+        self.send_points("world/field/target", &self.target_pos)?;
+        self.send_points("world/field/shepherd", &self.shepherd_pos)?;
         for (who, rows) in [
             ("target", &self.target_trail_rows),
             ("shepherd", &self.shepherd_trail_rows),
         ] {
             for (seg, r) in rows {
-                self.send_strips(&format!("world/trails/{who}/{seg:05}"), r)?;
+                self.send_strips(&format!("world/field/trails/{who}/{seg:05}"), r)?;
             }
         }
         self.series.iter_mut().for_each(Rows::clear);
@@ -371,6 +539,73 @@ impl RrdRecorder {
         }
         self.last_flush = Instant::now();
         Ok(())
+    }
+
+    /// Colours of the target and the shepherd: red and blue, or the run's colour in a
+    /// comparison (the target's a little darker).
+    fn lead_colors(&self) -> ([u8; 3], [u8; 3]) {
+        match &self.overlay {
+            Some((_, rgb)) => (rgb.map(|v| (u16::from(v) * 3 / 4) as u8), *rgb),
+            None => (TARGET_COLOR, SHEPHERD_COLOR),
+        }
+    }
+
+    /// A light grid over the region covered so far, with its coordinates written along the
+    /// bottom and left edges (static: drawn again, the newer one replaces it).
+    fn draw_grid(&self) -> Result<(), ObserveError> {
+        let step = self.bounds.grid_step();
+        let (xr, yr) = self.bounds.view_ranges();
+        // View y is field −y.
+        let (x0, x1) = ((xr[0] / step).floor() * step, (xr[1] / step).ceil() * step);
+        let (y0, y1) = (
+            (-yr[1] / step).floor() * step,
+            (-yr[0] / step).ceil() * step,
+        );
+        let ticks = |a: f64, b: f64| {
+            let n = ((b - a) / step).round() as i64;
+            (0..=n).map(move |k| a + k as f64 * step)
+        };
+        let mut lines: Vec<Vec<[f32; 2]>> = Vec::new();
+        let (mut points, mut labels) = (Vec::new(), Vec::new());
+        let label = |v: f64| {
+            let r = (v / step).round() * step;
+            if step >= 1.0 {
+                format!("{r:.0}")
+            } else {
+                format!("{r}")
+            }
+        };
+        // The labels sit on the first grid lines inside the framed region (bottom and left),
+        // where the view does not clip them.
+        let above = ((-yr[1] / step).ceil() * step + 0.2 * step) as f32;
+        let inside = ((xr[0] / step).ceil() * step + 0.2 * step) as f32;
+        for x in ticks(x0, x1) {
+            lines.push(vec![[x as f32, y0 as f32], [x as f32, y1 as f32]]);
+            points.push([x as f32, above]);
+            labels.push(label(x));
+        }
+        for y in ticks(y0, y1) {
+            lines.push(vec![[x0 as f32, y as f32], [x1 as f32, y as f32]]);
+            points.push([inside, y as f32]);
+            labels.push(label(y));
+        }
+        let grey = Color::from_rgb(225, 225, 225);
+        self.log_static(
+            "world/field/grid/lines",
+            &LineStrips2D::new(lines)
+                .with_colors([grey])
+                .with_radii([0.01])
+                .with_draw_order(0.0),
+        )?;
+        self.log_static(
+            "world/field/grid/labels",
+            &Points2D::new(points)
+                .with_labels(labels)
+                .with_show_labels(true)
+                .with_colors([Color::from_rgb(160, 160, 160)])
+                .with_radii([0.02])
+                .with_draw_order(1.0),
+        )
     }
 
     /// Colour and width of a trail segment entity, logged when the segment starts.
@@ -392,7 +627,7 @@ impl RrdRecorder {
 
     fn send_others_segment(&mut self, t: f64, step: i64) -> Result<(), ObserveError> {
         let seg = self.others.first().map_or(0, |tr| tr.segment);
-        let path = format!("world/trails/others/{seg:05}");
+        let path = format!("world/field/trails/others/{seg:05}");
         self.style_segment(&path, SHEEP_COLOR, 0.015, 5.0)?;
         let strips: Vec<Vec<[f32; 2]>> = self.others.iter().map(|tr| tr.points.clone()).collect();
         let cols = LineStrips2D::new(strips)
@@ -476,23 +711,28 @@ impl Observer for RrdRecorder {
         self.rec.send_property(property, &values).map_err(rr_err)?;
         let c = |rgb: [u8; 3]| Color::from_rgb(rgb[0], rgb[1], rgb[2]);
         self.log_static(
-            "world/sheep",
+            "world/field/sheep",
             &Points2D::update_fields()
                 .with_colors([c(SHEEP_COLOR)])
                 .with_radii([0.12])
                 .with_draw_order(10.0),
         )?;
+        // The field is drawn with +y up, as in the paper's figures: 2D views put +y down, so
+        // everything below `world/field` is mirrored (logged coordinates stay as they are).
+        self.log_static("world/field", &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
+        let (target_rgb, shepherd_rgb) = self.lead_colors();
+        let mut target = Points2D::update_fields()
+            .with_colors([c(target_rgb)])
+            .with_radii([0.2])
+            .with_draw_order(30.0);
+        if let Some((label, _)) = &self.overlay {
+            target = target.with_labels([label.as_str()]).with_show_labels(true);
+        }
+        self.log_static("world/field/target", &target)?;
         self.log_static(
-            "world/target",
+            "world/field/shepherd",
             &Points2D::update_fields()
-                .with_colors([c(TARGET_COLOR)])
-                .with_radii([0.2])
-                .with_draw_order(30.0),
-        )?;
-        self.log_static(
-            "world/shepherd",
-            &Points2D::update_fields()
-                .with_colors([c(SHEPHERD_COLOR)])
+                .with_colors([c(shepherd_rgb)])
                 .with_radii([0.2])
                 .with_draw_order(30.0),
         )?;
@@ -506,19 +746,26 @@ impl Observer for RrdRecorder {
             })
             .collect();
         self.log_static(
-            "world/goal",
+            "world/field/goal",
             &Points2D::new([[0.0f32, 0.0]])
                 .with_colors([c(GOAL_COLOR)])
                 .with_radii([0.08])
                 .with_labels(["goal"]),
         )?;
         self.log_static(
-            "world/goal",
+            "world/field/goal",
             &LineStrips2D::new([circle]).with_colors([c(GOAL_COLOR)]),
         )?;
         for name in SERIES {
-            let label = name.rsplit('/').next().unwrap_or(name);
-            self.log_static(name, &SeriesLines::new().with_names([label]))?;
+            let short = name.rsplit('/').next().unwrap_or(name);
+            let series = match &self.overlay {
+                // A comparison's plots show every run: the legend names the run.
+                Some((label, rgb)) => SeriesLines::new()
+                    .with_names([label.as_str()])
+                    .with_colors([c(*rgb)]),
+                None => SeriesLines::new().with_names([short]),
+            };
+            self.log_static(name, &series)?;
         }
         self.log_static(
             "metrics/sliding_margin",
@@ -553,6 +800,17 @@ impl Observer for RrdRecorder {
         let l = s.layout;
         let (xs, ys) = (l.xs(s.state), l.ys(s.state));
         let p = |i: usize| [xs[i] as f32, ys[i] as f32];
+        for i in 0..self.n {
+            self.bounds.include([xs[i], ys[i]]);
+        }
+        self.bounds.include(l.shepherd(s.state));
+        if self.samples == 0 {
+            // The viewer opens framed to where the run starts, the grid around it.
+            self.draw_grid()?;
+            if let Some(id) = &self.layout {
+                run_layout(id, &self.bounds).send(&self.rec)?;
+            }
+        }
         self.sheep.times.push(t);
         self.sheep.steps.push(step);
         self.sheep.values.extend((0..self.n).map(p));
@@ -596,12 +854,18 @@ impl Observer for RrdRecorder {
             }
         }
         for (who, seg) in new_segments {
+            let (target_rgb, shepherd_rgb) = self.lead_colors();
             let rgb = if who == "target" {
-                TARGET_COLOR
+                target_rgb
             } else {
-                SHEPHERD_COLOR
+                shepherd_rgb
             };
-            self.style_segment(&format!("world/trails/{who}/{seg:05}"), rgb, 0.05, 20.0)?;
+            self.style_segment(
+                &format!("world/field/trails/{who}/{seg:05}"),
+                rgb,
+                0.05,
+                20.0,
+            )?;
         }
         let mut full = false;
         for (k, i) in (0..self.n).filter(|&i| i != self.target).enumerate() {
@@ -642,11 +906,22 @@ impl Observer for RrdRecorder {
             self.send_others_segment(summary.t_end, step)?;
         }
         self.send()?;
-        let json = serde_json::to_string_pretty(summary).map_err(rr_err)?;
+        // Wall time is left out, so that identical runs record identical files; the printed
+        // and JSON summaries have it.
+        let mut doc = serde_json::to_value(summary).map_err(rr_err)?;
+        if let Some(o) = doc.as_object_mut() {
+            o.remove("wall_s");
+        }
+        let json = serde_json::to_string_pretty(&doc).map_err(rr_err)?;
         self.log_static(
             "summary",
             &TextDocument::new(json).with_media_type("text/plain"),
         )?;
+        // Framed to the whole run, with the grid under all of it.
+        self.draw_grid()?;
+        if let Some(id) = &self.layout {
+            run_layout(id, &self.bounds).send(&self.rec)?;
+        }
         if self.owns_stream {
             match self.partial.take() {
                 Some(p) => close(&self.rec, &p)?,
@@ -663,9 +938,10 @@ impl Observer for RrdRecorder {
     }
 }
 
-/// Flushes and closes a stream that writes the partial file `p`, checks that the file ends
-/// with Rerun's stream footer (the file sink's writer reports failures only to its log), and
-/// moves it to its final name. A file that is not complete stays under its partial name.
+/// Flushes and closes a stream that writes the partial file `p`, then writes the final file
+/// from it ([`super::rrd_file::rewrite`]: merged chunks, identifiers numbered so that identical
+/// runs give identical bytes, a footer) and publishes it. A stream that cannot be completed
+/// stays under its partial name.
 pub fn close(rec: &RecordingStream, p: &Partial) -> Result<(), ObserveError> {
     let flushed = rec.flush_with_timeout(Duration::from_secs(30));
     // Dropping the sinks writes the footer.
@@ -676,7 +952,30 @@ pub fn close(rec: &RecordingStream, p: &Partial) -> Result<(), ObserveError> {
     if !ends_with_footer(p.partial()) {
         return Err(incomplete(p, "its footer was not written"));
     }
-    Ok(p.publish()?)
+    let finishing = p.path().with_file_name(format!(
+        ".{}.finishing",
+        p.path()
+            .file_name()
+            .map(|n| n.to_string_lossy())
+            .unwrap_or_default()
+    ));
+    let (out, file) = Partial::create_via(p.path(), finishing, p.overwrites())?;
+    match super::rrd_file::rewrite(p.partial(), file, p.path(), false) {
+        Ok(_) => {
+            out.publish()?;
+            p.discard();
+            Ok(())
+        }
+        Err(e) => {
+            out.discard();
+            Err(match e {
+                crate::Error::File(f) if disk_full(p.partial()) => {
+                    FileError::new("write", f.path, std::io::Error::from_raw_os_error(28)).into()
+                }
+                other => ObserveError::Recording(other.to_string()),
+            })
+        }
+    }
 }
 
 /// A complete `.rrd` stream ends with the stream footer: …, `RRF2`, `FOOT`, its entry count.

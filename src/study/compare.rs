@@ -17,7 +17,7 @@ use crate::observe::{Observer, SampleKind, Trace};
 use crate::plot::{self, Curve, LinePlot, PALETTE};
 use crate::problem::ShepherdDynamics;
 use crate::record::{
-    close, create_dir, open_stream, overlay_blueprint, write_atomic, FolderLock, Partial,
+    close, create_dir, open_stream, overlay_layout, write_atomic, Bounds, FolderLock, Partial,
     RrdRecorder, RrdSink,
 };
 use crate::run::{simulate, Limits, StopReason, Summary};
@@ -279,12 +279,15 @@ fn run_one(
     let summary = {
         let mut obs: Vec<Box<dyn Observer + '_>> = vec![Box::new(&mut trace)];
         if let Some(stream) = stream {
-            obs.push(Box::new(RrdRecorder::new(
-                stream.clone(),
-                format!("runs/{}/", g.label()),
-                String::new(),
-                false,
-            )));
+            obs.push(Box::new(
+                RrdRecorder::new(
+                    stream.clone(),
+                    format!("runs/{}/", g.label()),
+                    String::new(),
+                    false,
+                )
+                .in_overlay(g.label(), method_color(g.spec.method())),
+            ));
         }
         let mut integrator = g.spec.build(problem.layout().len());
         simulate(&problem, integrator.as_mut(), &mut obs, &limits)?
@@ -414,7 +417,7 @@ pub fn compare(
             viewer: None,
         };
         let name = format!("compare-{}", exp.name);
-        let s = open_stream(&sink, &name, &name, overlay_blueprint())?;
+        let s = open_stream(&sink, &name, &name)?;
         let _ = s.log_static(
             "experiment",
             &rerun::TextDocument::new(exp.to_commented_toml()),
@@ -480,6 +483,18 @@ pub fn compare(
     files.push(csv_path);
     files.extend(work_precision(&opts.out, exp, &rows)?);
     if let (Some(s), Some(p)) = (stream, &rrd) {
+        let labels: Vec<String> = points.iter().map(GridPoint::label).collect();
+        let n = exp.n_sheep();
+        let mut bounds = Bounds::default();
+        for d in &done {
+            for st in &d.trace.states {
+                for i in 0..n {
+                    bounds.include([st[i], st[n + i]]);
+                }
+                bounds.include([st[2 * n], st[2 * n + 1]]);
+            }
+        }
+        overlay_layout(&format!("compare-{}", exp.name), &labels, &bounds).send(&s)?;
         close(&s, p)?;
         files.push(p.path().to_path_buf());
     }
@@ -632,10 +647,9 @@ fn work_precision(out: &Path, exp: &Experiment, rows: &[RunRow]) -> Result<Vec<P
                     .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 // One colour per method, in every diagram; the dynamics is the line style.
-                let c = Method::ALL.iter().position(|n| n == m).unwrap_or(0);
                 Curve {
                     label: format!("{m} ({d})"),
-                    color: PALETTE[c % PALETTE.len()],
+                    color: method_color(*m),
                     dashed: d == "raw",
                     markers: true,
                     points: pts,
@@ -666,6 +680,12 @@ fn work_precision(out: &Path, exp: &Experiment, rows: &[RunRow]) -> Result<Vec<P
         &out.join("work-precision"),
         &plots,
     )?)
+}
+
+/// One colour per method, the same in the diagrams and in `compare.rrd`.
+pub fn method_color(m: Method) -> [u8; 3] {
+    let c = Method::ALL.iter().position(|n| *n == m).unwrap_or(0);
+    PALETTE[c % PALETTE.len()]
 }
 
 /// The table for stdout.

@@ -13,6 +13,7 @@ use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, LinePlot, PALETTE};
+use crate::record::layout::{vertical, view, Class, Layout};
 use crate::record::{close, open_stream, write_atomic, Partial, RrdSink};
 use crate::run::StopReason;
 use crate::study::stats::{mean, quantile, wilson95};
@@ -293,33 +294,59 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
 }
 
 fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Result<PathBuf, Error> {
-    use rerun::blueprint::{Blueprint, TimeSeriesView, Vertical};
     let (partial, _) = Partial::create_held(&out.join(format!("{}.rrd", manifest.name)))?;
     let path = partial.path().to_path_buf();
     let sink = RrdSink {
         file: Some(partial.partial().to_path_buf()),
         viewer: None,
     };
-    let blueprint = Blueprint::new(Vertical::new([
-        TimeSeriesView::new("mean |x_T|")
-            .with_contents(["/sweep/*/*/mean"])
-            .into(),
-        TimeSeriesView::new("median and 10–90 % band")
-            .with_contents(["/sweep/**"])
-            .into(),
-    ]))
-    .with_auto_views(false);
-    let rec = open_stream(&sink, &manifest.name, &manifest.name, blueprint)?;
+    let rec = open_stream(&sink, &manifest.name, &manifest.name)?;
+    let means: Vec<String> = series
+        .iter()
+        .map(|s| format!("+ /sweep/{}/N{}/mean", s.controller, s.n_sheep))
+        .collect();
+    let means: Vec<&str> = means.iter().map(String::as_str).collect();
+    Layout {
+        id: manifest.name.clone(),
+        root: vertical(vec![
+            (
+                view(Class::TimeSeries, "mean |x_T|", "/sweep", &means).node(),
+                1.0,
+            ),
+            (
+                view(
+                    Class::TimeSeries,
+                    "mean, median and 10–90 % band",
+                    "/sweep",
+                    &["+ /sweep/**"],
+                )
+                .node(),
+                1.0,
+            ),
+        ]),
+    }
+    .send(&rec)?;
     let err = |e: &dyn std::fmt::Display| {
         FileError::new("write", &path, std::io::Error::other(e.to_string()))
     };
+    let mut sizes: Vec<usize> = series.iter().map(|s| s.n_sheep).collect();
+    sizes.dedup();
     for s in series {
         let (n, c) = (s.n_sheep, s.controller);
+        // One colour per N, as in the PNG; the baseline's a shade lighter.
+        let rgb = PALETTE[sizes.iter().position(|m| *m == n).unwrap_or(0) % PALETTE.len()];
+        let rgb = if c == Law::Lyapunov {
+            rgb
+        } else {
+            rgb.map(|v| v + (255 - v) / 2)
+        };
         for (stat, col) in STATS.iter().zip(&s.stats) {
             let entity = format!("sweep/{c}/N{n}/{stat}");
             rec.log_static(
                 entity.as_str(),
-                &rerun::SeriesLines::new().with_names([format!("N={n} {c} {stat}")]),
+                &rerun::SeriesLines::new()
+                    .with_names([format!("N={n} {c} {stat}")])
+                    .with_colors([rerun::Color::from_rgb(rgb[0], rgb[1], rgb[2])]),
             )
             .map_err(|e| err(&e))?;
             let scalars = rerun::Scalars::new(col.iter().copied())
