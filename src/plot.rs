@@ -74,6 +74,8 @@ pub struct Curve {
     pub markers: bool,
     /// (x, y) points.
     pub points: Vec<(f64, f64)>,
+    /// A vertical bar (low, high) at each point (its spread), or none.
+    pub bars: Vec<(f64, f64)>,
 }
 
 /// A line plot.
@@ -91,6 +93,9 @@ pub struct LinePlot {
     pub log_y: bool,
     /// Curves.
     pub curves: Vec<Curve>,
+    /// Put the legend in the lower-left corner (where a work-precision diagram is empty)
+    /// rather than the upper right.
+    pub legend_lower_left: bool,
 }
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
@@ -308,10 +313,13 @@ fn draw_lines<DB: DrawingBackend>(
         .curves
         .iter()
         .flat_map(|c| c.points.iter().map(|p| p.0));
-    let ys = plot
-        .curves
-        .iter()
-        .flat_map(|c| c.points.iter().map(|p| p.1));
+    // The spread bars belong in the frame too.
+    let ys = plot.curves.iter().flat_map(|c| {
+        c.points
+            .iter()
+            .map(|p| p.1)
+            .chain(c.bars.iter().flat_map(|b| [b.0, b.1]))
+    });
     let (x0, x1) = range(xs, plot.log_x);
     let (y0, y1) = range(ys, plot.log_y);
     let mut builder = ChartBuilder::on(root);
@@ -369,13 +377,27 @@ fn draw_lines<DB: DrawingBackend>(
                 if c.markers {
                     chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
                 }
+                let ok = |v: f64| v.is_finite() && (!plot.log_y || v > 0.0);
+                let bars = c
+                    .points
+                    .iter()
+                    .zip(&c.bars)
+                    .filter_map(|(&(x, _), &(lo, hi))| {
+                        (x.is_finite() && ok(lo) && ok(hi) && (!plot.log_x || x > 0.0))
+                            .then(|| PathElement::new([(x, lo), (x, hi)], color.stroke_width(1)))
+                    });
+                chart.draw_series(bars)?;
             }
             chart
                 .configure_series_labels()
                 .background_style(WHITE.mix(0.85))
                 .border_style(RGBColor(200, 200, 200))
                 .label_font(("sans-serif", 13))
-                .position(SeriesLabelPosition::UpperRight)
+                .position(if plot.legend_lower_left {
+                    SeriesLabelPosition::LowerLeft
+                } else {
+                    SeriesLabelPosition::UpperRight
+                })
                 .draw()?;
         }};
     }

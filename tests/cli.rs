@@ -179,6 +179,14 @@ fn csv_scenarios_are_read_with_the_target_by_row_index() {
         .abs()
             < 1e-12
     );
+    // A swarm read from a file has no placements to vary.
+    let out = shepherd(
+        dir.path(),
+        &["compare", "exp.toml", "--seeds", "1..3", "--out", "c"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--seeds needs a random placement"));
+    assert!(!dir.path().join("c").exists());
 }
 
 #[test]
@@ -194,6 +202,69 @@ fn a_numerical_failure_exits_3_and_says_when_and_why() {
         err.contains("failed numerically") && err.contains("max_steps = 20 reached at t ="),
         "{err}"
     );
+}
+
+/// The example of issue 12: explicit methods on the swarm are stability-limited, so their cost
+/// hardly moves with the tolerance; the table says so instead of printing a slope against work,
+/// and the per-placement rows and the recommendation are written.
+#[test]
+fn compare_says_when_the_cost_does_not_follow_the_tolerance() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = shepherd(
+        dir.path(),
+        &[
+            "compare",
+            "--controller",
+            "farthest",
+            "--sheep",
+            "10",
+            "--t-max",
+            "5",
+            "--integrators",
+            "dopri5,dop853",
+            "--tol",
+            "1e-4,1e-6,1e-8",
+            "--seeds",
+            "1..2",
+            "--repeats",
+            "1",
+            "--norm",
+            "rms",
+            "--no-rrd",
+            "-q",
+            "--out",
+            "cmp",
+        ],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("reference: dop853 rtol=1e-11"), "{stdout}");
+    assert!(stdout.contains("placements: 1, 2"), "{stdout}");
+    assert!(stdout.contains("slopes (rms norm"), "{stdout}");
+    let dopri5: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.trim_start().starts_with("dopri5 (raw):"))
+        .collect();
+    assert!(
+        dopri5.iter().any(|l| l.contains("cost hardly moves")),
+        "{stdout}"
+    );
+    assert!(
+        !dopri5.iter().any(|l| l.contains("per unit work")),
+        "{stdout}"
+    );
+    let by_seed = std::fs::read_to_string(dir.path().join("cmp/results-by-seed.csv")).unwrap();
+    assert_eq!(by_seed.lines().count(), 1 + 6 * 2);
+    let rec = std::fs::read_to_string(dir.path().join("cmp/recommendation.csv")).unwrap();
+    assert!(rec.lines().all(|l| l
+        .split(',')
+        .nth(1)
+        .is_some_and(|n| n == "norm" || n == "rms")));
+    assert!(!dir.path().join("cmp/compare.rrd").exists());
 }
 
 #[test]

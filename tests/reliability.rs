@@ -280,6 +280,10 @@ fn usage_input_and_output_location_errors_exit_2_on_one_line() {
         (&["run", "--frobnicate"], "--frobnicate"),
         (&["run", "--integrator"], "--integrator"),
         (&["compare", "--dts", "1e-3,x"], "--dts"),
+        (&["compare", "--seeds", "3..1"], "the range is empty"),
+        (&["compare", "--seeds", "1,x"], "x is not a seed"),
+        (&["compare", "--repeats", "0"], "--repeats 0"),
+        (&["compare", "--norm", "l7"], "--norm"),
         (&["merge", "--out", "m"], "required"),
         (&["recover", "afile"], "not a partial recording"),
     ];

@@ -4,9 +4,9 @@
 mod common;
 
 use shepherd::integrate::{AdaptiveOptions, IntegratorSpec, Method, Rhs};
-use shepherd::study::compare::{compare, CompareOptions, GridPoint};
+use shepherd::study::compare::{compare, CompareOptions, GridPoint, Norm, Repeats, Slope, BANDS};
 use shepherd::study::Ensemble;
-use shepherd::{Mode, ShepherdDynamics};
+use shepherd::Mode;
 
 fn tight(tol: f64) -> AdaptiveOptions {
     AdaptiveOptions {
@@ -156,8 +156,11 @@ fn the_fixed_step_methods_converge_towards_the_adaptive_solution() {
     }
 }
 
+/// A comparison on two placements with fixed repeats: the reference lies outside the grid and
+/// is more accurate than any cell, each cell is reduced over both placements, and every file
+/// has one row per cell (per placement, per band).
 #[test]
-fn compare_writes_one_row_per_grid_point_with_a_zero_error_reference() {
+fn compare_measures_every_cell_on_each_placement_against_an_independent_reference() {
     let exp = common::experiment(&[
         "scenario.n_sheep=6",
         "run.t_max=3.0",
@@ -166,11 +169,11 @@ fn compare_writes_one_row_per_grid_point_with_a_zero_error_reference() {
     let dynamics = exp.dynamics;
     let mut grid = Vec::new();
     for (m, settings) in [
-        ("euler", vec![2e-3, 1e-3]),
+        ("euler", vec![2e-3, 1e-3, 5e-4]),
         ("rk4", vec![2e-3, 1e-3]),
-        ("dopri5", vec![1e-4, 1e-6, 1e-8]),
+        ("dopri5", vec![1e-4, 1e-6]),
         ("bdf", vec![1e-4, 1e-6, 1e-8]),
-        ("dop853", vec![1e-10]),
+        ("rkc", vec![1e-4, 1e-6]),
     ] {
         for v in settings {
             grid.push(GridPoint {
@@ -185,6 +188,9 @@ fn compare_writes_one_row_per_grid_point_with_a_zero_error_reference() {
     let opts = CompareOptions {
         grid,
         reference: None,
+        seeds: vec![3, 4],
+        repeats: Repeats::Fixed(2),
+        norm: Norm::Max,
         max_wall: Some(120.0),
         out: dir.path().to_path_buf(),
         rrd: true,
@@ -192,38 +198,115 @@ fn compare_writes_one_row_per_grid_point_with_a_zero_error_reference() {
     };
     let ensemble = Ensemble::new(None, Ensemble::no_interrupt());
     let c = compare(&exp, &opts, &ensemble).unwrap();
+    // 1000× tighter than the grid's tightest tolerance (1e-8), outside the grid.
     assert!(
-        c.reference.starts_with("dop853 rtol=1e-10"),
+        c.reference.starts_with("dop853 rtol=1e-11"),
         "{}",
         c.reference
     );
-    let csv = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
-    assert_eq!(
-        csv.lines().count(),
-        1 + n,
-        "header + one row per grid point"
+    let info = &c.reference_info;
+    assert!(
+        info.check.starts_with("dop853 rtol=1e-12"),
+        "{}",
+        info.check
     );
-    let reference: Vec<_> = c.rows.iter().filter(|r| r.is_reference).collect();
-    assert_eq!(reference.len(), 1);
-    assert_eq!(reference[0].state_error_max, 0.0);
-    assert_eq!(reference[0].t_end_error, 0.0);
-    for m in ["dopri5", "bdf"] {
+    let most_accurate = c
+        .cells
+        .iter()
+        .map(|x| x.errors.state_max)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        info.error.is_finite() && info.error < most_accurate,
+        "the reference ({:e}) is more accurate than every cell ({most_accurate:e})",
+        info.error
+    );
+    let lines = |f: &str| {
+        std::fs::read_to_string(dir.path().join(f))
+            .unwrap()
+            .lines()
+            .count()
+    };
+    assert_eq!(lines("results.csv"), 1 + n, "header + one row per cell");
+    assert_eq!(
+        lines("results-by-seed.csv"),
+        1 + 2 * n,
+        "one row per cell and placement"
+    );
+    assert_eq!(lines("recommendation.csv"), 1 + BANDS.len());
+    for cell in &c.cells {
+        assert_eq!(cell.seeds, 2);
+        let seeds: Vec<_> = cell.rows.iter().map(|r| r.seed).collect();
+        assert_eq!(seeds, [Some(3), Some(4)]);
+        assert_eq!(cell.repeats, 2, "{}", cell.point.label());
+        assert!(cell.rows.iter().all(|r| r.walls.len() == 2));
+        let e = cell.errors.state_max;
+        assert!(
+            cell.spread.0 <= e && e <= cell.spread.1,
+            "{}: the median lies in the spread",
+            cell.point.label()
+        );
+        assert!(cell.wall_spread.0 <= cell.wall_min && cell.wall_min <= cell.wall_spread.1);
+        assert!(cell.errors.state_rms <= cell.errors.state_max);
+        assert!(cell.errors.state_end <= cell.errors.state_max);
+        let m = cell.point.spec.method();
+        let [jac, lu, stages, rho] = cell.counts;
+        assert_eq!(jac.is_some() && lu.is_some(), m == Method::Bdf, "{m}");
+        assert_eq!(stages.is_some() && rho.is_some(), m == Method::Rkc, "{m}");
+    }
+    // The two placements differ, so the errors of at least one cell do.
+    assert!(c.cells.iter().any(|x| x.spread.0 < x.spread.1));
+    for m in ["euler", "bdf"] {
         let errs: Vec<f64> = c
-            .rows
+            .cells
             .iter()
-            .filter(|r| r.method.as_str() == m)
-            .map(|r| r.state_error_max)
+            .filter(|x| x.point.spec.name() == m)
+            .map(|x| x.errors.state_max)
             .collect();
         assert!(
             errs.windows(2).all(|w| w[1] < w[0]),
-            "{m}: errors fall with the tolerance: {errs:?}"
+            "{m}: errors fall with the setting: {errs:?}"
         );
     }
+    for sl in &c.slopes {
+        for s in &sl.slopes {
+            match s {
+                Slope::Order(p) => {
+                    assert!(sl.method.is_fixed_step());
+                    if sl.method == Method::Euler {
+                        assert!((0.8..1.2).contains(p), "Euler's order: {p}");
+                    }
+                }
+                Slope::Tolerance(_) | Slope::Work(_) | Slope::StabilityLimited(_) => {
+                    assert!(!sl.method.is_fixed_step())
+                }
+            }
+        }
+    }
+    for r in &c.recommendations {
+        if let Some(i) = r.cell {
+            let cell = &c.cells[i];
+            assert!(cell.spread.1 <= r.band && cell.failures == 0);
+            assert!(!r.beyond_reference);
+            let cheaper = c
+                .cells
+                .iter()
+                .any(|x| x.failures == 0 && x.spread.1 <= r.band && x.wall_min < cell.wall_min);
+            assert!(
+                !cheaper,
+                "{}: no cheaper cell reaches {:e}",
+                cell.point.label(),
+                r.band
+            );
+        } else if !r.beyond_reference {
+            assert!(c.cells.iter().all(|x| x.spread.1 > r.band));
+        }
+    }
+    let table = shepherd::study::compare::table(&c);
+    assert!(table.contains("its own error"), "{table}");
     for f in ["work-precision.png", "work-precision.svg", "compare.rrd"] {
         assert!(
             std::fs::metadata(dir.path().join(f)).unwrap().len() > 0,
             "{f}"
         );
     }
-    let _ = ShepherdDynamics::Raw;
 }

@@ -36,7 +36,10 @@ impl Method {
     pub fn at(&self, setting: f64, atol_factor: f64) -> IntegratorSpec {
         let o = AdaptiveOptions {
             rtol: setting,
-            atol: setting * atol_factor,
+            // Twelve digits: 1e-11·1e-2 is 1e-13, not 9.999999999999999e-14 in every table.
+            atol: format!("{:.11e}", setting * atol_factor)
+                .parse()
+                .unwrap_or(setting * atol_factor),
             ..AdaptiveOptions::default()
         };
         match self {

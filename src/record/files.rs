@@ -196,15 +196,21 @@ fn speaks_http2(stream: &mut std::net::TcpStream, timeout: std::time::Duration) 
         && head[3] == 4
 }
 
-/// Creates an output folder (and its parents); a path that exists but is not a folder, or
-/// cannot be created, is an unusable output location.
-pub fn create_dir(dir: &Path) -> Result<(), Error> {
+/// Refuses a path that exists but is not a folder (before any work is done).
+pub fn check_dir(dir: &Path) -> Result<(), Error> {
     if dir.exists() && !dir.is_dir() {
         return Err(Error::output(format!(
             "{} is not a folder; give --out a folder",
             dir.display()
         )));
     }
+    Ok(())
+}
+
+/// Creates an output folder (and its parents); a path that exists but is not a folder, or
+/// cannot be created, is an unusable output location.
+pub fn create_dir(dir: &Path) -> Result<(), Error> {
+    check_dir(dir)?;
     std::fs::create_dir_all(dir).map_err(|e| {
         if crate::error::is_disk_full(&e) {
             Error::File(FileError::new("create", dir, e))

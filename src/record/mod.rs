@@ -13,7 +13,7 @@ mod rrd;
 mod rrd_file;
 
 pub use self::csv::CsvRecorder;
-pub use self::files::{create_dir, recorders, Outputs, RunFiles};
+pub use self::files::{check_dir, create_dir, recorders, Outputs, RunFiles};
 pub use self::mcap::McapRecorder;
 pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};
 pub use self::recover::{recover, Recovered};

@@ -7,6 +7,7 @@ use clap::{Args, Parser, Subcommand};
 
 use shepherd::config::{ConfigError, DynamicsChoice, Law, Override};
 use shepherd::integrate::Method;
+use shepherd::study::compare::Norm;
 
 /// A value parser from the choice enums' own `FromStr` (its refusal lists the choices).
 fn named<T: std::str::FromStr<Err = ConfigError>>(s: &str) -> Result<T, ConfigError> {
@@ -225,9 +226,20 @@ pub struct CompareArgs {
     #[arg(long, value_delimiter = ',', value_parser = named::<DynamicsChoice>)]
     pub dynamics: Vec<DynamicsChoice>,
     /// Reference run as method:setting, e.g. dop853:1e-12, with ideal_sliding dynamics when
-    /// those are compared (default: the tightest adaptive run).
+    /// those are compared (default: dop853 at 1/1000 of the tightest --tol, outside the grid).
     #[arg(long)]
     pub reference: Option<String>,
+    /// Placements to compare on: A..B (inclusive) or a list, e.g. 1..10 or 3,7,11; each cell
+    /// is reduced to its median and spread (default: the experiment's own placement).
+    #[arg(long, value_name = "SEEDS")]
+    pub seeds: Option<String>,
+    /// Timed repeats after each cell's warm-up run (default: until 0.2 s or 5 repeats).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub repeats: Option<i64>,
+    /// Error norm drawn, fitted and recommended on: end (state at the last common output
+    /// time), max (over the output grid), rms (over the grid and the components).
+    #[arg(long, value_parser = named::<Norm>, default_value = "max", value_name = "NORM")]
+    pub norm: Norm,
     /// Stop any run after this many wall seconds (it becomes a row with reason wall_limit).
     #[arg(long = "max-wall", allow_hyphen_values = true)]
     pub max_wall: Option<f64>,

@@ -272,20 +272,38 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
         .out
         .clone()
         .unwrap_or_else(|| exp.out_dir.join(format!("compare-{}", exp.name)));
+    let seeds = a
+        .seeds
+        .as_deref()
+        .map(compare::parse_seeds)
+        .transpose()?
+        .unwrap_or_default();
+    let repeats = match a.repeats {
+        None => compare::Repeats::Auto,
+        Some(n) if n >= 1 => compare::Repeats::Fixed(n.min(u32::MAX as i64) as u32),
+        Some(n) => {
+            return Err(ConfigError(format!("--repeats {n}: give at least 1 timed repeat")).into())
+        }
+    };
     let opts = compare::CompareOptions {
         grid,
         reference,
+        seeds,
+        repeats,
+        norm: a.norm,
         max_wall: a.max_wall,
         out,
         rrd: !a.no_rrd,
         progress: !a.quiet,
     };
-    shepherd::record::create_dir(&opts.out)?;
+    let placements = opts.check(&exp)?.len();
     eprintln!(
-        "shepherd compare {}: N = {}, {} runs, {} threads",
+        "shepherd compare {}: N = {}, {} cells + reference and its check, on {} placement{}, {} threads",
         exp.name,
         exp.n_sheep(),
-        opts.grid.len() + usize::from(opts.reference.is_some()),
+        opts.grid.len(),
+        placements,
+        if placements == 1 { "" } else { "s" },
         ensemble.jobs
     );
     let c = compare::compare(&exp, &opts, &ensemble)?;

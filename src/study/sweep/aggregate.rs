@@ -275,6 +275,7 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
                     .copied()
                     .zip(s.stats[0].iter().copied())
                     .collect(),
+                bars: Vec::new(),
             }
         })
         .collect();
@@ -289,6 +290,7 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
         log_x: false,
         log_y: false,
         curves,
+        legend_lower_left: false,
     };
     Ok(plot::lines(&out.join(&manifest.name), &plot)?)
 }

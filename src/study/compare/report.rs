@@ -1,0 +1,592 @@
+//! What a comparison says: the slopes that mean something, the cheapest cell per accuracy
+//! band, the CSV files, the work-precision diagram and the table for stdout.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::{
+    method_color, Cell, Comparison, Norm, ReferenceInfo, Slope, Slopes, AT_REFERENCE, BANDS,
+};
+use crate::config::Experiment;
+use crate::error::Error;
+use crate::integrate::Method;
+use crate::plot::{self, Curve, LinePlot};
+use crate::record::write_atomic;
+use crate::study::stats::log_slope;
+
+/// The cost of an adaptive method must span at least this factor over its tolerances for a
+/// slope against RHS evaluations to mean something.
+const WORK_SPAN: f64 = 2.0;
+
+/// The cheapest cell that reaches one accuracy band.
+#[derive(Debug, Clone, Serialize)]
+pub struct Recommendation {
+    /// The band: the error (drawn norm) every placement must reach.
+    pub band: f64,
+    /// The cell (index into the comparison's cells), if any reaches the band and the band is
+    /// not beyond the reference.
+    pub cell: Option<usize>,
+    /// The band is within 10× of the reference's own error: it cannot be judged.
+    pub beyond_reference: bool,
+}
+
+/// The (method, dynamics) pairs of the cells, in grid order.
+fn groups(cells: &[Cell]) -> Vec<(Method, &'static str)> {
+    let mut keys: Vec<(Method, &'static str)> = Vec::new();
+    for c in cells {
+        let k = (c.point.spec.method(), c.point.dynamics.name());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    keys
+}
+
+/// A cell that finished on every placement with a finite error.
+fn usable(c: &Cell, norm: Norm) -> bool {
+    c.failures == 0 && c.errors.get(norm).is_finite()
+}
+
+/// Slopes of each (method, dynamics) over its cells above reference accuracy: against dt
+/// (the observed order) for fixed-step methods; against the tolerance and, where the cost
+/// spans at least 2×, against RHS evaluations for adaptive ones.
+pub fn slopes(cells: &[Cell], norm: Norm) -> Vec<Slopes> {
+    groups(cells)
+        .into_iter()
+        .map(|(method, dynamics)| {
+            let mine: Vec<&Cell> = cells
+                .iter()
+                .filter(|c| c.point.spec.method() == method && c.point.dynamics.name() == dynamics)
+                .filter(|c| usable(c, norm))
+                .collect();
+            let fit: Vec<&&Cell> = mine.iter().filter(|c| !c.at_reference).collect();
+            let errs: Vec<f64> = fit.iter().map(|c| c.errors.get(norm)).collect();
+            let settings: Vec<f64> = fit.iter().map(|c| c.point.setting).collect();
+            let mut slopes = Vec::new();
+            if fit.len() >= 2 {
+                if method.is_fixed_step() {
+                    slopes.push(Slope::Order(log_slope(&settings, &errs)));
+                } else {
+                    slopes.push(Slope::Tolerance(log_slope(&settings, &errs)));
+                }
+            }
+            if !method.is_fixed_step() && mine.len() >= 2 {
+                // Over every finished cell: a cost that does not move with the tolerance is
+                // a property of the method on this problem, whatever the errors do.
+                let rhs: Vec<f64> = mine.iter().map(|c| c.rhs_evals).collect();
+                let span = rhs.iter().copied().fold(0.0, f64::max)
+                    / rhs.iter().copied().fold(f64::INFINITY, f64::min);
+                if span < WORK_SPAN {
+                    slopes.push(Slope::StabilityLimited(span));
+                } else if fit.len() >= 2 {
+                    let rhs: Vec<f64> = fit.iter().map(|c| c.rhs_evals).collect();
+                    slopes.push(Slope::Work(-log_slope(&rhs, &errs)));
+                }
+            }
+            Slopes {
+                method,
+                dynamics: dynamics.to_string(),
+                slopes,
+            }
+        })
+        .collect()
+}
+
+/// For each band of [`BANDS`], the cell with the least wall time (the median over placements
+/// of the fastest run) whose error reaches the band on every placement, without failures.
+pub fn recommend(cells: &[Cell], norm: Norm, reference_error: f64) -> Vec<Recommendation> {
+    BANDS
+        .iter()
+        .map(|&band| {
+            let beyond_reference =
+                reference_error.is_finite() && band <= AT_REFERENCE * reference_error;
+            // A band the reference cannot resolve gets no recommendation: every cell's error
+            // there is the reference's as much as its own.
+            let cell = cells
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| !beyond_reference && usable(c, norm) && c.spread.1 <= band)
+                .min_by(|a, b| a.1.wall_min.total_cmp(&b.1.wall_min))
+                .map(|(i, _)| i);
+            Recommendation {
+                band,
+                cell,
+                beyond_reference,
+            }
+        })
+        .collect()
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|x| format!("{x}")).unwrap_or_default()
+}
+
+fn quoted(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "'"))
+}
+
+/// `results.csv`: one row per cell, medians over the placements.
+fn results_csv(info: &ReferenceInfo, norm: Norm, cells: &[Cell]) -> String {
+    let mut s = String::from(
+        "label,method,dynamics,setting,rtol,atol,dt,seeds,stops,failures,\
+         state_error_end,state_error_max,state_error_rms,x_T_error_end,x_T_error_max,t_end_error,\
+         norm,error_lo,error_hi,at_reference_accuracy,\
+         rhs_evals,steps_accepted,steps_rejected,jacobian_evals,lu_factorisations,stages,rho_estimates,\
+         wall_s_min,wall_s_min_lo,wall_s_min_hi,wall_s_median,repeats,\
+         min_pair_distance,v_rises_sliding,v_intervals_sliding,v_rises_raw,v_intervals_raw,\
+         reference,reference_error\n",
+    );
+    for c in cells {
+        let spec = &c.point.spec;
+        let (rtol, atol, dt) = match spec.adaptive() {
+            Some(o) => (
+                format!("{:e}", o.rtol),
+                format!("{:e}", o.atol),
+                String::new(),
+            ),
+            None => (
+                String::new(),
+                String::new(),
+                format!("{:e}", spec.setting()),
+            ),
+        };
+        let e = &c.errors;
+        let v = &c.v_rises;
+        let _ = writeln!(
+            s,
+            "{},{},{},{:e},{rtol},{atol},{dt},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{},\
+             {},{},{},{},{},{},{},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{:e}",
+            c.point.label(),
+            spec.name(),
+            c.point.dynamics.name(),
+            c.point.setting,
+            c.seeds,
+            c.stops,
+            c.failures,
+            e.state_end,
+            e.state_max,
+            e.state_rms,
+            e.x_t_end,
+            e.x_t_max,
+            e.t_end,
+            norm.as_str(),
+            c.spread.0,
+            c.spread.1,
+            c.at_reference,
+            c.rhs_evals,
+            c.steps_accepted,
+            c.steps_rejected,
+            opt(c.counts[0]),
+            opt(c.counts[1]),
+            opt(c.counts[2]),
+            opt(c.counts[3]),
+            c.wall_min,
+            c.wall_spread.0,
+            c.wall_spread.1,
+            c.wall_median,
+            c.repeats,
+            c.min_pair_distance,
+            v.sliding,
+            v.sliding_intervals,
+            v.raw,
+            v.raw_intervals,
+            quoted(&info.describe),
+            info.error,
+        );
+    }
+    s
+}
+
+/// `results-by-seed.csv`: one row per cell and placement.
+fn by_seed_csv(cells: &[Cell]) -> String {
+    let mut s = String::from(
+        "label,method,dynamics,setting,seed,stop_reason,t_end,\
+         state_error_end,state_error_max,state_error_rms,x_T_error_end,x_T_error_max,t_end_error,\
+         rhs_evals,steps_accepted,steps_rejected,jacobian_evals,lu_factorisations,stages,rho_estimates,\
+         wall_s_min,wall_s_median,repeats,min_pair_distance,failure\n",
+    );
+    for c in cells {
+        for r in &c.rows {
+            let e = &r.errors;
+            let st = &r.stats;
+            let count = |v: Option<u64>| v.map(|x| x.to_string()).unwrap_or_default();
+            let _ = writeln!(
+                s,
+                "{},{},{},{:e},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{:e},{:e},{},{},{}",
+                r.label,
+                c.point.spec.name(),
+                c.point.dynamics.name(),
+                c.point.setting,
+                r.seed.map(|s| s.to_string()).unwrap_or_default(),
+                r.summary.stop_reason.as_str(),
+                r.summary.t_end,
+                e.state_end,
+                e.state_max,
+                e.state_rms,
+                e.x_t_end,
+                e.x_t_max,
+                e.t_end,
+                r.summary.rhs_evals,
+                r.summary.steps_accepted,
+                r.summary.steps_rejected,
+                count(st.jacobian_evals),
+                count(st.lu_factorisations),
+                count(st.stages),
+                count(st.rho_estimates),
+                r.wall_min(),
+                crate::study::stats::quantile(&r.walls, 0.5),
+                r.walls.len(),
+                r.summary.min_pair_distance,
+                quoted(r.summary.failure.as_deref().unwrap_or("")),
+            );
+        }
+    }
+    s
+}
+
+/// `recommendation.csv`: the cheapest cell per band.
+fn recommendation_csv(norm: Norm, cells: &[Cell], recs: &[Recommendation]) -> String {
+    let mut s = String::from(
+        "band,norm,label,method,dynamics,setting,error,error_worst,wall_s_min,rhs_evals,note\n",
+    );
+    for r in recs {
+        match r.cell.map(|i| &cells[i]) {
+            Some(c) => {
+                let _ = writeln!(
+                    s,
+                    "{:e},{},{},{},{},{:e},{:e},{:e},{:e},{},",
+                    r.band,
+                    norm.as_str(),
+                    c.point.label(),
+                    c.point.spec.name(),
+                    c.point.dynamics.name(),
+                    c.point.setting,
+                    c.errors.get(norm),
+                    c.spread.1,
+                    c.wall_min,
+                    c.rhs_evals,
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "{:e},{},,,,,,,,,{}",
+                    r.band,
+                    norm.as_str(),
+                    if r.beyond_reference {
+                        "not judged: within 10x of the reference's own error"
+                    } else {
+                        "no cell reaches this band on every placement"
+                    }
+                );
+            }
+        }
+    }
+    s
+}
+
+/// (setting, (x, y), (spread low, high)) of one cell in a diagram.
+type SortedPoint = (f64, (f64, f64), (f64, f64));
+
+fn norm_label(norm: Norm) -> &'static str {
+    match norm {
+        Norm::End => "state error at the end (max-norm)",
+        Norm::Max => "max state error over the grid",
+        Norm::Rms => "RMS state error over the grid",
+    }
+}
+
+/// The work-precision diagram: error (median over placements, bars: least to greatest)
+/// against wall time and against RHS evaluations; the reference's own error as a grey line.
+fn work_precision(
+    out: &Path,
+    exp: &Experiment,
+    info: &ReferenceInfo,
+    norm: Norm,
+    cells: &[Cell],
+) -> Result<Vec<PathBuf>, Error> {
+    let floor = 1e-16;
+    let curves = |x: &dyn Fn(&Cell) -> f64| -> Vec<Curve> {
+        let mut curves: Vec<Curve> = groups(cells)
+            .into_iter()
+            .map(|(m, d)| {
+                // Joined in the order of the setting (loosest first), as work-precision
+                // diagrams are: a noisy timing then shows as a kink, not a reordering.
+                let mut pts: Vec<SortedPoint> = cells
+                    .iter()
+                    .filter(|c| {
+                        c.point.spec.method() == m
+                            && c.point.dynamics.name() == d
+                            && usable(c, norm)
+                    })
+                    .map(|c| {
+                        let y = c.errors.get(norm).max(floor);
+                        (
+                            c.point.setting,
+                            (x(c), y),
+                            (c.spread.0.max(floor), c.spread.1.max(floor)),
+                        )
+                    })
+                    .collect();
+                pts.sort_by(|a, b| b.0.total_cmp(&a.0));
+                // One colour per method, in every diagram; the dynamics is the line style.
+                Curve {
+                    label: format!("{m} ({d})"),
+                    color: method_color(m),
+                    dashed: d == "raw",
+                    markers: true,
+                    points: pts.iter().map(|p| p.1).collect(),
+                    bars: if cells.first().is_some_and(|c| c.seeds > 1) {
+                        pts.iter().map(|p| p.2).collect()
+                    } else {
+                        Vec::new()
+                    },
+                }
+            })
+            .filter(|c| !c.points.is_empty())
+            .collect();
+        let xs: Vec<f64> = curves
+            .iter()
+            .flat_map(|c| c.points.iter().map(|p| p.0))
+            .collect();
+        if info.error.is_finite() && info.error > 0.0 && !xs.is_empty() {
+            let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = xs.iter().copied().fold(0.0, f64::max);
+            curves.push(Curve {
+                label: "reference's own error".into(),
+                color: [150, 150, 150],
+                dashed: true,
+                markers: false,
+                points: vec![(lo, info.error.max(floor)), (hi, info.error.max(floor))],
+                bars: Vec::new(),
+            });
+        }
+        curves
+    };
+    let seeds = cells.first().map_or(1, |c| c.seeds);
+    let title = format!(
+        "{}: N = {}{}",
+        exp.name,
+        exp.n_sheep(),
+        if seeds > 1 {
+            format!(", median of {seeds} placements")
+        } else {
+            String::new()
+        }
+    );
+    let plots = [
+        LinePlot {
+            title: format!("{title}, error vs wall time"),
+            x_label: "wall time (s, fastest of the repeats)".into(),
+            y_label: norm_label(norm).into(),
+            log_x: true,
+            log_y: true,
+            curves: curves(&|c| c.wall_min.max(1e-6)),
+            legend_lower_left: true,
+        },
+        LinePlot {
+            title: format!("{title}, error vs RHS evaluations"),
+            x_label: "RHS evaluations".into(),
+            y_label: norm_label(norm).into(),
+            log_x: true,
+            log_y: true,
+            curves: curves(&|c| c.rhs_evals.max(1.0)),
+            legend_lower_left: true,
+        },
+    ];
+    Ok(plot::lines_side_by_side(
+        &out.join("work-precision"),
+        &plots,
+    )?)
+}
+
+/// Writes `results.csv`, `results-by-seed.csv`, `recommendation.csv` and the work-precision
+/// diagram; returns their paths.
+pub fn write(
+    out: &Path,
+    exp: &Experiment,
+    info: &ReferenceInfo,
+    norm: Norm,
+    cells: &[Cell],
+    recs: &[Recommendation],
+) -> Result<Vec<PathBuf>, Error> {
+    let mut files = Vec::new();
+    for (name, text) in [
+        ("results.csv", results_csv(info, norm, cells)),
+        ("results-by-seed.csv", by_seed_csv(cells)),
+        ("recommendation.csv", recommendation_csv(norm, cells, recs)),
+    ] {
+        let path = out.join(name);
+        write_atomic(&path, text.as_bytes())?;
+        files.push(path);
+    }
+    files.extend(work_precision(out, exp, info, norm, cells)?);
+    Ok(files)
+}
+
+/// One slope as a sentence.
+fn sentence(s: &Slope) -> String {
+    match s {
+        Slope::Order(p) => format!("observed order {p:.2} (error against dt)"),
+        Slope::Tolerance(p) => format!(
+            "slope {p:.2} against the tolerance ({})",
+            if (0.7..=1.3).contains(p) {
+                "the error follows it"
+            } else {
+                "the error does not follow it proportionally"
+            }
+        ),
+        Slope::Work(p) => {
+            format!("order per unit work {p:.2} (minus the slope against RHS evaluations)")
+        }
+        Slope::StabilityLimited(span) => format!(
+            "cost hardly moves with the tolerance (RHS evaluations within {span:.2}×): the step \
+             is bounded by stability or the output grid, not accuracy; no slope against work"
+        ),
+    }
+}
+
+/// The table for stdout: the reference, the cells, the slopes and the recommendations.
+pub fn table(c: &Comparison) -> String {
+    let info = &c.reference_info;
+    let mut s = format!(
+        "reference: {}\n  its own error ({} norm, against {}): {:.1e}; cells within 10× of it \
+         are marked ≈ref and left out of the fits\n",
+        info.describe,
+        c.norm.as_str(),
+        info.check,
+        info.error
+    );
+    let seeds: Vec<String> = c
+        .seeds
+        .iter()
+        .map(|s| s.map_or("(from file)".into(), |s| s.to_string()))
+        .collect();
+    let _ = writeln!(
+        s,
+        "placements: {}{}\n",
+        if seeds.len() > 8 {
+            format!("{}…{} ({})", seeds[0], seeds[seeds.len() - 1], seeds.len())
+        } else {
+            seeds.join(", ")
+        },
+        if seeds.len() > 1 {
+            "; errors and times are medians over them, [least, greatest] in brackets"
+        } else {
+            ""
+        }
+    );
+    let many = c.seeds.len() > 1;
+    let _ = writeln!(
+        s,
+        "{:<32} {:<14} {:>10}{} {:>10} {:>10} {:>11} {:>9} {:>9} {:>10}{} {:>10} {:>9}",
+        "cell",
+        "stop",
+        format!("err {}", c.norm.as_str()),
+        if many {
+            format!(" {:>19}", "[spread]")
+        } else {
+            String::new()
+        },
+        "|Δx_T|max",
+        "Δt_end",
+        "RHS evals",
+        "steps",
+        "rejected",
+        "wall s",
+        if many {
+            format!(" {:>19}", "[spread]")
+        } else {
+            String::new()
+        },
+        "min dist",
+        "V↑ sl/raw"
+    );
+    for cell in &c.cells {
+        let e = cell.errors.get(c.norm);
+        let _ = writeln!(
+            s,
+            "{:<32} {:<14} {:>10.2e}{} {:>10.2e} {:>10.2e} {:>11.0} {:>9.0} {:>9.0} {:>10.4}{} {:>10.4} {:>4}/{:<4}{}",
+            cell.point.label(),
+            cell.stops,
+            e,
+            if many {
+                format!(" [{:>8.1e},{:>8.1e}]", cell.spread.0, cell.spread.1)
+            } else {
+                String::new()
+            },
+            cell.errors.x_t_max,
+            cell.errors.t_end,
+            cell.rhs_evals,
+            cell.steps_accepted,
+            cell.steps_rejected,
+            cell.wall_min,
+            if many {
+                format!(" [{:>8.4},{:>8.4}]", cell.wall_spread.0, cell.wall_spread.1)
+            } else {
+                String::new()
+            },
+            cell.min_pair_distance,
+            cell.v_rises.sliding,
+            cell.v_rises.raw,
+            if cell.at_reference { "  ≈ref" } else { "" }
+        );
+    }
+    let reps: Vec<usize> = c.cells.iter().map(|x| x.repeats).collect();
+    let (lo, hi) = (
+        reps.iter().copied().min().unwrap_or(0),
+        reps.iter().copied().max().unwrap_or(0),
+    );
+    let _ = writeln!(
+        s,
+        "\nwall s: the fastest of {} timed repeats after a warm-up run (the warm-up's own time \
+         where a run did not finish)",
+        if lo == hi {
+            lo.to_string()
+        } else {
+            format!("{lo}–{hi}")
+        }
+    );
+    if !c.slopes.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nslopes ({} norm, cells above reference accuracy):",
+            c.norm.as_str()
+        );
+        for sl in &c.slopes {
+            let head = format!("  {} ({})", sl.method.as_str(), sl.dynamics);
+            if sl.slopes.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "{head}: fewer than two finished cells above reference accuracy"
+                );
+            }
+            for x in &sl.slopes {
+                let _ = writeln!(s, "{head}: {}", sentence(x));
+            }
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\ncheapest cell per accuracy band (error ≤ band on every placement, no failures):"
+    );
+    for r in &c.recommendations {
+        let what = match r.cell.map(|i| &c.cells[i]) {
+            Some(cell) => format!(
+                "{} ({:.4} s, {:.0} RHS evals, error {:.1e})",
+                cell.point.label(),
+                cell.wall_min,
+                cell.rhs_evals,
+                cell.spread.1
+            ),
+            None if r.beyond_reference => {
+                "not judged (within 10× of the reference's own error)".into()
+            }
+            None => "none of the cells reaches it".into(),
+        };
+        let _ = writeln!(s, "  ≤ {:.0e}: {what}", r.band);
+    }
+    s
+}
