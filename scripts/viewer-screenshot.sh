@@ -23,7 +23,8 @@ grpc=$(free_port)
 log=$(mktemp)
 rerun --serve-web --bind 127.0.0.1 --web-viewer-port "$web" --port "$grpc" "$rec" >"$log" 2>&1 &
 server=$!
-trap 'kill $server 2>/dev/null || true; rm -f "$log"' EXIT
+# `rerun` is a Python entry point that starts the viewer binary as its child: stop both.
+trap 'pkill -P $server 2>/dev/null || true; kill $server 2>/dev/null || true; rm -f "$log"' EXIT
 for _ in $(seq 1 100); do
   curl -sf -o /dev/null "http://127.0.0.1:$web/" && break
   sleep 0.2

@@ -1,4 +1,5 @@
-//! Sweeps (whole, resumed, sharded and merged), the Fig. 1 command and the claims report.
+//! Sweeps (whole, resumed, sharded and merged; over varied keys; with recorded failures), the
+//! Fig. 1 command and the claims report.
 
 use shepherd::study::sweep::{merge, run_sweep, SweepDef};
 use shepherd::study::Ensemble;
@@ -64,7 +65,7 @@ fn a_sweep_gives_the_same_summary_whole_resumed_and_as_merged_shards() {
     let rb = run_sweep(&def, &b, (2, 2), &flag()).unwrap();
     assert_eq!(ra.total + rb.total, 12);
     let merged = root.path().join("merged");
-    let (n, files) = merge(&[a, b], &merged, false).unwrap();
+    let (n, files) = merge(&[a, b], &merged, false, None).unwrap();
     assert_eq!(n, 12);
     assert_eq!(read(&merged.join("summary.csv")), summary);
     assert_eq!(
@@ -136,6 +137,11 @@ fn a_sweep_plot_has_the_expected_size_and_bad_sweeps_exit_2() {
     let def = small_sweep();
     run_sweep(&def, dir.path(), (1, 1), &flag()).unwrap();
     assert_eq!(png_size(&dir.path().join("small.png")), (900, 600));
+    let (w, h) = png_size(&dir.path().join("small-boxes.png"));
+    assert!(
+        w > 1000 && h >= 110 + 24 * 4,
+        "two panels, a row per group: {w}×{h}"
+    );
     for (args, needle) in [
         (vec!["sweep", "--set", "sweep.seeds=[3, 1]"], "sweep.seeds"),
         (
@@ -151,17 +157,231 @@ fn a_sweep_plot_has_the_expected_size_and_bad_sweeps_exit_2() {
             vec!["merge", "--out", "x", "/nonexistent"],
             "not a sweep folder",
         ),
+        (
+            vec!["sweep", "--set", r#"sweep.vary={"model.K2"=[1]}"#],
+            "unknown key model.K2",
+        ),
+        (
+            vec!["sweep", "--set", r#"sweep.vary={"controller.c1"=[]}"#],
+            "controller.c1 has no values",
+        ),
+        (
+            vec!["sweep", "--set", r#"sweep.vary={"controller.c1"=["x"]}"#],
+            r#"controller.c1 = "x""#,
+        ),
+        (
+            vec!["sweep", "--set", r#"sweep.vary={"controller.c1"=2}"#],
+            "must be a list",
+        ),
+        (
+            vec!["sweep", "--set", r#"sweep.vary={"scenario.seed"=[1,2]}"#],
+            "give the seeds in sweep.seeds",
+        ),
+        (
+            vec!["sweep", "--set", r#"sweep.vary={"model.K1"=[1.5,2]}"#],
+            "model.K1 is also set in [model] (K1 = 1.5)",
+        ),
+        (
+            vec![
+                "sweep",
+                "experiments/k1-ly-map.toml",
+                "--set",
+                r#"sweep.vary."model.K1"=[0.5, 2]"#,
+            ],
+            "model.K1 = 0.5",
+        ),
+        (vec!["sweep", "--slurm-script", "0"], "--slurm-script 0"),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
-            .args(&args)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .unwrap();
+        let nowhere = dir.path().join("nowhere");
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_shepherd"));
+        cmd.args(&args).current_dir(env!("CARGO_MANIFEST_DIR"));
+        if args[0] == "sweep" {
+            cmd.arg("--out").arg(&nowhere);
+        }
+        let out = cmd.output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
         assert_eq!(err.trim().lines().count(), 1, "{args:?}: one line: {err}");
+        assert!(!nowhere.exists(), "{args:?}: nothing written");
     }
+}
+
+/// A sweep over two varied keys: one outcome row per cell, named by the keys, the values set
+/// in each run, and the same files whole and merged from three shards.
+#[test]
+fn a_varied_sweep_reports_each_cell_and_merges_like_a_whole_one() {
+    let sets: Vec<String> = [
+        "sweep.n_sheep=[5]",
+        "sweep.controllers=[\"lyapunov\"]",
+        "sweep.seeds=[1, 2]",
+        "run.t_max=4.0",
+        "name=\"vary\"",
+        r#"sweep.vary."model.K1"=[2.0, 3]"#,
+        r#"sweep.vary."controller.c1"=[1.0, 2.0, 4.0]"#,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    // The default sweep sets K1; a varied key must not be set elsewhere.
+    let mut sets = sets;
+    sets.push("model.K1=1.5".into());
+    let e = SweepDef::load(None, &sets).unwrap_err();
+    assert!(e.to_string().contains("model.K1 is also set"), "{e}");
+    sets.pop();
+    let preset = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/k1-ly-map.toml");
+    let def = SweepDef::load(Some(&preset), &sets[..5]).unwrap();
+    assert_eq!(def.cell_count(), 64, "the preset's 8 × 8 map");
+
+    let fig2 = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/fig2.toml");
+    let text = read(&fig2).replace("K1 = 1.5\n", "");
+    let root = tempfile::tempdir().unwrap();
+    let file = root.path().join("vary.toml");
+    std::fs::write(&file, text).unwrap();
+    let def = SweepDef::load(Some(&file), &sets).unwrap();
+    assert_eq!(def.cell_count(), 6);
+    let tasks = def.tasks();
+    assert_eq!(tasks.len(), 6 * 2);
+    // The last key varies fastest; every run has its cell's values.
+    for t in &tasks {
+        let e = def.experiment(t).unwrap();
+        assert_eq!(e.model.k1, [2.0, 3.0][t.cell / 3], "cell {}", t.cell);
+    }
+    let whole = root.path().join("whole");
+    run_sweep(&def, &whole, (1, 1), &flag()).unwrap();
+    let outcomes = read(&whole.join("outcomes.csv"));
+    let rows: Vec<&str> = outcomes.lines().collect();
+    assert!(
+        rows[0].starts_with("model.K1,controller.c1,n_sheep,controller,runs,reached,success_rate"),
+        "{}",
+        rows[0]
+    );
+    assert_eq!(rows.len(), 1 + 6);
+    let firsts: Vec<String> = rows[1..]
+        .iter()
+        .map(|r| r.split(',').take(2).collect::<Vec<_>>().join(","))
+        .collect();
+    // Values as written: `3` stays an integer in the table.
+    assert_eq!(
+        firsts,
+        ["2.0,1.0", "2.0,2.0", "2.0,4.0", "3,1.0", "3,2.0", "3,4.0"]
+    );
+    // K1 moves the shepherd, so the two K1 halves end differently (c1 is the baseline's and
+    // does not act on the proposed law: its cells agree).
+    let final_median = |r: &str| r.split(',').nth(11).unwrap().to_string();
+    assert_ne!(final_median(rows[1]), final_median(rows[4]));
+    assert_eq!(final_median(rows[1]), final_median(rows[2]));
+    let summary = read(&whole.join("summary.csv"));
+    assert!(summary.starts_with("model.K1,controller.c1,n_sheep,controller,t,"));
+    for f in [
+        "vary-success.png",
+        "vary-final.png",
+        "vary-boxes.png",
+        "vary.rrd",
+    ] {
+        assert!(whole.join(f).exists(), "{f}");
+    }
+    let shards: Vec<_> = (1..=3)
+        .map(|k| {
+            let d = root.path().join(format!("shard{k}"));
+            run_sweep(&def, &d, (k, 3), &flag()).unwrap();
+            d
+        })
+        .collect();
+    let merged = root.path().join("merged");
+    merge(&shards, &merged, false, None).unwrap();
+    for f in [
+        "outcomes.csv",
+        "summary.csv",
+        "vary.rrd",
+        "vary-success.png",
+    ] {
+        assert_eq!(
+            std::fs::read(merged.join(f)).unwrap(),
+            std::fs::read(whole.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+}
+
+/// `--record-failures 1`: the first unsuccessful run of each group is recorded, and the
+/// command in outcomes.csv reproduces it exactly; a merge with the flag writes the same table.
+#[test]
+fn recorded_failures_come_with_a_command_that_reproduces_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = |out: &str, extra: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_shepherd"))
+            .args([
+                "sweep",
+                "--set",
+                "sweep.n_sheep=[5]",
+                "--set",
+                "sweep.seeds=[1, 3]",
+                "--set",
+                "run.t_max=3.0",
+                "--record-failures",
+                "1",
+                "-q",
+                "--out",
+                out,
+            ])
+            .args(extra)
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    sweep("s", &[]);
+    let s = dir.path().join("s");
+    let outcomes = read(&s.join("outcomes.csv"));
+    assert!(outcomes.lines().next().unwrap().ends_with(",reproduce"));
+    let commands: Vec<String> = outcomes
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().trim_matches('"').to_string())
+        .collect();
+    assert_eq!(commands.len(), 2, "one group per controller");
+    let runs = read(&s.join("runs.jsonl"));
+    for cmd in &commands {
+        // In 3 s nothing reaches: each group records its first seed.
+        assert!(
+            cmd.starts_with("shepherd run failures/") && cmd.ends_with("-s1.toml"),
+            "{cmd}"
+        );
+        let toml = cmd.trim_start_matches("shepherd run ");
+        let stem = toml
+            .trim_start_matches("failures/")
+            .trim_end_matches(".toml");
+        for ext in ["rrd", "mcap"] {
+            let f = s.join(format!("failures/{stem}.{ext}"));
+            assert!(std::fs::metadata(&f).unwrap().len() > 0, "{}", f.display());
+        }
+        let o = Command::new(env!("CARGO_BIN_EXE_shepherd"))
+            .args(["run", toml, "--json", "--no-csv", "--no-rrd", "--no-mcap"])
+            .current_dir(&s)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let record: serde_json::Value = runs
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .find(|r| r["summary"]["name"] == v["name"])
+            .expect("the recorded run is in runs.jsonl");
+        for key in ["t_end", "x_T_norm_final", "V_final", "steps_accepted"] {
+            assert_eq!(v[key], record["summary"][key], "{key} of {stem}");
+        }
+    }
+    // Merged with the same flag: the same table (the recordings are made again in the merge).
+    sweep("a", &["--shard", "1/2"]);
+    sweep("b", &["--shard", "2/2"]);
+    let o = Command::new(env!("CARGO_BIN_EXE_shepherd"))
+        .args(["merge", "a", "b", "--out", "m", "--record-failures", "1"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read(&dir.path().join("m/outcomes.csv")), outcomes);
 }
 
 #[test]

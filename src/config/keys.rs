@@ -108,7 +108,7 @@ pub const SECTIONS: &[(&str, &str)] = &[
     ("output", "the files `shepherd run` writes"),
     (
         "sweep",
-        "`shepherd sweep`: N × controllers × seeds, each run to t_max",
+        "`shepherd sweep`: varied keys × N × controllers × seeds, each run to t_max",
     ),
 ];
 
@@ -268,6 +268,10 @@ pub const KEYS: &[Key] = &[
         "sweep.methods",
         "integrator per law, e.g. { farthest = \"rkc\" }; others take integrator.method",
     ),
+    key(
+        "sweep.vary",
+        "experiment keys to vary, e.g. { \"model.K1\" = [1.5, 2] }; cells are their product",
+    ),
 ];
 
 /// The key with this path, if any.
@@ -295,11 +299,19 @@ fn show(v: &Value) -> String {
         Value::Table(t) => format!(
             "{{ {} }}",
             t.iter()
-                .map(|(k, v)| format!(
-                    "{} = {}",
-                    Value::String(k.clone()).to_string().trim_matches('"'),
-                    show(v)
-                ))
+                .map(|(k, v)| {
+                    // A key with a dot (`"model.K1"` in [sweep.vary]) must stay quoted, or it
+                    // would read back as a nested table.
+                    let bare = !k.is_empty()
+                        && k.chars()
+                            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+                    let k = if bare {
+                        k.clone()
+                    } else {
+                        Value::String(k.clone()).to_string()
+                    };
+                    format!("{k} = {}", show(v))
+                })
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
@@ -394,6 +406,7 @@ mod tests {
             },
             sweep: Some(SweepSpec {
                 n_sheep: Some(vec![1]),
+                vary: "\"model.K1\" = [1.5]".parse().unwrap(),
                 ..SweepSpec::default()
             }),
             ..ExperimentSpec::default()

@@ -277,6 +277,10 @@ pub struct SweepSpec {
     pub grid: f64,
     /// Integrator per law; a law without an entry takes the experiment's method.
     pub methods: BTreeMap<Law, Method>,
+    /// Experiment keys to vary, in the order written: `"model.K1" = [1.5, 2]`; the cells of
+    /// the sweep are the product of their values (× sizes × controllers).
+    #[serde(skip_serializing_if = "toml::Table::is_empty")]
+    pub vary: toml::Table,
 }
 
 impl Default for SweepSpec {
@@ -287,6 +291,7 @@ impl Default for SweepSpec {
             seeds: vec![1, 100],
             grid: 0.5,
             methods: BTreeMap::new(),
+            vary: toml::Table::new(),
         }
     }
 }

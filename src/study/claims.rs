@@ -415,6 +415,14 @@ fn fig2_evidence(
                     |e| ConfigError(format!("{}: not a sweep folder ({e})", d.display())),
                 )?)
                 .map_err(|e| ConfigError(format!("{}: {e}", d.display())))?;
+            if !m.vary.is_empty() {
+                return Err(ConfigError(format!(
+                    "{}: a sweep over [sweep.vary] mixes parameter cells; the Fig. 2 claim \
+                     needs a sweep without it",
+                    d.display()
+                ))
+                .into());
+            }
             let (r, _) = read_runs(&d.join("runs.jsonl"))?;
             (m, r)
         }
@@ -442,7 +450,7 @@ fn fig2_evidence(
 
 fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
     let (manifest, records) = fig2_evidence(o, ensemble)?;
-    let outs = outcomes(&records);
+    let outs = outcomes(&manifest, &records);
     let mut numbers = Vec::new();
     let mut cases = Vec::new();
     let mut all_reach = true;
@@ -463,8 +471,8 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
         let area = |c: Law| {
             curves
                 .iter()
-                .find(|(m, cc, _)| m == n && *cc == c)
-                .map(|(_, _, v)| v.iter().sum::<f64>() * manifest.grid)
+                .find(|((_, m, cc), _)| m == n && *cc == c)
+                .map(|(_, v)| v.iter().sum::<f64>() * manifest.grid)
         };
         if let Some(l) = lyap {
             if l.reached < l.runs {

@@ -287,6 +287,14 @@ pub struct SweepArgs {
     /// Run only the K-th of M disjoint slices of the tasks (e.g. a Slurm array task).
     #[arg(long, value_name = "K/M")]
     pub shard: Option<String>,
+    /// Also record the first K unsuccessful runs of each group (cell, N, controller) as
+    /// .rrd/.mcap in <out>/failures/, with the command that reproduces each in outcomes.csv.
+    #[arg(long = "record-failures", value_name = "K", default_value_t = 0)]
+    pub record_failures: usize,
+    /// Print a Slurm job-array script for M shards (and the merge job that waits for them)
+    /// instead of running.
+    #[arg(long = "slurm-script", value_name = "M")]
+    pub slurm_script: Option<usize>,
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
@@ -306,6 +314,13 @@ pub struct MergeArgs {
     /// Merge even if runs of the sweep are missing (the merged status.json says so).
     #[arg(long)]
     pub partial: bool,
+    /// Record the first K unsuccessful runs of each group in <out>/failures/ (as `sweep
+    /// --record-failures`).
+    #[arg(long = "record-failures", value_name = "K", default_value_t = 0)]
+    pub record_failures: usize,
+    /// Worker threads for recording failures (default: all cores).
+    #[arg(long, short = 'j')]
+    pub jobs: Option<usize>,
 }
 
 #[derive(Args)]

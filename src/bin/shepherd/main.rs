@@ -178,10 +178,23 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
         .out
         .clone()
         .unwrap_or_else(|| def.base.out_dir.join(&def.name));
+    if let Some(m) = a.slurm_script {
+        return slurm_script(a, &def, &out, m);
+    }
     let opened = sweep::open(&def, &out, shard)?;
     let laws: Vec<&str> = def.controllers.iter().map(|l| l.as_str()).collect();
+    let cells = if def.vary.is_empty() {
+        String::new()
+    } else {
+        let keys: Vec<String> = def
+            .vary
+            .iter()
+            .map(|v| format!("{} ({})", v.key, v.values.len()))
+            .collect();
+        format!("{} cells of {} × ", def.cell_count(), keys.join(" × "))
+    };
     eprintln!(
-        "shepherd sweep {}: N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {} to do, {} threads, into {}",
+        "shepherd sweep {}: {cells}N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {} to do, {} threads, into {}",
         def.name,
         def.sizes,
         laws,
@@ -197,7 +210,7 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
         ensemble.jobs,
         out.display()
     );
-    let report = opened.run(&ensemble)?;
+    let report = opened.run(&ensemble, a.record_failures)?;
     out!(
         "{} of {} runs of this shard done ({} now, {} before)",
         report.already_done + report.ran,
@@ -216,8 +229,47 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
     Ok(0)
 }
 
+/// Prints the job-array script of `sweep --slurm-script M`; nothing is run or written.
+fn slurm_script(
+    a: &args::SweepArgs,
+    def: &sweep::SweepDef,
+    out: &std::path::Path,
+    shards: usize,
+) -> Result<u8, Error> {
+    if a.shard.is_some() {
+        return Err(ConfigError("--slurm-script makes its own shards; drop --shard".into()).into());
+    }
+    let absolute = |p: &std::path::Path| {
+        std::path::absolute(p)
+            .map_err(|e| ConfigError(format!("cannot resolve {}: {e}", p.display())))
+    };
+    let exe = std::env::current_exe()
+        .map_err(|e| ConfigError(format!("cannot find the shepherd binary: {e}")))?;
+    let file = a.sweep.as_deref().map(absolute).transpose()?;
+    let out = absolute(out)?;
+    let script = sweep::slurm::script(&sweep::slurm::SlurmJob {
+        name: &def.name,
+        exe: &exe,
+        sweep: file.as_deref(),
+        sets: &a.set,
+        out: &out,
+        shards,
+        tasks: def.tasks().len(),
+        cpus: a.jobs.unwrap_or(4),
+        record_failures: a.record_failures,
+    })?;
+    print!("{script}");
+    Ok(0)
+}
+
 fn merge(a: &args::MergeArgs) -> Result<u8, Error> {
-    let (n, files) = sweep::merge(&a.dirs, &a.out, a.partial)?;
+    let ensemble = ensemble(a.jobs)?;
+    let (n, files) = sweep::merge(
+        &a.dirs,
+        &a.out,
+        a.partial,
+        Some((a.record_failures, &ensemble)),
+    )?;
     out!("merged {n} runs from {} folders", a.dirs.len());
     for f in &files {
         out!("wrote {}", f.display());

@@ -312,6 +312,8 @@ pub struct SeedRow {
     pub walls: Vec<f64>,
     /// Sample intervals in which V rose.
     pub v_rises: VRises,
+    /// This placement's reference error (its check against it, drawn norm).
+    pub reference_error: f64,
 }
 
 impl SeedRow {
@@ -328,11 +330,12 @@ pub struct Cell {
     pub point: GridPoint,
     /// Placements run.
     pub seeds: usize,
-    /// Stop reasons, counted: `t_max` or `t_max×4, wall_limit×1`.
+    /// Stop reasons: `t_max` when all placements stopped alike, else counted:
+    /// `t_max×4 wall_limit×1`.
     pub stops: String,
     /// Runs that failed numerically or did not finish (wall limit).
     pub failures: usize,
-    /// Median errors over the placements.
+    /// Median errors over the placements that finished (NaN if none did).
     pub errors: Errors,
     /// Least and greatest error (drawn norm) over the placements.
     pub spread: (f64, f64),
@@ -395,6 +398,8 @@ pub struct ReferenceInfo {
     pub check: String,
     /// Its estimated error (drawn norm; the median over placements).
     pub error: f64,
+    /// The least and greatest over the placements.
+    pub error_spread: (f64, f64),
 }
 
 /// A finished comparison.
@@ -498,8 +503,19 @@ fn grid_samples(t: &Trace) -> Vec<(f64, usize)> {
 }
 
 /// Errors of `run` against `reference` on their common output grid; a run that became NaN
-/// counts as infinitely wrong.
+/// counts as infinitely wrong, and one that did not finish (a wall limit, a numerical failure)
+/// has no error (NaN): its common grid would be only the part it covered.
 fn errors(n: usize, target: usize, run: &Measured, reference: &Measured) -> Errors {
+    if !run.summary.stop_reason.is_complete() {
+        return Errors {
+            state_end: f64::NAN,
+            state_max: f64::NAN,
+            state_rms: f64::NAN,
+            x_t_end: f64::NAN,
+            x_t_max: f64::NAN,
+            t_end: f64::NAN,
+        };
+    }
     let b = grid_samples(&reference.trace);
     let mut e = Errors {
         state_end: f64::NAN,
@@ -743,6 +759,7 @@ pub fn compare(
                         stats: m.stats,
                         walls: m.walls.clone(),
                         v_rises: VRises::of(&m.trace.samples),
+                        reference_error: reference_errors[k],
                     }
                 })
                 .collect();
@@ -759,6 +776,10 @@ pub fn compare(
         ),
         check: check.spec.describe(),
         error: reference_error,
+        error_spread: (
+            quantile(&reference_errors, 0.0),
+            quantile(&reference_errors, 1.0),
+        ),
     };
     let mut files = report::write(&opts.out, exp, &info, opts.norm, &cells, &recommendations)?;
     if let (Some(s), Some(p)) = (stream, &rrd) {
@@ -814,7 +835,7 @@ fn cell(point: GridPoint, rows: Vec<SeedRow>, norm: Norm, reference_error: f64) 
             None => stops.push((s, 1)),
         }
     }
-    let stops = if stops.len() == 1 && stops[0].1 == rows.len() && rows.len() == 1 {
+    let stops = if stops.len() == 1 {
         stops[0].0.clone()
     } else {
         stops
@@ -824,6 +845,10 @@ fn cell(point: GridPoint, rows: Vec<SeedRow>, norm: Norm, reference_error: f64) 
             .join(" ")
     };
     let error = errors.get(norm);
+    let failures = rows
+        .iter()
+        .filter(|r| !r.summary.stop_reason.is_complete())
+        .count();
     let mut v_rises = VRises::default();
     for r in &rows {
         v_rises.sliding += r.v_rises.sliding;
@@ -834,10 +859,7 @@ fn cell(point: GridPoint, rows: Vec<SeedRow>, norm: Norm, reference_error: f64) 
     Cell {
         seeds: rows.len(),
         stops,
-        failures: rows
-            .iter()
-            .filter(|r| !r.summary.stop_reason.is_complete())
-            .count(),
+        failures,
         errors,
         spread: lo_hi(&drawn),
         rhs_evals: median(rows.iter().map(|r| r.summary.rhs_evals as f64).collect()),
@@ -861,7 +883,7 @@ fn cell(point: GridPoint, rows: Vec<SeedRow>, norm: Norm, reference_error: f64) 
         wall_spread: lo_hi(&mins),
         wall_median: median(rows.iter().map(|r| quantile(&r.walls, 0.5)).collect()),
         repeats: rows.iter().map(|r| r.walls.len()).min().unwrap_or(0),
-        at_reference: error.is_finite() && error <= AT_REFERENCE * reference_error,
+        at_reference: failures == 0 && error.is_finite() && error <= AT_REFERENCE * reference_error,
         min_pair_distance: rows
             .iter()
             .map(|r| r.summary.min_pair_distance)

@@ -14,7 +14,7 @@ use crate::error::Error;
 use crate::integrate::Method;
 use crate::plot::{self, Curve, LinePlot};
 use crate::record::write_atomic;
-use crate::study::stats::log_slope;
+use crate::study::stats::{log_slope, quantile};
 
 /// The cost of an adaptive method must span at least this factor over its tolerances for a
 /// slope against RHS evaluations to mean something.
@@ -205,7 +205,7 @@ fn by_seed_csv(cells: &[Cell]) -> String {
         "label,method,dynamics,setting,seed,stop_reason,t_end,\
          state_error_end,state_error_max,state_error_rms,x_T_error_end,x_T_error_max,t_end_error,\
          rhs_evals,steps_accepted,steps_rejected,jacobian_evals,lu_factorisations,stages,rho_estimates,\
-         wall_s_min,wall_s_median,repeats,min_pair_distance,failure\n",
+         wall_s_min,wall_s_median,repeats,min_pair_distance,reference_error,failure\n",
     );
     for c in cells {
         for r in &c.rows {
@@ -214,7 +214,7 @@ fn by_seed_csv(cells: &[Cell]) -> String {
             let count = |v: Option<u64>| v.map(|x| x.to_string()).unwrap_or_default();
             let _ = writeln!(
                 s,
-                "{},{},{},{:e},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{:e},{:e},{},{},{}",
+                "{},{},{},{:e},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{:e},{:e},{},{},{:e},{}",
                 r.label,
                 c.point.spec.name(),
                 c.point.dynamics.name(),
@@ -236,9 +236,10 @@ fn by_seed_csv(cells: &[Cell]) -> String {
                 count(st.stages),
                 count(st.rho_estimates),
                 r.wall_min(),
-                crate::study::stats::quantile(&r.walls, 0.5),
+                quantile(&r.walls, 0.5),
                 r.walls.len(),
                 r.summary.min_pair_distance,
+                r.reference_error,
                 quoted(r.summary.failure.as_deref().unwrap_or("")),
             );
         }
@@ -343,6 +344,7 @@ fn work_precision(
                     } else {
                         Vec::new()
                     },
+                    band: Vec::new(),
                 }
             })
             .filter(|c| !c.points.is_empty())
@@ -361,6 +363,7 @@ fn work_precision(
                 markers: false,
                 points: vec![(lo, info.error.max(floor)), (hi, info.error.max(floor))],
                 bars: Vec::new(),
+                band: Vec::new(),
             });
         }
         curves
@@ -448,12 +451,29 @@ fn sentence(s: &Slope) -> String {
     }
 }
 
+/// A time for the table: three decimals, or two digits where that would print 0.000.
+fn time(t: f64) -> String {
+    if t == 0.0 || t.abs() >= 0.01 {
+        format!("{t:.3}")
+    } else {
+        format!("{t:.1e}")
+    }
+}
+
 /// The table for stdout: the reference, the cells, the slopes and the recommendations.
 pub fn table(c: &Comparison) -> String {
     let info = &c.reference_info;
+    let spread = if c.seeds.len() > 1 {
+        format!(
+            " (median; {:.1e} … {:.1e} over the placements)",
+            info.error_spread.0, info.error_spread.1
+        )
+    } else {
+        String::new()
+    };
     let mut s = format!(
-        "reference: {}\n  its own error ({} norm, against {}): {:.1e}; cells within 10× of it \
-         are marked ≈ref and left out of the fits\n",
+        "reference: {}\n  its own error ({} norm, against {}): {:.1e}{spread}; cells within 10× \
+         of it are marked ≈ref and left out of the fits\n",
         info.describe,
         c.norm.as_str(),
         info.check,
@@ -473,17 +493,24 @@ pub fn table(c: &Comparison) -> String {
             seeds.join(", ")
         },
         if seeds.len() > 1 {
-            "; errors and times are medians over them, [least, greatest] in brackets"
+            "; errors and times are medians over them (errors over those that finished), [least, greatest] in brackets"
         } else {
             ""
         }
     );
     let many = c.seeds.len() > 1;
+    let (lw, sw) = c.cells.iter().fold((4, 4), |(l, w), x| {
+        (
+            l.max(x.point.label().chars().count()),
+            w.max(x.stops.chars().count()),
+        )
+    });
     let _ = writeln!(
         s,
-        "{:<32} {:<14} {:>10}{} {:>10} {:>10} {:>11} {:>9} {:>9} {:>10}{} {:>10} {:>9}",
+        "{:<lw$} {:<sw$} {:>8} {:>10}{} {:>10} {:>10} {:>11} {:>9} {:>9} {:>10}{} {:>10} {:>9}",
         "cell",
         "stop",
+        "t_end",
         format!("err {}", c.norm.as_str()),
         if many {
             format!(" {:>19}", "[spread]")
@@ -508,9 +535,13 @@ pub fn table(c: &Comparison) -> String {
         let e = cell.errors.get(c.norm);
         let _ = writeln!(
             s,
-            "{:<32} {:<14} {:>10.2e}{} {:>10.2e} {:>10.2e} {:>11.0} {:>9.0} {:>9.0} {:>10.4}{} {:>10.4} {:>4}/{:<4}{}",
+            "{:<lw$} {:<sw$} {:>8} {:>10.2e}{} {:>10.2e} {:>10.2e} {:>11.0} {:>9.0} {:>9.0} {:>10.4}{} {:>10.4} {:>4}/{:<4}{}",
             cell.point.label(),
             cell.stops,
+            time(quantile(
+                &cell.rows.iter().map(|r| r.summary.t_end).collect::<Vec<_>>(),
+                0.5
+            )),
             e,
             if many {
                 format!(" [{:>8.1e},{:>8.1e}]", cell.spread.0, cell.spread.1)

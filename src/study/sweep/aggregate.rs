@@ -1,14 +1,15 @@
 //! A sweep's reduction: from the records alone (sorted, so whole, resumed and merged folders
-//! agree byte for byte) to `summary.csv` (|x_T(t)| statistics on the grid), `outcomes.csv`
-//! (success rates with Wilson intervals, times, collisions, failures), the mean-curve plot and
-//! `<name>.rrd`.
+//! agree byte for byte) to `summary.csv` (|x_T(t)| statistics per group and grid time),
+//! `outcomes.csv` (per group — cell, N, controller: success rates with Wilson intervals,
+//! times, final |x_T|, collisions, failures), the figures and `<name>.rrd`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::def::Manifest;
+use super::def::{cell_label, cell_values, plain, Manifest, Task};
+use super::figures;
 use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::{Error, FileError};
@@ -18,9 +19,13 @@ use crate::record::{close, open_stream, write_atomic, Partial, RrdSink};
 use crate::run::StopReason;
 use crate::study::stats::{mean, quantile, wilson95};
 
-/// Aggregate statistics of one (N, controller) group.
+/// Aggregate statistics of one group: a cell of `[sweep.vary]`, a size and a controller.
 #[derive(Debug, Clone, Serialize)]
 pub struct Outcome {
+    /// The cell (0 without `[sweep.vary]`).
+    pub cell: usize,
+    /// The cell's value of each varied key, as TOML.
+    pub values: Vec<String>,
     /// Swarm size.
     pub n_sheep: usize,
     /// Controller.
@@ -35,6 +40,8 @@ pub struct Outcome {
     pub time_to_reach_mean: f64,
     /// Median time to reach.
     pub time_to_reach_median: f64,
+    /// Final |x_T|: median, 10 % and 90 % quantiles over the runs.
+    pub final_x_t: [f64; 3],
     /// Runs that ended in a collision.
     pub collisions: usize,
     /// Runs that failed numerically.
@@ -61,12 +68,15 @@ pub fn held_curves(records: &[&RunRecord], grid: f64, t_max: f64) -> Vec<Vec<f64
         .collect()
 }
 
-/// The records of each (N, controller) group, in seed order.
-fn by_group(records: &[RunRecord]) -> BTreeMap<(usize, Law), Vec<&RunRecord>> {
-    let mut groups: BTreeMap<(usize, Law), Vec<&RunRecord>> = BTreeMap::new();
+/// A group of runs: (cell, N, controller).
+pub type Group = (usize, usize, Law);
+
+/// The records of each group, in seed order.
+pub fn by_group(records: &[RunRecord]) -> BTreeMap<Group, Vec<&RunRecord>> {
+    let mut groups: BTreeMap<Group, Vec<&RunRecord>> = BTreeMap::new();
     for r in records {
         groups
-            .entry((r.task.n_sheep, r.task.controller))
+            .entry((r.task.cell, r.task.n_sheep, r.task.controller))
             .or_default()
             .push(r);
     }
@@ -76,15 +86,17 @@ fn by_group(records: &[RunRecord]) -> BTreeMap<(usize, Law), Vec<&RunRecord>> {
     groups
 }
 
-fn reached(r: &RunRecord) -> bool {
+/// Whether a run reached the stop radius.
+pub fn reached(r: &RunRecord) -> bool {
     r.summary.stop_reason == StopReason::TargetReached
 }
 
-/// Per-group outcomes, in (N, controller) order.
-pub fn outcomes(records: &[RunRecord]) -> Vec<Outcome> {
+/// Per-group outcomes, in (cell, N, controller) order.
+pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
     by_group(records)
         .into_iter()
-        .map(|((n_sheep, controller), rs)| {
+        .map(|((cell, n_sheep, controller), rs)| {
+            let finals: Vec<f64> = rs.iter().map(|r| r.summary.x_T_norm_final).collect();
             let times: Vec<f64> = rs
                 .iter()
                 .filter(|r| reached(r))
@@ -96,6 +108,11 @@ pub fn outcomes(records: &[RunRecord]) -> Vec<Outcome> {
                     .count()
             };
             Outcome {
+                cell,
+                values: cell_values(&manifest.vary, cell)
+                    .into_iter()
+                    .map(|(_, v)| v.to_string())
+                    .collect(),
                 n_sheep,
                 controller,
                 runs: rs.len(),
@@ -103,6 +120,11 @@ pub fn outcomes(records: &[RunRecord]) -> Vec<Outcome> {
                 success_ci95: wilson95(times.len(), rs.len()),
                 time_to_reach_mean: mean(&times),
                 time_to_reach_median: quantile(&times, 0.5),
+                final_x_t: [
+                    quantile(&finals, 0.5),
+                    quantile(&finals, 0.1),
+                    quantile(&finals, 0.9),
+                ],
                 collisions: count(StopReason::Collision),
                 failures: rs
                     .iter()
@@ -122,23 +144,24 @@ pub fn outcomes(records: &[RunRecord]) -> Vec<Outcome> {
         .collect()
 }
 
-/// Mean |x_T(t)| curves per (N, controller).
-pub fn mean_curves(manifest: &Manifest, records: &[RunRecord]) -> Vec<(usize, Law, Vec<f64>)> {
+/// Mean |x_T(t)| curves per group: ((cell, N, controller), curve).
+pub fn mean_curves(manifest: &Manifest, records: &[RunRecord]) -> Vec<(Group, Vec<f64>)> {
     by_group(records)
         .into_iter()
-        .map(|((n, c), rs)| {
+        .map(|(g, rs)| {
             let curves = held_curves(&rs, manifest.grid, manifest.t_max);
             let k = curves.first().map_or(0, Vec::len);
             let m = (0..k)
                 .map(|i| mean(&curves.iter().map(|c| c[i]).collect::<Vec<_>>()))
                 .collect();
-            (n, c, m)
+            (g, m)
         })
         .collect()
 }
 
 /// The grid statistics of one group: times, and mean, median, 10 % and 90 % quantiles.
 struct Series {
+    cell: usize,
     n_sheep: usize,
     controller: Law,
     runs: usize,
@@ -150,21 +173,34 @@ struct Series {
 
 const STATS: [&str; 4] = ["mean", "median", "p10", "p90"];
 
-/// Writes `summary.csv`, `outcomes.csv`, the Fig. 2 plot and `<name>.rrd` from the records.
+/// Writes `summary.csv`, `outcomes.csv`, the figures and `<name>.rrd` from the records.
+/// `reproduce` holds the command that reproduces each recorded failure (`--record-failures`);
+/// with it, `outcomes.csv` has a `reproduce` column.
 pub fn aggregate(
     manifest: &Manifest,
     records: &[RunRecord],
     out: &Path,
+    reproduce: Option<&BTreeMap<Task, String>>,
 ) -> Result<Vec<PathBuf>, Error> {
     let series = grid_series(manifest, records);
+    let outcomes = outcomes(manifest, records);
     let mut files = Vec::new();
     let summary_path = out.join("summary.csv");
-    write_atomic(&summary_path, summary_csv(&series).as_bytes())?;
+    write_atomic(&summary_path, summary_csv(manifest, &series).as_bytes())?;
     files.push(summary_path);
     let oc_path = out.join("outcomes.csv");
-    write_atomic(&oc_path, outcomes_csv(records).as_bytes())?;
+    let groups = by_group(records);
+    write_atomic(
+        &oc_path,
+        outcomes_csv(manifest, &outcomes, &groups, reproduce).as_bytes(),
+    )?;
     files.push(oc_path);
-    files.extend(mean_plot(manifest, &series, out)?);
+    if manifest.vary.is_empty() {
+        files.extend(mean_plot(manifest, &series, out)?);
+    } else {
+        files.extend(figures::maps(manifest, &outcomes, out)?);
+    }
+    files.extend(figures::boxes(manifest, &outcomes, &groups, out)?);
     files.push(write_curves_rrd(manifest, &series, out)?);
     Ok(files)
 }
@@ -173,7 +209,7 @@ pub fn aggregate(
 fn grid_series(manifest: &Manifest, records: &[RunRecord]) -> Vec<Series> {
     by_group(records)
         .iter()
-        .map(|((n, c), rs)| {
+        .map(|((cell, n, c), rs)| {
             let curves = held_curves(rs, manifest.grid, manifest.t_max);
             let reach: Vec<Option<f64>> = rs
                 .iter()
@@ -181,6 +217,7 @@ fn grid_series(manifest: &Manifest, records: &[RunRecord]) -> Vec<Series> {
                 .collect();
             let k = curves.first().map_or(0, Vec::len);
             let mut s = Series {
+                cell: *cell,
                 n_sheep: *n,
                 controller: *c,
                 runs: rs.len(),
@@ -211,13 +248,34 @@ fn grid_series(manifest: &Manifest, records: &[RunRecord]) -> Vec<Series> {
         .collect()
 }
 
-fn summary_csv(series: &[Series]) -> String {
-    let mut csv = String::from("n_sheep,controller,t,runs,mean,median,p10,p90,reached_fraction\n");
+/// The varied keys as leading CSV columns (nothing without `[sweep.vary]`).
+fn vary_header(manifest: &Manifest) -> String {
+    manifest
+        .vary
+        .iter()
+        .map(|v| format!("{},", v.key))
+        .collect()
+}
+
+/// A cell's values as leading CSV fields.
+fn vary_fields(manifest: &Manifest, cell: usize) -> String {
+    cell_values(&manifest.vary, cell)
+        .iter()
+        .map(|(_, v)| format!("{},", plain(v)))
+        .collect()
+}
+
+fn summary_csv(manifest: &Manifest, series: &[Series]) -> String {
+    let mut csv = format!(
+        "{}n_sheep,controller,t,runs,mean,median,p10,p90,reached_fraction\n",
+        vary_header(manifest)
+    );
     for s in series {
+        let cell = vary_fields(manifest, s.cell);
         for (i, t) in s.times.iter().enumerate() {
             let [m, med, p10, p90] = [0, 1, 2, 3].map(|k| s.stats[k][i]);
             csv.push_str(&format!(
-                "{},{},{t},{},{m},{med},{p10},{p90},{}\n",
+                "{cell}{},{},{t},{},{m},{med},{p10},{p90},{}\n",
                 s.n_sheep, s.controller, s.runs, s.reached[i]
             ));
         }
@@ -225,14 +283,27 @@ fn summary_csv(series: &[Series]) -> String {
     csv
 }
 
-fn outcomes_csv(records: &[RunRecord]) -> String {
-    let mut oc = String::from(
-        "n_sheep,controller,runs,reached,success_rate,success_lo95,success_hi95,\
-         time_to_reach_mean,time_to_reach_median,collisions,failures,min_pair_distance,not_reached_seeds\n",
+fn outcomes_csv(
+    manifest: &Manifest,
+    outcomes: &[Outcome],
+    groups: &BTreeMap<Group, Vec<&RunRecord>>,
+    reproduce: Option<&BTreeMap<Task, String>>,
+) -> String {
+    let mut oc = format!(
+        "{}n_sheep,controller,runs,reached,success_rate,success_lo95,success_hi95,\
+         time_to_reach_mean,time_to_reach_median,final_x_T_median,final_x_T_p10,final_x_T_p90,\
+         collisions,failures,min_pair_distance,not_reached_seeds{}\n",
+        vary_header(manifest),
+        if reproduce.is_some() {
+            ",reproduce"
+        } else {
+            ""
+        }
     );
-    for o in &outcomes(records) {
+    for o in outcomes {
         oc.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{}{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            vary_fields(manifest, o.cell),
             o.n_sheep,
             o.controller,
             o.runs,
@@ -242,6 +313,9 @@ fn outcomes_csv(records: &[RunRecord]) -> String {
             o.success_ci95.1,
             o.time_to_reach_mean,
             o.time_to_reach_median,
+            o.final_x_t[0],
+            o.final_x_t[1],
+            o.final_x_t[2],
             o.collisions,
             o.failures,
             o.min_pair_distance,
@@ -251,6 +325,16 @@ fn outcomes_csv(records: &[RunRecord]) -> String {
                 .collect::<Vec<_>>()
                 .join(" ")
         ));
+        if let Some(map) = reproduce {
+            let cmds: Vec<&str> = groups
+                .get(&(o.cell, o.n_sheep, o.controller))
+                .into_iter()
+                .flatten()
+                .filter_map(|r| map.get(&r.task).map(String::as_str))
+                .collect();
+            oc.push_str(&format!(",\"{}\"", cmds.join("; ")));
+        }
+        oc.push('\n');
     }
     oc
 }
@@ -276,6 +360,7 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
                     .zip(s.stats[0].iter().copied())
                     .collect(),
                 bars: Vec::new(),
+                band: Vec::new(),
             }
         })
         .collect();
@@ -303,9 +388,16 @@ fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Resul
         viewer: None,
     };
     let rec = open_stream(&sink, &manifest.name, &manifest.name)?;
+    let base = |s: &Series| {
+        if manifest.vary.is_empty() {
+            format!("sweep/{}/N{}", s.controller, s.n_sheep)
+        } else {
+            format!("sweep/c{}/{}/N{}", s.cell, s.controller, s.n_sheep)
+        }
+    };
     let means: Vec<String> = series
         .iter()
-        .map(|s| format!("+ /sweep/{}/N{}/mean", s.controller, s.n_sheep))
+        .map(|s| format!("+ /{}/mean", base(s)))
         .collect();
     let means: Vec<&str> = means.iter().map(String::as_str).collect();
     Layout {
@@ -342,12 +434,17 @@ fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Resul
         } else {
             rgb.map(|v| v + (255 - v) / 2)
         };
+        let cell = if manifest.vary.is_empty() {
+            String::new()
+        } else {
+            format!("{} ", cell_label(&manifest.vary, s.cell))
+        };
         for (stat, col) in STATS.iter().zip(&s.stats) {
-            let entity = format!("sweep/{c}/N{n}/{stat}");
+            let entity = format!("{}/{stat}", base(s));
             rec.log_static(
                 entity.as_str(),
                 &rerun::SeriesLines::new()
-                    .with_names([format!("N={n} {c} {stat}")])
+                    .with_names([format!("{cell}N={n} {c} {stat}")])
                     .with_colors([rerun::Color::from_rgb(rgb[0], rgb[1], rgb[2])]),
             )
             .map_err(|e| err(&e))?;

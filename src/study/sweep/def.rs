@@ -1,12 +1,16 @@
-//! A sweep's definition: the base experiment and its `[sweep]` section, the tasks in their
-//! fixed order (size, controller, seed), and the manifest that folders of the same sweep share.
+//! A sweep's definition: the base experiment and its `[sweep]` section, the cells of
+//! `[sweep.vary]` (the product of the varied keys' values), the tasks in their fixed order
+//! (cell, size, controller, seed), and the manifest that folders of the same sweep share.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ConfigError, DynamicsChoice, Experiment, Law, Override, Source, MAX_SHEEP};
+use crate::config::{
+    keys, spec_from_table, ConfigError, DynamicsChoice, Experiment, Law, Override, Source,
+    MAX_SHEEP,
+};
 use crate::integrate::Method;
 
 /// The embedded default campaign (`experiments/fig2.toml`).
@@ -27,13 +31,93 @@ pub struct SweepDef {
     pub grid: f64,
     /// Integrator per controller law (`[sweep.methods]`); the base experiment's otherwise.
     pub methods: BTreeMap<Law, Method>,
+    /// The varied keys and their values (`[sweep.vary]`), in the order written.
+    pub vary: Vec<Varied>,
     /// The experiment every task starts from.
     pub base: Experiment,
+    /// The base with each cell's values set, in cell order (the base alone without `vary`).
+    cells: Vec<Experiment>,
 }
+
+/// One key of `[sweep.vary]` and its values, each as TOML text (`1.5`, `"rkc"`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Varied {
+    /// The experiment key, `section.key`.
+    pub key: String,
+    /// Its values, as TOML.
+    pub values: Vec<String>,
+}
+
+impl Varied {
+    /// The key without its section (`K1` for `model.K1`), for labels.
+    pub fn short(&self) -> &str {
+        self.key.rsplit('.').next().unwrap_or(&self.key)
+    }
+}
+
+/// Number of cells of `vary`: the product of the value counts (1 without `vary`).
+pub fn cell_count(vary: &[Varied]) -> usize {
+    vary.iter().map(|v| v.values.len()).product()
+}
+
+/// The value index of each varied key in cell `cell` (the last key varies fastest).
+pub fn cell_indices(vary: &[Varied], cell: usize) -> Vec<usize> {
+    let mut rest = cell;
+    let mut idx = vec![0; vary.len()];
+    for (i, v) in vary.iter().enumerate().rev() {
+        idx[i] = rest % v.values.len();
+        rest /= v.values.len();
+    }
+    idx
+}
+
+/// (key, TOML value) of each varied key in cell `cell`.
+pub fn cell_values(vary: &[Varied], cell: usize) -> Vec<(&str, &str)> {
+    cell_indices(vary, cell)
+        .into_iter()
+        .zip(vary)
+        .map(|(i, v)| (v.key.as_str(), v.values[i].as_str()))
+        .collect()
+}
+
+/// A value's TOML text as a CSV field or label: strings without their quotes.
+pub fn plain(value: &str) -> &str {
+    value
+        .strip_prefix('"')
+        .and_then(|v| v.strip_suffix('"'))
+        .unwrap_or(value)
+}
+
+/// `K1=1.5 l_y=0.5`: a cell's values, short keys.
+pub fn cell_label(vary: &[Varied], cell: usize) -> String {
+    cell_values(vary, cell)
+        .iter()
+        .zip(vary)
+        .map(|((_, v), k)| format!("{}={}", k.short(), plain(v)))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Keys a sweep sets itself, or that are not parameters of a run, with what to use instead.
+const NOT_VARIABLE: &[(&str, &str)] = &[
+    ("name", "it names the sweep"),
+    ("scenario.n_sheep", "give the sizes in sweep.n_sheep"),
+    ("scenario.seed", "give the seeds in sweep.seeds"),
+    ("controller.law", "give the laws in sweep.controllers"),
+    (
+        "shepherd.dynamics",
+        "a sweep integrates each law with its own (auto)",
+    ),
+    ("run.output_interval", "a sweep samples on sweep.grid"),
+];
 
 /// One run of a sweep.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, Hash)]
 pub struct Task {
+    /// The cell of `[sweep.vary]` (0 without it; then not written, so records of sweeps
+    /// without `vary` read as before).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub cell: usize,
     /// Swarm size N.
     pub n_sheep: usize,
     /// Controller law.
@@ -58,6 +142,9 @@ pub struct Manifest {
     /// Integrator per controller.
     #[serde(default)]
     pub methods: BTreeMap<Law, Method>,
+    /// The varied keys (none: not written).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub vary: Vec<Varied>,
     /// End time.
     pub t_max: f64,
     /// Stop radius.
@@ -70,6 +157,10 @@ fn bad<T>(msg: impl Into<String>) -> Result<T, ConfigError> {
     Err(ConfigError(msg.into()))
 }
 
+fn is_zero(v: &usize) -> bool {
+    *v == 0
+}
+
 impl SweepDef {
     /// Read a sweep file (the embedded Fig. 2 campaign if `None`) and apply `--set` overrides
     /// (`sweep.seeds=[1,10]` sets a key of `[sweep]`, as any other key).
@@ -79,12 +170,23 @@ impl SweepDef {
             .map(|s| Override::parse(s))
             .collect::<Result<Vec<_>, _>>()?;
         let source = Source::read_or(path, DEFAULT_SWEEP, "fig2", "sweep")?;
-        let (spec, _) = source.spec(&overrides)?;
-        if spec.sweep.is_none() {
+        let (spec, table) = source.spec(&overrides)?;
+        let Some(sweep) = &spec.sweep else {
             return bad(format!(
                 "{}: no [sweep] section; this is not a sweep file",
                 source.origin
             ));
+        };
+        varied(&sweep.vary, !sweep.methods.is_empty())?;
+        // A key both varied and set elsewhere would be ambiguous: which value is the base?
+        for key in sweep.vary.keys() {
+            if let Some(v) = keys::lookup(&table, key) {
+                let (section, name) = key.split_once('.').unwrap_or(("", key));
+                return bad(format!(
+                    "sweep.vary: {key} is also set in [{section}] ({name} = {v}); a varied key \
+                     takes its values from [sweep.vary] only"
+                ));
+            }
         }
         let base = Experiment::resolve(spec, &source.stem, &source.base_dir)?;
         SweepDef::new(base)
@@ -127,11 +229,17 @@ impl SweepDef {
         // A law the sweep does not run may keep its method entry (a preset narrowed by
         // --set sweep.controllers): it is not used.
         let controllers = dedup(sweep.controllers);
-        let methods = sweep
+        let methods: BTreeMap<Law, Method> = sweep
             .methods
             .into_iter()
             .filter(|(law, _)| controllers.contains(law))
             .collect();
+        let vary = varied(&sweep.vary, !methods.is_empty())?;
+        let cells = if vary.is_empty() {
+            vec![base.clone()]
+        } else {
+            cell_experiments(&base, &vary)?
+        };
         let def = SweepDef {
             name: base.name.clone(),
             sizes: dedup(sizes),
@@ -139,24 +247,52 @@ impl SweepDef {
             seeds,
             grid,
             methods,
+            vary,
             base,
+            cells,
         };
-        // Every task must be a valid experiment; build the first of each (size, law) now.
-        for &n_sheep in &def.sizes {
-            for &controller in &def.controllers {
-                def.experiment(&Task {
-                    n_sheep,
-                    controller,
-                    seed: def.seeds[0],
-                })?;
+        // Every task must be a valid experiment; build the first of each (cell, size, law).
+        for cell in 0..def.cells.len() {
+            for &n_sheep in &def.sizes {
+                for &controller in &def.controllers {
+                    def.experiment(&Task {
+                        cell,
+                        n_sheep,
+                        controller,
+                        seed: def.seeds[0],
+                    })
+                    .map_err(|e| def.in_cell(cell, e))?;
+                }
             }
         }
         Ok(def)
     }
 
-    /// Every task, in the fixed order (size, controller, seed).
+    /// An error of a cell's experiment, prefixed with the cell's values.
+    fn in_cell(&self, cell: usize, e: ConfigError) -> ConfigError {
+        if self.vary.is_empty() {
+            return e;
+        }
+        let values: Vec<String> = cell_values(&self.vary, cell)
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect();
+        ConfigError(format!("sweep.vary cell {}: {}", values.join(", "), e.0))
+    }
+
+    /// Number of cells (1 without `[sweep.vary]`).
+    pub fn cell_count(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Every task, in the fixed order (cell, size, controller, seed).
     pub fn tasks(&self) -> Vec<Task> {
-        tasks(&self.sizes, &self.controllers, &self.seeds)
+        tasks(
+            self.cells.len(),
+            &self.sizes,
+            &self.controllers,
+            &self.seeds,
+        )
     }
 
     /// The method a law runs with.
@@ -171,11 +307,22 @@ impl SweepDef {
     /// chosen for the law (`auto`), and samples on the aggregation grid.
     pub fn experiment(&self, task: &Task) -> Result<Experiment, ConfigError> {
         let method = self.method(task.controller);
-        self.base.with(|s| {
-            s.name = Some(format!(
-                "{}-N{}-{}-s{}",
-                self.name, task.n_sheep, task.controller, task.seed
-            ));
+        let base = self
+            .cells
+            .get(task.cell)
+            .ok_or_else(|| ConfigError(format!("the sweep has no cell {}", task.cell)))?;
+        base.with(|s| {
+            s.name = Some(if self.vary.is_empty() {
+                format!(
+                    "{}-N{}-{}-s{}",
+                    self.name, task.n_sheep, task.controller, task.seed
+                )
+            } else {
+                format!(
+                    "{}-c{}-N{}-{}-s{}",
+                    self.name, task.cell, task.n_sheep, task.controller, task.seed
+                )
+            });
             s.scenario.n_sheep = task.n_sheep as u64;
             s.scenario.seed = task.seed;
             s.controller.law = task.controller;
@@ -195,6 +342,7 @@ impl SweepDef {
             seeds: self.seeds.clone(),
             grid: self.grid,
             methods: self.methods.clone(),
+            vary: self.vary.clone(),
             t_max: self.base.t_max,
             stop_radius: self.base.stop_radius,
             experiment: self.base.to_commented_toml(),
@@ -203,26 +351,130 @@ impl SweepDef {
 }
 
 impl Manifest {
-    /// Every task of the sweep, in the fixed order (size, controller, seed).
+    /// Every task of the sweep, in the fixed order (cell, size, controller, seed).
     pub fn tasks(&self) -> Vec<Task> {
-        tasks(&self.sizes, &self.controllers, &self.seeds)
+        tasks(
+            cell_count(&self.vary),
+            &self.sizes,
+            &self.controllers,
+            &self.seeds,
+        )
     }
 }
 
-fn tasks(sizes: &[usize], controllers: &[Law], seeds: &[u64]) -> Vec<Task> {
+fn tasks(cells: usize, sizes: &[usize], controllers: &[Law], seeds: &[u64]) -> Vec<Task> {
     let mut out = Vec::new();
-    for &n_sheep in sizes {
-        for &controller in controllers {
-            for &seed in seeds {
-                out.push(Task {
-                    n_sheep,
-                    controller,
-                    seed,
-                });
+    for cell in 0..cells {
+        for &n_sheep in sizes {
+            for &controller in controllers {
+                for &seed in seeds {
+                    out.push(Task {
+                        cell,
+                        n_sheep,
+                        controller,
+                        seed,
+                    });
+                }
             }
         }
     }
     out
+}
+
+/// `[sweep.vary]` checked: known keys that a run takes as parameters, each with a non-empty
+/// list of distinct values.
+fn varied(table: &toml::Table, per_law_methods: bool) -> Result<Vec<Varied>, ConfigError> {
+    let mut out = Vec::new();
+    for (key, values) in table {
+        if keys::find(key).is_none() {
+            let section = key.split('.').next().unwrap_or("");
+            let near: Vec<&str> = keys::KEYS
+                .iter()
+                .map(|k| k.path)
+                .filter(|p| p.split('.').next() == Some(section) && !p.starts_with("sweep."))
+                .collect();
+            return bad(format!(
+                "sweep.vary: unknown key {key}{}",
+                if near.is_empty() {
+                    " (keys are section.key, e.g. \"model.K1\")".to_string()
+                } else {
+                    format!(" (keys of [{section}]: {})", near.join(", "))
+                }
+            ));
+        }
+        if let Some((_, why)) = NOT_VARIABLE.iter().find(|(k, _)| k == key) {
+            return bad(format!("sweep.vary: {key} cannot be varied: {why}"));
+        }
+        if key.starts_with("sweep.") || key.starts_with("output.") {
+            return bad(format!(
+                "sweep.vary: {key} cannot be varied: it is not a parameter of a run"
+            ));
+        }
+        if key == "integrator.method" && per_law_methods {
+            return bad(
+                "sweep.vary: integrator.method cannot be varied while [sweep.methods] sets it \
+                 per law",
+            );
+        }
+        let Some(list) = values.as_array() else {
+            return bad(format!(
+                "sweep.vary: {key} must be a list of values, e.g. [1.5, 2], got {values}"
+            ));
+        };
+        if list.is_empty() {
+            return bad(format!("sweep.vary: {key} has no values"));
+        }
+        let text: Vec<String> = list.iter().map(toml_text).collect();
+        if let Some(d) = text
+            .iter()
+            .enumerate()
+            .find(|(i, v)| text[..*i].contains(v))
+        {
+            return bad(format!("sweep.vary: {key} lists {} twice", d.1));
+        }
+        out.push(Varied {
+            key: key.clone(),
+            values: text,
+        });
+    }
+    Ok(out)
+}
+
+/// A value as TOML text (floats in their shortest exact form).
+fn toml_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(f) => format!("{f:?}"),
+        other => other.to_string(),
+    }
+}
+
+/// The base experiment with each cell's values set, each value checked on its own first
+/// (so a value of the wrong type is named with its key).
+fn cell_experiments(base: &Experiment, vary: &[Varied]) -> Result<Vec<Experiment>, ConfigError> {
+    let table = toml::Table::try_from(&base.spec).expect("an experiment serialises to TOML");
+    let build = |values: &[(&str, &str)]| -> Result<Experiment, ConfigError> {
+        let mut t = table.clone();
+        for (k, v) in values {
+            Override::parse(&format!("{k}={v}"))?.apply(&mut t)?;
+        }
+        let mut spec = spec_from_table(t, "sweep.vary")?;
+        spec.sweep = base.spec.sweep.clone();
+        Experiment::resolve(spec, &base.name, &base.base_dir)
+    };
+    for v in vary {
+        for value in &v.values {
+            build(&[(&v.key, value)]).map_err(|e| {
+                ConfigError(format!(
+                    "sweep.vary: {} = {value}: {}",
+                    v.key,
+                    e.0.trim_start_matches("sweep.vary: ")
+                ))
+            })?;
+        }
+    }
+    (0..cell_count(vary))
+        .map(|c| build(&cell_values(vary, c)))
+        .collect()
 }
 
 /// How far a folder's share of a sweep has come (`status.json`).

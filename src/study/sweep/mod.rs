@@ -1,5 +1,5 @@
-//! Parameter sweeps (Fig. 2): many seeded runs per swarm size and controller, aggregated on a
-//! common time grid.
+//! Parameter studies (Fig. 2, success-rate maps): many seeded runs per cell of varied keys,
+//! swarm size and controller, reduced to outcomes per group and statistics on a time grid.
 //!
 //! A sweep file is an experiment file with a `[sweep]` section:
 //!
@@ -9,10 +9,14 @@
 //! controllers = ["lyapunov", "farthest"]
 //! seeds = [1, 100]        # first and last, inclusive
 //! grid = 0.5              # aggregation grid spacing (s)
+//!
+//! [sweep.vary]            # optional: any experiment key → its values; cells are the product
+//! "model.K1" = [1.25, 1.5, 2, 3]
+//! "model.l_y" = [0.25, 0.5, 1.0]
 //! ```
 //!
-//! Runs are independent tasks in a fixed order (size, controller, seed), run by the ensemble
-//! runner. Each finished run is appended to `runs.jsonl` and flushed at once, so an
+//! Runs are independent tasks in a fixed order (cell, size, controller, seed), run by the
+//! ensemble runner. Each finished run is appended to `runs.jsonl` and flushed at once, so an
 //! interrupted sweep loses at most the runs in flight and the same command resumes it.
 //! `--shard K/M` takes tasks i with i mod M = K−1; `merge` combines shard folders. Every
 //! aggregate is computed from the sorted records alone, so a whole, a resumed and a
@@ -20,20 +24,26 @@
 
 mod aggregate;
 mod def;
+mod figures;
+pub mod slurm;
 mod store;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-pub use aggregate::{aggregate, held_curves, mean_curves, outcomes, Outcome};
-pub use def::{parse_shard, Manifest, Status, SweepDef, Task, DEFAULT_SWEEP};
+pub use aggregate::{
+    aggregate, by_group, held_curves, mean_curves, outcomes, reached, Group, Outcome,
+};
+pub use def::{
+    cell_label, cell_values, parse_shard, Manifest, Status, SweepDef, Task, Varied, DEFAULT_SWEEP,
+};
 pub use store::{read_runs, RunLog, RunRecord};
 
 use super::ensemble::Ensemble;
-use crate::config::{ConfigError, Law};
+use crate::config::{ConfigError, Experiment, Law, Source};
 use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample, SampleKind};
-use crate::record::{create_dir, write_atomic, FolderLock};
+use crate::record::{create_dir, recorders, write_atomic, FolderLock, Outputs};
 use crate::run::{Limits, StopReason};
 
 /// Collects |x_T| at grid samples.
@@ -151,8 +161,14 @@ impl Opened<'_> {
         self.done_before
     }
 
-    /// Runs what is left on `ensemble`, then aggregates what the folder holds.
-    pub fn run(mut self, ensemble: &Ensemble) -> Result<SweepReport, Error> {
+    /// Runs what is left on `ensemble`, then aggregates what the folder holds; with
+    /// `record_failures` K > 0, the first K runs of each group that did not reach are recorded
+    /// in `failures/` first (see [`record_failures`]).
+    pub fn run(
+        mut self,
+        ensemble: &Ensemble,
+        record_failures: usize,
+    ) -> Result<SweepReport, Error> {
         let (def, todo, log) = (self.def, &self.todo, &mut self.log);
         // Cost grows as N², and the baseline rarely stops early.
         let cost = |t: &Task| {
@@ -165,12 +181,9 @@ impl Opened<'_> {
             |i, rec| {
                 let rec = rec?;
                 log.append(&rec)?;
-                let t = &todo[i];
                 Ok(format!(
-                    "last: N={} {} seed {} → {}",
-                    t.n_sheep,
-                    t.controller,
-                    t.seed,
+                    "last: {} → {}",
+                    def.describe(&todo[i]),
                     rec.summary.stop_reason.as_str()
                 ))
             },
@@ -188,7 +201,18 @@ impl Opened<'_> {
                 complete: done_now == self.mine.len(),
             },
         )?;
-        let files = aggregate(&self.manifest, &all, out)?;
+        let reproduce = if record_failures > 0 && !ran.interrupted {
+            Some(record_failures_in(
+                def,
+                &all,
+                out,
+                record_failures,
+                ensemble,
+            )?)
+        } else {
+            None
+        };
+        let files = aggregate(&self.manifest, &all, out, reproduce.as_ref())?;
         Ok(SweepReport {
             total: self.mine.len(),
             already_done: self.done_before,
@@ -207,7 +231,101 @@ pub fn run_sweep(
     shard: (usize, usize),
     ensemble: &Ensemble,
 ) -> Result<SweepReport, Error> {
-    open(def, out, shard)?.run(ensemble)
+    open(def, out, shard)?.run(ensemble, 0)
+}
+
+/// Records, for each group (cell, N, controller), its first `k` runs (by seed) that did not
+/// reach the stop radius: each is run again with `.rrd` and `.mcap` recorders into
+/// `out/failures/<name>.*`, and its experiment is written to `failures/<name>.toml`. A run
+/// already recorded is not run again. Returns, per recorded task, the command that reproduces
+/// it from the sweep folder. A re-run must end as its record did (runs are deterministic); a
+/// run stopped by a wall limit is not recorded (it could not be reproduced).
+pub fn record_failures_in(
+    def: &SweepDef,
+    records: &[RunRecord],
+    out: &Path,
+    k: usize,
+    ensemble: &Ensemble,
+) -> Result<BTreeMap<Task, String>, Error> {
+    let dir = out.join("failures");
+    let mut chosen: Vec<&RunRecord> = Vec::new();
+    for rs in by_group(records).values() {
+        chosen.extend(
+            rs.iter()
+                .filter(|r| !reached(r) && r.summary.stop_reason != StopReason::WallLimit)
+                .take(k),
+        );
+    }
+    let mut commands = BTreeMap::new();
+    let mut todo: Vec<(Experiment, &RunRecord)> = Vec::new();
+    for r in &chosen {
+        let exp = def.experiment(&r.task)?.with(|s| {
+            // The reproducing run writes everything a run writes, where a run writes it.
+            s.output.csv = true;
+            s.output.rrd = true;
+            s.output.mcap = true;
+            s.output.dir = "recordings".into();
+        })?;
+        commands.insert(
+            r.task.clone(),
+            format!("shepherd run failures/{}.toml", exp.name),
+        );
+        let done = ["toml", "rrd", "mcap"]
+            .iter()
+            .all(|ext| dir.join(format!("{}.{ext}", exp.name)).exists());
+        if !done {
+            todo.push((exp, r));
+        }
+    }
+    if todo.is_empty() {
+        return Ok(commands);
+    }
+    create_dir(&dir)?;
+    let ensemble = ensemble.clone().with_progress("recording failures", false);
+    let ran = ensemble.run(
+        &todo,
+        |(e, _)| e.n_sheep() as f64,
+        |(exp, rec), limits| {
+            let toml = exp.to_commented_toml();
+            let outputs = Outputs {
+                csv: false,
+                rrd: true,
+                mcap: true,
+                viewer: None,
+                force: true,
+            };
+            let (mut observers, files) = recorders(&dir, &exp.name, &toml, &outputs)?;
+            let summary = exp.run(&mut observers, limits)?;
+            drop(observers);
+            let wrong = summary.t_end != rec.summary.t_end
+                || summary.x_T_norm_final != rec.summary.x_T_norm_final;
+            if summary.stop_reason == StopReason::Interrupted || wrong {
+                // Not the recorded run: its files must not stand under its name.
+                for f in files.iter() {
+                    let _ = std::fs::remove_file(f);
+                }
+            }
+            if summary.stop_reason == StopReason::Interrupted {
+                return Ok(None);
+            }
+            if wrong {
+                return Err(Error::study(format!(
+                    "recording {} did not reproduce its run (t_end {} against {}): the sweep \
+                     folder's records come from another build or machine",
+                    exp.name, summary.t_end, rec.summary.t_end
+                )));
+            }
+            write_atomic(&dir.join(format!("{}.toml", exp.name)), toml.as_bytes())?;
+            Ok(Some(()))
+        },
+        |_, r| r.map(|_| String::new()),
+    )?;
+    if ran.interrupted {
+        return Err(Error::Interrupted(
+            "interrupted while recording failures; run the same command again to finish".into(),
+        ));
+    }
+    Ok(commands)
 }
 
 /// One task; `None` if it was interrupted (it is then not recorded).
@@ -246,10 +364,53 @@ pub fn missing(manifest: &Manifest, records: &[RunRecord]) -> Vec<(usize, Task)>
         .collect()
 }
 
+/// `N=50 lyapunov seed 7`, with the cell's values first when the sweep varies keys.
+pub fn describe_task(manifest: &Manifest, t: &Task) -> String {
+    let cell = if manifest.vary.is_empty() {
+        String::new()
+    } else {
+        format!("{} ", cell_label(&manifest.vary, t.cell))
+    };
+    format!("{cell}N={} {} seed {}", t.n_sheep, t.controller, t.seed)
+}
+
+impl SweepDef {
+    /// One task for messages ([`describe_task`]).
+    pub fn describe(&self, t: &Task) -> String {
+        describe_task(&self.manifest(), t)
+    }
+
+    /// The sweep a manifest was written by (its experiment is stored in it), for re-running
+    /// its tasks after a merge.
+    pub fn from_manifest(m: &Manifest) -> Result<SweepDef, Error> {
+        let source = Source {
+            text: m.experiment.clone(),
+            origin: "the sweep's manifest".into(),
+            stem: m.name.clone(),
+            base_dir: PathBuf::from("."),
+        };
+        let (spec, _) = source.spec(&[])?;
+        let def = SweepDef::new(Experiment::resolve(spec, &m.name, &source.base_dir)?)?;
+        if def.manifest() != *m {
+            return Err(Error::study(
+                "the sweep cannot be rebuilt from its manifest (written by another version?)",
+            ));
+        }
+        Ok(def)
+    }
+}
+
 /// Merges shard folders: their manifests must agree; records are combined (a task found in
 /// several folders must have the same outcome) and aggregated into `out`. A set of folders
 /// that lacks runs of the sweep is refused, naming the missing shards, unless `partial`.
-pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool) -> Result<(usize, Vec<PathBuf>), Error> {
+/// With `record_failures` (K, ensemble), the merged sweep's failures are recorded as by
+/// [`record_failures_in`].
+pub fn merge(
+    dirs: &[PathBuf],
+    out: &Path,
+    partial: bool,
+    record_failures: Option<(usize, &Ensemble)>,
+) -> Result<(usize, Vec<PathBuf>), Error> {
     let mut manifest: Option<Manifest> = None;
     let mut records: BTreeMap<Task, RunRecord> = BTreeMap::new();
     let mut shards = BTreeSet::new();
@@ -279,8 +440,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool) -> Result<(usize, Vec<
             if let Some(prev) = records.get(&r.task) {
                 if prev.x_T != r.x_T || prev.summary.t_end != r.summary.t_end {
                     return Err(ConfigError(format!(
-                        "N={} {} seed {} has different results in two folders",
-                        r.task.n_sheep, r.task.controller, r.task.seed
+                        "{} has different results in two folders",
+                        describe_task(manifest.as_ref().expect("set above"), &r.task)
                     ))
                     .into());
                 }
@@ -333,6 +494,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool) -> Result<(usize, Vec<
             complete: absent.is_empty(),
         },
     )?;
-    let files = aggregate(&manifest, &all, out)?;
+    let reproduce = match record_failures {
+        Some((k, ensemble)) if k > 0 => {
+            let def = SweepDef::from_manifest(&manifest)?;
+            Some(record_failures_in(&def, &all, out, k, ensemble)?)
+        }
+        _ => None,
+    };
+    let files = aggregate(&manifest, &all, out, reproduce.as_ref())?;
     Ok((all.len(), files))
 }

@@ -1,8 +1,9 @@
 //! Figures as PNG and SVG (plotters, pure-Rust text through ab_glyph and an embedded font).
 //!
-//! Two kinds: trajectory panels in the style of the paper's Fig. 1 (red target, blue shepherd,
-//! thin grey others, goal marked) and line plots (Fig. 2's mean curves, work-precision
-//! diagrams), each written to `<stem>.png` and `<stem>.svg`.
+//! Trajectory panels in the style of the paper's Fig. 1 (red target, blue shepherd, thin grey
+//! others, goal marked), line plots with spread bars or bands (Fig. 2's mean curves,
+//! work-precision diagrams, rates against a parameter), and in [`maps`] heat maps and box
+//! plots; each written to `<stem>.png` and `<stem>.svg`.
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -13,8 +14,12 @@ use plotters::style::FontStyle;
 
 use crate::error::FileError;
 
+mod maps;
+
+pub use maps::{boxplots, heatmaps, BoxPlot, BoxRow, HeatMap};
+
 /// DejaVu Sans (see `assets/fonts/DejaVuSans-LICENSE.txt`).
-static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 fn register_font() {
     static ONCE: Once = Once::new();
@@ -76,6 +81,8 @@ pub struct Curve {
     pub points: Vec<(f64, f64)>,
     /// A vertical bar (low, high) at each point (its spread), or none.
     pub bars: Vec<(f64, f64)>,
+    /// A shaded band (low, high) along the curve (an interval), or none.
+    pub band: Vec<(f64, f64)>,
 }
 
 /// A line plot.
@@ -318,7 +325,7 @@ fn draw_lines<DB: DrawingBackend>(
         c.points
             .iter()
             .map(|p| p.1)
-            .chain(c.bars.iter().flat_map(|b| [b.0, b.1]))
+            .chain(c.bars.iter().chain(&c.band).flat_map(|b| [b.0, b.1]))
     });
     let (x0, x1) = range(xs, plot.log_x);
     let (y0, y1) = range(ys, plot.log_y);
@@ -341,6 +348,33 @@ fn draw_lines<DB: DrawingBackend>(
                 .label_style(("sans-serif", 13))
                 .axis_desc_style(("sans-serif", 15))
                 .draw()?;
+            // Bands first, under every line.
+            for c in plot.curves.iter().filter(|c| !c.band.is_empty()) {
+                let ok = |x: f64, y: f64| {
+                    x.is_finite()
+                        && y.is_finite()
+                        && (!plot.log_x || x > 0.0)
+                        && (!plot.log_y || y > 0.0)
+                };
+                let edge: Vec<(f64, (f64, f64))> = c
+                    .points
+                    .iter()
+                    .zip(&c.band)
+                    .filter(|(p, b)| ok(p.0, b.0) && ok(p.0, b.1))
+                    .map(|(p, b)| (p.0, *b))
+                    .collect();
+                let outline: Vec<(f64, f64)> = edge
+                    .iter()
+                    .map(|(x, b)| (*x, b.0))
+                    .chain(edge.iter().rev().map(|(x, b)| (*x, b.1)))
+                    .collect();
+                if outline.len() >= 4 {
+                    chart.draw_series(std::iter::once(Polygon::new(
+                        outline,
+                        rgb(c.color).mix(0.18).filled(),
+                    )))?;
+                }
+            }
             for c in &plot.curves {
                 let color = rgb(c.color);
                 let pts: Vec<(f64, f64)> = c

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Regenerates the integrator comparisons in docs/compare-n{10,50,200}/ (README, "Choosing an
+# integrator"). About 15 minutes on 2 cores with a release build.
+#   scripts/docs-compare.sh [path/to/shepherd]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=${1:-target/release/shepherd}
+common=(--no-rrd -q)
+mkdir -p docs/compare-n10 docs/compare-n50 docs/compare-n200
+
+# Fig. 1a to its stop (t ≈ 47), five placements, both shepherd dynamics: raw runs that chatter
+# are stopped by the wall limit and show as failures.
+"$bin" compare experiments/fig1a.toml --dynamics raw,ideal_sliding --seeds 1..5 \
+  --max-wall 5 --out docs/compare-n10 "${common[@]}" | tee docs/compare-n10/table.txt.partial
+mv docs/compare-n10/table.txt.partial docs/compare-n10/table.txt
+
+# Section V at N = 50 and N = 200, the first 10 s (the swarm contracts, the stiffness grows),
+# five placements, ideal sliding; euler is left out (unstable at dt = 1e-3 for N = 200).
+for n in 50 200; do
+  "$bin" compare experiments/section5.toml --sheep "$n" --t-max 10 --seeds 1..5 \
+    --integrators rk4,dopri5,dop853,bdf,rkc --dts 1e-3,5e-4,2.5e-4 \
+    --out "docs/compare-n$n" "${common[@]}" | tee "docs/compare-n$n/table.txt.partial"
+  mv "docs/compare-n$n/table.txt.partial" "docs/compare-n$n/table.txt"
+done
