@@ -162,7 +162,9 @@ pub struct Summary {
     pub steps_rejected: u64,
     /// Output samples delivered.
     pub samples: u64,
-    /// Wall-clock seconds.
+    /// Wall-clock seconds (left out of sweep records and recordings, which are the same bytes
+    /// for the same run; read back as 0 where absent).
+    #[serde(default)]
     pub wall_s: f64,
     /// The located events, in time order.
     pub events: Vec<Event>,

@@ -37,7 +37,7 @@ pub use aggregate::{
 pub use def::{
     cell_label, cell_values, parse_shard, Manifest, Status, SweepDef, Task, Varied, DEFAULT_SWEEP,
 };
-pub use store::{read_runs, RunLog, RunRecord};
+pub use store::{canonical, read_runs, record_line, RunLog, RunRecord};
 
 use super::ensemble::Ensemble;
 use crate::config::{ConfigError, Experiment, Law, Source};
@@ -190,6 +190,11 @@ impl Opened<'_> {
         )?;
         let out = &self.out;
         let (all, _) = read_runs(&out.join("runs.jsonl"))?;
+        // The log in task order, replacing the order the runs happened to finish in: a whole,
+        // a resumed and a merged folder then hold the same runs.jsonl.
+        if !ran.interrupted {
+            write_atomic(&out.join("runs.jsonl"), canonical(&all).as_bytes())?;
+        }
         let present: BTreeSet<&Task> = all.iter().map(|r| &r.task).collect();
         let done_now = self.mine.iter().filter(|t| present.contains(t)).count();
         write_status(
@@ -472,12 +477,7 @@ pub fn merge(
     }
     create_dir(out)?;
     let _lock = FolderLock::acquire(out, "merge")?;
-    let mut lines = String::new();
-    for r in &all {
-        lines.push_str(&serde_json::to_string(r).expect("a record serialises"));
-        lines.push('\n');
-    }
-    write_atomic(&out.join("runs.jsonl"), lines.as_bytes())?;
+    write_atomic(&out.join("runs.jsonl"), canonical(&all).as_bytes())?;
     write_atomic(
         &out.join("sweep.json"),
         serde_json::to_string_pretty(&manifest)

@@ -65,6 +65,25 @@ pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
     Ok((out, good))
 }
 
+/// One record as a line of `runs.jsonl`, without the run's wall time, so that the same run
+/// gives the same line on any machine, in any shard.
+pub fn record_line(rec: &RunRecord) -> String {
+    let mut v = serde_json::to_value(rec).expect("a record serialises");
+    if let Some(s) = v.get_mut("summary").and_then(|s| s.as_object_mut()) {
+        s.remove("wall_s");
+    }
+    let mut line = serde_json::to_string(&v).expect("a record serialises");
+    line.push('\n');
+    line
+}
+
+/// The records in task order, as `runs.jsonl` holds them once a folder's runs are done.
+pub fn canonical(records: &[RunRecord]) -> String {
+    let mut sorted: Vec<&RunRecord> = records.iter().collect();
+    sorted.sort_by(|a, b| a.task.cmp(&b.task));
+    sorted.into_iter().map(record_line).collect()
+}
+
 /// Appends records to `runs.jsonl`, one flushed line each.
 pub struct RunLog {
     path: PathBuf,
@@ -90,8 +109,7 @@ impl RunLog {
 
     /// Appends one record and flushes it.
     pub fn append(&mut self, rec: &RunRecord) -> Result<(), Error> {
-        let mut line = serde_json::to_string(rec).expect("a record serialises");
-        line.push('\n');
+        let line = record_line(rec);
         self.file
             .write_all(line.as_bytes())
             .and_then(|_| self.file.flush())
