@@ -109,8 +109,11 @@ fn draw_heat<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, m: &HeatMap) -> 
             .map(|t| t.chars().count())
             .max()
             .unwrap_or(1) as u32;
+    // A caption that fits its panel: DejaVu Sans averages about 0.56 em a character.
+    let width = area.dim_in_pixel().0 as f64;
+    let caption = 17f64.min((width - 24.0) / (0.56 * m.title.chars().count().max(1) as f64));
     let mut chart = ChartBuilder::on(area)
-        .caption(&m.title, ("sans-serif", 17))
+        .caption(&m.title, ("sans-serif", caption.max(9.0)))
         .margin(12)
         .x_label_area_size(48)
         .y_label_area_size(y_label_w)
@@ -182,11 +185,11 @@ pub fn heatmaps(stem: &Path, maps: &[HeatMap], cols: usize) -> Result<Vec<PathBu
     let (nx, ny) = maps
         .first()
         .map_or((1, 1), |m| (m.x_ticks.len().max(1), m.y_ticks.len().max(1)));
-    let w = 150 + 76 * nx as u32;
+    let w = (150 + 76 * nx as u32).max(460);
     let h = 120 + 58 * ny as u32;
     both(
         stem,
-        (w.max(360) * cols as u32, h * rows),
+        (w * cols as u32, h * rows),
         &HeatFigure { maps, cols },
     )
 }

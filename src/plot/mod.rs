@@ -100,9 +100,6 @@ pub struct LinePlot {
     pub log_y: bool,
     /// Curves.
     pub curves: Vec<Curve>,
-    /// Put the legend in the lower-left corner (where a work-precision diagram is empty)
-    /// rather than the upper right.
-    pub legend_lower_left: bool,
 }
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
@@ -300,6 +297,74 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     }
 }
 
+/// The corner whose legend box covers the least of the data: points, spread bars and the
+/// lines between points, sampled, in the axes' own (log or linear) unit square.
+fn legend_corner(
+    plot: &LinePlot,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    (width, height): (u32, u32),
+) -> SeriesLabelPosition {
+    let unit = |v: f64, lo: f64, hi: f64, log: bool| {
+        if log {
+            (v.max(f64::MIN_POSITIVE).log10() - lo.log10()) / (hi.log10() - lo.log10())
+        } else {
+            (v - lo) / (hi - lo)
+        }
+    };
+    let to_unit = |(x, y): (f64, f64)| (unit(x, x0, x1, plot.log_x), unit(y, y0, y1, plot.log_y));
+    let mut cloud: Vec<(f64, f64)> = Vec::new();
+    for c in &plot.curves {
+        let pts: Vec<(f64, f64)> = c
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .map(to_unit)
+            .collect();
+        cloud.extend(&pts);
+        for w in pts.windows(2) {
+            cloud.extend((1..16).map(|k| {
+                let f = f64::from(k) / 16.0;
+                (
+                    w[0].0 + f * (w[1].0 - w[0].0),
+                    w[0].1 + f * (w[1].1 - w[0].1),
+                )
+            }));
+        }
+        for (p, b) in c.points.iter().zip(&c.bars) {
+            let (lo, hi) = (to_unit((p.0, b.0)), to_unit((p.0, b.1)));
+            if lo.1.is_finite() && hi.1.is_finite() {
+                cloud.extend((0..=8).map(|k| (lo.0, lo.1 + f64::from(k) / 8.0 * (hi.1 - lo.1))));
+            }
+        }
+    }
+    // The box a legend of this many entries takes, as fractions of the plot area (the
+    // entries are about 19 px high and the labels about 190 px wide).
+    let w = (200.0 / f64::from(width).max(1.0)).min(0.6);
+    let area_height = f64::from(height).max(200.0) - 100.0;
+    let h = ((plot.curves.len() as f64 + 0.5) * 19.0 / area_height).min(0.9);
+    let covered = |left: bool, low: bool| {
+        cloud
+            .iter()
+            .filter(|&&(x, y)| {
+                let inx = if left { x <= w } else { x >= 1.0 - w };
+                let iny = if low { y <= h } else { y >= 1.0 - h };
+                inx && iny
+            })
+            .count()
+    };
+    [
+        (SeriesLabelPosition::UpperRight, false, false),
+        (SeriesLabelPosition::LowerLeft, true, true),
+        (SeriesLabelPosition::UpperLeft, true, false),
+        (SeriesLabelPosition::LowerRight, false, true),
+    ]
+    .into_iter()
+    .min_by_key(|&(_, left, low)| covered(left, low))
+    .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
+}
+
 /// Axis numbers: plain in [0.01, 10⁴), else 1e-5 style.
 fn tick(v: f64) -> String {
     let a = v.abs();
@@ -427,11 +492,7 @@ fn draw_lines<DB: DrawingBackend>(
                 .background_style(WHITE.mix(0.85))
                 .border_style(RGBColor(200, 200, 200))
                 .label_font(("sans-serif", 13))
-                .position(if plot.legend_lower_left {
-                    SeriesLabelPosition::LowerLeft
-                } else {
-                    SeriesLabelPosition::UpperRight
-                })
+                .position(legend_corner(plot, (x0, x1), (y0, y1), root.dim_in_pixel()))
                 .draw()?;
         }};
     }

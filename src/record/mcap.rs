@@ -440,14 +440,7 @@ impl Observer for McapRecorder {
         if let Some(p) = self.partial.take() {
             // The final file is written again from the partial one, chunked by size: the
             // partial file's chunks end where the wall clock said to flush.
-            let finishing = p.path().with_file_name(format!(
-                ".{}.finishing",
-                p.path()
-                    .file_name()
-                    .map(|n| n.to_string_lossy())
-                    .unwrap_or_default()
-            ));
-            let (out, file) = Partial::create_via(p.path(), finishing, p.overwrites())?;
+            let (out, file) = p.create_finishing()?;
             match rewrite(p.partial(), file, p.path(), false) {
                 Ok(_) => {
                     out.publish()?;

@@ -81,6 +81,18 @@ impl Partial {
         self.overwrite
     }
 
+    /// A second partial file for the same final name, `.<name>.finishing`, into which the
+    /// finished file is rewritten from this one (the recorders reorder and rechunk at the end).
+    pub fn create_finishing(&self) -> Result<(Partial, File), FileError> {
+        let name = self
+            .path()
+            .file_name()
+            .map(|n| n.to_string_lossy())
+            .unwrap_or_default();
+        let finishing = self.path().with_file_name(format!(".{name}.finishing"));
+        Partial::create_via(self.path(), finishing, self.overwrite)
+    }
+
     /// Moves the finished file to its final name. Without `overwrite`, a file that appeared
     /// there meanwhile is not replaced (the link fails) and the partial file stays.
     pub fn publish(&self) -> Result<(), FileError> {

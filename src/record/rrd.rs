@@ -952,14 +952,7 @@ pub fn close(rec: &RecordingStream, p: &Partial) -> Result<(), ObserveError> {
     if !ends_with_footer(p.partial()) {
         return Err(incomplete(p, "its footer was not written"));
     }
-    let finishing = p.path().with_file_name(format!(
-        ".{}.finishing",
-        p.path()
-            .file_name()
-            .map(|n| n.to_string_lossy())
-            .unwrap_or_default()
-    ));
-    let (out, file) = Partial::create_via(p.path(), finishing, p.overwrites())?;
+    let (out, file) = p.create_finishing()?;
     match super::rrd_file::rewrite(p.partial(), file, p.path(), false) {
         Ok(_) => {
             out.publish()?;

@@ -387,7 +387,6 @@ fn work_precision(
             log_x: true,
             log_y: true,
             curves: curves(&|c| c.wall_min.max(1e-6)),
-            legend_lower_left: true,
         },
         LinePlot {
             title: format!("{title}, error vs RHS evaluations"),
@@ -396,7 +395,6 @@ fn work_precision(
             log_x: true,
             log_y: true,
             curves: curves(&|c| c.rhs_evals.max(1.0)),
-            legend_lower_left: true,
         },
     ];
     Ok(plot::lines_side_by_side(

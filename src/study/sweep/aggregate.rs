@@ -375,7 +375,6 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
         log_x: false,
         log_y: false,
         curves,
-        legend_lower_left: false,
     };
     Ok(plot::lines(&out.join(&manifest.name), &plot)?)
 }
