@@ -516,16 +516,22 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
         .map(|r| r.summary.x_T_norm_final)
         .collect();
     if !stalled.is_empty() {
-        let model = base()?.model;
+        // The sweep's own model (a campaign may have set K1 or ℓ_y), not the default's.
+        let model = SweepDef::from_manifest(&manifest)?.base.model;
         let (k1, l_y) = (model.k1, model.l_y);
+        let median = quantile(&stalled, 0.5);
         numbers.push(format!(
-            "The proposed law's {} unsuccessful runs end with |x_T| between {:.3} and {:.3} (median {:.3}); \
-             on the sliding surface y = K1·x_T the shepherd is (K1 − 1)|x_T| from the target, which is ℓ_y \
-             at |x_T| = ℓ_y/(K1 − 1) = {:.3}, where f_y switches to its weakening near-field law.",
+            "The proposed law's {} unsuccessful runs end with |x_T| between {:.3} and {:.3} (median {:.3}): \
+             on the sliding surface y = K1·x_T the shepherd then stands (K1 − 1)|x_T| = {:.3} from the \
+             target (median), against ℓ_y = {l_y}. The K1 × ℓ_y map \
+             (`shepherd sweep experiments/k1-ly-map.toml`; README, \"Parameter studies\") finds that \
+             distance unchanged by ℓ_y (about 0.53 for every ℓ_y from 0.05 to 1): the stall is not where f_y \
+             changes to its near-field law (|x_T| = ℓ_y/(K1 − 1) = {:.3} here).",
             stalled.len(),
             quantile(&stalled, 0.0),
             quantile(&stalled, 1.0),
-            quantile(&stalled, 0.5),
+            median,
+            (k1 - 1.0) * median,
             l_y / (k1 - 1.0)
         ));
     }

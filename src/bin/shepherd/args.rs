@@ -350,6 +350,9 @@ pub struct ClaimsArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
+    /// No progress bar.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
 }
 
 /// A parser error on one line: the message, then the hint, without the usage block.

@@ -299,7 +299,7 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
         out: a.out.clone(),
         vdot_samples: 20_000,
     };
-    let ensemble = ensemble(a.jobs)?.with_progress("claims", true);
+    let ensemble = ensemble(a.jobs)?.with_progress("claims", !a.quiet);
     let (claims, path) = study::claims::claims(&opts, &ensemble)?;
     out!("{}", study::claims::to_markdown(&claims).trim_end());
     out!("wrote {}", path.display());
