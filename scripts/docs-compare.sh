@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the integrator comparisons in docs/compare-n{10,50,200}/ (README, "Choosing an
-# integrator"). About 15 minutes on 2 cores with a release build.
+# integrator"). About 12 minutes on 2 cores with a release build.
 #   scripts/docs-compare.sh [path/to/shepherd]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -8,8 +8,9 @@ bin=${1:-target/release/shepherd}
 common=(--no-rrd -q)
 mkdir -p docs/compare-n10 docs/compare-n50 docs/compare-n200
 
-# Fig. 1a to its stop (t ≈ 47), five placements, both shepherd dynamics: raw runs that chatter
-# are stopped by the wall limit and show as failures.
+# Fig. 1a (N = 10) to the stop radius or t = 200, five placements (seed 1, the paper's, reaches
+# the goal at t ≈ 47; the other four stall), both shepherd dynamics: raw runs that chatter are
+# stopped by the 5 s wall limit and show as failures.
 "$bin" compare experiments/fig1a.toml --dynamics raw,ideal_sliding --seeds 1..5 \
   --max-wall 5 --out docs/compare-n10 "${common[@]}" | tee docs/compare-n10/table.txt.partial
 mv docs/compare-n10/table.txt.partial docs/compare-n10/table.txt
