@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the integrator comparisons in docs/compare-n{10,50,200}/ (README, "Choosing an
-# integrator"). About 12 minutes on 2 cores with a release build.
+# integrator"). About 5 minutes on 2 cores with a release build.
 #   scripts/docs-compare.sh [path/to/shepherd]
 set -euo pipefail
 cd "$(dirname "$0")/.."
