@@ -272,31 +272,35 @@ fn compare_refuses_a_reference_that_did_not_finish_and_leaves_no_files() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("cmp");
     // dop853 on the raw (chattering) law cannot get past t ≈ 1e-3 in half a second.
-    let out = shepherd(
-        dir.path(),
-        &[
-            "compare",
-            "--dynamics",
-            "raw",
-            "--integrators",
-            "euler",
-            "--dts",
-            "1e-3",
-            "--reference",
-            "dop853:1e-11",
-            "--max-wall",
-            "0.5",
-            "-q",
-            "--out",
-            out_dir.to_str().unwrap(),
-        ],
-    );
+    let args = [
+        "compare",
+        "--dynamics",
+        "raw",
+        "--integrators",
+        "euler",
+        "--dts",
+        "1e-3",
+        "--reference",
+        "dop853:1e-11",
+        "--max-wall",
+        "0.5",
+        "-q",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ];
+    let out = shepherd(dir.path(), &args);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("the reference run") && err.contains("wall_limit"),
         "{err}"
     );
+    // The folder was made for this comparison, so it goes too.
+    assert!(!out_dir.exists(), "{} left behind", out_dir.display());
+    // A folder that was there before stays, empty.
+    std::fs::create_dir(&out_dir).unwrap();
+    let again = shepherd(dir.path(), &args);
+    assert_eq!(again.status.code(), Some(1));
     let left: Vec<_> = std::fs::read_dir(&out_dir).unwrap().collect();
     assert!(left.is_empty(), "files left behind: {left:?}");
 }

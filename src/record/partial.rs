@@ -138,6 +138,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
 #[derive(Debug)]
 pub struct FolderLock {
     path: PathBuf,
+    /// The folder, if [`FolderLock::create`] made it: removed again with the lock if the
+    /// work failed before writing anything into it.
+    created: Option<PathBuf>,
 }
 
 /// The name of this host (for lock files; `unknown` if it cannot be read).
@@ -153,6 +156,21 @@ fn alive(pid: u32) -> bool {
 }
 
 impl FolderLock {
+    /// Creates `dir` if need be and takes its lock for `what`. A folder made here and still
+    /// empty when the lock is dropped (the work failed before writing) is removed, so a
+    /// refused or failed study leaves nothing behind.
+    pub fn create(dir: &Path, what: &str) -> Result<FolderLock, Error> {
+        let existed = dir.exists();
+        super::files::create_dir(dir)?;
+        let mut lock = FolderLock::acquire(dir, what);
+        if let Ok(l) = &mut lock {
+            l.created = (!existed).then(|| dir.to_path_buf());
+        } else if !existed {
+            let _ = std::fs::remove_dir(dir);
+        }
+        lock
+    }
+
     /// Takes the lock of `dir` (which must exist) for `what` (e.g. "sweep").
     pub fn acquire(dir: &Path, what: &str) -> Result<FolderLock, Error> {
         let path = dir.join(".shepherd.lock");
@@ -162,7 +180,10 @@ impl FolderLock {
                 Ok(mut f) => {
                     f.write_all(me.as_bytes())
                         .map_err(|e| FileError::new("write", &path, e))?;
-                    return Ok(FolderLock { path });
+                    return Ok(FolderLock {
+                        path,
+                        created: None,
+                    });
                 }
                 Err(e) if e.kind() == ErrorKind::AlreadyExists => {
                     let held = std::fs::read_to_string(&path).unwrap_or_default();
@@ -202,5 +223,9 @@ impl FolderLock {
 impl Drop for FolderLock {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
+        if let Some(dir) = &self.created {
+            // Fails, as it should, unless the folder is empty.
+            let _ = std::fs::remove_dir(dir);
+        }
     }
 }

@@ -18,7 +18,7 @@ use crate::config::{ConfigError, Experiment, Law, MAX_SHEEP};
 use crate::control::norm;
 use crate::error::Error;
 use crate::observe::{Trace, TracePoint};
-use crate::record::{create_dir, write_atomic, FolderLock};
+use crate::record::{write_atomic, FolderLock};
 use crate::run::{Limits, StopReason};
 
 /// A verdict.
@@ -576,8 +576,7 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
 /// returns the claims with verdicts and the report's path.
 pub fn claims(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Vec<Claim>, PathBuf), Error> {
     o.validate()?;
-    create_dir(&o.out)?;
-    let _lock = FolderLock::acquire(&o.out, "claims")?;
+    let _lock = FolderLock::create(&o.out, "claims")?;
     let (t1, held) = theorem1(o, ensemble)?;
     let t2 = theorem2(o, &held)?;
     let f2 = fig2(o, ensemble)?;

@@ -8,7 +8,7 @@ use crate::config::{ConfigError, Experiment, Law, Override, Source};
 use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample};
 use crate::plot::{self, Panel};
-use crate::record::{create_dir, recorders, FolderLock, Outputs, RunFiles};
+use crate::record::{recorders, FolderLock, Outputs, RunFiles};
 use crate::run::{StopReason, Summary};
 
 /// The panels of Fig. 1, as embedded experiment files (a)–(d).
@@ -81,8 +81,7 @@ pub fn fig1(
     outputs: &Outputs,
     ensemble: &Ensemble,
 ) -> Result<(Vec<PanelRun>, Vec<PathBuf>), Error> {
-    create_dir(out)?;
-    let _lock = FolderLock::acquire(out, "figure")?;
+    let _lock = FolderLock::create(out, "figure")?;
     let mut runs: Vec<Option<PanelRun>> = (0..experiments.len()).map(|_| None).collect();
     let ran = ensemble.run(
         experiments,

@@ -34,8 +34,8 @@ use crate::observe::{Observer, SampleKind, Trace};
 use crate::plot::PALETTE;
 use crate::problem::ShepherdDynamics;
 use crate::record::{
-    check_dir, close, create_dir, open_stream, overlay_layout, Bounds, FolderLock, Partial,
-    RrdRecorder, RrdSink,
+    check_dir, close, open_stream, overlay_layout, Bounds, FolderLock, Partial, RrdRecorder,
+    RrdSink,
 };
 use crate::run::{simulate, Limits, StopReason, Summary};
 
@@ -617,8 +617,7 @@ pub fn compare(
         })
         .collect::<Result<_, _>>()?;
     let (reference, check) = references(exp, opts);
-    create_dir(&opts.out)?;
-    let _lock = FolderLock::acquire(&opts.out, "compare")?;
+    let _lock = FolderLock::create(&opts.out, "compare")?;
 
     let rrd = if opts.rrd {
         Some(Partial::create_held(&opts.out.join("compare.rrd"))?.0)

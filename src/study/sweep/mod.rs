@@ -106,8 +106,7 @@ pub struct Opened<'d> {
 /// refuse its folder is found here, before any run.
 pub fn open<'d>(def: &'d SweepDef, out: &Path, shard: (usize, usize)) -> Result<Opened<'d>, Error> {
     let manifest = def.manifest();
-    create_dir(out)?;
-    let lock = FolderLock::acquire(out, "sweep")?;
+    let lock = FolderLock::create(out, "sweep")?;
     match read_manifest(out)? {
         Some(old) if old != manifest => {
             return Err(Error::output(format!(
@@ -475,8 +474,7 @@ pub fn merge(
         ))
         .into());
     }
-    create_dir(out)?;
-    let _lock = FolderLock::acquire(out, "merge")?;
+    let _lock = FolderLock::create(out, "merge")?;
     write_atomic(&out.join("runs.jsonl"), canonical(&all).as_bytes())?;
     write_atomic(
         &out.join("sweep.json"),
