@@ -205,7 +205,7 @@ fn a_numerical_failure_exits_3_and_says_when_and_why() {
 }
 
 /// The example of issue 12: explicit methods on the swarm are stability-limited, so their cost
-/// hardly moves with the tolerance; the table says so instead of printing a slope against work,
+/// does not follow the tolerance; the table says so instead of printing a slope against work,
 /// and the per-placement rows and the recommendation are written.
 #[test]
 fn compare_says_when_the_cost_does_not_follow_the_tolerance() {
@@ -250,7 +250,9 @@ fn compare_says_when_the_cost_does_not_follow_the_tolerance() {
         .filter(|l| l.trim_start().starts_with("dopri5 (raw):"))
         .collect();
     assert!(
-        dopri5.iter().any(|l| l.contains("cost hardly moves")),
+        dopri5
+            .iter()
+            .any(|l| l.contains("cost does not follow the tolerance")),
         "{stdout}"
     );
     assert!(

@@ -376,6 +376,27 @@ fn tick(v: f64) -> String {
     }
 }
 
+/// Whether (x, y) can be drawn on these axes (finite, and positive on a log axis).
+fn drawable(x: f64, y: f64, log_x: bool, log_y: bool) -> bool {
+    x.is_finite() && y.is_finite() && (!log_x || x > 0.0) && (!log_y || y > 0.0)
+}
+
+/// The polygon of a curve's band: along its lower edge and back along its upper one, where
+/// both can be drawn.
+fn band_outline(c: &Curve, log_x: bool, log_y: bool) -> Vec<(f64, f64)> {
+    let edge: Vec<(f64, (f64, f64))> = c
+        .points
+        .iter()
+        .zip(&c.band)
+        .filter(|(p, b)| drawable(p.0, b.0, log_x, log_y) && drawable(p.0, b.1, log_x, log_y))
+        .map(|(p, b)| (p.0, *b))
+        .collect();
+    edge.iter()
+        .map(|(x, b)| (*x, b.0))
+        .chain(edge.iter().rev().map(|(x, b)| (*x, b.1)))
+        .collect()
+}
+
 fn draw_lines<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     plot: &LinePlot,
@@ -415,24 +436,7 @@ fn draw_lines<DB: DrawingBackend>(
                 .draw()?;
             // Bands first, under every line.
             for c in plot.curves.iter().filter(|c| !c.band.is_empty()) {
-                let ok = |x: f64, y: f64| {
-                    x.is_finite()
-                        && y.is_finite()
-                        && (!plot.log_x || x > 0.0)
-                        && (!plot.log_y || y > 0.0)
-                };
-                let edge: Vec<(f64, (f64, f64))> = c
-                    .points
-                    .iter()
-                    .zip(&c.band)
-                    .filter(|(p, b)| ok(p.0, b.0) && ok(p.0, b.1))
-                    .map(|(p, b)| (p.0, *b))
-                    .collect();
-                let outline: Vec<(f64, f64)> = edge
-                    .iter()
-                    .map(|(x, b)| (*x, b.0))
-                    .chain(edge.iter().rev().map(|(x, b)| (*x, b.1)))
-                    .collect();
+                let outline = band_outline(c, plot.log_x, plot.log_y);
                 if outline.len() >= 4 {
                     chart.draw_series(std::iter::once(Polygon::new(
                         outline,
@@ -446,12 +450,7 @@ fn draw_lines<DB: DrawingBackend>(
                     .points
                     .iter()
                     .copied()
-                    .filter(|p| {
-                        p.0.is_finite()
-                            && p.1.is_finite()
-                            && (!plot.log_x || p.0 > 0.0)
-                            && (!plot.log_y || p.1 > 0.0)
-                    })
+                    .filter(|&(x, y)| drawable(x, y, plot.log_x, plot.log_y))
                     .collect();
                 let style = color.stroke_width(2);
                 let dashed = c.dashed;

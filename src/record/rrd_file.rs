@@ -141,7 +141,7 @@ pub fn rewrite(input: &Path, out: File, path: &Path, tolerant: bool) -> Result<u
     }
     enc.finish().map_err(|e| failed(&e))?;
     let mut bytes = enc.into_inner().map_err(|e| failed(&e))?;
-    order_footer(&mut bytes).map_err(|e| failed(&e))?;
+    order_footer(&mut bytes).map_err(|e| FileError::new("write", path, e))?;
     let mut w = BufWriter::new(out);
     w.write_all(&bytes)
         .and_then(|_| w.flush())
@@ -153,30 +153,34 @@ pub fn rewrite(input: &Path, out: File, path: &Path, tolerant: bool) -> Result<u
 /// layout) and the fields of each manifest's schema. The encoder builds both from hash maps, so
 /// their order — and the file's bytes — would change from run to run; readers find manifests
 /// by store and columns by name.
-fn order_footer(bytes: &mut Vec<u8>) -> Result<(), String> {
+fn order_footer(bytes: &mut Vec<u8>) -> std::io::Result<()> {
     use re_protos::common::v1alpha1::Schema;
     use re_protos::external::prost::Message as _;
     use re_protos::log_msg::v1alpha1::RrdFooter;
     use rerun::external::arrow::datatypes::Schema as ArrowSchema;
+    let bad = |what: String| std::io::Error::new(std::io::ErrorKind::InvalidData, what);
     let n = bytes.len();
     let tail = n
         .checked_sub(StreamFooter::ENCODED_SIZE_BYTES)
-        .ok_or("no stream footer")?;
+        .ok_or_else(|| bad("no stream footer".into()))?;
     let word = |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"));
     let (start, len) = (word(bytes, tail) as usize, word(bytes, tail + 8) as usize);
     // The footer message: a 16-byte header (kind, length), then the footer itself.
-    let header = start.checked_sub(16).ok_or("bad footer span")?;
+    let header = start
+        .checked_sub(16)
+        .ok_or_else(|| bad("bad footer span".into()))?;
     if start + len > tail {
-        return Err("bad footer span".into());
+        return Err(bad("bad footer span".into()));
     }
-    let mut footer = RrdFooter::decode(&bytes[start..start + len]).map_err(|e| e.to_string())?;
+    let mut footer =
+        RrdFooter::decode(&bytes[start..start + len]).map_err(|e| bad(e.to_string()))?;
     for m in &mut footer.manifests {
         if let Some(schema) = &m.sorbet_schema {
-            let arrow = ArrowSchema::try_from(schema).map_err(|e| e.to_string())?;
+            let arrow = ArrowSchema::try_from(schema).map_err(|e| bad(e.to_string()))?;
             let mut fields: Vec<_> = arrow.fields().iter().cloned().collect();
             fields.sort_by(|a, b| a.name().cmp(b.name()));
             let sorted = ArrowSchema::new_with_metadata(fields, arrow.metadata().clone());
-            m.sorbet_schema = Some(Schema::try_from(&sorted).map_err(|e| e.to_string())?);
+            m.sorbet_schema = Some(Schema::try_from(&sorted).map_err(|e| bad(e.to_string()))?);
         }
     }
     footer.manifests.sort_by_cached_key(|m| m.encode_to_vec());

@@ -448,6 +448,39 @@ fn fig2_evidence(
     })
 }
 
+/// Where the proposed law's unsuccessful runs stop (their final |x_T|), held against the
+/// stall-radius explanation and the K1 × ℓ_y map.
+fn stall_note(manifest: &Manifest, records: &[RunRecord]) -> Result<Option<String>, Error> {
+    let stalled: Vec<f64> = records
+        .iter()
+        .filter(|r| {
+            r.task.controller == Law::Lyapunov && r.summary.stop_reason != StopReason::TargetReached
+        })
+        .map(|r| r.summary.x_T_norm_final)
+        .collect();
+    if stalled.is_empty() {
+        return Ok(None);
+    }
+    // The sweep's own model (a campaign may have set K1 or ℓ_y), not the default's.
+    let model = SweepDef::from_manifest(manifest)?.base.model;
+    let (k1, l_y) = (model.k1, model.l_y);
+    let median = quantile(&stalled, 0.5);
+    Ok(Some(format!(
+        "The proposed law's {} unsuccessful runs end with |x_T| between {:.3} and {:.3} (median {:.3}): \
+         on the sliding surface y = K1·x_T the shepherd then stands (K1 − 1)|x_T| = {:.3} from the \
+         target (median), against ℓ_y = {l_y}. The K1 × ℓ_y map \
+         (`shepherd sweep experiments/k1-ly-map.toml`; README, \"Parameter studies\") finds that \
+         distance unchanged by ℓ_y (about 0.53 for every ℓ_y from 0.05 to 1): the stall is not where f_y \
+         changes to its near-field law (|x_T| = ℓ_y/(K1 − 1) = {:.3} here).",
+        stalled.len(),
+        quantile(&stalled, 0.0),
+        quantile(&stalled, 1.0),
+        median,
+        (k1 - 1.0) * median,
+        l_y / (k1 - 1.0)
+    )))
+}
+
 fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
     let (manifest, records) = fig2_evidence(o, ensemble)?;
     let outs = outcomes(&manifest, &records);
@@ -507,33 +540,8 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
             }
         }
     }
-    // Where the proposed law's unsuccessful runs stop: the final |x_T|.
-    let stalled: Vec<f64> = records
-        .iter()
-        .filter(|r| {
-            r.task.controller == Law::Lyapunov && r.summary.stop_reason != StopReason::TargetReached
-        })
-        .map(|r| r.summary.x_T_norm_final)
-        .collect();
-    if !stalled.is_empty() {
-        // The sweep's own model (a campaign may have set K1 or ℓ_y), not the default's.
-        let model = SweepDef::from_manifest(&manifest)?.base.model;
-        let (k1, l_y) = (model.k1, model.l_y);
-        let median = quantile(&stalled, 0.5);
-        numbers.push(format!(
-            "The proposed law's {} unsuccessful runs end with |x_T| between {:.3} and {:.3} (median {:.3}): \
-             on the sliding surface y = K1·x_T the shepherd then stands (K1 − 1)|x_T| = {:.3} from the \
-             target (median), against ℓ_y = {l_y}. The K1 × ℓ_y map \
-             (`shepherd sweep experiments/k1-ly-map.toml`; README, \"Parameter studies\") finds that \
-             distance unchanged by ℓ_y (about 0.53 for every ℓ_y from 0.05 to 1): the stall is not where f_y \
-             changes to its near-field law (|x_T| = ℓ_y/(K1 − 1) = {:.3} here).",
-            stalled.len(),
-            quantile(&stalled, 0.0),
-            quantile(&stalled, 1.0),
-            median,
-            (k1 - 1.0) * median,
-            l_y / (k1 - 1.0)
-        ));
+    if let Some(note) = stall_note(&manifest, &records)? {
+        numbers.push(note);
     }
     let absent = missing(&manifest, &records);
     if !absent.is_empty() {

@@ -69,18 +69,7 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
         observers.push(Box::new(Progress::new(exp.t_max)));
     }
     if !a.json {
-        out!(
-            "shepherd run: {} — {} ({}), {}, N = {}{}",
-            exp.name,
-            exp.law,
-            exp.dynamics.name(),
-            exp.integrator.describe(),
-            exp.n_sheep(),
-            exp.seed()
-                .map(|s| format!(", seed {s}"))
-                .unwrap_or_default()
-        );
-        out!("{}", conditions.report().trim_end());
+        report::run_header(&exp, &conditions);
     }
     if !conditions.theorem1 {
         eprintln!(
@@ -142,25 +131,10 @@ fn figure(a: &args::FigureArgs) -> Result<u8, Error> {
         viewer: None,
         force: a.force,
     };
-    shepherd::record::create_dir(&a.out)?;
+    shepherd::record::check_dir(&a.out)?;
     eprintln!("shepherd figure fig1: running 4 panels …");
     let (runs, images) = study::figures::fig1(&exps, &a.out, &outputs, &ensemble(None)?)?;
-    for r in &runs {
-        let s = &r.summary;
-        out!(
-            "{:<6} {:<9} N = {:<3} {:<15} t = {:<9.3} |x_T| = {:.4}  min pair distance {:.4}",
-            r.experiment.name,
-            s.controller,
-            s.n_sheep,
-            s.stop_reason.as_str(),
-            s.t_end,
-            s.x_T_norm_final,
-            s.min_pair_distance
-        );
-        for f in r.files.iter() {
-            out!("       wrote {}", f.display());
-        }
-    }
+    report::panels(&runs);
     for f in images {
         out!("wrote {}", f.display());
     }
@@ -182,34 +156,7 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
         return slurm_script(a, &def, &out, m);
     }
     let opened = sweep::open(&def, &out, shard)?;
-    let laws: Vec<&str> = def.controllers.iter().map(|l| l.as_str()).collect();
-    let cells = if def.vary.is_empty() {
-        String::new()
-    } else {
-        let keys: Vec<String> = def
-            .vary
-            .iter()
-            .map(|v| format!("{} ({})", v.key, v.values.len()))
-            .collect();
-        format!("{} cells of {} × ", def.cell_count(), keys.join(" × "))
-    };
-    eprintln!(
-        "shepherd sweep {}: {cells}N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {} to do, {} threads, into {}",
-        def.name,
-        def.sizes,
-        laws,
-        def.seeds[0],
-        def.seeds[def.seeds.len() - 1],
-        def.tasks().len(),
-        if shard.1 > 1 {
-            format!(" (shard {}/{})", shard.0, shard.1)
-        } else {
-            String::new()
-        },
-        opened.todo(),
-        ensemble.jobs,
-        out.display()
-    );
+    eprintln!("{}", def.banner(shard, opened.todo(), ensemble.jobs, &out));
     let report = opened.run(&ensemble, a.record_failures)?;
     out!(
         "{} of {} runs of this shard done ({} now, {} before)",
@@ -239,25 +186,15 @@ fn slurm_script(
     if a.shard.is_some() {
         return Err(ConfigError("--slurm-script makes its own shards; drop --shard".into()).into());
     }
-    let absolute = |p: &std::path::Path| {
-        std::path::absolute(p)
-            .map_err(|e| ConfigError(format!("cannot resolve {}: {e}", p.display())))
-    };
-    let exe = std::env::current_exe()
-        .map_err(|e| ConfigError(format!("cannot find the shepherd binary: {e}")))?;
-    let file = a.sweep.as_deref().map(absolute).transpose()?;
-    let out = absolute(out)?;
-    let script = sweep::slurm::script(&sweep::slurm::SlurmJob {
-        name: &def.name,
-        exe: &exe,
-        sweep: file.as_deref(),
-        sets: &a.set,
-        out: &out,
+    let script = sweep::slurm::script_for(
+        def,
+        a.sweep.as_deref(),
+        &a.set,
+        out,
         shards,
-        tasks: def.tasks().len(),
-        cpus: a.jobs.unwrap_or(4),
-        record_failures: a.record_failures,
-    })?;
+        a.jobs.unwrap_or(4),
+        a.record_failures,
+    )?;
     print!("{script}");
     Ok(0)
 }
@@ -330,13 +267,7 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
         .map(compare::parse_seeds)
         .transpose()?
         .unwrap_or_default();
-    let repeats = match a.repeats {
-        None => compare::Repeats::Auto,
-        Some(n) if n >= 1 => compare::Repeats::Fixed(n.min(u32::MAX as i64) as u32),
-        Some(n) => {
-            return Err(ConfigError(format!("--repeats {n}: give at least 1 timed repeat")).into())
-        }
-    };
+    let repeats = compare::Repeats::from_flag(a.repeats)?;
     let opts = compare::CompareOptions {
         grid,
         reference,
@@ -348,16 +279,7 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
         rrd: !a.no_rrd,
         progress: !a.quiet,
     };
-    let placements = opts.check(&exp)?.len();
-    eprintln!(
-        "shepherd compare {}: N = {}, {} cells + reference and its check, on {} placement{}, {} threads",
-        exp.name,
-        exp.n_sheep(),
-        opts.grid.len(),
-        placements,
-        if placements == 1 { "" } else { "s" },
-        ensemble.jobs
-    );
+    eprintln!("{}", opts.banner(&exp, ensemble.jobs)?);
     let c = compare::compare(&exp, &opts, &ensemble)?;
     out!("{}", compare::table(&c).trim_end());
     for f in &c.files {

@@ -1,9 +1,11 @@
 //! What the command line prints: the human summary of a run, and `out!`, the report's
 //! `println!`.
 
+use shepherd::conditions::Conditions;
 use shepherd::config::Experiment;
 use shepherd::record::RunFiles;
 use shepherd::run::Summary;
+use shepherd::study::figures::PanelRun;
 
 /// `println!` that goes on when stdout is closed (`shepherd run | head`): the work and its
 /// files matter more than the rest of the report.
@@ -12,6 +14,42 @@ macro_rules! out {
         use std::io::Write as _;
         let _ = writeln!(std::io::stdout(), $($t)*);
     }};
+}
+
+/// What `run` is about to do, and the conditions of the paper's theorems for it.
+pub fn run_header(exp: &Experiment, conditions: &Conditions) {
+    out!(
+        "shepherd run: {} — {} ({}), {}, N = {}{}",
+        exp.name,
+        exp.law,
+        exp.dynamics.name(),
+        exp.integrator.describe(),
+        exp.n_sheep(),
+        exp.seed()
+            .map(|s| format!(", seed {s}"))
+            .unwrap_or_default()
+    );
+    out!("{}", conditions.report().trim_end());
+}
+
+/// One line per panel of `figure`, with the files it recorded.
+pub fn panels(runs: &[PanelRun]) {
+    for r in runs {
+        let s = &r.summary;
+        out!(
+            "{:<6} {:<9} N = {:<3} {:<15} t = {:<9.3} |x_T| = {:.4}  min pair distance {:.4}",
+            r.experiment.name,
+            s.controller,
+            s.n_sheep,
+            s.stop_reason.as_str(),
+            s.t_end,
+            s.x_T_norm_final,
+            s.min_pair_distance
+        );
+        for f in r.files.iter() {
+            out!("       wrote {}", f.display());
+        }
+    }
 }
 
 /// The summary of a run for people.

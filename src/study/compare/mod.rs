@@ -16,7 +16,7 @@
 //! - Slopes are reported only where they mean something, and a recommendation names the
 //!   cheapest cell that reaches each accuracy band.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
@@ -186,6 +186,19 @@ pub enum Repeats {
     Fixed(u32),
 }
 
+impl Repeats {
+    /// From `--repeats`: none for automatic, else at least one.
+    pub fn from_flag(n: Option<i64>) -> Result<Repeats, ConfigError> {
+        match n {
+            None => Ok(Repeats::Auto),
+            Some(n) if n >= 1 => Ok(Repeats::Fixed(n.min(i64::from(u32::MAX)) as u32)),
+            Some(n) => Err(ConfigError(format!(
+                "--repeats {n}: give at least 1 timed repeat"
+            ))),
+        }
+    }
+}
+
 /// Wall time the automatic repeats of a cell add up to at least (unless five come first).
 const TIMED_SECONDS: f64 = 0.2;
 /// Most automatic repeats of a cell.
@@ -226,6 +239,19 @@ pub struct CompareOptions {
 }
 
 impl CompareOptions {
+    /// The line a comparison starts with (after [`CompareOptions::check`] of its input).
+    pub fn banner(&self, exp: &Experiment, jobs: usize) -> Result<String, Error> {
+        let placements = self.check(exp)?.len();
+        Ok(format!(
+            "shepherd compare {}: N = {}, {} cells + reference and its check, on {placements} \
+             placement{}, {jobs} threads",
+            exp.name,
+            exp.n_sheep(),
+            self.grid.len(),
+            if placements == 1 { "" } else { "s" },
+        ))
+    }
+
     /// Refuses what cannot be run before anything is run or written: an empty grid, a bad
     /// bound or repeat count, placements for a file-read swarm, an output path that is not a
     /// folder. Returns the placements.
@@ -374,7 +400,7 @@ pub enum Slope {
     Tolerance(f64),
     /// Against RHS evaluations, where the cost spans at least 2×: minus the order per unit work.
     Work(f64),
-    /// The cost hardly moves with the tolerance (RHS calls within this factor).
+    /// The cost does not follow the tolerance: RHS calls span less than 2× (this factor).
     StabilityLimited(f64),
 }
 
@@ -618,153 +644,31 @@ pub fn compare(
         .collect::<Result<_, _>>()?;
     let (reference, check) = references(exp, opts);
     let _lock = FolderLock::create(&opts.out, "compare")?;
-
-    let rrd = if opts.rrd {
-        Some(Partial::create_held(&opts.out.join("compare.rrd"))?.0)
+    let overlay = if opts.rrd {
+        Some(Overlay::open(exp, &opts.out)?)
     } else {
         None
     };
-    let name = format!("compare-{}", exp.name);
-    let stream = match &rrd {
-        Some(p) => {
-            let sink = RrdSink {
-                file: Some(p.partial().to_path_buf()),
-                viewer: None,
-            };
-            let s = open_stream(&sink, &name, &name)?;
-            let _ = s.log_static(
-                "experiment",
-                &rerun::TextDocument::new(exp.to_commented_toml()),
-            );
-            Some(s)
-        }
-        None => None,
+    let runs = Runs {
+        experiments: &experiments,
+        reference: &reference,
+        check: &check,
+        opts,
     };
-    let mut tasks: Vec<(usize, Job)> = Vec::new();
-    for k in 0..seeds.len() {
-        tasks.push((k, Job::Reference));
-        tasks.push((k, Job::Check));
-        tasks.extend((0..opts.grid.len()).map(|i| (k, Job::Point(i))));
-    }
-    let point_of = |job: &Job| match job {
-        Job::Reference => &reference,
-        Job::Check => &check,
-        Job::Point(i) => &opts.grid[*i],
-    };
-    let ensemble = ensemble.clone().with_max_wall(opts.max_wall);
-    let mut done: Vec<Option<Measured>> = (0..tasks.len()).map(|_| None).collect();
-    let ran = ensemble.run(
-        &tasks,
-        |_| 0.0,
-        |(k, job), limits| {
-            let e = &experiments[*k];
-            let g = point_of(job);
-            let mut problem = e.problem()?;
-            problem.dynamics = g.dynamics;
-            let limits = Limits {
-                max_steps: e.max_steps,
-                max_wall: limits.max_wall.or(e.max_wall),
-                interrupt: limits.interrupt.clone(),
-            };
-            // The first placement's runs go to compare.rrd (the check run would only repeat
-            // the reference).
-            let recorder = stream
-                .as_ref()
-                .filter(|_| *k == 0 && !matches!(job, Job::Check))
-                .map(|s| {
-                    RrdRecorder::new(
-                        s.clone(),
-                        format!("runs/{}/", g.label()),
-                        String::new(),
-                        false,
-                    )
-                    .in_overlay(g.label(), method_color(g.spec.method()))
-                });
-            measure(&problem, &g.spec, &limits, opts.repeats, recorder)
-        },
-        |i, m| {
-            done[i] = Some(m?);
-            let (k, job) = &tasks[i];
-            Ok(format!("{} (seed {:?})", point_of(job).label(), seeds[*k]))
-        },
-    );
-    let discard = |stream: Option<rerun::RecordingStream>| {
-        if let Some(s) = stream {
-            s.disconnect();
-        }
-        if let Some(p) = &rrd {
-            p.discard();
-        }
-    };
-    let ran = match ran {
-        Ok(r) => r,
+    let done = match runs
+        .measure_all(ensemble, overlay.as_ref())
+        .and_then(|done| runs.require_references(&seeds, done))
+    {
+        Ok(done) => done,
         Err(e) => {
-            discard(stream);
+            if let Some(o) = overlay {
+                o.discard();
+            }
             return Err(e);
         }
     };
-    if ran.interrupted || done.iter().any(Option::is_none) {
-        discard(stream);
-        return Err(Error::Interrupted("interrupted; nothing written".into()));
-    }
-    let done: Vec<Measured> = done.into_iter().flatten().collect();
-    let per_seed = opts.grid.len() + 2;
-    let (n, target) = (exp.n_sheep(), exp.target);
-    // The references must have covered what the cells are measured on.
-    for (k, seed) in seeds.iter().enumerate() {
-        let r = &done[k * per_seed];
-        if !r.summary.stop_reason.is_complete() || r.summary.failure.is_some() {
-            discard(stream);
-            return Err(Error::study(format!(
-                "the reference run ({}, {}{}) stopped at t = {} ({}){}: there is nothing to \
-                 measure errors against; give a --reference that can finish, or a larger --max-wall",
-                reference.spec.describe(),
-                reference.dynamics.name(),
-                seed.map(|s| format!(", seed {s}")).unwrap_or_default(),
-                r.summary.t_end,
-                r.summary.stop_reason.as_str(),
-                r.summary
-                    .failure
-                    .as_deref()
-                    .map(|f| format!(": {f}"))
-                    .unwrap_or_default()
-            )));
-        }
-    }
-    let reference_errors: Vec<f64> = (0..seeds.len())
-        .map(|k| {
-            let (r, c) = (&done[k * per_seed], &done[k * per_seed + 1]);
-            if c.summary.stop_reason.is_complete() {
-                errors(n, target, c, r).get(opts.norm)
-            } else {
-                f64::NAN
-            }
-        })
-        .collect();
+    let (cells, reference_errors) = runs.reduce(exp, &seeds, &done);
     let reference_error = quantile(&reference_errors, 0.5);
-    let cells: Vec<Cell> = opts
-        .grid
-        .iter()
-        .enumerate()
-        .map(|(i, g)| {
-            let rows: Vec<SeedRow> = (0..seeds.len())
-                .map(|k| {
-                    let m = &done[k * per_seed + 2 + i];
-                    SeedRow {
-                        label: g.label(),
-                        seed: seeds[k],
-                        summary: m.summary.clone(),
-                        errors: errors(n, target, m, &done[k * per_seed]),
-                        stats: m.stats,
-                        walls: m.walls.clone(),
-                        v_rises: VRises::of(&m.trace.samples),
-                        reference_error: reference_errors[k],
-                    }
-                })
-                .collect();
-            cell(g.clone(), rows, opts.norm, reference_error)
-        })
-        .collect();
     let slopes = report::slopes(&cells, opts.norm);
     let recommendations = report::recommend(&cells, opts.norm, reference_error);
     let info = ReferenceInfo {
@@ -781,22 +685,11 @@ pub fn compare(
         ),
     };
     let mut files = report::write(&opts.out, exp, &info, opts.norm, &cells, &recommendations)?;
-    if let (Some(s), Some(p)) = (stream, &rrd) {
+    if let Some(o) = overlay {
         let labels: Vec<String> = std::iter::once(reference.label())
             .chain(opts.grid.iter().map(GridPoint::label))
             .collect();
-        let mut bounds = Bounds::default();
-        for k in (0..per_seed).filter(|&k| k != 1) {
-            for st in &done[k].trace.states {
-                for i in 0..n {
-                    bounds.include([st[i], st[n + i]]);
-                }
-                bounds.include([st[2 * n], st[2 * n + 1]]);
-            }
-        }
-        overlay_layout(&name, &labels, &bounds).send(&s)?;
-        close(&s, p)?;
-        files.push(p.path().to_path_buf());
+        files.push(o.finish(&labels, &runs.first_placement_bounds(exp.n_sheep(), &done))?);
     }
     Ok(Comparison {
         reference: info.describe.clone(),
@@ -808,6 +701,218 @@ pub fn compare(
         recommendations,
         files,
     })
+}
+
+/// `compare.rrd` while it is written: the partial file and the stream into it.
+struct Overlay {
+    file: Partial,
+    stream: rerun::RecordingStream,
+    name: String,
+}
+
+impl Overlay {
+    fn open(exp: &Experiment, out: &Path) -> Result<Overlay, Error> {
+        let file = Partial::create_held(&out.join("compare.rrd"))?.0;
+        let name = format!("compare-{}", exp.name);
+        let sink = RrdSink {
+            file: Some(file.partial().to_path_buf()),
+            viewer: None,
+        };
+        let stream = open_stream(&sink, &name, &name)?;
+        let _ = stream.log_static(
+            "experiment",
+            &rerun::TextDocument::new(exp.to_commented_toml()),
+        );
+        Ok(Overlay { file, stream, name })
+    }
+
+    /// A recorder of one run under `runs/<label>/`, drawn in its method's colour.
+    fn recorder(&self, g: &GridPoint) -> RrdRecorder {
+        RrdRecorder::new(
+            self.stream.clone(),
+            format!("runs/{}/", g.label()),
+            String::new(),
+            false,
+        )
+        .in_overlay(g.label(), method_color(g.spec.method()))
+    }
+
+    fn discard(self) {
+        self.stream.disconnect();
+        self.file.discard();
+    }
+
+    /// Sends the layout (the runs `labels`, framed to `bounds`) and publishes the file.
+    fn finish(self, labels: &[String], bounds: &Bounds) -> Result<PathBuf, Error> {
+        overlay_layout(&self.name, labels, bounds).send(&self.stream)?;
+        close(&self.stream, &self.file)?;
+        Ok(self.file.path().to_path_buf())
+    }
+}
+
+/// The runs of a comparison: for each placement k, the reference, its check and every grid
+/// point, at indices k·(grid + 2) + {0, 1, 2 + i}.
+struct Runs<'a> {
+    experiments: &'a [Experiment],
+    reference: &'a GridPoint,
+    check: &'a GridPoint,
+    opts: &'a CompareOptions,
+}
+
+impl Runs<'_> {
+    fn per_seed(&self) -> usize {
+        self.opts.grid.len() + 2
+    }
+
+    fn point(&self, job: &Job) -> &GridPoint {
+        match job {
+            Job::Reference => self.reference,
+            Job::Check => self.check,
+            Job::Point(i) => &self.opts.grid[*i],
+        }
+    }
+
+    /// Every run on the ensemble, in task order; the first placement's runs (not the check,
+    /// which would only repeat the reference) also go to the overlay.
+    fn measure_all(
+        &self,
+        ensemble: &Ensemble,
+        overlay: Option<&Overlay>,
+    ) -> Result<Vec<Measured>, Error> {
+        let tasks: Vec<(usize, Job)> = (0..self.experiments.len())
+            .flat_map(|k| {
+                [(k, Job::Reference), (k, Job::Check)]
+                    .into_iter()
+                    .chain((0..self.opts.grid.len()).map(move |i| (k, Job::Point(i))))
+            })
+            .collect();
+        let ensemble = ensemble.clone().with_max_wall(self.opts.max_wall);
+        let mut done: Vec<Option<Measured>> = (0..tasks.len()).map(|_| None).collect();
+        let ran = ensemble.run(
+            &tasks,
+            |_| 0.0,
+            |(k, job), limits| {
+                let e = &self.experiments[*k];
+                let g = self.point(job);
+                let mut problem = e.problem()?;
+                problem.dynamics = g.dynamics;
+                let limits = Limits {
+                    max_steps: e.max_steps,
+                    max_wall: limits.max_wall.or(e.max_wall),
+                    interrupt: limits.interrupt.clone(),
+                };
+                let recorder = overlay
+                    .filter(|_| *k == 0 && !matches!(job, Job::Check))
+                    .map(|o| o.recorder(g));
+                measure(&problem, &g.spec, &limits, self.opts.repeats, recorder)
+            },
+            |i, m| {
+                done[i] = Some(m?);
+                let (k, job) = &tasks[i];
+                let seed = self.experiments[*k].seed();
+                Ok(format!(
+                    "{} (seed {})",
+                    self.point(job).label(),
+                    seed.map_or("–".into(), |s| s.to_string())
+                ))
+            },
+        )?;
+        if ran.interrupted || done.iter().any(Option::is_none) {
+            return Err(Error::Interrupted("interrupted; nothing written".into()));
+        }
+        Ok(done.into_iter().flatten().collect())
+    }
+
+    /// The references must have covered what the cells are measured on.
+    fn require_references(
+        &self,
+        seeds: &[Option<u64>],
+        done: Vec<Measured>,
+    ) -> Result<Vec<Measured>, Error> {
+        for (k, seed) in seeds.iter().enumerate() {
+            let r = &done[k * self.per_seed()].summary;
+            if !r.stop_reason.is_complete() || r.failure.is_some() {
+                return Err(Error::study(format!(
+                    "the reference run ({}, {}{}) stopped at t = {} ({}){}: there is nothing to \
+                     measure errors against; give a --reference that can finish, or a larger --max-wall",
+                    self.reference.spec.describe(),
+                    self.reference.dynamics.name(),
+                    seed.map(|s| format!(", seed {s}")).unwrap_or_default(),
+                    r.t_end,
+                    r.stop_reason.as_str(),
+                    r.failure
+                        .as_deref()
+                        .map(|f| format!(": {f}"))
+                        .unwrap_or_default()
+                )));
+            }
+        }
+        Ok(done)
+    }
+
+    /// The cells (each grid point's placements against their references) and each
+    /// placement's reference error (its reference against the check; NaN if the check did not
+    /// finish).
+    fn reduce(
+        &self,
+        exp: &Experiment,
+        seeds: &[Option<u64>],
+        done: &[Measured],
+    ) -> (Vec<Cell>, Vec<f64>) {
+        let (n, target, norm, per_seed) =
+            (exp.n_sheep(), exp.target, self.opts.norm, self.per_seed());
+        let reference_errors: Vec<f64> = (0..seeds.len())
+            .map(|k| {
+                let (r, c) = (&done[k * per_seed], &done[k * per_seed + 1]);
+                if c.summary.stop_reason.is_complete() {
+                    errors(n, target, c, r).get(norm)
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect();
+        let reference_error = quantile(&reference_errors, 0.5);
+        let cells = self
+            .opts
+            .grid
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                let rows: Vec<SeedRow> = (0..seeds.len())
+                    .map(|k| {
+                        let m = &done[k * per_seed + 2 + i];
+                        SeedRow {
+                            label: g.label(),
+                            seed: seeds[k],
+                            summary: m.summary.clone(),
+                            errors: errors(n, target, m, &done[k * per_seed]),
+                            stats: m.stats,
+                            walls: m.walls.clone(),
+                            v_rises: VRises::of(&m.trace.samples),
+                            reference_error: reference_errors[k],
+                        }
+                    })
+                    .collect();
+                cell(g.clone(), rows, norm, reference_error)
+            })
+            .collect();
+        (cells, reference_errors)
+    }
+
+    /// Where the first placement's recorded runs went (the reference and every grid point):
+    /// the overlay is framed to it.
+    fn first_placement_bounds(&self, n: usize, done: &[Measured]) -> Bounds {
+        let mut bounds = Bounds::default();
+        for k in (0..self.per_seed()).filter(|&k| k != 1) {
+            for st in &done[k].trace.states {
+                for i in 0..n {
+                    bounds.include([st[i], st[n + i]]);
+                }
+                bounds.include([st[2 * n], st[2 * n + 1]]);
+            }
+        }
+        bounds
+    }
 }
 
 /// A cell's rows reduced: medians and spreads over the placements.

@@ -443,8 +443,8 @@ fn sentence(s: &Slope) -> String {
             format!("order per unit work {p:.2} (minus the slope against RHS evaluations)")
         }
         Slope::StabilityLimited(span) => format!(
-            "cost hardly moves with the tolerance (RHS evaluations within {span:.2}×): the step \
-             is bounded by stability or the output grid, not accuracy; no slope against work"
+            "cost does not follow the tolerance (RHS evaluations span {span:.2}×, under 2×): \
+             stability-limited (or bounded by the output grid), not accuracy; no slope against work"
         ),
     }
 }
@@ -460,6 +460,15 @@ fn time(t: f64) -> String {
 
 /// The table for stdout: the reference, the cells, the slopes and the recommendations.
 pub fn table(c: &Comparison) -> String {
+    let mut s = table_reference(c);
+    table_cells(c, &mut s);
+    table_slopes(c, &mut s);
+    table_recommendations(c, &mut s);
+    s
+}
+
+/// What the reference was, its own error, and the placements.
+fn table_reference(c: &Comparison) -> String {
     let info = &c.reference_info;
     let spread = if c.seeds.len() > 1 {
         format!(
@@ -496,6 +505,11 @@ pub fn table(c: &Comparison) -> String {
             ""
         }
     );
+    s
+}
+
+/// One row per cell, and how the times were taken.
+fn table_cells(c: &Comparison, s: &mut String) {
     let many = c.seeds.len() > 1;
     let (lw, sw) = c.cells.iter().fold((4, 4), |(l, w), x| {
         (
@@ -578,6 +592,10 @@ pub fn table(c: &Comparison) -> String {
             format!("{lo}–{hi}")
         }
     );
+}
+
+/// The slopes, or the sentence that says why there is none.
+fn table_slopes(c: &Comparison, s: &mut String) {
     if !c.slopes.is_empty() {
         let _ = writeln!(
             s,
@@ -597,6 +615,10 @@ pub fn table(c: &Comparison) -> String {
             }
         }
     }
+}
+
+/// The cheapest cell per accuracy band.
+fn table_recommendations(c: &Comparison, s: &mut String) {
     let _ = writeln!(
         s,
         "\ncheapest cell per accuracy band (error ≤ band on every placement, no failures):"
@@ -617,5 +639,4 @@ pub fn table(c: &Comparison) -> String {
         };
         let _ = writeln!(s, "  ≤ {:.0e}: {what}", r.band);
     }
-    s
 }

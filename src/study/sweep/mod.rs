@@ -379,6 +379,37 @@ pub fn describe_task(manifest: &Manifest, t: &Task) -> String {
 }
 
 impl SweepDef {
+    /// The line a sweep starts with: what it runs, how much of it is left, where it goes.
+    pub fn banner(&self, shard: (usize, usize), todo: usize, jobs: usize, out: &Path) -> String {
+        let laws: Vec<&str> = self.controllers.iter().map(|l| l.as_str()).collect();
+        let cells = if self.vary.is_empty() {
+            String::new()
+        } else {
+            let keys: Vec<String> = self
+                .vary
+                .iter()
+                .map(|v| format!("{} ({})", v.key, v.values.len()))
+                .collect();
+            format!("{} cells of {} × ", self.cell_count(), keys.join(" × "))
+        };
+        format!(
+            "shepherd sweep {}: {cells}N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {todo} to do, \
+             {jobs} threads, into {}",
+            self.name,
+            self.sizes,
+            laws,
+            self.seeds[0],
+            self.seeds[self.seeds.len() - 1],
+            self.tasks().len(),
+            if shard.1 > 1 {
+                format!(" (shard {}/{})", shard.0, shard.1)
+            } else {
+                String::new()
+            },
+            out.display()
+        )
+    }
+
     /// One task for messages ([`describe_task`]).
     pub fn describe(&self, t: &Task) -> String {
         describe_task(&self.manifest(), t)

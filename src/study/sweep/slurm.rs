@@ -7,6 +7,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use super::SweepDef;
 use crate::config::ConfigError;
 
 /// What the script runs.
@@ -29,6 +30,38 @@ pub struct SlurmJob<'a> {
     pub cpus: usize,
     /// `--record-failures` for the merge.
     pub record_failures: usize,
+}
+
+/// The script for `def` run from this binary: the sweep file and the output folder made
+/// absolute, so the script runs from any directory.
+pub fn script_for(
+    def: &SweepDef,
+    file: Option<&Path>,
+    sets: &[String],
+    out: &Path,
+    shards: usize,
+    cpus: usize,
+    record_failures: usize,
+) -> Result<String, ConfigError> {
+    let absolute = |p: &Path| {
+        std::path::absolute(p)
+            .map_err(|e| ConfigError(format!("cannot resolve {}: {e}", p.display())))
+    };
+    let exe = std::env::current_exe()
+        .map_err(|e| ConfigError(format!("cannot find the shepherd binary: {e}")))?;
+    let file = file.map(absolute).transpose()?;
+    let out = absolute(out)?;
+    script(&SlurmJob {
+        name: &def.name,
+        exe: &exe,
+        sweep: file.as_deref(),
+        sets,
+        out: &out,
+        shards,
+        tasks: def.tasks().len(),
+        cpus,
+        record_failures,
+    })
 }
 
 /// `s` quoted for a POSIX shell.
