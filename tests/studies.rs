@@ -20,6 +20,17 @@ fn small_sweep() -> SweepDef {
     SweepDef::load(None, &sets).expect("valid sweep")
 }
 
+/// The Fig. 2 campaign (which sets `[model] K1`) with `"model.K1"` in its own `[sweep.vary]`.
+fn root_file_with_vary() -> tempfile::NamedTempFile {
+    let text = shepherd::study::sweep::DEFAULT_SWEEP.replace(
+        "[sweep.methods]",
+        "[sweep.vary]\n\"model.K1\" = [2.0, 3.0]\n\n[sweep.methods]",
+    );
+    let mut f = tempfile::Builder::new().suffix(".toml").tempfile().unwrap();
+    std::io::Write::write_all(&mut f, text.as_bytes()).unwrap();
+    f
+}
+
 fn flag() -> Ensemble {
     Ensemble::new(None, Ensemble::no_interrupt())
 }
@@ -178,8 +189,14 @@ fn a_sweep_plot_has_the_expected_size_and_bad_sweeps_exit_2() {
             "give the seeds in sweep.seeds",
         ),
         (
-            vec!["sweep", "--set", r#"sweep.vary={"model.K1"=[1.5,2]}"#],
-            "model.K1 is also set in [model] (K1 = 1.5)",
+            vec![
+                "sweep",
+                "--set",
+                "model.K1=2.0",
+                "--set",
+                r#"sweep.vary={"model.K1"=[1.5,2]}"#,
+            ],
+            "model.K1 is also set in [model] (K1 = 2.0)",
         ),
         (
             vec![
@@ -223,12 +240,30 @@ fn a_varied_sweep_reports_each_cell_and_merges_like_a_whole_one() {
     .iter()
     .map(|s| s.to_string())
     .collect();
-    // The default sweep sets K1; a varied key must not be set elsewhere.
+    // A varied key must not also be set on the command line…
     let mut sets = sets;
     sets.push("model.K1=1.5".into());
     let e = SweepDef::load(None, &sets).unwrap_err();
     assert!(e.to_string().contains("model.K1 is also set"), "{e}");
     sets.pop();
+    // … but varied from the command line it wins over the file's own value (the default
+    // campaign sets K1 = 1.5): every cell runs its own K1.
+    let def = SweepDef::load(None, &sets).unwrap();
+    assert_eq!(def.cell_count(), 6);
+    let k1: std::collections::BTreeSet<String> = def
+        .tasks()
+        .iter()
+        .map(|t| def.experiment(t).unwrap().model.k1.to_string())
+        .collect();
+    assert_eq!(k1, ["2", "3"].map(String::from).into());
+    // A file that sets a key and varies it is refused, naming both.
+    let file = root_file_with_vary();
+    let e = SweepDef::load(Some(file.path()), &[]).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("model.K1 is also set in [model] (K1 = 1.5)"),
+        "{e}"
+    );
     let preset = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/k1-ly-map.toml");
     let def = SweepDef::load(Some(&preset), &sets[..5]).unwrap();
     assert_eq!(def.cell_count(), 64, "the preset's 8 × 8 map");

@@ -289,6 +289,19 @@ pub fn lookup<'t>(table: &'t Table, path: &str) -> Option<&'t Value> {
     Some(v)
 }
 
+/// Removes the value at the dotted `path` from `table`, if there is one.
+pub fn remove(table: &mut Table, path: &str) -> Option<Value> {
+    let (parents, last) = match path.rsplit_once('.') {
+        Some((p, l)) => (Some(p), l),
+        None => (None, path),
+    };
+    let mut t = table;
+    for p in parents.into_iter().flat_map(|p| p.split('.')) {
+        t = t.get_mut(p)?.as_table_mut()?;
+    }
+    t.remove(last)
+}
+
 /// A value as TOML, floats in their shortest exact form (`1e-9`, not `0.000000001`).
 fn show(v: &Value) -> String {
     match v {

@@ -38,7 +38,18 @@ pub fn wilson95(k: usize, n: usize) -> (f64, f64) {
     let denom = 1.0 + z * z / n;
     let centre = (p + z * z / (2.0 * n)) / denom;
     let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
-    ((centre - half).max(0.0), (centre + half).min(1.0))
+    // At k = 0 (k = n) the bound is exactly 0 (1); the subtraction leaves a rounding residue.
+    let lo = if k == 0.0 {
+        0.0
+    } else {
+        (centre - half).max(0.0)
+    };
+    let hi = if k == n {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
+    (lo, hi)
 }
 
 /// Least-squares slope of ln y against ln x over the points where both are positive and
@@ -122,5 +133,7 @@ mod tests {
         assert!(lo > 0.96 && lo < 1.0 && hi == 1.0);
         let (lo, hi) = wilson95(50, 100);
         assert!((lo - 0.4038).abs() < 1e-3 && (hi - 0.5962).abs() < 1e-3);
+        let (lo, hi) = wilson95(0, 3);
+        assert!(lo == 0.0 && (hi - 0.5615).abs() < 1e-3);
     }
 }

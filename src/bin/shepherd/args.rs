@@ -278,7 +278,8 @@ pub struct SweepArgs {
     /// Sweep file (an experiment file with a [sweep] section); the embedded Fig. 2 campaign if omitted.
     pub sweep: Option<PathBuf>,
     /// Override a setting: section.key=value, also sweep.n_sheep=[10,20], sweep.seeds=[1,10],
-    /// sweep.methods.farthest=rkc (repeatable).
+    /// sweep.methods.farthest=rkc, or a parameter study: 'sweep.vary={"model.K1"=[1.5,2,3]}'
+    /// (repeatable).
     #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
     pub set: Vec<String>,
     /// Output folder (default recordings/<name>); running again in the same folder resumes.

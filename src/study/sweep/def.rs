@@ -8,8 +8,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{
-    keys, spec_from_table, ConfigError, DynamicsChoice, Experiment, Law, Override, Source,
-    MAX_SHEEP,
+    keys, parse_table, spec_from_table, ConfigError, DynamicsChoice, Experiment, Law, Override,
+    Source, MAX_SHEEP,
 };
 use crate::integrate::Method;
 
@@ -170,7 +170,7 @@ impl SweepDef {
             .map(|s| Override::parse(s))
             .collect::<Result<Vec<_>, _>>()?;
         let source = Source::read_or(path, DEFAULT_SWEEP, "fig2", "sweep")?;
-        let (spec, table) = source.spec(&overrides)?;
+        let (mut spec, mut table) = source.spec(&overrides)?;
         let Some(sweep) = &spec.sweep else {
             return bad(format!(
                 "{}: no [sweep] section; this is not a sweep file",
@@ -178,7 +178,34 @@ impl SweepDef {
             ));
         };
         varied(&sweep.vary, !sweep.methods.is_empty())?;
-        // A key both varied and set elsewhere would be ambiguous: which value is the base?
+        // A key varied from the command line over a file that sets it: the command line wins,
+        // as any --set does (`--set 'sweep.vary={"model.K1"=[2,3]}'` on the Fig. 2 campaign).
+        let file = parse_table(&source.text, &source.origin)?;
+        let in_file_vary = |key: &str| {
+            keys::lookup(&file, "sweep.vary")
+                .and_then(|v| v.as_table())
+                .is_some_and(|t| t.contains_key(key))
+        };
+        let mut dropped = false;
+        let set_here = |key: &str| {
+            let parts: Vec<&str> = key.split('.').collect();
+            overrides
+                .iter()
+                .any(|o| parts.starts_with(&o.path.iter().map(String::as_str).collect::<Vec<_>>()))
+        };
+        for key in sweep.vary.keys() {
+            let set_by_file = keys::lookup(&file, key).is_some() && !set_here(key);
+            if !in_file_vary(key) && set_by_file {
+                keys::remove(&mut table, key);
+                dropped = true;
+            }
+        }
+        if dropped {
+            spec = spec_from_table(table.clone(), &source.origin)?;
+        }
+        let sweep = spec.sweep.as_ref().expect("checked above");
+        // A key both varied and set elsewhere in the same place would be ambiguous: which
+        // value is the base?
         for key in sweep.vary.keys() {
             if let Some(v) = keys::lookup(&table, key) {
                 let (section, name) = key.split_once('.').unwrap_or(("", key));
