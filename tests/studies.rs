@@ -250,6 +250,15 @@ fn a_varied_sweep_reports_each_cell_and_merges_like_a_whole_one() {
     // campaign sets K1 = 1.5): every cell runs its own K1.
     let def = SweepDef::load(None, &sets).unwrap();
     assert_eq!(def.cell_count(), 6);
+    // c1 is the baseline's gain: the lyapunov cells over it repeat the same runs, and the
+    // sweep says so; K1 applies to lyapunov.
+    assert_eq!(
+        def.warnings(),
+        [
+            "sweep.vary: controller.c1 applies only to the farthest baseline; the lyapunov cells \
+          repeat the same runs"
+        ]
+    );
     let k1: std::collections::BTreeSet<String> = def
         .tasks()
         .iter()
@@ -267,6 +276,7 @@ fn a_varied_sweep_reports_each_cell_and_merges_like_a_whole_one() {
     let preset = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/k1-ly-map.toml");
     let def = SweepDef::load(Some(&preset), &sets[..5]).unwrap();
     assert_eq!(def.cell_count(), 64, "the preset's 8 × 8 map");
+    assert!(def.warnings().is_empty(), "{:?}", def.warnings());
 
     let fig2 = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/fig2.toml");
     let text = read(&fig2).replace("K1 = 1.5\n", "");

@@ -155,6 +155,9 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
     if let Some(m) = a.slurm_script {
         return slurm_script(a, &def, &out, m);
     }
+    for w in def.warnings() {
+        eprintln!("warning: {w}");
+    }
     let opened = sweep::open(&def, &out, shard)?;
     eprintln!("{}", def.banner(shard, opened.todo(), ensemble.jobs, &out));
     let report = opened.run(&ensemble, a.record_failures)?;

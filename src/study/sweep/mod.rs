@@ -379,6 +379,28 @@ pub fn describe_task(manifest: &Manifest, t: &Task) -> String {
 }
 
 impl SweepDef {
+    /// What to warn of before running: varied keys that a controller of the sweep ignores
+    /// (its cells would repeat the same runs).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        for v in &self.vary {
+            let Some(applies) = crate::config::keys::find(&v.key).and_then(|k| k.applies) else {
+                continue;
+            };
+            for law in &self.controllers {
+                let mut spec = self.base.spec.clone();
+                spec.controller.law = *law;
+                if !(applies.when)(&spec) {
+                    w.push(format!(
+                        "sweep.vary: {} applies only to {}; the {} cells repeat the same runs",
+                        v.key, applies.by, law
+                    ));
+                }
+            }
+        }
+        w
+    }
+
     /// The line a sweep starts with: what it runs, how much of it is left, where it goes.
     pub fn banner(&self, shard: (usize, usize), todo: usize, jobs: usize, out: &Path) -> String {
         let laws: Vec<&str> = self.controllers.iter().map(|l| l.as_str()).collect();
