@@ -7,7 +7,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{both, range, rgb, tick, DrawResult, Figure, Rgb};
+use super::{both, range, rgb, tick, DrawResult, Figure, Plot, Rgb, SideBySide};
 use crate::error::FileError;
 use crate::study::stats::quantile;
 
@@ -221,16 +221,9 @@ pub struct BoxPlot {
     pub marker: Option<f64>,
 }
 
-struct BoxFigure<'a>(&'a [BoxPlot]);
-
-impl Figure for BoxFigure<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        root.fill(&WHITE)?;
-        let n = self.0.len().max(1);
-        for (area, p) in root.split_evenly((1, n)).iter().zip(self.0) {
-            draw_boxes(area, p)?;
-        }
-        Ok(())
+impl Plot for BoxPlot {
+    fn draw_in<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        draw_boxes(area, self)
     }
 }
 
@@ -353,5 +346,5 @@ pub fn boxplots(stem: &Path, plots: &[BoxPlot]) -> Result<Vec<PathBuf>, FileErro
         .max()
         .unwrap_or(4) as u32;
     let w = 560 + 7 * label;
-    both(stem, (w * n, 110 + 24 * rows), &BoxFigure(plots))
+    both(stem, (w * n, 110 + 24 * rows), &SideBySide(plots))
 }

@@ -120,14 +120,26 @@ impl Figure for PanelsFigure<'_> {
     }
 }
 
-struct LinesFigure<'a>(&'a [LinePlot]);
+/// One plot that fills the area it is given.
+trait Plot {
+    fn draw_in<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
+}
 
-impl Figure for LinesFigure<'_> {
+impl Plot for LinePlot {
+    fn draw_in<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        draw_lines(area, self)
+    }
+}
+
+/// Plots side by side, in one row of equal areas.
+struct SideBySide<'a, P>(&'a [P]);
+
+impl<P: Plot> Figure for SideBySide<'_, P> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         root.fill(&WHITE)?;
         let n = self.0.len().max(1);
         for (area, p) in root.split_evenly((1, n)).iter().zip(self.0) {
-            draw_lines(area, p)?;
+            p.draw_in(area)?;
         }
         Ok(())
     }
@@ -508,11 +520,11 @@ fn draw_lines<DB: DrawingBackend>(
 
 /// A line plot written to `<stem>.png` and `<stem>.svg` (900×600).
 pub fn lines(stem: &Path, plot: &LinePlot) -> Result<Vec<PathBuf>, FileError> {
-    both(stem, (900, 600), &LinesFigure(std::slice::from_ref(plot)))
+    both(stem, (900, 600), &SideBySide(std::slice::from_ref(plot)))
 }
 
 /// Several line plots side by side (760×560 each), written to `<stem>.png` and `<stem>.svg`.
 pub fn lines_side_by_side(stem: &Path, plots: &[LinePlot]) -> Result<Vec<PathBuf>, FileError> {
     let n = plots.len().max(1) as u32;
-    both(stem, (760 * n, 560), &LinesFigure(plots))
+    both(stem, (760 * n, 560), &SideBySide(plots))
 }

@@ -10,6 +10,11 @@ use std::path::{Path, PathBuf};
 use super::partial::Partial;
 use crate::error::FileError;
 use crate::observe::{ObserveError, Observer, RunMeta, Sample, SampleKind, Summary};
+
+/// A text field for any of our CSV files: quoted, with inner quotes doubled (RFC 4180).
+pub fn quoted(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "\"\""))
+}
 use crate::problem::Mode;
 
 /// Writes `t, kind, mode, …` per sample to a CSV file.

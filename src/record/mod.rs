@@ -12,7 +12,7 @@ mod recover;
 mod rrd;
 mod rrd_file;
 
-pub use self::csv::CsvRecorder;
+pub use self::csv::{quoted, CsvRecorder};
 pub use self::files::{check_dir, create_dir, recorders, Outputs, RunFiles};
 pub use self::mcap::McapRecorder;
 pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};

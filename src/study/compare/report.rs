@@ -13,7 +13,7 @@ use crate::config::Experiment;
 use crate::error::Error;
 use crate::integrate::Method;
 use crate::plot::{self, Curve, LinePlot};
-use crate::record::write_atomic;
+use crate::record::{quoted, write_atomic};
 use crate::study::stats::{log_slope, quantile};
 
 /// The cost of an adaptive method must span at least this factor over its tolerances for a
@@ -121,10 +121,6 @@ pub fn recommend(cells: &[Cell], norm: Norm, reference_error: f64) -> Vec<Recomm
 
 fn opt(v: Option<f64>) -> String {
     v.map(|x| format!("{x}")).unwrap_or_default()
-}
-
-fn quoted(s: &str) -> String {
-    format!("\"{}\"", s.replace('"', "'"))
 }
 
 /// `results.csv`: one row per cell, medians over the placements.

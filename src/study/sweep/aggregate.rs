@@ -15,7 +15,7 @@ use crate::config::Law;
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, LinePlot, PALETTE};
 use crate::record::layout::{vertical, view, Class, Layout};
-use crate::record::{close, open_stream, write_atomic, Partial, RrdSink};
+use crate::record::{close, open_stream, quoted, write_atomic, Partial, RrdSink};
 use crate::run::StopReason;
 use crate::study::stats::{mean, quantile, wilson95};
 
@@ -332,7 +332,7 @@ fn outcomes_csv(
                 .flatten()
                 .filter_map(|r| map.get(&r.task).map(String::as_str))
                 .collect();
-            oc.push_str(&format!(",\"{}\"", cmds.join("; ")));
+            oc.push_str(&format!(",{}", quoted(&cmds.join("; "))));
         }
         oc.push('\n');
     }
