@@ -353,16 +353,11 @@ fn ctrl_c_finishes_both_files_and_the_summary_says_interrupted() {
 fn recordings_are_never_overwritten_without_force() {
     let dir = tempfile::tempdir().unwrap();
     let run = |extra: &[&str]| {
-        let out = binary()
-            .args(["run", "--json", "--t-max", "0.5", "--out"])
-            .arg(dir.path())
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        common::succeed(
+            binary()
+                .args(["run", "--json", "--t-max", "0.5", "--out"])
+                .arg(dir.path())
+                .args(extra),
         );
     };
     run(&[]);
@@ -505,17 +500,12 @@ fn viewer_streaming_reaches_a_real_rerun_server() {
 /// `recordings/` there (a relative path, so that two folders record the same experiment text).
 fn recorded_run(dir: &Path, t_max: &str) -> (PathBuf, PathBuf) {
     let experiment = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/section5.toml");
-    let out = binary()
-        .arg("run")
-        .arg(&experiment)
-        .args(["--no-csv", "-q", "--t-max", t_max])
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    common::succeed(
+        binary()
+            .arg("run")
+            .arg(&experiment)
+            .args(["--no-csv", "-q", "--t-max", t_max])
+            .current_dir(dir),
     );
     (
         dir.join("recordings/section5.rrd"),

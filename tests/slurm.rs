@@ -2,6 +2,8 @@
 //! script from `sweep --slurm-script` runs three shards and a merge that waits for them, and
 //! the merged folder holds the same bytes as a serial run of the same sweep.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -62,17 +64,12 @@ fn a_job_array_and_its_merge_give_the_files_of_a_serial_run() {
         "--record-failures",
         "1",
     ];
-    let script = Command::new(env!("CARGO_BIN_EXE_shepherd"))
-        .args(sweep)
-        .args(["--slurm-script", "3", "-j", "1", "--out"])
-        .arg(d.join("array"))
-        .current_dir(d)
-        .output()
-        .unwrap();
-    assert!(
-        script.status.success(),
-        "{}",
-        String::from_utf8_lossy(&script.stderr)
+    let script = common::succeed(
+        Command::new(env!("CARGO_BIN_EXE_shepherd"))
+            .args(sweep)
+            .args(["--slurm-script", "3", "-j", "1", "--out"])
+            .arg(d.join("array"))
+            .current_dir(d),
     );
     assert!(
         !d.join("array").exists(),
@@ -99,17 +96,12 @@ fn a_job_array_and_its_merge_give_the_files_of_a_serial_run() {
             "shard {k} of 3: {status}"
         );
     }
-    let serial = Command::new(env!("CARGO_BIN_EXE_shepherd"))
-        .args(sweep)
-        .args(["-q", "--out"])
-        .arg(d.join("serial"))
-        .current_dir(d)
-        .output()
-        .unwrap();
-    assert!(
-        serial.status.success(),
-        "{}",
-        String::from_utf8_lossy(&serial.stderr)
+    common::succeed(
+        Command::new(env!("CARGO_BIN_EXE_shepherd"))
+            .args(sweep)
+            .args(["-q", "--out"])
+            .arg(d.join("serial"))
+            .current_dir(d),
     );
     let (a, s) = (d.join("array"), d.join("serial"));
     let names = files(&s);

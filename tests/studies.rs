@@ -1,6 +1,8 @@
 //! Sweeps (whole, resumed, sharded and merged; over varied keys; with recorded failures), the
 //! Fig. 1 command and the claims report.
 
+mod common;
+
 use shepherd::study::sweep::{merge, run_sweep, SweepDef};
 use shepherd::study::Ensemble;
 use std::path::Path;
@@ -118,15 +120,10 @@ fn png_size(p: &Path) -> (u32, u32) {
 #[test]
 fn figure_fig1_draws_four_panels_and_records_each() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
-        .args(["figure", "fig1", "--set", "run.t_max=3.0", "--out"])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    common::succeed(
+        Command::new(env!("CARGO_BIN_EXE_shepherd"))
+            .args(["figure", "fig1", "--set", "run.t_max=3.0", "--out"])
+            .arg(dir.path()),
     );
     assert_eq!(png_size(&dir.path().join("fig1.png")), (1120, 1080));
     let svg = read(&dir.path().join("fig1.svg"));

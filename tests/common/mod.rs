@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use std::process::{Command, Output};
 use std::sync::Arc;
 
 use shepherd::config::Experiment;
@@ -86,4 +87,15 @@ pub fn run_experiment(exp: &Experiment) -> (Summary, Trace) {
         .run(&mut trace, &Limits::default())
         .expect("simulation runs");
     (s, trace)
+}
+
+/// Runs `cmd` and asserts that it exits 0, showing its stderr if not; returns its output.
+pub fn succeed(cmd: &mut Command) -> Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
 }
