@@ -21,15 +21,32 @@ pub const EXIT_WRITE_FAILED: u8 = 4;
 /// Exit code: interrupted by Ctrl-C (the files are finished).
 pub const EXIT_INTERRUPTED: u8 = 130;
 
-/// A bad experiment, flag or file. Its message is one line that names the problem.
+/// A bad experiment, flag or file. Its message is one line that names the problem; `key` is
+/// the experiment key it concerns, where there is one (`model.K1`, `controller.c1`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct ConfigError(pub String);
+#[error("{message}")]
+pub struct ConfigError {
+    /// The one-line message.
+    pub message: String,
+    /// The experiment key it concerns, if any.
+    pub key: Option<String>,
+}
 
 impl ConfigError {
     /// A config error with this message.
     pub fn new(msg: impl Into<String>) -> Self {
-        ConfigError(msg.into())
+        ConfigError {
+            message: msg.into(),
+            key: None,
+        }
+    }
+
+    /// A config error about experiment key `key`.
+    pub fn at(key: &str, msg: impl Into<String>) -> Self {
+        ConfigError {
+            message: msg.into(),
+            key: Some(key.to_string()),
+        }
     }
 }
 

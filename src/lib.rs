@@ -39,4 +39,6 @@ pub mod study;
 
 pub use error::Error;
 pub use problem::{Mode, Problem, ShepherdDynamics};
-pub use run::{simulate, Limits, SimError, StopReason, Summary};
+pub use run::{
+    run_experiment, simulate, Limits, RunRequest, RunResult, SimError, StopReason, Summary,
+};

@@ -59,7 +59,7 @@ macro_rules! named_enum {
             fn from_str(s: &str) -> Result<Self, Self::Err> {
                 match s {
                     $($text => Ok($name::$variant),)+
-                    other => Err($crate::error::ConfigError(format!(
+                    other => Err($crate::error::ConfigError::new(format!(
                         "\"{other}\" is not a {} ({})",
                         $what,
                         Self::choices()

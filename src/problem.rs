@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::control::{lyapunov_v, norm, ControlInput, Controller};
+use crate::control::{lyapunov_v, norm, ControlInput, Controller, SwarmView};
 use crate::integrate::Rhs;
 use crate::model::{Layout, ModelParams, Swarm, Vec2};
 
@@ -44,7 +44,8 @@ impl ShepherdDynamics {
 pub enum Mode {
     /// ẏ = u_y from the controller.
     Raw,
-    /// On the sliding surface: ẏ = K1·ẋ_T (equivalent control).
+    /// On the controller's sliding surface: ẏ = Dφ(x_T)·ẋ_T, its equivalent control
+    /// (ẏ = K1·ẋ_T for eq. `uy`).
     Sliding,
 }
 
@@ -88,7 +89,7 @@ impl Problem {
     }
 
     /// What the controller sees at `state`, in O(N) (only the target's forces are needed).
-    pub fn control_input(&self, state: &[f64]) -> ControlInput {
+    pub fn control_input<'s>(&self, state: &'s [f64]) -> ControlInput<'s> {
         let l = self.layout();
         let (xs, ys) = (l.xs(state), l.ys(state));
         let x_t = l.sheep(state, self.target);
@@ -100,10 +101,24 @@ impl Problem {
             y,
             w_t,
             xdot_t: [w_t[0] + f_yt[0], w_t[1] + f_yt[1]],
+            swarm: SwarmView {
+                xs,
+                ys,
+                target: self.target,
+            },
         }
     }
 
-    /// e_y = K1·x_T − y (eq. `ey`).
+    /// The error e = φ(x_T) − y from the controller's sliding surface, if it declares one
+    /// (for the paper's law, e_y = K1·x_T − y).
+    pub fn surface_error(&self, state: &[f64]) -> Option<Vec2> {
+        let l = self.layout();
+        self.controller
+            .surface()
+            .map(|s| s.error(l.sheep(state, self.target), l.shepherd(state)))
+    }
+
+    /// e_y = K1·x_T − y (eq. `ey`): the paper's tracking error, reported for every law.
     pub fn tracking_error(&self, state: &[f64]) -> Vec2 {
         let l = self.layout();
         let (x_t, y) = (l.sheep(state, self.target), l.shepherd(state));
@@ -129,29 +144,30 @@ impl Problem {
     /// The shepherd's velocity under `mode`.
     pub fn shepherd_velocity(&self, state: &[f64], mode: Mode) -> Vec2 {
         let c = self.control_input(state);
-        match mode {
-            Mode::Raw => self.controller.control(&c),
-            Mode::Sliding => {
-                let k1 = self.params().k1;
-                [k1 * c.xdot_t[0], k1 * c.xdot_t[1]]
-            }
+        match (mode, self.controller.surface()) {
+            (Mode::Sliding, Some(s)) => s.equivalent_control(c.x_t, c.xdot_t),
+            _ => self.controller.control(&c),
         }
     }
 
-    /// The sliding margin |u_y| − K1·|ẋ_T| for a sliding-mode controller, else `None`.
+    /// The sliding margin |u_y| − |Dφ·ẋ_T| for a sliding-mode controller (for the paper's
+    /// law |u_y| − K1·|ẋ_T|), else `None`.
     pub fn sliding_margin(&self, state: &[f64]) -> Option<f64> {
         let c = self.control_input(state);
+        let surface = self.controller.surface()?;
         self.controller
             .sliding_gain(&c)
-            .map(|g| g - self.params().k1 * norm(c.xdot_t))
+            .map(|g| g - surface.equivalent_speed(c.x_t, c.xdot_t))
     }
 
-    /// Put the shepherd on the sliding surface, y := K1·x_T.
+    /// Put the shepherd on the controller's sliding surface, y := φ(x_T) (for the paper's law
+    /// y := K1·x_T); nothing for a law without one.
     pub fn project_onto_surface(&self, state: &mut [f64]) {
         let l = self.layout();
         let x_t = l.sheep(state, self.target);
-        let k1 = self.params().k1;
-        l.set_shepherd(state, [k1 * x_t[0], k1 * x_t[1]]);
+        if let Some(s) = self.controller.surface() {
+            l.set_shepherd(state, s.point(x_t));
+        }
     }
 
     /// The right-hand side in `mode`.
@@ -187,36 +203,43 @@ impl Rhs for ShepherdingRhs<'_> {
         let w_t = [dxs[p.target], dys[p.target]];
         p.swarm.add_shepherd(xs, ys, y, dxs, dys);
         let xdot_t = [dxs[p.target], dys[p.target]];
-        let u = match self.mode {
-            Mode::Sliding => [p.params().k1 * xdot_t[0], p.params().k1 * xdot_t[1]],
-            Mode::Raw => {
-                let x_t = [xs[p.target], ys[p.target]];
-                p.controller.control(&ControlInput {
-                    x_t,
-                    y,
-                    w_t,
-                    xdot_t,
-                })
-            }
+        let x_t = [xs[p.target], ys[p.target]];
+        let u = match (self.mode, p.controller.surface()) {
+            (Mode::Sliding, Some(s)) => s.equivalent_control(x_t, xdot_t),
+            _ => p.controller.control(&ControlInput {
+                x_t,
+                y,
+                w_t,
+                xdot_t,
+                swarm: SwarmView {
+                    xs,
+                    ys,
+                    target: p.target,
+                },
+            }),
         };
         dshepherd[0] = u[0];
         dshepherd[1] = u[1];
     }
 
-    /// Sheep rows analytic ([`crate::model::Swarm::jac_vec`]). Shepherd rows: sliding,
-    /// K1 times the target's rows (ẏ = K1·ẋ_T); raw, a forward difference of the control law
+    /// Sheep rows analytic ([`crate::model::Swarm::jac_vec`]). Shepherd rows: sliding, the
+    /// surface's equivalent control of the target's rows (K1 times them for ẏ = K1·ẋ_T); raw, a forward difference of the control law
     /// along v (the law's own derivative is long and is not where the stiffness is).
     fn jac_vec(&self, _t: f64, state: &[f64], v: &[f64], out: &mut [f64]) {
         let p = self.problem;
         let n = p.layout().n;
         p.swarm.jac_vec(state, v, out);
-        match self.mode {
-            Mode::Sliding => {
-                let k1 = p.params().k1;
-                out[2 * n] = k1 * out[p.target];
-                out[2 * n + 1] = k1 * out[n + p.target];
+        match (self.mode, p.controller.surface()) {
+            (Mode::Sliding, Some(s)) => {
+                let l = p.layout();
+                let jv = s.equivalent_control(
+                    l.sheep(state, p.target),
+                    [out[p.target], out[n + p.target]],
+                );
+                out[2 * n] = jv[0];
+                out[2 * n + 1] = jv[1];
             }
-            Mode::Raw => {
+            _ => {
                 let norm_v = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
                 if norm_v == 0.0 {
                     out[2 * n] = 0.0;

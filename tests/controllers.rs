@@ -5,7 +5,7 @@ mod common;
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
-use shepherd::control::{ControlInput, Controller, Farthest, Lyapunov};
+use shepherd::control::{ControlInput, Controller, Farthest, Lyapunov, SwarmView};
 use shepherd::integrate::Rhs;
 use shepherd::Mode;
 
@@ -49,17 +49,23 @@ fn lyapunov_derivative_is_negative_at_random_states_off_the_surface() {
     }
 }
 
+/// The laws under test read no sheep positions.
+const NO_SWARM: SwarmView<'static> = SwarmView {
+    xs: &[],
+    ys: &[],
+    target: 0,
+};
+
 #[test]
 fn lyapunov_law_uses_the_equivalent_control_on_the_surface_and_is_nan_at_the_target() {
-    let lyap = Lyapunov {
-        params: Default::default(),
-    };
+    let lyap = Lyapunov::new(Default::default());
     let k1 = lyap.params.k1;
     let on = ControlInput {
         x_t: [2.0, 1.0],
         y: [2.0 * k1, k1],
         w_t: [0.3, -0.2],
         xdot_t: [0.5, 0.25],
+        swarm: NO_SWARM,
     };
     assert_eq!(lyap.control(&on), [k1 * 0.5, k1 * 0.25]);
     let off = ControlInput {
@@ -90,6 +96,7 @@ fn farthest_baseline_approaches_from_afar_backs_off_when_close_and_pushes_away_f
         y,
         w_t: [0.0; 2],
         xdot_t: [0.0; 2],
+        swarm: NO_SWARM,
     };
     assert!(
         f.control(&s([14.0, 0.0]))[0] < 0.0,

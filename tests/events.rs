@@ -159,6 +159,6 @@ fn the_step_limit_stops_the_run_with_max_steps() {
     let exp = common::experiment(&["integrator.max_steps=50"]);
     let (s, _) = common::run_experiment(&exp);
     assert_eq!(s.stop_reason, StopReason::MaxSteps);
-    assert_eq!(s.steps_accepted, 50);
+    assert_eq!(s.stats.steps_accepted, 50);
     assert!(s.failure.unwrap().contains("max_steps = 50"));
 }

@@ -2,13 +2,17 @@
 //! `shepherd config` listing is printed from this table (values from the experiment,
 //! defaults from the sections' `Default`), the "does not apply" warnings come from it, and a
 //! test checks it against the sections, so a key cannot be added without being documented.
+//! The parameters of the control laws (`controller.<key>` besides `law`) are not in the table:
+//! each law declares its own ([`crate::control::ControlLaw::params`]), and the functions
+//! here list them from the registry beside the table's keys.
 
 use std::fmt::Write as _;
 
 use toml::{Table, Value};
 
-use super::spec::{ExperimentSpec, Law, PlacementKind};
+use super::spec::{ExperimentSpec, PlacementKind};
 use super::Experiment;
+use crate::control;
 use crate::integrate::Method;
 
 /// When a key applies, and how to say so when it does not.
@@ -61,9 +65,6 @@ const fn derived(mut k: Key, value: fn(&Experiment) -> Value, how: &'static str)
     k
 }
 
-fn farthest(s: &ExperimentSpec) -> bool {
-    s.controller.law == Law::Farthest
-}
 fn fixed_step(s: &ExperimentSpec) -> bool {
     s.integrator.method.is_fixed_step()
 }
@@ -100,7 +101,10 @@ pub const SECTIONS: &[(&str, &str)] = &[
         "model",
         "Section II; any two of m_b, M_b, l_b fix the third (eq. MB=)",
     ),
-    ("controller", "lyapunov (eq. uy) or the farthest baseline"),
+    (
+        "controller",
+        "the law and its own parameters: lyapunov (eq. uy), farthest, or a registered one",
+    ),
     ("shepherd", "how the shepherd's ẏ = u_y is integrated"),
     ("scenario", "the initial state"),
     ("integrator", "the method and its settings"),
@@ -139,32 +143,11 @@ pub const KEYS: &[Key] = &[
     ),
     key(
         "controller.law",
-        "lyapunov (eq. uy) | farthest (Tsunoda et al. 2018)",
-    ),
-    only(
-        key(
-            "controller.c1",
-            "baseline: approach the target (ours: the paper gives none)",
-        ),
-        farthest,
-        "the farthest baseline",
-    ),
-    only(
-        key("controller.c2", "baseline: do not overrun the target"),
-        farthest,
-        "the farthest baseline",
-    ),
-    only(
-        key(
-            "controller.c3",
-            "baseline: stay on the far side of the goal",
-        ),
-        farthest,
-        "the farthest baseline",
+        "lyapunov (eq. uy) | farthest (Tsunoda et al. 2018) | a law a program registered",
     ),
     key(
         "shepherd.dynamics",
-        "auto (ideal_sliding for lyapunov, raw for farthest) | raw | ideal_sliding",
+        "auto (ideal_sliding for a law with a sliding surface, e.g. lyapunov; raw otherwise) | raw | ideal_sliding",
     ),
     key(
         "shepherd.sliding_tol",
@@ -279,6 +262,38 @@ pub fn find(path: &str) -> Option<&'static Key> {
     KEYS.iter().find(|k| k.path == path)
 }
 
+/// The laws that declare parameter `key` (`controller.<key>`), by name.
+fn laws_with_param(key: &str) -> Vec<String> {
+    control::laws()
+        .iter()
+        .filter(|l| l.params().iter().any(|p| p.key == key))
+        .map(|l| l.name().to_string())
+        .collect()
+}
+
+/// Whether `path` is a key of an experiment file: one of the table's, or a parameter of a
+/// registered law.
+pub fn is_key(path: &str) -> bool {
+    find(path).is_some()
+        || path
+            .strip_prefix("controller.")
+            .is_some_and(|k| !laws_with_param(k).is_empty())
+}
+
+/// Every key path: the table's, then the registered laws' parameters.
+pub fn paths() -> Vec<String> {
+    let mut out: Vec<String> = KEYS.iter().map(|k| k.path.to_string()).collect();
+    for l in control::laws() {
+        for p in l.params() {
+            let path = format!("controller.{}", p.key);
+            if !out.contains(&path) {
+                out.push(path);
+            }
+        }
+    }
+    out
+}
+
 /// The value at a dotted `path` of a table.
 pub fn lookup<'t>(table: &'t Table, path: &str) -> Option<&'t Value> {
     let mut parts = path.split('.');
@@ -334,13 +349,48 @@ fn show(v: &Value) -> String {
 
 /// Warnings for keys given in `table` that `spec` does not use.
 pub fn unused(table: &Table, spec: &ExperimentSpec) -> Vec<String> {
-    KEYS.iter()
+    let mut out: Vec<String> = KEYS
+        .iter()
         .filter_map(|k| {
             let a = k.applies?;
             (lookup(table, k.path).is_some() && !(a.when)(spec))
                 .then(|| format!("{} applies only to {} and is ignored", k.path, a.by))
         })
-        .collect()
+        .collect();
+    let law = spec.controller.law.law();
+    for k in spec.controller.params.keys() {
+        if !law.params().iter().any(|p| &p.key == k) {
+            let by = laws_with_param(k).join(", ");
+            out.push(format!(
+                "controller.{k} applies only to the {by} law and is ignored"
+            ));
+        }
+    }
+    out
+}
+
+fn param_line(s: &mut String, p: &control::Param, v: f64, off: Option<&str>) {
+    let v = show(&Value::Float(v));
+    let _ = match off {
+        None => writeln!(s, "{} = {v}  # {}", p.key, p.doc),
+        Some(by) => writeln!(s, "# {} = {v}  ({}; only for the {by} law)", p.key, p.doc),
+    };
+}
+
+/// The `[controller]` parameters: the chosen law's with their values, then every other
+/// registered law's, commented out with their defaults.
+fn render_params(s: &mut String, exp: &Experiment) {
+    let chosen = exp.law.law();
+    for p in chosen.params() {
+        param_line(s, p, exp.law_params.get(&p.key), None);
+    }
+    for l in control::laws().iter().filter(|l| l.name() != chosen.name()) {
+        for p in l.params() {
+            if !chosen.params().iter().any(|q| q.key == p.key) {
+                param_line(s, p, p.default, Some(l.name()));
+            }
+        }
+    }
 }
 
 /// The experiment as a commented TOML file that loads back to the same experiment: every key
@@ -354,6 +404,14 @@ pub fn render(exp: &Experiment) -> String {
         "# shepherd experiment (resolved). Equation labels refer to Deng, Li, Ogura, Wakamiya,\n\
          # \"Collision-free shepherding\". Unknown keys are errors; `#` lines are not read.\n",
     );
+    if let Some(g) = &exp.given {
+        let _ = writeln!(
+            s,
+            "# controller: {} was given by the program in place of the law below; this file \
+             alone does not reproduce the run.",
+            g.0.name()
+        );
+    }
     let line = |s: &mut String, k: &Key, v: &Value, off: Option<String>| {
         let name = k.path.rsplit('.').next().unwrap_or(k.path);
         let v = show(v);
@@ -374,6 +432,13 @@ pub fn render(exp: &Experiment) -> String {
         let _ = writeln!(s, "\n[{section}]  # {doc}");
         let prefix = format!("{section}.");
         for k in KEYS.iter().filter(|k| k.path.starts_with(&prefix)) {
+            if k.path == "controller.law" {
+                if let Some(v) = lookup(&table, k.path) {
+                    line(&mut s, k, v, None);
+                }
+                render_params(&mut s, exp);
+                continue;
+            }
             match (lookup(&table, k.path), k.derived) {
                 (Some(v), _) => match k.applies.filter(|a| !(a.when)(&spec)) {
                     // A key this experiment does not use is shown with its default: what
@@ -460,12 +525,13 @@ mod tests {
         let table: Table = "[controller]\nc1 = 3.0\n[integrator]\ndt = 1e-3\n"
             .parse()
             .unwrap();
-        let w = unused(&table, &ExperimentSpec::default());
+        let spec: ExperimentSpec = table.clone().try_into().unwrap();
+        let w = unused(&table, &spec);
         assert_eq!(
             w,
             [
-                "controller.c1 applies only to the farthest baseline and is ignored",
-                "integrator.dt applies only to euler and rk4 and is ignored"
+                "integrator.dt applies only to euler and rk4 and is ignored",
+                "controller.c1 applies only to the farthest law and is ignored",
             ]
         );
     }

@@ -21,7 +21,7 @@ pub use spec::{
     DynamicsChoice, ExperimentSpec, Law, PlacementKind, DEFAULT_DT, DEFAULT_MAX_STEPS_ADAPTIVE,
 };
 
-use crate::control::{Controller, Farthest, Lyapunov};
+use crate::control::{self, Controller, ParamValues};
 use crate::error::Error;
 use crate::integrate::{AdaptiveOptions, IntegratorSpec, Method};
 use crate::model::{
@@ -42,7 +42,7 @@ pub const MAX_FIXED_STEPS: u64 = 1_000_000_000;
 pub const DEFAULT_SLIDING_TOL: f64 = 1e-9;
 
 fn err<T>(msg: impl Into<String>) -> Result<T, ConfigError> {
-    Err(ConfigError(msg.into()))
+    Err(ConfigError::new(msg.into()))
 }
 
 /// Where the sheep start.
@@ -82,9 +82,9 @@ pub struct Experiment {
     pub model: ModelParams,
     /// Control law.
     pub law: Law,
-    /// The baseline's gains (used by the farthest law).
-    pub gains: Farthest,
-    /// Shepherd dynamics.
+    /// Its parameter values (`[controller]` keys besides `law`, defaults filled in).
+    pub law_params: ParamValues,
+    /// Shepherd dynamics of the experiment's own law.
     pub dynamics: ShepherdDynamics,
     /// Sliding reaching tolerance (used by `ideal_sliding`).
     pub sliding_tol: f64,
@@ -120,6 +120,22 @@ pub struct Experiment {
     pub warnings: Vec<String>,
     /// Folder that relative paths of the experiment (its CSV) are read from.
     pub base_dir: PathBuf,
+    /// A controller given by a program in place of the law ([`Experiment::with_controller`]).
+    pub given: Option<GivenController>,
+}
+
+/// A controller given by a program, in place of the experiment's law. Two are equal when they
+/// are the same object.
+#[derive(Debug, Clone)]
+pub struct GivenController(pub Arc<dyn Controller>);
+
+impl PartialEq for GivenController {
+    fn eq(&self, other: &Self) -> bool {
+        std::ptr::eq(
+            Arc::as_ptr(&self.0) as *const (),
+            Arc::as_ptr(&other.0) as *const (),
+        )
+    }
 }
 
 /// Parse TOML text into a table, with a one-line error naming the line.
@@ -128,8 +144,8 @@ pub fn parse_table(text: &str, origin: &str) -> Result<Table, ConfigError> {
         let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
         let msg = e.message().trim().replace('\n', " ");
         match line {
-            Some(l) => ConfigError(format!("{origin}:{l}: {msg}")),
-            None => ConfigError(format!("{origin}: {msg}")),
+            Some(l) => ConfigError::new(format!("{origin}:{l}: {msg}")),
+            None => ConfigError::new(format!("{origin}: {msg}")),
         }
     })
 }
@@ -154,9 +170,9 @@ pub fn spec_from_table(table: Table, origin: &str) -> Result<ExperimentSpec, Con
             msg = format!("unknown {what}{rest}");
         }
         match path.split_first() {
-            None => ConfigError(format!("{origin}: {msg}")),
-            Some((section, [])) => ConfigError(format!("{origin}: [{section}] {msg}")),
-            Some((section, rest)) => ConfigError(format!(
+            None => ConfigError::new(format!("{origin}: {msg}")),
+            Some((section, [])) => ConfigError::new(format!("{origin}: [{section}] {msg}")),
+            Some((section, rest)) => ConfigError::new(format!(
                 "{origin}: [{section}] {}: {msg}",
                 rest.join(".").replace(".[", "[")
             )),
@@ -198,8 +214,9 @@ impl Source {
                 base_dir: PathBuf::from("."),
             },
             Some(p) => Source {
-                text: std::fs::read_to_string(p)
-                    .map_err(|e| ConfigError(format!("cannot read {what} {}: {e}", p.display())))?,
+                text: std::fs::read_to_string(p).map_err(|e| {
+                    ConfigError::new(format!("cannot read {what} {}: {e}", p.display()))
+                })?,
                 origin: p.display().to_string(),
                 stem: p
                     .file_stem()
@@ -224,7 +241,10 @@ fn positive(what: &str, v: f64) -> Result<f64, ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        err(format!("{what} must be a positive finite number, got {v}"))
+        Err(ConfigError::at(
+            what,
+            format!("{what} must be a positive finite number, got {v}"),
+        ))
     }
 }
 
@@ -232,7 +252,10 @@ fn non_negative(what: &str, v: f64) -> Result<f64, ConfigError> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
-        err(format!("{what} must be a finite number ≥ 0, got {v}"))
+        Err(ConfigError::at(
+            what,
+            format!("{what} must be a finite number ≥ 0, got {v}"),
+        ))
     }
 }
 
@@ -240,44 +263,74 @@ fn finite_point(what: &str, p: Vec2) -> Result<Vec2, ConfigError> {
     if p.iter().all(|v| v.is_finite()) {
         Ok(p)
     } else {
-        err(format!("{what} must be finite, got [{}, {}]", p[0], p[1]))
+        Err(ConfigError::at(
+            what,
+            format!("{what} must be finite, got [{}, {}]", p[0], p[1]),
+        ))
     }
 }
 
-/// The baseline's gains (checked when the baseline runs) and the shepherd dynamics.
+/// The law's parameter values (each key checked against the law's declaration) and the
+/// shepherd dynamics of its controller.
 fn resolve_controller(
     spec: &ExperimentSpec,
     model: &ModelParams,
-) -> Result<(Farthest, ShepherdDynamics), ConfigError> {
+) -> Result<(ParamValues, ShepherdDynamics), ConfigError> {
     let c = &spec.controller;
-    if c.law == Law::Lyapunov && model.k1 <= 1.0 {
-        return err(format!(
-            "model.K1 = {} must be > 1 for the lyapunov law: its desired position y_d = K1·x_T \
-             (eq. ey) would put the shepherd {} the target, not behind it (Section V: K1 = 1.5)",
-            model.k1,
-            if model.k1 == 1.0 { "on" } else { "in front of" }
-        ));
-    }
-    let gains = match c.law {
-        Law::Farthest => Farthest {
-            c1: positive("controller.c1", c.c1)?,
-            c2: positive("controller.c2", c.c2)?,
-            c3: non_negative("controller.c3", c.c3)?,
-        },
-        // The proposed law ignores the baseline's gains (a warning says so).
-        Law::Lyapunov => Farthest::default(),
-    };
-    let sliding = ShepherdDynamics::IdealSliding {
-        tol: positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?,
-    };
-    let dynamics = match (spec.shepherd.dynamics, c.law) {
-        (DynamicsChoice::Auto | DynamicsChoice::IdealSliding, Law::Lyapunov) => sliding,
-        (DynamicsChoice::Auto | DynamicsChoice::Raw, _) => ShepherdDynamics::Raw,
-        (DynamicsChoice::IdealSliding, Law::Farthest) => {
-            return err("shepherd.dynamics = \"ideal_sliding\" needs a sliding-mode law (lyapunov); the farthest baseline is always raw")
+    let law = c.law.law();
+    for k in c.params.keys() {
+        let own = law.params().iter().any(|p| &p.key == k);
+        // A key of another registered law is ignored with a warning (keys::unused), so that
+        // one file can hold the gains of every law a sweep compares.
+        let other = control::laws()
+            .iter()
+            .any(|l| l.params().iter().any(|p| &p.key == k));
+        if !own && !other {
+            let takes: Vec<&str> = law.params().iter().map(|p| p.key.as_str()).collect();
+            return Err(ConfigError::at(
+                &format!("controller.{k}"),
+                format!(
+                    "[controller] unknown key `{k}`: no controller takes it ({} takes {})",
+                    law.name(),
+                    if takes.is_empty() {
+                        "no parameters".to_string()
+                    } else {
+                        takes.join(", ")
+                    }
+                ),
+            ));
         }
-    };
-    Ok((gains, dynamics))
+    }
+    let values = ParamValues::resolve(law.as_ref(), &c.params)?;
+    let controller = law.build(&values, model)?;
+    let tol = positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?;
+    let dynamics = dynamics_for(spec.shepherd.dynamics, tol, controller.as_ref())?;
+    Ok((values, dynamics))
+}
+
+/// The shepherd dynamics that `choice` gives `controller`: `auto` is ideal sliding for a law
+/// that declares a sliding surface and raw otherwise; `ideal_sliding` needs a surface.
+pub fn dynamics_for(
+    choice: DynamicsChoice,
+    sliding_tol: f64,
+    controller: &dyn Controller,
+) -> Result<ShepherdDynamics, ConfigError> {
+    let sliding = controller.surface().is_some();
+    Ok(match choice {
+        DynamicsChoice::Auto | DynamicsChoice::IdealSliding if sliding => {
+            ShepherdDynamics::IdealSliding { tol: sliding_tol }
+        }
+        DynamicsChoice::Auto | DynamicsChoice::Raw => ShepherdDynamics::Raw,
+        DynamicsChoice::IdealSliding => {
+            return Err(ConfigError::at(
+                "shepherd.dynamics",
+                format!(
+                    "shepherd.dynamics = \"ideal_sliding\" needs a sliding-mode law (one that declares a sliding surface, like lyapunov); {} has none and is always raw",
+                    controller.name()
+                ),
+            ))
+        }
+    })
 }
 
 /// The initial positions: a random placement's parameters, or a CSV file's rows.
@@ -403,7 +456,7 @@ impl Experiment {
             }
         };
         let model = ModelParams::resolve(&spec.model)?;
-        let (gains, dynamics) = resolve_controller(&spec, &model)?;
+        let (law_params, dynamics) = resolve_controller(&spec, &model)?;
         let placement = resolve_placement(&spec, base_dir)?;
         let (integrator, max_steps) = resolve_integrator(&spec)?;
         let r = &spec.run;
@@ -429,8 +482,8 @@ impl Experiment {
         let e = Experiment {
             name,
             model,
-            law: spec.controller.law,
-            gains,
+            law: spec.controller.law.clone(),
+            law_params,
             dynamics,
             sliding_tol: positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?,
             placement,
@@ -449,6 +502,7 @@ impl Experiment {
             write_mcap: spec.output.mcap,
             warnings: Vec::new(),
             base_dir: base_dir.to_path_buf(),
+            given: None,
             spec,
         };
         // Build once so that placement errors surface at load time.
@@ -463,7 +517,11 @@ impl Experiment {
         if spec.name.is_none() {
             spec.name = Some(self.name.clone());
         }
-        Experiment::resolve(spec, &self.name, &self.base_dir)
+        let e = Experiment::resolve(spec, &self.name, &self.base_dir)?;
+        match &self.given {
+            Some(GivenController(c)) => e.with_controller(c.clone()),
+            None => Ok(e),
+        }
     }
 
     /// The spec that `shepherd config` prints: every value explicit, except the constants
@@ -484,6 +542,11 @@ impl Experiment {
         };
         s.scenario.placement = Some(keys::placement(&s));
         s.integrator.max_steps = Some(self.max_steps.unwrap_or(0));
+        s.controller.params = self
+            .law_params
+            .iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
         s
     }
 
@@ -508,12 +571,35 @@ impl Experiment {
         }
     }
 
-    /// The control law with its constants.
-    pub fn controller(&self) -> Arc<dyn Controller> {
-        match self.law {
-            Law::Lyapunov => Arc::new(Lyapunov { params: self.model }),
-            Law::Farthest => Arc::new(self.gains),
+    /// The experiment's controller: the one a program gave ([`Experiment::with_controller`]),
+    /// else its law built with its parameters and the model's constants.
+    pub fn controller(&self) -> Result<Arc<dyn Controller>, ConfigError> {
+        match &self.given {
+            Some(GivenController(c)) => Ok(c.clone()),
+            None => self.law.law().build(&self.law_params, &self.model),
         }
+    }
+
+    /// The same experiment run by `controller` in place of its law: `run`, the recorders,
+    /// `compare` and the figures then use it as they use a built-in law. The shepherd
+    /// dynamics follow what it declares (`shepherd.dynamics = "auto"` slides on its surface
+    /// if it has one; `"ideal_sliding"` is refused for a law without one).
+    pub fn with_controller(&self, controller: Arc<dyn Controller>) -> Result<Self, ConfigError> {
+        let mut e = self.clone();
+        e.dynamics = dynamics_for(
+            self.spec.shepherd.dynamics,
+            self.sliding_tol,
+            controller.as_ref(),
+        )?;
+        e.given = Some(GivenController(controller));
+        e.problem()?;
+        Ok(e)
+    }
+
+    /// Whether the experiment's controller declares a sliding surface (so that it can be
+    /// integrated with ideal sliding).
+    pub fn has_sliding_surface(&self) -> bool {
+        self.controller().is_ok_and(|c| c.surface().is_some())
     }
 
     /// The limits the experiment sets (step limit, wall budget); callers add interrupts.
@@ -565,6 +651,8 @@ impl Experiment {
 
     /// The problem this experiment describes.
     pub fn problem(&self) -> Result<Problem, ConfigError> {
+        let controller = self.controller()?;
+        let dynamics = self.dynamics;
         let sheep = self.sheep_positions()?;
         let layout = Layout { n: sheep.len() };
         let (xs, ys): (Vec<f64>, Vec<f64>) = sheep.iter().map(|p| (p[0], p[1])).unzip();
@@ -582,8 +670,8 @@ impl Experiment {
         Ok(Problem {
             name: self.name.clone(),
             swarm: Swarm::new(self.model, layout.n),
-            controller: self.controller(),
-            dynamics: self.dynamics,
+            controller,
+            dynamics,
             target: self.target,
             initial: layout.pack(&sheep, self.shepherd_start),
             seed: self.seed(),

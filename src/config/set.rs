@@ -29,7 +29,7 @@ impl Override {
     /// Parses `path=value`.
     pub fn parse(assignment: &str) -> Result<Self, ConfigError> {
         let usage = || {
-            ConfigError(format!(
+            ConfigError::new(format!(
                 "--set {assignment}: expected section.key=value (e.g. run.t_max=50)"
             ))
         };
@@ -58,7 +58,7 @@ impl Override {
             [name] if name == "name" => Ok(o),
             [_] => Err(usage()),
             [section, ..] if !SECTIONS.iter().any(|(s, _)| s == section) => {
-                Err(ConfigError(format!(
+                Err(ConfigError::new(format!(
                     "--set {assignment}: unknown section [{section}] (sections: {})",
                     SECTIONS
                         .iter()
@@ -87,7 +87,7 @@ impl Override {
             at = match entry {
                 Value::Table(t) => t,
                 _ => {
-                    return Err(ConfigError(format!(
+                    return Err(ConfigError::new(format!(
                         "--set {}: {} is not a table",
                         self.dotted(),
                         self.path[..=i].join(".")

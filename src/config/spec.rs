@@ -6,22 +6,119 @@
 //! key means is said once, in [`super::keys::KEYS`].
 
 use std::collections::BTreeMap;
+use std::fmt;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::Farthest;
+use crate::control::{self, ControlLaw};
+use crate::error::ConfigError;
 use crate::integrate::{AdaptiveOptions, Method};
 use crate::model::{ModelSpec, Vec2};
 use crate::names::named_enum;
 
-named_enum! {
-    /// A shepherd control law.
-    pub enum Law("controller") {
-        /// The proposed controller, eq. `uy`.
-        Lyapunov = "lyapunov",
-        /// The farthest-agent baseline (Tsunoda et al. 2018).
-        Farthest = "farthest",
+/// A control law chosen by name (`[controller] law`, `--controller`, `sweep.controllers`),
+/// found in the registry of [`crate::control`]. Laws compare and order by name.
+#[derive(Clone)]
+pub struct Law(Arc<dyn ControlLaw>);
+
+impl Law {
+    /// The registered law `name`.
+    pub fn named(name: &str) -> Result<Self, ConfigError> {
+        control::lookup(name).map(Law)
+    }
+
+    /// The proposed law of the paper (eq. `uy`).
+    pub fn lyapunov() -> Self {
+        Law::named("lyapunov").expect("the built-in laws are registered")
+    }
+
+    /// The farthest-agent baseline.
+    pub fn farthest() -> Self {
+        Law::named("farthest").expect("the built-in laws are registered")
+    }
+
+    /// Its registered name.
+    pub fn as_str(&self) -> &str {
+        self.0.name()
+    }
+
+    /// The law itself: parameters and how to build its controller.
+    pub fn law(&self) -> &Arc<dyn ControlLaw> {
+        &self.0
+    }
+
+    /// Whether this is the built-in law `name`.
+    pub fn is(&self, name: &str) -> bool {
+        self.as_str() == name
+    }
+
+    /// The registered names, comma-separated (for messages and help).
+    pub fn choices() -> String {
+        control::laws()
+            .iter()
+            .map(|l| l.name().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+impl fmt::Debug for Law {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Law({})", self.as_str())
+    }
+}
+
+impl fmt::Display for Law {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl PartialEq for Law {
+    fn eq(&self, other: &Self) -> bool {
+        self.as_str() == other.as_str()
+    }
+}
+
+impl Eq for Law {}
+
+impl PartialOrd for Law {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Law {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.as_str().cmp(other.as_str())
+    }
+}
+
+impl std::hash::Hash for Law {
+    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
+        self.as_str().hash(h)
+    }
+}
+
+impl std::str::FromStr for Law {
+    type Err = ConfigError;
+    fn from_str(s: &str) -> Result<Self, ConfigError> {
+        Law::named(s)
+    }
+}
+
+impl Serialize for Law {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+impl<'de> Deserialize<'de> for Law {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        Law::named(&s).map_err(serde::de::Error::custom)
     }
 }
 
@@ -80,29 +177,63 @@ pub struct ExperimentSpec {
     pub sweep: Option<SweepSpec>,
 }
 
-/// `[controller]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+/// `[controller]`: the law, and the values of parameters given in the file (every other key
+/// of the section). Which keys a law takes, their defaults and domains are the law's own
+/// ([`crate::control::ControlLaw::params`]); they are checked when the experiment is resolved.
+#[derive(Debug, Clone, PartialEq)]
 pub struct ControllerSpec {
     /// The law.
     pub law: Law,
-    /// Baseline approach gain C1.
-    pub c1: f64,
-    /// Baseline overrun-avoidance gain C2.
-    pub c2: f64,
-    /// Baseline far-side gain C3.
-    pub c3: f64,
+    /// Parameter values given, by key (the law's defaults fill the rest).
+    pub params: BTreeMap<String, f64>,
 }
 
 impl Default for ControllerSpec {
     fn default() -> Self {
-        let g = Farthest::default();
         ControllerSpec {
-            law: Law::Lyapunov,
-            c1: g.c1,
-            c2: g.c2,
-            c3: g.c3,
+            law: Law::lyapunov(),
+            params: BTreeMap::new(),
         }
+    }
+}
+
+impl Serialize for ControllerSpec {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(1 + self.params.len()))?;
+        m.serialize_entry("law", &self.law)?;
+        for (k, v) in &self.params {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for ControllerSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        let table = BTreeMap::<String, toml::Value>::deserialize(d)?;
+        let mut spec = ControllerSpec::default();
+        for (k, v) in table {
+            if k == "law" {
+                let name = v.as_str().ok_or_else(|| {
+                    D::Error::custom(format!("law must be a controller's name, got {v}"))
+                })?;
+                spec.law = Law::named(name).map_err(D::Error::custom)?;
+                continue;
+            }
+            let x = match v {
+                toml::Value::Float(f) => f,
+                toml::Value::Integer(i) => i as f64,
+                other => {
+                    return Err(D::Error::custom(format!(
+                        "{k} must be a number, got {other}"
+                    )))
+                }
+            };
+            spec.params.insert(k, x);
+        }
+        Ok(spec)
     }
 }
 
@@ -287,7 +418,7 @@ impl Default for SweepSpec {
     fn default() -> Self {
         SweepSpec {
             n_sheep: None,
-            controllers: vec![Law::Lyapunov, Law::Farthest],
+            controllers: vec![Law::lyapunov(), Law::farthest()],
             seeds: vec![1, 100],
             grid: 0.5,
             methods: BTreeMap::new(),

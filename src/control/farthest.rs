@@ -8,8 +8,11 @@
 //! (C1, C2, C3) = (2, 0.5, 1) are this crate's choice. At y = 0 the third term has no direction
 //! and is taken as zero; at x_T = y the law is singular and returns NaN.
 
-use super::{norm, ControlInput, Controller};
-use crate::model::Vec2;
+use std::sync::Arc;
+
+use super::{norm, ControlInput, ControlLaw, Controller, Domain, Param, ParamValues};
+use crate::error::ConfigError;
+use crate::model::{ModelParams, Vec2};
 
 /// The farthest-agent baseline law.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,11 +36,11 @@ impl Default for Farthest {
 }
 
 impl Controller for Farthest {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "farthest"
     }
 
-    fn control(&self, s: &ControlInput) -> Vec2 {
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
         let r = [s.x_t[0] - s.y[0], s.x_t[1] - s.y[1]];
         let d = norm(r);
         if d == 0.0 {
@@ -47,5 +50,65 @@ impl Controller for Farthest {
         let away = if ny > 0.0 { self.c3 / ny } else { 0.0 };
         let a = self.c1 / d - self.c2 / (d * d * d);
         [a * r[0] + away * s.y[0], a * r[1] + away * s.y[1]]
+    }
+}
+
+/// `law = "farthest"`: parameters `c1 > 0`, `c2 > 0`, `c3 ≥ 0`.
+#[derive(Debug)]
+pub struct FarthestLaw {
+    params: Vec<Param>,
+}
+
+impl FarthestLaw {
+    /// The registered law, with this crate's default gains.
+    pub fn new() -> Self {
+        let g = Farthest::default();
+        FarthestLaw {
+            params: vec![
+                Param::new(
+                    "c1",
+                    g.c1,
+                    "baseline: approach the target (ours: the paper gives none)",
+                    Domain::Positive,
+                ),
+                Param::new(
+                    "c2",
+                    g.c2,
+                    "baseline: do not overrun the target",
+                    Domain::Positive,
+                ),
+                Param::new(
+                    "c3",
+                    g.c3,
+                    "baseline: stay on the far side of the goal",
+                    Domain::NonNegative,
+                ),
+            ],
+        }
+    }
+}
+
+impl Default for FarthestLaw {
+    fn default() -> Self {
+        FarthestLaw::new()
+    }
+}
+
+impl ControlLaw for FarthestLaw {
+    fn name(&self) -> &str {
+        "farthest"
+    }
+    fn describe(&self) -> &str {
+        "the farthest-agent baseline (Tsunoda et al. 2018), integrated raw"
+    }
+    fn params(&self) -> &[Param] {
+        &self.params
+    }
+    fn build(&self, v: &ParamValues, _: &ModelParams) -> Result<Arc<dyn Controller>, ConfigError> {
+        Ok(Arc::new(Farthest {
+            c1: v.get("c1"),
+            c2: v.get("c2"),
+            c3: v.get("c3"),
+        }))
     }
 }

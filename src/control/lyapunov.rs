@@ -10,7 +10,12 @@
 //! - x_T = y: the 1/|x_T − y|² term is infinite. The law returns NaN, so a run that reaches
 //!   it stops with `non_finite` at that time instead of inventing a value.
 
-use super::{norm, ControlInput, Controller};
+use std::sync::Arc;
+
+use super::{
+    norm, ControlInput, ControlLaw, Controller, Param, ParamValues, ScaledTarget, SlidingSurface,
+};
+use crate::error::ConfigError;
 use crate::model::{forces::gamma_of, ModelParams, Vec2};
 
 /// The Lyapunov controller of eq. `uy`.
@@ -18,9 +23,18 @@ use crate::model::{forces::gamma_of, ModelParams, Vec2};
 pub struct Lyapunov {
     /// Model constants (γ1, γ2, ℓ_y, K1 are used).
     pub params: ModelParams,
+    surface: ScaledTarget,
 }
 
 impl Lyapunov {
+    /// The law for these model constants; its sliding surface is y = K1·x_T (eq. `ey`).
+    pub fn new(params: ModelParams) -> Self {
+        Lyapunov {
+            params,
+            surface: ScaledTarget { k: params.k1 },
+        }
+    }
+
     /// The switching gain G = |u_y| off the surface.
     pub fn gain(&self, s: &ControlInput) -> f64 {
         let p = &self.params;
@@ -35,11 +49,11 @@ impl Lyapunov {
 }
 
 impl Controller for Lyapunov {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "lyapunov"
     }
 
-    fn control(&self, s: &ControlInput) -> Vec2 {
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
         let k1 = self.params.k1;
         let e = [k1 * s.x_t[0] - s.y[0], k1 * s.x_t[1] - s.y[1]];
         let ne = norm(e);
@@ -50,8 +64,56 @@ impl Controller for Lyapunov {
         [g * e[0], g * e[1]]
     }
 
-    fn sliding_gain(&self, s: &ControlInput) -> Option<f64> {
+    fn surface(&self) -> Option<&dyn SlidingSurface> {
+        Some(&self.surface)
+    }
+
+    fn sliding_gain(&self, s: &ControlInput<'_>) -> Option<f64> {
         Some(self.gain(s))
+    }
+}
+
+/// `law = "lyapunov"`: no parameters of its own (its constants are the model's γ1, γ2, ℓ_y
+/// and K1); refuses K1 ≤ 1.
+#[derive(Debug, Default)]
+pub struct LyapunovLaw {
+    params: Vec<Param>,
+}
+
+impl LyapunovLaw {
+    /// The registered law.
+    pub fn new() -> Self {
+        LyapunovLaw::default()
+    }
+}
+
+impl ControlLaw for LyapunovLaw {
+    fn name(&self) -> &str {
+        "lyapunov"
+    }
+    fn describe(&self) -> &str {
+        "the proposed sliding-mode law of Theorem 2 (eq. uy), surface y = K1·x_T"
+    }
+    fn params(&self) -> &[Param] {
+        &self.params
+    }
+    fn build(
+        &self,
+        _: &ParamValues,
+        model: &ModelParams,
+    ) -> Result<Arc<dyn Controller>, ConfigError> {
+        if model.k1 <= 1.0 {
+            return Err(ConfigError::at(
+                "model.K1",
+                format!(
+                    "model.K1 = {} must be > 1 for the lyapunov law: its desired position y_d = K1·x_T \
+                     (eq. ey) would put the shepherd {} the target, not behind it (Section V: K1 = 1.5)",
+                    model.k1,
+                    if model.k1 == 1.0 { "on" } else { "in front of" }
+                ),
+            ));
+        }
+        Ok(Arc::new(Lyapunov::new(*model)))
     }
 }
 

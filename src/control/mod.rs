@@ -1,22 +1,66 @@
-//! Shepherd controllers: the law u_y that sets ẏ (eq. `u_y`).
+//! Shepherd controllers: the law u_y that sets ẏ (eq. `u_y`), and the registry of named laws.
 //!
-//! A controller sees only what the paper's shepherd knows ([`ControlInput`]) and returns a
-//! velocity. Integrators never see controllers; the problem's RHS calls them.
+//! Two levels, as a user meets them:
+//! - a [`Controller`] is a law with its constants fixed: it maps what the shepherd observes
+//!   ([`ControlInput`]) to a velocity, and declares its sliding surface if it has one
+//!   ([`SlidingSurface`]; the ideal-sliding dynamics follow the surface it declares);
+//! - a [`ControlLaw`] is a named factory: its parameters ([`Param`], the `[controller]` keys
+//!   besides `law`) and how to build a [`Controller`] from their values and the model.
+//!
+//! Laws are found by name in one process-wide registry ([`register`], [`lookup`]); the two
+//! built-in laws (`lyapunov`, `farthest`) are registered the same way a user's law is, so a
+//! law defined outside this crate runs through `run`, the recorders, `compare`, `sweep` and
+//! the figures exactly as they do. Integrators never see controllers; the problem's RHS calls
+//! them.
 
 mod farthest;
 mod lyapunov;
 
+use std::collections::BTreeMap;
 use std::fmt::Debug;
+use std::sync::{Arc, OnceLock, RwLock};
 
-pub use farthest::Farthest;
-pub use lyapunov::{lyapunov_v, Lyapunov};
+pub use farthest::{Farthest, FarthestLaw};
+pub use lyapunov::{lyapunov_v, Lyapunov, LyapunovLaw};
 
-use crate::model::Vec2;
+use crate::error::ConfigError;
+use crate::model::{ModelParams, Vec2};
 
-/// What a controller may use: target position, shepherd position, the target's interaction
-/// force w_T (eq. `wt`) and the target's velocity ẋ_T (eq. `dotxt`).
+/// Read access to every sheep position at the instant of a control call: slices of the state
+/// itself (x coordinates, then y coordinates, sheep order), so nothing is allocated or copied.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControlInput {
+pub struct SwarmView<'a> {
+    /// x coordinates of the sheep.
+    pub xs: &'a [f64],
+    /// y coordinates of the sheep.
+    pub ys: &'a [f64],
+    /// Index of the target sheep T.
+    pub target: usize,
+}
+
+impl SwarmView<'_> {
+    /// Number of sheep N.
+    pub fn len(&self) -> usize {
+        self.xs.len()
+    }
+
+    /// Whether there are no sheep (never, in a valid problem).
+    pub fn is_empty(&self) -> bool {
+        self.xs.is_empty()
+    }
+
+    /// Position of sheep `i`.
+    pub fn position(&self, i: usize) -> Vec2 {
+        [self.xs[i], self.ys[i]]
+    }
+}
+
+/// What a controller may use. The first four fields are what the paper's shepherd knows
+/// (target position, shepherd position, the target's interaction force w_T of eq. `wt` and its
+/// velocity ẋ_T of eq. `dotxt`; computing them is O(N)); `swarm` gives laws that need more
+/// (e.g. "collect the farthest sheep") every position, at no extra cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlInput<'a> {
     /// Target position x_T.
     pub x_t: Vec2,
     /// Shepherd position y.
@@ -25,22 +69,244 @@ pub struct ControlInput {
     pub w_t: Vec2,
     /// ẋ_T = w_T + f_yT.
     pub xdot_t: Vec2,
+    /// All sheep positions.
+    pub swarm: SwarmView<'a>,
 }
 
-/// A shepherd control law.
+/// A sliding surface y = φ(x_T) of a sliding-mode law: the set where the tracking error
+/// e = φ(x_T) − y vanishes. On it, the ideal-sliding (Filippov) dynamics replace the
+/// switching law by the equivalent control ẏ = Dφ(x_T)·ẋ_T, which keeps e = 0.
+pub trait SlidingSurface: Debug + Send + Sync {
+    /// e = φ(x_T) − y.
+    fn error(&self, x_t: Vec2, y: Vec2) -> Vec2;
+    /// The point φ(x_T) of the surface (where the shepherd is put on reaching it).
+    fn point(&self, x_t: Vec2) -> Vec2;
+    /// The equivalent control Dφ(x_T)·v for a target velocity v = ẋ_T. The RHS's Jacobian
+    /// products use it too (with v the target rows of J·v: exact for a linear φ, the
+    /// linearisation in ẋ_T otherwise).
+    fn equivalent_control(&self, x_t: Vec2, v: Vec2) -> Vec2;
+    /// |Dφ(x_T)·ẋ_T|, the speed sliding needs (override to keep a law's own arithmetic).
+    fn equivalent_speed(&self, x_t: Vec2, xdot_t: Vec2) -> f64 {
+        norm(self.equivalent_control(x_t, xdot_t))
+    }
+}
+
+/// The surface y = k·x_T (eq. `ey` with k = K1: e_y = K1·x_T − y).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaledTarget {
+    /// The factor k.
+    pub k: f64,
+}
+
+impl SlidingSurface for ScaledTarget {
+    fn error(&self, x_t: Vec2, y: Vec2) -> Vec2 {
+        [self.k * x_t[0] - y[0], self.k * x_t[1] - y[1]]
+    }
+    fn point(&self, x_t: Vec2) -> Vec2 {
+        [self.k * x_t[0], self.k * x_t[1]]
+    }
+    fn equivalent_control(&self, _x_t: Vec2, v: Vec2) -> Vec2 {
+        [self.k * v[0], self.k * v[1]]
+    }
+    fn equivalent_speed(&self, _x_t: Vec2, xdot_t: Vec2) -> f64 {
+        self.k * norm(xdot_t)
+    }
+}
+
+/// A shepherd control law with its constants fixed.
 pub trait Controller: Debug + Send + Sync {
-    /// Short name used in configs and summaries.
-    fn name(&self) -> &'static str;
+    /// The name used in summaries and recordings (the law's registered name).
+    fn name(&self) -> &str;
 
-    /// The shepherd velocity u_y.
-    fn control(&self, s: &ControlInput) -> Vec2;
+    /// The shepherd velocity u_y. A law that is not defined at a state returns NaN there: the
+    /// run then stops as `non_finite` at that time.
+    fn control(&self, s: &ControlInput<'_>) -> Vec2;
 
-    /// For a sliding-mode law on the surface e_y = K1·x_T − y = 0: the magnitude |u_y| of the
-    /// switching control at this state. The ideal-sliding dynamics use it for the sliding
-    /// margin |u_y| − K1·|ẋ_T|. `None` for laws without a sliding surface.
-    fn sliding_gain(&self, _s: &ControlInput) -> Option<f64> {
+    /// A sliding-mode law's surface; `None` (the default) for laws without one, which are
+    /// always integrated raw.
+    fn surface(&self) -> Option<&dyn SlidingSurface> {
         None
     }
+
+    /// For a sliding-mode law on its surface: the magnitude |u_y| of the switching control at
+    /// this state. The ideal-sliding dynamics stay on the surface while the sliding margin
+    /// |u_y| − |Dφ·ẋ_T| ≥ 0. `None` for laws without a sliding surface.
+    fn sliding_gain(&self, _s: &ControlInput<'_>) -> Option<f64> {
+        None
+    }
+}
+
+/// Where a parameter's values must lie.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Domain {
+    /// Any finite number.
+    Finite,
+    /// A finite number ≥ 0.
+    NonNegative,
+    /// A finite number > 0.
+    Positive,
+}
+
+/// One parameter of a law: the key `controller.<key>` of an experiment file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Param {
+    /// The key within `[controller]`.
+    pub key: String,
+    /// The value a file that does not give the key gets.
+    pub default: f64,
+    /// What it means (one line, shown by `shepherd config`).
+    pub doc: String,
+    /// Its allowed values.
+    pub domain: Domain,
+}
+
+impl Param {
+    /// A parameter `key` with a default, a one-line meaning and a domain.
+    pub fn new(key: &str, default: f64, doc: &str, domain: Domain) -> Self {
+        Param {
+            key: key.into(),
+            default,
+            doc: doc.into(),
+            domain,
+        }
+    }
+
+    /// `v` if it lies in the domain, else an error naming `controller.<key>`.
+    pub fn check(&self, v: f64) -> Result<f64, ConfigError> {
+        let (ok, what) = match self.domain {
+            Domain::Finite => (v.is_finite(), "a finite number"),
+            Domain::NonNegative => (v.is_finite() && v >= 0.0, "a finite number ≥ 0"),
+            Domain::Positive => (v.is_finite() && v > 0.0, "a positive finite number"),
+        };
+        let key = format!("controller.{}", self.key);
+        if ok {
+            Ok(v)
+        } else {
+            Err(ConfigError::at(
+                &key,
+                format!("{key} must be {what}, got {v}"),
+            ))
+        }
+    }
+}
+
+/// A law's parameter values, every declared parameter present (given or defaulted), checked
+/// against its domain.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ParamValues(BTreeMap<String, f64>);
+
+impl ParamValues {
+    /// The value of parameter `key` (NaN if the law declares no such parameter).
+    pub fn get(&self, key: &str) -> f64 {
+        self.0.get(key).copied().unwrap_or(f64::NAN)
+    }
+
+    /// The values by key.
+    pub fn iter(&self) -> impl Iterator<Item = (&str, f64)> {
+        self.0.iter().map(|(k, v)| (k.as_str(), *v))
+    }
+
+    /// `given` values for `law`'s parameters, with defaults for the rest; a value outside its
+    /// domain is refused. Keys that `law` does not declare are left to the caller.
+    pub fn resolve(
+        law: &dyn ControlLaw,
+        given: &BTreeMap<String, f64>,
+    ) -> Result<Self, ConfigError> {
+        let mut values = BTreeMap::new();
+        for p in law.params() {
+            let v = given.get(&p.key).copied().unwrap_or(p.default);
+            values.insert(p.key.clone(), p.check(v)?);
+        }
+        Ok(ParamValues(values))
+    }
+}
+
+/// A named law: what `[controller] law = "name"` selects. Register one with [`register`].
+pub trait ControlLaw: Debug + Send + Sync {
+    /// The name in experiment files, summaries and studies (letters, digits, `_`, `-`).
+    fn name(&self) -> &str;
+    /// One line on what the law is (shown by `shepherd config` and `--help`).
+    fn describe(&self) -> &str;
+    /// Its parameters, the `[controller]` keys besides `law`.
+    fn params(&self) -> &[Param];
+    /// The controller for these parameter values and model constants; a combination the law
+    /// cannot work with is refused with a message naming the key.
+    fn build(
+        &self,
+        values: &ParamValues,
+        model: &ModelParams,
+    ) -> Result<Arc<dyn Controller>, ConfigError>;
+}
+
+type Registry = RwLock<Vec<Arc<dyn ControlLaw>>>;
+
+fn registry() -> &'static Registry {
+    static REGISTRY: OnceLock<Registry> = OnceLock::new();
+    REGISTRY.get_or_init(|| {
+        RwLock::new(vec![
+            Arc::new(LyapunovLaw::new()) as Arc<dyn ControlLaw>,
+            Arc::new(FarthestLaw::new()),
+        ])
+    })
+}
+
+fn is_law_name(s: &str) -> bool {
+    !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+/// Makes `law` available by its name to experiment files, `--controller`, sweeps and the rest.
+/// A name already registered is refused (a law cannot be replaced while experiments may hold
+/// it), as is a name that is not letters, digits, `_` and `-`, or a parameter named `law`.
+pub fn register(law: Arc<dyn ControlLaw>) -> Result<(), ConfigError> {
+    let name = law.name().to_string();
+    if !is_law_name(&name) {
+        return Err(ConfigError::new(format!(
+            "a controller's name must be letters, digits, _ and -, got \"{name}\""
+        )));
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    for p in law.params() {
+        if p.key == "law" || !is_law_name(&p.key) || !seen.insert(p.key.as_str()) {
+            return Err(ConfigError::new(format!(
+                "controller {name}: parameter \"{}\" is reserved, repeated or not a plain key",
+                p.key
+            )));
+        }
+        p.check(p.default)?;
+    }
+    let mut laws = registry().write().unwrap_or_else(|e| e.into_inner());
+    if laws.iter().any(|l| l.name() == name) {
+        return Err(ConfigError::new(format!(
+            "a controller named \"{name}\" is already registered"
+        )));
+    }
+    laws.push(law);
+    Ok(())
+}
+
+/// The law registered as `name`.
+pub fn lookup(name: &str) -> Result<Arc<dyn ControlLaw>, ConfigError> {
+    let laws = registry().read().unwrap_or_else(|e| e.into_inner());
+    laws.iter()
+        .find(|l| l.name() == name)
+        .cloned()
+        .ok_or_else(|| {
+            ConfigError::at(
+                "controller.law",
+                format!("\"{name}\" is not a controller ({})", names(&laws)),
+            )
+        })
+}
+
+/// Every registered law, built-in ones first, then in order of registration.
+pub fn laws() -> Vec<Arc<dyn ControlLaw>> {
+    registry().read().unwrap_or_else(|e| e.into_inner()).clone()
+}
+
+fn names(laws: &[Arc<dyn ControlLaw>]) -> String {
+    laws.iter().map(|l| l.name()).collect::<Vec<_>>().join(", ")
 }
 
 pub(crate) fn norm(v: Vec2) -> f64 {

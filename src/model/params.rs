@@ -92,7 +92,7 @@ fn positive(name: &str, v: f64) -> Result<f64, ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(ConfigError(format!(
+        Err(ConfigError::new(format!(
             "model.{name} must be a positive finite number, got {v}"
         )))
     }

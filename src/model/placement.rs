@@ -9,13 +9,14 @@ use super::Vec2;
 use crate::error::ConfigError;
 
 fn err<T>(msg: impl Into<String>) -> Result<T, ConfigError> {
-    Err(ConfigError(msg.into()))
+    Err(ConfigError::new(msg.into()))
 }
 
 /// Read sheep positions from a CSV file with header `x,y`.
 pub fn read_positions(path: &Path) -> Result<Vec<Vec2>, ConfigError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ConfigError(format!("cannot read scenario CSV {}: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ConfigError::new(format!("cannot read scenario CSV {}: {e}", path.display()))
+    })?;
     let mut lines = text
         .lines()
         .enumerate()

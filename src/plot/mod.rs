@@ -33,6 +33,13 @@ fn register_font() {
 /// An RGB colour.
 pub type Rgb = [u8; 3];
 
+/// `c` lightened for the `rank`-th law of a study (0: as is; 1: half-way to white; then
+/// closer still), so that laws of one group share a hue.
+pub fn lighter(c: [u8; 3], rank: usize) -> [u8; 3] {
+    let r = rank as u32;
+    c.map(|v| (u32::from(v) + (255 - u32::from(v)) * r / (r + 1)) as u8)
+}
+
 /// Colours for up to ten curves (one per swarm size or method).
 pub const PALETTE: [Rgb; 10] = [
     [31, 119, 180],

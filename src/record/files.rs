@@ -153,7 +153,7 @@ fn claim(
 /// connect would otherwise fail the run seconds in, with its files unfinished.
 fn check_viewer(url: &str) -> Result<(), ConfigError> {
     use std::net::{TcpStream, ToSocketAddrs};
-    let bad = |why: &str| ConfigError(format!("--viewer {url}: {why}"));
+    let bad = |why: &str| ConfigError::new(format!("--viewer {url}: {why}"));
     let rest = url
         .split_once("://")
         .map(|(_, r)| r)

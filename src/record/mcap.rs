@@ -471,7 +471,7 @@ pub(crate) fn rewrite(
     tolerant: bool,
 ) -> Result<usize, Error> {
     let bytes = std::fs::read(partial)
-        .map_err(|e| ConfigError(format!("cannot read {}: {e}", partial.display())))?;
+        .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", partial.display())))?;
     let failed = |e: mcap::McapError| match e {
         mcap::McapError::Io(e) => FileError::new("write", path, e),
         e => FileError::new("write", path, std::io::Error::other(e.to_string())),
@@ -497,7 +497,7 @@ pub(crate) fn rewrite(
     let mut channels: HashMap<u16, u16> = HashMap::new();
     let mut n = 0;
     let stream = MessageStream::new_with_options(&bytes, options)
-        .map_err(|e| ConfigError(format!("{}: not an MCAP file ({e})", partial.display())))?;
+        .map_err(|e| ConfigError::new(format!("{}: not an MCAP file ({e})", partial.display())))?;
     for m in stream {
         let m = match m {
             Ok(m) => m,

@@ -56,15 +56,16 @@ fn claim(path: &Path) -> Result<(Partial, File), Error> {
 /// Finishes the partial file `partial` (a `.rrd`, `.mcap` or `.csv` recording) and removes it.
 pub fn recover(partial: &Path) -> Result<Recovered, Error> {
     let target = final_name(partial).ok_or_else(|| {
-        ConfigError(format!(
+        ConfigError::new(format!(
             "{}: not a partial recording (expected a name like .fig1a.rrd.partial)",
             partial.display()
         ))
     })?;
-    let bad = |e: std::io::Error| ConfigError(format!("cannot read {}: {e}", partial.display()));
+    let bad =
+        |e: std::io::Error| ConfigError::new(format!("cannot read {}: {e}", partial.display()));
     let ext = target.extension().and_then(|e| e.to_str()).unwrap_or("");
     if !matches!(ext, "rrd" | "mcap" | "csv") {
-        return Err(ConfigError(format!(
+        return Err(ConfigError::new(format!(
             "{}: recover finishes .rrd, .mcap and .csv recordings",
             partial.display()
         ))
@@ -96,7 +97,7 @@ pub fn recover(partial: &Path) -> Result<Recovered, Error> {
 
 fn csv(partial: &Path, mut out: File, path: &Path) -> Result<usize, Error> {
     let text = std::fs::read_to_string(partial)
-        .map_err(|e| ConfigError(format!("cannot read {}: {e}", partial.display())))?;
+        .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", partial.display())))?;
     // Complete lines only: a row cut by the kill is dropped.
     let end = text.rfind('\n').map_or(0, |i| i + 1);
     out.write_all(&text.as_bytes()[..end])

@@ -902,7 +902,7 @@ impl Observer for RrdRecorder {
 
     fn finish(&mut self, summary: &Summary) -> Result<(), ObserveError> {
         if self.others.first().is_some_and(|tr| tr.points.len() > 1) {
-            let step = summary.steps_accepted as i64;
+            let step = summary.stats.steps_accepted as i64;
             self.send_others_segment(summary.t_end, step)?;
         }
         self.send()?;

@@ -46,7 +46,7 @@ fn store_key(s: &StoreId) -> StoreKey {
 /// were logged in (one thread logs an entity), and which decides what a static value is.
 pub fn rewrite(input: &Path, out: File, path: &Path, tolerant: bool) -> Result<usize, Error> {
     let reader = File::open(input)
-        .map_err(|e| ConfigError(format!("cannot read {}: {e}", input.display())))?;
+        .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", input.display())))?;
     let failed = |e: &dyn std::fmt::Display| {
         FileError::new("write", path, std::io::Error::other(e.to_string()))
     };

@@ -7,7 +7,7 @@ use std::cell::Cell;
 use std::time::Instant;
 
 use super::events::{locate, Fired, Located, Watch};
-use super::{Event, EventKind, Limits, SimError, StopReason, Summary};
+use super::{Event, EventKind, Limits, SimError, SolverStats, StopReason, Summary};
 use crate::conditions::Conditions;
 use crate::control::norm;
 use crate::integrate::{IntegrateError, Integrator, Rhs};
@@ -148,7 +148,7 @@ impl<'a> Driver<'a> {
             );
         }
         if let Some(tol) = self.sliding_tol {
-            if norm(p.tracking_error(&self.state)) <= tol
+            if p.surface_error(&self.state).is_some_and(|e| norm(e) <= tol)
                 && p.sliding_margin(&self.state).is_some_and(|m| m > 0.0)
             {
                 p.project_onto_surface(&mut self.state);
@@ -462,9 +462,11 @@ impl<'a> Driver<'a> {
             min_pair_distance: self.min_dist.min(self.watch.min_dist),
             sliding_entry_time: self.sliding_entry_time,
             sliding_exits: self.sliding_exits,
-            rhs_evals: self.count.get(),
-            steps_accepted: accepted,
-            steps_rejected: rejected,
+            stats: SolverStats {
+                rhs_evals: self.count.get(),
+                steps_accepted: accepted,
+                steps_rejected: rejected,
+            },
             samples: self.samples,
             wall_s: self.wall.elapsed().as_secs_f64(),
             events: self.events,

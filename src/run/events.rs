@@ -6,8 +6,8 @@
 //! |---|---|---|
 //! | collision | min_{i≠j} \|x_i − x_j\| − d_collision | stop |
 //! | target reached | \|x_T\| − r_stop | stop |
-//! | sliding entry | ê₀·e_y − tol (ê₀: direction of e_y at the step start) | y := K1·x_T, sliding |
-//! | sliding exit | \|u_y\| − K1·\|ẋ_T\| | raw dynamics |
+//! | sliding entry | ê₀·e − tol (e = φ(x_T) − y of the law's surface, e_y = K1·x_T − y for eq. `uy`; ê₀: direction of e at the step start) | y := φ(x_T), sliding |
+//! | sliding exit | \|u_y\| − \|Dφ·ẋ_T\| (K1·\|ẋ_T\| for eq. `uy`) | raw dynamics |
 //!
 //! When several fire in one step, the earliest crossing wins; at equal times, the table's order.
 
@@ -50,7 +50,7 @@ impl Located {
                 if ne == 0.0 {
                     return -1.0; // already on the surface at the step start
                 }
-                dot(p.tracking_error(s), e_start) / ne - tol
+                dot(p.surface_error(s).unwrap_or_default(), e_start) / ne - tol
             }
             Located::Exit => p.sliding_margin(s).unwrap_or(0.0),
         }
@@ -101,7 +101,7 @@ impl<'p> Watch<'p> {
             limits,
             mode: Mode::Raw,
             sliding_tol,
-            e_start: problem.tracking_error(&problem.initial),
+            e_start: problem.surface_error(&problem.initial).unwrap_or_default(),
             min_dist: f64::INFINITY,
             steps: 0,
             fired: Fired::default(),
@@ -112,7 +112,7 @@ impl<'p> Watch<'p> {
     /// Start watching from `state` in `mode` (at the start, and after every event).
     pub fn restart(&mut self, state: &[f64], mode: Mode) {
         self.mode = mode;
-        self.e_start = self.problem.tracking_error(state);
+        self.e_start = self.problem.surface_error(state).unwrap_or_default();
         self.fired = Fired::default();
     }
 
@@ -134,7 +134,7 @@ impl<'p> Watch<'p> {
         *target = p.target_distance(y) < p.stop_radius;
         match (self.mode, self.sliding_tol) {
             (Mode::Raw, Some(tol)) => {
-                let e = p.tracking_error(y);
+                let e = p.surface_error(y).unwrap_or_default();
                 let reached = norm(e) <= tol || dot(e, self.e_start) <= 0.0;
                 // Enter only where the surface is attractive; this is also the hysteresis
                 // that keeps an exit from being followed at once by a re-entry.

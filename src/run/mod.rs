@@ -1,4 +1,5 @@
-//! Running one problem: `simulate(&problem, integrator, observer, &limits) → Summary`.
+//! Running one problem: `simulate(&problem, integrator, observer, &limits) → Summary`, and
+//! the verb above it that runs a whole experiment with its recorders ([`run_experiment`]).
 //!
 //! The driver owns the output clock (samples at k·Δt, exactly, and at every event), the events
 //! ([`events`]: watched at every accepted step through the integrator's step monitor, then
@@ -22,12 +23,14 @@
 
 mod driver;
 mod events;
+mod experiment;
 mod summary;
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-pub use summary::{Event, EventKind, StopReason, Summary};
+pub use experiment::{run_experiment, Keep, RunRequest, RunResult};
+pub use summary::{Event, EventKind, SolverStats, StopReason, Summary};
 
 use crate::integrate::Integrator;
 use crate::observe::{ObserveError, Observer};

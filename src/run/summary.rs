@@ -154,12 +154,9 @@ pub struct Summary {
     pub sliding_entry_time: Option<f64>,
     /// Number of sliding exits.
     pub sliding_exits: u32,
-    /// RHS evaluations (including event location).
-    pub rhs_evals: u64,
-    /// Accepted steps.
-    pub steps_accepted: u64,
-    /// Rejected steps.
-    pub steps_rejected: u64,
+    /// The integrator's work (written as top-level keys of the JSON summary).
+    #[serde(flatten)]
+    pub stats: SolverStats,
     /// Output samples delivered.
     pub samples: u64,
     /// Wall-clock seconds (left out of sweep records and recordings, which are the same bytes
@@ -168,6 +165,17 @@ pub struct Summary {
     pub wall_s: f64,
     /// The located events, in time order.
     pub events: Vec<Event>,
+}
+
+/// What an integrator did, the same from every method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct SolverStats {
+    /// RHS evaluations (including event location).
+    pub rhs_evals: u64,
+    /// Accepted steps.
+    pub steps_accepted: u64,
+    /// Rejected steps.
+    pub steps_rejected: u64,
 }
 
 /// An f64 that may be +∞ (no pair to measure), written as JSON `null` and read back as +∞.

@@ -85,24 +85,26 @@ impl ClaimsOptions {
     /// Refuses options that cannot give evidence, before anything runs.
     pub fn validate(&self) -> Result<(), ConfigError> {
         if self.seeds == 0 {
-            return Err(ConfigError("--seeds must be at least 1".into()));
+            return Err(ConfigError::new("--seeds must be at least 1"));
         }
         for (flag, sizes) in [
             ("--sizes", &self.sizes),
             ("--theorem-sizes", &self.theorem_sizes),
         ] {
             if sizes.is_empty() {
-                return Err(ConfigError(format!("{flag}: give at least one swarm size")));
+                return Err(ConfigError::new(format!(
+                    "{flag}: give at least one swarm size"
+                )));
             }
             if let Some(n) = sizes.iter().find(|&&n| n == 0 || n > MAX_SHEEP) {
-                return Err(ConfigError(format!(
+                return Err(ConfigError::new(format!(
                     "{flag}: {n} is not a swarm size (1 … {MAX_SHEEP})"
                 )));
             }
         }
         if let Some(d) = &self.sweep_dir {
             if !d.join("sweep.json").is_file() {
-                return Err(ConfigError(format!(
+                return Err(ConfigError::new(format!(
                     "--from-sweep {}: not a sweep folder (no sweep.json)",
                     d.display()
                 )));
@@ -412,11 +414,11 @@ fn fig2_evidence(
         Some(d) => {
             let m: Manifest =
                 serde_json::from_str(&std::fs::read_to_string(d.join("sweep.json")).map_err(
-                    |e| ConfigError(format!("{}: not a sweep folder ({e})", d.display())),
+                    |e| ConfigError::new(format!("{}: not a sweep folder ({e})", d.display())),
                 )?)
-                .map_err(|e| ConfigError(format!("{}: {e}", d.display())))?;
+                .map_err(|e| ConfigError::new(format!("{}: {e}", d.display())))?;
             if !m.vary.is_empty() {
-                return Err(ConfigError(format!(
+                return Err(ConfigError::new(format!(
                     "{}: a sweep over [sweep.vary] mixes parameter cells; the Fig. 2 claim \
                      needs a sweep without it",
                     d.display()
@@ -454,7 +456,8 @@ fn stall_note(manifest: &Manifest, records: &[RunRecord]) -> Result<Option<Strin
     let stalled: Vec<f64> = records
         .iter()
         .filter(|r| {
-            r.task.controller == Law::Lyapunov && r.summary.stop_reason != StopReason::TargetReached
+            r.task.controller == Law::lyapunov()
+                && r.summary.stop_reason != StopReason::TargetReached
         })
         .map(|r| r.summary.x_T_norm_final)
         .collect();
@@ -497,10 +500,10 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
     for n in &sizes {
         let lyap = outs
             .iter()
-            .find(|o| o.n_sheep == *n && o.controller == Law::Lyapunov);
+            .find(|o| o.n_sheep == *n && o.controller == Law::lyapunov());
         let far = outs
             .iter()
-            .find(|o| o.n_sheep == *n && o.controller == Law::Farthest);
+            .find(|o| o.n_sheep == *n && o.controller == Law::farthest());
         let area = |c: Law| {
             curves
                 .iter()
@@ -515,7 +518,7 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
                     l.not_reached_seeds, manifest.stop_radius, manifest.t_max, l.not_reached_seeds[0]
                 ));
             }
-            let (al, af) = (area(Law::Lyapunov), area(Law::Farthest));
+            let (al, af) = (area(Law::lyapunov()), area(Law::farthest()));
             let better = match (al, af) {
                 (Some(a), Some(b)) => a < b,
                 _ => true,

@@ -4,12 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use super::ensemble::Ensemble;
-use crate::config::{ConfigError, Experiment, Law, Override, Source};
+use crate::config::{ConfigError, Experiment, Override, Source};
 use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample};
 use crate::plot::{self, Panel};
-use crate::record::{recorders, FolderLock, Outputs, RunFiles};
-use crate::run::{StopReason, Summary};
+use crate::record::{FolderLock, Outputs, RunFiles};
+use crate::run::{run_experiment, RunRequest, RunResult, StopReason, Summary};
 
 /// The panels of Fig. 1, as embedded experiment files (a)–(d).
 pub const FIG1: [(&str, &str); 4] = [
@@ -87,18 +87,17 @@ pub fn fig1(
         experiments,
         |e| e.n_sheep() as f64,
         |exp, limits| {
-            let (files_observers, files) =
-                recorders(out, &exp.name, &exp.to_commented_toml(), outputs)?;
             let mut paths = Paths::default();
-            let mut observers: Vec<Box<dyn Observer + '_>> = Vec::new();
-            observers.extend(
-                files_observers
-                    .into_iter()
-                    .map(|o| o as Box<dyn Observer + '_>),
-            );
-            observers.push(Box::new(&mut paths));
-            let summary = exp.run(&mut observers, limits)?;
-            drop(observers);
+            let RunResult { summary, files, .. } = run_experiment(
+                exp,
+                RunRequest {
+                    outputs: outputs.clone(),
+                    dir: Some(out.to_path_buf()),
+                    limits: limits.clone(),
+                    observer: Some(&mut paths),
+                    ..RunRequest::default()
+                },
+            )?;
             let outcome = match summary.stop_reason {
                 StopReason::TargetReached => {
                     format!("reached at t = {:.2}", summary.t_end)
@@ -112,10 +111,10 @@ pub fn fig1(
             let title = format!(
                 "({}) {}, N = {}: {outcome}",
                 exp.name.chars().last().unwrap_or('?'),
-                if exp.law == Law::Lyapunov {
-                    "proposed"
-                } else {
-                    "baseline"
+                match exp.law.as_str() {
+                    "lyapunov" => "proposed",
+                    "farthest" => "baseline",
+                    other => other,
                 },
                 exp.n_sheep(),
             );

@@ -17,7 +17,7 @@ fn named<T: std::str::FromStr<Err = ConfigError>>(s: &str) -> Result<T, ConfigEr
 /// `--integrators`: a method, refused as an unknown integrator.
 fn integrator(s: &str) -> Result<Method, ConfigError> {
     s.parse().map_err(|_| {
-        ConfigError(format!(
+        ConfigError::new(format!(
             "unknown integrator \"{s}\" ({})",
             Method::choices()
         ))
@@ -131,7 +131,7 @@ impl ExperimentArgs {
         };
         int("scenario.n_sheep", self.sheep);
         int("scenario.seed", self.seed);
-        if let Some(law) = self.controller {
+        if let Some(law) = &self.controller {
             o.push(Override::new("controller.law", law.as_str()));
         }
         if let Some(m) = self.integrator {

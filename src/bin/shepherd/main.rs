@@ -15,9 +15,8 @@ use args::{Cli, Command};
 use shepherd::conditions::Conditions;
 use shepherd::config::{ConfigError, Experiment, Override};
 use shepherd::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
-use shepherd::observe::Progress;
-use shepherd::record::{recorders, Outputs};
-use shepherd::run::StopReason;
+use shepherd::record::Outputs;
+use shepherd::run::{run_experiment, RunRequest, RunResult, StopReason};
 use shepherd::study::{self, compare, sweep, Ensemble};
 
 /// The process-wide Ctrl-C flag: the first Ctrl-C asks runs to stop and finish their files;
@@ -39,7 +38,7 @@ fn interrupt_flag() -> Arc<AtomicBool> {
 
 fn ensemble(jobs: Option<usize>) -> Result<Ensemble, Error> {
     if jobs == Some(0) {
-        return Err(ConfigError("--jobs must be at least 1".into()).into());
+        return Err(ConfigError::new("--jobs must be at least 1").into());
     }
     Ok(Ensemble::new(jobs, interrupt_flag()))
 }
@@ -63,11 +62,6 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
         viewer: a.viewer.clone(),
         force: a.force,
     };
-    let (mut observers, files) =
-        recorders(&exp.out_dir, &exp.name, &exp.to_commented_toml(), &outputs)?;
-    if !a.quiet && std::io::stderr().is_terminal() {
-        observers.push(Box::new(Progress::new(exp.t_max)));
-    }
     if !a.json {
         report::run_header(&exp, &conditions);
     }
@@ -77,11 +71,16 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
             conditions.f_y_max, conditions.big_m_b
         );
     }
-    let limits = shepherd::Limits {
-        interrupt: Some(interrupt_flag()),
-        ..shepherd::Limits::default()
+    let request = RunRequest {
+        outputs,
+        limits: shepherd::Limits {
+            interrupt: Some(interrupt_flag()),
+            ..shepherd::Limits::default()
+        },
+        progress: !a.quiet && std::io::stderr().is_terminal(),
+        ..RunRequest::default()
     };
-    let summary = exp.run(&mut observers, &limits)?;
+    let RunResult { summary, files, .. } = run_experiment(&exp, request)?;
     if a.json {
         out!(
             "{}",
@@ -187,7 +186,7 @@ fn slurm_script(
     shards: usize,
 ) -> Result<u8, Error> {
     if a.shard.is_some() {
-        return Err(ConfigError("--slurm-script makes its own shards; drop --shard".into()).into());
+        return Err(ConfigError::new("--slurm-script makes its own shards; drop --shard").into());
     }
     let script = sweep::slurm::script_for(
         def,

@@ -79,9 +79,9 @@ pub fn human(exp: &Experiment, s: &Summary, files: &RunFiles) {
     }
     out!(
         "solver:             {} RHS evaluations, {} accepted / {} rejected steps, {:.3} s wall",
-        s.rhs_evals,
-        s.steps_accepted,
-        s.steps_rejected,
+        s.stats.rhs_evals,
+        s.stats.steps_accepted,
+        s.stats.steps_rejected,
         s.wall_s
     );
     for p in files.iter() {

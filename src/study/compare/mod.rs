@@ -26,7 +26,7 @@ pub use report::{table, Recommendation};
 
 use super::ensemble::Ensemble;
 use super::stats::{quantile, VRises};
-use crate::config::{ConfigError, DynamicsChoice, Experiment, Law, DEFAULT_SLIDING_TOL};
+use crate::config::{ConfigError, DynamicsChoice, Experiment, DEFAULT_SLIDING_TOL};
 use crate::error::Error;
 use crate::integrate::{IntegratorSpec, Method, SolverStats};
 use crate::names::named_enum;
@@ -82,6 +82,21 @@ pub struct CompareGrid {
     pub reference: Option<String>,
 }
 
+/// The command line's defaults: every method, four steps, three tolerances, atol = tol/100,
+/// the experiment's dynamics, the default reference.
+impl Default for CompareGrid {
+    fn default() -> Self {
+        CompareGrid {
+            methods: Method::ALL.to_vec(),
+            dts: vec![1e-3, 5e-4, 2.5e-4, 1.25e-4],
+            tols: vec![1e-4, 1e-6, 1e-8],
+            atol_factor: 1e-2,
+            dynamics: Vec::new(),
+            reference: None,
+        }
+    }
+}
+
 impl CompareGrid {
     /// The grid points and the reference, checked against the experiment.
     pub fn points(
@@ -90,7 +105,7 @@ impl CompareGrid {
     ) -> Result<(Vec<GridPoint>, Option<Reference>), ConfigError> {
         let positive =
             |name: &str, v: &[f64]| match v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
-                Some(x) => Err(ConfigError(format!(
+                Some(x) => Err(ConfigError::new(format!(
                     "--{name}: {x} is not a positive number"
                 ))),
                 None => Ok(()),
@@ -110,11 +125,11 @@ impl CompareGrid {
                 .map(|d| match d {
                     DynamicsChoice::Auto => Ok(exp.dynamics),
                     DynamicsChoice::Raw => Ok(ShepherdDynamics::Raw),
-                    DynamicsChoice::IdealSliding if exp.law == Law::Lyapunov => {
+                    DynamicsChoice::IdealSliding if exp.has_sliding_surface() => {
                         Ok(ShepherdDynamics::IdealSliding { tol })
                     }
-                    DynamicsChoice::IdealSliding => Err(ConfigError(
-                        "--dynamics ideal_sliding needs the lyapunov controller".into(),
+                    DynamicsChoice::IdealSliding => Err(ConfigError::new(
+                        "--dynamics ideal_sliding needs a sliding-mode controller (one with a sliding surface, like lyapunov)",
                     )),
                 })
                 .collect::<Result<_, _>>()?
@@ -153,7 +168,7 @@ impl CompareGrid {
 
 /// `method:setting`, e.g. `dop853:1e-12`.
 pub fn parse_reference(s: &str, atol_factor: f64) -> Result<IntegratorSpec, ConfigError> {
-    let bad = |why: String| ConfigError(format!("--reference {s}: {why}"));
+    let bad = |why: String| ConfigError::new(format!("--reference {s}: {why}"));
     let (m, v) = s
         .split_once(':')
         .ok_or_else(|| bad("expected method:setting, e.g. dop853:1e-12".into()))?;
@@ -161,7 +176,7 @@ pub fn parse_reference(s: &str, atol_factor: f64) -> Result<IntegratorSpec, Conf
     if !(v.is_finite() && v > 0.0) {
         return Err(bad("the setting must be positive".into()));
     }
-    let method: Method = m.parse().map_err(|e: ConfigError| bad(e.0))?;
+    let method: Method = m.parse().map_err(|e: ConfigError| bad(e.message))?;
     Ok(method.at(v, atol_factor))
 }
 
@@ -192,7 +207,7 @@ impl Repeats {
         match n {
             None => Ok(Repeats::Auto),
             Some(n) if n >= 1 => Ok(Repeats::Fixed(n.min(i64::from(u32::MAX)) as u32)),
-            Some(n) => Err(ConfigError(format!(
+            Some(n) => Err(ConfigError::new(format!(
                 "--repeats {n}: give at least 1 timed repeat"
             ))),
         }
@@ -257,21 +272,22 @@ impl CompareOptions {
     /// folder. Returns the placements.
     pub fn check(&self, exp: &Experiment) -> Result<Vec<Option<u64>>, Error> {
         if self.grid.is_empty() {
-            return Err(ConfigError("the comparison grid is empty".into()).into());
+            return Err(ConfigError::new("the comparison grid is empty").into());
         }
         if let Some(w) = self.max_wall.filter(|w| !(w.is_finite() && *w > 0.0)) {
-            return Err(ConfigError(format!("--max-wall: {w} is not a positive number")).into());
+            return Err(
+                ConfigError::new(format!("--max-wall: {w} is not a positive number")).into(),
+            );
         }
         if self.repeats == Repeats::Fixed(0) {
-            return Err(ConfigError("--repeats must be at least 1".into()).into());
+            return Err(ConfigError::new("--repeats must be at least 1").into());
         }
         check_dir(&self.out)?;
         let seeds: Vec<Option<u64>> = if self.seeds.is_empty() {
             vec![exp.seed()]
         } else if exp.seed().is_none() {
-            return Err(ConfigError(
+            return Err(ConfigError::new(
                 "--seeds needs a random placement (this experiment reads its sheep from a CSV file)"
-                    .into(),
             )
             .into());
         } else {
@@ -597,11 +613,12 @@ fn references(exp: &Experiment, opts: &CompareOptions) -> (GridPoint, GridPoint)
                 .map(|g| g.setting)
                 .fold(1e-8, f64::min);
             let tol = round3((tightest / REFERENCE_TIGHTER).max(TIGHTEST_TOL * CHECK_TIGHTER));
-            let dynamics = match exp.law {
-                Law::Lyapunov => ShepherdDynamics::IdealSliding {
+            let dynamics = if exp.has_sliding_surface() {
+                ShepherdDynamics::IdealSliding {
                     tol: exp.sliding_tol,
-                },
-                Law::Farthest => ShepherdDynamics::Raw,
+                }
+            } else {
+                ShepherdDynamics::Raw
             };
             (Method::Dop853.at(tol, 1e-2), dynamics)
         }
@@ -966,15 +983,19 @@ fn cell(point: GridPoint, rows: Vec<SeedRow>, norm: Norm, reference_error: f64) 
         failures,
         errors,
         spread: lo_hi(&drawn),
-        rhs_evals: median(rows.iter().map(|r| r.summary.rhs_evals as f64).collect()),
+        rhs_evals: median(
+            rows.iter()
+                .map(|r| r.summary.stats.rhs_evals as f64)
+                .collect(),
+        ),
         steps_accepted: median(
             rows.iter()
-                .map(|r| r.summary.steps_accepted as f64)
+                .map(|r| r.summary.stats.steps_accepted as f64)
                 .collect(),
         ),
         steps_rejected: median(
             rows.iter()
-                .map(|r| r.summary.steps_rejected as f64)
+                .map(|r| r.summary.stats.steps_rejected as f64)
                 .collect(),
         ),
         counts: [
@@ -1006,7 +1027,7 @@ pub fn method_color(m: Method) -> [u8; 3] {
 
 /// Placements from `A..B` (inclusive) or a comma-separated list.
 pub fn parse_seeds(s: &str) -> Result<Vec<u64>, ConfigError> {
-    let bad = |why: &str| ConfigError(format!("--seeds {s}: {why}"));
+    let bad = |why: &str| ConfigError::new(format!("--seeds {s}: {why}"));
     let num = |t: &str| {
         t.trim()
             .parse::<u64>()

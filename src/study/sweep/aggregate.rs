@@ -76,7 +76,7 @@ pub fn by_group(records: &[RunRecord]) -> BTreeMap<Group, Vec<&RunRecord>> {
     let mut groups: BTreeMap<Group, Vec<&RunRecord>> = BTreeMap::new();
     for r in records {
         groups
-            .entry((r.task.cell, r.task.n_sheep, r.task.controller))
+            .entry((r.task.cell, r.task.n_sheep, r.task.controller.clone()))
             .or_default()
             .push(r);
     }
@@ -219,7 +219,7 @@ fn grid_series(manifest: &Manifest, records: &[RunRecord]) -> Vec<Series> {
             let mut s = Series {
                 cell: *cell,
                 n_sheep: *n,
-                controller: *c,
+                controller: c.clone(),
                 runs: rs.len(),
                 times: Vec::with_capacity(k),
                 stats: Default::default(),
@@ -327,7 +327,7 @@ fn outcomes_csv(
         ));
         if let Some(map) = reproduce {
             let cmds: Vec<&str> = groups
-                .get(&(o.cell, o.n_sheep, o.controller))
+                .get(&(o.cell, o.n_sheep, o.controller.clone()))
                 .into_iter()
                 .flatten()
                 .filter_map(|r| map.get(&r.task).map(String::as_str))
@@ -351,7 +351,7 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
             Curve {
                 label: format!("N = {}, {}", s.n_sheep, s.controller),
                 color,
-                dashed: s.controller != Law::Lyapunov,
+                dashed: manifest.law_rank(&s.controller) > 0,
                 markers: false,
                 points: s
                     .times
@@ -425,14 +425,10 @@ fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Resul
     let mut sizes: Vec<usize> = series.iter().map(|s| s.n_sheep).collect();
     sizes.dedup();
     for s in series {
-        let (n, c) = (s.n_sheep, s.controller);
-        // One colour per N, as in the PNG; the baseline's a shade lighter.
+        let (n, c) = (s.n_sheep, &s.controller);
+        // One colour per N, as in the PNG; each law after the first a shade lighter.
         let rgb = PALETTE[sizes.iter().position(|m| *m == n).unwrap_or(0) % PALETTE.len()];
-        let rgb = if c == Law::Lyapunov {
-            rgb
-        } else {
-            rgb.map(|v| v + (255 - v) / 2)
-        };
+        let rgb = crate::plot::lighter(rgb, manifest.law_rank(c));
         let cell = if manifest.vary.is_empty() {
             String::new()
         } else {

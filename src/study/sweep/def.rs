@@ -154,7 +154,7 @@ pub struct Manifest {
 }
 
 fn bad<T>(msg: impl Into<String>) -> Result<T, ConfigError> {
-    Err(ConfigError(msg.into()))
+    Err(ConfigError::new(msg.into()))
 }
 
 fn is_zero(v: &usize) -> bool {
@@ -281,11 +281,11 @@ impl SweepDef {
         // Every task must be a valid experiment; build the first of each (cell, size, law).
         for cell in 0..def.cells.len() {
             for &n_sheep in &def.sizes {
-                for &controller in &def.controllers {
+                for controller in &def.controllers {
                     def.experiment(&Task {
                         cell,
                         n_sheep,
-                        controller,
+                        controller: controller.clone(),
                         seed: def.seeds[0],
                     })
                     .map_err(|e| def.in_cell(cell, e))?;
@@ -304,7 +304,11 @@ impl SweepDef {
             .iter()
             .map(|(k, v)| format!("{k} = {v}"))
             .collect();
-        ConfigError(format!("sweep.vary cell {}: {}", values.join(", "), e.0))
+        ConfigError::new(format!(
+            "sweep.vary cell {}: {}",
+            values.join(", "),
+            e.message
+        ))
     }
 
     /// Number of cells (1 without `[sweep.vary]`).
@@ -323,9 +327,9 @@ impl SweepDef {
     }
 
     /// The method a law runs with.
-    pub fn method(&self, law: Law) -> Method {
+    pub fn method(&self, law: &Law) -> Method {
         self.methods
-            .get(&law)
+            .get(law)
             .copied()
             .unwrap_or(self.base.integrator.method())
     }
@@ -333,11 +337,11 @@ impl SweepDef {
     /// The experiment of one task: the base with N, seed and law set, the shepherd dynamics
     /// chosen for the law (`auto`), and samples on the aggregation grid.
     pub fn experiment(&self, task: &Task) -> Result<Experiment, ConfigError> {
-        let method = self.method(task.controller);
+        let method = self.method(&task.controller);
         let base = self
             .cells
             .get(task.cell)
-            .ok_or_else(|| ConfigError(format!("the sweep has no cell {}", task.cell)))?;
+            .ok_or_else(|| ConfigError::new(format!("the sweep has no cell {}", task.cell)))?;
         base.with(|s| {
             s.name = Some(if self.vary.is_empty() {
                 format!(
@@ -352,7 +356,7 @@ impl SweepDef {
             });
             s.scenario.n_sheep = task.n_sheep as u64;
             s.scenario.seed = task.seed;
-            s.controller.law = task.controller;
+            s.controller.law = task.controller.clone();
             s.shepherd.dynamics = DynamicsChoice::Auto;
             s.integrator.method = method;
             s.run.output_interval = self.grid;
@@ -387,18 +391,24 @@ impl Manifest {
             &self.seeds,
         )
     }
+
+    /// Where `law` stands in the sweep's list of controllers (0 for the first): figures draw
+    /// the first law solid and the others dashed and lighter.
+    pub fn law_rank(&self, law: &Law) -> usize {
+        self.controllers.iter().position(|l| l == law).unwrap_or(0)
+    }
 }
 
 fn tasks(cells: usize, sizes: &[usize], controllers: &[Law], seeds: &[u64]) -> Vec<Task> {
     let mut out = Vec::new();
     for cell in 0..cells {
         for &n_sheep in sizes {
-            for &controller in controllers {
+            for controller in controllers {
                 for &seed in seeds {
                     out.push(Task {
                         cell,
                         n_sheep,
-                        controller,
+                        controller: controller.clone(),
                         seed,
                     });
                 }
@@ -413,11 +423,10 @@ fn tasks(cells: usize, sizes: &[usize], controllers: &[Law], seeds: &[u64]) -> V
 fn varied(table: &toml::Table, per_law_methods: bool) -> Result<Vec<Varied>, ConfigError> {
     let mut out = Vec::new();
     for (key, values) in table {
-        if keys::find(key).is_none() {
+        if !keys::is_key(key) {
             let section = key.split('.').next().unwrap_or("");
-            let near: Vec<&str> = keys::KEYS
-                .iter()
-                .map(|k| k.path)
+            let near: Vec<String> = keys::paths()
+                .into_iter()
                 .filter(|p| p.split('.').next() == Some(section) && !p.starts_with("sweep."))
                 .collect();
             return bad(format!(
@@ -491,10 +500,10 @@ fn cell_experiments(base: &Experiment, vary: &[Varied]) -> Result<Vec<Experiment
     for v in vary {
         for value in &v.values {
             build(&[(&v.key, value)]).map_err(|e| {
-                ConfigError(format!(
+                ConfigError::new(format!(
                     "sweep.vary: {} = {value}: {}",
                     v.key,
-                    e.0.trim_start_matches("sweep.vary: ")
+                    e.message.trim_start_matches("sweep.vary: ")
                 ))
             })?;
         }

@@ -11,17 +11,13 @@ use super::def::{cell_indices, cell_label, plain, Manifest};
 use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::Error;
-use crate::plot::{self, BoxPlot, BoxRow, Curve, HeatMap, LinePlot, PALETTE};
+use crate::plot::{self, lighter, BoxPlot, BoxRow, Curve, HeatMap, LinePlot, PALETTE};
 
-/// One colour per (N, controller) group: per N from the palette, the baseline a shade
-/// lighter, as in the Fig. 2 plot.
-fn group_color(sizes: &[usize], n: usize, law: Law) -> [u8; 3] {
+/// One colour per (N, controller) group: per N from the palette, each law after the sweep's
+/// first a shade lighter (the baseline of Fig. 2 half-way to white).
+fn group_color(manifest: &Manifest, sizes: &[usize], n: usize, law: &Law) -> [u8; 3] {
     let c = PALETTE[sizes.iter().position(|m| *m == n).unwrap_or(0) % PALETTE.len()];
-    if law == Law::Lyapunov {
-        c
-    } else {
-        c.map(|v| v + (255 - v) / 2)
-    }
+    lighter(c, manifest.law_rank(law))
 }
 
 fn sizes(outcomes: &[Outcome]) -> Vec<usize> {
@@ -57,15 +53,18 @@ fn curves(
     let sizes = sizes(outcomes);
     let mut groups: BTreeMap<(usize, Law), Vec<&Outcome>> = BTreeMap::new();
     for o in outcomes {
-        groups.entry((o.n_sheep, o.controller)).or_default().push(o);
+        groups
+            .entry((o.n_sheep, o.controller.clone()))
+            .or_default()
+            .push(o);
     }
-    let curve = |n: usize, law: Law, os: &[&Outcome], f: &dyn Fn(&Outcome) -> (f64, f64, f64)| {
+    let curve = |n: usize, law: &Law, os: &[&Outcome], f: &dyn Fn(&Outcome) -> (f64, f64, f64)| {
         let mut pts: Vec<(f64, (f64, f64, f64))> = os.iter().map(|o| (xs[o.cell], f(o))).collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         Curve {
             label: format!("N = {n}, {law}"),
-            color: group_color(&sizes, n, law),
-            dashed: law != Law::Lyapunov,
+            color: group_color(manifest, &sizes, n, law),
+            dashed: manifest.law_rank(law) > 0,
             markers: true,
             points: pts.iter().map(|(x, v)| (*x, v.0)).collect(),
             bars: Vec::new(),
@@ -91,7 +90,7 @@ fn curves(
             y_label: format!("fraction reaching |x_T| < {}", manifest.stop_radius),
             curves: groups
                 .iter()
-                .map(|((n, l), os)| curve(*n, *l, os, &rate))
+                .map(|((n, l), os)| curve(*n, l, os, &rate))
                 .collect(),
             ..LinePlot::default()
         },
@@ -105,7 +104,7 @@ fn curves(
             log_y: true,
             curves: groups
                 .iter()
-                .map(|((n, l), os)| curve(*n, *l, os, &finals))
+                .map(|((n, l), os)| curve(*n, l, os, &finals))
                 .collect(),
             ..LinePlot::default()
         },
@@ -128,11 +127,11 @@ fn heat(manifest: &Manifest, outcomes: &[Outcome], out: &Path) -> Result<Vec<Pat
         let idx = cell_indices(vary, o.cell);
         let rest = idx.get(2..).map(<[usize]>::to_vec).unwrap_or_default();
         panels
-            .entry((o.n_sheep, o.controller, rest))
+            .entry((o.n_sheep, o.controller.clone(), rest))
             .or_default()
             .push(o);
     }
-    let title = |n: usize, law: Law, rest: &[usize]| {
+    let title = |n: usize, law: &Law, rest: &[usize]| {
         let extra: Vec<String> = rest
             .iter()
             .zip(vary.iter().skip(2))
@@ -161,7 +160,7 @@ fn heat(manifest: &Manifest, outcomes: &[Outcome], out: &Path) -> Result<Vec<Pat
                     texts[j][i] = text(o);
                 }
                 HeatMap {
-                    title: format!("{what}: {}", title(*n, *law, rest)),
+                    title: format!("{what}: {}", title(*n, law, rest)),
                     x_label: kx.key.clone(),
                     y_label: ky.map_or(String::new(), |k| k.key.clone()),
                     x_ticks: kx.values.iter().map(|v| plain(v).to_string()).collect(),
@@ -246,7 +245,7 @@ pub fn boxes(
                 BoxRow {
                     label: format!("{} ({})", label(g), values.len()),
                     values,
-                    color: group_color(&sizes, g.1, g.2),
+                    color: group_color(manifest, &sizes, g.1, &g.2),
                 }
             })
             .collect()

@@ -43,8 +43,8 @@ use super::ensemble::Ensemble;
 use crate::config::{ConfigError, Experiment, Law, Source};
 use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample, SampleKind};
-use crate::record::{create_dir, recorders, write_atomic, FolderLock, Outputs};
-use crate::run::{Limits, StopReason};
+use crate::record::{create_dir, write_atomic, FolderLock, Outputs};
+use crate::run::{run_experiment, Limits, RunRequest, RunResult, StopReason};
 
 /// Collects |x_T| at grid samples.
 #[derive(Default)]
@@ -80,11 +80,14 @@ pub struct SweepReport {
 fn read_manifest(dir: &Path) -> Result<Option<Manifest>, ConfigError> {
     let path = dir.join("sweep.json");
     match std::fs::read_to_string(&path) {
-        Ok(text) => serde_json::from_str(&text)
-            .map(Some)
-            .map_err(|e| ConfigError(format!("{}: not a sweep manifest: {e}", path.display()))),
+        Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| {
+            ConfigError::new(format!("{}: not a sweep manifest: {e}", path.display()))
+        }),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(ConfigError(format!("cannot read {}: {e}", path.display()))),
+        Err(e) => Err(ConfigError::new(format!(
+            "cannot read {}: {e}",
+            path.display()
+        ))),
     }
 }
 
@@ -169,9 +172,22 @@ impl Opened<'_> {
         record_failures: usize,
     ) -> Result<SweepReport, Error> {
         let (def, todo, log) = (self.def, &self.todo, &mut self.log);
-        // Cost grows as N², and the baseline rarely stops early.
+        // Cost grows as N², and a law without a sliding surface (integrated raw, like the
+        // baseline) rarely stops early.
+        let raw: BTreeMap<Law, bool> = def
+            .controllers
+            .iter()
+            .map(|l| {
+                let sliding = def
+                    .base
+                    .with(|s| s.controller.law = l.clone())
+                    .and_then(|e| e.controller())
+                    .is_ok_and(|c| c.surface().is_some());
+                (l.clone(), !sliding)
+            })
+            .collect();
         let cost = |t: &Task| {
-            (t.n_sheep as f64) * 2.0 + f64::from(u8::from(t.controller != Law::Lyapunov))
+            (t.n_sheep as f64) * 2.0 + f64::from(u8::from(raw.get(&t.controller) == Some(&true)))
         };
         let ran = ensemble.run(
             todo,
@@ -298,9 +314,15 @@ pub fn record_failures_in(
                 viewer: None,
                 force: true,
             };
-            let (mut observers, files) = recorders(&dir, &exp.name, &toml, &outputs)?;
-            let summary = exp.run(&mut observers, limits)?;
-            drop(observers);
+            let RunResult { summary, files, .. } = run_experiment(
+                exp,
+                RunRequest {
+                    outputs,
+                    dir: Some(dir.clone()),
+                    limits: limits.clone(),
+                    ..RunRequest::default()
+                },
+            )?;
             let wrong = summary.t_end != rec.summary.t_end
                 || summary.x_T_norm_final != rec.summary.x_T_norm_final;
             if summary.stop_reason == StopReason::Interrupted || wrong {
@@ -384,12 +406,29 @@ impl SweepDef {
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
         for v in &self.vary {
+            if let Some(k) = v.key.strip_prefix("controller.") {
+                for law in &self.controllers {
+                    if !law.law().params().iter().any(|p| p.key == k) {
+                        let by: Vec<String> = crate::control::laws()
+                            .iter()
+                            .filter(|l| l.params().iter().any(|p| p.key == k))
+                            .map(|l| l.name().to_string())
+                            .collect();
+                        w.push(format!(
+                            "sweep.vary: {} applies only to the {} law; the {law} cells repeat the same runs",
+                            v.key,
+                            by.join(", ")
+                        ));
+                    }
+                }
+                continue;
+            }
             let Some(applies) = crate::config::keys::find(&v.key).and_then(|k| k.applies) else {
                 continue;
             };
             for law in &self.controllers {
                 let mut spec = self.base.spec.clone();
-                spec.controller.law = *law;
+                spec.controller.law = law.clone();
                 if !(applies.when)(&spec) {
                     w.push(format!(
                         "sweep.vary: {} applies only to {}; the {} cells repeat the same runs",
@@ -476,14 +515,14 @@ pub fn merge(
             shards.insert(s.shard.1);
         }
         let m = read_manifest(d)?.ok_or_else(|| {
-            ConfigError(format!(
+            ConfigError::new(format!(
                 "{}: not a sweep folder (no sweep.json)",
                 d.display()
             ))
         })?;
         match &manifest {
             Some(first) if *first != m => {
-                return Err(ConfigError(format!(
+                return Err(ConfigError::new(format!(
                     "{} is a different sweep from {} (sweep.json differs)",
                     d.display(),
                     dirs[0].display()
@@ -496,7 +535,7 @@ pub fn merge(
         for r in runs {
             if let Some(prev) = records.get(&r.task) {
                 if prev.x_T != r.x_T || prev.summary.t_end != r.summary.t_end {
-                    return Err(ConfigError(format!(
+                    return Err(ConfigError::new(format!(
                         "{} has different results in two folders",
                         describe_task(manifest.as_ref().expect("set above"), &r.task)
                     ))
@@ -506,7 +545,7 @@ pub fn merge(
             records.insert(r.task.clone(), r);
         }
     }
-    let manifest = manifest.ok_or_else(|| ConfigError("merge needs at least one folder".into()))?;
+    let manifest = manifest.ok_or_else(|| ConfigError::new("merge needs at least one folder"))?;
     let all: Vec<RunRecord> = records.into_values().collect();
     let absent = missing(&manifest, &all);
     if !absent.is_empty() && !partial {
@@ -520,7 +559,7 @@ pub fn merge(
             }
             _ => String::new(),
         };
-        return Err(ConfigError(format!(
+        return Err(ConfigError::new(format!(
             "the folders hold {} of the sweep's {total} runs{which}; merge the other shards too, \
              or give --partial to merge what is there",
             total - absent.len()

@@ -45,10 +45,10 @@ pub fn script_for(
 ) -> Result<String, ConfigError> {
     let absolute = |p: &Path| {
         std::path::absolute(p)
-            .map_err(|e| ConfigError(format!("cannot resolve {}: {e}", p.display())))
+            .map_err(|e| ConfigError::new(format!("cannot resolve {}: {e}", p.display())))
     };
     let exe = std::env::current_exe()
-        .map_err(|e| ConfigError(format!("cannot find the shepherd binary: {e}")))?;
+        .map_err(|e| ConfigError::new(format!("cannot find the shepherd binary: {e}")))?;
     let file = file.map(absolute).transpose()?;
     let out = absolute(out)?;
     script(&SlurmJob {
@@ -83,13 +83,13 @@ fn path(p: &Path) -> String {
 /// The script.
 pub fn script(j: &SlurmJob<'_>) -> Result<String, ConfigError> {
     if j.shards == 0 || j.shards > j.tasks {
-        return Err(ConfigError(format!(
+        return Err(ConfigError::new(format!(
             "--slurm-script {}: give 1 … {} shards (the sweep has {} runs)",
             j.shards, j.tasks, j.tasks
         )));
     }
     if j.cpus == 0 {
-        return Err(ConfigError("--jobs must be at least 1".into()));
+        return Err(ConfigError::new("--jobs must be at least 1"));
     }
     let mut args: Vec<String> = Vec::new();
     if let Some(f) = j.sweep {

@@ -31,7 +31,12 @@ pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
     let f = match File::open(path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
-        Err(e) => return Err(ConfigError(format!("cannot read {}: {e}", path.display()))),
+        Err(e) => {
+            return Err(ConfigError::new(format!(
+                "cannot read {}: {e}",
+                path.display()
+            )))
+        }
     };
     let mut out = Vec::new();
     let mut seen = std::collections::BTreeSet::new();
@@ -43,7 +48,7 @@ pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
         line.clear();
         let n = reader
             .read_line(&mut line)
-            .map_err(|e| ConfigError(format!("cannot read {}: {e}", path.display())))?;
+            .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", path.display())))?;
         if n == 0 {
             break;
         }
@@ -52,7 +57,7 @@ pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
             break; // torn last line: dropped, and truncated before appending
         }
         let rec: RunRecord = serde_json::from_str(&line).map_err(|e| {
-            ConfigError(format!(
+            ConfigError::new(format!(
                 "{}:{lineno}: not a run record: {e}",
                 path.display()
             ))

@@ -1,0 +1,105 @@
+//! The one verb for "run this experiment": [`run_experiment`]. The command line's `run`, the
+//! Fig. 1 panels, a sweep's failure recordings and the Python package all call it, so what a
+//! run writes and returns is decided here once: the recorders it attaches, the limits it
+//! merges, the trace it keeps.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use crate::config::Experiment;
+use crate::control::Controller;
+use crate::error::Error;
+use crate::observe::{Observer, Progress, Trace};
+use crate::record::{recorders, Outputs, RunFiles};
+use crate::run::{Limits, Summary};
+
+/// What a run keeps in memory besides its summary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Keep {
+    /// Nothing.
+    #[default]
+    Nothing,
+    /// Every sample's scalars and every event ([`Trace`]).
+    Scalars,
+    /// Scalars and the full state at every sample.
+    States,
+}
+
+/// What to run an experiment with, and what to write and keep. The default writes nothing,
+/// keeps nothing and runs the experiment's own law under its own limits.
+#[derive(Default)]
+pub struct RunRequest<'o> {
+    /// A controller in place of the experiment's law ([`Experiment::with_controller`]).
+    pub controller: Option<Arc<dyn Controller>>,
+    /// Files (and a live viewer) to write.
+    pub outputs: Outputs,
+    /// Their folder (default: the experiment's `output.dir`).
+    pub dir: Option<PathBuf>,
+    /// Limits from outside (interrupt, wall-time budget); the experiment's step limit and its
+    /// own `run.max_wall` apply as well (the smaller budget wins).
+    pub limits: Limits,
+    /// What to keep in memory.
+    pub keep: Keep,
+    /// A one-line progress report on stderr.
+    pub progress: bool,
+    /// One more observer of the run (a study's own reduction).
+    pub observer: Option<&'o mut dyn Observer>,
+}
+
+/// What a run gives back.
+#[derive(Debug)]
+pub struct RunResult {
+    /// Its summary (stopping is data: a failed run has a failing `stop_reason`).
+    pub summary: Summary,
+    /// The files written (each complete under its final name).
+    pub files: RunFiles,
+    /// The samples and events, when asked for.
+    pub trace: Option<Trace>,
+}
+
+/// Runs `exp` as `request` asks: builds the problem (with the given controller, if any),
+/// attaches the recorders, integrates with the experiment's method, and returns the summary,
+/// the files and the trace. Errors are bad input ([`Error::Config`]), an unusable output
+/// location or a file that cannot be written; a run that fails numerically is not an error
+/// here (its summary says when and why).
+pub fn run_experiment(exp: &Experiment, request: RunRequest<'_>) -> Result<RunResult, Error> {
+    let given;
+    let exp = match &request.controller {
+        Some(c) => {
+            given = exp.with_controller(c.clone())?;
+            &given
+        }
+        None => exp,
+    };
+    let dir = request.dir.clone().unwrap_or_else(|| exp.out_dir.clone());
+    let (files_observers, files) =
+        recorders(&dir, &exp.name, &exp.to_commented_toml(), &request.outputs)?;
+    let mut trace = match request.keep {
+        Keep::Nothing => None,
+        Keep::Scalars => Some(Trace::default()),
+        Keep::States => Some(Trace::with_states()),
+    };
+    let summary = {
+        let mut observers: Vec<Box<dyn Observer + '_>> = Vec::new();
+        observers.extend(
+            files_observers
+                .into_iter()
+                .map(|o| o as Box<dyn Observer + '_>),
+        );
+        if let Some(t) = trace.as_mut() {
+            observers.push(Box::new(t));
+        }
+        if let Some(o) = request.observer {
+            observers.push(Box::new(o));
+        }
+        if request.progress {
+            observers.push(Box::new(Progress::new(exp.t_max)));
+        }
+        exp.run(&mut observers, &request.limits)?
+    };
+    Ok(RunResult {
+        summary,
+        files,
+        trace,
+    })
+}
