@@ -1,0 +1,404 @@
+"""shepherd: collision-free shepherding (Deng, Li, Ogura, Wakamiya) from Python.
+
+A thin skin over the Rust library that the ``shepherd`` command line uses: the same
+experiment files and keys, the same integrators with located events, the same recordings
+and studies, and the same numbers (``Run.summary`` is exactly ``shepherd run --json``).
+
+>>> import shepherd
+>>> exp = shepherd.load()                       # the embedded default, Fig. 1a
+>>> run = exp.run()                             # no files unless asked
+>>> run.summary["stop_reason"]
+'target_reached'
+>>> run.sheep.shape[1:]                         # (samples, N, 2)
+(10, 2)
+
+Your own law is a Python function of what the paper's shepherd knows::
+
+    def behind(x_T, y, w_T, xdot_T):
+        ...
+        return ux, uy
+
+    run = exp.run(controller=behind)
+
+It runs through the same adaptive integrators and events as the built-in laws. Give it a
+name and parameters with :func:`register_controller` to use it in :func:`sweep` (by name, in
+``sweep.controllers``) and in experiment files.
+
+Errors: bad input raises :class:`ConfigError` (a ``ValueError``, with the command line's
+one-line message and the key in ``.key``); a run that fails numerically
+:class:`SimulationError` (with the ``Run`` in ``.run``); an output that cannot be written
+:class:`OutputError` (an ``OSError``); an exception inside your controller propagates as
+itself. Ctrl-C stops a run as ``interrupted`` with its files finished and raises
+``KeyboardInterrupt``.
+"""
+
+from __future__ import annotations
+
+import csv as _csv
+import json as _json
+import os as _os
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _shepherd
+from ._shepherd import ConfigError, OutputError, SimulationError, StudyError
+
+__all__ = [
+    "ConfigError",
+    "Controller",
+    "Comparison",
+    "Experiment",
+    "OutputError",
+    "Run",
+    "SimulationError",
+    "StudyError",
+    "Sweep",
+    "compare",
+    "controllers",
+    "load",
+    "register_controller",
+    "sweep",
+]
+
+__version__ = _shepherd.version()
+
+PathLike = Union[str, "_os.PathLike[str]"]
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A Python law with a name and what it observes.
+
+    ``law(x_T, y, w_T, xdot_T)`` returns the shepherd velocity ``(ux, uy)``; each argument is
+    a float64 array of shape (2,): the target's position, the shepherd's, the target's
+    interaction force w_T (eq. wt) and the target's velocity (eq. dotxt). With
+    ``swarm=True`` the law gets a fifth argument, every sheep position as a read-only
+    (N, 2) array (row T is the target). It is the same array at every call, refilled from
+    the state (no allocation per call): copy it (``np.array(swarm)``) to keep it.
+
+    The law is continuous-time: it is evaluated at every right-hand-side call of the
+    integrator, including the stages of rejected steps, so it must be a pure function of
+    its arguments. It has no sliding surface: it is integrated raw.
+    """
+
+    law: Callable[..., Sequence[float]]
+    name: str = "python"
+    swarm: bool = False
+
+
+def _controller(c: Union[Controller, Callable[..., Sequence[float]], None]) -> Any:
+    if c is None or isinstance(c, Controller):
+        return c
+    if not callable(c):
+        raise ConfigError(f"controller: {c!r} is not callable")
+    return Controller(law=c, name=getattr(c, "__name__", "python"))
+
+
+@dataclass
+class Run:
+    """One run: its summary and, as numpy arrays, its samples.
+
+    ``summary`` holds exactly the keys and values of ``shepherd run --json``. The arrays have
+    one entry per sample (the output grid plus the instants of events): ``t`` (S,),
+    ``sheep`` (S, N, 2), ``target`` (S, 2), ``shepherd`` (S, 2), ``V`` (S,) (eq. V>0),
+    ``target_distance`` |x_T| (S,), ``tracking_error`` |e_y| (S,), ``min_pair_distance``
+    (S,), ``sliding`` (S,) bool. ``events`` is the list of located events; ``files`` the
+    files written.
+    """
+
+    summary: Dict[str, Any]
+    t: np.ndarray
+    V: np.ndarray
+    target_distance: np.ndarray
+    tracking_error: np.ndarray
+    min_pair_distance: np.ndarray
+    sliding: np.ndarray
+    sheep: Optional[np.ndarray] = None
+    target: Optional[np.ndarray] = None
+    shepherd: Optional[np.ndarray] = None
+    files: List[str] = field(default_factory=list)
+
+    @property
+    def events(self) -> List[Dict[str, Any]]:
+        """The located events (start, sliding entry/exit, the stop), in time order."""
+        return self.summary["events"]
+
+    @property
+    def stop_reason(self) -> str:
+        """Why the run ended: target_reached, t_max, collision, non_finite, ..."""
+        return self.summary["stop_reason"]
+
+
+class Experiment:
+    """A validated experiment (an experiment file with overrides applied).
+
+    Make one with :func:`load`. ``config`` is the resolved experiment as a dict (every value
+    explicit), ``to_toml()`` the commented file ``shepherd config`` prints.
+    """
+
+    def __init__(self, native: Any) -> None:
+        self._native = native
+
+    @property
+    def name(self) -> str:
+        """The name its output files take."""
+        return self._native.name
+
+    @property
+    def n_sheep(self) -> int:
+        """Number of sheep N."""
+        return self._native.n_sheep
+
+    @property
+    def warnings(self) -> List[str]:
+        """Keys given that the chosen method or law does not use."""
+        return list(self._native.warnings)
+
+    @property
+    def config(self) -> Dict[str, Any]:
+        """The resolved experiment as a dict of sections."""
+        return _json.loads(self._native.config_json())
+
+    def to_toml(self) -> str:
+        """The experiment as a commented TOML file that loads back to the same experiment."""
+        return self._native.to_toml()
+
+    def with_set(self, set: Mapping[str, Any]) -> "Experiment":
+        """The same experiment with more overrides, e.g. ``{"model.K1": 3.0}``."""
+        return Experiment(self._native.with_set(dict(set)))
+
+    def run(
+        self,
+        controller: Union[Controller, Callable[..., Sequence[float]], None] = None,
+        *,
+        out: Optional[PathLike] = None,
+        csv: bool = False,
+        rrd: bool = False,
+        mcap: bool = False,
+        force: bool = False,
+        states: bool = True,
+        max_wall: Optional[float] = None,
+    ) -> Run:
+        """Runs the experiment and returns its :class:`Run`.
+
+        ``controller`` replaces the experiment's law for this run. No file is written unless
+        asked: ``csv``, ``rrd``, ``mcap`` write ``<out>/<name>.{csv,rrd,mcap}`` (``out``
+        defaults to the experiment's ``output.dir``; an existing name gets ``-2``, ``-3``…
+        unless ``force``). ``states=False`` keeps only the scalar series (no positions).
+        ``max_wall`` bounds the run's wall time (it then ends as ``wall_limit``).
+
+        Raises :class:`SimulationError` when the run fails numerically (the run is in
+        ``.run``), :class:`OutputError` when a file cannot be written.
+        """
+        summary, arrays, files, failure = self._native.run(
+            controller=_controller(controller),
+            out=None if out is None else _os.fspath(out),
+            csv=csv,
+            rrd=rrd,
+            mcap=mcap,
+            force=force,
+            states=states,
+            max_wall=max_wall,
+        )
+        run = Run(summary=_json.loads(summary), files=list(files), **arrays)
+        if failure is not None:
+            err = SimulationError(f"the run failed numerically: {failure}")
+            err.run = run  # type: ignore[attr-defined]
+            err.time = run.summary["t_end"]  # type: ignore[attr-defined]
+            raise err
+        return run
+
+    def __repr__(self) -> str:
+        return f"<shepherd.Experiment {self.name!r}: N = {self.n_sheep}>"
+
+
+def load(path: Optional[PathLike] = None, set: Optional[Mapping[str, Any]] = None) -> Experiment:
+    """Loads an experiment file, or the embedded default (Fig. 1a) when ``path`` is None.
+
+    ``set`` overrides keys as ``shepherd run --set`` does: ``{"model.K1": 3.0,
+    "scenario.seed": 4}``. Raises :class:`ConfigError` with the command line's message.
+    """
+    p = None if path is None else _os.fspath(path)
+    return Experiment(_shepherd.load(p, None if set is None else dict(set)))
+
+
+def register_controller(
+    name: str,
+    law: Optional[Callable[..., Sequence[float]]] = None,
+    *,
+    factory: Optional[Callable[..., Callable[..., Sequence[float]]]] = None,
+    params: Optional[Mapping[str, Union[float, tuple]]] = None,
+    swarm: bool = False,
+    describe: str = "",
+) -> None:
+    """Makes a Python law available by name, as the built-in ``lyapunov`` and ``farthest``.
+
+    Then ``[controller] law = "name"`` in a file, ``set={"controller.law": "name"}``, and
+    ``sweep.controllers = ["lyapunov", "name"]`` all use it. Give either ``law`` (a function
+    of ``(x_T, y, w_T, xdot_T)``) or ``factory``: called once per run with the parameter
+    values as keywords, it returns the law. ``params`` maps each parameter (the key
+    ``controller.<param>``) to its default, or to ``(default, doc)``. A name already taken is
+    refused with :class:`ConfigError`.
+    """
+    if (law is None) == (factory is None):
+        raise ConfigError("register_controller: give exactly one of law= and factory=")
+    if factory is None:
+        fixed = law
+
+        def factory(**_: float) -> Callable[..., Sequence[float]]:
+            return fixed  # type: ignore[return-value]
+
+    declared = []
+    for key, spec in (params or {}).items():
+        if isinstance(spec, tuple):
+            default, doc = float(spec[0]), str(spec[1]) if len(spec) > 1 else ""
+        else:
+            default, doc = float(spec), ""
+        declared.append((key, default, doc or f"parameter of {name}"))
+    _shepherd.register_controller(name, factory, declared, swarm=swarm, describe=describe)
+
+
+def controllers() -> Dict[str, Dict[str, Any]]:
+    """The registered laws: name -> {"describe": ..., "params": {key: (default, doc)}}."""
+    return {
+        name: {"describe": desc, "params": {k: (d, doc) for k, d, doc in params}}
+        for name, desc, params in _shepherd.controllers()
+    }
+
+
+def _number(s: str) -> Any:
+    for kind in (int, float):
+        try:
+            return kind(s)
+        except ValueError:
+            pass
+    return s
+
+
+def _read_csv(path: str) -> List[Dict[str, Any]]:
+    with open(path, newline="") as f:
+        return [{k: _number(v) for k, v in row.items()} for row in _csv.DictReader(f)]
+
+
+class _Rows:
+    def to_pandas(self, what: str) -> Any:
+        import pandas as pd  # optional
+
+        return pd.DataFrame(getattr(self, what))
+
+
+@dataclass
+class Sweep(_Rows):
+    """A finished sweep folder: ``outcomes`` (one dict per cell, N and law: outcomes.csv),
+    ``runs`` (one dict per run: runs.jsonl), the folder and the files written."""
+
+    folder: str
+    files: List[str]
+    warnings: List[str]
+    outcomes: List[Dict[str, Any]]
+    runs: List[Dict[str, Any]]
+
+    def to_pandas(self, what: str = "outcomes") -> Any:  # type: ignore[override]
+        """``outcomes`` or ``runs`` as a pandas DataFrame (pandas must be installed)."""
+        return super().to_pandas(what)
+
+
+def sweep(
+    path: Optional[PathLike] = None,
+    set: Optional[Mapping[str, Any]] = None,
+    *,
+    jobs: Optional[int] = None,
+    out: Optional[PathLike] = None,
+    record_failures: int = 0,
+) -> Sweep:
+    """Runs (or resumes) a sweep, as ``shepherd sweep``: the Fig. 2 campaign by default.
+
+    ``set`` overrides keys of the file (``{"sweep.seeds": [1, 10]}``); ``jobs`` worker
+    threads (default: all cores); ``out`` the folder (default ``<output.dir>/<name>``);
+    ``record_failures`` records that many failed runs per group. A folder that holds the same
+    sweep is resumed; one that holds another is refused (:class:`OutputError`).
+    """
+    folder, files, warnings = _shepherd.run_sweep(
+        None if path is None else _os.fspath(path),
+        None if set is None else dict(set),
+        jobs=jobs,
+        out=None if out is None else _os.fspath(out),
+        record_failures=record_failures,
+    )
+    with open(_os.path.join(folder, "runs.jsonl")) as f:
+        runs = [_json.loads(line) for line in f if line.strip()]
+    return Sweep(
+        folder=folder,
+        files=list(files),
+        warnings=list(warnings),
+        outcomes=_read_csv(_os.path.join(folder, "outcomes.csv")),
+        runs=runs,
+    )
+
+
+@dataclass
+class Comparison(_Rows):
+    """A finished comparison: ``results`` (the rows of results.csv), ``recommendation`` (the
+    rows of recommendation.csv), the table ``shepherd compare`` prints, the folder, files."""
+
+    folder: str
+    files: List[str]
+    table: str
+    results: List[Dict[str, Any]]
+    recommendation: List[Dict[str, Any]]
+
+    def to_pandas(self, what: str = "results") -> Any:  # type: ignore[override]
+        """``results`` or ``recommendation`` as a pandas DataFrame."""
+        return super().to_pandas(what)
+
+
+def compare(
+    experiment: Experiment,
+    *,
+    integrators: Optional[Sequence[str]] = None,
+    tol: Optional[Sequence[float]] = None,
+    dts: Optional[Sequence[float]] = None,
+    atol_factor: Optional[float] = None,
+    dynamics: Optional[Sequence[str]] = None,
+    reference: Optional[str] = None,
+    seeds: Optional[str] = None,
+    repeats: Optional[int] = None,
+    norm: Optional[str] = None,
+    max_wall: Optional[float] = None,
+    out: Optional[PathLike] = None,
+    rrd: bool = True,
+    jobs: Optional[int] = None,
+    controller: Union[Controller, Callable[..., Sequence[float]], None] = None,
+) -> Comparison:
+    """Compares integrators on an experiment, as ``shepherd compare`` (same defaults).
+
+    Every method and setting is run against a reference (DOP853 1000x tighter than the
+    grid, with its own error checked); ``results`` has the errors, costs and timings of each
+    cell. ``controller`` runs the comparison on a Python law.
+    """
+    folder, files, table = _shepherd.run_compare(
+        experiment._native,
+        integrators=None if integrators is None else list(integrators),
+        tol=None if tol is None else [float(x) for x in tol],
+        dts=None if dts is None else [float(x) for x in dts],
+        atol_factor=atol_factor,
+        dynamics=None if dynamics is None else list(dynamics),
+        reference=reference,
+        seeds=seeds,
+        repeats=repeats,
+        norm=norm,
+        max_wall=max_wall,
+        out=None if out is None else _os.fspath(out),
+        rrd=rrd,
+        jobs=jobs,
+        controller=_controller(controller),
+    )
+    return Comparison(
+        folder=folder,
+        files=list(files),
+        table=table,
+        results=_read_csv(_os.path.join(folder, "results.csv")),
+        recommendation=_read_csv(_os.path.join(folder, "recommendation.csv")),
+    )

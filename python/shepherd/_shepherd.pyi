@@ -1,0 +1,69 @@
+"""Type stubs of the native module (shepherd._shepherd): conversions and library calls only."""
+
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+__version__: str
+
+class ConfigError(ValueError):
+    key: Optional[str]
+
+class SimulationError(RuntimeError): ...
+class OutputError(OSError): ...
+class StudyError(RuntimeError): ...
+
+class Experiment:
+    @property
+    def name(self) -> str: ...
+    @property
+    def n_sheep(self) -> int: ...
+    @property
+    def warnings(self) -> List[str]: ...
+    def to_toml(self) -> str: ...
+    def config_json(self) -> str: ...
+    def with_set(self, set: Dict[str, Any]) -> "Experiment": ...
+    def run(
+        self,
+        controller: Any = ...,
+        out: Optional[str] = ...,
+        csv: bool = ...,
+        rrd: bool = ...,
+        mcap: bool = ...,
+        force: bool = ...,
+        states: bool = ...,
+        max_wall: Optional[float] = ...,
+    ) -> Tuple[str, Dict[str, Any], List[str], Optional[str]]: ...
+
+def load(path: Optional[str] = ..., set: Optional[Dict[str, Any]] = ...) -> Experiment: ...
+def register_controller(
+    name: str,
+    factory: Callable[..., Callable[..., Sequence[float]]],
+    params: List[Tuple[str, float, str]],
+    swarm: bool = ...,
+    describe: str = ...,
+) -> None: ...
+def controllers() -> List[Tuple[str, str, List[Tuple[str, float, str]]]]: ...
+def run_sweep(
+    path: Optional[str] = ...,
+    set: Optional[Dict[str, Any]] = ...,
+    jobs: Optional[int] = ...,
+    out: Optional[str] = ...,
+    record_failures: int = ...,
+) -> Tuple[str, List[str], List[str]]: ...
+def run_compare(
+    experiment: Experiment,
+    integrators: Optional[List[str]] = ...,
+    tol: Optional[List[float]] = ...,
+    dts: Optional[List[float]] = ...,
+    atol_factor: Optional[float] = ...,
+    dynamics: Optional[List[str]] = ...,
+    reference: Optional[str] = ...,
+    seeds: Optional[str] = ...,
+    repeats: Optional[int] = ...,
+    norm: Optional[str] = ...,
+    max_wall: Optional[float] = ...,
+    out: Optional[str] = ...,
+    rrd: bool = ...,
+    jobs: Optional[int] = ...,
+    controller: Any = ...,
+) -> Tuple[str, List[str], str]: ...
+def version() -> str: ...

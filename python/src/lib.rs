@@ -1,0 +1,823 @@
+//! `shepherd._shepherd`: the Python module's native half. It only converts types and calls
+//! the library's verbs (`run_experiment`, the sweep, `compare`); the Python package
+//! `shepherd` over it holds the docstrings, the stubs and the conveniences.
+//!
+//! Long work runs with the GIL released, on a worker thread, while the calling thread waits
+//! and polls for signals: Ctrl-C sets the run's interrupt flag (the run ends as `interrupted`
+//! with its files finished) and is raised as `KeyboardInterrupt` when the work has stopped.
+//! A Python controller re-takes the GIL only for its own call.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+
+use shepherd::config::{Experiment, Override};
+use shepherd::control::{self, ControlInput, ControlLaw, Controller, Domain, Param, ParamValues};
+use shepherd::error::Error;
+use shepherd::model::{ModelParams, Vec2};
+use shepherd::record::Outputs;
+use shepherd::run::{run_experiment, Keep, Limits, RunRequest};
+use shepherd::study::{compare, sweep, Ensemble};
+
+create_exception!(
+    _shepherd,
+    ConfigError,
+    PyValueError,
+    "Bad input: an experiment, a key, a value or a file (the command line's exit code 2)."
+);
+create_exception!(
+    _shepherd,
+    SimulationError,
+    PyRuntimeError,
+    "A run failed numerically (non-finite state, step limit, solver failure): exit code 3."
+);
+create_exception!(
+    _shepherd,
+    OutputError,
+    PyOSError,
+    "An output could not be written or its location cannot be used: exit codes 2 and 4."
+);
+create_exception!(
+    _shepherd,
+    StudyError,
+    PyRuntimeError,
+    "A study could not compute its result (exit code 1)."
+);
+
+/// The Python exception for a library error, chosen by its kind; `ConfigError` carries the
+/// experiment key it concerns as `.key`.
+fn to_py(py: Python<'_>, e: Error) -> PyErr {
+    let msg = e.to_string();
+    match e {
+        Error::Config(c) => {
+            let err = ConfigError::new_err(msg);
+            let _ = err.value(py).setattr("key", c.key);
+            err
+        }
+        Error::Output(_) | Error::File(_) | Error::Sim(_) | Error::Observe(_) => {
+            OutputError::new_err(msg)
+        }
+        Error::Numerical(_) => SimulationError::new_err(msg),
+        Error::Study(_) => StudyError::new_err(msg),
+        Error::Interrupted(_) => pyo3::exceptions::PyKeyboardInterrupt::new_err(msg),
+    }
+}
+
+fn config_err(py: Python<'_>, e: shepherd::config::ConfigError) -> PyErr {
+    to_py(py, Error::Config(e))
+}
+
+/// Runs `work` with the GIL released on a worker thread; the calling thread polls for
+/// signals meanwhile. On Ctrl-C the interrupt flag is set and, once `work` has returned, the
+/// `KeyboardInterrupt` is raised (what `work` returned is dropped: its files are finished).
+fn detached<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(Arc<AtomicBool>) -> T + Send,
+) -> PyResult<T> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let (result, signal) = py.detach(|| {
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        std::thread::scope(|s| {
+            let f = flag.clone();
+            let h = s.spawn(move || {
+                let r = work(f);
+                let _ = tx.send(());
+                r
+            });
+            let mut signal: Option<PyErr> = None;
+            loop {
+                match rx.recv_timeout(Duration::from_millis(50)) {
+                    Ok(()) | Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                        if signal.is_none() {
+                            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                                flag.store(true, Ordering::SeqCst);
+                                signal = Some(e);
+                            }
+                        }
+                    }
+                }
+            }
+            (h.join(), signal)
+        })
+    });
+    if let Some(e) = signal {
+        return Err(e);
+    }
+    result.map_err(|_| PyRuntimeError::new_err("shepherd: the run's worker thread panicked"))
+}
+
+/// `--set`-style overrides from a dict {"section.key": value}.
+fn overrides(set: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
+    let mut out = Vec::new();
+    if let Some(d) = set {
+        for (k, v) in d.iter() {
+            let key: String = k.extract().map_err(|_| {
+                ConfigError::new_err(format!(
+                    "set: keys must be strings like \"model.K1\", got {k}"
+                ))
+            })?;
+            let value =
+                to_toml(&v).map_err(|why| ConfigError::new_err(format!("set: {key}: {why}")))?;
+            out.push(format!("{key}={value}"));
+        }
+    }
+    Ok(out)
+}
+
+/// A Python value as a TOML value.
+fn to_toml(v: &Bound<'_, PyAny>) -> Result<toml::Value, String> {
+    use toml::Value;
+    if v.is_none() {
+        return Err("None has no TOML form".into());
+    }
+    if let Ok(b) = v.cast::<pyo3::types::PyBool>() {
+        return Ok(Value::Boolean(b.is_true()));
+    }
+    if let Ok(i) = v.cast::<pyo3::types::PyInt>() {
+        return i
+            .extract::<i64>()
+            .map(Value::Integer)
+            .map_err(|e| e.to_string());
+    }
+    if let Ok(f) = v.extract::<f64>() {
+        if v.cast::<pyo3::types::PyString>().is_err() {
+            return Ok(Value::Float(f));
+        }
+    }
+    if let Ok(s) = v.extract::<String>() {
+        return Ok(Value::String(s));
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut t = toml::Table::new();
+        for (k, x) in d.iter() {
+            let k: String = k
+                .extract()
+                .map_err(|_| "table keys must be strings".to_string())?;
+            t.insert(k, to_toml(&x)?);
+        }
+        return Ok(Value::Table(t));
+    }
+    if let Ok(it) = v.try_iter() {
+        let mut a = Vec::new();
+        for x in it {
+            a.push(to_toml(&x.map_err(|e| e.to_string())?)?);
+        }
+        return Ok(Value::Array(a));
+    }
+    Err(format!(
+        "{} has no TOML form",
+        v.get_type().name().map_or("?".into(), |n| n.to_string())
+    ))
+}
+
+/// A validated experiment.
+#[pyclass(name = "Experiment", module = "shepherd._shepherd", frozen)]
+struct PyExperiment {
+    exp: Experiment,
+}
+
+#[pymethods]
+impl PyExperiment {
+    /// The experiment as a commented TOML file (what `shepherd config` prints).
+    fn to_toml(&self) -> String {
+        self.exp.to_commented_toml()
+    }
+
+    /// The resolved experiment as JSON text (every value explicit).
+    fn config_json(&self) -> String {
+        serde_json::to_string(&self.exp.canonical_spec()).expect("a spec serialises")
+    }
+
+    /// The experiment's name (its output files' stem).
+    #[getter]
+    fn name(&self) -> String {
+        self.exp.name.clone()
+    }
+
+    /// Number of sheep N.
+    #[getter]
+    fn n_sheep(&self) -> usize {
+        self.exp.n_sheep()
+    }
+
+    /// Settings given that the chosen method or law does not use.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.exp.warnings.clone()
+    }
+
+    /// The same experiment with `set` applied on top of it.
+    fn with_set(&self, py: Python<'_>, set: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let sets = overrides(Some(set))?;
+        let parsed = sets
+            .iter()
+            .map(|s| Override::parse(s))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| config_err(py, e))?;
+        let mut table = toml::Table::try_from(&self.exp.spec).expect("a spec serialises");
+        for o in &parsed {
+            o.apply(&mut table).map_err(|e| config_err(py, e))?;
+        }
+        let spec = shepherd::config::spec_from_table(table, &self.exp.name)
+            .map_err(|e| config_err(py, e))?;
+        let exp = Experiment::resolve(spec, &self.exp.name, &self.exp.base_dir)
+            .map_err(|e| config_err(py, e))?;
+        Ok(PyExperiment { exp })
+    }
+
+    /// Runs the experiment. Returns (summary JSON, arrays dict, files list, the failure
+    /// message of a run that failed numerically or None); the Python layer makes a `Run`.
+    #[pyo3(signature = (controller=None, out=None, csv=false, rrd=false, mcap=false, force=false, states=true, max_wall=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        controller: Option<Bound<'py, PyAny>>,
+        out: Option<PathBuf>,
+        csv: bool,
+        rrd: bool,
+        mcap: bool,
+        force: bool,
+        states: bool,
+        max_wall: Option<f64>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let given: Option<Arc<PyController>> = match controller {
+            None => None,
+            Some(c) => Some(Arc::new(PyController::from_py(&c)?)),
+        };
+        let exp = &self.exp;
+        let outputs = Outputs {
+            csv,
+            rrd,
+            mcap,
+            viewer: None,
+            force,
+        };
+        let ctrl = given.clone().map(|c| c as Arc<dyn Controller>);
+        let result = detached(py, move |flag| {
+            run_experiment(
+                exp,
+                RunRequest {
+                    controller: ctrl,
+                    outputs,
+                    dir: out,
+                    limits: Limits {
+                        interrupt: Some(flag),
+                        max_wall,
+                        ..Limits::default()
+                    },
+                    keep: if states { Keep::States } else { Keep::Scalars },
+                    ..RunRequest::default()
+                },
+            )
+        })?;
+        if let Some(e) = given.as_ref().and_then(|c| c.take_error()) {
+            return Err(e);
+        }
+        let r = result.map_err(|e| to_py(py, e))?;
+        let summary = serde_json::to_string(&r.summary).expect("a summary serialises");
+        let failure = r
+            .summary
+            .stop_reason
+            .is_failure()
+            .then(|| r.summary.failure.clone().unwrap_or_default());
+        let files = PyList::new(py, r.files.iter().map(|p| p.display().to_string()))?;
+        let arrays = PyDict::new(py);
+        if let Some(trace) = &r.trace {
+            let t: Vec<f64> = trace.samples.iter().map(|s| s.t).collect();
+            let s = t.len();
+            arrays.set_item("t", PyArray1::from_vec(py, t))?;
+            let col = |f: &dyn Fn(&shepherd::observe::TracePoint) -> f64| {
+                trace.samples.iter().map(f).collect::<Vec<f64>>()
+            };
+            arrays.set_item("V", PyArray1::from_vec(py, col(&|p| p.v)))?;
+            arrays.set_item(
+                "target_distance",
+                PyArray1::from_vec(py, col(&|p| p.target_distance)),
+            )?;
+            arrays.set_item(
+                "tracking_error",
+                PyArray1::from_vec(py, col(&|p| p.tracking_error)),
+            )?;
+            arrays.set_item(
+                "min_pair_distance",
+                PyArray1::from_vec(py, col(&|p| p.min_pair_distance)),
+            )?;
+            arrays.set_item(
+                "sliding",
+                PyArray1::from_vec(
+                    py,
+                    trace
+                        .samples
+                        .iter()
+                        .map(|p| p.mode == shepherd::Mode::Sliding)
+                        .collect::<Vec<bool>>(),
+                ),
+            )?;
+            if !trace.states.is_empty() {
+                let n = exp.n_sheep();
+                let target = exp.target;
+                let mut sheep = Vec::with_capacity(s * n * 2);
+                let mut tgt = Vec::with_capacity(s * 2);
+                let mut shp = Vec::with_capacity(s * 2);
+                for st in &trace.states {
+                    for i in 0..n {
+                        sheep.push(st[i]);
+                        sheep.push(st[n + i]);
+                    }
+                    tgt.push(st[target]);
+                    tgt.push(st[n + target]);
+                    shp.push(st[2 * n]);
+                    shp.push(st[2 * n + 1]);
+                }
+                arrays.set_item("sheep", PyArray1::from_vec(py, sheep).reshape([s, n, 2])?)?;
+                arrays.set_item("target", PyArray1::from_vec(py, tgt).reshape([s, 2])?)?;
+                arrays.set_item("shepherd", PyArray1::from_vec(py, shp).reshape([s, 2])?)?;
+            }
+        }
+        PyTuple::new(
+            py,
+            [
+                summary.into_pyobject(py)?.into_any(),
+                arrays.into_any(),
+                files.into_any(),
+                failure.into_pyobject(py)?.into_any(),
+            ],
+        )
+    }
+}
+
+/// Loads an experiment file (the embedded default, Fig. 1a, if `path` is None) with `set`
+/// overrides.
+#[pyfunction]
+#[pyo3(signature = (path=None, set=None))]
+fn load(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    set: Option<&Bound<'_, PyDict>>,
+) -> PyResult<PyExperiment> {
+    let sets = overrides(set)?;
+    let exp = Experiment::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
+    Ok(PyExperiment { exp })
+}
+
+/// A Python callable as a controller: `law(x_T, y, w_T, xdot_T)` or, with `swarm`,
+/// `law(x_T, y, w_T, xdot_T, positions)` → (u_x, u_y). The first exception it raises is kept
+/// (and re-raised when the run returns); the controller then returns NaN, so that the run
+/// stops at once (`non_finite` or `solver_failure`).
+struct PyController {
+    name: String,
+    law: Py<PyAny>,
+    swarm: bool,
+    error: Arc<Mutex<Option<PyErr>>>,
+    /// The positions array handed to a swarm law (taken only with the GIL held).
+    positions: Mutex<Option<Py<PyArray2<f64>>>>,
+}
+
+impl std::fmt::Debug for PyController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PyController({})", self.name)
+    }
+}
+
+impl PyController {
+    fn from_py(c: &Bound<'_, PyAny>) -> PyResult<Self> {
+        // A shepherd.Controller (Python) carries its law, name and what it observes.
+        let (law, name, swarm) = if c.hasattr("law")? && c.hasattr("swarm")? {
+            (
+                c.getattr("law")?,
+                c.getattr("name")?.extract::<String>()?,
+                c.getattr("swarm")?.extract::<bool>()?,
+            )
+        } else {
+            let name = c
+                .getattr("__name__")
+                .and_then(|n| n.extract::<String>())
+                .unwrap_or_else(|_| "python".to_string());
+            (c.clone(), name, false)
+        };
+        if !law.is_callable() {
+            return Err(ConfigError::new_err(format!(
+                "controller: {name} is not callable; give a function law(x_T, y, w_T, xdot_T) -> (ux, uy)"
+            )));
+        }
+        Ok(PyController {
+            name,
+            law: law.unbind(),
+            swarm,
+            error: Arc::new(Mutex::new(None)),
+            positions: Mutex::new(None),
+        })
+    }
+
+    fn take_error(&self) -> Option<PyErr> {
+        self.error.lock().unwrap_or_else(|e| e.into_inner()).take()
+    }
+
+    /// The (N, 2) positions as the read-only array this controller reuses at every call:
+    /// made once, refilled from the state (no allocation per call).
+    fn positions<'py>(
+        &self,
+        py: Python<'py>,
+        s: &ControlInput<'_>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = s.swarm.len();
+        let mut cached = self.positions.lock().unwrap_or_else(|e| e.into_inner());
+        let pos = match cached.as_ref().map(|p| p.bind(py).clone()) {
+            Some(p) if p.len().ok() == Some(n) => p,
+            _ => {
+                let p = PyArray2::<f64>::zeros(py, [n, 2], false);
+                p.getattr("flags")?.setattr("writeable", false)?;
+                *cached = Some(p.clone().unbind());
+                p
+            }
+        };
+        // SAFETY: the array is ours, C-contiguous, and only ever touched with the GIL held
+        // (which this thread holds); Python sees it read-only, so nothing else writes it, and
+        // no borrow of it outlives this block.
+        let a = unsafe { pos.as_slice_mut() }
+            .map_err(|e| PyRuntimeError::new_err(format!("positions buffer: {e}")))?;
+        for i in 0..n {
+            a[2 * i] = s.swarm.xs[i];
+            a[2 * i + 1] = s.swarm.ys[i];
+        }
+        Ok(pos)
+    }
+
+    fn call(&self, py: Python<'_>, s: &ControlInput<'_>) -> PyResult<Vec2> {
+        let v = |a: Vec2| PyArray1::from_slice(py, &a);
+        let args = if self.swarm {
+            let pos = self.positions(py, s)?;
+            PyTuple::new(
+                py,
+                [
+                    v(s.x_t).into_any(),
+                    v(s.y).into_any(),
+                    v(s.w_t).into_any(),
+                    v(s.xdot_t).into_any(),
+                    pos.into_any(),
+                ],
+            )?
+        } else {
+            PyTuple::new(
+                py,
+                [
+                    v(s.x_t).into_any(),
+                    v(s.y).into_any(),
+                    v(s.w_t).into_any(),
+                    v(s.xdot_t).into_any(),
+                ],
+            )?
+        };
+        let u = self.law.bind(py).call1(args)?;
+        let u: (f64, f64) = u.extract().or_else(|_| {
+            let seq: Vec<f64> = u.extract()?;
+            match seq.as_slice() {
+                [a, b] => Ok((*a, *b)),
+                _ => Err(PyValueError::new_err(format!(
+                    "controller {} returned {} numbers; it must return (ux, uy)",
+                    self.name,
+                    seq.len()
+                ))),
+            }
+        })?;
+        Ok([u.0, u.1])
+    }
+}
+
+impl Controller for PyController {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
+        // The slot is never held while the GIL is waited for (another thread may hold the
+        // GIL and want the slot).
+        if self
+            .error
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .is_some()
+        {
+            return [f64::NAN, f64::NAN];
+        }
+        match Python::attach(|py| self.call(py, s)) {
+            Ok(u) => u,
+            Err(e) => {
+                let mut slot = self.error.lock().unwrap_or_else(|e| e.into_inner());
+                slot.get_or_insert(e);
+                [f64::NAN, f64::NAN]
+            }
+        }
+    }
+}
+
+/// A law registered from Python: `factory(**params)` returns the callable for one run.
+struct PyLaw {
+    name: String,
+    describe: String,
+    params: Vec<Param>,
+    factory: Py<PyAny>,
+    swarm: bool,
+    error: Arc<Mutex<Option<PyErr>>>,
+}
+
+impl std::fmt::Debug for PyLaw {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PyLaw({})", self.name)
+    }
+}
+
+impl ControlLaw for PyLaw {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn describe(&self) -> &str {
+        &self.describe
+    }
+    fn params(&self) -> &[Param] {
+        &self.params
+    }
+    fn build(
+        &self,
+        values: &ParamValues,
+        _model: &ModelParams,
+    ) -> Result<Arc<dyn Controller>, shepherd::config::ConfigError> {
+        Python::attach(|py| {
+            let kwargs = PyDict::new(py);
+            for (k, v) in values.iter() {
+                kwargs.set_item(k, v).ok();
+            }
+            let law = self.factory.bind(py).call((), Some(&kwargs)).map_err(|e| {
+                shepherd::config::ConfigError::new(format!(
+                    "controller {}: its factory raised {e}",
+                    self.name
+                ))
+            })?;
+            Ok(Arc::new(PyController {
+                name: self.name.clone(),
+                law: law.unbind(),
+                swarm: self.swarm,
+                error: self.error.clone(),
+                positions: Mutex::new(None),
+            }) as Arc<dyn Controller>)
+        })
+    }
+}
+
+/// The registered Python laws' error slots, to raise what a controller raised during a study.
+fn py_law_errors() -> &'static Mutex<Vec<Arc<Mutex<Option<PyErr>>>>> {
+    static SLOTS: std::sync::OnceLock<Mutex<Vec<Arc<Mutex<Option<PyErr>>>>>> =
+        std::sync::OnceLock::new();
+    SLOTS.get_or_init(|| Mutex::new(Vec::new()))
+}
+
+fn take_law_error() -> Option<PyErr> {
+    let slots = py_law_errors().lock().unwrap_or_else(|e| e.into_inner());
+    slots
+        .iter()
+        .find_map(|s| s.lock().unwrap_or_else(|e| e.into_inner()).take())
+}
+
+fn clear_law_errors() {
+    let slots = py_law_errors().lock().unwrap_or_else(|e| e.into_inner());
+    for s in slots.iter() {
+        s.lock().unwrap_or_else(|e| e.into_inner()).take();
+    }
+}
+
+/// Registers a Python law under `name`, with parameters {key: (default, doc)}; `factory`
+/// is called with the parameter values as keywords and returns the law for one run.
+#[pyfunction]
+#[pyo3(signature = (name, factory, params, swarm=false, describe=String::new()))]
+fn register_controller(
+    py: Python<'_>,
+    name: String,
+    factory: Bound<'_, PyAny>,
+    params: Vec<(String, f64, String)>,
+    swarm: bool,
+    describe: String,
+) -> PyResult<()> {
+    if !factory.is_callable() {
+        return Err(ConfigError::new_err(format!(
+            "register_controller: factory of {name} is not callable"
+        )));
+    }
+    let error = Arc::new(Mutex::new(None));
+    let law = PyLaw {
+        describe: if describe.is_empty() {
+            format!("{name}, a law registered from Python")
+        } else {
+            describe
+        },
+        name,
+        params: params
+            .into_iter()
+            .map(|(k, d, doc)| Param::new(&k, d, &doc, Domain::Finite))
+            .collect(),
+        factory: factory.unbind(),
+        swarm,
+        error: error.clone(),
+    };
+    control::register(Arc::new(law)).map_err(|e| config_err(py, e))?;
+    py_law_errors()
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(error);
+    Ok(())
+}
+
+/// The registered laws: (name, description, [(key, default, doc)]).
+#[pyfunction]
+fn controllers() -> Vec<(String, String, Vec<(String, f64, String)>)> {
+    control::laws()
+        .iter()
+        .map(|l| {
+            (
+                l.name().to_string(),
+                l.describe().to_string(),
+                l.params()
+                    .iter()
+                    .map(|p| (p.key.clone(), p.default, p.doc.clone()))
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+/// Runs (or resumes) a sweep into `out`; returns the folder and the files written.
+#[pyfunction]
+#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0))]
+fn run_sweep(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    set: Option<&Bound<'_, PyDict>>,
+    jobs: Option<usize>,
+    out: Option<PathBuf>,
+    record_failures: usize,
+) -> PyResult<(String, Vec<String>, Vec<String>)> {
+    if jobs == Some(0) {
+        return Err(ConfigError::new_err("jobs must be at least 1"));
+    }
+    let sets = overrides(set)?;
+    let def = sweep::SweepDef::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
+    let out = out.unwrap_or_else(|| def.base.out_dir.join(&def.name));
+    let warnings = def.warnings();
+    clear_law_errors();
+    let report = detached(py, |flag| {
+        let ensemble = Ensemble::new(jobs, flag);
+        sweep::open(&def, &out, (1, 1)).and_then(|o| o.run(&ensemble, record_failures))
+    })?;
+    if let Some(e) = take_law_error() {
+        return Err(e);
+    }
+    let report = report.map_err(|e| to_py(py, e))?;
+    if report.interrupted {
+        return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+            "interrupted; run the same sweep again to resume",
+        ));
+    }
+    Ok((
+        out.display().to_string(),
+        report
+            .files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect(),
+        warnings,
+    ))
+}
+
+/// Compares integrators on an experiment into `out`; returns the folder and the files.
+#[pyfunction]
+#[pyo3(signature = (experiment, integrators=None, tol=None, dts=None, atol_factor=None, dynamics=None, reference=None, seeds=None, repeats=None, norm=None, max_wall=None, out=None, rrd=true, jobs=None, controller=None))]
+#[allow(clippy::too_many_arguments)]
+fn run_compare(
+    py: Python<'_>,
+    experiment: &PyExperiment,
+    integrators: Option<Vec<String>>,
+    tol: Option<Vec<f64>>,
+    dts: Option<Vec<f64>>,
+    atol_factor: Option<f64>,
+    dynamics: Option<Vec<String>>,
+    reference: Option<String>,
+    seeds: Option<String>,
+    repeats: Option<i64>,
+    norm: Option<String>,
+    max_wall: Option<f64>,
+    out: Option<PathBuf>,
+    rrd: bool,
+    jobs: Option<usize>,
+    controller: Option<Bound<'_, PyAny>>,
+) -> PyResult<(String, Vec<String>, String)> {
+    let cerr = |e| config_err(py, e);
+    if jobs == Some(0) {
+        return Err(ConfigError::new_err("jobs must be at least 1"));
+    }
+    let given = match controller {
+        None => None,
+        Some(c) => Some(Arc::new(PyController::from_py(&c)?)),
+    };
+    let exp = match &given {
+        None => experiment.exp.clone(),
+        Some(c) => experiment
+            .exp
+            .with_controller(c.clone() as Arc<dyn Controller>)
+            .map_err(cerr)?,
+    };
+    let mut grid = compare::CompareGrid::default();
+    if let Some(m) = integrators {
+        grid.methods = m
+            .iter()
+            .map(|s| s.parse())
+            .collect::<Result<_, _>>()
+            .map_err(cerr)?;
+    }
+    if let Some(t) = tol {
+        grid.tols = t;
+    }
+    if let Some(d) = dts {
+        grid.dts = d;
+    }
+    if let Some(a) = atol_factor {
+        grid.atol_factor = a;
+    }
+    if let Some(d) = dynamics {
+        grid.dynamics = d
+            .iter()
+            .map(|s| s.parse())
+            .collect::<Result<_, _>>()
+            .map_err(cerr)?;
+    }
+    grid.reference = reference;
+    let (points, reference) = grid.points(&exp).map_err(cerr)?;
+    let out = out.unwrap_or_else(|| exp.out_dir.join(format!("compare-{}", exp.name)));
+    let opts = compare::CompareOptions {
+        grid: points,
+        reference,
+        seeds: seeds
+            .as_deref()
+            .map(compare::parse_seeds)
+            .transpose()
+            .map_err(cerr)?
+            .unwrap_or_default(),
+        repeats: compare::Repeats::from_flag(repeats).map_err(cerr)?,
+        norm: match norm {
+            Some(n) => n.parse().map_err(cerr)?,
+            None => compare::Norm::Max,
+        },
+        max_wall,
+        out: out.clone(),
+        rrd,
+        progress: false,
+    };
+    clear_law_errors();
+    let result = detached(py, |flag| {
+        let ensemble = Ensemble::new(jobs, flag);
+        compare::compare(&exp, &opts, &ensemble)
+    })?;
+    if let Some(e) = given
+        .as_ref()
+        .and_then(|c| c.take_error())
+        .or_else(take_law_error)
+    {
+        return Err(e);
+    }
+    let c = result.map_err(|e| to_py(py, e))?;
+    Ok((
+        out.display().to_string(),
+        c.files.iter().map(|f| f.display().to_string()).collect(),
+        compare::table(&c),
+    ))
+}
+
+/// The version of the native module (the crate's).
+#[pyfunction]
+fn version() -> &'static str {
+    env!("CARGO_PKG_VERSION")
+}
+
+#[pymodule]
+fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("ConfigError", py.get_type::<ConfigError>())?;
+    m.add("SimulationError", py.get_type::<SimulationError>())?;
+    m.add("OutputError", py.get_type::<OutputError>())?;
+    m.add("StudyError", py.get_type::<StudyError>())?;
+    m.add_class::<PyExperiment>()?;
+    m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add_function(wrap_pyfunction!(register_controller, m)?)?;
+    m.add_function(wrap_pyfunction!(controllers, m)?)?;
+    m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(run_compare, m)?)?;
+    m.add_function(wrap_pyfunction!(version, m)?)?;
+    Ok(())
+}

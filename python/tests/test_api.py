@@ -1,0 +1,285 @@
+"""The Python package against the command line and against itself: the same summaries, the
+same arrays as the CSV, Python laws through the same integrators, events and studies, every
+exception kind, Ctrl-C and threads."""
+
+import _thread
+import csv
+import json
+import pathlib
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import shepherd
+
+PRESETS = sorted((pathlib.Path(__file__).resolve().parents[2] / "experiments").glob("*.toml"))
+# Short enough for a test, long enough that every preset's law acts (sliding is reached).
+SHORT = {"run.t_max": 5.0}
+
+
+def without_wall(summary):
+    return {k: v for k, v in summary.items() if k != "wall_s"}
+
+
+@pytest.mark.parametrize("preset", PRESETS, ids=lambda p: p.stem)
+def test_summary_is_the_command_lines_json(preset, cli_json):
+    # The full Fig. 1a run, and every preset over a short span (the large ones take minutes).
+    full = preset.stem == "fig1a"
+    sets = {} if full else SHORT
+    run = shepherd.load(preset, set=sets).run(states=False)
+    args = [preset] + ([] if full else ["--set", "run.t_max=5.0"])
+    assert without_wall(run.summary) == without_wall(cli_json(*args))
+
+
+def test_the_default_experiment_is_fig1a_and_its_config_is_resolved():
+    exp = shepherd.load()
+    assert exp.name == "fig1a" and exp.n_sheep == 10
+    c = exp.config
+    assert c["model"]["K1"] == 1.5 and c["controller"]["law"] == "lyapunov"
+    assert c["integrator"]["method"] == "dopri5"
+    assert shepherd.load(set={"model.K1": 3.0}).config["model"]["K1"] == 3.0
+    assert "[controller]" in exp.to_toml()
+
+
+def test_arrays_are_the_csv_columns(in_tmp):
+    exp = shepherd.load(set={"run.t_max": 20.0})
+    run = exp.run(out=in_tmp, csv=True)
+    (path,) = run.files
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(run.t)
+    col = lambda name: np.array([float(r[name]) for r in rows])  # noqa: E731
+    n = exp.n_sheep
+    assert run.sheep.shape == (len(run.t), n, 2)
+    assert run.target.shape == run.shepherd.shape == (len(run.t), 2)
+    np.testing.assert_array_equal(run.t, col("t"))
+    np.testing.assert_array_equal(run.V, col("V"))
+    np.testing.assert_array_equal(run.target_distance, col("target_distance"))
+    np.testing.assert_array_equal(run.tracking_error, col("tracking_error"))
+    np.testing.assert_array_equal(run.min_pair_distance, col("min_pair_distance"))
+    np.testing.assert_array_equal(run.target[:, 0], col("target_x"))
+    np.testing.assert_array_equal(run.target[:, 1], col("target_y"))
+    np.testing.assert_array_equal(run.shepherd[:, 0], col("shepherd_x"))
+    np.testing.assert_array_equal(run.shepherd[:, 1], col("shepherd_y"))
+    np.testing.assert_array_equal(run.sliding, np.array([r["mode"] == "sliding" for r in rows]))
+    assert run.sliding.any() and not run.sliding[0]
+    # The target is a sheep: its row of `sheep` is `target`.
+    np.testing.assert_array_equal(run.sheep[:, 0, :], run.target)
+    assert run.events[0]["kind"] == "start" and run.events[-1]["kind"] == run.stop_reason
+
+
+def farthest_in_python(c1=2.0, c2=0.5, c3=1.0):
+    """The farthest-agent baseline written in Python, in the order the Rust law computes it."""
+
+    def farthest_py(x_T, y, w_T, xdot_T):
+        r0, r1 = x_T[0] - y[0], x_T[1] - y[1]
+        d = np.hypot(r0, r1)
+        ny = np.hypot(y[0], y[1])
+        away = c3 / ny if ny > 0.0 else 0.0
+        a = c1 / d - c2 / (d * d * d)
+        return a * r0 + away * y[0], a * r1 + away * y[1]
+
+    return farthest_py
+
+
+@pytest.mark.parametrize("method", ["dopri5", "rkc", "rk4"])
+def test_the_baseline_in_python_reproduces_the_built_in_law(method):
+    sets = {"controller.law": "farthest", "run.t_max": 10.0, "integrator.method": method}
+    if method == "rk4":
+        sets["integrator.dt"] = 1e-3
+    exp = shepherd.load(set=sets)
+    builtin = exp.run()
+    mine = exp.run(controller=farthest_in_python())
+    assert mine.summary["controller"] == "farthest_py"
+    assert mine.summary["shepherd_dynamics"] == "raw"
+    assert len(mine.t) == len(builtin.t)
+    # The same arithmetic in the same order: the runs agree bit for bit.
+    np.testing.assert_array_equal(mine.sheep, builtin.sheep)
+    np.testing.assert_array_equal(mine.shepherd, builtin.shepherd)
+    a, b = without_wall(mine.summary), without_wall(builtin.summary)
+    a.pop("controller"), b.pop("controller")
+    assert a == b
+
+
+def test_a_swarm_law_reads_every_position_read_only():
+    seen = {}
+
+    def collect(x_T, y, w_T, xdot_T, swarm):
+        seen["shape"] = swarm.shape
+        seen["writeable"] = swarm.flags.writeable
+        seen["target_row"] = np.array_equal(swarm[0], x_T)
+        far = swarm[np.argmax(np.hypot(swarm[:, 0], swarm[:, 1]))]
+        return 0.5 * (far[0] - y[0]), 0.5 * (far[1] - y[1])
+
+    exp = shepherd.load(set={"run.t_max": 2.0})
+    run = exp.run(controller=shepherd.Controller(collect, name="collect", swarm=True))
+    assert seen == {"shape": (10, 2), "writeable": False, "target_row": True}
+    assert run.summary["controller"] == "collect"
+
+
+def behind_factory(k=2.0, d=1.0):
+    def behind(x_T, y, w_T, xdot_T):
+        r = np.hypot(x_T[0], x_T[1])
+        yd = x_T * (1.0 + d / r)
+        return k * (yd[0] - y[0]), k * (yd[1] - y[1])
+
+    return behind
+
+
+shepherd.register_controller(
+    "behind_py",
+    factory=behind_factory,
+    params={"k": (2.0, "approach gain"), "d": (1.0, "standoff")},
+    describe="stand d behind the target (a test law)",
+)
+
+
+def test_a_registered_python_law_is_a_law_like_the_built_in_ones(cli_json):
+    laws = shepherd.controllers()
+    assert {"lyapunov", "farthest", "behind_py"} <= set(laws)
+    assert laws["behind_py"]["params"]["k"] == (2.0, "approach gain")
+    exp = shepherd.load(set={"controller.law": "behind_py", "controller.k": 3.0, "run.t_max": 5.0})
+    assert exp.config["controller"] == {"law": "behind_py", "k": 3.0, "d": 1.0}
+    by_name = exp.run()
+    by_function = shepherd.load(set={"run.t_max": 5.0}).run(controller=behind_factory(k=3.0))
+    np.testing.assert_array_equal(by_name.sheep, by_function.sheep)
+    with pytest.raises(shepherd.ConfigError, match="already registered"):
+        shepherd.register_controller("behind_py", law=behind_factory())
+    with pytest.raises(shepherd.ConfigError, match="no controller takes it") as e:
+        shepherd.load(set={"controller.law": "behind_py", "controller.kk": 1.0})
+    assert e.value.key == "controller.kk"
+
+
+def test_a_python_law_in_a_sweep(in_tmp):
+    sw = shepherd.sweep(
+        set={
+            "sweep.controllers": ["lyapunov", "behind_py"],
+            "sweep.n_sheep": [10],
+            "sweep.seeds": [1, 3],
+            "run.t_max": 20.0,
+        },
+        jobs=2,
+        out=in_tmp / "sw",
+    )
+    assert len(sw.runs) == 6
+    laws = sorted({r["summary"]["controller"] for r in sw.runs})
+    assert laws == ["behind_py", "lyapunov"]
+    assert sorted(o["controller"] for o in sw.outcomes) == ["behind_py", "lyapunov"]
+    for o in sw.outcomes:
+        assert o["runs"] == 3
+    # The sweep's runs of the Python law are the runs one gets by hand.
+    by_hand = shepherd.load(
+        set={"controller.law": "behind_py", "run.t_max": 20.0, "scenario.seed": 2}
+    ).run(states=False)
+    (rec,) = [r for r in sw.runs if r["summary"]["controller"] == "behind_py" and r["summary"]["seed"] == 2]
+    assert rec["summary"]["stop_reason"] == by_hand.stop_reason
+    assert rec["summary"]["t_end"] == by_hand.summary["t_end"]
+
+
+def test_a_python_law_in_a_comparison(in_tmp):
+    exp = shepherd.load(set={"run.t_max": 5.0})
+    cmp = shepherd.compare(
+        exp,
+        integrators=["dopri5", "rkc"],
+        tol=[1e-4, 1e-7],
+        controller=behind_factory(),
+        out=in_tmp / "cmp",
+        rrd=False,
+        repeats=1,
+    )
+    rows = cmp.results
+    assert sorted((r["method"], r["rtol"]) for r in rows) == [
+        ("dopri5", 1e-7), ("dopri5", 1e-4), ("rkc", 1e-7), ("rkc", 1e-4)
+    ]
+    for m in ("dopri5", "rkc"):
+        tight, loose = sorted((r for r in rows if r["method"] == m), key=lambda r: r["rtol"])
+        assert 0 < tight["state_error_max"] < loose["state_error_max"]
+        assert tight["rhs_evals"] > loose["rhs_evals"]
+    assert all(r["dynamics"] == "raw" and r["failures"] == 0 for r in rows)
+
+
+def test_bad_input_is_a_config_error_with_the_command_lines_message(cli):
+    with pytest.raises(shepherd.ConfigError) as e:
+        shepherd.load(set={"run.t_max": -1.0})
+    assert isinstance(e.value, ValueError) and e.value.key == "run.t_max"
+    code, _, err = cli("run", "--set", "run.t_max=-1.0")
+    assert code == 2 and err.strip() == f"shepherd: error: {e.value}"
+    with pytest.raises(shepherd.ConfigError, match="is not a controller"):
+        shepherd.load(set={"controller.law": "nope"})
+    with pytest.raises(shepherd.ConfigError, match="cannot read"):
+        shepherd.load("no/such/file.toml")
+    with pytest.raises(shepherd.ConfigError, match="not callable"):
+        shepherd.load().run(controller=42)
+
+
+def test_a_numerical_failure_is_a_simulation_error_that_says_when(cli):
+    exp = shepherd.load(set={"integrator.max_steps": 5})
+    with pytest.raises(shepherd.SimulationError) as e:
+        exp.run()
+    assert e.value.run.stop_reason == "max_steps"
+    assert e.value.time == e.value.run.summary["t_end"] > 0
+    code, _, err = cli("run", "--set", "integrator.max_steps=5", "--no-csv", "--no-rrd", "--no-mcap")
+    assert code == 3 and err.strip().splitlines()[-1] == f"shepherd: error: {e.value}"
+
+
+def test_an_unusable_output_is_an_output_error(in_tmp):
+    (in_tmp / "file").write_text("not a folder")
+    with pytest.raises(shepherd.OutputError) as e:
+        shepherd.load().run(out=in_tmp / "file", csv=True)
+    assert isinstance(e.value, OSError) and "not a folder" in str(e.value)
+    assert (in_tmp / "file").read_text() == "not a folder"
+
+
+def test_an_exception_in_a_python_law_propagates_with_its_traceback():
+    calls = []
+
+    def broken(x_T, y, w_T, xdot_T):
+        calls.append(1)
+        if len(calls) > 100:
+            raise ZeroDivisionError("my law divided by zero")
+        return 0.0, 0.0
+
+    with pytest.raises(ZeroDivisionError, match="my law divided by zero") as e:
+        shepherd.load().run(controller=broken)
+    assert any(f.name == "broken" for f in e.traceback)
+    # The run stopped at once: the law was not called again after it raised.
+    assert len(calls) == 101
+
+    with pytest.raises(ValueError, match="must return"):
+        shepherd.load().run(controller=lambda *a: (1.0, 2.0, 3.0))
+
+
+def test_ctrl_c_stops_the_run_with_its_files_finished(in_tmp):
+    exp = shepherd.load(set={"run.t_max": 1e6, "controller.law": "farthest"})
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    timer.start()
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        exp.run(out=in_tmp, rrd=True, mcap=True)
+    assert time.monotonic() - t0 < 60
+    names = sorted(p.name for p in in_tmp.iterdir())
+    assert names == ["fig1a.mcap", "fig1a.rrd"], names
+
+
+def test_two_threads_run_in_parallel_with_the_gil_released():
+    exps = [shepherd.load(set={"scenario.seed": s, "run.t_max": 60.0, "controller.law": "farthest"}) for s in (1, 2)]
+    alone = [e.run(states=False).summary for e in exps]
+    results = [None, None]
+    ticks = []
+
+    def work(i):
+        results[i] = exps[i].run(states=False).summary
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in (0, 1)]
+    for t in threads:
+        t.start()
+    # This thread keeps running Python while both runs are under way: the GIL is free.
+    while any(t.is_alive() for t in threads):
+        ticks.append(time.monotonic())
+        time.sleep(0.001)
+    for t in threads:
+        t.join()
+    assert [without_wall(r) for r in results] == [without_wall(s) for s in alone]
+    assert len(ticks) >= 10
