@@ -24,7 +24,7 @@ use shepherd::error::Error;
 use shepherd::model::{ModelParams, Vec2};
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, Keep, Limits, RunRequest};
-use shepherd::study::{compare, sweep, Ensemble};
+use shepherd::study::{compare, sweep, Ensemble, WorkerScope};
 
 create_exception!(
     _shepherd,
@@ -87,7 +87,10 @@ fn detached<T: Send>(
         std::thread::scope(|s| {
             let f = flag.clone();
             let h = s.spawn(move || {
-                let r = work(f);
+                // The worker gets its Python thread state once, here, and runs detached: a
+                // Python controller's calls then only re-take the GIL (cheap) instead of
+                // making and dropping a thread state each time.
+                let r = Python::attach(|py| py.detach(|| work(f)));
                 let _ = tx.send(());
                 r
             });
@@ -112,6 +115,15 @@ fn detached<T: Send>(
         return Err(e);
     }
     result.map_err(|_| PyRuntimeError::new_err("shepherd: the run's worker thread panicked"))
+}
+
+/// An ensemble whose workers each hold a Python thread state (see [`detached`]).
+fn python_ensemble(jobs: Option<usize>, flag: Arc<AtomicBool>) -> Ensemble {
+    let mut e = Ensemble::new(jobs, flag);
+    e.worker_scope = Some(WorkerScope(Arc::new(|body: &mut (dyn FnMut() + Send)| {
+        Python::attach(|py| py.detach(body))
+    })));
+    e
 }
 
 /// `--set`-style overrides from a dict {"section.key": value}.
@@ -377,7 +389,7 @@ struct PyController {
     name: String,
     law: Py<PyAny>,
     swarm: bool,
-    error: Arc<Mutex<Option<PyErr>>>,
+    error: ErrorSlot,
     /// The positions array handed to a swarm law (taken only with the GIL held).
     positions: Mutex<Option<Py<PyArray2<f64>>>>,
 }
@@ -527,7 +539,7 @@ struct PyLaw {
     params: Vec<Param>,
     factory: Py<PyAny>,
     swarm: bool,
-    error: Arc<Mutex<Option<PyErr>>>,
+    error: ErrorSlot,
 }
 
 impl std::fmt::Debug for PyLaw {
@@ -573,10 +585,15 @@ impl ControlLaw for PyLaw {
     }
 }
 
+/// Where a Python law keeps the first exception it raised.
+type ErrorSlot = Arc<Mutex<Option<PyErr>>>;
+
+/// A law's parameters as Python sees them: (key, default, doc).
+type ParamRow = (String, f64, String);
+
 /// The registered Python laws' error slots, to raise what a controller raised during a study.
-fn py_law_errors() -> &'static Mutex<Vec<Arc<Mutex<Option<PyErr>>>>> {
-    static SLOTS: std::sync::OnceLock<Mutex<Vec<Arc<Mutex<Option<PyErr>>>>>> =
-        std::sync::OnceLock::new();
+fn py_law_errors() -> &'static Mutex<Vec<ErrorSlot>> {
+    static SLOTS: std::sync::OnceLock<Mutex<Vec<ErrorSlot>>> = std::sync::OnceLock::new();
     SLOTS.get_or_init(|| Mutex::new(Vec::new()))
 }
 
@@ -602,7 +619,7 @@ fn register_controller(
     py: Python<'_>,
     name: String,
     factory: Bound<'_, PyAny>,
-    params: Vec<(String, f64, String)>,
+    params: Vec<ParamRow>,
     swarm: bool,
     describe: String,
 ) -> PyResult<()> {
@@ -637,7 +654,7 @@ fn register_controller(
 
 /// The registered laws: (name, description, [(key, default, doc)]).
 #[pyfunction]
-fn controllers() -> Vec<(String, String, Vec<(String, f64, String)>)> {
+fn controllers() -> Vec<(String, String, Vec<ParamRow>)> {
     control::laws()
         .iter()
         .map(|l| {
@@ -673,7 +690,7 @@ fn run_sweep(
     let warnings = def.warnings();
     clear_law_errors();
     let report = detached(py, |flag| {
-        let ensemble = Ensemble::new(jobs, flag);
+        let ensemble = python_ensemble(jobs, flag);
         sweep::open(&def, &out, (1, 1)).and_then(|o| o.run(&ensemble, record_failures))
     })?;
     if let Some(e) = take_law_error() {
@@ -781,7 +798,7 @@ fn run_compare(
     };
     clear_law_errors();
     let result = detached(py, |flag| {
-        let ensemble = Ensemble::new(jobs, flag);
+        let ensemble = python_ensemble(jobs, flag);
         compare::compare(&exp, &opts, &ensemble)
     })?;
     if let Some(e) = given

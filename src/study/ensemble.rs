@@ -27,6 +27,20 @@ pub struct Ensemble {
     pub max_wall: Option<f64>,
     /// Label of the progress bar; `None` draws none.
     pub progress: Option<String>,
+    /// Runs each worker thread's loop inside it (e.g. the Python module gives every worker a
+    /// Python thread state once, so that a Python controller's calls are cheap).
+    pub worker_scope: Option<WorkerScope>,
+}
+
+/// What each worker thread of an ensemble runs inside: a function that must call the loop it
+/// is given exactly once.
+#[derive(Clone)]
+pub struct WorkerScope(pub Arc<dyn Fn(&mut (dyn FnMut() + Send)) + Send + Sync>);
+
+impl std::fmt::Debug for WorkerScope {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("WorkerScope")
+    }
 }
 
 /// What an ensemble did.
@@ -47,6 +61,7 @@ impl Ensemble {
             interrupt,
             max_wall: None,
             progress: None,
+            worker_scope: None,
         }
     }
 
@@ -103,22 +118,29 @@ impl Ensemble {
             for _ in 0..self.jobs.min(tasks.len()) {
                 let tx = tx.clone();
                 let (order, next, limits, work) = (&order, &next, &limits, &work);
-                scope.spawn(move || loop {
-                    if self.interrupt.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                        break;
+                let scoped = &self.worker_scope;
+                scope.spawn(move || {
+                    let mut body = || loop {
+                        if self.interrupt.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                            break;
+                        };
+                        let result = catch_unwind(AssertUnwindSafe(|| work(&tasks[i], limits)))
+                            .unwrap_or_else(|p| {
+                                Err(Error::study(format!(
+                                    "task {i} panicked: {}",
+                                    panic_text(&p)
+                                )))
+                            });
+                        if tx.send((i, result)).is_err() {
+                            break;
+                        }
                     };
-                    let result = catch_unwind(AssertUnwindSafe(|| work(&tasks[i], limits)))
-                        .unwrap_or_else(|p| {
-                            Err(Error::study(format!(
-                                "task {i} panicked: {}",
-                                panic_text(&p)
-                            )))
-                        });
-                    if tx.send((i, result)).is_err() {
-                        break;
+                    match scoped {
+                        Some(WorkerScope(around)) => around(&mut body),
+                        None => body(),
                     }
                 });
             }

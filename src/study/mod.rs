@@ -10,4 +10,4 @@ pub mod figures;
 pub mod stats;
 pub mod sweep;
 
-pub use ensemble::Ensemble;
+pub use ensemble::{Ensemble, WorkerScope};
