@@ -122,10 +122,15 @@ pub enum Error {
     /// Bad input: an experiment, a flag, a file that cannot be read.
     #[error(transparent)]
     Config(#[from] ConfigError),
-    /// The output location cannot be used (a file where a folder should be, a folder held by
-    /// another sweep or by another writer).
-    #[error("{0}")]
-    Output(String),
+    /// The output location `path` cannot be used (a file where a folder should be, a folder
+    /// held by another sweep or by another writer).
+    #[error("{message}")]
+    Output {
+        /// The file or folder.
+        path: PathBuf,
+        /// One line naming it and the problem.
+        message: String,
+    },
     /// A file could not be written.
     #[error(transparent)]
     File(#[from] FileError),
@@ -138,18 +143,38 @@ pub enum Error {
     /// A study could not compute its result (its message says why).
     #[error("{0}")]
     Study(String),
-    /// The run failed numerically (its message says when and why).
-    #[error("the run failed numerically: {0}")]
-    Numerical(String),
+    /// The run failed numerically at `time` (its message says when and why).
+    #[error("the run failed numerically: {message}")]
+    Numerical {
+        /// Simulated time at which the run stopped.
+        time: f64,
+        /// What failed, and when.
+        message: String,
+    },
     /// Ctrl-C ended the work; what was finished is kept.
     #[error("{0}")]
     Interrupted(String),
 }
 
 impl Error {
-    /// An unusable output location.
-    pub fn output(msg: impl Into<String>) -> Self {
-        Error::Output(msg.into())
+    /// An unusable output location `path`.
+    pub fn output(path: impl AsRef<Path>, msg: impl Into<String>) -> Self {
+        Error::Output {
+            path: path.as_ref().to_path_buf(),
+            message: msg.into(),
+        }
+    }
+
+    /// The file or folder an output error concerns, if this is one.
+    pub fn path(&self) -> Option<&Path> {
+        match self {
+            Error::Output { path, .. } => Some(path),
+            Error::File(f) => Some(&f.path),
+            Error::Observe(o) | Error::Sim(SimError::Observer(o)) => {
+                o.file().map(|f| f.path.as_path())
+            }
+            _ => None,
+        }
     }
 
     /// A study that could not compute its result.
@@ -160,10 +185,10 @@ impl Error {
     /// The exit code of the command line's contract (README, "Exit codes").
     pub fn exit_code(&self) -> u8 {
         match self {
-            Error::Config(_) | Error::Output(_) => EXIT_BAD_INPUT,
+            Error::Config(_) | Error::Output { .. } => EXIT_BAD_INPUT,
             Error::Interrupted(_) => EXIT_INTERRUPTED,
             Error::Study(_) => EXIT_FAILED,
-            Error::Numerical(_) => EXIT_NUMERICAL,
+            Error::Numerical { .. } => EXIT_NUMERICAL,
             // A recording that could not be written, to a file or to a viewer.
             Error::File(_) | Error::Sim(_) | Error::Observe(_) => EXIT_WRITE_FAILED,
         }

@@ -449,3 +449,19 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         "nothing written for bad input"
     );
 }
+
+#[test]
+fn ci_runs_exactly_the_readme_test_command() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let ci = std::fs::read_to_string(root.join(".ci/run")).unwrap();
+    let setup = readme.split("## Set-up").nth(1).unwrap();
+    let command = setup
+        .lines()
+        .find(|l| l.starts_with("pip install"))
+        .expect("the README's test command");
+    assert!(
+        ci.contains(&format!("readme_test='{command}'")),
+        ".ci/run does not run the README's test command: {command}"
+    );
+}

@@ -439,13 +439,16 @@ fn viewer_streaming_reaches_a_real_rerun_server() {
         .port();
     let saved = dir.path().join("received.rrd");
     let log = std::fs::File::create(dir.path().join("rerun.log")).unwrap();
-    let mut server = Command::new("rerun")
-        .args(["--port", &port.to_string(), "--save"])
-        .arg(&saved)
-        .stdout(Stdio::null())
-        .stderr(log)
-        .spawn()
-        .expect("the rerun CLI (pip install rerun-sdk==0.36.3)");
+    // The viewer and its Python wrapper in a group of their own, killed whole at the end,
+    // also if an assertion below fails.
+    let server = common::Reaped::spawn(
+        Command::new("rerun")
+            .args(["--port", &port.to_string(), "--save"])
+            .arg(&saved)
+            .stdout(Stdio::null())
+            .stderr(log),
+    )
+    .expect("the rerun CLI (pip install rerun-sdk==0.36.3)");
     let start = Instant::now();
     while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
         assert!(
@@ -492,8 +495,7 @@ fn viewer_streaming_reaches_a_real_rerun_server() {
         );
         std::thread::sleep(Duration::from_millis(200));
     }
-    server.kill().unwrap();
-    server.wait().unwrap();
+    drop(server);
 }
 
 /// Runs Section V briefly through the binary with `dir` as its working folder, recording into

@@ -1,6 +1,8 @@
 //! Nothing lost, nothing silently wrong: concurrent writers, a full disk, the exit-code
 //! contract, and the validation that refuses what would run wrong.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -111,13 +113,14 @@ const SLOW_SWEEP: &[&str] = &[
 #[test]
 fn a_sweep_folder_in_use_is_refused_and_a_stale_lock_taken_over() {
     let dir = tempfile::tempdir().unwrap();
-    let first = Command::new(env!("CARGO_BIN_EXE_shepherd"))
-        .args(SLOW_SWEEP)
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let first = common::Reaped::spawn(
+        Command::new(env!("CARGO_BIN_EXE_shepherd"))
+            .args(SLOW_SWEEP)
+            .current_dir(dir.path())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    )
+    .unwrap();
     let lock = dir.path().join("o/.shepherd.lock");
     let start = Instant::now();
     while !lock.exists() {

@@ -26,8 +26,8 @@ name and parameters with :func:`register_controller` to use it in :func:`sweep` 
 
 Errors: bad input raises :class:`ConfigError` (a ``ValueError``, with the command line's
 one-line message and the key in ``.key``); a run that fails numerically
-:class:`SimulationError` (with the ``Run`` in ``.run``); an output that cannot be written
-:class:`OutputError` (an ``OSError``); an exception inside your controller propagates as
+:class:`SimulationError` (with the ``Run`` in ``.run`` and the time in ``.time``); an output
+that cannot be written :class:`OutputError` (an ``OSError``, the file or folder in ``.path``); an exception inside your controller propagates as
 itself. Ctrl-C stops a run as ``interrupted`` with its files finished and raises
 ``KeyboardInterrupt``.
 """

@@ -7,8 +7,11 @@ __version__: str
 class ConfigError(ValueError):
     key: Optional[str]
 
-class SimulationError(RuntimeError): ...
-class OutputError(OSError): ...
+class SimulationError(RuntimeError):
+    time: float
+
+class OutputError(OSError):
+    path: Optional[str]
 class StudyError(RuntimeError): ...
 
 class Experiment:

@@ -24,6 +24,7 @@ use shepherd::error::Error;
 use shepherd::model::{ModelParams, Vec2};
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, Keep, Limits, RunRequest};
+use shepherd::study::ensemble::WorkerLoop;
 use shepherd::study::{compare, sweep, Ensemble, WorkerScope};
 
 create_exception!(
@@ -61,10 +62,18 @@ fn to_py(py: Python<'_>, e: Error) -> PyErr {
             let _ = err.value(py).setattr("key", c.key);
             err
         }
-        Error::Output(_) | Error::File(_) | Error::Sim(_) | Error::Observe(_) => {
-            OutputError::new_err(msg)
+        Error::Output { .. } | Error::File(_) | Error::Sim(_) | Error::Observe(_) => {
+            let path = e.path().map(|p| p.display().to_string());
+            let err = OutputError::new_err(msg);
+            // `.path`, not OSError's `filename`: setting that would change the message.
+            let _ = err.value(py).setattr("path", path);
+            err
         }
-        Error::Numerical(_) => SimulationError::new_err(msg),
+        Error::Numerical { time, .. } => {
+            let err = SimulationError::new_err(msg);
+            let _ = err.value(py).setattr("time", time);
+            err
+        }
         Error::Study(_) => StudyError::new_err(msg),
         Error::Interrupted(_) => pyo3::exceptions::PyKeyboardInterrupt::new_err(msg),
     }
@@ -120,7 +129,7 @@ fn detached<T: Send>(
 /// An ensemble whose workers each hold a Python thread state (see [`detached`]).
 fn python_ensemble(jobs: Option<usize>, flag: Arc<AtomicBool>) -> Ensemble {
     let mut e = Ensemble::new(jobs, flag);
-    e.worker_scope = Some(WorkerScope(Arc::new(|body: &mut (dyn FnMut() + Send)| {
+    e.worker_scope = Some(WorkerScope(Arc::new(|body: &mut WorkerLoop<'_>| {
         Python::attach(|py| py.detach(body))
     })));
     e

@@ -229,6 +229,7 @@ def test_an_unusable_output_is_an_output_error(in_tmp):
     with pytest.raises(shepherd.OutputError) as e:
         shepherd.load().run(out=in_tmp / "file", csv=True)
     assert isinstance(e.value, OSError) and "not a folder" in str(e.value)
+    assert e.value.path == str(in_tmp / "file")
     assert (in_tmp / "file").read_text() == "not a folder"
 
 

@@ -602,6 +602,20 @@ impl Experiment {
         self.controller().is_ok_and(|c| c.surface().is_some())
     }
 
+    /// The limits a run of this experiment gets under `outside` limits: its own step limit,
+    /// the smaller of the two wall budgets, the outside interrupt.
+    pub fn limits_within(&self, outside: &Limits) -> Limits {
+        let max_wall = match (self.max_wall, outside.max_wall) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        Limits {
+            max_steps: self.max_steps,
+            max_wall,
+            interrupt: outside.interrupt.clone(),
+        }
+    }
+
     /// The limits the experiment sets (step limit, wall budget); callers add interrupts.
     pub fn limits(&self) -> Limits {
         Limits {
@@ -615,15 +629,7 @@ impl Experiment {
     /// and its own step limit, reporting to `observer`.
     pub fn run(&self, observer: &mut dyn Observer, outside: &Limits) -> Result<Summary, Error> {
         let problem = self.problem()?;
-        let max_wall = match (self.max_wall, outside.max_wall) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
-        let limits = Limits {
-            max_steps: self.max_steps,
-            max_wall,
-            interrupt: outside.interrupt.clone(),
-        };
+        let limits = self.limits_within(outside);
         let mut integrator = self.integrator.build(problem.layout().len());
         Ok(simulate(&problem, integrator.as_mut(), observer, &limits)?)
     }

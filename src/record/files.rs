@@ -129,11 +129,14 @@ fn claim(
                 Err(e) if e.source.kind() == ErrorKind::AlreadyExists && !force => break,
                 Err(e) if e.source.kind() == ErrorKind::AlreadyExists => {
                     got.iter().flatten().for_each(|(p, _)| p.discard());
-                    return Err(Error::output(format!(
-                        "{} is being written by another run (or was left by a killed one: \
+                    return Err(Error::output(
+                        &e.path,
+                        format!(
+                            "{} is being written by another run (or was left by a killed one: \
                          remove it, or run without --force)",
-                        e.path.display()
-                    )));
+                            e.path.display()
+                        ),
+                    ));
                 }
                 Err(e) => {
                     got.iter().flatten().for_each(|(p, _)| p.discard());
@@ -199,10 +202,10 @@ fn speaks_http2(stream: &mut std::net::TcpStream, timeout: std::time::Duration) 
 /// Refuses a path that exists but is not a folder (before any work is done).
 pub fn check_dir(dir: &Path) -> Result<(), Error> {
     if dir.exists() && !dir.is_dir() {
-        return Err(Error::output(format!(
-            "{} is not a folder; give --out a folder",
-            dir.display()
-        )));
+        return Err(Error::output(
+            dir,
+            format!("{} is not a folder; give --out a folder", dir.display()),
+        ));
     }
     Ok(())
 }
@@ -215,10 +218,10 @@ pub fn create_dir(dir: &Path) -> Result<(), Error> {
         if crate::error::is_disk_full(&e) {
             Error::File(FileError::new("create", dir, e))
         } else {
-            Error::output(format!(
-                "cannot create output folder {}: {e}",
-                dir.display()
-            ))
+            Error::output(
+                dir,
+                format!("cannot create output folder {}: {e}", dir.display()),
+            )
         }
     })
 }

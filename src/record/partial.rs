@@ -200,7 +200,7 @@ impl FolderLock {
                             let _ = std::fs::remove_file(&path);
                         }
                         _ => {
-                            return Err(Error::output(format!(
+                            return Err(Error::output(dir, format!(
                                 "{} is in use by another shepherd {their_what} (pid {}, host {their_host}); \
                                  wait for it to finish, or remove {} if that process is gone",
                                 dir.display(),
@@ -213,10 +213,13 @@ impl FolderLock {
                 Err(e) => return Err(FileError::new("create", &path, e).into()),
             }
         }
-        Err(Error::output(format!(
-            "cannot take the lock {} (it keeps reappearing)",
-            path.display()
-        )))
+        Err(Error::output(
+            &path,
+            format!(
+                "cannot take the lock {} (it keeps reappearing)",
+                path.display()
+            ),
+        ))
     }
 }
 

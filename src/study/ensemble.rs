@@ -35,7 +35,10 @@ pub struct Ensemble {
 /// What each worker thread of an ensemble runs inside: a function that must call the loop it
 /// is given exactly once.
 #[derive(Clone)]
-pub struct WorkerScope(pub Arc<dyn Fn(&mut (dyn FnMut() + Send)) + Send + Sync>);
+pub struct WorkerScope(pub Arc<dyn Fn(&mut WorkerLoop<'_>) + Send + Sync>);
+
+/// A worker thread's loop over the tasks, as a [`WorkerScope`] receives it.
+pub type WorkerLoop<'a> = dyn FnMut() + Send + 'a;
 
 impl std::fmt::Debug for WorkerScope {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

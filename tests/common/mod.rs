@@ -1,7 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use std::process::{Command, Output};
+use std::os::unix::process::CommandExt;
+use std::process::{Child, Command, Output};
 use std::sync::Arc;
 
 use shepherd::config::Experiment;
@@ -98,4 +99,49 @@ pub fn succeed(cmd: &mut Command) -> Output {
         String::from_utf8_lossy(&out.stderr)
     );
     out
+}
+
+/// A child process started in a process group of its own, which is killed whole when the
+/// guard is dropped (on success and when a test panics), so that no test leaves a process
+/// behind. (`rerun` from PyPI is a Python entry point that starts the viewer as its child:
+/// killing the Python process alone would orphan the viewer.)
+pub struct Reaped(Option<Child>);
+
+impl Reaped {
+    /// Starts `cmd` in a new process group.
+    pub fn spawn(cmd: &mut Command) -> std::io::Result<Reaped> {
+        cmd.process_group(0).spawn().map(|c| Reaped(Some(c)))
+    }
+
+    /// The process id (also the group's id).
+    pub fn id(&self) -> u32 {
+        self.0.as_ref().map_or(0, Child::id)
+    }
+
+    /// Waits for the child to exit by itself and returns its output; the group is still
+    /// killed afterwards (a grandchild that outlived it goes with it).
+    pub fn wait_with_output(mut self) -> std::io::Result<Output> {
+        let child = self.0.take().expect("not waited yet");
+        let pgid = child.id();
+        let out = child.wait_with_output();
+        kill_group(pgid);
+        out
+    }
+}
+
+fn kill_group(pgid: u32) {
+    // Signals every process of the group; a group that is gone already is no error.
+    let _ = Command::new("kill")
+        .args(["-KILL", "--", &format!("-{pgid}")])
+        .stderr(std::process::Stdio::null())
+        .status();
+}
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            kill_group(child.id());
+            let _ = child.wait();
+        }
+    }
 }

@@ -96,7 +96,10 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
         )));
     }
     if summary.stop_reason.is_failure() {
-        return Err(Error::Numerical(summary.failure.unwrap_or_default()));
+        return Err(Error::Numerical {
+            time: summary.t_end,
+            message: summary.failure.unwrap_or_default(),
+        });
     }
     Ok(0)
 }

@@ -813,11 +813,7 @@ impl Runs<'_> {
                 let g = self.point(job);
                 let mut problem = e.problem()?;
                 problem.dynamics = g.dynamics;
-                let limits = Limits {
-                    max_steps: e.max_steps,
-                    max_wall: limits.max_wall.or(e.max_wall),
-                    interrupt: limits.interrupt.clone(),
-                };
+                let limits = e.limits_within(limits);
                 let recorder = overlay
                     .filter(|_| *k == 0 && !matches!(job, Job::Check))
                     .map(|o| o.recorder(g));

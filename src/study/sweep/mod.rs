@@ -112,10 +112,13 @@ pub fn open<'d>(def: &'d SweepDef, out: &Path, shard: (usize, usize)) -> Result<
     let lock = FolderLock::create(out, "sweep")?;
     match read_manifest(out)? {
         Some(old) if old != manifest => {
-            return Err(Error::output(format!(
-                "{} holds a different sweep (its sweep.json differs); use another --out",
-                out.display()
-            )))
+            return Err(Error::output(
+                out,
+                format!(
+                    "{} holds a different sweep (its sweep.json differs); use another --out",
+                    out.display()
+                ),
+            ))
         }
         Some(_) => {}
         None => {
