@@ -75,6 +75,9 @@ pub struct Problem {
     pub output_interval: f64,
     /// A collision is a pairwise distance below this.
     pub collision_distance: f64,
+    /// Sampled-data control: u is computed at t_k = k·T and held until t_{k+1} (zero-order
+    /// hold); `None`: the law acts continuously, at every RHS call.
+    pub sample_period: Option<f64>,
 }
 
 impl Problem {
@@ -175,6 +178,17 @@ impl Problem {
         ShepherdingRhs {
             problem: self,
             mode,
+            held: None,
+        }
+    }
+
+    /// The right-hand side with the shepherd's velocity held at `u` (sampled-data control),
+    /// or in `mode` if `held` is `None`.
+    pub fn rhs_held(&self, mode: Mode, held: Option<Vec2>) -> ShepherdingRhs<'_> {
+        ShepherdingRhs {
+            problem: self,
+            mode,
+            held,
         }
     }
 }
@@ -184,6 +198,8 @@ impl Problem {
 pub struct ShepherdingRhs<'a> {
     problem: &'a Problem,
     mode: Mode,
+    /// A held control (zero-order hold between sample instants).
+    held: Option<Vec2>,
 }
 
 impl Rhs for ShepherdingRhs<'_> {
@@ -204,8 +220,9 @@ impl Rhs for ShepherdingRhs<'_> {
         p.swarm.add_shepherd(xs, ys, y, dxs, dys);
         let xdot_t = [dxs[p.target], dys[p.target]];
         let x_t = [xs[p.target], ys[p.target]];
-        let u = match (self.mode, p.controller.surface()) {
-            (Mode::Sliding, Some(s)) => s.equivalent_control(x_t, xdot_t),
+        let u = match (self.held, self.mode, p.controller.surface()) {
+            (Some(u), _, _) => u,
+            (None, Mode::Sliding, Some(s)) => s.equivalent_control(x_t, xdot_t),
             _ => p.controller.control(&ControlInput {
                 x_t,
                 y,
@@ -229,6 +246,12 @@ impl Rhs for ShepherdingRhs<'_> {
         let p = self.problem;
         let n = p.layout().n;
         p.swarm.jac_vec(state, v, out);
+        if self.held.is_some() {
+            // ẏ = u is constant over the hold.
+            out[2 * n] = 0.0;
+            out[2 * n + 1] = 0.0;
+            return;
+        }
         match (self.mode, p.controller.surface()) {
             (Mode::Sliding, Some(s)) => {
                 let l = p.layout();

@@ -475,29 +475,16 @@ impl PyController {
 
     fn call(&self, py: Python<'_>, s: &ControlInput<'_>) -> PyResult<Vec2> {
         let v = |a: Vec2| PyArray1::from_slice(py, &a);
-        let args = if self.swarm {
-            let pos = self.positions(py, s)?;
-            PyTuple::new(
-                py,
-                [
-                    v(s.x_t).into_any(),
-                    v(s.y).into_any(),
-                    v(s.w_t).into_any(),
-                    v(s.xdot_t).into_any(),
-                    pos.into_any(),
-                ],
-            )?
-        } else {
-            PyTuple::new(
-                py,
-                [
-                    v(s.x_t).into_any(),
-                    v(s.y).into_any(),
-                    v(s.w_t).into_any(),
-                    v(s.xdot_t).into_any(),
-                ],
-            )?
-        };
+        let mut args = vec![
+            v(s.x_t).into_any(),
+            v(s.y).into_any(),
+            v(s.w_t).into_any(),
+            v(s.xdot_t).into_any(),
+        ];
+        if self.swarm {
+            args.push(self.positions(py, s)?.into_any());
+        }
+        let args = PyTuple::new(py, args)?;
         let u = self.law.bind(py).call1(args)?;
         let u: (f64, f64) = u.extract().or_else(|_| {
             let seq: Vec<f64> = u.extract()?;

@@ -265,7 +265,13 @@ def test_ctrl_c_stops_the_run_with_its_files_finished(in_tmp):
 
 
 def test_two_threads_run_in_parallel_with_the_gil_released():
-    exps = [shepherd.load(set={"scenario.seed": s, "run.t_max": 60.0, "controller.law": "farthest"}) for s in (1, 2)]
+    # Runs of some 0.2 s each (N = 50), so that the ticks below are many if the GIL is free
+    # and at most a couple if a run held it throughout.
+    exps = [
+        shepherd.load(set={"scenario.seed": s, "scenario.n_sheep": 50, "run.t_max": 30.0,
+                           "controller.law": "farthest"})
+        for s in (1, 2)
+    ]
     alone = [e.run(states=False).summary for e in exps]
     results = [None, None]
     ticks = []

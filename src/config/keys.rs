@@ -146,6 +146,10 @@ pub const KEYS: &[Key] = &[
         "lyapunov (eq. uy) | farthest (Tsunoda et al. 2018) | a law a program registered",
     ),
     key(
+        "controller.sample_period",
+        "sampled-data control: u computed at t_k = k·T and held (default none: continuous)",
+    ),
+    key(
         "shepherd.dynamics",
         "auto (ideal_sliding for a law with a sliding surface, e.g. lyapunov; raw otherwise) | raw | ideal_sliding",
     ),
@@ -493,6 +497,7 @@ mod tests {
         s.scenario.csv = Some("x.csv".into());
         s.integrator.max_steps = Some(1);
         s.run.max_wall = Some(1.0);
+        s.controller.sample_period = Some(1.0);
         s
     }
 

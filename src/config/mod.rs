@@ -304,17 +304,34 @@ fn resolve_controller(
     let values = ParamValues::resolve(law.as_ref(), &c.params)?;
     let controller = law.build(&values, model)?;
     let tol = positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?;
-    let dynamics = dynamics_for(spec.shepherd.dynamics, tol, controller.as_ref())?;
+    let sampled = match c.sample_period {
+        Some(t) => Some(positive("controller.sample_period", t)?),
+        None => None,
+    };
+    let dynamics = dynamics_for(spec.shepherd.dynamics, tol, controller.as_ref(), sampled)?;
     Ok((values, dynamics))
 }
 
 /// The shepherd dynamics that `choice` gives `controller`: `auto` is ideal sliding for a law
-/// that declares a sliding surface and raw otherwise; `ideal_sliding` needs a surface.
+/// that declares a sliding surface and raw otherwise; `ideal_sliding` needs a surface, and a
+/// continuous law (a zero-order-held law, `sample_period`, has no sliding mode).
 pub fn dynamics_for(
     choice: DynamicsChoice,
     sliding_tol: f64,
     controller: &dyn Controller,
+    sample_period: Option<f64>,
 ) -> Result<ShepherdDynamics, ConfigError> {
+    if let Some(t) = sample_period {
+        if choice == DynamicsChoice::IdealSliding {
+            return Err(ConfigError::at(
+                "shepherd.dynamics",
+                format!(
+                    "shepherd.dynamics = \"ideal_sliding\" cannot be used with controller.sample_period = {t}: a law held between sample instants has no sliding mode (use \"auto\" or \"raw\")"
+                ),
+            ));
+        }
+        return Ok(ShepherdDynamics::Raw);
+    }
     let sliding = controller.surface().is_some();
     Ok(match choice {
         DynamicsChoice::Auto | DynamicsChoice::IdealSliding if sliding => {
@@ -590,6 +607,7 @@ impl Experiment {
             self.spec.shepherd.dynamics,
             self.sliding_tol,
             controller.as_ref(),
+            self.spec.controller.sample_period,
         )?;
         e.given = Some(GivenController(controller));
         e.problem()?;
@@ -685,6 +703,7 @@ impl Experiment {
             stop_radius: self.stop_radius,
             output_interval: self.output_interval,
             collision_distance: self.collision_distance,
+            sample_period: self.spec.controller.sample_period,
         })
     }
 }

@@ -184,6 +184,9 @@ pub struct ExperimentSpec {
 pub struct ControllerSpec {
     /// The law.
     pub law: Law,
+    /// Sampled-data control: u computed at t_k = k·T and held (zero-order hold); `None`:
+    /// continuous, as the paper's analysis assumes.
+    pub sample_period: Option<f64>,
     /// Parameter values given, by key (the law's defaults fill the rest).
     pub params: BTreeMap<String, f64>,
 }
@@ -192,6 +195,7 @@ impl Default for ControllerSpec {
     fn default() -> Self {
         ControllerSpec {
             law: Law::lyapunov(),
+            sample_period: None,
             params: BTreeMap::new(),
         }
     }
@@ -202,6 +206,9 @@ impl Serialize for ControllerSpec {
         use serde::ser::SerializeMap;
         let mut m = s.serialize_map(Some(1 + self.params.len()))?;
         m.serialize_entry("law", &self.law)?;
+        if let Some(t) = self.sample_period {
+            m.serialize_entry("sample_period", &t)?;
+        }
         for (k, v) in &self.params {
             m.serialize_entry(k, v)?;
         }
@@ -231,7 +238,11 @@ impl<'de> Deserialize<'de> for ControllerSpec {
                     )))
                 }
             };
-            spec.params.insert(k, x);
+            if k == "sample_period" {
+                spec.sample_period = Some(x);
+            } else {
+                spec.params.insert(k, x);
+            }
         }
         Ok(spec)
     }

@@ -268,7 +268,8 @@ pub fn register(law: Arc<dyn ControlLaw>) -> Result<(), ConfigError> {
     }
     let mut seen = std::collections::BTreeSet::new();
     for p in law.params() {
-        if p.key == "law" || !is_law_name(&p.key) || !seen.insert(p.key.as_str()) {
+        let reserved = p.key == "law" || p.key == "sample_period";
+        if reserved || !is_law_name(&p.key) || !seen.insert(p.key.as_str()) {
             return Err(ConfigError::new(format!(
                 "controller {name}: parameter \"{}\" is reserved, repeated or not a plain key",
                 p.key

@@ -11,7 +11,7 @@ use super::{Event, EventKind, Limits, SimError, SolverStats, StopReason, Summary
 use crate::conditions::Conditions;
 use crate::control::norm;
 use crate::integrate::{IntegrateError, Integrator, Rhs};
-use crate::model::min_pair_distance;
+use crate::model::{min_pair_distance, Vec2};
 use crate::observe::{Observer, RunMeta, Sample, SampleKind};
 use crate::problem::{Mode, Problem, ShepherdDynamics, ShepherdingRhs};
 
@@ -80,6 +80,10 @@ pub(crate) struct Driver<'a> {
     repeats: u32,
     located: Vec<f64>,
     probe: Vec<f64>,
+    /// Sampled-data control: the velocity held since the last sample instant.
+    held: Option<Vec2>,
+    /// Index k of the next sample instant k·T.
+    next_sample: u64,
 }
 
 impl<'a> Driver<'a> {
@@ -92,9 +96,10 @@ impl<'a> Driver<'a> {
     ) -> Result<Self, SimError> {
         let wall = Instant::now();
         let layout = problem.layout();
+        // A zero-order-held law has no sliding mode: sampled runs are raw.
         let sliding_tol = match problem.dynamics {
-            ShepherdDynamics::IdealSliding { tol } => Some(tol),
-            ShepherdDynamics::Raw => None,
+            ShepherdDynamics::IdealSliding { tol } if problem.sample_period.is_none() => Some(tol),
+            _ => None,
         };
         observer.begin(&RunMeta {
             name: problem.name.clone(),
@@ -128,7 +133,12 @@ impl<'a> Driver<'a> {
             repeats: 0,
             located: vec![0.0; layout.len()],
             probe: vec![0.0; layout.len()],
+            held: None,
+            next_sample: 1,
         };
+        if problem.sample_period.is_some() {
+            d.held = Some(problem.shepherd_velocity(&problem.initial, Mode::Raw));
+        }
         let conditions = Conditions::of(problem.params(), layout.n);
         d.event(EventKind::Start, conditions.one_line())?;
         d.min_dist = d.sample(SampleKind::Grid)?;
@@ -165,12 +175,15 @@ impl<'a> Driver<'a> {
         Ok(Flow::Continue)
     }
 
-    /// Integrate to the next output time; a step where something fired is handled there.
+    /// Integrate to the next output time or sample instant, whichever comes first; a step
+    /// where something fired is handled there.
     pub fn advance(&mut self) -> Result<Flow, SimError> {
         let p = self.problem;
-        let t_target = (self.next_output as f64 * p.output_interval).min(p.t_max);
+        let t_output = (self.next_output as f64 * p.output_interval).min(p.t_max);
+        let t_sample = p.sample_period.map(|h| self.next_sample as f64 * h);
+        let t_target = t_sample.map_or(t_output, |ts| ts.min(t_output));
         let rhs = Counted {
-            rhs: p.rhs(self.mode),
+            rhs: p.rhs_held(self.mode, self.held),
             count: &self.count,
         };
         let watch = &mut self.watch;
@@ -194,12 +207,24 @@ impl<'a> Driver<'a> {
         }
         self.t = t_target;
         self.state.copy_from_slice(self.integ.state());
-        self.sample(SampleKind::Grid)?;
-        if self.t >= p.t_max {
-            let msg = format!("t_max = {} reached", p.t_max);
-            return self.stop(At::Here, false, StopReason::TMax, msg, None);
+        let at_sample = t_sample == Some(t_target) && t_target < p.t_max;
+        if at_sample {
+            // A new control value from here on: the RHS jumps, so the integrator restarts.
+            self.held = Some(p.shepherd_velocity(&self.state, Mode::Raw));
+            self.next_sample += 1;
         }
-        self.next_output += 1;
+        if t_target == t_output {
+            self.sample(SampleKind::Grid)?;
+            if self.t >= p.t_max {
+                let msg = format!("t_max = {} reached", p.t_max);
+                return self.stop(At::Here, false, StopReason::TMax, msg, None);
+            }
+            self.next_output += 1;
+        }
+        if at_sample {
+            self.integ.reset(self.t, &self.state);
+            self.watch.restart(&self.state, self.mode);
+        }
         Ok(Flow::Continue)
     }
 
@@ -313,7 +338,7 @@ impl<'a> Driver<'a> {
         let (e_start, tol) = (self.watch.e_start, self.sliding_tol.unwrap_or(0.0));
         let tol_t = 4.0 * f64::EPSILON * tb.abs().max(1.0);
         let rhs = Counted {
-            rhs: p.rhs(self.mode),
+            rhs: p.rhs_held(self.mode, self.held),
             count: &self.count,
         };
         let mut first: Option<(f64, Located)> = None;
@@ -350,7 +375,7 @@ impl<'a> Driver<'a> {
             self.located.copy_from_slice(ya);
         } else {
             let rhs = Counted {
-                rhs: self.problem.rhs(self.mode),
+                rhs: self.problem.rhs_held(self.mode, self.held),
                 count: &self.count,
             };
             self.integ.state_at(&rhs, t_star, &mut self.located)?;
@@ -462,6 +487,7 @@ impl<'a> Driver<'a> {
             min_pair_distance: self.min_dist.min(self.watch.min_dist),
             sliding_entry_time: self.sliding_entry_time,
             sliding_exits: self.sliding_exits,
+            sample_period: p.sample_period,
             stats: SolverStats {
                 rhs_evals: self.count.get(),
                 steps_accepted: accepted,
@@ -493,7 +519,9 @@ impl<'a> Driver<'a> {
             target_distance: p.target_distance(state),
             tracking_error: norm(p.tracking_error(state)),
             min_pair_distance: min_pair,
-            shepherd_velocity: p.shepherd_velocity(state, self.mode),
+            shepherd_velocity: self
+                .held
+                .unwrap_or_else(|| p.shepherd_velocity(state, self.mode)),
             sliding_margin: (self.mode == Mode::Sliding)
                 .then(|| p.sliding_margin(state))
                 .flatten(),

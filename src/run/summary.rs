@@ -154,6 +154,10 @@ pub struct Summary {
     pub sliding_entry_time: Option<f64>,
     /// Number of sliding exits.
     pub sliding_exits: u32,
+    /// The control's sample period (zero-order hold), if it was sampled; absent from the JSON
+    /// of a continuous run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_period: Option<f64>,
     /// The integrator's work (written as top-level keys of the JSON summary).
     #[serde(flatten)]
     pub stats: SolverStats,

@@ -40,6 +40,7 @@ pub fn still_problem(params: ModelParams, sheep: &[Vec2], y: Vec2, t_max: f64) -
         stop_radius: 0.1,
         output_interval: 0.05,
         collision_distance: 1e-9,
+        sample_period: None,
     }
 }
 

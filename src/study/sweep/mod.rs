@@ -409,7 +409,11 @@ impl SweepDef {
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
         for v in &self.vary {
-            if let Some(k) = v.key.strip_prefix("controller.") {
+            if let Some(k) = v
+                .key
+                .strip_prefix("controller.")
+                .filter(|_| crate::config::keys::find(&v.key).is_none())
+            {
                 for law in &self.controllers {
                     if !law.law().params().iter().any(|p| p.key == k) {
                         let by: Vec<String> = crate::control::laws()

@@ -1,0 +1,158 @@
+//! Sampled-data (zero-order-hold) control, `controller.sample_period`: the held law against
+//! an exact solution, located events inside a hold, every integrator, convergence to the
+//! continuous run as the period shrinks, and what is refused.
+
+mod common;
+
+use std::sync::Arc;
+
+use shepherd::config::Experiment;
+use shepherd::control::{ControlInput, Controller};
+use shepherd::model::Vec2;
+use shepherd::run::{run_experiment, Keep, RunRequest};
+
+/// ẏ = −c·y, independent of the sheep: held for T, y(t_k) = (1 − cT)^k·y(0) exactly.
+#[derive(Debug)]
+struct Decay(f64);
+
+impl Controller for Decay {
+    fn name(&self) -> &str {
+        "decay"
+    }
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
+        [-self.0 * s.y[0], -self.0 * s.y[1]]
+    }
+}
+
+fn exp(sets: &[&str]) -> Experiment {
+    Experiment::load(
+        None,
+        &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_held_law_follows_the_exact_sampled_solution_with_every_integrator() {
+    let (c, period, steps) = (0.5, 0.1, 30u32);
+    for method in ["euler", "rk4", "dopri5", "dop853", "bdf", "rkc"] {
+        let e = exp(&[
+            &format!("integrator.method=\"{method}\""),
+            "integrator.dt=1e-3",
+            "controller.sample_period=0.1",
+            "run.t_max=3.0",
+            "run.stop_radius=0",
+        ]);
+        let run = run_experiment(
+            &e,
+            RunRequest {
+                controller: Some(Arc::new(Decay(c))),
+                ..RunRequest::default()
+            },
+        )
+        .unwrap();
+        let s = &run.summary;
+        assert_eq!(s.stop_reason.as_str(), "t_max", "{method}");
+        assert_eq!(s.sample_period, Some(period));
+        assert_eq!(s.shepherd_dynamics, "raw");
+        let factor = (1.0 - c * period).powi(steps as i32);
+        let exact = [17.0 * factor, 17.0 * factor];
+        let err = (s.y_final[0] - exact[0]).hypot(s.y_final[1] - exact[1]);
+        // ẏ is constant over each hold: every method integrates it exactly (the fixed-step
+        // ones up to the sum of their steps).
+        assert!(err < 1e-9, "{method}: y = {:?}, exact {exact:?}", s.y_final);
+    }
+}
+
+#[test]
+fn events_are_located_inside_a_hold() {
+    let e = exp(&["controller.sample_period=1e-3", "run.t_max=80"]);
+    let run = run_experiment(
+        &e,
+        RunRequest {
+            keep: Keep::Scalars,
+            ..RunRequest::default()
+        },
+    )
+    .unwrap();
+    let s = &run.summary;
+    assert_eq!(s.stop_reason.as_str(), "target_reached");
+    assert!(
+        (s.x_T_norm_final - 0.1).abs() < 1e-9,
+        "{}",
+        s.x_T_norm_final
+    );
+    // The stop falls between two sample instants, not on one.
+    let k = s.t_end / 1e-3;
+    assert!((k - k.round()).abs() > 1e-6, "t_end = {}", s.t_end);
+    // Held, the law never slides.
+    assert!(s.sliding_entry_time.is_none());
+}
+
+#[test]
+fn the_sampled_run_approaches_the_continuous_one_as_the_period_shrinks() {
+    // The baseline is a continuous law, integrated raw: the hold's error is first order in T.
+    let base = [
+        "controller.law=\"farthest\"",
+        "run.t_max=20",
+        "integrator.rtol=1e-9",
+        "integrator.atol=1e-11",
+    ];
+    let x_t = |sets: &[&str]| {
+        let mut all: Vec<&str> = base.to_vec();
+        all.extend_from_slice(sets);
+        run_experiment(&exp(&all), RunRequest::default())
+            .unwrap()
+            .summary
+            .x_T_final
+    };
+    let cont = x_t(&[]);
+    let errs: Vec<f64> = ["1e-2", "1e-3", "1e-4"]
+        .iter()
+        .map(|t| {
+            let sp = format!("controller.sample_period={t}");
+            let x = x_t(&[sp.as_str()]);
+            (x[0] - cont[0]).hypot(x[1] - cont[1])
+        })
+        .collect();
+    assert!(errs[0] > errs[1] && errs[1] > errs[2], "{errs:?}");
+    for w in errs.windows(2) {
+        let ratio = w[0] / w[1];
+        assert!(
+            (4.0..25.0).contains(&ratio),
+            "not first order in T: {errs:?}"
+        );
+    }
+}
+
+#[test]
+fn a_sampled_law_cannot_slide_and_the_period_must_be_positive() {
+    let sets = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let e = Experiment::load(
+        None,
+        &sets(&[
+            "controller.sample_period=0.01",
+            "shepherd.dynamics=\"ideal_sliding\"",
+        ]),
+    )
+    .unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("shepherd.dynamics"));
+    assert!(e.message.contains("no sliding mode"), "{e}");
+    let e = Experiment::load(None, &sets(&["controller.sample_period=0"])).unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("controller.sample_period"));
+    // `auto` integrates the held law raw; the file prints and loads back with its period.
+    let e = exp(&["controller.sample_period=0.01"]);
+    assert_eq!(e.dynamics.name(), "raw");
+    let toml = e.to_commented_toml();
+    assert!(toml.contains("sample_period = 0.01"), "{toml}");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("x.toml"), &toml).unwrap();
+    let back = Experiment::load(Some(&dir.path().join("x.toml")), &[]).unwrap();
+    assert_eq!(back.spec.controller.sample_period, Some(0.01));
+    // A continuous run's JSON has no sample_period key (old records read the same).
+    let s = run_experiment(&exp(&["run.t_max=1"]), RunRequest::default())
+        .unwrap()
+        .summary;
+    assert!(!serde_json::to_string(&s).unwrap().contains("sample_period"));
+    let _ = common::experiment(&[]);
+}
