@@ -312,13 +312,15 @@ def sweep(
     jobs: Optional[int] = None,
     out: Optional[PathLike] = None,
     record_failures: int = 0,
+    progress: bool = True,
 ) -> Sweep:
     """Runs (or resumes) a sweep, as ``shepherd sweep``: the Fig. 2 campaign by default.
 
     ``set`` overrides keys of the file (``{"sweep.seeds": [1, 10]}``); ``jobs`` worker
     threads (default: all cores); ``out`` the folder (default ``<output.dir>/<name>``);
-    ``record_failures`` records that many failed runs per group. A folder that holds the same
-    sweep is resumed; one that holds another is refused (:class:`OutputError`).
+    ``record_failures`` records that many failed runs per group; ``progress`` draws the
+    command line's progress bar on a terminal's stderr. A folder that holds the same sweep is
+    resumed; one that holds another is refused (:class:`OutputError`).
     """
     folder, files, warnings = _shepherd.run_sweep(
         None if path is None else _os.fspath(path),
@@ -326,6 +328,7 @@ def sweep(
         jobs=jobs,
         out=None if out is None else _os.fspath(out),
         record_failures=record_failures,
+        progress=progress,
     )
     with open(_os.path.join(folder, "runs.jsonl")) as f:
         runs = [_json.loads(line) for line in f if line.strip()]
@@ -371,6 +374,7 @@ def compare(
     rrd: bool = True,
     jobs: Optional[int] = None,
     controller: Union[Controller, Callable[..., Sequence[float]], None] = None,
+    progress: bool = True,
 ) -> Comparison:
     """Compares integrators on an experiment, as ``shepherd compare`` (same defaults).
 
@@ -394,6 +398,7 @@ def compare(
         rrd=rrd,
         jobs=jobs,
         controller=_controller(controller),
+        progress=progress,
     )
     return Comparison(
         folder=folder,

@@ -51,6 +51,7 @@ def run_sweep(
     jobs: Optional[int] = ...,
     out: Optional[str] = ...,
     record_failures: int = ...,
+    progress: bool = ...,
 ) -> Tuple[str, List[str], List[str]]: ...
 def run_compare(
     experiment: Experiment,
@@ -68,5 +69,6 @@ def run_compare(
     rrd: bool = ...,
     jobs: Optional[int] = ...,
     controller: Any = ...,
+    progress: bool = ...,
 ) -> Tuple[str, List[str], str]: ...
 def version() -> str: ...

@@ -668,7 +668,7 @@ fn controllers() -> Vec<(String, String, Vec<ParamRow>)> {
 
 /// Runs (or resumes) a sweep into `out`; returns the folder and the files written.
 #[pyfunction]
-#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0))]
+#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=true))]
 fn run_sweep(
     py: Python<'_>,
     path: Option<PathBuf>,
@@ -676,6 +676,7 @@ fn run_sweep(
     jobs: Option<usize>,
     out: Option<PathBuf>,
     record_failures: usize,
+    progress: bool,
 ) -> PyResult<(String, Vec<String>, Vec<String>)> {
     if jobs == Some(0) {
         return Err(ConfigError::new_err("jobs must be at least 1"));
@@ -686,7 +687,7 @@ fn run_sweep(
     let warnings = def.warnings();
     clear_law_errors();
     let report = detached(py, |flag| {
-        let ensemble = python_ensemble(jobs, flag);
+        let ensemble = python_ensemble(jobs, flag).with_progress(def.name.clone(), progress);
         sweep::open(&def, &out, (1, 1)).and_then(|o| o.run(&ensemble, record_failures))
     })?;
     if let Some(e) = take_law_error() {
@@ -711,7 +712,7 @@ fn run_sweep(
 
 /// Compares integrators on an experiment into `out`; returns the folder and the files.
 #[pyfunction]
-#[pyo3(signature = (experiment, integrators=None, tol=None, dts=None, atol_factor=None, dynamics=None, reference=None, seeds=None, repeats=None, norm=None, max_wall=None, out=None, rrd=true, jobs=None, controller=None))]
+#[pyo3(signature = (experiment, integrators=None, tol=None, dts=None, atol_factor=None, dynamics=None, reference=None, seeds=None, repeats=None, norm=None, max_wall=None, out=None, rrd=true, jobs=None, controller=None, progress=true))]
 #[allow(clippy::too_many_arguments)]
 fn run_compare(
     py: Python<'_>,
@@ -730,6 +731,7 @@ fn run_compare(
     rrd: bool,
     jobs: Option<usize>,
     controller: Option<Bound<'_, PyAny>>,
+    progress: bool,
 ) -> PyResult<(String, Vec<String>, String)> {
     let cerr = |e| config_err(py, e);
     if jobs == Some(0) {
@@ -794,7 +796,7 @@ fn run_compare(
     };
     clear_law_errors();
     let result = detached(py, |flag| {
-        let ensemble = python_ensemble(jobs, flag);
+        let ensemble = python_ensemble(jobs, flag).with_progress("compare", progress);
         compare::compare(&exp, &opts, &ensemble)
     })?;
     if let Some(e) = given

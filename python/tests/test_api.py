@@ -290,3 +290,15 @@ def test_two_threads_run_in_parallel_with_the_gil_released():
         t.join()
     assert [without_wall(r) for r in results] == [without_wall(s) for s in alone]
     assert len(ticks) >= 10
+
+
+def test_a_sweep_from_python_writes_the_command_lines_folder_byte_for_byte(in_tmp, cli):
+    sets = {"sweep.n_sheep": [5], "sweep.seeds": [1, 3], "run.t_max": 10.0}
+    shepherd.sweep(set=sets, jobs=2, out=in_tmp / "py")
+    args = ["sweep", "-q", "-j", "2", "--out", in_tmp / "cli"]
+    for k, v in sets.items():
+        args += ["--set", f"{k}={json.dumps(v)}"]
+    code, _, err = cli(*args)
+    assert code == 0, err
+    for name in ("runs.jsonl", "outcomes.csv", "summary.csv", "sweep.json"):
+        assert (in_tmp / "py" / name).read_bytes() == (in_tmp / "cli" / name).read_bytes(), name

@@ -381,14 +381,19 @@ fn param_line(s: &mut String, p: &control::Param, v: f64, off: Option<&str>) {
     };
 }
 
-/// The `[controller]` parameters: the chosen law's with their values, then every other
-/// registered law's, commented out with their defaults.
+/// The `[controller]` parameters: the chosen law's with their values, then the other
+/// built-in laws', commented out with their defaults. (Not the laws a program registered:
+/// the text is stored in recordings and sweep manifests, which must not depend on what else
+/// the process that wrote them had registered.)
 fn render_params(s: &mut String, exp: &Experiment) {
     let chosen = exp.law.law();
     for p in chosen.params() {
         param_line(s, p, exp.law_params.get(&p.key), None);
     }
-    for l in control::laws().iter().filter(|l| l.name() != chosen.name()) {
+    for l in control::builtin()
+        .iter()
+        .filter(|l| l.name() != chosen.name())
+    {
         for p in l.params() {
             if !chosen.params().iter().any(|q| q.key == p.key) {
                 param_line(s, p, p.default, Some(l.name()));

@@ -242,12 +242,15 @@ type Registry = RwLock<Vec<Arc<dyn ControlLaw>>>;
 
 fn registry() -> &'static Registry {
     static REGISTRY: OnceLock<Registry> = OnceLock::new();
-    REGISTRY.get_or_init(|| {
-        RwLock::new(vec![
-            Arc::new(LyapunovLaw::new()) as Arc<dyn ControlLaw>,
-            Arc::new(FarthestLaw::new()),
-        ])
-    })
+    REGISTRY.get_or_init(|| RwLock::new(builtin()))
+}
+
+/// The laws this crate defines, in the order they are registered before any other.
+pub fn builtin() -> Vec<Arc<dyn ControlLaw>> {
+    vec![
+        Arc::new(LyapunovLaw::new()) as Arc<dyn ControlLaw>,
+        Arc::new(FarthestLaw::new()),
+    ]
 }
 
 fn is_law_name(s: &str) -> bool {
