@@ -80,13 +80,19 @@ fn curves(
     };
     let finals = |o: &Outcome| (o.final_x_t[0], o.final_x_t[1], o.final_x_t[2]);
     let seeds = manifest.seeds.len();
+    // Values spread over two decades or more (a period, a tolerance) read on a log axis.
+    let (lo, hi) = xs.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
+        (lo.min(x), hi.max(x))
+    });
+    let log_x = lo > 0.0 && hi / lo >= 100.0;
     let plots = [
         LinePlot {
             title: format!(
-                "{}: success rate against {} ({seeds} placements; band: Wilson 95 %)",
-                manifest.name, key.key
+                "{}: success rate ({seeds} placements; band: Wilson 95 %)",
+                manifest.name
             ),
             x_label: key.key.clone(),
+            log_x,
             y_label: format!("fraction reaching |x_T| < {}", manifest.stop_radius),
             curves: groups
                 .iter()
@@ -95,18 +101,15 @@ fn curves(
             ..LinePlot::default()
         },
         LinePlot {
-            title: format!(
-                "{}: final |x_T| against {} (median; band: 10–90 %)",
-                manifest.name, key.key
-            ),
+            title: format!("{}: final |x_T| (median; band: 10–90 %)", manifest.name),
             x_label: key.key.clone(),
             y_label: "final |x_T|".into(),
+            log_x,
             log_y: true,
             curves: groups
                 .iter()
                 .map(|((n, l), os)| curve(*n, l, os, &finals))
                 .collect(),
-            ..LinePlot::default()
         },
     ];
     Ok(plot::lines_side_by_side(
