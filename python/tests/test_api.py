@@ -15,8 +15,6 @@ import pytest
 import shepherd
 
 PRESETS = sorted((pathlib.Path(__file__).resolve().parents[2] / "experiments").glob("*.toml"))
-# Short enough for a test, long enough that every preset's law acts (sliding is reached).
-SHORT = {"run.t_max": 5.0}
 
 
 def without_wall(summary):
@@ -25,11 +23,15 @@ def without_wall(summary):
 
 @pytest.mark.parametrize("preset", PRESETS, ids=lambda p: p.stem)
 def test_summary_is_the_command_lines_json(preset, cli_json):
-    # The full Fig. 1a run, and every preset over a short span (the large ones take minutes).
-    full = preset.stem == "fig1a"
-    sets = {} if full else SHORT
-    run = shepherd.load(preset, set=sets).run(states=False)
-    args = [preset] + ([] if full else ["--set", "run.t_max=5.0"])
+    # Each preset's whole run (a sweep file runs its base experiment), 5 s for all of them.
+    run = shepherd.load(preset).run(states=False)
+    assert without_wall(run.summary) == without_wall(cli_json(preset))
+
+
+def test_overrides_are_the_command_lines(cli_json):
+    sets = {"run.t_max": 5.0, "scenario.n_sheep": 20, "integrator.method": "rkc"}
+    run = shepherd.load(set=sets).run(states=False)
+    args = [a for k, v in sets.items() for a in ("--set", f"{k}={json.dumps(v)}")]
     assert without_wall(run.summary) == without_wall(cli_json(*args))
 
 
