@@ -156,3 +156,44 @@ fn a_sampled_law_cannot_slide_and_the_period_must_be_positive() {
     assert!(!serde_json::to_string(&s).unwrap().contains("sample_period"));
     let _ = common::experiment(&[]);
 }
+
+#[test]
+fn a_comparison_of_a_sampled_law_is_raw_throughout_and_cannot_ask_for_sliding() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "compare",
+        "--set",
+        "controller.sample_period=0.01",
+        "--integrators",
+        "dopri5,rk4",
+        "--tol",
+        "1e-4,1e-6",
+        "--dts",
+        "1e-3",
+        "--t-max",
+        "2",
+        "--no-rrd",
+        "-q",
+        "--out",
+    ];
+    let bin = env!("CARGO_BIN_EXE_shepherd");
+    let out = std::process::Command::new(bin)
+        .args(args)
+        .arg(dir.path().join("c"))
+        .args(["--dynamics", "ideal_sliding"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no controller.sample_period"));
+    common::succeed(
+        std::process::Command::new(bin)
+            .args(args)
+            .arg(dir.path().join("c")),
+    );
+    let results = std::fs::read_to_string(dir.path().join("c/results.csv")).unwrap();
+    let rows: Vec<&str> = results.lines().skip(1).collect();
+    assert_eq!(rows.len(), 3);
+    for r in rows {
+        assert!(r.contains(",raw,") && r.contains("(raw)\""), "{r}");
+    }
+}

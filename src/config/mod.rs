@@ -614,10 +614,11 @@ impl Experiment {
         Ok(e)
     }
 
-    /// Whether the experiment's controller declares a sliding surface (so that it can be
-    /// integrated with ideal sliding).
-    pub fn has_sliding_surface(&self) -> bool {
-        self.controller().is_ok_and(|c| c.surface().is_some())
+    /// Whether the experiment can be integrated with ideal sliding: its controller declares a
+    /// sliding surface and acts continuously (a held law has no sliding mode).
+    pub fn can_slide(&self) -> bool {
+        self.spec.controller.sample_period.is_none()
+            && self.controller().is_ok_and(|c| c.surface().is_some())
     }
 
     /// The limits a run of this experiment gets under `outside` limits: its own step limit,

@@ -125,11 +125,11 @@ impl CompareGrid {
                 .map(|d| match d {
                     DynamicsChoice::Auto => Ok(exp.dynamics),
                     DynamicsChoice::Raw => Ok(ShepherdDynamics::Raw),
-                    DynamicsChoice::IdealSliding if exp.has_sliding_surface() => {
+                    DynamicsChoice::IdealSliding if exp.can_slide() => {
                         Ok(ShepherdDynamics::IdealSliding { tol })
                     }
                     DynamicsChoice::IdealSliding => Err(ConfigError::new(
-                        "--dynamics ideal_sliding needs a sliding-mode controller (one with a sliding surface, like lyapunov)",
+                        "--dynamics ideal_sliding needs a sliding-mode controller (one with a sliding surface, like lyapunov) acting continuously (no controller.sample_period)",
                     )),
                 })
                 .collect::<Result<_, _>>()?
@@ -613,7 +613,7 @@ fn references(exp: &Experiment, opts: &CompareOptions) -> (GridPoint, GridPoint)
                 .map(|g| g.setting)
                 .fold(1e-8, f64::min);
             let tol = round3((tightest / REFERENCE_TIGHTER).max(TIGHTEST_TOL * CHECK_TIGHTER));
-            let dynamics = if exp.has_sliding_surface() {
+            let dynamics = if exp.can_slide() {
                 ShepherdDynamics::IdealSliding {
                     tol: exp.sliding_tol,
                 }
