@@ -109,6 +109,38 @@ fn a_folder_of_another_sweep_is_refused() {
     assert!(e.to_string().contains("different sweep"), "{e}");
 }
 
+#[test]
+fn a_folder_written_with_other_key_comments_is_still_the_same_sweep() {
+    // Another version of the program words the comments of the stored experiment differently
+    // (they say what each key means); its folder must stay resumable. A changed value must not.
+    let def = small_sweep();
+    let dir = tempfile::tempdir().unwrap();
+    run_sweep(&def, dir.path(), (1, 2), &flag()).unwrap();
+    let path = dir.path().join("sweep.json");
+    let mut m: serde_json::Value = serde_json::from_str(&read(&path)).unwrap();
+    let reworded: String = m["experiment"]
+        .as_str()
+        .unwrap()
+        .lines()
+        .map(|l| match l.find("  #") {
+            Some(i) => format!("{}  # worded otherwise", &l[..i]),
+            None if l.starts_with('#') => "# a header of another version".to_string(),
+            None => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    m["experiment"] = reworded.clone().into();
+    std::fs::write(&path, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    let r = run_sweep(&def, dir.path(), (1, 1), &flag()).unwrap();
+    assert_eq!(r.already_done + r.ran, r.total);
+    assert!(r.already_done > 0 && r.ran > 0);
+
+    m["experiment"] = reworded.replace("m_a = 10.0", "m_a = 11.0").into();
+    std::fs::write(&path, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    let e = run_sweep(&def, dir.path(), (1, 1), &flag()).unwrap_err();
+    assert!(e.to_string().contains("different sweep"), "{e}");
+}
+
 /// Width and height from a PNG's IHDR chunk.
 fn png_size(p: &Path) -> (u32, u32) {
     let b = std::fs::read(p).unwrap();

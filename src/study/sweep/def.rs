@@ -392,6 +392,20 @@ impl Manifest {
         )
     }
 
+    /// Whether `other` describes the same sweep: every field equal, the experiment compared by
+    /// its values (its comments, which say what each key means, may be worded differently
+    /// by another version of this program, and a folder written by it stays resumable).
+    pub fn same_sweep(&self, other: &Manifest) -> bool {
+        let values = |t: &str| t.parse::<toml::Table>().ok();
+        let strip = |m: &Manifest| Manifest {
+            experiment: String::new(),
+            ..m.clone()
+        };
+        strip(self) == strip(other)
+            && (self.experiment == other.experiment
+                || values(&self.experiment).is_some_and(|a| Some(a) == values(&other.experiment)))
+    }
+
     /// Where `law` stands in the sweep's list of controllers (0 for the first): figures draw
     /// the first law solid and the others dashed and lighter.
     pub fn law_rank(&self, law: &Law) -> usize {

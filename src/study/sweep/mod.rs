@@ -111,7 +111,7 @@ pub fn open<'d>(def: &'d SweepDef, out: &Path, shard: (usize, usize)) -> Result<
     let manifest = def.manifest();
     let lock = FolderLock::create(out, "sweep")?;
     match read_manifest(out)? {
-        Some(old) if old != manifest => {
+        Some(old) if !old.same_sweep(&manifest) => {
             return Err(Error::output(
                 out,
                 format!(
@@ -494,7 +494,7 @@ impl SweepDef {
         };
         let (spec, _) = source.spec(&[])?;
         let def = SweepDef::new(Experiment::resolve(spec, &m.name, &source.base_dir)?)?;
-        if def.manifest() != *m {
+        if !def.manifest().same_sweep(m) {
             return Err(Error::study(
                 "the sweep cannot be rebuilt from its manifest (written by another version?)",
             ));
@@ -528,7 +528,7 @@ pub fn merge(
             ))
         })?;
         match &manifest {
-            Some(first) if *first != m => {
+            Some(first) if !first.same_sweep(&m) => {
                 return Err(ConfigError::new(format!(
                     "{} is a different sweep from {} (sweep.json differs)",
                     d.display(),
