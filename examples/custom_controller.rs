@@ -13,8 +13,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use shepherd::config::{ConfigError, Experiment};
-use shepherd::control::{self, ControlInput, ControlLaw, Controller, Domain, Param, ParamValues};
-use shepherd::model::{ModelParams, Vec2};
+use shepherd::control::{
+    self, ControlInput, ControlLaw, Controller, Domain, LawContext, Param, ParamValues,
+};
+use shepherd::model::Vec2;
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, RunRequest};
 use shepherd::study::{sweep, Ensemble};
@@ -61,7 +63,7 @@ impl ControlLaw for BehindLaw {
     fn build(
         &self,
         v: &ParamValues,
-        _model: &ModelParams,
+        _ctx: &LawContext,
     ) -> Result<Arc<dyn Controller>, ConfigError> {
         Ok(Arc::new(Behind {
             k: v.get("k"),

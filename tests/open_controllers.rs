@@ -8,10 +8,10 @@ use std::sync::{Arc, Mutex};
 
 use shepherd::config::{ConfigError, Experiment};
 use shepherd::control::{
-    self, ControlInput, ControlLaw, Controller, Domain, Farthest, Lyapunov, Param, ParamValues,
-    ScaledTarget, SlidingSurface,
+    self, ControlInput, ControlLaw, Controller, Domain, Farthest, LawContext, Lyapunov, Param,
+    ParamValues, ScaledTarget, SlidingSurface,
 };
-use shepherd::model::{ModelParams, Vec2};
+use shepherd::model::Vec2;
 use shepherd::observe::Trace;
 use shepherd::run::{run_experiment, Keep, RunRequest};
 use shepherd::study::{sweep, Ensemble};
@@ -55,7 +55,7 @@ impl ControlLaw for TowardsLaw {
     fn params(&self) -> &[Param] {
         &self.0
     }
-    fn build(&self, v: &ParamValues, _: &ModelParams) -> Result<Arc<dyn Controller>, ConfigError> {
+    fn build(&self, v: &ParamValues, _: &LawContext) -> Result<Arc<dyn Controller>, ConfigError> {
         Ok(Arc::new(Towards(v.get("g"))))
     }
 }

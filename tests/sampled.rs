@@ -197,3 +197,33 @@ fn a_comparison_of_a_sampled_law_is_raw_throughout_and_cannot_ask_for_sliding() 
         assert!(r.contains(",raw,") && r.contains("(raw)\""), "{r}");
     }
 }
+
+#[test]
+fn the_sampled_data_form_of_the_law_keeps_the_continuous_outcome_where_the_literal_one_fails() {
+    let reached = |sets: &[&str]| {
+        let s = run_experiment(&exp(sets), RunRequest::default())
+            .unwrap()
+            .summary;
+        (s.stop_reason.as_str() == "target_reached").then_some(s.t_end)
+    };
+    // Fig. 1a: the continuous law (ideal sliding) brings the target home at t ≈ 47.13.
+    let continuous = reached(&[]).expect("the continuous law reaches");
+    let sampled = reached(&[
+        "controller.law=\"lyapunov_sampled\"",
+        "controller.sample_period=0.01",
+    ])
+    .expect("the sampled-data form reaches");
+    assert!(
+        (sampled - continuous).abs() < 0.05,
+        "{sampled} vs {continuous}"
+    );
+    // The literal law held for the same period chatters around its surface and stalls.
+    assert_eq!(
+        reached(&["controller.sample_period=0.01", "run.t_max=100"]),
+        None
+    );
+    // The form needs its period.
+    let e =
+        Experiment::load(None, &["controller.law=\"lyapunov_sampled\"".to_string()]).unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("controller.sample_period"));
+}

@@ -19,9 +19,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
 use shepherd::config::{Experiment, Override};
-use shepherd::control::{self, ControlInput, ControlLaw, Controller, Domain, Param, ParamValues};
+use shepherd::control::{
+    self, ControlInput, ControlLaw, Controller, Domain, LawContext, Param, ParamValues,
+};
 use shepherd::error::Error;
-use shepherd::model::{ModelParams, Vec2};
+use shepherd::model::Vec2;
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, Keep, Limits, RunRequest};
 use shepherd::study::ensemble::WorkerLoop;
@@ -557,7 +559,7 @@ impl ControlLaw for PyLaw {
     fn build(
         &self,
         values: &ParamValues,
-        _model: &ModelParams,
+        _ctx: &LawContext,
     ) -> Result<Arc<dyn Controller>, shepherd::config::ConfigError> {
         Python::attach(|py| {
             let kwargs = PyDict::new(py);

@@ -143,7 +143,7 @@ pub const KEYS: &[Key] = &[
     ),
     key(
         "controller.law",
-        "lyapunov (eq. uy) | farthest (Tsunoda et al. 2018) | a law a program registered",
+        "lyapunov (eq. uy) | farthest (Tsunoda et al. 2018) | lyapunov_sampled (eq. uy for a sample period) | a law a program registered",
     ),
     key(
         "controller.sample_period",

@@ -21,7 +21,7 @@ pub use spec::{
     DynamicsChoice, ExperimentSpec, Law, PlacementKind, DEFAULT_DT, DEFAULT_MAX_STEPS_ADAPTIVE,
 };
 
-use crate::control::{self, Controller, ParamValues};
+use crate::control::{self, Controller, LawContext, ParamValues};
 use crate::error::Error;
 use crate::integrate::{AdaptiveOptions, IntegratorSpec, Method};
 use crate::model::{
@@ -302,12 +302,16 @@ fn resolve_controller(
         }
     }
     let values = ParamValues::resolve(law.as_ref(), &c.params)?;
-    let controller = law.build(&values, model)?;
-    let tol = positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?;
     let sampled = match c.sample_period {
         Some(t) => Some(positive("controller.sample_period", t)?),
         None => None,
     };
+    let ctx = LawContext {
+        model: *model,
+        sample_period: sampled,
+    };
+    let controller = law.build(&values, &ctx)?;
+    let tol = positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?;
     let dynamics = dynamics_for(spec.shepherd.dynamics, tol, controller.as_ref(), sampled)?;
     Ok((values, dynamics))
 }
@@ -593,7 +597,13 @@ impl Experiment {
     pub fn controller(&self) -> Result<Arc<dyn Controller>, ConfigError> {
         match &self.given {
             Some(GivenController(c)) => Ok(c.clone()),
-            None => self.law.law().build(&self.law_params, &self.model),
+            None => self.law.law().build(
+                &self.law_params,
+                &LawContext {
+                    model: self.model,
+                    sample_period: self.spec.controller.sample_period,
+                },
+            ),
         }
     }
 

@@ -10,9 +10,9 @@
 
 use std::sync::Arc;
 
-use super::{norm, ControlInput, ControlLaw, Controller, Domain, Param, ParamValues};
+use super::{norm, ControlInput, ControlLaw, Controller, Domain, LawContext, Param, ParamValues};
 use crate::error::ConfigError;
-use crate::model::{ModelParams, Vec2};
+use crate::model::Vec2;
 
 /// The farthest-agent baseline law.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,7 +104,7 @@ impl ControlLaw for FarthestLaw {
     fn params(&self) -> &[Param] {
         &self.params
     }
-    fn build(&self, v: &ParamValues, _: &ModelParams) -> Result<Arc<dyn Controller>, ConfigError> {
+    fn build(&self, v: &ParamValues, _: &LawContext) -> Result<Arc<dyn Controller>, ConfigError> {
         Ok(Arc::new(Farthest {
             c1: v.get("c1"),
             c2: v.get("c2"),

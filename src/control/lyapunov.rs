@@ -9,11 +9,17 @@
 //!   unique velocity that keeps e_y = 0.
 //! - x_T = y: the 1/|x_T − y|² term is infinite. The law returns NaN, so a run that reaches
 //!   it stops with `non_finite` at that time instead of inventing a value.
+//!
+//! Held for a sample period T (`controller.sample_period`), the switching law overshoots the
+//! surface by about its gain × T at every sample. [`LyapunovSampled`] (`lyapunov_sampled`) is
+//! its sampled-data form: the equivalent control K1·ẋ_T plus the correction e_y/T that would
+//! reach e_y = 0 within one period, capped in magnitude by the law's own gain.
 
 use std::sync::Arc;
 
 use super::{
-    norm, ControlInput, ControlLaw, Controller, Param, ParamValues, ScaledTarget, SlidingSurface,
+    norm, ControlInput, ControlLaw, Controller, LawContext, Param, ParamValues, ScaledTarget,
+    SlidingSurface,
 };
 use crate::error::ConfigError;
 use crate::model::{forces::gamma_of, ModelParams, Vec2};
@@ -97,23 +103,98 @@ impl ControlLaw for LyapunovLaw {
     fn params(&self) -> &[Param] {
         &self.params
     }
-    fn build(
-        &self,
-        _: &ParamValues,
-        model: &ModelParams,
-    ) -> Result<Arc<dyn Controller>, ConfigError> {
-        if model.k1 <= 1.0 {
-            return Err(ConfigError::at(
-                "model.K1",
-                format!(
-                    "model.K1 = {} must be > 1 for the lyapunov law: its desired position y_d = K1·x_T \
-                     (eq. ey) would put the shepherd {} the target, not behind it (Section V: K1 = 1.5)",
-                    model.k1,
-                    if model.k1 == 1.0 { "on" } else { "in front of" }
-                ),
-            ));
+    fn build(&self, _: &ParamValues, ctx: &LawContext) -> Result<Arc<dyn Controller>, ConfigError> {
+        check_k1(&ctx.model, "lyapunov")?;
+        Ok(Arc::new(Lyapunov::new(ctx.model)))
+    }
+}
+
+/// K1 > 1, or the desired position is not behind the target.
+fn check_k1(model: &ModelParams, law: &str) -> Result<(), ConfigError> {
+    if model.k1 > 1.0 {
+        return Ok(());
+    }
+    Err(ConfigError::at(
+        "model.K1",
+        format!(
+            "model.K1 = {} must be > 1 for the {law} law: its desired position y_d = K1·x_T \
+             (eq. ey) would put the shepherd {} the target, not behind it (Section V: K1 = 1.5)",
+            model.k1,
+            if model.k1 == 1.0 { "on" } else { "in front of" }
+        ),
+    ))
+}
+
+/// The sampled-data form of eq. `uy` for a hold of period T: u = K1·ẋ_T + e_y/T, scaled down
+/// to the switching gain G of eq. `uy` where it is larger. Off the surface it moves the
+/// shepherd towards y_d as the switching law does (never faster); near it, it lands on the
+/// surface within one period instead of overshooting it by G·T.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LyapunovSampled {
+    /// The continuous law (its gain and constants).
+    pub law: Lyapunov,
+    /// The sample period T.
+    pub period: f64,
+}
+
+impl Controller for LyapunovSampled {
+    fn name(&self) -> &str {
+        "lyapunov_sampled"
+    }
+
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
+        let k1 = self.law.params.k1;
+        let e = [k1 * s.x_t[0] - s.y[0], k1 * s.x_t[1] - s.y[1]];
+        let u = [
+            k1 * s.xdot_t[0] + e[0] / self.period,
+            k1 * s.xdot_t[1] + e[1] / self.period,
+        ];
+        let (nu, g) = (norm(u), self.law.gain(s));
+        if nu > g {
+            [u[0] * g / nu, u[1] * g / nu]
+        } else {
+            u
         }
-        Ok(Arc::new(Lyapunov::new(*model)))
+    }
+}
+
+/// `law = "lyapunov_sampled"`: eq. `uy` in its sampled-data form; needs
+/// `controller.sample_period`.
+#[derive(Debug, Default)]
+pub struct LyapunovSampledLaw {
+    params: Vec<Param>,
+}
+
+impl LyapunovSampledLaw {
+    /// The registered law.
+    pub fn new() -> Self {
+        LyapunovSampledLaw::default()
+    }
+}
+
+impl ControlLaw for LyapunovSampledLaw {
+    fn name(&self) -> &str {
+        "lyapunov_sampled"
+    }
+    fn describe(&self) -> &str {
+        "eq. uy for a zero-order hold: K1·ẋ_T + e_y/T, capped by the law's gain"
+    }
+    fn params(&self) -> &[Param] {
+        &self.params
+    }
+    fn build(&self, _: &ParamValues, ctx: &LawContext) -> Result<Arc<dyn Controller>, ConfigError> {
+        check_k1(&ctx.model, "lyapunov_sampled")?;
+        let Some(period) = ctx.sample_period else {
+            return Err(ConfigError::at(
+                "controller.sample_period",
+                "the lyapunov_sampled law is the sampled-data form of eq. uy: give it \
+                 controller.sample_period (the continuous law is lyapunov)",
+            ));
+        };
+        Ok(Arc::new(LyapunovSampled {
+            law: Lyapunov::new(ctx.model),
+            period,
+        }))
     }
 }
 

@@ -21,7 +21,7 @@ use std::fmt::Debug;
 use std::sync::{Arc, OnceLock, RwLock};
 
 pub use farthest::{Farthest, FarthestLaw};
-pub use lyapunov::{lyapunov_v, Lyapunov, LyapunovLaw};
+pub use lyapunov::{lyapunov_v, Lyapunov, LyapunovLaw, LyapunovSampled, LyapunovSampledLaw};
 
 use crate::error::ConfigError;
 use crate::model::{ModelParams, Vec2};
@@ -229,13 +229,23 @@ pub trait ControlLaw: Debug + Send + Sync {
     fn describe(&self) -> &str;
     /// Its parameters, the `[controller]` keys besides `law`.
     fn params(&self) -> &[Param];
-    /// The controller for these parameter values and model constants; a combination the law
-    /// cannot work with is refused with a message naming the key.
+    /// The controller for these parameter values in this experiment (its model constants,
+    /// its sample period); a combination the law cannot work with is refused with a message
+    /// naming the key.
     fn build(
         &self,
         values: &ParamValues,
-        model: &ModelParams,
+        ctx: &LawContext,
     ) -> Result<Arc<dyn Controller>, ConfigError>;
+}
+
+/// What a law is built for, besides its own parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawContext {
+    /// The model's constants (Section II, and K1 of eq. `ey`).
+    pub model: ModelParams,
+    /// The sample period of a sampled-data run (`controller.sample_period`), if any.
+    pub sample_period: Option<f64>,
 }
 
 type Registry = RwLock<Vec<Arc<dyn ControlLaw>>>;
@@ -250,6 +260,7 @@ pub fn builtin() -> Vec<Arc<dyn ControlLaw>> {
     vec![
         Arc::new(LyapunovLaw::new()) as Arc<dyn ControlLaw>,
         Arc::new(FarthestLaw::new()),
+        Arc::new(LyapunovSampledLaw::new()),
     ]
 }
 

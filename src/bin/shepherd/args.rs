@@ -84,7 +84,7 @@ pub struct ExperimentArgs {
     /// Placement seed (scenario.seed).
     #[arg(long, allow_hyphen_values = true)]
     pub seed: Option<i64>,
-    /// Controller: lyapunov | farthest (controller.law).
+    /// Controller: lyapunov | farthest | lyapunov_sampled (controller.law).
     #[arg(long, value_parser = named::<Law>, value_name = "LAW")]
     pub controller: Option<Law>,
     /// Integrator: euler | rk4 | dopri5 | dop853 | bdf | rkc (integrator.method).
