@@ -208,6 +208,9 @@ def test_bad_input_is_a_config_error_with_the_command_lines_message(cli):
     assert isinstance(e.value, ValueError) and e.value.key == "run.t_max"
     code, _, err = cli("run", "--set", "run.t_max=-1.0")
     assert code == 2 and err.strip() == f"shepherd: error: {e.value}"
+    with pytest.raises(shepherd.ConfigError, match="invalid type") as e:
+        shepherd.load(set={"run.t_max": "long"})
+    assert e.value.key == "run.t_max"
     with pytest.raises(shepherd.ConfigError, match="is not a controller"):
         shepherd.load(set={"controller.law": "nope"})
     with pytest.raises(shepherd.ConfigError, match="cannot read"):

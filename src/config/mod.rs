@@ -172,10 +172,13 @@ pub fn spec_from_table(table: Table, origin: &str) -> Result<ExperimentSpec, Con
         match path.split_first() {
             None => ConfigError::new(format!("{origin}: {msg}")),
             Some((section, [])) => ConfigError::new(format!("{origin}: [{section}] {msg}")),
-            Some((section, rest)) => ConfigError::new(format!(
-                "{origin}: [{section}] {}: {msg}",
-                rest.join(".").replace(".[", "[")
-            )),
+            Some((section, rest)) => ConfigError::at(
+                &format!("{section}.{}", rest[0]),
+                format!(
+                    "{origin}: [{section}] {}: {msg}",
+                    rest.join(".").replace(".[", "[")
+                ),
+            ),
         }
     })
 }
