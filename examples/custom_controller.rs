@@ -12,10 +12,8 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use shepherd::config::{ConfigError, Experiment};
-use shepherd::control::{
-    self, ControlInput, ControlLaw, Controller, Domain, LawContext, Param, ParamValues,
-};
+use shepherd::config::Experiment;
+use shepherd::control::{self, ControlInput, Controller, Domain, FnLaw, Param};
 use shepherd::model::Vec2;
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, RunRequest};
@@ -44,46 +42,30 @@ impl Controller for Behind {
     }
 }
 
-/// The named law: its parameters and how to build a [`Behind`] from their values.
-#[derive(Debug)]
-struct BehindLaw {
-    params: Vec<Param>,
-}
-
-impl ControlLaw for BehindLaw {
-    fn name(&self) -> &str {
-        "behind"
-    }
-    fn describe(&self) -> &str {
-        "go to d behind the target, proportionally (an example law)"
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn build(
-        &self,
-        v: &ParamValues,
-        _ctx: &LawContext,
-    ) -> Result<Arc<dyn Controller>, ConfigError> {
-        Ok(Arc::new(Behind {
-            k: v.get("k"),
-            d: v.get("d"),
-        }))
-    }
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = PathBuf::from(
         std::env::args()
             .nth(1)
             .unwrap_or_else(|| "recordings/custom".into()),
     );
-    control::register(Arc::new(BehindLaw {
-        params: vec![
-            Param::new("k", 2.0, "gain of the approach to y_d", Domain::Positive),
-            Param::new("d", 1.0, "standoff behind the target", Domain::Positive),
-        ],
-    }))?;
+    // The named law: its parameters (the keys controller.k and controller.d, with defaults and
+    // domains) and how to build a `Behind` from their values. A type of your own implementing
+    // `control::ControlLaw` does the same.
+    let params = vec![
+        Param::new("k", 2.0, "gain of the approach to y_d", Domain::Positive),
+        Param::new("d", 1.0, "standoff behind the target", Domain::Positive),
+    ];
+    control::register(Arc::new(FnLaw::new(
+        "behind",
+        "go to d behind the target, proportionally (an example law)",
+        params,
+        |v, _ctx| {
+            Ok(Arc::new(Behind {
+                k: v.get("k"),
+                d: v.get("d"),
+            }))
+        },
+    )))?;
 
     // One run of Fig. 1a's placement under the new law, with every recording.
     let exp = Experiment::load(

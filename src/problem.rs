@@ -175,11 +175,7 @@ impl Problem {
 
     /// The right-hand side in `mode`.
     pub fn rhs(&self, mode: Mode) -> ShepherdingRhs<'_> {
-        ShepherdingRhs {
-            problem: self,
-            mode,
-            held: None,
-        }
+        self.rhs_held(mode, None)
     }
 
     /// The right-hand side with the shepherd's velocity held at `u` (sampled-data control),

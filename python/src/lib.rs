@@ -18,10 +18,8 @@ use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
-use shepherd::config::{Experiment, Override};
-use shepherd::control::{
-    self, ControlInput, ControlLaw, Controller, Domain, LawContext, Param, ParamValues,
-};
+use shepherd::config::Experiment;
+use shepherd::control::{self, ControlInput, Controller, Domain, FnLaw, Param};
 use shepherd::error::Error;
 use shepherd::model::Vec2;
 use shepherd::record::Outputs;
@@ -98,10 +96,7 @@ fn detached<T: Send>(
         std::thread::scope(|s| {
             let f = flag.clone();
             let h = s.spawn(move || {
-                // The worker gets its Python thread state once, here, and runs detached: a
-                // Python controller's calls then only re-take the GIL (cheap) instead of
-                // making and dropping a thread state each time.
-                let r = Python::attach(|py| py.detach(|| work(f)));
+                let r = with_thread_state(|| work(f));
                 let _ = tx.send(());
                 r
             });
@@ -128,11 +123,21 @@ fn detached<T: Send>(
     result.map_err(|_| PyRuntimeError::new_err("shepherd: the run's worker thread panicked"))
 }
 
-/// An ensemble whose workers each hold a Python thread state (see [`detached`]).
+/// Runs `f` on this (non-Python) thread with a Python thread state made once and the GIL
+/// released: a Python controller's calls inside then only re-take the GIL (cheap) instead of
+/// making and dropping a thread state each time (8.4 µs against 0.5 µs per call).
+fn with_thread_state<T>(f: impl FnOnce() -> T + Send) -> T
+where
+    T: Send,
+{
+    Python::attach(|py| py.detach(f))
+}
+
+/// An ensemble whose workers each hold a Python thread state ([`with_thread_state`]).
 fn python_ensemble(jobs: Option<usize>, flag: Arc<AtomicBool>) -> Ensemble {
     let mut e = Ensemble::new(jobs, flag);
     e.worker_scope = Some(WorkerScope(Arc::new(|body: &mut WorkerLoop<'_>| {
-        Python::attach(|py| py.detach(body))
+        with_thread_state(body)
     })));
     e
 }
@@ -205,6 +210,9 @@ fn to_toml(v: &Bound<'_, PyAny>) -> Result<toml::Value, String> {
 #[pyclass(name = "Experiment", module = "shepherd._shepherd", frozen)]
 struct PyExperiment {
     exp: Experiment,
+    /// What it was loaded from, so that more overrides load it again as the CLI would.
+    path: Option<PathBuf>,
+    sets: Vec<String>,
 }
 
 #[pymethods]
@@ -239,21 +247,11 @@ impl PyExperiment {
 
     /// The same experiment with `set` applied on top of it.
     fn with_set(&self, py: Python<'_>, set: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let sets = overrides(Some(set))?;
-        let parsed = sets
-            .iter()
-            .map(|s| Override::parse(s))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| config_err(py, e))?;
-        let mut table = toml::Table::try_from(&self.exp.spec).expect("a spec serialises");
-        for o in &parsed {
-            o.apply(&mut table).map_err(|e| config_err(py, e))?;
-        }
-        let spec = shepherd::config::spec_from_table(table, &self.exp.name)
-            .map_err(|e| config_err(py, e))?;
-        let exp = Experiment::resolve(spec, &self.exp.name, &self.exp.base_dir)
-            .map_err(|e| config_err(py, e))?;
-        Ok(PyExperiment { exp })
+        // The file loaded again with the earlier overrides and then these (a later one wins),
+        // as `shepherd run FILE --set … --set …`: the same validation and warnings.
+        let mut sets = self.sets.clone();
+        sets.extend(overrides(Some(set))?);
+        load_experiment(py, self.path.clone(), sets)
     }
 
     /// Runs the experiment. Returns (summary JSON, arrays dict, files list, the failure
@@ -387,9 +385,16 @@ fn load(
     path: Option<PathBuf>,
     set: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyExperiment> {
-    let sets = overrides(set)?;
+    load_experiment(py, path, overrides(set)?)
+}
+
+fn load_experiment(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    sets: Vec<String>,
+) -> PyResult<PyExperiment> {
     let exp = Experiment::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
-    Ok(PyExperiment { exp })
+    Ok(PyExperiment { exp, path, sets })
 }
 
 /// A Python callable as a controller: `law(x_T, y, w_T, xdot_T)` or, with `swarm`,
@@ -477,16 +482,14 @@ impl PyController {
 
     fn call(&self, py: Python<'_>, s: &ControlInput<'_>) -> PyResult<Vec2> {
         let v = |a: Vec2| PyArray1::from_slice(py, &a);
-        let mut args = vec![
-            v(s.x_t).into_any(),
-            v(s.y).into_any(),
-            v(s.w_t).into_any(),
-            v(s.xdot_t).into_any(),
-        ];
-        if self.swarm {
-            args.push(self.positions(py, s)?.into_any());
-        }
-        let args = PyTuple::new(py, args)?;
+        // No allocation on the Rust side per call: the arguments go straight into the tuple.
+        let paper = [v(s.x_t), v(s.y), v(s.w_t), v(s.xdot_t)].map(|a| a.into_any());
+        let args = if self.swarm {
+            let [a, b, c, d] = paper;
+            PyTuple::new(py, [a, b, c, d, self.positions(py, s)?.into_any()])?
+        } else {
+            PyTuple::new(py, paper)?
+        };
         let u = self.law.bind(py).call1(args)?;
         let u: (f64, f64) = u.extract().or_else(|_| {
             let seq: Vec<f64> = u.extract()?;
@@ -527,59 +530,6 @@ impl Controller for PyController {
                 [f64::NAN, f64::NAN]
             }
         }
-    }
-}
-
-/// A law registered from Python: `factory(**params)` returns the callable for one run.
-struct PyLaw {
-    name: String,
-    describe: String,
-    params: Vec<Param>,
-    factory: Py<PyAny>,
-    swarm: bool,
-    error: ErrorSlot,
-}
-
-impl std::fmt::Debug for PyLaw {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "PyLaw({})", self.name)
-    }
-}
-
-impl ControlLaw for PyLaw {
-    fn name(&self) -> &str {
-        &self.name
-    }
-    fn describe(&self) -> &str {
-        &self.describe
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn build(
-        &self,
-        values: &ParamValues,
-        _ctx: &LawContext,
-    ) -> Result<Arc<dyn Controller>, shepherd::config::ConfigError> {
-        Python::attach(|py| {
-            let kwargs = PyDict::new(py);
-            for (k, v) in values.iter() {
-                kwargs.set_item(k, v).ok();
-            }
-            let law = self.factory.bind(py).call((), Some(&kwargs)).map_err(|e| {
-                shepherd::config::ConfigError::new(format!(
-                    "controller {}: its factory raised {e}",
-                    self.name
-                ))
-            })?;
-            Ok(Arc::new(PyController {
-                name: self.name.clone(),
-                law: law.unbind(),
-                swarm: self.swarm,
-                error: self.error.clone(),
-                positions: Mutex::new(None),
-            }) as Arc<dyn Controller>)
-        })
     }
 }
 
@@ -626,22 +576,38 @@ fn register_controller(
             "register_controller: factory of {name} is not callable"
         )));
     }
-    let error = Arc::new(Mutex::new(None));
-    let law = PyLaw {
-        describe: if describe.is_empty() {
-            format!("{name}, a law registered from Python")
-        } else {
-            describe
-        },
-        name,
-        params: params
-            .into_iter()
-            .map(|(k, d, doc)| Param::new(&k, d, &doc, Domain::Finite))
-            .collect(),
-        factory: factory.unbind(),
-        swarm,
-        error: error.clone(),
+    let error: ErrorSlot = Arc::new(Mutex::new(None));
+    let describe = if describe.is_empty() {
+        format!("{name}, a law registered from Python")
+    } else {
+        describe
     };
+    let params = params
+        .into_iter()
+        .map(|(k, d, doc)| Param::new(&k, d, &doc, Domain::Finite))
+        .collect();
+    let (factory, slot, law_name) = (factory.unbind(), error.clone(), name.clone());
+    // Built once per run: `factory(**values)` is called for the law of that run.
+    let law = FnLaw::new(&name, &describe, params, move |values, _| {
+        Python::attach(|py| {
+            let kwargs = PyDict::new(py);
+            for (k, v) in values.iter() {
+                kwargs.set_item(k, v).ok();
+            }
+            let law = factory.bind(py).call((), Some(&kwargs)).map_err(|e| {
+                shepherd::config::ConfigError::new(format!(
+                    "controller {law_name}: its factory raised {e}"
+                ))
+            })?;
+            Ok(Arc::new(PyController {
+                name: law_name.clone(),
+                law: law.unbind(),
+                swarm,
+                error: slot.clone(),
+                positions: Mutex::new(None),
+            }) as Arc<dyn Controller>)
+        })
+    });
     control::register(Arc::new(law)).map_err(|e| config_err(py, e))?;
     py_law_errors()
         .lock()

@@ -42,6 +42,10 @@ def test_the_default_experiment_is_fig1a_and_its_config_is_resolved():
     assert c["model"]["K1"] == 1.5 and c["controller"]["law"] == "lyapunov"
     assert c["integrator"]["method"] == "dopri5"
     assert shepherd.load(set={"model.K1": 3.0}).config["model"]["K1"] == 3.0
+    assert exp.with_set({"model.K1": 3.0}).config == shepherd.load(set={"model.K1": 3.0}).config
+    assert exp.with_set({"controller.c1": 3.0}).warnings == [
+        "controller.c1 applies only to the farthest law and is ignored"
+    ]
     assert "[controller]" in exp.to_toml()
 
 

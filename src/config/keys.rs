@@ -353,24 +353,40 @@ fn show(v: &Value) -> String {
 
 /// Warnings for keys given in `table` that `spec` does not use.
 pub fn unused(table: &Table, spec: &ExperimentSpec) -> Vec<String> {
-    let mut out: Vec<String> = KEYS
-        .iter()
-        .filter_map(|k| {
-            let a = k.applies?;
-            (lookup(table, k.path).is_some() && !(a.when)(spec))
-                .then(|| format!("{} applies only to {} and is ignored", k.path, a.by))
+    let params = spec
+        .controller
+        .params
+        .keys()
+        .map(|k| format!("controller.{k}"));
+    KEYS.iter()
+        .map(|k| k.path.to_string())
+        .filter(|path| lookup(table, path).is_some())
+        .chain(params)
+        .filter_map(|path| {
+            let by = applies_only_to(spec, &path)?;
+            Some(format!("{path} applies only to {by} and is ignored"))
         })
-        .collect();
-    let law = spec.controller.law.law();
-    for k in spec.controller.params.keys() {
-        if !law.params().iter().any(|p| &p.key == k) {
-            let by = laws_with_param(k).join(", ");
-            out.push(format!(
-                "controller.{k} applies only to the {by} law and is ignored"
-            ));
-        }
+        .collect()
+}
+
+/// Who uses key `path` if `spec` does not ("euler and rk4", "the farthest law"); `None` if
+/// the key applies to `spec` (or is not a key). One answer for the table's keys and the laws'
+/// parameters, for the load-time warnings and the sweep's.
+pub fn applies_only_to(spec: &ExperimentSpec, path: &str) -> Option<String> {
+    if let Some(k) = find(path) {
+        let a = k.applies?;
+        return (!(a.when)(spec)).then(|| a.by.to_string());
     }
-    out
+    let key = path.strip_prefix("controller.")?;
+    let own = spec
+        .controller
+        .law
+        .law()
+        .params()
+        .iter()
+        .any(|p| p.key == key);
+    let by = laws_with_param(key);
+    (!own && !by.is_empty()).then(|| format!("the {} law", by.join(", ")))
 }
 
 fn param_line(s: &mut String, p: &control::Param, v: f64, off: Option<&str>) {

@@ -49,18 +49,9 @@ impl Law {
         &self.0
     }
 
-    /// Whether this is the built-in law `name`.
+    /// Whether this is the law registered as `name`.
     pub fn is(&self, name: &str) -> bool {
         self.as_str() == name
-    }
-
-    /// The registered names, comma-separated (for messages and help).
-    pub fn choices() -> String {
-        control::laws()
-            .iter()
-            .map(|l| l.name().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
     }
 }
 
@@ -204,7 +195,8 @@ impl Default for ControllerSpec {
 impl Serialize for ControllerSpec {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeMap;
-        let mut m = s.serialize_map(Some(1 + self.params.len()))?;
+        let len = 1 + usize::from(self.sample_period.is_some()) + self.params.len();
+        let mut m = s.serialize_map(Some(len))?;
         m.serialize_entry("law", &self.law)?;
         if let Some(t) = self.sample_period {
             m.serialize_entry("sample_period", &t)?;

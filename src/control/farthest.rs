@@ -10,8 +10,7 @@
 
 use std::sync::Arc;
 
-use super::{norm, ControlInput, ControlLaw, Controller, Domain, LawContext, Param, ParamValues};
-use crate::error::ConfigError;
+use super::{norm, ControlInput, Controller, Domain, FnLaw, Param};
 use crate::model::Vec2;
 
 /// The farthest-agent baseline law.
@@ -53,62 +52,40 @@ impl Controller for Farthest {
     }
 }
 
-/// `law = "farthest"`: parameters `c1 > 0`, `c2 > 0`, `c3 ≥ 0`.
-#[derive(Debug)]
-pub struct FarthestLaw {
-    params: Vec<Param>,
-}
-
-impl FarthestLaw {
-    /// The registered law, with this crate's default gains.
-    pub fn new() -> Self {
-        let g = Farthest::default();
-        FarthestLaw {
-            params: vec![
-                Param::new(
-                    "c1",
-                    g.c1,
-                    "baseline: approach the target (ours: the paper gives none)",
-                    Domain::Positive,
-                ),
-                Param::new(
-                    "c2",
-                    g.c2,
-                    "baseline: do not overrun the target",
-                    Domain::Positive,
-                ),
-                Param::new(
-                    "c3",
-                    g.c3,
-                    "baseline: stay on the far side of the goal",
-                    Domain::NonNegative,
-                ),
-            ],
-        }
-    }
-}
-
-impl Default for FarthestLaw {
-    fn default() -> Self {
-        FarthestLaw::new()
-    }
-}
-
-impl ControlLaw for FarthestLaw {
-    fn name(&self) -> &str {
-        "farthest"
-    }
-    fn describe(&self) -> &str {
-        "the farthest-agent baseline (Tsunoda et al. 2018), integrated raw"
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn build(&self, v: &ParamValues, _: &LawContext) -> Result<Arc<dyn Controller>, ConfigError> {
-        Ok(Arc::new(Farthest {
-            c1: v.get("c1"),
-            c2: v.get("c2"),
-            c3: v.get("c3"),
-        }))
-    }
+/// `law = "farthest"`: parameters `c1 > 0`, `c2 > 0`, `c3 ≥ 0`, defaulting to this crate's
+/// gains.
+pub(super) fn law() -> FnLaw {
+    let g = Farthest::default();
+    let params = vec![
+        Param::new(
+            "c1",
+            g.c1,
+            "baseline: approach the target (ours: the paper gives none)",
+            Domain::Positive,
+        ),
+        Param::new(
+            "c2",
+            g.c2,
+            "baseline: do not overrun the target",
+            Domain::Positive,
+        ),
+        Param::new(
+            "c3",
+            g.c3,
+            "baseline: stay on the far side of the goal",
+            Domain::NonNegative,
+        ),
+    ];
+    FnLaw::new(
+        "farthest",
+        "the farthest-agent baseline (Tsunoda et al. 2018), integrated raw",
+        params,
+        |v, _| {
+            Ok(Arc::new(Farthest {
+                c1: v.get("c1"),
+                c2: v.get("c2"),
+                c3: v.get("c3"),
+            }))
+        },
+    )
 }

@@ -17,10 +17,7 @@
 
 use std::sync::Arc;
 
-use super::{
-    norm, ControlInput, ControlLaw, Controller, LawContext, Param, ParamValues, ScaledTarget,
-    SlidingSurface,
-};
+use super::{norm, ControlInput, Controller, FnLaw, ScaledTarget, SlidingSurface};
 use crate::error::ConfigError;
 use crate::model::{forces::gamma_of, ModelParams, Vec2};
 
@@ -81,32 +78,16 @@ impl Controller for Lyapunov {
 
 /// `law = "lyapunov"`: no parameters of its own (its constants are the model's γ1, γ2, ℓ_y
 /// and K1); refuses K1 ≤ 1.
-#[derive(Debug, Default)]
-pub struct LyapunovLaw {
-    params: Vec<Param>,
-}
-
-impl LyapunovLaw {
-    /// The registered law.
-    pub fn new() -> Self {
-        LyapunovLaw::default()
-    }
-}
-
-impl ControlLaw for LyapunovLaw {
-    fn name(&self) -> &str {
-        "lyapunov"
-    }
-    fn describe(&self) -> &str {
-        "the proposed sliding-mode law of Theorem 2 (eq. uy), surface y = K1·x_T"
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn build(&self, _: &ParamValues, ctx: &LawContext) -> Result<Arc<dyn Controller>, ConfigError> {
-        check_k1(&ctx.model, "lyapunov")?;
-        Ok(Arc::new(Lyapunov::new(ctx.model)))
-    }
+pub(super) fn law() -> FnLaw {
+    FnLaw::new(
+        "lyapunov",
+        "the proposed sliding-mode law of Theorem 2 (eq. uy), surface y = K1·x_T",
+        Vec::new(),
+        |_, ctx| {
+            check_k1(&ctx.model, "lyapunov")?;
+            Ok(Arc::new(Lyapunov::new(ctx.model)))
+        },
+    )
 }
 
 /// K1 > 1, or the desired position is not behind the target.
@@ -160,42 +141,26 @@ impl Controller for LyapunovSampled {
 
 /// `law = "lyapunov_sampled"`: eq. `uy` in its sampled-data form; needs
 /// `controller.sample_period`.
-#[derive(Debug, Default)]
-pub struct LyapunovSampledLaw {
-    params: Vec<Param>,
-}
-
-impl LyapunovSampledLaw {
-    /// The registered law.
-    pub fn new() -> Self {
-        LyapunovSampledLaw::default()
-    }
-}
-
-impl ControlLaw for LyapunovSampledLaw {
-    fn name(&self) -> &str {
-        "lyapunov_sampled"
-    }
-    fn describe(&self) -> &str {
-        "eq. uy for a zero-order hold: K1·ẋ_T + e_y/T, capped by the law's gain"
-    }
-    fn params(&self) -> &[Param] {
-        &self.params
-    }
-    fn build(&self, _: &ParamValues, ctx: &LawContext) -> Result<Arc<dyn Controller>, ConfigError> {
-        check_k1(&ctx.model, "lyapunov_sampled")?;
-        let Some(period) = ctx.sample_period else {
-            return Err(ConfigError::at(
-                "controller.sample_period",
-                "the lyapunov_sampled law is the sampled-data form of eq. uy: give it \
-                 controller.sample_period (the continuous law is lyapunov)",
-            ));
-        };
-        Ok(Arc::new(LyapunovSampled {
-            law: Lyapunov::new(ctx.model),
-            period,
-        }))
-    }
+pub(super) fn sampled_law() -> FnLaw {
+    FnLaw::new(
+        "lyapunov_sampled",
+        "eq. uy for a zero-order hold: K1·ẋ_T + e_y/T, capped by the law's gain",
+        Vec::new(),
+        |_, ctx| {
+            check_k1(&ctx.model, "lyapunov_sampled")?;
+            let Some(period) = ctx.sample_period else {
+                return Err(ConfigError::at(
+                    "controller.sample_period",
+                    "the lyapunov_sampled law is the sampled-data form of eq. uy: give it \
+                     controller.sample_period (the continuous law is lyapunov)",
+                ));
+            };
+            Ok(Arc::new(LyapunovSampled {
+                law: Lyapunov::new(ctx.model),
+                period,
+            }))
+        },
+    )
 }
 
 /// V = ½|x_T|² + |e_y| (eq. `V>0`), with e_y = K1·x_T − y.

@@ -20,8 +20,8 @@ use std::collections::BTreeMap;
 use std::fmt::Debug;
 use std::sync::{Arc, OnceLock, RwLock};
 
-pub use farthest::{Farthest, FarthestLaw};
-pub use lyapunov::{lyapunov_v, Lyapunov, LyapunovLaw, LyapunovSampled, LyapunovSampledLaw};
+pub use farthest::Farthest;
+pub use lyapunov::{lyapunov_v, Lyapunov, LyapunovSampled};
 
 use crate::error::ConfigError;
 use crate::model::{ModelParams, Vec2};
@@ -248,6 +248,64 @@ pub struct LawContext {
     pub sample_period: Option<f64>,
 }
 
+/// How a [`FnLaw`] builds its controller.
+pub type BuildFn =
+    dyn Fn(&ParamValues, &LawContext) -> Result<Arc<dyn Controller>, ConfigError> + Send + Sync;
+
+/// A law given by its name, description, parameters and a function that builds its
+/// controller: the built-in laws are these, and it is the shortest way to write one.
+pub struct FnLaw {
+    name: String,
+    describe: String,
+    params: Vec<Param>,
+    build: Box<BuildFn>,
+}
+
+impl FnLaw {
+    /// The law `name` (one line `describe`), taking `params`, built by `build`.
+    pub fn new(
+        name: &str,
+        describe: &str,
+        params: Vec<Param>,
+        build: impl Fn(&ParamValues, &LawContext) -> Result<Arc<dyn Controller>, ConfigError>
+            + Send
+            + Sync
+            + 'static,
+    ) -> Self {
+        FnLaw {
+            name: name.into(),
+            describe: describe.into(),
+            params,
+            build: Box::new(build),
+        }
+    }
+}
+
+impl Debug for FnLaw {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "FnLaw({})", self.name)
+    }
+}
+
+impl ControlLaw for FnLaw {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn describe(&self) -> &str {
+        &self.describe
+    }
+    fn params(&self) -> &[Param] {
+        &self.params
+    }
+    fn build(
+        &self,
+        values: &ParamValues,
+        ctx: &LawContext,
+    ) -> Result<Arc<dyn Controller>, ConfigError> {
+        (self.build)(values, ctx)
+    }
+}
+
 type Registry = RwLock<Vec<Arc<dyn ControlLaw>>>;
 
 fn registry() -> &'static Registry {
@@ -258,9 +316,9 @@ fn registry() -> &'static Registry {
 /// The laws this crate defines, in the order they are registered before any other.
 pub fn builtin() -> Vec<Arc<dyn ControlLaw>> {
     vec![
-        Arc::new(LyapunovLaw::new()) as Arc<dyn ControlLaw>,
-        Arc::new(FarthestLaw::new()),
-        Arc::new(LyapunovSampledLaw::new()),
+        Arc::new(lyapunov::law()) as Arc<dyn ControlLaw>,
+        Arc::new(farthest::law()),
+        Arc::new(lyapunov::sampled_law()),
     ]
 }
 

@@ -72,8 +72,14 @@ pub fn run_experiment(exp: &Experiment, request: RunRequest<'_>) -> Result<RunRe
         None => exp,
     };
     let dir = request.dir.clone().unwrap_or_else(|| exp.out_dir.clone());
-    let (files_observers, files) =
-        recorders(&dir, &exp.name, &exp.to_commented_toml(), &request.outputs)?;
+    let o = &request.outputs;
+    // The experiment's text goes into the recordings; a run that records nothing skips it.
+    let toml = if o.csv || o.rrd || o.mcap || o.viewer.is_some() {
+        exp.to_commented_toml()
+    } else {
+        String::new()
+    };
+    let (files_observers, files) = recorders(&dir, &exp.name, &toml, o)?;
     let mut trace = match request.keep {
         Keep::Nothing => None,
         Keep::Scalars => Some(Trace::default()),

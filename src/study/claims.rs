@@ -14,7 +14,7 @@ use super::sweep::{
     mean_curves, missing, outcomes, read_runs, run_sweep, Manifest, RunRecord, SweepDef,
 };
 use crate::conditions::Conditions;
-use crate::config::{ConfigError, Experiment, Law, MAX_SHEEP};
+use crate::config::{ConfigError, Experiment, MAX_SHEEP};
 use crate::control::norm;
 use crate::error::Error;
 use crate::observe::{Trace, TracePoint};
@@ -456,8 +456,7 @@ fn stall_note(manifest: &Manifest, records: &[RunRecord]) -> Result<Option<Strin
     let stalled: Vec<f64> = records
         .iter()
         .filter(|r| {
-            r.task.controller == Law::lyapunov()
-                && r.summary.stop_reason != StopReason::TargetReached
+            r.task.controller.is("lyapunov") && r.summary.stop_reason != StopReason::TargetReached
         })
         .map(|r| r.summary.x_T_norm_final)
         .collect();
@@ -500,14 +499,14 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
     for n in &sizes {
         let lyap = outs
             .iter()
-            .find(|o| o.n_sheep == *n && o.controller == Law::lyapunov());
+            .find(|o| o.n_sheep == *n && o.controller.is("lyapunov"));
         let far = outs
             .iter()
-            .find(|o| o.n_sheep == *n && o.controller == Law::farthest());
-        let area = |c: Law| {
+            .find(|o| o.n_sheep == *n && o.controller.is("farthest"));
+        let area = |c: &str| {
             curves
                 .iter()
-                .find(|((_, m, cc), _)| m == n && *cc == c)
+                .find(|((_, m, cc), _)| m == n && cc.is(c))
                 .map(|(_, v)| v.iter().sum::<f64>() * manifest.grid)
         };
         if let Some(l) = lyap {
@@ -518,7 +517,7 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
                     l.not_reached_seeds, manifest.stop_radius, manifest.t_max, l.not_reached_seeds[0]
                 ));
             }
-            let (al, af) = (area(Law::lyapunov()), area(Law::farthest()));
+            let (al, af) = (area("lyapunov"), area("farthest"));
             let better = match (al, af) {
                 (Some(a), Some(b)) => a < b,
                 _ => true,

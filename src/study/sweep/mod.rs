@@ -409,37 +409,13 @@ impl SweepDef {
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
         for v in &self.vary {
-            if let Some(k) = v
-                .key
-                .strip_prefix("controller.")
-                .filter(|_| crate::config::keys::find(&v.key).is_none())
-            {
-                for law in &self.controllers {
-                    if !law.law().params().iter().any(|p| p.key == k) {
-                        let by: Vec<String> = crate::control::laws()
-                            .iter()
-                            .filter(|l| l.params().iter().any(|p| p.key == k))
-                            .map(|l| l.name().to_string())
-                            .collect();
-                        w.push(format!(
-                            "sweep.vary: {} applies only to the {} law; the {law} cells repeat the same runs",
-                            v.key,
-                            by.join(", ")
-                        ));
-                    }
-                }
-                continue;
-            }
-            let Some(applies) = crate::config::keys::find(&v.key).and_then(|k| k.applies) else {
-                continue;
-            };
             for law in &self.controllers {
                 let mut spec = self.base.spec.clone();
                 spec.controller.law = law.clone();
-                if !(applies.when)(&spec) {
+                if let Some(by) = crate::config::keys::applies_only_to(&spec, &v.key) {
                     w.push(format!(
-                        "sweep.vary: {} applies only to {}; the {} cells repeat the same runs",
-                        v.key, applies.by, law
+                        "sweep.vary: {} applies only to {by}; the {law} cells repeat the same runs",
+                        v.key
                     ));
                 }
             }
