@@ -80,8 +80,8 @@ pub struct Curve {
     pub label: String,
     /// Colour.
     pub color: Rgb,
-    /// Dashed (e.g. the baseline) or solid.
-    pub dashed: bool,
+    /// How the line is drawn.
+    pub dash: Dash,
     /// Draw markers at the points.
     pub markers: bool,
     /// (x, y) points.
@@ -90,6 +90,37 @@ pub struct Curve {
     pub bars: Vec<(f64, f64)>,
     /// A shaded band (low, high) along the curve (an interval), or none.
     pub band: Vec<(f64, f64)>,
+}
+
+/// How a curve's line is drawn: one style per law of a study (the first solid).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Dash {
+    /// A solid line.
+    #[default]
+    Solid,
+    /// Long dashes.
+    Dashed,
+    /// Short dots.
+    Dotted,
+}
+
+impl Dash {
+    /// The style of the `rank`-th of several (0 solid, 1 dashed, then dotted).
+    pub fn for_rank(rank: usize) -> Self {
+        match rank {
+            0 => Dash::Solid,
+            1 => Dash::Dashed,
+            _ => Dash::Dotted,
+        }
+    }
+    /// "solid", "dashed" or "dotted", for titles that say which is which.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Dash::Solid => "solid",
+            Dash::Dashed => "dashed",
+            Dash::Dotted => "dotted",
+        }
+    }
 }
 
 /// A line plot.
@@ -472,16 +503,21 @@ fn draw_lines<DB: DrawingBackend>(
                     .filter(|&(x, y)| drawable(x, y, plot.log_x, plot.log_y))
                     .collect();
                 let style = color.stroke_width(2);
-                let dashed = c.dashed;
-                if dashed {
+                // (dash, gap) in pixels along the curve, and in the legend's short sample.
+                let pattern = match c.dash {
+                    Dash::Solid => None,
+                    Dash::Dashed => Some(((8, 5), (5, 3))),
+                    Dash::Dotted => Some(((2, 4), (2, 3))),
+                };
+                if let Some(((on, off), (lon, loff))) = pattern {
                     chart
-                        .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))?
+                        .draw_series(DashedLineSeries::new(pts.clone(), on, off, style))?
                         .label(c.label.as_str())
                         .legend(move |(x, y)| {
                             plotters::element::DashedPathElement::new(
                                 [(x, y), (x + 22, y)],
-                                5,
-                                3,
+                                lon,
+                                loff,
                                 style,
                             )
                         });

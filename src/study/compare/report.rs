@@ -12,7 +12,7 @@ use super::{
 use crate::config::Experiment;
 use crate::error::Error;
 use crate::integrate::Method;
-use crate::plot::{self, Curve, LinePlot};
+use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{quoted, write_atomic};
 use crate::study::stats::{log_slope, quantile};
 
@@ -332,7 +332,11 @@ fn work_precision(
                 Curve {
                     label: format!("{m} ({d})"),
                     color: method_color(m),
-                    dashed: d == "raw",
+                    dash: if d == "raw" {
+                        Dash::Dashed
+                    } else {
+                        Dash::Solid
+                    },
                     markers: true,
                     points: pts.iter().map(|p| p.1).collect(),
                     bars: if cells.first().is_some_and(|c| c.seeds > 1) {
@@ -355,7 +359,7 @@ fn work_precision(
             curves.push(Curve {
                 label: "reference's own error".into(),
                 color: [150, 150, 150],
-                dashed: true,
+                dash: Dash::Dashed,
                 markers: false,
                 points: vec![(lo, info.error.max(floor)), (hi, info.error.max(floor))],
                 bars: Vec::new(),

@@ -13,7 +13,7 @@ use super::figures;
 use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::{Error, FileError};
-use crate::plot::{self, Curve, LinePlot, PALETTE};
+use crate::plot::{self, Curve, Dash, LinePlot, PALETTE};
 use crate::record::layout::{vertical, view, Class, Layout};
 use crate::record::{close, open_stream, quoted, write_atomic, Partial, RrdSink};
 use crate::run::StopReason;
@@ -351,7 +351,7 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
             Curve {
                 label: format!("N = {}, {}", s.n_sheep, s.controller),
                 color,
-                dashed: manifest.law_rank(&s.controller) > 0,
+                dash: Dash::for_rank(manifest.law_rank(&s.controller)),
                 markers: false,
                 points: s
                     .times
@@ -366,9 +366,16 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
         .collect();
     let plot = LinePlot {
         title: format!(
-            "{}: mean |x_T(t)| over {} placements (solid: proposed, dashed: baseline)",
+            "{}: mean |x_T(t)| over {} placements ({})",
             manifest.name,
-            manifest.seeds.len()
+            manifest.seeds.len(),
+            manifest
+                .controllers
+                .iter()
+                .enumerate()
+                .map(|(i, l)| format!("{}: {l}", Dash::for_rank(i).name()))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
         x_label: "t".into(),
         y_label: "mean |x_T|".into(),

@@ -11,7 +11,7 @@ use super::def::{cell_indices, cell_label, plain, Manifest};
 use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::Error;
-use crate::plot::{self, lighter, BoxPlot, BoxRow, Curve, HeatMap, LinePlot, PALETTE};
+use crate::plot::{self, lighter, BoxPlot, BoxRow, Curve, Dash, HeatMap, LinePlot, PALETTE};
 
 /// One colour per (N, controller) group: per N from the palette, each law after the sweep's
 /// first a shade lighter (the baseline of Fig. 2 half-way to white).
@@ -64,7 +64,7 @@ fn curves(
         Curve {
             label: format!("N = {n}, {law}"),
             color: group_color(manifest, &sizes, n, law),
-            dashed: manifest.law_rank(law) > 0,
+            dash: Dash::for_rank(manifest.law_rank(law)),
             markers: true,
             points: pts.iter().map(|(x, v)| (*x, v.0)).collect(),
             bars: Vec::new(),
