@@ -337,3 +337,37 @@ fn the_custom_controller_example_records_a_run_and_sweeps_it_beside_the_paper_la
     assert_eq!(laws, [("behind", "4"), ("lyapunov", "4")]);
     assert!(stdout.contains("sweep: 8 runs"), "{stdout}");
 }
+
+#[test]
+fn a_registered_law_and_a_given_controller_draw_a_fig1_style_figure() {
+    register_towards();
+    let dir = tempfile::tempdir().unwrap();
+    let mut exps = shepherd::study::figures::fig1_experiments(&[
+        shepherd::config::Override::new("run.t_max", 2.0),
+        shepherd::config::Override::new("controller.law", "towards"),
+    ])
+    .unwrap();
+    // One panel by name, one with a controller object in place of its law.
+    exps[1] = exps[1]
+        .with_controller(Arc::new(MyFarthest(Farthest::default())))
+        .unwrap();
+    let outputs = shepherd::record::Outputs {
+        rrd: true,
+        ..Default::default()
+    };
+    let (runs, images) = shepherd::study::figures::fig1(
+        &exps,
+        dir.path(),
+        &outputs,
+        &Ensemble::new(Some(2), Ensemble::no_interrupt()),
+    )
+    .unwrap();
+    let laws: Vec<&str> = runs.iter().map(|r| r.summary.controller.as_str()).collect();
+    assert_eq!(laws, ["towards", "my_farthest", "towards", "towards"]);
+    for r in &runs {
+        assert!(r.files.rrd.as_ref().is_some_and(|p| p.exists()));
+    }
+    assert!(images
+        .iter()
+        .any(|p| p.extension().is_some_and(|e| e == "png")));
+}
