@@ -154,6 +154,9 @@ pub enum Error {
     /// Ctrl-C ended the work; what was finished is kept.
     #[error("{0}")]
     Interrupted(String),
+    /// A worker thread stopped without answering (a panic inside it: a bug, reported).
+    #[error("{0}")]
+    Worker(String),
 }
 
 impl Error {
@@ -187,7 +190,7 @@ impl Error {
         match self {
             Error::Config(_) | Error::Output { .. } => EXIT_BAD_INPUT,
             Error::Interrupted(_) => EXIT_INTERRUPTED,
-            Error::Study(_) => EXIT_FAILED,
+            Error::Study(_) | Error::Worker(_) => EXIT_FAILED,
             Error::Numerical { .. } => EXIT_NUMERICAL,
             // A recording that could not be written, to a file or to a viewer.
             Error::File(_) | Error::Sim(_) | Error::Observe(_) => EXIT_WRITE_FAILED,

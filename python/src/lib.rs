@@ -7,6 +7,8 @@
 //! with its files finished) and is raised as `KeyboardInterrupt` when the work has stopped.
 //! A Python controller re-takes the GIL only for its own call.
 
+mod gym;
+
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -76,6 +78,7 @@ fn to_py(py: Python<'_>, e: Error) -> PyErr {
         }
         Error::Study(_) => StudyError::new_err(msg),
         Error::Interrupted(_) => pyo3::exceptions::PyKeyboardInterrupt::new_err(msg),
+        Error::Worker(_) => pyo3::exceptions::PyRuntimeError::new_err(msg),
     }
 }
 
@@ -796,6 +799,8 @@ fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OutputError", py.get_type::<OutputError>())?;
     m.add("StudyError", py.get_type::<StudyError>())?;
     m.add_class::<PyExperiment>()?;
+    m.add_class::<gym::PyEpisodes>()?;
+    m.add_function(wrap_pyfunction!(gym::render_frame, m)?)?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(register_controller, m)?)?;
     m.add_function(wrap_pyfunction!(controllers, m)?)?;

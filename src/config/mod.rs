@@ -534,6 +534,37 @@ impl Experiment {
         Ok(e)
     }
 
+    /// The same experiment with the sheep starting at `positions` (row T is the target), in
+    /// place of its placement; the positions are checked as a CSV placement's are.
+    pub fn with_positions(&self, positions: Vec<Vec2>, origin: &str) -> Result<Self, ConfigError> {
+        if positions.len() < 2 {
+            return err(format!(
+                "{origin}: {} sheep given; a swarm needs at least 2",
+                positions.len()
+            ));
+        }
+        if let Some(i) = positions
+            .iter()
+            .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+        {
+            return err(format!("{origin}: sheep {i} has a non-finite position"));
+        }
+        if self.target >= positions.len() {
+            return err(format!(
+                "{origin}: scenario.target = {} needs more than {} sheep",
+                self.target,
+                positions.len()
+            ));
+        }
+        let mut e = self.clone();
+        e.placement = Placement::Csv {
+            path: origin.to_string(),
+            positions,
+        };
+        e.problem()?;
+        Ok(e)
+    }
+
     /// The same experiment with its spec changed by `edit`, validated again.
     pub fn with(&self, edit: impl FnOnce(&mut ExperimentSpec)) -> Result<Self, ConfigError> {
         let mut spec = self.spec.clone();

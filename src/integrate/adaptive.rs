@@ -131,6 +131,11 @@ impl<M: OdeSolversMethod> Integrator for Adaptive<M> {
         self.h_next = 0.0;
     }
 
+    fn restart(&mut self, t0: f64, y0: &[f64]) {
+        // The last proposed step stays the first guess: the field's scales are unchanged.
+        self.state.reset(t0, y0);
+    }
+
     fn advance(
         &mut self,
         rhs: &dyn Rhs,

@@ -137,6 +137,13 @@ pub trait Integrator {
     /// Start (or restart, after an event) from `y0` at time `t0`.
     fn reset(&mut self, t0: f64, y0: &[f64]);
 
+    /// Restart from `y0` at `t0` where the vector field jumped by a term that does not
+    /// change its Jacobian (a new zero-order-held control): the method may keep what it has
+    /// learnt of the step size and the stiffness. The default is a full [`Integrator::reset`].
+    fn restart(&mut self, t0: f64, y0: &[f64]) {
+        self.reset(t0, y0);
+    }
+
     /// Advance to exactly `t_target`, calling `monitor` after every accepted step. If the
     /// monitor returns `true`, stop at that step: then `t() < t_target` and the step just taken
     /// runs from [`Integrator::step_start`] to `t()`.

@@ -400,6 +400,13 @@ impl Integrator for Rkc {
         self.rejected_last = false;
     }
 
+    fn restart(&mut self, t0: f64, y0: &[f64]) {
+        // A held control adds a constant to ẏ: the Jacobian, hence ρ, is unchanged, and the
+        // last proposed step is a good first guess.
+        self.state.reset(t0, y0);
+        self.have_f = false;
+    }
+
     fn advance(
         &mut self,
         rhs: &dyn Rhs,

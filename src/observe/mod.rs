@@ -105,7 +105,7 @@ pub trait Observer {
 /// Observes nothing.
 impl Observer for () {}
 
-impl Observer for Vec<Box<dyn Observer + '_>> {
+impl<O: Observer + ?Sized> Observer for Vec<Box<O>> {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
         self.iter_mut().try_for_each(|o| o.begin(meta))
     }

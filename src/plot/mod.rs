@@ -319,6 +319,88 @@ fn draw_panels<DB: DrawingBackend>(
     Ok(())
 }
 
+/// One frame of the field: every sheep now, the target's and the shepherd's trails, the goal
+/// and its stop radius, in fixed bounds, +y up as the figures (an environment's picture).
+#[derive(Debug, Clone, Default)]
+pub struct Frame {
+    /// Title (e.g. the time).
+    pub title: String,
+    /// Every sheep position now.
+    pub sheep: Vec<[f64; 2]>,
+    /// Index of the target in `sheep`.
+    pub target: usize,
+    /// The shepherd now.
+    pub shepherd: [f64; 2],
+    /// Where the target has been.
+    pub target_trail: Vec<[f64; 2]>,
+    /// Where the shepherd has been.
+    pub shepherd_trail: Vec<[f64; 2]>,
+    /// Stop radius around the goal (the origin).
+    pub stop_radius: f64,
+    /// The axes' bounds ((x0, x1), (y0, y1)).
+    pub bounds: ((f64, f64), (f64, f64)),
+}
+
+/// The frame drawn into a `width` × `height` RGB image (row-major, 3 bytes per pixel).
+pub fn frame_rgb(frame: &Frame, width: u32, height: u32) -> Result<Vec<u8>, String> {
+    register_font();
+    let mut buf = vec![255u8; width as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        draw_frame(&root, frame).map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(buf)
+}
+
+fn draw_frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &Frame) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let ((x0, x1), (y0, y1)) = f.bounds;
+    let mut chart = ChartBuilder::on(root)
+        .caption(&f.title, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(26)
+        .y_label_area_size(34)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .light_line_style(RGBColor(235, 235, 235))
+        .label_style(("sans-serif", 11))
+        .draw()?;
+    let green = RGBColor(44, 160, 44);
+    let r = f.stop_radius;
+    chart.draw_series(LineSeries::new(
+        (0..=48).map(|k| {
+            let a = k as f64 / 48.0 * std::f64::consts::TAU;
+            (r * a.cos(), r * a.sin())
+        }),
+        green.stroke_width(1),
+    ))?;
+    chart.draw_series([Cross::new((0.0, 0.0), 5, green.stroke_width(2))])?;
+    let red = rgb(crate::record::TARGET_COLOR);
+    let blue = rgb(crate::record::SHEPHERD_COLOR);
+    for (trail, c) in [(&f.target_trail, red), (&f.shepherd_trail, blue)] {
+        chart.draw_series(LineSeries::new(
+            trail.iter().map(|q| (q[0], q[1])),
+            c.mix(0.6).stroke_width(1),
+        ))?;
+    }
+    let grey = RGBColor(120, 120, 120);
+    chart.draw_series(
+        f.sheep
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != f.target)
+            .map(|(_, q)| Circle::new((q[0], q[1]), 3, grey.filled())),
+    )?;
+    if let Some(q) = f.sheep.get(f.target) {
+        chart.draw_series([Circle::new((q[0], q[1]), 5, red.filled())])?;
+    }
+    let y = f.shepherd;
+    chart.draw_series([TriangleMarker::new((y[0], y[1]), 6, blue.filled())])?;
+    Ok(())
+}
+
 /// Trajectory panels in a grid of `cols` columns, written to `<stem>.png` and `<stem>.svg`.
 pub fn trajectories(stem: &Path, panels: &[Panel], cols: usize) -> Result<Vec<PathBuf>, FileError> {
     let rows = panels.len().div_ceil(cols) as u32;

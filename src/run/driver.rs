@@ -56,22 +56,31 @@ enum At {
     Here,
 }
 
-pub(crate) struct Driver<'a> {
-    problem: &'a Problem,
-    integ: &'a mut dyn Integrator,
-    observer: &'a mut dyn Observer,
-    watch: Watch<'a>,
+/// Where the control between sample instants comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Hold {
+    /// The problem's controller, evaluated at each sample instant.
+    Law,
+    /// The caller, who sets [`RunState::held`] before each period ([`super::Episode`]).
+    Caller,
+}
+
+/// Everything a run carries from one step of the driver to the next. It is owned apart from
+/// the [`Driver`] (which only borrows the problem, the integrator and the observer) so that a
+/// run can be advanced a piece at a time by an owner that keeps all four ([`super::Episode`]).
+pub(crate) struct RunState {
+    watch: Watch,
     count: Cell<u64>,
     sliding_tol: Option<f64>,
     wall: Instant,
     mode: Mode,
-    t: f64,
-    state: Vec<f64>,
+    pub t: f64,
+    pub state: Vec<f64>,
     /// Smallest pair distance at t = 0 and at located events (the watch keeps the steps').
     min_dist: f64,
     v_initial: f64,
     samples: u64,
-    events: Vec<Event>,
+    pub events: Vec<Event>,
     sliding_entry_time: Option<f64>,
     sliding_exits: u32,
     /// Index k of the next output time k·Δt.
@@ -81,45 +90,32 @@ pub(crate) struct Driver<'a> {
     located: Vec<f64>,
     probe: Vec<f64>,
     /// Sampled-data control: the velocity held since the last sample instant.
-    held: Option<Vec2>,
+    pub held: Option<Vec2>,
     /// Index k of the next sample instant k·T.
-    next_sample: u64,
+    pub next_sample: u64,
+    hold: Hold,
 }
 
-impl<'a> Driver<'a> {
-    /// Tells the observer the run begins, logs the start, takes the first sample.
-    pub fn begin(
-        problem: &'a Problem,
-        integ: &'a mut dyn Integrator,
-        observer: &'a mut dyn Observer,
-        limits: &'a Limits,
-    ) -> Result<Self, SimError> {
-        let wall = Instant::now();
+impl RunState {
+    /// The state of a run of `problem` about to begin, with the control held by `hold`.
+    pub fn new(problem: &Problem, limits: &Limits, hold: Hold) -> Self {
         let layout = problem.layout();
         // A zero-order-held law has no sliding mode: sampled runs are raw.
         let sliding_tol = match problem.dynamics {
             ShepherdDynamics::IdealSliding { tol } if problem.sample_period.is_none() => Some(tol),
             _ => None,
         };
-        observer.begin(&RunMeta {
-            name: problem.name.clone(),
-            n_sheep: layout.n,
-            target: problem.target,
-            controller: problem.controller.name().to_string(),
-            shepherd_dynamics: problem.dynamics.name().to_string(),
-            integrator: integ.describe(),
-            seed: problem.seed,
-            stop_radius: problem.stop_radius,
-            t_max: problem.t_max,
-        })?;
-        let mut d = Driver {
-            problem,
-            integ,
-            observer,
+        let held = match (problem.sample_period, hold) {
+            (Some(_), Hold::Law) => Some(problem.shepherd_velocity(&problem.initial, Mode::Raw)),
+            // Until the caller's first velocity, the shepherd stands (what t = 0 records).
+            (_, Hold::Caller) => Some([0.0, 0.0]),
+            (None, Hold::Law) => None,
+        };
+        RunState {
             watch: Watch::new(problem, limits, sliding_tol),
             count: Cell::new(0),
             sliding_tol,
-            wall,
+            wall: Instant::now(),
             mode: Mode::Raw,
             t: 0.0,
             state: problem.initial.clone(),
@@ -133,22 +129,76 @@ impl<'a> Driver<'a> {
             repeats: 0,
             located: vec![0.0; layout.len()],
             probe: vec![0.0; layout.len()],
-            held: None,
+            held,
             next_sample: 1,
-        };
-        if problem.sample_period.is_some() {
-            d.held = Some(problem.shepherd_velocity(&problem.initial, Mode::Raw));
+            hold,
         }
+    }
+
+    /// Smallest pair distance so far.
+    pub fn min_pair_distance(&self) -> f64 {
+        self.min_dist.min(self.watch.min_dist)
+    }
+}
+
+pub(crate) struct Driver<'a> {
+    problem: &'a Problem,
+    integ: &'a mut dyn Integrator,
+    observer: &'a mut dyn Observer,
+    s: &'a mut RunState,
+}
+
+impl<'a> Driver<'a> {
+    /// The driver of the run whose state is `s`.
+    pub fn new(
+        problem: &'a Problem,
+        integ: &'a mut dyn Integrator,
+        observer: &'a mut dyn Observer,
+        s: &'a mut RunState,
+    ) -> Self {
+        Driver {
+            problem,
+            integ,
+            observer,
+            s,
+        }
+    }
+
+    /// The current time.
+    pub fn time(&self) -> f64 {
+        self.s.t
+    }
+
+    /// Index k of the next sample instant k·T.
+    pub fn next_sample(&self) -> u64 {
+        self.s.next_sample
+    }
+
+    /// Tells the observer the run begins, logs the start, takes the first sample.
+    pub fn begin(&mut self) -> Result<(), SimError> {
+        let problem = self.problem;
+        let layout = problem.layout();
+        self.observer.begin(&RunMeta {
+            name: problem.name.clone(),
+            n_sheep: layout.n,
+            target: problem.target,
+            controller: problem.controller.name().to_string(),
+            shepherd_dynamics: problem.dynamics.name().to_string(),
+            integrator: self.integ.describe(),
+            seed: problem.seed,
+            stop_radius: problem.stop_radius,
+            t_max: problem.t_max,
+        })?;
         let conditions = Conditions::of(problem.params(), layout.n);
-        d.event(EventKind::Start, conditions.one_line())?;
-        d.min_dist = d.sample(SampleKind::Grid)?;
-        Ok(d)
+        self.event(EventKind::Start, conditions.one_line())?;
+        self.s.min_dist = self.sample(SampleKind::Grid)?;
+        Ok(())
     }
 
     /// The checks at t = 0: already at the goal, or already on the sliding surface.
     pub fn start(&mut self) -> Result<Flow, SimError> {
         let p = self.problem;
-        if p.target_distance(&self.state) < p.stop_radius {
+        if p.target_distance(&self.s.state) < p.stop_radius {
             return self.stop(
                 At::Here,
                 false,
@@ -157,21 +207,24 @@ impl<'a> Driver<'a> {
                 None,
             );
         }
-        if let Some(tol) = self.sliding_tol {
-            if p.surface_error(&self.state).is_some_and(|e| norm(e) <= tol)
-                && p.sliding_margin(&self.state).is_some_and(|m| m > 0.0)
+        if let Some(tol) = self.s.sliding_tol {
+            if p.surface_error(&self.s.state)
+                .is_some_and(|e| norm(e) <= tol)
+                && p.sliding_margin(&self.s.state).is_some_and(|m| m > 0.0)
             {
-                p.project_onto_surface(&mut self.state);
-                self.mode = Mode::Sliding;
-                self.sliding_entry_time = Some(0.0);
+                p.project_onto_surface(&mut self.s.state);
+                self.s.mode = Mode::Sliding;
+                self.s.sliding_entry_time = Some(0.0);
                 self.event(
                     EventKind::SlidingEntry,
                     "on the sliding surface at t = 0".into(),
                 )?;
             }
         }
-        self.integ.reset(0.0, &self.state);
-        self.watch.restart(&self.state, self.mode);
+        self.integ.reset(0.0, &self.s.state);
+        self.s
+            .watch
+            .restart(self.problem, &self.s.state, self.s.mode);
         Ok(Flow::Continue)
     }
 
@@ -179,17 +232,17 @@ impl<'a> Driver<'a> {
     /// where something fired is handled there.
     pub fn advance(&mut self) -> Result<Flow, SimError> {
         let p = self.problem;
-        let t_output = (self.next_output as f64 * p.output_interval).min(p.t_max);
-        let t_sample = p.sample_period.map(|h| self.next_sample as f64 * h);
+        let t_output = (self.s.next_output as f64 * p.output_interval).min(p.t_max);
+        let t_sample = p.sample_period.map(|h| self.s.next_sample as f64 * h);
         let t_target = t_sample.map_or(t_output, |ts| ts.min(t_output));
         let rhs = Counted {
-            rhs: p.rhs_held(self.mode, self.held),
-            count: &self.count,
+            rhs: p.rhs_held(self.s.mode, self.s.held),
+            count: &self.s.count,
         };
-        let watch = &mut self.watch;
+        let watch = &mut self.s.watch;
         let advanced = self
             .integ
-            .advance(&rhs, t_target, &mut |_, y| watch.check(y));
+            .advance(&rhs, t_target, &mut |_, y| watch.check(p, y));
         if let Err(e) = advanced {
             let msg = e.to_string();
             let failure = format!("{} failed: {msg}", self.integ.name());
@@ -201,29 +254,40 @@ impl<'a> Driver<'a> {
                 Some(failure),
             );
         }
-        let fired = std::mem::take(&mut self.watch.fired);
+        let fired = std::mem::take(&mut self.s.watch.fired);
         if fired.any() {
             return self.handle(fired);
         }
-        self.t = t_target;
-        self.state.copy_from_slice(self.integ.state());
+        self.s.t = t_target;
+        self.s.state.copy_from_slice(self.integ.state());
         let at_sample = t_sample == Some(t_target) && t_target < p.t_max;
         if at_sample {
-            // A new control value from here on: the RHS jumps, so the integrator restarts.
-            self.held = Some(p.shepherd_velocity(&self.state, Mode::Raw));
-            self.next_sample += 1;
+            // A new control value from here on (the law's, or the caller's before the next
+            // advance): the RHS jumps, so the integrator restarts.
+            if self.s.hold == Hold::Law {
+                self.s.held = Some(p.shepherd_velocity(&self.s.state, Mode::Raw));
+            }
+            self.s.next_sample += 1;
         }
         if t_target == t_output {
             self.sample(SampleKind::Grid)?;
-            if self.t >= p.t_max {
+            if self.s.t >= p.t_max {
                 let msg = format!("t_max = {} reached", p.t_max);
                 return self.stop(At::Here, false, StopReason::TMax, msg, None);
             }
-            self.next_output += 1;
+            self.s.next_output += 1;
         }
         if at_sample {
-            self.integ.reset(self.t, &self.state);
-            self.watch.restart(&self.state, self.mode);
+            // The caller's control (an episode) restarts the method softly, keeping its step
+            // size and stiffness estimate; a law's sampled run keeps the full reset its
+            // documented numbers were made with (docs/sampling-outcomes.csv).
+            match self.s.hold {
+                Hold::Caller => self.integ.restart(self.s.t, &self.s.state),
+                Hold::Law => self.integ.reset(self.s.t, &self.s.state),
+            }
+            self.s
+                .watch
+                .restart(self.problem, &self.s.state, self.s.mode);
         }
         Ok(Flow::Continue)
     }
@@ -240,7 +304,7 @@ impl<'a> Driver<'a> {
                 StopReason::Interrupted => format!("interrupted at t = {t}"),
                 _ => format!(
                     "wall-time limit of {} s reached at t = {t}",
-                    self.watch.max_wall().unwrap_or(0.0)
+                    self.s.watch.max_wall().unwrap_or(0.0)
                 ),
             };
             return self.stop(At::Current, true, reason, msg.clone(), Some(msg));
@@ -302,8 +366,8 @@ impl<'a> Driver<'a> {
         if let Flow::Stop(s) = self.apply(which)? {
             return Ok(Flow::Stop(s));
         }
-        if self.repeats > 100 {
-            let msg = format!("events repeat without time advancing at t = {}", self.t);
+        if self.s.repeats > 100 {
+            let msg = format!("events repeat without time advancing at t = {}", self.s.t);
             return self.stop(
                 At::Here,
                 false,
@@ -312,10 +376,12 @@ impl<'a> Driver<'a> {
                 Some(msg),
             );
         }
-        self.integ.reset(self.t, &self.state);
-        self.watch.restart(&self.state, self.mode);
+        self.integ.reset(self.s.t, &self.s.state);
+        self.s
+            .watch
+            .restart(self.problem, &self.s.state, self.s.mode);
         if fired.max_steps {
-            let msg = self.max_steps_message(self.t, &self.state);
+            let msg = self.max_steps_message(self.s.t, &self.s.state);
             return self.stop(
                 At::Here,
                 false,
@@ -335,11 +401,11 @@ impl<'a> Driver<'a> {
         let ya = ya.to_vec();
         let tb = self.integ.t();
         let yb = self.integ.state().to_vec();
-        let (e_start, tol) = (self.watch.e_start, self.sliding_tol.unwrap_or(0.0));
+        let (e_start, tol) = (self.s.watch.e_start, self.s.sliding_tol.unwrap_or(0.0));
         let tol_t = 4.0 * f64::EPSILON * tb.abs().max(1.0);
         let rhs = Counted {
-            rhs: p.rhs_held(self.mode, self.held),
-            count: &self.count,
+            rhs: p.rhs_held(self.s.mode, self.s.held),
+            count: &self.s.count,
         };
         let mut first: Option<(f64, Located)> = None;
         for (which, _) in Located::ALL.iter().zip(fired.located).filter(|(_, f)| *f) {
@@ -352,7 +418,7 @@ impl<'a> Driver<'a> {
                 // take the step end.
                 tb
             } else {
-                let (integ, probe) = (&mut *self.integ, &mut self.probe);
+                let (integ, probe) = (&mut *self.integ, &mut self.s.probe);
                 locate((ta, ga), (tb, gb), tol_t, |tc| {
                     integ.state_at(&rhs, tc, probe)?;
                     Ok(g(probe))
@@ -370,38 +436,39 @@ impl<'a> Driver<'a> {
         let (ta, ya) = self.integ.step_start();
         let tb = self.integ.t();
         if t_star >= tb {
-            self.located.copy_from_slice(self.integ.state());
+            self.s.located.copy_from_slice(self.integ.state());
         } else if t_star <= ta {
-            self.located.copy_from_slice(ya);
+            self.s.located.copy_from_slice(ya);
         } else {
             let rhs = Counted {
-                rhs: self.problem.rhs_held(self.mode, self.held),
-                count: &self.count,
+                rhs: self.problem.rhs_held(self.s.mode, self.s.held),
+                count: &self.s.count,
             };
-            self.integ.state_at(&rhs, t_star, &mut self.located)?;
+            self.integ.state_at(&rhs, t_star, &mut self.s.located)?;
         }
-        self.state.copy_from_slice(&self.located);
-        self.repeats = if t_star <= self.t {
-            self.repeats + 1
+        self.s.state.copy_from_slice(&self.s.located);
+        self.s.repeats = if t_star <= self.s.t {
+            self.s.repeats + 1
         } else {
             0
         };
-        self.t = t_star;
+        self.s.t = t_star;
         let l = self.problem.layout();
-        self.min_dist = self
+        self.s.min_dist = self
+            .s
             .min_dist
-            .min(min_pair_distance(l.xs(&self.state), l.ys(&self.state)));
+            .min(min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state)));
         Ok(())
     }
 
     /// Apply a located event at the current point: stop, or switch the dynamics.
     fn apply(&mut self, which: Located) -> Result<Flow, SimError> {
         let p = self.problem;
-        let t = self.t;
+        let t = self.s.t;
         match which {
             Located::Collision => {
                 let l = p.layout();
-                let d = min_pair_distance(l.xs(&self.state), l.ys(&self.state));
+                let d = min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state));
                 let msg = format!("two sheep within {d:.3e} of each other at t = {t}");
                 self.stop(At::Here, true, StopReason::Collision, msg, None)
             }
@@ -410,11 +477,11 @@ impl<'a> Driver<'a> {
                 self.stop(At::Here, true, StopReason::TargetReached, msg, None)
             }
             Located::Entry => {
-                p.project_onto_surface(&mut self.state);
-                self.mode = Mode::Sliding;
-                self.sliding_entry_time.get_or_insert(t);
+                p.project_onto_surface(&mut self.s.state);
+                self.s.mode = Mode::Sliding;
+                self.s.sliding_entry_time.get_or_insert(t);
                 self.sample(SampleKind::Event)?;
-                let m = p.sliding_margin(&self.state).unwrap_or(f64::NAN);
+                let m = p.sliding_margin(&self.s.state).unwrap_or(f64::NAN);
                 self.event(
                     EventKind::SlidingEntry,
                     format!("sliding surface e_y = 0 reached at t = {t} (margin {m:.4e})"),
@@ -422,8 +489,8 @@ impl<'a> Driver<'a> {
                 Ok(Flow::Continue)
             }
             Located::Exit => {
-                self.mode = Mode::Raw;
-                self.sliding_exits += 1;
+                self.s.mode = Mode::Raw;
+                self.s.sliding_exits += 1;
                 self.sample(SampleKind::Event)?;
                 self.event(
                     EventKind::SlidingExit,
@@ -432,6 +499,11 @@ impl<'a> Driver<'a> {
                 Ok(Flow::Continue)
             }
         }
+    }
+
+    /// End the run where it is, for a reason from outside (an episode its caller ends).
+    pub fn end_here(&mut self, reason: StopReason, message: String) -> Result<Flow, SimError> {
+        self.stop(At::Here, true, reason, message, None)
     }
 
     /// End the run: move to where it ends, take the last sample (if asked), log the stop.
@@ -445,13 +517,13 @@ impl<'a> Driver<'a> {
     ) -> Result<Flow, SimError> {
         match at {
             At::Current => {
-                self.t = self.integ.t();
-                self.state.copy_from_slice(self.integ.state());
+                self.s.t = self.integ.t();
+                self.s.state.copy_from_slice(self.integ.state());
             }
             At::StepStart => {
                 let (ta, ya) = self.integ.step_start();
-                self.t = ta;
-                self.state.copy_from_slice(ya);
+                self.s.t = ta;
+                self.s.state.copy_from_slice(ya);
             }
             At::Here => {}
         }
@@ -467,7 +539,7 @@ impl<'a> Driver<'a> {
         let p = self.problem;
         let layout = p.layout();
         let (accepted, rejected) = self.integ.steps();
-        let x_t = layout.sheep(&self.state, p.target);
+        let x_t = layout.sheep(&self.s.state, p.target);
         let summary = Summary {
             name: p.name.clone(),
             integrator: self.integ.name().to_string(),
@@ -476,26 +548,26 @@ impl<'a> Driver<'a> {
             shepherd_dynamics: p.dynamics.name().to_string(),
             n_sheep: layout.n,
             seed: p.seed,
-            t_end: self.t,
+            t_end: self.s.t,
             stop_reason: stop.reason,
             failure: stop.failure,
             x_T_final: x_t,
             x_T_norm_final: norm(x_t),
-            y_final: layout.shepherd(&self.state),
-            V_initial: self.v_initial,
-            V_final: p.lyapunov_v(&self.state),
-            min_pair_distance: self.min_dist.min(self.watch.min_dist),
-            sliding_entry_time: self.sliding_entry_time,
-            sliding_exits: self.sliding_exits,
+            y_final: layout.shepherd(&self.s.state),
+            V_initial: self.s.v_initial,
+            V_final: p.lyapunov_v(&self.s.state),
+            min_pair_distance: self.s.min_dist.min(self.s.watch.min_dist),
+            sliding_entry_time: self.s.sliding_entry_time,
+            sliding_exits: self.s.sliding_exits,
             sample_period: p.sample_period,
             stats: SolverStats {
-                rhs_evals: self.count.get(),
+                rhs_evals: self.s.count.get(),
                 steps_accepted: accepted,
                 steps_rejected: rejected,
             },
-            samples: self.samples,
-            wall_s: self.wall.elapsed().as_secs_f64(),
-            events: self.events,
+            samples: self.s.samples,
+            wall_s: self.s.wall.elapsed().as_secs_f64(),
+            events: std::mem::take(&mut self.s.events),
         };
         self.observer.finish(&summary)?;
         Ok(summary)
@@ -505,41 +577,42 @@ impl<'a> Driver<'a> {
     fn sample(&mut self, kind: SampleKind) -> Result<f64, SimError> {
         let p = self.problem;
         let l = p.layout();
-        let state = &self.state;
+        let state = &self.s.state;
         let min_pair = min_pair_distance(l.xs(state), l.ys(state));
         self.observer.observe(&Sample {
-            t: self.t,
+            t: self.s.t,
             step: self.integ.steps().0,
             kind,
             state,
             layout: l,
             target: p.target,
-            mode: self.mode,
+            mode: self.s.mode,
             v: p.lyapunov_v(state),
             target_distance: p.target_distance(state),
             tracking_error: norm(p.tracking_error(state)),
             min_pair_distance: min_pair,
             shepherd_velocity: self
+                .s
                 .held
-                .unwrap_or_else(|| p.shepherd_velocity(state, self.mode)),
-            sliding_margin: (self.mode == Mode::Sliding)
+                .unwrap_or_else(|| p.shepherd_velocity(state, self.s.mode)),
+            sliding_margin: (self.s.mode == Mode::Sliding)
                 .then(|| p.sliding_margin(state))
                 .flatten(),
             step_size: self.integ.last_step_size(),
-            rhs_evals: self.count.get(),
+            rhs_evals: self.s.count.get(),
         })?;
-        self.samples += 1;
+        self.s.samples += 1;
         Ok(min_pair)
     }
 
     fn event(&mut self, kind: EventKind, message: String) -> Result<(), SimError> {
         let e = Event {
-            t: self.t,
+            t: self.s.t,
             kind,
             message,
         };
         self.observer.event(&e)?;
-        self.events.push(e);
+        self.s.events.push(e);
         Ok(())
     }
 
@@ -547,10 +620,10 @@ impl<'a> Driver<'a> {
     /// chatters).
     fn max_steps_message(&self, t: f64, state: &[f64]) -> String {
         let raw_sliding_law =
-            self.sliding_tol.is_none() && self.problem.sliding_margin(state).is_some();
+            self.s.sliding_tol.is_none() && self.problem.sliding_margin(state).is_some();
         format!(
             "max_steps = {} reached at t = {t}{}",
-            self.watch.max_steps().unwrap_or(0),
+            self.s.watch.max_steps().unwrap_or(0),
             if raw_sliding_law {
                 " (a sliding-mode law integrated raw chatters and crawls; \
                  try shepherd.dynamics = \"ideal_sliding\")"

@@ -79,9 +79,8 @@ impl Fired {
 }
 
 /// The step monitor's state: cheap checks at every accepted step.
-pub(crate) struct Watch<'p> {
-    problem: &'p Problem,
-    limits: &'p Limits,
+pub(crate) struct Watch {
+    limits: Limits,
     mode: Mode,
     /// The sliding reaching tolerance, with ideal-sliding dynamics.
     sliding_tol: Option<f64>,
@@ -94,11 +93,10 @@ pub(crate) struct Watch<'p> {
     wall: Instant,
 }
 
-impl<'p> Watch<'p> {
-    pub fn new(problem: &'p Problem, limits: &'p Limits, sliding_tol: Option<f64>) -> Self {
+impl Watch {
+    pub fn new(problem: &Problem, limits: &Limits, sliding_tol: Option<f64>) -> Self {
         Watch {
-            problem,
-            limits,
+            limits: limits.clone(),
             mode: Mode::Raw,
             sliding_tol,
             e_start: problem.surface_error(&problem.initial).unwrap_or_default(),
@@ -110,16 +108,15 @@ impl<'p> Watch<'p> {
     }
 
     /// Start watching from `state` in `mode` (at the start, and after every event).
-    pub fn restart(&mut self, state: &[f64], mode: Mode) {
+    pub fn restart(&mut self, p: &Problem, state: &[f64], mode: Mode) {
         self.mode = mode;
-        self.e_start = self.problem.surface_error(state).unwrap_or_default();
+        self.e_start = p.surface_error(state).unwrap_or_default();
         self.fired = Fired::default();
     }
 
     /// Checks the state after an accepted step; true if anything fired (the integrator then
     /// stops at this step).
-    pub fn check(&mut self, y: &[f64]) -> bool {
-        let p = self.problem;
+    pub fn check(&mut self, p: &Problem, y: &[f64]) -> bool {
         self.steps += 1;
         let mut f = Fired::default();
         if !y.iter().all(|v| v.is_finite()) {
@@ -212,7 +209,7 @@ pub(crate) fn locate(
     Ok(b)
 }
 
-impl Watch<'_> {
+impl Watch {
     /// The wall-time budget being watched.
     pub fn max_wall(&self) -> Option<f64> {
         self.limits.max_wall

@@ -21,7 +21,9 @@
 //! assert!(summary.V_final < summary.V_initial);
 //! ```
 
+mod batch;
 mod driver;
+mod episode;
 mod events;
 mod experiment;
 mod summary;
@@ -29,13 +31,15 @@ mod summary;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+pub use batch::{EpisodeBatch, SlotFn};
+pub use episode::{Episode, EpisodeSpec, Snapshot};
 pub use experiment::{run_experiment, Keep, RunRequest, RunResult};
 pub use summary::{Event, EventKind, SolverStats, StopReason, Summary};
 
 use crate::integrate::Integrator;
 use crate::observe::{ObserveError, Observer};
 use crate::problem::Problem;
-use driver::{Driver, Flow};
+use driver::{Driver, Flow, Hold, RunState};
 
 /// Limits from outside the problem: the step limit, a wall-time budget and an interrupt flag.
 /// All are checked at every accepted step; a run that hits one ends at that step's end with
@@ -65,7 +69,9 @@ pub fn simulate(
     observer: &mut dyn Observer,
     limits: &Limits,
 ) -> Result<Summary, SimError> {
-    let mut driver = Driver::begin(problem, integrator, observer, limits)?;
+    let mut state = RunState::new(problem, limits, Hold::Law);
+    let mut driver = Driver::new(problem, integrator, observer, &mut state);
+    driver.begin()?;
     let mut flow = driver.start()?;
     let stop = loop {
         match flow {

@@ -1,0 +1,435 @@
+"""Gymnasium environments: the agent is the shepherd.
+
+``import shepherd.gym`` registers ``"shepherd/Shepherding-v0"``::
+
+    import gymnasium, shepherd.gym
+    env = gymnasium.make("shepherd/Shepherding-v0", set={"scenario.n_sheep": 50})
+    envs = gymnasium.make_vec("shepherd/Shepherding-v0", num_envs=64,
+                              vectorization_mode="vector_entry_point")
+
+One ``step`` holds the action (the shepherd's velocity u) for one control period and
+integrates the paper's swarm over it with the experiment's integrator and tolerances; the
+stop radius and collisions are located inside the period, as in any ``shepherd run``. The
+model, placement (``reset(seed=s)`` is the placement of ``scenario.seed = s``), stop radius,
+collision distance and ``t_max`` all come from the experiment (the embedded Fig. 1a default
+unless given).
+
+Observations (float32):
+
+* ``obs="full"``: shape (N + 2, 2): row 0 the target x_T, row 1 the shepherd y, rows 2..N+1
+  every sheep in index order (the target among them, at row 2 + T).
+* ``obs="paper"``: shape (4, 2): x_T, y, w_T = f_aT + f_bT (the swarm's force on the target,
+  eq. ``wt``) and ẋ_T (eq. ``dotxt``) — what the paper's shepherd knows, so a learned policy
+  meets the Lyapunov law on equal information.
+
+Actions: a ``Box(-v_max, v_max, (2,))``; each component is clipped to it (``info["clipped"]``
+says when). The default ``v_max = 20`` holds the sampled-data Lyapunov law's commands on the
+presets in most periods (``scripts/gym-bench.py`` measures how often it saturates; README).
+
+Reward (:class:`Reward`, override with ``reward_fn``): the decrease of |x_T| over the step,
+plus ``reached_bonus`` when the target enters the stop radius, minus ``collision_penalty`` at a
+collision. ``terminated`` at the stop radius or a collision (or a numerical failure, with the
+failure in ``info["summary"]``); ``truncated`` at ``t_max``.
+
+``info``: ``t``, ``target_distance``, ``pair_distance`` (smallest sheep distance now),
+``min_pair_distance`` (over the episode), ``V`` (eq. ``V``), ``events`` (logged in the
+step: (t, kind, message)), ``clipped``; at the end ``stop_reason`` and ``summary`` (the dict
+``shepherd run --json`` prints for the episode's run).
+
+Rendering: ``render_mode="rgb_array"`` draws the field (+y up, as the figures: sheep grey,
+target red, shepherd blue, the goal and stop radius green, the trails of the episode);
+``render_mode="rerun"`` records every episode to ``<out>/<name>.rrd`` and ``.mcap`` with the
+recorders ``shepherd run`` uses (the same viewer layout); paths in ``env.recordings``.
+"""
+
+from __future__ import annotations
+
+import json as _json
+import os as _os
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .. import Experiment, load
+from .. import _shepherd
+
+__all__ = [
+    "DEFAULT_V_MAX",
+    "Reward",
+    "ShepherdingEnv",
+    "ShepherdingVectorEnv",
+    "policies",
+]
+
+DEFAULT_V_MAX = 20.0
+"""Default bound of each action component."""
+
+_TERMINAL = {"target_reached", "collision", "non_finite", "max_steps", "solver_failure"}
+
+
+@dataclass(frozen=True)
+class Reward:
+    """The default reward: progress of the target towards the goal, a bonus on arrival, a
+    penalty at a collision. Works on scalars (one env) and on arrays (a vector env)."""
+
+    reached_bonus: float = 10.0
+    collision_penalty: float = 100.0
+
+    def __call__(self, before: Mapping[str, Any], after: Mapping[str, Any], action: Any) -> Any:
+        stop = after["stop_reason"]
+        reached = np.asarray(stop == "target_reached", dtype=float)
+        collided = np.asarray(stop == "collision", dtype=float)
+        progress = np.asarray(before["target_distance"]) - np.asarray(after["target_distance"])
+        return progress + self.reached_bonus * reached - self.collision_penalty * collided
+
+
+RewardFn = Callable[[Mapping[str, Any], Mapping[str, Any], Any], Any]
+
+
+def _experiment(experiment: Union[None, str, "_os.PathLike[str]", Experiment],
+                set: Optional[Mapping[str, Any]]) -> Experiment:
+    if experiment is None or isinstance(experiment, (str, _os.PathLike)):
+        exp = load(experiment, set)
+    elif isinstance(experiment, Experiment):
+        exp = experiment.with_set(set) if set else experiment
+    else:
+        raise TypeError(f"experiment must be a path, a shepherd.Experiment or None, not {experiment!r}")
+    return exp
+
+
+def _obs_space(obs: str, n_sheep: int) -> spaces.Box:
+    rows = n_sheep + 2 if obs == "full" else 4
+    return spaces.Box(-np.inf, np.inf, shape=(rows, 2), dtype=np.float32)
+
+
+class _Batch:
+    """The native episodes and the bookkeeping both environment kinds share."""
+
+    def __init__(self, n: int, experiment: Experiment, control_period: float, obs: str,
+                 v_max: float, reward_fn: Optional[RewardFn], record: Sequence[str],
+                 out: Optional[str], threads: Optional[int]) -> None:
+        if obs not in ("full", "paper"):
+            raise ValueError(f'obs must be "full" or "paper", not {obs!r}')
+        if not (np.isfinite(v_max) and v_max > 0):
+            raise ValueError(f"v_max must be a positive number, not {v_max!r}")
+        self.experiment = experiment
+        self.control_period = float(control_period)
+        self.obs = obs
+        self.v_max = float(v_max)
+        self.reward_fn: RewardFn = reward_fn if reward_fn is not None else Reward()
+        self.record = list(record)
+        self.out = out
+        self.native = _shepherd.Episodes(n, self.control_period, obs, threads)
+        self.n = n
+        self.last: Optional[Dict[str, Any]] = None
+        self.recordings: List[str] = []
+
+    def start(self, index: Sequence[int], seeds: Sequence[Optional[int]],
+              positions: Optional[Sequence[Any]] = None,
+              experiment: Optional[Experiment] = None) -> Dict[str, Any]:
+        exp = experiment or self.experiment
+        pos = None
+        if positions is not None:
+            pos = [None if p is None else np.ascontiguousarray(p, dtype=np.float64) for p in positions]
+        if self.record:
+            self.end(index)
+        d = self.native.start(list(index), exp._native, [None if s is None else int(s) for s in seeds],
+                              pos, self.record, self.out)
+        self.last = self._arrays(d)
+        return self.last
+
+    def step(self, actions: np.ndarray, active: Optional[np.ndarray] = None) -> Tuple[Dict[str, Any], np.ndarray, np.ndarray]:
+        a = np.asarray(actions, dtype=np.float64).reshape(self.n, 2)
+        if not np.all(np.isfinite(a)):
+            raise ValueError("an action is not finite")
+        clipped_a = np.clip(a, -self.v_max, self.v_max)
+        clipped = np.any(clipped_a != a, axis=1)
+        d = self.native.step(clipped_a, None if active is None else [bool(x) for x in active])
+        d = self._arrays(d)
+        d["clipped"] = clipped
+        before = self.last
+        self.last = d
+        return d, before, clipped_a
+
+    def end(self, index: Sequence[int]) -> None:
+        for r in self.native.end(list(index)):
+            if r is not None:
+                self.recordings.extend(r[1])
+
+    @staticmethod
+    def _arrays(d: Dict[str, Any]) -> Dict[str, Any]:
+        d["stop_reason"] = np.array([s if s is not None else "" for s in d.pop("stop")], dtype=object)
+        d["summary"] = [None if s is None else _json.loads(s) for s in d["summary"]]
+        return d
+
+
+def _info(d: Mapping[str, Any], i: int) -> Dict[str, Any]:
+    info: Dict[str, Any] = {
+        "t": float(d["t"][i]),
+        "target_distance": float(d["target_distance"][i]),
+        "pair_distance": float(d["pair_distance"][i]),
+        "min_pair_distance": float(d["min_pair_distance"][i]),
+        "V": float(d["V"][i]),
+        "events": list(d["events"][i]),
+    }
+    if "clipped" in d:
+        info["clipped"] = bool(d["clipped"][i])
+    if d["stop_reason"][i]:
+        info["stop_reason"] = d["stop_reason"][i]
+    if d["summary"][i] is not None:
+        info["summary"] = d["summary"][i]
+    return info
+
+
+class ShepherdingEnv(gymnasium.Env):
+    """One shepherd, one target sheep, a swarm: the paper's model as a Gymnasium environment.
+
+    Parameters
+    ----------
+    experiment:
+        An experiment file, a :class:`shepherd.Experiment`, or None for the embedded default
+        (Fig. 1a: N = 10, t_max = 200).
+    set:
+        Overrides on it, as ``shepherd run --set``: ``{"scenario.n_sheep": 50}``.
+    control_period:
+        T: each step holds the action for T simulated time units.
+    obs:
+        ``"full"`` or ``"paper"`` (see the module doc).
+    render_mode:
+        None, ``"rgb_array"`` or ``"rerun"``.
+    v_max:
+        Bound of each action component.
+    reward_fn:
+        ``reward_fn(before, after, action)`` with the step's info dicts (``target_distance``,
+        ``pair_distance``, ``min_pair_distance``, ``V``, ``t``, ``stop_reason``); default
+        :class:`Reward`.
+    out:
+        Folder of the ``"rerun"`` recordings (default: the experiment's ``output.dir``).
+    """
+
+    metadata = {"render_modes": ["rgb_array", "rerun"], "render_fps": 20}
+
+    def __init__(self, experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
+                 set: Optional[Mapping[str, Any]] = None, control_period: float = 0.05,
+                 obs: str = "full", render_mode: Optional[str] = None,
+                 v_max: float = DEFAULT_V_MAX, reward_fn: Optional[RewardFn] = None,
+                 out: Optional[Union[str, "_os.PathLike[str]"]] = None) -> None:
+        if render_mode not in (None, "rgb_array", "rerun"):
+            raise ValueError(f'render_mode must be None, "rgb_array" or "rerun", not {render_mode!r}')
+        self.render_mode = render_mode
+        exp = _experiment(experiment, set)
+        record = ("rrd", "mcap") if render_mode == "rerun" else ()
+        self._b = _Batch(1, exp, control_period, obs, v_max, reward_fn, record,
+                         None if out is None else _os.fspath(out), threads=1)
+        self._exp = exp
+        self.observation_space = _obs_space(obs, exp.n_sheep)
+        self.action_space = spaces.Box(-self._b.v_max, self._b.v_max, shape=(2,), dtype=np.float32)
+        self._trail: List[np.ndarray] = []
+        self._bounds: Any = None
+        self._started = False
+
+    @property
+    def experiment(self) -> Experiment:
+        """The experiment the episodes run (after ``options["n_sheep"]``, the last one)."""
+        return self._exp
+
+    @property
+    def control_period(self) -> float:
+        return self._b.control_period
+
+    @property
+    def v_max(self) -> float:
+        return self._b.v_max
+
+    @property
+    def recordings(self) -> List[str]:
+        """Files of the episodes recorded so far (``render_mode="rerun"``), finished ones."""
+        return list(self._b.recordings)
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None):
+        """Starts an episode. ``seed`` picks the placement (that of ``scenario.seed = seed``;
+        without one, a seed is drawn from ``np_random``). ``options``: ``{"n_sheep": N}``
+        changes the swarm size (and the ``"full"`` observation space), ``{"positions": (N, 2)
+        array}`` starts the sheep there (row T is the target)."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"n_sheep", "positions"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; known: n_sheep, positions")
+        if "n_sheep" in options:
+            self._exp = self._b.experiment = self._exp.with_set({"scenario.n_sheep": int(options["n_sheep"])})
+        placement = seed if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
+        positions = None
+        if "positions" in options:
+            positions = [np.asarray(options["positions"], dtype=np.float64)]
+        d = self._b.start([0], [placement], positions, self._exp)
+        n = len(d["obs"][0]) - 2 if self._b.obs == "full" else self._exp.n_sheep
+        if self._b.obs == "full" and self.observation_space.shape[0] != n + 2:
+            self.observation_space = _obs_space("full", n)
+        self._started = True
+        self._trail = []
+        self._bounds = None
+        if self.render_mode == "rgb_array":
+            self._remember(d)
+        return d["obs"][0], _info(d, 0)
+
+    def step(self, action):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        d, before, a = self._b.step(np.asarray(action).reshape(1, 2))
+        info_before, info_after = _info(before, 0), _info(d, 0)
+        info_before.setdefault("stop_reason", "")
+        info_after.setdefault("stop_reason", "")
+        reward = float(self._b.reward_fn(info_before, info_after, a[0]))
+        stop = d["stop_reason"][0]
+        terminated = stop in _TERMINAL
+        truncated = stop in ("t_max", "wall_limit", "interrupted")
+        if self.render_mode == "rgb_array":
+            self._remember(d)
+        return d["obs"][0], reward, terminated, truncated, _info(d, 0)
+
+    def _remember(self, d: Mapping[str, Any]) -> None:
+        o = d["obs"][0]
+        self._trail.append(np.array(o[:2], dtype=np.float64))
+
+    def render(self):
+        """The field as an (H, W, 3) uint8 image (``"rgb_array"``); None otherwise."""
+        if self.render_mode != "rgb_array" or not self._started:
+            return None
+        sheep, y, target, r = self._b.native.positions(0)
+        trail = np.array(self._trail) if self._trail else np.zeros((0, 2, 2))
+        if self._bounds is None:
+            pts = np.vstack([sheep, y[None, :], np.zeros((1, 2))])
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            c, half = (lo + hi) / 2, 0.55 * float(np.max(hi - lo)) + 0.5
+            self._bounds = ((c[0] - half, c[0] + half), (c[1] - half, c[1] + half))
+        t = float(self._b.last["t"][0]) if self._b.last is not None else 0.0
+        return _shepherd.render_frame(
+            np.ascontiguousarray(sheep), int(target), (float(y[0]), float(y[1])),
+            np.ascontiguousarray(trail[:, 0, :]), np.ascontiguousarray(trail[:, 1, :]),
+            float(r), self._bounds, f"t = {t:.2f}   |x_T| = {float(np.hypot(*trail[-1, 0])) if len(trail) else 0:.3f}")
+
+    def close(self):
+        if self._started:
+            self._b.end([0])
+            self._started = False
+        super().close()
+
+
+class ShepherdingVectorEnv(VectorEnv):
+    """``num_envs`` :class:`ShepherdingEnv` s stepped together in Rust: one call steps every
+    environment on worker threads (``threads``, default one per core) with the GIL released.
+
+    Autoreset: ``AutoresetMode.NEXT_STEP`` (in ``metadata["autoreset_mode"]``): the step after
+    an episode ends resets that environment (its action is ignored; reward 0, not terminated)
+    and returns the first observation of the next episode. ``reset(seed=s)`` seeds
+    environment i with s + i (its placement and its ``np_random``, as Gymnasium's vector
+    environments do); later episodes draw their placement seed from that generator, exactly as
+    a single environment reset without a seed does.
+
+    ``infos`` is a dict of arrays (``t``, ``target_distance``, ``pair_distance``,
+    ``min_pair_distance``, ``V``, ``clipped``, ``stop_reason``) and ``summary`` with its
+    mask ``_summary`` where an episode ended.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int = 8,
+                 experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
+                 set: Optional[Mapping[str, Any]] = None, control_period: float = 0.05,
+                 obs: str = "full", v_max: float = DEFAULT_V_MAX,
+                 reward_fn: Optional[RewardFn] = None, threads: Optional[int] = None,
+                 render_mode: Optional[str] = None, **_ignored: Any) -> None:
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be at least 1, not {num_envs}")
+        if render_mode is not None:
+            raise ValueError("the vector environment does not render; use ShepherdingEnv")
+        self.num_envs = int(num_envs)
+        exp = _experiment(experiment, set)
+        self._b = _Batch(self.num_envs, exp, control_period, obs, v_max, reward_fn, (), None, threads)
+        self.single_observation_space = _obs_space(obs, exp.n_sheep)
+        self.single_action_space = spaces.Box(-self._b.v_max, self._b.v_max, shape=(2,), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._rngs: List[np.random.Generator] = []
+        self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        self._started = False
+
+    @property
+    def experiment(self) -> Experiment:
+        return self._b.experiment
+
+    @property
+    def threads(self) -> int:
+        """Worker threads stepping the environments."""
+        return self._b.native.threads
+
+    def _placement(self, i: int) -> int:
+        return int(self._rngs[i].integers(0, 2**31 - 1))
+
+    def reset(self, *, seed: Union[None, int, Sequence[Optional[int]]] = None,
+              options: Optional[Dict[str, Any]] = None):
+        if options:
+            raise ValueError("the vector environment takes no reset options (make one per swarm size)")
+        if seed is None:
+            seeds: List[Optional[int]] = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
+        self._rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
+        placements = [s if s is not None else self._placement(i) for i, s in enumerate(seeds)]
+        d = self._b.start(range(self.num_envs), placements)
+        self._needs_reset[:] = False
+        self._started = True
+        return d["obs"], self._infos(d)
+
+    def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        resetting = self._needs_reset.copy()
+        if resetting.any():
+            idx = np.flatnonzero(resetting)
+            self._b.start(idx.tolist(), [self._placement(int(i)) for i in idx])
+        d, before, a = self._b.step(actions, active=~resetting)
+        rewards = np.asarray(self._b.reward_fn(before, d, a), dtype=np.float64)
+        rewards = np.where(resetting, 0.0, rewards)
+        stop = d["stop_reason"]
+        terminated = np.array([s in _TERMINAL for s in stop]) & ~resetting
+        truncated = np.array([s in ("t_max", "wall_limit", "interrupted") for s in stop]) & ~resetting
+        self._needs_reset = terminated | truncated
+        return d["obs"], rewards, terminated, truncated, self._infos(d)
+
+    def _infos(self, d: Mapping[str, Any]) -> Dict[str, Any]:
+        infos: Dict[str, Any] = {k: d[k] for k in ("t", "target_distance", "pair_distance",
+                                                    "min_pair_distance", "V", "stop_reason")}
+        if "clipped" in d:
+            infos["clipped"] = d["clipped"]
+        ended = np.array([s is not None for s in d["summary"]])
+        if ended.any():
+            summ = np.empty(self.num_envs, dtype=object)
+            summ[:] = d["summary"]
+            infos["summary"], infos["_summary"] = summ, ended
+        return infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._started:
+            self._b.end(range(self.num_envs))
+            self._started = False
+
+
+from . import policies  # noqa: E402  (after the environments it acts through)
+
+gymnasium.register(
+    id="shepherd/Shepherding-v0",
+    entry_point="shepherd.gym:ShepherdingEnv",
+    vector_entry_point="shepherd.gym:ShepherdingVectorEnv",
+)

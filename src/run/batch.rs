@@ -1,0 +1,157 @@
+//! Many [`Episode`]s on worker threads, all stepped in one call: the vectorized environment's
+//! engine. Episode i lives on worker ⌊i·W/n⌋ from its start to its end (an episode is not
+//! `Send`: the BDF integrator keeps non-`Send` state), and a call sends every worker one job
+//! over its own episodes and collects the answers in episode order. Episodes do not interact,
+//! so results do not depend on the number of workers.
+
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+use super::Episode;
+use crate::error::Error;
+
+/// What [`EpisodeBatch::map`] calls for every slot: its index and its episode (if any).
+pub type SlotFn<R> = Arc<dyn Fn(usize, &mut Option<Episode>) -> R + Send + Sync>;
+
+/// A job for one worker: its episodes and their global indices.
+type Job = Box<dyn FnOnce(&mut [Option<Episode>], usize) + Send>;
+
+struct Worker {
+    jobs: Option<Sender<Job>>,
+    handle: Option<JoinHandle<()>>,
+    /// Index of its first episode; it holds `count`.
+    first: usize,
+    count: usize,
+}
+
+/// `n` episode slots on worker threads (a slot is empty until an episode starts in it).
+pub struct EpisodeBatch {
+    workers: Vec<Worker>,
+    n: usize,
+    /// Whether waiting threads spin before they sleep: only when a core is left for every
+    /// spinner (fewer workers than cores), or spinning would steal the workers' cores.
+    spin: bool,
+}
+
+impl EpisodeBatch {
+    /// `n` empty slots on `threads` workers (at most one per slot, at least one).
+    pub fn new(n: usize, threads: usize) -> Result<EpisodeBatch, Error> {
+        let w = threads.clamp(1, n.max(1));
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        let spin = w < cores;
+        let mut workers = Vec::with_capacity(w);
+        for k in 0..w {
+            let (first, end) = (k * n / w, (k + 1) * n / w);
+            let (tx, rx): (Sender<Job>, Receiver<Job>) = channel();
+            let count = end - first;
+            let handle = std::thread::Builder::new()
+                .name(format!("shepherd-episodes-{k}"))
+                .spawn(move || {
+                    let mut slots: Vec<Option<Episode>> = (0..count).map(|_| None).collect();
+                    while let Some(job) = receive(&rx, spin) {
+                        job(&mut slots, first);
+                    }
+                    // Episodes still running when the batch goes finish their recordings.
+                    for e in slots.iter_mut().flatten() {
+                        let _ = e.end();
+                    }
+                })
+                .map_err(|e| Error::Worker(format!("cannot start a worker thread: {e}")))?;
+            workers.push(Worker {
+                jobs: Some(tx),
+                handle: Some(handle),
+                first,
+                count,
+            });
+        }
+        Ok(EpisodeBatch { workers, n, spin })
+    }
+
+    /// Number of slots.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether there are no slots.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Number of worker threads.
+    pub fn threads(&self) -> usize {
+        self.workers.len()
+    }
+
+    /// Calls `f(i, slot_i)` for every slot, each on its worker, all workers at once; returns
+    /// the answers in slot order.
+    pub fn map<R: Send + 'static>(&self, f: SlotFn<R>) -> Result<Vec<R>, Error> {
+        let mut answers = Vec::with_capacity(self.workers.len());
+        for w in &self.workers {
+            let (tx, rx) = channel::<Vec<R>>();
+            let f = f.clone();
+            let job: Job = Box::new(move |slots, first| {
+                let out = slots
+                    .iter_mut()
+                    .enumerate()
+                    .map(|(k, e)| f(first + k, e))
+                    .collect();
+                let _ = tx.send(out);
+            });
+            let sent = w.jobs.as_ref().is_some_and(|j| j.send(job).is_ok());
+            answers.push((sent, rx, w.count));
+        }
+        let mut out = Vec::with_capacity(self.n);
+        for (k, (sent, rx, count)) in answers.into_iter().enumerate() {
+            match receive(&rx, self.spin) {
+                Some(part) if sent && part.len() == count => out.extend(part),
+                _ => {
+                    return Err(Error::Worker(format!(
+                        "episode worker {k} (episodes {}..{}) stopped: a step panicked",
+                        self.workers[k].first,
+                        self.workers[k].first + count
+                    )))
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// How long a waiting thread spins before it sleeps. An environment's caller sends the next
+/// step within microseconds of the last answer, and waking a sleeping thread costs tens of
+/// microseconds on a virtual machine (measured: a sleeping round trip 70–85 µs, against a
+/// few µs spinning), more than a small swarm's whole step.
+const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
+
+/// The next message, spinning for [`SPIN`] (if `spin`) before blocking; `None` once the
+/// sender is gone.
+fn receive<T>(rx: &Receiver<T>, spin: bool) -> Option<T> {
+    if !spin {
+        return rx.recv().ok();
+    }
+    let start = std::time::Instant::now();
+    loop {
+        match rx.try_recv() {
+            Ok(m) => return Some(m),
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => return None,
+            Err(std::sync::mpsc::TryRecvError::Empty) if start.elapsed() < SPIN => {
+                std::hint::spin_loop();
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => return rx.recv().ok(),
+        }
+    }
+}
+
+impl Drop for EpisodeBatch {
+    fn drop(&mut self) {
+        for w in &mut self.workers {
+            w.jobs.take();
+        }
+        for w in &mut self.workers {
+            if let Some(h) = w.handle.take() {
+                let _ = h.join();
+            }
+        }
+    }
+}

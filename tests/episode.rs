@@ -1,0 +1,214 @@
+//! Episodes (`run::Episode`, the Gymnasium environment's core): a run stepped by its caller
+//! one control period at a time. Driven by the law's own command it is the law's sampled run;
+//! the exact held solution; events inside a period; a batch on worker threads equals the
+//! episodes stepped one by one; recordings of an episode are complete files.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use shepherd::config::Experiment;
+use shepherd::record::Outputs;
+use shepherd::run::{run_experiment, Episode, EpisodeBatch, EpisodeSpec, RunRequest, StopReason};
+
+fn exp(sets: &[&str]) -> Experiment {
+    Experiment::load(
+        None,
+        &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+    )
+    .unwrap()
+}
+
+fn spec(e: Experiment, period: f64) -> EpisodeSpec {
+    EpisodeSpec {
+        experiment: Arc::new(e),
+        control_period: period,
+        outputs: Outputs::default(),
+        dir: None,
+    }
+}
+
+/// Steps `e` with the law `law`'s command until it ends; returns the number of steps.
+fn drive(e: &mut Episode, law: &str) -> u64 {
+    let none = BTreeMap::new();
+    let mut k = 0;
+    while e.summary().is_none() {
+        let u = e.law_velocity(law, &none).unwrap();
+        e.step(u).unwrap();
+        k += 1;
+    }
+    k
+}
+
+#[test]
+fn an_episode_driven_by_the_law_is_the_laws_sampled_run() {
+    for method in ["dopri5", "rkc", "rk4"] {
+        let period = 0.05;
+        let sets = [
+            format!("integrator.method=\"{method}\""),
+            "integrator.dt=1e-3".to_string(),
+            "run.t_max=80".to_string(),
+        ];
+        let sets: Vec<&str> = sets
+            .iter()
+            .map(|s| s.as_str())
+            .filter(|s| method == "rk4" || !s.contains("dt="))
+            .collect();
+        let base = exp(&sets);
+        let mut e = Episode::start(&spec(base.clone(), period)).unwrap();
+        let steps = drive(&mut e, "lyapunov_sampled");
+        let ep = e.summary().unwrap().clone();
+
+        let mut held = sets.clone();
+        held.push("controller.law=\"lyapunov_sampled\"");
+        held.push("controller.sample_period=0.05");
+        let run = run_experiment(&exp(&held), RunRequest::default())
+            .unwrap()
+            .summary;
+        assert_eq!(ep.stop_reason, run.stop_reason, "{method}: {ep:?} {run:?}");
+        // Same sample instants up to the end (a located arrival inside the last period).
+        assert_eq!(steps, (run.t_end / period - 1e-9).ceil() as u64, "{method}");
+        // rk4 restarts identically; the adaptive methods keep their step size across a
+        // caller's restart (the law's run does not), so they agree to their tolerance.
+        let tol = if method == "rk4" { 1e-12 } else { 1e-4 };
+        assert!(
+            (ep.t_end - run.t_end).abs() <= tol * run.t_end,
+            "{method}: {} vs {}",
+            ep.t_end,
+            run.t_end
+        );
+        for k in 0..2 {
+            assert!(
+                (ep.y_final[k] - run.y_final[k]).abs() <= 1e3 * tol,
+                "{method}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_standing_shepherd_leaves_the_swarm_to_its_own_dynamics_and_a_collision_is_located() {
+    // The shepherd held still far away: the swarm contracts under attraction alone, and with
+    // a repulsion too weak to keep sheep apart the first contact is located inside a period.
+    let e = exp(&[
+        "scenario.shepherd_start=[200.0, 200.0]",
+        "model.m_b=0.001",
+        "model.M_b=0.002",
+        "run.collision_distance=0.05",
+        "run.t_max=5",
+    ]);
+    let mut ep = Episode::start(&spec(e.clone(), 0.25)).unwrap();
+    let mut k = 0;
+    while ep.summary().is_none() {
+        ep.step([0.0, 0.0]).unwrap();
+        assert_eq!(&ep.state()[2 * e.n_sheep()..], &[200.0, 200.0]);
+        k += 1;
+    }
+    let s = ep.summary().unwrap();
+    assert_eq!(s.stop_reason, StopReason::Collision, "{:?}", s.events);
+    // Located inside the last period, not at its end.
+    let t = s.t_end;
+    assert!(
+        t < k as f64 * 0.25 && t > (k - 1) as f64 * 0.25,
+        "t = {t}, k = {k}"
+    );
+    assert!(
+        (s.min_pair_distance - 0.05).abs() < 1e-6,
+        "{}",
+        s.min_pair_distance
+    );
+}
+
+#[test]
+fn a_batch_on_worker_threads_equals_the_episodes_stepped_one_by_one() {
+    let base = exp(&["integrator.method=\"rkc\"", "run.t_max=3"]);
+    let seeds = [1u64, 2, 3, 4, 5];
+    let specs: Vec<EpisodeSpec> = seeds
+        .iter()
+        .map(|&s| spec(base.with(|x| x.scenario.seed = s).unwrap(), 0.1))
+        .collect();
+    let alone: Vec<Vec<f64>> = specs
+        .iter()
+        .map(|sp| {
+            let mut e = Episode::start(sp).unwrap();
+            drive(&mut e, "farthest");
+            e.state().to_vec()
+        })
+        .collect();
+    let batch = EpisodeBatch::new(specs.len(), 2).unwrap();
+    let specs = Arc::new(specs);
+    batch
+        .map(Arc::new(move |i, slot: &mut Option<Episode>| {
+            *slot = Some(Episode::start(&specs[i]).unwrap());
+        }))
+        .unwrap();
+    loop {
+        let over = batch
+            .map(Arc::new(|_, slot: &mut Option<Episode>| {
+                let e = slot.as_mut().unwrap();
+                if e.summary().is_none() {
+                    let u = e.law_velocity("farthest", &BTreeMap::new()).unwrap();
+                    e.step(u).unwrap();
+                }
+                e.summary().is_some()
+            }))
+            .unwrap();
+        if over.iter().all(|&o| o) {
+            break;
+        }
+    }
+    let together = batch
+        .map(Arc::new(|_, slot: &mut Option<Episode>| {
+            slot.as_ref().unwrap().state().to_vec()
+        }))
+        .unwrap();
+    assert_eq!(together, alone);
+}
+
+#[test]
+fn an_episode_ended_by_its_caller_finishes_its_recordings() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut sp = spec(exp(&[]), 0.05);
+    sp.outputs = Outputs {
+        rrd: true,
+        mcap: true,
+        csv: true,
+        ..Outputs::default()
+    };
+    sp.dir = Some(dir.path().to_path_buf());
+    let mut e = Episode::start(&sp).unwrap();
+    for _ in 0..10 {
+        e.step([-1.0, -1.0]).unwrap();
+    }
+    let s = e.end().unwrap().clone();
+    assert_eq!(s.stop_reason, StopReason::Interrupted);
+    assert!((s.t_end - 0.5).abs() < 1e-12, "{}", s.t_end);
+    let files: Vec<_> = e.files().iter().cloned().collect();
+    assert_eq!(files.len(), 3);
+    for f in &files {
+        assert!(f.exists(), "{f:?}");
+    }
+    // No partial file is left behind.
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|d| d.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("partial"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    let csv = std::fs::read_to_string(
+        files
+            .iter()
+            .find(|f| f.extension().unwrap() == "csv")
+            .unwrap(),
+    )
+    .unwrap();
+    // One row per output sample: t = 0, 0.05, …, 0.5 (the last twice: the stop's own sample).
+    assert!(csv.lines().count() >= 12, "{csv}");
+}
+
+#[test]
+fn a_bad_control_period_is_refused() {
+    for t in [0.0, -1.0, f64::NAN] {
+        let err = Episode::start(&spec(exp(&[]), t)).err().unwrap();
+        assert!(err.to_string().contains("control period"), "{err}");
+    }
+}
