@@ -128,6 +128,7 @@ class _Batch:
         self.n = n
         self.last: Optional[Dict[str, Any]] = None
         self.recordings: List[str] = []
+        self.recorded: List[Tuple[Dict[str, Any], List[str]]] = []
 
     def start(self, index: Sequence[int], seeds: Sequence[Optional[int]],
               positions: Optional[Sequence[Any]] = None,
@@ -158,8 +159,9 @@ class _Batch:
 
     def end(self, index: Sequence[int]) -> None:
         for r in self.native.end(list(index)):
-            if r is not None:
+            if r is not None and r[1]:
                 self.recordings.extend(r[1])
+                self.recorded.append((_json.loads(r[0]), list(r[1])))
 
     @staticmethod
     def _arrays(d: Dict[str, Any]) -> Dict[str, Any]:
@@ -250,6 +252,11 @@ class ShepherdingEnv(gymnasium.Env):
     def recordings(self) -> List[str]:
         """Files of the episodes recorded so far (``render_mode="rerun"``), finished ones."""
         return list(self._b.recordings)
+
+    @property
+    def recorded_episodes(self) -> List[Tuple[Dict[str, Any], List[str]]]:
+        """(summary, files) of every finished recorded episode (``render_mode="rerun"``)."""
+        return list(self._b.recorded)
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None):
         """Starts an episode. ``seed`` picks the placement (that of ``scenario.seed = seed``;

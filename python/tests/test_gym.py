@@ -1,0 +1,236 @@
+"""shepherd.gym: the Gymnasium contract, determinism, the vector environment against single
+ones, sampled-data convergence to the continuous run, rendering and recordings, bad input."""
+
+import json
+import pathlib
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+
+import shepherd  # noqa: E402
+import shepherd.gym as sg  # noqa: E402
+from shepherd.gym import policies  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+SHORT = {"run.t_max": 1.0}
+
+
+@pytest.mark.parametrize("obs", ["full", "paper"])
+def test_check_env_passes_for_both_observation_modes(obs):
+    with warnings.catch_warnings():
+        # Gymnasium's advice (a normalised action Box, finite observation bounds) is not an error.
+        warnings.simplefilter("ignore", UserWarning)
+        env = gymnasium.make("shepherd/Shepherding-v0", obs=obs, render_mode="rgb_array",
+                             set=SHORT)
+        check_env(env.unwrapped)
+    shape = (12, 2) if obs == "full" else (4, 2)
+    assert env.observation_space.shape == shape
+
+
+def test_make_with_overrides_sets_the_swarm():
+    env = gymnasium.make("shepherd/Shepherding-v0", set={"scenario.n_sheep": 50, "scenario.side": 30})
+    obs, info = env.reset(seed=2)
+    assert obs.shape == (52, 2) and obs.dtype == np.float32
+    # Row 0 is the target, rows 2.. the sheep (the target at row 2 + T).
+    assert np.array_equal(obs[0], obs[2 + env.unwrapped.experiment.config["scenario"]["target"]])
+
+
+def _episode(env, seed, actions):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rewards = []
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append(obs)
+        rewards.append(r)
+        if term or trunc:
+            break
+    return np.array(out), np.array(rewards), info
+
+
+def test_the_same_seed_gives_the_same_episode_bit_for_bit():
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-5, 5, size=(200, 2)).astype(np.float32)
+    a = _episode(sg.ShepherdingEnv(set=SHORT), 4, actions)
+    b = _episode(sg.ShepherdingEnv(set=SHORT), 4, actions)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert a[2]["summary"] == {**b[2]["summary"], "wall_s": a[2]["summary"]["wall_s"]}
+    c = _episode(sg.ShepherdingEnv(set=SHORT), 5, actions)
+    assert not np.array_equal(a[0][0], c[0][0])
+
+
+def test_reset_seed_is_the_placement_of_scenario_seed():
+    env = sg.ShepherdingEnv(obs="full")
+    obs, _ = env.reset(seed=7)
+    run = shepherd.load(None, {"scenario.seed": 7, "run.t_max": 0.05}).run()
+    assert np.array_equal(obs[2:], run.sheep[0].astype(np.float32))
+    assert np.array_equal(obs[1], run.shepherd[0].astype(np.float32))
+
+
+def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets():
+    n, steps = 3, 50  # t_max = 1 at T = 0.05: every episode truncates at step 20
+    venv = sg.ShepherdingVectorEnv(n, set=SHORT, threads=2)
+    assert venv.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-8, 8, size=(steps, n, 2)).astype(np.float32)
+    vobs, _ = venv.reset(seed=10)
+    v_obs, v_rew, v_done = [vobs], [], []
+    for k in range(steps):
+        o, r, te, tr, _ = venv.step(actions[k])
+        v_obs.append(o)
+        v_rew.append(r)
+        v_done.append(te | tr)
+    venv.close()
+    for i in range(n):
+        env = sg.ShepherdingEnv(set=SHORT)
+        o, _ = env.reset(seed=10 + i)
+        assert np.array_equal(o, v_obs[0][i])
+        done = False
+        for k in range(steps):
+            if done:  # next-step autoreset: the vector env resets, ignoring the action
+                o, _ = env.reset()
+                r, d = 0.0, False
+            else:
+                o, r, te, tr, _ = env.step(actions[k][i])
+                d = te or tr
+            assert np.array_equal(o, v_obs[k + 1][i]), (i, k)
+            assert r == v_rew[k][i] and d == v_done[k][i], (i, k)
+            done = d
+    assert sum(d.sum() for d in v_done) >= n * 2  # the autoresets were exercised
+
+
+def test_make_vec_uses_the_rust_vector_env():
+    envs = gymnasium.make_vec("shepherd/Shepherding-v0", num_envs=4,
+                              vectorization_mode="vector_entry_point", set=SHORT)
+    assert isinstance(envs.unwrapped, sg.ShepherdingVectorEnv)
+    obs, info = envs.reset(seed=0)
+    assert obs.shape == (4, 12, 2)
+    act = policies.farthest(envs)
+    obs, r, te, tr, info = envs.step(act(obs))
+    assert r.shape == (4,) and info["t"].tolist() == [0.05] * 4
+    envs.close()
+
+
+def _sampled_error(T, sampled, t_end, reference):
+    env = sg.ShepherdingEnv(set={"run.t_max": t_end}, control_period=T, v_max=1e9, obs="paper")
+    obs, _ = env.reset(seed=1)
+    act = policies.lyapunov(env, sampled=sampled)
+    while True:
+        obs, _, term, trunc, info = env.step(act(obs))
+        if term or trunc:
+            break
+    assert info["stop_reason"] == "t_max"
+    return abs(info["summary"]["x_T_norm_final"] - reference)
+
+
+@pytest.mark.parametrize("sampled", [True, False])
+def test_the_lyapunov_law_through_the_env_approaches_the_continuous_run(sampled):
+    t_end = 2.0
+    cont = shepherd.load(None, {"run.t_max": t_end}).run().summary
+    assert cont["shepherd_dynamics"] == "ideal_sliding"
+    errs = [_sampled_error(T, sampled, t_end, cont["x_T_norm_final"]) for T in (1e-2, 1e-3, 1e-4)]
+    assert errs[0] > errs[1] > errs[2], errs
+    assert errs[2] < 2e-5 * cont["x_T_norm_final"], errs
+
+
+def test_the_proposed_law_reaches_the_goal_through_the_env_and_the_reward_adds_up():
+    env = sg.ShepherdingEnv()
+    for act in (policies.lyapunov(env), policies.farthest(env)):
+        obs, info = env.reset(seed=1)
+        d0, total = info["target_distance"], 0.0
+        while True:
+            obs, r, term, trunc, info = env.step(act(obs))
+            total += r
+            if term or trunc:
+                break
+        reached = info["stop_reason"] == "target_reached"
+        if act.name == "lyapunov_sampled":
+            assert term and reached, info
+        else:
+            assert (term, trunc) == (reached, not reached), info
+        # Progress telescopes to |x_T(0)| − |x_T(end)|, plus the arrival bonus.
+        bonus = sg.Reward().reached_bonus if reached else 0.0
+        assert total == pytest.approx(d0 - info["target_distance"] + bonus)
+
+
+def test_a_reward_fn_replaces_the_default():
+    env = sg.ShepherdingEnv(set=SHORT, reward_fn=lambda before, after, a: -after["t"])
+    env.reset(seed=1)
+    _, r, *_ = env.step(np.zeros(2, dtype=np.float32))
+    assert r == pytest.approx(-0.05)
+
+
+def test_rgb_array_draws_the_field_with_y_up(tmp_path):
+    env = sg.ShepherdingEnv(render_mode="rgb_array")
+    env.reset(seed=1)
+    for _ in range(5):
+        env.step(np.zeros(2, dtype=np.float32))
+    img = env.render()
+    assert img.shape == (480, 480, 3) and img.dtype == np.uint8
+    red = np.argwhere((img[:, :, 0] > 180) & (img[:, :, 1] < 90) & (img[:, :, 2] < 90))
+    blue = np.argwhere((img[:, :, 2] > 150) & (img[:, :, 0] < 90))
+    green = np.argwhere((img[:, :, 1] > 130) & (img[:, :, 0] < 90) & (img[:, :, 2] < 90))
+    assert len(red) and len(blue) and len(green)
+    # The target (13, 14) is above the goal (0, 0): with +y up its rows are smaller.
+    assert red[:, 0].mean() < green[:, 0].mean()
+
+
+def test_rerun_mode_records_each_episode(tmp_path):
+    env = sg.ShepherdingEnv(render_mode="rerun", set=SHORT, out=tmp_path)
+    for seed in (1, 2):
+        env.reset(seed=seed)
+        for _ in range(3):
+            env.step(np.ones(2, dtype=np.float32))
+    env.close()
+    files = sorted(env.unwrapped.recordings)
+    assert len(files) == 4 and {f.rsplit(".", 1)[1] for f in files} == {"rrd", "mcap"}
+    assert not [p for p in tmp_path.iterdir() if "partial" in p.name]
+    # Each episode's two files agree with its summary, read by the formats' own readers.
+    pytest.importorskip("rerun")
+    pytest.importorskip("mcap")
+    checker = pathlib.Path(__file__).resolve().parents[2] / "tests" / "readers" / "check_recordings.py"
+    for k, (summary, paths) in enumerate(env.unwrapped.recorded_episodes):
+        assert summary["stop_reason"] == "interrupted" and summary["t_end"] == pytest.approx(0.15)
+        js = tmp_path / f"summary-{k}.json"
+        js.write_text(json.dumps(summary))
+        rrd = next(p for p in paths if p.endswith(".rrd"))
+        mcap = next(p for p in paths if p.endswith(".mcap"))
+        p = subprocess.run([sys.executable, str(checker), rrd, mcap, str(js)], capture_output=True, text=True)
+        assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_bad_input_raises_a_typed_error():
+    with pytest.raises(ValueError, match="obs"):
+        sg.ShepherdingEnv(obs="pixels")
+    with pytest.raises(ValueError, match="v_max"):
+        sg.ShepherdingEnv(v_max=0)
+    with pytest.raises(shepherd.ConfigError) as e:
+        sg.ShepherdingEnv(set={"model.K1": "x"})
+    assert e.value.key == "model.K1"
+    with pytest.raises(ValueError, match="control_period"):
+        sg.ShepherdingEnv(control_period=-1)
+    env = sg.ShepherdingEnv(set=SHORT)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2))
+    env.reset(seed=1)
+    with pytest.raises(ValueError, match="not finite"):
+        env.step(np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="unknown reset options"):
+        env.reset(options={"sheep": 3})
+    with pytest.raises(shepherd.ConfigError, match="at least 2"):
+        env.reset(options={"positions": np.zeros((1, 2))})
+
+
+def test_reset_options_set_the_swarm_size_and_the_positions():
+    env = sg.ShepherdingEnv()
+    obs, _ = env.reset(seed=1, options={"n_sheep": 20})
+    assert obs.shape == (22, 2) and env.observation_space.shape == (22, 2)
+    pos = np.array([[3.0, 4.0], [5.0, 5.0], [6.0, 2.0]])
+    obs, info = env.reset(options={"positions": pos})
+    assert np.array_equal(obs[2:], pos.astype(np.float32))
+    assert info["target_distance"] == 5.0
