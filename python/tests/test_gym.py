@@ -234,3 +234,30 @@ def test_reset_options_set_the_swarm_size_and_the_positions():
     obs, info = env.reset(options={"positions": pos})
     assert np.array_equal(obs[2:], pos.astype(np.float32))
     assert info["target_distance"] == 5.0
+
+
+def test_the_training_example_runs_and_scores_against_both_laws(tmp_path):
+    root = pathlib.Path(__file__).resolve().parents[2]
+    png = tmp_path / "curve.png"
+    p = subprocess.run(
+        [sys.executable, str(root / "examples" / "python" / "train.py"), "--iterations", "2",
+         "--population", "4", "--train-seeds", "1", "--test-seeds", "2", "--t-max", "3",
+         "--plot", str(png)],
+        capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "iteration  2:" in p.stdout
+    for name in ("learnt", "lyapunov_sampled", "farthest"):
+        assert name in p.stdout
+    assert png.stat().st_size > 10_000
+
+
+def test_the_readme_gym_example_runs():
+    root = pathlib.Path(__file__).resolve().parents[2]
+    text = (root / "README.md").read_text()
+    section = text.split("## Learning a shepherd", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    ns = {}
+    exec(compile(code, "README.md", "exec"), ns)
+    assert ns["obs"].shape == (4, 2) and ns["info"]["t"] == pytest.approx(0.05)
+    assert ns["envs"].num_envs == 64
+    ns["envs"].close()
