@@ -419,6 +419,91 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["run", "--sheep", "many"], "invalid value"),
         (&["run", "--frobnicate"], "--frobnicate"),
         (&["check", "--set", "model.K1=0"], "model.K1"),
+        (
+            &[
+                "threshold",
+                "--key",
+                "model.m_x",
+                "--range",
+                "1,2",
+                "--until",
+                "collision",
+            ],
+            "model.m_x",
+        ),
+        (
+            &[
+                "threshold",
+                "--key",
+                "scenario.shepherd_start",
+                "--range",
+                "1,2",
+                "--until",
+                "collision",
+            ],
+            "scenario.shepherd_start",
+        ),
+        (
+            &[
+                "threshold",
+                "--key",
+                "model.gamma1",
+                "--range",
+                "2,1",
+                "--until",
+                "collision",
+            ],
+            "reversed",
+        ),
+        (
+            &[
+                "threshold",
+                "--key",
+                "model.gamma1",
+                "--range",
+                "0,1",
+                "--log",
+                "--until",
+                "collision",
+            ],
+            "LO must be > 0",
+        ),
+        (
+            &[
+                "threshold",
+                "--key",
+                "model.gamma1",
+                "--range",
+                "1,2",
+                "--until",
+                "sliding",
+            ],
+            "not an outcome",
+        ),
+        (
+            &[
+                "threshold",
+                "--key",
+                "model.gamma1",
+                "--range",
+                "1,2",
+                "--until",
+                "min_pair_distance<0",
+            ],
+            "never negative",
+        ),
+        (
+            &[
+                "threshold",
+                "--key",
+                "scenario.seed",
+                "--range",
+                "1,2",
+                "--until",
+                "reached",
+            ],
+            "--seeds",
+        ),
     ];
     for (args, needle) in cases {
         let out = shepherd(d, args);

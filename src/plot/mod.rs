@@ -102,6 +102,8 @@ pub enum Dash {
     Dashed,
     /// Short dots.
     Dotted,
+    /// No line: the points alone (a strip plot).
+    Points,
 }
 
 impl Dash {
@@ -119,6 +121,7 @@ impl Dash {
             Dash::Solid => "solid",
             Dash::Dashed => "dashed",
             Dash::Dotted => "dotted",
+            Dash::Points => "points",
         }
     }
 }
@@ -298,16 +301,7 @@ fn draw_panels<DB: DrawingBackend>(
                 ])?;
             }
         }
-        let green = RGBColor(44, 160, 44);
-        chart.draw_series([Cross::new((0.0, 0.0), 6, green.stroke_width(2))])?;
-        let r = p.stop_radius;
-        chart.draw_series(LineSeries::new(
-            (0..=48).map(|k| {
-                let a = k as f64 / 48.0 * std::f64::consts::TAU;
-                (r * a.cos(), r * a.sin())
-            }),
-            green.stroke_width(1),
-        ))?;
+        draw_goal(&mut chart, p.stop_radius, 6)?;
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
@@ -316,6 +310,28 @@ fn draw_panels<DB: DrawingBackend>(
             .position(SeriesLabelPosition::UpperLeft)
             .draw()?;
     }
+    Ok(())
+}
+
+/// The goal (a cross of `size` px at the origin) and its stop radius, in green.
+fn draw_goal<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    r: f64,
+    size: i32,
+) -> DrawResult<DB> {
+    let green = RGBColor(44, 160, 44);
+    chart.draw_series([Cross::new((0.0, 0.0), size, green.stroke_width(2))])?;
+    chart.draw_series(LineSeries::new(
+        (0..=48).map(|k| {
+            let a = k as f64 / 48.0 * std::f64::consts::TAU;
+            (r * a.cos(), r * a.sin())
+        }),
+        green.stroke_width(1),
+    ))?;
     Ok(())
 }
 
@@ -367,16 +383,7 @@ fn draw_frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &Frame) -> D
         .light_line_style(RGBColor(235, 235, 235))
         .label_style(("sans-serif", 11))
         .draw()?;
-    let green = RGBColor(44, 160, 44);
-    let r = f.stop_radius;
-    chart.draw_series(LineSeries::new(
-        (0..=48).map(|k| {
-            let a = k as f64 / 48.0 * std::f64::consts::TAU;
-            (r * a.cos(), r * a.sin())
-        }),
-        green.stroke_width(1),
-    ))?;
-    chart.draw_series([Cross::new((0.0, 0.0), 5, green.stroke_width(2))])?;
+    draw_goal(&mut chart, f.stop_radius, 5)?;
     let red = rgb(crate::record::TARGET_COLOR);
     let blue = rgb(crate::record::SHEPHERD_COLOR);
     for (trail, c) in [(&f.target_trail, red), (&f.shepherd_trail, blue)] {
@@ -587,11 +594,16 @@ fn draw_lines<DB: DrawingBackend>(
                 let style = color.stroke_width(2);
                 // (dash, gap) in pixels along the curve, and in the legend's short sample.
                 let pattern = match c.dash {
-                    Dash::Solid => None,
+                    Dash::Solid | Dash::Points => None,
                     Dash::Dashed => Some(((8, 5), (5, 3))),
                     Dash::Dotted => Some(((2, 4), (2, 3))),
                 };
-                if let Some(((on, off), (lon, loff))) = pattern {
+                if c.dash == Dash::Points {
+                    chart
+                        .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?
+                        .label(c.label.as_str())
+                        .legend(move |(x, y)| Circle::new((x + 11, y), 3, color.filled()));
+                } else if let Some(((on, off), (lon, loff))) = pattern {
                     chart
                         .draw_series(DashedLineSeries::new(pts.clone(), on, off, style))?
                         .label(c.label.as_str())

@@ -68,6 +68,50 @@ pub enum Command {
     /// Compare integrators on one experiment: error against a reference, cost, work-precision diagram.
     #[command(allow_negative_numbers = true)]
     Compare(CompareArgs),
+    /// Find, per placement, the value of one parameter at which an outcome starts to hold
+    /// (a coarse scan, then bisection of every flip); resumable.
+    #[command(allow_negative_numbers = true)]
+    Threshold(ThresholdArgs),
+}
+
+#[derive(Args)]
+pub struct ThresholdArgs {
+    #[command(flatten)]
+    pub exp: ExperimentArgs,
+    /// The experiment key varied, e.g. model.gamma1.
+    #[arg(long)]
+    pub key: String,
+    /// The range searched: LO,HI.
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
+    pub range: String,
+    /// Scan log-spaced points and bisect geometrically (LO > 0).
+    #[arg(long)]
+    pub log: bool,
+    /// The outcome: collision, reached, not_reached, or a bound on a summary value such as
+    /// 'min_pair_distance<0.05' (also t_end, x_T_norm_final, V_final; < or >).
+    #[arg(long)]
+    pub until: String,
+    /// Placements: A..B (inclusive) or a comma-separated list.
+    #[arg(long, default_value = "1..10")]
+    pub seeds: String,
+    /// Relative tolerance of each threshold.
+    #[arg(long = "tol", default_value_t = 1e-2)]
+    pub rel_tol: f64,
+    /// Swarm sizes (comma-separated; default: the experiment's).
+    #[arg(long, value_delimiter = ',')]
+    pub sizes: Option<Vec<usize>>,
+    /// Points of the coarse scan, ends included.
+    #[arg(long, default_value_t = 5)]
+    pub scan: usize,
+    /// Record the runs at both ends of each found bracket (.rrd, .mcap) in <out>/brackets/.
+    #[arg(long = "record-brackets")]
+    pub record_brackets: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, short = 'j')]
+    pub jobs: Option<usize>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 #[derive(Args)]

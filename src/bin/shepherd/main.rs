@@ -17,7 +17,7 @@ use shepherd::config::{ConfigError, Experiment, Override};
 use shepherd::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, RunRequest, RunResult, StopReason};
-use shepherd::study::{self, compare, sweep, Ensemble};
+use shepherd::study::{self, compare, sweep, threshold, Ensemble};
 
 /// The process-wide Ctrl-C flag: the first Ctrl-C asks runs to stop and finish their files;
 /// a second one exits at once.
@@ -248,6 +248,56 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
     Ok(0)
 }
 
+fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
+    let exp = load(&a.exp, false)?;
+    let range = a
+        .range
+        .split_once(',')
+        .and_then(|(lo, hi)| {
+            Some((
+                lo.trim().parse::<f64>().ok()?,
+                hi.trim().parse::<f64>().ok()?,
+            ))
+        })
+        .ok_or_else(|| ConfigError::new(format!("--range {}: give LO,HI, two numbers", a.range)))?;
+    let def = threshold::ThresholdDef::new(
+        &exp,
+        &a.key,
+        range,
+        a.log,
+        threshold::Until::parse(&a.until)?,
+        compare::parse_seeds(&a.seeds)?,
+        a.sizes.clone(),
+        a.rel_tol,
+        a.scan,
+    )?;
+    let ensemble = ensemble(a.jobs)?.with_progress("threshold", !a.quiet);
+    let out = a.exp.out.clone().unwrap_or_else(|| {
+        exp.out_dir.join(format!(
+            "threshold-{}-{}",
+            exp.name,
+            a.key.replace('.', "-")
+        ))
+    });
+    let report = threshold::run_threshold(&def, &out, &ensemble, a.record_brackets)?;
+    out!(
+        "{} of {} placements done ({} now, {} before)",
+        report.already_done + report.ran,
+        report.total,
+        report.ran,
+        report.already_done
+    );
+    for f in &report.files {
+        out!("wrote {}", f.display());
+    }
+    if report.interrupted {
+        return Err(Error::Interrupted(
+            "interrupted; run the same command again to resume".into(),
+        ));
+    }
+    Ok(0)
+}
+
 fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
     let exp = load(&a.exp, false)?;
     let grid = compare::CompareGrid {
@@ -312,6 +362,7 @@ fn main() -> ExitCode {
         Command::Recover(a) => recover(a),
         Command::Claims(a) => claims(a),
         Command::Compare(a) => compare(a),
+        Command::Threshold(a) => threshold(a),
     };
     match result {
         Ok(code) => ExitCode::from(code),

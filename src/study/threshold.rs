@@ -1,0 +1,950 @@
+//! Threshold studies: where, in one parameter, does a run's outcome change? Per placement
+//! (swarm size N, seed), a coarse scan over [LO, HI] (log-spaced with `log`), then a bisection
+//! of every bracket where the outcome flips, to a relative tolerance. The threshold is the
+//! smallest value found where the outcome holds; because outcomes need not be monotone in a
+//! parameter, every flip the scan found is refined and reported.
+//!
+//! Placements are the ensemble's tasks (each one's runs are sequential: a bisection needs
+//! the previous answer). Each finished placement is appended to `thresholds.jsonl` at once, so
+//! a killed study loses only the placements in flight and the same command resumes it; the
+//! tables and the plot are made from the sorted records alone, so a resumed study writes the
+//! same files as a whole one.
+
+use std::collections::BTreeSet;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::ensemble::Ensemble;
+use super::stats::quantile;
+use crate::config::{keys, spec_from_table, ConfigError, Experiment, Override};
+use crate::error::{Error, FileError};
+use crate::plot::{self, Curve, Dash, LinePlot};
+use crate::record::{create_dir, write_atomic, FolderLock, Outputs};
+use crate::run::{run_experiment, Limits, RunRequest, StopReason, Summary};
+
+/// What a run must show for the outcome to hold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum Until {
+    /// Two sheep met (`stop_reason = collision`).
+    Collision,
+    /// The target reached the stop radius.
+    Reached,
+    /// The target did not reach it (by t_max, or a collision first).
+    NotReached,
+    /// A summary value against a bound, e.g. `min_pair_distance<0.05`.
+    Value {
+        /// The summary field.
+        field: Field,
+        /// `<` (true) or `>` (false).
+        below: bool,
+        /// The bound.
+        bound: f64,
+    },
+}
+
+/// Summary values an outcome can test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Field {
+    /// Smallest distance between two sheep over the run.
+    MinPairDistance,
+    /// Time the run ended.
+    TEnd,
+    /// |x_T| at the end.
+    TargetDistance,
+    /// V at the end.
+    VFinal,
+}
+
+impl Field {
+    const ALL: [(Field, &'static str); 4] = [
+        (Field::MinPairDistance, "min_pair_distance"),
+        (Field::TEnd, "t_end"),
+        (Field::TargetDistance, "x_T_norm_final"),
+        (Field::VFinal, "V_final"),
+    ];
+
+    fn name(self) -> &'static str {
+        Field::ALL
+            .iter()
+            .find(|(f, _)| *f == self)
+            .map_or("?", |(_, n)| n)
+    }
+
+    fn of(self, s: &Summary) -> f64 {
+        match self {
+            Field::MinPairDistance => s.min_pair_distance,
+            Field::TEnd => s.t_end,
+            Field::TargetDistance => s.x_T_norm_final,
+            Field::VFinal => s.V_final,
+        }
+    }
+}
+
+impl Until {
+    /// Parses `collision`, `reached`, `not_reached` or `FIELD<VALUE` / `FIELD>VALUE`.
+    pub fn parse(s: &str) -> Result<Until, ConfigError> {
+        let bad = |why: String| ConfigError::new(format!("--until {s}: {why}"));
+        match s.trim() {
+            "collision" => return Ok(Until::Collision),
+            "reached" | "target_reached" => return Ok(Until::Reached),
+            "not_reached" => return Ok(Until::NotReached),
+            _ => {}
+        }
+        let Some(at) = s.find(['<', '>']) else {
+            return Err(bad(format!(
+                "not an outcome; use collision, reached, not_reached, or a bound on {} (e.g. min_pair_distance<0.05)",
+                Field::ALL.map(|(_, n)| n).join(", ")
+            )));
+        };
+        let (name, rest) = s.split_at(at);
+        let below = rest.starts_with('<');
+        let field = Field::ALL
+            .iter()
+            .find(|(_, n)| *n == name.trim())
+            .map(|(f, _)| *f)
+            .ok_or_else(|| {
+                bad(format!(
+                    "{} is not a summary value a bound can test ({})",
+                    name.trim(),
+                    Field::ALL.map(|(_, n)| n).join(", ")
+                ))
+            })?;
+        let bound: f64 = rest[1..]
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .ok_or_else(|| bad(format!("{} is not a finite number", rest[1..].trim())))?;
+        let never = match field {
+            Field::MinPairDistance | Field::TargetDistance | Field::TEnd | Field::VFinal => {
+                below && bound <= 0.0
+            }
+        };
+        if never {
+            return Err(bad(format!(
+                "no run can report {} below {bound}: it is never negative",
+                field.name()
+            )));
+        }
+        Ok(Until::Value {
+            field,
+            below,
+            bound,
+        })
+    }
+
+    /// Whether the outcome holds for a run's summary; `None` when the run failed numerically
+    /// or was cut short (its outcome is unknown).
+    pub fn holds(&self, s: &Summary) -> Option<bool> {
+        if !s.stop_reason.is_complete() {
+            return None;
+        }
+        Some(match self {
+            Until::Collision => s.stop_reason == StopReason::Collision,
+            Until::Reached => s.stop_reason == StopReason::TargetReached,
+            Until::NotReached => s.stop_reason != StopReason::TargetReached,
+            Until::Value {
+                field,
+                below,
+                bound,
+            } => {
+                let v = field.of(s);
+                if *below {
+                    v < *bound
+                } else {
+                    v > *bound
+                }
+            }
+        })
+    }
+}
+
+impl std::fmt::Display for Until {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Until::Collision => f.write_str("collision"),
+            Until::Reached => f.write_str("reached"),
+            Until::NotReached => f.write_str("not_reached"),
+            Until::Value {
+                field,
+                below,
+                bound,
+            } => write!(
+                f,
+                "{}{}{bound:?}",
+                field.name(),
+                if *below { "<" } else { ">" }
+            ),
+        }
+    }
+}
+
+impl From<Until> for String {
+    fn from(u: Until) -> String {
+        u.to_string()
+    }
+}
+
+impl TryFrom<String> for Until {
+    type Error = ConfigError;
+    fn try_from(s: String) -> Result<Until, ConfigError> {
+        Until::parse(&s)
+    }
+}
+
+/// A threshold study: what it varies, over which range, until which outcome, on which
+/// placements.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ThresholdDef {
+    /// The experiment key varied, e.g. `model.gamma1`.
+    pub key: String,
+    /// The range [LO, HI].
+    pub range: (f64, f64),
+    /// Log-spaced scan and geometric bisection.
+    pub log: bool,
+    /// The outcome whose onset is sought.
+    pub until: Until,
+    /// Placement seeds.
+    pub seeds: Vec<u64>,
+    /// Swarm sizes.
+    pub sizes: Vec<usize>,
+    /// Relative tolerance of a threshold (bracket width over its upper end).
+    pub tol: f64,
+    /// Points of the coarse scan (ends included).
+    pub scan: usize,
+    /// The base experiment, as resolved TOML.
+    pub experiment: String,
+    #[serde(skip)]
+    base: Option<Experiment>,
+}
+
+/// Keys a threshold study sets itself or that are not numbers of a run.
+const NOT_THRESHOLD: &[(&str, &str)] = &[
+    ("scenario.n_sheep", "give the sizes with --sizes"),
+    ("scenario.seed", "give the placements with --seeds"),
+    ("scenario.target", "it is an index, not a parameter"),
+];
+
+impl ThresholdDef {
+    /// A study of `key` over `range` on `base`, checked: the key exists and takes a number,
+    /// the range is not empty (LO < HI) and positive for `log`, the tolerance and scan are sane,
+    /// and a run can be built at both ends.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        base: &Experiment,
+        key: &str,
+        range: (f64, f64),
+        log: bool,
+        until: Until,
+        seeds: Vec<u64>,
+        sizes: Option<Vec<usize>>,
+        tol: f64,
+        scan: usize,
+    ) -> Result<ThresholdDef, ConfigError> {
+        if !keys::is_key(key) {
+            let section = key.split('.').next().unwrap_or("");
+            let near: Vec<String> = keys::paths()
+                .into_iter()
+                .filter(|p| p.split('.').next() == Some(section) && !p.starts_with("sweep."))
+                .collect();
+            return Err(ConfigError::new(format!(
+                "--key: unknown key {key}{}",
+                if near.is_empty() {
+                    " (keys are section.key, e.g. model.gamma1)".to_string()
+                } else {
+                    format!(" (keys of [{section}]: {})", near.join(", "))
+                }
+            )));
+        }
+        if let Some((_, why)) = NOT_THRESHOLD.iter().find(|(k, _)| *k == key) {
+            return Err(ConfigError::new(format!(
+                "--key: {key} cannot be a threshold's parameter: {why}"
+            )));
+        }
+        if key.starts_with("output.") || key.starts_with("sweep.") || key == "name" {
+            return Err(ConfigError::new(format!(
+                "--key: {key} is not a parameter of a run"
+            )));
+        }
+        let (lo, hi) = range;
+        if !(lo.is_finite() && hi.is_finite()) || lo >= hi {
+            return Err(ConfigError::new(format!(
+                "--range {lo},{hi}: the range is empty or reversed (LO,HI needs LO < HI)"
+            )));
+        }
+        if log && lo <= 0.0 {
+            return Err(ConfigError::new(format!(
+                "--range {lo},{hi} with --log: LO must be > 0"
+            )));
+        }
+        if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
+            return Err(ConfigError::new(format!(
+                "--tol {tol}: a relative tolerance in (0, 1)"
+            )));
+        }
+        if scan < 2 {
+            return Err(ConfigError::new(format!(
+                "--scan {scan}: a scan needs at least its two ends"
+            )));
+        }
+        if seeds.is_empty() {
+            return Err(ConfigError::new("--seeds: no placements"));
+        }
+        let sizes = sizes.unwrap_or_else(|| vec![base.n_sheep()]);
+        if sizes.is_empty() || sizes.contains(&0) {
+            return Err(ConfigError::new("--sizes: swarm sizes are at least 1"));
+        }
+        let mut def = ThresholdDef {
+            key: key.to_string(),
+            range,
+            log,
+            until,
+            seeds,
+            sizes,
+            tol,
+            scan,
+            experiment: base.to_commented_toml(),
+            base: Some(base.clone()),
+        };
+        // The key must take a number: build both ends of the first placement now.
+        for v in [lo, hi] {
+            def.experiment_at(def.sizes[0], def.seeds[0], v)
+                .map_err(|e| {
+                    ConfigError::new(format!(
+                        "--key {key} = {v:?}: {}",
+                        e.message.trim_start_matches("threshold: ")
+                    ))
+                })?;
+        }
+        def.experiment = base.to_commented_toml();
+        Ok(def)
+    }
+
+    /// The experiment of placement (N, seed) with the key at `value`.
+    pub fn experiment_at(
+        &self,
+        n: usize,
+        seed: u64,
+        value: f64,
+    ) -> Result<Experiment, ConfigError> {
+        let base = self
+            .base
+            .as_ref()
+            .expect("a study made by new() has its base");
+        let mut t = toml::Table::try_from(&base.spec).expect("an experiment serialises to TOML");
+        for o in [
+            format!("{}={value:?}", self.key),
+            format!("scenario.n_sheep={n}"),
+            format!("scenario.seed={seed}"),
+        ] {
+            Override::parse(&o)?.apply(&mut t)?;
+        }
+        let spec = spec_from_table(t, "threshold")?;
+        Experiment::resolve(spec, &base.name, &base.base_dir)
+    }
+
+    /// The placements, in order: size, then seed.
+    pub fn placements(&self) -> Vec<Placement> {
+        self.sizes
+            .iter()
+            .flat_map(|&n| {
+                self.seeds
+                    .iter()
+                    .map(move |&seed| Placement { n_sheep: n, seed })
+            })
+            .collect()
+    }
+
+    /// The coarse scan's values.
+    pub fn scan_values(&self) -> Vec<f64> {
+        let (lo, hi) = self.range;
+        let k = self.scan - 1;
+        (0..=k)
+            .map(|i| {
+                let f = i as f64 / k as f64;
+                if i == k {
+                    hi
+                } else if self.log {
+                    lo * (hi / lo).powf(f)
+                } else {
+                    lo + f * (hi - lo)
+                }
+            })
+            .collect()
+    }
+
+    fn middle(&self, a: f64, b: f64) -> f64 {
+        if self.log {
+            (a * b).sqrt()
+        } else {
+            0.5 * (a + b)
+        }
+    }
+
+    fn narrow_enough(&self, a: f64, b: f64) -> bool {
+        (b - a) <= self.tol * b.abs().max(a.abs())
+    }
+
+    /// Whether a folder's study is this one (same key, range, outcome, placements, tolerance
+    /// and experiment).
+    fn same_as(&self, other: &ThresholdDef) -> bool {
+        let strip = |d: &ThresholdDef| {
+            let mut d = d.clone();
+            d.base = None;
+            d
+        };
+        strip(self) == strip(other)
+    }
+}
+
+/// One placement of a study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, Hash)]
+pub struct Placement {
+    /// Swarm size N.
+    pub n_sheep: usize,
+    /// Placement seed.
+    pub seed: u64,
+}
+
+/// Where a placement's outcome starts to hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Verdict {
+    /// It holds at the smallest value found, within the tolerance.
+    Found,
+    /// It already holds at LO.
+    BelowRange,
+    /// It holds nowhere in the range.
+    AboveRange,
+    /// A run failed numerically (the outcome at that value is unknown).
+    Failed,
+}
+
+impl Verdict {
+    fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Found => "found",
+            Verdict::BelowRange => "below-range",
+            Verdict::AboveRange => "above-range",
+            Verdict::Failed => "failed",
+        }
+    }
+}
+
+/// A refined flip of the outcome: it does not hold at `a` and holds at `b` (`rising`), or the
+/// other way round.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Flip {
+    /// Lower end of the bracket.
+    pub a: f64,
+    /// Upper end.
+    pub b: f64,
+    /// Whether the outcome starts to hold going up.
+    pub rising: bool,
+}
+
+/// The result for one placement (a line of `thresholds.jsonl`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ThresholdRecord {
+    /// Which placement.
+    #[serde(flatten)]
+    pub placement: Placement,
+    /// What was found.
+    pub verdict: Verdict,
+    /// The smallest value where the outcome holds (upper end of the first rising bracket; LO
+    /// below range; none above range).
+    pub threshold: Option<f64>,
+    /// The first rising bracket.
+    pub bracket: Option<(f64, f64)>,
+    /// Every flip found, refined, in increasing order.
+    pub flips: Vec<Flip>,
+    /// Runs it took.
+    pub runs: usize,
+    /// For a failed placement, the value and the run's failure.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
+}
+
+/// Finds the threshold of one placement: the coarse scan, then each flip bisected.
+pub fn find(
+    def: &ThresholdDef,
+    p: Placement,
+    limits: &Limits,
+) -> Result<Option<ThresholdRecord>, Error> {
+    let mut runs = 0usize;
+    let mut failure: Option<String> = None;
+    let mut eval = |v: f64| -> Result<Option<Option<bool>>, Error> {
+        let exp = def.experiment_at(p.n_sheep, p.seed, v)?;
+        let r = run_experiment(
+            &exp,
+            RunRequest {
+                limits: limits.clone(),
+                ..RunRequest::default()
+            },
+        )?;
+        runs += 1;
+        if r.summary.stop_reason == StopReason::Interrupted {
+            return Ok(None);
+        }
+        let h = def.until.holds(&r.summary);
+        if h.is_none() && failure.is_none() {
+            failure = Some(format!(
+                "{} = {v:?}: {}",
+                def.key,
+                r.summary.failure.clone().unwrap_or_else(|| r
+                    .summary
+                    .stop_reason
+                    .as_str()
+                    .to_string())
+            ));
+        }
+        Ok(Some(h))
+    };
+    let values = def.scan_values();
+    let mut holds = Vec::with_capacity(values.len());
+    for &v in &values {
+        match eval(v)? {
+            None => return Ok(None),
+            Some(None) => {
+                let failure = failure.take();
+                return Ok(Some(ThresholdRecord {
+                    placement: p,
+                    verdict: Verdict::Failed,
+                    threshold: None,
+                    bracket: None,
+                    flips: Vec::new(),
+                    runs,
+                    failure,
+                }));
+            }
+            Some(Some(h)) => holds.push(h),
+        }
+    }
+    let mut flips = Vec::new();
+    for i in 0..values.len() - 1 {
+        if holds[i] == holds[i + 1] {
+            continue;
+        }
+        let (mut a, mut b) = (values[i], values[i + 1]);
+        let rising = holds[i + 1];
+        while !def.narrow_enough(a, b) {
+            let m = def.middle(a, b);
+            if !(m > a && m < b) {
+                break; // the floating-point grid is finer than this bracket's values
+            }
+            match eval(m)? {
+                None => return Ok(None),
+                Some(None) => {
+                    let failure = failure.take();
+                    return Ok(Some(ThresholdRecord {
+                        placement: p,
+                        verdict: Verdict::Failed,
+                        threshold: None,
+                        bracket: None,
+                        flips,
+                        runs,
+                        failure,
+                    }));
+                }
+                // Keep the flip between the ends: the end with the same outcome moves.
+                Some(Some(h)) if h == rising => b = m,
+                Some(Some(_)) => a = m,
+            }
+        }
+        flips.push(Flip { a, b, rising });
+    }
+    let first_rise = flips.iter().find(|f| f.rising).copied();
+    let (verdict, threshold, bracket) = if holds[0] {
+        (Verdict::BelowRange, Some(def.range.0), None)
+    } else if let Some(f) = first_rise {
+        (Verdict::Found, Some(f.b), Some((f.a, f.b)))
+    } else {
+        (Verdict::AboveRange, None, None)
+    };
+    Ok(Some(ThresholdRecord {
+        placement: p,
+        verdict,
+        threshold,
+        bracket,
+        flips,
+        runs,
+        failure: None,
+    }))
+}
+
+/// What [`run_threshold`] did.
+#[derive(Debug)]
+pub struct ThresholdReport {
+    /// Placements of the study.
+    pub total: usize,
+    /// Done before this invocation.
+    pub already_done: usize,
+    /// Done now.
+    pub ran: usize,
+    /// Whether Ctrl-C stopped it.
+    pub interrupted: bool,
+    /// The records, sorted.
+    pub records: Vec<ThresholdRecord>,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+fn read_records(path: &Path) -> Result<(Vec<ThresholdRecord>, u64), ConfigError> {
+    let f = match File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
+        Err(e) => {
+            return Err(ConfigError::new(format!(
+                "cannot read {}: {e}",
+                path.display()
+            )))
+        }
+    };
+    let mut out = Vec::new();
+    let mut seen = BTreeSet::new();
+    let (mut good, mut lineno) = (0u64, 0);
+    let mut reader = BufReader::new(f);
+    let mut line = String::new();
+    loop {
+        line.clear();
+        let n = reader
+            .read_line(&mut line)
+            .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", path.display())))?;
+        lineno += 1;
+        if n == 0 || !line.ends_with('\n') {
+            break; // the end, or a torn last line a kill left: dropped
+        }
+        let rec: ThresholdRecord = serde_json::from_str(&line).map_err(|e| {
+            ConfigError::new(format!(
+                "{}:{lineno}: not a threshold record: {e}",
+                path.display()
+            ))
+        })?;
+        if seen.insert(rec.placement) {
+            out.push(rec);
+        }
+        good += n as u64;
+    }
+    Ok((out, good))
+}
+
+fn record_line(rec: &ThresholdRecord) -> String {
+    let mut s = serde_json::to_string(rec).expect("a record serialises");
+    s.push('\n');
+    s
+}
+
+/// Runs the placements of `def` that `out/thresholds.jsonl` does not hold yet, then writes
+/// `thresholds.csv`, `quantiles.csv` and `thresholds.png`/`.svg` from all the records; with
+/// `record_brackets`, each found threshold's two bracket ends are recorded in `brackets/`.
+pub fn run_threshold(
+    def: &ThresholdDef,
+    out: &Path,
+    ensemble: &Ensemble,
+    record_brackets: bool,
+) -> Result<ThresholdReport, Error> {
+    let _lock = FolderLock::create(out, "threshold study")?;
+    let manifest_path = out.join("threshold.json");
+    match std::fs::read_to_string(&manifest_path) {
+        Ok(text) => {
+            let old: ThresholdDef = serde_json::from_str(&text).map_err(|e| {
+                ConfigError::new(format!(
+                    "{}: not a threshold manifest: {e}",
+                    manifest_path.display()
+                ))
+            })?;
+            if !old.same_as(def) {
+                return Err(Error::output(
+                    out,
+                    format!(
+                        "{} holds a different threshold study (its threshold.json differs); use another --out",
+                        out.display()
+                    ),
+                ));
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let text = serde_json::to_string_pretty(def).expect("a study serialises");
+            write_atomic(&manifest_path, text.as_bytes())?;
+        }
+        Err(e) => return Err(FileError::new("read", &manifest_path, e).into()),
+    }
+    let log_path = out.join("thresholds.jsonl");
+    let (done, intact) = read_records(&log_path)?;
+    let done_keys: BTreeSet<Placement> = done.iter().map(|r| r.placement).collect();
+    let all = def.placements();
+    let todo: Vec<Placement> = all
+        .iter()
+        .copied()
+        .filter(|p| !done_keys.contains(p))
+        .collect();
+    let io = |e| FileError::new("write", &log_path, e);
+    let mut log = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
+        .map_err(io)?;
+    log.set_len(intact).map_err(io)?;
+    let ran = ensemble.run(
+        &todo,
+        |p| (p.n_sheep * p.n_sheep) as f64,
+        |p, limits| find(def, *p, limits),
+        |_, rec| {
+            let rec = rec?;
+            log.write_all(record_line(&rec).as_bytes())
+                .and_then(|_| log.flush())
+                .map_err(|e| FileError::new("write", &log_path, e))?;
+            Ok(format!(
+                "N = {} seed {}: {}",
+                rec.placement.n_sheep,
+                rec.placement.seed,
+                rec.threshold
+                    .map_or(rec.verdict.as_str().to_string(), |t| format!("{t:.6e}"))
+            ))
+        },
+    )?;
+    let (mut records, _) = read_records(&log_path)?;
+    records.sort_by_key(|r| r.placement);
+    let mut files = Vec::new();
+    if !ran.interrupted {
+        let canonical: String = records.iter().map(record_line).collect();
+        write_atomic(&log_path, canonical.as_bytes())?;
+        files.extend(write_tables(def, &records, out)?);
+        if record_brackets {
+            files.extend(record_bracket_ends(def, &records, out)?);
+        }
+    }
+    Ok(ThresholdReport {
+        total: all.len(),
+        already_done: all.len() - todo.len(),
+        ran: ran.done,
+        interrupted: ran.interrupted,
+        records,
+        files,
+    })
+}
+
+fn num(v: Option<f64>) -> String {
+    v.map_or(String::new(), |x| format!("{x:e}"))
+}
+
+/// `thresholds.csv`, `quantiles.csv` and the plot.
+fn write_tables(
+    def: &ThresholdDef,
+    records: &[ThresholdRecord],
+    out: &Path,
+) -> Result<Vec<PathBuf>, Error> {
+    let mut csv =
+        String::from("n_sheep,seed,verdict,threshold,bracket_lo,bracket_hi,flips,runs,failure\n");
+    for r in records {
+        let flips: Vec<String> = r
+            .flips
+            .iter()
+            .map(|f| format!("{}[{:e};{:e}]", if f.rising { "+" } else { "-" }, f.a, f.b))
+            .collect();
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            r.placement.n_sheep,
+            r.placement.seed,
+            r.verdict.as_str(),
+            num(r.threshold),
+            num(r.bracket.map(|b| b.0)),
+            num(r.bracket.map(|b| b.1)),
+            flips.join(" "),
+            r.runs,
+            crate::record::quoted(r.failure.as_deref().unwrap_or("")),
+        ));
+    }
+    let t_csv = out.join("thresholds.csv");
+    write_atomic(&t_csv, csv.as_bytes())?;
+    let mut q = String::from(
+        "n_sheep,placements,found,below_range,above_range,failed,non_monotone,q10,median,q90,runs_mean\n",
+    );
+    for &n in &def.sizes {
+        let rs: Vec<&ThresholdRecord> = records
+            .iter()
+            .filter(|r| r.placement.n_sheep == n)
+            .collect();
+        let count = |v: Verdict| rs.iter().filter(|r| r.verdict == v).count();
+        let found: Vec<f64> = rs
+            .iter()
+            .filter(|r| r.verdict == Verdict::Found)
+            .filter_map(|r| r.threshold)
+            .collect();
+        let qs = |p: f64| {
+            if found.is_empty() {
+                String::new()
+            } else {
+                format!("{:e}", quantile(&found, p))
+            }
+        };
+        let runs = rs.iter().map(|r| r.runs as f64).sum::<f64>() / rs.len().max(1) as f64;
+        q.push_str(&format!(
+            "{n},{},{},{},{},{},{},{},{},{},{runs:.1}\n",
+            rs.len(),
+            count(Verdict::Found),
+            count(Verdict::BelowRange),
+            count(Verdict::AboveRange),
+            count(Verdict::Failed),
+            rs.iter().filter(|r| r.flips.len() > 1).count(),
+            qs(0.1),
+            qs(0.5),
+            qs(0.9),
+        ));
+    }
+    let q_csv = out.join("quantiles.csv");
+    write_atomic(&q_csv, q.as_bytes())?;
+    let mut files = vec![t_csv, q_csv];
+    files.extend(plot_thresholds(def, records, &out.join("thresholds"))?);
+    Ok(files)
+}
+
+/// The reference value of a threshold where one is known: for γ1 and a collision, Theorem 1's
+/// bound γ1 = M_b·ℓ_y (f_y^max = γ1/ℓ_y < M_b is sufficient for no collision).
+pub fn reference(def: &ThresholdDef) -> Option<(f64, &'static str)> {
+    let base = def.base.as_ref()?;
+    let collision_like = matches!(
+        def.until,
+        Until::Collision
+            | Until::Value {
+                field: Field::MinPairDistance,
+                below: true,
+                ..
+            }
+    );
+    (def.key == "model.gamma1" && collision_like).then_some((
+        base.model.big_m_b * base.model.l_y,
+        "Theorem 1: γ1 = M_b·ℓ_y",
+    ))
+}
+
+fn plot_thresholds(
+    def: &ThresholdDef,
+    records: &[ThresholdRecord],
+    stem: &Path,
+) -> Result<Vec<PathBuf>, Error> {
+    let blue = [31, 119, 180];
+    let mut points = Vec::new();
+    for r in records.iter().filter(|r| r.verdict == Verdict::Found) {
+        // A small spread in N so that equal values do not hide each other.
+        let k = def
+            .seeds
+            .iter()
+            .position(|&s| s == r.placement.seed)
+            .unwrap_or(0);
+        let jitter = 1.0 + 0.04 * ((k % 9) as f64 - 4.0) / 4.0;
+        points.push((
+            r.placement.n_sheep as f64 * jitter,
+            r.threshold.unwrap_or(f64::NAN),
+        ));
+    }
+    let medians: Vec<(f64, f64)> = def
+        .sizes
+        .iter()
+        .filter_map(|&n| {
+            let v: Vec<f64> = records
+                .iter()
+                .filter(|r| r.placement.n_sheep == n && r.verdict == Verdict::Found)
+                .filter_map(|r| r.threshold)
+                .collect();
+            (!v.is_empty()).then(|| (n as f64, quantile(&v, 0.5)))
+        })
+        .collect();
+    let above = records
+        .iter()
+        .filter(|r| r.verdict == Verdict::AboveRange)
+        .count();
+    let below = records
+        .iter()
+        .filter(|r| r.verdict == Verdict::BelowRange)
+        .count();
+    let mut curves = vec![
+        Curve {
+            label: "threshold per placement".into(),
+            color: blue,
+            dash: Dash::Points,
+            markers: true,
+            points,
+            bars: Vec::new(),
+            band: Vec::new(),
+        },
+        Curve {
+            label: "median".into(),
+            color: [214, 39, 40],
+            dash: Dash::Solid,
+            markers: true,
+            points: medians,
+            bars: Vec::new(),
+            band: Vec::new(),
+        },
+    ];
+    if let Some((v, label)) = reference(def) {
+        let (n0, n1) = (
+            *def.sizes.iter().min().unwrap_or(&1) as f64,
+            *def.sizes.iter().max().unwrap_or(&1) as f64,
+        );
+        curves.push(Curve {
+            label: format!("{label} = {v}"),
+            color: [44, 160, 44],
+            dash: Dash::Dashed,
+            markers: false,
+            points: vec![(n0 * 0.9, v), (n1 * 1.1, v)],
+            bars: Vec::new(),
+            band: Vec::new(),
+        });
+    }
+    let plot = LinePlot {
+        title: format!(
+            "{} at which {} first holds ({} placements; {above} above {:e}, {below} below {:e})",
+            def.key,
+            def.until,
+            records.len(),
+            def.range.1,
+            def.range.0
+        ),
+        x_label: "swarm size N".into(),
+        y_label: def.key.clone(),
+        log_x: def.sizes.len() > 1,
+        log_y: def.log,
+        curves,
+    };
+    Ok(plot::lines(stem, &plot)?)
+}
+
+/// Records the runs at both ends of each found threshold's bracket in `brackets/`, named
+/// `N<n>-seed<s>-{below,above}` (the outcome does not hold, then holds).
+fn record_bracket_ends(
+    def: &ThresholdDef,
+    records: &[ThresholdRecord],
+    out: &Path,
+) -> Result<Vec<PathBuf>, Error> {
+    let dir = out.join("brackets");
+    create_dir(&dir)?;
+    let mut files = Vec::new();
+    for r in records {
+        let Some((a, b)) = r.bracket else { continue };
+        for (v, side) in [(a, "below"), (b, "above")] {
+            let mut exp = def.experiment_at(r.placement.n_sheep, r.placement.seed, v)?;
+            exp.name = format!("N{}-seed{}-{side}", r.placement.n_sheep, r.placement.seed);
+            let res = run_experiment(
+                &exp,
+                RunRequest {
+                    outputs: Outputs {
+                        rrd: true,
+                        mcap: true,
+                        force: true,
+                        ..Outputs::default()
+                    },
+                    dir: Some(dir.clone()),
+                    ..RunRequest::default()
+                },
+            )?;
+            files.extend(res.files.iter().cloned());
+        }
+    }
+    Ok(files)
+}

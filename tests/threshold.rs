@@ -1,0 +1,298 @@
+//! Threshold studies (`shepherd threshold`, `study::threshold`): a threshold known in closed
+//! form is found to the tolerance, the ends of the range are reported as such, a non-monotone
+//! outcome is reported with every flip, and a study killed part-way resumes to the same files.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use shepherd::config::Experiment;
+use shepherd::run::Limits;
+use shepherd::study::threshold::{find, run_threshold, ThresholdDef, Until, Verdict};
+use shepherd::study::Ensemble;
+
+fn exp(sets: &[&str]) -> Experiment {
+    Experiment::load(
+        None,
+        &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+    )
+    .unwrap()
+}
+
+/// Two sheep and a shepherd too weak (γ1 = 10⁻⁹) and too far to matter: the pair's distance r
+/// obeys ṙ = 2(−m_a·r + m_b/r) beyond ℓ_b, so it settles at r* = √(m_b/m_a) from above, and
+/// `min_pair_distance > d` first holds at m_b = m_a·d².
+fn pair() -> Experiment {
+    exp(&[
+        "scenario.n_sheep=2",
+        "scenario.shepherd_start=[1000.0, 1000.0]",
+        "model.gamma1=1e-9",
+        "controller.law=\"farthest\"",
+        "run.t_max=4",
+    ])
+}
+
+#[test]
+fn a_threshold_known_in_closed_form_is_found_to_the_tolerance() {
+    let base = pair();
+    let (d, tol) = (0.3, 1e-4);
+    let expected = base.model.m_a * d * d;
+    let def = ThresholdDef::new(
+        &base,
+        "model.m_b",
+        (0.1, 3.0),
+        false,
+        Until::parse(&format!("min_pair_distance>{d}")).unwrap(),
+        vec![1, 2, 3],
+        None,
+        tol,
+        5,
+    )
+    .unwrap();
+    for p in def.placements() {
+        let r = find(&def, p, &Limits::default()).unwrap().unwrap();
+        assert_eq!(r.verdict, Verdict::Found, "{r:?}");
+        let (a, b) = r.bracket.unwrap();
+        assert!(
+            a < expected && expected <= b * (1.0 + 1e-9),
+            "{expected} not in [{a}, {b}]"
+        );
+        assert!((b - a) <= tol * b, "[{a}, {b}] wider than the tolerance");
+        assert_eq!(r.flips.len(), 1, "{r:?}");
+        // A scan of 5 points and a bisection: far fewer runs than a grid of this accuracy.
+        let grid = ((3.0 - 0.1) / (tol * expected)).ceil() as usize;
+        assert!(r.runs < 30 && grid > 1000, "{} runs", r.runs);
+    }
+}
+
+#[test]
+fn the_ends_of_the_range_are_reported_as_such() {
+    let base = pair();
+    let study = |range, log| {
+        ThresholdDef::new(
+            &base,
+            "model.m_b",
+            range,
+            log,
+            Until::parse("min_pair_distance>0.3").unwrap(),
+            vec![1],
+            None,
+            1e-2,
+            3,
+        )
+        .unwrap()
+    };
+    let p = study((1.0, 2.0), false).placements()[0];
+    let below = find(&study((1.0, 2.0), false), p, &Limits::default())
+        .unwrap()
+        .unwrap();
+    assert_eq!(below.verdict, Verdict::BelowRange);
+    assert_eq!(below.threshold, Some(1.0));
+    let above = find(&study((0.1, 0.5), true), p, &Limits::default())
+        .unwrap()
+        .unwrap();
+    assert_eq!(above.verdict, Verdict::AboveRange);
+    assert_eq!((above.threshold, above.runs), (None, 3));
+}
+
+fn csv(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("thresholds.csv")).unwrap()
+}
+
+#[test]
+fn a_study_killed_part_way_resumes_to_the_same_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "threshold",
+            "--set",
+            "scenario.n_sheep=2",
+            "--set",
+            "scenario.shepherd_start=[1000.0, 1000.0]",
+            "--set",
+            "model.gamma1=1e-9",
+            "--controller",
+            "farthest",
+            "--t-max",
+            "4",
+            "--key",
+            "model.m_b",
+            "--range",
+            "0.1,3",
+            "--until",
+            "min_pair_distance>0.3",
+            "--seeds",
+            "1..30",
+            "--tol",
+            "1e-6",
+            "-j",
+            "1",
+            "--quiet",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let whole = dir.path().join("whole");
+    let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
+        .args(args(&whole))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Killed once a placement is recorded, then run again.
+    let part = dir.path().join("part");
+    let child =
+        common::Reaped::spawn(Command::new(env!("CARGO_BIN_EXE_shepherd")).args(args(&part)))
+            .unwrap();
+    let log = part.join("thresholds.jsonl");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&log).map_or(0, |s| s.lines().count()) < 1 {
+        assert!(t0.elapsed().as_secs() < 60, "no placement recorded");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    drop(child);
+    let done = std::fs::read_to_string(&log).unwrap().lines().count();
+    assert!(
+        done < 8,
+        "the kill came too late to test a resume ({done} done)"
+    );
+    let again = Command::new(env!("CARGO_BIN_EXE_shepherd"))
+        .args(args(&part))
+        .output()
+        .unwrap();
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let said = String::from_utf8_lossy(&again.stdout);
+    assert!(said.contains("30 of 30 placements done"), "{said}");
+    assert_eq!(csv(&part), csv(&whole));
+    assert_eq!(
+        std::fs::read(part.join("quantiles.csv")).unwrap(),
+        std::fs::read(whole.join("quantiles.csv")).unwrap()
+    );
+    // A different study in the same folder is refused.
+    let mut other = args(&part);
+    let i = other.iter().position(|a| a == "0.1,3").unwrap();
+    other[i] = "0.2,3".into();
+    let refused = Command::new(env!("CARGO_BIN_EXE_shepherd"))
+        .args(other)
+        .output()
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("different threshold study"));
+}
+
+#[test]
+fn the_study_writes_its_tables_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = pair();
+    let def = ThresholdDef::new(
+        &base,
+        "model.m_b",
+        (0.1, 3.0),
+        true,
+        Until::parse("min_pair_distance>0.3").unwrap(),
+        vec![1, 2],
+        Some(vec![2, 3]),
+        1e-3,
+        4,
+    )
+    .unwrap();
+    let ens = Ensemble::new(Some(2), Ensemble::no_interrupt());
+    let r = run_threshold(&def, dir.path(), &ens, true).unwrap();
+    assert_eq!((r.total, r.ran), (4, 4));
+    let t = csv(dir.path());
+    assert_eq!(t.lines().count(), 5, "{t}");
+    assert!(t.starts_with("n_sheep,seed,verdict,threshold,"));
+    let q = std::fs::read_to_string(dir.path().join("quantiles.csv")).unwrap();
+    assert_eq!(q.lines().count(), 3, "{q}");
+    for f in ["thresholds.png", "thresholds.svg"] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+    // Both ends of each found bracket, recorded.
+    let brackets: Vec<_> = std::fs::read_dir(dir.path().join("brackets"))
+        .unwrap()
+        .collect();
+    let found = r
+        .records
+        .iter()
+        .filter(|r| r.verdict == Verdict::Found)
+        .count();
+    assert_eq!(brackets.len(), 4 * found);
+}
+
+#[test]
+fn a_non_monotone_outcome_is_reported_with_every_flip() {
+    // The farthest baseline circles the goal: |x_T(t)| rises and falls, so whether it is below
+    // 1.5 at the end of a run flips back and forth with run.t_max.
+    let base = exp(&["controller.law=\"farthest\""]);
+    let bound = 1.5;
+    // The flips, independently: one long run's |x_T| samples, where they cross the bound.
+    let long = base
+        .with(|s| {
+            s.run.t_max = 60.0;
+            s.run.output_interval = 0.01;
+        })
+        .unwrap();
+    let trace = shepherd::run::run_experiment(
+        &long,
+        shepherd::run::RunRequest {
+            keep: shepherd::run::Keep::Scalars,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .trace
+    .unwrap();
+    let (lo, hi) = (36.0, 56.0);
+    let crossings: Vec<(f64, bool)> = trace
+        .samples
+        .windows(2)
+        .filter(|w| w[0].t >= lo && w[1].t <= hi)
+        .filter(|w| (w[0].target_distance < bound) != (w[1].target_distance < bound))
+        .map(|w| (w[1].t, w[1].target_distance < bound))
+        .collect();
+    assert!(crossings.len() >= 4, "{crossings:?}");
+    let def = ThresholdDef::new(
+        &base,
+        "run.t_max",
+        (lo, hi),
+        false,
+        Until::parse(&format!("x_T_norm_final<{bound}")).unwrap(),
+        vec![base.seed().unwrap()],
+        None,
+        1e-4,
+        41,
+    )
+    .unwrap();
+    let r = find(&def, def.placements()[0], &Limits::default())
+        .unwrap()
+        .unwrap();
+    assert_eq!(
+        r.flips.len(),
+        crossings.len(),
+        "{:?} vs {crossings:?}",
+        r.flips
+    );
+    for (f, (t, rising)) in r.flips.iter().zip(&crossings) {
+        assert_eq!(f.rising, *rising, "{f:?} vs {t}");
+        assert!(
+            f.a >= t - 0.02 && f.b <= t + 0.02,
+            "{f:?} vs the trace's crossing at {t}"
+        );
+        assert!(f.b - f.a <= 1e-4 * f.b);
+    }
+    // The threshold is the first rise; the later flips are reported, not hidden.
+    let first = crossings.iter().find(|c| c.1).unwrap().0;
+    assert!((r.threshold.unwrap() - first).abs() <= 0.02);
+    assert_eq!(r.verdict, Verdict::Found);
+}
