@@ -343,6 +343,10 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["compare", "--reference", "dop853"], "method:setting"),
         (&["claims", "--sizes", "10,0"], "--sizes"),
         (&["claims", "--from-sweep", "nowhere"], "not a sweep folder"),
+        (
+            &["claims", "--from-threshold", "nowhere"],
+            "not a threshold study folder",
+        ),
         (&["figure", "fig1", "--set", "model.m_a=-1"], "model.m_a"),
         (&["run", "syntax.toml"], "syntax.toml:1"),
         (&["run", "unknown_key.toml"], "m_x"),

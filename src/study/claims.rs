@@ -79,6 +79,9 @@ pub struct ClaimsOptions {
     pub out: PathBuf,
     /// Random off-surface states sampled for Theorem 2.
     pub vdot_samples: usize,
+    /// Finished `shepherd threshold --key model.gamma1` folders whose measured thresholds
+    /// the Theorem 1 claim reports as its margin.
+    pub threshold_dirs: Vec<PathBuf>,
 }
 
 impl ClaimsOptions {
@@ -99,6 +102,16 @@ impl ClaimsOptions {
             if let Some(n) = sizes.iter().find(|&&n| n == 0 || n > MAX_SHEEP) {
                 return Err(ConfigError::new(format!(
                     "{flag}: {n} is not a swarm size (1 … {MAX_SHEEP})"
+                )));
+            }
+        }
+        for d in &self.threshold_dirs {
+            let (def, _) = super::threshold::read_study(d)?;
+            if def.key != "model.gamma1" {
+                return Err(ConfigError::new(format!(
+                    "--from-threshold {}: a study of {}, not of model.gamma1",
+                    d.display(),
+                    def.key
                 )));
             }
         }
@@ -236,6 +249,44 @@ fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunRes
             "closest approach with γ1 = {g}: N = {}, seed {} (`shepherd run --set model.gamma1={g} --sheep {} --seed {}`)",
             worst.n, worst.seed, worst.n, worst.seed
         ));
+    }
+    // The measured margin: where, in γ1, the outcome of each threshold study first holds,
+    // against the theorem's bound γ1 = M_b·ℓ_y (f_y^max = γ1/ℓ_y = M_b).
+    let bound = exp.model.big_m_b * exp.model.l_y;
+    for d in &o.threshold_dirs {
+        let (def, records) = super::threshold::read_study(d)?;
+        for (n, total, found, above) in super::threshold::by_size(&def, &records) {
+            let none = format!(
+                "up to γ1 = {} ({:.0}× the bound)",
+                def.range.1,
+                def.range.1 / bound
+            );
+            let measured = if found.is_empty() {
+                format!("holds in none of {total} placements {none}")
+            } else {
+                let (lo, hi) = (
+                    found.iter().copied().fold(f64::INFINITY, f64::min),
+                    found.iter().copied().fold(0.0, f64::max),
+                );
+                let med = super::stats::quantile(&found, 0.5);
+                let rest = if above > 0 {
+                    format!("; in {above} it never holds {none}")
+                } else {
+                    String::new()
+                };
+                format!(
+                    "first holds in {} of {total} placements at γ1 = {lo:.3}–{hi:.3} (median {med:.3}, {:.1}× the bound){rest}",
+                    found.len(),
+                    med / bound
+                )
+            };
+            numbers.push(format!(
+                "Measured margin ({}, N = {n}, tolerance {}): `{}` {measured}; Theorem 1's bound is γ1 = M_b·ℓ_y = {bound}.",
+                d.display(),
+                def.tol,
+                def.until,
+            ));
+        }
     }
     let verdict = if !collided.is_empty() || min_held <= 0.0 {
         for r in &collided {

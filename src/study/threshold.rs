@@ -632,6 +632,51 @@ fn read_records(path: &Path) -> Result<(Vec<ThresholdRecord>, u64), ConfigError>
     Ok((out, good))
 }
 
+/// A finished study folder: its definition (without the base experiment object: the
+/// resolved TOML is in `experiment`) and its records, sorted.
+pub fn read_study(dir: &Path) -> Result<(ThresholdDef, Vec<ThresholdRecord>), ConfigError> {
+    let path = dir.join("threshold.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        ConfigError::new(format!(
+            "{}: not a threshold study folder ({}: {e})",
+            dir.display(),
+            path.display()
+        ))
+    })?;
+    let def: ThresholdDef = serde_json::from_str(&text).map_err(|e| {
+        ConfigError::new(format!("{}: not a threshold manifest: {e}", path.display()))
+    })?;
+    let (mut records, _) = read_records(&dir.join("thresholds.jsonl"))?;
+    records.sort_by_key(|r| r.placement);
+    Ok((def, records))
+}
+
+/// Per swarm size: (N, placements, the thresholds found, how many above the range).
+pub fn by_size(
+    def: &ThresholdDef,
+    records: &[ThresholdRecord],
+) -> Vec<(usize, usize, Vec<f64>, usize)> {
+    def.sizes
+        .iter()
+        .map(|&n| {
+            let rs: Vec<&ThresholdRecord> = records
+                .iter()
+                .filter(|r| r.placement.n_sheep == n)
+                .collect();
+            let found = rs
+                .iter()
+                .filter(|r| r.verdict == Verdict::Found)
+                .filter_map(|r| r.threshold)
+                .collect();
+            let above = rs
+                .iter()
+                .filter(|r| r.verdict == Verdict::AboveRange)
+                .count();
+            (n, rs.len(), found, above)
+        })
+        .collect()
+}
+
 fn record_line(rec: &ThresholdRecord) -> String {
     let mut s = serde_json::to_string(rec).expect("a record serialises");
     s.push('\n');
@@ -897,9 +942,25 @@ fn plot_thresholds(
             band: Vec::new(),
         });
     }
+    let tops: Vec<(f64, f64)> = records
+        .iter()
+        .filter(|r| r.verdict == Verdict::AboveRange)
+        .map(|r| (r.placement.n_sheep as f64, def.range.1))
+        .collect();
+    if !tops.is_empty() {
+        curves.push(Curve {
+            label: format!("none up to {} (drawn at it)", def.range.1),
+            color: [150, 150, 150],
+            dash: Dash::Points,
+            markers: true,
+            points: tops,
+            bars: Vec::new(),
+            band: Vec::new(),
+        });
+    }
     let plot = LinePlot {
         title: format!(
-            "{} at which {} first holds ({} placements; {above} above {:e}, {below} below {:e})",
+            "{}: first {} ({} placements, {above} none up to {}, {below} already at {})",
             def.key,
             def.until,
             records.len(),

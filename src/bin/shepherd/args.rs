@@ -389,6 +389,10 @@ pub struct ClaimsArgs {
     /// Take the Fig. 2 evidence from a finished sweep folder instead of running one.
     #[arg(long = "from-sweep")]
     pub from_sweep: Option<PathBuf>,
+    /// Report the measured margin of Theorem 1 from finished `shepherd threshold --key
+    /// model.gamma1` folders (repeatable).
+    #[arg(long = "from-threshold")]
+    pub from_threshold: Vec<PathBuf>,
     /// Output folder (the report, and the claims' own sweep).
     #[arg(long, default_value = "recordings/claims")]
     pub out: PathBuf,

@@ -240,6 +240,7 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
         sweep_dir: a.from_sweep.clone(),
         out: a.out.clone(),
         vdot_samples: 20_000,
+        threshold_dirs: a.from_threshold.clone(),
     };
     let ensemble = ensemble(a.jobs)?.with_progress("claims", !a.quiet);
     let (claims, path) = study::claims::claims(&opts, &ensemble)?;
