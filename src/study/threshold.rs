@@ -873,20 +873,33 @@ fn plot_thresholds(
     stem: &Path,
 ) -> Result<Vec<PathBuf>, Error> {
     let blue = [31, 119, 180];
-    let mut points = Vec::new();
-    for r in records.iter().filter(|r| r.verdict == Verdict::Found) {
-        // A small spread in N so that equal values do not hide each other.
-        let k = def
-            .seeds
-            .iter()
-            .position(|&s| s == r.placement.seed)
-            .unwrap_or(0);
-        let jitter = 1.0 + 0.04 * ((k % 9) as f64 - 4.0) / 4.0;
-        points.push((
-            r.placement.n_sheep as f64 * jitter,
-            r.threshold.unwrap_or(f64::NAN),
-        ));
-    }
+    // Several sizes: thresholds against N, spread a little in N so that equal values do not
+    // hide each other. One size: against the placement's seed.
+    let by_seed = def.sizes.len() == 1;
+    let x_of = |p: &Placement| {
+        if by_seed {
+            return p.seed as f64;
+        }
+        let k = def.seeds.iter().position(|&s| s == p.seed).unwrap_or(0);
+        p.n_sheep as f64 * (1.0 + 0.04 * ((k % 9) as f64 - 4.0) / 4.0)
+    };
+    let points: Vec<(f64, f64)> = records
+        .iter()
+        .filter(|r| r.verdict == Verdict::Found)
+        .map(|r| (x_of(&r.placement), r.threshold.unwrap_or(f64::NAN)))
+        .collect();
+    let (x0, x1) = if by_seed {
+        let (a, b) = (
+            *def.seeds.iter().min().unwrap_or(&0) as f64,
+            *def.seeds.iter().max().unwrap_or(&0) as f64,
+        );
+        (a - 0.5, b + 0.5)
+    } else {
+        (
+            *def.sizes.iter().min().unwrap_or(&1) as f64 * 0.9,
+            *def.sizes.iter().max().unwrap_or(&1) as f64 * 1.1,
+        )
+    };
     let medians: Vec<(f64, f64)> = def
         .sizes
         .iter()
@@ -896,7 +909,14 @@ fn plot_thresholds(
                 .filter(|r| r.placement.n_sheep == n && r.verdict == Verdict::Found)
                 .filter_map(|r| r.threshold)
                 .collect();
-            (!v.is_empty()).then(|| (n as f64, quantile(&v, 0.5)))
+            (!v.is_empty()).then(|| quantile(&v, 0.5)).map(|m| (n, m))
+        })
+        .flat_map(|(n, m)| {
+            if by_seed {
+                vec![(x0, m), (x1, m)]
+            } else {
+                vec![(n as f64, m)]
+            }
         })
         .collect();
     let above = records
@@ -928,16 +948,12 @@ fn plot_thresholds(
         },
     ];
     if let Some((v, label)) = reference(def) {
-        let (n0, n1) = (
-            *def.sizes.iter().min().unwrap_or(&1) as f64,
-            *def.sizes.iter().max().unwrap_or(&1) as f64,
-        );
         curves.push(Curve {
             label: format!("{label} = {v}"),
             color: [44, 160, 44],
             dash: Dash::Dashed,
             markers: false,
-            points: vec![(n0 * 0.9, v), (n1 * 1.1, v)],
+            points: vec![(x0, v), (x1, v)],
             bars: Vec::new(),
             band: Vec::new(),
         });
@@ -945,7 +961,7 @@ fn plot_thresholds(
     let tops: Vec<(f64, f64)> = records
         .iter()
         .filter(|r| r.verdict == Verdict::AboveRange)
-        .map(|r| (r.placement.n_sheep as f64, def.range.1))
+        .map(|r| (x_of(&r.placement), def.range.1))
         .collect();
     if !tops.is_empty() {
         curves.push(Curve {
@@ -954,6 +970,22 @@ fn plot_thresholds(
             dash: Dash::Points,
             markers: true,
             points: tops,
+            bars: Vec::new(),
+            band: Vec::new(),
+        });
+    }
+    let bottoms: Vec<(f64, f64)> = records
+        .iter()
+        .filter(|r| r.verdict == Verdict::BelowRange)
+        .map(|r| (x_of(&r.placement), def.range.0))
+        .collect();
+    if !bottoms.is_empty() {
+        curves.push(Curve {
+            label: format!("already at {} (drawn at it)", def.range.0),
+            color: [0, 0, 0],
+            dash: Dash::Points,
+            markers: true,
+            points: bottoms,
             bars: Vec::new(),
             band: Vec::new(),
         });
@@ -967,9 +999,13 @@ fn plot_thresholds(
             def.range.1,
             def.range.0
         ),
-        x_label: "swarm size N".into(),
+        x_label: if by_seed {
+            format!("placement (seed), N = {}", def.sizes[0])
+        } else {
+            "swarm size N".into()
+        },
         y_label: def.key.clone(),
-        log_x: def.sizes.len() > 1,
+        log_x: !by_seed,
         log_y: def.log,
         curves,
     };
