@@ -92,9 +92,13 @@ pub fn place_random(
             }
         }
         if !ok {
+            // Random sequential placement has room to spare while the sheep's exclusion
+            // disks (diameter min_sep) cover at most a fifth of the square.
+            let roomy = (min_sep * (n as f64 * std::f64::consts::PI / 0.8).sqrt()).ceil();
             return err(format!(
                 "cannot place {n} sheep at least {min_sep} apart in [0, {side}]² (placed {}); \
-                 lower scenario.min_separation or n_sheep",
+                 raise scenario.side (to about {roomy} for N = {n}), or lower \
+                 scenario.min_separation or n_sheep",
                 placed.len()
             ));
         }
