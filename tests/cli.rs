@@ -554,3 +554,32 @@ fn ci_runs_exactly_the_readme_test_command() {
         ".ci/run does not run the README's test command: {command}"
     );
 }
+
+#[test]
+fn a_sweep_file_run_as_one_experiment_says_its_sweep_is_ignored() {
+    let dir = tempfile::tempdir().unwrap();
+    let preset = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/k1-ly-map.toml");
+    let p = preset.to_str().unwrap();
+    let out = shepherd(
+        dir.path(),
+        &[
+            "run",
+            p,
+            "--t-max",
+            "0.1",
+            "--json",
+            "--no-csv",
+            "--no-rrd",
+            "--no-mcap",
+        ],
+    );
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("[sweep] is ignored") && err.contains("[50]") && err.contains("N = 10"),
+        "{err}"
+    );
+    // `config` prints the whole file, sweep and all: no such warning there.
+    let out = shepherd(dir.path(), &["config", p]);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("[sweep] is ignored"));
+}

@@ -13,6 +13,7 @@ use toml::{Table, Value};
 use super::spec::{ExperimentSpec, PlacementKind};
 use super::Experiment;
 use crate::control;
+use crate::error::ConfigError;
 use crate::integrate::Method;
 
 /// When a key applies, and how to say so when it does not.
@@ -282,6 +283,24 @@ pub fn is_key(path: &str) -> bool {
         || path
             .strip_prefix("controller.")
             .is_some_and(|k| !laws_with_param(k).is_empty())
+}
+
+/// `{context}: unknown key {key}`, with the keys of its section (or the form of a key) to
+/// choose from.
+pub fn unknown_key(context: &str, key: &str) -> ConfigError {
+    let section = key.split('.').next().unwrap_or("");
+    let near: Vec<String> = paths()
+        .into_iter()
+        .filter(|p| p.split('.').next() == Some(section) && !p.starts_with("sweep."))
+        .collect();
+    ConfigError::new(format!(
+        "{context}: unknown key {key}{}",
+        if near.is_empty() {
+            " (keys are section.key, e.g. \"model.K1\")".to_string()
+        } else {
+            format!(" (keys of [{section}]: {})", near.join(", "))
+        }
+    ))
 }
 
 /// Every key path: the table's, then the registered laws' parameters.

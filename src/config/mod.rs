@@ -458,6 +458,22 @@ impl Experiment {
         Experiment::load_with(path, &overrides)
     }
 
+    /// For a sweep file loaded to run one experiment (its base): the warning that its
+    /// `[sweep]` sizes, laws and seeds do not apply, and what runs instead.
+    pub fn ignored_sweep(&self) -> Option<String> {
+        let sw = self.spec.sweep.as_ref()?;
+        let sizes = sw
+            .n_sheep
+            .as_ref()
+            .map_or(String::new(), |n| format!(" (its sizes {n:?} among them)"));
+        Some(format!(
+            "[sweep] is ignored by a command that runs one experiment{sizes}: this is N = {}, {}, seed {}",
+            self.n_sheep(),
+            self.law.as_str(),
+            self.seed().map_or("from the CSV".to_string(), |s| s.to_string()),
+        ))
+    }
+
     /// [`Experiment::load`] with parsed overrides.
     pub fn load_with(path: Option<&Path>, overrides: &[Override]) -> Result<Self, ConfigError> {
         let source = Source::read(path)?;

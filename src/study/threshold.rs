@@ -11,8 +11,8 @@
 //! same files as a whole one.
 
 use std::collections::BTreeSet;
-use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Write};
+use std::fs::OpenOptions;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -246,19 +246,7 @@ impl ThresholdDef {
         scan: usize,
     ) -> Result<ThresholdDef, ConfigError> {
         if !keys::is_key(key) {
-            let section = key.split('.').next().unwrap_or("");
-            let near: Vec<String> = keys::paths()
-                .into_iter()
-                .filter(|p| p.split('.').next() == Some(section) && !p.starts_with("sweep."))
-                .collect();
-            return Err(ConfigError::new(format!(
-                "--key: unknown key {key}{}",
-                if near.is_empty() {
-                    " (keys are section.key, e.g. model.gamma1)".to_string()
-                } else {
-                    format!(" (keys of [{section}]: {})", near.join(", "))
-                }
-            )));
+            return Err(keys::unknown_key("--key", key));
         }
         if let Some((_, why)) = NOT_THRESHOLD.iter().find(|(k, _)| *k == key) {
             return Err(ConfigError::new(format!(
@@ -594,42 +582,7 @@ pub struct ThresholdReport {
 }
 
 fn read_records(path: &Path) -> Result<(Vec<ThresholdRecord>, u64), ConfigError> {
-    let f = match File::open(path) {
-        Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
-        Err(e) => {
-            return Err(ConfigError::new(format!(
-                "cannot read {}: {e}",
-                path.display()
-            )))
-        }
-    };
-    let mut out = Vec::new();
-    let mut seen = BTreeSet::new();
-    let (mut good, mut lineno) = (0u64, 0);
-    let mut reader = BufReader::new(f);
-    let mut line = String::new();
-    loop {
-        line.clear();
-        let n = reader
-            .read_line(&mut line)
-            .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", path.display())))?;
-        lineno += 1;
-        if n == 0 || !line.ends_with('\n') {
-            break; // the end, or a torn last line a kill left: dropped
-        }
-        let rec: ThresholdRecord = serde_json::from_str(&line).map_err(|e| {
-            ConfigError::new(format!(
-                "{}:{lineno}: not a threshold record: {e}",
-                path.display()
-            ))
-        })?;
-        if seen.insert(rec.placement) {
-            out.push(rec);
-        }
-        good += n as u64;
-    }
-    Ok((out, good))
+    super::sweep::read_jsonl(path, "threshold record", |r: &ThresholdRecord| r.placement)
 }
 
 /// A finished study folder: its definition (without the base experiment object: the
@@ -958,37 +911,37 @@ fn plot_thresholds(
             band: Vec::new(),
         });
     }
-    let tops: Vec<(f64, f64)> = records
-        .iter()
-        .filter(|r| r.verdict == Verdict::AboveRange)
-        .map(|r| (x_of(&r.placement), def.range.1))
-        .collect();
-    if !tops.is_empty() {
-        curves.push(Curve {
-            label: format!("none up to {} (drawn at it)", def.range.1),
-            color: [150, 150, 150],
-            dash: Dash::Points,
-            markers: true,
-            points: tops,
-            bars: Vec::new(),
-            band: Vec::new(),
-        });
-    }
-    let bottoms: Vec<(f64, f64)> = records
-        .iter()
-        .filter(|r| r.verdict == Verdict::BelowRange)
-        .map(|r| (x_of(&r.placement), def.range.0))
-        .collect();
-    if !bottoms.is_empty() {
-        curves.push(Curve {
-            label: format!("already at {} (drawn at it)", def.range.0),
-            color: [0, 0, 0],
-            dash: Dash::Points,
-            markers: true,
-            points: bottoms,
-            bars: Vec::new(),
-            band: Vec::new(),
-        });
+    // Placements whose outcome never flips to holding inside the range, drawn at its ends.
+    for (verdict, y, label, color) in [
+        (
+            Verdict::AboveRange,
+            def.range.1,
+            format!("none up to {} (drawn at it)", def.range.1),
+            [150, 150, 150],
+        ),
+        (
+            Verdict::BelowRange,
+            def.range.0,
+            format!("already at {} (drawn at it)", def.range.0),
+            [0, 0, 0],
+        ),
+    ] {
+        let points: Vec<(f64, f64)> = records
+            .iter()
+            .filter(|r| r.verdict == verdict)
+            .map(|r| (x_of(&r.placement), y))
+            .collect();
+        if !points.is_empty() {
+            curves.push(Curve {
+                label,
+                color,
+                dash: Dash::Points,
+                markers: true,
+                points,
+                bars: Vec::new(),
+                band: Vec::new(),
+            });
+        }
     }
     let plot = LinePlot {
         title: format!(

@@ -52,8 +52,18 @@ fn load(a: &args::ExperimentArgs, out_is_output_dir: bool) -> Result<Experiment,
     Ok(exp)
 }
 
+/// [`load`] for a command that runs the experiment itself: a sweep file's `[sweep]` does not
+/// apply, and it says so.
+fn load_one(a: &args::ExperimentArgs, out_is_output_dir: bool) -> Result<Experiment, Error> {
+    let exp = load(a, out_is_output_dir)?;
+    if let Some(w) = exp.ignored_sweep() {
+        eprintln!("warning: {w}");
+    }
+    Ok(exp)
+}
+
 fn run(a: &args::RunArgs) -> Result<u8, Error> {
-    let exp = load(&a.exp, true)?;
+    let exp = load_one(&a.exp, true)?;
     let conditions = Conditions::of(&exp.model, exp.n_sheep());
     let outputs = Outputs {
         csv: exp.write_csv && !a.no_csv,
@@ -105,7 +115,7 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
 }
 
 fn check(a: &args::ExperimentArgs) -> Result<u8, Error> {
-    let exp = load(a, true)?;
+    let exp = load_one(a, true)?;
     let c = Conditions::of(&exp.model, exp.n_sheep());
     out!("{}: N = {}", exp.name, exp.n_sheep());
     out!("{}", c.report().trim_end());
@@ -162,18 +172,31 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
     }
     let opened = sweep::open(&def, &out, shard)?;
     eprintln!("{}", def.banner(shard, opened.todo(), ensemble.jobs, &out));
-    let report = opened.run(&ensemble, a.record_failures)?;
+    let r = opened.run(&ensemble, a.record_failures)?;
+    resumable_done(
+        "runs of this shard",
+        (r.already_done, r.ran, r.total),
+        &r.files,
+        r.interrupted,
+    )
+}
+
+/// What a resumable study says when it stops: how much is done, the files it wrote, and an
+/// interrupt as an error that says how to resume.
+fn resumable_done(
+    what: &str,
+    (before, now, total): (usize, usize, usize),
+    files: &[std::path::PathBuf],
+    interrupted: bool,
+) -> Result<u8, Error> {
     out!(
-        "{} of {} runs of this shard done ({} now, {} before)",
-        report.already_done + report.ran,
-        report.total,
-        report.ran,
-        report.already_done
+        "{} of {total} {what} done ({now} now, {before} before)",
+        before + now
     );
-    for f in &report.files {
+    for f in files {
         out!("wrote {}", f.display());
     }
-    if report.interrupted {
+    if interrupted {
         return Err(Error::Interrupted(
             "interrupted; run the same command again to resume".into(),
         ));
@@ -250,7 +273,12 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
 }
 
 fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
-    let exp = load(&a.exp, false)?;
+    // A sweep file's sizes do not apply; that matters only when --sizes does not replace them.
+    let exp = if a.sizes.is_none() {
+        load_one(&a.exp, false)?
+    } else {
+        load(&a.exp, false)?
+    };
     let range = a
         .range
         .split_once(',')
@@ -280,27 +308,17 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
             a.key.replace('.', "-")
         ))
     });
-    let report = threshold::run_threshold(&def, &out, &ensemble, a.record_brackets)?;
-    out!(
-        "{} of {} placements done ({} now, {} before)",
-        report.already_done + report.ran,
-        report.total,
-        report.ran,
-        report.already_done
-    );
-    for f in &report.files {
-        out!("wrote {}", f.display());
-    }
-    if report.interrupted {
-        return Err(Error::Interrupted(
-            "interrupted; run the same command again to resume".into(),
-        ));
-    }
-    Ok(0)
+    let r = threshold::run_threshold(&def, &out, &ensemble, a.record_brackets)?;
+    resumable_done(
+        "placements",
+        (r.already_done, r.ran, r.total),
+        &r.files,
+        r.interrupted,
+    )
 }
 
 fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
-    let exp = load(&a.exp, false)?;
+    let exp = load_one(&a.exp, false)?;
     let grid = compare::CompareGrid {
         methods: a.integrators.clone(),
         dts: a.dts.clone(),

@@ -438,19 +438,7 @@ fn varied(table: &toml::Table, per_law_methods: bool) -> Result<Vec<Varied>, Con
     let mut out = Vec::new();
     for (key, values) in table {
         if !keys::is_key(key) {
-            let section = key.split('.').next().unwrap_or("");
-            let near: Vec<String> = keys::paths()
-                .into_iter()
-                .filter(|p| p.split('.').next() == Some(section) && !p.starts_with("sweep."))
-                .collect();
-            return bad(format!(
-                "sweep.vary: unknown key {key}{}",
-                if near.is_empty() {
-                    " (keys are section.key, e.g. \"model.K1\")".to_string()
-                } else {
-                    format!(" (keys of [{section}]: {})", near.join(", "))
-                }
-            ));
+            return Err(keys::unknown_key("sweep.vary", key));
         }
         if let Some((_, why)) = NOT_VARIABLE.iter().find(|(k, _)| k == key) {
             return bad(format!("sweep.vary: {key} cannot be varied: {why}"));

@@ -37,6 +37,7 @@ pub use aggregate::{
 pub use def::{
     cell_label, cell_values, parse_shard, Manifest, Status, SweepDef, Task, Varied, DEFAULT_SWEEP,
 };
+pub(crate) use store::read_jsonl;
 pub use store::{canonical, read_runs, record_line, RunLog, RunRecord};
 
 use super::ensemble::Ensemble;

@@ -5,6 +5,7 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use super::def::Task;
@@ -28,6 +29,17 @@ pub struct RunRecord {
 /// task (a task is counted once, by its first record). Returns the records and the byte length
 /// of the intact part.
 pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
+    read_jsonl(path, "run record", |r: &RunRecord| r.task.clone())
+}
+
+/// Reads a log of one JSON record per line, as a study appends it: a torn last line (a kill
+/// in mid-write) is dropped, a second record of the same `key` ignored. Returns the records
+/// and the byte length of the intact part (where appending resumes). A missing file is empty.
+pub(crate) fn read_jsonl<T: DeserializeOwned, K: Ord>(
+    path: &Path,
+    what: &str,
+    key: impl Fn(&T) -> K,
+) -> Result<(Vec<T>, u64), ConfigError> {
     let f = match File::open(path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
@@ -56,13 +68,10 @@ pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
         if !line.ends_with('\n') {
             break; // torn last line: dropped, and truncated before appending
         }
-        let rec: RunRecord = serde_json::from_str(&line).map_err(|e| {
-            ConfigError::new(format!(
-                "{}:{lineno}: not a run record: {e}",
-                path.display()
-            ))
+        let rec: T = serde_json::from_str(&line).map_err(|e| {
+            ConfigError::new(format!("{}:{lineno}: not a {what}: {e}", path.display()))
         })?;
-        if seen.insert(rec.task.clone()) {
+        if seen.insert(key(&rec)) {
             out.push(rec);
         }
         good += n as u64;
