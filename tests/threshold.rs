@@ -296,3 +296,30 @@ fn a_non_monotone_outcome_is_reported_with_every_flip() {
     assert!((r.threshold.unwrap() - first).abs() <= 0.02);
     assert_eq!(r.verdict, Verdict::Found);
 }
+
+#[test]
+fn a_run_that_fails_leaves_its_placement_failed_with_the_reason() {
+    // A step limit no run can live with: the outcome at the first value is unknown, not "no".
+    let base = exp(&["integrator.max_steps=3"]);
+    let def = ThresholdDef::new(
+        &base,
+        "model.K1",
+        (1.5, 3.0),
+        false,
+        Until::Reached,
+        vec![1],
+        None,
+        1e-2,
+        3,
+    )
+    .unwrap();
+    let r = find(&def, def.placements()[0], &Limits::default())
+        .unwrap()
+        .unwrap();
+    assert_eq!((r.verdict, r.runs, r.threshold), (Verdict::Failed, 1, None));
+    let why = r.failure.unwrap();
+    assert!(
+        why.starts_with("model.K1 = 1.5: ") && why.contains("max_steps"),
+        "{why}"
+    );
+}

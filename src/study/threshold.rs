@@ -457,6 +457,19 @@ pub struct ThresholdRecord {
     pub failure: Option<String>,
 }
 
+/// The record of a placement whose run failed numerically (its outcome there is unknown).
+fn failed(p: Placement, flips: Vec<Flip>, runs: usize, failure: Option<String>) -> ThresholdRecord {
+    ThresholdRecord {
+        placement: p,
+        verdict: Verdict::Failed,
+        threshold: None,
+        bracket: None,
+        flips,
+        runs,
+        failure,
+    }
+}
+
 /// Finds the threshold of one placement: the coarse scan, then each flip bisected.
 pub fn find(
     def: &ThresholdDef,
@@ -497,18 +510,7 @@ pub fn find(
     for &v in &values {
         match eval(v)? {
             None => return Ok(None),
-            Some(None) => {
-                let failure = failure.take();
-                return Ok(Some(ThresholdRecord {
-                    placement: p,
-                    verdict: Verdict::Failed,
-                    threshold: None,
-                    bracket: None,
-                    flips: Vec::new(),
-                    runs,
-                    failure,
-                }));
-            }
+            Some(None) => return Ok(Some(failed(p, Vec::new(), runs, failure.take()))),
             Some(Some(h)) => holds.push(h),
         }
     }
@@ -526,18 +528,7 @@ pub fn find(
             }
             match eval(m)? {
                 None => return Ok(None),
-                Some(None) => {
-                    let failure = failure.take();
-                    return Ok(Some(ThresholdRecord {
-                        placement: p,
-                        verdict: Verdict::Failed,
-                        threshold: None,
-                        bracket: None,
-                        flips,
-                        runs,
-                        failure,
-                    }));
-                }
+                Some(None) => return Ok(Some(failed(p, flips, runs, failure.take()))),
                 // Keep the flip between the ends: the end with the same outcome moves.
                 Some(Some(h)) if h == rising => b = m,
                 Some(Some(_)) => a = m,
