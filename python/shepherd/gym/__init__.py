@@ -310,9 +310,15 @@ class ShepherdingEnv(gymnasium.Env):
             return None
         sheep, y, target, r = self._b.native.positions(0)
         trail = np.array(self._trail) if self._trail else np.zeros((0, 2, 2))
-        if self._bounds is None:
-            pts = np.vstack([sheep, y[None, :], np.zeros((1, 2))])
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
+        # The frame holds the goal, the swarm and the whole of both trails; it only grows
+        # (a film of frames keeps its scale until something leaves it).
+        pts = np.vstack([sheep, y[None, :], np.zeros((1, 2)), trail.reshape(-1, 2)])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        if self._bounds is not None:
+            (x0, x1), (y0, y1) = self._bounds
+            if x0 <= lo[0] and y0 <= lo[1] and hi[0] <= x1 and hi[1] <= y1:
+                lo, hi = None, None
+        if lo is not None:
             c, half = (lo + hi) / 2, 0.55 * float(np.max(hi - lo)) + 0.5
             self._bounds = ((c[0] - half, c[0] + half), (c[1] - half, c[1] + half))
         t = float(self._b.last["t"][0]) if self._b.last is not None else 0.0
