@@ -137,15 +137,7 @@ fn a_study_killed_part_way_resumes_to_the_same_files() {
         .collect()
     };
     let whole = dir.path().join("whole");
-    let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
-        .args(args(&whole))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::succeed(Command::new(env!("CARGO_BIN_EXE_shepherd")).args(args(&whole)));
     // Killed once a placement is recorded, then run again.
     let part = dir.path().join("part");
     let child =
@@ -163,15 +155,7 @@ fn a_study_killed_part_way_resumes_to_the_same_files() {
         done < 8,
         "the kill came too late to test a resume ({done} done)"
     );
-    let again = Command::new(env!("CARGO_BIN_EXE_shepherd"))
-        .args(args(&part))
-        .output()
-        .unwrap();
-    assert!(
-        again.status.success(),
-        "{}",
-        String::from_utf8_lossy(&again.stderr)
-    );
+    let again = common::succeed(Command::new(env!("CARGO_BIN_EXE_shepherd")).args(args(&part)));
     let said = String::from_utf8_lossy(&again.stdout);
     assert!(said.contains("30 of 30 placements done"), "{said}");
     assert_eq!(csv(&part), csv(&whole));

@@ -87,24 +87,16 @@ pub struct PyEpisodes {
     batch: EpisodeBatch,
     control_period: f64,
     obs: Obs,
-    rows: Vec<usize>,
 }
 
 impl PyEpisodes {
-    fn reports<'py>(
-        &mut self,
-        py: Python<'py>,
-        reports: Vec<Report>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    fn reports<'py>(&self, py: Python<'py>, reports: Vec<Report>) -> PyResult<Bound<'py, PyDict>> {
         let n = reports.len();
         let rows = reports.first().map_or(0, |r| r.obs.len() / 2);
         if reports.iter().any(|r| r.obs.len() != 2 * rows) {
             return Err(PyValueError::new_err(
                 "the episodes of a batch have different numbers of sheep",
             ));
-        }
-        for (i, r) in reports.iter().enumerate() {
-            self.rows[i] = r.obs.len() / 2;
         }
         let d = PyDict::new(py);
         let obs: Vec<f32> = reports.iter().flat_map(|r| r.obs.iter().copied()).collect();
@@ -180,7 +172,6 @@ impl PyEpisodes {
             batch,
             control_period,
             obs,
-            rows: vec![0; n],
         })
     }
 

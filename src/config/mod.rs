@@ -581,6 +581,19 @@ impl Experiment {
         Ok(e)
     }
 
+    /// The same experiment with `sets` (`section.key=value`, as `--set` writes them) applied
+    /// to its spec and validated again, as its file would be with those overrides; `origin`
+    /// names where they came from in errors (e.g. `sweep.vary`).
+    pub fn with_sets(&self, sets: &[String], origin: &str) -> Result<Self, ConfigError> {
+        let mut t = Table::try_from(&self.spec).expect("an experiment serialises to TOML");
+        for o in sets {
+            Override::parse(o)?.apply(&mut t)?;
+        }
+        let mut spec = spec_from_table(t, origin)?;
+        spec.sweep = self.spec.sweep.clone();
+        Experiment::resolve(spec, &self.name, &self.base_dir)
+    }
+
     /// The same experiment with its spec changed by `edit`, validated again.
     pub fn with(&self, edit: impl FnOnce(&mut ExperimentSpec)) -> Result<Self, ConfigError> {
         let mut spec = self.spec.clone();

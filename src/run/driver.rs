@@ -94,6 +94,9 @@ pub(crate) struct RunState {
     /// Index k of the next sample instant k·T.
     pub next_sample: u64,
     hold: Hold,
+    /// (t, smallest pair distance) of the last sample taken, so that a caller asking for it at
+    /// that point does not compute it again.
+    pub sampled_pair: (f64, f64),
 }
 
 impl RunState {
@@ -132,6 +135,7 @@ impl RunState {
             held,
             next_sample: 1,
             hold,
+            sampled_pair: (f64::NAN, f64::NAN),
         }
     }
 
@@ -602,6 +606,7 @@ impl<'a> Driver<'a> {
             rhs_evals: self.s.count.get(),
         })?;
         self.s.samples += 1;
+        self.s.sampled_pair = (self.s.t, min_pair);
         Ok(min_pair)
     }
 

@@ -7,10 +7,12 @@
 //! [`EpisodeBatch`] keeps many episodes on worker threads (each episode stays on the thread
 //! that made it: the BDF integrator is not `Send`) and steps them all in one call.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use super::driver::{Driver, Flow, Hold, RunState};
+use super::experiment::experiment_recorders;
 use super::{Event, Limits, StopReason, Summary};
 use crate::config::Experiment;
 use crate::control::{lookup, Controller, LawContext, ParamValues};
@@ -19,7 +21,7 @@ use crate::integrate::Integrator;
 use crate::model::{min_pair_distance, Vec2};
 use crate::observe::Observer;
 use crate::problem::{Problem, ShepherdDynamics};
-use crate::record::{recorders, Outputs, RunFiles};
+use crate::record::{Outputs, RunFiles};
 
 /// How an episode is made: the experiment (its placement already chosen), the control
 /// period and what to record.
@@ -61,6 +63,9 @@ pub struct Snapshot {
     pub stop: Option<StopReason>,
 }
 
+/// A registered law built for an episode: its name, its parameters, the controller.
+type BuiltLaw = (String, BTreeMap<String, f64>, Arc<dyn Controller>);
+
 /// One run stepped by its caller, a control period at a time.
 pub struct Episode {
     problem: Problem,
@@ -71,8 +76,9 @@ pub struct Episode {
     files: RunFiles,
     /// Events already handed out by [`Episode::take_events`].
     events_seen: usize,
-    /// Laws built for this episode's model and period, by name (for baseline policies).
-    laws: Vec<(String, Arc<dyn Controller>)>,
+    /// Laws built for this episode's model and period, with their parameters (for baseline
+    /// policies, which ask for the same law at every step).
+    laws: Vec<BuiltLaw>,
 }
 
 impl Episode {
@@ -91,14 +97,8 @@ impl Episode {
         // The caller's velocity is held for T: there is no sliding mode to follow.
         problem.sample_period = Some(t);
         problem.dynamics = ShepherdDynamics::Raw;
-        let o = &spec.outputs;
-        let toml = if o.csv || o.rrd || o.mcap || o.viewer.is_some() {
-            exp.to_commented_toml()
-        } else {
-            String::new()
-        };
-        let dir = spec.dir.clone().unwrap_or_else(|| exp.out_dir.clone());
-        let (observer, files) = recorders(&dir, &exp.name, &toml, o)?;
+        let (observer, files) = experiment_recorders(exp, &spec.outputs, spec.dir.as_deref())?;
+        // The step limit, not the wall budget: an episode's wall time is mostly its caller's.
         let limits = Limits {
             max_steps: exp.max_steps,
             ..Limits::default()
@@ -192,6 +192,11 @@ impl Episode {
 
     /// The smallest distance between two sheep now.
     pub fn pair_distance(&self) -> f64 {
+        // A period that ends on an output time was just sampled there, distance and all.
+        let (t, d) = self.s.sampled_pair;
+        if t == self.s.t {
+            return d;
+        }
         let l = self.problem.layout();
         min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state))
     }
@@ -247,11 +252,10 @@ impl Episode {
     pub fn law_velocity(
         &mut self,
         name: &str,
-        params: &std::collections::BTreeMap<String, f64>,
+        params: &BTreeMap<String, f64>,
     ) -> Result<Vec2, ConfigError> {
-        let key = law_key(name, params);
-        let c = match self.laws.iter().find(|(k, _)| *k == key) {
-            Some((_, c)) => c.clone(),
+        let c = match self.laws.iter().find(|(n, p, _)| n == name && p == params) {
+            Some((_, _, c)) => c.clone(),
             None => {
                 let law = lookup(name)?;
                 let values = ParamValues::resolve(law.as_ref(), params)?;
@@ -262,18 +266,11 @@ impl Episode {
                         sample_period: self.problem.sample_period,
                     },
                 )?;
-                self.laws.push((key, c.clone()));
+                self.laws
+                    .push((name.to_string(), params.clone(), c.clone()));
                 c
             }
         };
         Ok(c.control(&self.problem.control_input(&self.s.state)))
     }
-}
-
-fn law_key(name: &str, params: &std::collections::BTreeMap<String, f64>) -> String {
-    let mut k = name.to_string();
-    for (p, v) in params {
-        k.push_str(&format!(";{p}={v:e}"));
-    }
-    k
 }

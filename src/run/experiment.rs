@@ -57,6 +57,24 @@ pub struct RunResult {
     pub trace: Option<Trace>,
 }
 
+/// The recorders of a run of `exp` writing `outputs` into `dir` (default: its `output.dir`),
+/// with the experiment's text stored in the recordings (a run that records nothing skips
+/// rendering it). [`run_experiment`] and [`super::Episode`] attach theirs here.
+pub(crate) fn experiment_recorders(
+    exp: &Experiment,
+    outputs: &Outputs,
+    dir: Option<&std::path::Path>,
+) -> Result<(Vec<Box<dyn Observer>>, RunFiles), Error> {
+    let dir = dir.map_or_else(|| exp.out_dir.clone(), |d| d.to_path_buf());
+    let o = outputs;
+    let toml = if o.csv || o.rrd || o.mcap || o.viewer.is_some() {
+        exp.to_commented_toml()
+    } else {
+        String::new()
+    };
+    recorders(&dir, &exp.name, &toml, o)
+}
+
 /// Runs `exp` as `request` asks: builds the problem (with the given controller, if any),
 /// attaches the recorders, integrates with the experiment's method, and returns the summary,
 /// the files and the trace. Errors are bad input ([`Error::Config`]), an unusable output
@@ -71,15 +89,8 @@ pub fn run_experiment(exp: &Experiment, request: RunRequest<'_>) -> Result<RunRe
         }
         None => exp,
     };
-    let dir = request.dir.clone().unwrap_or_else(|| exp.out_dir.clone());
-    let o = &request.outputs;
-    // The experiment's text goes into the recordings; a run that records nothing skips it.
-    let toml = if o.csv || o.rrd || o.mcap || o.viewer.is_some() {
-        exp.to_commented_toml()
-    } else {
-        String::new()
-    };
-    let (files_observers, files) = recorders(&dir, &exp.name, &toml, o)?;
+    let (files_observers, files) =
+        experiment_recorders(exp, &request.outputs, request.dir.as_deref())?;
     let mut trace = match request.keep {
         Keep::Nothing => None,
         Keep::Scalars => Some(Trace::default()),

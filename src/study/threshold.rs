@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use super::ensemble::Ensemble;
 use super::stats::quantile;
-use crate::config::{keys, spec_from_table, ConfigError, Experiment, Override};
+use crate::config::{keys, ConfigError, Experiment};
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{create_dir, write_atomic, FolderLock, Outputs};
@@ -286,7 +286,7 @@ impl ThresholdDef {
         if sizes.is_empty() || sizes.contains(&0) {
             return Err(ConfigError::new("--sizes: swarm sizes are at least 1"));
         }
-        let mut def = ThresholdDef {
+        let def = ThresholdDef {
             key: key.to_string(),
             range,
             log,
@@ -308,7 +308,6 @@ impl ThresholdDef {
                     ))
                 })?;
         }
-        def.experiment = base.to_commented_toml();
         Ok(def)
     }
 
@@ -323,16 +322,14 @@ impl ThresholdDef {
             .base
             .as_ref()
             .expect("a study made by new() has its base");
-        let mut t = toml::Table::try_from(&base.spec).expect("an experiment serialises to TOML");
-        for o in [
-            format!("{}={value:?}", self.key),
-            format!("scenario.n_sheep={n}"),
-            format!("scenario.seed={seed}"),
-        ] {
-            Override::parse(&o)?.apply(&mut t)?;
-        }
-        let spec = spec_from_table(t, "threshold")?;
-        Experiment::resolve(spec, &base.name, &base.base_dir)
+        base.with_sets(
+            &[
+                format!("{}={value:?}", self.key),
+                format!("scenario.n_sheep={n}"),
+                format!("scenario.seed={seed}"),
+            ],
+            "threshold",
+        )
     }
 
     /// The placements, in order: size, then seed.

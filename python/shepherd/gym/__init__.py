@@ -289,16 +289,16 @@ class ShepherdingEnv(gymnasium.Env):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         d, before, a = self._b.step(np.asarray(action).reshape(1, 2))
-        info_before, info_after = _info(before, 0), _info(d, 0)
-        info_before.setdefault("stop_reason", "")
-        info_after.setdefault("stop_reason", "")
-        reward = float(self._b.reward_fn(info_before, info_after, a[0]))
+        info = _info(d, 0)
+        # The reward sees a stop reason on both sides ("" while the episode runs).
+        reward = float(self._b.reward_fn({"stop_reason": "", **_info(before, 0)},
+                                         {"stop_reason": "", **info}, a[0]))
         stop = d["stop_reason"][0]
         terminated = stop in _TERMINAL
         truncated = stop in ("t_max", "wall_limit", "interrupted")
         if self.render_mode == "rgb_array":
             self._remember(d)
-        return d["obs"][0], reward, terminated, truncated, _info(d, 0)
+        return d["obs"][0], reward, terminated, truncated, info
 
     def _remember(self, d: Mapping[str, Any]) -> None:
         o = d["obs"][0]

@@ -489,15 +489,9 @@ fn toml_text(v: &toml::Value) -> String {
 /// The base experiment with each cell's values set, each value checked on its own first
 /// (so a value of the wrong type is named with its key).
 fn cell_experiments(base: &Experiment, vary: &[Varied]) -> Result<Vec<Experiment>, ConfigError> {
-    let table = toml::Table::try_from(&base.spec).expect("an experiment serialises to TOML");
     let build = |values: &[(&str, &str)]| -> Result<Experiment, ConfigError> {
-        let mut t = table.clone();
-        for (k, v) in values {
-            Override::parse(&format!("{k}={v}"))?.apply(&mut t)?;
-        }
-        let mut spec = spec_from_table(t, "sweep.vary")?;
-        spec.sweep = base.spec.sweep.clone();
-        Experiment::resolve(spec, &base.name, &base.base_dir)
+        let sets: Vec<String> = values.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        base.with_sets(&sets, "sweep.vary")
     };
     for v in vary {
         for value in &v.values {
