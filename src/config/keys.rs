@@ -244,6 +244,10 @@ pub const KEYS: &[Key] = &[
         "run.max_wall",
         "wall-clock budget in seconds (default none); past it the run ends as wall_limit",
     ),
+    key(
+        "run.threads",
+        "threads of one run's RHS from 512 sheep on (default: every core; same results on any number); studies keep one per run",
+    ),
     key("output.dir", "the output folder"),
     key("output.csv", "write <dir>/<name>.csv (one row per sample)"),
     key("output.rrd", "write <dir>/<name>.rrd (Rerun)"),
@@ -537,6 +541,7 @@ mod tests {
         s.scenario.csv = Some("x.csv".into());
         s.integrator.max_steps = Some(1);
         s.run.max_wall = Some(1.0);
+        s.run.threads = Some(2);
         s.controller.sample_period = Some(1.0);
         s
     }

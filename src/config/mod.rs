@@ -100,6 +100,8 @@ pub struct Experiment {
     pub max_steps: Option<u64>,
     /// Wall-clock budget of a run.
     pub max_wall: Option<f64>,
+    /// Threads of one run's RHS (`run.threads`; every core by default).
+    pub threads: usize,
     /// End of the time span.
     pub t_max: f64,
     /// Stop radius on |x_T|.
@@ -519,6 +521,11 @@ impl Experiment {
             Some(w) => Some(positive("run.max_wall", w)?),
             None => None,
         };
+        let threads = match r.threads {
+            Some(t) if t >= 1 => t as usize,
+            Some(t) => return err(format!("run.threads = {t}: need at least 1")),
+            None => std::thread::available_parallelism().map_or(1, |c| c.get()),
+        };
         let e = Experiment {
             name,
             model,
@@ -532,6 +539,7 @@ impl Experiment {
             integrator,
             max_steps,
             max_wall,
+            threads,
             t_max,
             stop_radius: non_negative("run.stop_radius", r.stop_radius)?,
             output_interval,
@@ -767,7 +775,7 @@ impl Experiment {
         }
         Ok(Problem {
             name: self.name.clone(),
-            swarm: Swarm::new(self.model, layout.n),
+            swarm: Swarm::new(self.model, layout.n).with_threads(self.threads),
             controller,
             dynamics,
             target: self.target,

@@ -357,6 +357,10 @@ pub struct RunSpec {
     /// Wall-clock budget of a run in seconds; the run ends as `wall_limit` past it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_wall: Option<f64>,
+    /// Threads one run's right-hand side may use (default: every core); results do not
+    /// depend on it. Studies run one thread per run whatever it says.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threads: Option<i64>,
 }
 
 impl Default for RunSpec {
@@ -367,6 +371,7 @@ impl Default for RunSpec {
             output_interval: 0.05,
             collision_distance: 1e-9,
             max_wall: None,
+            threads: None,
         }
     }
 }

@@ -6,10 +6,12 @@ mod jacobian;
 mod params;
 mod placement;
 mod swarm;
+pub mod team;
 
 pub use forces::Vec2;
 pub use params::{section_v, ModelParams, ModelSpec};
 pub use placement::{place_random, read_positions};
 pub use swarm::{
-    kernel_name, min_pair_distance, min_pair_distance_portable, pair_forces_portable, Layout, Swarm,
+    chunks, kernel_name, min_pair_distance, min_pair_distance_portable, pair_forces,
+    pair_forces_chunked, pair_forces_portable, Layout, Swarm, CHUNKED_FROM,
 };

@@ -7,12 +7,64 @@
 //! (φ_b is odd, so f_ij = −f_ji); the shepherd term is O(N). Nothing allocates.
 
 use super::forces::{f_y_scale, Vec2};
+use super::team::{self, Team};
 use super::ModelParams;
 
 /// Lanes of the fixed-order sums; four f64 fill one AVX register or two SSE2 ones.
 const LANES: usize = 4;
 /// Pairs per block of the repulsion loop (two 512-byte stack buffers).
 const BLOCK: usize = 64;
+
+/// Swarms from this size on split the pair loop into a fixed list of chunks ([`chunks`]),
+/// which a [`Team`] of threads may share; below it the loop runs whole. The split sums in
+/// another order, so the size, never the number of threads, decides which loop a run gets:
+/// its results are the same bits on one thread or many. Measured (benches/rhs.rs, two
+/// threads against the whole loop): 1.05× at N = 200, 1.28× at 300, 1.39× at 512, 1.63× at
+/// 1 024, 1.77× at 2 000; on one thread the split loop costs 6–10 % more below N = 2 000, which
+/// a sweep (one thread per run) pays from here on.
+pub const CHUNKED_FROM: usize = 512;
+
+/// Chunks of the split pair loop for `n` sheep, a function of `n` only: 8, and 16 from 8 192
+/// sheep on. Each chunk ends with a pass over the blocks it touched (about 1 % of its work at
+/// N = 2 000), so fewer is faster on one thread; 8 keep up to 8 threads busy, and on two
+/// threads 16 win at N = 10 000 (2.0× against the whole loop, 8: 1.76×).
+pub fn chunks(n: usize) -> usize {
+    if n < 8192 {
+        8
+    } else {
+        16
+    }
+}
+
+/// Boundaries of `k` chunks over `units` rows of a triangular loop (row u does `units − u`
+/// units of work), so that the chunks do about equal work: chunk c is rows
+/// `bounds[c]..bounds[c + 1]`.
+fn plan(units: usize, k: usize, bounds: &mut Vec<usize>) {
+    bounds.clear();
+    bounds.push(0);
+    let total = (units * (units + 1) / 2) as f64;
+    let mut done = 0.0;
+    let mut row = 0;
+    for c in 1..k {
+        let goal = total * c as f64 / k as f64;
+        while row < units && done < goal {
+            done += (units - row) as f64;
+            row += 1;
+        }
+        bounds.push(row);
+    }
+    bounds.push(units);
+}
+
+/// Runs a job of k chunks (`chunk(i)` for i < k) on a team or on the calling thread.
+type RunChunks<'a> = &'a dyn Fn(usize, &(dyn Fn(usize) + Sync));
+
+/// A raw pointer a chunk may carry to another thread; each chunk writes only its own part.
+#[derive(Clone, Copy)]
+struct Shared<T>(*mut T);
+// SAFETY: used only for buffers that outlive the job and whose parts are disjoint per chunk.
+unsafe impl<T> Send for Shared<T> {}
+unsafe impl<T> Sync for Shared<T> {}
 
 /// Where each quantity lives in the flat state vector of a swarm of `n` sheep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -78,6 +130,8 @@ pub struct Swarm {
     pub params: ModelParams,
     /// State layout.
     pub layout: Layout,
+    /// Threads one evaluation may use (from [`CHUNKED_FROM`] sheep on; 1: the caller's only).
+    pub threads: usize,
 }
 
 /// s(r²) with φ_b(x) = s·x (eq. `phi_b_bounded`), in one branch-free expression:
@@ -96,7 +150,14 @@ impl Swarm {
         Swarm {
             params,
             layout: Layout { n },
+            threads: 1,
         }
+    }
+
+    /// The same swarm, evaluated on up to `threads` threads (see [`CHUNKED_FROM`]).
+    pub fn with_threads(mut self, threads: usize) -> Self {
+        self.threads = threads.max(1);
+        self
     }
 
     /// f_ai + f_bi (eqs. `fai`, `fbi_bounded`) for every sheep, written into `(fx, fy)`.
@@ -110,7 +171,16 @@ impl Swarm {
             fx[i] = -p.m_a * (nf * xs[i] - sx);
             fy[i] = -p.m_a * (nf * ys[i] - sy);
         }
-        kernel()(xs, ys, fx, fy, p.l_b, p.m_b);
+        if n >= CHUNKED_FROM {
+            let threads = if team::is_serial_here() {
+                1
+            } else {
+                self.threads
+            };
+            pair_forces_chunked(xs, ys, fx, fy, p.l_b, p.m_b, team::team(threads));
+        } else {
+            kernel()(xs, ys, fx, fy, p.l_b, p.m_b);
+        }
     }
 
     /// w_i = f_ai + f_bi for one sheep (eq. `wt` for i = T), in O(N).
@@ -186,6 +256,13 @@ fn kernel() -> PairKernel {
     KERNEL.get_or_init(choose_kernel).1
 }
 
+/// The whole pair loop of this CPU's kernel ([`kernel_name`]): adds Σ_{j≠i} φ_b(x_i − x_j)
+/// into (fx, fy), one thread, at any N (what [`Swarm::interactions`] runs below
+/// [`CHUNKED_FROM`]).
+pub fn pair_forces(xs: &[f64], ys: &[f64], fx: &mut [f64], fy: &mut [f64], l_b: f64, m_b: f64) {
+    kernel()(xs, ys, fx, fy, l_b, m_b)
+}
+
 /// The portable pair loop, written so that the compiler vectorises it for any target.
 pub fn pair_forces_portable(
     xs: &[f64],
@@ -195,13 +272,26 @@ pub fn pair_forces_portable(
     l_b: f64,
     m_b: f64,
 ) {
-    let n = xs.len();
+    portable_rows(xs, ys, fx, fy, 0..xs.len(), l_b, m_b);
+}
+
+/// The portable loop over the pairs (i, j > i) for i in `rows`, adding into `fx, fy` (full
+/// length; only indices from `rows.start` on are touched).
+fn portable_rows(
+    xs: &[f64],
+    ys: &[f64],
+    fx: &mut [f64],
+    fy: &mut [f64],
+    rows: std::ops::Range<usize>,
+    l_b: f64,
+    m_b: f64,
+) {
     // Per sheep i, the pairs (i, j > i) in blocks: a map that the compiler vectorises
     // (forces, scattered into f_j) writes f_ij to stack buffers, then a fixed 4-lane sum
     // adds them into f_i. A running sum inside the map would serialise it.
     let mut px = [0.0f64; BLOCK];
     let mut py = [0.0f64; BLOCK];
-    for i in 0..n {
+    for i in rows {
         let (xi, yi) = (xs[i], ys[i]);
         let (fx_head, fx_tail) = fx.split_at_mut(i + 1);
         let (fy_head, fy_tail) = fy.split_at_mut(i + 1);
@@ -235,6 +325,68 @@ pub fn pair_forces_portable(
         fx_head[i] += (acc[0] + acc[1]) + (acc[2] + acc[3]);
         fy_head[i] += (acc[4] + acc[5]) + (acc[6] + acc[7]);
     }
+}
+
+/// The split pair loop ([`CHUNKED_FROM`]): the same sums as the whole loop, grouped by chunk
+/// of rows; each chunk adds into its own buffer, on whichever thread of `team` takes it, and
+/// the buffers are added into (fx, fy) in chunk order.
+pub fn pair_forces_chunked(
+    xs: &[f64],
+    ys: &[f64],
+    fx: &mut [f64],
+    fy: &mut [f64],
+    l_b: f64,
+    m_b: f64,
+    team: Option<&Team>,
+) {
+    let n = xs.len();
+    assert!(ys.len() == n && fx.len() == n && fy.len() == n);
+    let run = |k: usize, job: &(dyn Fn(usize) + Sync)| match team {
+        Some(t) => t.run(k, job),
+        None => (0..k).for_each(job),
+    };
+    #[cfg(target_arch = "x86_64")]
+    if kernel_name() == "avx512" {
+        avx512::pair_forces_chunked(xs, ys, fx, fy, l_b, m_b, &run);
+        return;
+    }
+    PORTABLE_CHUNKS.with_borrow_mut(|buf| {
+        let k = chunks(n);
+        let (bounds, out) = (&mut buf.0, &mut buf.1);
+        plan(n, k, bounds);
+        out.resize(2 * k * n, 0.0);
+        let base = Shared(out.as_mut_ptr());
+        let bounds = &*bounds;
+        run(k, &|c| {
+            let (r0, r1) = (bounds[c], bounds[c + 1]);
+            // SAFETY: chunk c alone uses out[2cn .. 2(c + 1)n], which `out` holds.
+            let (ox, oy) = unsafe {
+                let p = { base }.0.add(2 * c * n);
+                (
+                    std::slice::from_raw_parts_mut(p, n),
+                    std::slice::from_raw_parts_mut(p.add(n), n),
+                )
+            };
+            ox[r0..].fill(0.0);
+            oy[r0..].fill(0.0);
+            portable_rows(xs, ys, ox, oy, r0..r1, l_b, m_b);
+        });
+        for i in 0..n {
+            let (mut sx, mut sy) = (0.0, 0.0);
+            for c in (0..k).take_while(|&c| bounds[c] <= i) {
+                sx += out[2 * c * n + i];
+                sy += out[(2 * c + 1) * n + i];
+            }
+            fx[i] += sx;
+            fy[i] += sy;
+        }
+    });
+}
+
+thread_local! {
+    /// The portable split loop's chunk bounds and per-chunk sums.
+    static PORTABLE_CHUNKS: std::cell::RefCell<(Vec<usize>, Vec<f64>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
 }
 
 /// The pair loop with AVX-512, tiled: sheep in blocks of eight, and a block pair (I, J) visited
@@ -381,14 +533,16 @@ mod avx512 {
                 for r in 1..=W / 2 {
                     let half = if r == W / 2 { 0x0f } else { 0xff };
                     let mask = vi & vi.rotate_right(r as u32) & half;
-                    meet(&c, pi.add(8 * r), mask, xi, yi, &mut ax, &mut ay);
+                    let q = pi.add(8 * r);
+                    meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
                 }
                 for bj in bi + 1..nb {
                     let vj = if bj + 1 == nb { last_valid } else { 0xff };
                     let p = base.add(bj * BLOCK_SCRATCH);
                     for r in 0..W {
                         let mask = vj.rotate_right(r as u32);
-                        meet(&c, p.add(8 * r), mask, xi, yi, &mut ax, &mut ay);
+                        let q = p.add(8 * r);
+                        meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
                     }
                 }
                 let (qx, qy) = (pi.add(SX), pi.add(SY));
@@ -405,6 +559,188 @@ mod avx512 {
                     let (qx, qy) = (p.add(SX + 8 * r), p.add(SY + 8 * r));
                     tx = _mm512_add_pd(tx, _mm512_permutexvar_pd(back, _mm512_load_pd(qx)));
                     ty = _mm512_add_pd(ty, _mm512_permutexvar_pd(back, _mm512_load_pd(qy)));
+                }
+                let m = valid_lanes(b, n);
+                let (px, py) = (fx.as_mut_ptr().add(b * W), fy.as_mut_ptr().add(b * W));
+                let gx = _mm512_fmadd_pd(mb, tx, _mm512_maskz_loadu_pd(m, px));
+                let gy = _mm512_fmadd_pd(mb, ty, _mm512_maskz_loadu_pd(m, py));
+                _mm512_mask_storeu_pd(px, m, gx);
+                _mm512_mask_storeu_pd(py, m, gy);
+            }
+        }
+    }
+
+    thread_local! {
+        /// The caller's chunk bounds and per-chunk results of the split loop.
+        static SPLIT_BUF: RefCell<(Vec<usize>, Vec<Line>)> =
+            const { RefCell::new((Vec::new(), Vec::new())) };
+        /// A thread's own copy of the rotated positions (for the evaluation `.0`) with its
+        /// working sums beside them, laid out as [`tiled`]'s scratch; the sums are zero
+        /// between chunks.
+        static SPLIT_LOCAL: RefCell<(u64, Vec<Line>)> = const { RefCell::new((0, Vec::new())) };
+    }
+
+    /// Numbers the split loop's evaluations, so that a thread rotates the positions of each
+    /// once, on its first chunk of it.
+    static EVALUATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
+    /// [`super::pair_forces_chunked`] on AVX-512: the tiled loop with its block rows split
+    /// into chunks. A thread keeps the rotated positions beside its own working sums (the
+    /// layout of [`tiled`], whose loop runs 7 % slower on two separate buffers); chunk c sums
+    /// its J sides there, then leaves one vector pair per block (unrotated) in its result
+    /// lines, which are added in chunk order.
+    pub(super) fn pair_forces_chunked(
+        xs: &[f64],
+        ys: &[f64],
+        fx: &mut [f64],
+        fy: &mut [f64],
+        l_b: f64,
+        m_b: f64,
+        run: super::RunChunks<'_>,
+    ) {
+        assert!(std::arch::is_x86_feature_detected!("avx512f"));
+        let n = xs.len();
+        assert!(ys.len() == n && fx.len() == n && fy.len() == n);
+        if n < 2 {
+            return;
+        }
+        let nb = n.div_ceil(W);
+        let eval = EVALUATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        SPLIT_BUF.with_borrow_mut(|(bounds, out)| {
+            let k = super::chunks(n);
+            super::plan(nb, k, bounds);
+            out.resize(k * nb * 2, Line([0.0; W]));
+            let out_at = super::Shared(out.as_mut_ptr().cast::<f64>());
+            let bounds = &*bounds;
+            run(k, &|c| {
+                SPLIT_LOCAL.with_borrow_mut(|(seen, local)| {
+                    let lines = nb * BLOCK_SCRATCH / W;
+                    if local.len() < lines {
+                        local.resize(lines, Line([0.0; W]));
+                        *seen = 0;
+                    }
+                    let base = local.as_mut_ptr().cast::<f64>();
+                    // SAFETY: AVX-512F is available; `local` holds nb blocks of scratch;
+                    // chunk c alone writes its result lines out[2·nb·c ..][..2·nb].
+                    unsafe {
+                        if *seen != eval {
+                            rotations(xs, ys, base);
+                            *seen = eval;
+                        }
+                        let out = { out_at }.0.add(c * nb * 2 * W);
+                        chunk_rows(n, (bounds[c], bounds[c + 1]), l_b, base, out)
+                    }
+                })
+            });
+            // SAFETY: AVX-512F is available; masked loads and stores touch only sheep.
+            unsafe { reduce(n, k, bounds, out.as_ptr().cast(), m_b, fx, fy) };
+        })
+    }
+
+    /// Rotations of every block's positions into the scratch at `base` (the sums untouched).
+    ///
+    /// # Safety
+    /// AVX-512F must be available; `base` must hold ⌈n/8⌉·256 f64, 64-byte aligned.
+    #[target_feature(enable = "avx512f")]
+    unsafe fn rotations(xs: &[f64], ys: &[f64], base: *mut f64) {
+        let n = xs.len();
+        // SAFETY: as documented; masked loads touch only sheep.
+        unsafe {
+            for b in 0..n.div_ceil(W) {
+                let m = valid_lanes(b, n);
+                let x = _mm512_maskz_loadu_pd(m, xs.as_ptr().add(b * W));
+                let y = _mm512_maskz_loadu_pd(m, ys.as_ptr().add(b * W));
+                let p = base.add(b * BLOCK_SCRATCH);
+                for r in 0..W {
+                    let idx = rotation(r);
+                    _mm512_store_pd(p.add(8 * r), _mm512_permutexvar_pd(idx, x));
+                    _mm512_store_pd(p.add(RY + 8 * r), _mm512_permutexvar_pd(idx, y));
+                }
+            }
+        }
+    }
+
+    /// Block rows `rows.0..rows.1` against every later block, the J sides into the sums of
+    /// the scratch at `base` (zero on entry and on exit), then each touched block's sums
+    /// unrotated into `out` (x then y, one vector each per block).
+    ///
+    /// # Safety
+    /// AVX-512F must be available; `base` must hold ⌈n/8⌉·256 f64 (positions rotated) and
+    /// `out` ⌈n/8⌉·16, both 64-byte aligned.
+    #[target_feature(enable = "avx512f")]
+    unsafe fn chunk_rows(n: usize, rows: (usize, usize), l_b: f64, base: *mut f64, out: *mut f64) {
+        let nb = n.div_ceil(W);
+        let c = Consts::new(l_b);
+        let last_valid = valid_lanes(nb - 1, n);
+        // SAFETY: as documented; every pointer is a whole vector inside its buffer.
+        unsafe {
+            for bi in rows.0..rows.1 {
+                let pi = base.add(bi * BLOCK_SCRATCH);
+                let (xi, yi) = (_mm512_load_pd(pi), _mm512_load_pd(pi.add(RY)));
+                let (mut ax, mut ay) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+                let vi = valid_lanes(bi, n);
+                for r in 1..=W / 2 {
+                    let half = if r == W / 2 { 0x0f } else { 0xff };
+                    let mask = vi & vi.rotate_right(r as u32) & half;
+                    let q = pi.add(8 * r);
+                    meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
+                }
+                for bj in bi + 1..nb {
+                    let vj = if bj + 1 == nb { last_valid } else { 0xff };
+                    let p = base.add(bj * BLOCK_SCRATCH);
+                    for r in 0..W {
+                        let mask = vj.rotate_right(r as u32);
+                        let q = p.add(8 * r);
+                        meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
+                    }
+                }
+                let (qx, qy) = (pi.add(SX), pi.add(SY));
+                _mm512_store_pd(qx, _mm512_add_pd(_mm512_load_pd(qx), ax));
+                _mm512_store_pd(qy, _mm512_add_pd(_mm512_load_pd(qy), ay));
+            }
+            let zero = _mm512_setzero_pd();
+            for b in rows.0..nb {
+                let p = base.add(b * BLOCK_SCRATCH);
+                let (mut tx, mut ty) = (zero, zero);
+                for r in 0..W {
+                    let back = rotation((W - r) % W);
+                    let (qx, qy) = (p.add(SX + 8 * r), p.add(SY + 8 * r));
+                    tx = _mm512_add_pd(tx, _mm512_permutexvar_pd(back, _mm512_load_pd(qx)));
+                    ty = _mm512_add_pd(ty, _mm512_permutexvar_pd(back, _mm512_load_pd(qy)));
+                    _mm512_store_pd(qx, zero);
+                    _mm512_store_pd(qy, zero);
+                }
+                _mm512_store_pd(out.add(b * 2 * W), tx);
+                _mm512_store_pd(out.add(b * 2 * W + W), ty);
+            }
+        }
+    }
+
+    /// Adds m_b times the chunks' results, in chunk order, into (fx, fy).
+    ///
+    /// # Safety
+    /// AVX-512F must be available; `out` must hold the k chunks' result lines, as written by
+    /// [`chunk_rows`] for blocks from each chunk's first row on.
+    #[target_feature(enable = "avx512f")]
+    unsafe fn reduce(
+        n: usize,
+        k: usize,
+        bounds: &[usize],
+        out: *const f64,
+        m_b: f64,
+        fx: &mut [f64],
+        fy: &mut [f64],
+    ) {
+        let nb = n.div_ceil(W);
+        let mb = _mm512_set1_pd(m_b);
+        // SAFETY: as documented; masked loads and stores touch only sheep.
+        unsafe {
+            for b in 0..nb {
+                let (mut tx, mut ty) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+                for c in (0..k).take_while(|&c| bounds[c] <= b) {
+                    let o = out.add(c * nb * 2 * W + b * 2 * W);
+                    tx = _mm512_add_pd(tx, _mm512_load_pd(o));
+                    ty = _mm512_add_pd(ty, _mm512_load_pd(o.add(W)));
                 }
                 let m = valid_lanes(b, n);
                 let (px, py) = (fx.as_mut_ptr().add(b * W), fy.as_mut_ptr().add(b * W));
@@ -499,15 +835,17 @@ mod avx512 {
     }
 
     /// One rotation of a block pair: the eight pairs of the I lanes (xi, yi) with the J
-    /// rotation whose positions sit at `q` (x at q, y at q + RY, sums at q + SX, q + SY);
-    /// the I side adds into (ax, ay), the J side into its rotation's sums.
+    /// rotation whose positions sit at `p` (x at p, y at p + 64) and whose sums sit at `q`
+    /// (x at q, y at q + 64); the I side adds into (ax, ay), the J side into those sums.
     ///
     /// # Safety
-    /// AVX-512F must be enabled, and `q` must be rotation r of a block's scratch share, as
-    /// in [`tiled`].
+    /// AVX-512F must be enabled, and `p`, `q` must be rotation r of a block's positions and
+    /// sums, as in [`tiled`] and [`chunk_rows`].
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     unsafe fn meet(
         c: &Consts,
+        p: *const f64,
         q: *mut f64,
         mask: __mmask8,
         xi: __m512d,
@@ -517,11 +855,11 @@ mod avx512 {
     ) {
         // SAFETY: as documented; every access is one aligned vector of that share.
         unsafe {
-            let (xj, yj) = (_mm512_load_pd(q), _mm512_load_pd(q.add(RY)));
+            let (xj, yj) = (_mm512_load_pd(p), _mm512_load_pd(p.add(RY)));
             let (s, dx, dy) = scale(c, mask, xi, yi, xj, yj);
             *ax = _mm512_fmadd_pd(s, dx, *ax);
             *ay = _mm512_fmadd_pd(s, dy, *ay);
-            let (qx, qy) = (q.add(SX), q.add(SY));
+            let (qx, qy) = (q, q.add(RY));
             _mm512_store_pd(qx, _mm512_fnmadd_pd(s, dx, _mm512_load_pd(qx)));
             _mm512_store_pd(qy, _mm512_fnmadd_pd(s, dy, _mm512_load_pd(qy)));
         }

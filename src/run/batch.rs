@@ -48,6 +48,8 @@ impl EpisodeBatch {
             let handle = std::thread::Builder::new()
                 .name(format!("shepherd-episodes-{k}"))
                 .spawn(move || {
+                    // The workers are the parallelism: one thread per episode.
+                    crate::model::team::serial_here();
                     let mut slots: Vec<Option<Episode>> = (0..count).map(|_| None).collect();
                     while let Some(job) = receive(&rx, spin) {
                         job(&mut slots, first);

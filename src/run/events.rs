@@ -91,6 +91,56 @@ pub(crate) struct Watch {
     steps: u64,
     pub fired: Fired,
     wall: Instant,
+    pairs: PairBound,
+}
+
+/// A lower bound on the smallest pair distance that lets [`Watch::check`] skip its O(N²)
+/// computation at a step where the distance cannot matter. If every sheep moved by at most δ
+/// relative to a common shift c since a step where the distance was d₀, then every pair
+/// distance is at least d₀ − 2δ (|(x_i − x_j) − (x_i⁰ − x_j⁰)| = |(Δx_i − c) − (Δx_j − c)|);
+/// c is the mean displacement, so a herd moving as one keeps δ small. While the bound stays
+/// above both the collision distance and the smallest distance seen so far, the distance at
+/// this step is known to change neither the collision test nor the run's minimum, so the
+/// skipped steps leave every result the same, bit for bit.
+#[derive(Debug)]
+struct PairBound {
+    /// The distance at the reference step (+∞: none yet).
+    d0: f64,
+    /// Sheep positions at the reference step, x then y.
+    at: Vec<f64>,
+}
+
+impl PairBound {
+    /// Whether the smallest pair distance of `xs, ys` is certainly above `floor`.
+    fn certainly_above(&self, xs: &[f64], ys: &[f64], floor: f64) -> bool {
+        let n = xs.len();
+        if !self.d0.is_finite() || self.at.len() != 2 * n || n == 0 {
+            return false;
+        }
+        let (x0, y0) = self.at.split_at(n);
+        let (mut cx, mut cy) = (0.0, 0.0);
+        for i in 0..n {
+            cx += xs[i] - x0[i];
+            cy += ys[i] - y0[i];
+        }
+        let (cx, cy) = (cx / n as f64, cy / n as f64);
+        let mut m2 = 0.0f64;
+        for i in 0..n {
+            let (dx, dy) = (xs[i] - x0[i] - cx, ys[i] - y0[i] - cy);
+            m2 = m2.max(dx * dx + dy * dy);
+        }
+        // The margin covers the rounding of d₀, δ and the distance the skipped step would
+        // have computed, all far below 1e-9 of the positions' scale.
+        let margin = 1e-9 * (1.0 + self.d0);
+        self.d0 - 2.0 * m2.sqrt() - margin > floor
+    }
+
+    fn reset(&mut self, d: f64, xs: &[f64], ys: &[f64]) {
+        self.d0 = d;
+        self.at.clear();
+        self.at.extend_from_slice(xs);
+        self.at.extend_from_slice(ys);
+    }
 }
 
 impl Watch {
@@ -104,6 +154,10 @@ impl Watch {
             steps: 0,
             fired: Fired::default(),
             wall: Instant::now(),
+            pairs: PairBound {
+                d0: f64::INFINITY,
+                at: Vec::new(),
+            },
         }
     }
 
@@ -125,7 +179,17 @@ impl Watch {
             return true;
         }
         let l = p.layout();
-        let d = min_pair_distance(l.xs(y), l.ys(y));
+        let (xs, ys) = (l.xs(y), l.ys(y));
+        let d = if self
+            .pairs
+            .certainly_above(xs, ys, self.min_dist.max(p.collision_distance))
+        {
+            f64::INFINITY
+        } else {
+            let d = min_pair_distance(xs, ys);
+            self.pairs.reset(d, xs, ys);
+            d
+        };
         let [collision, target, entry, exit] = &mut f.located;
         *collision = d < p.collision_distance;
         *target = p.target_distance(y) < p.stop_radius;
@@ -218,5 +282,52 @@ impl Watch {
     /// The step limit being watched.
     pub fn max_steps(&self) -> Option<u64> {
         self.limits.max_steps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (no dependency for one test).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn the_pair_bound_never_skips_a_distance_that_matters() {
+        let mut r = 7u64;
+        let n = 40;
+        let mut xs: Vec<f64> = (0..n).map(|_| 10.0 * lcg(&mut r)).collect();
+        let mut ys: Vec<f64> = (0..n).map(|_| 10.0 * lcg(&mut r)).collect();
+        let mut b = PairBound {
+            d0: f64::INFINITY,
+            at: Vec::new(),
+        };
+        let (mut skipped, mut tested) = (0, 0);
+        for step in 0..4000 {
+            // A herd drifting as one, with small relative motions (larger now and then).
+            let jitter = if step % 97 == 0 { 0.05 } else { 0.002 };
+            let (sx, sy) = (0.3 * lcg(&mut r), -0.2 * lcg(&mut r));
+            for i in 0..n {
+                xs[i] += sx + jitter * (lcg(&mut r) - 0.5);
+                ys[i] += sy + jitter * (lcg(&mut r) - 0.5);
+            }
+            let d = min_pair_distance(&xs, &ys);
+            // Floors near the true distance, above and below it.
+            let floor = d * (0.9 + 0.2 * lcg(&mut r));
+            if b.certainly_above(&xs, &ys, floor) {
+                assert!(d > floor, "step {step}: skipped d = {d} ≤ floor {floor}");
+                skipped += 1;
+            } else {
+                b.reset(d, &xs, &ys);
+            }
+            tested += 1;
+        }
+        // The common shift is taken out: a drifting herd is mostly skipped.
+        assert!(skipped > tested / 4, "{skipped} of {tested} skipped");
     }
 }

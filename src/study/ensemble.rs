@@ -123,6 +123,8 @@ impl Ensemble {
                 let (order, next, limits, work) = (&order, &next, &limits, &work);
                 let scoped = &self.worker_scope;
                 scope.spawn(move || {
+                    // Studies run one thread per run (the workers are the parallelism).
+                    crate::model::team::serial_here();
                     let mut body = || loop {
                         if self.interrupt.load(Ordering::Relaxed) {
                             break;

@@ -226,6 +226,15 @@ pub struct RunArgs {
     /// No progress line on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Threads for the run's right-hand side (run.threads; default: every core). Used from
+    /// 512 sheep on; the results are the same on any number.
+    #[arg(
+        long = "threads",
+        short = 'j',
+        value_name = "K",
+        allow_hyphen_values = true
+    )]
+    pub threads: Option<i64>,
 }
 
 /// Where `rerun` listens by default.

@@ -63,7 +63,13 @@ fn load_one(a: &args::ExperimentArgs, out_is_output_dir: bool) -> Result<Experim
 }
 
 fn run(a: &args::RunArgs) -> Result<u8, Error> {
-    let exp = load_one(&a.exp, true)?;
+    let mut exp = load_one(&a.exp, true)?;
+    if let Some(t) = a.threads {
+        if t < 1 {
+            return Err(ConfigError::new(format!("--threads {t}: need at least 1")).into());
+        }
+        exp.threads = t as usize;
+    }
     let conditions = Conditions::of(&exp.model, exp.n_sheep());
     let outputs = Outputs {
         csv: exp.write_csv && !a.no_csv,

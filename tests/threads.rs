@@ -1,0 +1,123 @@
+//! One run's right-hand side on several threads: the split pair loop gives the same bits on
+//! any number of threads, and a large run is the same run on one thread and on two.
+
+mod common;
+
+use std::process::Command;
+
+use shepherd::model::{pair_forces, pair_forces_chunked, team, CHUNKED_FROM};
+use shepherd::observe::Trace;
+use shepherd::Limits;
+
+/// A random swarm of `n` sheep in a square of side `side` (deterministic).
+fn swarm(n: usize, side: f64, seed: u64) -> (Vec<f64>, Vec<f64>) {
+    let mut s = seed;
+    let mut next = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64 * side
+    };
+    let xs = (0..n).map(|_| next()).collect();
+    let ys = (0..n).map(|_| next()).collect();
+    (xs, ys)
+}
+
+#[test]
+fn the_split_pair_loop_gives_the_same_bits_on_any_number_of_threads() {
+    // Sizes off the 8-lane blocks, and one past the 16-chunk size.
+    for (n, side) in [(CHUNKED_FROM + 3, 30.0), (1501, 40.0), (8199, 110.0)] {
+        let (xs, ys) = swarm(n, side, n as u64);
+        let (l_b, m_b) = (1.0, 5.0);
+        let eval = |threads: usize| {
+            let (mut fx, mut fy) = (vec![0.5; n], vec![-0.25; n]);
+            pair_forces_chunked(&xs, &ys, &mut fx, &mut fy, l_b, m_b, team::team(threads));
+            (fx, fy)
+        };
+        let one = eval(1);
+        assert_eq!(team::team(2).map(|t| t.threads()), Some(2));
+        for threads in [2, 3] {
+            assert!(
+                eval(threads) == one,
+                "N = {n}: {threads} threads differ from one"
+            );
+        }
+        // The split loop sums the same terms in another order: equal to rounding.
+        let (mut fx, mut fy) = (vec![0.5; n], vec![-0.25; n]);
+        pair_forces(&xs, &ys, &mut fx, &mut fy, l_b, m_b);
+        let scale = fx.iter().chain(&fy).fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = common::max_diff(&fx, &one.0).max(common::max_diff(&fy, &one.1));
+        assert!(
+            diff <= 1e-13 * scale,
+            "N = {n}: split vs whole {diff:e} (scale {scale})"
+        );
+    }
+}
+
+#[test]
+fn a_large_run_is_the_same_on_one_thread_and_on_two() {
+    let run = |threads: usize| {
+        let mut exp = common::experiment(&[
+            "scenario.n_sheep=600",
+            "scenario.side=45",
+            "integrator.method=rkc",
+            "run.t_max=0.4",
+            "run.output_interval=0.1",
+        ]);
+        exp.threads = threads;
+        let p = exp.problem().unwrap();
+        assert_eq!(p.swarm.threads, threads);
+        let mut trace = Trace::with_states();
+        let mut s = exp.run(&mut trace, &Limits::default()).unwrap();
+        s.wall_s = 0.0;
+        (s, trace)
+    };
+    let (s1, t1) = run(1);
+    let (s2, t2) = run(2);
+    assert_eq!(
+        serde_json::to_string(&s1).unwrap(),
+        serde_json::to_string(&s2).unwrap()
+    );
+    assert!(t1.states.len() > 3);
+    assert!(
+        t1.states == t2.states,
+        "the states differ between one and two threads"
+    );
+}
+
+/// `shepherd run --json` with `threads` threads and the kernel `kernel`, its summary without
+/// the wall time.
+fn cli_summary(threads: &str, kernel: &str) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let out = common::succeed(
+        Command::new(env!("CARGO_BIN_EXE_shepherd"))
+            .env("SHEPHERD_KERNEL", kernel)
+            .args(["run", "--sheep", "530", "--set", "scenario.side=40"])
+            .args(["--integrator", "rkc", "--t-max", "0.3", "--json", "-q"])
+            .args(["--threads", threads, "--out"])
+            .arg(dir.path()),
+    );
+    let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    v.as_object_mut().unwrap().remove("wall_s");
+    v
+}
+
+#[test]
+fn the_command_line_run_is_the_same_on_any_number_of_threads_with_either_kernel() {
+    for kernel in ["portable", "auto"] {
+        let one = cli_summary("1", kernel);
+        assert_eq!(one, cli_summary("2", kernel), "kernel {kernel}");
+        assert_eq!(one, cli_summary("3", kernel), "kernel {kernel}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
+        .args(["run", "--threads", "0", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--threads 0"), "{err}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
