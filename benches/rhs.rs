@@ -10,7 +10,9 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use shepherd::config::Experiment;
 use shepherd::integrate::{IntegratorSpec, Rhs};
-use shepherd::model::{kernel_name, pair_forces_portable};
+use shepherd::model::{
+    kernel_name, pair_forces, pair_forces_chunked, pair_forces_portable, team, CHUNKED_FROM,
+};
 use shepherd::observe::{ObserveError, Observer, Sample};
 use shepherd::{simulate, Limits, Mode};
 
@@ -38,7 +40,7 @@ fn pairs_within(y: &[f64], n: usize, r: f64) -> f64 {
 
 fn rhs(c: &mut Criterion) {
     let mut g = c.benchmark_group("rhs");
-    for n in [10usize, 50, 200, 1000] {
+    for n in [10usize, 50, 200, 1000, 2000, 5000] {
         let side = 17.0 * (n as f64 / 200.0).sqrt().max(1.0);
         let exp = Experiment::load(
             None,
@@ -102,6 +104,29 @@ fn rhs(c: &mut Criterion) {
                 pair_forces_portable(black_box(xs), black_box(ys), &mut fx, &mut fy, l_b, m_b)
             })
         });
+        // The whole loop on one thread, and from CHUNKED_FROM on the split loop a run gets,
+        // on one thread (a sweep's run) and on two.
+        g.bench_with_input(BenchmarkId::new("pairs_whole", n), &n, |b, _| {
+            b.iter(|| pair_forces(black_box(xs), black_box(ys), &mut fx, &mut fy, l_b, m_b))
+        });
+        if n >= CHUNKED_FROM {
+            for threads in [1usize, 2] {
+                let id = BenchmarkId::new(format!("pairs_split_{threads}_threads"), n);
+                g.bench_with_input(id, &n, |b, _| {
+                    b.iter(|| {
+                        pair_forces_chunked(
+                            black_box(xs),
+                            black_box(ys),
+                            &mut fx,
+                            &mut fy,
+                            l_b,
+                            m_b,
+                            team::team(threads),
+                        )
+                    })
+                });
+            }
+        }
     }
     g.finish();
     eprintln!("dispatched pair kernel: {}", kernel_name());

@@ -160,6 +160,19 @@ pub trait Integrator {
     /// control covers).
     fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError>;
 
+    /// A free interpolant of the last accepted step at `t` (no RHS call), for output samples
+    /// only: a method that has one returns `true`, and the driver then reads the samples
+    /// between steps from it instead of landing a step on every output time. Events are
+    /// still located with [`Integrator::state_at`]. Default: none.
+    fn interpolate(&self, _t: f64, _out: &mut [f64]) -> bool {
+        false
+    }
+
+    /// Whether [`Integrator::interpolate`] is there.
+    fn interpolates(&self) -> bool {
+        false
+    }
+
     /// The step state (t, y, step start, step size, counts).
     fn step_state(&self) -> &StepState;
 

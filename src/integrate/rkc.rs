@@ -473,6 +473,29 @@ impl Integrator for Rkc {
         Ok(())
     }
 
+    fn interpolates(&self) -> bool {
+        true
+    }
+
+    fn interpolate(&self, t: f64, out: &mut [f64]) -> bool {
+        // Cubic Hermite on the last step from (y, f) at both ends, as in the authors' RKC
+        // code: its error is O(h⁴) against the method's local O(h³), and it costs no call.
+        let (t0, h) = (self.state.t_prev, self.state.t - self.state.t_prev);
+        if h <= 0.0 || !self.have_f {
+            return false;
+        }
+        let th = (t - t0) / h;
+        let th2 = th * th;
+        let th3 = th2 * th;
+        let (a0, a1) = (2.0 * th3 - 3.0 * th2 + 1.0, -2.0 * th3 + 3.0 * th2);
+        let (b0, b1) = (h * (th3 - 2.0 * th2 + th), h * (th3 - th2));
+        let (y0, y1) = (&self.state.y_prev, &self.state.y);
+        for i in 0..out.len() {
+            out[i] = a0 * y0[i] + a1 * y1[i] + b0 * self.f_prev[i] + b1 * self.f[i];
+        }
+        true
+    }
+
     fn step_state(&self) -> &StepState {
         &self.state
     }

@@ -580,6 +580,10 @@ mod avx512 {
         static SPLIT_LOCAL: RefCell<(u64, Vec<Line>)> = const { RefCell::new((0, Vec::new())) };
     }
 
+    /// J blocks per tile of the split loop: 256 blocks of scratch are 512 KiB, well inside a
+    /// core's L2 cache.
+    const TILE: usize = 256;
+
     /// Numbers the split loop's evaluations, so that a thread rotates the positions of each
     /// once, on its first chunk of it.
     static EVALUATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -614,12 +618,17 @@ mod avx512 {
             let bounds = &*bounds;
             run(k, &|c| {
                 SPLIT_LOCAL.with_borrow_mut(|(seen, local)| {
+                    // The scratch, then two lines of row sums per block row.
                     let lines = nb * BLOCK_SCRATCH / W;
-                    if local.len() < lines {
-                        local.resize(lines, Line([0.0; W]));
+                    if local.len() < lines + 2 * nb {
+                        // Afresh: the old row sums would land in the new working sums.
+                        local.clear();
+                        local.resize(lines + 2 * nb, Line([0.0; W]));
                         *seen = 0;
                     }
                     let base = local.as_mut_ptr().cast::<f64>();
+                    // SAFETY: `local` holds lines + 2·nb lines.
+                    let rowsum = unsafe { base.add(lines * W) };
                     // SAFETY: AVX-512F is available; `local` holds nb blocks of scratch;
                     // chunk c alone writes its result lines out[2·nb·c ..][..2·nb].
                     unsafe {
@@ -628,7 +637,7 @@ mod avx512 {
                             *seen = eval;
                         }
                         let out = { out_at }.0.add(c * nb * 2 * W);
-                        chunk_rows(n, (bounds[c], bounds[c + 1]), l_b, base, out)
+                        chunk_rows(n, (bounds[c], bounds[c + 1]), l_b, base, rowsum, out)
                     }
                 })
             });
@@ -665,35 +674,67 @@ mod avx512 {
     /// unrotated into `out` (x then y, one vector each per block).
     ///
     /// # Safety
-    /// AVX-512F must be available; `base` must hold ⌈n/8⌉·256 f64 (positions rotated) and
-    /// `out` ⌈n/8⌉·16, both 64-byte aligned.
+    /// AVX-512F must be available; `base` must hold ⌈n/8⌉·256 f64 (positions rotated),
+    /// `rowsum` 16 per row of the chunk and `out` ⌈n/8⌉·16, all 64-byte aligned.
     #[target_feature(enable = "avx512f")]
-    unsafe fn chunk_rows(n: usize, rows: (usize, usize), l_b: f64, base: *mut f64, out: *mut f64) {
+    unsafe fn chunk_rows(
+        n: usize,
+        rows: (usize, usize),
+        l_b: f64,
+        base: *mut f64,
+        rowsum: *mut f64,
+        out: *mut f64,
+    ) {
         let nb = n.div_ceil(W);
         let c = Consts::new(l_b);
         let last_valid = valid_lanes(nb - 1, n);
         // SAFETY: as documented; every pointer is a whole vector inside its buffer.
         unsafe {
+            // J blocks in tiles of TILE, each swept by every row of the chunk before the next:
+            // a tile's scratch stays in the core's cache, where a whole row's (2 KiB per
+            // block) would not from N ≈ 8 000. Row bi's sums go to `rowsum` between tiles.
+            // Every sum still receives its terms in the untiled order (row bi: its own block,
+            // then bj ascending; block bj: rows ascending), so tiling changes no bit.
+            let mut t0 = rows.0;
+            while t0 < nb {
+                let t1 = (t0 + TILE).min(nb);
+                for bi in rows.0..rows.1.min(t1) {
+                    let pi = base.add(bi * BLOCK_SCRATCH);
+                    let (xi, yi) = (_mm512_load_pd(pi), _mm512_load_pd(pi.add(RY)));
+                    let acc = rowsum.add(2 * W * (bi - rows.0));
+                    let first = bi >= t0;
+                    let (mut ax, mut ay) = if first {
+                        (_mm512_setzero_pd(), _mm512_setzero_pd())
+                    } else {
+                        (_mm512_load_pd(acc), _mm512_load_pd(acc.add(W)))
+                    };
+                    if first {
+                        let vi = valid_lanes(bi, n);
+                        for r in 1..=W / 2 {
+                            let half = if r == W / 2 { 0x0f } else { 0xff };
+                            let mask = vi & vi.rotate_right(r as u32) & half;
+                            let q = pi.add(8 * r);
+                            meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
+                        }
+                    }
+                    for bj in (bi + 1).max(t0)..t1 {
+                        let vj = if bj + 1 == nb { last_valid } else { 0xff };
+                        let p = base.add(bj * BLOCK_SCRATCH);
+                        for r in 0..W {
+                            let mask = vj.rotate_right(r as u32);
+                            let q = p.add(8 * r);
+                            meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
+                        }
+                    }
+                    _mm512_store_pd(acc, ax);
+                    _mm512_store_pd(acc.add(W), ay);
+                }
+                t0 = t1;
+            }
             for bi in rows.0..rows.1 {
                 let pi = base.add(bi * BLOCK_SCRATCH);
-                let (xi, yi) = (_mm512_load_pd(pi), _mm512_load_pd(pi.add(RY)));
-                let (mut ax, mut ay) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-                let vi = valid_lanes(bi, n);
-                for r in 1..=W / 2 {
-                    let half = if r == W / 2 { 0x0f } else { 0xff };
-                    let mask = vi & vi.rotate_right(r as u32) & half;
-                    let q = pi.add(8 * r);
-                    meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
-                }
-                for bj in bi + 1..nb {
-                    let vj = if bj + 1 == nb { last_valid } else { 0xff };
-                    let p = base.add(bj * BLOCK_SCRATCH);
-                    for r in 0..W {
-                        let mask = vj.rotate_right(r as u32);
-                        let q = p.add(8 * r);
-                        meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
-                    }
-                }
+                let acc = rowsum.add(2 * W * (bi - rows.0));
+                let (ax, ay) = (_mm512_load_pd(acc), _mm512_load_pd(acc.add(W)));
                 let (qx, qy) = (pi.add(SX), pi.add(SY));
                 _mm512_store_pd(qx, _mm512_add_pd(_mm512_load_pd(qx), ax));
                 _mm512_store_pd(qy, _mm512_add_pd(_mm512_load_pd(qy), ay));

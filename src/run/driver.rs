@@ -232,21 +232,63 @@ impl<'a> Driver<'a> {
         Ok(Flow::Continue)
     }
 
-    /// Integrate to the next output time or sample instant, whichever comes first; a step
-    /// where something fired is handled there.
+    /// Whether output samples come from the method's interpolant ([`Integrator::interpolate`])
+    /// rather than from steps landed on the output times: for a method that has one, in a
+    /// run whose law acts continuously (a sampled control lands on its sample instants).
+    fn dense(&self) -> bool {
+        self.s.hold == Hold::Law && self.problem.sample_period.is_none() && self.integ.interpolates()
+    }
+
+    /// The output time k·Δt of the next sample (the last one is t_max).
+    fn t_output(&self) -> f64 {
+        (self.s.next_output as f64 * self.problem.output_interval).min(self.problem.t_max)
+    }
+
+    /// With [`Driver::dense`] output: the samples of the output times inside the last step up
+    /// to `upto` (below it if `strict`), from the interpolant; leaves the run's point at the
+    /// last of them.
+    fn samples_inside(&mut self, upto: f64, strict: bool) -> Result<(), SimError> {
+        if !self.dense() {
+            return Ok(());
+        }
+        let t_end = self.integ.t();
+        loop {
+            let tk = self.t_output();
+            if tk > upto || (strict && tk >= upto) || tk >= self.problem.t_max {
+                return Ok(());
+            }
+            if tk == t_end || !self.integ.interpolate(tk, &mut self.s.probe) {
+                self.s.probe.copy_from_slice(self.integ.state());
+            }
+            self.s.t = tk;
+            self.s.state.copy_from_slice(&self.s.probe);
+            self.sample(SampleKind::Grid)?;
+            self.s.next_output += 1;
+        }
+    }
+
+    /// Integrate to the next output time or sample instant, whichever comes first (with
+    /// dense output: to t_max, handing back after each step that passes an output time); a
+    /// step where something fired is handled there.
     pub fn advance(&mut self) -> Result<Flow, SimError> {
         let p = self.problem;
-        let t_output = (self.s.next_output as f64 * p.output_interval).min(p.t_max);
+        let dense = self.dense();
+        let t_output = self.t_output();
         let t_sample = p.sample_period.map(|h| self.s.next_sample as f64 * h);
-        let t_target = t_sample.map_or(t_output, |ts| ts.min(t_output));
+        let t_target = if dense {
+            p.t_max
+        } else {
+            t_sample.map_or(t_output, |ts| ts.min(t_output))
+        };
         let rhs = Counted {
             rhs: p.rhs_held(self.s.mode, self.s.held),
             count: &self.s.count,
         };
         let watch = &mut self.s.watch;
-        let advanced = self
-            .integ
-            .advance(&rhs, t_target, &mut |_, y| watch.check(p, y));
+        let advanced = self.integ.advance(&rhs, t_target, &mut |t, y| {
+            // `|`, not `||`: the watch checks every step.
+            watch.check(p, y) | (dense && t >= t_output && t < t_target)
+        });
         if let Err(e) = advanced {
             let msg = e.to_string();
             let failure = format!("{} failed: {msg}", self.integ.name());
@@ -259,6 +301,23 @@ impl<'a> Driver<'a> {
             );
         }
         let fired = std::mem::take(&mut self.s.watch.fired);
+        if dense {
+            // Samples inside the step first, up to where the run goes on: a located event
+            // places its own (handle), a non-finite step has none worth taking.
+            if !fired.any_located() && !fired.non_finite {
+                self.samples_inside(self.integ.t(), false)?;
+            }
+            if !fired.any() {
+                self.s.t = self.integ.t();
+                self.s.state.copy_from_slice(self.integ.state());
+                if self.s.t < p.t_max {
+                    return Ok(Flow::Continue);
+                }
+                self.sample(SampleKind::Grid)?;
+                let msg = format!("t_max = {} reached", p.t_max);
+                return self.stop(At::Here, false, StopReason::TMax, msg, None);
+            }
+        }
         if fired.any() {
             return self.handle(fired);
         }
@@ -346,6 +405,9 @@ impl<'a> Driver<'a> {
                 );
             }
         };
+        if let Some((t_star, _)) = first {
+            self.samples_inside(t_star, true)?;
+        }
         let Some((t_star, which)) = first else {
             // Only the step limit fired.
             let msg = self.max_steps_message(self.integ.t(), self.integ.state());
