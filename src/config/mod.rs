@@ -421,12 +421,9 @@ fn resolve_integrator(spec: &ExperimentSpec) -> Result<(IntegratorSpec, Option<u
             h_max: non_negative("integrator.h_max", i.h_max)?,
             stiffness_check: i.stiffness_check,
         };
-        match i.method {
-            Method::Dopri5 => IntegratorSpec::Dopri5(o),
-            Method::Dop853 => IntegratorSpec::Dop853(o),
-            Method::Rkc => IntegratorSpec::Rkc(o),
-            _ => IntegratorSpec::Bdf(o),
-        }
+        i.method
+            .adaptive(o)
+            .expect("a method that is not fixed-step is adaptive")
     };
     let max_steps = match i.max_steps {
         Some(m) => Some(m).filter(|&m| m > 0),

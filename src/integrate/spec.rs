@@ -45,10 +45,19 @@ impl Method {
         match self {
             Method::Euler => IntegratorSpec::Euler { dt: setting },
             Method::Rk4 => IntegratorSpec::Rk4 { dt: setting },
-            Method::Dopri5 => IntegratorSpec::Dopri5(o),
-            Method::Dop853 => IntegratorSpec::Dop853(o),
-            Method::Bdf => IntegratorSpec::Bdf(o),
-            Method::Rkc => IntegratorSpec::Rkc(o),
+            _ => self.adaptive(o).expect("an adaptive method"),
+        }
+    }
+
+    /// The adaptive method with options `o`; `None` for a fixed-step one. Every method is
+    /// named here, so a new one must be placed (no catch-all).
+    pub fn adaptive(&self, o: AdaptiveOptions) -> Option<IntegratorSpec> {
+        match self {
+            Method::Euler | Method::Rk4 => None,
+            Method::Dopri5 => Some(IntegratorSpec::Dopri5(o)),
+            Method::Dop853 => Some(IntegratorSpec::Dop853(o)),
+            Method::Bdf => Some(IntegratorSpec::Bdf(o)),
+            Method::Rkc => Some(IntegratorSpec::Rkc(o)),
         }
     }
 }
