@@ -121,3 +121,27 @@ fn the_command_line_run_is_the_same_on_any_number_of_threads_with_either_kernel(
     assert!(err.contains("--threads 0"), "{err}");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
+
+/// RKC takes its samples from its interpolant, so its steps, and every result but the
+/// samples, do not depend on the output interval.
+#[test]
+fn an_rkc_run_does_not_depend_on_its_output_interval() {
+    let run = |interval: &str| {
+        let exp = common::experiment(&[
+            "integrator.method=rkc",
+            "run.t_max=60",
+            &format!("run.output_interval={interval}"),
+        ]);
+        let mut trace = Trace::default();
+        let s = exp.run(&mut trace, &Limits::default()).unwrap();
+        (s, trace)
+    };
+    let (a, ta) = run("0.05");
+    let (b, tb) = run("0.7");
+    assert_eq!(a.stop_reason, b.stop_reason);
+    assert_eq!(a.t_end.to_bits(), b.t_end.to_bits());
+    assert_eq!(a.x_T_final, b.x_T_final);
+    assert_eq!(a.stats, b.stats);
+    let (na, nb) = (ta.samples.len(), tb.samples.len());
+    assert!(na > 5 * nb, "{na} vs {nb} samples");
+}

@@ -5,6 +5,17 @@
 //! before it is read, so a flag and a file line are the same thing. Every error is one line
 //! that names the key and the offending value. `shepherd config` prints an experiment from the
 //! one key table ([`keys`]).
+//!
+//! ```
+//! use shepherd::config::Experiment;
+//! // The embedded default (Fig. 1a) with two keys overridden, as `--set` does.
+//! let exp = Experiment::load(None, &["scenario.n_sheep=20".into(), "model.K1=2.0".into()]).unwrap();
+//! assert_eq!(exp.n_sheep(), 20);
+//! assert_eq!(exp.problem().unwrap().layout().len(), 2 * 20 + 2);
+//! // Bad input is one error naming the key.
+//! let e = Experiment::load(None, &["model.m_a=nan".into()]).unwrap_err();
+//! assert!(e.to_string().contains("model.m_a"));
+//! ```
 
 pub mod keys;
 mod set;
@@ -23,7 +34,7 @@ pub use spec::{
 
 use crate::control::{self, Controller, LawContext, ParamValues};
 use crate::error::Error;
-use crate::integrate::{AdaptiveOptions, IntegratorSpec, Method};
+use crate::integrate::{AdaptiveOptions, IntegratorSpec};
 use crate::model::{
     min_pair_distance, place_random, read_positions, Layout, ModelParams, ModelSpec, Swarm, Vec2,
 };
@@ -152,8 +163,41 @@ pub fn parse_table(text: &str, origin: &str) -> Result<Table, ConfigError> {
     })
 }
 
+/// The first number in `table` that is NaN or infinite, as its dotted key and value. No key
+/// takes one, and a key the chosen law or method ignores must not hide one either (it would
+/// mean something once the law changes).
+fn non_finite(table: &Table) -> Option<(String, f64)> {
+    fn walk(prefix: &str, v: &toml::Value) -> Option<(String, f64)> {
+        match v {
+            toml::Value::Float(f) if !f.is_finite() => Some((prefix.to_string(), *f)),
+            toml::Value::Table(t) => t.iter().find_map(|(k, v)| {
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                walk(&key, v)
+            }),
+            toml::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, v)| walk(&format!("{prefix}[{i}]"), v)),
+            _ => None,
+        }
+    }
+    table.iter().find_map(|(k, v)| walk(k, v))
+}
+
 /// Reads a typed spec from a table; errors name the section and key: `[run] t_max: …`.
 pub fn spec_from_table(table: Table, origin: &str) -> Result<ExperimentSpec, ConfigError> {
+    if let Some((key, v)) = non_finite(&table) {
+        let section = key.split('.').next().unwrap_or_default().to_string();
+        let name = key.split(['.', '[']).take(2).collect::<Vec<_>>().join(".");
+        return Err(ConfigError::at(
+            &name,
+            format!("{origin}: {key} = {v}: not a finite number (in [{section}])"),
+        ));
+    }
     serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let mut path: Vec<String> = e.path().iter().map(|s| s.to_string()).collect();
         let msg = e.inner().to_string().replace('\n', " ");

@@ -46,6 +46,46 @@ pub(crate) struct Stop {
     failure: Option<String>,
 }
 
+/// How a run ends: where ([`At`]), whether with a last sample, why, the message logged with
+/// the stop, and the failure the summary carries (for a run that failed).
+struct Ending {
+    at: At,
+    sample: bool,
+    reason: StopReason,
+    message: String,
+    failure: Option<String>,
+}
+
+impl Ending {
+    fn new(at: At, reason: StopReason, message: impl Into<String>) -> Self {
+        Ending {
+            at,
+            sample: false,
+            reason,
+            message: message.into(),
+            failure: None,
+        }
+    }
+
+    /// With a last sample where the run ends.
+    fn sampled(mut self) -> Self {
+        self.sample = true;
+        self
+    }
+
+    /// A failure, which the summary gives as the message.
+    fn failed(mut self) -> Self {
+        self.failure = Some(self.message.clone());
+        self
+    }
+
+    /// A failure, which the summary gives as `failure`.
+    fn failure(mut self, failure: String) -> Self {
+        self.failure = Some(failure);
+        self
+    }
+}
+
 /// Where a stopping run ends.
 enum At {
     /// At the integrator's current point.
@@ -203,13 +243,11 @@ impl<'a> Driver<'a> {
     pub fn start(&mut self) -> Result<Flow, SimError> {
         let p = self.problem;
         if p.target_distance(&self.s.state) < p.stop_radius {
-            return self.stop(
+            return self.stop(Ending::new(
                 At::Here,
-                false,
                 StopReason::TargetReached,
-                "|x_T| < r_stop at t = 0".into(),
-                None,
-            );
+                "|x_T| < r_stop at t = 0",
+            ));
         }
         if let Some(tol) = self.s.sliding_tol {
             if p.surface_error(&self.s.state)
@@ -236,7 +274,9 @@ impl<'a> Driver<'a> {
     /// rather than from steps landed on the output times: for a method that has one, in a
     /// run whose law acts continuously (a sampled control lands on its sample instants).
     fn dense(&self) -> bool {
-        self.s.hold == Hold::Law && self.problem.sample_period.is_none() && self.integ.interpolates()
+        self.s.hold == Hold::Law
+            && self.problem.sample_period.is_none()
+            && self.integ.interpolates()
     }
 
     /// The output time k·Δt of the next sample (the last one is t_max).
@@ -292,13 +332,8 @@ impl<'a> Driver<'a> {
         if let Err(e) = advanced {
             let msg = e.to_string();
             let failure = format!("{} failed: {msg}", self.integ.name());
-            return self.stop(
-                At::Current,
-                false,
-                StopReason::SolverFailure,
-                msg,
-                Some(failure),
-            );
+            return self
+                .stop(Ending::new(At::Current, StopReason::SolverFailure, msg).failure(failure));
         }
         let fired = std::mem::take(&mut self.s.watch.fired);
         if dense {
@@ -315,7 +350,7 @@ impl<'a> Driver<'a> {
                 }
                 self.sample(SampleKind::Grid)?;
                 let msg = format!("t_max = {} reached", p.t_max);
-                return self.stop(At::Here, false, StopReason::TMax, msg, None);
+                return self.stop(Ending::new(At::Here, StopReason::TMax, msg));
             }
         }
         if fired.any() {
@@ -336,7 +371,7 @@ impl<'a> Driver<'a> {
             self.sample(SampleKind::Grid)?;
             if self.s.t >= p.t_max {
                 let msg = format!("t_max = {} reached", p.t_max);
-                return self.stop(At::Here, false, StopReason::TMax, msg, None);
+                return self.stop(Ending::new(At::Here, StopReason::TMax, msg));
             }
             self.s.next_output += 1;
         }
@@ -370,7 +405,7 @@ impl<'a> Driver<'a> {
                     self.s.watch.max_wall().unwrap_or(0.0)
                 ),
             };
-            return self.stop(At::Current, true, reason, msg.clone(), Some(msg));
+            return self.stop(Ending::new(At::Current, reason, msg).failed().sampled());
         }
         if fired.non_finite {
             let (ta, _) = self.integ.step_start();
@@ -384,11 +419,9 @@ impl<'a> Driver<'a> {
                 "the state became non-finite ({what}) in the step from t = {ta} to t = {tb}{hint}"
             );
             return self.stop(
-                At::StepStart,
-                true,
-                StopReason::NonFinite,
-                msg.clone(),
-                Some(msg),
+                Ending::new(At::StepStart, StopReason::NonFinite, msg)
+                    .failed()
+                    .sampled(),
             );
         }
         let first = match self.locate(&fired) {
@@ -397,11 +430,7 @@ impl<'a> Driver<'a> {
                 let msg = e.to_string();
                 let failure = format!("{} failed locating an event: {msg}", self.integ.name());
                 return self.stop(
-                    At::StepStart,
-                    false,
-                    StopReason::SolverFailure,
-                    msg,
-                    Some(failure),
+                    Ending::new(At::StepStart, StopReason::SolverFailure, msg).failure(failure),
                 );
             }
         };
@@ -412,35 +441,21 @@ impl<'a> Driver<'a> {
             // Only the step limit fired.
             let msg = self.max_steps_message(self.integ.t(), self.integ.state());
             return self.stop(
-                At::Current,
-                true,
-                StopReason::MaxSteps,
-                msg.clone(),
-                Some(msg),
+                Ending::new(At::Current, StopReason::MaxSteps, msg)
+                    .failed()
+                    .sampled(),
             );
         };
         if let Err(e) = self.move_to(t_star) {
             let msg = e.to_string();
-            return self.stop(
-                At::StepStart,
-                false,
-                StopReason::SolverFailure,
-                msg.clone(),
-                Some(msg),
-            );
+            return self.stop(Ending::new(At::StepStart, StopReason::SolverFailure, msg).failed());
         }
         if let Flow::Stop(s) = self.apply(which)? {
             return Ok(Flow::Stop(s));
         }
         if self.s.repeats > 100 {
             let msg = format!("events repeat without time advancing at t = {}", self.s.t);
-            return self.stop(
-                At::Here,
-                false,
-                StopReason::SolverFailure,
-                msg.clone(),
-                Some(msg),
-            );
+            return self.stop(Ending::new(At::Here, StopReason::SolverFailure, msg).failed());
         }
         self.integ.reset(self.s.t, &self.s.state);
         self.s
@@ -448,13 +463,7 @@ impl<'a> Driver<'a> {
             .restart(self.problem, &self.s.state, self.s.mode);
         if fired.max_steps {
             let msg = self.max_steps_message(self.s.t, &self.s.state);
-            return self.stop(
-                At::Here,
-                false,
-                StopReason::MaxSteps,
-                msg.clone(),
-                Some(msg),
-            );
+            return self.stop(Ending::new(At::Here, StopReason::MaxSteps, msg).failed());
         }
         Ok(Flow::Continue)
     }
@@ -536,11 +545,11 @@ impl<'a> Driver<'a> {
                 let l = p.layout();
                 let d = min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state));
                 let msg = format!("two sheep within {d:.3e} of each other at t = {t}");
-                self.stop(At::Here, true, StopReason::Collision, msg, None)
+                self.stop(Ending::new(At::Here, StopReason::Collision, msg).sampled())
             }
             Located::Target => {
                 let msg = format!("|x_T| = {} reached at t = {t}", p.stop_radius);
-                self.stop(At::Here, true, StopReason::TargetReached, msg, None)
+                self.stop(Ending::new(At::Here, StopReason::TargetReached, msg).sampled())
             }
             Located::Entry => {
                 p.project_onto_surface(&mut self.s.state);
@@ -569,18 +578,19 @@ impl<'a> Driver<'a> {
 
     /// End the run where it is, for a reason from outside (an episode its caller ends).
     pub fn end_here(&mut self, reason: StopReason, message: String) -> Result<Flow, SimError> {
-        self.stop(At::Here, true, reason, message, None)
+        self.stop(Ending::new(At::Here, reason, message).sampled())
     }
 
-    /// End the run: move to where it ends, take the last sample (if asked), log the stop.
-    fn stop(
-        &mut self,
-        at: At,
-        sample: bool,
-        reason: StopReason,
-        message: String,
-        failure: Option<String>,
-    ) -> Result<Flow, SimError> {
+    /// End the run as `e` says: move to where it ends, take the last sample (if asked), log
+    /// the stop.
+    fn stop(&mut self, e: Ending) -> Result<Flow, SimError> {
+        let Ending {
+            at,
+            sample,
+            reason,
+            message,
+            failure,
+        } = e;
         match at {
             At::Current => {
                 self.s.t = self.integ.t();

@@ -14,6 +14,41 @@ fn named<T: std::str::FromStr<Err = ConfigError>>(s: &str) -> Result<T, ConfigEr
     s.parse()
 }
 
+fn method_help() -> String {
+    format!(
+        "Integrator: {} (integrator.method)",
+        Method::ALL
+            .iter()
+            .map(|m| m.as_str())
+            .collect::<Vec<_>>()
+            .join(" | ")
+    )
+}
+
+/// The registered laws (the built-in ones: the command line registers no other).
+fn law_help() -> String {
+    let laws = shepherd::control::laws();
+    format!(
+        "Controller: {} (controller.law)",
+        laws.iter()
+            .map(|l| l.name())
+            .collect::<Vec<_>>()
+            .join(" | ")
+    )
+}
+
+/// Every method, comma-separated (built once: clap keeps a default as a `&'static str`).
+fn all_methods() -> &'static str {
+    static ALL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    ALL.get_or_init(|| {
+        Method::ALL
+            .iter()
+            .map(|m| m.as_str())
+            .collect::<Vec<_>>()
+            .join(",")
+    })
+}
+
 /// `--integrators`: a method, refused as an unknown integrator.
 fn integrator(s: &str) -> Result<Method, ConfigError> {
     s.parse().map_err(|_| {
@@ -52,7 +87,7 @@ pub enum Command {
     Check(ExperimentArgs),
     /// Print the fully resolved experiment (or sweep) as commented TOML, to start a new one from.
     #[command(allow_negative_numbers = true)]
-    Config(ExperimentArgs),
+    Config(ConfigArgs),
     /// Regenerate a figure of the paper (fig1: trajectories of the four panels, recorded).
     Figure(FigureArgs),
     /// Run a parameter sweep (the embedded Fig. 2 campaign if no file is given); resumable.
@@ -128,11 +163,9 @@ pub struct ExperimentArgs {
     /// Placement seed (scenario.seed).
     #[arg(long, allow_hyphen_values = true)]
     pub seed: Option<i64>,
-    /// Controller: lyapunov | farthest | lyapunov_sampled (controller.law).
-    #[arg(long, value_parser = named::<Law>, value_name = "LAW")]
+    #[arg(long, value_parser = named::<Law>, value_name = "LAW", help = law_help())]
     pub controller: Option<Law>,
-    /// Integrator: euler | rk4 | dopri5 | dop853 | bdf | rkc (integrator.method).
-    #[arg(long, value_parser = named::<Method>, value_name = "METHOD")]
+    #[arg(long, value_parser = named::<Method>, value_name = "METHOD", help = method_help())]
     pub integrator: Option<Method>,
     /// Fixed step for euler/rk4 (integrator.dt).
     #[arg(long, allow_hyphen_values = true)]
@@ -202,6 +235,16 @@ impl ExperimentArgs {
 }
 
 #[derive(Args)]
+pub struct ConfigArgs {
+    #[command(flatten)]
+    pub exp: ExperimentArgs,
+    /// Print the reference of every experiment key (Markdown: default, meaning, when it
+    /// applies; docs/guide/keys.md) instead of an experiment.
+    #[arg(long)]
+    pub reference: bool,
+}
+
+#[derive(Args)]
 pub struct RunArgs {
     #[command(flatten)]
     pub exp: ExperimentArgs,
@@ -244,12 +287,12 @@ pub const DEFAULT_VIEWER: &str = "rerun+http://127.0.0.1:9876/proxy";
 pub struct CompareArgs {
     #[command(flatten)]
     pub exp: ExperimentArgs,
-    /// Methods to compare (comma-separated): euler, rk4, dopri5, dop853, bdf, rkc.
+    /// Methods to compare (comma-separated; default: all).
     #[arg(
         long,
         value_delimiter = ',',
         value_parser = integrator,
-        default_value = "euler,rk4,dopri5,dop853,bdf,rkc"
+        default_value = all_methods()
     )]
     pub integrators: Vec<Method>,
     /// Step sizes of the fixed-step methods (comma-separated).

@@ -128,8 +128,12 @@ fn check(a: &args::ExperimentArgs) -> Result<u8, Error> {
     Ok(if c.theorem1 { 0 } else { EXIT_FAILED })
 }
 
-fn config(a: &args::ExperimentArgs) -> Result<u8, Error> {
-    out!("{}", load(a, true)?.to_commented_toml().trim_end());
+fn config(a: &args::ConfigArgs) -> Result<u8, Error> {
+    if a.reference {
+        out!("{}", shepherd::config::keys::reference().trim_end());
+        return Ok(0);
+    }
+    out!("{}", load(&a.exp, true)?.to_commented_toml().trim_end());
     Ok(0)
 }
 

@@ -111,6 +111,23 @@ impl CompareGrid {
                 None => Ok(()),
             };
         positive("dts", &self.dts)?;
+        // A fixed step that `shepherd run` would refuse (more than MAX_FIXED_STEPS to t_max
+        // without an explicit step limit) is refused here before any cell runs, not found
+        // at the step limit after minutes.
+        let fixed = self.methods.iter().any(|m| m.is_fixed_step());
+        if let (true, Some(&dt)) = (fixed, self.dts.iter().min_by(|a, b| a.total_cmp(b))) {
+            let steps = exp.t_max / dt;
+            if steps > crate::config::MAX_FIXED_STEPS as f64
+                && exp.spec.integrator.max_steps.is_none()
+            {
+                return Err(ConfigError::new(format!(
+                    "--dts {dt:e} takes {steps:.1e} steps to run.t_max = {}, more than {:.0e}; \
+                     raise it, or set integrator.max_steps to allow it",
+                    exp.t_max,
+                    crate::config::MAX_FIXED_STEPS as f64
+                )));
+            }
+        }
         positive("tol", &self.tols)?;
         positive("atol-factor", &[self.atol_factor])?;
         let tol = match exp.dynamics {

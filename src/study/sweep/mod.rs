@@ -169,7 +169,7 @@ impl Opened<'_> {
 
     /// Runs what is left on `ensemble`, then aggregates what the folder holds; with
     /// `record_failures` K > 0, the first K runs of each group that did not reach are recorded
-    /// in `failures/` first (see [`record_failures`]).
+    /// in `failures/` first (see `record_failures`).
     pub fn run(
         mut self,
         ensemble: &Ensemble,
@@ -491,6 +491,18 @@ pub fn merge(
     partial: bool,
     record_failures: Option<(usize, &Ensemble)>,
 ) -> Result<(usize, Vec<PathBuf>), Error> {
+    // The merged tables would overwrite a shard's own: refuse before reading anything.
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    if let Some(d) = dirs.iter().find(|d| same(d, out)) {
+        return Err(ConfigError::new(format!(
+            "--out {} is one of the shards to merge: give a new folder",
+            d.display()
+        ))
+        .into());
+    }
     let mut manifest: Option<Manifest> = None;
     let mut records: BTreeMap<Task, RunRecord> = BTreeMap::new();
     let mut shards = BTreeSet::new();
