@@ -1,5 +1,5 @@
 //! Errors, typed by what went wrong and where, and the exit-code contract of the command line
-//! ([`Error::exit_code`], documented in the README's table).
+//! ([`Error::exit_code`], documented in docs/guide/getting-started.md).
 //!
 //! Stopping a run is not an error (it is a [`crate::run::StopReason`]); these are the things
 //! that keep a command from doing its work: bad input, an unusable output location, a file
@@ -185,7 +185,7 @@ impl Error {
         Error::Study(msg.into())
     }
 
-    /// The exit code of the command line's contract (README, "Exit codes").
+    /// The exit code of the command line's contract (docs/guide/getting-started.md, "Exit codes").
     pub fn exit_code(&self) -> u8 {
         match self {
             Error::Config(_) | Error::Output { .. } => EXIT_BAD_INPUT,

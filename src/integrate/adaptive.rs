@@ -5,7 +5,7 @@
 //! interval (so every output lands on an exact solver endpoint, with no interpolation error)
 //! and turns `solout` into the step monitor. It carries the step size over from one call to the
 //! next, disables the crate's stiffness abort unless asked (this system is stiff by nature,
-//! see the README), and uses sparse output so nothing is stored but the interval's steps.
+//! see docs/guide/numerics.md), and uses sparse output so nothing is stored but the interval's steps.
 
 use nalgebra::DVector;
 use ode_solvers::dop_shared::{IntegrationError, Stats, System};

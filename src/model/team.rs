@@ -4,7 +4,7 @@
 //!
 //! Which thread runs a chunk is left to chance, so a chunk must write only its own memory;
 //! the kernel then reduces the chunks' results in chunk order, and the result does not depend
-//! on the number of threads. Helpers spin between jobs for [`SPIN`] before they sleep: the
+//! on the number of threads. Helpers spin between jobs for `SPIN` (2 ms) before they sleep: the
 //! integrator calls the RHS back to back, and waking a sleeping thread costs 70–85 µs on the
 //! machines we measured, as much as a whole evaluation at N = 1 000.
 

@@ -2,7 +2,7 @@
 //!
 //! Trajectory panels in the style of the paper's Fig. 1 (red target, blue shepherd, thin grey
 //! others, goal marked), line plots with spread bars or bands (Fig. 2's mean curves,
-//! work-precision diagrams, rates against a parameter), and in [`maps`] heat maps and box
+//! work-precision diagrams, rates against a parameter), and in `maps` heat maps and box
 //! plots; each written to `<stem>.png` and `<stem>.svg`.
 
 use std::path::{Path, PathBuf};

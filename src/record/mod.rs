@@ -2,6 +2,21 @@
 //! (`.rrd`, or a live viewer) and the MCAP file for Foxglove — and the choice of which files a
 //! run writes and under which names ([`recorders`]). Every file is written under a partial
 //! name and appears under its final name only complete ([`Partial`]).
+//!
+//! ```
+//! use shepherd::config::Experiment;
+//! use shepherd::record::Outputs;
+//! use shepherd::run::{run_experiment, RunRequest};
+//! let dir = tempfile::tempdir().unwrap();
+//! let exp = Experiment::load(None, &["run.t_max=1.0".into()]).unwrap();
+//! let outputs = Outputs { csv: true, rrd: false, mcap: true, ..Outputs::default() };
+//! let request = RunRequest { outputs, dir: Some(dir.path().into()), ..RunRequest::default() };
+//! let files = run_experiment(&exp, request).unwrap().files;
+//! let csv = std::fs::read_to_string(files.csv.unwrap()).unwrap();
+//! // A header, the grid t = 0, 0.05, …, 1 and the sliding entry's own sample.
+//! assert!(csv.starts_with("t,") && csv.lines().filter(|l| l.contains(",grid,")).count() == 21);
+//! assert!(files.mcap.unwrap().ends_with("fig1a.mcap"));
+//! ```
 
 mod csv;
 mod files;

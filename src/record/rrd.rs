@@ -1,6 +1,6 @@
 //! A run as a Rerun recording (`.rrd` file and/or a live viewer), with a ready blueprint.
 //!
-//! Entity names are part of the interface (README, "Recordings"). Everything lives under an
+//! Entity names are part of the interface (docs/guide/recordings.md). Everything lives under an
 //! optional prefix so that several runs can share one recording (`runs/<label>/…`, as
 //! `shepherd compare` does).
 //!
@@ -939,7 +939,7 @@ impl Observer for RrdRecorder {
 }
 
 /// Flushes and closes a stream that writes the partial file `p`, then writes the final file
-/// from it ([`super::rrd_file::rewrite`]: merged chunks, identifiers numbered so that identical
+/// from it (`rrd_file::rewrite`: merged chunks, identifiers numbered so that identical
 /// runs give identical bytes, a footer) and publishes it. A stream that cannot be completed
 /// stays under its partial name.
 pub fn close(rec: &RecordingStream, p: &Partial) -> Result<(), ObserveError> {

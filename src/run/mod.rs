@@ -2,7 +2,7 @@
 //! the verb above it that runs a whole experiment with its recorders ([`run_experiment`]).
 //!
 //! The driver owns the output clock (samples at k·Δt, exactly, and at every event), the events
-//! ([`events`]: watched at every accepted step through the integrator's step monitor, then
+//! (`events`: watched at every accepted step through the integrator's step monitor, then
 //! located inside the step on the integrator's own solution) and the statistics. Any
 //! [`Integrator`] runs, built from an [`crate::integrate::IntegratorSpec`] or not. Stopping is
 //! data ([`StopReason`] in the [`Summary`]): a non-finite state, the step limit, a solver

@@ -3,6 +3,34 @@
 //! reduces the results: integrator comparisons ([`compare`]), parameter sweeps ([`sweep`]),
 //! the paper's Fig. 1 ([`figures`]), thresholds of one parameter ([`threshold`]) and the
 //! paper's claims ([`claims`]).
+//!
+//! A study of your own is the same shape: tasks, the ensemble, a reduction.
+//!
+//! ```
+//! use shepherd::config::Experiment;
+//! use shepherd::study::Ensemble;
+//! // Five placements of Fig. 1a for two seconds each, on two worker threads.
+//! let exp = Experiment::load(None, &["run.t_max=2.0".into()]).unwrap();
+//! let seeds: Vec<u64> = (1..=5).collect();
+//! let ensemble = Ensemble::new(Some(2), Ensemble::no_interrupt());
+//! let mut finals = vec![0.0; seeds.len()];
+//! ensemble
+//!     .run(
+//!         &seeds,
+//!         |_| 1.0,
+//!         |seed, limits| {
+//!             let e = exp.with_sets(&[format!("scenario.seed={seed}")], "example")?;
+//!             let mut trace = shepherd::observe::Trace::default();
+//!             Ok(Some(e.run(&mut trace, limits)?.x_T_norm_final))
+//!         },
+//!         |i, r| {
+//!             finals[i] = r?;
+//!             Ok(String::new())
+//!         },
+//!     )
+//!     .unwrap();
+//! assert!(finals.iter().all(|&d| d > 0.0 && d < 20.0));
+//! ```
 
 pub mod claims;
 pub mod compare;
