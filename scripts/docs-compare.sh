@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates the integrator comparisons in docs/compare-n{10,50,200}/ (README, "Choosing an
+# Regenerates the integrator comparisons in docs/compare-n{10,50,200}/ (docs/guide/studies.md, "Choosing an
 # integrator"). About 5 minutes on 2 cores with a release build.
 #   scripts/docs-compare.sh [path/to/shepherd]
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates the parameter studies in docs/ (README, "Parameter studies"): the Fig. 2
+# Regenerates the parameter studies in docs/ (docs/guide/studies.md, "Parameter studies"): the Fig. 2
 # campaign, the K1 × ℓ_y map of the proposed law, the baseline's gain grid, and Fig. 2 again
 # with each law at its best setting from those maps. About 3 minutes on 2 cores.
 #   scripts/docs-studies.sh [path/to/shepherd]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of shepherd.gym (numbers for the README; not a test).
+"""Benchmark of shepherd.gym (numbers for the guide, docs/guide; not a test).
 
 1. Environment steps per second (control period T = 0.05, the sampled-data Lyapunov policy
    acting, autoreset on) for one ShepherdingEnv and for a 64-env ShepherdingVectorEnv, at

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmarks of the Python package (numbers for the README; not a test).
+"""Benchmarks of the Python package (numbers for the guide, docs/guide; not a test).
 
 1. The overhead of `exp.run()` over the library's own run time on Fig. 1a, against the
    command line's (`shepherd run --json`, no files) on the same experiment.

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""How the cost of a run grows with the swarm size N (numbers for the README; not a test).
+"""How the cost of a run grows with the swarm size N (numbers for the guide, docs/guide; not a test).
 
 Runs Section V's experiment (experiments/section5.toml) with rkc over t ∈ [0, 10] for each N,
 one run at a time, on one thread and on two (`shepherd run --threads`; the RHS is split from
@@ -9,7 +9,7 @@ summaries), and reports the whole run's wall time, its RHS calls, the time per R
 from N ≈ 50) and per pair, with the fitted exponents in N. The placement's side grows with N so
 that every swarm can be placed (side = max(17, ⌈0.5·√(N·π/0.8)⌉), the size `shepherd run`
 suggests when a swarm does not fit). Recordings are off: their cost is measured apart
-(README, Performance).
+(docs/guide/performance.md).
 
     python3 scripts/scaling.py                    # N = 10 … 10 000 (about 20 minutes on 2 cores)
     python3 scripts/scaling.py --sizes 10,100,1000 --threads 1 --plot ""

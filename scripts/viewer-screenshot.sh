@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Renders a recording in the real Rerun web viewer and saves a screenshot, so that the
-# README's picture of the viewer is remade after any change to the layout:
+# The picture of the viewer (README, docs/viewer-fig1a.png) is remade after any change to the layout:
 #
 #   scripts/viewer-screenshot.sh recordings/fig1a.rrd docs/viewer-fig1a.png [seconds]
 #

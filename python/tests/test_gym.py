@@ -251,13 +251,13 @@ def test_the_training_example_runs_and_scores_against_both_laws(tmp_path):
     assert png.stat().st_size > 10_000
 
 
-def test_the_readme_gym_example_runs():
+def test_the_guide_gym_example_runs():
     root = pathlib.Path(__file__).resolve().parents[2]
-    text = (root / "README.md").read_text()
+    text = (root / "docs" / "guide" / "python.md").read_text()
     section = text.split("## Learning a shepherd", 1)[1]
     code = section.split("```python\n", 1)[1].split("```", 1)[0]
     ns = {}
-    exec(compile(code, "README.md", "exec"), ns)
+    exec(compile(code, "docs/guide/python.md", "exec"), ns)
     assert ns["obs"].shape == (4, 2) and ns["info"]["t"] == pytest.approx(0.05)
     assert ns["envs"].num_envs == 64
     ns["envs"].close()

@@ -1,4 +1,5 @@
-"""The README's "From Python" example runs as written, and does what its text says."""
+"""The guide's "From Python" example (docs/guide/python.md) runs as written, and does what its
+text says."""
 
 import pathlib
 import re
@@ -7,7 +8,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def python_example() -> str:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "guide" / "python.md").read_text()
     section = text.split("\n## From Python\n", 1)[1].split("\n## ", 1)[0]
     blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
     assert len(blocks) == 1, "the section has one example"
@@ -16,7 +17,7 @@ def python_example() -> str:
 
 def test_the_readme_example_runs(in_tmp, capsys):
     namespace: dict = {}
-    exec(compile(python_example(), "README.md", "exec"), namespace)
+    exec(compile(python_example(), "docs/guide/python.md", "exec"), namespace)
     out = capsys.readouterr().out.splitlines()
     # The default run reaches the goal; both laws were swept on ten placements.
     assert out[0].startswith("target_reached ")
@@ -27,3 +28,16 @@ def test_the_readme_example_runs(in_tmp, capsys):
     mine = namespace["mine"]
     assert mine.summary["controller"] == "behind"
     assert mine.target_distance[-1] < mine.target_distance[0]
+
+
+def test_the_front_page_example_runs(capsys, monkeypatch):
+    """The README's short tour snippet runs from the repository root as written."""
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) == 1, "the front page has one Python snippet"
+    monkeypatch.chdir(ROOT)
+    namespace: dict = {}
+    exec(compile(blocks[0], "README.md", "exec"), namespace)
+    out = capsys.readouterr().out.split()
+    assert out[0] == "target_reached"
+    assert namespace["mine"].summary["controller"] != "lyapunov"
