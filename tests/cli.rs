@@ -353,6 +353,17 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["run", "unknown_section.toml"], "modle"),
         (&["run", "wrong_type.toml"], "[run]"),
         (&["run", "--set", "model.m_a=-1"], "model.m_a"),
+        // Non-finite, also where the law ignores the key (the baseline's gain under lyapunov).
+        (&["run", "--set", "controller.c1=nan"], "controller.c1"),
+        (&["check", "--set", "run.t_max=inf"], "run.t_max"),
+        (
+            &["compare", "--integrators", "euler", "--dts", "1e-300"],
+            "--dts 1e-300",
+        ),
+        (
+            &["merge", "shard-1", "shard-2", "--out", "shard-2"],
+            "one of the shards",
+        ),
         (
             &[
                 "run",
