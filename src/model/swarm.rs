@@ -411,12 +411,8 @@ mod avx512 {
     #[repr(C, align(64))]
     struct Line([f64; W]);
 
-    thread_local! {
-        /// Rotated positions and rotated J-side sums, grown once per thread and size.
-        static SCRATCH: RefCell<Vec<Line>> = const { RefCell::new(Vec::new()) };
-    }
-
-    /// Safe entry: only installed by `choose_kernel` after detecting AVX-512F.
+    /// Safe entry: only installed by `choose_kernel` after detecting AVX-512F. The whole loop
+    /// is the split loop's machinery with one chunk, run on the calling thread.
     pub(super) fn pair_forces(
         xs: &[f64],
         ys: &[f64],
@@ -425,22 +421,9 @@ mod avx512 {
         l_b: f64,
         m_b: f64,
     ) {
-        assert!(std::arch::is_x86_feature_detected!("avx512f"));
-        let n = xs.len();
-        assert!(ys.len() == n && fx.len() == n && fy.len() == n);
-        if n < 2 {
-            return;
-        }
-        SCRATCH.with_borrow_mut(|scratch| {
-            let lines = n.div_ceil(W) * BLOCK_SCRATCH / W;
-            if scratch.len() < lines {
-                scratch.resize(lines, Line([0.0; W]));
-            }
-            let base = scratch.as_mut_ptr().cast::<f64>();
-            // SAFETY: the CPU has AVX-512F (checked above and at selection); the slices
-            // have the lengths asserted above and the scratch holds a share for each block.
-            unsafe { tiled(xs, ys, fx, fy, l_b, m_b, base) }
-        })
+        split(xs, ys, fx, fy, (l_b, m_b), 1, &|k, job| {
+            (0..k).for_each(job)
+        });
     }
 
     struct Consts {
@@ -488,94 +471,12 @@ mod avx512 {
     const SX: usize = 2 * W * W;
     const SY: usize = 3 * W * W;
 
-    /// # Safety
-    /// AVX-512F must be available, and `base` must point to ⌈n/8⌉·256 writable f64 aligned to
-    /// 64 bytes.
-    #[target_feature(enable = "avx512f")]
-    unsafe fn tiled(
-        xs: &[f64],
-        ys: &[f64],
-        fx: &mut [f64],
-        fy: &mut [f64],
-        l_b: f64,
-        m_b: f64,
-        base: *mut f64,
-    ) {
-        let n = xs.len();
-        let nb = n.div_ceil(W);
-        let c = Consts::new(l_b);
-        // Block b owns base[b·256 ..][..256]; rotation r of each quantity sits at 8·r.
-        let last_valid = valid_lanes(nb - 1, n);
-        // SAFETY (whole block): every pointer below is base + b·256 + (0, 64, 128 or 192)
-        // + 8·r with b < nb and r < 8, a whole vector inside the scratch; masked loads and
-        // stores touch only sheep that exist.
-        unsafe {
-            for b in 0..nb {
-                let m = valid_lanes(b, n);
-                let x = _mm512_maskz_loadu_pd(m, xs.as_ptr().add(b * W));
-                let y = _mm512_maskz_loadu_pd(m, ys.as_ptr().add(b * W));
-                let p = base.add(b * BLOCK_SCRATCH);
-                for r in 0..W {
-                    let idx = rotation(r);
-                    _mm512_store_pd(p.add(8 * r), _mm512_permutexvar_pd(idx, x));
-                    _mm512_store_pd(p.add(RY + 8 * r), _mm512_permutexvar_pd(idx, y));
-                    _mm512_store_pd(p.add(SX + 8 * r), _mm512_setzero_pd());
-                    _mm512_store_pd(p.add(SY + 8 * r), _mm512_setzero_pd());
-                }
-            }
-            for bi in 0..nb {
-                let pi = base.add(bi * BLOCK_SCRATCH);
-                let (xi, yi) = (_mm512_load_pd(pi), _mm512_load_pd(pi.add(RY)));
-                let (mut ax, mut ay) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-                // Within the block, rotations 1, 2, 3 meet every pair whose lanes are 1 to 3
-                // apart (mod 8) once, and the first half of rotation 4 the pairs 4 apart.
-                let vi = valid_lanes(bi, n);
-                for r in 1..=W / 2 {
-                    let half = if r == W / 2 { 0x0f } else { 0xff };
-                    let mask = vi & vi.rotate_right(r as u32) & half;
-                    let q = pi.add(8 * r);
-                    meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
-                }
-                for bj in bi + 1..nb {
-                    let vj = if bj + 1 == nb { last_valid } else { 0xff };
-                    let p = base.add(bj * BLOCK_SCRATCH);
-                    for r in 0..W {
-                        let mask = vj.rotate_right(r as u32);
-                        let q = p.add(8 * r);
-                        meet(&c, q, q.add(SX), mask, xi, yi, &mut ax, &mut ay);
-                    }
-                }
-                let (qx, qy) = (pi.add(SX), pi.add(SY));
-                _mm512_store_pd(qx, _mm512_add_pd(_mm512_load_pd(qx), ax));
-                _mm512_store_pd(qy, _mm512_add_pd(_mm512_load_pd(qy), ay));
-            }
-            let mb = _mm512_set1_pd(m_b);
-            for b in 0..nb {
-                let p = base.add(b * BLOCK_SCRATCH);
-                let (mut tx, mut ty) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-                for r in 0..W {
-                    // Slot l of rotation r holds sheep (l + r) mod 8: rotate back by 8 − r.
-                    let back = rotation((W - r) % W);
-                    let (qx, qy) = (p.add(SX + 8 * r), p.add(SY + 8 * r));
-                    tx = _mm512_add_pd(tx, _mm512_permutexvar_pd(back, _mm512_load_pd(qx)));
-                    ty = _mm512_add_pd(ty, _mm512_permutexvar_pd(back, _mm512_load_pd(qy)));
-                }
-                let m = valid_lanes(b, n);
-                let (px, py) = (fx.as_mut_ptr().add(b * W), fy.as_mut_ptr().add(b * W));
-                let gx = _mm512_fmadd_pd(mb, tx, _mm512_maskz_loadu_pd(m, px));
-                let gy = _mm512_fmadd_pd(mb, ty, _mm512_maskz_loadu_pd(m, py));
-                _mm512_mask_storeu_pd(px, m, gx);
-                _mm512_mask_storeu_pd(py, m, gy);
-            }
-        }
-    }
-
     thread_local! {
         /// The caller's chunk bounds and per-chunk results of the split loop.
         static SPLIT_BUF: RefCell<(Vec<usize>, Vec<Line>)> =
             const { RefCell::new((Vec::new(), Vec::new())) };
         /// A thread's own copy of the rotated positions (for the evaluation `.0`) with its
-        /// working sums beside them, laid out as [`tiled`]'s scratch; the sums are zero
+        /// working sums beside them, block by block (rotated x, rotated y, then the rotations' x and y sums); the sums are zero
         /// between chunks.
         static SPLIT_LOCAL: RefCell<(u64, Vec<Line>)> = const { RefCell::new((0, Vec::new())) };
     }
@@ -589,8 +490,8 @@ mod avx512 {
     static EVALUATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
     /// [`super::pair_forces_chunked`] on AVX-512: the tiled loop with its block rows split
-    /// into chunks. A thread keeps the rotated positions beside its own working sums (the
-    /// layout of [`tiled`], whose loop runs 7 % slower on two separate buffers); chunk c sums
+    /// into chunks. A thread keeps the rotated positions beside its own working sums (the loop
+    /// runs 7 % slower on two separate buffers); chunk c sums
     /// its J sides there, then leaves one vector pair per block (unrotated) in its result
     /// lines, which are added in chunk order.
     pub(super) fn pair_forces_chunked(
@@ -602,6 +503,19 @@ mod avx512 {
         m_b: f64,
         run: super::RunChunks<'_>,
     ) {
+        split(xs, ys, fx, fy, (l_b, m_b), super::chunks(xs.len()), run);
+    }
+
+    /// The pair loop in `k` chunks of block rows, run by `run`.
+    fn split(
+        xs: &[f64],
+        ys: &[f64],
+        fx: &mut [f64],
+        fy: &mut [f64],
+        (l_b, m_b): (f64, f64),
+        k: usize,
+        run: super::RunChunks<'_>,
+    ) {
         assert!(std::arch::is_x86_feature_detected!("avx512f"));
         let n = xs.len();
         assert!(ys.len() == n && fx.len() == n && fy.len() == n);
@@ -611,7 +525,6 @@ mod avx512 {
         let nb = n.div_ceil(W);
         let eval = EVALUATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         SPLIT_BUF.with_borrow_mut(|(bounds, out)| {
-            let k = super::chunks(n);
             super::plan(nb, k, bounds);
             out.resize(k * nb * 2, Line([0.0; W]));
             let out_at = super::Shared(out.as_mut_ptr().cast::<f64>());
@@ -777,8 +690,10 @@ mod avx512 {
         // SAFETY: as documented; masked loads and stores touch only sheep.
         unsafe {
             for b in 0..nb {
-                let (mut tx, mut ty) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-                for c in (0..k).take_while(|&c| bounds[c] <= b) {
+                // From the first chunk's sums (not 0 + them: a −0 would turn +0).
+                let o = out.add(b * 2 * W);
+                let (mut tx, mut ty) = (_mm512_load_pd(o), _mm512_load_pd(o.add(W)));
+                for c in (1..k).take_while(|&c| bounds[c] <= b) {
                     let o = out.add(c * nb * 2 * W + b * 2 * W);
                     tx = _mm512_add_pd(tx, _mm512_load_pd(o));
                     ty = _mm512_add_pd(ty, _mm512_load_pd(o.add(W)));
@@ -881,7 +796,7 @@ mod avx512 {
     ///
     /// # Safety
     /// AVX-512F must be enabled, and `p`, `q` must be rotation r of a block's positions and
-    /// sums, as in [`tiled`] and [`chunk_rows`].
+    /// sums, as in [`chunk_rows`].
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     unsafe fn meet(
@@ -917,7 +832,7 @@ mod avx512 {
         xj: __m512d,
         yj: __m512d,
     ) -> (__m512d, __m512d, __m512d) {
-        // SAFETY: only reached from `tiled`, which runs with AVX-512F enabled.
+        // SAFETY: only reached from `chunk_rows` and `row`, which run with AVX-512F enabled.
         unsafe {
             let dx = _mm512_sub_pd(xi, xj);
             let dy = _mm512_sub_pd(yi, yj);
