@@ -8,28 +8,11 @@
 
 mod common;
 
-use shepherd::integrate::{IntegratorSpec, Method, Rhs};
+use shepherd::integrate::{IntegratorSpec, Method};
 use shepherd::model::ModelParams;
 use shepherd::StopReason;
 
-/// ẏ = A y, A = [[−a, w], [−w, −a]]: y(t) = e^{−at} R(wt) y0.
-struct DampedRotation;
-const A: f64 = 0.3;
-const W: f64 = 2.0;
-impl Rhs for DampedRotation {
-    fn dim(&self) -> usize {
-        2
-    }
-    fn eval(&self, _t: f64, y: &[f64], d: &mut [f64]) {
-        d[0] = -A * y[0] + W * y[1];
-        d[1] = -W * y[0] - A * y[1];
-    }
-}
-
-fn rotation_exact(t: f64) -> [f64; 2] {
-    let e = (-A * t).exp();
-    [e * (W * t).cos(), -e * (W * t).sin()]
-}
+use common::{damped_rotation_exact as rotation_exact, DampedRotation};
 
 /// A method at three settings (coarse to fine) and the error its finest setting must reach
 /// on the smooth problem and in located event times.

@@ -17,24 +17,7 @@ impl Rhs for Oscillator {
     }
 }
 
-/// A damped rotation ẏ = A y, A = [[−a, w], [−w, −a]]: y(t) = e^{−at} R(wt) y0.
-struct DampedRotation;
-const A: f64 = 0.3;
-const W: f64 = 2.0;
-impl Rhs for DampedRotation {
-    fn dim(&self) -> usize {
-        2
-    }
-    fn eval(&self, _t: f64, y: &[f64], d: &mut [f64]) {
-        d[0] = -A * y[0] + W * y[1];
-        d[1] = -W * y[0] - A * y[1];
-    }
-}
-
-fn damped_exact(t: f64) -> [f64; 2] {
-    let e = (-A * t).exp();
-    [e * (W * t).cos(), -e * (W * t).sin()]
-}
+use common::{damped_rotation_exact as damped_exact, DampedRotation};
 
 fn error_at(spec: &IntegratorSpec, rhs: &dyn Rhs, t_end: f64, exact: [f64; 2]) -> f64 {
     let mut m = spec.build(2);

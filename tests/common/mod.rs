@@ -12,6 +12,27 @@ use shepherd::model::{Layout, ModelParams, Swarm, Vec2};
 use shepherd::observe::{Observer, Trace};
 use shepherd::{simulate, Limits, Problem, ShepherdDynamics, Summary};
 
+/// A damped rotation ẏ = A y, A = [[−a, w], [−w, −a]] (a = 0.3, w = 2): y(t) = e^{−at} R(wt) y0,
+/// the smooth reference problem of the integrator tests.
+pub struct DampedRotation;
+const DAMPING_A: f64 = 0.3;
+const ROTATION_W: f64 = 2.0;
+impl shepherd::integrate::Rhs for DampedRotation {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn eval(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+        d[0] = -DAMPING_A * y[0] + ROTATION_W * y[1];
+        d[1] = -ROTATION_W * y[0] - DAMPING_A * y[1];
+    }
+}
+
+/// The damped rotation's exact solution from y0 = (1, 0).
+pub fn damped_rotation_exact(t: f64) -> [f64; 2] {
+    let e = (-DAMPING_A * t).exp();
+    [e * (ROTATION_W * t).cos(), -e * (ROTATION_W * t).sin()]
+}
+
 /// A shepherd that stands still: makes the sheep dynamics solvable by hand.
 #[derive(Debug)]
 pub struct StandStill;
