@@ -8,23 +8,25 @@ use shepherd::config::Experiment;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// README.md, CHANGELOG.md and every Markdown file under docs/.
-fn pages() -> Vec<PathBuf> {
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "md") {
-                out.push(p);
-            }
+/// Every file under `dir` whose name ends in `.ext`, at any depth.
+fn files(dir: &Path, ext: &str, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            files(&p, ext, out);
+        } else if p.extension().is_some_and(|x| x == ext) {
+            out.push(p);
         }
     }
+}
+
+/// README.md, CHANGELOG.md and every Markdown file under docs/.
+fn pages() -> Vec<PathBuf> {
     let mut out = vec![
         Path::new(ROOT).join("README.md"),
         Path::new(ROOT).join("CHANGELOG.md"),
     ];
-    walk(&Path::new(ROOT).join("docs"), &mut out);
+    files(&Path::new(ROOT).join("docs"), "md", &mut out);
     out.sort();
     out
 }
@@ -121,20 +123,13 @@ fn every_toml_block_of_the_guide_loads() {
 
 #[test]
 fn the_architecture_page_names_every_source_file() {
-    fn rs(dir: &Path, out: &mut Vec<String>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                rs(&p, out);
-            } else if p.extension().is_some_and(|x| x == "rs") {
-                let rel = p.strip_prefix(ROOT).unwrap();
-                out.push(rel.to_string_lossy().into_owned());
-            }
-        }
-    }
-    let mut files = Vec::new();
-    rs(&Path::new(ROOT).join("src"), &mut files);
-    rs(&Path::new(ROOT).join("python/src"), &mut files);
+    let mut paths = Vec::new();
+    files(&Path::new(ROOT).join("src"), "rs", &mut paths);
+    files(&Path::new(ROOT).join("python/src"), "rs", &mut paths);
+    let files: Vec<String> = paths
+        .iter()
+        .map(|p| p.strip_prefix(ROOT).unwrap().to_string_lossy().into_owned())
+        .collect();
     let page = std::fs::read_to_string(Path::new(ROOT).join("docs/guide/architecture.md")).unwrap();
     let missing: Vec<&String> = files
         .iter()
