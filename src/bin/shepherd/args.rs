@@ -14,15 +14,14 @@ fn named<T: std::str::FromStr<Err = ConfigError>>(s: &str) -> Result<T, ConfigEr
     s.parse()
 }
 
+/// The methods' names from their one list, joined by `sep`.
+fn method_names(sep: &str) -> String {
+    let names: Vec<&str> = Method::ALL.iter().map(|m| m.as_str()).collect();
+    names.join(sep)
+}
+
 fn method_help() -> String {
-    format!(
-        "Integrator: {} (integrator.method)",
-        Method::ALL
-            .iter()
-            .map(|m| m.as_str())
-            .collect::<Vec<_>>()
-            .join(" | ")
-    )
+    format!("Integrator: {} (integrator.method)", method_names(" | "))
 }
 
 /// The registered laws (the built-in ones: the command line registers no other).
@@ -40,13 +39,7 @@ fn law_help() -> String {
 /// Every method, comma-separated (built once: clap keeps a default as a `&'static str`).
 fn all_methods() -> &'static str {
     static ALL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    ALL.get_or_init(|| {
-        Method::ALL
-            .iter()
-            .map(|m| m.as_str())
-            .collect::<Vec<_>>()
-            .join(",")
-    })
+    ALL.get_or_init(|| method_names(","))
 }
 
 /// `--integrators`: a method, refused as an unknown integrator.
