@@ -525,7 +525,34 @@ fn identical_runs_record_byte_identical_files() {
     for (x, y) in [(&rrd_a, &rrd_b), (&mcap_a, &mcap_b)] {
         let (bx, by) = (std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
         assert!(bx.len() > 100_000, "{}", x.display());
-        assert!(bx == by, "{} and {} differ", x.display(), y.display());
+        if bx != by {
+            // Say where: the first differing chunk (entity and contents) or the file's tail.
+            let keep = Path::new(env!("CARGO_TARGET_TMPDIR")).join("byte-identical");
+            std::fs::create_dir_all(&keep).unwrap();
+            for (tag, f) in [("a", x), ("b", y)] {
+                let name = format!("{tag}-{}", f.file_name().unwrap().to_string_lossy());
+                std::fs::copy(f, keep.join(name)).unwrap();
+            }
+            let at = bx.iter().zip(&by).position(|(u, v)| u != v);
+            let mut why = format!(
+                "sizes {} and {}, first byte differing {at:?}",
+                bx.len(),
+                by.len()
+            );
+            if x.extension().is_some_and(|e| e == "rrd") {
+                let (ca, cb) = (rrd_chunks(x).0, rrd_chunks(y).0);
+                why += &format!("; {} and {} chunks", ca.len(), cb.len());
+                if let Some((u, v)) = ca.iter().zip(&cb).find(|(u, v)| u != v) {
+                    why += &format!("; first differing chunk:\n{u}\nagainst\n{v}");
+                }
+            }
+            panic!(
+                "{} and {} differ ({why}); kept in {}",
+                x.display(),
+                y.display(),
+                keep.display()
+            );
+        }
     }
     // No wall time in the recorded summary.
     let (chunks, _) = rrd_chunks(&rrd_a);

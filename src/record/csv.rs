@@ -8,25 +8,81 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::partial::Partial;
+use super::table::{Field, Table};
 use crate::error::FileError;
 use crate::observe::{ObserveError, Observer, RunMeta, Sample, SampleKind, Summary};
 
-/// A text field for any of our CSV files: quoted, with inner quotes doubled (RFC 4180).
-pub fn quoted(s: &str) -> String {
-    format!("\"{}\"", s.replace('"', "\"\""))
-}
 use crate::problem::Mode;
 
 /// Writes `t, kind, mode, …` per sample to a CSV file.
-#[derive(Debug)]
 pub struct CsvRecorder {
     path: PathBuf,
     claimed: Option<(Partial, File)>,
     out: Option<(Partial, BufWriter<File>)>,
+    table: Table<'static, Row>,
+    line: String,
 }
 
-const HEADER: &str = "t,kind,mode,step,target_x,target_y,shepherd_x,shepherd_y,V,\
-target_distance,tracking_error,min_pair_distance,shepherd_speed,sliding_margin,step_size,rhs_evals";
+impl std::fmt::Debug for CsvRecorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CsvRecorder")
+            .field("path", &self.path)
+            .finish_non_exhaustive()
+    }
+}
+
+/// One sample as a row of the file.
+struct Row {
+    t: f64,
+    kind: SampleKind,
+    mode: Mode,
+    step: u64,
+    target: [f64; 2],
+    shepherd: [f64; 2],
+    v: f64,
+    target_distance: f64,
+    tracking_error: f64,
+    min_pair_distance: f64,
+    shepherd_speed: f64,
+    sliding_margin: Option<f64>,
+    step_size: f64,
+    rhs_evals: u64,
+}
+
+/// The file's columns (docs/guide/recordings.md lists them).
+fn table() -> Table<'static, Row> {
+    Table::new()
+        .column("t", |r: &Row| Field::Num(r.t))
+        .column("kind", |r: &Row| {
+            Field::from(match r.kind {
+                SampleKind::Grid => "grid",
+                SampleKind::Event => "event",
+            })
+        })
+        .column("mode", |r: &Row| {
+            Field::from(match r.mode {
+                Mode::Raw => "raw",
+                Mode::Sliding => "sliding",
+            })
+        })
+        .column("step", |r: &Row| Field::Int(r.step))
+        .column("target_x", |r: &Row| Field::Num(r.target[0]))
+        .column("target_y", |r: &Row| Field::Num(r.target[1]))
+        .column("shepherd_x", |r: &Row| Field::Num(r.shepherd[0]))
+        .column("shepherd_y", |r: &Row| Field::Num(r.shepherd[1]))
+        .column("V", |r: &Row| Field::Num(r.v))
+        .column("target_distance", |r: &Row| Field::Num(r.target_distance))
+        .column("tracking_error", |r: &Row| Field::Num(r.tracking_error))
+        .column("min_pair_distance", |r: &Row| {
+            Field::Num(r.min_pair_distance)
+        })
+        .column("shepherd_speed", |r: &Row| Field::Num(r.shepherd_speed))
+        .column("sliding_margin", |r: &Row| {
+            Field::num_or_empty(r.sliding_margin)
+        })
+        .column("step_size", |r: &Row| Field::Num(r.step_size))
+        .column("rhs_evals", |r: &Row| Field::Int(r.rhs_evals))
+}
 
 fn io(path: &Path, e: std::io::Error) -> ObserveError {
     FileError::new("write", path, e).into()
@@ -40,6 +96,8 @@ impl CsvRecorder {
             path: path.into(),
             claimed: None,
             out: None,
+            table: table(),
+            line: String::new(),
         }
     }
 
@@ -49,6 +107,8 @@ impl CsvRecorder {
             path: partial.path().to_path_buf(),
             claimed: Some((partial, file)),
             out: None,
+            table: table(),
+            line: String::new(),
         }
     }
 
@@ -65,7 +125,8 @@ impl Observer for CsvRecorder {
             None => Partial::create(&self.path, true)?,
         };
         let mut w = BufWriter::new(f);
-        writeln!(w, "{HEADER}").map_err(|e| io(&self.path, e))?;
+        w.write_all(self.table.header().as_bytes())
+            .map_err(|e| io(&self.path, e))?;
         self.out = Some((partial, w));
         Ok(())
     }
@@ -74,35 +135,26 @@ impl Observer for CsvRecorder {
         let Some((_, w)) = self.out.as_mut() else {
             return Ok(());
         };
-        let x_t = s.layout.sheep(s.state, s.target);
-        let y = s.layout.shepherd(s.state);
-        let kind = match s.kind {
-            SampleKind::Grid => "grid",
-            SampleKind::Event => "event",
+        let row = Row {
+            t: s.t,
+            kind: s.kind,
+            mode: s.mode,
+            step: s.step,
+            target: s.layout.sheep(s.state, s.target),
+            shepherd: s.layout.shepherd(s.state),
+            v: s.v,
+            target_distance: s.target_distance,
+            tracking_error: s.tracking_error,
+            min_pair_distance: s.min_pair_distance,
+            shepherd_speed: s.shepherd_velocity[0].hypot(s.shepherd_velocity[1]),
+            sliding_margin: s.sliding_margin,
+            step_size: s.step_size,
+            rhs_evals: s.rhs_evals,
         };
-        let mode = match s.mode {
-            Mode::Raw => "raw",
-            Mode::Sliding => "sliding",
-        };
-        let margin = s.sliding_margin.map(|m| m.to_string()).unwrap_or_default();
-        writeln!(
-            w,
-            "{},{kind},{mode},{},{},{},{},{},{},{},{},{},{},{margin},{},{}",
-            s.t,
-            s.step,
-            x_t[0],
-            x_t[1],
-            y[0],
-            y[1],
-            s.v,
-            s.target_distance,
-            s.tracking_error,
-            s.min_pair_distance,
-            s.shepherd_velocity[0].hypot(s.shepherd_velocity[1]),
-            s.step_size,
-            s.rhs_evals
-        )
-        .map_err(|e| io(&self.path, e))
+        self.line.clear();
+        self.table.write_row(&row, &mut self.line);
+        w.write_all(self.line.as_bytes())
+            .map_err(|e| io(&self.path, e))
     }
 
     fn finish(&mut self, _summary: &Summary) -> Result<(), ObserveError> {

@@ -26,8 +26,9 @@ mod partial;
 mod recover;
 mod rrd;
 mod rrd_file;
+mod table;
 
-pub use self::csv::{quoted, CsvRecorder};
+pub use self::csv::CsvRecorder;
 pub use self::files::{check_dir, create_dir, recorders, Outputs, RunFiles};
 pub use self::mcap::McapRecorder;
 pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};
@@ -36,3 +37,4 @@ pub use self::rrd::{
     close, open_stream, overlay_layout, run_layout, Bounds, RrdRecorder, RrdSink, SHEEP_COLOR,
     SHEPHERD_COLOR, TARGET_COLOR,
 };
+pub use self::table::{Field, Table};

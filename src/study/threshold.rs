@@ -22,7 +22,7 @@ use super::stats::quantile;
 use crate::config::{keys, ConfigError, Experiment};
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, Dash, LinePlot};
-use crate::record::{create_dir, write_atomic, FolderLock, Outputs};
+use crate::record::{create_dir, write_atomic, Field as Cell, FolderLock, Outputs, Table};
 use crate::run::{run_experiment, Limits, RunRequest, StopReason, Summary};
 
 /// What a run must show for the outcome to hold.
@@ -714,8 +714,16 @@ pub fn run_threshold(
     })
 }
 
-fn num(v: Option<f64>) -> String {
-    v.map_or(String::new(), |x| format!("{x:e}"))
+/// One size's row of `quantiles.csv`.
+struct QuantileRow {
+    n_sheep: usize,
+    placements: usize,
+    /// Placements per verdict: found, below the range, above it, failed.
+    verdicts: [usize; 4],
+    non_monotone: usize,
+    /// q10, median and q90 of the thresholds found.
+    quantiles: Option<[f64; 3]>,
+    runs_mean: f64,
 }
 
 /// `thresholds.csv`, `quantiles.csv` and the plot.
@@ -724,64 +732,86 @@ fn write_tables(
     records: &[ThresholdRecord],
     out: &Path,
 ) -> Result<Vec<PathBuf>, Error> {
-    let mut csv =
-        String::from("n_sheep,seed,verdict,threshold,bracket_lo,bracket_hi,flips,runs,failure\n");
-    for r in records {
-        let flips: Vec<String> = r
-            .flips
-            .iter()
-            .map(|f| format!("{}[{:e};{:e}]", if f.rising { "+" } else { "-" }, f.a, f.b))
-            .collect();
-        csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
-            r.placement.n_sheep,
-            r.placement.seed,
-            r.verdict.as_str(),
-            num(r.threshold),
-            num(r.bracket.map(|b| b.0)),
-            num(r.bracket.map(|b| b.1)),
-            flips.join(" "),
-            r.runs,
-            crate::record::quoted(r.failure.as_deref().unwrap_or("")),
-        ));
-    }
+    let bracket =
+        |k: usize| move |r: &ThresholdRecord| Cell::sci_or_empty(r.bracket.map(|b| [b.0, b.1][k]));
+    let csv = Table::new()
+        .column("n_sheep", |r: &ThresholdRecord| {
+            Cell::Int(r.placement.n_sheep as u64)
+        })
+        .column("seed", |r: &ThresholdRecord| Cell::Int(r.placement.seed))
+        .column("verdict", |r: &ThresholdRecord| r.verdict.as_str().into())
+        .column("threshold", |r: &ThresholdRecord| {
+            Cell::sci_or_empty(r.threshold)
+        })
+        .column("bracket_lo", bracket(0))
+        .column("bracket_hi", bracket(1))
+        .column("flips", |r: &ThresholdRecord| {
+            let flips: Vec<String> = r
+                .flips
+                .iter()
+                .map(|f| format!("{}[{:e};{:e}]", if f.rising { "+" } else { "-" }, f.a, f.b))
+                .collect();
+            flips.join(" ").into()
+        })
+        .column("runs", |r: &ThresholdRecord| Cell::Int(r.runs as u64))
+        .column("failure", |r: &ThresholdRecord| {
+            Cell::quoted(r.failure.as_deref().unwrap_or(""))
+        })
+        .render(records);
     let t_csv = out.join("thresholds.csv");
     write_atomic(&t_csv, csv.as_bytes())?;
-    let mut q = String::from(
-        "n_sheep,placements,found,below_range,above_range,failed,non_monotone,q10,median,q90,runs_mean\n",
-    );
-    for &n in &def.sizes {
-        let rs: Vec<&ThresholdRecord> = records
-            .iter()
-            .filter(|r| r.placement.n_sheep == n)
-            .collect();
-        let count = |v: Verdict| rs.iter().filter(|r| r.verdict == v).count();
-        let found: Vec<f64> = rs
-            .iter()
-            .filter(|r| r.verdict == Verdict::Found)
-            .filter_map(|r| r.threshold)
-            .collect();
-        let qs = |p: f64| {
-            if found.is_empty() {
-                String::new()
-            } else {
-                format!("{:e}", quantile(&found, p))
+    let rows: Vec<QuantileRow> = def
+        .sizes
+        .iter()
+        .map(|&n| {
+            let rs: Vec<&ThresholdRecord> = records
+                .iter()
+                .filter(|r| r.placement.n_sheep == n)
+                .collect();
+            let count = |v: Verdict| rs.iter().filter(|r| r.verdict == v).count();
+            let found: Vec<f64> = rs
+                .iter()
+                .filter(|r| r.verdict == Verdict::Found)
+                .filter_map(|r| r.threshold)
+                .collect();
+            QuantileRow {
+                n_sheep: n,
+                placements: rs.len(),
+                verdicts: [
+                    Verdict::Found,
+                    Verdict::BelowRange,
+                    Verdict::AboveRange,
+                    Verdict::Failed,
+                ]
+                .map(count),
+                non_monotone: rs.iter().filter(|r| r.flips.len() > 1).count(),
+                quantiles: (!found.is_empty())
+                    .then(|| [0.1, 0.5, 0.9].map(|p| quantile(&found, p))),
+                runs_mean: rs.iter().map(|r| r.runs as f64).sum::<f64>() / rs.len().max(1) as f64,
             }
-        };
-        let runs = rs.iter().map(|r| r.runs as f64).sum::<f64>() / rs.len().max(1) as f64;
-        q.push_str(&format!(
-            "{n},{},{},{},{},{},{},{},{},{},{runs:.1}\n",
-            rs.len(),
-            count(Verdict::Found),
-            count(Verdict::BelowRange),
-            count(Verdict::AboveRange),
-            count(Verdict::Failed),
-            rs.iter().filter(|r| r.flips.len() > 1).count(),
-            qs(0.1),
-            qs(0.5),
-            qs(0.9),
-        ));
-    }
+        })
+        .collect();
+    let verdicts = |k: usize| move |r: &QuantileRow| Cell::Int(r.verdicts[k] as u64);
+    let q = |k: usize| move |r: &QuantileRow| Cell::sci_or_empty(r.quantiles.map(|q| q[k]));
+    let q = Table::new()
+        .column("n_sheep", |r: &QuantileRow| Cell::Int(r.n_sheep as u64))
+        .column("placements", |r: &QuantileRow| {
+            Cell::Int(r.placements as u64)
+        })
+        .column("found", verdicts(0))
+        .column("below_range", verdicts(1))
+        .column("above_range", verdicts(2))
+        .column("failed", verdicts(3))
+        .column("non_monotone", |r: &QuantileRow| {
+            Cell::Int(r.non_monotone as u64)
+        })
+        .column("q10", q(0))
+        .column("median", q(1))
+        .column("q90", q(2))
+        .column("runs_mean", |r: &QuantileRow| {
+            format!("{:.1}", r.runs_mean).into()
+        })
+        .render(&rows);
     let q_csv = out.join("quantiles.csv");
     write_atomic(&q_csv, q.as_bytes())?;
     let mut files = vec![t_csv, q_csv];

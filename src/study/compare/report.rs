@@ -7,13 +7,15 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::{
-    method_color, Cell, Comparison, Norm, ReferenceInfo, Slope, Slopes, AT_REFERENCE, BANDS,
+    method_color, Cell, Comparison, Norm, ReferenceInfo, SeedRow, Slope, Slopes, AT_REFERENCE,
+    BANDS,
 };
 use crate::config::Experiment;
 use crate::error::Error;
 use crate::integrate::Method;
+use crate::integrate::SolverStats;
 use crate::plot::{self, Curve, Dash, LinePlot};
-use crate::record::{quoted, write_atomic};
+use crate::record::{write_atomic, Field, Table};
 use crate::study::stats::{log_slope, quantile};
 
 /// The cost of an adaptive method must span at least this factor over its tolerances for a
@@ -119,169 +121,155 @@ pub fn recommend(cells: &[Cell], norm: Norm, reference_error: f64) -> Vec<Recomm
         .collect()
 }
 
-fn opt(v: Option<f64>) -> String {
-    v.map(|x| format!("{x}")).unwrap_or_default()
-}
-
 /// `results.csv`: one row per cell, medians over the placements.
 fn results_csv(info: &ReferenceInfo, norm: Norm, cells: &[Cell]) -> String {
-    let mut s = String::from(
-        "label,method,dynamics,setting,rtol,atol,dt,seeds,stops,failures,\
-         state_error_end,state_error_max,state_error_rms,x_T_error_end,x_T_error_max,t_end_error,\
-         norm,error_lo,error_hi,at_reference_accuracy,\
-         rhs_evals,steps_accepted,steps_rejected,jacobian_evals,lu_factorisations,stages,rho_estimates,\
-         wall_s_min,wall_s_min_lo,wall_s_min_hi,wall_s_median,repeats,\
-         min_pair_distance,v_rises_sliding,v_intervals_sliding,v_rises_raw,v_intervals_raw,\
-         reference,reference_error\n",
-    );
-    for c in cells {
-        let spec = &c.point.spec;
-        let (rtol, atol, dt) = match spec.adaptive() {
-            Some(o) => (
-                format!("{:e}", o.rtol),
-                format!("{:e}", o.atol),
-                String::new(),
-            ),
-            None => (
-                String::new(),
-                String::new(),
-                format!("{:e}", spec.setting()),
-            ),
-        };
-        let e = &c.errors;
-        let v = &c.v_rises;
-        let _ = writeln!(
-            s,
-            "{},{},{},{:e},{rtol},{atol},{dt},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{},\
-             {},{},{},{},{},{},{},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{:e}",
-            c.point.label(),
-            spec.name(),
-            c.point.dynamics.name(),
-            c.point.setting,
-            c.seeds,
-            c.stops,
-            c.failures,
-            e.state_end,
-            e.state_max,
-            e.state_rms,
-            e.x_t_end,
-            e.x_t_max,
-            e.t_end,
-            norm.as_str(),
-            c.spread.0,
-            c.spread.1,
-            c.at_reference,
-            c.rhs_evals,
-            c.steps_accepted,
-            c.steps_rejected,
-            opt(c.counts[0]),
-            opt(c.counts[1]),
-            opt(c.counts[2]),
-            opt(c.counts[3]),
-            c.wall_min,
-            c.wall_spread.0,
-            c.wall_spread.1,
-            c.wall_median,
-            c.repeats,
-            c.min_pair_distance,
-            v.sliding,
-            v.sliding_intervals,
-            v.raw,
-            v.raw_intervals,
-            quoted(&info.describe),
-            info.error,
-        );
-    }
-    s
+    // Tolerances for adaptive cells, the step for fixed-step ones.
+    let tol = |c: &Cell, k: usize| match c.point.spec.adaptive() {
+        Some(o) => Field::Sci([o.rtol, o.atol][k]),
+        None => Field::Empty,
+    };
+    let dt = |c: &Cell| match c.point.spec.adaptive() {
+        Some(_) => Field::Empty,
+        None => Field::Sci(c.point.spec.setting()),
+    };
+    let count = |k: usize| move |c: &Cell| Field::num_or_empty(c.counts[k]);
+    Table::new()
+        .column("label", |c: &Cell| c.point.label().into())
+        .column("method", |c: &Cell| c.point.spec.name().into())
+        .column("dynamics", |c: &Cell| c.point.dynamics.name().into())
+        .column("setting", |c: &Cell| Field::Sci(c.point.setting))
+        .column("rtol", move |c: &Cell| tol(c, 0))
+        .column("atol", move |c: &Cell| tol(c, 1))
+        .column("dt", dt)
+        .column("seeds", |c: &Cell| Field::Int(c.seeds as u64))
+        .column("stops", |c: &Cell| Field::text(&c.stops))
+        .column("failures", |c: &Cell| Field::Int(c.failures as u64))
+        .column("state_error_end", |c: &Cell| Field::Sci(c.errors.state_end))
+        .column("state_error_max", |c: &Cell| Field::Sci(c.errors.state_max))
+        .column("state_error_rms", |c: &Cell| Field::Sci(c.errors.state_rms))
+        .column("x_T_error_end", |c: &Cell| Field::Sci(c.errors.x_t_end))
+        .column("x_T_error_max", |c: &Cell| Field::Sci(c.errors.x_t_max))
+        .column("t_end_error", |c: &Cell| Field::Sci(c.errors.t_end))
+        .column("norm", move |_: &Cell| norm.as_str().into())
+        .column("error_lo", |c: &Cell| Field::Sci(c.spread.0))
+        .column("error_hi", |c: &Cell| Field::Sci(c.spread.1))
+        .column("at_reference_accuracy", |c: &Cell| {
+            Field::Bool(c.at_reference)
+        })
+        .column("rhs_evals", |c: &Cell| Field::Num(c.rhs_evals))
+        .column("steps_accepted", |c: &Cell| Field::Num(c.steps_accepted))
+        .column("steps_rejected", |c: &Cell| Field::Num(c.steps_rejected))
+        .column("jacobian_evals", count(0))
+        .column("lu_factorisations", count(1))
+        .column("stages", count(2))
+        .column("rho_estimates", count(3))
+        .column("wall_s_min", |c: &Cell| Field::Sci(c.wall_min))
+        .column("wall_s_min_lo", |c: &Cell| Field::Sci(c.wall_spread.0))
+        .column("wall_s_min_hi", |c: &Cell| Field::Sci(c.wall_spread.1))
+        .column("wall_s_median", |c: &Cell| Field::Sci(c.wall_median))
+        .column("repeats", |c: &Cell| Field::Int(c.repeats as u64))
+        .column("min_pair_distance", |c: &Cell| {
+            Field::Num(c.min_pair_distance)
+        })
+        .column("v_rises_sliding", |c: &Cell| Field::Int(c.v_rises.sliding))
+        .column("v_intervals_sliding", |c: &Cell| {
+            Field::Int(c.v_rises.sliding_intervals)
+        })
+        .column("v_rises_raw", |c: &Cell| Field::Int(c.v_rises.raw))
+        .column("v_intervals_raw", |c: &Cell| {
+            Field::Int(c.v_rises.raw_intervals)
+        })
+        .column("reference", |_: &Cell| Field::quoted(&info.describe))
+        .column("reference_error", |_: &Cell| Field::Sci(info.error))
+        .render(cells)
 }
 
 /// `results-by-seed.csv`: one row per cell and placement.
 fn by_seed_csv(cells: &[Cell]) -> String {
-    let mut s = String::from(
-        "label,method,dynamics,setting,seed,stop_reason,t_end,\
-         state_error_end,state_error_max,state_error_rms,x_T_error_end,x_T_error_max,t_end_error,\
-         rhs_evals,steps_accepted,steps_rejected,jacobian_evals,lu_factorisations,stages,rho_estimates,\
-         wall_s_min,wall_s_median,repeats,min_pair_distance,reference_error,failure\n",
-    );
-    for c in cells {
-        for r in &c.rows {
-            let e = &r.errors;
-            let st = &r.stats;
-            let count = |v: Option<u64>| v.map(|x| x.to_string()).unwrap_or_default();
-            let _ = writeln!(
-                s,
-                "{},{},{},{:e},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{},{:e},{:e},{},{},{:e},{}",
-                r.label,
-                c.point.spec.name(),
-                c.point.dynamics.name(),
-                c.point.setting,
-                r.seed.map(|s| s.to_string()).unwrap_or_default(),
-                r.summary.stop_reason.as_str(),
-                r.summary.t_end,
-                e.state_end,
-                e.state_max,
-                e.state_rms,
-                e.x_t_end,
-                e.x_t_max,
-                e.t_end,
-                r.summary.stats.rhs_evals,
-                r.summary.stats.steps_accepted,
-                r.summary.stats.steps_rejected,
-                count(st.jacobian_evals),
-                count(st.lu_factorisations),
-                count(st.stages),
-                count(st.rho_estimates),
-                r.wall_min(),
-                quantile(&r.walls, 0.5),
-                r.walls.len(),
-                r.summary.min_pair_distance,
-                r.reference_error,
-                quoted(r.summary.failure.as_deref().unwrap_or("")),
-            );
-        }
-    }
-    s
+    let rows: Vec<(&Cell, &SeedRow)> = cells
+        .iter()
+        .flat_map(|c| c.rows.iter().map(move |r| (c, r)))
+        .collect();
+    type R<'a> = (&'a Cell, &'a SeedRow);
+    let count =
+        |v: fn(&SolverStats) -> Option<u64>| move |(_, r): &R| Field::int_or_empty(v(&r.stats));
+    Table::new()
+        .column("label", |(_, r): &R| Field::text(&r.label))
+        .column("method", |(c, _): &R| c.point.spec.name().into())
+        .column("dynamics", |(c, _): &R| c.point.dynamics.name().into())
+        .column("setting", |(c, _): &R| Field::Sci(c.point.setting))
+        .column("seed", |(_, r): &R| Field::int_or_empty(r.seed))
+        .column("stop_reason", |(_, r): &R| {
+            r.summary.stop_reason.as_str().into()
+        })
+        .column("t_end", |(_, r): &R| Field::Num(r.summary.t_end))
+        .column("state_error_end", |(_, r): &R| {
+            Field::Sci(r.errors.state_end)
+        })
+        .column("state_error_max", |(_, r): &R| {
+            Field::Sci(r.errors.state_max)
+        })
+        .column("state_error_rms", |(_, r): &R| {
+            Field::Sci(r.errors.state_rms)
+        })
+        .column("x_T_error_end", |(_, r): &R| Field::Sci(r.errors.x_t_end))
+        .column("x_T_error_max", |(_, r): &R| Field::Sci(r.errors.x_t_max))
+        .column("t_end_error", |(_, r): &R| Field::Sci(r.errors.t_end))
+        .column("rhs_evals", |(_, r): &R| {
+            Field::Int(r.summary.stats.rhs_evals)
+        })
+        .column("steps_accepted", |(_, r): &R| {
+            Field::Int(r.summary.stats.steps_accepted)
+        })
+        .column("steps_rejected", |(_, r): &R| {
+            Field::Int(r.summary.stats.steps_rejected)
+        })
+        .column("jacobian_evals", count(|s| s.jacobian_evals))
+        .column("lu_factorisations", count(|s| s.lu_factorisations))
+        .column("stages", count(|s| s.stages))
+        .column("rho_estimates", count(|s| s.rho_estimates))
+        .column("wall_s_min", |(_, r): &R| Field::Sci(r.wall_min()))
+        .column("wall_s_median", |(_, r): &R| {
+            Field::Sci(quantile(&r.walls, 0.5))
+        })
+        .column("repeats", |(_, r): &R| Field::Int(r.walls.len() as u64))
+        .column("min_pair_distance", |(_, r): &R| {
+            Field::Num(r.summary.min_pair_distance)
+        })
+        .column("reference_error", |(_, r): &R| {
+            Field::Sci(r.reference_error)
+        })
+        .column("failure", |(_, r): &R| {
+            Field::quoted(r.summary.failure.as_deref().unwrap_or(""))
+        })
+        .render(&rows)
 }
 
-/// `recommendation.csv`: the cheapest cell per band.
+/// `recommendation.csv`: the cheapest cell per band (a band no cell reaches has only a note).
 fn recommendation_csv(norm: Norm, cells: &[Cell], recs: &[Recommendation]) -> String {
-    let mut s = String::from(
-        "band,norm,label,method,dynamics,setting,error,error_worst,wall_s_min,rhs_evals,note\n",
-    );
-    for r in recs {
-        match r.cell.map(|i| &cells[i]) {
-            Some(c) => {
-                let _ = writeln!(
-                    s,
-                    "{:e},{},{},{},{},{:e},{:e},{:e},{:e},{},",
-                    r.band,
-                    norm.as_str(),
-                    c.point.label(),
-                    c.point.spec.name(),
-                    c.point.dynamics.name(),
-                    c.point.setting,
-                    c.errors.get(norm),
-                    c.spread.1,
-                    c.wall_min,
-                    c.rhs_evals,
-                );
+    let cell = |r: &Recommendation| r.cell.map(|i| &cells[i]);
+    let of = |f: fn(&Cell) -> Field| move |r: &Recommendation| cell(r).map_or(Field::Empty, f);
+    Table::new()
+        .column("band", |r: &Recommendation| Field::Sci(r.band))
+        .column("norm", move |_: &Recommendation| norm.as_str().into())
+        .column("label", of(|c| c.point.label().into()))
+        .column("method", of(|c| c.point.spec.name().into()))
+        .column("dynamics", of(|c| c.point.dynamics.name().into()))
+        .column("setting", of(|c| Field::Sci(c.point.setting)))
+        .column("error", move |r: &Recommendation| {
+            cell(r).map_or(Field::Empty, |c| Field::Sci(c.errors.get(norm)))
+        })
+        .column("error_worst", of(|c| Field::Sci(c.spread.1)))
+        .column("wall_s_min", of(|c| Field::Sci(c.wall_min)))
+        .column("rhs_evals", of(|c| Field::Num(c.rhs_evals)))
+        .column("note", move |r: &Recommendation| match cell(r) {
+            Some(_) => Field::Empty,
+            None if r.beyond_reference => {
+                "not judged: within 10x of the reference's own error".into()
             }
-            None => {
-                let _ = writeln!(
-                    s,
-                    "{:e},{},,,,,,,,,{}",
-                    r.band,
-                    norm.as_str(),
-                    if r.beyond_reference {
-                        "not judged: within 10x of the reference's own error"
-                    } else {
-                        "no cell reaches this band on every placement"
-                    }
-                );
-            }
-        }
-    }
-    s
+            None => "no cell reaches this band on every placement".into(),
+        })
+        .render(recs)
 }
 
 /// (setting, (x, y), (spread low, high)) of one cell in a diagram.

@@ -15,7 +15,7 @@ use crate::config::Law;
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, Dash, LinePlot, PALETTE};
 use crate::record::layout::{vertical, view, Class, Layout};
-use crate::record::{close, open_stream, quoted, write_atomic, Partial, RrdSink};
+use crate::record::{close, open_stream, write_atomic, Field, Partial, RrdSink, Table};
 use crate::run::StopReason;
 use crate::study::stats::{mean, quantile, wilson95};
 
@@ -248,39 +248,41 @@ fn grid_series(manifest: &Manifest, records: &[RunRecord]) -> Vec<Series> {
         .collect()
 }
 
-/// The varied keys as leading CSV columns (nothing without `[sweep.vary]`).
-fn vary_header(manifest: &Manifest) -> String {
+/// A table whose leading columns are the varied keys (none without `[sweep.vary]`), read from
+/// the cell a row names.
+fn vary_table<'c, R: 'c>(manifest: &'c Manifest, cell: fn(&R) -> usize) -> Table<'c, R> {
     manifest
         .vary
         .iter()
-        .map(|v| format!("{},", v.key))
-        .collect()
-}
-
-/// A cell's values as leading CSV fields.
-fn vary_fields(manifest: &Manifest, cell: usize) -> String {
-    cell_values(&manifest.vary, cell)
-        .iter()
-        .map(|(_, v)| format!("{},", plain(v)))
-        .collect()
+        .enumerate()
+        .fold(Table::new(), |t, (k, v)| {
+            t.column(v.key.as_str(), move |r: &R| {
+                plain(cell_values(&manifest.vary, cell(r))[k].1)
+                    .to_string()
+                    .into()
+            })
+        })
 }
 
 fn summary_csv(manifest: &Manifest, series: &[Series]) -> String {
-    let mut csv = format!(
-        "{}n_sheep,controller,t,runs,mean,median,p10,p90,reached_fraction\n",
-        vary_header(manifest)
-    );
-    for s in series {
-        let cell = vary_fields(manifest, s.cell);
-        for (i, t) in s.times.iter().enumerate() {
-            let [m, med, p10, p90] = [0, 1, 2, 3].map(|k| s.stats[k][i]);
-            csv.push_str(&format!(
-                "{cell}{},{},{t},{},{m},{med},{p10},{p90},{}\n",
-                s.n_sheep, s.controller, s.runs, s.reached[i]
-            ));
-        }
-    }
-    csv
+    // A row is one series at one of its times.
+    type R<'a> = (&'a Series, usize);
+    let rows: Vec<R> = series
+        .iter()
+        .flat_map(|s| (0..s.times.len()).map(move |i| (s, i)))
+        .collect();
+    let stat = |k: usize| move |(s, i): &R| Field::Num(s.stats[k][*i]);
+    vary_table(manifest, |(s, _): &R| s.cell)
+        .column("n_sheep", |(s, _): &R| Field::Int(s.n_sheep as u64))
+        .column("controller", |(s, _): &R| s.controller.to_string().into())
+        .column("t", |(s, i): &R| Field::Num(s.times[*i]))
+        .column("runs", |(s, _): &R| Field::Int(s.runs as u64))
+        .column(STATS[0], stat(0))
+        .column(STATS[1], stat(1))
+        .column(STATS[2], stat(2))
+        .column(STATS[3], stat(3))
+        .column("reached_fraction", |(s, i): &R| Field::Num(s.reached[*i]))
+        .render(&rows)
 }
 
 fn outcomes_csv(
@@ -289,54 +291,47 @@ fn outcomes_csv(
     groups: &BTreeMap<Group, Vec<&RunRecord>>,
     reproduce: Option<&BTreeMap<Task, String>>,
 ) -> String {
-    let mut oc = format!(
-        "{}n_sheep,controller,runs,reached,success_rate,success_lo95,success_hi95,\
-         time_to_reach_mean,time_to_reach_median,final_x_T_median,final_x_T_p10,final_x_T_p90,\
-         collisions,failures,min_pair_distance,not_reached_seeds{}\n",
-        vary_header(manifest),
-        if reproduce.is_some() {
-            ",reproduce"
-        } else {
-            ""
-        }
-    );
-    for o in outcomes {
-        oc.push_str(&format!(
-            "{}{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            vary_fields(manifest, o.cell),
-            o.n_sheep,
-            o.controller,
-            o.runs,
-            o.reached,
-            o.reached as f64 / o.runs as f64,
-            o.success_ci95.0,
-            o.success_ci95.1,
-            o.time_to_reach_mean,
-            o.time_to_reach_median,
-            o.final_x_t[0],
-            o.final_x_t[1],
-            o.final_x_t[2],
-            o.collisions,
-            o.failures,
-            o.min_pair_distance,
-            o.not_reached_seeds
-                .iter()
-                .map(|s| s.to_string())
-                .collect::<Vec<_>>()
-                .join(" ")
-        ));
-        if let Some(map) = reproduce {
-            let cmds: Vec<&str> = groups
-                .get(&(o.cell, o.n_sheep, o.controller.clone()))
-                .into_iter()
-                .flatten()
-                .filter_map(|r| map.get(&r.task).map(String::as_str))
-                .collect();
-            oc.push_str(&format!(",{}", quoted(&cmds.join("; "))));
-        }
-        oc.push('\n');
-    }
-    oc
+    let x_t = |k: usize| move |o: &Outcome| Field::Num(o.final_x_t[k]);
+    // The commands that reproduce a group's recorded failures, `; `-separated.
+    let commands = move |o: &Outcome| {
+        let cmds: Vec<&str> = groups
+            .get(&(o.cell, o.n_sheep, o.controller.clone()))
+            .into_iter()
+            .flatten()
+            .filter_map(|r| reproduce?.get(&r.task).map(String::as_str))
+            .collect();
+        Field::Quoted(cmds.join("; ").into())
+    };
+    vary_table(manifest, |o: &Outcome| o.cell)
+        .column("n_sheep", |o: &Outcome| Field::Int(o.n_sheep as u64))
+        .column("controller", |o: &Outcome| o.controller.to_string().into())
+        .column("runs", |o: &Outcome| Field::Int(o.runs as u64))
+        .column("reached", |o: &Outcome| Field::Int(o.reached as u64))
+        .column("success_rate", |o: &Outcome| {
+            Field::Num(o.reached as f64 / o.runs as f64)
+        })
+        .column("success_lo95", |o: &Outcome| Field::Num(o.success_ci95.0))
+        .column("success_hi95", |o: &Outcome| Field::Num(o.success_ci95.1))
+        .column("time_to_reach_mean", |o: &Outcome| {
+            Field::Num(o.time_to_reach_mean)
+        })
+        .column("time_to_reach_median", |o: &Outcome| {
+            Field::Num(o.time_to_reach_median)
+        })
+        .column("final_x_T_median", x_t(0))
+        .column("final_x_T_p10", x_t(1))
+        .column("final_x_T_p90", x_t(2))
+        .column("collisions", |o: &Outcome| Field::Int(o.collisions as u64))
+        .column("failures", |o: &Outcome| Field::Int(o.failures as u64))
+        .column("min_pair_distance", |o: &Outcome| {
+            Field::Num(o.min_pair_distance)
+        })
+        .column("not_reached_seeds", |o: &Outcome| {
+            let seeds: Vec<String> = o.not_reached_seeds.iter().map(u64::to_string).collect();
+            seeds.join(" ").into()
+        })
+        .column_if(reproduce.is_some(), "reproduce", commands)
+        .render(outcomes)
 }
 
 /// Mean |x_T(t)|: solid for the proposed law, dashed for the baseline, one colour per N.

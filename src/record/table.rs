@@ -1,0 +1,205 @@
+//! CSV tables: a file's columns are one list of (name, field of a row), so its header and its
+//! rows come from the same place and cannot drift apart. Every CSV file shepherd writes (a run's
+//! time series, a study's results, outcomes and thresholds) is a [`Table`].
+
+use std::borrow::Cow;
+use std::fmt::{self, Display, Write as _};
+
+/// One field of a row, formatted the way every shepherd CSV formats it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Field {
+    /// A number in Rust's shortest round-trip form (`0.05`, `187.216991`).
+    Num(f64),
+    /// A number in scientific notation (`1e-6`, `2.5e1`): tolerances, errors, step sizes.
+    Sci(f64),
+    /// A whole number.
+    Int(u64),
+    /// A flag, `true` or `false`.
+    Bool(bool),
+    /// Text written as it is (names, labels, lists without commas).
+    Text(Cow<'static, str>),
+    /// Text that may hold commas or quotes: always quoted, inner quotes doubled (RFC 4180).
+    Quoted(Cow<'static, str>),
+    /// An empty field (a value this row does not have).
+    Empty,
+}
+
+impl Field {
+    /// A text field copied from `s`.
+    pub fn text(s: &str) -> Self {
+        Field::Text(Cow::Owned(s.to_owned()))
+    }
+
+    /// A quoted text field copied from `s`.
+    pub fn quoted(s: &str) -> Self {
+        Field::Quoted(Cow::Owned(s.to_owned()))
+    }
+
+    /// [`Field::Sci`] of a value, or an empty field.
+    pub fn sci_or_empty(v: Option<f64>) -> Self {
+        v.map_or(Field::Empty, Field::Sci)
+    }
+
+    /// [`Field::Num`] of a value, or an empty field.
+    pub fn num_or_empty(v: Option<f64>) -> Self {
+        v.map_or(Field::Empty, Field::Num)
+    }
+
+    /// [`Field::Int`] of a count, or an empty field.
+    pub fn int_or_empty(v: Option<u64>) -> Self {
+        v.map_or(Field::Empty, Field::Int)
+    }
+}
+
+impl From<&'static str> for Field {
+    fn from(s: &'static str) -> Self {
+        Field::Text(Cow::Borrowed(s))
+    }
+}
+
+impl From<String> for Field {
+    fn from(s: String) -> Self {
+        Field::Text(Cow::Owned(s))
+    }
+}
+
+impl Display for Field {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Field::Num(x) => write!(f, "{x}"),
+            Field::Sci(x) => write!(f, "{x:e}"),
+            Field::Int(n) => write!(f, "{n}"),
+            Field::Bool(b) => write!(f, "{b}"),
+            Field::Text(s) => f.write_str(s),
+            Field::Quoted(s) => write!(f, "\"{}\"", s.replace('"', "\"\"")),
+            Field::Empty => Ok(()),
+        }
+    }
+}
+
+type Getter<'c, R> = Box<dyn Fn(&R) -> Field + 'c>;
+
+/// The columns of a CSV file whose rows are `R`s.
+///
+/// ```
+/// use shepherd::record::{Field, Table};
+/// struct Row { n: u64, error: f64 }
+/// let table = Table::new()
+///     .column("n_sheep", |r: &Row| Field::Int(r.n))
+///     .column("error", |r: &Row| Field::Sci(r.error));
+/// let rows = [Row { n: 10, error: 2.5e-7 }, Row { n: 200, error: 1e-6 }];
+/// assert_eq!(table.render(&rows), "n_sheep,error\n10,2.5e-7\n200,1e-6\n");
+/// ```
+pub struct Table<'c, R> {
+    columns: Vec<(Cow<'c, str>, Getter<'c, R>)>,
+}
+
+impl<R> Default for Table<'_, R> {
+    fn default() -> Self {
+        Table {
+            columns: Vec::new(),
+        }
+    }
+}
+
+impl<'c, R> Table<'c, R> {
+    /// A table with no columns yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a column: its name in the header and how a row gives its field.
+    pub fn column(
+        mut self,
+        name: impl Into<Cow<'c, str>>,
+        field: impl Fn(&R) -> Field + 'c,
+    ) -> Self {
+        self.columns.push((name.into(), Box::new(field)));
+        self
+    }
+
+    /// Adds a column only `if present` (an optional column of a file).
+    pub fn column_if(
+        self,
+        present: bool,
+        name: impl Into<Cow<'c, str>>,
+        field: impl Fn(&R) -> Field + 'c,
+    ) -> Self {
+        if present {
+            self.column(name, field)
+        } else {
+            self
+        }
+    }
+
+    /// The header line, with its newline.
+    pub fn header(&self) -> String {
+        let mut s = String::new();
+        for (k, (name, _)) in self.columns.iter().enumerate() {
+            if k > 0 {
+                s.push(',');
+            }
+            s.push_str(name);
+        }
+        s.push('\n');
+        s
+    }
+
+    /// Appends one row, with its newline, to `out`.
+    pub fn write_row(&self, row: &R, out: &mut String) {
+        for (k, (_, field)) in self.columns.iter().enumerate() {
+            if k > 0 {
+                out.push(',');
+            }
+            let _ = write!(out, "{}", field(row));
+        }
+        out.push('\n');
+    }
+
+    /// The whole file: the header, then a line per row.
+    pub fn render<'a>(&self, rows: impl IntoIterator<Item = &'a R>) -> String
+    where
+        R: 'a,
+    {
+        let mut s = self.header();
+        for r in rows {
+            self.write_row(r, &mut s);
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fields_format_as_the_files_always_did() {
+        let f = |x: Field| x.to_string();
+        assert_eq!(f(Field::Num(0.05)), "0.05");
+        assert_eq!(f(Field::Num(3.0)), "3");
+        assert_eq!(f(Field::Sci(1e-6)), "1e-6");
+        assert_eq!(f(Field::Sci(25.0)), "2.5e1");
+        assert_eq!(f(Field::sci_or_empty(None)), "");
+        assert_eq!(
+            f(Field::quoted(r#"say "hi", then go"#)),
+            r#""say ""hi"", then go""#
+        );
+        assert_eq!(f(Field::Bool(true)), "true");
+    }
+
+    #[test]
+    fn optional_columns_leave_header_and_rows_aligned() {
+        for present in [false, true] {
+            let t = Table::new()
+                .column("a", |r: &(u64, &str)| Field::Int(r.0))
+                .column_if(present, "b", |r: &(u64, &str)| Field::quoted(r.1));
+            let s = t.render(&[(1, "x,y"), (2, "z")]);
+            let widths: Vec<usize> = s
+                .lines()
+                .map(|l| l.split(',').count() - usize::from(l.contains("x,y")))
+                .collect();
+            assert_eq!(widths, vec![1 + usize::from(present); 3], "{s}");
+        }
+    }
+}
