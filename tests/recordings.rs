@@ -15,7 +15,7 @@ use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 use rerun::{ComponentIdentifier, TimelineName};
 use shepherd::observe::{Observer, Trace};
-use shepherd::record::{open_stream, McapRecorder, RrdRecorder, RrdSink};
+use shepherd::record::{open_stream, McapRecorder, Partial, RrdRecorder, RrdSink};
 use shepherd::simulate;
 
 /// Every chunk of an .rrd; stops at the first undecodable message (a file cut by a kill).
@@ -513,6 +513,66 @@ fn recorded_run(dir: &Path, t_max: &str) -> (PathBuf, PathBuf) {
         dir.join("recordings/section5.rrd"),
         dir.join("recordings/section5.mcap"),
     )
+}
+
+/// Fig. 1a (with its events) recorded as a run records it, through partial files finished at
+/// the end, with the recorders sending what they buffered every `flush` of wall time.
+fn recorded_flushing_every(dir: &Path, flush: Duration) -> (PathBuf, PathBuf) {
+    let exp = common::experiment(&["run.t_max=4.0"]);
+    let problem = exp.problem().unwrap();
+    let toml = exp.to_commented_toml();
+    let (rrd, f) = Partial::create(&dir.join("run.rrd"), false).unwrap();
+    drop(f);
+    let sink = RrdSink {
+        file: Some(rrd.partial().to_path_buf()),
+        viewer: None,
+    };
+    let rec = open_stream(&sink, "run", "run").unwrap();
+    let (rrd_path, mcap_path) = (rrd.path().to_path_buf(), dir.join("run.mcap"));
+    let (mcap, f) = Partial::create(&mcap_path, false).unwrap();
+    let mut observers: Vec<Box<dyn Observer>> = vec![
+        Box::new(
+            RrdRecorder::new(rec, "", toml.clone(), true)
+                .with_run_layout("run")
+                .publishing(rrd)
+                .with_flush_interval(flush),
+        ),
+        Box::new(McapRecorder::claimed(mcap, f, toml).with_flush_interval(flush)),
+    ];
+    let summary = simulate(
+        &problem,
+        exp.integrator.build(problem.layout().len()).as_mut(),
+        &mut observers,
+        &exp.limits(),
+    )
+    .unwrap();
+    assert!(
+        !summary.events.is_empty(),
+        "the run has events between its samples"
+    );
+    (rrd_path, mcap_path)
+}
+
+#[test]
+fn the_final_files_do_not_depend_on_when_the_recorders_flushed() {
+    // Flushing after every sample against never before the end: wall time decides when a
+    // recorder flushes, so this is what two identical runs on a busy and an idle machine do.
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (rrd_a, mcap_a) = recorded_flushing_every(a.path(), Duration::ZERO);
+    let (rrd_b, mcap_b) = recorded_flushing_every(b.path(), Duration::from_secs(3600));
+    for (x, y) in [(&rrd_a, &rrd_b), (&mcap_a, &mcap_b)] {
+        let (bx, by) = (std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
+        if bx != by {
+            let mut why = format!("sizes {} and {}", bx.len(), by.len());
+            if x.extension().is_some_and(|e| e == "rrd") {
+                let (ca, cb) = (rrd_chunks(x).0, rrd_chunks(y).0);
+                if let Some((u, v)) = ca.iter().zip(&cb).find(|(u, v)| u != v) {
+                    why += &format!("; first differing chunk:\n{u}\nagainst\n{v}");
+                }
+            }
+            panic!("{} and {} differ: {why}", x.display(), y.display());
+        }
+    }
 }
 
 #[test]

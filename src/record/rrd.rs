@@ -380,6 +380,9 @@ pub struct RrdRecorder {
     shepherd_trail_rows: Vec<(usize, Rows<[f32; 2]>)>,
     others: Vec<Trail>,
     samples: u64,
+    /// The step of the last sample: an event's place on the `step` timeline (kept apart from
+    /// the buffered rows, which a flush empties).
+    last_step: i64,
 }
 
 fn rr_err(e: impl std::fmt::Display) -> ObserveError {
@@ -421,6 +424,7 @@ impl RrdRecorder {
             shepherd_trail_rows: Vec::new(),
             others: Vec::new(),
             samples: 0,
+            last_step: 0,
         }
     }
 
@@ -777,6 +781,7 @@ impl Observer for RrdRecorder {
 
     fn observe(&mut self, s: &Sample<'_>) -> Result<(), ObserveError> {
         let (t, step) = (s.t, s.step as i64);
+        self.last_step = step;
         let speed = (s.shepherd_velocity[0].hypot(s.shepherd_velocity[1])).abs();
         let values = [
             s.v,
@@ -887,7 +892,7 @@ impl Observer for RrdRecorder {
             .with_level(level(e))
             .columns_of_unit_batches()
             .map_err(rr_err)?;
-        let step = self.sheep.steps.last().copied().unwrap_or(0);
+        let step = self.last_step;
         self.rec
             .send_columns(
                 self.path("events"),
