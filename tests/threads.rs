@@ -5,7 +5,9 @@ mod common;
 
 use std::process::Command;
 
-use shepherd::model::{pair_forces, pair_forces_chunked, team, CHUNKED_FROM};
+use shepherd::model::{
+    min_pair_distance, pair_forces, pair_forces_chunked, team, ModelParams, Swarm, CHUNKED_FROM,
+};
 use shepherd::observe::Trace;
 use shepherd::Limits;
 
@@ -51,6 +53,25 @@ fn the_split_pair_loop_gives_the_same_bits_on_any_number_of_threads() {
             diff <= 1e-13 * scale,
             "N = {n}: split vs whole {diff:e} (scale {scale})"
         );
+    }
+}
+
+#[test]
+fn the_smallest_pair_distance_is_the_same_on_any_number_of_threads() {
+    for (n, side) in [(CHUNKED_FROM, 30.0), (2003, 45.0)] {
+        let (mut xs, mut ys) = swarm(n, side, 7 + n as u64);
+        // The closest pair in the last rows, where the last chunk finds it.
+        (xs[n - 2], ys[n - 2]) = (xs[n - 1] + 3e-7, ys[n - 1] - 4e-7);
+        let serial = min_pair_distance(&xs, &ys);
+        assert!((serial - 5e-7).abs() < 1e-12, "N = {n}: {serial}");
+        for threads in [1, 2, 3] {
+            let s = Swarm::new(ModelParams::default(), n).with_threads(threads);
+            assert_eq!(
+                s.min_pair_distance(&xs, &ys).to_bits(),
+                serial.to_bits(),
+                "N = {n}, {threads} threads"
+            );
+        }
     }
 }
 

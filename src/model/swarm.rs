@@ -183,6 +183,31 @@ impl Swarm {
         }
     }
 
+    /// min_{i≠j} |x_i − x_j| ([`min_pair_distance`]) on this swarm's threads from
+    /// [`CHUNKED_FROM`] sheep on, as the pair loop: the rows are split into chunks of equal
+    /// work. A minimum is exact in any order, so for finite positions the result is the same
+    /// bits on any number of threads.
+    pub fn min_pair_distance(&self, xs: &[f64], ys: &[f64]) -> f64 {
+        let n = xs.len();
+        let threads = if team::is_serial_here() {
+            1
+        } else {
+            self.threads
+        };
+        let Some(team) = team::team(threads).filter(|_| n >= CHUNKED_FROM) else {
+            return min_pair_distance(xs, ys);
+        };
+        let mut bounds = Vec::new();
+        plan(n, 4 * team.threads(), &mut bounds);
+        // Squared distances are ≥ 0 (or +∞), whose bits order as the numbers do.
+        let best = std::sync::atomic::AtomicU64::new(f64::INFINITY.to_bits());
+        team.run(bounds.len() - 1, &|c| {
+            let r2 = min_r2_rows(xs, ys, bounds[c]..bounds[c + 1]);
+            best.fetch_min(r2.to_bits(), std::sync::atomic::Ordering::Relaxed);
+        });
+        f64::from_bits(best.into_inner()).sqrt()
+    }
+
     /// w_i = f_ai + f_bi for one sheep (eq. `wt` for i = T), in O(N).
     pub fn interaction_on(&self, xs: &[f64], ys: &[f64], i: usize) -> Vec2 {
         let p = &self.params;
@@ -756,19 +781,20 @@ mod avx512 {
         [m_b * sx - m_a * dx, m_b * sy - m_a * dy]
     }
 
-    /// The smallest pair distance, eight pairs per instruction.
-    pub(super) fn min_pair_distance(xs: &[f64], ys: &[f64]) -> f64 {
+    /// The smallest squared distance of the pairs (i, j > i) with i in `rows`, eight pairs
+    /// per instruction.
+    pub(super) fn min_r2_rows(xs: &[f64], ys: &[f64], rows: std::ops::Range<usize>) -> f64 {
         assert!(std::arch::is_x86_feature_detected!("avx512f"));
-        assert_eq!(xs.len(), ys.len());
+        assert!(xs.len() == ys.len() && rows.end <= xs.len());
         // SAFETY: the CPU has AVX-512F (checked above and at selection).
-        unsafe { min_r2(xs, ys) }.sqrt()
+        unsafe { min_r2(xs, ys, rows) }
     }
 
     #[target_feature(enable = "avx512f")]
-    unsafe fn min_r2(xs: &[f64], ys: &[f64]) -> f64 {
+    unsafe fn min_r2(xs: &[f64], ys: &[f64], rows: std::ops::Range<usize>) -> f64 {
         let n = xs.len();
         let mut best = _mm512_set1_pd(f64::INFINITY);
-        for i in 0..n {
+        for i in rows {
             let (xi, yi) = (_mm512_set1_pd(xs[i]), _mm512_set1_pd(ys[i]));
             let mut j = i + 1;
             while j < n {
@@ -853,21 +879,30 @@ mod avx512 {
 }
 
 /// The smallest pairwise distance between sheep, min_{i≠j} |x_i − x_j| (∞ for one sheep).
-/// Runs on the same kernel choice as the pair loop; the kernels agree to an ulp.
+/// Runs on the same kernel choice as the pair loop; the kernels agree to an ulp. A run takes
+/// it through [`Swarm::min_pair_distance`], on its threads.
 pub fn min_pair_distance(xs: &[f64], ys: &[f64]) -> f64 {
+    min_r2_rows(xs, ys, 0..xs.len()).sqrt()
+}
+
+/// The smallest squared distance of the pairs (i, j > i) with i in `rows`.
+fn min_r2_rows(xs: &[f64], ys: &[f64], rows: std::ops::Range<usize>) -> f64 {
     #[cfg(target_arch = "x86_64")]
     if kernel_name() == "avx512" {
-        return avx512::min_pair_distance(xs, ys);
+        return avx512::min_r2_rows(xs, ys, rows);
     }
-    min_pair_distance_portable(xs, ys)
+    min_r2_rows_portable(xs, ys, rows)
 }
 
 /// [`min_pair_distance`] in portable code.
 pub fn min_pair_distance_portable(xs: &[f64], ys: &[f64]) -> f64 {
-    let n = xs.len();
+    min_r2_rows_portable(xs, ys, 0..xs.len()).sqrt()
+}
+
+fn min_r2_rows_portable(xs: &[f64], ys: &[f64], rows: std::ops::Range<usize>) -> f64 {
     let mut best = [f64::INFINITY; LANES];
     let mut rest = f64::INFINITY;
-    for i in 0..n {
+    for i in rows {
         let (xi, yi) = (xs[i], ys[i]);
         let (xj, yj) = (&xs[i + 1..], &ys[i + 1..]);
         let body = xj.len() / LANES * LANES;
@@ -885,5 +920,5 @@ pub fn min_pair_distance_portable(xs: &[f64], ys: &[f64]) -> f64 {
             rest = rest.min(dx * dx + dy * dy);
         }
     }
-    best.iter().fold(rest, |a, &b| a.min(b)).sqrt()
+    best.iter().fold(rest, |a, &b| a.min(b))
 }

@@ -11,7 +11,7 @@ use super::{Event, EventKind, Limits, SimError, SolverStats, StopReason, Summary
 use crate::conditions::Conditions;
 use crate::control::norm;
 use crate::integrate::{IntegrateError, Integrator, Rhs};
-use crate::model::{min_pair_distance, Vec2};
+use crate::model::Vec2;
 use crate::observe::{Observer, RunMeta, Sample, SampleKind};
 use crate::problem::{Mode, Problem, ShepherdDynamics, ShepherdingRhs};
 
@@ -529,10 +529,11 @@ impl<'a> Driver<'a> {
         };
         self.s.t = t_star;
         let l = self.problem.layout();
-        self.s.min_dist = self
-            .s
-            .min_dist
-            .min(min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state)));
+        self.s.min_dist = self.s.min_dist.min(
+            self.problem
+                .swarm
+                .min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state)),
+        );
         Ok(())
     }
 
@@ -543,7 +544,9 @@ impl<'a> Driver<'a> {
         match which {
             Located::Collision => {
                 let l = p.layout();
-                let d = min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state));
+                let d = p
+                    .swarm
+                    .min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state));
                 let msg = format!("two sheep within {d:.3e} of each other at t = {t}");
                 self.stop(Ending::new(At::Here, StopReason::Collision, msg).sampled())
             }
@@ -654,7 +657,7 @@ impl<'a> Driver<'a> {
         let p = self.problem;
         let l = p.layout();
         let state = &self.s.state;
-        let min_pair = min_pair_distance(l.xs(state), l.ys(state));
+        let min_pair = p.swarm.min_pair_distance(l.xs(state), l.ys(state));
         self.observer.observe(&Sample {
             t: self.s.t,
             step: self.integ.steps().0,

@@ -17,7 +17,7 @@ use std::time::Instant;
 use super::{Limits, StopReason};
 use crate::control::norm;
 use crate::integrate::IntegrateError;
-use crate::model::{min_pair_distance, Vec2};
+use crate::model::Vec2;
 use crate::problem::{Mode, Problem};
 
 /// A located event, in the order that wins a tie.
@@ -43,7 +43,9 @@ impl Located {
     pub fn g(self, p: &Problem, s: &[f64], e_start: Vec2, tol: f64) -> f64 {
         let l = p.layout();
         match self {
-            Located::Collision => min_pair_distance(l.xs(s), l.ys(s)) - p.collision_distance,
+            Located::Collision => {
+                p.swarm.min_pair_distance(l.xs(s), l.ys(s)) - p.collision_distance
+            }
             Located::Target => p.target_distance(s) - p.stop_radius,
             Located::Entry => {
                 let ne = norm(e_start);
@@ -186,7 +188,7 @@ impl Watch {
         {
             f64::INFINITY
         } else {
-            let d = min_pair_distance(xs, ys);
+            let d = p.swarm.min_pair_distance(xs, ys);
             self.pairs.reset(d, xs, ys);
             d
         };
@@ -288,6 +290,7 @@ impl Watch {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::min_pair_distance;
 
     /// A small deterministic generator (no dependency for one test).
     fn lcg(state: &mut u64) -> f64 {
