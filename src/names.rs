@@ -9,6 +9,7 @@
 /// Defines a `Copy` enum whose variants have the given snake_case names; `$what` names the
 /// kind of thing in error messages.
 macro_rules! named_enum {
+    (@join $first:literal $(, $rest:literal)*) => { concat!($first $(, " | ", $rest)*) };
     ($(#[$meta:meta])* $vis:vis enum $name:ident ($what:literal) {
         $($(#[$vmeta:meta])* $variant:ident = $text:literal),+ $(,)?
     }) => {
@@ -28,6 +29,10 @@ macro_rules! named_enum {
                     $($name::$variant => $text),+
                 }
             }
+
+            /// The names, `|`-separated, as the key reference and `--help` list them (a
+            /// constant, for tables built at compile time).
+            pub const NAMES: &'static str = named_enum!(@join $($text),+);
 
             /// The names, comma-separated (for messages and help).
             pub fn choices() -> String {
@@ -85,3 +90,15 @@ macro_rules! named_enum {
 }
 
 pub(crate) use named_enum;
+
+#[cfg(test)]
+mod tests {
+    use crate::integrate::Method;
+
+    #[test]
+    fn the_listed_names_are_the_choices_in_order() {
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.as_str()).collect();
+        assert_eq!(Method::NAMES, names.join(" | "));
+        assert_eq!(Method::choices(), names.join(", "));
+    }
+}

@@ -11,6 +11,18 @@ fn shepherd(dir: &Path, args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
+/// Files in `dir`, sorted.
+fn listing(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|r| {
+            r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
 fn json(out: &Output) -> serde_json::Value {
     serde_json::from_slice(&out.stdout)
         .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
@@ -309,8 +321,23 @@ fn compare_refuses_a_reference_that_did_not_finish_and_leaves_no_files() {
 
 #[test]
 fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
+    // Every kind of bad input in one table: usage, experiment files and values, placement
+    // files, output locations, viewers, study flags. Each is refused before any work, with
+    // exit 2 and one line that names the problem, and nothing is written.
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
+    std::fs::write(d.join("afile"), "x").unwrap();
+    // A listener that is not a viewer: it answers with HTTP/1 and closes.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        for s in listener.incoming().flatten() {
+            use std::io::Write;
+            let mut s = s;
+            let _ = s.write_all(b"HTTP/1.1 400 Bad Request\r\n\r\n");
+        }
+    });
+    let viewer = format!("rerun+http://127.0.0.1:{port}/proxy");
     std::fs::write(d.join("syntax.toml"), "[model\nm_a = 1\n").unwrap();
     std::fs::write(d.join("unknown_key.toml"), "[model]\nm_x = 1.0\n").unwrap();
     std::fs::write(d.join("unknown_section.toml"), "[modle]\nm_a = 1.0\n").unwrap();
@@ -519,7 +546,49 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             ],
             "--seeds",
         ),
+        (
+            &[
+                "compare",
+                "--out",
+                "afile",
+                "--integrators",
+                "rk4",
+                "--dts",
+                "1e-3",
+                "--reference",
+                "dop853:1e-8",
+                "--t-max",
+                "1",
+            ],
+            "not a folder",
+        ),
+        (&["figure", "fig1", "--out", "afile"], "not a folder"),
+        (
+            &["sweep", "--out", "afile", "--set", "sweep.seeds=[1,1]"],
+            "not a folder",
+        ),
+        (&["run", "--out", "afile"], "not a folder"),
+        (&["run", "--viewer", &viewer], "not a Rerun viewer"),
+        (&["run", "--sheep", "-5"], "n_sheep"),
+        (&["run", "--seed", "-1"], "scenario.seed"),
+        (&["run", "--set", "model.K1=1"], "model.K1 = 1 must be > 1"),
+        (&["run", "--set", "model.K1=0.5"], "in front of"),
+        (
+            &["run", "--integrator", "rk4", "--dt", "1e-300"],
+            "integrator.dt",
+        ),
+        (&["run", "--set", "run.max_wall=-1"], "run.max_wall"),
+        (&["run", "--frobnicate"], "--frobnicate"),
+        (&["run", "--integrator"], "--integrator"),
+        (&["compare", "--dts", "1e-3,x"], "--dts"),
+        (&["compare", "--seeds", "3..1"], "the range is empty"),
+        (&["compare", "--seeds", "1,x"], "x is not a seed"),
+        (&["compare", "--repeats", "0"], "--repeats 0"),
+        (&["compare", "--norm", "l7"], "--norm"),
+        (&["merge", "--out", "m"], "required"),
+        (&["recover", "afile"], "not a partial recording"),
     ];
+    let before = listing(d);
     for (args, needle) in cases {
         let out = shepherd(d, args);
         let err = String::from_utf8_lossy(&out.stderr);
@@ -534,20 +603,13 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             "{args:?}: stderr lacks {needle:?}: {err}"
         );
         assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-        let first_error = err.lines().find(|l| l.contains("error")).unwrap_or("");
-        assert!(
-            first_error.contains(needle) || err.lines().count() <= 3,
-            "{args:?}: {err}"
-        );
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: one line: {err}");
         assert!(
             out.stdout.is_empty() || !String::from_utf8_lossy(&out.stdout).contains("stop:"),
             "{args:?} ran"
         );
     }
-    assert!(
-        !d.join("recordings").exists(),
-        "nothing written for bad input"
-    );
+    assert_eq!(listing(d), before, "nothing written for bad input");
 }
 
 #[test]

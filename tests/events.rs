@@ -21,11 +21,10 @@ fn methods() -> Vec<IntegratorSpec> {
 }
 
 #[test]
-fn stop_event_is_located_to_1e_9_in_time() {
-    // One sheep at x = −1 on the axis, pushed by a motionless shepherd at y = −3 with the far
-    // law ẋ = γ1/(x − y): (x − y)² = 4 + 2γ1 t. |x_T| = 0.1 at x = −0.1, so t* = (2.9² − 4)/2.
-    let t_star = (2.9f64 * 2.9 - 4.0) / 2.0;
-    let p = common::still_problem(ModelParams::default(), &[[-1.0, 0.0]], [-3.0, 0.0], 10.0);
+fn stop_event_is_located_to_1e_9_in_time_and_ends_the_output_grid() {
+    // The stop time per method and setting is the harness's (every method locates the collision
+    // of the relaxing pair there too); here: what the run's samples look like around it.
+    let (p, t_star) = common::pushed_sheep();
     for spec in methods() {
         let (s, trace) = common::run_traced(&p, &spec);
         assert_eq!(s.stop_reason, StopReason::TargetReached, "{}", spec.name());
@@ -54,32 +53,6 @@ fn stop_event_is_located_to_1e_9_in_time() {
             .iter()
             .enumerate()
             .all(|(k, &t)| (t - k as f64 * 0.05).abs() < 1e-12));
-    }
-}
-
-#[test]
-fn collision_event_is_located_to_1e_9_in_time() {
-    // Two sheep 1 apart, no shepherd to speak of: u = d² obeys u̇ = 4(m_b − m_a u) beyond ℓ_b,
-    // so u(t) = m_b/m_a + (1 − m_b/m_a)·e^{−4 m_a t}. With a collision distance of 0.8 the
-    // event is at t* = ln((1 − 0.5)/(0.64 − 0.5))/40.
-    let t_star = ((1.0f64 - 0.5) / (0.64 - 0.5)).ln() / 40.0;
-    let mut p = common::still_problem(
-        ModelParams::default(),
-        &[[10.0, 0.0], [11.0, 0.0]],
-        [1e7, 1e7],
-        1.0,
-    );
-    p.collision_distance = 0.8;
-    for spec in methods() {
-        let (s, _) = common::run_traced(&p, &spec);
-        assert_eq!(s.stop_reason, StopReason::Collision, "{}", spec.name());
-        assert!(
-            (s.t_end - t_star).abs() < 1e-9,
-            "{}: t_end {} vs {t_star}",
-            spec.name(),
-            s.t_end
-        );
-        assert!(s.min_pair_distance <= 0.8 && s.min_pair_distance > 0.8 - 1e-8);
     }
 }
 

@@ -9,7 +9,6 @@
 mod common;
 
 use shepherd::integrate::{IntegratorSpec, Method};
-use shepherd::model::ModelParams;
 use shepherd::StopReason;
 
 use common::{damped_rotation_exact as rotation_exact, DampedRotation};
@@ -138,10 +137,7 @@ fn every_method_locates_a_state_inside_its_last_step() {
 
 #[test]
 fn every_method_locates_the_stop_time_of_a_pushed_sheep() {
-    // One sheep at x = −1 on the axis, pushed by a motionless shepherd at y = −3 with the far
-    // law ẋ = γ1/(x − y): (x − y)² = 4 + 2γ1·t, so |x_T| = 0.1 (x = −0.1) at t* = (2.9² − 4)/2.
-    let t_star = (2.9f64 * 2.9 - 4.0) / 2.0;
-    let p = common::still_problem(ModelParams::default(), &[[-1.0, 0.0]], [-3.0, 0.0], 10.0);
+    let (p, t_star) = common::pushed_sheep();
     for c in METHODS {
         let mut last = f64::INFINITY;
         for &s in &c.settings {
@@ -173,16 +169,7 @@ fn every_method_locates_the_stop_time_of_a_pushed_sheep() {
 
 #[test]
 fn every_method_locates_the_collision_of_two_relaxing_sheep() {
-    // Two sheep 1 apart: u = d² obeys u̇ = 4(m_b − m_a u) beyond ℓ_b, so
-    // u(t) = m_b/m_a + (1 − m_b/m_a)·e^{−4 m_a t}; d = 0.8 at t* = ln(0.5/0.14)/40.
-    let t_star = ((1.0f64 - 0.5) / (0.64 - 0.5)).ln() / 40.0;
-    let mut p = common::still_problem(
-        ModelParams::default(),
-        &[[10.0, 0.0], [11.0, 0.0]],
-        [1e7, 1e7],
-        1.0,
-    );
-    p.collision_distance = 0.8;
+    let (p, t_star) = common::relaxing_pair();
     for c in METHODS {
         let (sum, _) = common::run_traced(&p, &spec(c, c.settings[2]));
         assert_eq!(sum.stop_reason, StopReason::Collision, "{}", c.method);

@@ -194,10 +194,7 @@ pub const KEYS: &[Key] = &[
     ),
     key("scenario.target", "index of the target sheep T"),
     key("scenario.shepherd_start", "y(0)"),
-    key(
-        "integrator.method",
-        "euler | rk4 | dopri5 | dop853 | bdf | rkc",
-    ),
+    key("integrator.method", Method::NAMES),
     only(
         key("integrator.dt", "fixed step; stable below about 2/(m_a N)"),
         fixed_step,
@@ -618,13 +615,6 @@ mod tests {
         s.run.threads = Some(2);
         s.controller.sample_period = Some(1.0);
         s
-    }
-
-    #[test]
-    fn the_method_key_names_every_method_of_the_one_list() {
-        let doc = find("integrator.method").unwrap().doc;
-        let names: Vec<&str> = Method::ALL.iter().map(|m| m.as_str()).collect();
-        assert_eq!(doc, names.join(" | "));
     }
 
     #[test]

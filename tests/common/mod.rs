@@ -65,6 +65,28 @@ pub fn still_problem(params: ModelParams, sheep: &[Vec2], y: Vec2, t_max: f64) -
     }
 }
 
+/// One sheep at x = −1 on the axis, pushed by a motionless shepherd at y = −3 with the far
+/// law ẋ = γ1/(x − y): (x − y)² = 4 + 2γ1·t, so |x_T| = 0.1 (x = −0.1, the stop radius) at
+/// t* = (2.9² − 4)/2. The problem and t*.
+pub fn pushed_sheep() -> (Problem, f64) {
+    let p = still_problem(ModelParams::default(), &[[-1.0, 0.0]], [-3.0, 0.0], 10.0);
+    (p, (2.9f64 * 2.9 - 4.0) / 2.0)
+}
+
+/// Two sheep 1 apart, no shepherd to speak of: u = d² obeys u̇ = 4(m_b − m_a u) beyond ℓ_b,
+/// so u(t) = m_b/m_a + (1 − m_b/m_a)·e^{−4 m_a t}; with a collision distance of 0.8 the
+/// collision is at t* = ln((1 − 0.5)/(0.64 − 0.5))/40. The problem and t*.
+pub fn relaxing_pair() -> (Problem, f64) {
+    let mut p = still_problem(
+        ModelParams::default(),
+        &[[10.0, 0.0], [11.0, 0.0]],
+        [1e7, 1e7],
+        1.0,
+    );
+    p.collision_distance = 0.8;
+    (p, ((1.0f64 - 0.5) / (0.64 - 0.5)).ln() / 40.0)
+}
+
 /// The default experiment with overrides.
 pub fn experiment(sets: &[&str]) -> Experiment {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();

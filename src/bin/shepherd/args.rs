@@ -21,7 +21,7 @@ fn method_names(sep: &str) -> String {
 }
 
 fn method_help() -> String {
-    format!("Integrator: {} (integrator.method)", method_names(" | "))
+    format!("Integrator: {} (integrator.method)", Method::NAMES)
 }
 
 /// The registered laws (the built-in ones: the command line registers no other).
