@@ -36,6 +36,7 @@ pub mod problem;
 pub mod record;
 pub mod run;
 pub mod study;
+pub mod style;
 
 pub use error::Error;
 pub use problem::{Mode, Problem, ShepherdDynamics};

@@ -116,7 +116,7 @@ fn record(sets: &[&str], dir: &Path) -> (shepherd::Summary, Trace, PathBuf, Path
     let mut trace = Trace::default();
     let summary = {
         let mut observers: Vec<Box<dyn Observer + '_>> = vec![
-            Box::new(RrdRecorder::new(rec, "", toml.clone(), true).with_run_layout("run")),
+            Box::new(RrdRecorder::new(rec, toml.clone()).with_run_layout("run")),
             Box::new(McapRecorder::new(&mcap, toml)),
             Box::new(&mut trace),
         ];
@@ -532,7 +532,7 @@ fn recorded_flushing_every(dir: &Path, flush: Duration) -> (PathBuf, PathBuf) {
     let (mcap, f) = Partial::create(&mcap_path, false).unwrap();
     let mut observers: Vec<Box<dyn Observer>> = vec![
         Box::new(
-            RrdRecorder::new(rec, "", toml.clone(), true)
+            RrdRecorder::new(rec, toml.clone())
                 .with_run_layout("run")
                 .publishing(rrd)
                 .with_flush_interval(flush),

@@ -37,6 +37,22 @@ pub struct RunMeta {
     pub t_max: f64,
 }
 
+impl RunMeta {
+    /// What the run is, as (key, value) pairs: every recording stores these (the `.rrd` as its
+    /// properties, the MCAP file as its metadata).
+    pub fn properties(&self) -> Vec<(&'static str, String)> {
+        vec![
+            ("name", self.name.clone()),
+            ("seed", self.seed.map_or("none".into(), |s| s.to_string())),
+            ("controller", self.controller.clone()),
+            ("shepherd_dynamics", self.shepherd_dynamics.clone()),
+            ("integrator", self.integrator.clone()),
+            ("n_sheep", self.n_sheep.to_string()),
+            ("shepherd_version", env!("CARGO_PKG_VERSION").into()),
+        ]
+    }
+}
+
 /// Why a sample was taken.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]

@@ -30,29 +30,7 @@ fn register_font() {
     });
 }
 
-/// An RGB colour.
-pub type Rgb = [u8; 3];
-
-/// `c` lightened for the `rank`-th law of a study (0: as is; 1: half-way to white; then
-/// closer still), so that laws of one group share a hue.
-pub fn lighter(c: [u8; 3], rank: usize) -> [u8; 3] {
-    let r = rank as u32;
-    c.map(|v| (u32::from(v) + (255 - u32::from(v)) * r / (r + 1)) as u8)
-}
-
-/// Colours for up to ten curves (one per swarm size or method).
-pub const PALETTE: [Rgb; 10] = [
-    [31, 119, 180],
-    [255, 127, 14],
-    [44, 160, 44],
-    [214, 39, 40],
-    [148, 103, 189],
-    [140, 86, 75],
-    [227, 119, 194],
-    [127, 127, 127],
-    [188, 189, 34],
-    [23, 190, 207],
-];
+pub use crate::style::Rgb;
 
 fn rgb(c: Rgb) -> RGBColor {
     RGBColor(c[0], c[1], c[2])
@@ -269,8 +247,8 @@ fn draw_panels<DB: DrawingBackend>(
                 grey.stroke_width(1),
             ))?;
         }
-        let red = rgb(crate::record::TARGET_COLOR);
-        let blue = rgb(crate::record::SHEPHERD_COLOR);
+        let red = rgb(crate::style::TARGET);
+        let blue = rgb(crate::style::SHEPHERD);
         chart
             .draw_series(LineSeries::new(
                 p.target.iter().map(|q| (q[0], q[1])),
@@ -384,8 +362,8 @@ fn draw_frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &Frame) -> D
         .label_style(("sans-serif", 11))
         .draw()?;
     draw_goal(&mut chart, f.stop_radius, 5)?;
-    let red = rgb(crate::record::TARGET_COLOR);
-    let blue = rgb(crate::record::SHEPHERD_COLOR);
+    let red = rgb(crate::style::TARGET);
+    let blue = rgb(crate::style::SHEPHERD);
     for (trail, c) in [(&f.target_trail, red), (&f.shepherd_trail, blue)] {
         chart.draw_series(LineSeries::new(
             trail.iter().map(|q| (q[0], q[1])),

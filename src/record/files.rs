@@ -91,7 +91,7 @@ pub fn recorders(
             viewer: outputs.viewer.clone(),
         };
         let rec = open_stream(&sink, &stem, &stem)?;
-        let mut recorder = RrdRecorder::new(rec, "", experiment_toml, true).with_run_layout(&stem);
+        let mut recorder = RrdRecorder::new(rec, experiment_toml).with_run_layout(&stem);
         if let Some((p, f)) = rrd {
             drop(f); // the file sink opens it again
             files.rrd = Some(p.path().to_path_buf());

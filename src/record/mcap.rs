@@ -192,9 +192,9 @@ impl McapRecorder {
             buf: String::new(),
             spheres: String::new(),
             colors: [
-                rgba(super::SHEEP_COLOR),
-                rgba(super::TARGET_COLOR),
-                rgba(super::SHEPHERD_COLOR),
+                rgba(crate::style::SHEEP),
+                rgba(crate::style::TARGET),
+                rgba(crate::style::SHEPHERD),
             ],
         }
     }
@@ -290,20 +290,12 @@ impl Observer for McapRecorder {
         .to_string();
         let config_channel = channels.config;
         // The run's configuration where the MCAP format keeps it: a Metadata record.
-        let seed = meta.seed.map_or("none".to_string(), |s| s.to_string());
-        let fields: BTreeMap<String, String> = [
-            ("name", meta.name.as_str()),
-            ("experiment_toml", self.experiment_toml.as_str()),
-            ("shepherd_version", env!("CARGO_PKG_VERSION")),
-            ("controller", meta.controller.as_str()),
-            ("shepherd_dynamics", meta.shepherd_dynamics.as_str()),
-            ("integrator", meta.integrator.as_str()),
-            ("seed", seed.as_str()),
-            ("n_sheep", &meta.n_sheep.to_string()),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect();
+        let fields: BTreeMap<String, String> = meta
+            .properties()
+            .into_iter()
+            .chain([("experiment_toml", self.experiment_toml.clone())])
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
         w.write_metadata(&mcap::records::Metadata {
             name: "shepherd".into(),
             metadata: fields,

@@ -33,8 +33,5 @@ pub use self::files::{check_dir, create_dir, recorders, Outputs, RunFiles};
 pub use self::mcap::McapRecorder;
 pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};
 pub use self::recover::{recover, Recovered};
-pub use self::rrd::{
-    close, open_stream, overlay_layout, run_layout, Bounds, RrdRecorder, RrdSink, SHEEP_COLOR,
-    SHEPHERD_COLOR, TARGET_COLOR,
-};
+pub use self::rrd::{close, open_stream, overlay_layout, run_layout, Bounds, RrdRecorder, RrdSink};
 pub use self::table::{Field, Table};

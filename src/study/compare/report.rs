@@ -6,10 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{
-    method_color, Cell, Comparison, Norm, ReferenceInfo, SeedRow, Slope, Slopes, AT_REFERENCE,
-    BANDS,
-};
+use super::{Cell, Comparison, Norm, ReferenceInfo, SeedRow, Slope, Slopes, AT_REFERENCE, BANDS};
 use crate::config::Experiment;
 use crate::error::Error;
 use crate::integrate::Method;
@@ -17,6 +14,7 @@ use crate::integrate::SolverStats;
 use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{write_atomic, Field, Table};
 use crate::study::stats::{log_slope, quantile};
+use crate::style::method_color;
 
 /// The cost of an adaptive method must span at least this factor over its tolerances for a
 /// slope against RHS evaluations to mean something.

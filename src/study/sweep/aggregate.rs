@@ -13,11 +13,12 @@ use super::figures;
 use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::{Error, FileError};
-use crate::plot::{self, Curve, Dash, LinePlot, PALETTE};
+use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::layout::{vertical, view, Class, Layout};
 use crate::record::{close, open_stream, write_atomic, Field, Partial, RrdSink, Table};
 use crate::run::StopReason;
 use crate::study::stats::{mean, quantile, wilson95};
+use crate::style::{group_color, size_color};
 
 /// Aggregate statistics of one group: a cell of `[sweep.vary]`, a size and a controller.
 #[derive(Debug, Clone, Serialize)]
@@ -341,8 +342,7 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
     let curves: Vec<Curve> = series
         .iter()
         .map(|s| {
-            let color =
-                PALETTE[sizes.iter().position(|n| *n == s.n_sheep).unwrap_or(0) % PALETTE.len()];
+            let color = size_color(&sizes, s.n_sheep);
             Curve {
                 label: format!("N = {}, {}", s.n_sheep, s.controller),
                 color,
@@ -429,8 +429,7 @@ fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Resul
     for s in series {
         let (n, c) = (s.n_sheep, &s.controller);
         // One colour per N, as in the PNG; each law after the first a shade lighter.
-        let rgb = PALETTE[sizes.iter().position(|m| *m == n).unwrap_or(0) % PALETTE.len()];
-        let rgb = crate::plot::lighter(rgb, manifest.law_rank(c));
+        let rgb = group_color(&sizes, n, manifest.law_rank(c));
         let cell = if manifest.vary.is_empty() {
             String::new()
         } else {

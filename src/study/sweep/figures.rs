@@ -11,13 +11,12 @@ use super::def::{cell_indices, cell_label, plain, Manifest};
 use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::Error;
-use crate::plot::{self, lighter, BoxPlot, BoxRow, Curve, Dash, HeatMap, LinePlot, PALETTE};
+use crate::plot::{self, BoxPlot, BoxRow, Curve, Dash, HeatMap, LinePlot};
 
 /// One colour per (N, controller) group: per N from the palette, each law after the sweep's
 /// first a shade lighter (the baseline of Fig. 2 half-way to white).
 fn group_color(manifest: &Manifest, sizes: &[usize], n: usize, law: &Law) -> [u8; 3] {
-    let c = PALETTE[sizes.iter().position(|m| *m == n).unwrap_or(0) % PALETTE.len()];
-    lighter(c, manifest.law_rank(law))
+    crate::style::group_color(sizes, n, manifest.law_rank(law))
 }
 
 fn sizes(outcomes: &[Outcome]) -> Vec<usize> {

@@ -1,0 +1,144 @@
+//! The viewer layouts of a recording: one run's, and several runs' overlaid (a comparison).
+//! Both open framed to the region the agents covered.
+
+use super::scene::Bounds;
+use crate::record::layout::{horizontal, tabs, vertical, view, Class, Layout};
+
+/// The layout of one run: the field with whole paths on the left; on the right the last
+/// five seconds of every agent (a window that follows the time cursor), V, the distances, and
+/// the event log with the experiment and the summary in tabs. Opens framed to `bounds`.
+pub fn run_layout(id: &str, bounds: &Bounds) -> Layout {
+    let (x, y) = bounds.view_ranges();
+    let recent = view(
+        Class::Spatial2D,
+        "last 5 s",
+        "/world",
+        &[
+            "+ /world/field",
+            "+ /world/field/sheep",
+            "+ /world/field/target",
+            "+ /world/field/shepherd",
+            "+ /world/field/goal",
+            "+ /world/field/grid/**",
+        ],
+    )
+    .bounds(x, y)
+    .window(5.0);
+    Layout {
+        id: id.to_string(),
+        root: horizontal(vec![
+            (
+                view(Class::Spatial2D, "world", "/world", &["+ /world/**"])
+                    .bounds(x, y)
+                    .node(),
+                1.25,
+            ),
+            (
+                vertical(vec![
+                    (recent.node(), 1.3),
+                    (
+                        view(Class::TimeSeries, "Lyapunov V", "/", &["+ /metrics/V"]).node(),
+                        0.8,
+                    ),
+                    (
+                        view(
+                            Class::TimeSeries,
+                            "distances",
+                            "/",
+                            &[
+                                "+ /metrics/min_pair_distance",
+                                "+ /metrics/target_distance",
+                                "+ /metrics/tracking_error",
+                            ],
+                        )
+                        .node(),
+                        0.8,
+                    ),
+                    (
+                        tabs(vec![
+                            view(Class::TextLog, "events", "/events", &["+ /events"]).node(),
+                            view(
+                                Class::TextDocument,
+                                "experiment",
+                                "/experiment",
+                                &["+ /experiment"],
+                            )
+                            .node(),
+                            view(Class::TextDocument, "summary", "/summary", &["+ /summary"])
+                                .node(),
+                        ]),
+                        0.9,
+                    ),
+                ]),
+                1.0,
+            ),
+        ]),
+    }
+}
+
+/// The layout of several runs under `runs/<label>/` (a comparison): the targets' and
+/// shepherds' paths of every run overlaid on the first run's field, V and |x_T| of every run,
+/// and their events. Each run's entities are named, so the views show exactly the runs.
+pub fn overlay_layout(id: &str, labels: &[String], bounds: &Bounds) -> Layout {
+    let (x, y) = bounds.view_ranges();
+    let per_run = |parts: &[&str]| -> Vec<String> {
+        labels
+            .iter()
+            .flat_map(|l| parts.iter().map(move |p| format!("+ /runs/{l}/{p}")))
+            .collect()
+    };
+    let mut world = per_run(&[
+        "world/field",
+        "world/field/target",
+        "world/field/shepherd",
+        "world/field/trails/target/**",
+        "world/field/trails/shepherd/**",
+    ]);
+    if let Some(first) = labels.first() {
+        world.push(format!("+ /runs/{first}/world/field/goal"));
+        world.push(format!("+ /runs/{first}/world/field/grid/**"));
+    }
+    let refs = |v: &[String]| {
+        v.iter()
+            .map(String::as_str)
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
+    let as_view = |class, name: &str, contents: Vec<String>| {
+        let c: Vec<&str> = contents.iter().map(String::as_str).collect();
+        view(class, name, "/runs", &c)
+    };
+    Layout {
+        id: id.to_string(),
+        root: horizontal(vec![
+            (
+                as_view(Class::Spatial2D, "trajectories", refs(&world))
+                    .bounds(x, y)
+                    .node(),
+                1.2,
+            ),
+            (
+                vertical(vec![
+                    (
+                        as_view(Class::TimeSeries, "V", per_run(&["metrics/V"])).node(),
+                        1.0,
+                    ),
+                    (
+                        as_view(
+                            Class::TimeSeries,
+                            "|x_T|",
+                            per_run(&["metrics/target_distance"]),
+                        )
+                        .node(),
+                        1.0,
+                    ),
+                    (
+                        as_view(Class::TextLog, "events", per_run(&["events"])).node(),
+                        0.8,
+                    ),
+                ]),
+                1.0,
+            ),
+        ]),
+    }
+}

@@ -1,0 +1,142 @@
+//! A comparison's runs reduced: each placement's reference error (its check against it), and
+//! each grid point's cell (its runs against their placements' references: medians and
+//! spreads over the placements).
+
+use super::measure::{errors, PlacementRuns};
+use super::{Cell, Errors, Norm, SeedRow, AT_REFERENCE};
+use crate::integrate::SolverStats;
+use crate::study::stats::{quantile, VRises};
+
+/// The cells, in grid order, and each placement's reference error (NaN where the check did
+/// not finish).
+pub(super) fn reduce(
+    grid: &[super::GridPoint],
+    n: usize,
+    target: usize,
+    norm: Norm,
+    placements: &[PlacementRuns],
+) -> (Vec<Cell>, Vec<f64>) {
+    let reference_errors: Vec<f64> = placements
+        .iter()
+        .map(|p| {
+            if p.check.summary.stop_reason.is_complete() {
+                errors(n, target, &p.check, &p.reference).get(norm)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
+    let reference_error = quantile(&reference_errors, 0.5);
+    let cells = grid
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            let rows: Vec<SeedRow> = placements
+                .iter()
+                .zip(&reference_errors)
+                .map(|(p, &reference_error)| {
+                    let m = &p.cells[i];
+                    SeedRow {
+                        label: g.label(),
+                        seed: p.seed,
+                        summary: m.summary.clone(),
+                        errors: errors(n, target, m, &p.reference),
+                        stats: m.stats,
+                        walls: m.walls.clone(),
+                        v_rises: VRises::of(&m.trace.samples),
+                        reference_error,
+                    }
+                })
+                .collect();
+            cell(g.clone(), rows, norm, reference_error)
+        })
+        .collect();
+    (cells, reference_errors)
+}
+
+/// A cell's rows reduced: medians and spreads over the placements.
+fn cell(point: super::GridPoint, rows: Vec<SeedRow>, norm: Norm, reference_error: f64) -> Cell {
+    let median = |v: Vec<f64>| quantile(&v, 0.5);
+    let lo_hi = |v: &[f64]| (quantile(v, 0.0), quantile(v, 1.0));
+    let errs: Vec<&Errors> = rows.iter().map(|r| &r.errors).collect();
+    let errors = Errors::map(&errs, |v| quantile(v, 0.5));
+    let drawn: Vec<f64> = rows.iter().map(|r| r.errors.get(norm)).collect();
+    let mins: Vec<f64> = rows.iter().map(SeedRow::wall_min).collect();
+    let count = |f: fn(&SolverStats) -> Option<u64>| {
+        let v: Vec<f64> = rows
+            .iter()
+            .filter_map(|r| f(&r.stats))
+            .map(|c| c as f64)
+            .collect();
+        (!v.is_empty()).then(|| quantile(&v, 0.5))
+    };
+    let mut stops: Vec<(String, usize)> = Vec::new();
+    for r in &rows {
+        let s = r.summary.stop_reason.as_str().to_string();
+        match stops.iter_mut().find(|(x, _)| *x == s) {
+            Some((_, c)) => *c += 1,
+            None => stops.push((s, 1)),
+        }
+    }
+    let stops = if stops.len() == 1 {
+        stops[0].0.clone()
+    } else {
+        stops
+            .iter()
+            .map(|(s, c)| format!("{s}×{c}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let error = errors.get(norm);
+    let failures = rows
+        .iter()
+        .filter(|r| !r.summary.stop_reason.is_complete())
+        .count();
+    let mut v_rises = VRises::default();
+    for r in &rows {
+        v_rises.sliding += r.v_rises.sliding;
+        v_rises.sliding_intervals += r.v_rises.sliding_intervals;
+        v_rises.raw += r.v_rises.raw;
+        v_rises.raw_intervals += r.v_rises.raw_intervals;
+    }
+    Cell {
+        seeds: rows.len(),
+        stops,
+        failures,
+        errors,
+        spread: lo_hi(&drawn),
+        rhs_evals: median(
+            rows.iter()
+                .map(|r| r.summary.stats.rhs_evals as f64)
+                .collect(),
+        ),
+        steps_accepted: median(
+            rows.iter()
+                .map(|r| r.summary.stats.steps_accepted as f64)
+                .collect(),
+        ),
+        steps_rejected: median(
+            rows.iter()
+                .map(|r| r.summary.stats.steps_rejected as f64)
+                .collect(),
+        ),
+        counts: [
+            count(|s| s.jacobian_evals),
+            count(|s| s.lu_factorisations),
+            count(|s| s.stages),
+            count(|s| s.rho_estimates),
+        ],
+        wall_min: quantile(&mins, 0.5),
+        wall_spread: lo_hi(&mins),
+        wall_median: median(rows.iter().map(|r| quantile(&r.walls, 0.5)).collect()),
+        repeats: rows.iter().map(|r| r.walls.len()).min().unwrap_or(0),
+        at_reference: failures == 0 && error.is_finite() && error <= AT_REFERENCE * reference_error,
+        min_pair_distance: rows
+            .iter()
+            .map(|r| r.summary.min_pair_distance)
+            .fold(f64::INFINITY, f64::min),
+        v_rises,
+        point,
+        rows,
+    }
+}
