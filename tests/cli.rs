@@ -1,5 +1,7 @@
 //! The real binary in a temporary folder: exit codes, one-line errors, JSON, determinism.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -9,18 +11,6 @@ fn shepherd(dir: &Path, args: &[&str]) -> Output {
         .current_dir(dir)
         .output()
         .expect("binary runs")
-}
-
-/// Files in `dir`, sorted.
-fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .map(|r| {
-            r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    v.sort();
-    v
 }
 
 fn json(out: &Output) -> serde_json::Value {
@@ -588,7 +578,7 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["merge", "--out", "m"], "required"),
         (&["recover", "afile"], "not a partial recording"),
     ];
-    let before = listing(d);
+    let before = common::listing(d);
     for (args, needle) in cases {
         let out = shepherd(d, args);
         let err = String::from_utf8_lossy(&out.stderr);
@@ -609,7 +599,7 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             "{args:?} ran"
         );
     }
-    assert_eq!(listing(d), before, "nothing written for bad input");
+    assert_eq!(common::listing(d), before, "nothing written for bad input");
 }
 
 #[test]

@@ -25,18 +25,6 @@ fn json(o: &Output) -> serde_json::Value {
 
 const SECTION5: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/section5.toml");
 
-/// Files in `dir`, sorted.
-fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .map(|r| {
-            r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    v.sort();
-    v
-}
-
 #[test]
 fn two_runs_into_one_folder_write_two_complete_files() {
     let dir = tempfile::tempdir().unwrap();
@@ -66,7 +54,7 @@ fn two_runs_into_one_folder_write_two_complete_files() {
     let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
     assert!(a.status.success(), "{}", stderr(&a));
     assert!(b.status.success(), "{}", stderr(&b));
-    let files = listing(&dir.path().join("o"));
+    let files = common::listing(&dir.path().join("o"));
     assert_eq!(
         files,
         ["section5-2.csv", "section5.csv"],
@@ -223,7 +211,7 @@ fn a_full_disk_is_named_with_its_own_exit_code_and_leaves_no_final_file() {
         let msg = stderr(&out);
         assert!(msg.contains("disk full") && msg.contains("fig1a."), "{msg}");
         assert_eq!(msg.trim().lines().count(), 1, "{msg}");
-        let left = listing(&disk.0);
+        let left = common::listing(&disk.0);
         assert!(left.iter().all(|f| f.ends_with(".partial")), "{left:?}");
         for f in left {
             std::fs::remove_file(disk.0.join(f)).unwrap();

@@ -255,7 +255,9 @@ fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunRes
     let bound = exp.model.big_m_b * exp.model.l_y;
     for d in &o.threshold_dirs {
         let (def, records) = super::threshold::read_study(d)?;
-        for (n, total, found, above) in super::threshold::by_size(&def, &records) {
+        for size in super::threshold::by_size(&def, &records) {
+            let (n, total, found) = (size.n_sheep, size.placements, &size.found);
+            let above = size.verdicts[2];
             let none = format!(
                 "up to γ1 = {} ({:.0}× the bound)",
                 def.range.1,
@@ -268,7 +270,7 @@ fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunRes
                     found.iter().copied().fold(f64::INFINITY, f64::min),
                     found.iter().copied().fold(0.0, f64::max),
                 );
-                let med = super::stats::quantile(&found, 0.5);
+                let med = super::stats::quantile(found, 0.5);
                 let rest = if above > 0 {
                     format!("; in {above} it never holds {none}")
                 } else {

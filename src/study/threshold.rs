@@ -592,11 +592,24 @@ pub fn read_study(dir: &Path) -> Result<(ThresholdDef, Vec<ThresholdRecord>), Co
     Ok((def, records))
 }
 
-/// Per swarm size: (N, placements, the thresholds found, how many above the range).
-pub fn by_size(
-    def: &ThresholdDef,
-    records: &[ThresholdRecord],
-) -> Vec<(usize, usize, Vec<f64>, usize)> {
+/// A threshold study's placements of one swarm size, summarised.
+pub struct SizeSummary {
+    /// N.
+    pub n_sheep: usize,
+    /// Placements of this size.
+    pub placements: usize,
+    /// Placements per verdict: found, below the range, above it, failed.
+    pub verdicts: [usize; 4],
+    /// Placements whose outcome flipped more than once over the scan.
+    pub non_monotone: usize,
+    /// The thresholds found, in placement order.
+    pub found: Vec<f64>,
+    /// Runs per placement, on average.
+    pub runs_mean: f64,
+}
+
+/// The study's placements summarised per swarm size, in the definition's order.
+pub fn by_size(def: &ThresholdDef, records: &[ThresholdRecord]) -> Vec<SizeSummary> {
     def.sizes
         .iter()
         .map(|&n| {
@@ -604,16 +617,25 @@ pub fn by_size(
                 .iter()
                 .filter(|r| r.placement.n_sheep == n)
                 .collect();
-            let found = rs
-                .iter()
-                .filter(|r| r.verdict == Verdict::Found)
-                .filter_map(|r| r.threshold)
-                .collect();
-            let above = rs
-                .iter()
-                .filter(|r| r.verdict == Verdict::AboveRange)
-                .count();
-            (n, rs.len(), found, above)
+            let count = |v: Verdict| rs.iter().filter(|r| r.verdict == v).count();
+            SizeSummary {
+                n_sheep: n,
+                placements: rs.len(),
+                verdicts: [
+                    Verdict::Found,
+                    Verdict::BelowRange,
+                    Verdict::AboveRange,
+                    Verdict::Failed,
+                ]
+                .map(count),
+                non_monotone: rs.iter().filter(|r| r.flips.len() > 1).count(),
+                found: rs
+                    .iter()
+                    .filter(|r| r.verdict == Verdict::Found)
+                    .filter_map(|r| r.threshold)
+                    .collect(),
+                runs_mean: rs.iter().map(|r| r.runs as f64).sum::<f64>() / rs.len().max(1) as f64,
+            }
         })
         .collect()
 }
@@ -714,18 +736,6 @@ pub fn run_threshold(
     })
 }
 
-/// One size's row of `quantiles.csv`.
-struct QuantileRow {
-    n_sheep: usize,
-    placements: usize,
-    /// Placements per verdict: found, below the range, above it, failed.
-    verdicts: [usize; 4],
-    non_monotone: usize,
-    /// q10, median and q90 of the thresholds found.
-    quantiles: Option<[f64; 3]>,
-    runs_mean: f64,
-}
-
 /// `thresholds.csv`, `quantiles.csv` and the plot.
 fn write_tables(
     def: &ThresholdDef,
@@ -760,55 +770,33 @@ fn write_tables(
         .render(records);
     let t_csv = out.join("thresholds.csv");
     write_atomic(&t_csv, csv.as_bytes())?;
-    let rows: Vec<QuantileRow> = def
-        .sizes
-        .iter()
-        .map(|&n| {
-            let rs: Vec<&ThresholdRecord> = records
-                .iter()
-                .filter(|r| r.placement.n_sheep == n)
-                .collect();
-            let count = |v: Verdict| rs.iter().filter(|r| r.verdict == v).count();
-            let found: Vec<f64> = rs
-                .iter()
-                .filter(|r| r.verdict == Verdict::Found)
-                .filter_map(|r| r.threshold)
-                .collect();
-            QuantileRow {
-                n_sheep: n,
-                placements: rs.len(),
-                verdicts: [
-                    Verdict::Found,
-                    Verdict::BelowRange,
-                    Verdict::AboveRange,
-                    Verdict::Failed,
-                ]
-                .map(count),
-                non_monotone: rs.iter().filter(|r| r.flips.len() > 1).count(),
-                quantiles: (!found.is_empty())
-                    .then(|| [0.1, 0.5, 0.9].map(|p| quantile(&found, p))),
-                runs_mean: rs.iter().map(|r| r.runs as f64).sum::<f64>() / rs.len().max(1) as f64,
+    let rows = by_size(def, records);
+    let verdicts = |k: usize| move |r: &SizeSummary| Cell::Int(r.verdicts[k] as u64);
+    let q = |p: f64| {
+        move |r: &SizeSummary| {
+            if r.found.is_empty() {
+                Cell::Empty
+            } else {
+                Cell::Sci(quantile(&r.found, p))
             }
-        })
-        .collect();
-    let verdicts = |k: usize| move |r: &QuantileRow| Cell::Int(r.verdicts[k] as u64);
-    let q = |k: usize| move |r: &QuantileRow| Cell::sci_or_empty(r.quantiles.map(|q| q[k]));
+        }
+    };
     let q = Table::new()
-        .column("n_sheep", |r: &QuantileRow| Cell::Int(r.n_sheep as u64))
-        .column("placements", |r: &QuantileRow| {
+        .column("n_sheep", |r: &SizeSummary| Cell::Int(r.n_sheep as u64))
+        .column("placements", |r: &SizeSummary| {
             Cell::Int(r.placements as u64)
         })
         .column("found", verdicts(0))
         .column("below_range", verdicts(1))
         .column("above_range", verdicts(2))
         .column("failed", verdicts(3))
-        .column("non_monotone", |r: &QuantileRow| {
+        .column("non_monotone", |r: &SizeSummary| {
             Cell::Int(r.non_monotone as u64)
         })
-        .column("q10", q(0))
-        .column("median", q(1))
-        .column("q90", q(2))
-        .column("runs_mean", |r: &QuantileRow| {
+        .column("q10", q(0.1))
+        .column("median", q(0.5))
+        .column("q90", q(0.9))
+        .column("runs_mean", |r: &SizeSummary| {
             format!("{:.1}", r.runs_mean).into()
         })
         .render(&rows);

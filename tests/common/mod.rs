@@ -87,6 +87,18 @@ pub fn relaxing_pair() -> (Problem, f64) {
     (p, ((1.0f64 - 0.5) / (0.64 - 0.5)).ln() / 40.0)
 }
 
+/// Files in `dir`, sorted (none if it does not exist).
+pub fn listing(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|r| {
+            r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
 /// The default experiment with overrides.
 pub fn experiment(sets: &[&str]) -> Experiment {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
