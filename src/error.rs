@@ -79,12 +79,30 @@ impl FileError {
     }
 }
 
-/// Whether an I/O error means no space is left (ENOSPC, EDQUOT).
+/// Whether an I/O error means no space is left (ENOSPC, EDQUOT), also where it wraps the
+/// writer's error (a compressing writer reports the file's failure inside its own error).
 pub fn is_disk_full(e: &std::io::Error) -> bool {
-    matches!(
+    if matches!(
         e.kind(),
         std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded
     ) || matches!(e.raw_os_error(), Some(28) | Some(122))
+    {
+        return true;
+    }
+    let mut inner: Option<&(dyn std::error::Error + 'static)> = match e.get_ref() {
+        Some(i) => Some(i),
+        None => None,
+    };
+    while let Some(i) = inner {
+        if let Some(io) = i.downcast_ref::<std::io::Error>() {
+            return is_disk_full(io);
+        }
+        inner = i.source();
+    }
+    // A writer that kept only the text of the file's error (the MCAP writer's, on some paths):
+    // the OS's own words for ENOSPC and EDQUOT end with their codes.
+    let text = e.to_string();
+    text.ends_with("(os error 28)") || text.ends_with("(os error 122)")
 }
 
 fn describe_io(e: &std::io::Error) -> String {
@@ -195,5 +213,23 @@ impl Error {
             // A recording that could not be written, to a file or to a viewer.
             Error::File(_) | Error::Sim(_) | Error::Observe(_) => EXIT_WRITE_FAILED,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_disk_full;
+    use std::io::{Error, ErrorKind};
+
+    #[test]
+    fn a_full_disk_is_seen_however_a_writer_wraps_it() {
+        let enospc = || Error::from_raw_os_error(28);
+        assert!(is_disk_full(&enospc()));
+        assert!(is_disk_full(&Error::from(ErrorKind::StorageFull)));
+        // Wrapped as the cause of another error, and kept only as text.
+        assert!(is_disk_full(&Error::other(enospc())));
+        assert!(is_disk_full(&Error::other(enospc().to_string())));
+        assert!(!is_disk_full(&Error::from_raw_os_error(13)));
+        assert!(!is_disk_full(&Error::other("a compressor failed")));
     }
 }
