@@ -89,10 +89,7 @@ pub fn is_disk_full(e: &std::io::Error) -> bool {
     {
         return true;
     }
-    let mut inner: Option<&(dyn std::error::Error + 'static)> = match e.get_ref() {
-        Some(i) => Some(i),
-        None => None,
-    };
+    let mut inner = e.get_ref().map(|i| i as &(dyn std::error::Error + 'static));
     while let Some(i) = inner {
         if let Some(io) = i.downcast_ref::<std::io::Error>() {
             return is_disk_full(io);

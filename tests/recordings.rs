@@ -515,6 +515,29 @@ fn recorded_run(dir: &Path, t_max: &str) -> (PathBuf, PathBuf) {
     )
 }
 
+/// How two files differ, or `None` if they are the same bytes: their sizes, the first byte
+/// that differs and, for `.rrd` files, the first chunk that differs.
+fn difference(x: &Path, y: &Path) -> Option<String> {
+    let (bx, by) = (std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
+    if bx == by {
+        return None;
+    }
+    let at = bx.iter().zip(&by).position(|(u, v)| u != v);
+    let mut why = format!(
+        "sizes {} and {}, first byte differing {at:?}",
+        bx.len(),
+        by.len()
+    );
+    if x.extension().is_some_and(|e| e == "rrd") {
+        let (ca, cb) = (rrd_chunks(x).0, rrd_chunks(y).0);
+        why += &format!("; {} and {} chunks", ca.len(), cb.len());
+        if let Some((u, v)) = ca.iter().zip(&cb).find(|(u, v)| u != v) {
+            why += &format!("; first differing chunk:\n{u}\nagainst\n{v}");
+        }
+    }
+    Some(why)
+}
+
 /// Fig. 1a (with its events) recorded as a run records it, through partial files finished at
 /// the end, with the recorders sending what they buffered every `flush` of wall time.
 fn recorded_flushing_every(dir: &Path, flush: Duration) -> (PathBuf, PathBuf) {
@@ -561,15 +584,7 @@ fn the_final_files_do_not_depend_on_when_the_recorders_flushed() {
     let (rrd_a, mcap_a) = recorded_flushing_every(a.path(), Duration::ZERO);
     let (rrd_b, mcap_b) = recorded_flushing_every(b.path(), Duration::from_secs(3600));
     for (x, y) in [(&rrd_a, &rrd_b), (&mcap_a, &mcap_b)] {
-        let (bx, by) = (std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
-        if bx != by {
-            let mut why = format!("sizes {} and {}", bx.len(), by.len());
-            if x.extension().is_some_and(|e| e == "rrd") {
-                let (ca, cb) = (rrd_chunks(x).0, rrd_chunks(y).0);
-                if let Some((u, v)) = ca.iter().zip(&cb).find(|(u, v)| u != v) {
-                    why += &format!("; first differing chunk:\n{u}\nagainst\n{v}");
-                }
-            }
+        if let Some(why) = difference(x, y) {
             panic!("{} and {} differ: {why}", x.display(), y.display());
         }
     }
@@ -583,28 +598,18 @@ fn identical_runs_record_byte_identical_files() {
     let (rrd_a, mcap_a) = recorded_run(a.path(), "12");
     let (rrd_b, mcap_b) = recorded_run(b.path(), "12");
     for (x, y) in [(&rrd_a, &rrd_b), (&mcap_a, &mcap_b)] {
-        let (bx, by) = (std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
-        assert!(bx.len() > 100_000, "{}", x.display());
-        if bx != by {
-            // Say where: the first differing chunk (entity and contents) or the file's tail.
+        assert!(
+            std::fs::metadata(x).unwrap().len() > 100_000,
+            "{}",
+            x.display()
+        );
+        if let Some(why) = difference(x, y) {
+            // Kept for a look at what differs.
             let keep = Path::new(env!("CARGO_TARGET_TMPDIR")).join("byte-identical");
             std::fs::create_dir_all(&keep).unwrap();
             for (tag, f) in [("a", x), ("b", y)] {
                 let name = format!("{tag}-{}", f.file_name().unwrap().to_string_lossy());
                 std::fs::copy(f, keep.join(name)).unwrap();
-            }
-            let at = bx.iter().zip(&by).position(|(u, v)| u != v);
-            let mut why = format!(
-                "sizes {} and {}, first byte differing {at:?}",
-                bx.len(),
-                by.len()
-            );
-            if x.extension().is_some_and(|e| e == "rrd") {
-                let (ca, cb) = (rrd_chunks(x).0, rrd_chunks(y).0);
-                why += &format!("; {} and {} chunks", ca.len(), cb.len());
-                if let Some((u, v)) = ca.iter().zip(&cb).find(|(u, v)| u != v) {
-                    why += &format!("; first differing chunk:\n{u}\nagainst\n{v}");
-                }
             }
             panic!(
                 "{} and {} differ ({why}); kept in {}",

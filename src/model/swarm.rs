@@ -197,13 +197,19 @@ impl Swarm {
         let Some(team) = team::team(threads).filter(|_| n >= CHUNKED_FROM) else {
             return min_pair_distance(xs, ys);
         };
-        let mut bounds = Vec::new();
-        plan(n, 4 * team.threads(), &mut bounds);
+        thread_local! {
+            /// The caller's row bounds (kept: a run asks at every sample).
+            static ROWS: std::cell::RefCell<Vec<usize>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
         // Squared distances are ≥ 0 (or +∞), whose bits order as the numbers do.
         let best = std::sync::atomic::AtomicU64::new(f64::INFINITY.to_bits());
-        team.run(bounds.len() - 1, &|c| {
-            let r2 = min_r2_rows(xs, ys, bounds[c]..bounds[c + 1]);
-            best.fetch_min(r2.to_bits(), std::sync::atomic::Ordering::Relaxed);
+        ROWS.with_borrow_mut(|bounds| {
+            plan(n, 4 * team.threads(), bounds);
+            let bounds = &*bounds;
+            team.run(bounds.len() - 1, &|c| {
+                let r2 = min_r2_rows(xs, ys, bounds[c]..bounds[c + 1]);
+                best.fetch_min(r2.to_bits(), std::sync::atomic::Ordering::Relaxed);
+            });
         });
         f64::from_bits(best.into_inner()).sqrt()
     }
