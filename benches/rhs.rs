@@ -10,9 +10,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use shepherd::config::Experiment;
 use shepherd::integrate::{IntegratorSpec, Rhs};
-use shepherd::model::{
-    kernel_name, pair_forces, pair_forces_chunked, pair_forces_portable, team, CHUNKED_FROM,
-};
+use shepherd::model::{kernel_name, kernels, pair_forces, pair_forces_chunked, team, CHUNKED_FROM};
 use shepherd::observe::{ObserveError, Observer, Sample};
 use shepherd::{simulate, Limits, Mode};
 
@@ -87,8 +85,8 @@ fn rhs(c: &mut Criterion) {
                 b.iter(|| fh.eval(0.0, black_box(&h), black_box(&mut dy)))
             });
         }
-        // The pair loop alone, with the portable kernel, for comparison with the dispatched
-        // one (`shepherd::model::kernel_name()` says which that is).
+        // The pair loop alone: the dispatched kernel (`shepherd::model::kernel_name()` says
+        // which that is) inside `interactions`, then each kernel on its own.
         let (xs, ys) = (&y[..n], &y[n..2 * n]);
         let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
         let (l_b, m_b) = (problem.params().l_b, problem.params().m_b);
@@ -99,11 +97,14 @@ fn rhs(c: &mut Criterion) {
                     .interactions(black_box(xs), black_box(ys), &mut fx, &mut fy)
             })
         });
-        g.bench_with_input(BenchmarkId::new("pairs_portable", n), &n, |b, _| {
-            b.iter(|| {
-                pair_forces_portable(black_box(xs), black_box(ys), &mut fx, &mut fy, l_b, m_b)
-            })
-        });
+        // Every kernel this CPU can run, the portable one first (`pairs_portable`,
+        // `pairs_avx2`, `pairs_avx512`).
+        for (name, kernel) in kernels() {
+            let id = BenchmarkId::new(format!("pairs_{name}"), n);
+            g.bench_with_input(id, &n, |b, _| {
+                b.iter(|| kernel(black_box(xs), black_box(ys), &mut fx, &mut fy, l_b, m_b))
+            });
+        }
         // The whole loop on one thread, and from CHUNKED_FROM on the split loop a run gets,
         // on one thread (a sweep's run) and on two.
         g.bench_with_input(BenchmarkId::new("pairs_whole", n), &n, |b, _| {

@@ -210,6 +210,54 @@ fn min_pair_distance_is_the_brute_force_minimum() {
 }
 
 #[test]
+fn the_avx2_pair_kernel_gives_the_portable_loops_bits_and_every_kernel_agrees_with_it() {
+    let p = p();
+    let kernels = shepherd::model::kernels();
+    assert_eq!(kernels[0].0, "portable");
+    assert!(kernels
+        .iter()
+        .any(|(name, _)| *name == shepherd::model::kernel_name()));
+    // Sizes around the four-lane tails and the portable loop's 64-pair blocks, with two
+    // coincident sheep, and the forces added into nonzero values (as after the attraction).
+    for n in [2usize, 3, 4, 5, 7, 63, 64, 65, 66, 129, 200] {
+        let (mut xs, mut ys) = random_swarm(n, 900 + n as u64);
+        xs[1] = xs[0];
+        ys[1] = ys[0];
+        let start: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let run = |kernel: shepherd::model::PairKernel| {
+            let (mut fx, mut fy) = (start.clone(), start.clone());
+            kernel(&xs, &ys, &mut fx, &mut fy, p.l_b, p.m_b);
+            (fx, fy)
+        };
+        let (px, py) = run(kernels[0].1);
+        for &(name, kernel) in &kernels[1..] {
+            let (kx, ky) = run(kernel);
+            for i in 0..n {
+                if name == "avx2" {
+                    assert!(
+                        kx[i].to_bits() == px[i].to_bits() && ky[i].to_bits() == py[i].to_bits(),
+                        "avx2, n = {n}, i = {i}: ({}, {}) vs ({}, {})",
+                        kx[i],
+                        ky[i],
+                        px[i],
+                        py[i]
+                    );
+                } else {
+                    let scale = 1.0 + px[i].abs().max(py[i].abs());
+                    assert!(
+                        (kx[i] - px[i]).abs() < 1e-12 * scale
+                            && (ky[i] - py[i]).abs() < 1e-12 * scale,
+                        "{name}, n = {n}, i = {i}: {} vs {}",
+                        kx[i],
+                        px[i]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn dispatched_and_portable_pair_kernels_agree_even_for_coincident_sheep() {
     let p = p();
     for n in [2usize, 9, 17, 200] {

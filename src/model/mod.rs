@@ -12,6 +12,6 @@ pub use forces::Vec2;
 pub use params::{section_v, ModelParams, ModelSpec};
 pub use placement::{place_random, read_positions};
 pub use swarm::{
-    chunks, kernel_name, min_pair_distance, min_pair_distance_portable, pair_forces,
-    pair_forces_chunked, pair_forces_portable, Layout, Swarm, CHUNKED_FROM,
+    chunks, kernel_name, kernels, min_pair_distance, min_pair_distance_portable, pair_forces,
+    pair_forces_chunked, pair_forces_portable, Layout, PairKernel, Swarm, CHUNKED_FROM,
 };
