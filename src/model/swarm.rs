@@ -267,7 +267,7 @@ pub type PairKernel = fn(&[f64], &[f64], &mut [f64], &mut [f64], f64, f64);
 static KERNEL: std::sync::OnceLock<(&'static str, PairKernel)> = std::sync::OnceLock::new();
 
 /// Which pair kernel this CPU runs: `avx512` where the CPU has AVX-512F, else `avx2` where it
-/// has AVX2 and FMA, else `portable` (`SHEPHERD_KERNEL=portable` forces the portable one).
+/// has AVX2, else `portable` (`SHEPHERD_KERNEL=portable` forces the portable one).
 /// `avx2` gives the portable loop's bits; `avx512` agrees with them to a few ulps; each is
 /// deterministic.
 pub fn kernel_name() -> &'static str {
