@@ -274,22 +274,19 @@ pub fn kernel_name() -> &'static str {
     KERNEL.get_or_init(choose_kernel).0
 }
 
+/// The last of [`kernels`] (the fastest this CPU runs), or the portable one when
+/// `SHEPHERD_KERNEL=portable` asks for it.
 fn choose_kernel() -> (&'static str, PairKernel) {
-    let forced_portable = std::env::var("SHEPHERD_KERNEL").is_ok_and(|v| v == "portable");
-    #[cfg(target_arch = "x86_64")]
-    if !forced_portable && std::arch::is_x86_feature_detected!("avx512f") {
-        return ("avx512", avx512::pair_forces);
+    let mut all = kernels();
+    if std::env::var("SHEPHERD_KERNEL").is_ok_and(|v| v == "portable") {
+        all.truncate(1);
     }
-    #[cfg(target_arch = "x86_64")]
-    if !forced_portable && avx2::available() {
-        return ("avx2", avx2::pair_forces);
-    }
-    let _ = forced_portable;
-    ("portable", pair_forces_portable)
+    all.pop().expect("the portable kernel runs everywhere")
 }
 
-/// Every pair kernel this CPU can run, by name, the portable one first (the dispatched one,
-/// [`kernel_name`], is among them): for tests and benchmarks that hold them side by side.
+/// Every pair kernel this CPU can run, by name, slowest first: the portable one, then AVX2,
+/// then AVX-512. The dispatched one ([`kernel_name`]) is the last; tests and benchmarks hold
+/// them side by side.
 pub fn kernels() -> Vec<(&'static str, PairKernel)> {
     let mut all: Vec<(&'static str, PairKernel)> = vec![("portable", pair_forces_portable)];
     #[cfg(target_arch = "x86_64")]
@@ -1069,7 +1066,7 @@ mod avx2 {
     fn lanes(v: __m256d) -> [f64; W] {
         let mut out = [0.0; W];
         // SAFETY: an unaligned store of four f64 into a local array; only reached from
-        // `rows_avx2`, which runs with AVX2 enabled.
+        // `rows_avx2` and `min_r2`, which run with AVX2 enabled.
         unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
         out
     }
