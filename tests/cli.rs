@@ -75,6 +75,66 @@ fn default_run_prints_a_json_summary_with_the_documented_fields() {
 }
 
 #[test]
+fn each_method_reports_its_own_counts_in_the_json_and_the_human_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |method: &str, json_out: bool| {
+        let mut args = vec!["run", "--integrator", method, "--t-max", "2", "--no-rrd"];
+        args.extend(["--no-mcap", "--no-csv", "-q"]);
+        if json_out {
+            args.push("--json");
+        }
+        let out = shepherd(dir.path(), &args);
+        assert!(out.status.success(), "{method}");
+        out
+    };
+    let count = |v: &serde_json::Value, k: &str| v.get(k).map(|x| x.as_u64().unwrap());
+    let all = [
+        "stages",
+        "rho_estimates",
+        "jacobian_evals",
+        "lu_factorisations",
+    ];
+    for (method, own) in [
+        ("rkc", &all[..2]),
+        ("bdf", &all[2..]),
+        ("dopri5", &all[..0]),
+    ] {
+        let v = json(&run(method, true));
+        for k in all {
+            assert_eq!(
+                count(&v, k).is_some(),
+                own.contains(&k),
+                "{method}: {k} in {v}"
+            );
+        }
+        let attempts = count(&v, "steps_accepted").unwrap() + count(&v, "steps_rejected").unwrap();
+        let rhs = count(&v, "rhs_evals").unwrap();
+        match method {
+            "rkc" => {
+                // At least two stages a step, each one RHS evaluation (the first reuses the
+                // last step's end), and ρ estimated at the start at least.
+                let stages = count(&v, "stages").unwrap();
+                assert!(2 * attempts <= stages && stages <= rhs, "{v}");
+                assert!(count(&v, "rho_estimates").unwrap() >= 1);
+            }
+            "bdf" => {
+                assert!(count(&v, "jacobian_evals").unwrap() >= 1);
+                let lu = count(&v, "lu_factorisations").unwrap();
+                assert!(lu >= 1 && lu <= attempts, "{v}");
+            }
+            _ => {}
+        }
+        let text = String::from_utf8(run(method, false).stdout).unwrap();
+        assert_eq!(
+            text.contains("stages ("),
+            method == "rkc",
+            "{method}: {text}"
+        );
+        assert_eq!(text.contains("LU factorisations"), method == "bdf");
+    }
+}
+
+#[test]
 fn same_inputs_give_bit_identical_summaries_except_wall_time() {
     let dir = tempfile::tempdir().unwrap();
     let summary = |seed: &str| {

@@ -60,7 +60,23 @@ fn a_sweep_gives_the_same_summary_whole_resumed_and_as_merged_shards() {
     std::fs::create_dir_all(&resumed).unwrap();
     std::fs::copy(whole.join("sweep.json"), resumed.join("sweep.json")).unwrap();
     let runs = read(&whole.join("runs.jsonl"));
-    let kept: Vec<&str> = runs.lines().take(6).collect();
+    // The kept records as a version before RKC's own counts were recorded wrote them: a
+    // folder keeps its meaning when the summary gains keys.
+    assert!(
+        runs.lines().all(|l| l.contains("\"stages\":")),
+        "rkc's counts are kept"
+    );
+    let older: Vec<String> = runs
+        .lines()
+        .take(6)
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            let s = v["summary"].as_object_mut().unwrap();
+            assert!(s.remove("stages").is_some() && s.remove("rho_estimates").is_some());
+            v.to_string()
+        })
+        .collect();
+    let kept: Vec<&str> = older.iter().map(String::as_str).collect();
     let mut torn = kept[..5].join("\n");
     torn.push('\n');
     torn.push_str(&kept[5][..kept[5].len() / 2]);

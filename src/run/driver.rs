@@ -617,7 +617,6 @@ impl<'a> Driver<'a> {
     pub fn finish(self, stop: Stop) -> Result<Summary, SimError> {
         let p = self.problem;
         let layout = p.layout();
-        let (accepted, rejected) = self.integ.steps();
         let x_t = layout.sheep(&self.s.state, p.target);
         let summary = Summary {
             name: p.name.clone(),
@@ -639,11 +638,7 @@ impl<'a> Driver<'a> {
             sliding_entry_time: self.s.sliding_entry_time,
             sliding_exits: self.s.sliding_exits,
             sample_period: p.sample_period,
-            stats: SolverStats {
-                rhs_evals: self.s.count.get(),
-                steps_accepted: accepted,
-                steps_rejected: rejected,
-            },
+            stats: SolverStats::new(self.s.count.get(), self.integ.stats()),
             samples: self.s.samples,
             wall_s: self.s.wall.elapsed().as_secs_f64(),
             events: std::mem::take(&mut self.s.events),

@@ -84,7 +84,37 @@ pub fn human(exp: &Experiment, s: &Summary, files: &RunFiles) {
         s.stats.steps_rejected,
         s.wall_s
     );
+    if let Some(line) = method_counts(&s.stats) {
+        out!("                    {line}");
+    }
     for p in files.iter() {
         out!("wrote:              {}", p.display());
     }
+}
+
+/// The counts only some methods have (rkc's stages and ρ estimates, bdf's Jacobians and
+/// factorisations), as one line; none for the others.
+fn method_counts(s: &shepherd::run::SolverStats) -> Option<String> {
+    let attempts = s.steps_accepted + s.steps_rejected;
+    let mut parts = Vec::new();
+    if let Some(stages) = s.stages {
+        parts.push(if attempts > 0 {
+            format!(
+                "{stages} stages ({:.1} per step)",
+                stages as f64 / attempts as f64
+            )
+        } else {
+            format!("{stages} stages")
+        });
+    }
+    if let Some(k) = s.rho_estimates {
+        parts.push(format!("{k} spectral-radius estimates"));
+    }
+    if let Some(k) = s.jacobian_evals {
+        parts.push(format!("{k} Jacobians"));
+    }
+    if let Some(k) = s.lu_factorisations {
+        parts.push(format!("{k} LU factorisations"));
+    }
+    (!parts.is_empty()).then(|| parts.join(", "))
 }

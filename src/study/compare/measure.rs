@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use super::{CompareOptions, Errors, GridPoint, Repeats};
 use crate::config::Experiment;
 use crate::error::Error;
-use crate::integrate::{IntegratorSpec, SolverStats};
+use crate::integrate::IntegratorSpec;
 use crate::observe::{Observer, SampleKind, Trace};
 use crate::record::{close, open_stream, overlay_layout, Bounds, Partial, RrdRecorder, RrdSink};
 use crate::run::{simulate, Limits, StopReason, Summary};
@@ -27,11 +27,10 @@ enum Job {
     Point(usize),
 }
 
-/// A run measured: its trace (for errors), summary, counts and timed repeats.
+/// A run measured: its trace (for errors), summary (with the method's counts) and timed repeats.
 pub(super) struct Measured {
     pub summary: Summary,
     pub trace: Trace,
-    pub stats: SolverStats,
     pub walls: Vec<f64>,
 }
 
@@ -57,7 +56,6 @@ fn measure(
     if summary.stop_reason == StopReason::Interrupted {
         return Ok(None);
     }
-    let stats = integrator.stats();
     let mut walls = Vec::new();
     if summary.stop_reason.is_complete() {
         loop {
@@ -83,7 +81,6 @@ fn measure(
     Ok(Some(Measured {
         summary,
         trace,
-        stats,
         walls,
     }))
 }

@@ -34,7 +34,7 @@ use super::ensemble::Ensemble;
 use super::stats::{quantile, VRises};
 use crate::config::{ConfigError, Experiment};
 use crate::error::Error;
-use crate::integrate::{Method, SolverStats};
+use crate::integrate::Method;
 use crate::names::named_enum;
 use crate::record::{check_dir, FolderLock};
 use crate::run::Summary;
@@ -191,12 +191,10 @@ pub struct SeedRow {
     pub label: String,
     /// The placement.
     pub seed: Option<u64>,
-    /// The warm-up run's summary.
+    /// The warm-up run's summary (with the method's counts).
     pub summary: Summary,
     /// Its errors against this placement's reference.
     pub errors: Errors,
-    /// The method's counts.
-    pub stats: SolverStats,
     /// Wall seconds of the timed repeats (the warm-up's alone if it did not complete).
     pub walls: Vec<f64>,
     /// Sample intervals in which V rose.

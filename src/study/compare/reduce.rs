@@ -4,7 +4,7 @@
 
 use super::measure::{errors, PlacementRuns};
 use super::{Cell, Errors, Norm, SeedRow, AT_REFERENCE};
-use crate::integrate::SolverStats;
+use crate::run::SolverStats;
 use crate::study::stats::{quantile, VRises};
 
 /// The cells, in grid order, and each placement's reference error (NaN where the check did
@@ -41,7 +41,6 @@ pub(super) fn reduce(
                         seed: p.seed,
                         summary: m.summary.clone(),
                         errors: errors(n, target, m, &p.reference),
-                        stats: m.stats,
                         walls: m.walls.clone(),
                         v_rises: VRises::of(&m.trace.samples),
                         reference_error,
@@ -65,7 +64,7 @@ fn cell(point: super::GridPoint, rows: Vec<SeedRow>, norm: Norm, reference_error
     let count = |f: fn(&SolverStats) -> Option<u64>| {
         let v: Vec<f64> = rows
             .iter()
-            .filter_map(|r| f(&r.stats))
+            .filter_map(|r| f(&r.summary.stats))
             .map(|c| c as f64)
             .collect();
         (!v.is_empty()).then(|| quantile(&v, 0.5))

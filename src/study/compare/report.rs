@@ -10,9 +10,9 @@ use super::{Cell, Comparison, Norm, ReferenceInfo, SeedRow, Slope, Slopes, AT_RE
 use crate::config::Experiment;
 use crate::error::Error;
 use crate::integrate::Method;
-use crate::integrate::SolverStats;
 use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{write_atomic, Field, Table};
+use crate::run::SolverStats;
 use crate::study::stats::{log_slope, quantile};
 use crate::style::method_color;
 
@@ -189,8 +189,9 @@ fn by_seed_csv(cells: &[Cell]) -> String {
         .flat_map(|c| c.rows.iter().map(move |r| (c, r)))
         .collect();
     type R<'a> = (&'a Cell, &'a SeedRow);
-    let count =
-        |v: fn(&SolverStats) -> Option<u64>| move |(_, r): &R| Field::int_or_empty(v(&r.stats));
+    let count = |v: fn(&SolverStats) -> Option<u64>| {
+        move |(_, r): &R| Field::int_or_empty(v(&r.summary.stats))
+    };
     Table::new()
         .column("label", |(_, r): &R| Field::text(&r.label))
         .column("method", |(c, _): &R| c.point.spec.name().into())
