@@ -179,7 +179,7 @@ impl Swarm {
             };
             pair_forces_chunked(xs, ys, fx, fy, p.l_b, p.m_b, team::team(threads));
         } else {
-            kernel()(xs, ys, fx, fy, p.l_b, p.m_b);
+            (kernel().pairs)(xs, ys, fx, fy, p.l_b, p.m_b);
         }
     }
 
@@ -217,9 +217,8 @@ impl Swarm {
     /// w_i = f_ai + f_bi for one sheep (eq. `wt` for i = T), in O(N).
     pub fn interaction_on(&self, xs: &[f64], ys: &[f64], i: usize) -> Vec2 {
         let p = &self.params;
-        #[cfg(target_arch = "x86_64")]
-        if kernel_name() == "avx512" {
-            return avx512::interaction_on(xs, ys, i, p.l_b, p.m_b, p.m_a);
+        if let Some(row) = kernel().interaction_on {
+            return row(xs, ys, i, p.l_b, p.m_b, p.m_a);
         }
         let (xi, yi) = (xs[i], ys[i]);
         let (mut wx, mut wy) = (0.0, 0.0);
@@ -264,53 +263,117 @@ impl Swarm {
 /// `(xs, ys, fx, fy, l_b, m_b)`.
 pub type PairKernel = fn(&[f64], &[f64], &mut [f64], &mut [f64], f64, f64);
 
-static KERNEL: std::sync::OnceLock<(&'static str, PairKernel)> = std::sync::OnceLock::new();
+/// The split pair loop of one kernel: [`pair_forces_chunked`]'s arguments, the chunks run by
+/// the given runner.
+type SplitKernel = fn(&[f64], &[f64], &mut [f64], &mut [f64], f64, f64, RunChunks<'_>);
+
+/// The smallest squared distance of the pairs (i, j > i) with i in the given rows.
+type MinR2Rows = fn(&[f64], &[f64], std::ops::Range<usize>) -> f64;
+
+/// w_i of one sheep ([`Swarm::interaction_on`]): `(xs, ys, i, l_b, m_b, m_a)`.
+type InteractionOn = fn(&[f64], &[f64], usize, f64, f64, f64) -> [f64; 2];
+
+/// One pair kernel: every loop over the pairs that a CPU feature speeds up, chosen together
+/// so that a run's whole loop, split loop and smallest distance come from the same kernel.
+struct Kernel {
+    name: &'static str,
+    /// The whole pair loop.
+    pairs: PairKernel,
+    /// The split pair loop (from [`CHUNKED_FROM`]).
+    split: SplitKernel,
+    /// The smallest pair distance, squared, over some rows.
+    min_r2: MinR2Rows,
+    /// w_i of one sheep, where the kernel has its own loop for it.
+    interaction_on: Option<InteractionOn>,
+}
+
+static PORTABLE: Kernel = Kernel {
+    name: "portable",
+    pairs: pair_forces_portable,
+    split: |xs, ys, fx, fy, l_b, m_b, run| {
+        split_by_rows(portable_rows, xs, ys, fx, fy, (l_b, m_b), run)
+    },
+    min_r2: min_r2_rows_portable,
+    interaction_on: None,
+};
+
+/// The AVX2 kernel: the portable loops four pairs per instruction, so its split loop is the
+/// portable split over its own rows.
+#[cfg(target_arch = "x86_64")]
+static AVX2: Kernel = Kernel {
+    name: "avx2",
+    pairs: avx2::pair_forces,
+    split: |xs, ys, fx, fy, l_b, m_b, run| {
+        split_by_rows(avx2::rows, xs, ys, fx, fy, (l_b, m_b), run)
+    },
+    min_r2: avx2::min_r2_rows,
+    interaction_on: None,
+};
+
+#[cfg(target_arch = "x86_64")]
+static AVX512: Kernel = Kernel {
+    name: "avx512",
+    pairs: avx512::pair_forces,
+    split: avx512::pair_forces_chunked,
+    min_r2: avx512::min_r2_rows,
+    interaction_on: Some(avx512::interaction_on),
+};
+
+static KERNEL: std::sync::OnceLock<&'static Kernel> = std::sync::OnceLock::new();
 
 /// Which pair kernel this CPU runs: `avx512` where the CPU has AVX-512F, else `avx2` where it
 /// has AVX2, else `portable` (`SHEPHERD_KERNEL=portable` forces the portable one).
 /// `avx2` gives the portable loop's bits; `avx512` agrees with them to a few ulps; each is
 /// deterministic.
 pub fn kernel_name() -> &'static str {
-    KERNEL.get_or_init(choose_kernel).0
+    kernel().name
 }
 
-/// The last of [`kernels`] (the fastest this CPU runs), or the portable one when
+/// The last of the kernels this CPU runs (the fastest), or the portable one when
 /// `SHEPHERD_KERNEL=portable` asks for it.
-fn choose_kernel() -> (&'static str, PairKernel) {
-    let mut all = kernels();
+fn choose_kernel() -> &'static Kernel {
+    let mut all = available_kernels();
     if std::env::var("SHEPHERD_KERNEL").is_ok_and(|v| v == "portable") {
         all.truncate(1);
     }
     all.pop().expect("the portable kernel runs everywhere")
 }
 
-/// Every pair kernel this CPU can run, by name, slowest first: the portable one, then AVX2,
-/// then AVX-512. The dispatched one ([`kernel_name`]) is the last; tests and benchmarks hold
-/// them side by side.
-pub fn kernels() -> Vec<(&'static str, PairKernel)> {
-    let mut all: Vec<(&'static str, PairKernel)> = vec![("portable", pair_forces_portable)];
+/// The kernels this CPU can run, slowest first.
+fn available_kernels() -> Vec<&'static Kernel> {
+    let mut all = vec![&PORTABLE];
     #[cfg(target_arch = "x86_64")]
     {
         if avx2::available() {
-            all.push(("avx2", avx2::pair_forces));
+            all.push(&AVX2);
         }
         if std::arch::is_x86_feature_detected!("avx512f") {
-            all.push(("avx512", avx512::pair_forces));
+            all.push(&AVX512);
         }
     }
     all
 }
 
+/// Every pair kernel this CPU can run, by name, slowest first: the portable one, then AVX2,
+/// then AVX-512. The dispatched one ([`kernel_name`]) is the last; tests and benchmarks hold
+/// them side by side.
+pub fn kernels() -> Vec<(&'static str, PairKernel)> {
+    available_kernels()
+        .into_iter()
+        .map(|k| (k.name, k.pairs))
+        .collect()
+}
+
 #[inline]
-fn kernel() -> PairKernel {
-    KERNEL.get_or_init(choose_kernel).1
+fn kernel() -> &'static Kernel {
+    KERNEL.get_or_init(choose_kernel)
 }
 
 /// The whole pair loop of this CPU's kernel ([`kernel_name`]): adds Σ_{j≠i} φ_b(x_i − x_j)
 /// into (fx, fy), one thread, at any N (what [`Swarm::interactions`] runs below
 /// [`CHUNKED_FROM`]).
 pub fn pair_forces(xs: &[f64], ys: &[f64], fx: &mut [f64], fy: &mut [f64], l_b: f64, m_b: f64) {
-    kernel()(xs, ys, fx, fy, l_b, m_b)
+    (kernel().pairs)(xs, ys, fx, fy, l_b, m_b)
 }
 
 /// The portable pair loop, written so that the compiler vectorises it for any target.
@@ -395,21 +458,25 @@ pub fn pair_forces_chunked(
         Some(t) => t.run(k, job),
         None => (0..k).for_each(job),
     };
-    #[cfg(target_arch = "x86_64")]
-    if kernel_name() == "avx512" {
-        avx512::pair_forces_chunked(xs, ys, fx, fy, l_b, m_b, &run);
-        return;
-    }
-    // The row loop of this CPU's kernel: the chunks of AVX2 and of the portable loop are the
-    // same rows summed in the same order.
-    #[cfg(target_arch = "x86_64")]
-    let rows = if kernel_name() == "avx2" {
-        avx2::rows
-    } else {
-        portable_rows
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let rows = portable_rows;
+    (kernel().split)(xs, ys, fx, fy, l_b, m_b, &run);
+}
+
+/// The pair loop over the pairs (i, j > i) for i in some rows, adding into full-length
+/// `(fx, fy)`: [`portable_rows`]' signature.
+type RowsKernel = fn(&[f64], &[f64], &mut [f64], &mut [f64], std::ops::Range<usize>, f64, f64);
+
+/// The split loop of a kernel that has a row loop (portable, AVX2): the chunks of
+/// [`chunks`] rows, each summed by `rows` into a buffer of its own, added in chunk order.
+fn split_by_rows(
+    rows: RowsKernel,
+    xs: &[f64],
+    ys: &[f64],
+    fx: &mut [f64],
+    fy: &mut [f64],
+    (l_b, m_b): (f64, f64),
+    run: RunChunks<'_>,
+) {
+    let n = xs.len();
     PORTABLE_CHUNKS.with_borrow_mut(|buf| {
         let k = chunks(n);
         let (bounds, out) = (&mut buf.0, &mut buf.1);
@@ -444,7 +511,7 @@ pub fn pair_forces_chunked(
 }
 
 thread_local! {
-    /// The portable split loop's chunk bounds and per-chunk sums.
+    /// The row kernels' split loop: chunk bounds and per-chunk sums.
     static PORTABLE_CHUNKS: std::cell::RefCell<(Vec<usize>, Vec<f64>)> =
         const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
 }
@@ -1104,15 +1171,7 @@ pub fn min_pair_distance(xs: &[f64], ys: &[f64]) -> f64 {
 
 /// The smallest squared distance of the pairs (i, j > i) with i in `rows`.
 fn min_r2_rows(xs: &[f64], ys: &[f64], rows: std::ops::Range<usize>) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    if kernel_name() == "avx512" {
-        return avx512::min_r2_rows(xs, ys, rows);
-    }
-    #[cfg(target_arch = "x86_64")]
-    if kernel_name() == "avx2" {
-        return avx2::min_r2_rows(xs, ys, rows);
-    }
-    min_r2_rows_portable(xs, ys, rows)
+    (kernel().min_r2)(xs, ys, rows)
 }
 
 /// [`min_pair_distance`] in portable code.
