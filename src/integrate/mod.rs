@@ -30,7 +30,7 @@ mod rkc;
 mod spec;
 mod state;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub use adaptive::{Adaptive, OdeSolversMethod};
 pub use bdf::Bdf;
@@ -106,21 +106,29 @@ pub enum IntegrateError {
 /// Called after each accepted step with (t, y); returning `true` stops the integration there.
 pub type StepMonitor<'a> = dyn FnMut(f64, &[f64]) -> bool + 'a;
 
-/// What a method did, beyond the step counts every method has; `None` where a count does not
-/// apply to the method.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+/// What a method did: the counts every method has, and those only some have (`None` where a
+/// count does not apply; absent from the JSON of a run summary then, and read back as absent
+/// from records written before they were kept).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SolverStats {
+    /// RHS evaluations, event location included. The driver counts them (every method the
+    /// same way); an integrator's own [`Integrator::stats`] leaves 0.
+    pub rhs_evals: u64,
     /// Accepted steps.
     pub steps_accepted: u64,
     /// Rejected steps.
     pub steps_rejected: u64,
-    /// Jacobian evaluations (implicit methods).
+    /// Jacobian evaluations (bdf).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub jacobian_evals: Option<u64>,
-    /// LU factorisations of the iteration matrix (implicit methods).
+    /// LU factorisations of the iteration matrix (bdf).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lu_factorisations: Option<u64>,
-    /// Stages, summed over all step attempts (RKC).
+    /// Stages, summed over accepted and rejected steps (rkc).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stages: Option<u64>,
-    /// Spectral-radius estimates (RKC).
+    /// Spectral-radius estimates (rkc).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rho_estimates: Option<u64>,
 }
 

@@ -638,7 +638,10 @@ impl<'a> Driver<'a> {
             sliding_entry_time: self.s.sliding_entry_time,
             sliding_exits: self.s.sliding_exits,
             sample_period: p.sample_period,
-            stats: SolverStats::new(self.s.count.get(), self.integ.stats()),
+            stats: SolverStats {
+                rhs_evals: self.s.count.get(),
+                ..self.integ.stats()
+            },
             samples: self.s.samples,
             wall_s: self.s.wall.elapsed().as_secs_f64(),
             events: std::mem::take(&mut self.s.events),

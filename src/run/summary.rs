@@ -171,45 +171,8 @@ pub struct Summary {
     pub events: Vec<Event>,
 }
 
-/// What an integrator did: the counts every method has, and those of the methods that have
-/// more (absent from the JSON of the others, and read back as absent from records written
-/// before they were kept).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub struct SolverStats {
-    /// RHS evaluations (including event location).
-    pub rhs_evals: u64,
-    /// Accepted steps.
-    pub steps_accepted: u64,
-    /// Rejected steps.
-    pub steps_rejected: u64,
-    /// Jacobian evaluations (bdf).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub jacobian_evals: Option<u64>,
-    /// LU factorisations of the iteration matrix (bdf).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lu_factorisations: Option<u64>,
-    /// Stages, summed over accepted and rejected steps (rkc).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub stages: Option<u64>,
-    /// Spectral-radius estimates (rkc).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rho_estimates: Option<u64>,
-}
-
-impl SolverStats {
-    /// The integrator's own counts with the driver's count of RHS evaluations.
-    pub fn new(rhs_evals: u64, s: crate::integrate::SolverStats) -> Self {
-        SolverStats {
-            rhs_evals,
-            steps_accepted: s.steps_accepted,
-            steps_rejected: s.steps_rejected,
-            jacobian_evals: s.jacobian_evals,
-            lu_factorisations: s.lu_factorisations,
-            stages: s.stages,
-            rho_estimates: s.rho_estimates,
-        }
-    }
-}
+/// What the integrator did (one type with the integrators' own report).
+pub use crate::integrate::SolverStats;
 
 /// An f64 that may be +∞ (no pair to measure), written as JSON `null` and read back as +∞.
 mod infinite_as_null {
