@@ -462,6 +462,8 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         ),
         (&["run", "--rtol", "-1e-6"], "integrator.rtol"),
         (&["run", "--sheep", "0"], "n_sheep"),
+        (&["run", "--progress-every", "0"], "--progress-every"),
+        (&["sweep", "--progress-every", "soon"], "--progress-every"),
         (&["run", "--sheep", "1000000000"], "n_sheep must be between"),
         (
             &["run", "--set", "scenario.target_start=[nan, 1.0]"],
@@ -660,6 +662,81 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         );
     }
     assert_eq!(common::listing(d), before, "nothing written for bad input");
+}
+
+/// The lines of `err` that start with `prefix`.
+fn lines_with<'a>(err: &'a str, prefix: &str) -> Vec<&'a str> {
+    err.lines().filter(|l| l.starts_with(prefix)).collect()
+}
+
+#[test]
+fn a_log_gets_plain_progress_lines_and_a_quiet_run_none() {
+    // stderr is a pipe here, as in a Slurm job's output or under nohup: progress comes as whole
+    // lines at most every --progress-every seconds (here: at every sample), never redrawn.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["run", "--t-max", "5", "--no-csv", "--no-rrd", "--no-mcap"];
+    let often = shepherd(d, &[&base[..], &["--progress-every", "1e-9"]].concat());
+    assert!(often.status.success());
+    let err = String::from_utf8_lossy(&often.stderr);
+    assert!(
+        !err.contains('\r'),
+        "a log gets no carriage returns: {err:?}"
+    );
+    let lines = lines_with(&err, "progress: t = ");
+    assert!(lines.len() >= 10, "{err}");
+    let field = |line: &str, after: &str, end: char| -> f64 {
+        let rest = &line[line.find(after).unwrap() + after.len()..];
+        rest[..rest.find(end).unwrap()].trim().parse().unwrap()
+    };
+    let mut last = (0.0, 0.0);
+    for l in &lines {
+        assert!(l.contains(" / 5 (") && l.ends_with(" elapsed"), "{l}");
+        let (t, rhs) = (field(l, "t = ", '/'), field(l, "steps, ", 'R'));
+        assert!(
+            t >= last.0 && t <= 5.0 && rhs >= last.1,
+            "{l} after {last:?}"
+        );
+        last = (t, rhs);
+    }
+    assert!(
+        last.0 > 4.0 && last.1 > 100.0,
+        "the lines follow the run: {last:?}"
+    );
+    // The default interval is a minute: a run this short says nothing, and -q never does.
+    let plain = shepherd(d, &base);
+    let quiet = shepherd(
+        d,
+        &[&base[..], &["-q", "--progress-every", "1e-9"]].concat(),
+    );
+    for out in [&plain, &quiet] {
+        assert!(out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(lines_with(&err, "progress:").is_empty(), "{err}");
+    }
+
+    // A study reports runs done out of all, in a line of its own each time.
+    let often = [
+        common::TINY_SWEEP,
+        &["--out", "o", "--progress-every", "1e-9"],
+    ]
+    .concat();
+    let sweep = shepherd(d, &often);
+    assert!(sweep.status.success());
+    let err = String::from_utf8_lossy(&sweep.stderr);
+    let runs = std::fs::read_to_string(d.join("o/runs.jsonl")).unwrap();
+    let total = runs.lines().count();
+    let counts: Vec<usize> = err
+        .lines()
+        .filter_map(|l| {
+            let (_, rest) = l.split_once(": ")?;
+            let (done, rest) = rest.split_once('/')?;
+            rest.starts_with(&format!("{total} runs ("))
+                .then(|| done.parse().unwrap())
+        })
+        .collect();
+    assert!(!counts.is_empty(), "{err}");
+    assert!(counts.windows(2).all(|w| w[0] <= w[1]) && counts[counts.len() - 1] <= total);
 }
 
 #[test]

@@ -142,18 +142,7 @@ fn a_sweep_folder_in_use_is_refused_and_a_stale_lock_taken_over() {
 #[test]
 fn a_task_recorded_twice_counts_once() {
     let dir = tempfile::tempdir().unwrap();
-    let args = [
-        "sweep",
-        "--set",
-        "sweep.n_sheep=[5]",
-        "--set",
-        "sweep.seeds=[1,3]",
-        "--set",
-        "run.t_max=2.0",
-        "-q",
-        "--out",
-        "o",
-    ];
+    let args = [common::TINY_SWEEP, &["-q", "--out", "o"]].concat();
     assert!(shepherd(dir.path(), &args).status.success());
     let runs = dir.path().join("o/runs.jsonl");
     let text = std::fs::read_to_string(&runs).unwrap();

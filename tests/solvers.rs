@@ -194,7 +194,6 @@ fn compare_measures_every_cell_on_each_placement_against_an_independent_referenc
         max_wall: Some(120.0),
         out: dir.path().to_path_buf(),
         rrd: true,
-        progress: false,
     };
     let ensemble = Ensemble::new(None, Ensemble::no_interrupt());
     let c = compare(&exp, &opts, &ensemble).unwrap();

@@ -180,6 +180,7 @@ class Experiment:
         force: bool = False,
         states: bool = True,
         max_wall: Optional[float] = None,
+        progress: Union[bool, float] = False,
     ) -> Run:
         """Runs the experiment and returns its :class:`Run`.
 
@@ -188,6 +189,8 @@ class Experiment:
         defaults to the experiment's ``output.dir``; an existing name gets ``-2``, ``-3``…
         unless ``force``). ``states=False`` keeps only the scalar series (no positions).
         ``max_wall`` bounds the run's wall time (it then ends as ``wall_limit``).
+        ``progress`` reports on stderr: a redrawn line on a terminal, a plain line a minute
+        elsewhere (a notebook, a batch log), or every ``progress`` seconds if it is a number.
 
         Raises :class:`SimulationError` when the run fails numerically (the run is in
         ``.run``), :class:`OutputError` when a file cannot be written.
@@ -201,6 +204,7 @@ class Experiment:
             force=force,
             states=states,
             max_wall=max_wall,
+            progress=_progress_every(progress),
         )
         run = Run(summary=_json.loads(summary), files=list(files), **arrays)
         if failure is not None:
@@ -212,6 +216,24 @@ class Experiment:
 
     def __repr__(self) -> str:
         return f"<shepherd.Experiment {self.name!r}: N = {self.n_sheep}>"
+
+
+def _progress_every(progress: Union[bool, float, None]) -> Optional[float]:
+    """Seconds between progress lines in a log for a ``progress=`` argument (``None``: no
+    report)."""
+    if progress is None or progress is False:
+        return None
+    if progress is True:
+        return 60.0
+    try:
+        every = float(progress)
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"progress: {progress!r} is not True, False or a number of seconds"
+        ) from None
+    if not every > 0.0:
+        raise ConfigError(f"progress: {progress!r} is not a number of seconds above 0")
+    return every
 
 
 def load(path: Optional[PathLike] = None, set: Optional[Mapping[str, Any]] = None) -> Experiment:
@@ -312,15 +334,17 @@ def sweep(
     jobs: Optional[int] = None,
     out: Optional[PathLike] = None,
     record_failures: int = 0,
-    progress: bool = True,
+    progress: Union[bool, float] = True,
 ) -> Sweep:
     """Runs (or resumes) a sweep, as ``shepherd sweep``: the Fig. 2 campaign by default.
 
     ``set`` overrides keys of the file (``{"sweep.seeds": [1, 10]}``); ``jobs`` worker
     threads (default: all cores); ``out`` the folder (default ``<output.dir>/<name>``);
     ``record_failures`` records that many failed runs per group; ``progress`` draws the
-    command line's progress bar on a terminal's stderr. A folder that holds the same sweep is
-    resumed; one that holds another is refused (:class:`OutputError`).
+    command line's progress bar on a terminal's stderr, and elsewhere (a notebook, a batch
+    log) prints a plain line a minute, or every ``progress`` seconds if it is a number. A
+    folder that holds the same sweep is resumed; one that holds another is refused
+    (:class:`OutputError`).
     """
     folder, files, warnings = _shepherd.run_sweep(
         None if path is None else _os.fspath(path),
@@ -328,7 +352,7 @@ def sweep(
         jobs=jobs,
         out=None if out is None else _os.fspath(out),
         record_failures=record_failures,
-        progress=progress,
+        progress=_progress_every(progress),
     )
     with open(_os.path.join(folder, "runs.jsonl")) as f:
         runs = [_json.loads(line) for line in f if line.strip()]
@@ -374,13 +398,14 @@ def compare(
     rrd: bool = True,
     jobs: Optional[int] = None,
     controller: Union[Controller, Callable[..., Sequence[float]], None] = None,
-    progress: bool = True,
+    progress: Union[bool, float] = True,
 ) -> Comparison:
     """Compares integrators on an experiment, as ``shepherd compare`` (same defaults).
 
     Every method and setting is run against a reference (DOP853 1000x tighter than the
     grid, with its own error checked); ``results`` has the errors, costs and timings of each
-    cell. ``controller`` runs the comparison on a Python law.
+    cell. ``controller`` runs the comparison on a Python law. ``progress`` is as
+    :func:`sweep`'s.
     """
     folder, files, table = _shepherd.run_compare(
         experiment._native,
@@ -398,7 +423,7 @@ def compare(
         rrd=rrd,
         jobs=jobs,
         controller=_controller(controller),
-        progress=progress,
+        progress=_progress_every(progress),
     )
     return Comparison(
         folder=folder,

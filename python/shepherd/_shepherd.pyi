@@ -34,6 +34,7 @@ class Experiment:
         force: bool = ...,
         states: bool = ...,
         max_wall: Optional[float] = ...,
+        progress: Optional[float] = ...,
     ) -> Tuple[str, Dict[str, Any], List[str], Optional[str]]: ...
 
 def load(path: Optional[str] = ..., set: Optional[Dict[str, Any]] = ...) -> Experiment: ...
@@ -51,7 +52,7 @@ def run_sweep(
     jobs: Optional[int] = ...,
     out: Optional[str] = ...,
     record_failures: int = ...,
-    progress: bool = ...,
+    progress: Optional[float] = ...,
 ) -> Tuple[str, List[str], List[str]]: ...
 def run_compare(
     experiment: Experiment,
@@ -69,7 +70,7 @@ def run_compare(
     rrd: bool = ...,
     jobs: Optional[int] = ...,
     controller: Any = ...,
-    progress: bool = ...,
+    progress: Optional[float] = ...,
 ) -> Tuple[str, List[str], str]: ...
 def version() -> str: ...
 

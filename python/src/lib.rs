@@ -24,6 +24,7 @@ use shepherd::config::Experiment;
 use shepherd::control::{self, ControlInput, Controller, Domain, FnLaw, Param};
 use shepherd::error::Error;
 use shepherd::model::Vec2;
+use shepherd::observe::ProgressMode;
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, Keep, Limits, RunRequest};
 use shepherd::study::ensemble::WorkerLoop;
@@ -137,6 +138,21 @@ where
 }
 
 /// An ensemble whose workers each hold a Python thread state ([`with_thread_state`]).
+/// The progress report of a call given `progress` seconds between lines in a log (`None`:
+/// no report); on a terminal it is the command line's redrawn line or bar.
+fn progress_mode(every: Option<f64>) -> PyResult<Option<ProgressMode>> {
+    match every {
+        None => Ok(None),
+        Some(s) if s > 0.0 && s <= 1e9 => Ok(ProgressMode::stderr(
+            true,
+            std::time::Duration::from_secs_f64(s),
+        )),
+        Some(s) => Err(ConfigError::new_err(format!(
+            "progress: {s} is not a number of seconds above 0"
+        ))),
+    }
+}
+
 fn python_ensemble(jobs: Option<usize>, flag: Arc<AtomicBool>) -> Ensemble {
     let mut e = Ensemble::new(jobs, flag);
     e.worker_scope = Some(WorkerScope(Arc::new(|body: &mut WorkerLoop<'_>| {
@@ -259,7 +275,7 @@ impl PyExperiment {
 
     /// Runs the experiment. Returns (summary JSON, arrays dict, files list, the failure
     /// message of a run that failed numerically or None); the Python layer makes a `Run`.
-    #[pyo3(signature = (controller=None, out=None, csv=false, rrd=false, mcap=false, force=false, states=true, max_wall=None))]
+    #[pyo3(signature = (controller=None, out=None, csv=false, rrd=false, mcap=false, force=false, states=true, max_wall=None, progress=None))]
     #[allow(clippy::too_many_arguments)]
     fn run<'py>(
         &self,
@@ -272,6 +288,7 @@ impl PyExperiment {
         force: bool,
         states: bool,
         max_wall: Option<f64>,
+        progress: Option<f64>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let given: Option<Arc<PyController>> = match controller {
             None => None,
@@ -286,6 +303,7 @@ impl PyExperiment {
             force,
         };
         let ctrl = given.clone().map(|c| c as Arc<dyn Controller>);
+        let progress = progress_mode(progress)?;
         let result = detached(py, move |flag| {
             run_experiment(
                 exp,
@@ -299,6 +317,7 @@ impl PyExperiment {
                         ..Limits::default()
                     },
                     keep: if states { Keep::States } else { Keep::Scalars },
+                    progress,
                     ..RunRequest::default()
                 },
             )
@@ -639,7 +658,7 @@ fn controllers() -> Vec<(String, String, Vec<ParamRow>)> {
 
 /// Runs (or resumes) a sweep into `out`; returns the folder and the files written.
 #[pyfunction]
-#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=true))]
+#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None))]
 fn run_sweep(
     py: Python<'_>,
     path: Option<PathBuf>,
@@ -647,7 +666,7 @@ fn run_sweep(
     jobs: Option<usize>,
     out: Option<PathBuf>,
     record_failures: usize,
-    progress: bool,
+    progress: Option<f64>,
 ) -> PyResult<(String, Vec<String>, Vec<String>)> {
     if jobs == Some(0) {
         return Err(ConfigError::new_err("jobs must be at least 1"));
@@ -657,8 +676,9 @@ fn run_sweep(
     let out = out.unwrap_or_else(|| def.base.out_dir.join(&def.name));
     let warnings = def.warnings();
     clear_law_errors();
+    let mode = progress_mode(progress)?;
     let report = detached(py, |flag| {
-        let ensemble = python_ensemble(jobs, flag).with_progress(def.name.clone(), progress);
+        let ensemble = python_ensemble(jobs, flag).with_progress(def.name.clone(), mode);
         sweep::open(&def, &out, (1, 1)).and_then(|o| o.run(&ensemble, record_failures))
     })?;
     if let Some(e) = take_law_error() {
@@ -683,7 +703,7 @@ fn run_sweep(
 
 /// Compares integrators on an experiment into `out`; returns the folder and the files.
 #[pyfunction]
-#[pyo3(signature = (experiment, integrators=None, tol=None, dts=None, atol_factor=None, dynamics=None, reference=None, seeds=None, repeats=None, norm=None, max_wall=None, out=None, rrd=true, jobs=None, controller=None, progress=true))]
+#[pyo3(signature = (experiment, integrators=None, tol=None, dts=None, atol_factor=None, dynamics=None, reference=None, seeds=None, repeats=None, norm=None, max_wall=None, out=None, rrd=true, jobs=None, controller=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn run_compare(
     py: Python<'_>,
@@ -702,7 +722,7 @@ fn run_compare(
     rrd: bool,
     jobs: Option<usize>,
     controller: Option<Bound<'_, PyAny>>,
-    progress: bool,
+    progress: Option<f64>,
 ) -> PyResult<(String, Vec<String>, String)> {
     let cerr = |e| config_err(py, e);
     if jobs == Some(0) {
@@ -763,11 +783,11 @@ fn run_compare(
         max_wall,
         out: out.clone(),
         rrd,
-        progress: false,
     };
     clear_law_errors();
+    let mode = progress_mode(progress)?;
     let result = detached(py, |flag| {
-        let ensemble = python_ensemble(jobs, flag).with_progress("compare", progress);
+        let ensemble = python_ensemble(jobs, flag).with_progress("compare", mode);
         compare::compare(&exp, &opts, &ensemble)
     })?;
     if let Some(e) = given

@@ -206,6 +206,28 @@ def test_a_python_law_in_a_comparison(in_tmp):
     assert all(r["dynamics"] == "raw" and r["failures"] == 0 for r in rows)
 
 
+def test_progress_reaches_a_log_as_plain_lines(in_tmp, capfd):
+    # pytest's captured stderr is not a terminal, as in a notebook or a batch log.
+    exp = shepherd.load(set={"run.t_max": 5.0})
+    exp.run(progress=1e-9)
+    err = capfd.readouterr().err
+    assert "\r" not in err
+    times = [float(line.split()[3]) for line in err.splitlines() if line.startswith("progress: t = ")]
+    assert len(times) >= 10 and times == sorted(times) and times[-1] <= 5.0, err
+    exp.run()
+    assert "progress:" not in capfd.readouterr().err, "off by default"
+    shepherd.sweep(
+        set={"sweep.n_sheep": [5], "sweep.seeds": [1, 2], "run.t_max": 2.0},
+        out=in_tmp / "sw",
+        progress=1e-9,
+    )
+    err = capfd.readouterr().err
+    assert any("/4 runs (" in line for line in err.splitlines()), err
+    for bad in (0, -1.0, "soon"):
+        with pytest.raises(shepherd.ConfigError, match="progress"):
+            exp.run(progress=bad)
+
+
 def test_bad_input_is_a_config_error_with_the_command_lines_message(cli):
     with pytest.raises(shepherd.ConfigError) as e:
         shepherd.load(set={"run.t_max": -1.0})

@@ -227,21 +227,69 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
 }
 
-/// A one-line progress report on stderr (simulated time, |x_T|, steps, RHS calls), redrawn at
-/// most every half second of wall time and cleared at the end.
+/// How often a progress report reaches a log by default: a line a minute.
+pub const PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// How a progress report reaches stderr: redrawn in place on a terminal, or as plain lines in a
+/// log (a Slurm job's output, `nohup`, a notebook), where a redrawn line would be either
+/// invisible until the end or a wall of carriage returns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProgressMode {
+    /// One line redrawn in place, at most twice a second, cleared at the end.
+    Live,
+    /// A plain line at most this often (by wall time), and none after the end.
+    Lines(std::time::Duration),
+}
+
+impl ProgressMode {
+    /// The mode for this process's stderr: `Live` on a terminal, else lines `every` apart;
+    /// `None` if `show` is false.
+    pub fn stderr(show: bool, every: std::time::Duration) -> Option<ProgressMode> {
+        use std::io::IsTerminal;
+        show.then(|| {
+            if std::io::stderr().is_terminal() {
+                ProgressMode::Live
+            } else {
+                ProgressMode::Lines(every)
+            }
+        })
+    }
+
+    /// How long to wait between two reports.
+    pub fn interval(self) -> std::time::Duration {
+        match self {
+            ProgressMode::Live => std::time::Duration::from_millis(500),
+            ProgressMode::Lines(every) => every,
+        }
+    }
+}
+
+/// Wall time as `h:mm:ss`.
+pub fn clock(d: std::time::Duration) -> String {
+    let s = d.as_secs();
+    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+}
+
+/// A progress report of one run on stderr (simulated time, |x_T|, steps, RHS calls), in the
+/// given [`ProgressMode`].
 #[derive(Debug)]
 pub struct Progress {
     t_max: f64,
+    mode: ProgressMode,
+    start: std::time::Instant,
     last: std::time::Instant,
     shown: bool,
 }
 
 impl Progress {
-    /// Progress towards `t_max`.
-    pub fn new(t_max: f64) -> Self {
+    /// Progress towards `t_max`, reported in `mode`.
+    pub fn new(t_max: f64, mode: ProgressMode) -> Self {
+        let now = std::time::Instant::now();
         Progress {
             t_max,
-            last: std::time::Instant::now(),
+            mode,
+            start: now,
+            last: now,
             shown: false,
         }
     }
@@ -249,23 +297,31 @@ impl Progress {
 
 impl Observer for Progress {
     fn observe(&mut self, s: &Sample<'_>) -> Result<(), ObserveError> {
-        if self.last.elapsed() >= std::time::Duration::from_millis(500) {
-            self.last = std::time::Instant::now();
-            self.shown = true;
-            eprint!(
-                "\r  t = {:>9.3} / {} ({:>3.0}%)  |x_T| = {:<10.4}  steps {:<9}  RHS {}   ",
+        if self.last.elapsed() < self.mode.interval() {
+            return Ok(());
+        }
+        self.last = std::time::Instant::now();
+        self.shown = true;
+        let pct = 100.0 * s.t / self.t_max;
+        match self.mode {
+            ProgressMode::Live => eprint!(
+                "\r  t = {:>9.3} / {} ({pct:>3.0}%)  |x_T| = {:<10.4}  steps {:<9}  RHS {}   ",
+                s.t, self.t_max, s.target_distance, s.step, s.rhs_evals
+            ),
+            ProgressMode::Lines(_) => eprintln!(
+                "progress: t = {:.3} / {} ({pct:.0}%), |x_T| = {:.4}, {} steps, {} RHS calls, {} elapsed",
                 s.t,
                 self.t_max,
-                100.0 * s.t / self.t_max,
                 s.target_distance,
                 s.step,
-                s.rhs_evals
-            );
+                s.rhs_evals,
+                clock(self.start.elapsed())
+            ),
         }
         Ok(())
     }
     fn finish(&mut self, _: &Summary) -> Result<(), ObserveError> {
-        if self.shown {
+        if self.shown && self.mode == ProgressMode::Live {
             eprint!("\r{:<100}\r", "");
         }
         Ok(())

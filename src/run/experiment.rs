@@ -9,7 +9,7 @@ use std::sync::Arc;
 use crate::config::Experiment;
 use crate::control::Controller;
 use crate::error::Error;
-use crate::observe::{Observer, Progress, Trace};
+use crate::observe::{Observer, Progress, ProgressMode, Trace};
 use crate::record::{recorders, Outputs, RunFiles};
 use crate::run::{Limits, Summary};
 
@@ -40,8 +40,9 @@ pub struct RunRequest<'o> {
     pub limits: Limits,
     /// What to keep in memory.
     pub keep: Keep,
-    /// A one-line progress report on stderr.
-    pub progress: bool,
+    /// A progress report on stderr, and how ([`ProgressMode::stderr`] picks one for this
+    /// process).
+    pub progress: Option<ProgressMode>,
     /// One more observer of the run (a study's own reduction).
     pub observer: Option<&'o mut dyn Observer>,
 }
@@ -109,8 +110,8 @@ pub fn run_experiment(exp: &Experiment, request: RunRequest<'_>) -> Result<RunRe
         if let Some(o) = request.observer {
             observers.push(Box::new(o));
         }
-        if request.progress {
-            observers.push(Box::new(Progress::new(exp.t_max)));
+        if let Some(mode) = request.progress {
+            observers.push(Box::new(Progress::new(exp.t_max, mode)));
         }
         exp.run(&mut observers, &request.limits)?
     };

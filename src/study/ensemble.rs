@@ -1,5 +1,6 @@
 //! The ensemble runner every study uses: a list of tasks, one shared queue (costliest first)
-//! over worker threads, a progress bar, Ctrl-C, and results streamed back to the caller.
+//! over worker threads, progress (a bar on a terminal, a line a minute in a log), Ctrl-C, and
+//! results streamed back to the caller.
 //!
 //! Workers take the next task when they finish one, so long runs start at once and no core
 //! idles while another works through a tail of them (a parallel iterator would split the list
@@ -7,16 +8,17 @@
 //! soon as it is done, in completion order; a task that panics comes back as an error, not a
 //! crash. A task that an interrupt ended is not reported; the runner says it was interrupted.
 
-use std::io::IsTerminal;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
 
 use crate::error::Error;
+use crate::observe::{clock, ProgressMode};
 use crate::run::Limits;
 
 /// How an ensemble runs: worker threads, the interrupt flag, the outside limits of each run,
-/// and the progress bar.
+/// and the progress report.
 #[derive(Debug, Clone)]
 pub struct Ensemble {
     /// Worker threads.
@@ -25,8 +27,8 @@ pub struct Ensemble {
     pub interrupt: Arc<AtomicBool>,
     /// Wall-time budget of each run.
     pub max_wall: Option<f64>,
-    /// Label of the progress bar; `None` draws none.
-    pub progress: Option<String>,
+    /// Label and mode of the progress report; `None` reports nothing.
+    pub progress: Option<(String, ProgressMode)>,
     /// Runs each worker thread's loop inside it (e.g. the Python module gives every worker a
     /// Python thread state once, so that a Python controller's calls are cheap).
     pub worker_scope: Option<WorkerScope>,
@@ -56,7 +58,7 @@ pub struct Ran {
 }
 
 impl Ensemble {
-    /// An ensemble on `jobs` threads (all cores if `None`), with no progress bar.
+    /// An ensemble on `jobs` threads (all cores if `None`), with no progress report.
     pub fn new(jobs: Option<usize>, interrupt: Arc<AtomicBool>) -> Self {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         Ensemble {
@@ -73,9 +75,10 @@ impl Ensemble {
         Arc::new(AtomicBool::new(false))
     }
 
-    /// Draws a progress bar labelled `label` on stderr if `show` and stderr is a terminal.
-    pub fn with_progress(mut self, label: impl Into<String>, show: bool) -> Self {
-        self.progress = (show && std::io::stderr().is_terminal()).then(|| label.into());
+    /// Reports progress labelled `label` on stderr in `mode` (none if `None`; see
+    /// [`ProgressMode::stderr`]).
+    pub fn with_progress(mut self, label: impl Into<String>, mode: Option<ProgressMode>) -> Self {
+        self.progress = mode.map(|m| (label.into(), m));
         self
     }
 
@@ -95,7 +98,7 @@ impl Ensemble {
     }
 
     /// Runs `work` on every task, costliest first (`cost`, ties in list order), and hands each
-    /// result to `sink(index, result)`, which returns a note for the progress bar. `work`
+    /// result to `sink(index, result)`, which returns a note for the progress report. `work`
     /// returns `Ok(None)` for a run the interrupt ended. An error from the sink stops the
     /// ensemble (running tasks are interrupted) and is returned.
     pub fn run<T, R>(
@@ -112,6 +115,7 @@ impl Ensemble {
         let mut order: Vec<usize> = (0..tasks.len()).collect();
         order.sort_by(|&a, &b| cost(&tasks[b]).total_cmp(&cost(&tasks[a])).then(a.cmp(&b)));
         let bar = self.bar(tasks.len());
+        let mut lines = self.lines();
         let next = AtomicUsize::new(0);
         let limits = self.limits();
         let (tx, rx) = mpsc::channel::<(usize, Result<Option<R>, Error>)>();
@@ -150,7 +154,24 @@ impl Ensemble {
                 });
             }
             drop(tx);
-            for (i, result) in rx {
+            loop {
+                // In a log, wake at the report interval even when no run ends in it, so that a
+                // shard of long runs still shows it is alive.
+                let next = match &lines {
+                    Some(l) => match rx.recv_timeout(l.every) {
+                        Ok(m) => Some(m),
+                        Err(mpsc::RecvTimeoutError::Timeout) => None,
+                        Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                    },
+                    None => match rx.recv() {
+                        Ok(m) => Some(m),
+                        Err(_) => break,
+                    },
+                };
+                if let Some(l) = lines.as_mut() {
+                    l.report(done, tasks.len());
+                }
+                let Some((i, result)) = next else { continue };
                 let result = match result {
                     Ok(None) => continue,
                     Ok(Some(r)) => Ok(r),
@@ -165,6 +186,8 @@ impl Ensemble {
                         if let Some(b) = &bar {
                             b.set_message(note);
                             b.inc(1);
+                        } else if let Some(l) = lines.as_mut() {
+                            l.note = note;
                         }
                     }
                     Err(e) => {
@@ -187,7 +210,9 @@ impl Ensemble {
     }
 
     fn bar(&self, len: usize) -> Option<indicatif::ProgressBar> {
-        let label = self.progress.as_ref()?;
+        let (label, ProgressMode::Live) = self.progress.as_ref()? else {
+            return None;
+        };
         let bar = indicatif::ProgressBar::new(len as u64);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
@@ -198,6 +223,58 @@ impl Ensemble {
         );
         bar.set_prefix(label.clone());
         Some(bar)
+    }
+
+    fn lines(&self) -> Option<Lines> {
+        let (label, ProgressMode::Lines(every)) = self.progress.as_ref()? else {
+            return None;
+        };
+        let now = Instant::now();
+        Some(Lines {
+            label: label.clone(),
+            every: *every,
+            start: now,
+            last: now,
+            note: String::new(),
+        })
+    }
+}
+
+/// Progress as plain lines in a log, at most one per `every`.
+struct Lines {
+    label: String,
+    every: Duration,
+    start: Instant,
+    last: Instant,
+    /// What the sink said of the last run done ("last: …").
+    note: String,
+}
+
+impl Lines {
+    fn report(&mut self, done: usize, len: usize) {
+        if self.last.elapsed() < self.every {
+            return;
+        }
+        self.last = Instant::now();
+        let elapsed = self.start.elapsed();
+        // The costliest runs go first, so this pace overstates what is left: say so.
+        let left = if done > 0 && done < len {
+            let rest = elapsed.mul_f64((len - done) as f64 / done as f64);
+            format!(", at most about {} left at this pace", clock(rest))
+        } else {
+            String::new()
+        };
+        let note = if self.note.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", self.note)
+        };
+        eprintln!(
+            "{}: {done}/{len} runs ({:.0}%), {} elapsed{left}{note}",
+            self.label,
+            100.0 * done as f64 / len.max(1) as f64,
+            clock(elapsed)
+        );
     }
 }
 

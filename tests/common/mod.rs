@@ -87,6 +87,18 @@ pub fn relaxing_pair() -> (Problem, f64) {
     (p, ((1.0f64 - 0.5) / (0.64 - 0.5)).ln() / 40.0)
 }
 
+/// A sweep of six short runs (N = 5, both laws, seeds 1 to 3, to t = 2): the command line's
+/// arguments without `--out`.
+pub const TINY_SWEEP: &[&str] = &[
+    "sweep",
+    "--set",
+    "sweep.n_sheep=[5]",
+    "--set",
+    "sweep.seeds=[1,3]",
+    "--set",
+    "run.t_max=2.0",
+];
+
 /// Files in `dir`, sorted (none if it does not exist).
 pub fn listing(dir: &std::path::Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)

@@ -68,6 +68,26 @@ fn integrator(s: &str) -> Result<Method, ConfigError> {
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    /// When stderr is not a terminal (a Slurm job's output, nohup, a pipe), print a plain
+    /// progress line this often instead of the redrawn bar (run, sweep, compare, claims,
+    /// threshold; -q prints none).
+    #[arg(
+        long = "progress-every",
+        global = true,
+        value_name = "SECONDS",
+        default_value_t = 60.0,
+        value_parser = positive_seconds
+    )]
+    pub progress_every: f64,
+}
+
+/// A number of seconds above zero (and finite).
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x > 0.0 && x.is_finite() && x <= 1e9 => Ok(x),
+        Ok(_) => Err("need a number of seconds above 0".into()),
+        Err(_) => Err("not a number of seconds".into()),
+    }
 }
 
 #[derive(Subcommand)]
@@ -137,7 +157,7 @@ pub struct ThresholdArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress bar.
+    /// No progress report (bar or lines).
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -259,7 +279,7 @@ pub struct RunArgs {
     /// Overwrite existing recordings of the same name instead of choosing name-2, name-3, ….
     #[arg(long)]
     pub force: bool,
-    /// No progress line on stderr.
+    /// No progress report on stderr (line or lines).
     #[arg(long, short)]
     pub quiet: bool,
     /// Threads for the run's right-hand side (run.threads; default: every core). Used from
@@ -338,7 +358,7 @@ pub struct CompareArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress bar.
+    /// No progress report (bar or lines).
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -388,7 +408,7 @@ pub struct SweepArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress bar.
+    /// No progress report (bar or lines).
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -444,7 +464,7 @@ pub struct ClaimsArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress bar.
+    /// No progress report (bar or lines).
     #[arg(long, short = 'q')]
     pub quiet: bool,
 }

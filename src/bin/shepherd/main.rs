@@ -4,7 +4,6 @@
 mod report;
 mod args;
 
-use std::io::IsTerminal;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
@@ -15,6 +14,7 @@ use args::{Cli, Command};
 use shepherd::conditions::Conditions;
 use shepherd::config::{ConfigError, Experiment, Override};
 use shepherd::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
+use shepherd::observe::ProgressMode;
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, RunRequest, RunResult, StopReason};
 use shepherd::study::{self, compare, sweep, threshold, Ensemble};
@@ -34,6 +34,19 @@ fn interrupt_flag() -> Arc<AtomicBool> {
         flag
     })
     .clone()
+}
+
+/// `--progress-every`, set once in `main`.
+static PROGRESS_EVERY: OnceLock<std::time::Duration> = OnceLock::new();
+
+/// How this process reports progress: none if `quiet`, a bar on a terminal, else a line every
+/// `--progress-every` seconds.
+fn progress(quiet: bool) -> Option<ProgressMode> {
+    let every = PROGRESS_EVERY
+        .get()
+        .copied()
+        .unwrap_or(shepherd::observe::PROGRESS_EVERY);
+    ProgressMode::stderr(!quiet, every)
 }
 
 fn ensemble(jobs: Option<usize>) -> Result<Ensemble, Error> {
@@ -93,7 +106,7 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
             interrupt: Some(interrupt_flag()),
             ..shepherd::Limits::default()
         },
-        progress: !a.quiet && std::io::stderr().is_terminal(),
+        progress: progress(a.quiet),
         ..RunRequest::default()
     };
     let RunResult { summary, files, .. } = run_experiment(&exp, request)?;
@@ -169,7 +182,7 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
         Some(s) => sweep::parse_shard(s)?,
         None => (1, 1),
     };
-    let ensemble = ensemble(a.jobs)?.with_progress(def.name.clone(), !a.quiet);
+    let ensemble = ensemble(a.jobs)?.with_progress(def.name.clone(), progress(a.quiet));
     let out = a
         .out
         .clone()
@@ -275,7 +288,7 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
         vdot_samples: 20_000,
         threshold_dirs: a.from_threshold.clone(),
     };
-    let ensemble = ensemble(a.jobs)?.with_progress("claims", !a.quiet);
+    let ensemble = ensemble(a.jobs)?.with_progress("claims", progress(a.quiet));
     let (claims, path) = study::claims::claims(&opts, &ensemble)?;
     out!("{}", study::claims::to_markdown(&claims).trim_end());
     out!("wrote {}", path.display());
@@ -310,7 +323,7 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
         a.rel_tol,
         a.scan,
     )?;
-    let ensemble = ensemble(a.jobs)?.with_progress("threshold", !a.quiet);
+    let ensemble = ensemble(a.jobs)?.with_progress("threshold", progress(a.quiet));
     let out = a.exp.out.clone().unwrap_or_else(|| {
         exp.out_dir.join(format!(
             "threshold-{}-{}",
@@ -338,7 +351,7 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
         reference: a.reference.clone(),
     };
     let (grid, reference) = grid.points(&exp)?;
-    let ensemble = ensemble(a.jobs)?.with_progress("compare", !a.quiet);
+    let ensemble = ensemble(a.jobs)?.with_progress("compare", progress(a.quiet));
     // --out names the comparison's own folder here.
     let out = a
         .exp
@@ -361,7 +374,6 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
         max_wall: a.max_wall,
         out,
         rrd: !a.no_rrd,
-        progress: !a.quiet,
     };
     eprintln!("{}", opts.banner(&exp, ensemble.jobs)?);
     let c = compare::compare(&exp, &opts, &ensemble)?;
@@ -381,6 +393,7 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT);
         }
     };
+    let _ = PROGRESS_EVERY.set(std::time::Duration::from_secs_f64(cli.progress_every));
     let result = match &cli.command {
         Command::Run(a) => run(a),
         Command::Check(a) => check(a),

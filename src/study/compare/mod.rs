@@ -96,8 +96,6 @@ pub struct CompareOptions {
     pub out: PathBuf,
     /// Write `compare.rrd` (the first placement's runs).
     pub rrd: bool,
-    /// Show a progress bar.
-    pub progress: bool,
 }
 
 impl CompareOptions {
@@ -106,11 +104,12 @@ impl CompareOptions {
         let placements = self.check(exp)?.len();
         Ok(format!(
             "shepherd compare {}: N = {}, {} cells + reference and its check, on {placements} \
-             placement{}, {jobs} threads",
+             placement{}, {jobs} thread{}",
             exp.name,
             exp.n_sheep(),
             self.grid.len(),
             if placements == 1 { "" } else { "s" },
+            if jobs == 1 { "" } else { "s" },
         ))
     }
 

@@ -305,7 +305,7 @@ pub fn record_failures_in(
         return Ok(commands);
     }
     create_dir(&dir)?;
-    let ensemble = ensemble.clone().with_progress("recording failures", false);
+    let ensemble = ensemble.clone().with_progress("recording failures", None);
     let ran = ensemble.run(
         &todo,
         |(e, _)| e.n_sheep() as f64,
@@ -439,7 +439,7 @@ impl SweepDef {
         };
         format!(
             "shepherd sweep {}: {cells}N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {todo} to do, \
-             {jobs} threads, into {}",
+             {jobs} thread{}, into {}",
             self.name,
             self.sizes,
             laws,
@@ -451,6 +451,7 @@ impl SweepDef {
             } else {
                 String::new()
             },
+            if jobs == 1 { "" } else { "s" },
             out.display()
         )
     }
