@@ -137,7 +137,6 @@ where
     Python::attach(|py| py.detach(f))
 }
 
-/// An ensemble whose workers each hold a Python thread state ([`with_thread_state`]).
 /// The progress report of a call given `progress` seconds between lines in a log (`None`:
 /// no report); on a terminal it is the command line's redrawn line or bar.
 fn progress_mode(every: Option<f64>) -> PyResult<Option<ProgressMode>> {
@@ -153,6 +152,7 @@ fn progress_mode(every: Option<f64>) -> PyResult<Option<ProgressMode>> {
     }
 }
 
+/// An ensemble whose workers each hold a Python thread state ([`with_thread_state`]).
 fn python_ensemble(jobs: Option<usize>, flag: Arc<AtomicBool>) -> Ensemble {
     let mut e = Ensemble::new(jobs, flag);
     e.worker_scope = Some(WorkerScope(Arc::new(|body: &mut WorkerLoop<'_>| {
@@ -814,6 +814,21 @@ fn version() -> &'static str {
 #[pymodule]
 fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // Plain progress lines (where stderr is not a terminal) go through `sys.stderr`, so that a
+    // notebook shows them under the cell and pytest's capture sees them.
+    shepherd::observe::route_progress_lines(|line| {
+        Python::attach(|py| {
+            let text = format!("{line}\n");
+            let written = py
+                .import("sys")
+                .and_then(|sys| sys.getattr("stderr"))
+                .and_then(|err| err.call_method1("write", (text.as_str(),)).map(|_| err))
+                .and_then(|err| err.call_method0("flush"));
+            if written.is_err() {
+                eprint!("{text}");
+            }
+        })
+    });
     m.add("ConfigError", py.get_type::<ConfigError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add("OutputError", py.get_type::<OutputError>())?;

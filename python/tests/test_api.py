@@ -206,22 +206,23 @@ def test_a_python_law_in_a_comparison(in_tmp):
     assert all(r["dynamics"] == "raw" and r["failures"] == 0 for r in rows)
 
 
-def test_progress_reaches_a_log_as_plain_lines(in_tmp, capfd):
-    # pytest's captured stderr is not a terminal, as in a notebook or a batch log.
+def test_progress_reaches_a_log_as_plain_lines(in_tmp, capsys):
+    # pytest's captured stderr is not a terminal, as in a notebook or a batch log; capsys sees
+    # only what goes through sys.stderr, where a notebook shows it.
     exp = shepherd.load(set={"run.t_max": 5.0})
     exp.run(progress=1e-9)
-    err = capfd.readouterr().err
+    err = capsys.readouterr().err
     assert "\r" not in err
     times = [float(line.split()[3]) for line in err.splitlines() if line.startswith("progress: t = ")]
     assert len(times) >= 10 and times == sorted(times) and times[-1] <= 5.0, err
     exp.run()
-    assert "progress:" not in capfd.readouterr().err, "off by default"
+    assert "progress:" not in capsys.readouterr().err, "off by default"
     shepherd.sweep(
         set={"sweep.n_sheep": [5], "sweep.seeds": [1, 2], "run.t_max": 2.0},
         out=in_tmp / "sw",
         progress=1e-9,
     )
-    err = capfd.readouterr().err
+    err = capsys.readouterr().err
     assert any("/4 runs (" in line for line in err.splitlines()), err
     for bad in (0, -1.0, "soon"):
         with pytest.raises(shepherd.ConfigError, match="progress"):

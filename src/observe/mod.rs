@@ -264,6 +264,27 @@ impl ProgressMode {
     }
 }
 
+/// Where plain progress lines go, if not to stderr ([`route_progress_lines`]).
+type LineSink = Box<dyn Fn(&str) + Send + Sync>;
+static LINE_SINK: std::sync::OnceLock<LineSink> = std::sync::OnceLock::new();
+
+/// Sends the plain progress lines of [`ProgressMode::Lines`] to `sink` instead of stderr, for
+/// this process's lifetime (the Python module routes them to `sys.stderr`, which a notebook
+/// shows under the cell; the process's own stderr goes to the notebook server's console).
+/// Returns false, and changes nothing, if they were routed before.
+pub fn route_progress_lines(sink: impl Fn(&str) + Send + Sync + 'static) -> bool {
+    LINE_SINK.set(Box::new(sink)).is_ok()
+}
+
+/// Writes one plain progress line (no newline in `line`) where [`route_progress_lines`] sent
+/// them, else to stderr.
+pub fn progress_line(line: &str) {
+    match LINE_SINK.get() {
+        Some(sink) => sink(line),
+        None => eprintln!("{line}"),
+    }
+}
+
 /// Wall time as `h:mm:ss`.
 pub fn clock(d: std::time::Duration) -> String {
     let s = d.as_secs();
@@ -308,7 +329,7 @@ impl Observer for Progress {
                 "\r  t = {:>9.3} / {} ({pct:>3.0}%)  |x_T| = {:<10.4}  steps {:<9}  RHS {}   ",
                 s.t, self.t_max, s.target_distance, s.step, s.rhs_evals
             ),
-            ProgressMode::Lines(_) => eprintln!(
+            ProgressMode::Lines(_) => progress_line(&format!(
                 "progress: t = {:.3} / {} ({pct:.0}%), |x_T| = {:.4}, {} steps, {} RHS calls, {} elapsed",
                 s.t,
                 self.t_max,
@@ -316,7 +337,7 @@ impl Observer for Progress {
                 s.step,
                 s.rhs_evals,
                 clock(self.start.elapsed())
-            ),
+            )),
         }
         Ok(())
     }

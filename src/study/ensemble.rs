@@ -14,7 +14,7 @@ use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 use crate::error::Error;
-use crate::observe::{clock, ProgressMode};
+use crate::observe::{clock, progress_line, ProgressMode};
 use crate::run::Limits;
 
 /// How an ensemble runs: worker threads, the interrupt flag, the outside limits of each run,
@@ -269,12 +269,12 @@ impl Lines {
         } else {
             format!(" ({})", self.note)
         };
-        eprintln!(
+        progress_line(&format!(
             "{}: {done}/{len} runs ({:.0}%), {} elapsed{left}{note}",
             self.label,
             100.0 * done as f64 / len.max(1) as f64,
             clock(elapsed)
-        );
+        ));
     }
 }
 
