@@ -157,7 +157,7 @@ impl Ensemble {
             loop {
                 // In a log, wake at the report interval even when no run ends in it, so that a
                 // shard of long runs still shows it is alive.
-                let next = match &lines {
+                let arrived = match &lines {
                     Some(l) => match rx.recv_timeout(l.every) {
                         Ok(m) => Some(m),
                         Err(mpsc::RecvTimeoutError::Timeout) => None,
@@ -168,32 +168,29 @@ impl Ensemble {
                         Err(_) => break,
                     },
                 };
-                if let Some(l) = lines.as_mut() {
-                    l.report(done, tasks.len());
-                }
-                let Some((i, result)) = next else { continue };
-                let result = match result {
-                    Ok(None) => continue,
-                    Ok(Some(r)) => Ok(r),
-                    Err(e) => Err(e),
-                };
-                if failed.is_some() {
-                    continue;
-                }
-                match sink(i, result) {
-                    Ok(note) => {
-                        done += 1;
-                        if let Some(b) = &bar {
-                            b.set_message(note);
-                            b.inc(1);
-                        } else if let Some(l) = lines.as_mut() {
-                            l.note = note;
+                // A run the interrupt ended (`Ok(None)`) is not reported, nor is anything
+                // after the sink failed.
+                if let Some((i, Some(result))) = arrived.map(|(i, r)| (i, r.transpose())) {
+                    if failed.is_none() {
+                        match sink(i, result) {
+                            Ok(note) => {
+                                done += 1;
+                                if let Some(b) = &bar {
+                                    b.set_message(note);
+                                    b.inc(1);
+                                } else if let Some(l) = lines.as_mut() {
+                                    l.note = note;
+                                }
+                            }
+                            Err(e) => {
+                                self.interrupt.store(true, Ordering::Relaxed);
+                                failed = Some(e);
+                            }
                         }
                     }
-                    Err(e) => {
-                        self.interrupt.store(true, Ordering::Relaxed);
-                        failed = Some(e);
-                    }
+                }
+                if let Some(l) = lines.as_mut() {
+                    l.report(done, tasks.len());
                 }
             }
         });
