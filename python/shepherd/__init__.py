@@ -153,7 +153,8 @@ class Experiment:
 
     @property
     def warnings(self) -> List[str]:
-        """Keys given that the chosen method or law does not use."""
+        """Keys given that the chosen method or law does not use; for a sweep file, also that
+        its ``[sweep]`` does not apply to :meth:`run` (use :func:`sweep`)."""
         return list(self._native.warnings)
 
     @property

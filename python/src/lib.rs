@@ -258,10 +258,13 @@ impl PyExperiment {
         self.exp.n_sheep()
     }
 
-    /// Settings given that the chosen method or law does not use.
+    /// Settings given that the chosen method or law does not use, and for a sweep file that
+    /// its `[sweep]` does not apply to `run` (as the command line warns).
     #[getter]
     fn warnings(&self) -> Vec<String> {
-        self.exp.warnings.clone()
+        let mut w = self.exp.warnings.clone();
+        w.extend(self.exp.ignored_sweep());
+        w
     }
 
     /// The same experiment with `set` applied on top of it.

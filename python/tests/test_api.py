@@ -47,6 +47,9 @@ def test_the_default_experiment_is_fig1a_and_its_config_is_resolved():
         "controller.c1 applies only to the farthest law and is ignored"
     ]
     assert "[controller]" in exp.to_toml()
+    # A sweep file is its base experiment here, and says so, as `shepherd run` does.
+    (ignored,) = shepherd.load(PRESETS[0].parent / "fig2.toml").warnings
+    assert ignored.startswith("[sweep] is ignored by a command that runs one experiment"), ignored
 
 
 def test_arrays_are_the_csv_columns(in_tmp):
