@@ -67,21 +67,18 @@ fn an_episode_driven_by_the_law_is_the_laws_sampled_run() {
         assert_eq!(ep.stop_reason, run.stop_reason, "{method}: {ep:?} {run:?}");
         // Same sample instants up to the end (a located arrival inside the last period).
         assert_eq!(steps, (run.t_end / period - 1e-9).ceil() as u64, "{method}");
-        // rk4 restarts identically; the adaptive methods keep their step size across a
-        // caller's restart (the law's run does not), so they agree to their tolerance.
-        let tol = if method == "rk4" { 1e-12 } else { 1e-4 };
-        assert!(
-            (ep.t_end - run.t_end).abs() <= tol * run.t_end,
-            "{method}: {} vs {}",
-            ep.t_end,
-            run.t_end
+        // The driver restarts the method the same way at every sample, whoever holds the
+        // control: the episode is the law's sampled run, to the bit, with every method.
+        assert_eq!(ep.t_end.to_bits(), run.t_end.to_bits(), "{method}");
+        assert_eq!(ep.y_final, run.y_final, "{method}");
+        assert_eq!(ep.x_T_final, run.x_T_final, "{method}");
+        assert_eq!(ep.V_final.to_bits(), run.V_final.to_bits(), "{method}");
+        assert_eq!(
+            ep.min_pair_distance.to_bits(),
+            run.min_pair_distance.to_bits(),
+            "{method}"
         );
-        for k in 0..2 {
-            assert!(
-                (ep.y_final[k] - run.y_final[k]).abs() <= 1e3 * tol,
-                "{method}"
-            );
-        }
+        assert_eq!(ep.stats, run.stats, "{method}");
     }
 }
 

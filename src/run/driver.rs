@@ -376,13 +376,10 @@ impl<'a> Driver<'a> {
             self.s.next_output += 1;
         }
         if at_sample {
-            // The caller's control (an episode) restarts the method softly, keeping its step
-            // size and stiffness estimate; a law's sampled run keeps the full reset its
-            // documented numbers were made with (docs/sampling-outcomes.csv).
-            match self.s.hold {
-                Hold::Caller => self.integ.restart(self.s.t, &self.s.state),
-                Hold::Law => self.integ.reset(self.s.t, &self.s.state),
-            }
+            // A new held control adds a constant to ẏ and leaves the Jacobian as it was: the
+            // method restarts softly, keeping its step size and stiffness estimate, whoever
+            // holds the control (a law's sampled run and an episode are then the same bits).
+            self.integ.restart(self.s.t, &self.s.state);
             self.s
                 .watch
                 .restart(self.problem, &self.s.state, self.s.mode);
