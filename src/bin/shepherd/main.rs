@@ -242,9 +242,16 @@ fn slurm_script(
         a.sweep.as_deref(),
         &a.set,
         out,
-        shards,
-        a.jobs.unwrap_or(4),
-        a.record_failures,
+        sweep::slurm::ScriptOptions {
+            shards,
+            cpus: a.jobs.unwrap_or(4),
+            record_failures: a.record_failures,
+            progress_every: (!a.quiet).then(|| {
+                PROGRESS_EVERY
+                    .get()
+                    .map_or(60.0, std::time::Duration::as_secs_f64)
+            }),
+        },
     )?;
     print!("{script}");
     Ok(0)

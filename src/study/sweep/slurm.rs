@@ -30,6 +30,21 @@ pub struct SlurmJob<'a> {
     pub cpus: usize,
     /// `--record-failures` for the merge.
     pub record_failures: usize,
+    /// Seconds between a shard's progress lines in its log; `None`: a quiet shard.
+    pub progress_every: Option<f64>,
+}
+
+/// How `sweep --slurm-script` splits and runs a sweep.
+#[derive(Debug, Clone, Copy)]
+pub struct ScriptOptions {
+    /// Shards M.
+    pub shards: usize,
+    /// CPUs per array task.
+    pub cpus: usize,
+    /// `--record-failures` for the merge.
+    pub record_failures: usize,
+    /// Seconds between a shard's progress lines in its log; `None`: a quiet shard.
+    pub progress_every: Option<f64>,
 }
 
 /// The script for `def` run from this binary: the sweep file and the output folder made
@@ -39,9 +54,7 @@ pub fn script_for(
     file: Option<&Path>,
     sets: &[String],
     out: &Path,
-    shards: usize,
-    cpus: usize,
-    record_failures: usize,
+    o: ScriptOptions,
 ) -> Result<String, ConfigError> {
     let absolute = |p: &Path| {
         std::path::absolute(p)
@@ -57,10 +70,11 @@ pub fn script_for(
         sweep: file.as_deref(),
         sets,
         out: &out,
-        shards,
+        shards: o.shards,
         tasks: def.tasks().len(),
-        cpus,
-        record_failures,
+        cpus: o.cpus,
+        record_failures: o.record_failures,
+        progress_every: o.progress_every,
     })
 }
 
@@ -104,6 +118,11 @@ pub fn script(j: &SlurmJob<'_>) -> Result<String, ConfigError> {
     } else {
         String::new()
     };
+    // A shard's log (its --output) gets a progress line every so often, not a redrawn bar.
+    let progress = match j.progress_every {
+        Some(every) => format!("--progress-every {every}"),
+        None => "--quiet".to_string(),
+    };
     let mut s = String::new();
     let _ = write!(
         s,
@@ -135,7 +154,7 @@ if [ -z "${{SLURM_ARRAY_TASK_ID:-}}" ]; then
 fi
 k=$((SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN + 1))
 exec "$shepherd" sweep {args} --shard "$k/$SLURM_ARRAY_TASK_COUNT" \
-  --jobs "${{SLURM_CPUS_PER_TASK:-1}}" --out "$out/shard-$k" --quiet
+  --jobs "${{SLURM_CPUS_PER_TASK:-1}}" --out "$out/shard-$k" {progress}
 "#,
         name = j.name,
         m = j.shards,
@@ -144,6 +163,7 @@ exec "$shepherd" sweep {args} --shard "$k/$SLURM_ARRAY_TASK_COUNT" \
         exe = path(j.exe),
         args = args.join(" "),
         record = record,
+        progress = progress,
     );
     Ok(s)
 }
@@ -174,11 +194,24 @@ mod tests {
             tasks: 8,
             cpus: 2,
             record_failures: 1,
+            progress_every: Some(60.0),
         };
         let s = script(&job).unwrap();
         assert_eq!(s.matches("1-3").count(), 1, "{s}");
         assert!(!s.contains("/3"), "the count is read from the array: {s}");
         assert!(s.contains("--record-failures 1"));
+        // A shard's log gets progress lines unless the sweep was asked to be quiet.
+        let shard = s
+            .lines()
+            .find(|l| l.contains("--out \"$out/shard-$k\""))
+            .unwrap();
+        assert!(shard.ends_with(" --progress-every 60"), "{shard}");
+        let quiet = script(&SlurmJob {
+            progress_every: None,
+            ..job
+        })
+        .unwrap();
+        assert!(quiet.contains("shard-$k\" --quiet\n"), "{quiet}");
         assert!(script(&SlurmJob { shards: 9, ..job }).is_err());
     }
 }
