@@ -737,6 +737,17 @@ fn a_log_gets_plain_progress_lines_and_a_quiet_run_none() {
         .collect();
     assert!(!counts.is_empty(), "{err}");
     assert!(counts.windows(2).all(|w| w[0] <= w[1]) && counts[counts.len() - 1] <= total);
+
+    // A Slurm script's shards report at the interval it was written with, or not at all.
+    for (flags, shard_end) in [
+        (&["--progress-every", "90"][..], "--progress-every 90"),
+        (&["-q"][..], "--quiet"),
+    ] {
+        let script = shepherd(d, &[&["sweep", "--slurm-script", "2"][..], flags].concat());
+        let text = String::from_utf8_lossy(&script.stdout);
+        let shard = text.lines().find(|l| l.contains("shard-$k")).unwrap();
+        assert!(shard.ends_with(shard_end), "{shard}");
+    }
 }
 
 #[test]

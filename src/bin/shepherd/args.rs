@@ -157,7 +157,7 @@ pub struct ThresholdArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress report (bar or lines).
+    /// No progress report (neither the bar nor the lines of a log).
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -279,7 +279,7 @@ pub struct RunArgs {
     /// Overwrite existing recordings of the same name instead of choosing name-2, name-3, ….
     #[arg(long)]
     pub force: bool,
-    /// No progress report on stderr (line or lines).
+    /// No progress report on stderr (neither the redrawn line nor the lines of a log).
     #[arg(long, short)]
     pub quiet: bool,
     /// Threads for the run's right-hand side (run.threads; default: every core). Used from
@@ -358,7 +358,7 @@ pub struct CompareArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress report (bar or lines).
+    /// No progress report (neither the bar nor the lines of a log).
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -408,7 +408,7 @@ pub struct SweepArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress report (bar or lines).
+    /// No progress report (neither the bar nor the lines of a log).
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -464,7 +464,7 @@ pub struct ClaimsArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress report (bar or lines).
+    /// No progress report (neither the bar nor the lines of a log).
     #[arg(long, short = 'q')]
     pub quiet: bool,
 }

@@ -42,11 +42,15 @@ static PROGRESS_EVERY: OnceLock<std::time::Duration> = OnceLock::new();
 /// How this process reports progress: none if `quiet`, a bar on a terminal, else a line every
 /// `--progress-every` seconds.
 fn progress(quiet: bool) -> Option<ProgressMode> {
-    let every = PROGRESS_EVERY
+    ProgressMode::stderr(!quiet, progress_every())
+}
+
+/// `--progress-every` (the library's default before `main` has set it).
+fn progress_every() -> std::time::Duration {
+    PROGRESS_EVERY
         .get()
         .copied()
-        .unwrap_or(shepherd::observe::PROGRESS_EVERY);
-    ProgressMode::stderr(!quiet, every)
+        .unwrap_or(shepherd::observe::PROGRESS_EVERY)
 }
 
 fn ensemble(jobs: Option<usize>) -> Result<Ensemble, Error> {
@@ -246,11 +250,7 @@ fn slurm_script(
             shards,
             cpus: a.jobs.unwrap_or(4),
             record_failures: a.record_failures,
-            progress_every: (!a.quiet).then(|| {
-                PROGRESS_EVERY
-                    .get()
-                    .map_or(60.0, std::time::Duration::as_secs_f64)
-            }),
+            progress_every: (!a.quiet).then(|| progress_every().as_secs_f64()),
         },
     )?;
     print!("{script}");
