@@ -221,20 +221,17 @@ class Experiment:
 
 def _progress_every(progress: Union[bool, float, None]) -> Optional[float]:
     """Seconds between progress lines in a log for a ``progress=`` argument (``None``: no
-    report)."""
+    report; the native module checks the number)."""
     if progress is None or progress is False:
         return None
     if progress is True:
-        return 60.0
+        return _shepherd.PROGRESS_EVERY
     try:
-        every = float(progress)
+        return float(progress)
     except (TypeError, ValueError):
         raise ConfigError(
             f"progress: {progress!r} is not True, False or a number of seconds"
         ) from None
-    if not every > 0.0:
-        raise ConfigError(f"progress: {progress!r} is not a number of seconds above 0")
-    return every
 
 
 def load(path: Optional[PathLike] = None, set: Optional[Mapping[str, Any]] = None) -> Experiment:

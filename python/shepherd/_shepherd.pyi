@@ -37,6 +37,8 @@ class Experiment:
         progress: Optional[float] = ...,
     ) -> Tuple[str, Dict[str, Any], List[str], Optional[str]]: ...
 
+PROGRESS_EVERY: float
+
 def load(path: Optional[str] = ..., set: Optional[Dict[str, Any]] = ...) -> Experiment: ...
 def register_controller(
     name: str,

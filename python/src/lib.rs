@@ -140,16 +140,10 @@ where
 /// The progress report of a call given `progress` seconds between lines in a log (`None`:
 /// no report); on a terminal it is the command line's redrawn line or bar.
 fn progress_mode(every: Option<f64>) -> PyResult<Option<ProgressMode>> {
-    match every {
-        None => Ok(None),
-        Some(s) if s > 0.0 && s <= 1e9 => Ok(ProgressMode::stderr(
-            true,
-            std::time::Duration::from_secs_f64(s),
-        )),
-        Some(s) => Err(ConfigError::new_err(format!(
-            "progress: {s} is not a number of seconds above 0"
-        ))),
-    }
+    let Some(s) = every else { return Ok(None) };
+    let every = shepherd::observe::progress_interval(s)
+        .map_err(|why| ConfigError::new_err(format!("progress: {s}: {why}")))?;
+    Ok(ProgressMode::stderr(true, every))
 }
 
 /// An ensemble whose workers each hold a Python thread state ([`with_thread_state`]).
@@ -832,6 +826,10 @@ fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
             }
         })
     });
+    m.add(
+        "PROGRESS_EVERY",
+        shepherd::observe::PROGRESS_EVERY.as_secs_f64(),
+    )?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add("OutputError", py.get_type::<OutputError>())?;

@@ -230,6 +230,16 @@ impl<O: Observer + ?Sized> Observer for &mut O {
 /// How often a progress report reaches a log by default: a line a minute.
 pub const PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(60);
 
+/// The interval of [`ProgressMode::Lines`] given in seconds: above 0, and at most 10⁹ (a
+/// duration's range), else why not (the command line and the Python module both check here).
+pub fn progress_interval(seconds: f64) -> Result<std::time::Duration, String> {
+    if seconds > 0.0 && seconds <= 1e9 {
+        Ok(std::time::Duration::from_secs_f64(seconds))
+    } else {
+        Err("need a number of seconds above 0".into())
+    }
+}
+
 /// How a progress report reaches stderr: redrawn in place on a terminal, or as plain lines in a
 /// log (a Slurm job's output, `nohup`, a notebook), where a redrawn line would be either
 /// invisible until the end or a wall of carriage returns.

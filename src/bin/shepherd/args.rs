@@ -75,19 +75,18 @@ pub struct Cli {
         long = "progress-every",
         global = true,
         value_name = "SECONDS",
-        default_value_t = 60.0,
-        value_parser = positive_seconds
+        default_value = "60",
+        value_parser = seconds
     )]
-    pub progress_every: f64,
+    pub progress_every: std::time::Duration,
 }
 
-/// A number of seconds above zero (and finite).
-fn positive_seconds(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(x) if x > 0.0 && x.is_finite() && x <= 1e9 => Ok(x),
-        Ok(_) => Err("need a number of seconds above 0".into()),
-        Err(_) => Err("not a number of seconds".into()),
-    }
+/// A progress interval in seconds ([`shepherd::observe::progress_interval`]).
+fn seconds(s: &str) -> Result<std::time::Duration, String> {
+    let x: f64 = s
+        .parse()
+        .map_err(|_| "not a number of seconds".to_string())?;
+    shepherd::observe::progress_interval(x)
 }
 
 #[derive(Subcommand)]

@@ -400,7 +400,7 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT);
         }
     };
-    let _ = PROGRESS_EVERY.set(std::time::Duration::from_secs_f64(cli.progress_every));
+    let _ = PROGRESS_EVERY.set(cli.progress_every);
     let result = match &cli.command {
         Command::Run(a) => run(a),
         Command::Check(a) => check(a),

@@ -22,16 +22,10 @@ pub struct SlurmJob<'a> {
     pub sets: &'a [String],
     /// The merged folder (absolute); shards go to `<out>/shard-K`.
     pub out: &'a Path,
-    /// Shards M.
-    pub shards: usize,
     /// Tasks of the sweep (M must not exceed it).
     pub tasks: usize,
-    /// CPUs per array task.
-    pub cpus: usize,
-    /// `--record-failures` for the merge.
-    pub record_failures: usize,
-    /// Seconds between a shard's progress lines in its log; `None`: a quiet shard.
-    pub progress_every: Option<f64>,
+    /// How it is split and run.
+    pub options: ScriptOptions,
 }
 
 /// How `sweep --slurm-script` splits and runs a sweep.
@@ -70,11 +64,8 @@ pub fn script_for(
         sweep: file.as_deref(),
         sets,
         out: &out,
-        shards: o.shards,
         tasks: def.tasks().len(),
-        cpus: o.cpus,
-        record_failures: o.record_failures,
-        progress_every: o.progress_every,
+        options: o,
     })
 }
 
@@ -96,13 +87,14 @@ fn path(p: &Path) -> String {
 
 /// The script.
 pub fn script(j: &SlurmJob<'_>) -> Result<String, ConfigError> {
-    if j.shards == 0 || j.shards > j.tasks {
+    let o = &j.options;
+    if o.shards == 0 || o.shards > j.tasks {
         return Err(ConfigError::new(format!(
             "--slurm-script {}: give 1 … {} shards (the sweep has {} runs)",
-            j.shards, j.tasks, j.tasks
+            o.shards, j.tasks, j.tasks
         )));
     }
-    if j.cpus == 0 {
+    if o.cpus == 0 {
         return Err(ConfigError::new("--jobs must be at least 1"));
     }
     let mut args: Vec<String> = Vec::new();
@@ -113,13 +105,13 @@ pub fn script(j: &SlurmJob<'_>) -> Result<String, ConfigError> {
         args.push("--set".into());
         args.push(quote(s));
     }
-    let record = if j.record_failures > 0 {
-        format!(" --record-failures {}", j.record_failures)
+    let record = if o.record_failures > 0 {
+        format!(" --record-failures {}", o.record_failures)
     } else {
         String::new()
     };
     // A shard's log (its --output) gets a progress line every so often, not a redrawn bar.
-    let progress = match j.progress_every {
+    let progress = match o.progress_every {
         Some(every) => format!("--progress-every {every}"),
         None => "--quiet".to_string(),
     };
@@ -157,8 +149,8 @@ exec "$shepherd" sweep {args} --shard "$k/$SLURM_ARRAY_TASK_COUNT" \
   --jobs "${{SLURM_CPUS_PER_TASK:-1}}" --out "$out/shard-$k" {progress}
 "#,
         name = j.name,
-        m = j.shards,
-        cpus = j.cpus,
+        m = o.shards,
+        cpus = o.cpus,
         out = path(j.out),
         exe = path(j.exe),
         args = args.join(" "),
@@ -190,11 +182,13 @@ mod tests {
             sweep: Some(Path::new("/x/m.toml")),
             sets: &["sweep.seeds=[1,4]".to_string()],
             out: Path::new("/o"),
-            shards: 3,
             tasks: 8,
-            cpus: 2,
-            record_failures: 1,
-            progress_every: Some(60.0),
+            options: ScriptOptions {
+                shards: 3,
+                cpus: 2,
+                record_failures: 1,
+                progress_every: Some(60.0),
+            },
         };
         let s = script(&job).unwrap();
         assert_eq!(s.matches("1-3").count(), 1, "{s}");
@@ -207,11 +201,22 @@ mod tests {
             .unwrap();
         assert!(shard.ends_with(" --progress-every 60"), "{shard}");
         let quiet = script(&SlurmJob {
-            progress_every: None,
+            options: ScriptOptions {
+                progress_every: None,
+                ..job.options
+            },
             ..job
         })
         .unwrap();
         assert!(quiet.contains("shard-$k\" --quiet\n"), "{quiet}");
-        assert!(script(&SlurmJob { shards: 9, ..job }).is_err());
+        let too_many = ScriptOptions {
+            shards: 9,
+            ..job.options
+        };
+        assert!(script(&SlurmJob {
+            options: too_many,
+            ..job
+        })
+        .is_err());
     }
 }
