@@ -464,6 +464,9 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["run", "--sheep", "0"], "n_sheep"),
         (&["run", "--progress-every", "0"], "--progress-every"),
         (&["sweep", "--progress-every", "soon"], "--progress-every"),
+        // A flag of the commands that report progress, not of merge (nor before a command).
+        (&["merge", "--progress-every", "5", "x"], "--progress-every"),
+        (&["--progress-every", "5", "run"], "run --progress-every"),
         (&["run", "--sheep", "1000000000"], "n_sheep must be between"),
         (
             &["run", "--set", "scenario.target_start=[nan, 1.0]"],

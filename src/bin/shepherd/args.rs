@@ -7,6 +7,7 @@ use clap::{Args, Parser, Subcommand};
 
 use shepherd::config::{ConfigError, DynamicsChoice, Law, Override};
 use shepherd::integrate::Method;
+use shepherd::observe::ProgressMode;
 use shepherd::study::compare::Norm;
 
 /// A value parser from the choice enums' own `FromStr` (its refusal lists the choices).
@@ -68,25 +69,40 @@ fn integrator(s: &str) -> Result<Method, ConfigError> {
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
-    /// When stderr is not a terminal (a Slurm job's output, nohup, a pipe), print a plain
-    /// progress line this often instead of the redrawn bar (run, sweep, compare, claims,
-    /// threshold; -q prints none).
-    #[arg(
-        long = "progress-every",
-        global = true,
-        value_name = "SECONDS",
-        default_value = "60",
-        value_parser = seconds
-    )]
-    pub progress_every: std::time::Duration,
 }
 
-/// A progress interval in seconds ([`shepherd::observe::progress_interval`]).
-fn seconds(s: &str) -> Result<std::time::Duration, String> {
+/// How a command that runs for long reports progress on stderr: a redrawn bar or line on a
+/// terminal, a plain line every `--progress-every` seconds elsewhere, nothing with `-q`.
+#[derive(Args, Debug, Clone)]
+pub struct ProgressArgs {
+    /// No progress report on stderr (neither the redrawn bar or line of a terminal nor the
+    /// lines of a log).
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// When stderr is not a terminal (a Slurm job's output, nohup, a pipe), print a plain
+    /// progress line this often instead of the redrawn one.
+    #[arg(
+        long = "progress-every",
+        value_name = "SECONDS",
+        default_value_t = shepherd::observe::PROGRESS_EVERY.as_secs_f64(),
+        value_parser = seconds
+    )]
+    pub every: f64,
+}
+
+impl ProgressArgs {
+    /// The report: none if quiet, else by what stderr is ([`ProgressMode::stderr`]).
+    pub fn mode(&self) -> Option<ProgressMode> {
+        ProgressMode::stderr(!self.quiet, std::time::Duration::from_secs_f64(self.every))
+    }
+}
+
+/// A progress interval in seconds, checked by [`shepherd::observe::progress_interval`].
+fn seconds(s: &str) -> Result<f64, String> {
     let x: f64 = s
         .parse()
         .map_err(|_| "not a number of seconds".to_string())?;
-    shepherd::observe::progress_interval(x)
+    shepherd::observe::progress_interval(x).map(|_| x)
 }
 
 #[derive(Subcommand)]
@@ -156,9 +172,8 @@ pub struct ThresholdArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress report (neither the bar nor the lines of a log).
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub progress: ProgressArgs,
 }
 
 #[derive(Args)]
@@ -278,9 +293,8 @@ pub struct RunArgs {
     /// Overwrite existing recordings of the same name instead of choosing name-2, name-3, ….
     #[arg(long)]
     pub force: bool,
-    /// No progress report on stderr (neither the redrawn line nor the lines of a log).
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub progress: ProgressArgs,
     /// Threads for the run's right-hand side (run.threads; default: every core). Used from
     /// 512 sheep on; the results are the same on any number.
     #[arg(
@@ -357,9 +371,8 @@ pub struct CompareArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress report (neither the bar nor the lines of a log).
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub progress: ProgressArgs,
 }
 
 #[derive(Args)]
@@ -407,9 +420,8 @@ pub struct SweepArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress report (neither the bar nor the lines of a log).
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub progress: ProgressArgs,
 }
 
 #[derive(Args)]
@@ -463,9 +475,8 @@ pub struct ClaimsArgs {
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
-    /// No progress report (neither the bar nor the lines of a log).
-    #[arg(long, short = 'q')]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub progress: ProgressArgs,
 }
 
 /// A parser error on one line: the message, then the hint, without the usage block.

@@ -14,7 +14,6 @@ use args::{Cli, Command};
 use shepherd::conditions::Conditions;
 use shepherd::config::{ConfigError, Experiment, Override};
 use shepherd::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
-use shepherd::observe::ProgressMode;
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, RunRequest, RunResult, StopReason};
 use shepherd::study::{self, compare, sweep, threshold, Ensemble};
@@ -34,23 +33,6 @@ fn interrupt_flag() -> Arc<AtomicBool> {
         flag
     })
     .clone()
-}
-
-/// `--progress-every`, set once in `main`.
-static PROGRESS_EVERY: OnceLock<std::time::Duration> = OnceLock::new();
-
-/// How this process reports progress: none if `quiet`, a bar on a terminal, else a line every
-/// `--progress-every` seconds.
-fn progress(quiet: bool) -> Option<ProgressMode> {
-    ProgressMode::stderr(!quiet, progress_every())
-}
-
-/// `--progress-every` (the library's default before `main` has set it).
-fn progress_every() -> std::time::Duration {
-    PROGRESS_EVERY
-        .get()
-        .copied()
-        .unwrap_or(shepherd::observe::PROGRESS_EVERY)
 }
 
 fn ensemble(jobs: Option<usize>) -> Result<Ensemble, Error> {
@@ -110,7 +92,7 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
             interrupt: Some(interrupt_flag()),
             ..shepherd::Limits::default()
         },
-        progress: progress(a.quiet),
+        progress: a.progress.mode(),
         ..RunRequest::default()
     };
     let RunResult { summary, files, .. } = run_experiment(&exp, request)?;
@@ -186,7 +168,7 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
         Some(s) => sweep::parse_shard(s)?,
         None => (1, 1),
     };
-    let ensemble = ensemble(a.jobs)?.with_progress(def.name.clone(), progress(a.quiet));
+    let ensemble = ensemble(a.jobs)?.with_progress(def.name.clone(), a.progress.mode());
     let out = a
         .out
         .clone()
@@ -250,7 +232,7 @@ fn slurm_script(
             shards,
             cpus: a.jobs.unwrap_or(4),
             record_failures: a.record_failures,
-            progress_every: (!a.quiet).then(|| progress_every().as_secs_f64()),
+            progress_every: (!a.progress.quiet).then_some(a.progress.every),
         },
     )?;
     print!("{script}");
@@ -295,7 +277,7 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
         vdot_samples: 20_000,
         threshold_dirs: a.from_threshold.clone(),
     };
-    let ensemble = ensemble(a.jobs)?.with_progress("claims", progress(a.quiet));
+    let ensemble = ensemble(a.jobs)?.with_progress("claims", a.progress.mode());
     let (claims, path) = study::claims::claims(&opts, &ensemble)?;
     out!("{}", study::claims::to_markdown(&claims).trim_end());
     out!("wrote {}", path.display());
@@ -330,7 +312,7 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
         a.rel_tol,
         a.scan,
     )?;
-    let ensemble = ensemble(a.jobs)?.with_progress("threshold", progress(a.quiet));
+    let ensemble = ensemble(a.jobs)?.with_progress("threshold", a.progress.mode());
     let out = a.exp.out.clone().unwrap_or_else(|| {
         exp.out_dir.join(format!(
             "threshold-{}-{}",
@@ -358,7 +340,7 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
         reference: a.reference.clone(),
     };
     let (grid, reference) = grid.points(&exp)?;
-    let ensemble = ensemble(a.jobs)?.with_progress("compare", progress(a.quiet));
+    let ensemble = ensemble(a.jobs)?.with_progress("compare", a.progress.mode());
     // --out names the comparison's own folder here.
     let out = a
         .exp
@@ -400,7 +382,6 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT);
         }
     };
-    let _ = PROGRESS_EVERY.set(cli.progress_every);
     let result = match &cli.command {
         Command::Run(a) => run(a),
         Command::Check(a) => check(a),
