@@ -467,6 +467,10 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         // A flag of the commands that report progress, not of merge (nor before a command).
         (&["merge", "--progress-every", "5", "x"], "--progress-every"),
         (&["--progress-every", "5", "run"], "run --progress-every"),
+        (
+            &["threshold", "--key", "model.K1"],
+            "not provided: --range <LO,HI>; --until",
+        ),
         (&["run", "--sheep", "1000000000"], "n_sheep must be between"),
         (
             &["run", "--set", "scenario.target_start=[nan, 1.0]"],
