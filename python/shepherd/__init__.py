@@ -51,6 +51,7 @@ __all__ = [
     "Comparison",
     "Experiment",
     "OutputError",
+    "Overrides",
     "Run",
     "SimulationError",
     "StudyError",
@@ -65,6 +66,9 @@ __all__ = [
 __version__ = _shepherd.version()
 
 PathLike = Union[str, "_os.PathLike[str]"]
+#: Overrides as ``shepherd run --set`` takes them: a mapping ``{"model.K1": 3.0}``, or
+#: ``"key=value"`` strings (one, or a list of them) with the value written as in TOML.
+Overrides = Union[Mapping[str, Any], str, Sequence[str]]
 
 
 @dataclass(frozen=True)
@@ -94,6 +98,14 @@ def _controller(c: Union[Controller, Callable[..., Sequence[float]], None]) -> A
     if not callable(c):
         raise ConfigError(f"controller: {c!r} is not callable")
     return Controller(law=c, name=getattr(c, "__name__", "python"))
+
+
+def _overrides(set: Optional[Overrides]) -> Any:
+    """``set`` for the native module: a dict, or the strings as they are (it checks both and
+    raises :class:`ConfigError` for anything else)."""
+    if isinstance(set, Mapping) and not isinstance(set, dict):
+        return dict(set)
+    return set
 
 
 @dataclass
@@ -166,9 +178,10 @@ class Experiment:
         """The experiment as a commented TOML file that loads back to the same experiment."""
         return self._native.to_toml()
 
-    def with_set(self, set: Mapping[str, Any]) -> "Experiment":
-        """The same experiment with more overrides, e.g. ``{"model.K1": 3.0}``."""
-        return Experiment(self._native.with_set(dict(set)))
+    def with_set(self, set: Overrides) -> "Experiment":
+        """The same experiment with more overrides, e.g. ``{"model.K1": 3.0}`` or
+        ``"model.K1=3"`` (as ``--set``)."""
+        return Experiment(self._native.with_set(_overrides(set)))
 
     def run(
         self,
@@ -234,14 +247,15 @@ def _progress_every(progress: Union[bool, float, None]) -> Optional[float]:
         ) from None
 
 
-def load(path: Optional[PathLike] = None, set: Optional[Mapping[str, Any]] = None) -> Experiment:
+def load(path: Optional[PathLike] = None, set: Optional[Overrides] = None) -> Experiment:
     """Loads an experiment file, or the embedded default (Fig. 1a) when ``path`` is None.
 
     ``set`` overrides keys as ``shepherd run --set`` does: ``{"model.K1": 3.0,
-    "scenario.seed": 4}``. Raises :class:`ConfigError` with the command line's message.
+    "scenario.seed": 4}``, or the same as strings, ``["model.K1=3", "scenario.seed=4"]``.
+    Raises :class:`ConfigError` with the command line's message.
     """
     p = None if path is None else _os.fspath(path)
-    return Experiment(_shepherd.load(p, None if set is None else dict(set)))
+    return Experiment(_shepherd.load(p, _overrides(set)))
 
 
 def register_controller(
@@ -327,7 +341,7 @@ class Sweep(_Rows):
 
 def sweep(
     path: Optional[PathLike] = None,
-    set: Optional[Mapping[str, Any]] = None,
+    set: Optional[Overrides] = None,
     *,
     jobs: Optional[int] = None,
     out: Optional[PathLike] = None,
@@ -346,7 +360,7 @@ def sweep(
     """
     folder, files, warnings = _shepherd.run_sweep(
         None if path is None else _os.fspath(path),
-        None if set is None else dict(set),
+        _overrides(set),
         jobs=jobs,
         out=None if out is None else _os.fspath(out),
         record_failures=record_failures,

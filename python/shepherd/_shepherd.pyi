@@ -1,6 +1,6 @@
 """Type stubs of the native module (shepherd._shepherd): conversions and library calls only."""
 
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 __version__: str
 
@@ -23,7 +23,7 @@ class Experiment:
     def warnings(self) -> List[str]: ...
     def to_toml(self) -> str: ...
     def config_json(self) -> str: ...
-    def with_set(self, set: Dict[str, Any]) -> "Experiment": ...
+    def with_set(self, set: Union[Dict[str, Any], str, Sequence[str]]) -> "Experiment": ...
     def run(
         self,
         controller: Any = ...,
@@ -39,7 +39,9 @@ class Experiment:
 
 PROGRESS_EVERY: float
 
-def load(path: Optional[str] = ..., set: Optional[Dict[str, Any]] = ...) -> Experiment: ...
+def load(
+    path: Optional[str] = ..., set: Union[Dict[str, Any], str, Sequence[str], None] = ...
+) -> Experiment: ...
 def register_controller(
     name: str,
     factory: Callable[..., Callable[..., Sequence[float]]],
@@ -50,7 +52,7 @@ def register_controller(
 def controllers() -> List[Tuple[str, str, List[Tuple[str, float, str]]]]: ...
 def run_sweep(
     path: Optional[str] = ...,
-    set: Optional[Dict[str, Any]] = ...,
+    set: Union[Dict[str, Any], str, Sequence[str], None] = ...,
     jobs: Optional[int] = ...,
     out: Optional[str] = ...,
     record_failures: int = ...,

@@ -155,10 +155,22 @@ fn python_ensemble(jobs: Option<usize>, flag: Arc<AtomicBool>) -> Ensemble {
     e
 }
 
-/// `--set`-style overrides from a dict {"section.key": value}.
-fn overrides(set: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
+/// `--set`-style overrides from a dict {"section.key": value}, or from "section.key=value"
+/// strings as the command line takes them (one, or a list or tuple of them).
+fn overrides(set: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
     let mut out = Vec::new();
-    if let Some(d) = set {
+    let Some(set) = set else {
+        return Ok(out);
+    };
+    let bad = |v: &Bound<'_, PyAny>| {
+        ConfigError::new_err(format!(
+            "set: give a dict {{\"model.K1\": 3.0}} or \"key=value\" strings, got {}",
+            v.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+        ))
+    };
+    // A string is checked as `--set` is: Experiment::load parses it (Override::parse).
+    let raw = |v: &Bound<'_, PyAny>| v.extract::<String>().map_err(|_| bad(v));
+    if let Ok(d) = set.cast::<PyDict>() {
         for (k, v) in d.iter() {
             let key: String = k.extract().map_err(|_| {
                 ConfigError::new_err(format!(
@@ -169,6 +181,16 @@ fn overrides(set: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
                 to_toml(&v).map_err(|why| ConfigError::new_err(format!("set: {key}: {why}")))?;
             out.push(format!("{key}={value}"));
         }
+    } else if set.is_instance_of::<pyo3::types::PyString>() {
+        out.push(raw(set)?);
+    } else if set.is_instance_of::<pyo3::types::PyList>()
+        || set.is_instance_of::<pyo3::types::PyTuple>()
+    {
+        for v in set.try_iter()? {
+            out.push(raw(&v?)?);
+        }
+    } else {
+        return Err(bad(set));
     }
     Ok(out)
 }
@@ -262,7 +284,7 @@ impl PyExperiment {
     }
 
     /// The same experiment with `set` applied on top of it.
-    fn with_set(&self, py: Python<'_>, set: &Bound<'_, PyDict>) -> PyResult<Self> {
+    fn with_set(&self, py: Python<'_>, set: &Bound<'_, PyAny>) -> PyResult<Self> {
         // The file loaded again with the earlier overrides and then these (a later one wins),
         // as `shepherd run FILE --set … --set …`: the same validation and warnings.
         let mut sets = self.sets.clone();
@@ -402,7 +424,7 @@ impl PyExperiment {
 fn load(
     py: Python<'_>,
     path: Option<PathBuf>,
-    set: Option<&Bound<'_, PyDict>>,
+    set: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyExperiment> {
     load_experiment(py, path, overrides(set)?)
 }
@@ -659,7 +681,7 @@ fn controllers() -> Vec<(String, String, Vec<ParamRow>)> {
 fn run_sweep(
     py: Python<'_>,
     path: Option<PathBuf>,
-    set: Option<&Bound<'_, PyDict>>,
+    set: Option<&Bound<'_, PyAny>>,
     jobs: Option<usize>,
     out: Option<PathBuf>,
     record_failures: usize,

@@ -52,6 +52,22 @@ def test_the_default_experiment_is_fig1a_and_its_config_is_resolved():
     assert ignored.startswith("[sweep] is ignored by a command that runs one experiment"), ignored
 
 
+def test_overrides_may_be_the_command_lines_strings():
+    as_dict = shepherd.load(set={"model.K1": 3.0, "controller.law": "farthest"}).config
+    assert shepherd.load(set=["model.K1=3", 'controller.law="farthest"']).config == as_dict
+    assert shepherd.load(set=("model.K1=3.0", "controller.law=farthest")).config == as_dict
+    assert shepherd.load().with_set("model.K1=3").config["model"]["K1"] == 3.0
+    # Checked as --set is, and anything else is refused with what to give.
+    with pytest.raises(shepherd.ConfigError, match="model.K1"):
+        shepherd.load(set="model.K1")
+    with pytest.raises(shepherd.ConfigError, match="run.t_max"):
+        shepherd.load().with_set(["run.t_max=-1"])
+    with pytest.raises(shepherd.ConfigError, match='give a dict .* or "key=value" strings, got 3'):
+        shepherd.load(set=3)
+    with pytest.raises(shepherd.ConfigError, match="got 1.5"):
+        shepherd.load(set=["model.K1=3", 1.5])
+
+
 def test_arrays_are_the_csv_columns(in_tmp):
     exp = shepherd.load(set={"run.t_max": 20.0})
     run = exp.run(out=in_tmp, csv=True)

@@ -55,7 +55,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .. import Experiment, load
+from .. import Experiment, Overrides, load
 from .. import _shepherd
 
 __all__ = [
@@ -92,7 +92,7 @@ RewardFn = Callable[[Mapping[str, Any], Mapping[str, Any], Any], Any]
 
 
 def _experiment(experiment: Union[None, str, "_os.PathLike[str]", Experiment],
-                set: Optional[Mapping[str, Any]]) -> Experiment:
+                set: Optional[Overrides]) -> Experiment:
     if experiment is None or isinstance(experiment, (str, _os.PathLike)):
         exp = load(experiment, set)
     elif isinstance(experiment, Experiment):
@@ -217,7 +217,7 @@ class ShepherdingEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array", "rerun"], "render_fps": 20}
 
     def __init__(self, experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
-                 set: Optional[Mapping[str, Any]] = None, control_period: float = 0.05,
+                 set: Optional[Overrides] = None, control_period: float = 0.05,
                  obs: str = "full", render_mode: Optional[str] = None,
                  v_max: float = DEFAULT_V_MAX, reward_fn: Optional[RewardFn] = None,
                  out: Optional[Union[str, "_os.PathLike[str]"]] = None) -> None:
@@ -354,7 +354,7 @@ class ShepherdingVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 8,
                  experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
-                 set: Optional[Mapping[str, Any]] = None, control_period: float = 0.05,
+                 set: Optional[Overrides] = None, control_period: float = 0.05,
                  obs: str = "full", v_max: float = DEFAULT_V_MAX,
                  reward_fn: Optional[RewardFn] = None, threads: Optional[int] = None,
                  render_mode: Optional[str] = None, **_ignored: Any) -> None:
