@@ -130,6 +130,12 @@ fn the_command_line_run_is_the_same_on_any_number_of_threads_with_either_kernel(
         assert_eq!(one, cli_summary("2", kernel), "kernel {kernel}");
         assert_eq!(one, cli_summary("3", kernel), "kernel {kernel}");
     }
+    // More threads than the pair loop has chunks: the run uses as many as it has (it once
+    // tried to start them all, and a hundred billion aborted the process).
+    assert_eq!(
+        cli_summary("1", "auto"),
+        cli_summary("100000000000", "auto")
+    );
     let dir = tempfile::tempdir().unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
         .args(["run", "--threads", "0", "--out"])

@@ -243,7 +243,7 @@ pub const KEYS: &[Key] = &[
     ),
     key(
         "run.threads",
-        "threads of one run's RHS from 512 sheep on (default: every core; same results on any number); studies keep one per run",
+        "threads of one run's RHS from 512 sheep on (default: every core; at most 8 are used, 16 from 8 192 sheep; same results on any number); studies keep one per run",
     ),
     key("output.dir", "the output folder"),
     key("output.csv", "write <dir>/<name>.csv (one row per sample)"),

@@ -160,6 +160,17 @@ impl Swarm {
         self
     }
 
+    /// The team a split loop over `n` sheep runs on: none below [`CHUNKED_FROM`] sheep or on a
+    /// study's worker ([`team::serial_here`]), and never more threads than the pair loop has
+    /// chunks ([`chunks`]), since more would only idle (or, asked for by the billion, fail to
+    /// start).
+    fn team(&self, n: usize) -> Option<&'static team::Team> {
+        if n < CHUNKED_FROM || team::is_serial_here() {
+            return None;
+        }
+        team::team(self.threads.min(chunks(n)))
+    }
+
     /// f_ai + f_bi (eqs. `fai`, `fbi_bounded`) for every sheep, written into `(fx, fy)`.
     pub fn interactions(&self, xs: &[f64], ys: &[f64], fx: &mut [f64], fy: &mut [f64]) {
         let n = self.layout.n;
@@ -172,12 +183,7 @@ impl Swarm {
             fy[i] = -p.m_a * (nf * ys[i] - sy);
         }
         if n >= CHUNKED_FROM {
-            let threads = if team::is_serial_here() {
-                1
-            } else {
-                self.threads
-            };
-            pair_forces_chunked(xs, ys, fx, fy, p.l_b, p.m_b, team::team(threads));
+            pair_forces_chunked(xs, ys, fx, fy, p.l_b, p.m_b, self.team(n));
         } else {
             (kernel().pairs)(xs, ys, fx, fy, p.l_b, p.m_b);
         }
@@ -189,12 +195,7 @@ impl Swarm {
     /// bits on any number of threads.
     pub fn min_pair_distance(&self, xs: &[f64], ys: &[f64]) -> f64 {
         let n = xs.len();
-        let threads = if team::is_serial_here() {
-            1
-        } else {
-            self.threads
-        };
-        let Some(team) = team::team(threads).filter(|_| n >= CHUNKED_FROM) else {
+        let Some(team) = self.team(n).filter(|_| n >= CHUNKED_FROM) else {
             return min_pair_distance(xs, ys);
         };
         thread_local! {

@@ -296,7 +296,7 @@ pub struct RunArgs {
     #[command(flatten)]
     pub progress: ProgressArgs,
     /// Threads for the run's right-hand side (run.threads; default: every core). Used from
-    /// 512 sheep on; the results are the same on any number.
+    /// 512 sheep on, at most 8 (16 from 8 192 sheep); the results are the same on any number.
     #[arg(
         long = "threads",
         short = 'j',
