@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 
+use crate::error::Num;
 use crate::model::ModelParams;
 
 /// Verdicts for one set of constants and swarm size.
@@ -66,7 +67,7 @@ impl Conditions {
             self.f_y_max,
             self.big_m_b,
             holds(self.controllable),
-            self.controllability_bound
+            Num(self.controllability_bound)
         )
     }
 
@@ -90,7 +91,7 @@ impl Conditions {
             "Controllability (Sec. IV): f_y^max = {:.6} {} N(M_b − m_a) = {} (N = {}) → {}\n",
             self.f_y_max,
             if self.controllable { "≥" } else { "<" },
-            self.controllability_bound,
+            Num(self.controllability_bound),
             self.n_sheep,
             holds(self.controllable)
         ));

@@ -21,6 +21,22 @@ pub const EXIT_WRITE_FAILED: u8 = 4;
 /// Exit code: interrupted by Ctrl-C (the files are finished).
 pub const EXIT_INTERRUPTED: u8 = 130;
 
+/// A number in a message: as written (`0.5`, `200`) unless it is very large or very small,
+/// then in exponent form (`1e308`, where `{}` would print 309 digits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-4..1e15).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 /// A bad experiment, flag or file. Its message is one line that names the problem; `key` is
 /// the experiment key it concerns, where there is one (`model.K1`, `controller.c1`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -215,7 +231,7 @@ impl Error {
 
 #[cfg(test)]
 mod tests {
-    use super::is_disk_full;
+    use super::{is_disk_full, Num};
     use std::io::{Error, ErrorKind};
 
     #[test]
@@ -228,5 +244,17 @@ mod tests {
         assert!(is_disk_full(&Error::other(enospc().to_string())));
         assert!(!is_disk_full(&Error::from_raw_os_error(13)));
         assert!(!is_disk_full(&Error::other("a compressor failed")));
+    }
+
+    #[test]
+    fn a_number_in_a_message_is_short_at_any_magnitude() {
+        let shown = |v: f64| Num(v).to_string();
+        assert_eq!(shown(0.5), "0.5");
+        assert_eq!(shown(200.0), "200");
+        assert_eq!(shown(0.0), "0");
+        assert_eq!(shown(-1e-9), "-1e-9");
+        assert_eq!(shown(1e308), "1e308");
+        assert_eq!(shown(f64::NAN), "NaN");
+        assert_eq!(shown(f64::NEG_INFINITY), "-inf");
     }
 }

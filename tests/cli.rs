@@ -472,6 +472,8 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             "not provided: --range <LO,HI>; --until",
         ),
         (&["run", "--sheep", "1000000000"], "n_sheep must be between"),
+        // A number far out of range is shown in exponent form, not in 309 digits.
+        (&["sweep", "--set", "sweep.grid=1e308"], "got 1e308"),
         (
             &["run", "--set", "scenario.target_start=[nan, 1.0]"],
             "target_start",

@@ -33,7 +33,7 @@ pub use spec::{
 };
 
 use crate::control::{self, Controller, LawContext, ParamValues};
-use crate::error::Error;
+use crate::error::{Error, Num};
 use crate::integrate::{AdaptiveOptions, IntegratorSpec};
 use crate::model::{
     min_pair_distance, place_random, read_positions, Layout, ModelParams, ModelSpec, Swarm, Vec2,
@@ -292,7 +292,7 @@ fn positive(what: &str, v: f64) -> Result<f64, ConfigError> {
     } else {
         Err(ConfigError::at(
             what,
-            format!("{what} must be a positive finite number, got {v}"),
+            format!("{what} must be a positive finite number, got {}", Num(v)),
         ))
     }
 }
@@ -303,7 +303,7 @@ fn non_negative(what: &str, v: f64) -> Result<f64, ConfigError> {
     } else {
         Err(ConfigError::at(
             what,
-            format!("{what} must be a finite number ≥ 0, got {v}"),
+            format!("{what} must be a finite number ≥ 0, got {}", Num(v)),
         ))
     }
 }
@@ -546,7 +546,11 @@ impl Experiment {
         let t_max = positive("run.t_max", r.t_max)?;
         let output_interval = positive("run.output_interval", r.output_interval)?;
         if t_max / output_interval > 1e8 {
-            return err(format!("run.output_interval = {output_interval} gives more than 1e8 samples over t_max = {t_max}"));
+            return err(format!(
+                "run.output_interval = {} gives more than 1e8 samples over t_max = {}",
+                Num(output_interval),
+                Num(t_max)
+            ));
         }
         if let IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } = integrator {
             // A step limit given explicitly says the user means it.

@@ -184,7 +184,7 @@ impl Param {
         } else {
             Err(ConfigError::at(
                 &key,
-                format!("{key} must be {what}, got {v}"),
+                format!("{key} must be {what}, got {}", crate::error::Num(v)),
             ))
         }
     }

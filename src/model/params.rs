@@ -93,7 +93,8 @@ fn positive(name: &str, v: f64) -> Result<f64, ConfigError> {
         Ok(v)
     } else {
         Err(ConfigError::new(format!(
-            "model.{name} must be a positive finite number, got {v}"
+            "model.{name} must be a positive finite number, got {}",
+            crate::error::Num(v)
         )))
     }
 }

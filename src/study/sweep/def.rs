@@ -11,6 +11,7 @@ use crate::config::{
     keys, parse_table, spec_from_table, ConfigError, DynamicsChoice, Experiment, Law, Override,
     Source, MAX_SHEEP,
 };
+use crate::error::Num;
 use crate::integrate::Method;
 
 /// The embedded default campaign (`experiments/fig2.toml`).
@@ -249,8 +250,9 @@ impl SweepDef {
         let grid = sweep.grid;
         if !(grid.is_finite() && grid > 0.0 && grid <= base.t_max) {
             return bad(format!(
-                "sweep.grid must be in (0, run.t_max = {}], got {grid}",
-                base.t_max
+                "sweep.grid must be in (0, run.t_max = {}], got {}",
+                Num(base.t_max),
+                Num(grid)
             ));
         }
         // A law the sweep does not run may keep its method entry (a preset narrowed by
