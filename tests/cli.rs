@@ -474,6 +474,20 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["run", "--sheep", "1000000000"], "n_sheep must be between"),
         // A number far out of range is shown in exponent form, not in 309 digits.
         (&["sweep", "--set", "sweep.grid=1e308"], "got 1e308"),
+        // A range a few digits too long is refused before it is expanded (it aborted,
+        // failing to allocate a trillion seeds).
+        (
+            &["sweep", "--set", "sweep.seeds=[1,1000000000000]"],
+            "a study has at most 10000000 runs",
+        ),
+        (
+            &["sweep", "--set", "sweep.seeds=[1,2000000]"],
+            "asks for 20000000 runs",
+        ),
+        (
+            &["compare", "--seeds", "1..1000000000000"],
+            "at most 10000000",
+        ),
         (
             &["run", "--set", "scenario.target_start=[nan, 1.0]"],
             "target_start",

@@ -41,3 +41,9 @@ pub mod sweep;
 pub mod threshold;
 
 pub use ensemble::{Ensemble, WorkerScope};
+
+/// The most runs one study may ask for (placements × sizes × laws × varied values): ten
+/// million, a month of one core at a quarter second each. A study holds its task list in
+/// memory, so a range typed with a few digits too many is refused before it is expanded,
+/// instead of failing to allocate.
+pub const MAX_RUNS: u64 = 10_000_000;

@@ -234,6 +234,13 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, ConfigError> {
             if b < a {
                 return Err(bad("the range is empty (A..B needs A ≤ B)"));
             }
+            if b - a >= crate::study::MAX_RUNS {
+                return Err(bad(&format!(
+                    "{} placements; a study has at most {} runs",
+                    (b - a).saturating_add(1),
+                    crate::study::MAX_RUNS
+                )));
+            }
             (a..=b).collect()
         }
         None => s.split(',').map(num).collect::<Result<_, _>>()?,

@@ -13,6 +13,7 @@ use crate::config::{
 };
 use crate::error::Num;
 use crate::integrate::Method;
+use crate::study::MAX_RUNS;
 
 /// The embedded default campaign (`experiments/fig2.toml`).
 pub const DEFAULT_SWEEP: &str = include_str!("../../../experiments/fig2.toml");
@@ -58,7 +59,9 @@ impl Varied {
 
 /// Number of cells of `vary`: the product of the value counts (1 without `vary`).
 pub fn cell_count(vary: &[Varied]) -> usize {
-    vary.iter().map(|v| v.values.len()).product()
+    // Saturating: a product past usize is refused as too many runs, not wrapped.
+    vary.iter()
+        .fold(1, |p: usize, v| p.saturating_mul(v.values.len()))
 }
 
 /// The value index of each varied key in cell `cell` (the last key varies fastest).
@@ -240,7 +243,13 @@ impl SweepDef {
             return bad("sweep.controllers is empty");
         }
         let seeds = match sweep.seeds.as_slice() {
-            [a, b] if b >= a => (*a..=*b).collect(),
+            [a, b] if b >= a && b - a >= MAX_RUNS => {
+                return bad(format!(
+                    "sweep.seeds = [{a}, {b}] asks for {} placements; a study has at most {MAX_RUNS} runs",
+                    (b - a).saturating_add(1)
+                ))
+            }
+            [a, b] if b >= a => (*a..=*b).collect::<Vec<u64>>(),
             other => {
                 return bad(format!(
                     "sweep.seeds must be [first, last] with 0 ≤ first ≤ last, got {other:?}"
@@ -264,6 +273,20 @@ impl SweepDef {
             .filter(|(law, _)| controllers.contains(law))
             .collect();
         let vary = varied(&sweep.vary, !methods.is_empty())?;
+        let sizes = dedup(sizes);
+        let runs = [
+            cell_count(&vary),
+            sizes.len(),
+            controllers.len(),
+            seeds.len(),
+        ]
+        .iter()
+        .fold(1u64, |p, &k| p.saturating_mul(k as u64));
+        if runs > MAX_RUNS {
+            return bad(format!(
+                "the sweep asks for {runs} runs (cells × sizes × laws × seeds); a study has at most {MAX_RUNS}"
+            ));
+        }
         let cells = if vary.is_empty() {
             vec![base.clone()]
         } else {
@@ -271,7 +294,7 @@ impl SweepDef {
         };
         let def = SweepDef {
             name: base.name.clone(),
-            sizes: dedup(sizes),
+            sizes,
             controllers,
             seeds,
             grid,
