@@ -100,6 +100,16 @@ def _controller(c: Union[Controller, Callable[..., Sequence[float]], None]) -> A
     return Controller(law=c, name=getattr(c, "__name__", "python"))
 
 
+def _count(name: str, value: Optional[int], least: int) -> Optional[int]:
+    """A whole-number argument (``jobs``, ``record_failures``), checked here so
+    that a bad one is a :class:`ConfigError`, not the conversion's ``OverflowError``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not hasattr(value, "__index__") or value.__index__() < least:
+        raise ConfigError(f"{name} must be a whole number ≥ {least}, got {value!r}")
+    return value.__index__()
+
+
 def _overrides(set: Optional[Overrides]) -> Any:
     """``set`` for the native module: a dict, or the strings as they are (it checks both and
     raises :class:`ConfigError` for anything else)."""
@@ -286,10 +296,13 @@ def register_controller(
 
     declared = []
     for key, spec in (params or {}).items():
-        if isinstance(spec, tuple):
-            default, doc = float(spec[0]), str(spec[1]) if len(spec) > 1 else ""
-        else:
-            default, doc = float(spec), ""
+        first, doc = (spec[0], str(spec[1]) if len(spec) > 1 else "") if isinstance(spec, tuple) else (spec, "")
+        try:
+            default = float(first)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"register_controller: params {key}: the default must be a number, got {first!r}"
+            ) from None
         declared.append((key, default, doc or f"parameter of {name}"))
     _shepherd.register_controller(name, factory, declared, swarm=swarm, describe=describe)
 
@@ -361,9 +374,9 @@ def sweep(
     folder, files, warnings = _shepherd.run_sweep(
         None if path is None else _os.fspath(path),
         _overrides(set),
-        jobs=jobs,
+        jobs=_count("jobs", jobs, 1),
         out=None if out is None else _os.fspath(out),
-        record_failures=record_failures,
+        record_failures=_count("record_failures", record_failures, 0),
         progress=_progress_every(progress),
     )
     with open(_os.path.join(folder, "runs.jsonl")) as f:
@@ -433,7 +446,7 @@ def compare(
         max_wall=max_wall,
         out=None if out is None else _os.fspath(out),
         rrd=rrd,
-        jobs=jobs,
+        jobs=_count("jobs", jobs, 1),
         controller=_controller(controller),
         progress=_progress_every(progress),
     )

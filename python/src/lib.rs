@@ -201,6 +201,15 @@ fn to_toml(v: &Bound<'_, PyAny>) -> Result<toml::Value, String> {
     if v.is_none() {
         return Err("None has no TOML form".into());
     }
+    // A numpy scalar (np.int64 from np.arange, np.float64, np.bool_) as the Python number it
+    // holds: np.int64 is no Python int, and read as a float it would be refused by an
+    // integer key. Arrays (they have a length) are sequences, below.
+    let numpy = v.get_type().module().is_ok_and(|m| m == "numpy");
+    if numpy && !v.hasattr("__len__").unwrap_or(true) {
+        if let Ok(item) = v.call_method0("item") {
+            return to_toml(&item);
+        }
+    }
     if let Ok(b) = v.cast::<pyo3::types::PyBool>() {
         return Ok(Value::Boolean(b.is_true()));
     }
@@ -533,7 +542,13 @@ impl PyController {
         };
         let u = self.law.bind(py).call1(args)?;
         let u: (f64, f64) = u.extract().or_else(|_| {
-            let seq: Vec<f64> = u.extract()?;
+            let seq: Vec<f64> = u.extract().map_err(|_| {
+                PyValueError::new_err(format!(
+                    "controller {} returned {}; it must return (ux, uy), two numbers",
+                    self.name,
+                    u.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                ))
+            })?;
             match seq.as_slice() {
                 [a, b] => Ok((*a, *b)),
                 _ => Err(PyValueError::new_err(format!(

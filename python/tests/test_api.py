@@ -68,6 +68,26 @@ def test_overrides_may_be_the_command_lines_strings():
         shepherd.load(set=["model.K1=3", 1.5])
 
 
+def test_numpy_scalars_are_the_numbers_they_hold():
+    # np.arange gives np.int64, which is no Python int; read as a float, an integer key
+    # refused it.
+    n, t_max = np.arange(20, 21)[0], np.float32(2.5)
+    assert shepherd.load(set={"scenario.n_sheep": n, "run.t_max": t_max, "output.csv": np.bool_(False)}).config == (
+        shepherd.load(set={"scenario.n_sheep": 20, "run.t_max": 2.5, "output.csv": False}).config
+    )
+    start = shepherd.load(set={"scenario.target_start": np.array([1, 3])}).config["scenario"]
+    assert start["target_start"] == [1.0, 3.0]
+
+
+def test_whole_number_arguments_are_checked(in_tmp):
+    for bad in (-1, 0, 1.5, True):
+        with pytest.raises(shepherd.ConfigError, match="jobs must be a whole number"):
+            shepherd.sweep(set={"sweep.seeds": [1, 1]}, jobs=bad, out=in_tmp / "s")
+    with pytest.raises(shepherd.ConfigError, match="record_failures must be a whole number ≥ 0"):
+        shepherd.sweep(set={"sweep.seeds": [1, 1]}, record_failures=-2, out=in_tmp / "s")
+    assert not (in_tmp / "s").exists()
+
+
 def test_arrays_are_the_csv_columns(in_tmp):
     exp = shepherd.load(set={"run.t_max": 20.0})
     run = exp.run(out=in_tmp, csv=True)
@@ -172,6 +192,8 @@ def test_a_registered_python_law_is_a_law_like_the_built_in_ones(cli_json):
     np.testing.assert_array_equal(by_name.sheep, by_function.sheep)
     with pytest.raises(shepherd.ConfigError, match="already registered"):
         shepherd.register_controller("behind_py", law=behind_factory())
+    with pytest.raises(shepherd.ConfigError, match="params k: the default must be a number"):
+        shepherd.register_controller("unused_py", law=behind_factory(), params={"k": "fast"})
     with pytest.raises(shepherd.ConfigError, match="no controller takes it") as e:
         shepherd.load(set={"controller.law": "behind_py", "controller.kk": 1.0})
     assert e.value.key == "controller.kk"
@@ -301,6 +323,8 @@ def test_an_exception_in_a_python_law_propagates_with_its_traceback():
 
     with pytest.raises(ValueError, match="must return"):
         shepherd.load().run(controller=lambda *a: (1.0, 2.0, 3.0))
+    with pytest.raises(ValueError, match="returned 'ab'; it must return"):
+        shepherd.load().run(controller=lambda *a: "ab")
 
 
 def test_ctrl_c_stops_the_run_with_its_files_finished(in_tmp):
