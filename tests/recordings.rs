@@ -320,6 +320,44 @@ fn sigkill_leaves_partial_files_that_recover_finishes() {
     assert_eq!(recovered["/metrics"].len(), m);
 }
 
+/// `recover` refuses a file that does not start as its format does (a wrong path, another
+/// program's file): one line, exit 2, nothing written, the file left as it was. A file cut
+/// inside its first bytes is a recording with no messages.
+#[test]
+fn recover_leaves_a_file_that_is_no_recording_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let junk: Vec<u8> = (0..4096u32)
+        .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+        .collect();
+    for (name, what) in [
+        (".a.rrd.partial", "not a Rerun recording"),
+        (".b.mcap.partial", "not an MCAP recording"),
+        (".c.csv.partial", "not a shepherd CSV recording"),
+    ] {
+        let bytes = if name.ends_with("csv.partial") {
+            b"time,value\n1,2\n".to_vec()
+        } else {
+            junk.clone()
+        };
+        std::fs::write(d.join(name), &bytes).unwrap();
+        let out = binary().arg("recover").arg(d.join(name)).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(what), "{err}");
+        assert_eq!(
+            std::fs::read(d.join(name)).unwrap(),
+            bytes,
+            "{name} is left as it was"
+        );
+    }
+    assert_eq!(std::fs::read_dir(d).unwrap().count(), 3, "nothing written");
+    std::fs::write(d.join(".e.rrd.partial"), b"RR").unwrap();
+    common::succeed(binary().arg("recover").arg(d.join(".e.rrd.partial")));
+    assert!(d.join("e.rrd").exists() && !d.join(".e.rrd.partial").exists());
+}
+
 #[test]
 fn ctrl_c_finishes_both_files_and_the_summary_says_interrupted() {
     let dir = tempfile::tempdir().unwrap();

@@ -7,7 +7,7 @@
 //! `.csv`: the complete rows.
 
 use std::fs::File;
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use super::partial::Partial;
@@ -71,7 +71,24 @@ pub fn recover(partial: &Path) -> Result<Recovered, Error> {
         ))
         .into());
     }
-    File::open(partial).map_err(bad)?;
+    // A file that does not start as the format does is not ours to finish (a wrong path, a
+    // damaged disk): refused, and left as it is. One cut inside its first bytes is.
+    let (magic, format): (&[u8], &str) = match ext {
+        "rrd" => (b"RRF2", "a Rerun"),
+        "mcap" => (b"\x89MCAP0\r\n", "an MCAP"),
+        _ => (b"t,", "a shepherd CSV"),
+    };
+    let mut head = Vec::with_capacity(magic.len());
+    File::open(partial)
+        .and_then(|f| f.take(magic.len() as u64).read_to_end(&mut head))
+        .map_err(bad)?;
+    if !magic.starts_with(&head) {
+        return Err(ConfigError::new(format!(
+            "{}: not {format} recording (it does not start as one); nothing written, the file is left as it is",
+            partial.display()
+        ))
+        .into());
+    }
     let (out, file) = claim(&target)?;
     let written = match ext {
         "rrd" => super::rrd_file::rewrite(partial, file, out.path(), true),
