@@ -810,8 +810,9 @@ impl Experiment {
         let d0 = min_pair_distance(&xs, &ys);
         if d0 <= self.collision_distance {
             return err(format!(
-                "two sheep start {d0:e} apart, not more than run.collision_distance = {} (Theorem 1 needs x_i(0) ≠ x_j(0))",
-                self.collision_distance
+                "two sheep start {} apart, not more than run.collision_distance = {} (Theorem 1 needs x_i(0) ≠ x_j(0))",
+                Num(d0),
+                Num(self.collision_distance)
             ));
         }
         let x_t = sheep[self.target];
