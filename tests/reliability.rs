@@ -317,6 +317,13 @@ fn a_one_sheep_sweep_runs_and_resumes() {
     let again = shepherd(dir.path(), &args);
     assert!(again.status.success(), "{}", stderr(&again));
     assert!(String::from_utf8_lossy(&again.stdout).contains("(0 now, 4 before)"));
+    // The banner counts the threads that work: no more than runs to do (at least one).
+    let many = shepherd(dir.path(), &[&args[..], &["-j", "64"]].concat());
+    assert!(
+        stderr(&many).contains("0 to do, 1 thread,"),
+        "{}",
+        stderr(&many)
+    );
 }
 
 #[test]

@@ -102,12 +102,16 @@ impl CompareOptions {
     /// The line a comparison starts with (after [`CompareOptions::check`] of its input).
     pub fn banner(&self, exp: &Experiment, jobs: usize) -> Result<String, Error> {
         let placements = self.check(exp)?.len();
+        // The threads that will work: no more than runs (the cells, the reference and its
+        // check on each placement).
+        let jobs = jobs.min((self.grid.len() + 2) * placements).max(1);
         Ok(format!(
-            "shepherd compare {}: N = {}, {} cells + reference and its check, on {placements} \
+            "shepherd compare {}: N = {}, {} cell{} + reference and its check, on {placements} \
              placement{}, {jobs} thread{}",
             exp.name,
             exp.n_sheep(),
             self.grid.len(),
+            if self.grid.len() == 1 { "" } else { "s" },
             if placements == 1 { "" } else { "s" },
             if jobs == 1 { "" } else { "s" },
         ))

@@ -426,6 +426,8 @@ impl SweepDef {
 
     /// The line a sweep starts with: what it runs, how much of it is left, where it goes.
     pub fn banner(&self, shard: (usize, usize), todo: usize, jobs: usize, out: &Path) -> String {
+        // The threads that will work: no more than runs to do.
+        let jobs = jobs.min(todo).max(1);
         let laws: Vec<&str> = self.controllers.iter().map(|l| l.as_str()).collect();
         let cells = if self.vary.is_empty() {
             String::new()
