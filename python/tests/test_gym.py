@@ -104,6 +104,13 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
     assert sum(d.sum() for d in v_done) >= n * 2  # the autoresets were exercised
 
 
+def test_a_vector_env_too_large_for_memory_is_an_error_not_an_abort():
+    # 10**12 slots are more than an address space holds, with any overcommit policy; the
+    # worker threads used to abort the interpreter failing to allocate them.
+    with pytest.raises(RuntimeError, match="cannot hold 1000000000000 episodes: not enough memory"):
+        sg.ShepherdingVectorEnv(num_envs=10**12)
+
+
 def test_make_vec_uses_the_rust_vector_env():
     envs = gymnasium.make_vec("shepherd/Shepherding-v0", num_envs=4,
                               vectorization_mode="vector_entry_point", set=SHORT)

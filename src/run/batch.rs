@@ -45,12 +45,22 @@ impl EpisodeBatch {
             let (first, end) = (k * n / w, (k + 1) * n / w);
             let (tx, rx): (Sender<Job>, Receiver<Job>) = channel();
             let count = end - first;
+            // A worker says whether it could make its slots (episodes are not `Send`, so it
+            // makes them itself): a batch too large for memory is an error of `new`, not an
+            // abort of the process in a worker thread.
+            let (made_tx, made_rx) = channel::<bool>();
             let handle = std::thread::Builder::new()
                 .name(format!("shepherd-episodes-{k}"))
                 .spawn(move || {
                     // The workers are the parallelism: one thread per episode.
                     crate::model::team::serial_here();
-                    let mut slots: Vec<Option<Episode>> = (0..count).map(|_| None).collect();
+                    let mut slots: Vec<Option<Episode>> = Vec::new();
+                    let made = slots.try_reserve_exact(count).is_ok();
+                    let _ = made_tx.send(made);
+                    if !made {
+                        return;
+                    }
+                    slots.resize_with(count, || None);
                     while let Some(job) = receive(&rx, spin) {
                         job(&mut slots, first);
                     }
@@ -60,6 +70,13 @@ impl EpisodeBatch {
                     }
                 })
                 .map_err(|e| Error::Worker(format!("cannot start a worker thread: {e}")))?;
+            if made_rx.recv() != Ok(true) {
+                drop(tx);
+                let _ = handle.join();
+                return Err(Error::Worker(format!(
+                    "cannot hold {n} episodes: not enough memory"
+                )));
+            }
             workers.push(Worker {
                 jobs: Some(tx),
                 handle: Some(handle),
