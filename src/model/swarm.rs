@@ -195,7 +195,7 @@ impl Swarm {
     /// bits on any number of threads.
     pub fn min_pair_distance(&self, xs: &[f64], ys: &[f64]) -> f64 {
         let n = xs.len();
-        let Some(team) = self.team(n).filter(|_| n >= CHUNKED_FROM) else {
+        let Some(team) = self.team(n) else {
             return min_pair_distance(xs, ys);
         };
         thread_local! {

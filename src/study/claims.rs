@@ -108,14 +108,10 @@ impl ClaimsOptions {
         // The largest of its studies: the Fig. 2 sweep (both laws on every size) or the
         // theorem runs.
         let per_seed = (2 * self.sizes.len()).max(self.theorem_sizes.len()) as u64;
-        if self.seeds.saturating_mul(per_seed) > super::MAX_RUNS {
-            return Err(ConfigError::new(format!(
-                "--seeds {}: {} runs; a study has at most {}",
-                self.seeds,
-                self.seeds.saturating_mul(per_seed),
-                super::MAX_RUNS
-            )));
-        }
+        super::check_runs(
+            &format!("--seeds {}", self.seeds),
+            self.seeds.saturating_mul(per_seed),
+        )?;
         for d in &self.threshold_dirs {
             let (def, _) = super::threshold::read_study(d)?;
             if def.key != "model.gamma1" {

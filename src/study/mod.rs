@@ -47,3 +47,14 @@ pub use ensemble::{Ensemble, WorkerScope};
 /// memory, so a range typed with a few digits too many is refused before it is expanded,
 /// instead of failing to allocate.
 pub const MAX_RUNS: u64 = 10_000_000;
+
+/// Refuses `what` (a sweep, a seed range) if it asks for more than [`MAX_RUNS`] runs; called
+/// before its task list is made.
+pub fn check_runs(what: &str, runs: u64) -> Result<(), crate::config::ConfigError> {
+    if runs > MAX_RUNS {
+        return Err(crate::config::ConfigError::new(format!(
+            "{what} asks for {runs} runs; a study has at most {MAX_RUNS} runs"
+        )));
+    }
+    Ok(())
+}

@@ -501,17 +501,5 @@ pub fn one_line(e: &clap::Error) -> String {
     }
     parts.push("see --help".into());
     // A line that ends in a colon introduces the next ("not provided: --until <UNTIL>").
-    let mut line = String::new();
-    for (k, part) in parts.iter().enumerate() {
-        if k > 0 {
-            let joint = if parts[k - 1].ends_with(':') {
-                " "
-            } else {
-                "; "
-            };
-            line.push_str(joint);
-        }
-        line.push_str(part);
-    }
-    line
+    parts.join("; ").replace(":; ", ": ")
 }

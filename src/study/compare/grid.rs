@@ -234,13 +234,7 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, ConfigError> {
             if b < a {
                 return Err(bad("the range is empty (A..B needs A ≤ B)"));
             }
-            if b - a >= crate::study::MAX_RUNS {
-                return Err(bad(&format!(
-                    "{} placements; a study has at most {} runs",
-                    (b - a).saturating_add(1),
-                    crate::study::MAX_RUNS
-                )));
-            }
+            crate::study::check_runs(&format!("--seeds {s}"), (b - a).saturating_add(1))?;
             (a..=b).collect()
         }
         None => s.split(',').map(num).collect::<Result<_, _>>()?,

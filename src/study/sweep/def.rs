@@ -13,7 +13,7 @@ use crate::config::{
 };
 use crate::error::Num;
 use crate::integrate::Method;
-use crate::study::MAX_RUNS;
+use crate::study::check_runs;
 
 /// The embedded default campaign (`experiments/fig2.toml`).
 pub const DEFAULT_SWEEP: &str = include_str!("../../../experiments/fig2.toml");
@@ -242,14 +242,9 @@ impl SweepDef {
         if sweep.controllers.is_empty() {
             return bad("sweep.controllers is empty");
         }
-        let seeds = match sweep.seeds.as_slice() {
-            [a, b] if b >= a && b - a >= MAX_RUNS => {
-                return bad(format!(
-                    "sweep.seeds = [{a}, {b}] asks for {} placements; a study has at most {MAX_RUNS} runs",
-                    (b - a).saturating_add(1)
-                ))
-            }
-            [a, b] if b >= a => (*a..=*b).collect::<Vec<u64>>(),
+        // The range, expanded once the number of runs is known to be within the limit.
+        let (first, last) = match sweep.seeds.as_slice() {
+            [a, b] if b >= a => (*a, *b),
             other => {
                 return bad(format!(
                     "sweep.seeds must be [first, last] with 0 ≤ first ≤ last, got {other:?}"
@@ -274,19 +269,13 @@ impl SweepDef {
             .collect();
         let vary = varied(&sweep.vary, !methods.is_empty())?;
         let sizes = dedup(sizes);
-        let runs = [
-            cell_count(&vary),
-            sizes.len(),
-            controllers.len(),
-            seeds.len(),
-        ]
-        .iter()
-        .fold(1u64, |p, &k| p.saturating_mul(k as u64));
-        if runs > MAX_RUNS {
-            return bad(format!(
-                "the sweep asks for {runs} runs (cells × sizes × laws × seeds); a study has at most {MAX_RUNS}"
-            ));
-        }
+        let runs = [cell_count(&vary), sizes.len(), controllers.len()]
+            .iter()
+            .fold((last - first).saturating_add(1), |p, &k| {
+                p.saturating_mul(k as u64)
+            });
+        check_runs("the sweep (cells × sizes × laws × seeds)", runs)?;
+        let seeds: Vec<u64> = (first..=last).collect();
         let cells = if vary.is_empty() {
             vec![base.clone()]
         } else {
