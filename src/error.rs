@@ -7,13 +7,12 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::run::SimError;
-
 /// Exit code: a checked condition fails (`check`), or a study could not compute its result.
 pub const EXIT_FAILED: u8 = 1;
 /// Exit code: bad input, usage or output location; found before any work, nothing written.
 pub const EXIT_BAD_INPUT: u8 = 2;
-/// Exit code: the run failed numerically (non-finite state, step limit, solver failure).
+/// Exit code: the run failed (non-finite state, step limit, solver failure, or its control
+/// law failed).
 pub const EXIT_NUMERICAL: u8 = 3;
 /// Exit code: an output could not be written (disk full, I/O error); nothing incomplete is
 /// left under a final name.
@@ -147,6 +146,15 @@ impl ObserveError {
     }
 }
 
+/// A run could not be carried out (not a failure of the run: those end in a summary, with a
+/// failing stop reason).
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// An observer failed, e.g. a file could not be written.
+    #[error("recording failed: {0}")]
+    Observer(#[from] ObserveError),
+}
+
 /// Everything a command can fail with.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -180,6 +188,15 @@ pub enum Error {
         /// Simulated time at which the run stopped.
         time: f64,
         /// What failed, and when.
+        message: String,
+    },
+    /// The run's control law failed at `time`: it raised or panicked, or returned a
+    /// non-finite velocity (its message names the law and says when).
+    #[error("the run failed: {message}")]
+    Law {
+        /// Simulated time at which the run stopped.
+        time: f64,
+        /// What the law did, and when.
         message: String,
     },
     /// Ctrl-C ended the work; what was finished is kept.
@@ -222,7 +239,7 @@ impl Error {
             Error::Config(_) | Error::Output { .. } => EXIT_BAD_INPUT,
             Error::Interrupted(_) => EXIT_INTERRUPTED,
             Error::Study(_) | Error::Worker(_) => EXIT_FAILED,
-            Error::Numerical { .. } => EXIT_NUMERICAL,
+            Error::Numerical { .. } | Error::Law { .. } => EXIT_NUMERICAL,
             // A recording that could not be written, to a file or to a viewer.
             Error::File(_) | Error::Sim(_) | Error::Observe(_) => EXIT_WRITE_FAILED,
         }

@@ -5,6 +5,8 @@
 //! diagnostics the driver needs at output times and events (V, e_y, sliding margin). Limits
 //! from outside the problem (steps, wall time, interrupts) are [`crate::run::Limits`].
 
+use std::cell::OnceCell;
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
 
 use serde::Serialize;
@@ -48,6 +50,49 @@ pub enum Mode {
     /// (ẏ = K1·ẋ_T for eq. `uy`).
     Sliding,
 }
+
+/// What went wrong inside the control law during a run. A run keeps the first one
+/// ([`LawFaults`]) and its stop reports it, so that a law's own failure is not taken for the
+/// integrator's (a NaN velocity otherwise shows up as step-size underflow).
+#[derive(Debug, Clone, PartialEq)]
+pub enum LawFault {
+    /// The law panicked at time `t` (the panic's message).
+    Panicked {
+        /// When.
+        t: f64,
+        /// The panic's message.
+        message: String,
+    },
+    /// The law returned the non-finite velocity `u` at a finite state at time `t`.
+    NonFinite {
+        /// When.
+        t: f64,
+        /// What it returned.
+        u: Vec2,
+    },
+}
+
+impl LawFault {
+    /// When it happened.
+    pub fn t(&self) -> f64 {
+        match self {
+            LawFault::Panicked { t, .. } | LawFault::NonFinite { t, .. } => *t,
+        }
+    }
+}
+
+/// A velocity a law returned, for messages: `NaN` when both components are, else both
+/// (`(NaN, 3)`).
+pub(crate) fn velocity_text(u: Vec2) -> String {
+    if u[0].is_nan() && u[1].is_nan() {
+        "NaN".to_string()
+    } else {
+        format!("({}, {})", u[0], u[1])
+    }
+}
+
+/// Where a run keeps the first [`LawFault`] (one per run, on the thread that integrates it).
+pub type LawFaults = OnceCell<LawFault>;
 
 /// A shepherding problem, ready to solve.
 #[derive(Debug, Clone)]
@@ -146,11 +191,53 @@ impl Problem {
 
     /// The shepherd's velocity under `mode`.
     pub fn shepherd_velocity(&self, state: &[f64], mode: Mode) -> Vec2 {
+        self.shepherd_velocity_at(0.0, state, mode, None)
+    }
+
+    /// [`Problem::shepherd_velocity`] at time `t`, the law's faults kept in `faults`.
+    pub fn shepherd_velocity_at(
+        &self,
+        t: f64,
+        state: &[f64],
+        mode: Mode,
+        faults: Option<&LawFaults>,
+    ) -> Vec2 {
         let c = self.control_input(state);
         match (mode, self.controller.surface()) {
             (Mode::Sliding, Some(s)) => s.equivalent_control(c.x_t, c.xdot_t),
-            _ => self.controller.control(&c),
+            _ => self.law(t, &c, faults),
         }
+    }
+
+    /// The law's velocity for `c` at time `t`. With `faults`, a panic of the law is caught and
+    /// kept there (the velocity is then NaN, so the run stops at once), as is a non-finite
+    /// velocity; without, a panic goes on unwinding.
+    pub fn law(&self, t: f64, c: &ControlInput<'_>, faults: Option<&LawFaults>) -> Vec2 {
+        let Some(faults) = faults else {
+            return self.controller.control(c);
+        };
+        let u = match catch_unwind(AssertUnwindSafe(|| self.controller.control(c))) {
+            Ok(u) => u,
+            Err(p) => {
+                let message = p
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| p.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "a panic without a message".into());
+                let _ = faults.set(LawFault::Panicked { t, message });
+                return [f64::NAN, f64::NAN];
+            }
+        };
+        // A law fed a non-finite state (an overflowing step) is not at fault.
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !finite(&u)
+            && finite(&[c.x_t, c.y, c.w_t, c.xdot_t].concat())
+            && finite(c.swarm.xs)
+            && finite(c.swarm.ys)
+        {
+            let _ = faults.set(LawFault::NonFinite { t, u });
+        }
+        u
     }
 
     /// The sliding margin |u_y| − |Dφ·ẋ_T| for a sliding-mode controller (for the paper's
@@ -185,6 +272,7 @@ impl Problem {
             problem: self,
             mode,
             held,
+            faults: None,
         }
     }
 }
@@ -196,6 +284,16 @@ pub struct ShepherdingRhs<'a> {
     mode: Mode,
     /// A held control (zero-order hold between sample instants).
     held: Option<Vec2>,
+    /// Where the law's faults are kept (a run's), if anywhere.
+    faults: Option<&'a LawFaults>,
+}
+
+impl<'a> ShepherdingRhs<'a> {
+    /// The same right-hand side, keeping the law's faults in `faults` ([`Problem::law`]).
+    pub fn watching(mut self, faults: &'a LawFaults) -> Self {
+        self.faults = Some(faults);
+        self
+    }
 }
 
 impl Rhs for ShepherdingRhs<'_> {
@@ -203,7 +301,7 @@ impl Rhs for ShepherdingRhs<'_> {
         self.problem.layout().len()
     }
 
-    fn eval(&self, _t: f64, state: &[f64], d: &mut [f64]) {
+    fn eval(&self, t: f64, state: &[f64], d: &mut [f64]) {
         let p = self.problem;
         let l = p.layout();
         let n = l.n;
@@ -219,17 +317,21 @@ impl Rhs for ShepherdingRhs<'_> {
         let u = match (self.held, self.mode, p.controller.surface()) {
             (Some(u), _, _) => u,
             (None, Mode::Sliding, Some(s)) => s.equivalent_control(x_t, xdot_t),
-            _ => p.controller.control(&ControlInput {
-                x_t,
-                y,
-                w_t,
-                xdot_t,
-                swarm: SwarmView {
-                    xs,
-                    ys,
-                    target: p.target,
+            _ => p.law(
+                t,
+                &ControlInput {
+                    x_t,
+                    y,
+                    w_t,
+                    xdot_t,
+                    swarm: SwarmView {
+                        xs,
+                        ys,
+                        target: p.target,
+                    },
                 },
-            }),
+                self.faults,
+            ),
         };
         dshepherd[0] = u[0];
         dshepherd[1] = u[1];

@@ -662,6 +662,7 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["compare", "--norm", "l7"], "--norm"),
         (&["merge", "--out", "m"], "required"),
         (&["recover", "afile"], "not a partial recording"),
+        (&["sweep", "--slurm-script", "2", "--fresh"], "drop --fresh"),
     ];
     let before = common::listing(d);
     for (args, needle) in cases {
@@ -685,6 +686,82 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         );
     }
     assert_eq!(common::listing(d), before, "nothing written for bad input");
+}
+
+/// `shepherd` as a user without root's powers: itself where the tests run as another user;
+/// as `nobody` (setpriv) where they run as root, who may write into any folder. `None` where
+/// neither is possible.
+fn shepherd_unprivileged(dir: &Path, args: &[&str]) -> Option<Output> {
+    let root = Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| o.stdout.starts_with(b"0\n"));
+    let mut c = if root {
+        let mut c = Command::new("setpriv");
+        c.args(["--reuid=65534", "--regid=65534", "--clear-groups"]);
+        c.arg(env!("CARGO_BIN_EXE_shepherd"));
+        c
+    } else {
+        Command::new(env!("CARGO_BIN_EXE_shepherd"))
+    };
+    c.args(args).current_dir(dir).output().ok()
+}
+
+#[test]
+fn an_existing_folder_that_cannot_be_written_is_exit_2_naming_the_folder() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // The user the binary runs as must reach the folder, and be refused only inside `ro`.
+    std::fs::set_permissions(d, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::fs::create_dir(d.join("ro")).unwrap();
+    std::fs::set_permissions(d.join("ro"), std::fs::Permissions::from_mode(0o555)).unwrap();
+    let cases: &[&[&str]] = &[
+        &["run", "--out", "ro", "--t-max", "1"],
+        &[
+            "sweep",
+            "--out",
+            "ro",
+            "--set",
+            "sweep.seeds=[1,1]",
+            "--set",
+            "run.t_max=1",
+        ],
+        &[
+            "threshold",
+            "--key",
+            "model.K1",
+            "--range",
+            "1.5,3",
+            "--until",
+            "reached",
+            "--seeds",
+            "1",
+            "--out",
+            "ro",
+        ],
+    ];
+    for args in cases {
+        let Some(out) = shepherd_unprivileged(d, args) else {
+            eprintln!("skipped: neither a user without root's powers nor setpriv to become one");
+            return;
+        };
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        let line = err.lines().last().unwrap_or_default();
+        assert!(
+            line.contains("cannot write into output folder ro")
+                && !line.contains(".partial")
+                && !line.contains(".shepherd.lock"),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    assert_eq!(
+        std::fs::read_dir(d.join("ro")).unwrap().count(),
+        0,
+        "nothing written"
+    );
 }
 
 /// The lines of `err` that start with `prefix`.

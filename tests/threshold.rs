@@ -192,7 +192,7 @@ fn the_study_writes_its_tables_and_plot() {
     )
     .unwrap();
     let ens = Ensemble::new(Some(2), Ensemble::no_interrupt());
-    let r = run_threshold(&def, dir.path(), &ens, true).unwrap();
+    let r = run_threshold(&def, dir.path(), &ens, true, false).unwrap();
     assert_eq!((r.total, r.ran), (4, 4));
     let t = csv(dir.path());
     assert_eq!(t.lines().count(), 5, "{t}");

@@ -42,7 +42,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
-from . import _shepherd
+from . import _fingerprint, _shepherd
 from ._shepherd import ConfigError, OutputError, SimulationError, StudyError
 
 __all__ = [
@@ -232,7 +232,7 @@ class Experiment:
         )
         run = Run(summary=_json.loads(summary), files=list(files), **arrays)
         if failure is not None:
-            err = SimulationError(f"the run failed numerically: {failure}")
+            err = SimulationError(failure)
             err.run = run  # type: ignore[attr-defined]
             err.time = run.summary["t_end"]  # type: ignore[attr-defined]
             raise err
@@ -285,9 +285,23 @@ def register_controller(
     values as keywords, it returns the law. ``params`` maps each parameter (the key
     ``controller.<param>``) to its default, or to ``(default, doc)``. A name already taken is
     refused with :class:`ConfigError`.
+
+    A sweep records the law's identity with its runs: the name, the parameter values and a
+    fingerprint of the function given (``law`` or ``factory``: its code, defaults, closure
+    and the module globals it names; ``shepherd._fingerprint`` says exactly what is hashed
+    and what cannot be seen), taken when the sweep starts. Resuming a folder whose runs were
+    made by a law of another fingerprint is refused.
     """
     if (law is None) == (factory is None):
         raise ConfigError("register_controller: give exactly one of law= and factory=")
+    # What a study records as the law's version: a fingerprint of the function given (see
+    # shepherd._fingerprint for what it covers), taken when the study starts.
+    given = law if law is not None else factory
+    declared_swarm = swarm
+
+    def fingerprint() -> str:
+        return _fingerprint.fingerprint(given, declared_swarm)
+
     if factory is None:
         fixed = law
 
@@ -304,7 +318,9 @@ def register_controller(
                 f"register_controller: params {key}: the default must be a number, got {first!r}"
             ) from None
         declared.append((key, default, doc or f"parameter of {name}"))
-    _shepherd.register_controller(name, factory, declared, swarm=swarm, describe=describe)
+    _shepherd.register_controller(
+        name, factory, declared, swarm=swarm, describe=describe, fingerprint=fingerprint
+    )
 
 
 def controllers() -> Dict[str, Dict[str, Any]]:
@@ -360,6 +376,7 @@ def sweep(
     out: Optional[PathLike] = None,
     record_failures: int = 0,
     progress: Union[bool, float] = True,
+    fresh: bool = False,
 ) -> Sweep:
     """Runs (or resumes) a sweep, as ``shepherd sweep``: the Fig. 2 campaign by default.
 
@@ -368,8 +385,14 @@ def sweep(
     ``record_failures`` records that many failed runs per group; ``progress`` draws the
     command line's progress bar on a terminal's stderr, and elsewhere (a notebook, a batch
     log) prints a plain line a minute, or every ``progress`` seconds if it is a number. A
-    folder that holds the same sweep is resumed; one that holds another is refused
-    (:class:`OutputError`).
+    folder that holds the same sweep is resumed; one that holds another, or runs of a law
+    whose identity differs (a Python law is told by a fingerprint of its function: see
+    :func:`register_controller`), is refused (:class:`OutputError`); ``fresh=True`` removes
+    the folder's records and starts over.
+
+    An exception raised by a Python law stops the sweep: the exception propagates with its
+    traceback, the folder's ``status.json`` says it is unfinished and which run failed, and
+    running the sweep again runs that run again.
     """
     folder, files, warnings = _shepherd.run_sweep(
         None if path is None else _os.fspath(path),
@@ -378,6 +401,7 @@ def sweep(
         out=None if out is None else _os.fspath(out),
         record_failures=_count("record_failures", record_failures, 0),
         progress=_progress_every(progress),
+        fresh=bool(fresh),
     )
     with open(_os.path.join(folder, "runs.jsonl")) as f:
         runs = [_json.loads(line) for line in f if line.strip()]

@@ -38,6 +38,8 @@ class Experiment:
     ) -> Tuple[str, Dict[str, Any], List[str], Optional[str]]: ...
 
 PROGRESS_EVERY: float
+#: Every stop reason: {"failure": bool, "complete": bool, "ends_episode": "terminated" | "truncated"}.
+STOP_REASONS: Dict[str, Dict[str, Any]]
 
 def load(
     path: Optional[str] = ..., set: Union[Dict[str, Any], str, Sequence[str], None] = ...
@@ -48,6 +50,7 @@ def register_controller(
     params: List[Tuple[str, float, str]],
     swarm: bool = ...,
     describe: str = ...,
+    fingerprint: Optional[Callable[[], str]] = ...,
 ) -> None: ...
 def controllers() -> List[Tuple[str, str, List[Tuple[str, float, str]]]]: ...
 def run_sweep(
@@ -57,6 +60,7 @@ def run_sweep(
     out: Optional[str] = ...,
     record_failures: int = ...,
     progress: Optional[float] = ...,
+    fresh: bool = ...,
 ) -> Tuple[str, List[str], List[str]]: ...
 def run_compare(
     experiment: Experiment,

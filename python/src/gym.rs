@@ -335,8 +335,9 @@ impl PyEpisodes {
             self.batch
                 .map(Arc::new(move |_, slot: &mut Option<Episode>| {
                     match slot.as_mut() {
-                        Some(e) => e.law_velocity(&name, &params).map_err(Error::from),
-                        None => Ok([f64::NAN, f64::NAN]),
+                        Some(e) => e.law_velocity(&name, &params),
+                        // A slot with no episode yet stands still.
+                        None => Ok([0.0, 0.0]),
                     }
                 }))
         });

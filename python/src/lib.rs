@@ -72,7 +72,7 @@ fn to_py(py: Python<'_>, e: Error) -> PyErr {
             let _ = err.value(py).setattr("path", path);
             err
         }
-        Error::Numerical { time, .. } => {
+        Error::Numerical { time, .. } | Error::Law { time, .. } => {
             let err = SimulationError::new_err(msg);
             let _ = err.value(py).setattr("time", time);
             err
@@ -355,11 +355,7 @@ impl PyExperiment {
         }
         let r = result.map_err(|e| to_py(py, e))?;
         let summary = serde_json::to_string(&r.summary).expect("a summary serialises");
-        let failure = r
-            .summary
-            .stop_reason
-            .is_failure()
-            .then(|| r.summary.failure.clone().unwrap_or_default());
+        let failure = r.summary.failure_error().map(|e| e.to_string());
         let files = PyList::new(py, r.files.iter().map(|p| p.display().to_string()))?;
         let arrays = PyDict::new(py);
         if let Some(trace) = &r.trace {
@@ -497,7 +493,8 @@ impl PyController {
     }
 
     fn take_error(&self) -> Option<PyErr> {
-        self.error.lock().unwrap_or_else(|e| e.into_inner()).take()
+        let mut slot = self.error.lock().unwrap_or_else(|e| e.into_inner());
+        slot.take().map(|(e, _)| e)
     }
 
     /// The (N, 2) positions as the read-only array this controller reuses at every call:
@@ -578,19 +575,41 @@ impl Controller for PyController {
         {
             return [f64::NAN, f64::NAN];
         }
-        match Python::attach(|py| self.call(py, s)) {
+        match Python::attach(|py| self.call(py, s).map_err(|e| (exception_text(py, &e), e))) {
             Ok(u) => u,
-            Err(e) => {
+            Err((what, e)) => {
                 let mut slot = self.error.lock().unwrap_or_else(|e| e.into_inner());
-                slot.get_or_insert(e);
+                slot.get_or_insert((e, what));
                 [f64::NAN, f64::NAN]
             }
         }
     }
+
+    fn failure(&self) -> Option<String> {
+        let slot = self.error.lock().unwrap_or_else(|e| e.into_inner());
+        slot.as_ref().map(|(_, what)| what.clone())
+    }
 }
 
-/// Where a Python law keeps the first exception it raised.
-type ErrorSlot = Arc<Mutex<Option<PyErr>>>;
+/// An exception as its type and message, `ValueError: …` (what a run's stop names).
+fn exception_text(py: Python<'_>, e: &PyErr) -> String {
+    let kind = e
+        .get_type(py)
+        .name()
+        .map_or_else(|_| "exception".to_string(), |n| n.to_string());
+    let text = e
+        .value(py)
+        .str()
+        .map_or_else(|_| String::new(), |s| s.to_string());
+    if text.is_empty() {
+        kind
+    } else {
+        format!("{kind}: {text}")
+    }
+}
+
+/// Where a Python law keeps the first exception it raised, with its type and message.
+type ErrorSlot = Arc<Mutex<Option<(PyErr, String)>>>;
 
 /// A law's parameters as Python sees them: (key, default, doc).
 type ParamRow = (String, f64, String);
@@ -606,6 +625,7 @@ fn take_law_error() -> Option<PyErr> {
     slots
         .iter()
         .find_map(|s| s.lock().unwrap_or_else(|e| e.into_inner()).take())
+        .map(|(e, _)| e)
 }
 
 fn clear_law_errors() {
@@ -616,9 +636,10 @@ fn clear_law_errors() {
 }
 
 /// Registers a Python law under `name`, with parameters {key: (default, doc)}; `factory`
-/// is called with the parameter values as keywords and returns the law for one run.
+/// is called with the parameter values as keywords and returns the law for one run;
+/// `fingerprint()` gives the law's version each time a study asks for it.
 #[pyfunction]
-#[pyo3(signature = (name, factory, params, swarm=false, describe=String::new()))]
+#[pyo3(signature = (name, factory, params, swarm=false, describe=String::new(), fingerprint=None))]
 fn register_controller(
     py: Python<'_>,
     name: String,
@@ -626,6 +647,7 @@ fn register_controller(
     params: Vec<ParamRow>,
     swarm: bool,
     describe: String,
+    fingerprint: Option<Py<PyAny>>,
 ) -> PyResult<()> {
     if !factory.is_callable() {
         return Err(ConfigError::new_err(format!(
@@ -664,6 +686,16 @@ fn register_controller(
             }) as Arc<dyn Controller>)
         })
     });
+    let law = match fingerprint {
+        Some(f) => law.with_version_fn(move || {
+            Python::attach(|py| {
+                f.call0(py)
+                    .and_then(|v| v.extract::<String>(py))
+                    .unwrap_or_else(|e| format!("python, not fingerprinted: {}", exception_text(py, &e)))
+            })
+        }),
+        None => law,
+    };
     control::register(Arc::new(law)).map_err(|e| config_err(py, e))?;
     py_law_errors()
         .lock()
@@ -692,7 +724,8 @@ fn controllers() -> Vec<(String, String, Vec<ParamRow>)> {
 
 /// Runs (or resumes) a sweep into `out`; returns the folder and the files written.
 #[pyfunction]
-#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None))]
+#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None, fresh=false))]
+#[allow(clippy::too_many_arguments)]
 fn run_sweep(
     py: Python<'_>,
     path: Option<PathBuf>,
@@ -701,6 +734,7 @@ fn run_sweep(
     out: Option<PathBuf>,
     record_failures: usize,
     progress: Option<f64>,
+    fresh: bool,
 ) -> PyResult<(String, Vec<String>, Vec<String>)> {
     if jobs == Some(0) {
         return Err(ConfigError::new_err("jobs must be at least 1"));
@@ -713,7 +747,12 @@ fn run_sweep(
     let mode = progress_mode(progress)?;
     let report = detached(py, |flag| {
         let ensemble = python_ensemble(jobs, flag).with_progress(def.name.clone(), mode);
-        sweep::open(&def, &out, (1, 1)).and_then(|o| o.run(&ensemble, record_failures))
+        let opened = if fresh {
+            sweep::open_fresh(&def, &out, (1, 1))
+        } else {
+            sweep::open(&def, &out, (1, 1))
+        };
+        opened.and_then(|o| o.run(&ensemble, record_failures))
     })?;
     if let Some(e) = take_law_error() {
         return Err(e);
@@ -839,6 +878,25 @@ fn run_compare(
     ))
 }
 
+/// Every stop reason and what it means, from the one place that says (`StopReason`):
+/// {name: {"failure": bool, "complete": bool, "ends_episode": "terminated" | "truncated"}}.
+fn stop_reasons(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    use shepherd::run::{EpisodeEnd, StopReason};
+    let all = PyDict::new(py);
+    for r in StopReason::ALL {
+        let d = PyDict::new(py);
+        d.set_item("failure", r.is_failure())?;
+        d.set_item("complete", r.is_complete())?;
+        let end = match r.ends_episode_as() {
+            EpisodeEnd::Terminated => "terminated",
+            EpisodeEnd::Truncated => "truncated",
+        };
+        d.set_item("ends_episode", end)?;
+        all.set_item(r.as_str(), d)?;
+    }
+    Ok(all)
+}
+
 /// The version of the native module (the crate's).
 #[pyfunction]
 fn version() -> &'static str {
@@ -867,6 +925,7 @@ fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "PROGRESS_EVERY",
         shepherd::observe::PROGRESS_EVERY.as_secs_f64(),
     )?;
+    m.add("STOP_REASONS", stop_reasons(py)?)?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add("OutputError", py.get_type::<OutputError>())?;

@@ -18,6 +18,8 @@ mod lyapunov;
 
 use std::collections::BTreeMap;
 use std::fmt::Debug;
+
+use serde::{Deserialize, Serialize};
 use std::sync::{Arc, OnceLock, RwLock};
 
 pub use farthest::Farthest;
@@ -119,7 +121,8 @@ pub trait Controller: Debug + Send + Sync {
     fn name(&self) -> &str;
 
     /// The shepherd velocity u_y. A law that is not defined at a state returns NaN there: the
-    /// run then stops as `non_finite` at that time.
+    /// run then stops as `controller_non_finite` at that time (a panic stops it as
+    /// `controller_error`).
     fn control(&self, s: &ControlInput<'_>) -> Vec2;
 
     /// A sliding-mode law's surface; `None` (the default) for laws without one, which are
@@ -132,6 +135,14 @@ pub trait Controller: Debug + Send + Sync {
     /// this state. The ideal-sliding dynamics stay on the surface while the sliding margin
     /// |u_y| − |Dφ·ẋ_T| ≥ 0. `None` for laws without a sliding surface.
     fn sliding_gain(&self, _s: &ControlInput<'_>) -> Option<f64> {
+        None
+    }
+
+    /// A failure the law reports itself, once it has failed: a Python law keeps the exception
+    /// it raised (`"ValueError: …"`) and returns NaN from then on. The run then stops as
+    /// `controller_error` with this message instead of as the integrator's failure that the
+    /// NaN would cause. `None` (the default) for laws that cannot fail so.
+    fn failure(&self) -> Option<String> {
         None
     }
 }
@@ -221,6 +232,73 @@ impl ParamValues {
     }
 }
 
+/// The version of the built-in laws: this crate's.
+pub const BUILTIN_VERSION: &str = concat!("shepherd ", env!("CARGO_PKG_VERSION"));
+
+/// What a law that declares no version gives ([`ControlLaw::version`]).
+pub const UNVERSIONED: &str = "unversioned";
+
+/// What a study records of a law, to tell whether the runs a folder holds are this law's: its
+/// name, the version it declares ([`ControlLaw::version`]: the crate's for the built-in laws,
+/// a fingerprint of the function for a Python law) and its parameter values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LawIdentity {
+    /// The registered name.
+    pub name: String,
+    /// Its declared version or fingerprint.
+    pub version: String,
+    /// Its parameter values (`controller.<key>`, defaults filled in).
+    pub params: BTreeMap<String, f64>,
+}
+
+impl LawIdentity {
+    /// The identity of `law` with parameter values `values`.
+    pub fn of(law: &dyn ControlLaw, values: &ParamValues) -> Self {
+        LawIdentity {
+            name: law.name().to_string(),
+            version: law.version(),
+            params: values.iter().map(|(k, v)| (k.to_string(), v)).collect(),
+        }
+    }
+}
+
+impl std::fmt::Display for LawIdentity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({}", self.name, self.version)?;
+        for (k, v) in &self.params {
+            write!(f, ", {k} = {v}")?;
+        }
+        f.write_str(")")
+    }
+}
+
+/// Why records made with the laws `recorded` are not runs of the laws `now` (`None`: they
+/// are): the first law of `now` whose identity differs, with both. Records that name no
+/// identity at all (a folder written before studies recorded them) pass for the built-in laws
+/// only, which were this crate's.
+pub fn identity_mismatch(recorded: &[LawIdentity], now: &[LawIdentity]) -> Option<String> {
+    for law in now {
+        match recorded.iter().find(|r| r.name == law.name) {
+            Some(r) if r == law => {}
+            Some(r) => {
+                return Some(format!(
+                    "its runs of law {} were made by {r}, this one is {law}",
+                    law.name
+                ))
+            }
+            None if recorded.is_empty() && law.version == BUILTIN_VERSION => {}
+            None => {
+                return Some(format!(
+                    "it does not record which {} made its runs (written before studies \
+                     recorded their laws), this one is {law}",
+                    law.name
+                ))
+            }
+        }
+    }
+    None
+}
+
 /// A named law: what `[controller] law = "name"` selects. Register one with [`register`].
 pub trait ControlLaw: Debug + Send + Sync {
     /// The name in experiment files, summaries and studies (letters, digits, `_`, `-`).
@@ -237,6 +315,16 @@ pub trait ControlLaw: Debug + Send + Sync {
         values: &ParamValues,
         ctx: &LawContext,
     ) -> Result<Arc<dyn Controller>, ConfigError>;
+
+    /// Which version of the law this is: studies record it with the runs they keep, and a
+    /// resumed or merged study whose law's version differs from its records' refuses them.
+    /// Give one for a law of your own, and change it when its behaviour changes; the default
+    /// is [`UNVERSIONED`] (the name and parameter values are then all a study can compare).
+    /// The built-in laws give [`BUILTIN_VERSION`]; a Python law gives a fingerprint of its
+    /// function, taken when asked (so a change to what it reads shows).
+    fn version(&self) -> String {
+        UNVERSIONED.to_string()
+    }
 }
 
 /// What a law is built for, besides its own parameters.
@@ -252,6 +340,9 @@ pub struct LawContext {
 pub type BuildFn =
     dyn Fn(&ParamValues, &LawContext) -> Result<Arc<dyn Controller>, ConfigError> + Send + Sync;
 
+/// How a [`FnLaw`] tells its version ([`ControlLaw::version`]).
+pub type VersionFn = dyn Fn() -> String + Send + Sync;
+
 /// A law given by its name, description, parameters and a function that builds its
 /// controller: the built-in laws are these, and it is the shortest way to write one.
 pub struct FnLaw {
@@ -259,6 +350,7 @@ pub struct FnLaw {
     describe: String,
     params: Vec<Param>,
     build: Box<BuildFn>,
+    version: Box<VersionFn>,
 }
 
 impl FnLaw {
@@ -277,7 +369,21 @@ impl FnLaw {
             describe: describe.into(),
             params,
             build: Box::new(build),
+            version: Box::new(|| UNVERSIONED.to_string()),
         }
+    }
+
+    /// The same law, declaring `version` ([`ControlLaw::version`]).
+    pub fn with_version(self, version: &str) -> Self {
+        let v = version.to_string();
+        self.with_version_fn(move || v.clone())
+    }
+
+    /// The same law, telling its version by calling `version` each time it is asked (a
+    /// fingerprint of something that may change, such as a Python function).
+    pub fn with_version_fn(mut self, version: impl Fn() -> String + Send + Sync + 'static) -> Self {
+        self.version = Box::new(version);
+        self
     }
 }
 
@@ -304,6 +410,9 @@ impl ControlLaw for FnLaw {
     ) -> Result<Arc<dyn Controller>, ConfigError> {
         (self.build)(values, ctx)
     }
+    fn version(&self) -> String {
+        (self.version)()
+    }
 }
 
 type Registry = RwLock<Vec<Arc<dyn ControlLaw>>>;
@@ -315,11 +424,9 @@ fn registry() -> &'static Registry {
 
 /// The laws this crate defines, in the order they are registered before any other.
 pub fn builtin() -> Vec<Arc<dyn ControlLaw>> {
-    vec![
-        Arc::new(lyapunov::law()) as Arc<dyn ControlLaw>,
-        Arc::new(farthest::law()),
-        Arc::new(lyapunov::sampled_law()),
-    ]
+    [lyapunov::law(), farthest::law(), lyapunov::sampled_law()]
+        .map(|l| Arc::new(l.with_version(BUILTIN_VERSION)) as Arc<dyn ControlLaw>)
+        .into()
 }
 
 fn is_law_name(s: &str) -> bool {

@@ -82,6 +82,9 @@ pub enum Dash {
     Dotted,
     /// No line: the points alone (a strip plot).
     Points,
+    /// No line and no points: each point's bar alone, drawn wide (intervals, such as the
+    /// windows where an outcome holds).
+    Bars,
 }
 
 impl Dash {
@@ -100,6 +103,7 @@ impl Dash {
             Dash::Dashed => "dashed",
             Dash::Dotted => "dotted",
             Dash::Points => "points",
+            Dash::Bars => "bars",
         }
     }
 }
@@ -572,11 +576,22 @@ fn draw_lines<DB: DrawingBackend>(
                 let style = color.stroke_width(2);
                 // (dash, gap) in pixels along the curve, and in the legend's short sample.
                 let pattern = match c.dash {
-                    Dash::Solid | Dash::Points => None,
+                    Dash::Solid | Dash::Points | Dash::Bars => None,
                     Dash::Dashed => Some(((8, 5), (5, 3))),
                     Dash::Dotted => Some(((2, 4), (2, 3))),
                 };
-                if c.dash == Dash::Points {
+                if c.dash == Dash::Bars {
+                    // The legend's sample is a short bar; the bars are drawn below.
+                    chart
+                        .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+                        .label(c.label.as_str())
+                        .legend(move |(x, y)| {
+                            PathElement::new(
+                                [(x + 11, y - 6), (x + 11, y + 6)],
+                                color.stroke_width(4),
+                            )
+                        });
+                } else if c.dash == Dash::Points {
                     chart
                         .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?
                         .label(c.label.as_str())
@@ -603,13 +618,15 @@ fn draw_lines<DB: DrawingBackend>(
                     chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
                 }
                 let ok = |v: f64| v.is_finite() && (!plot.log_y || v > 0.0);
+                let width = if c.dash == Dash::Bars { 4 } else { 1 };
                 let bars = c
                     .points
                     .iter()
                     .zip(&c.bars)
                     .filter_map(|(&(x, _), &(lo, hi))| {
-                        (x.is_finite() && ok(lo) && ok(hi) && (!plot.log_x || x > 0.0))
-                            .then(|| PathElement::new([(x, lo), (x, hi)], color.stroke_width(1)))
+                        (x.is_finite() && ok(lo) && ok(hi) && (!plot.log_x || x > 0.0)).then(|| {
+                            PathElement::new([(x, lo), (x, hi)], color.stroke_width(width))
+                        })
                     });
                 chart.draw_series(bars)?;
             }

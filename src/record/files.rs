@@ -140,7 +140,7 @@ fn claim(
                 }
                 Err(e) => {
                     got.iter().flatten().for_each(|(p, _)| p.discard());
-                    return Err(e.into());
+                    return Err(unwritable(dir, e));
                 }
             }
         }
@@ -197,6 +197,24 @@ fn speaks_http2(stream: &mut std::net::TcpStream, timeout: std::time::Duration) 
         && stream.write_all(&SETTINGS).is_ok()
         && stream.read_exact(&mut head).is_ok()
         && head[3] == 4
+}
+
+/// The error of a file that could not be made in the output folder `dir` before any work
+/// (a claimed partial file, a lock): the folder cannot be written into, an unusable output
+/// location named as the folder the user gave (not the hidden file), unless the disk is full
+/// (a failure to write, as during the work).
+pub(crate) fn unwritable(dir: &Path, e: FileError) -> Error {
+    if e.is_disk_full() {
+        return e.into();
+    }
+    Error::output(
+        dir,
+        format!(
+            "cannot write into output folder {}: {}",
+            dir.display(),
+            e.source
+        ),
+    )
 }
 
 /// Refuses a path that exists but is not a folder (before any work is done).

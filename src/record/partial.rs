@@ -210,7 +210,12 @@ impl FolderLock {
                         }
                     }
                 }
-                Err(e) => return Err(FileError::new("create", &path, e).into()),
+                Err(e) => {
+                    return Err(super::files::unwritable(
+                        dir,
+                        FileError::new("create", &path, e),
+                    ))
+                }
             }
         }
         Err(Error::output(

@@ -13,7 +13,9 @@ use crate::control::norm;
 use crate::integrate::{IntegrateError, Integrator, Rhs};
 use crate::model::Vec2;
 use crate::observe::{Observer, RunMeta, Sample, SampleKind};
-use crate::problem::{Mode, Problem, ShepherdDynamics, ShepherdingRhs};
+use crate::problem::{
+    velocity_text, LawFault, LawFaults, Mode, Problem, ShepherdDynamics, ShepherdingRhs,
+};
 
 /// Counts evaluations so every method reports them the same way.
 struct Counted<'a> {
@@ -111,6 +113,8 @@ pub(crate) enum Hold {
 pub(crate) struct RunState {
     watch: Watch,
     count: Cell<u64>,
+    /// The first fault of the control law (a panic, a non-finite velocity), if any.
+    faults: LawFaults,
     sliding_tol: Option<f64>,
     wall: Instant,
     mode: Mode,
@@ -148,8 +152,11 @@ impl RunState {
             ShepherdDynamics::IdealSliding { tol } if problem.sample_period.is_none() => Some(tol),
             _ => None,
         };
+        let faults = LawFaults::new();
         let held = match (problem.sample_period, hold) {
-            (Some(_), Hold::Law) => Some(problem.shepherd_velocity(&problem.initial, Mode::Raw)),
+            (Some(_), Hold::Law) => {
+                Some(problem.shepherd_velocity_at(0.0, &problem.initial, Mode::Raw, Some(&faults)))
+            }
             // Until the caller's first velocity, the shepherd stands (what t = 0 records).
             (_, Hold::Caller) => Some([0.0, 0.0]),
             (None, Hold::Law) => None,
@@ -157,6 +164,7 @@ impl RunState {
         RunState {
             watch: Watch::new(problem, limits, sliding_tol),
             count: Cell::new(0),
+            faults,
             sliding_tol,
             wall: Instant::now(),
             mode: Mode::Raw,
@@ -321,14 +329,20 @@ impl<'a> Driver<'a> {
             t_sample.map_or(t_output, |ts| ts.min(t_output))
         };
         let rhs = Counted {
-            rhs: p.rhs_held(self.s.mode, self.s.held),
+            rhs: p
+                .rhs_held(self.s.mode, self.s.held)
+                .watching(&self.s.faults),
             count: &self.s.count,
         };
-        let watch = &mut self.s.watch;
+        let (watch, faults) = (&mut self.s.watch, &self.s.faults);
         let advanced = self.integ.advance(&rhs, t_target, &mut |t, y| {
             // `|`, not `||`: the watch checks every step.
-            watch.check(p, y) | (dense && t >= t_output && t < t_target)
+            watch.check(p, y) | law_failed(p, faults) | (dense && t >= t_output && t < t_target)
         });
+        if advanced.is_ok() && law_failed(p, &self.s.faults) {
+            // The step ran with a law that failed: it is not kept (the stop names the law).
+            return self.stop(Ending::new(At::StepStart, StopReason::ControllerError, ""));
+        }
         if let Err(e) = advanced {
             let msg = e.to_string();
             let failure = format!("{} failed: {msg}", self.integ.name());
@@ -363,7 +377,12 @@ impl<'a> Driver<'a> {
             // A new control value from here on (the law's, or the caller's before the next
             // advance): the RHS jumps, so the integrator restarts.
             if self.s.hold == Hold::Law {
-                self.s.held = Some(p.shepherd_velocity(&self.s.state, Mode::Raw));
+                self.s.held = Some(p.shepherd_velocity_at(
+                    self.s.t,
+                    &self.s.state,
+                    Mode::Raw,
+                    Some(&self.s.faults),
+                ));
             }
             self.s.next_sample += 1;
         }
@@ -476,7 +495,9 @@ impl<'a> Driver<'a> {
         let (e_start, tol) = (self.s.watch.e_start, self.s.sliding_tol.unwrap_or(0.0));
         let tol_t = 4.0 * f64::EPSILON * tb.abs().max(1.0);
         let rhs = Counted {
-            rhs: p.rhs_held(self.s.mode, self.s.held),
+            rhs: p
+                .rhs_held(self.s.mode, self.s.held)
+                .watching(&self.s.faults),
             count: &self.s.count,
         };
         let mut first: Option<(f64, Located)> = None;
@@ -513,7 +534,10 @@ impl<'a> Driver<'a> {
             self.s.located.copy_from_slice(ya);
         } else {
             let rhs = Counted {
-                rhs: self.problem.rhs_held(self.s.mode, self.s.held),
+                rhs: self
+                    .problem
+                    .rhs_held(self.s.mode, self.s.held)
+                    .watching(&self.s.faults),
                 count: &self.s.count,
             };
             self.integ.state_at(&rhs, t_star, &mut self.s.located)?;
@@ -590,7 +614,7 @@ impl<'a> Driver<'a> {
             reason,
             message,
             failure,
-        } = e;
+        } = self.blame_law(e);
         match at {
             At::Current => {
                 self.s.t = self.integ.t();
@@ -608,6 +632,54 @@ impl<'a> Driver<'a> {
         }
         self.event(EventKind::Stop(reason), message)?;
         Ok(Flow::Stop(Stop { reason, failure }))
+    }
+
+    /// An ending that the law caused, told as the law's: a failure it reported or a panic
+    /// (`controller_error`), or a non-finite velocity (`controller_non_finite`), in place of
+    /// the integrator's failure that followed from it (a NaN velocity shows as step-size
+    /// underflow, or a non-finite state).
+    fn blame_law(&self, e: Ending) -> Ending {
+        let caused = matches!(
+            e.reason,
+            StopReason::NonFinite | StopReason::SolverFailure | StopReason::ControllerError
+        );
+        if !caused {
+            return e;
+        }
+        let p = self.problem;
+        let name = p.controller.name();
+        let fault = self.s.faults.get();
+        let (reason, message) = match (p.controller.failure(), fault) {
+            (Some(f), fault) => {
+                let t = fault.map_or(self.s.t, LawFault::t);
+                (
+                    StopReason::ControllerError,
+                    format!("law {name} raised {f} at t = {t}"),
+                )
+            }
+            (None, Some(LawFault::Panicked { t, message })) => (
+                StopReason::ControllerError,
+                format!("law {name} panicked at t = {t}: {message}"),
+            ),
+            (None, Some(LawFault::NonFinite { t, u })) => {
+                let (_, last_finite) = self.integ.step_start();
+                (
+                    StopReason::ControllerNonFinite,
+                    format!(
+                        "law {name} returned {} at t = {t}{}",
+                        velocity_text(*u),
+                        singular_hint(p, last_finite)
+                    ),
+                )
+            }
+            (None, None) => return e,
+        };
+        Ending {
+            reason,
+            failure: Some(message.clone()),
+            message,
+            ..e
+        }
     }
 
     /// The summary; the observer finishes its files with it.
@@ -665,10 +737,9 @@ impl<'a> Driver<'a> {
             target_distance: p.target_distance(state),
             tracking_error: norm(p.tracking_error(state)),
             min_pair_distance: min_pair,
-            shepherd_velocity: self
-                .s
-                .held
-                .unwrap_or_else(|| p.shepherd_velocity(state, self.s.mode)),
+            shepherd_velocity: self.s.held.unwrap_or_else(|| {
+                p.shepherd_velocity_at(self.s.t, state, self.s.mode, Some(&self.s.faults))
+            }),
             sliding_margin: (self.s.mode == Mode::Sliding)
                 .then(|| p.sliding_margin(state))
                 .flatten(),
@@ -707,6 +778,12 @@ impl<'a> Driver<'a> {
             }
         )
     }
+}
+
+/// Whether the law has failed in a way that ends the run however its steps go: it panicked,
+/// or it reports a failure of its own (a Python exception).
+fn law_failed(p: &Problem, faults: &LawFaults) -> bool {
+    matches!(faults.get(), Some(LawFault::Panicked { .. })) || p.controller.failure().is_some()
 }
 
 fn describe_component(i: usize, n: usize, target: usize) -> String {

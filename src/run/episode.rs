@@ -20,7 +20,7 @@ use crate::error::{ConfigError, Error};
 use crate::integrate::Integrator;
 use crate::model::{min_pair_distance, Vec2};
 use crate::observe::Observer;
-use crate::problem::{Problem, ShepherdDynamics};
+use crate::problem::{velocity_text, Problem, ShepherdDynamics};
 use crate::record::{Outputs, RunFiles};
 
 /// How an episode is made: the experiment (its placement already chosen), the control
@@ -249,11 +249,13 @@ impl Episode {
     /// The velocity the registered law `name` (with `params`, defaults for the rest) would
     /// command now, built for this episode's model and control period: the baselines a
     /// learned policy is scored against act through this.
+    /// A law that returns a non-finite velocity is an error ([`Error::Law`]) that says so,
+    /// not a number the episode would go on with.
     pub fn law_velocity(
         &mut self,
         name: &str,
         params: &BTreeMap<String, f64>,
-    ) -> Result<Vec2, ConfigError> {
+    ) -> Result<Vec2, Error> {
         let c = match self.laws.iter().find(|(n, p, _)| n == name && p == params) {
             Some((_, _, c)) => c.clone(),
             None => {
@@ -271,6 +273,17 @@ impl Episode {
                 c
             }
         };
-        Ok(c.control(&self.problem.control_input(&self.s.state)))
+        let u = c.control(&self.problem.control_input(&self.s.state));
+        if u.iter().all(|v| v.is_finite()) {
+            return Ok(u);
+        }
+        Err(Error::Law {
+            time: self.s.t,
+            message: format!(
+                "law {name} returned {} at t = {}",
+                velocity_text(u),
+                self.s.t
+            ),
+        })
     }
 }

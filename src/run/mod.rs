@@ -34,10 +34,11 @@ use std::sync::Arc;
 pub use batch::{EpisodeBatch, SlotFn};
 pub use episode::{Episode, EpisodeSpec, Snapshot};
 pub use experiment::{run_experiment, Keep, RunRequest, RunResult};
-pub use summary::{Event, EventKind, SolverStats, StopReason, Summary};
+pub use summary::{EpisodeEnd, Event, EventKind, SolverStats, StopReason, Summary};
 
+pub use crate::error::SimError;
 use crate::integrate::Integrator;
-use crate::observe::{ObserveError, Observer};
+use crate::observe::Observer;
 use crate::problem::Problem;
 use driver::{Driver, Flow, Hold, RunState};
 
@@ -52,14 +53,6 @@ pub struct Limits {
     pub max_wall: Option<f64>,
     /// Set (e.g. by a Ctrl-C handler) to end the run as `interrupted`.
     pub interrupt: Option<Arc<AtomicBool>>,
-}
-
-/// A run could not be carried out (not a numerical failure: those end in a [`Summary`]).
-#[derive(Debug, thiserror::Error)]
-pub enum SimError {
-    /// An observer failed, e.g. a file could not be written.
-    #[error("recording failed: {0}")]
-    Observer(#[from] ObserveError),
 }
 
 /// Solve `problem` with `integrator` under `limits`, reporting to `observer`.

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::Error;
 use crate::model::Vec2;
 use crate::names::named_enum;
 
@@ -25,6 +26,11 @@ named_enum! {
         Interrupted = "interrupted",
         /// The wall-time budget ran out.
         WallLimit = "wall_limit",
+        /// The control law failed: it raised (a Python exception) or panicked. A study stops
+        /// at such a run instead of recording it.
+        ControllerError = "controller_error",
+        /// The control law returned a non-finite velocity at a finite state.
+        ControllerNonFinite = "controller_non_finite",
     }
 }
 
@@ -34,7 +40,11 @@ impl StopReason {
     pub fn is_failure(&self) -> bool {
         matches!(
             self,
-            StopReason::NonFinite | StopReason::MaxSteps | StopReason::SolverFailure
+            StopReason::NonFinite
+                | StopReason::MaxSteps
+                | StopReason::SolverFailure
+                | StopReason::ControllerError
+                | StopReason::ControllerNonFinite
         )
     }
 
@@ -45,6 +55,28 @@ impl StopReason {
             StopReason::TargetReached | StopReason::TMax | StopReason::Collision
         )
     }
+
+    /// How an episode that stops for this reason ends, in Gymnasium's terms: `terminated` where
+    /// the run reached a state it cannot go on from (the target in, a collision, a failure),
+    /// `truncated` where a limit from outside the model cut it short (the time span, the wall
+    /// budget, an interrupt). The environments read this; they keep no list of their own.
+    pub fn ends_episode_as(&self) -> EpisodeEnd {
+        match self {
+            StopReason::TMax | StopReason::WallLimit | StopReason::Interrupted => {
+                EpisodeEnd::Truncated
+            }
+            _ => EpisodeEnd::Terminated,
+        }
+    }
+}
+
+/// How a stop ends an episode ([`StopReason::ends_episode_as`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EpisodeEnd {
+    /// A terminal state of the task (Gymnasium's `terminated`).
+    Terminated,
+    /// Cut short from outside (Gymnasium's `truncated`).
+    Truncated,
 }
 
 /// What happened at an event: the run started, the shepherd entered or left the sliding
@@ -169,6 +201,24 @@ pub struct Summary {
     pub wall_s: f64,
     /// The located events, in time order.
     pub events: Vec<Event>,
+}
+
+impl Summary {
+    /// How a run that failed is reported as an error (`None` for a run that did not fail):
+    /// its control law's failure ([`Error::Law`]), or a numerical one ([`Error::Numerical`]).
+    /// The command line's exit code and the Python exception follow from it.
+    pub fn failure_error(&self) -> Option<Error> {
+        if !self.stop_reason.is_failure() {
+            return None;
+        }
+        let (time, message) = (self.t_end, self.failure.clone().unwrap_or_default());
+        Some(match self.stop_reason {
+            StopReason::ControllerError | StopReason::ControllerNonFinite => {
+                Error::Law { time, message }
+            }
+            _ => Error::Numerical { time, message },
+        })
+    }
 }
 
 /// What the integrator did (one type with the integrators' own report).

@@ -173,10 +173,9 @@ fn runs(
                 s.scenario.seed = seed;
             })?;
             let mut trace = Trace::default();
-            let sum = exp.run(&mut trace, limits)?;
-            if sum.stop_reason == StopReason::Interrupted {
+            let Some(sum) = super::settle(exp.run(&mut trace, limits)?)? else {
                 return Ok(None);
-            }
+            };
             Ok(Some(RunResult {
                 n,
                 seed,

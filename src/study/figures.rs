@@ -98,6 +98,9 @@ pub fn fig1(
                     ..RunRequest::default()
                 },
             )?;
+            let Some(summary) = super::settle(summary)? else {
+                return Ok(None);
+            };
             let outcome = match summary.stop_reason {
                 StopReason::TargetReached => {
                     format!("reached at t = {:.2}", summary.t_end)

@@ -48,6 +48,19 @@ pub use ensemble::{Ensemble, WorkerScope};
 /// instead of failing to allocate.
 pub const MAX_RUNS: u64 = 10_000_000;
 
+/// What a study makes of one run's summary: `None` for a run the interrupt ended (it is not
+/// recorded), an error for a run whose law failed (it raised or panicked: the study stops
+/// there, and running it again runs that run again), the summary otherwise. Every study takes
+/// its runs' summaries through here.
+pub fn settle(s: crate::run::Summary) -> Result<Option<crate::run::Summary>, crate::Error> {
+    use crate::run::StopReason;
+    match s.stop_reason {
+        StopReason::Interrupted => Ok(None),
+        StopReason::ControllerError => Err(s.failure_error().expect("a failure")),
+        _ => Ok(Some(s)),
+    }
+}
+
 /// Refuses `what` (a sweep, a seed range) if it asks for more than [`MAX_RUNS`] runs; called
 /// before its task list is made.
 pub fn check_runs(what: &str, runs: u64) -> Result<(), crate::config::ConfigError> {

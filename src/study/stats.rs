@@ -26,6 +26,38 @@ pub fn quantile(v: &[f64], q: f64) -> f64 {
     f[lo] + (h - lo as f64) * (f[hi] - f[lo])
 }
 
+/// A value of a sample censored at the ends of a range: below it, a value in it, or above it
+/// (ordered so).
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
+pub enum Censored {
+    /// Below the range's low end (the exact value is not known).
+    Below,
+    /// A value inside the range.
+    Value(f64),
+    /// Above the range's high end.
+    Above,
+}
+
+/// The q-quantile of a censored sample as the inverse of its empirical distribution (type 1:
+/// the smallest order statistic x₍ₖ₎ with k ≥ q·n; no interpolation), the censored values
+/// counted at their ends. It is always one of the sample's values, so it is exact whenever it
+/// falls inside the range and says which end it lies beyond otherwise. `None` for an empty
+/// sample.
+pub fn censored_quantile(v: &[Censored], q: f64) -> Option<Censored> {
+    let mut s: Vec<Censored> = v
+        .iter()
+        .copied()
+        .filter(|c| !matches!(c, Censored::Value(x) if !x.is_finite()))
+        .collect();
+    if s.is_empty() {
+        return None;
+    }
+    s.sort_by(|a, b| a.partial_cmp(b).expect("finite values order"));
+    // The rank k = ⌈q·n⌉, kept from rounding up where q·n is whole (0.1 · 20).
+    let k = (q.clamp(0.0, 1.0) * s.len() as f64 - 1e-9).ceil() as usize;
+    Some(s[k.clamp(1, s.len()) - 1])
+}
+
 /// Wilson score interval at 95 % for `k` successes out of `n` (honest at small n and at
 /// rates of 0 or 1, unlike the normal approximation).
 pub fn wilson95(k: usize, n: usize) -> (f64, f64) {

@@ -18,8 +18,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::ensemble::Ensemble;
-use super::stats::quantile;
+use super::stats::{censored_quantile, Censored};
 use crate::config::{keys, ConfigError, Experiment};
+use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{create_dir, write_atomic, Field as Cell, FolderLock, Outputs, Table};
@@ -218,6 +219,10 @@ pub struct ThresholdDef {
     pub scan: usize,
     /// The base experiment, as resolved TOML.
     pub experiment: String,
+    /// The identity of its law: a folder's records are resumed only with the law that made
+    /// them. Absent from folders written before studies recorded it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<LawIdentity>,
     #[serde(skip)]
     base: Option<Experiment>,
 }
@@ -296,6 +301,7 @@ impl ThresholdDef {
             tol,
             scan,
             experiment: base.to_commented_toml(),
+            law: Some(LawIdentity::of(base.law.law().as_ref(), &base.law_params)),
             base: Some(base.clone()),
         };
         // The key must take a number: build both ends of the first placement now.
@@ -375,11 +381,12 @@ impl ThresholdDef {
     }
 
     /// Whether a folder's study is this one (same key, range, outcome, placements, tolerance
-    /// and experiment).
+    /// and experiment; the law's identity is compared apart, by [`identity_mismatch`]).
     fn same_as(&self, other: &ThresholdDef) -> bool {
         let strip = |d: &ThresholdDef| {
             let mut d = d.clone();
             d.base = None;
+            d.law = None;
             d
         };
         strip(self) == strip(other)
@@ -485,19 +492,18 @@ pub fn find(
             },
         )?;
         runs += 1;
-        if r.summary.stop_reason == StopReason::Interrupted {
+        let Some(summary) = super::settle(r.summary)? else {
             return Ok(None);
-        }
-        let h = def.until.holds(&r.summary);
+        };
+        let h = def.until.holds(&summary);
         if h.is_none() && failure.is_none() {
             failure = Some(format!(
                 "{} = {v:?}: {}",
                 def.key,
-                r.summary.failure.clone().unwrap_or_else(|| r
-                    .summary
-                    .stop_reason
-                    .as_str()
-                    .to_string())
+                summary
+                    .failure
+                    .clone()
+                    .unwrap_or_else(|| summary.stop_reason.as_str().to_string())
             ));
         }
         Ok(Some(h))
@@ -604,8 +610,54 @@ pub struct SizeSummary {
     pub non_monotone: usize,
     /// The thresholds found, in placement order.
     pub found: Vec<f64>,
+    /// Every placement's threshold but the failed ones', censored at the range's ends (a
+    /// placement below the range is [`Censored::Below`], above it [`Censored::Above`]): what
+    /// the quantiles are taken over.
+    pub censored: Vec<Censored>,
     /// Runs per placement, on average.
     pub runs_mean: f64,
+}
+
+impl SizeSummary {
+    /// The q-quantile of the thresholds of every placement (but the failed), the censored
+    /// counted at their ends ([`censored_quantile`]).
+    pub fn quantile(&self, q: f64) -> Option<Censored> {
+        censored_quantile(&self.censored, q)
+    }
+}
+
+impl ThresholdRecord {
+    /// The placement's threshold, censored at the range's ends; `None` for a failed one.
+    pub fn censored(&self) -> Option<Censored> {
+        match self.verdict {
+            Verdict::Found => self.threshold.map(Censored::Value),
+            Verdict::BelowRange => Some(Censored::Below),
+            Verdict::AboveRange => Some(Censored::Above),
+            Verdict::Failed => None,
+        }
+    }
+
+    /// The intervals of the parameter where the outcome holds, from the scan's flips: from LO
+    /// if it holds there, from each rising flip's upper end to the next falling flip's lower
+    /// end, the last one up to HI.
+    pub fn windows(&self, range: (f64, f64)) -> Vec<(f64, f64)> {
+        let mut out = Vec::new();
+        let mut from = (self.verdict == Verdict::BelowRange).then_some(range.0);
+        for f in &self.flips {
+            match (f.rising, from) {
+                (true, None) => from = Some(f.b),
+                (false, Some(start)) => {
+                    out.push((start, f.a));
+                    from = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(start) = from {
+            out.push((start, range.1));
+        }
+        out
+    }
 }
 
 /// The study's placements summarised per swarm size, in the definition's order.
@@ -634,6 +686,7 @@ pub fn by_size(def: &ThresholdDef, records: &[ThresholdRecord]) -> Vec<SizeSumma
                     .filter(|r| r.verdict == Verdict::Found)
                     .filter_map(|r| r.threshold)
                     .collect(),
+                censored: rs.iter().filter_map(|r| r.censored()).collect(),
                 runs_mean: rs.iter().map(|r| r.runs as f64).sum::<f64>() / rs.len().max(1) as f64,
             }
         })
@@ -649,13 +702,19 @@ fn record_line(rec: &ThresholdRecord) -> String {
 /// Runs the placements of `def` that `out/thresholds.jsonl` does not hold yet, then writes
 /// `thresholds.csv`, `quantiles.csv` and `thresholds.png`/`.svg` from all the records; with
 /// `record_brackets`, each found threshold's two bracket ends are recorded in `brackets/`.
+/// With `fresh`, what a study left in `out` (its manifest and records, the recorded bracket
+/// ends) is removed first, whatever study that was.
 pub fn run_threshold(
     def: &ThresholdDef,
     out: &Path,
     ensemble: &Ensemble,
     record_brackets: bool,
+    fresh: bool,
 ) -> Result<ThresholdReport, Error> {
     let _lock = FolderLock::create(out, "threshold study")?;
+    if fresh {
+        super::sweep::remove_records(out, &["threshold.json", "thresholds.jsonl", "brackets"])?;
+    }
     let manifest_path = out.join("threshold.json");
     match std::fs::read_to_string(&manifest_path) {
         Ok(text) => {
@@ -669,7 +728,17 @@ pub fn run_threshold(
                 return Err(Error::output(
                     out,
                     format!(
-                        "{} holds a different threshold study (its threshold.json differs); use another --out",
+                        "{} holds a different threshold study (its threshold.json differs); use another --out, or --fresh to start over there",
+                        out.display()
+                    ),
+                ));
+            }
+            let (was, now) = (old.law.as_slice(), def.law.as_slice());
+            if let Some(why) = identity_mismatch(was, now) {
+                return Err(Error::output(
+                    out,
+                    format!(
+                        "{}: {why}; run with --fresh to start over, or use another --out",
                         out.display()
                     ),
                 ));
@@ -772,13 +841,13 @@ fn write_tables(
     write_atomic(&t_csv, csv.as_bytes())?;
     let rows = by_size(def, records);
     let verdicts = |k: usize| move |r: &SizeSummary| Cell::Int(r.verdicts[k] as u64);
+    let (lo, hi) = def.range;
     let q = |p: f64| {
-        move |r: &SizeSummary| {
-            if r.found.is_empty() {
-                Cell::Empty
-            } else {
-                Cell::Sci(quantile(&r.found, p))
-            }
+        move |r: &SizeSummary| match r.quantile(p) {
+            None => Cell::Empty,
+            Some(Censored::Value(v)) => Cell::Sci(v),
+            Some(Censored::Below) => Cell::text(&format!("<{lo:e}")),
+            Some(Censored::Above) => Cell::text(&format!(">{hi:e}")),
         }
     };
     let q = Table::new()
@@ -826,145 +895,182 @@ pub fn reference(def: &ThresholdDef) -> Option<(f64, &'static str)> {
     ))
 }
 
+/// Where the strip plot puts a placement: against its seed for one size, else against N,
+/// spread a little so that equal values do not hide each other.
+struct Strip<'d> {
+    def: &'d ThresholdDef,
+    by_seed: bool,
+    /// The x range the plot's reference lines span.
+    ends: (f64, f64),
+}
+
+impl<'d> Strip<'d> {
+    fn new(def: &'d ThresholdDef) -> Self {
+        let by_seed = def.sizes.len() == 1;
+        let span = |v: &mut dyn Iterator<Item = f64>| {
+            v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            })
+        };
+        let ends = if by_seed {
+            let (a, b) = span(&mut def.seeds.iter().map(|&s| s as f64));
+            (a - 0.5, b + 0.5)
+        } else {
+            let (a, b) = span(&mut def.sizes.iter().map(|&n| n as f64));
+            (a * 0.9, b * 1.1)
+        };
+        Strip { def, by_seed, ends }
+    }
+
+    fn x(&self, p: &Placement) -> f64 {
+        if self.by_seed {
+            return p.seed as f64;
+        }
+        let k = self
+            .def
+            .seeds
+            .iter()
+            .position(|&s| s == p.seed)
+            .unwrap_or(0);
+        p.n_sheep as f64 * (1.0 + 0.04 * ((k % 9) as f64 - 4.0) / 4.0)
+    }
+
+    /// A median's points: a level across the plot for one size, one point per size else.
+    fn level(&self, n: usize, y: f64) -> Vec<(f64, f64)> {
+        if self.by_seed {
+            vec![(self.ends.0, y), (self.ends.1, y)]
+        } else {
+            vec![(n as f64, y)]
+        }
+    }
+}
+
+fn strip_curve(label: String, color: [u8; 3], dash: Dash, points: Vec<(f64, f64)>) -> Curve {
+    Curve {
+        label,
+        color,
+        dash,
+        markers: dash != Dash::Points && dash != Dash::Bars,
+        points,
+        bars: Vec::new(),
+        band: Vec::new(),
+    }
+}
+
+/// The strip plot: each placement's threshold, the windows of the placements whose outcome
+/// flips more than once, the median per size over every placement (censored at the range's
+/// ends, [`censored_quantile`]), the placements beyond either end drawn at it, and Theorem
+/// 1's bound where it applies.
 fn plot_thresholds(
     def: &ThresholdDef,
     records: &[ThresholdRecord],
     stem: &Path,
 ) -> Result<Vec<PathBuf>, Error> {
-    let blue = [31, 119, 180];
-    // Several sizes: thresholds against N, spread a little in N so that equal values do not
-    // hide each other. One size: against the placement's seed.
-    let by_seed = def.sizes.len() == 1;
-    let x_of = |p: &Placement| {
-        if by_seed {
-            return p.seed as f64;
+    let strip = Strip::new(def);
+    let (lo, hi) = def.range;
+    let of = |v: Verdict| records.iter().filter(move |r| r.verdict == v);
+    let mut curves = vec![strip_curve(
+        "threshold per placement".into(),
+        [31, 119, 180],
+        Dash::Points,
+        of(Verdict::Found)
+            .map(|r| (strip.x(&r.placement), r.threshold.unwrap_or(f64::NAN)))
+            .collect(),
+    )];
+    // Where the outcome holds, for the placements where it does so in more than one window
+    // or stops holding again (a monotone placement's window is its threshold up to HI).
+    let mut windows = strip_curve(
+        "where it holds (placements that flip more than once)".into(),
+        [140, 190, 225],
+        Dash::Bars,
+        Vec::new(),
+    );
+    for r in records
+        .iter()
+        .filter(|r| r.flips.len() > 1 || r.flips.iter().any(|f| !f.rising))
+    {
+        for (a, b) in r.windows(def.range) {
+            windows.points.push((strip.x(&r.placement), a));
+            windows.bars.push((a, b));
         }
-        let k = def.seeds.iter().position(|&s| s == p.seed).unwrap_or(0);
-        p.n_sheep as f64 * (1.0 + 0.04 * ((k % 9) as f64 - 4.0) / 4.0)
-    };
-    let points: Vec<(f64, f64)> = records
-        .iter()
-        .filter(|r| r.verdict == Verdict::Found)
-        .map(|r| (x_of(&r.placement), r.threshold.unwrap_or(f64::NAN)))
-        .collect();
-    let (x0, x1) = if by_seed {
-        let (a, b) = (
-            *def.seeds.iter().min().unwrap_or(&0) as f64,
-            *def.seeds.iter().max().unwrap_or(&0) as f64,
-        );
-        (a - 0.5, b + 0.5)
-    } else {
-        (
-            *def.sizes.iter().min().unwrap_or(&1) as f64 * 0.9,
-            *def.sizes.iter().max().unwrap_or(&1) as f64 * 1.1,
-        )
-    };
-    let medians: Vec<(f64, f64)> = def
-        .sizes
-        .iter()
-        .filter_map(|&n| {
-            let v: Vec<f64> = records
-                .iter()
-                .filter(|r| r.placement.n_sheep == n && r.verdict == Verdict::Found)
-                .filter_map(|r| r.threshold)
-                .collect();
-            (!v.is_empty()).then(|| quantile(&v, 0.5)).map(|m| (n, m))
-        })
-        .flat_map(|(n, m)| {
-            if by_seed {
-                vec![(x0, m), (x1, m)]
-            } else {
-                vec![(n as f64, m)]
-            }
-        })
-        .collect();
-    let above = records
-        .iter()
-        .filter(|r| r.verdict == Verdict::AboveRange)
-        .count();
-    let below = records
-        .iter()
-        .filter(|r| r.verdict == Verdict::BelowRange)
-        .count();
-    let mut curves = vec![
-        Curve {
-            label: "threshold per placement".into(),
-            color: blue,
-            dash: Dash::Points,
-            markers: true,
-            points,
-            bars: Vec::new(),
-            band: Vec::new(),
-        },
-        Curve {
-            label: "median".into(),
-            color: [214, 39, 40],
-            dash: Dash::Solid,
-            markers: true,
-            points: medians,
-            bars: Vec::new(),
-            band: Vec::new(),
-        },
-    ];
+    }
+    if !windows.points.is_empty() {
+        curves.push(windows);
+    }
+    let (mut medians, mut beyond) = (Vec::new(), Vec::new());
+    for s in by_size(def, records) {
+        match s.quantile(0.5) {
+            Some(Censored::Value(m)) => medians.extend(strip.level(s.n_sheep, m)),
+            Some(Censored::Below) => beyond.extend(strip.level(s.n_sheep, lo)),
+            Some(Censored::Above) => beyond.extend(strip.level(s.n_sheep, hi)),
+            None => {}
+        }
+    }
+    let red = [214, 39, 40];
+    curves.push(strip_curve(
+        "median over all placements (censored at the range's ends)".into(),
+        red,
+        Dash::Solid,
+        medians,
+    ));
+    if !beyond.is_empty() {
+        curves.push(strip_curve(
+            "median beyond the range (drawn at its end)".into(),
+            red,
+            Dash::Dotted,
+            beyond,
+        ));
+    }
     if let Some((v, label)) = reference(def) {
-        curves.push(Curve {
-            label: format!("{label} = {v}"),
-            color: [44, 160, 44],
-            dash: Dash::Dashed,
-            markers: false,
-            points: vec![(x0, v), (x1, v)],
-            bars: Vec::new(),
-            band: Vec::new(),
-        });
+        let (x0, x1) = strip.ends;
+        curves.push(strip_curve(
+            format!("{label} = {v}"),
+            [44, 160, 44],
+            Dash::Dashed,
+            vec![(x0, v), (x1, v)],
+        ));
+        curves.last_mut().expect("pushed").markers = false;
     }
     // Placements whose outcome never flips to holding inside the range, drawn at its ends.
+    let (above, below) = (
+        of(Verdict::AboveRange).count(),
+        of(Verdict::BelowRange).count(),
+    );
     for (verdict, y, label, color) in [
         (
             Verdict::AboveRange,
-            def.range.1,
-            format!("none up to {} (drawn at it)", def.range.1),
+            hi,
+            format!("none up to {hi} (drawn at it)"),
             [150, 150, 150],
         ),
         (
             Verdict::BelowRange,
-            def.range.0,
-            format!("already at {} (drawn at it)", def.range.0),
+            lo,
+            format!("already at {lo} (drawn at it)"),
             [0, 0, 0],
         ),
     ] {
-        let points: Vec<(f64, f64)> = records
-            .iter()
-            .filter(|r| r.verdict == verdict)
-            .map(|r| (x_of(&r.placement), y))
-            .collect();
+        let points: Vec<(f64, f64)> = of(verdict).map(|r| (strip.x(&r.placement), y)).collect();
         if !points.is_empty() {
-            curves.push(Curve {
-                label,
-                color,
-                dash: Dash::Points,
-                markers: true,
-                points,
-                bars: Vec::new(),
-                band: Vec::new(),
-            });
+            curves.push(strip_curve(label, color, Dash::Points, points));
         }
     }
+    let flipping = records.iter().filter(|r| r.flips.len() > 1).count();
     let plot = LinePlot {
         title: format!(
-            "{}: first {} ({} placements, {above} none up to {}, {below} already at {})",
+            "{}: first {} ({} placements: {above} none up to {hi}, {below} already at {lo}, \
+             {flipping} flipping more than once)",
             def.key,
             def.until,
             records.len(),
-            def.range.1,
-            def.range.0
         ),
-        x_label: if by_seed {
+        x_label: if strip.by_seed {
             format!("placement (seed), N = {}", def.sizes[0])
         } else {
             "swarm size N".into()
         },
         y_label: def.key.clone(),
-        log_x: !by_seed,
+        log_x: !strip.by_seed,
         log_y: def.log,
         curves,
     };
@@ -1000,6 +1106,7 @@ fn record_bracket_ends(
                 },
             )?;
             files.extend(res.files.iter().cloned());
+            super::settle(res.summary)?;
         }
     }
     Ok(files)

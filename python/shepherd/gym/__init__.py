@@ -69,7 +69,9 @@ __all__ = [
 DEFAULT_V_MAX = 20.0
 """Default bound of each action component."""
 
-_TERMINAL = {"target_reached", "collision", "non_finite", "max_steps", "solver_failure"}
+# How each stop reason ends an episode is Rust's rule (StopReason::ends_episode_as), read here.
+_TERMINAL = frozenset(k for k, v in _shepherd.STOP_REASONS.items() if v["ends_episode"] == "terminated")
+_TRUNCATED = frozenset(k for k, v in _shepherd.STOP_REASONS.items() if v["ends_episode"] == "truncated")
 
 
 @dataclass(frozen=True)
@@ -295,7 +297,7 @@ class ShepherdingEnv(gymnasium.Env):
                                          {"stop_reason": "", **info}, a[0]))
         stop = d["stop_reason"][0]
         terminated = stop in _TERMINAL
-        truncated = stop in ("t_max", "wall_limit", "interrupted")
+        truncated = stop in _TRUNCATED
         if self.render_mode == "rgb_array":
             self._remember(d)
         return d["obs"][0], reward, terminated, truncated, info
@@ -417,7 +419,7 @@ class ShepherdingVectorEnv(VectorEnv):
         rewards = np.where(resetting, 0.0, rewards)
         stop = d["stop_reason"]
         terminated = np.array([s in _TERMINAL for s in stop]) & ~resetting
-        truncated = np.array([s in ("t_max", "wall_limit", "interrupted") for s in stop]) & ~resetting
+        truncated = np.array([s in _TRUNCATED for s in stop]) & ~resetting
         self._needs_reset = terminated | truncated
         return d["obs"], rewards, terminated, truncated, self._infos(d)
 

@@ -48,8 +48,9 @@ class LawPolicy:
         self._single = not hasattr(base, "num_envs")
 
     def __call__(self, obs: Any = None, info: Any = None) -> np.ndarray:
+        # A law's non-finite velocity raises shepherd.SimulationError ("law … returned NaN at
+        # t = …"), never an action the environment would refuse or silently zero.
         u = self._base._b.native.law(self.name, self.params)
-        u = np.nan_to_num(u, nan=0.0)
         return (u[0] if self._single else u).astype(np.float32)
 
     def __repr__(self) -> str:

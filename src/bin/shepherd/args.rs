@@ -169,6 +169,10 @@ pub struct ThresholdArgs {
     /// Record the runs at both ends of each found bracket (.rrd, .mcap) in <out>/brackets/.
     #[arg(long = "record-brackets")]
     pub record_brackets: bool,
+    /// Start over: remove the records a study left in the output folder (threshold.json,
+    /// thresholds.jsonl, brackets/) instead of resuming them.
+    #[arg(long)]
+    pub fresh: bool,
     /// Worker threads (default: all cores).
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
@@ -413,6 +417,10 @@ pub struct SweepArgs {
     /// .rrd/.mcap in <out>/failures/, with the command that reproduces each in outcomes.csv.
     #[arg(long = "record-failures", value_name = "K", default_value_t = 0)]
     pub record_failures: usize,
+    /// Start over: remove the records a sweep left in the output folder (sweep.json,
+    /// runs.jsonl, status.json, failures/) instead of resuming them.
+    #[arg(long)]
+    pub fresh: bool,
     /// Print a Slurm job-array script for M shards (and the merge job that waits for them)
     /// instead of running.
     #[arg(long = "slurm-script", value_name = "M")]

@@ -110,13 +110,10 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
             summary.t_end
         )));
     }
-    if summary.stop_reason.is_failure() {
-        return Err(Error::Numerical {
-            time: summary.t_end,
-            message: summary.failure.unwrap_or_default(),
-        });
+    match summary.failure_error() {
+        Some(e) => Err(e),
+        None => Ok(0),
     }
-    Ok(0)
 }
 
 fn check(a: &args::ExperimentArgs) -> Result<u8, Error> {
@@ -179,11 +176,20 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
     for w in def.warnings() {
         eprintln!("warning: {w}");
     }
-    let opened = sweep::open(&def, &out, shard)?;
+    let opened = if a.fresh {
+        sweep::open_fresh(&def, &out, shard)?
+    } else {
+        sweep::open(&def, &out, shard)?
+    };
     eprintln!("{}", def.banner(shard, opened.todo(), ensemble.jobs, &out));
     let r = opened.run(&ensemble, a.record_failures)?;
+    let what = if shard.1 > 1 {
+        format!("runs of shard {}/{}", shard.0, shard.1)
+    } else {
+        "runs".to_string()
+    };
     resumable_done(
-        "runs of this shard",
+        &what,
         (r.already_done, r.ran, r.total),
         &r.files,
         r.interrupted,
@@ -205,6 +211,13 @@ fn resumable_done(
     for f in files {
         out!("wrote {}", f.display());
     }
+    if before + now < total && !files.is_empty() {
+        out!(
+            "partial: the tables and figures cover {} of the {total} {what} (their titles and a \
+             `complete` column say so)",
+            before + now
+        );
+    }
     if interrupted {
         return Err(Error::Interrupted(
             "interrupted; run the same command again to resume".into(),
@@ -222,6 +235,13 @@ fn slurm_script(
 ) -> Result<u8, Error> {
     if a.shard.is_some() {
         return Err(ConfigError::new("--slurm-script makes its own shards; drop --shard").into());
+    }
+    if a.fresh {
+        return Err(ConfigError::new(format!(
+            "--slurm-script's shards resume when resubmitted; drop --fresh (to start over, remove {} first)",
+            out.display()
+        ))
+        .into());
     }
     let script = sweep::slurm::script_for(
         def,
@@ -320,7 +340,7 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
             a.key.replace('.', "-")
         ))
     });
-    let r = threshold::run_threshold(&def, &out, &ensemble, a.record_brackets)?;
+    let r = threshold::run_threshold(&def, &out, &ensemble, a.record_brackets, a.fresh)?;
     resumable_done(
         "placements",
         (r.already_done, r.ran, r.total),

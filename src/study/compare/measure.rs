@@ -10,8 +10,9 @@ use crate::error::Error;
 use crate::integrate::IntegratorSpec;
 use crate::observe::{Observer, SampleKind, Trace};
 use crate::record::{close, open_stream, overlay_layout, Bounds, Partial, RrdRecorder, RrdSink};
-use crate::run::{simulate, Limits, StopReason, Summary};
+use crate::run::{simulate, Limits, Summary};
 use crate::study::ensemble::Ensemble;
+use crate::study::settle;
 use crate::style::method_color;
 
 /// Wall time the automatic repeats of a cell add up to at least (unless five come first).
@@ -53,17 +54,16 @@ fn measure(
         }
         simulate(problem, integrator.as_mut(), &mut obs, limits)?
     };
-    if summary.stop_reason == StopReason::Interrupted {
+    let Some(summary) = settle(summary)? else {
         return Ok(None);
-    }
+    };
     let mut walls = Vec::new();
     if summary.stop_reason.is_complete() {
         loop {
             let mut integrator = spec.build(dim);
-            let s = simulate(problem, integrator.as_mut(), &mut (), limits)?;
-            if s.stop_reason == StopReason::Interrupted {
+            let Some(s) = settle(simulate(problem, integrator.as_mut(), &mut (), limits)?)? else {
                 return Ok(None);
-            }
+            };
             walls.push(s.wall_s);
             let done = match repeats {
                 Repeats::Fixed(n) => walls.len() >= n.max(1) as usize,

@@ -53,6 +53,65 @@ pub struct Outcome {
     pub not_reached_seeds: Vec<u64>,
 }
 
+/// How much of its sweep a folder's records cover. The tables and figures of a partial folder
+/// (an interrupted sweep, a merge of some shards) say so: figure titles name the sweep as
+/// `fig2 (partial: 56 of 120 runs)`, and `outcomes.csv` and `summary.csv` gain a last
+/// column `complete` (whether the row's group has all its runs); a complete folder's tables
+/// have no such column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Coverage {
+    /// Runs recorded.
+    pub runs: usize,
+    /// Runs of the sweep.
+    pub tasks: usize,
+    /// Runs of each group (one per seed).
+    pub per_group: usize,
+}
+
+impl Coverage {
+    /// The coverage of `records` (each a task of the sweep, as a folder holds them).
+    pub fn of(manifest: &Manifest, records: &[RunRecord]) -> Self {
+        let per_group = manifest.seeds.len();
+        let groups = super::def::cell_count(&manifest.vary)
+            * manifest.sizes.len()
+            * manifest.controllers.len();
+        Coverage {
+            runs: records.len(),
+            tasks: groups * per_group,
+            per_group,
+        }
+    }
+
+    /// A `complete` cell: whether a group of `runs` has all its runs.
+    fn complete(&self, runs: usize) -> Field {
+        Field::Bool(runs == self.per_group)
+    }
+
+    /// Whether runs are missing.
+    pub fn is_partial(&self) -> bool {
+        self.runs < self.tasks
+    }
+
+    /// The sweep's name as a figure title gives it.
+    pub fn title(&self, name: &str) -> String {
+        if self.is_partial() {
+            format!("{name} (partial: {} of {} runs)", self.runs, self.tasks)
+        } else {
+            name.to_string()
+        }
+    }
+
+    /// `20 placements`, or `16–20 placements` where the groups `runs` differ (partial).
+    pub fn placements(&self, runs: impl Iterator<Item = usize>) -> String {
+        let (lo, hi) = runs.fold((usize::MAX, 0), |(lo, hi), r| (lo.min(r), hi.max(r)));
+        if lo >= hi || lo == usize::MAX {
+            format!("{} placements", if hi == 0 { self.per_group } else { hi })
+        } else {
+            format!("{lo}–{hi} placements")
+        }
+    }
+}
+
 /// |x_T| of each run on the full grid 0..=t_max, holding each run's last value after it
 /// stopped (as the paper's curves do).
 pub fn held_curves(records: &[&RunRecord], grid: f64, t_max: f64) -> Vec<Vec<f64>> {
@@ -185,23 +244,27 @@ pub fn aggregate(
 ) -> Result<Vec<PathBuf>, Error> {
     let series = grid_series(manifest, records);
     let outcomes = outcomes(manifest, records);
+    let cov = Coverage::of(manifest, records);
     let mut files = Vec::new();
     let summary_path = out.join("summary.csv");
-    write_atomic(&summary_path, summary_csv(manifest, &series).as_bytes())?;
+    write_atomic(
+        &summary_path,
+        summary_csv(manifest, &series, &cov).as_bytes(),
+    )?;
     files.push(summary_path);
     let oc_path = out.join("outcomes.csv");
     let groups = by_group(records);
     write_atomic(
         &oc_path,
-        outcomes_csv(manifest, &outcomes, &groups, reproduce).as_bytes(),
+        outcomes_csv(manifest, &outcomes, &groups, reproduce, &cov).as_bytes(),
     )?;
     files.push(oc_path);
     if manifest.vary.is_empty() {
-        files.extend(mean_plot(manifest, &series, out)?);
+        files.extend(mean_plot(manifest, &series, out, &cov)?);
     } else {
-        files.extend(figures::maps(manifest, &outcomes, out)?);
+        files.extend(figures::maps(manifest, &outcomes, out, &cov)?);
     }
-    files.extend(figures::boxes(manifest, &outcomes, &groups, out)?);
+    files.extend(figures::boxes(manifest, &outcomes, &groups, out, &cov)?);
     files.push(write_curves_rrd(manifest, &series, out)?);
     Ok(files)
 }
@@ -265,7 +328,7 @@ fn vary_table<'c, R: 'c>(manifest: &'c Manifest, cell: fn(&R) -> usize) -> Table
         })
 }
 
-fn summary_csv(manifest: &Manifest, series: &[Series]) -> String {
+fn summary_csv(manifest: &Manifest, series: &[Series], cov: &Coverage) -> String {
     // A row is one series at one of its times.
     type R<'a> = (&'a Series, usize);
     let rows: Vec<R> = series
@@ -283,6 +346,9 @@ fn summary_csv(manifest: &Manifest, series: &[Series]) -> String {
         .column(STATS[2], stat(2))
         .column(STATS[3], stat(3))
         .column("reached_fraction", |(s, i): &R| Field::Num(s.reached[*i]))
+        .column_if(cov.is_partial(), "complete", |(s, _): &R| {
+            cov.complete(s.runs)
+        })
         .render(&rows)
 }
 
@@ -291,6 +357,7 @@ fn outcomes_csv(
     outcomes: &[Outcome],
     groups: &BTreeMap<Group, Vec<&RunRecord>>,
     reproduce: Option<&BTreeMap<Task, String>>,
+    cov: &Coverage,
 ) -> String {
     let x_t = |k: usize| move |o: &Outcome| Field::Num(o.final_x_t[k]);
     // The commands that reproduce a group's recorded failures, `; `-separated.
@@ -332,11 +399,19 @@ fn outcomes_csv(
             seeds.join(" ").into()
         })
         .column_if(reproduce.is_some(), "reproduce", commands)
+        .column_if(cov.is_partial(), "complete", |o: &Outcome| {
+            cov.complete(o.runs)
+        })
         .render(outcomes)
 }
 
 /// Mean |x_T(t)|: solid for the proposed law, dashed for the baseline, one colour per N.
-fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<PathBuf>, Error> {
+fn mean_plot(
+    manifest: &Manifest,
+    series: &[Series],
+    out: &Path,
+    cov: &Coverage,
+) -> Result<Vec<PathBuf>, Error> {
     let mut sizes: Vec<usize> = series.iter().map(|s| s.n_sheep).collect();
     sizes.dedup();
     let curves: Vec<Curve> = series
@@ -361,9 +436,9 @@ fn mean_plot(manifest: &Manifest, series: &[Series], out: &Path) -> Result<Vec<P
         .collect();
     let plot = LinePlot {
         title: format!(
-            "{}: mean |x_T(t)| over {} placements ({})",
-            manifest.name,
-            manifest.seeds.len(),
+            "{}: mean |x_T(t)| over {} ({})",
+            cov.title(&manifest.name),
+            cov.placements(series.iter().map(|s| s.runs)),
             manifest
                 .controllers
                 .iter()

@@ -11,6 +11,7 @@ use crate::config::{
     keys, parse_table, spec_from_table, ConfigError, DynamicsChoice, Experiment, Law, Override,
     Source, MAX_SHEEP,
 };
+use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::Num;
 use crate::integrate::Method;
 use crate::study::check_runs;
@@ -155,6 +156,11 @@ pub struct Manifest {
     pub stop_radius: f64,
     /// The base experiment, as resolved TOML.
     pub experiment: String,
+    /// Each law's identity (name, version, parameter values), in the order of `controllers`:
+    /// records are resumed or merged only with the laws that made them. Absent from folders
+    /// written before sweeps recorded it.
+    #[serde(default)]
+    pub laws: Vec<LawIdentity>,
 }
 
 fn bad<T>(msg: impl Into<String>) -> Result<T, ConfigError> {
@@ -391,6 +397,19 @@ impl SweepDef {
             t_max: self.base.t_max,
             stop_radius: self.base.stop_radius,
             experiment: self.base.to_commented_toml(),
+            laws: self
+                .controllers
+                .iter()
+                .map(|law| {
+                    // The law's parameter values as this sweep's runs of it get them.
+                    let values = self
+                        .base
+                        .with(|s| s.controller.law = law.clone())
+                        .map(|e| e.law_params)
+                        .unwrap_or_default();
+                    LawIdentity::of(law.law().as_ref(), &values)
+                })
+                .collect(),
         }
     }
 }
@@ -411,13 +430,21 @@ impl Manifest {
     /// by another version of this program, and a folder written by it stays resumable).
     pub fn same_sweep(&self, other: &Manifest) -> bool {
         let values = |t: &str| t.parse::<toml::Table>().ok();
+        // The laws' identities are compared apart (`law_mismatch`), to say which law differs.
         let strip = |m: &Manifest| Manifest {
             experiment: String::new(),
+            laws: Vec::new(),
             ..m.clone()
         };
         strip(self) == strip(other)
             && (self.experiment == other.experiment
                 || values(&self.experiment).is_some_and(|a| Some(a) == values(&other.experiment)))
+    }
+
+    /// Why this folder's records are not runs of the laws of `now` (the same sweep otherwise):
+    /// the law whose identity differs, with both ([`identity_mismatch`]); `None` if they are.
+    pub fn law_mismatch(&self, now: &Manifest) -> Option<String> {
+        identity_mismatch(&self.laws, &now.laws)
     }
 
     /// Where `law` stands in the sweep's list of controllers (0 for the first): figures draw
@@ -534,6 +561,11 @@ pub struct Status {
     pub done: usize,
     /// Whether every task of the slice has its record.
     pub complete: bool,
+    /// Why the last invocation stopped early, when a run's law failed (it raised or
+    /// panicked): the run and the failure, with the exception's type and message. That run
+    /// has no record; running the sweep again runs it again.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 fn dedup<T: Ord + Clone>(v: Vec<T>) -> Vec<T> {

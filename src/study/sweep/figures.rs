@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::aggregate::{reached, Group, Outcome};
+use super::aggregate::{reached, Coverage, Group, Outcome};
 use super::def::{cell_indices, cell_label, plain, Manifest};
 use super::store::RunRecord;
 use crate::config::Law;
@@ -28,15 +28,20 @@ fn sizes(outcomes: &[Outcome]) -> Vec<usize> {
 
 /// The maps (two or more varied keys, or one that is not a number) or the curves against the
 /// one varied key: `<name>-success.{png,svg}` and `<name>-final.{png,svg}`.
-pub fn maps(manifest: &Manifest, outcomes: &[Outcome], out: &Path) -> Result<Vec<PathBuf>, Error> {
+pub fn maps(
+    manifest: &Manifest,
+    outcomes: &[Outcome],
+    out: &Path,
+    cov: &Coverage,
+) -> Result<Vec<PathBuf>, Error> {
     let vary = &manifest.vary;
     let numeric: Option<Vec<f64>> = vary
         .first()
         .and_then(|v| v.values.iter().map(|x| x.parse::<f64>().ok()).collect());
     match (vary.len(), numeric) {
         (0, _) => Ok(Vec::new()),
-        (1, Some(xs)) => curves(manifest, outcomes, &xs, out),
-        _ => heat(manifest, outcomes, out),
+        (1, Some(xs)) => curves(manifest, outcomes, &xs, out, cov),
+        _ => heat(manifest, outcomes, out, cov),
     }
 }
 
@@ -47,6 +52,7 @@ fn curves(
     outcomes: &[Outcome],
     xs: &[f64],
     out: &Path,
+    cov: &Coverage,
 ) -> Result<Vec<PathBuf>, Error> {
     let key = &manifest.vary[0];
     let sizes = sizes(outcomes);
@@ -78,7 +84,8 @@ fn curves(
         )
     };
     let finals = |o: &Outcome| (o.final_x_t[0], o.final_x_t[1], o.final_x_t[2]);
-    let seeds = manifest.seeds.len();
+    let placements = cov.placements(outcomes.iter().map(|o| o.runs));
+    let name = cov.title(&manifest.name);
     // Values spread over two decades or more (a period, a tolerance) read on a log axis.
     let (lo, hi) = xs.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
         (lo.min(x), hi.max(x))
@@ -86,10 +93,7 @@ fn curves(
     let log_x = lo > 0.0 && hi / lo >= 100.0;
     let plots = [
         LinePlot {
-            title: format!(
-                "{}: success rate ({seeds} placements; band: Wilson 95 %)",
-                manifest.name
-            ),
+            title: format!("{name}: success rate ({placements}; band: Wilson 95 %)"),
             x_label: key.key.clone(),
             log_x,
             y_label: format!("fraction reaching |x_T| < {}", manifest.stop_radius),
@@ -100,7 +104,7 @@ fn curves(
             ..LinePlot::default()
         },
         LinePlot {
-            title: format!("{}: final |x_T| (median; band: 10–90 %)", manifest.name),
+            title: format!("{name}: final |x_T| (median; band: 10–90 %)"),
             x_label: key.key.clone(),
             y_label: "final |x_T|".into(),
             log_x,
@@ -119,7 +123,12 @@ fn curves(
 
 /// Maps over the first two varied keys (the first along x; a single non-numeric key gives
 /// one row): one panel per N, controller and combination of the further keys.
-fn heat(manifest: &Manifest, outcomes: &[Outcome], out: &Path) -> Result<Vec<PathBuf>, Error> {
+fn heat(
+    manifest: &Manifest,
+    outcomes: &[Outcome],
+    out: &Path,
+    cov: &Coverage,
+) -> Result<Vec<PathBuf>, Error> {
     let vary = &manifest.vary;
     let (kx, ky) = (&vary[0], vary.get(1));
     let ny = ky.map_or(1, |k| k.values.len());
@@ -133,16 +142,17 @@ fn heat(manifest: &Manifest, outcomes: &[Outcome], out: &Path) -> Result<Vec<Pat
             .or_default()
             .push(o);
     }
-    let title = |n: usize, law: &Law, rest: &[usize]| {
+    let title = |n: usize, law: &Law, rest: &[usize], os: &[&Outcome]| {
         let extra: Vec<String> = rest
             .iter()
             .zip(vary.iter().skip(2))
             .map(|(i, k)| format!(", {}={}", k.short(), plain(&k.values[*i])))
             .collect();
+        let partial = if cov.is_partial() { " (partial)" } else { "" };
         format!(
-            "N = {n}, {law}{}, {} placements",
+            "N = {n}, {law}{}, {}{partial}",
             extra.concat(),
-            manifest.seeds.len()
+            cov.placements(os.iter().map(|o| o.runs))
         )
     };
     let build = |what: &str,
@@ -162,7 +172,7 @@ fn heat(manifest: &Manifest, outcomes: &[Outcome], out: &Path) -> Result<Vec<Pat
                     texts[j][i] = text(o);
                 }
                 HeatMap {
-                    title: format!("{what}: {}", title(*n, law, rest)),
+                    title: format!("{what}: {}", title(*n, law, rest, os)),
                     x_label: kx.key.clone(),
                     y_label: ky.map_or(String::new(), |k| k.key.clone()),
                     x_ticks: kx.values.iter().map(|v| plain(v).to_string()).collect(),
@@ -229,8 +239,10 @@ pub fn boxes(
     outcomes: &[Outcome],
     groups: &BTreeMap<Group, Vec<&RunRecord>>,
     out: &Path,
+    cov: &Coverage,
 ) -> Result<Vec<PathBuf>, Error> {
     let sizes = sizes(outcomes);
+    let name = cov.title(&manifest.name);
     let label = |(cell, n, law): &Group| {
         let c = if manifest.vary.is_empty() {
             String::new()
@@ -254,14 +266,14 @@ pub fn boxes(
     };
     let plots = [
         BoxPlot {
-            title: format!("{}: final |x_T| (dashed: the stop radius)", manifest.name),
+            title: format!("{name}: final |x_T| (dashed: the stop radius)"),
             x_label: "final |x_T|".into(),
             log_x: true,
             rows: rows(&|r| Some(r.summary.x_T_norm_final)),
             marker: Some(manifest.stop_radius),
         },
         BoxPlot {
-            title: format!("{}: time to reach (runs that reached)", manifest.name),
+            title: format!("{name}: time to reach (runs that reached)"),
             x_label: "t at |x_T| < stop radius".into(),
             log_x: false,
             rows: rows(&|r| reached(r).then_some(r.summary.t_end)),

@@ -109,19 +109,62 @@ pub struct Opened<'d> {
 /// takes its lock, and reads what `runs.jsonl` holds. Everything that could make the sweep
 /// refuse its folder is found here, before any run.
 pub fn open<'d>(def: &'d SweepDef, out: &Path, shard: (usize, usize)) -> Result<Opened<'d>, Error> {
+    open_as(def, out, shard, false)
+}
+
+/// [`open`], after removing what a sweep left in `out` (its records and status, its recorded
+/// failures), whatever sweep that was: `--fresh`, to start over.
+pub fn open_fresh<'d>(
+    def: &'d SweepDef,
+    out: &Path,
+    shard: (usize, usize),
+) -> Result<Opened<'d>, Error> {
+    open_as(def, out, shard, true)
+}
+
+/// What a sweep keeps in its folder besides the tables and figures it makes from it: removed
+/// by `--fresh`.
+const RECORDS: [&str; 4] = ["sweep.json", "runs.jsonl", "status.json", "failures"];
+
+fn open_as<'d>(
+    def: &'d SweepDef,
+    out: &Path,
+    shard: (usize, usize),
+    fresh: bool,
+) -> Result<Opened<'d>, Error> {
     let manifest = def.manifest();
     let lock = FolderLock::create(out, "sweep")?;
+    if fresh {
+        remove_records(out, &RECORDS)?;
+    }
     match read_manifest(out)? {
         Some(old) if !old.same_sweep(&manifest) => {
             return Err(Error::output(
                 out,
                 format!(
-                    "{} holds a different sweep (its sweep.json differs); use another --out",
+                    "{} holds a different sweep (its sweep.json differs); use another --out, or \
+                     --fresh to start over there",
                     out.display()
                 ),
             ))
         }
-        Some(_) => {}
+        Some(old) => {
+            if let Some(why) = old.law_mismatch(&manifest) {
+                return Err(Error::output(
+                    out,
+                    format!(
+                        "{}: {why}; run with --fresh to start over, or use another --out",
+                        out.display()
+                    ),
+                ));
+            }
+            if old.laws.is_empty() {
+                // A folder from before laws were recorded, whose built-in laws pass: it now
+                // records them.
+                let text = serde_json::to_string_pretty(&manifest).expect("a manifest serialises");
+                write_atomic(&out.join("sweep.json"), text.as_bytes())?;
+            }
+        }
         None => {
             let text = serde_json::to_string_pretty(&manifest).expect("a manifest serialises");
             write_atomic(&out.join("sweep.json"), text.as_bytes())?;
@@ -193,12 +236,13 @@ impl Opened<'_> {
         let cost = |t: &Task| {
             (t.n_sheep as f64) * 2.0 + f64::from(u8::from(raw.get(&t.controller) == Some(&true)))
         };
+        let mut failed_at = None;
         let ran = ensemble.run(
             todo,
             cost,
             |task, limits| run_task(def, task, limits),
             |i, rec| {
-                let rec = rec?;
+                let rec = rec.inspect_err(|_| failed_at = Some(i))?;
                 log.append(&rec)?;
                 Ok(format!(
                     "last: {} → {}",
@@ -206,8 +250,33 @@ impl Opened<'_> {
                     rec.summary.stop_reason.as_str()
                 ))
             },
-        )?;
+        );
         let out = &self.out;
+        let ran = match ran {
+            Ok(ran) => ran,
+            Err(e) => {
+                // The folder says it is unfinished and why; the failed run has no record, so
+                // the same command runs it again.
+                let (all, _) = read_runs(&out.join("runs.jsonl"))?;
+                let present: BTreeSet<&Task> = all.iter().map(|r| &r.task).collect();
+                let done = self.mine.iter().filter(|t| present.contains(t)).count();
+                let error = match failed_at {
+                    Some(i) => format!("{}: {e}", def.describe(&todo[i])),
+                    None => e.to_string(),
+                };
+                write_status(
+                    out,
+                    &Status {
+                        shard: self.shard,
+                        tasks: self.mine.len(),
+                        done,
+                        complete: false,
+                        error: Some(error),
+                    },
+                )?;
+                return Err(e);
+            }
+        };
         let (all, _) = read_runs(&out.join("runs.jsonl"))?;
         // The log in task order, replacing the order the runs happened to finish in: a whole,
         // a resumed and a merged folder then hold the same runs.jsonl.
@@ -223,6 +292,7 @@ impl Opened<'_> {
                 tasks: self.mine.len(),
                 done: done_now,
                 complete: done_now == self.mine.len(),
+                error: None,
             },
         )?;
         let reproduce = if record_failures > 0 && !ran.interrupted {
@@ -245,6 +315,25 @@ impl Opened<'_> {
             files,
         })
     }
+}
+
+/// Removes the files and folders `names` of a study folder (those that exist).
+pub(crate) fn remove_records(dir: &Path, names: &[&str]) -> Result<(), Error> {
+    for name in names {
+        let path = dir.join(name);
+        let removed = if path.is_dir() {
+            std::fs::remove_dir_all(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+        match removed {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(crate::error::FileError::new("remove", &path, e).into())
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 /// Runs the tasks of `shard` (K, M) that `out/runs.jsonl` does not hold yet on `ensemble`,
@@ -327,18 +416,23 @@ pub fn record_failures_in(
                     ..RunRequest::default()
                 },
             )?;
+            let summary = match super::settle(summary) {
+                Ok(Some(s)) => s,
+                interrupted_or_failed => {
+                    // Not the recorded run: its files must not stand under its name.
+                    for f in files.iter() {
+                        let _ = std::fs::remove_file(f);
+                    }
+                    interrupted_or_failed?;
+                    return Ok(None);
+                }
+            };
             let wrong = summary.t_end != rec.summary.t_end
                 || summary.x_T_norm_final != rec.summary.x_T_norm_final;
-            if summary.stop_reason == StopReason::Interrupted || wrong {
-                // Not the recorded run: its files must not stand under its name.
+            if wrong {
                 for f in files.iter() {
                     let _ = std::fs::remove_file(f);
                 }
-            }
-            if summary.stop_reason == StopReason::Interrupted {
-                return Ok(None);
-            }
-            if wrong {
                 return Err(Error::study(format!(
                     "recording {} did not reproduce its run (t_end {} against {}): the sweep \
                      folder's records come from another build or machine",
@@ -361,10 +455,9 @@ pub fn record_failures_in(
 /// One task; `None` if it was interrupted (it is then not recorded).
 fn run_task(def: &SweepDef, task: &Task, limits: &Limits) -> Result<Option<RunRecord>, Error> {
     let mut curve = GridCurve::default();
-    let summary = def.experiment(task)?.run(&mut curve, limits)?;
-    if summary.stop_reason == StopReason::Interrupted {
+    let Some(summary) = super::settle(def.experiment(task)?.run(&mut curve, limits)?)? else {
         return Ok(None);
-    }
+    };
     Ok(Some(RunRecord {
         task: task.clone(),
         summary,
@@ -396,10 +489,14 @@ pub fn missing(manifest: &Manifest, records: &[RunRecord]) -> Vec<(usize, Task)>
 
 /// `N=50 lyapunov seed 7`, with the cell's values first when the sweep varies keys.
 pub fn describe_task(manifest: &Manifest, t: &Task) -> String {
-    let cell = if manifest.vary.is_empty() {
+    describe_in(&manifest.vary, t)
+}
+
+fn describe_in(vary: &[Varied], t: &Task) -> String {
+    let cell = if vary.is_empty() {
         String::new()
     } else {
-        format!("{} ", cell_label(&manifest.vary, t.cell))
+        format!("{} ", cell_label(vary, t.cell))
     };
     format!("{cell}N={} {} seed {}", t.n_sheep, t.controller, t.seed)
 }
@@ -460,7 +557,7 @@ impl SweepDef {
 
     /// One task for messages ([`describe_task`]).
     pub fn describe(&self, t: &Task) -> String {
-        describe_task(&self.manifest(), t)
+        describe_in(&self.vary, t)
     }
 
     /// The sweep a manifest was written by (its experiment is stored in it), for re-running
@@ -528,7 +625,22 @@ pub fn merge(
                 ))
                 .into())
             }
-            _ => manifest = Some(m),
+            Some(first) => {
+                let why = m.law_mismatch(first).or_else(|| first.law_mismatch(&m));
+                if let Some(why) = why {
+                    return Err(ConfigError::new(format!(
+                        "{} cannot be merged with {}: {why}",
+                        d.display(),
+                        dirs[0].display()
+                    ))
+                    .into());
+                }
+            }
+            None => {}
+        }
+        // The first folder's manifest, or a later one that records its laws.
+        if manifest.as_ref().is_none_or(|f| f.laws.is_empty()) {
+            manifest = Some(m);
         }
         let (runs, _) = read_runs(&d.join("runs.jsonl"))?;
         for r in runs {
@@ -581,6 +693,7 @@ pub fn merge(
             tasks,
             done: tasks - absent.len(),
             complete: absent.is_empty(),
+            error: None,
         },
     )?;
     let reproduce = match record_failures {
