@@ -135,8 +135,7 @@ fn a_sweep_folder_in_use_is_refused_and_a_stale_lock_taken_over() {
     std::fs::write(&lock, format!("999999999 {} sweep\n", host.trim())).unwrap();
     let again = shepherd(dir.path(), SLOW_SWEEP);
     assert!(again.status.success(), "{}", stderr(&again));
-    assert!(String::from_utf8_lossy(&again.stdout)
-        .contains("8 of 8 runs of this shard done (0 now, 8 before)"));
+    assert!(String::from_utf8_lossy(&again.stdout).contains("8 of 8 runs done (0 now, 8 before)"));
 }
 
 #[test]

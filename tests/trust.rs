@@ -390,9 +390,9 @@ fn threshold_quantiles_are_taken_over_every_placement_censored_at_the_range_ends
         vec![(1.5, 2.5), (3.5, 4.0)]
     );
     let svg = read(&out.join("thresholds.svg"));
-    assert!(svg.contains("where it holds (placements that flip more than once)"));
+    assert!(svg.contains("where it holds (every window found)"));
     assert!(svg.contains("median beyond the range"));
-    assert!(svg.contains("1 flipping more than once"));
+    assert!(svg.contains("(5 placements: 3 above 4, 1 below 1.5, 1 non-monotone)"));
 }
 
 #[test]

@@ -691,7 +691,9 @@ fn register_controller(
             Python::attach(|py| {
                 f.call0(py)
                     .and_then(|v| v.extract::<String>(py))
-                    .unwrap_or_else(|e| format!("python, not fingerprinted: {}", exception_text(py, &e)))
+                    .unwrap_or_else(|e| {
+                        format!("python, not fingerprinted: {}", exception_text(py, &e))
+                    })
             })
         }),
         None => law,

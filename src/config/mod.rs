@@ -229,6 +229,17 @@ pub fn spec_from_table(table: Table, origin: &str) -> Result<ExperimentSpec, Con
     })
 }
 
+/// The values an experiment's text stands for: read as a spec (every key it leaves out at
+/// its default) and written back as a table. Two texts with the same values compare equal
+/// however they are commented or laid out, and a text written before a key existed equals
+/// one that gives the key its default: a study's manifest is compared so, and stays resumable
+/// when the schema grows. `None` if the text is not an experiment.
+pub fn spec_values(text: &str) -> Option<Table> {
+    let table = text.parse::<Table>().ok()?;
+    let spec = spec_from_table(table, "a study's manifest").ok()?;
+    Table::try_from(&spec).ok()
+}
+
 /// An experiment's text, where it came from, its default name and its folder.
 pub struct Source {
     /// The TOML text.

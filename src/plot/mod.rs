@@ -407,11 +407,16 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         return if log { (1e-3, 1.0) } else { (0.0, 1.0) };
     }
     if log {
-        let (a, b) = (
-            lo.log10().floor(),
-            hi.log10().ceil().max(lo.log10().floor() + 1.0),
-        );
-        (10f64.powf(a), 10f64.powf(b))
+        // Whole decades around data that spans one or more; data within less than a decade
+        // (swarm sizes 10 to 50) gets its own span, 5 % wider on each side in log units, so
+        // that it fills the axis instead of half of it.
+        let (a, b) = (lo.log10(), hi.log10());
+        if b - a >= 1.0 {
+            (10f64.powf(a.floor()), 10f64.powf(b.ceil()))
+        } else {
+            let pad = (0.05 * (b - a)).max(0.04);
+            (10f64.powf(a - pad), 10f64.powf(b + pad))
+        }
     } else {
         let pad = 0.05 * (hi - lo).max(1e-12);
         (lo - pad, hi + pad)

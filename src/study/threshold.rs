@@ -383,13 +383,18 @@ impl ThresholdDef {
     /// Whether a folder's study is this one (same key, range, outcome, placements, tolerance
     /// and experiment; the law's identity is compared apart, by [`identity_mismatch`]).
     fn same_as(&self, other: &ThresholdDef) -> bool {
+        // The experiment is compared by its values, as a sweep's manifest is.
         let strip = |d: &ThresholdDef| {
             let mut d = d.clone();
             d.base = None;
             d.law = None;
+            d.experiment = String::new();
             d
         };
+        let values = crate::config::spec_values;
         strip(self) == strip(other)
+            && (self.experiment == other.experiment
+                || values(&self.experiment).is_some_and(|a| Some(a) == values(&other.experiment)))
     }
 }
 
@@ -743,6 +748,12 @@ pub fn run_threshold(
                     ),
                 ));
             }
+            if old.law.is_none() {
+                // A folder from before laws were recorded, whose built-in law passes: it now
+                // records it.
+                let text = serde_json::to_string_pretty(def).expect("a study serialises");
+                write_atomic(&manifest_path, text.as_bytes())?;
+            }
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             let text = serde_json::to_string_pretty(def).expect("a study serialises");
@@ -957,8 +968,8 @@ fn strip_curve(label: String, color: [u8; 3], dash: Dash, points: Vec<(f64, f64)
     }
 }
 
-/// The strip plot: each placement's threshold, the windows of the placements whose outcome
-/// flips more than once, the median per size over every placement (censored at the range's
+/// The strip plot: each placement's threshold, every window where its outcome holds (several
+/// for a placement whose outcome flips more than once), the median per size over every placement (censored at the range's
 /// ends, [`censored_quantile`]), the placements beyond either end drawn at it, and Theorem
 /// 1's bound where it applies.
 fn plot_thresholds(
@@ -977,18 +988,15 @@ fn plot_thresholds(
             .map(|r| (strip.x(&r.placement), r.threshold.unwrap_or(f64::NAN)))
             .collect(),
     )];
-    // Where the outcome holds, for the placements where it does so in more than one window
-    // or stops holding again (a monotone placement's window is its threshold up to HI).
+    // Where the outcome holds: every window the scan found, so that a placement whose outcome
+    // flips more than once shows each (a monotone one's is its threshold up to HI).
     let mut windows = strip_curve(
-        "where it holds (placements that flip more than once)".into(),
+        "where it holds (every window found)".into(),
         [140, 190, 225],
         Dash::Bars,
         Vec::new(),
     );
-    for r in records
-        .iter()
-        .filter(|r| r.flips.len() > 1 || r.flips.iter().any(|f| !f.rising))
-    {
+    for r in records {
         for (a, b) in r.windows(def.range) {
             windows.points.push((strip.x(&r.placement), a));
             windows.bars.push((a, b));
@@ -1056,13 +1064,24 @@ fn plot_thresholds(
         }
     }
     let flipping = records.iter().filter(|r| r.flips.len() > 1).count();
+    // The counts that are not zero, short enough for the title's width.
+    let counts: Vec<String> = [
+        (above, format!("{above} above {hi}")),
+        (below, format!("{below} below {lo}")),
+        (flipping, format!("{flipping} non-monotone")),
+    ]
+    .into_iter()
+    .filter(|(k, _)| *k > 0)
+    .map(|(_, s)| s)
+    .collect();
     let plot = LinePlot {
         title: format!(
-            "{}: first {} ({} placements: {above} none up to {hi}, {below} already at {lo}, \
-             {flipping} flipping more than once)",
+            "{}: first {} ({} placements{}{})",
             def.key,
             def.until,
             records.len(),
+            if counts.is_empty() { "" } else { ": " },
+            counts.join(", ")
         ),
         x_label: if strip.by_seed {
             format!("placement (seed), N = {}", def.sizes[0])

@@ -426,10 +426,12 @@ impl Manifest {
     }
 
     /// Whether `other` describes the same sweep: every field equal, the experiment compared by
-    /// its values (its comments, which say what each key means, may be worded differently
-    /// by another version of this program, and a folder written by it stays resumable).
+    /// its values ([`crate::config::spec_values`]: its comments, which say what each key
+    /// means, may be worded differently by another version of this program, and keys added
+    /// since take their defaults, so a folder written by it stays resumable).
     pub fn same_sweep(&self, other: &Manifest) -> bool {
-        let values = |t: &str| t.parse::<toml::Table>().ok();
+        // Compared by the values the text stands for (a key added since at its default).
+        let values = crate::config::spec_values;
         // The laws' identities are compared apart (`law_mismatch`), to say which law differs.
         let strip = |m: &Manifest| Manifest {
             experiment: String::new(),
