@@ -9,7 +9,7 @@ use rand_pcg::Pcg64;
 use serde::Serialize;
 
 use super::ensemble::Ensemble;
-use super::stats::{quantile, slid, v_rose, VRises};
+use super::stats::{quantile, slid, v_rose, Censored, VRises};
 use super::sweep::{
     mean_curves, missing, outcomes, read_runs, run_sweep, Manifest, RunRecord, SweepDef,
 };
@@ -276,16 +276,22 @@ fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunRes
                     found.iter().copied().fold(f64::INFINITY, f64::min),
                     found.iter().copied().fold(0.0, f64::max),
                 );
-                let med = super::stats::quantile(found, 0.5);
                 let rest = if above > 0 {
                     format!("; in {above} it never holds {none}")
                 } else {
                     String::new()
                 };
+                // The median over every placement, those beyond the range at its ends.
+                let median = match size.quantile(0.5) {
+                    Some(Censored::Value(m)) => {
+                        format!("median {m:.3}, {:.1}× the bound", m / bound)
+                    }
+                    Some(Censored::Above) => format!("median above {}", def.range.1),
+                    Some(Censored::Below) | None => format!("median below {}", def.range.0),
+                };
                 format!(
-                    "first holds in {} of {total} placements at γ1 = {lo:.3}–{hi:.3} (median {med:.3}, {:.1}× the bound){rest}",
+                    "first holds in {} of {total} placements at γ1 = {lo:.3}–{hi:.3} ({median}){rest}",
                     found.len(),
-                    med / bound
                 )
             };
             numbers.push(format!(
