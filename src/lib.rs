@@ -35,8 +35,10 @@ pub mod plot;
 pub mod problem;
 pub mod record;
 pub mod run;
+pub mod stats;
 pub mod study;
 pub mod style;
+pub mod summary;
 
 pub use error::Error;
 pub use problem::{Mode, Problem, ShepherdDynamics};

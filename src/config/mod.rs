@@ -33,14 +33,12 @@ pub use spec::{
 };
 
 use crate::control::{self, Controller, LawContext, ParamValues};
-use crate::error::{Error, Num};
+use crate::error::Num;
 use crate::integrate::{AdaptiveOptions, IntegratorSpec};
 use crate::model::{
     min_pair_distance, place_random, read_positions, Layout, ModelParams, ModelSpec, Swarm, Vec2,
 };
-use crate::observe::Observer;
 use crate::problem::{Problem, ShepherdDynamics};
-use crate::run::{simulate, Limits, Summary};
 
 /// The embedded default experiment (Fig. 1a: N = 10, lyapunov, dopri5).
 pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/fig1a.toml");
@@ -756,38 +754,6 @@ impl Experiment {
     pub fn can_slide(&self) -> bool {
         self.spec.controller.sample_period.is_none()
             && self.controller().is_ok_and(|c| c.surface().is_some())
-    }
-
-    /// The limits a run of this experiment gets under `outside` limits: its own step limit,
-    /// the smaller of the two wall budgets, the outside interrupt.
-    pub fn limits_within(&self, outside: &Limits) -> Limits {
-        let max_wall = match (self.max_wall, outside.max_wall) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
-        Limits {
-            max_steps: self.max_steps,
-            max_wall,
-            interrupt: outside.interrupt.clone(),
-        }
-    }
-
-    /// The limits the experiment sets (step limit, wall budget); callers add interrupts.
-    pub fn limits(&self) -> Limits {
-        Limits {
-            max_steps: self.max_steps,
-            max_wall: self.max_wall,
-            ..Limits::default()
-        }
-    }
-
-    /// Runs the experiment with its integrator under `outside` limits (interrupt, wall time)
-    /// and its own step limit, reporting to `observer`.
-    pub fn run(&self, observer: &mut dyn Observer, outside: &Limits) -> Result<Summary, Error> {
-        let problem = self.problem()?;
-        let limits = self.limits_within(outside);
-        let mut integrator = self.integrator.build(problem.layout().len());
-        Ok(simulate(&problem, integrator.as_mut(), observer, &limits)?)
     }
 
     /// Initial sheep positions.

@@ -9,7 +9,7 @@
 use serde::Serialize;
 
 pub use crate::error::ObserveError;
-pub use crate::run::{Event, EventKind, Summary};
+pub use crate::summary::{Event, EventKind, Summary};
 
 use crate::model::{Layout, Vec2};
 use crate::problem::Mode;

@@ -9,7 +9,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::{both, range, rgb, tick, DrawResult, Figure, Plot, Rgb, SideBySide};
 use crate::error::FileError;
-use crate::study::stats::quantile;
+use crate::stats::quantile;
 
 /// A heat map: one value per (column, row) cell, coloured on a sequential scale and printed.
 #[derive(Debug, Clone, Default)]

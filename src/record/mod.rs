@@ -19,6 +19,7 @@
 //! ```
 
 mod csv;
+mod dirs;
 mod files;
 pub mod layout;
 mod mcap;
@@ -29,7 +30,8 @@ mod rrd_file;
 mod table;
 
 pub use self::csv::CsvRecorder;
-pub use self::files::{check_dir, create_dir, recorders, Outputs, RunFiles};
+pub use self::dirs::{check_dir, create_dir};
+pub use self::files::{recorders, Outputs, RunFiles};
 pub use self::mcap::McapRecorder;
 pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};
 pub use self::recover::{recover, Recovered};

@@ -161,7 +161,7 @@ impl FolderLock {
     /// refused or failed study leaves nothing behind.
     pub fn create(dir: &Path, what: &str) -> Result<FolderLock, Error> {
         let existed = dir.exists();
-        super::files::create_dir(dir)?;
+        super::dirs::create_dir(dir)?;
         let mut lock = FolderLock::acquire(dir, what);
         if let Ok(l) = &mut lock {
             l.created = (!existed).then(|| dir.to_path_buf());
@@ -211,7 +211,7 @@ impl FolderLock {
                     }
                 }
                 Err(e) => {
-                    return Err(super::files::unwritable(
+                    return Err(super::dirs::unwritable(
                         dir,
                         FileError::new("create", &path, e),
                     ))

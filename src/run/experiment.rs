@@ -11,7 +11,43 @@ use crate::control::Controller;
 use crate::error::Error;
 use crate::observe::{Observer, Progress, ProgressMode, Trace};
 use crate::record::{recorders, Outputs, RunFiles};
-use crate::run::{Limits, Summary};
+use crate::run::{simulate, Limits, Summary};
+
+/// The run verbs of an experiment. They are written here, in the layer that runs problems, so
+/// that `config` (below it) never calls the driver.
+impl Experiment {
+    /// The limits a run of this experiment gets under `outside` limits: its own step limit,
+    /// the smaller of the two wall budgets, the outside interrupt.
+    pub fn limits_within(&self, outside: &Limits) -> Limits {
+        let max_wall = match (self.max_wall, outside.max_wall) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        Limits {
+            max_steps: self.max_steps,
+            max_wall,
+            interrupt: outside.interrupt.clone(),
+        }
+    }
+
+    /// The limits the experiment sets (step limit, wall budget); callers add interrupts.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_steps: self.max_steps,
+            max_wall: self.max_wall,
+            ..Limits::default()
+        }
+    }
+
+    /// Runs the experiment with its integrator under `outside` limits (interrupt, wall time)
+    /// and its own step limit, reporting to `observer`.
+    pub fn run(&self, observer: &mut dyn Observer, outside: &Limits) -> Result<Summary, Error> {
+        let problem = self.problem()?;
+        let limits = self.limits_within(outside);
+        let mut integrator = self.integrator.build(problem.layout().len());
+        Ok(simulate(&problem, integrator.as_mut(), observer, &limits)?)
+    }
+}
 
 /// What a run keeps in memory besides its summary.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -26,15 +26,14 @@ mod driver;
 mod episode;
 mod events;
 mod experiment;
-mod summary;
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+pub use crate::summary::{EpisodeEnd, Event, EventKind, SolverStats, StopReason, Summary};
 pub use batch::{EpisodeBatch, SlotFn};
 pub use episode::{Episode, EpisodeSpec, Snapshot};
 pub use experiment::{run_experiment, Keep, RunRequest, RunResult};
-pub use summary::{EpisodeEnd, Event, EventKind, SolverStats, StopReason, Summary};
 
 pub use crate::error::SimError;
 use crate::integrate::Integrator;

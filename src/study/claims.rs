@@ -9,7 +9,7 @@ use rand_pcg::Pcg64;
 use serde::Serialize;
 
 use super::ensemble::Ensemble;
-use super::stats::{quantile, slid, v_rose, Censored, VRises};
+use super::stats::{slid, v_rose, VRises};
 use super::sweep::{
     mean_curves, missing, outcomes, read_runs, run_sweep, Manifest, RunRecord, SweepDef,
 };
@@ -20,6 +20,7 @@ use crate::error::Error;
 use crate::observe::{Trace, TracePoint};
 use crate::record::{write_atomic, FolderLock};
 use crate::run::{Limits, StopReason};
+use crate::stats::{quantile, Censored};
 
 /// A verdict.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -18,13 +18,13 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::ensemble::Ensemble;
-use super::stats::{censored_quantile, Censored};
 use crate::config::{keys, ConfigError, Experiment};
 use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{create_dir, write_atomic, Field as Cell, FolderLock, Outputs, Table};
 use crate::run::{run_experiment, Limits, RunRequest, StopReason, Summary};
+use crate::stats::{censored_quantile, Censored};
 
 /// What a run must show for the outcome to hold.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

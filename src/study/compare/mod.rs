@@ -31,13 +31,14 @@ pub use report::{table, Recommendation};
 use self::grid::references;
 use self::measure::{Overlay, Runs};
 use super::ensemble::Ensemble;
-use super::stats::{quantile, VRises};
+use super::stats::VRises;
 use crate::config::{ConfigError, Experiment};
 use crate::error::Error;
 use crate::integrate::Method;
 use crate::names::named_enum;
 use crate::record::{check_dir, FolderLock};
 use crate::run::Summary;
+use crate::stats::quantile;
 
 named_enum! {
     /// The error norm a comparison draws and fits.

@@ -5,7 +5,8 @@
 use super::measure::{errors, PlacementRuns};
 use super::{Cell, Errors, Norm, SeedRow, AT_REFERENCE};
 use crate::run::SolverStats;
-use crate::study::stats::{quantile, VRises};
+use crate::stats::quantile;
+use crate::study::stats::VRises;
 
 /// The cells, in grid order, and each placement's reference error (NaN where the check did
 /// not finish).

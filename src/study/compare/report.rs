@@ -13,7 +13,7 @@ use crate::integrate::Method;
 use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{write_atomic, Field, Table};
 use crate::run::SolverStats;
-use crate::study::stats::{log_slope, quantile};
+use crate::stats::{log_slope, quantile};
 use crate::style::method_color;
 
 /// The cost of an adaptive method must span at least this factor over its tolerances for a

@@ -6,8 +6,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::aggregate::{reached, Coverage, Group, Outcome};
 use super::def::{cell_indices, cell_label, plain, Manifest};
+use super::outcome::{reached, Coverage, Group, Outcome};
 use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::Error;

@@ -25,18 +25,18 @@
 mod aggregate;
 mod def;
 mod figures;
+mod outcome;
 pub mod slurm;
 mod store;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-pub use aggregate::{
-    aggregate, by_group, held_curves, mean_curves, outcomes, reached, Group, Outcome,
-};
+pub use aggregate::{aggregate, held_curves, mean_curves};
 pub use def::{
     cell_label, cell_values, parse_shard, Manifest, Status, SweepDef, Task, Varied, DEFAULT_SWEEP,
 };
+pub use outcome::{by_group, outcomes, reached, Coverage, Group, Outcome};
 pub(crate) use store::read_jsonl;
 pub use store::{canonical, read_runs, record_line, RunLog, RunRecord};
 

@@ -1,5 +1,6 @@
-//! What a run reports: why it stopped ([`StopReason`]), the located events ([`Event`]) and the
-//! [`Summary`]. A leaf module: the driver builds these, the observers read them.
+//! What a run reports: why it stopped ([`StopReason`]) and what that means (a failure, how it
+//! ends an episode), the located events ([`Event`]) and the [`Summary`]. Below the driver,
+//! which builds them, and the observers, which read them.
 
 use serde::{Deserialize, Serialize};
 
