@@ -124,6 +124,52 @@ fn cli_summary(threads: &str, kernel: &str) -> serde_json::Value {
 }
 
 #[test]
+fn every_kernel_this_cpu_runs_forced_gives_the_portable_loops_results() {
+    // N = 530: the split pair loop and the split smallest distance, on every kernel the CPU
+    // runs, forced by SHEPHERD_KERNEL (AVX2's loops would never run on an AVX-512 CPU else).
+    let portable = cli_summary("2", "portable");
+    let names: Vec<&str> = shepherd::model::kernels().iter().map(|k| k.0).collect();
+    assert_eq!(names[0], "portable");
+    for name in &names[1..] {
+        let s = cli_summary("2", name);
+        if *name == "avx2" {
+            assert_eq!(s, portable, "avx2 gives the portable loop's bits");
+        } else {
+            // AVX-512 agrees to a few ulps per call: the same run, the same outcome.
+            assert_eq!(s["stop_reason"], portable["stop_reason"], "{name}");
+            let (a, b) = (
+                s["t_end"].as_f64().unwrap(),
+                portable["t_end"].as_f64().unwrap(),
+            );
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                "{name}: {a} vs {b}"
+            );
+        }
+    }
+    // A kernel the CPU does not run (or no kernel) is refused before any work.
+    let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
+        .env("SHEPHERD_KERNEL", "sse9")
+        .args([
+            "run",
+            "--t-max",
+            "0.1",
+            "--json",
+            "--no-csv",
+            "--no-rrd",
+            "--no-mcap",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("SHEPHERD_KERNEL=sse9: not a kernel this CPU runs (it runs portable"),
+        "{err}"
+    );
+}
+
+#[test]
 fn the_command_line_run_is_the_same_on_any_number_of_threads_with_either_kernel() {
     for kernel in ["portable", "auto"] {
         let one = cli_summary("1", kernel);

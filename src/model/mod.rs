@@ -3,15 +3,20 @@
 
 pub mod forces;
 mod jacobian;
+mod kernel;
+mod layout;
 mod params;
 mod placement;
 mod swarm;
 pub mod team;
 
 pub use forces::Vec2;
+pub use kernel::{
+    check_kernel_request, chunks, kernel_name, kernels, min_pair_distance,
+    min_pair_distance_portable, pair_forces, pair_forces_chunked, pair_forces_portable, PairKernel,
+    CHUNKED_FROM, KERNEL_VARIABLE,
+};
+pub use layout::Layout;
 pub use params::{section_v, ModelParams, ModelSpec};
 pub use placement::{place_random, read_positions};
-pub use swarm::{
-    chunks, kernel_name, kernels, min_pair_distance, min_pair_distance_portable, pair_forces,
-    pair_forces_chunked, pair_forces_portable, Layout, PairKernel, Swarm, CHUNKED_FROM,
-};
+pub use swarm::Swarm;

@@ -402,6 +402,10 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT);
         }
     };
+    if let Err(why) = shepherd::model::check_kernel_request() {
+        eprintln!("shepherd: error: {why}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
     let result = match &cli.command {
         Command::Run(a) => run(a),
         Command::Check(a) => check(a),
