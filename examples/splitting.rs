@@ -70,14 +70,15 @@ impl Rhs for Counted<'_> {
         dys.fill(0.0);
         p.swarm.add_shepherd(xs, ys, y, dxs, dys);
         let u = p.controller.control(&ControlInput {
-            x_t: [xs[p.target], ys[p.target]],
+            x_t: [xs[p.target()], ys[p.target()]],
             y,
             w_t: [0.0, 0.0],
-            xdot_t: [dxs[p.target], dys[p.target]],
+            xdot_t: [dxs[p.target()], dys[p.target()]],
             swarm: SwarmView {
                 xs,
                 ys,
-                target: p.target,
+                target: p.target(),
+                origin: [0.0, 0.0],
             },
         });
         dy.copy_from_slice(&u);

@@ -1,6 +1,12 @@
 //! The paper's conditions on the constants, with verdicts: Theorem 1's collision-free
 //! condition f_y^max < M_b (eq. `M_b-m_a>fy`) and Section IV's controllability line
 //! f_y^max ≥ N·(M_b − m_a).
+//!
+//! For a team of M shepherds (our extension, not the paper's): a sheep feels at most
+//! M·f_y^max from them, and the proof of Theorem 1 needs only a bound on the shepherds' force
+//! on a sheep (its f_yi enters through |f_yi − f_yj| ≤ 2·sup|f_y|), so M·f_y^max < M_b is
+//! sufficient; the controllability line compares M·f_y^max likewise. With M = 1 both are the
+//! paper's.
 
 use serde::Serialize;
 
@@ -12,17 +18,20 @@ use crate::model::ModelParams;
 pub struct Conditions {
     /// Swarm size N.
     pub n_sheep: usize,
+    /// Shepherds M (1: the paper's; the verdicts below use M·f_y^max).
+    #[serde(skip_serializing_if = "is_one")]
+    pub n_shepherds: usize,
     /// The true sup_{d>0} |f_y(d)|.
     pub f_y_max: f64,
     /// The paper's γ1/ℓ_y (equal to `f_y_max` when ℓ_y ≤ 1).
     pub f_y_max_paper: f64,
     /// M_b.
     pub big_m_b: f64,
-    /// f_y^max < M_b.
+    /// f_y^max < M_b (M·f_y^max < M_b for a team).
     pub theorem1: bool,
     /// N·(M_b − m_a).
     pub controllability_bound: f64,
-    /// f_y^max ≥ N·(M_b − m_a).
+    /// f_y^max ≥ N·(M_b − m_a) (M·f_y^max for a team).
     pub controllable: bool,
     /// 2/(m_a·N): explicit Euler's stability limit on the attraction's eigenvalue −m_a·N.
     pub explicit_step_limit: f64,
@@ -40,27 +49,59 @@ fn holds(b: bool) -> &'static str {
     }
 }
 
+fn is_one(v: &usize) -> bool {
+    *v == 1
+}
+
 impl Conditions {
-    /// Evaluate the conditions.
+    /// Evaluate the conditions for one shepherd.
     pub fn of(p: &ModelParams, n_sheep: usize) -> Self {
+        Conditions::of_team(p, n_sheep, 1)
+    }
+
+    /// Evaluate the conditions for a team of `m` shepherds (module doc).
+    pub fn of_team(p: &ModelParams, n_sheep: usize, m: usize) -> Self {
         let f_y_max = p.f_y_max();
         let bound = n_sheep as f64 * (p.big_m_b - p.m_a);
+        // One shepherd's force alone when M = 1 (not 1.0 × it: the same bits as ever).
+        let team_max = if m == 1 { f_y_max } else { m as f64 * f_y_max };
         Conditions {
             n_sheep,
+            n_shepherds: m,
             f_y_max,
             f_y_max_paper: p.f_y_max_paper(),
             big_m_b: p.big_m_b,
-            theorem1: f_y_max < p.big_m_b,
+            theorem1: team_max < p.big_m_b,
             controllability_bound: bound,
-            controllable: f_y_max >= bound,
+            controllable: team_max >= bound,
             explicit_step_limit: 2.0 / (p.m_a * n_sheep as f64),
             k1: p.k1,
             behind_target: p.k1 > 1.0,
         }
     }
 
+    /// M·f_y^max, the most a team's shepherds push one sheep (f_y^max for one).
+    pub fn team_force(&self) -> f64 {
+        if self.n_shepherds == 1 {
+            self.f_y_max
+        } else {
+            self.n_shepherds as f64 * self.f_y_max
+        }
+    }
+
     /// One line for event logs.
     pub fn one_line(&self) -> String {
+        if self.n_shepherds > 1 {
+            let m = self.n_shepherds;
+            return format!(
+                "Theorem 1 for a team of M = {m} {} (M·f_y^max = {:.6} vs M_b = {}); controllability {} (M·f_y^max vs N(M_b − m_a) = {})",
+                holds(self.theorem1),
+                self.team_force(),
+                self.big_m_b,
+                holds(self.controllable),
+                Num(self.controllability_bound)
+            );
+        }
         format!(
             "Theorem 1 {} (f_y^max = {:.6} vs M_b = {}); controllability {} (f_y^max vs N(M_b − m_a) = {})",
             holds(self.theorem1),
@@ -74,6 +115,29 @@ impl Conditions {
     /// The multi-line report printed by `shepherd check` and before `shepherd run`.
     pub fn report(&self) -> String {
         let mut s = String::new();
+        if self.n_shepherds > 1 {
+            let m = self.n_shepherds;
+            s.push_str(&format!(
+                "Theorem 1 for a team (ours: a sheep feels at most M·f_y^max from M = {m} shepherds): M·f_y^max = {:.6} {} M_b = {} → {}\n",
+                self.team_force(),
+                if self.theorem1 { "<" } else { "≥" },
+                self.big_m_b,
+                holds(self.theorem1)
+            ));
+            s.push_str(&format!(
+                "Controllability (Sec. IV, for a team): M·f_y^max = {:.6} {} N(M_b − m_a) = {} (N = {}) → {}\n",
+                self.team_force(),
+                if self.controllable { "≥" } else { "<" },
+                Num(self.controllability_bound),
+                self.n_sheep,
+                holds(self.controllable)
+            ));
+            s.push_str(&format!(
+                "  (one shepherd: f_y^max = {:.6})\n",
+                self.f_y_max
+            ));
+            return s + &self.rest();
+        }
         s.push_str(&format!(
             "Theorem 1 (collision-free): f_y^max = {:.6} {} M_b = {} → {}\n",
             self.f_y_max,
@@ -95,6 +159,12 @@ impl Conditions {
             self.n_sheep,
             holds(self.controllable)
         ));
+        s + &self.rest()
+    }
+
+    /// The report's lines on K1 and stiffness.
+    fn rest(&self) -> String {
+        let mut s = String::new();
         s.push_str(&format!(
             "Desired position (eq. ey): K1 = {} {} 1, y_d = K1·x_T {} the target → {}{}\n",
             self.k1,

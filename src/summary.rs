@@ -80,16 +80,20 @@ pub enum EpisodeEnd {
     Truncated,
 }
 
-/// What happened at an event: the run started, the shepherd entered or left the sliding
-/// surface, or the run stopped (for the reason given).
+/// What happened at an event: the run started, a shepherd entered or left its sliding
+/// surface, one of a team's targets reached its goal, or the run stopped (for the reason
+/// given).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EventKind {
     /// The run starts (with the condition verdicts in the message).
     Start,
-    /// The shepherd reached the sliding surface e_y = 0.
+    /// A shepherd reached its sliding surface e_y = 0.
     SlidingEntry,
-    /// The sliding margin went negative; back to raw dynamics.
+    /// A shepherd's sliding margin went negative; back to raw dynamics.
     SlidingExit,
+    /// One of several targets came within the stop radius of its goal (the run goes on until
+    /// every target is in).
+    TargetIn,
     /// The run stopped.
     Stop(StopReason),
 }
@@ -101,6 +105,7 @@ impl EventKind {
             EventKind::Start => "start",
             EventKind::SlidingEntry => "sliding_entry",
             EventKind::SlidingExit => "sliding_exit",
+            EventKind::TargetIn => "target_in",
             EventKind::Stop(r) => r.as_str(),
         }
     }
@@ -129,6 +134,7 @@ impl<'de> Deserialize<'de> for EventKind {
             "start" => EventKind::Start,
             "sliding_entry" => EventKind::SlidingEntry,
             "sliding_exit" => EventKind::SlidingExit,
+            "target_in" => EventKind::TargetIn,
             other => EventKind::Stop(other.parse().map_err(serde::de::Error::custom)?),
         })
     }
@@ -143,6 +149,25 @@ pub struct Event {
     pub kind: EventKind,
     /// Human-readable detail.
     pub message: String,
+    /// The shepherd it concerns, in a team (absent with one shepherd).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shepherd: Option<usize>,
+    /// The target it concerns (its place among the targets), with several (absent with one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<usize>,
+}
+
+impl Event {
+    /// An event of the whole run (no shepherd or target of its own).
+    pub fn new(t: f64, kind: EventKind, message: String) -> Self {
+        Event {
+            t,
+            kind,
+            message,
+            shepherd: None,
+            target: None,
+        }
+    }
 }
 
 /// What a run did, in numbers. Identical inputs give identical summaries except `wall_s`.
@@ -169,11 +194,11 @@ pub struct Summary {
     pub stop_reason: StopReason,
     /// For numerical failures and outside limits: when and why.
     pub failure: Option<String>,
-    /// Target position at the end.
+    /// Target position at the end (the first target's).
     pub x_T_final: Vec2,
-    /// |x_T| at the end.
+    /// |x_T| at the end: the target's distance to its goal (the largest of several).
     pub x_T_norm_final: f64,
-    /// Shepherd position at the end.
+    /// Shepherd position at the end (the first shepherd's).
     pub y_final: Vec2,
     /// V at t = 0.
     pub V_initial: f64,
@@ -191,6 +216,31 @@ pub struct Summary {
     /// of a continuous run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sample_period: Option<f64>,
+    /// Shepherds M (absent from the JSON of a one-shepherd run, as are the team's other
+    /// fields below of a run they do not concern).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub n_shepherds: usize,
+    /// Targets K.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub n_targets: usize,
+    /// Every target's position at the end, in target order (a team's; `x_T_final` is the
+    /// first's).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub targets_final: Vec<Vec2>,
+    /// Every shepherd's position at the end (a team's; `y_final` is the first's).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub shepherds_final: Vec<Vec2>,
+    /// When each of several targets first came within the stop radius of its goal (null:
+    /// never).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub target_reached_times: Vec<Option<f64>>,
+    /// Each shepherd's first sliding entry, in a team (`sliding_entry_time` is the first of
+    /// all).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sliding_entry_times: Vec<Option<f64>>,
+    /// Each shepherd's sliding exits, in a team (`sliding_exits` is their sum).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sliding_exits_each: Vec<u32>,
     /// The integrator's work (written as top-level keys of the JSON summary).
     #[serde(flatten)]
     pub stats: SolverStats,
@@ -220,6 +270,14 @@ impl Summary {
             _ => Error::Numerical { time, message },
         })
     }
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(v: &usize) -> bool {
+    *v == 1
 }
 
 /// What the integrator did (one type with the integrators' own report).

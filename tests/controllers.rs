@@ -26,19 +26,19 @@ fn lyapunov_derivative_is_negative_at_random_states_off_the_surface() {
         }
         // Half the shepherds near the target, to exercise the γ2 branch.
         if checked % 2 == 0 {
-            let x_t = l.sheep(&state, problem.target);
+            let x_t = l.sheep(&state, problem.target());
             let r = rng.random_range(0.01..0.5);
             let a = rng.random_range(0.0..std::f64::consts::TAU);
             l.set_shepherd(&mut state, [x_t[0] + r * a.cos(), x_t[1] + r * a.sin()]);
         }
-        let e = problem.tracking_error(&state);
+        let e = problem.tracking_error_of(&state, 0);
         let ne = e[0].hypot(e[1]);
         if ne < 1e-9 {
             continue;
         }
         rhs.eval(0.0, &state, &mut d);
-        let x_t = l.sheep(&state, problem.target);
-        let xdot = [d[problem.target], d[l.n + problem.target]];
+        let x_t = l.sheep(&state, problem.target());
+        let xdot = [d[problem.target()], d[l.n + problem.target()]];
         let ydot = [d[2 * l.n], d[2 * l.n + 1]];
         let eh = [e[0] / ne, e[1] / ne];
         // V̇ = ∇V·f with ∇_{x_T}V = x_T + K1·ê_y, ∇_y V = −ê_y (eq. dotv<0).
@@ -54,6 +54,7 @@ const NO_SWARM: SwarmView<'static> = SwarmView {
     xs: &[],
     ys: &[],
     target: 0,
+    origin: [0.0, 0.0],
 };
 
 #[test]

@@ -240,7 +240,7 @@ fn ideal_sliding_follows_the_surface_the_law_declares() {
     let mut checked = 0;
     for (p, s) in trace.samples.iter().zip(&trace.states) {
         if p.t > entry && p.mode == shepherd::Mode::Sliding {
-            let (x, y) = (l.sheep(s, exp.target), l.shepherd(s));
+            let (x, y) = (l.sheep(s, exp.target()), l.shepherd(s));
             let e = (k * x[0] - y[0]).hypot(k * x[1] - y[1]);
             assert!(e < 1e-6, "|2 x_T − y| = {e} at t = {}", p.t);
             // Not the experiment's own surface K1 = 1.5.
@@ -299,7 +299,7 @@ fn a_law_reads_every_sheep_position_from_the_state_itself() {
     assert_eq!(seen[0].0, initial[..2 * n]);
     for (xy, x_t) in seen.iter() {
         assert_eq!(xy.len(), 2 * n);
-        assert_eq!([xy[exp.target], xy[n + exp.target]], *x_t);
+        assert_eq!([xy[exp.target()], xy[n + exp.target()]], *x_t);
     }
 }
 

@@ -194,6 +194,34 @@ pub const KEYS: &[Key] = &[
     ),
     key("scenario.target", "index of the target sheep T"),
     key("scenario.shepherd_start", "y(0)"),
+    key(
+        "scenario.n_shepherds",
+        "number of shepherds M; every sheep feels the sum of their repulsions (a team from 2)",
+    ),
+    key(
+        "scenario.n_targets",
+        "number of targets K; the run stops when every target is within stop_radius of its goal",
+    ),
+    key(
+        "scenario.shepherd_starts",
+        "every shepherd's start, M points (default: the first at shepherd_start, the others seeded on the square's far edges)",
+    ),
+    key(
+        "scenario.targets",
+        "the target sheep's indices, K distinct (default: target, target + 1, …)",
+    ),
+    only(
+        key(
+            "scenario.target_starts",
+            "every target's start, K points (default: the first at target_start, the others placed as any sheep)",
+        ),
+        random,
+        "a random placement",
+    ),
+    key(
+        "scenario.goals",
+        "every target's goal, K points (default: all at the origin)",
+    ),
     key("integrator.method", Method::NAMES),
     only(
         key("integrator.dt", "fixed step; stable below about 2/(m_a N)"),
@@ -610,6 +638,10 @@ mod tests {
         };
         s.scenario.placement = Some(PlacementKind::Random);
         s.scenario.csv = Some("x.csv".into());
+        s.scenario.shepherd_starts = Some(vec![[1.0, 1.0]]);
+        s.scenario.targets = Some(vec![0]);
+        s.scenario.target_starts = Some(vec![[1.0, 1.0]]);
+        s.scenario.goals = Some(vec![[0.0, 0.0]]);
         s.integrator.max_steps = Some(1);
         s.run.max_wall = Some(1.0);
         s.run.threads = Some(2);

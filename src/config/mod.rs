@@ -20,6 +20,7 @@
 pub mod keys;
 mod set;
 pub mod spec;
+pub mod team;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -36,7 +37,8 @@ use crate::control::{self, Controller, LawContext, ParamValues};
 use crate::error::Num;
 use crate::integrate::{AdaptiveOptions, IntegratorSpec};
 use crate::model::{
-    min_pair_distance, place_random, read_positions, Layout, ModelParams, ModelSpec, Swarm, Vec2,
+    min_pair_distance, place_random_fixing, read_positions, Layout, ModelParams, ModelSpec, Swarm,
+    Vec2,
 };
 use crate::problem::{Problem, ShepherdDynamics};
 
@@ -99,10 +101,8 @@ pub struct Experiment {
     pub sliding_tol: f64,
     /// Initial sheep positions.
     pub placement: Placement,
-    /// Target index T.
-    pub target: usize,
-    /// Shepherd start y(0).
-    pub shepherd_start: Vec2,
+    /// The shepherds and targets: counts, starts, goals ([`team`]).
+    pub team: team::Team,
     /// Integration method.
     pub integrator: IntegratorSpec,
     /// Accepted-step limit.
@@ -364,9 +364,12 @@ fn resolve_controller(
         Some(t) => Some(positive("controller.sample_period", t)?),
         None => None,
     };
+    let (n_shepherds, n_targets) = team::counts(spec)?;
     let ctx = LawContext {
         model: *model,
         sample_period: sampled,
+        n_shepherds,
+        n_targets,
     };
     let controller = law.build(&values, &ctx)?;
     let tol = positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?;
@@ -448,17 +451,6 @@ fn resolve_placement(spec: &ExperimentSpec, base_dir: &Path) -> Result<Placement
             Placement::Csv { path, positions }
         }
     };
-    let n = match &placement {
-        Placement::Random { n_sheep, .. } => *n_sheep,
-        Placement::Csv { positions, .. } => positions.len(),
-    };
-    if s.target >= n as u64 {
-        return err(format!(
-            "scenario.target = {} is out of range for {n} sheep (0..{})",
-            s.target,
-            n - 1
-        ));
-    }
     Ok(placement)
 }
 
@@ -550,6 +542,11 @@ impl Experiment {
         let model = ModelParams::resolve(&spec.model)?;
         let (law_params, dynamics) = resolve_controller(&spec, &model)?;
         let placement = resolve_placement(&spec, base_dir)?;
+        let n = match &placement {
+            Placement::Random { n_sheep, .. } => *n_sheep,
+            Placement::Csv { positions, .. } => positions.len(),
+        };
+        let team = team::resolve(&spec, n, matches!(placement, Placement::Random { .. }))?;
         let (integrator, max_steps) = resolve_integrator(&spec)?;
         let r = &spec.run;
         let t_max = positive("run.t_max", r.t_max)?;
@@ -588,8 +585,7 @@ impl Experiment {
             dynamics,
             sliding_tol: positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?,
             placement,
-            target: spec.scenario.target as usize,
-            shepherd_start: finite_point("scenario.shepherd_start", spec.scenario.shepherd_start)?,
+            team,
             integrator,
             max_steps,
             max_wall,
@@ -627,10 +623,15 @@ impl Experiment {
         {
             return err(format!("{origin}: sheep {i} has a non-finite position"));
         }
-        if self.target >= positions.len() {
+        if let Some(t) = self
+            .team
+            .targets
+            .iter()
+            .find(|t| t.index >= positions.len())
+        {
             return err(format!(
-                "{origin}: scenario.target = {} needs more than {} sheep",
-                self.target,
+                "{origin}: the target sheep {} needs more than {} sheep",
+                t.index,
                 positions.len()
             ));
         }
@@ -722,14 +723,29 @@ impl Experiment {
     pub fn controller(&self) -> Result<Arc<dyn Controller>, ConfigError> {
         match &self.given {
             Some(GivenController(c)) => Ok(c.clone()),
-            None => self.law.law().build(
-                &self.law_params,
-                &LawContext {
-                    model: self.model,
-                    sample_period: self.spec.controller.sample_period,
-                },
-            ),
+            None => self.law.law().build(&self.law_params, &self.law_context()),
         }
+    }
+
+    /// What the experiment's law is built for: the model, the sample period, the team's
+    /// sizes.
+    pub fn law_context(&self) -> LawContext {
+        LawContext {
+            model: self.model,
+            sample_period: self.spec.controller.sample_period,
+            n_shepherds: self.n_shepherds(),
+            n_targets: self.team.targets.len(),
+        }
+    }
+
+    /// Number of shepherds M.
+    pub fn n_shepherds(&self) -> usize {
+        self.team.shepherd_starts.len()
+    }
+
+    /// The index of the first target sheep (the only one of a one-target run).
+    pub fn target(&self) -> usize {
+        self.team.targets[0].index
     }
 
     /// The same experiment run by `controller` in place of its law: `run`, the recorders,
@@ -765,14 +781,13 @@ impl Experiment {
                 seed,
                 side,
                 min_separation,
-                target_start,
-            } => place_random(
+                ..
+            } => place_random_fixing(
                 *n_sheep,
-                self.target,
+                &self.team.target_starts,
                 *seed,
                 *side,
                 *min_separation,
-                *target_start,
             ),
         }
     }
@@ -782,7 +797,7 @@ impl Experiment {
         let controller = self.controller()?;
         let dynamics = self.dynamics;
         let sheep = self.sheep_positions()?;
-        let layout = Layout { n: sheep.len() };
+        let layout = Layout::team(sheep.len(), self.n_shepherds());
         let (xs, ys): (Vec<f64>, Vec<f64>) = sheep.iter().map(|p| (p[0], p[1])).unzip();
         let d0 = min_pair_distance(&xs, &ys);
         if d0 <= self.collision_distance {
@@ -792,17 +807,14 @@ impl Experiment {
                 Num(self.collision_distance)
             ));
         }
-        let x_t = sheep[self.target];
-        if x_t == self.shepherd_start {
-            return err("the shepherd starts on the target, where the control laws are singular");
-        }
+        team::check_starts(&sheep, &self.team, self.collision_distance)?;
         Ok(Problem {
             name: self.name.clone(),
-            swarm: Swarm::new(self.model, layout.n).with_threads(self.threads),
+            swarm: Swarm::herded(self.model, layout.n, layout.m).with_threads(self.threads),
             controller,
             dynamics,
-            target: self.target,
-            initial: layout.pack(&sheep, self.shepherd_start),
+            targets: self.team.targets.clone(),
+            initial: layout.pack_team(&sheep, &self.team.shepherd_starts),
             seed: self.seed(),
             t_max: self.t_max,
             stop_radius: self.stop_radius,

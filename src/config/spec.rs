@@ -274,15 +274,33 @@ pub struct ScenarioSpec {
     pub side: f64,
     /// No two sheep closer at t = 0.
     pub min_separation: f64,
-    /// Index of the target sheep T.
+    /// Index of the target sheep T (the first target of several).
     pub target: u64,
-    /// x_T(0) (random placement).
+    /// x_T(0) (random placement; the first target's).
     pub target_start: Vec2,
-    /// y(0).
+    /// y(0) (the first shepherd's).
     pub shepherd_start: Vec2,
     /// Positions file, header `x,y`, relative to the experiment file.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub csv: Option<String>,
+    /// Number of shepherds M (a team from 2).
+    pub n_shepherds: u64,
+    /// Number of targets K.
+    pub n_targets: u64,
+    /// Every shepherd's start (M points; default: the first at `shepherd_start`, the others
+    /// seeded on the far edges of the square).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shepherd_starts: Option<Vec<Vec2>>,
+    /// The target sheep's indices (K distinct; default `target`, `target + 1`, …).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub targets: Option<Vec<u64>>,
+    /// Every target's start (K points, random placement; default: the first at
+    /// `target_start`, the others placed as any sheep).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_starts: Option<Vec<Vec2>>,
+    /// Every target's goal (K points; default: all the origin).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goals: Option<Vec<Vec2>>,
 }
 
 impl Default for ScenarioSpec {
@@ -297,6 +315,12 @@ impl Default for ScenarioSpec {
             target_start: [13.0, 14.0],
             shepherd_start: [17.0, 17.0],
             csv: None,
+            n_shepherds: 1,
+            n_targets: 1,
+            shepherd_starts: None,
+            targets: None,
+            target_starts: None,
+            goals: None,
         }
     }
 }

@@ -30,14 +30,19 @@ use crate::model::{ModelParams, Vec2};
 
 /// Read access to every sheep position at the instant of a control call: slices of the state
 /// itself (x coordinates, then y coordinates, sheep order), so nothing is allocated or copied.
+/// The slices hold the field's coordinates; [`SwarmView::position`] gives a sheep in the law's
+/// frame, whose origin is the target's goal (the paper's goal at the origin).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SwarmView<'a> {
-    /// x coordinates of the sheep.
+    /// x coordinates of the sheep (the field's).
     pub xs: &'a [f64],
-    /// y coordinates of the sheep.
+    /// y coordinates of the sheep (the field's).
     pub ys: &'a [f64],
     /// Index of the target sheep T.
     pub target: usize,
+    /// The target's goal: the origin of the law's frame (`[0, 0]` unless `scenario.goals`
+    /// moves it).
+    pub origin: Vec2,
 }
 
 impl SwarmView<'_> {
@@ -51,16 +56,117 @@ impl SwarmView<'_> {
         self.xs.is_empty()
     }
 
-    /// Position of sheep `i`.
+    /// Position of sheep `i` in the law's frame (relative to the target's goal).
     pub fn position(&self, i: usize) -> Vec2 {
+        [self.xs[i] - self.origin[0], self.ys[i] - self.origin[1]]
+    }
+}
+
+/// One target of the task: a sheep that must reach its goal.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Target {
+    /// The sheep's index.
+    pub index: usize,
+    /// Where it must go (the paper's origin by default).
+    pub goal: Vec2,
+}
+
+/// The target shepherd `j` works on when a law does not choose for itself, among `k` targets:
+/// target j mod K (shepherd j on target j when M = K). The sliding surfaces, the tracking
+/// error and V of a team are taken over this assignment.
+pub fn assigned(j: usize, k: usize) -> usize {
+    j % k
+}
+
+/// What the law of a team may use at one instant: every target (its position, the swarm's
+/// force on it and its velocity), every shepherd and every sheep. Building one is O(K·N); a
+/// one-shepherd law acts on it through [`TeamInput::input`], what shepherd j knows of its
+/// target as the paper's shepherd knows its one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeamInput<'a> {
+    /// The targets, in order.
+    pub targets: &'a [Target],
+    /// w_k = f_aT + f_bT on each target (eq. `wt`, without any shepherd's push).
+    pub w: &'a [Vec2],
+    /// ẋ_k, each target's velocity (every shepherd's push included, eq. `dotxt`).
+    pub xdot: &'a [Vec2],
+    /// The shepherds' positions, (x, y) of each in order (the field's coordinates).
+    pub shepherds: &'a [f64],
+    /// x coordinates of every sheep (the field's).
+    pub xs: &'a [f64],
+    /// y coordinates of every sheep (the field's).
+    pub ys: &'a [f64],
+    /// The model's constants (for the shepherds' pushes, eq. `fyi`).
+    pub model: &'a ModelParams,
+}
+
+impl<'a> TeamInput<'a> {
+    /// Number of shepherds M.
+    pub fn n_shepherds(&self) -> usize {
+        self.shepherds.len() / 2
+    }
+
+    /// Number of targets K.
+    pub fn n_targets(&self) -> usize {
+        self.targets.len()
+    }
+
+    /// Position of shepherd `j` (the field's coordinates).
+    pub fn shepherd(&self, j: usize) -> Vec2 {
+        [self.shepherds[2 * j], self.shepherds[2 * j + 1]]
+    }
+
+    /// Position of target `k` (the field's coordinates).
+    pub fn target_position(&self, k: usize) -> Vec2 {
+        let i = self.targets[k].index;
         [self.xs[i], self.ys[i]]
+    }
+
+    /// The target shepherd `j` works on unless the law chooses ([`assigned`]).
+    pub fn assigned(&self, j: usize) -> usize {
+        assigned(j, self.targets.len())
+    }
+
+    /// What shepherd `j` knows of its assigned target ([`TeamInput::input_on`]).
+    pub fn input(&self, j: usize) -> ControlInput<'a> {
+        self.input_on(j, self.assigned(j))
+    }
+
+    /// What shepherd `j` knows of target `k`, in the frame of k's goal: x_T and y relative
+    /// to it, w_T the swarm's force on the target plus the other shepherds' pushes (what is
+    /// not shepherd j's own doing: eq. `wt` for a team, summed in shepherd order), and ẋ_T its
+    /// velocity. With one shepherd and one target, exactly the paper's inputs.
+    pub fn input_on(&self, j: usize, k: usize) -> ControlInput<'a> {
+        let t = self.targets[k];
+        let (x, g) = (self.target_position(k), t.goal);
+        let mut w = self.w[k];
+        for l in (0..self.n_shepherds()).filter(|&l| l != j) {
+            let y = self.shepherd(l);
+            let f = crate::model::forces::f_y(self.model, [x[0] - y[0], x[1] - y[1]]);
+            w = [w[0] + f[0], w[1] + f[1]];
+        }
+        let y = self.shepherd(j);
+        ControlInput {
+            x_t: [x[0] - g[0], x[1] - g[1]],
+            y: [y[0] - g[0], y[1] - g[1]],
+            w_t: w,
+            xdot_t: self.xdot[k],
+            swarm: SwarmView {
+                xs: self.xs,
+                ys: self.ys,
+                target: t.index,
+                origin: g,
+            },
+        }
     }
 }
 
 /// What a controller may use. The first four fields are what the paper's shepherd knows
 /// (target position, shepherd position, the target's interaction force w_T of eq. `wt` and its
-/// velocity ẋ_T of eq. `dotxt`; computing them is O(N)); `swarm` gives laws that need more
-/// (e.g. "collect the farthest sheep") every position, at no extra cost.
+/// velocity ẋ_T of eq. `dotxt`; computing them is O(N)), positions relative to the target's
+/// goal (the paper's origin); `swarm` gives laws that need more (e.g. "collect the farthest
+/// sheep") every position, at no extra cost. In a team, shepherd j's input on its target
+/// ([`TeamInput::input`]) counts the other shepherds' pushes into w_T.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControlInput<'a> {
     /// Target position x_T.
@@ -136,6 +242,17 @@ pub trait Controller: Debug + Send + Sync {
     /// |u_y| − |Dφ·ẋ_T| ≥ 0. `None` for laws without a sliding surface.
     fn sliding_gain(&self, _s: &ControlInput<'_>) -> Option<f64> {
         None
+    }
+
+    /// The velocities of a team's shepherds, one per shepherd into `out` (as many as
+    /// [`TeamInput::n_shepherds`]). The default runs [`Controller::control`] for each shepherd
+    /// j on its assigned target ([`TeamInput::input`]): a one-shepherd law drives a team, each
+    /// shepherd on its own target, and with one shepherd this is `control` itself. A law that
+    /// coordinates its shepherds (which target each chases) overrides it.
+    fn control_team(&self, s: &TeamInput<'_>, out: &mut [Vec2]) {
+        for (j, u) in out.iter_mut().enumerate() {
+            *u = self.control(&s.input(j));
+        }
     }
 
     /// A failure the law reports itself, once it has failed: a Python law keeps the exception
@@ -334,6 +451,22 @@ pub struct LawContext {
     pub model: ModelParams,
     /// The sample period of a sampled-data run (`controller.sample_period`), if any.
     pub sample_period: Option<f64>,
+    /// Shepherds M of the team (1: the paper's one shepherd).
+    pub n_shepherds: usize,
+    /// Targets K (1: the paper's one target).
+    pub n_targets: usize,
+}
+
+impl LawContext {
+    /// The context of a one-shepherd, one-target run.
+    pub fn single(model: ModelParams, sample_period: Option<f64>) -> Self {
+        LawContext {
+            model,
+            sample_period,
+            n_shepherds: 1,
+            n_targets: 1,
+        }
+    }
 }
 
 /// How a [`FnLaw`] builds its controller.

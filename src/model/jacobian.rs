@@ -11,12 +11,13 @@
 //! | f_y, r > ℓ_y (eq. `fyi`) | γ1/r² | −2γ1/r⁴ |
 //! | f_y, r ≤ ℓ_y | γ2·e^{−1/r}/r² | γ2·e^{−1/r}(1/r⁵ − 2/r⁴) |
 //!
-//! (J·v)_i = Σ_{j≠i} D_b(x_i − x_j)(v_i − v_j) − m_a(N·v_i − Σ_j v_j) + D_y(x_i − y)(v_i − v_y).
+//! (J·v)_i = Σ_{j≠i} D_b(x_i − x_j)(v_i − v_j) − m_a(N·v_i − Σ_j v_j) + Σ_k D_y(x_i − y_k)(v_i − v_yk),
+//! the last sum over the shepherds.
 //! A dense product costs one pass over the pairs, like the RHS; a product with a vector of few
 //! non-zeros (a Jacobian column, as implicit solvers request) costs O(N) per non-zero.
 
 use super::swarm::Swarm;
-use super::ModelParams;
+use super::{ModelParams, Vec2};
 
 /// (s, s′/r) of φ_b at squared distance r2.
 #[inline]
@@ -56,22 +57,32 @@ fn block_times(s: f64, c: f64, d: [f64; 2], w: [f64; 2]) -> [f64; 2] {
 }
 
 impl Swarm {
-    /// The sheep rows of J·v at `state` (layout `[xs, ys, shepherd]`): writes `out[..2N]`.
+    /// The sheep rows of J·v at `state` (layout `[xs, ys, shepherds]`): writes `out[..2N]`.
     pub fn jac_vec(&self, state: &[f64], v: &[f64], out: &mut [f64]) {
-        let n = self.layout.n;
+        let (n, m) = (self.layout.n, self.layout.m);
         let p = &self.params;
         let (xs, ys) = (&state[..n], &state[n..2 * n]);
-        let y = [state[2 * n], state[2 * n + 1]];
-        let vy = [v[2 * n], v[2 * n + 1]];
         let nonzero = v.iter().filter(|x| **x != 0.0).count();
         let (vsum_x, vsum_y) = (v[..n].iter().sum::<f64>(), v[n..2 * n].iter().sum::<f64>());
         let nf = n as f64;
-        // Attraction and shepherd blocks: O(N).
-        for i in 0..n {
-            let vi = [v[i], v[n + i]];
+        // The block D_y(x_i − y_j)(v_i − v_yj) of shepherd j on sheep i.
+        let push = |i: usize, j: usize, vi: Vec2| {
+            let (y, vy) = (
+                [state[2 * n + 2 * j], state[2 * n + 2 * j + 1]],
+                [v[2 * n + 2 * j], v[2 * n + 2 * j + 1]],
+            );
             let d = [xs[i] - y[0], ys[i] - y[1]];
             let (s, c) = shepherd_terms(p, d[0] * d[0] + d[1] * d[1]);
-            let fy = block_times(s, c, d, [vi[0] - vy[0], vi[1] - vy[1]]);
+            block_times(s, c, d, [vi[0] - vy[0], vi[1] - vy[1]])
+        };
+        // Attraction and shepherd blocks: O(N·M).
+        for i in 0..n {
+            let vi = [v[i], v[n + i]];
+            let mut fy = push(i, 0, vi);
+            for j in 1..m {
+                let f = push(i, j, vi);
+                fy = [fy[0] + f[0], fy[1] + f[1]];
+            }
             out[i] = -p.m_a * (nf * vi[0] - vsum_x) + fy[0];
             out[n + i] = -p.m_a * (nf * vi[1] - vsum_y) + fy[1];
         }

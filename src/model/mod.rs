@@ -18,5 +18,5 @@ pub use kernel::{
 };
 pub use layout::Layout;
 pub use params::{section_v, ModelParams, ModelSpec};
-pub use placement::{place_random, read_positions};
+pub use placement::{place_random, place_random_fixing, read_positions};
 pub use swarm::Swarm;

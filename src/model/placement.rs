@@ -73,10 +73,23 @@ pub fn place_random(
     min_sep: f64,
     target_start: Vec2,
 ) -> Result<Vec<Vec2>, ConfigError> {
+    place_random_fixing(n, &[(target, target_start)], seed, side, min_sep)
+}
+
+/// N sheep uniform in [0, side]², no two closer than `min_sep`, each sheep of `fixed`
+/// (index, start) at its start: the fixed ones are placed first, in order, the others drawn
+/// around them in index order (with one fixed sheep, [`place_random`]'s placement).
+pub fn place_random_fixing(
+    n: usize,
+    fixed: &[(usize, Vec2)],
+    seed: u64,
+    side: f64,
+    min_sep: f64,
+) -> Result<Vec<Vec2>, ConfigError> {
     const ATTEMPTS_PER_SHEEP: usize = 100_000;
     let mut rng = Pcg64::seed_from_u64(seed);
     let mut placed: Vec<Vec2> = Vec::with_capacity(n);
-    placed.push(target_start);
+    placed.extend(fixed.iter().map(|(_, p)| *p));
     let min2 = min_sep * min_sep;
     while placed.len() < n {
         let mut ok = false;
@@ -103,8 +116,18 @@ pub fn place_random(
             ));
         }
     }
-    // The target was placed first; move it to its index.
-    let t = placed.remove(0);
-    placed.insert(target, t);
-    Ok(placed)
+    // The fixed sheep were placed first; the others fill the remaining indices in order.
+    let mut drawn = placed.split_off(fixed.len()).into_iter();
+    let mut out = vec![[0.0; 2]; n];
+    let mut is_fixed = vec![false; n];
+    for (&(i, p), _) in fixed.iter().zip(&placed) {
+        out[i] = p;
+        is_fixed[i] = true;
+    }
+    for (i, slot) in out.iter_mut().enumerate() {
+        if !is_fixed[i] {
+            *slot = drawn.next().expect("one drawn sheep per free index");
+        }
+    }
+    Ok(out)
 }

@@ -26,11 +26,16 @@ pub struct Swarm {
 }
 
 impl Swarm {
-    /// A swarm of `n` sheep with constants `params`.
+    /// A swarm of `n` sheep with constants `params`, herded by one shepherd.
     pub fn new(params: ModelParams, n: usize) -> Self {
+        Swarm::herded(params, n, 1)
+    }
+
+    /// A swarm of `n` sheep with constants `params`, herded by `m` shepherds.
+    pub fn herded(params: ModelParams, n: usize, m: usize) -> Self {
         Swarm {
             params,
-            layout: Layout { n },
+            layout: Layout::team(n, m),
             threads: 1,
         }
     }
@@ -119,10 +124,28 @@ impl Swarm {
         [s * dx, s * dy]
     }
 
-    /// The sheep velocities ẋ_i (eq. `dot xi`) for shepherd position `y`, into `dxs, dys`.
-    pub fn sheep_velocity(&self, state: &[f64], y: Vec2, dxs: &mut [f64], dys: &mut [f64]) {
-        let (xs, ys) = (self.layout.xs(state), self.layout.ys(state));
+    /// Add every shepherd's repulsion (`shepherds`: the (x, y) of each, in order) to every
+    /// sheep: Σ_j f_y(x_i − y_j), each shepherd's term added in turn (one shepherd: exactly
+    /// [`Swarm::add_shepherd`]).
+    pub fn add_shepherds(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        shepherds: &[f64],
+        fx: &mut [f64],
+        fy: &mut [f64],
+    ) {
+        for y in shepherds.chunks_exact(2) {
+            self.add_shepherd(xs, ys, [y[0], y[1]], fx, fy);
+        }
+    }
+
+    /// The sheep velocities ẋ_i (eq. `dot xi`) at `state`, with its shepherds, into
+    /// `dxs, dys`.
+    pub fn sheep_velocity(&self, state: &[f64], dxs: &mut [f64], dys: &mut [f64]) {
+        let l = self.layout;
+        let (xs, ys) = (l.xs(state), l.ys(state));
         self.interactions(xs, ys, dxs, dys);
-        self.add_shepherd(xs, ys, y, dxs, dys);
+        self.add_shepherds(xs, ys, l.shepherds(state), dxs, dys);
     }
 }

@@ -21,8 +21,12 @@ pub struct RunMeta {
     pub name: String,
     /// Number of sheep.
     pub n_sheep: usize,
-    /// Target index.
+    /// Target index (the first target's).
     pub target: usize,
+    /// Every target: its sheep and its goal.
+    pub targets: Vec<crate::control::Target>,
+    /// Number of shepherds M.
+    pub n_shepherds: usize,
     /// Controller name.
     pub controller: String,
     /// Shepherd dynamics name.
@@ -76,21 +80,28 @@ pub struct Sample<'a> {
     pub state: &'a [f64],
     /// State layout.
     pub layout: Layout,
-    /// Target index.
+    /// Target index (the first target's).
     pub target: usize,
-    /// Vector field in force.
+    /// Every target: its sheep and its goal.
+    pub targets: &'a [crate::control::Target],
+    /// Vector field in force (the first shepherd's).
     pub mode: Mode,
-    /// V = ½|x_T|² + |e_y|.
+    /// Each shepherd's.
+    pub modes: &'a [Mode],
+    /// V = ½|x_T|² + |e_y| (a team's: summed over targets and shepherds).
     pub v: f64,
-    /// |x_T|.
+    /// |x_T|, the target's distance to its goal (the largest of several).
     pub target_distance: f64,
-    /// |e_y|.
+    /// |e_y| (the largest of a team's shepherds).
     pub tracking_error: f64,
     /// Smallest pairwise sheep distance now.
     pub min_pair_distance: f64,
-    /// Shepherd velocity ẏ.
+    /// Shepherd velocity ẏ (the first shepherd's).
     pub shepherd_velocity: Vec2,
-    /// |u_y| − K1·|ẋ_T| while sliding, else `None`.
+    /// Every shepherd's.
+    pub shepherd_velocities: &'a [Vec2],
+    /// |u_y| − K1·|ẋ_T| while sliding (the smallest of a team's sliding shepherds), else
+    /// `None`.
     pub sliding_margin: Option<f64>,
     /// Size of the last accepted step.
     pub step_size: f64,

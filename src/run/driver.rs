@@ -11,10 +11,10 @@ use super::{Event, EventKind, Limits, SimError, SolverStats, StopReason, Summary
 use crate::conditions::Conditions;
 use crate::control::norm;
 use crate::integrate::{IntegrateError, Integrator, Rhs};
-use crate::model::Vec2;
+use crate::model::{Layout, Vec2};
 use crate::observe::{Observer, RunMeta, Sample, SampleKind};
 use crate::problem::{
-    velocity_text, LawFault, LawFaults, Mode, Problem, ShepherdDynamics, ShepherdingRhs,
+    velocity_text, LawFault, LawFaults, Mode, Modes, Problem, ShepherdDynamics, ShepherdingRhs,
 };
 
 /// Counts evaluations so every method reports them the same way.
@@ -117,7 +117,8 @@ pub(crate) struct RunState {
     faults: LawFaults,
     sliding_tol: Option<f64>,
     wall: Instant,
-    mode: Mode,
+    /// Each shepherd's mode.
+    modes: Vec<Mode>,
     pub t: f64,
     pub state: Vec<f64>,
     /// Smallest pair distance at t = 0 and at located events (the watch keeps the steps').
@@ -125,16 +126,22 @@ pub(crate) struct RunState {
     v_initial: f64,
     samples: u64,
     pub events: Vec<Event>,
-    sliding_entry_time: Option<f64>,
-    sliding_exits: u32,
+    /// Each shepherd's first sliding entry.
+    sliding_entries: Vec<Option<f64>>,
+    /// Each shepherd's sliding exits.
+    sliding_exits: Vec<u32>,
+    /// When each of several targets first came in (empty for one target).
+    target_in: Vec<Option<f64>>,
+    /// Every shepherd's velocity at the last sample (a buffer).
+    velocities: Vec<Vec2>,
     /// Index k of the next output time k·Δt.
     next_output: u64,
     /// Events located without time advancing, in a row.
     repeats: u32,
     located: Vec<f64>,
     probe: Vec<f64>,
-    /// Sampled-data control: the velocity held since the last sample instant.
-    pub held: Option<Vec2>,
+    /// Sampled-data control: every shepherd's velocity, held since the last sample instant.
+    pub held: Option<Vec<Vec2>>,
     /// Index k of the next sample instant k·T.
     pub next_sample: u64,
     hold: Hold,
@@ -153,29 +160,37 @@ impl RunState {
             _ => None,
         };
         let faults = LawFaults::new();
+        let m = problem.n_shepherds();
+        let raw = vec![Mode::Raw; m];
         let held = match (problem.sample_period, hold) {
             (Some(_), Hold::Law) => {
-                Some(problem.shepherd_velocity_at(0.0, &problem.initial, Mode::Raw, Some(&faults)))
+                let mut u = vec![[0.0; 2]; m];
+                let modes = Modes::Each(&raw);
+                problem.velocities(0.0, &problem.initial, modes, Some(&faults), &mut u);
+                Some(u)
             }
-            // Until the caller's first velocity, the shepherd stands (what t = 0 records).
-            (_, Hold::Caller) => Some([0.0, 0.0]),
+            // Until the caller's first velocities, the shepherds stand (what t = 0 records).
+            (_, Hold::Caller) => Some(vec![[0.0; 2]; m]),
             (None, Hold::Law) => None,
         };
+        let k = problem.n_targets();
         RunState {
             watch: Watch::new(problem, limits, sliding_tol),
             count: Cell::new(0),
             faults,
             sliding_tol,
             wall: Instant::now(),
-            mode: Mode::Raw,
+            modes: raw,
             t: 0.0,
             state: problem.initial.clone(),
             min_dist: f64::INFINITY,
             v_initial: problem.lyapunov_v(&problem.initial),
             samples: 0,
             events: Vec::new(),
-            sliding_entry_time: None,
-            sliding_exits: 0,
+            sliding_entries: vec![None; m],
+            sliding_exits: vec![0; m],
+            target_in: vec![None; if k > 1 { k } else { 0 }],
+            velocities: vec![[0.0; 2]; m],
             next_output: 1,
             repeats: 0,
             located: vec![0.0; layout.len()],
@@ -233,7 +248,9 @@ impl<'a> Driver<'a> {
         self.observer.begin(&RunMeta {
             name: problem.name.clone(),
             n_sheep: layout.n,
-            target: problem.target,
+            target: problem.target(),
+            targets: problem.targets.clone(),
+            n_shepherds: layout.m,
             controller: problem.controller.name().to_string(),
             shepherd_dynamics: problem.dynamics.name().to_string(),
             integrator: self.integ.describe(),
@@ -241,41 +258,75 @@ impl<'a> Driver<'a> {
             stop_radius: problem.stop_radius,
             t_max: problem.t_max,
         })?;
-        let conditions = Conditions::of(problem.params(), layout.n);
+        let conditions = Conditions::of_team(problem.params(), layout.n, layout.m);
         self.event(EventKind::Start, conditions.one_line())?;
         self.s.min_dist = self.sample(SampleKind::Grid)?;
         Ok(())
     }
 
-    /// The checks at t = 0: already at the goal, or already on the sliding surface.
+    /// The checks at t = 0: already at the goal (a team: which targets already are), or
+    /// already on the sliding surface (each shepherd).
     pub fn start(&mut self) -> Result<Flow, SimError> {
         let p = self.problem;
         if p.target_distance(&self.s.state) < p.stop_radius {
-            return self.stop(Ending::new(
-                At::Here,
-                StopReason::TargetReached,
-                "|x_T| < r_stop at t = 0",
-            ));
+            let msg = if p.n_targets() == 1 {
+                "|x_T| < r_stop at t = 0".to_string()
+            } else {
+                format!("every target within {} of its goal at t = 0", p.stop_radius)
+            };
+            return self.stop(Ending::new(At::Here, StopReason::TargetReached, msg));
+        }
+        for k in 0..self.s.target_in.len() {
+            if p.target_distance_of(&self.s.state, k) < p.stop_radius {
+                self.target_in(k, "at t = 0")?;
+            }
         }
         if let Some(tol) = self.s.sliding_tol {
-            if p.surface_error(&self.s.state)
-                .is_some_and(|e| norm(e) <= tol)
-                && p.sliding_margin(&self.s.state).is_some_and(|m| m > 0.0)
-            {
-                p.project_onto_surface(&mut self.s.state);
-                self.s.mode = Mode::Sliding;
-                self.s.sliding_entry_time = Some(0.0);
-                self.event(
-                    EventKind::SlidingEntry,
-                    "on the sliding surface at t = 0".into(),
-                )?;
+            for j in 0..p.n_shepherds() {
+                if p.surface_error(&self.s.state, j)
+                    .is_some_and(|e| norm(e) <= tol)
+                    && p.sliding_margin(&self.s.state, j).is_some_and(|m| m > 0.0)
+                {
+                    p.project_onto_surface(&mut self.s.state, j);
+                    self.s.modes[j] = Mode::Sliding;
+                    self.s.sliding_entries[j] = Some(0.0);
+                    let msg = format!("{}on the sliding surface at t = 0", self.whose(j));
+                    self.shepherd_event(EventKind::SlidingEntry, j, msg)?;
+                }
             }
         }
         self.integ.reset(0.0, &self.s.state);
         self.s
             .watch
-            .restart(self.problem, &self.s.state, self.s.mode);
+            .restart(self.problem, &self.s.state, &self.s.modes);
         Ok(Flow::Continue)
+    }
+
+    /// `shepherd 2: ` in a team, nothing with one shepherd (its messages are as they were).
+    fn whose(&self, j: usize) -> String {
+        if self.problem.n_shepherds() > 1 {
+            format!("shepherd {j}: ")
+        } else {
+            String::new()
+        }
+    }
+
+    /// Records that target `k` (of several) came in, `when` ("at t = 0"), and logs it.
+    fn target_in(&mut self, k: usize, when: &str) -> Result<(), SimError> {
+        let p = self.problem;
+        self.s.target_in[k] = Some(self.s.t);
+        self.s.watch.target_in[k] = true;
+        let msg = format!(
+            "target {k} (sheep {}) within {} of its goal {when}",
+            p.targets[k].index, p.stop_radius
+        );
+        let e = Event {
+            target: Some(k),
+            ..Event::new(self.s.t, EventKind::TargetIn, msg)
+        };
+        self.observer.event(&e)?;
+        self.s.events.push(e);
+        Ok(())
     }
 
     /// Whether output samples come from the method's interpolant ([`Integrator::interpolate`])
@@ -330,7 +381,7 @@ impl<'a> Driver<'a> {
         };
         let rhs = Counted {
             rhs: p
-                .rhs_held(self.s.mode, self.s.held)
+                .rhs_in(Modes::Each(&self.s.modes), self.s.held.as_deref())
                 .watching(&self.s.faults),
             count: &self.s.count,
         };
@@ -377,12 +428,13 @@ impl<'a> Driver<'a> {
             // A new control value from here on (the law's, or the caller's before the next
             // advance): the RHS jumps, so the integrator restarts.
             if self.s.hold == Hold::Law {
-                self.s.held = Some(p.shepherd_velocity_at(
-                    self.s.t,
-                    &self.s.state,
-                    Mode::Raw,
-                    Some(&self.s.faults),
-                ));
+                let held = self
+                    .s
+                    .held
+                    .as_mut()
+                    .expect("a sampled run holds its velocities");
+                let modes = Modes::All(Mode::Raw);
+                p.velocities(self.s.t, &self.s.state, modes, Some(&self.s.faults), held);
             }
             self.s.next_sample += 1;
         }
@@ -401,7 +453,7 @@ impl<'a> Driver<'a> {
             self.integ.restart(self.s.t, &self.s.state);
             self.s
                 .watch
-                .restart(self.problem, &self.s.state, self.s.mode);
+                .restart(self.problem, &self.s.state, &self.s.modes);
         }
         Ok(Flow::Continue)
     }
@@ -428,7 +480,7 @@ impl<'a> Driver<'a> {
             let tb = self.integ.t();
             let bad = self.integ.state().iter().position(|v| !v.is_finite());
             let l = self.problem.layout();
-            let what = describe_component(bad.unwrap_or(0), l.n, self.problem.target);
+            let what = describe_component(bad.unwrap_or(0), l, self.problem);
             let (_, ya) = self.integ.step_start();
             let hint = singular_hint(self.problem, ya);
             let msg = format!(
@@ -476,7 +528,7 @@ impl<'a> Driver<'a> {
         self.integ.reset(self.s.t, &self.s.state);
         self.s
             .watch
-            .restart(self.problem, &self.s.state, self.s.mode);
+            .restart(self.problem, &self.s.state, &self.s.modes);
         if fired.max_steps {
             let msg = self.max_steps_message(self.s.t, &self.s.state);
             return self.stop(Ending::new(At::Here, StopReason::MaxSteps, msg).failed());
@@ -492,17 +544,18 @@ impl<'a> Driver<'a> {
         let ya = ya.to_vec();
         let tb = self.integ.t();
         let yb = self.integ.state().to_vec();
-        let (e_start, tol) = (self.s.watch.e_start, self.s.sliding_tol.unwrap_or(0.0));
+        let e_start = self.s.watch.e_start.clone();
+        let tol = self.s.sliding_tol.unwrap_or(0.0);
         let tol_t = 4.0 * f64::EPSILON * tb.abs().max(1.0);
         let rhs = Counted {
             rhs: p
-                .rhs_held(self.s.mode, self.s.held)
+                .rhs_in(Modes::Each(&self.s.modes), self.s.held.as_deref())
                 .watching(&self.s.faults),
             count: &self.s.count,
         };
         let mut first: Option<(f64, Located)> = None;
-        for (which, _) in Located::ALL.iter().zip(fired.located).filter(|(_, f)| *f) {
-            let g = |s: &[f64]| which.g(p, s, e_start, tol);
+        for which in &fired.located {
+            let g = |s: &[f64]| which.g(p, s, &e_start, tol);
             let (ga, gb) = (g(&ya), g(&yb));
             let t_star = if ga <= 0.0 {
                 ta
@@ -536,7 +589,7 @@ impl<'a> Driver<'a> {
             let rhs = Counted {
                 rhs: self
                     .problem
-                    .rhs_held(self.s.mode, self.s.held)
+                    .rhs_in(Modes::Each(&self.s.modes), self.s.held.as_deref())
                     .watching(&self.s.faults),
                 count: &self.s.count,
             };
@@ -558,7 +611,8 @@ impl<'a> Driver<'a> {
         Ok(())
     }
 
-    /// Apply a located event at the current point: stop, or switch the dynamics.
+    /// Apply a located event at the current point: stop, log a target, or switch a shepherd's
+    /// dynamics.
     fn apply(&mut self, which: Located) -> Result<Flow, SimError> {
         let p = self.problem;
         let t = self.s.t;
@@ -572,29 +626,49 @@ impl<'a> Driver<'a> {
                 self.stop(Ending::new(At::Here, StopReason::Collision, msg).sampled())
             }
             Located::Target => {
-                let msg = format!("|x_T| = {} reached at t = {t}", p.stop_radius);
+                let msg = if p.n_targets() == 1 {
+                    format!("|x_T| = {} reached at t = {t}", p.stop_radius)
+                } else {
+                    // The last targets in come in now.
+                    for k in 0..self.s.target_in.len() {
+                        if self.s.target_in[k].is_none() {
+                            self.s.target_in[k] = Some(t);
+                        }
+                    }
+                    format!(
+                        "every target within {} of its goal at t = {t}",
+                        p.stop_radius
+                    )
+                };
                 self.stop(Ending::new(At::Here, StopReason::TargetReached, msg).sampled())
             }
-            Located::Entry => {
-                p.project_onto_surface(&mut self.s.state);
-                self.s.mode = Mode::Sliding;
-                self.s.sliding_entry_time.get_or_insert(t);
+            Located::TargetIn(k) => {
                 self.sample(SampleKind::Event)?;
-                let m = p.sliding_margin(&self.s.state).unwrap_or(f64::NAN);
-                self.event(
-                    EventKind::SlidingEntry,
-                    format!("sliding surface e_y = 0 reached at t = {t} (margin {m:.4e})"),
-                )?;
+                self.target_in(k, &format!("at t = {t}"))?;
                 Ok(Flow::Continue)
             }
-            Located::Exit => {
-                self.s.mode = Mode::Raw;
-                self.s.sliding_exits += 1;
+            Located::Entry(j) => {
+                p.project_onto_surface(&mut self.s.state, j);
+                self.s.modes[j] = Mode::Sliding;
+                self.s.sliding_entries[j].get_or_insert(t);
                 self.sample(SampleKind::Event)?;
-                self.event(
-                    EventKind::SlidingExit,
-                    format!("sliding margin |u_y| − K1·|ẋ_T| < 0 at t = {t}; back to raw"),
-                )?;
+                let m = p.sliding_margin(&self.s.state, j).unwrap_or(f64::NAN);
+                let msg = format!(
+                    "{}sliding surface e_y = 0 reached at t = {t} (margin {m:.4e})",
+                    self.whose(j)
+                );
+                self.shepherd_event(EventKind::SlidingEntry, j, msg)?;
+                Ok(Flow::Continue)
+            }
+            Located::Exit(j) => {
+                self.s.modes[j] = Mode::Raw;
+                self.s.sliding_exits[j] += 1;
+                self.sample(SampleKind::Event)?;
+                let msg = format!(
+                    "{}sliding margin |u_y| − K1·|ẋ_T| < 0 at t = {t}; back to raw",
+                    self.whose(j)
+                );
+                self.shepherd_event(EventKind::SlidingExit, j, msg)?;
                 Ok(Flow::Continue)
             }
         }
@@ -686,7 +760,9 @@ impl<'a> Driver<'a> {
     pub fn finish(self, stop: Stop) -> Result<Summary, SimError> {
         let p = self.problem;
         let layout = p.layout();
-        let x_t = layout.sheep(&self.s.state, p.target);
+        let state = &self.s.state;
+        let team = !p.is_single();
+        let m = layout.m;
         let summary = Summary {
             name: p.name.clone(),
             integrator: self.integ.name().to_string(),
@@ -698,15 +774,44 @@ impl<'a> Driver<'a> {
             t_end: self.s.t,
             stop_reason: stop.reason,
             failure: stop.failure,
-            x_T_final: x_t,
-            x_T_norm_final: norm(x_t),
-            y_final: layout.shepherd(&self.s.state),
+            x_T_final: layout.sheep(state, p.target()),
+            x_T_norm_final: p.target_distance(state),
+            y_final: layout.shepherd(state),
             V_initial: self.s.v_initial,
-            V_final: p.lyapunov_v(&self.s.state),
+            V_final: p.lyapunov_v(state),
             min_pair_distance: self.s.min_dist.min(self.s.watch.min_dist),
-            sliding_entry_time: self.s.sliding_entry_time,
-            sliding_exits: self.s.sliding_exits,
+            sliding_entry_time: self
+                .s
+                .sliding_entries
+                .iter()
+                .flatten()
+                .copied()
+                .reduce(f64::min),
+            sliding_exits: self.s.sliding_exits.iter().sum(),
             sample_period: p.sample_period,
+            n_shepherds: m,
+            n_targets: p.n_targets(),
+            targets_final: match team {
+                true => p
+                    .targets
+                    .iter()
+                    .map(|t| layout.sheep(state, t.index))
+                    .collect(),
+                false => Vec::new(),
+            },
+            shepherds_final: match team {
+                true => (0..m).map(|j| layout.shepherd_at(state, j)).collect(),
+                false => Vec::new(),
+            },
+            target_reached_times: self.s.target_in.clone(),
+            sliding_entry_times: match m > 1 {
+                true => self.s.sliding_entries.clone(),
+                false => Vec::new(),
+            },
+            sliding_exits_each: match m > 1 {
+                true => self.s.sliding_exits.clone(),
+                false => Vec::new(),
+            },
             stats: SolverStats {
                 rhs_evals: self.s.count.get(),
                 ..self.integ.stats()
@@ -725,24 +830,38 @@ impl<'a> Driver<'a> {
         let l = p.layout();
         let state = &self.s.state;
         let min_pair = p.swarm.min_pair_distance(l.xs(state), l.ys(state));
+        match &self.s.held {
+            Some(h) => self.s.velocities.copy_from_slice(h),
+            None => p.velocities(
+                self.s.t,
+                state,
+                Modes::Each(&self.s.modes),
+                Some(&self.s.faults),
+                &mut self.s.velocities,
+            ),
+        }
+        // The smallest margin of the sliding shepherds (the one's, with one).
+        let sliding_margin = (0..l.m)
+            .filter(|&j| self.s.modes[j] == Mode::Sliding)
+            .filter_map(|j| p.sliding_margin(state, j))
+            .reduce(f64::min);
         self.observer.observe(&Sample {
             t: self.s.t,
             step: self.integ.steps().0,
             kind,
             state,
             layout: l,
-            target: p.target,
-            mode: self.s.mode,
+            target: p.target(),
+            targets: &p.targets,
+            mode: self.s.modes[0],
+            modes: &self.s.modes,
             v: p.lyapunov_v(state),
             target_distance: p.target_distance(state),
-            tracking_error: norm(p.tracking_error(state)),
+            tracking_error: p.tracking_error(state),
             min_pair_distance: min_pair,
-            shepherd_velocity: self.s.held.unwrap_or_else(|| {
-                p.shepherd_velocity_at(self.s.t, state, self.s.mode, Some(&self.s.faults))
-            }),
-            sliding_margin: (self.s.mode == Mode::Sliding)
-                .then(|| p.sliding_margin(state))
-                .flatten(),
+            shepherd_velocity: self.s.velocities[0],
+            shepherd_velocities: &self.s.velocities,
+            sliding_margin,
             step_size: self.integ.last_step_size(),
             rhs_evals: self.s.count.get(),
         })?;
@@ -752,10 +871,22 @@ impl<'a> Driver<'a> {
     }
 
     fn event(&mut self, kind: EventKind, message: String) -> Result<(), SimError> {
+        let e = Event::new(self.s.t, kind, message);
+        self.observer.event(&e)?;
+        self.s.events.push(e);
+        Ok(())
+    }
+
+    /// An event of shepherd `j` (named in a team).
+    fn shepherd_event(
+        &mut self,
+        kind: EventKind,
+        j: usize,
+        message: String,
+    ) -> Result<(), SimError> {
         let e = Event {
-            t: self.s.t,
-            kind,
-            message,
+            shepherd: (self.problem.n_shepherds() > 1).then_some(j),
+            ..Event::new(self.s.t, kind, message)
         };
         self.observer.event(&e)?;
         self.s.events.push(e);
@@ -766,7 +897,7 @@ impl<'a> Driver<'a> {
     /// chatters).
     fn max_steps_message(&self, t: f64, state: &[f64]) -> String {
         let raw_sliding_law =
-            self.s.sliding_tol.is_none() && self.problem.sliding_margin(state).is_some();
+            self.s.sliding_tol.is_none() && self.problem.sliding_margin(state, 0).is_some();
         format!(
             "max_steps = {} reached at t = {t}{}",
             self.s.watch.max_steps().unwrap_or(0),
@@ -786,26 +917,43 @@ fn law_failed(p: &Problem, faults: &LawFaults) -> bool {
     matches!(faults.get(), Some(LawFault::Panicked { .. })) || p.controller.failure().is_some()
 }
 
-fn describe_component(i: usize, n: usize, target: usize) -> String {
-    if i >= 2 * n {
-        "shepherd position".to_string()
+fn describe_component(i: usize, l: Layout, p: &Problem) -> String {
+    if i >= 2 * l.n {
+        if l.m == 1 {
+            "shepherd position".to_string()
+        } else {
+            format!("shepherd {} position", (i - 2 * l.n) / 2)
+        }
     } else {
-        let sheep = i % n;
-        let tag = if sheep == target { " (the target)" } else { "" };
+        let sheep = i % l.n;
+        let tag = match p.targets.iter().position(|t| t.index == sheep) {
+            Some(_) if p.n_targets() == 1 => " (the target)".to_string(),
+            Some(k) => format!(" (target {k})"),
+            None => String::new(),
+        };
         format!("sheep {sheep}{tag}")
     }
 }
 
+/// Why a law went singular, where a shepherd stood on its target: the laws divide by their
+/// distance.
 fn singular_hint(problem: &Problem, last_finite: &[f64]) -> String {
     let l = problem.layout();
-    let (x_t, y) = (
-        l.sheep(last_finite, problem.target),
-        l.shepherd(last_finite),
-    );
-    let d = norm([x_t[0] - y[0], x_t[1] - y[1]]);
-    if d < 1e-6 {
-        format!("; the shepherd was {d:.2e} from the target, where the control law is singular")
-    } else {
-        String::new()
+    for j in 0..l.m {
+        let k = crate::control::assigned(j, problem.n_targets());
+        let x_t = l.sheep(last_finite, problem.targets[k].index);
+        let y = l.shepherd_at(last_finite, j);
+        let d = norm([x_t[0] - y[0], x_t[1] - y[1]]);
+        if d < 1e-6 {
+            let who = if l.m == 1 {
+                "the shepherd".to_string()
+            } else {
+                format!("shepherd {j}")
+            };
+            return format!(
+                "; {who} was {d:.2e} from the target, where the control law is singular"
+            );
+        }
     }
+    String::new()
 }

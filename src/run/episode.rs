@@ -128,12 +128,29 @@ impl Episode {
 
     /// Holds the shepherd velocity `u` for one control period (or until the episode ends
     /// inside it). Returns the stop reason once the episode is over; a step on an episode that
-    /// is over does nothing.
+    /// is over does nothing. One shepherd's: a team's is [`Episode::step_team`].
     pub fn step(&mut self, u: Vec2) -> Result<Option<StopReason>, Error> {
+        self.step_team(&[u])
+    }
+
+    /// Holds every shepherd's velocity (`u[j]` for shepherd j; one per shepherd) for one
+    /// control period, as [`Episode::step`] holds one.
+    pub fn step_team(&mut self, u: &[Vec2]) -> Result<Option<StopReason>, Error> {
         if let Some(s) = &self.summary {
             return Ok(Some(s.stop_reason));
         }
-        self.s.held = Some(u);
+        let m = self.problem.n_shepherds();
+        if u.len() != m {
+            return Err(ConfigError::new(format!(
+                "a step holds one velocity per shepherd: {m} expected, {} given",
+                u.len()
+            ))
+            .into());
+        }
+        match self.s.held.as_mut() {
+            Some(h) => h.copy_from_slice(u),
+            None => self.s.held = Some(u.to_vec()),
+        }
         let k = self.s.next_sample;
         let mut d = Driver::new(
             &self.problem,
@@ -266,6 +283,8 @@ impl Episode {
                     &LawContext {
                         model: *self.problem.params(),
                         sample_period: self.problem.sample_period,
+                        n_shepherds: self.problem.n_shepherds(),
+                        n_targets: self.problem.n_targets(),
                     },
                 )?;
                 self.laws

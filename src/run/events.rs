@@ -5,11 +5,13 @@
 //! | event | g, crossing zero from above | effect |
 //! |---|---|---|
 //! | collision | min_{i≠j} \|x_i − x_j\| − d_collision | stop |
-//! | target reached | \|x_T\| − r_stop | stop |
-//! | sliding entry | ê₀·e − tol (e = φ(x_T) − y of the law's surface, e_y = K1·x_T − y for eq. `uy`; ê₀: direction of e at the step start) | y := φ(x_T), sliding |
-//! | sliding exit | \|u_y\| − \|Dφ·ẋ_T\| (K1·\|ẋ_T\| for eq. `uy`) | raw dynamics |
+//! | target reached | max_k \|x_k − g_k\| − r_stop (every target in; \|x_T\| − r_stop for one) | stop |
+//! | target k in (several targets) | \|x_k − g_k\| − r_stop, the first time | log it |
+//! | sliding entry of shepherd j | ê₀·e_j − tol (e_j = φ(x_T) − y_j of the law's surface on j's target, e_y = K1·x_T − y for eq. `uy`; ê₀: direction of e_j at the step start) | y_j := φ(x_T), j slides |
+//! | sliding exit of shepherd j | \|u_j\| − \|Dφ·ẋ_T\| (K1·\|ẋ_T\| for eq. `uy`) | j raw |
 //!
-//! When several fire in one step, the earliest crossing wins; at equal times, the table's order.
+//! When several fire in one step, the earliest crossing wins; at equal times, the table's order
+//! (targets and shepherds by index).
 
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -24,47 +26,46 @@ use crate::problem::{Mode, Problem};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Located {
     Collision,
+    /// Every target in: the stop.
     Target,
-    Entry,
-    Exit,
+    /// Target k in (one of several).
+    TargetIn(usize),
+    /// Shepherd j reaches its surface.
+    Entry(usize),
+    /// Shepherd j leaves it.
+    Exit(usize),
 }
 
 impl Located {
-    /// Every located event, in tie order.
-    pub const ALL: [Located; 4] = [
-        Located::Collision,
-        Located::Target,
-        Located::Entry,
-        Located::Exit,
-    ];
-
-    /// The event function g at state `s` (see the module table); `e_start` is e_y at the step
-    /// start, `tol` the sliding reaching tolerance.
-    pub fn g(self, p: &Problem, s: &[f64], e_start: Vec2, tol: f64) -> f64 {
+    /// The event function g at state `s` (see the module table); `e_start` is shepherd j's
+    /// e at the step start, `tol` the sliding reaching tolerance.
+    pub fn g(self, p: &Problem, s: &[f64], e_start: &[Vec2], tol: f64) -> f64 {
         let l = p.layout();
         match self {
             Located::Collision => {
                 p.swarm.min_pair_distance(l.xs(s), l.ys(s)) - p.collision_distance
             }
             Located::Target => p.target_distance(s) - p.stop_radius,
-            Located::Entry => {
-                let ne = norm(e_start);
+            Located::TargetIn(k) => p.target_distance_of(s, k) - p.stop_radius,
+            Located::Entry(j) => {
+                let e0 = e_start[j];
+                let ne = norm(e0);
                 if ne == 0.0 {
                     return -1.0; // already on the surface at the step start
                 }
-                dot(p.surface_error(s).unwrap_or_default(), e_start) / ne - tol
+                dot(p.surface_error(s, j).unwrap_or_default(), e0) / ne - tol
             }
-            Located::Exit => p.sliding_margin(s).unwrap_or(0.0),
+            Located::Exit(j) => p.sliding_margin(s, j).unwrap_or(0.0),
         }
     }
 }
 
 /// Which watched conditions fired on the last step.
-#[derive(Debug, Default, Clone, Copy)]
+#[derive(Debug, Default, Clone)]
 pub(crate) struct Fired {
     pub non_finite: bool,
-    /// Located events that fired, indexed as [`Located::ALL`].
-    pub located: [bool; 4],
+    /// Located events that fired, in tie order.
+    pub located: Vec<Located>,
     pub max_steps: bool,
     /// An outside limit (interrupt, wall time).
     pub halt: Option<StopReason>,
@@ -76,18 +77,22 @@ impl Fired {
     }
 
     pub fn any_located(&self) -> bool {
-        self.located.iter().any(|&f| f)
+        !self.located.is_empty()
     }
 }
 
 /// The step monitor's state: cheap checks at every accepted step.
 pub(crate) struct Watch {
     limits: Limits,
-    mode: Mode,
+    /// Each shepherd's mode.
+    modes: Vec<Mode>,
     /// The sliding reaching tolerance, with ideal-sliding dynamics.
     sliding_tol: Option<f64>,
-    /// e_y at the start of the current step (for the entry test and its location).
-    pub e_start: Vec2,
+    /// Each shepherd's e at the start of the current step (for the entry test and its
+    /// location).
+    pub e_start: Vec<Vec2>,
+    /// Which of several targets have been in (their entries are logged once).
+    pub target_in: Vec<bool>,
     /// Smallest pair distance over accepted steps not cut short by an event.
     pub min_dist: f64,
     steps: u64,
@@ -147,11 +152,20 @@ impl PairBound {
 
 impl Watch {
     pub fn new(problem: &Problem, limits: &Limits, sliding_tol: Option<f64>) -> Self {
+        let m = problem.n_shepherds();
+        let k = problem.n_targets();
         Watch {
             limits: limits.clone(),
-            mode: Mode::Raw,
+            modes: vec![Mode::Raw; m],
             sliding_tol,
-            e_start: problem.surface_error(&problem.initial).unwrap_or_default(),
+            e_start: (0..m)
+                .map(|j| {
+                    problem
+                        .surface_error(&problem.initial, j)
+                        .unwrap_or_default()
+                })
+                .collect(),
+            target_in: vec![false; if k > 1 { k } else { 0 }],
             min_dist: f64::INFINITY,
             steps: 0,
             fired: Fired::default(),
@@ -163,10 +177,12 @@ impl Watch {
         }
     }
 
-    /// Start watching from `state` in `mode` (at the start, and after every event).
-    pub fn restart(&mut self, p: &Problem, state: &[f64], mode: Mode) {
-        self.mode = mode;
-        self.e_start = p.surface_error(state).unwrap_or_default();
+    /// Start watching from `state` in `modes` (at the start, and after every event).
+    pub fn restart(&mut self, p: &Problem, state: &[f64], modes: &[Mode]) {
+        self.modes.copy_from_slice(modes);
+        for (j, e) in self.e_start.iter_mut().enumerate() {
+            *e = p.surface_error(state, j).unwrap_or_default();
+        }
         self.fired = Fired::default();
     }
 
@@ -192,23 +208,42 @@ impl Watch {
             self.pairs.reset(d, xs, ys);
             d
         };
-        let [collision, target, entry, exit] = &mut f.located;
-        *collision = d < p.collision_distance;
-        *target = p.target_distance(y) < p.stop_radius;
-        match (self.mode, self.sliding_tol) {
-            (Mode::Raw, Some(tol)) => {
-                let e = p.surface_error(y).unwrap_or_default();
-                let reached = norm(e) <= tol || dot(e, self.e_start) <= 0.0;
-                // Enter only where the surface is attractive; this is also the hysteresis
-                // that keeps an exit from being followed at once by a re-entry.
-                *entry = reached && p.sliding_margin(y).is_some_and(|m| m > 0.0);
-                if !*entry {
-                    self.e_start = e;
-                }
-            }
-            (Mode::Sliding, _) => *exit = p.sliding_margin(y).is_some_and(|m| m < 0.0),
-            _ => {}
+        if d < p.collision_distance {
+            f.located.push(Located::Collision);
         }
+        if p.target_distance(y) < p.stop_radius {
+            f.located.push(Located::Target);
+        }
+        for (k, _) in self.target_in.iter().enumerate().filter(|(_, inn)| !**inn) {
+            if p.target_distance_of(y, k) < p.stop_radius {
+                f.located.push(Located::TargetIn(k));
+            }
+        }
+        let mut exits = Vec::new();
+        for j in 0..self.modes.len() {
+            match (self.modes[j], self.sliding_tol) {
+                (Mode::Raw, Some(tol)) => {
+                    let e = p.surface_error(y, j).unwrap_or_default();
+                    let reached = norm(e) <= tol || dot(e, self.e_start[j]) <= 0.0;
+                    // Enter only where the surface is attractive; this is also the hysteresis
+                    // that keeps an exit from being followed at once by a re-entry.
+                    let entry = reached && p.sliding_margin(y, j).is_some_and(|m| m > 0.0);
+                    if entry {
+                        f.located.push(Located::Entry(j));
+                    } else {
+                        self.e_start[j] = e;
+                    }
+                }
+                (Mode::Sliding, _) => {
+                    if p.sliding_margin(y, j).is_some_and(|m| m < 0.0) {
+                        exits.push(Located::Exit(j));
+                    }
+                }
+                _ => {}
+            }
+        }
+        // Entries before exits, each by shepherd (the tie order).
+        f.located.extend(exits);
         f.max_steps = self.limits.max_steps.is_some_and(|m| self.steps >= m);
         if self
             .limits
@@ -222,13 +257,14 @@ impl Watch {
                 f.halt = Some(StopReason::WallLimit);
             }
         }
-        self.fired = f;
         // A step that an event cuts short is not kept past the event: the driver accounts
         // for the located state instead.
         if !f.any_located() {
             self.min_dist = self.min_dist.min(d);
         }
-        f.any()
+        let any = f.any();
+        self.fired = f;
+        any
     }
 }
 

@@ -364,12 +364,12 @@ fn vdot_off_surface(samples: usize) -> Result<VdotSamples, Error> {
         }
         let y = [rng.random_range(-5.0..25.0), rng.random_range(-5.0..25.0)];
         l.set_shepherd(&mut state, y);
-        let ey = p.tracking_error(&state);
+        let ey = p.tracking_error_of(&state, 0);
         let ne = norm(ey);
         if ne < 1e-3 {
             continue;
         }
-        let xt = l.sheep(&state, p.target);
+        let xt = l.sheep(&state, p.target());
         if norm([xt[0] - y[0], xt[1] - y[1]]) < 1e-6 {
             continue;
         }

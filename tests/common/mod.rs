@@ -48,13 +48,16 @@ impl Controller for StandStill {
 
 /// A problem built by hand: `sheep` with the target at index 0, a motionless shepherd at `y`.
 pub fn still_problem(params: ModelParams, sheep: &[Vec2], y: Vec2, t_max: f64) -> Problem {
-    let layout = Layout { n: sheep.len() };
+    let layout = Layout::new(sheep.len());
     Problem {
         name: "hand".into(),
         swarm: Swarm::new(params, sheep.len()),
         controller: Arc::new(StandStill),
         dynamics: ShepherdDynamics::Raw,
-        target: 0,
+        targets: vec![shepherd::control::Target {
+            index: 0,
+            goal: [0.0, 0.0],
+        }],
         initial: layout.pack(sheep, y),
         seed: None,
         t_max,

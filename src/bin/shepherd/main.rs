@@ -69,7 +69,7 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
         }
         exp.threads = t as usize;
     }
-    let conditions = Conditions::of(&exp.model, exp.n_sheep());
+    let conditions = Conditions::of_team(&exp.model, exp.n_sheep(), exp.n_shepherds());
     let outputs = Outputs {
         csv: exp.write_csv && !a.no_csv,
         rrd: exp.write_rrd && !a.no_rrd,
@@ -81,9 +81,10 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
         report::run_header(&exp, &conditions);
     }
     if !conditions.theorem1 {
+        let m = if exp.n_shepherds() > 1 { "M·" } else { "" };
         eprintln!(
-            "warning: Theorem 1's condition f_y^max < M_b fails ({} ≥ {}): collisions are not ruled out",
-            conditions.f_y_max, conditions.big_m_b
+            "warning: Theorem 1's condition {m}f_y^max < M_b fails ({} ≥ {}): collisions are not ruled out",
+            conditions.team_force(), conditions.big_m_b
         );
     }
     let request = RunRequest {
@@ -118,7 +119,7 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
 
 fn check(a: &args::ExperimentArgs) -> Result<u8, Error> {
     let exp = load_one(a, true)?;
-    let c = Conditions::of(&exp.model, exp.n_sheep());
+    let c = Conditions::of_team(&exp.model, exp.n_sheep(), exp.n_shepherds());
     out!("{}: N = {}", exp.name, exp.n_sheep());
     out!("{}", c.report().trim_end());
     Ok(if c.theorem1 { 0 } else { EXIT_FAILED })

@@ -357,7 +357,7 @@ pub fn compare(
     let (cells, reference_errors) = reduce::reduce(
         &opts.grid,
         exp.n_sheep(),
-        exp.target,
+        exp.target(),
         opts.norm,
         &placements,
     );

@@ -1,0 +1,277 @@
+//! The team of an experiment: how many shepherds and targets, which sheep the targets are,
+//! where everyone starts and where each target must go (`scenario.n_shepherds`,
+//! `n_targets`, `shepherd_starts`, `targets`, `target_starts`, `goals`), resolved and checked.
+//!
+//! One shepherd and one target is the paper's problem and today's placement: the target is
+//! sheep `scenario.target`, placed at `target_start`, the shepherd at `shepherd_start`, the
+//! goal the origin. For a team:
+//! - the targets are `scenario.targets` if given, else the K sheep `target`, `target + 1`, …
+//!   (modulo N);
+//! - a random placement puts them at `target_starts` if given, else the first at
+//!   `target_start` and the others where the placement puts any sheep;
+//! - the shepherds start at `shepherd_starts` if given, else the first at `shepherd_start` and
+//!   the others on the far edges of the square (x = side or y = side, the far half of each,
+//!   chosen uniformly by a PCG64 stream of the placement's seed that the sheep's placement
+//!   does not use, so adding shepherds never moves a sheep);
+//! - every goal is `goals[k]` if given, else the origin.
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+use super::spec::ExperimentSpec;
+use crate::control::Target;
+use crate::error::{ConfigError, Num};
+use crate::model::Vec2;
+
+/// The most shepherds, and the most targets, a team may have.
+pub const MAX_TEAM: u64 = 1_000;
+
+/// The seed offset of the stream that places the shepherds after the first.
+const SHEPHERD_STREAM: u64 = 0x5be0_cd19_137e_2179;
+
+/// A team resolved for a swarm of N sheep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Team {
+    /// The targets: each sheep's index and goal.
+    pub targets: Vec<Target>,
+    /// Where a random placement puts target sheep: (index, start), the first target first.
+    pub target_starts: Vec<(usize, Vec2)>,
+    /// Every shepherd's start.
+    pub shepherd_starts: Vec<Vec2>,
+}
+
+fn at(key: &str, msg: String) -> ConfigError {
+    ConfigError::at(key, msg)
+}
+
+fn finite(key: &str, points: &[Vec2]) -> Result<(), ConfigError> {
+    match points
+        .iter()
+        .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+    {
+        Some(i) => Err(at(
+            key,
+            format!(
+                "{key}[{i}] must be finite, got [{}, {}]",
+                points[i][0], points[i][1]
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A list of `want` points under `key`, or the one-line refusal of another length.
+fn points<'a>(
+    key: &str,
+    list: &'a Option<Vec<Vec2>>,
+    want: usize,
+    count: &str,
+) -> Result<Option<&'a [Vec2]>, ConfigError> {
+    let Some(list) = list else { return Ok(None) };
+    if list.len() != want {
+        return Err(at(
+            key,
+            format!(
+                "{key} has {} point{}, but {count} = {want} (give one per {})",
+                list.len(),
+                if list.len() == 1 { "" } else { "s" },
+                if key.ends_with("shepherd_starts") {
+                    "shepherd"
+                } else {
+                    "target"
+                }
+            ),
+        ));
+    }
+    finite(key, list)?;
+    Ok(Some(list))
+}
+
+/// The count under `key`: 1 … [`MAX_TEAM`].
+fn count(key: &str, v: u64) -> Result<usize, ConfigError> {
+    if (1..=MAX_TEAM).contains(&v) {
+        Ok(v as usize)
+    } else {
+        Err(at(
+            key,
+            format!("{key} must be between 1 and {MAX_TEAM}, got {v}"),
+        ))
+    }
+}
+
+/// The numbers of shepherds and targets, (M, K), each checked to lie in 1 … [`MAX_TEAM`].
+pub fn counts(spec: &ExperimentSpec) -> Result<(usize, usize), ConfigError> {
+    let s = &spec.scenario;
+    Ok((
+        count("scenario.n_shepherds", s.n_shepherds)?,
+        count("scenario.n_targets", s.n_targets)?,
+    ))
+}
+
+/// The team of `spec` for `n` sheep, checked: M ≥ 1 and K ≥ 1, K ≤ N, distinct target
+/// indices below N, and one point per shepherd or target in every list given. `random` says
+/// whether the placement is random (target starts apply only then); `side` and `seed` are the
+/// placement's, for the shepherds' default starts.
+pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, ConfigError> {
+    let s = &spec.scenario;
+    let (m, k) = counts(spec)?;
+    if k > n {
+        return Err(at(
+            "scenario.n_targets",
+            format!("scenario.n_targets = {k} is more than the {n} sheep"),
+        ));
+    }
+    let indices: Vec<usize> = match &s.targets {
+        Some(list) => {
+            if list.len() != k {
+                return Err(at(
+                    "scenario.targets",
+                    format!(
+                        "scenario.targets has {} indices, but scenario.n_targets = {k}",
+                        list.len()
+                    ),
+                ));
+            }
+            for (i, &t) in list.iter().enumerate() {
+                if t >= n as u64 {
+                    return Err(at(
+                        "scenario.targets",
+                        format!(
+                            "scenario.targets[{i}] = {t} is out of range for {n} sheep (0..{})",
+                            n - 1
+                        ),
+                    ));
+                }
+                if list[..i].contains(&t) {
+                    return Err(at(
+                        "scenario.targets",
+                        format!("scenario.targets lists sheep {t} twice; the targets are distinct sheep"),
+                    ));
+                }
+            }
+            list.iter().map(|&t| t as usize).collect()
+        }
+        None => {
+            if s.target >= n as u64 {
+                return Err(at(
+                    "scenario.target",
+                    format!(
+                        "scenario.target = {} is out of range for {n} sheep (0..{})",
+                        s.target,
+                        n - 1
+                    ),
+                ));
+            }
+            (0..k).map(|j| (s.target as usize + j) % n).collect()
+        }
+    };
+    let goals = points("scenario.goals", &s.goals, k, "scenario.n_targets")?;
+    let targets = indices
+        .iter()
+        .enumerate()
+        .map(|(j, &index)| Target {
+            index,
+            goal: goals.map_or([0.0, 0.0], |g| g[j]),
+        })
+        .collect();
+    let starts = points(
+        "scenario.target_starts",
+        &s.target_starts,
+        k,
+        "scenario.n_targets",
+    )?;
+    let target_starts = if !random {
+        Vec::new()
+    } else if let Some(starts) = starts {
+        indices
+            .iter()
+            .copied()
+            .zip(starts.iter().copied())
+            .collect()
+    } else {
+        finite("scenario.target_start", &[s.target_start])?;
+        vec![(indices[0], s.target_start)]
+    };
+    let shepherd_starts = match points(
+        "scenario.shepherd_starts",
+        &s.shepherd_starts,
+        m,
+        "scenario.n_shepherds",
+    )? {
+        Some(list) => list.to_vec(),
+        None => {
+            finite("scenario.shepherd_start", &[s.shepherd_start])?;
+            let mut all = vec![s.shepherd_start];
+            all.extend(far_edges(m - 1, s.seed, s.side));
+            all
+        }
+    };
+    Ok(Team {
+        targets,
+        target_starts,
+        shepherd_starts,
+    })
+}
+
+/// `count` points on the far edges of the square [0, side]² (the far half of x = side and of
+/// y = side), from the placement seed's own stream.
+fn far_edges(count: usize, seed: u64, side: f64) -> Vec<Vec2> {
+    let mut rng = Pcg64::seed_from_u64(seed ^ SHEPHERD_STREAM);
+    (0..count)
+        .map(|_| {
+            let along = side * (0.5 + 0.5 * rng.random::<f64>());
+            if rng.random::<bool>() {
+                [side, along]
+            } else {
+                [along, side]
+            }
+        })
+        .collect()
+}
+
+/// Refuses shepherds that start on a sheep or on each other (within `min_dist`): the laws
+/// are singular there (the one-line message names the shepherd and what it is on).
+pub fn check_starts(sheep: &[Vec2], team: &Team, min_dist: f64) -> Result<(), ConfigError> {
+    let dist = |a: Vec2, b: Vec2| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let m = team.shepherd_starts.len();
+    let key = if m == 1 && team.targets.len() == 1 {
+        "scenario.shepherd_start"
+    } else {
+        "scenario.shepherd_starts"
+    };
+    for (j, &y) in team.shepherd_starts.iter().enumerate() {
+        if let Some(t) = team
+            .targets
+            .iter()
+            .find(|t| dist(sheep[t.index], y) <= min_dist)
+        {
+            return Err(at(
+                key,
+                if m == 1 {
+                    "the shepherd starts on the target, where the control laws are singular".into()
+                } else {
+                    format!(
+                        "shepherd {j} starts on target sheep {}, where the control laws are singular",
+                        t.index
+                    )
+                },
+            ));
+        }
+        if let Some(i) = sheep.iter().position(|&x| dist(x, y) <= min_dist) {
+            return Err(at(
+                key,
+                format!("shepherd {j} starts on sheep {i} ({} apart, not more than run.collision_distance = {})", Num(dist(sheep[i], y)), Num(min_dist)),
+            ));
+        }
+        if let Some(l) = team.shepherd_starts[..j]
+            .iter()
+            .position(|&z| dist(z, y) <= min_dist)
+        {
+            return Err(at(
+                key,
+                format!("shepherds {l} and {j} start at the same point"),
+            ));
+        }
+    }
+    Ok(())
+}
