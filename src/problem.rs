@@ -204,7 +204,7 @@ impl Problem {
     }
 
     /// Target `k`'s position relative to its goal.
-    fn from_goal(&self, state: &[f64], k: usize) -> Vec2 {
+    fn relative_to_goal(&self, state: &[f64], k: usize) -> Vec2 {
         let t = self.targets[k];
         let x = self.layout().sheep(state, t.index);
         [x[0] - t.goal[0], x[1] - t.goal[1]]
@@ -326,7 +326,7 @@ impl Problem {
         let k = assigned(j, self.targets.len());
         let g = self.targets[k].goal;
         let y = self.layout().shepherd_at(state, j);
-        (self.from_goal(state, k), [y[0] - g[0], y[1] - g[1]])
+        (self.relative_to_goal(state, k), [y[0] - g[0], y[1] - g[1]])
     }
 
     /// e_y = K1·x_T − y (eq. `ey`) of shepherd `j` on its assigned target: the paper's
@@ -354,7 +354,7 @@ impl Problem {
         }
         let half: f64 = (0..self.targets.len())
             .map(|k| {
-                let x = self.from_goal(state, k);
+                let x = self.relative_to_goal(state, k);
                 0.5 * (x[0] * x[0] + x[1] * x[1])
             })
             .sum();
@@ -374,7 +374,7 @@ impl Problem {
 
     /// Target `k`'s distance to its goal.
     pub fn target_distance_of(&self, state: &[f64], k: usize) -> f64 {
-        norm(self.from_goal(state, k))
+        norm(self.relative_to_goal(state, k))
     }
 
     /// The first shepherd's velocity under `mode` (every shepherd's: [`Problem::velocities`]).
@@ -449,7 +449,7 @@ impl Problem {
         };
         let k = assigned(j, self.targets.len());
         let g = self.targets[k].goal;
-        let p = s.point(self.from_goal(state, k));
+        let p = s.point(self.relative_to_goal(state, k));
         self.layout()
             .set_shepherd_at(state, j, [p[0] + g[0], p[1] + g[1]]);
     }
@@ -663,7 +663,7 @@ impl Rhs for ShepherdingRhs<'_> {
                 (Mode::Sliding, Some(s)) => {
                     let k = assigned(j, p.targets.len());
                     let i = p.targets[k].index;
-                    let jv = s.equivalent_control(p.from_goal(state, k), [out[i], out[n + i]]);
+                    let jv = s.equivalent_control(p.relative_to_goal(state, k), [out[i], out[n + i]]);
                     out[2 * n + 2 * j] = jv[0];
                     out[2 * n + 2 * j + 1] = jv[1];
                 }

@@ -16,6 +16,33 @@ pub const SHEEP: Rgb = [150, 150, 150];
 /// The goal and its stop radius: green.
 pub const GOAL: Rgb = [44, 160, 44];
 
+/// A team's targets, one colour each (the first red, as the one target's), then again.
+const TARGETS: [Rgb; 5] = [
+    TARGET,
+    [255, 127, 14],
+    [227, 119, 194],
+    [140, 86, 75],
+    [188, 189, 34],
+];
+/// A team's shepherds, one colour each (the first blue, as the one shepherd's), then again.
+const SHEPHERDS: [Rgb; 5] = [
+    SHEPHERD,
+    [148, 103, 189],
+    [23, 190, 207],
+    [20, 60, 120],
+    [127, 127, 127],
+];
+
+/// The colour of target `k` of a team (target 0: [`TARGET`]).
+pub fn target_color(k: usize) -> Rgb {
+    TARGETS[k % TARGETS.len()]
+}
+
+/// The colour of shepherd `j` of a team (shepherd 0: [`SHEPHERD`]).
+pub fn shepherd_color(j: usize) -> Rgb {
+    SHEPHERDS[j % SHEPHERDS.len()]
+}
+
 /// Colours for up to ten groups (swarm sizes or methods), then again from the start.
 pub const PALETTE: [Rgb; 10] = [
     [31, 119, 180],

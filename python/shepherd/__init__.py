@@ -85,11 +85,22 @@ class Controller:
     The law is continuous-time: it is evaluated at every right-hand-side call of the
     integrator, including the stages of rejected steps, so it must be a pure function of
     its arguments. It has no sliding surface: it is integrated raw.
+
+    In a team (``scenario.n_shepherds`` > 1), such a law drives each shepherd on its
+    assigned target (shepherd j on target j mod K), its arguments that shepherd's: ``w_T``
+    then counts the other shepherds' pushes on the target. With ``team=True`` the law gets
+    the whole team in one call instead: ``law(x_T, y, w_T, xdot_T)`` with ``x_T`` (K, 2) every
+    target's position, ``y`` (M, 2) every shepherd's, ``w_T`` (K, 2) the swarm's force on
+    each target (no shepherd's push) and ``xdot_T`` (K, 2) each target's velocity, all in the
+    field's coordinates (the goals are ``scenario.goals``, the origin by default), and it
+    returns an (M, 2) array, one velocity per shepherd (another shape is a
+    :class:`ConfigError` saying so).
     """
 
     law: Callable[..., Sequence[float]]
     name: str = "python"
     swarm: bool = False
+    team: bool = False
 
 
 def _controller(c: Union[Controller, Callable[..., Sequence[float]], None]) -> Any:
@@ -124,10 +135,12 @@ class Run:
 
     ``summary`` holds exactly the keys and values of ``shepherd run --json``. The arrays have
     one entry per sample (the output grid plus the instants of events): ``t`` (S,),
-    ``sheep`` (S, N, 2), ``target`` (S, 2), ``shepherd`` (S, 2), ``V`` (S,) (eq. V>0),
-    ``target_distance`` |x_T| (S,), ``tracking_error`` |e_y| (S,), ``min_pair_distance``
-    (S,), ``sliding`` (S,) bool. ``events`` is the list of located events; ``files`` the
-    files written.
+    ``sheep`` (S, N, 2), ``targets`` (S, K, 2) and ``shepherds`` (S, M, 2) (every target and
+    shepherd), ``target`` (S, 2) and ``shepherd`` (S, 2) (the first of each: the one of a
+    one-shepherd run), ``V`` (S,) (eq. V>0), ``target_distance`` (S,) (|x_T|; the largest
+    target's distance to its goal in a team), ``tracking_error`` |e_y| (S,),
+    ``min_pair_distance`` (S,), ``sliding`` (S,) bool (the first shepherd's). ``events`` is
+    the list of located events; ``files`` the files written.
     """
 
     summary: Dict[str, Any]
@@ -140,6 +153,8 @@ class Run:
     sheep: Optional[np.ndarray] = None
     target: Optional[np.ndarray] = None
     shepherd: Optional[np.ndarray] = None
+    targets: Optional[np.ndarray] = None
+    shepherds: Optional[np.ndarray] = None
     files: List[str] = field(default_factory=list)
 
     @property
@@ -276,6 +291,7 @@ def register_controller(
     params: Optional[Mapping[str, Union[float, tuple]]] = None,
     swarm: bool = False,
     describe: str = "",
+    team: bool = False,
 ) -> None:
     """Makes a Python law available by name, as the built-in ``lyapunov`` and ``farthest``.
 
@@ -284,7 +300,8 @@ def register_controller(
     of ``(x_T, y, w_T, xdot_T)``) or ``factory``: called once per run with the parameter
     values as keywords, it returns the law. ``params`` maps each parameter (the key
     ``controller.<param>``) to its default, or to ``(default, doc)``. A name already taken is
-    refused with :class:`ConfigError`.
+    refused with :class:`ConfigError`. ``team=True`` registers a team law (see
+    :class:`Controller`: one call for the whole team, (M, 2) out).
 
     A sweep records the law's identity with its runs: the name, the parameter values and a
     fingerprint of the function given (``law`` or ``factory``: its code, defaults, closure
@@ -299,8 +316,10 @@ def register_controller(
     given = law if law is not None else factory
     declared_swarm = swarm
 
+    declared_team = team
+
     def fingerprint() -> str:
-        return _fingerprint.fingerprint(given, declared_swarm)
+        return _fingerprint.fingerprint(given, declared_swarm, declared_team)
 
     if factory is None:
         fixed = law
@@ -319,7 +338,8 @@ def register_controller(
             ) from None
         declared.append((key, default, doc or f"parameter of {name}"))
     _shepherd.register_controller(
-        name, factory, declared, swarm=swarm, describe=describe, fingerprint=fingerprint
+        name, factory, declared, swarm=swarm, describe=describe, fingerprint=fingerprint,
+        team=team,
     )
 
 

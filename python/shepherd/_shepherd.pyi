@@ -51,6 +51,7 @@ def register_controller(
     swarm: bool = ...,
     describe: str = ...,
     fingerprint: Optional[Callable[[], str]] = ...,
+    team: bool = ...,
 ) -> None: ...
 def controllers() -> List[Tuple[str, str, List[Tuple[str, float, str]]]]: ...
 def run_sweep(

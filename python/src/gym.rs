@@ -19,7 +19,8 @@ use shepherd::plot::{frame_rgb, Frame};
 use shepherd::record::Outputs;
 use shepherd::run::{Episode, EpisodeBatch, EpisodeSpec, Snapshot};
 
-use super::{to_py, PyExperiment};
+use crate::experiment::PyExperiment;
+use crate::to_py;
 
 /// What one episode reports after a call.
 struct Report {
@@ -399,7 +400,7 @@ impl PyEpisodes {
                     Some((
                         sheep,
                         l.shepherd(s),
-                        e.problem().target,
+                        e.problem().target(),
                         e.problem().stop_radius,
                     ))
                 }))

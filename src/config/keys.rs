@@ -434,14 +434,22 @@ pub fn applies_only_to(spec: &ExperimentSpec, path: &str) -> Option<String> {
         .iter()
         .any(|p| p.key == key);
     let by = laws_with_param(key);
-    (!own && !by.is_empty()).then(|| format!("the {} law", by.join(", ")))
+    let laws = if by.len() > 1 { "laws" } else { "law" };
+    (!own && !by.is_empty()).then(|| format!("the {} {laws}", by.join(", ")))
 }
 
 fn param_line(s: &mut String, p: &control::Param, v: f64, off: Option<&str>) {
     let v = show(&Value::Float(v));
     let _ = match off {
         None => writeln!(s, "{} = {v}  # {}", p.key, p.doc),
-        Some(by) => writeln!(s, "# {} = {v}  ({}; only for the {by} law)", p.key, p.doc),
+        Some(by) => {
+            let laws = if by.contains(',') { "laws" } else { "law" };
+            writeln!(
+                s,
+                "# {} = {v}  ({}; only for the {by} {laws})",
+                p.key, p.doc
+            )
+        }
     };
 }
 
@@ -454,14 +462,21 @@ fn render_params(s: &mut String, exp: &Experiment) {
     for p in chosen.params() {
         param_line(s, p, exp.law_params.get(&p.key), None);
     }
-    for l in control::builtin()
-        .iter()
-        .filter(|l| l.name() != chosen.name())
-    {
+    let builtin = control::builtin();
+    let mut shown: Vec<&str> = chosen.params().iter().map(|p| p.key.as_str()).collect();
+    for l in builtin.iter().filter(|l| l.name() != chosen.name()) {
         for p in l.params() {
-            if !chosen.params().iter().any(|q| q.key == p.key) {
-                param_line(s, p, p.default, Some(l.name()));
+            if shown.contains(&p.key.as_str()) {
+                continue;
             }
+            shown.push(&p.key);
+            // Once, with every built-in law that takes it.
+            let by: Vec<&str> = builtin
+                .iter()
+                .filter(|o| o.name() != chosen.name() && o.params().iter().any(|q| q.key == p.key))
+                .map(|o| o.name())
+                .collect();
+            param_line(s, p, p.default, Some(&by.join(", ")));
         }
     }
 }
@@ -684,7 +699,7 @@ mod tests {
             w,
             [
                 "integrator.dt applies only to euler and rk4 and is ignored",
-                "controller.c1 applies only to the farthest law and is ignored",
+                "controller.c1 applies only to the farthest, farthest_assigned laws and is ignored",
             ]
         );
     }

@@ -1,5 +1,5 @@
-//! The farthest-agent baseline (Tsunoda et al., 2018), specialised to one target and the goal
-//! at the origin:
+//! The farthest-agent baseline (Tsunoda et al., 2018), specialised to the task's targets, in the
+//! frame of the chased target's goal:
 //!
 //! u = C1·(x_T − y)/|x_T − y| − C2·(x_T − y)/|x_T − y|³ + C3·y/|y|.
 //!
@@ -7,10 +7,19 @@
 //! third keeps it on the far side of the goal. The paper gives no gains; the defaults
 //! (C1, C2, C3) = (2, 0.5, 1) are this crate's choice. At y = 0 the third term has no direction
 //! and is taken as zero; at x_T = y the law is singular and returns NaN.
+//!
+//! Which target a shepherd chases is the rule's "farthest agent", among the task's targets (the
+//! sheep that must reach their goals; the other sheep are not the task):
+//! - `farthest`: every shepherd chases the target farthest from its goal (ties: the first).
+//!   With one target, the target: the paper's baseline.
+//! - `farthest_assigned`: the shepherds do not chase the same target while there are targets
+//!   enough. The targets are ranked farthest from their goals first (ties by index), and the
+//!   r-th of that ranking (r = 0, 1, …; after K, round again) gets the nearest shepherd not yet
+//!   assigned (ties by index). With M ≤ K the M farthest targets get one shepherd each.
 
 use std::sync::Arc;
 
-use super::{norm, ControlInput, Controller, Domain, FnLaw, Param};
+use super::{norm, ControlInput, Controller, Domain, FnLaw, Param, ParamValues, TeamInput};
 use crate::model::Vec2;
 
 /// The farthest-agent baseline law.
@@ -34,12 +43,20 @@ impl Default for Farthest {
     }
 }
 
-impl Controller for Farthest {
-    fn name(&self) -> &str {
-        "farthest"
-    }
+/// The targets of `s` ranked farthest from their goals first (ties: by index).
+fn ranked(s: &TeamInput<'_>) -> Vec<usize> {
+    let dist = |k: usize| {
+        let (x, g) = (s.target_position(k), s.targets[k].goal);
+        norm([x[0] - g[0], x[1] - g[1]])
+    };
+    let mut order: Vec<usize> = (0..s.n_targets()).collect();
+    order.sort_by(|&a, &b| dist(b).total_cmp(&dist(a)).then(a.cmp(&b)));
+    order
+}
 
-    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
+impl Farthest {
+    /// u for one shepherd on one target (the law's formula).
+    fn chase(&self, s: &ControlInput<'_>) -> Vec2 {
         let r = [s.x_t[0] - s.y[0], s.x_t[1] - s.y[1]];
         let d = norm(r);
         if d == 0.0 {
@@ -52,11 +69,73 @@ impl Controller for Farthest {
     }
 }
 
-/// `law = "farthest"`: parameters `c1 > 0`, `c2 > 0`, `c3 ≥ 0`, defaulting to this crate's
-/// gains.
-pub(super) fn law() -> FnLaw {
+impl Controller for Farthest {
+    fn name(&self) -> &str {
+        "farthest"
+    }
+
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
+        self.chase(s)
+    }
+
+    /// Every shepherd on the target farthest from its goal.
+    fn control_team(&self, s: &TeamInput<'_>, out: &mut [Vec2]) {
+        let k = ranked(s)[0];
+        for (j, u) in out.iter_mut().enumerate() {
+            *u = self.chase(&s.input_on(j, k));
+        }
+    }
+}
+
+/// The farthest-agent baseline with the targets shared out (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FarthestAssigned(pub Farthest);
+
+impl FarthestAssigned {
+    /// Which target each shepherd chases at this instant (module doc).
+    pub fn assignment(s: &TeamInput<'_>) -> Vec<usize> {
+        let m = s.n_shepherds();
+        let order = ranked(s);
+        let mut chase = vec![usize::MAX; m];
+        for r in 0..m {
+            let k = order[r % order.len()];
+            let x = s.target_position(k);
+            let nearest = (0..m)
+                .filter(|&j| chase[j] == usize::MAX)
+                .min_by(|&a, &b| {
+                    let d = |j: usize| {
+                        let y = s.shepherd(j);
+                        norm([x[0] - y[0], x[1] - y[1]])
+                    };
+                    d(a).total_cmp(&d(b)).then(a.cmp(&b))
+                })
+                .expect("a shepherd is left for each rank");
+            chase[nearest] = k;
+        }
+        chase
+    }
+}
+
+impl Controller for FarthestAssigned {
+    fn name(&self) -> &str {
+        "farthest_assigned"
+    }
+
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
+        self.0.chase(s)
+    }
+
+    fn control_team(&self, s: &TeamInput<'_>, out: &mut [Vec2]) {
+        for (j, k) in Self::assignment(s).into_iter().enumerate() {
+            out[j] = self.0.chase(&s.input_on(j, k));
+        }
+    }
+}
+
+/// The baseline's parameters: `c1 > 0`, `c2 > 0`, `c3 ≥ 0`, defaulting to this crate's gains.
+fn gains() -> Vec<Param> {
     let g = Farthest::default();
-    let params = vec![
+    vec![
         Param::new(
             "c1",
             g.c1,
@@ -75,17 +154,33 @@ pub(super) fn law() -> FnLaw {
             "baseline: stay on the far side of the goal",
             Domain::NonNegative,
         ),
-    ];
+    ]
+}
+
+fn with_gains(v: &ParamValues) -> Farthest {
+    Farthest {
+        c1: v.get("c1"),
+        c2: v.get("c2"),
+        c3: v.get("c3"),
+    }
+}
+
+/// `law = "farthest"`: every shepherd on the target farthest from its goal.
+pub(super) fn law() -> FnLaw {
     FnLaw::new(
         "farthest",
-        "the farthest-agent baseline (Tsunoda et al. 2018), integrated raw",
-        params,
-        |v, _| {
-            Ok(Arc::new(Farthest {
-                c1: v.get("c1"),
-                c2: v.get("c2"),
-                c3: v.get("c3"),
-            }))
-        },
+        "the farthest-agent baseline (Tsunoda et al. 2018), integrated raw; a team: every shepherd on the target farthest from its goal",
+        gains(),
+        |v, _| Ok(Arc::new(with_gains(v))),
+    )
+}
+
+/// `law = "farthest_assigned"`: a team's shepherds share the targets out.
+pub(super) fn assigned_law() -> FnLaw {
+    FnLaw::new(
+        "farthest_assigned",
+        "the farthest-agent baseline with the targets shared out: the farthest targets first, each the nearest free shepherd",
+        gains(),
+        |v, _| Ok(Arc::new(FarthestAssigned(with_gains(v)))),
     )
 }

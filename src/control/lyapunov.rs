@@ -10,6 +10,12 @@
 //! - x_T = y: the 1/|x_T − y|² term is infinite. The law returns NaN, so a run that reaches
 //!   it stops with `non_finite` at that time instead of inventing a value.
 //!
+//! A team of M = K shepherds runs it shepherd by shepherd: shepherd j on target T_j, with w_T
+//! counting the other shepherds' pushes on T_j (eq. `wt` for a team: everything that moves
+//! the target but shepherd j), each on its own surface y_j = K1·x_{T_j} (relative to T_j's
+//! goal). That is the default of [`super::Controller::control_team`]; the laws refuse a team
+//! of another shape (M ≠ K), where shepherds would share a target's surface.
+//!
 //! Held for a sample period T (`controller.sample_period`), the switching law overshoots the
 //! surface by about its gain × T at every sample. [`LyapunovSampled`] (`lyapunov_sampled`) is
 //! its sampled-data form: the equivalent control K1·ẋ_T plus the correction e_y/T that would
@@ -17,7 +23,7 @@
 
 use std::sync::Arc;
 
-use super::{norm, ControlInput, Controller, FnLaw, ScaledTarget, SlidingSurface};
+use super::{norm, ControlInput, Controller, FnLaw, LawContext, ScaledTarget, SlidingSurface};
 use crate::error::ConfigError;
 use crate::model::{forces::gamma_of, ModelParams, Vec2};
 
@@ -85,9 +91,26 @@ pub(super) fn law() -> FnLaw {
         Vec::new(),
         |_, ctx| {
             check_k1(&ctx.model, "lyapunov")?;
+            check_team(ctx, "lyapunov")?;
             Ok(Arc::new(Lyapunov::new(ctx.model)))
         },
     )
+}
+
+/// One shepherd per target (M = K): shepherd j on target j.
+fn check_team(ctx: &LawContext, law: &str) -> Result<(), ConfigError> {
+    let (m, k) = (ctx.n_shepherds, ctx.n_targets);
+    if m == k {
+        return Ok(());
+    }
+    Err(ConfigError::at(
+        "scenario.n_shepherds",
+        format!(
+            "the {law} law runs one shepherd per target (shepherd j on target j, eq. uy): \
+             scenario.n_shepherds = {m} but scenario.n_targets = {k}; give as many targets as \
+             shepherds, or use farthest or farthest_assigned"
+        ),
+    ))
 }
 
 /// K1 > 1, or the desired position is not behind the target.
@@ -148,6 +171,7 @@ pub(super) fn sampled_law() -> FnLaw {
         Vec::new(),
         |_, ctx| {
             check_k1(&ctx.model, "lyapunov_sampled")?;
+            check_team(ctx, "lyapunov_sampled")?;
             let Some(period) = ctx.sample_period else {
                 return Err(ConfigError::at(
                     "controller.sample_period",

@@ -22,7 +22,7 @@ use std::fmt::Debug;
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, OnceLock, RwLock};
 
-pub use farthest::Farthest;
+pub use farthest::{Farthest, FarthestAssigned};
 pub use lyapunov::{lyapunov_v, Lyapunov, LyapunovSampled};
 
 use crate::error::ConfigError;
@@ -557,9 +557,14 @@ fn registry() -> &'static Registry {
 
 /// The laws this crate defines, in the order they are registered before any other.
 pub fn builtin() -> Vec<Arc<dyn ControlLaw>> {
-    [lyapunov::law(), farthest::law(), lyapunov::sampled_law()]
-        .map(|l| Arc::new(l.with_version(BUILTIN_VERSION)) as Arc<dyn ControlLaw>)
-        .into()
+    [
+        lyapunov::law(),
+        farthest::law(),
+        lyapunov::sampled_law(),
+        farthest::assigned_law(),
+    ]
+    .map(|l| Arc::new(l.with_version(BUILTIN_VERSION)) as Arc<dyn ControlLaw>)
+    .into()
 }
 
 fn is_law_name(s: &str) -> bool {

@@ -1,4 +1,7 @@
-//! A CSV time series of a run's samples: one row per sample, written atomically.
+//! A CSV time series of a run's samples: one row per sample, written atomically. A team's
+//! file has a column pair per target (`target_k_x`, `target_k_y`) and per shepherd
+//! (`shepherd_j_x`, `shepherd_j_y`, with its mode `shepherd_j_mode` in place of the one
+//! `mode`); a one-shepherd, one-target run keeps its columns (docs/guide/recordings.md).
 //!
 //! Rows go to a hidden `.partial` file that is moved into place at `finish` ([`Partial`]), so
 //! a reader never sees a half-written file under the final name.
@@ -20,6 +23,8 @@ pub struct CsvRecorder {
     claimed: Option<(Partial, File)>,
     out: Option<(Partial, BufWriter<File>)>,
     table: Table<'static, Row>,
+    /// The row being written (its lists refilled per sample).
+    row: Row,
     line: String,
 }
 
@@ -35,10 +40,13 @@ impl std::fmt::Debug for CsvRecorder {
 struct Row {
     t: f64,
     kind: SampleKind,
-    mode: Mode,
+    /// Each shepherd's mode.
+    modes: Vec<Mode>,
     step: u64,
-    target: [f64; 2],
-    shepherd: [f64; 2],
+    /// Each target's position.
+    targets: Vec<[f64; 2]>,
+    /// Each shepherd's.
+    shepherds: Vec<[f64; 2]>,
     v: f64,
     target_distance: f64,
     tracking_error: f64,
@@ -49,28 +57,78 @@ struct Row {
     rhs_evals: u64,
 }
 
-/// The file's columns (docs/guide/recordings.md lists them).
-fn table() -> Table<'static, Row> {
-    Table::new()
+impl Row {
+    fn empty() -> Self {
+        Row {
+            t: 0.0,
+            kind: SampleKind::Grid,
+            modes: Vec::new(),
+            step: 0,
+            targets: Vec::new(),
+            shepherds: Vec::new(),
+            v: 0.0,
+            target_distance: 0.0,
+            tracking_error: 0.0,
+            min_pair_distance: 0.0,
+            shepherd_speed: 0.0,
+            sliding_margin: None,
+            step_size: 0.0,
+            rhs_evals: 0,
+        }
+    }
+}
+
+fn mode_name(m: Mode) -> Field {
+    Field::from(match m {
+        Mode::Raw => "raw",
+        Mode::Sliding => "sliding",
+    })
+}
+
+/// The file's columns for `m` shepherds and `k` targets (docs/guide/recordings.md lists them):
+/// one's, as a one-shepherd run always had them, or a team's.
+fn table(m: usize, k: usize) -> Table<'static, Row> {
+    let mut t = Table::new()
         .column("t", |r: &Row| Field::Num(r.t))
         .column("kind", |r: &Row| {
             Field::from(match r.kind {
                 SampleKind::Grid => "grid",
                 SampleKind::Event => "event",
             })
-        })
-        .column("mode", |r: &Row| {
-            Field::from(match r.mode {
-                Mode::Raw => "raw",
-                Mode::Sliding => "sliding",
-            })
-        })
-        .column("step", |r: &Row| Field::Int(r.step))
-        .column("target_x", |r: &Row| Field::Num(r.target[0]))
-        .column("target_y", |r: &Row| Field::Num(r.target[1]))
-        .column("shepherd_x", |r: &Row| Field::Num(r.shepherd[0]))
-        .column("shepherd_y", |r: &Row| Field::Num(r.shepherd[1]))
-        .column("V", |r: &Row| Field::Num(r.v))
+        });
+    if m == 1 && k == 1 {
+        t = t
+            .column("mode", |r: &Row| mode_name(r.modes[0]))
+            .column("step", |r: &Row| Field::Int(r.step))
+            .column("target_x", |r: &Row| Field::Num(r.targets[0][0]))
+            .column("target_y", |r: &Row| Field::Num(r.targets[0][1]))
+            .column("shepherd_x", |r: &Row| Field::Num(r.shepherds[0][0]))
+            .column("shepherd_y", |r: &Row| Field::Num(r.shepherds[0][1]));
+    } else {
+        t = t.column("step", |r: &Row| Field::Int(r.step));
+        for i in 0..k {
+            t = t
+                .column(format!("target_{i}_x"), move |r: &Row| {
+                    Field::Num(r.targets[i][0])
+                })
+                .column(format!("target_{i}_y"), move |r: &Row| {
+                    Field::Num(r.targets[i][1])
+                });
+        }
+        for j in 0..m {
+            t = t
+                .column(format!("shepherd_{j}_x"), move |r: &Row| {
+                    Field::Num(r.shepherds[j][0])
+                })
+                .column(format!("shepherd_{j}_y"), move |r: &Row| {
+                    Field::Num(r.shepherds[j][1])
+                })
+                .column(format!("shepherd_{j}_mode"), move |r: &Row| {
+                    mode_name(r.modes[j])
+                });
+        }
+    }
+    t.column("V", |r: &Row| Field::Num(r.v))
         .column("target_distance", |r: &Row| Field::Num(r.target_distance))
         .column("tracking_error", |r: &Row| Field::Num(r.tracking_error))
         .column("min_pair_distance", |r: &Row| {
@@ -96,7 +154,8 @@ impl CsvRecorder {
             path: path.into(),
             claimed: None,
             out: None,
-            table: table(),
+            table: table(1, 1),
+            row: Row::empty(),
             line: String::new(),
         }
     }
@@ -107,7 +166,8 @@ impl CsvRecorder {
             path: partial.path().to_path_buf(),
             claimed: Some((partial, file)),
             out: None,
-            table: table(),
+            table: table(1, 1),
+            row: Row::empty(),
             line: String::new(),
         }
     }
@@ -119,7 +179,8 @@ impl CsvRecorder {
 }
 
 impl Observer for CsvRecorder {
-    fn begin(&mut self, _meta: &RunMeta) -> Result<(), ObserveError> {
+    fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
+        self.table = table(meta.n_shepherds, meta.targets.len());
         let (partial, f) = match self.claimed.take() {
             Some(c) => c,
             None => Partial::create(&self.path, true)?,
@@ -135,24 +196,33 @@ impl Observer for CsvRecorder {
         let Some((_, w)) = self.out.as_mut() else {
             return Ok(());
         };
-        let row = Row {
-            t: s.t,
-            kind: s.kind,
-            mode: s.mode,
-            step: s.step,
-            target: s.layout.sheep(s.state, s.target),
-            shepherd: s.layout.shepherd(s.state),
-            v: s.v,
-            target_distance: s.target_distance,
-            tracking_error: s.tracking_error,
-            min_pair_distance: s.min_pair_distance,
-            shepherd_speed: s.shepherd_velocity[0].hypot(s.shepherd_velocity[1]),
-            sliding_margin: s.sliding_margin,
-            step_size: s.step_size,
-            rhs_evals: s.rhs_evals,
-        };
+        let r = &mut self.row;
+        r.t = s.t;
+        r.kind = s.kind;
+        r.modes.clear();
+        r.modes.extend_from_slice(s.modes);
+        r.step = s.step;
+        r.targets.clear();
+        r.targets
+            .extend(s.targets.iter().map(|t| s.layout.sheep(s.state, t.index)));
+        r.shepherds.clear();
+        r.shepherds
+            .extend((0..s.layout.m).map(|j| s.layout.shepherd_at(s.state, j)));
+        r.v = s.v;
+        r.target_distance = s.target_distance;
+        r.tracking_error = s.tracking_error;
+        r.min_pair_distance = s.min_pair_distance;
+        // The fastest shepherd's speed (the one's, with one).
+        r.shepherd_speed = s
+            .shepherd_velocities
+            .iter()
+            .map(|u| u[0].hypot(u[1]))
+            .fold(f64::NEG_INFINITY, f64::max);
+        r.sliding_margin = s.sliding_margin;
+        r.step_size = s.step_size;
+        r.rhs_evals = s.rhs_evals;
         self.line.clear();
-        self.table.write_row(&row, &mut self.line);
+        self.table.write_row(&self.row, &mut self.line);
         w.write_all(self.line.as_bytes())
             .map_err(|e| io(&self.path, e))
     }

@@ -103,14 +103,20 @@ pub struct McapRecorder {
     flush_every: Duration,
     last_flush: Instant,
     n: usize,
-    target: usize,
+    /// The targets (their sheep and goals).
+    targets: Vec<crate::control::Target>,
+    /// Shepherds M.
+    m: usize,
     stop_radius: f64,
     sequence: u32,
     last_t: u64,
     goal_sent: bool,
     buf: String,
     spheres: String,
-    colors: [String; 3],
+    /// The other sheep's colour.
+    grey: String,
+    /// The targets', then the shepherds' (one of each: red and blue).
+    colors: Vec<String>,
 }
 
 /// A writer error, as a file error when it is one (a full disk is then named as such).
@@ -184,18 +190,16 @@ impl McapRecorder {
             flush_every: Duration::from_secs(1),
             last_flush: Instant::now(),
             n: 0,
-            target: 0,
+            targets: Vec::new(),
+            m: 1,
             stop_radius: 0.0,
             sequence: 0,
             last_t: 0,
             goal_sent: false,
             buf: String::new(),
             spheres: String::new(),
-            colors: [
-                rgba(crate::style::SHEEP),
-                rgba(crate::style::TARGET),
-                rgba(crate::style::SHEPHERD),
-            ],
+            grey: rgba(crate::style::SHEEP),
+            colors: Vec::new(),
         }
     }
 
@@ -255,7 +259,12 @@ impl McapRecorder {
 impl Observer for McapRecorder {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
         self.n = meta.n_sheep;
-        self.target = meta.target;
+        self.targets = meta.targets.clone();
+        self.m = meta.n_shepherds;
+        self.colors = (0..self.targets.len())
+            .map(|k| rgba(crate::style::target_color(k)))
+            .chain((0..self.m).map(|j| rgba(crate::style::shepherd_color(j))))
+            .collect();
         self.stop_radius = meta.stop_radius;
         let (partial, file) = match self.claimed.take() {
             Some(c) => c,
@@ -322,55 +331,100 @@ impl Observer for McapRecorder {
         let mut spheres = std::mem::take(&mut self.spheres);
         out.clear();
         spheres.clear();
-        let [grey, red, blue] = &self.colors;
         out.push_str("{\"deletions\":[],\"entities\":[");
-        for i in (0..self.n).filter(|&i| i != self.target) {
+        let targets = &self.targets;
+        for i in (0..self.n).filter(|&i| !targets.iter().any(|t| t.index == i)) {
             if !spheres.is_empty() {
                 spheres.push(',');
             }
-            Self::sphere(&mut spheres, xs[i], ys[i], 0.3, grey);
+            Self::sphere(&mut spheres, xs[i], ys[i], 0.3, &self.grey);
         }
         Self::entity(&mut out, &stamp, "sheep", &spheres, "");
-        out.push(',');
-        spheres.clear();
-        Self::sphere(&mut spheres, xs[self.target], ys[self.target], 0.45, red);
-        Self::entity(&mut out, &stamp, "target", &spheres, "");
-        out.push(',');
-        spheres.clear();
-        let y = l.shepherd(s.state);
-        Self::sphere(&mut spheres, y[0], y[1], 0.45, blue);
-        Self::entity(&mut out, &stamp, "shepherd", &spheres, "");
+        // One entity per target and per shepherd: `target` and `shepherd` for one of each, a
+        // team's `target_k` and `shepherd_j` (as in the .rrd).
+        let single = self.targets.len() == 1 && self.m == 1;
+        let k = self.targets.len();
+        for w in 0..k + self.m {
+            out.push(',');
+            spheres.clear();
+            let (p, id) = if w < k {
+                let i = self.targets[w].index;
+                (
+                    [xs[i], ys[i]],
+                    if single {
+                        "target".to_string()
+                    } else {
+                        format!("target_{w}")
+                    },
+                )
+            } else {
+                let j = w - k;
+                (
+                    l.shepherd_at(s.state, j),
+                    if single {
+                        "shepherd".to_string()
+                    } else {
+                        format!("shepherd_{j}")
+                    },
+                )
+            };
+            Self::sphere(&mut spheres, p[0], p[1], 0.45, &self.colors[w]);
+            Self::entity(&mut out, &stamp, &id, &spheres, "");
+        }
         if !self.goal_sent {
             self.goal_sent = true;
-            // The goal and its stop circle, once (entities persist until replaced).
-            out.push(',');
-            let mut circle = format!(
-                "{{\"type\":1,\"pose\":{{\"position\":{{\"x\":0,\"y\":0,\"z\":0}},{IDENTITY}}},\
-                 \"thickness\":0.03,\"scale_invariant\":false,\"points\":["
-            );
-            for k in 0..64 {
-                let a = k as f64 / 64.0 * std::f64::consts::TAU;
-                if k > 0 {
-                    circle.push(',');
+            // The goals and their stop circles, once (entities persist until replaced).
+            let green = rgba([44, 160, 44]);
+            let mut goals: Vec<[f64; 2]> = Vec::new();
+            for t in &self.targets {
+                if !goals.contains(&t.goal) {
+                    goals.push(t.goal);
+                }
+            }
+            let mut circles = String::new();
+            spheres.clear();
+            for (c, g) in goals.iter().enumerate() {
+                if c > 0 {
+                    circles.push(',');
+                    spheres.push(',');
                 }
                 let _ = write!(
-                    circle,
-                    "{{\"x\":{},\"y\":{},\"z\":0}}",
-                    self.stop_radius * a.cos(),
-                    self.stop_radius * a.sin()
+                    circles,
+                    "{{\"type\":1,\"pose\":{{\"position\":{{\"x\":{},\"y\":{},\"z\":0}},{IDENTITY}}},\
+                     \"thickness\":0.03,\"scale_invariant\":false,\"points\":[",
+                    g[0], g[1]
                 );
+                for k in 0..64 {
+                    let a = k as f64 / 64.0 * std::f64::consts::TAU;
+                    if k > 0 {
+                        circles.push(',');
+                    }
+                    let _ = write!(
+                        circles,
+                        "{{\"x\":{},\"y\":{},\"z\":0}}",
+                        self.stop_radius * a.cos(),
+                        self.stop_radius * a.sin()
+                    );
+                }
+                let _ = write!(
+                    circles,
+                    "],\"color\":{green},\"colors\":[],\"indices\":[]}}"
+                );
+                Self::sphere(&mut spheres, g[0], g[1], 0.15, &green);
             }
-            let green = rgba([44, 160, 44]);
-            let _ = write!(circle, "],\"color\":{green},\"colors\":[],\"indices\":[]}}");
-            spheres.clear();
-            Self::sphere(&mut spheres, 0.0, 0.0, 0.15, &green);
-            Self::entity(&mut out, &stamp, "goal", &spheres, &circle);
+            out.push(',');
+            Self::entity(&mut out, &stamp, "goal", &spheres, &circles);
         }
         out.push_str("]}");
         self.write(scene, ns, out.as_bytes())?;
 
         out.clear();
-        let speed = s.shepherd_velocity[0].hypot(s.shepherd_velocity[1]);
+        // The fastest shepherd's speed (the one's, with one).
+        let speed = s
+            .shepherd_velocities
+            .iter()
+            .map(|u| u[0].hypot(u[1]))
+            .fold(f64::NEG_INFINITY, f64::max);
         let _ = write!(out, "{{\"timestamp\":{stamp},\"t\":");
         num(&mut out, s.t);
         let _ = write!(out, ",\"step\":{},\"V\":", s.step);
@@ -391,7 +445,22 @@ impl Observer for McapRecorder {
             crate::problem::Mode::Raw => "raw",
             crate::problem::Mode::Sliding => "sliding",
         };
-        let _ = write!(out, ",\"rhs_evals\":{},\"mode\":\"{mode}\"}}", s.rhs_evals);
+        let _ = write!(out, ",\"rhs_evals\":{},\"mode\":\"{mode}\"", s.rhs_evals);
+        if s.modes.len() > 1 {
+            // A team's shepherds, each its own mode (`mode` is the first's).
+            out.push_str(",\"modes\":[");
+            for (j, m) in s.modes.iter().enumerate() {
+                if j > 0 {
+                    out.push(',');
+                }
+                out.push_str(match m {
+                    crate::problem::Mode::Raw => "\"raw\"",
+                    crate::problem::Mode::Sliding => "\"sliding\"",
+                });
+            }
+            out.push(']');
+        }
+        out.push('}');
         self.write(metrics, ns, out.as_bytes())?;
         self.buf = out;
         self.spheres = spheres;

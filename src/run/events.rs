@@ -234,10 +234,8 @@ impl Watch {
                         self.e_start[j] = e;
                     }
                 }
-                (Mode::Sliding, _) => {
-                    if p.sliding_margin(y, j).is_some_and(|m| m < 0.0) {
-                        exits.push(Located::Exit(j));
-                    }
+                (Mode::Sliding, _) if p.sliding_margin(y, j).is_some_and(|m| m < 0.0) => {
+                    exits.push(Located::Exit(j));
                 }
                 _ => {}
             }

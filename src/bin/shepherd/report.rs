@@ -58,15 +58,22 @@ pub fn human(exp: &Experiment, s: &Summary, files: &RunFiles) {
     if let Some(f) = &s.failure {
         out!("failure:            {f}");
     }
-    out!(
-        "target x_T:         ({:.6}, {:.6}), |x_T| = {:.6} (stop radius {})",
-        s.x_T_final[0],
-        s.x_T_final[1],
-        s.x_T_norm_final,
-        exp.stop_radius
-    );
+    if s.n_targets == 1 && s.n_shepherds == 1 {
+        out!(
+            "target x_T:         ({:.6}, {:.6}), |x_T| = {:.6} (stop radius {})",
+            s.x_T_final[0],
+            s.x_T_final[1],
+            s.x_T_norm_final,
+            exp.stop_radius
+        );
+    } else {
+        team(exp, s);
+    }
     out!("Lyapunov V:         {:.6} → {:.6}", s.V_initial, s.V_final);
     out!("min pair distance:  {:.6}", s.min_pair_distance);
+    if s.n_shepherds > 1 {
+        return finish(s, files);
+    }
     match s.sliding_entry_time {
         Some(t) => out!(
             "sliding:            entered at t = {t:.6e}, {} exits",
@@ -77,6 +84,45 @@ pub fn human(exp: &Experiment, s: &Summary, files: &RunFiles) {
         }
         None => {}
     }
+    finish(s, files);
+}
+
+/// A team's targets (where each ended, how far from its goal, when it came in) and shepherds
+/// (where each ended, when it slid).
+fn team(exp: &Experiment, s: &Summary) {
+    for (k, (x, t)) in s.targets_final.iter().zip(&exp.team.targets).enumerate() {
+        let d = (x[0] - t.goal[0]).hypot(x[1] - t.goal[1]);
+        let when = match s.target_reached_times.get(k).copied().flatten() {
+            Some(at) => format!(", in at t = {at:.6}"),
+            None if s.n_targets > 1 => ", never in".to_string(),
+            None => String::new(),
+        };
+        let head = if k == 0 { "targets:" } else { "" };
+        out!(
+            "{head:<20}{k} (sheep {}): ({:.6}, {:.6}), {d:.6} from its goal{when} (stop radius {})",
+            t.index,
+            x[0],
+            x[1],
+            exp.stop_radius
+        );
+    }
+    let sliding = exp.dynamics.name() == "ideal_sliding";
+    for (j, y) in s.shepherds_final.iter().enumerate() {
+        let slid = match s.sliding_entry_times.get(j).copied().flatten() {
+            Some(t) => format!(
+                ", sliding from t = {t:.6e}, {} exits",
+                s.sliding_exits_each.get(j).copied().unwrap_or(0)
+            ),
+            None if sliding && s.n_shepherds > 1 => ", never sliding".to_string(),
+            None => String::new(),
+        };
+        let head = if j == 0 { "shepherds:" } else { "" };
+        out!("{head:<20}{j}: ({:.6}, {:.6}){slid}", y[0], y[1]);
+    }
+}
+
+/// The solver's work and the files written.
+fn finish(s: &Summary, files: &RunFiles) {
     out!(
         "solver:             {} RHS evaluations, {} accepted / {} rejected steps, {:.3} s wall",
         s.stats.rhs_evals,

@@ -26,7 +26,7 @@ use rerun::{
 };
 
 pub use self::scene::Bounds;
-use self::scene::{Rows, Scene, LEADS, SERIES};
+use self::scene::{lead_names, Rows, Scene, SERIES};
 pub use self::views::{overlay_layout, run_layout};
 use super::partial::Partial;
 use crate::error::FileError;
@@ -104,6 +104,8 @@ pub struct RrdRecorder {
     flush_every: Duration,
     last_flush: Instant,
     scene: Scene,
+    /// The targets' and shepherds' entity names ([`lead_names`]).
+    leads: Vec<String>,
 }
 
 fn rr_err(e: impl std::fmt::Display) -> ObserveError {
@@ -153,6 +155,7 @@ impl RrdRecorder {
             flush_every: Duration::from_secs(1),
             last_flush: Instant::now(),
             scene: Scene::default(),
+            leads: lead_names(1, 1),
         }
     }
 
@@ -244,10 +247,10 @@ impl RrdRecorder {
         }
         self.send_scalars("metrics/sliding_margin", &scene.sliding_margin)?;
         self.send_points("world/field/sheep", &scene.sheep)?;
-        for (who, lead) in LEADS.iter().zip(&scene.leads) {
+        for (who, lead) in self.leads.iter().zip(&scene.leads) {
             self.send_points(&format!("world/field/{who}"), &lead.position)?;
         }
-        for (who, lead) in LEADS.iter().zip(&scene.leads) {
+        for (who, lead) in self.leads.iter().zip(&scene.leads) {
             for (seg, r) in &lead.trail_rows {
                 self.send_strips(&format!("world/field/trails/{who}/{seg:05}"), r)?;
             }
@@ -263,13 +266,19 @@ impl RrdRecorder {
         Ok(())
     }
 
-    /// Colours of the target and the shepherd: red and blue, or the run's colour in a
-    /// comparison (the target's a little darker).
-    fn lead_colors(&self) -> [Rgb; 2] {
-        match &self.overlay {
-            Some((_, rgb)) => [rgb.map(|v| (u16::from(v) * 3 / 4) as u8), *rgb],
-            None => [style::TARGET, style::SHEPHERD],
-        }
+    /// Colours of the targets, then the shepherds: red and blue for one of each (a team: one
+    /// colour each, [`style::target_color`], [`style::shepherd_color`]), or the run's colour in
+    /// a comparison (the targets' a little darker).
+    fn lead_colors(&self) -> Vec<Rgb> {
+        let k = self.scene.targets.len();
+        (0..self.leads.len())
+            .map(|w| match (&self.overlay, w < k) {
+                (Some((_, rgb)), true) => rgb.map(|v| (u16::from(v) * 3 / 4) as u8),
+                (Some((_, rgb)), false) => *rgb,
+                (None, true) => style::target_color(w),
+                (None, false) => style::shepherd_color(w - k),
+            })
+            .collect()
     }
 
     /// A light grid over the region covered so far, with its coordinates written along the
@@ -367,22 +376,27 @@ impl RrdRecorder {
         // The field is drawn with +y up, as in the paper's figures: 2D views put +y down, so
         // everything below `world/field` is mirrored (logged coordinates stay as they are).
         self.log_static("world/field", &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
-        let [target_rgb, shepherd_rgb] = self.lead_colors();
-        let mut target = Points2D::update_fields()
-            .with_colors([color(target_rgb)])
-            .with_radii([0.2])
-            .with_draw_order(30.0);
-        if let Some((label, _)) = &self.overlay {
-            target = target.with_labels([label.as_str()]).with_show_labels(true);
-        }
-        self.log_static("world/field/target", &target)?;
-        self.log_static(
-            "world/field/shepherd",
-            &Points2D::update_fields()
-                .with_colors([color(shepherd_rgb)])
+        let colors = self.lead_colors();
+        let k = self.scene.targets.len();
+        let team = self.leads.len() > 2;
+        for (w, (who, rgb)) in self.leads.iter().zip(colors).enumerate() {
+            let mut lead = Points2D::update_fields()
+                .with_colors([color(rgb)])
                 .with_radii([0.2])
-                .with_draw_order(30.0),
-        )?;
+                .with_draw_order(30.0);
+            if let Some((label, _)) = self.overlay.as_ref().filter(|_| w < k) {
+                lead = lead.with_labels([label.as_str()]).with_show_labels(true);
+            } else if team {
+                // A team's agents are labelled: T0, T1, … and S0, S1, ….
+                let label = if w < k {
+                    format!("T{w}")
+                } else {
+                    format!("S{}", w - k)
+                };
+                lead = lead.with_labels([label]).with_show_labels(true);
+            }
+            self.log_static(&format!("world/field/{who}"), &lead)?;
+        }
         let circle: Vec<[f32; 2]> = (0..=64)
             .map(|k| {
                 let a = k as f64 / 64.0 * std::f64::consts::TAU;
@@ -392,16 +406,32 @@ impl RrdRecorder {
                 ]
             })
             .collect();
+        // Every goal (the origin, for one target) and its stop circle.
+        let mut goals: Vec<[f32; 2]> = Vec::new();
+        for t in &meta.targets {
+            let g = [t.goal[0] as f32, t.goal[1] as f32];
+            if !goals.contains(&g) {
+                goals.push(g);
+            }
+        }
+        let circles: Vec<Vec<[f32; 2]>> = goals
+            .iter()
+            .map(|g| circle.iter().map(|p| [p[0] + g[0], p[1] + g[1]]).collect())
+            .collect();
+        let labels: Vec<String> = match goals.len() {
+            1 => vec!["goal".into()],
+            _ => (0..goals.len()).map(|i| format!("goal {i}")).collect(),
+        };
         self.log_static(
             "world/field/goal",
-            &Points2D::new([[0.0f32, 0.0]])
+            &Points2D::new(goals)
                 .with_colors([color(style::GOAL)])
                 .with_radii([0.08])
-                .with_labels(["goal"]),
+                .with_labels(labels),
         )?;
         self.log_static(
             "world/field/goal",
-            &LineStrips2D::new([circle]).with_colors([color(style::GOAL)]),
+            &LineStrips2D::new(circles).with_colors([color(style::GOAL)]),
         )?;
         for name in SERIES {
             let short = name.rsplit('/').next().unwrap_or(name);
@@ -431,7 +461,9 @@ fn level(e: &Event) -> &'static str {
 
 impl Observer for RrdRecorder {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
-        self.scene = Scene::new(meta.n_sheep, meta.target);
+        let targets: Vec<usize> = meta.targets.iter().map(|t| t.index).collect();
+        self.leads = lead_names(targets.len(), meta.n_shepherds);
+        self.scene = Scene::new(meta.n_sheep, targets, meta.n_shepherds);
         self.log_run(meta)?;
         self.last_flush = Instant::now();
         Ok(())
@@ -443,11 +475,11 @@ impl Observer for RrdRecorder {
             // The viewer opens framed to where the run starts, the grid around it.
             self.draw_grid()?;
             if let Some(id) = &self.layout {
-                run_layout(id, &self.scene.bounds).send(&self.rec)?;
+                run_layout(id, &self.scene.bounds, &self.leads).send(&self.rec)?;
             }
         }
         let colors = self.lead_colors();
-        for ((who, segments), rgb) in LEADS.iter().zip(&started.segments).zip(colors) {
+        for ((who, segments), rgb) in self.leads.iter().zip(&started.segments).zip(colors) {
             for seg in segments {
                 let path = format!("world/field/trails/{who}/{seg:05}");
                 self.style_segment(&path, rgb, 0.05, 20.0)?;
@@ -500,7 +532,7 @@ impl Observer for RrdRecorder {
         // Framed to the whole run, with the grid under all of it.
         self.draw_grid()?;
         if let Some(id) = &self.layout {
-            run_layout(id, &self.scene.bounds).send(&self.rec)?;
+            run_layout(id, &self.scene.bounds, &self.leads).send(&self.rec)?;
         }
         if let Stream::Own { .. } = self.stream {
             match self.partial.take() {

@@ -236,14 +236,24 @@ impl Lead {
     }
 }
 
-/// Which lead: the target is 0, the shepherd 1 (the order of [`Scene::leads`]).
-pub(super) const LEADS: [&str; 2] = ["target", "shepherd"];
+/// The leads' names, in the order of [`Scene::leads`]: the targets, then the shepherds. One
+/// target and one shepherd are `target` and `shepherd` (a one-shepherd run's entities, as
+/// they always were); a team's are `target_0`, … and `shepherd_0`, ….
+pub(super) fn lead_names(k: usize, m: usize) -> Vec<String> {
+    if k == 1 && m == 1 {
+        return vec!["target".into(), "shepherd".into()];
+    }
+    (0..k)
+        .map(|i| format!("target_{i}"))
+        .chain((0..m).map(|j| format!("shepherd_{j}")))
+        .collect()
+}
 
 /// What one sample started.
 #[derive(Default)]
 pub(super) struct Started {
     /// Segments begun, per lead (their style is sent when they start).
-    pub segments: [Vec<usize>; 2],
+    pub segments: Vec<Vec<usize>>,
     /// The other sheep's current trail segment is full: send it, then call
     /// [`Scene::next_others_segment`].
     pub others_full: bool,
@@ -253,15 +263,18 @@ pub(super) struct Started {
 #[derive(Default)]
 pub(super) struct Scene {
     pub n: usize,
-    pub target: usize,
+    /// The target sheep's indices.
+    pub targets: Vec<usize>,
+    /// Shepherds M.
+    pub m: usize,
     /// What the agents covered so far.
     pub bounds: Bounds,
     pub series: [Rows<f64>; SERIES.len()],
     pub sliding_margin: Rows<f64>,
     pub sheep: Rows<[f32; 2]>,
-    /// The target and the shepherd ([`LEADS`]).
-    pub leads: [Lead; 2],
-    /// One trail per sheep but the target, in sheep order.
+    /// The targets, then the shepherds ([`lead_names`]).
+    pub leads: Vec<Lead>,
+    /// One trail per sheep but the targets, in sheep order.
     pub others: Vec<Trail>,
     pub samples: u64,
     /// The step of the last sample: an event's place on the `step` timeline (kept apart from
@@ -270,12 +283,15 @@ pub(super) struct Scene {
 }
 
 impl Scene {
-    /// A scene of `n` sheep whose target is sheep `target`.
-    pub fn new(n: usize, target: usize) -> Self {
+    /// A scene of `n` sheep whose targets are the sheep `targets`, herded by `m` shepherds.
+    pub fn new(n: usize, targets: Vec<usize>, m: usize) -> Self {
+        let others = n.saturating_sub(targets.len());
         Scene {
             n,
-            target,
-            others: (0..n.saturating_sub(1)).map(|_| Trail::default()).collect(),
+            leads: (0..targets.len() + m).map(|_| Lead::default()).collect(),
+            targets,
+            m,
+            others: (0..others).map(|_| Trail::default()).collect(),
             ..Scene::default()
         }
     }
@@ -284,7 +300,12 @@ impl Scene {
     pub fn push(&mut self, s: &Sample<'_>) -> Started {
         let (t, step) = (s.t, s.step as i64);
         self.last_step = step;
-        let speed = s.shepherd_velocity[0].hypot(s.shepherd_velocity[1]);
+        // The fastest shepherd's speed (the one's, with one).
+        let speed = s
+            .shepherd_velocities
+            .iter()
+            .map(|u| u[0].hypot(u[1]))
+            .fold(f64::NEG_INFINITY, f64::max);
         let values = [
             s.v,
             s.min_pair_distance,
@@ -308,18 +329,29 @@ impl Scene {
         for i in 0..self.n {
             self.bounds.include([xs[i], ys[i]]);
         }
-        let sh = l.shepherd(s.state);
-        self.bounds.include(sh);
+        for j in 0..self.m {
+            self.bounds.include(l.shepherd_at(s.state, j));
+        }
         self.sheep.push_at(t, step);
         self.sheep.values.extend((0..self.n).map(p));
         self.sheep.lengths.push(self.n);
-        let mut started = Started::default();
-        let at = [p(self.target), [sh[0] as f32, sh[1] as f32]];
-        for ((lead, q), segments) in self.leads.iter_mut().zip(at).zip(&mut started.segments) {
+        let mut started = Started {
+            segments: vec![Vec::new(); self.leads.len()],
+            others_full: false,
+        };
+        let k = self.targets.len();
+        for (w, (lead, segments)) in self.leads.iter_mut().zip(&mut started.segments).enumerate() {
+            let q = if w < k {
+                p(self.targets[w])
+            } else {
+                let y = l.shepherd_at(s.state, w - k);
+                [y[0] as f32, y[1] as f32]
+            };
             lead.push(q, t, step, segments);
         }
-        for (k, i) in (0..self.n).filter(|&i| i != self.target).enumerate() {
-            started.others_full |= self.others[k].push(p(i), OTHERS_SEGMENT);
+        let targets = &self.targets;
+        for (o, i) in (0..self.n).filter(|i| !targets.contains(i)).enumerate() {
+            started.others_full |= self.others[o].push(p(i), OTHERS_SEGMENT);
         }
         self.samples += 1;
         started

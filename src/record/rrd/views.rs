@@ -4,26 +4,23 @@
 use super::scene::Bounds;
 use crate::record::layout::{horizontal, tabs, vertical, view, Class, Layout};
 
-/// The layout of one run: the field with whole paths on the left; on the right the last
+/// The layout of one run (`leads`: the names of its targets' and shepherds' entities): the
+/// field with whole paths on the left; on the right the last
 /// five seconds of every agent (a window that follows the time cursor), V, the distances, and
 /// the event log with the experiment and the summary in tabs. Opens framed to `bounds`.
-pub fn run_layout(id: &str, bounds: &Bounds) -> Layout {
+pub fn run_layout(id: &str, bounds: &Bounds, leads: &[String]) -> Layout {
     let (x, y) = bounds.view_ranges();
-    let recent = view(
-        Class::Spatial2D,
-        "last 5 s",
-        "/world",
-        &[
-            "+ /world/field",
-            "+ /world/field/sheep",
-            "+ /world/field/target",
-            "+ /world/field/shepherd",
-            "+ /world/field/goal",
-            "+ /world/field/grid/**",
-        ],
-    )
-    .bounds(x, y)
-    .window(5.0);
+    // The targets' and shepherds' entities (`target`, `shepherd`; a team's one each).
+    let leads: Vec<String> = leads
+        .iter()
+        .map(|w| format!("+ /world/field/{w}"))
+        .collect();
+    let mut recent_paths = vec!["+ /world/field", "+ /world/field/sheep"];
+    recent_paths.extend(leads.iter().map(String::as_str));
+    recent_paths.extend(["+ /world/field/goal", "+ /world/field/grid/**"]);
+    let recent = view(Class::Spatial2D, "last 5 s", "/world", &recent_paths)
+        .bounds(x, y)
+        .window(5.0);
     Layout {
         id: id.to_string(),
         root: horizontal(vec![

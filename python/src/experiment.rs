@@ -1,0 +1,220 @@
+//! The native `Experiment`: a validated experiment, loaded as the command line loads one, and
+//! its run (arrays out, the GIL released).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+
+use shepherd::config::Experiment;
+use shepherd::control::Controller;
+use shepherd::record::Outputs;
+use shepherd::run::{run_experiment, Keep, Limits, RunRequest};
+
+use crate::convert::overrides;
+use crate::law::PyController;
+use crate::threads::{detached, progress_mode};
+use crate::{config_err, to_py};
+
+/// A validated experiment.
+#[pyclass(name = "Experiment", module = "shepherd._shepherd", frozen)]
+pub(crate) struct PyExperiment {
+    pub(crate) exp: Experiment,
+    /// What it was loaded from, so that more overrides load it again as the CLI would.
+    path: Option<PathBuf>,
+    sets: Vec<String>,
+}
+
+#[pymethods]
+impl PyExperiment {
+    /// The experiment as a commented TOML file (what `shepherd config` prints).
+    fn to_toml(&self) -> String {
+        self.exp.to_commented_toml()
+    }
+
+    /// The resolved experiment as JSON text (every value explicit).
+    fn config_json(&self) -> String {
+        serde_json::to_string(&self.exp.canonical_spec()).expect("a spec serialises")
+    }
+
+    /// The experiment's name (its output files' stem).
+    #[getter]
+    fn name(&self) -> String {
+        self.exp.name.clone()
+    }
+
+    /// Number of sheep N.
+    #[getter]
+    fn n_sheep(&self) -> usize {
+        self.exp.n_sheep()
+    }
+
+    /// Settings given that the chosen method or law does not use, and for a sweep file that
+    /// its `[sweep]` does not apply to `run` (as the command line warns).
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        let mut w = self.exp.warnings.clone();
+        w.extend(self.exp.ignored_sweep());
+        w
+    }
+
+    /// The same experiment with `set` applied on top of it.
+    fn with_set(&self, py: Python<'_>, set: &Bound<'_, PyAny>) -> PyResult<Self> {
+        // The file loaded again with the earlier overrides and then these (a later one wins),
+        // as `shepherd run FILE --set … --set …`: the same validation and warnings.
+        let mut sets = self.sets.clone();
+        sets.extend(overrides(Some(set))?);
+        load_experiment(py, self.path.clone(), sets)
+    }
+
+    /// Runs the experiment. Returns (summary JSON, arrays dict, files list, the failure
+    /// message of a run that failed numerically or None); the Python layer makes a `Run`.
+    #[pyo3(signature = (controller=None, out=None, csv=false, rrd=false, mcap=false, force=false, states=true, max_wall=None, progress=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        controller: Option<Bound<'py, PyAny>>,
+        out: Option<PathBuf>,
+        csv: bool,
+        rrd: bool,
+        mcap: bool,
+        force: bool,
+        states: bool,
+        max_wall: Option<f64>,
+        progress: Option<f64>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let given: Option<Arc<PyController>> = match controller {
+            None => None,
+            Some(c) => Some(Arc::new(PyController::from_py(&c)?)),
+        };
+        let exp = &self.exp;
+        let outputs = Outputs {
+            csv,
+            rrd,
+            mcap,
+            viewer: None,
+            force,
+        };
+        let ctrl = given.clone().map(|c| c as Arc<dyn Controller>);
+        let progress = progress_mode(progress)?;
+        let result = detached(py, move |flag| {
+            run_experiment(
+                exp,
+                RunRequest {
+                    controller: ctrl,
+                    outputs,
+                    dir: out,
+                    limits: Limits {
+                        interrupt: Some(flag),
+                        max_wall,
+                        ..Limits::default()
+                    },
+                    keep: if states { Keep::States } else { Keep::Scalars },
+                    progress,
+                    ..RunRequest::default()
+                },
+            )
+        })?;
+        if let Some(e) = given.as_ref().and_then(|c| c.take_error()) {
+            return Err(e);
+        }
+        let r = result.map_err(|e| to_py(py, e))?;
+        let summary = serde_json::to_string(&r.summary).expect("a summary serialises");
+        let failure = r.summary.failure_error().map(|e| e.to_string());
+        let files = PyList::new(py, r.files.iter().map(|p| p.display().to_string()))?;
+        let arrays = PyDict::new(py);
+        if let Some(trace) = &r.trace {
+            let t: Vec<f64> = trace.samples.iter().map(|s| s.t).collect();
+            let s = t.len();
+            arrays.set_item("t", PyArray1::from_vec(py, t))?;
+            let col = |f: &dyn Fn(&shepherd::observe::TracePoint) -> f64| {
+                trace.samples.iter().map(f).collect::<Vec<f64>>()
+            };
+            arrays.set_item("V", PyArray1::from_vec(py, col(&|p| p.v)))?;
+            arrays.set_item(
+                "target_distance",
+                PyArray1::from_vec(py, col(&|p| p.target_distance)),
+            )?;
+            arrays.set_item(
+                "tracking_error",
+                PyArray1::from_vec(py, col(&|p| p.tracking_error)),
+            )?;
+            arrays.set_item(
+                "min_pair_distance",
+                PyArray1::from_vec(py, col(&|p| p.min_pair_distance)),
+            )?;
+            arrays.set_item(
+                "sliding",
+                PyArray1::from_vec(
+                    py,
+                    trace
+                        .samples
+                        .iter()
+                        .map(|p| p.mode == shepherd::Mode::Sliding)
+                        .collect::<Vec<bool>>(),
+                ),
+            )?;
+            if !trace.states.is_empty() {
+                // The layout says where everyone is in a state (no indexing by hand here).
+                let l = shepherd::model::Layout::team(exp.n_sheep(), exp.n_shepherds());
+                let targets: Vec<usize> = exp.team.targets.iter().map(|t| t.index).collect();
+                let (n, m, k) = (l.n, l.m, targets.len());
+                let mut sheep = Vec::with_capacity(s * n * 2);
+                let mut tgt = Vec::with_capacity(s * k * 2);
+                let mut shp = Vec::with_capacity(s * m * 2);
+                for st in &trace.states {
+                    for i in 0..n {
+                        sheep.extend(l.sheep(st, i));
+                    }
+                    for &i in &targets {
+                        tgt.extend(l.sheep(st, i));
+                    }
+                    shp.extend_from_slice(l.shepherds(st));
+                }
+                // `target` and `shepherd`, (S, 2): the first target's and shepherd's (the one's).
+                let first = |v: &[f64], per: usize| -> Vec<f64> {
+                    v.chunks(2 * per).flat_map(|c| [c[0], c[1]]).collect()
+                };
+                let (tgt0, shp0) = (first(&tgt, k), first(&shp, m));
+                arrays.set_item("sheep", PyArray1::from_vec(py, sheep).reshape([s, n, 2])?)?;
+                arrays.set_item("target", PyArray1::from_vec(py, tgt0).reshape([s, 2])?)?;
+                arrays.set_item("shepherd", PyArray1::from_vec(py, shp0).reshape([s, 2])?)?;
+                arrays.set_item("targets", PyArray1::from_vec(py, tgt).reshape([s, k, 2])?)?;
+                arrays.set_item("shepherds", PyArray1::from_vec(py, shp).reshape([s, m, 2])?)?;
+            }
+        }
+        PyTuple::new(
+            py,
+            [
+                summary.into_pyobject(py)?.into_any(),
+                arrays.into_any(),
+                files.into_any(),
+                failure.into_pyobject(py)?.into_any(),
+            ],
+        )
+    }
+}
+
+/// Loads an experiment file (the embedded default, Fig. 1a, if `path` is None) with `set`
+/// overrides.
+#[pyfunction]
+#[pyo3(signature = (path=None, set=None))]
+pub(crate) fn load(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    set: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyExperiment> {
+    load_experiment(py, path, overrides(set)?)
+}
+
+pub(crate) fn load_experiment(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    sets: Vec<String>,
+) -> PyResult<PyExperiment> {
+    let exp = Experiment::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
+    Ok(PyExperiment { exp, path, sets })
+}

@@ -1,0 +1,172 @@
+//! The studies from Python: a sweep and an integrator comparison, run as the command line runs
+//! them (the same folders), with the GIL released and a Python law's exception re-raised.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use pyo3::prelude::*;
+
+use shepherd::control::Controller;
+use shepherd::study::{compare, sweep};
+
+use crate::convert::overrides;
+use crate::experiment::PyExperiment;
+use crate::law::{clear_law_errors, take_law_error, PyController};
+use crate::threads::{detached, progress_mode, python_ensemble};
+use crate::{config_err, to_py, ConfigError};
+
+/// Runs (or resumes) a sweep into `out`; returns the folder and the files written.
+#[pyfunction]
+#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None, fresh=false))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_sweep(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    set: Option<&Bound<'_, PyAny>>,
+    jobs: Option<usize>,
+    out: Option<PathBuf>,
+    record_failures: usize,
+    progress: Option<f64>,
+    fresh: bool,
+) -> PyResult<(String, Vec<String>, Vec<String>)> {
+    if jobs == Some(0) {
+        return Err(ConfigError::new_err("jobs must be at least 1"));
+    }
+    let sets = overrides(set)?;
+    let def = sweep::SweepDef::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
+    let out = out.unwrap_or_else(|| def.base.out_dir.join(&def.name));
+    let warnings = def.warnings();
+    clear_law_errors();
+    let mode = progress_mode(progress)?;
+    let report = detached(py, |flag| {
+        let ensemble = python_ensemble(jobs, flag).with_progress(def.name.clone(), mode);
+        let opened = if fresh {
+            sweep::open_fresh(&def, &out, (1, 1))
+        } else {
+            sweep::open(&def, &out, (1, 1))
+        };
+        opened.and_then(|o| o.run(&ensemble, record_failures))
+    })?;
+    if let Some(e) = take_law_error() {
+        return Err(e);
+    }
+    let report = report.map_err(|e| to_py(py, e))?;
+    if report.interrupted {
+        return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+            "interrupted; run the same sweep again to resume",
+        ));
+    }
+    Ok((
+        out.display().to_string(),
+        report
+            .files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect(),
+        warnings,
+    ))
+}
+
+/// Compares integrators on an experiment into `out`; returns the folder and the files.
+#[pyfunction]
+#[pyo3(signature = (experiment, integrators=None, tol=None, dts=None, atol_factor=None, dynamics=None, reference=None, seeds=None, repeats=None, norm=None, max_wall=None, out=None, rrd=true, jobs=None, controller=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_compare(
+    py: Python<'_>,
+    experiment: &PyExperiment,
+    integrators: Option<Vec<String>>,
+    tol: Option<Vec<f64>>,
+    dts: Option<Vec<f64>>,
+    atol_factor: Option<f64>,
+    dynamics: Option<Vec<String>>,
+    reference: Option<String>,
+    seeds: Option<String>,
+    repeats: Option<i64>,
+    norm: Option<String>,
+    max_wall: Option<f64>,
+    out: Option<PathBuf>,
+    rrd: bool,
+    jobs: Option<usize>,
+    controller: Option<Bound<'_, PyAny>>,
+    progress: Option<f64>,
+) -> PyResult<(String, Vec<String>, String)> {
+    let cerr = |e| config_err(py, e);
+    if jobs == Some(0) {
+        return Err(ConfigError::new_err("jobs must be at least 1"));
+    }
+    let given = match controller {
+        None => None,
+        Some(c) => Some(Arc::new(PyController::from_py(&c)?)),
+    };
+    let exp = match &given {
+        None => experiment.exp.clone(),
+        Some(c) => experiment
+            .exp
+            .with_controller(c.clone() as Arc<dyn Controller>)
+            .map_err(cerr)?,
+    };
+    let mut grid = compare::CompareGrid::default();
+    if let Some(m) = integrators {
+        grid.methods = m
+            .iter()
+            .map(|s| s.parse())
+            .collect::<Result<_, _>>()
+            .map_err(cerr)?;
+    }
+    if let Some(t) = tol {
+        grid.tols = t;
+    }
+    if let Some(d) = dts {
+        grid.dts = d;
+    }
+    if let Some(a) = atol_factor {
+        grid.atol_factor = a;
+    }
+    if let Some(d) = dynamics {
+        grid.dynamics = d
+            .iter()
+            .map(|s| s.parse())
+            .collect::<Result<_, _>>()
+            .map_err(cerr)?;
+    }
+    grid.reference = reference;
+    let (points, reference) = grid.points(&exp).map_err(cerr)?;
+    let out = out.unwrap_or_else(|| exp.out_dir.join(format!("compare-{}", exp.name)));
+    let opts = compare::CompareOptions {
+        grid: points,
+        reference,
+        seeds: seeds
+            .as_deref()
+            .map(compare::parse_seeds)
+            .transpose()
+            .map_err(cerr)?
+            .unwrap_or_default(),
+        repeats: compare::Repeats::from_flag(repeats).map_err(cerr)?,
+        norm: match norm {
+            Some(n) => n.parse().map_err(cerr)?,
+            None => compare::Norm::Max,
+        },
+        max_wall,
+        out: out.clone(),
+        rrd,
+    };
+    clear_law_errors();
+    let mode = progress_mode(progress)?;
+    let result = detached(py, |flag| {
+        let ensemble = python_ensemble(jobs, flag).with_progress("compare", mode);
+        compare::compare(&exp, &opts, &ensemble)
+    })?;
+    if let Some(e) = given
+        .as_ref()
+        .and_then(|c| c.take_error())
+        .or_else(take_law_error)
+    {
+        return Err(e);
+    }
+    let c = result.map_err(|e| to_py(py, e))?;
+    Ok((
+        out.display().to_string(),
+        c.files.iter().map(|f| f.display().to_string()).collect(),
+        compare::table(&c),
+    ))
+}
