@@ -407,6 +407,19 @@ impl Problem {
         self.team_velocities(t, &team, modes, faults, out);
     }
 
+    /// What controller `c` (not the problem's own) commands every shepherd at `state`: the
+    /// baselines a learned policy is scored against act through this.
+    pub fn velocities_of(&self, c: &dyn Controller, state: &[f64]) -> Vec<Vec2> {
+        if self.is_single() {
+            return vec![c.control(&self.control_input(state))];
+        }
+        let mut scratch = TeamScratch::default();
+        let team = self.team_input(state, &mut scratch);
+        let mut out = vec![[0.0; 2]; self.n_shepherds()];
+        c.control_team(&team, &mut out);
+        out
+    }
+
     /// A team's velocities from its input: the law's for the raw shepherds, then each
     /// sliding one's equivalent control on its assigned target.
     fn team_velocities(
@@ -663,7 +676,8 @@ impl Rhs for ShepherdingRhs<'_> {
                 (Mode::Sliding, Some(s)) => {
                     let k = assigned(j, p.targets.len());
                     let i = p.targets[k].index;
-                    let jv = s.equivalent_control(p.relative_to_goal(state, k), [out[i], out[n + i]]);
+                    let jv =
+                        s.equivalent_control(p.relative_to_goal(state, k), [out[i], out[n + i]]);
                     out[2 * n + 2 * j] = jv[0];
                     out[2 * n + 2 * j + 1] = jv[1];
                 }

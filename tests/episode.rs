@@ -32,7 +32,7 @@ fn drive(e: &mut Episode, law: &str) -> u64 {
     let none = BTreeMap::new();
     let mut k = 0;
     while e.summary().is_none() {
-        let u = e.law_velocity(law, &none).unwrap();
+        let u = e.law_velocities(law, &none).unwrap()[0];
         e.step(u).unwrap();
         k += 1;
     }
@@ -143,7 +143,7 @@ fn a_batch_on_worker_threads_equals_the_episodes_stepped_one_by_one() {
             .map(Arc::new(|_, slot: &mut Option<Episode>| {
                 let e = slot.as_mut().unwrap();
                 if e.summary().is_none() {
-                    let u = e.law_velocity("farthest", &BTreeMap::new()).unwrap();
+                    let u = e.law_velocities("farthest", &BTreeMap::new()).unwrap()[0];
                     e.step(u).unwrap();
                 }
                 e.summary().is_some()

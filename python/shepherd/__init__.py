@@ -189,6 +189,16 @@ class Experiment:
         return self._native.n_sheep
 
     @property
+    def n_shepherds(self) -> int:
+        """Number of shepherds M (``scenario.n_shepherds``)."""
+        return self._native.n_shepherds
+
+    @property
+    def n_targets(self) -> int:
+        """Number of targets K (``scenario.n_targets``)."""
+        return self._native.n_targets
+
+    @property
     def warnings(self) -> List[str]:
         """Keys given that the chosen method or law does not use; for a sweep file, also that
         its ``[sweep]`` does not apply to :meth:`run` (use :func:`sweep`)."""

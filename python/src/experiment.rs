@@ -51,6 +51,18 @@ impl PyExperiment {
         self.exp.n_sheep()
     }
 
+    /// Number of shepherds M.
+    #[getter]
+    fn n_shepherds(&self) -> usize {
+        self.exp.n_shepherds()
+    }
+
+    /// Number of targets K.
+    #[getter]
+    fn n_targets(&self) -> usize {
+        self.exp.team.targets.len()
+    }
+
     /// Settings given that the chosen method or law does not use, and for a sweep file that
     /// its `[sweep]` does not apply to `run` (as the command line warns).
     #[getter]

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
@@ -33,36 +33,89 @@ struct Report {
     summary: Option<String>,
 }
 
-/// The observation layouts.
+/// The observation layouts: the one rule of their rows, which the Python environments read
+/// ([`obs_rows`]).
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Obs {
-    /// Target, shepherd, then every sheep (N + 2 rows).
+    /// Target, shepherd, then every sheep (N + 2 rows); a team: every target, every shepherd,
+    /// then every sheep (K + M + N rows).
     Full,
-    /// x_T, y, w_T, ẋ_T (4 rows): what the paper's shepherd knows.
+    /// x_T, y, w_T, ẋ_T (4 rows): what the paper's shepherd knows; a team: those of each
+    /// shepherd on its assigned target, shepherd after shepherd (4M rows).
     Paper,
+}
+
+impl Obs {
+    fn parse(name: &str) -> PyResult<Obs> {
+        match name {
+            "full" => Ok(Obs::Full),
+            "paper" => Ok(Obs::Paper),
+            other => Err(PyValueError::new_err(format!(
+                "obs must be \"full\" or \"paper\", not {other:?}"
+            ))),
+        }
+    }
+
+    /// Rows of an observation of `n` sheep, `m` shepherds and `k` targets.
+    fn rows(self, n: usize, m: usize, k: usize) -> usize {
+        match self {
+            Obs::Full => n + k + m,
+            Obs::Paper => 4 * m,
+        }
+    }
+}
+
+/// Rows of an observation `obs` ("full" or "paper", else a ValueError) of `n_sheep` sheep,
+/// `n_shepherds` shepherds and `n_targets` targets: the observation space's shape is
+/// (rows, 2).
+#[pyfunction]
+pub fn obs_rows(
+    obs: &str,
+    n_sheep: usize,
+    n_shepherds: usize,
+    n_targets: usize,
+) -> PyResult<usize> {
+    Ok(Obs::parse(obs)?.rows(n_sheep, n_shepherds, n_targets))
 }
 
 fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
     let snap = e.snapshot();
-    let rows: Vec<f32> = match obs {
-        Obs::Paper => [snap.x_t, snap.y, snap.w_t, snap.xdot_t]
-            .iter()
-            .flatten()
-            .map(|v| *v as f32)
-            .collect(),
-        Obs::Full => {
-            let l = e.problem().layout();
-            let s = e.state();
-            let mut v = Vec::with_capacity(2 * (l.n + 2));
-            v.extend([snap.x_t[0] as f32, snap.x_t[1] as f32]);
-            v.extend([snap.y[0] as f32, snap.y[1] as f32]);
-            for (x, y) in l.xs(s).iter().zip(l.ys(s)) {
-                v.push(*x as f32);
-                v.push(*y as f32);
+    let p = e.problem();
+    let (l, s) = (p.layout(), e.state());
+    let push = |v: &mut Vec<f32>, q: Vec2| v.extend([q[0] as f32, q[1] as f32]);
+    let mut rows: Vec<f32> = Vec::with_capacity(2 * obs.rows(l.n, l.m, p.n_targets()));
+    match obs {
+        Obs::Paper if p.is_single() => {
+            for q in [snap.x_t, snap.y, snap.w_t, snap.xdot_t] {
+                push(&mut rows, q);
             }
-            v
         }
-    };
+        Obs::Paper => {
+            for j in 0..l.m {
+                let c = p.input_of(s, j);
+                for q in [c.x_t, c.y, c.w_t, c.xdot_t] {
+                    push(&mut rows, q);
+                }
+            }
+        }
+        Obs::Full => {
+            if p.is_single() {
+                push(&mut rows, snap.x_t);
+                push(&mut rows, snap.y);
+            } else {
+                for t in &p.targets {
+                    push(&mut rows, l.sheep(s, t.index));
+                }
+                for j in 0..l.m {
+                    push(&mut rows, l.shepherd_at(s, j));
+                }
+            }
+            for (x, y) in l.xs(s).iter().zip(l.ys(s)) {
+                rows.push(*x as f32);
+                rows.push(*y as f32);
+            }
+        }
+    }
     let events = e
         .take_events()
         .iter()
@@ -152,15 +205,7 @@ impl PyEpisodes {
     #[new]
     #[pyo3(signature = (n, control_period, obs, threads=None))]
     fn new(n: usize, control_period: f64, obs: &str, threads: Option<usize>) -> PyResult<Self> {
-        let obs = match obs {
-            "full" => Obs::Full,
-            "paper" => Obs::Paper,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "obs must be \"full\" or \"paper\", not {other:?}"
-                )))
-            }
-        };
+        let obs = Obs::parse(obs)?;
         if !(control_period.is_finite() && control_period > 0.0) {
             return Err(PyValueError::new_err(format!(
                 "control_period must be a positive number, not {control_period}"
@@ -275,7 +320,8 @@ impl PyEpisodes {
     }
 
     /// Holds `actions[i]` for one control period in every episode i with `active[i]` (all by
-    /// default); answers with batched arrays.
+    /// default); answers with batched arrays. A team's episodes take M rows each, episode
+    /// after episode (an (n·M, 2) array).
     #[pyo3(signature = (actions, active=None))]
     fn step<'py>(
         &mut self,
@@ -285,12 +331,13 @@ impl PyEpisodes {
     ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.batch.len();
         let a = actions.as_array();
-        if a.nrows() != n || a.ncols() != 2 {
+        if a.ncols() != 2 || a.nrows() == 0 || a.nrows() % n != 0 {
             return Err(PyValueError::new_err(format!(
-                "actions must have shape ({n}, 2), not {:?}",
+                "actions must have shape ({n}·M, 2), M rows per episode, not {:?}",
                 actions.shape()
             )));
         }
+        let m = a.nrows() / n;
         let u: Vec<Vec2> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
         if u.iter().flatten().any(|v| !v.is_finite()) {
             return Err(PyValueError::new_err("an action is not finite"));
@@ -311,7 +358,7 @@ impl PyEpisodes {
                     };
                     let was_over = e.summary().is_some();
                     if active[i] && !was_over {
-                        e.step(u[i])?;
+                        e.step_team(&u[i * m..(i + 1) * m])?;
                     }
                     let ended = !was_over && e.summary().is_some();
                     Ok::<_, Error>(Some(report(e, obs, ended)))
@@ -321,8 +368,8 @@ impl PyEpisodes {
         self.reports(py, reports)
     }
 
-    /// The velocity the registered law `name` (with `params`) commands in every episode now,
-    /// as an (n, 2) array: the baselines act through this.
+    /// The velocities the registered law `name` (with `params`) commands in every episode now,
+    /// as an (n·M, 2) array (M rows per episode): the baselines act through this.
     #[pyo3(signature = (name, params=None))]
     fn law<'py>(
         &self,
@@ -336,19 +383,20 @@ impl PyEpisodes {
             self.batch
                 .map(Arc::new(move |_, slot: &mut Option<Episode>| {
                     match slot.as_mut() {
-                        Some(e) => e.law_velocity(&name, &params),
+                        Some(e) => e.law_velocities(&name, &params),
                         // A slot with no episode yet stands still.
-                        None => Ok([0.0, 0.0]),
+                        None => Ok(vec![[0.0, 0.0]]),
                     }
                 }))
         });
-        let rows: Vec<Vec2> = match out {
+        let per: Vec<Vec<Vec2>> = match out {
             Ok(v) => v
                 .into_iter()
                 .collect::<Result<_, _>>()
                 .map_err(|e| to_py(py, e))?,
             Err(e) => return Err(to_py(py, e)),
         };
+        let rows: Vec<Vec2> = per.into_iter().flatten().collect();
         let n = rows.len();
         let flat: Vec<f64> = rows.into_iter().flatten().collect();
         Ok(PyArray1::from_vec(py, flat).reshape([n, 2])?.into_any())
@@ -380,7 +428,8 @@ impl PyEpisodes {
         Ok(list)
     }
 
-    /// Slot `i`'s sheep positions (N, 2), shepherd (2,) and target index, for pictures.
+    /// Slot `i`'s sheep positions (N, 2), shepherds (M, 2), target indices, goals (K, 2) and
+    /// stop radius, for pictures.
     fn positions<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyTuple>> {
         let out = py.detach(|| {
             self.batch
@@ -397,25 +446,30 @@ impl PyEpisodes {
                         .zip(l.ys(s))
                         .flat_map(|(x, y)| [*x, *y])
                         .collect();
+                    let p = e.problem();
+                    let targets: Vec<usize> = p.targets.iter().map(|t| t.index).collect();
+                    let goals: Vec<f64> = p.targets.iter().flat_map(|t| t.goal).collect();
                     Some((
                         sheep,
-                        l.shepherd(s),
-                        e.problem().target(),
-                        e.problem().stop_radius,
+                        l.shepherds(s).to_vec(),
+                        targets,
+                        goals,
+                        p.stop_radius,
                     ))
                 }))
         });
         let found = out.map_err(|e| to_py(py, e))?.into_iter().flatten().next();
-        let Some((sheep, y, target, r)) = found else {
+        let Some((sheep, y, targets, goals, r)) = found else {
             return Err(PyValueError::new_err(format!("no episode in slot {i}")));
         };
-        let n = sheep.len() / 2;
+        let (n, m, k) = (sheep.len() / 2, y.len() / 2, targets.len());
         PyTuple::new(
             py,
             [
                 PyArray1::from_vec(py, sheep).reshape([n, 2])?.into_any(),
-                PyArray1::from_vec(py, y.to_vec()).into_any(),
-                target.into_pyobject(py)?.into_any(),
+                PyArray1::from_vec(py, y).reshape([m, 2])?.into_any(),
+                targets.into_pyobject(py)?.into_any(),
+                PyArray1::from_vec(py, goals).reshape([k, 2])?.into_any(),
                 r.into_pyobject(py)?.into_any(),
             ],
         )
@@ -439,17 +493,20 @@ fn collect<R>(
     Ok(out)
 }
 
-/// The field drawn as an RGB image (height, width, 3) uint8, +y up, as the figures.
+/// The field drawn as an RGB image (height, width, 3) uint8, +y up, as the figures: every
+/// sheep, the targets (indices into `sheep`) and shepherds (M, 2) with their trails
+/// ((T, K, 2) and (T, M, 2)), each goal (K, 2) with its stop radius; a team's agents labelled.
 #[pyfunction]
-#[pyo3(signature = (sheep, target, shepherd, target_trail, shepherd_trail, stop_radius, bounds, title, width=480, height=480))]
+#[pyo3(signature = (sheep, targets, shepherds, target_trails, shepherd_trails, goals, stop_radius, bounds, title, width=480, height=480))]
 #[allow(clippy::too_many_arguments)]
 pub fn render_frame<'py>(
     py: Python<'py>,
     sheep: PyReadonlyArray2<'py, f64>,
-    target: usize,
-    shepherd: [f64; 2],
-    target_trail: PyReadonlyArray2<'py, f64>,
-    shepherd_trail: PyReadonlyArray2<'py, f64>,
+    targets: Vec<usize>,
+    shepherds: PyReadonlyArray2<'py, f64>,
+    target_trails: PyReadonlyArray3<'py, f64>,
+    shepherd_trails: PyReadonlyArray3<'py, f64>,
+    goals: PyReadonlyArray2<'py, f64>,
     stop_radius: f64,
     bounds: ((f64, f64), (f64, f64)),
     title: String,
@@ -463,13 +520,32 @@ pub fn render_frame<'py>(
             .map(|r| [r[0], r[1]])
             .collect()
     };
+    // (T, A, 2) trails as one trail per agent.
+    let trails = |a: &PyReadonlyArray3<'py, f64>| -> Vec<Vec<[f64; 2]>> {
+        let a = a.as_array();
+        (0..a.shape()[1])
+            .map(|w| {
+                (0..a.shape()[0])
+                    .map(|t| [a[[t, w, 0]], a[[t, w, 1]]])
+                    .collect()
+            })
+            .collect()
+    };
+    let sheep = pts(&sheep);
+    if let Some(&i) = targets.iter().find(|&&i| i >= sheep.len()) {
+        return Err(PyValueError::new_err(format!(
+            "target {i} is not one of the {} sheep",
+            sheep.len()
+        )));
+    }
     let frame = Frame {
         title,
-        sheep: pts(&sheep),
-        target,
-        shepherd,
-        target_trail: pts(&target_trail),
-        shepherd_trail: pts(&shepherd_trail),
+        sheep,
+        targets,
+        shepherds: pts(&shepherds),
+        target_trails: trails(&target_trails),
+        shepherd_trails: trails(&shepherd_trails),
+        goals: pts(&goals),
         stop_radius,
         bounds,
     };

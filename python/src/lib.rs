@@ -140,6 +140,7 @@ fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyExperiment>()?;
     m.add_class::<gym::PyEpisodes>()?;
     m.add_function(wrap_pyfunction!(gym::render_frame, m)?)?;
+    m.add_function(wrap_pyfunction!(gym::obs_rows, m)?)?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(register_controller, m)?)?;
     m.add_function(wrap_pyfunction!(controllers, m)?)?;

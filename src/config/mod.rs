@@ -524,6 +524,8 @@ impl Experiment {
         let (spec, table) = source.spec(overrides)?;
         let mut exp = Experiment::resolve(spec, &source.stem, &source.base_dir)?;
         exp.warnings = keys::unused(&table, &exp.spec);
+        exp.warnings
+            .extend(team::warnings(&exp.team, exp.stop_radius));
         Ok(exp)
     }
 

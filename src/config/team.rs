@@ -275,3 +275,23 @@ pub fn check_starts(sheep: &[Vec2], team: &Team, min_dist: f64) -> Result<(), Co
     }
     Ok(())
 }
+
+/// What to warn of in a team: targets that share a goal (within 2·`stop_radius` of each other)
+/// cannot both come within the stop radius of it, as sheep keep apart (the equilibrium
+/// distance of two sheep is √(m_b/m_a), 0.71 with the paper's constants), so the run would
+/// never stop as reached.
+pub fn warnings(team: &Team, stop_radius: f64) -> Vec<String> {
+    let t = &team.targets;
+    for a in 0..t.len() {
+        for b in a + 1..t.len() {
+            let d = (t[a].goal[0] - t[b].goal[0]).hypot(t[a].goal[1] - t[b].goal[1]);
+            if d < 2.0 * stop_radius {
+                return vec![format!(
+                    "scenario.goals: targets {a} and {b} share a goal ({} apart, within 2·run.stop_radius): sheep keep apart, so both cannot come within {stop_radius} of it and the run will not stop as reached; give each target its own goal",
+                    Num(d)
+                )];
+            }
+        }
+    }
+    Vec::new()
+}

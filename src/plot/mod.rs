@@ -305,35 +305,52 @@ fn draw_goal<DB: DrawingBackend>(
     r: f64,
     size: i32,
 ) -> DrawResult<DB> {
+    draw_goal_at(chart, [0.0, 0.0], r, size)
+}
+
+/// A goal at `g` with its stop circle of radius `r`.
+fn draw_goal_at<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    g: [f64; 2],
+    r: f64,
+    size: i32,
+) -> DrawResult<DB> {
     let green = RGBColor(44, 160, 44);
-    chart.draw_series([Cross::new((0.0, 0.0), size, green.stroke_width(2))])?;
+    chart.draw_series([Cross::new((g[0], g[1]), size, green.stroke_width(2))])?;
     chart.draw_series(LineSeries::new(
         (0..=48).map(|k| {
             let a = k as f64 / 48.0 * std::f64::consts::TAU;
-            (r * a.cos(), r * a.sin())
+            (g[0] + r * a.cos(), g[1] + r * a.sin())
         }),
         green.stroke_width(1),
     ))?;
     Ok(())
 }
 
-/// One frame of the field: every sheep now, the target's and the shepherd's trails, the goal
-/// and its stop radius, in fixed bounds, +y up as the figures (an environment's picture).
+/// One frame of the field: every sheep now, the targets' and the shepherds' trails, the goals
+/// and their stop radius, in fixed bounds, +y up as the figures (an environment's picture);
+/// a team's agents labelled (T0, S0, …).
 #[derive(Debug, Clone, Default)]
 pub struct Frame {
     /// Title (e.g. the time).
     pub title: String,
     /// Every sheep position now.
     pub sheep: Vec<[f64; 2]>,
-    /// Index of the target in `sheep`.
-    pub target: usize,
-    /// The shepherd now.
-    pub shepherd: [f64; 2],
-    /// Where the target has been.
-    pub target_trail: Vec<[f64; 2]>,
-    /// Where the shepherd has been.
-    pub shepherd_trail: Vec<[f64; 2]>,
-    /// Stop radius around the goal (the origin).
+    /// The targets' indices in `sheep`.
+    pub targets: Vec<usize>,
+    /// Every shepherd now.
+    pub shepherds: Vec<[f64; 2]>,
+    /// Where each target has been.
+    pub target_trails: Vec<Vec<[f64; 2]>>,
+    /// Where each shepherd has been.
+    pub shepherd_trails: Vec<Vec<[f64; 2]>>,
+    /// Each target's goal (the origin, for the paper's one).
+    pub goals: Vec<[f64; 2]>,
+    /// Stop radius around each goal.
     pub stop_radius: f64,
     /// The axes' bounds ((x0, x1), (y0, y1)).
     pub bounds: ((f64, f64), (f64, f64)),
@@ -365,13 +382,28 @@ fn draw_frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &Frame) -> D
         .light_line_style(RGBColor(235, 235, 235))
         .label_style(("sans-serif", 11))
         .draw()?;
-    draw_goal(&mut chart, f.stop_radius, 5)?;
-    let red = rgb(crate::style::TARGET);
-    let blue = rgb(crate::style::SHEPHERD);
-    for (trail, c) in [(&f.target_trail, red), (&f.shepherd_trail, blue)] {
+    let mut goals: Vec<[f64; 2]> = Vec::new();
+    for g in &f.goals {
+        if !goals.contains(g) {
+            goals.push(*g);
+        }
+    }
+    for g in &goals {
+        draw_goal_at(&mut chart, *g, f.stop_radius, 5)?;
+    }
+    let team = f.targets.len() > 1 || f.shepherds.len() > 1;
+    let target_color = |k: usize| rgb(crate::style::target_color(k));
+    let shepherd_color = |j: usize| rgb(crate::style::shepherd_color(j));
+    for (k, trail) in f.target_trails.iter().enumerate() {
         chart.draw_series(LineSeries::new(
             trail.iter().map(|q| (q[0], q[1])),
-            c.mix(0.6).stroke_width(1),
+            target_color(k).mix(0.6).stroke_width(1),
+        ))?;
+    }
+    for (j, trail) in f.shepherd_trails.iter().enumerate() {
+        chart.draw_series(LineSeries::new(
+            trail.iter().map(|q| (q[0], q[1])),
+            shepherd_color(j).mix(0.6).stroke_width(1),
         ))?;
     }
     let grey = RGBColor(120, 120, 120);
@@ -379,14 +411,30 @@ fn draw_frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &Frame) -> D
         f.sheep
             .iter()
             .enumerate()
-            .filter(|(i, _)| *i != f.target)
+            .filter(|(i, _)| !f.targets.contains(i))
             .map(|(_, q)| Circle::new((q[0], q[1]), 3, grey.filled())),
     )?;
-    if let Some(q) = f.sheep.get(f.target) {
-        chart.draw_series([Circle::new((q[0], q[1]), 5, red.filled())])?;
+    let label = |text: String, q: [f64; 2], c: RGBColor| {
+        Text::new(text, (q[0], q[1]), ("sans-serif", 12).into_font().color(&c))
+    };
+    for (k, &i) in f.targets.iter().enumerate() {
+        if let Some(q) = f.sheep.get(i) {
+            chart.draw_series([Circle::new((q[0], q[1]), 5, target_color(k).filled())])?;
+            if team {
+                chart.draw_series([label(format!(" T{k}"), *q, target_color(k))])?;
+            }
+        }
     }
-    let y = f.shepherd;
-    chart.draw_series([TriangleMarker::new((y[0], y[1]), 6, blue.filled())])?;
+    for (j, y) in f.shepherds.iter().enumerate() {
+        chart.draw_series([TriangleMarker::new(
+            (y[0], y[1]),
+            6,
+            shepherd_color(j).filled(),
+        )])?;
+        if team {
+            chart.draw_series([label(format!(" S{j}"), *y, shepherd_color(j))])?;
+        }
+    }
     Ok(())
 }
 

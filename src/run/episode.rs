@@ -263,16 +263,16 @@ impl Episode {
         new
     }
 
-    /// The velocity the registered law `name` (with `params`, defaults for the rest) would
-    /// command now, built for this episode's model and control period: the baselines a
-    /// learned policy is scored against act through this.
+    /// The velocities the registered law `name` (with `params`, defaults for the rest) would
+    /// command every shepherd now, built for this episode's model, team and control period:
+    /// the baselines a learned policy is scored against act through this.
     /// A law that returns a non-finite velocity is an error ([`Error::Law`]) that says so,
     /// not a number the episode would go on with.
-    pub fn law_velocity(
+    pub fn law_velocities(
         &mut self,
         name: &str,
         params: &BTreeMap<String, f64>,
-    ) -> Result<Vec2, Error> {
+    ) -> Result<Vec<Vec2>, Error> {
         let c = match self.laws.iter().find(|(n, p, _)| n == name && p == params) {
             Some((_, _, c)) => c.clone(),
             None => {
@@ -292,10 +292,10 @@ impl Episode {
                 c
             }
         };
-        let u = c.control(&self.problem.control_input(&self.s.state));
-        if u.iter().all(|v| v.is_finite()) {
-            return Ok(u);
-        }
+        let all = self.problem.velocities_of(c.as_ref(), &self.s.state);
+        let Some(&u) = all.iter().find(|u| !u.iter().all(|v| v.is_finite())) else {
+            return Ok(all);
+        };
         Err(Error::Law {
             time: self.s.t,
             message: format!(

@@ -22,8 +22,14 @@ Observations (float32):
   eq. ``wt``) and ẋ_T (eq. ``dotxt``) — what the paper's shepherd knows, so a learned policy
   meets the Lyapunov law on equal information.
 
-Actions: a ``Box(-v_max, v_max, (2,))``; each component is clipped to it (``info["clipped"]``
-says when). The default ``v_max = 20`` holds the sampled-data Lyapunov law's commands on the
+A team (``scenario.n_shepherds`` = M > 1 or ``n_targets`` = K > 1) is one centralised agent:
+``"full"`` is (K + M + N, 2), every target, every shepherd, then every sheep, in the field's
+coordinates; ``"paper"`` is (4M, 2), each shepherd's four rows on its assigned target
+(target j mod K; w_T counts the other shepherds' pushes), shepherd after shepherd. The rows
+are the library's rule (``shepherd._shepherd.obs_rows``).
+
+Actions: a ``Box(-v_max, v_max, (2,))`` (a team: ``(M, 2)``, one velocity per shepherd);
+each component is clipped to it (``info["clipped"]`` says when). The default ``v_max = 20`` holds the sampled-data Lyapunov law's commands on the
 presets in most periods (``scripts/gym-bench.py`` measures how often it saturates; README).
 
 Reward (:class:`Reward`, override with ``reward_fn``): the decrease of |x_T| over the step,
@@ -104,9 +110,15 @@ def _experiment(experiment: Union[None, str, "_os.PathLike[str]", Experiment],
     return exp
 
 
-def _obs_space(obs: str, n_sheep: int) -> spaces.Box:
-    rows = n_sheep + 2 if obs == "full" else 4
+def _obs_space(obs: str, exp: Experiment) -> spaces.Box:
+    # The observation's rows are Rust's rule (it also refuses an unknown `obs`).
+    rows = _shepherd.obs_rows(obs, exp.n_sheep, exp.n_shepherds, exp.n_targets)
     return spaces.Box(-np.inf, np.inf, shape=(rows, 2), dtype=np.float32)
+
+
+def _action_shape(exp: Experiment) -> Tuple[int, ...]:
+    """One shepherd's velocity, (2,); a team's, one per shepherd, (M, 2)."""
+    return (2,) if exp.n_shepherds == 1 else (exp.n_shepherds, 2)
 
 
 class _Batch:
@@ -115,8 +127,6 @@ class _Batch:
     def __init__(self, n: int, experiment: Experiment, control_period: float, obs: str,
                  v_max: float, reward_fn: Optional[RewardFn], record: Sequence[str],
                  out: Optional[str], threads: Optional[int]) -> None:
-        if obs not in ("full", "paper"):
-            raise ValueError(f'obs must be "full" or "paper", not {obs!r}')
         if not (np.isfinite(v_max) and v_max > 0):
             raise ValueError(f"v_max must be a positive number, not {v_max!r}")
         self.experiment = experiment
@@ -128,6 +138,7 @@ class _Batch:
         self.out = out
         self.native = _shepherd.Episodes(n, self.control_period, obs, threads)
         self.n = n
+        self.m = experiment.n_shepherds
         self.last: Optional[Dict[str, Any]] = None
         self.recordings: List[str] = []
         self.recorded: List[Tuple[Dict[str, Any], List[str]]] = []
@@ -147,17 +158,19 @@ class _Batch:
         return self.last
 
     def step(self, actions: np.ndarray, active: Optional[np.ndarray] = None) -> Tuple[Dict[str, Any], np.ndarray, np.ndarray]:
-        a = np.asarray(actions, dtype=np.float64).reshape(self.n, 2)
+        # (n, 2) for one shepherd, (n, M, 2) for a team: every episode's M rows.
+        a = np.asarray(actions, dtype=np.float64).reshape(self.n, self.m, 2)
         if not np.all(np.isfinite(a)):
             raise ValueError("an action is not finite")
         clipped_a = np.clip(a, -self.v_max, self.v_max)
-        clipped = np.any(clipped_a != a, axis=1)
-        d = self.native.step(clipped_a, None if active is None else [bool(x) for x in active])
+        clipped = np.any(clipped_a != a, axis=(1, 2))
+        d = self.native.step(clipped_a.reshape(self.n * self.m, 2),
+                             None if active is None else [bool(x) for x in active])
         d = self._arrays(d)
         d["clipped"] = clipped
         before = self.last
         self.last = d
-        return d, before, clipped_a
+        return d, before, clipped_a if self.m > 1 else clipped_a[:, 0, :]
 
     def end(self, index: Sequence[int]) -> None:
         for r in self.native.end(list(index)):
@@ -231,9 +244,10 @@ class ShepherdingEnv(gymnasium.Env):
         self._b = _Batch(1, exp, control_period, obs, v_max, reward_fn, record,
                          None if out is None else _os.fspath(out), threads=1)
         self._exp = exp
-        self.observation_space = _obs_space(obs, exp.n_sheep)
-        self.action_space = spaces.Box(-self._b.v_max, self._b.v_max, shape=(2,), dtype=np.float32)
-        self._trail: List[np.ndarray] = []
+        self.observation_space = _obs_space(obs, exp)
+        self.action_space = spaces.Box(-self._b.v_max, self._b.v_max, shape=_action_shape(exp),
+                                       dtype=np.float32)
+        self._trail: List[Tuple[np.ndarray, np.ndarray]] = []
         self._bounds: Any = None
         self._started = False
 
@@ -277,9 +291,10 @@ class ShepherdingEnv(gymnasium.Env):
         if "positions" in options:
             positions = [np.asarray(options["positions"], dtype=np.float64)]
         d = self._b.start([0], [placement], positions, self._exp)
-        n = len(d["obs"][0]) - 2 if self._b.obs == "full" else self._exp.n_sheep
-        if self._b.obs == "full" and self.observation_space.shape[0] != n + 2:
-            self.observation_space = _obs_space("full", n)
+        rows = len(d["obs"][0])
+        if self.observation_space.shape[0] != rows:
+            # Another swarm size (options n_sheep or positions): the observation follows it.
+            self.observation_space = spaces.Box(-np.inf, np.inf, shape=(rows, 2), dtype=np.float32)
         self._started = True
         self._trail = []
         self._bounds = None
@@ -290,7 +305,7 @@ class ShepherdingEnv(gymnasium.Env):
     def step(self, action):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        d, before, a = self._b.step(np.asarray(action).reshape(1, 2))
+        d, before, a = self._b.step(np.asarray(action).reshape(1, *self.action_space.shape))
         info = _info(d, 0)
         # The reward sees a stop reason on both sides ("" while the episode runs).
         reward = float(self._b.reward_fn({"stop_reason": "", **_info(before, 0)},
@@ -303,18 +318,21 @@ class ShepherdingEnv(gymnasium.Env):
         return d["obs"][0], reward, terminated, truncated, info
 
     def _remember(self, d: Mapping[str, Any]) -> None:
-        o = d["obs"][0]
-        self._trail.append(np.array(o[:2], dtype=np.float64))
+        sheep, shepherds, targets, _, _ = self._b.native.positions(0)
+        self._trail.append((sheep[targets], shepherds))
 
     def render(self):
         """The field as an (H, W, 3) uint8 image (``"rgb_array"``); None otherwise."""
         if self.render_mode != "rgb_array" or not self._started:
             return None
-        sheep, y, target, r = self._b.native.positions(0)
-        trail = np.array(self._trail) if self._trail else np.zeros((0, 2, 2))
-        # The frame holds the goal, the swarm and the whole of both trails; it only grows
+        sheep, shepherds, targets, goals, r = self._b.native.positions(0)
+        k, m = len(targets), len(shepherds)
+        target_trails = np.array([t for t, _ in self._trail]) if self._trail else np.zeros((0, k, 2))
+        shepherd_trails = np.array([s for _, s in self._trail]) if self._trail else np.zeros((0, m, 2))
+        # The frame holds the goals, the swarm and the whole of every trail; it only grows
         # (a film of frames keeps its scale until something leaves it).
-        pts = np.vstack([sheep, y[None, :], np.zeros((1, 2)), trail.reshape(-1, 2)])
+        pts = np.vstack([sheep, shepherds, goals, target_trails.reshape(-1, 2),
+                         shepherd_trails.reshape(-1, 2)])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         if self._bounds is not None:
             (x0, x1), (y0, y1) = self._bounds
@@ -324,10 +342,13 @@ class ShepherdingEnv(gymnasium.Env):
             c, half = (lo + hi) / 2, 0.55 * float(np.max(hi - lo)) + 0.5
             self._bounds = ((c[0] - half, c[0] + half), (c[1] - half, c[1] + half))
         t = float(self._b.last["t"][0]) if self._b.last is not None else 0.0
+        dist = float(self._b.last["target_distance"][0]) if self._b.last is not None else 0.0
+        what = "|x_T|" if k == 1 else "max |x_k − g_k|"
         return _shepherd.render_frame(
-            np.ascontiguousarray(sheep), int(target), (float(y[0]), float(y[1])),
-            np.ascontiguousarray(trail[:, 0, :]), np.ascontiguousarray(trail[:, 1, :]),
-            float(r), self._bounds, f"t = {t:.2f}   |x_T| = {float(np.hypot(*trail[-1, 0])) if len(trail) else 0:.3f}")
+            np.ascontiguousarray(sheep), [int(i) for i in targets], np.ascontiguousarray(shepherds),
+            np.ascontiguousarray(target_trails), np.ascontiguousarray(shepherd_trails),
+            np.ascontiguousarray(goals), float(r), self._bounds,
+            f"t = {t:.2f}   {what} = {dist:.3f}")
 
     def close(self):
         if self._started:
@@ -367,8 +388,9 @@ class ShepherdingVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         exp = _experiment(experiment, set)
         self._b = _Batch(self.num_envs, exp, control_period, obs, v_max, reward_fn, (), None, threads)
-        self.single_observation_space = _obs_space(obs, exp.n_sheep)
-        self.single_action_space = spaces.Box(-self._b.v_max, self._b.v_max, shape=(2,), dtype=np.float32)
+        self.single_observation_space = _obs_space(obs, exp)
+        self.single_action_space = spaces.Box(-self._b.v_max, self._b.v_max, shape=_action_shape(exp),
+                                              dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = None

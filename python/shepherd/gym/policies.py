@@ -50,7 +50,10 @@ class LawPolicy:
     def __call__(self, obs: Any = None, info: Any = None) -> np.ndarray:
         # A law's non-finite velocity raises shepherd.SimulationError ("law … returned NaN at
         # t = …"), never an action the environment would refuse or silently zero.
-        u = self._base._b.native.law(self.name, self.params)
+        b = self._base._b
+        u = b.native.law(self.name, self.params)
+        if b.m > 1:
+            u = u.reshape(b.n, b.m, 2)
         return (u[0] if self._single else u).astype(np.float32)
 
     def __repr__(self) -> str:
