@@ -331,7 +331,7 @@ impl PyEpisodes {
     ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.batch.len();
         let a = actions.as_array();
-        if a.ncols() != 2 || a.nrows() == 0 || a.nrows() % n != 0 {
+        if a.ncols() != 2 || a.nrows() == 0 || !a.nrows().is_multiple_of(n) {
             return Err(PyValueError::new_err(format!(
                 "actions must have shape ({n}·M, 2), M rows per episode, not {:?}",
                 actions.shape()
