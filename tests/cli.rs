@@ -663,6 +663,97 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["merge", "--out", "m"], "required"),
         (&["recover", "afile"], "not a partial recording"),
         (&["sweep", "--slurm-script", "2", "--fresh"], "drop --fresh"),
+        // Teams: every new key's bad values.
+        (
+            &["run", "--set", "scenario.n_shepherds=0"],
+            "scenario.n_shepherds must be between 1 and",
+        ),
+        (
+            &["run", "--set", "scenario.n_targets=0"],
+            "scenario.n_targets must be between 1 and",
+        ),
+        (
+            &[
+                "run",
+                "--controller",
+                "farthest",
+                "--set",
+                "scenario.n_targets=11",
+            ],
+            "scenario.n_targets = 11 is more than the 10 sheep",
+        ),
+        (
+            &[
+                "run",
+                "--controller",
+                "farthest",
+                "--set",
+                "scenario.n_targets=2",
+                "--set",
+                "scenario.targets=[3, 3]",
+            ],
+            "lists sheep 3 twice",
+        ),
+        (
+            &[
+                "run",
+                "--controller",
+                "farthest",
+                "--set",
+                "scenario.n_targets=2",
+                "--set",
+                "scenario.targets=[0, 12]",
+            ],
+            "scenario.targets[1] = 12 is out of range",
+        ),
+        (
+            &[
+                "run",
+                "--set",
+                "scenario.n_shepherds=2",
+                "--set",
+                "scenario.n_targets=2",
+                "--set",
+                "scenario.shepherd_starts=[[17.0, 17.0], [13.0, 14.0]]",
+            ],
+            "shepherd 1 starts on target sheep 0",
+        ),
+        (
+            &[
+                "run",
+                "--set",
+                "scenario.shepherd_starts=[[1.0, 1.0], [2.0, 2.0]]",
+            ],
+            "scenario.shepherd_starts has 2 points, but scenario.n_shepherds = 1",
+        ),
+        (
+            &[
+                "run",
+                "--controller",
+                "farthest",
+                "--set",
+                "scenario.n_targets=2",
+                "--set",
+                "scenario.goals=[[0.0, 0.0]]",
+            ],
+            "scenario.goals has 1 point, but scenario.n_targets = 2",
+        ),
+        (
+            &[
+                "run",
+                "--controller",
+                "farthest",
+                "--set",
+                "scenario.n_targets=2",
+                "--set",
+                "scenario.target_starts=[[1.0, nan], [2.0, 2.0]]",
+            ],
+            "scenario.target_starts",
+        ),
+        (
+            &["run", "--set", "scenario.n_shepherds=2"],
+            "the lyapunov law runs one shepherd per target",
+        ),
     ];
     let before = common::listing(d);
     for (args, needle) in cases {

@@ -1,0 +1,450 @@
+//! Teams: M shepherds and K targets. The summed force law against an independent evaluation,
+//! the team's Lyapunov law (both targets in, each shepherd sliding on its own surface, V per
+//! target falling off the surface), the located per-target entries, the team laws' choices,
+//! and one shepherd with one target as it always was.
+
+mod common;
+
+use std::sync::Arc;
+
+use shepherd::config::Experiment;
+use shepherd::control::{ControlInput, Controller, FarthestAssigned, Target, TeamInput};
+use shepherd::model::forces::{f_y, phi_a, phi_b};
+use shepherd::model::{ModelParams, Vec2};
+use shepherd::run::{run_experiment, EventKind, RunRequest, StopReason};
+
+fn sets(s: &[&str]) -> Vec<String> {
+    s.iter().map(|x| x.to_string()).collect()
+}
+
+/// Shepherds that move at fixed velocities, one each.
+#[derive(Debug)]
+struct Fixed(Vec<Vec2>);
+
+impl Controller for Fixed {
+    fn name(&self) -> &str {
+        "fixed"
+    }
+    fn control(&self, _: &ControlInput<'_>) -> Vec2 {
+        self.0[0]
+    }
+    fn control_team(&self, _: &TeamInput<'_>, out: &mut [Vec2]) {
+        out.copy_from_slice(&self.0);
+    }
+}
+
+/// The sheep's velocities with shepherds at `ys`, from the readable force laws alone
+/// (eqs. `phia`, `phi_b_bounded`, `fyi`), summed pair by pair: independent of the kernel.
+fn reference_rhs(p: &ModelParams, sheep: &[Vec2], ys: &[Vec2]) -> Vec<Vec2> {
+    sheep
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            let mut v = [0.0, 0.0];
+            for (_, &z) in sheep.iter().enumerate().filter(|(j, _)| *j != i) {
+                let d = [x[0] - z[0], x[1] - z[1]];
+                let (a, b) = (phi_a(p, d), phi_b(p, d));
+                v = [v[0] + a[0] + b[0], v[1] + a[1] + b[1]];
+            }
+            for y in ys {
+                let f = f_y(p, [x[0] - y[0], x[1] - y[1]]);
+                v = [v[0] + f[0], v[1] + f[1]];
+            }
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn three_shepherds_push_the_sheep_with_the_sum_of_their_force_laws() {
+    let starts = [[3.0, 3.5], [0.5, 4.0], [4.5, 0.2]];
+    let velocities = vec![[-0.4, -0.3], [0.2, -0.5], [-0.6, 0.1]];
+    let exp = common::experiment(&[
+        "scenario.n_sheep=6",
+        "scenario.side=4.0",
+        "scenario.target_start=[1.0, 1.5]",
+        "scenario.n_shepherds=3",
+        "scenario.shepherd_starts=[[3.0, 3.5], [0.5, 4.0], [4.5, 0.2]]",
+        "controller.law=\"farthest\"",
+        "integrator.method=\"dop853\"",
+        "integrator.rtol=1e-11",
+        "integrator.atol=1e-12",
+        "run.t_max=2.0",
+        "run.stop_radius=0.0",
+    ]);
+    let sheep0 = exp.sheep_positions().unwrap();
+    let mut problem = exp.problem().unwrap();
+    problem.controller = Arc::new(Fixed(velocities.clone()));
+    let (summary, trace) = common::run_traced(&problem, &exp.integrator);
+    assert_eq!(summary.stop_reason, StopReason::TMax);
+    // The reference: RK4 on the sheep alone, the shepherds where their fixed velocities take
+    // them (y_j(t) = y_j(0) + v_j t), steps of 1e-5.
+    let p = exp.model;
+    let ys = |t: f64| -> Vec<Vec2> {
+        starts
+            .iter()
+            .zip(&velocities)
+            .map(|(y, v)| [y[0] + v[0] * t, y[1] + v[1] * t])
+            .collect()
+    };
+    let mut x = sheep0.clone();
+    let h: f64 = 1e-5;
+    let steps = (2.0 / h).round() as usize;
+    let add = |x: &[Vec2], k: &[Vec2], s: f64| -> Vec<Vec2> {
+        x.iter()
+            .zip(k)
+            .map(|(a, b)| [a[0] + s * b[0], a[1] + s * b[1]])
+            .collect()
+    };
+    for i in 0..steps {
+        let t = i as f64 * h;
+        let k1 = reference_rhs(&p, &x, &ys(t));
+        let k2 = reference_rhs(&p, &add(&x, &k1, h / 2.0), &ys(t + h / 2.0));
+        let k3 = reference_rhs(&p, &add(&x, &k2, h / 2.0), &ys(t + h / 2.0));
+        let k4 = reference_rhs(&p, &add(&x, &k3, h), &ys(t + h));
+        for (j, xj) in x.iter_mut().enumerate() {
+            for c in 0..2 {
+                xj[c] += h / 6.0 * (k1[j][c] + 2.0 * k2[j][c] + 2.0 * k3[j][c] + k4[j][c]);
+            }
+        }
+    }
+    let end = trace.states.last().unwrap();
+    let l = problem.layout();
+    let worst = (0..6)
+        .map(|i| {
+            let s = l.sheep(end, i);
+            (s[0] - x[i][0]).abs().max((s[1] - x[i][1]).abs())
+        })
+        .fold(0.0, f64::max);
+    // 8e-11 here; the reference converges as h^2.5 (the force laws' kinks).
+    assert!(worst < 1e-9, "sheep differ from the reference by {worst:e}");
+    for (j, y) in ys(2.0).iter().enumerate() {
+        let got = l.shepherd_at(end, j);
+        assert!((got[0] - y[0]).abs() < 1e-12 && (got[1] - y[1]).abs() < 1e-12);
+    }
+    // The three pushes matter: with the shepherds far away the sheep end elsewhere.
+    assert!((0..6).any(|i| {
+        let s = l.sheep(end, i);
+        (s[0] - sheep0[i][0]).hypot(s[1] - sheep0[i][1]) > 1e-3
+    }));
+}
+
+/// Two sheep, both targets, their goals 0.7 apart (the pair's own spacing), two shepherds.
+fn two_targets(extra: &[&str]) -> Experiment {
+    let mut s = vec![
+        "scenario.n_sheep=2",
+        "scenario.n_shepherds=2",
+        "scenario.n_targets=2",
+        "scenario.goals=[[-0.35, 0.0], [0.35, 0.0]]",
+        "scenario.seed=3",
+        "run.stop_radius=0.15",
+        "model.K1=3.0",
+    ];
+    s.extend_from_slice(extra);
+    common::experiment(&s)
+}
+
+#[test]
+fn the_team_lyapunov_law_brings_both_targets_in_each_shepherd_sliding_on_its_own() {
+    let exp = two_targets(&[]);
+    let (s, trace) = common::run_experiment(&exp);
+    assert_eq!(s.stop_reason, StopReason::TargetReached, "{:?}", s.failure);
+    assert_eq!((s.n_shepherds, s.n_targets), (2, 2));
+    // Each target's entry is located: at its time the target is on its stop circle.
+    let problem = exp.problem().unwrap();
+    let ins: Vec<_> = trace
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::TargetIn)
+        .collect();
+    assert_eq!(
+        ins.len(),
+        1,
+        "the first target in is logged, the second ends the run"
+    );
+    let k = ins[0].target.unwrap();
+    assert_eq!(s.target_reached_times[k], Some(ins[0].t));
+    let at = trace
+        .samples
+        .iter()
+        .position(|p| p.t == ins[0].t)
+        .expect("a sample at the event");
+    let d = problem.target_distance_of(&trace.states[at], k);
+    assert!((d - 0.15).abs() < 1e-6, "target {k} at {d} when it came in");
+    assert_eq!(
+        s.target_reached_times
+            .iter()
+            .flatten()
+            .fold(0.0f64, |a, &b| a.max(b)),
+        s.t_end
+    );
+    // Each shepherd reached its own surface, at its own located time, and stays on it.
+    let mut entries: Vec<_> = trace
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::SlidingEntry)
+        .collect();
+    entries.sort_by_key(|e| e.shepherd);
+    assert_eq!(
+        entries.iter().map(|e| e.shepherd).collect::<Vec<_>>(),
+        vec![Some(0), Some(1)]
+    );
+    for (j, e) in entries.iter().enumerate() {
+        assert_eq!(s.sliding_entry_times[j], Some(e.t));
+        for (pt, st) in trace.samples.iter().zip(&trace.states) {
+            if pt.t > e.t && s.sliding_exits_each[j] == 0 {
+                let err = problem.tracking_error_of(st, j);
+                assert!(
+                    err[0].hypot(err[1]) < 1e-9,
+                    "shepherd {j} off its surface at {}",
+                    pt.t
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn each_targets_v_falls_while_its_shepherd_is_off_its_surface() {
+    // Theorem 2's argument with w_T counting the other shepherds' pushes: for shepherd j raw
+    // on target j, V_j = ½|x_j|² + |e_j| has V̇_j < 0 at every state where e_j ≠ 0 — the law
+    // cancels everything that moves the target but its own push, wherever the others are.
+    let exp = two_targets(&["scenario.n_sheep=6"]);
+    let problem = exp.problem().unwrap();
+    let l = problem.layout();
+    let k1 = exp.model.k1;
+    let rhs = problem.rhs(shepherd::Mode::Raw);
+    let mut state = problem.initial.clone();
+    let mut d = vec![0.0; state.len()];
+    let mut seed = 11u64;
+    let mut rand = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut checked = 0;
+    while checked < 2000 {
+        for v in state.iter_mut() {
+            *v = 20.0 * rand() - 10.0;
+        }
+        shepherd::integrate::Rhs::eval(&rhs, 0.0, &state, &mut d);
+        for j in 0..2 {
+            let t = problem.targets[j];
+            let (x, g) = (l.sheep(&state, t.index), t.goal);
+            let x = [x[0] - g[0], x[1] - g[1]];
+            let e = problem.tracking_error_of(&state, j);
+            let ne = e[0].hypot(e[1]);
+            let y = l.shepherd_at(&state, j);
+            if ne < 1e-6 || (x[0] + g[0] - y[0]).hypot(x[1] + g[1] - y[1]) < 1e-3 {
+                continue;
+            }
+            let xdot = [d[t.index], d[l.n + t.index]];
+            let u = [d[2 * l.n + 2 * j], d[2 * l.n + 2 * j + 1]];
+            let eh = [e[0] / ne, e[1] / ne];
+            let vdot = x[0] * xdot[0]
+                + x[1] * xdot[1]
+                + eh[0] * (k1 * xdot[0] - u[0])
+                + eh[1] * (k1 * xdot[1] - u[1]);
+            assert!(vdot < 0.0, "V̇_{j} = {vdot} at {state:?}");
+            checked += 1;
+        }
+    }
+}
+
+#[test]
+fn farthest_assigned_shares_the_targets_out_and_farthest_chases_one() {
+    let xs = [0.0, 5.0, 1.0, 9.0];
+    let ys = [0.0, 0.0, 1.0, 0.0];
+    let targets = [
+        Target {
+            index: 1,
+            goal: [0.0, 0.0],
+        },
+        Target {
+            index: 3,
+            goal: [0.0, 0.0],
+        },
+        Target {
+            index: 2,
+            goal: [0.0, 0.0],
+        },
+    ];
+    let zero = [[0.0; 2]; 3];
+    let p = ModelParams::default();
+    fn team<'a>(
+        targets: &'a [Target],
+        zero: &'a [Vec2],
+        shepherds: &'a [f64],
+        xs: &'a [f64],
+        ys: &'a [f64],
+        p: &'a ModelParams,
+    ) -> TeamInput<'a> {
+        TeamInput {
+            targets,
+            w: zero,
+            xdot: zero,
+            shepherds,
+            xs,
+            ys,
+            model: p,
+        }
+    }
+    let team = |shepherds| team(&targets, &zero, shepherds, &xs, &ys, &p);
+    // Ranked farthest first: target 1 (sheep 3, 9 away), target 0 (5), target 2 (√2). The
+    // shepherd nearest sheep 3 takes it, then the nearest free one sheep 1.
+    let s = [8.0, 1.0, 6.0, 1.0];
+    assert_eq!(FarthestAssigned::assignment(&team(&s[..])), vec![1, 0]);
+    let s = [4.0, 0.0, 9.0, 2.0, 0.0, 3.0];
+    assert_eq!(FarthestAssigned::assignment(&team(&s[..])), vec![0, 1, 2]);
+    // With more shepherds than targets, a second round.
+    let s = [9.0, 1.0, 5.0, 1.0, 9.0, 5.0, 1.0, 3.0];
+    let a = FarthestAssigned::assignment(&team(&s[..8]));
+    assert_eq!(a.len(), 4);
+    assert!([0, 1, 2].iter().all(|k| a.contains(k)), "{a:?}");
+}
+
+#[test]
+fn one_shepherd_and_one_target_are_the_papers_problem_with_its_summary_and_columns() {
+    // Given explicitly or not, one shepherd and one target at the origin: the same run, its
+    // summary without a team's fields, its CSV with the columns it always had.
+    let plain = common::experiment(&["run.t_max=5"]);
+    let explicit = common::experiment(&[
+        "run.t_max=5",
+        "scenario.n_shepherds=1",
+        "scenario.n_targets=1",
+        "scenario.goals=[[0.0, 0.0]]",
+        "scenario.targets=[0]",
+    ]);
+    let (a, _) = common::run_experiment(&plain);
+    let (b, _) = common::run_experiment(&explicit);
+    let strip = |s: &shepherd::Summary| {
+        let mut v = serde_json::to_value(s).unwrap();
+        v.as_object_mut().unwrap().remove("wall_s");
+        v
+    };
+    assert_eq!(strip(&a), strip(&b));
+    let keys: Vec<String> = strip(&a).as_object().unwrap().keys().cloned().collect();
+    for team_key in [
+        "n_shepherds",
+        "n_targets",
+        "targets_final",
+        "shepherds_final",
+        "target_reached_times",
+        "sliding_entry_times",
+        "sliding_exits_each",
+    ] {
+        assert!(
+            !keys.contains(&team_key.to_string()),
+            "{team_key} in a one-shepherd summary"
+        );
+    }
+    assert!(a
+        .events
+        .iter()
+        .all(|e| e.shepherd.is_none() && e.target.is_none()));
+    let dir = tempfile::tempdir().unwrap();
+    let r = run_experiment(
+        &plain,
+        RunRequest {
+            outputs: shepherd::record::Outputs {
+                csv: true,
+                ..Default::default()
+            },
+            dir: Some(dir.path().into()),
+            ..RunRequest::default()
+        },
+    )
+    .unwrap();
+    let csv = std::fs::read_to_string(r.files.csv.unwrap()).unwrap();
+    assert_eq!(
+        csv.lines().next().unwrap(),
+        "t,kind,mode,step,target_x,target_y,shepherd_x,shepherd_y,V,target_distance,\
+         tracking_error,min_pair_distance,shepherd_speed,sliding_margin,step_size,rhs_evals"
+    );
+}
+
+#[test]
+fn a_teams_csv_has_a_column_pair_per_target_and_shepherd() {
+    let exp = two_targets(&[
+        "run.t_max=1",
+        "scenario.n_sheep=5",
+        "scenario.n_shepherds=3",
+        "scenario.n_targets=3",
+        "scenario.goals=[[0.0,0.0],[1.0,0.0],[2.0,0.0]]",
+        "controller.law=\"farthest_assigned\"",
+    ]);
+    let dir = tempfile::tempdir().unwrap();
+    let r = run_experiment(
+        &exp,
+        RunRequest {
+            outputs: shepherd::record::Outputs {
+                csv: true,
+                ..Default::default()
+            },
+            dir: Some(dir.path().into()),
+            ..RunRequest::default()
+        },
+    )
+    .unwrap();
+    let csv = std::fs::read_to_string(r.files.csv.unwrap()).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.starts_with(
+            "t,kind,step,target_0_x,target_0_y,target_1_x,target_1_y,target_2_x,target_2_y,\
+         shepherd_0_x,shepherd_0_y,shepherd_0_mode,shepherd_1_x"
+        ),
+        "{header}"
+    );
+    let cols = header.split(',').count();
+    assert!(csv.lines().all(|l| l.split(',').count() == cols));
+    // The first row: the targets and shepherds where the experiment puts them.
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let sheep = exp.sheep_positions().unwrap();
+    for (k, t) in exp.team.targets.iter().enumerate() {
+        let x: f64 = row[3 + 2 * k].parse().unwrap();
+        assert_eq!(x, sheep[t.index][0]);
+    }
+    let y0: f64 = row[9].parse().unwrap();
+    assert_eq!(y0, exp.team.shepherd_starts[0][0]);
+}
+
+#[test]
+fn a_team_is_placed_as_documented_and_adding_shepherds_moves_no_sheep() {
+    let one = common::experiment(&["scenario.n_sheep=20"]);
+    let team = common::experiment(&[
+        "scenario.n_sheep=20",
+        "scenario.n_shepherds=4",
+        "scenario.n_targets=3",
+        "controller.law=\"farthest\"",
+    ]);
+    assert_eq!(
+        one.sheep_positions().unwrap(),
+        team.sheep_positions().unwrap()
+    );
+    let ids: Vec<usize> = team.team.targets.iter().map(|t| t.index).collect();
+    assert_eq!(ids, [0, 1, 2]);
+    let starts = &team.team.shepherd_starts;
+    assert_eq!(starts[0], [17.0, 17.0]);
+    for y in &starts[1..] {
+        // On a far edge of the square, its far half.
+        let on_edge = (y[0] == 17.0 && y[1] >= 8.5) || (y[1] == 17.0 && y[0] >= 8.5);
+        assert!(on_edge, "{y:?}");
+    }
+    // Seeded: another seed, other starts.
+    let other = common::experiment(&[
+        "scenario.n_sheep=20",
+        "scenario.n_shepherds=4",
+        "scenario.seed=2",
+        "controller.law=\"farthest\"",
+    ]);
+    assert_ne!(other.team.shepherd_starts[1], starts[1]);
+    // Target starts given: each target there.
+    let given = common::experiment(&[
+        "scenario.n_targets=2",
+        "scenario.target_starts=[[2.0, 3.0], [12.0, 1.0]]",
+        "controller.law=\"farthest\"",
+    ]);
+    let sheep = given.sheep_positions().unwrap();
+    assert_eq!((sheep[0], sheep[1]), ([2.0, 3.0], [12.0, 1.0]));
+}
