@@ -8,14 +8,11 @@ mod common;
 use std::sync::Arc;
 
 use shepherd::config::Experiment;
-use shepherd::control::{ControlInput, Controller, FarthestAssigned, Target, TeamInput};
+use shepherd::control::{ControlInput, Controller, Farthest, FarthestAssigned, Target, TeamInput};
 use shepherd::model::forces::{f_y, phi_a, phi_b};
 use shepherd::model::{ModelParams, Vec2};
-use shepherd::run::{run_experiment, EventKind, RunRequest, StopReason};
-
-fn sets(s: &[&str]) -> Vec<String> {
-    s.iter().map(|x| x.to_string()).collect()
-}
+use shepherd::observe::Trace;
+use shepherd::run::{run_experiment, EventKind, Limits, RunRequest, StopReason};
 
 /// Shepherds that move at fixed velocities, one each.
 #[derive(Debug)]
@@ -302,6 +299,66 @@ fn farthest_assigned_shares_the_targets_out_and_farthest_chases_one() {
     let a = FarthestAssigned::assignment(&team(&s[..8]));
     assert_eq!(a.len(), 4);
     assert!([0, 1, 2].iter().all(|k| a.contains(k)), "{a:?}");
+    // `farthest` puts every shepherd on the farthest target (1), `farthest_assigned` each on
+    // its assignment: their velocities are the one-target law's on those targets.
+    let s = [8.0, 1.0, 6.0, 1.0];
+    let t = team(&s[..]);
+    let law = Farthest {
+        c1: 2.0,
+        c2: 0.5,
+        c3: 1.0,
+    };
+    let mut out = [[0.0; 2]; 2];
+    law.control_team(&t, &mut out);
+    for (j, u) in out.iter().enumerate() {
+        assert_eq!(*u, law.control(&t.input_on(j, 1)), "farthest, shepherd {j}");
+    }
+    FarthestAssigned(law).control_team(&t, &mut out);
+    for (j, (u, k)) in out.iter().zip([1, 0]).enumerate() {
+        assert_eq!(
+            *u,
+            law.control(&t.input_on(j, k)),
+            "farthest_assigned, shepherd {j}"
+        );
+    }
+}
+
+#[test]
+fn a_switching_team_law_is_warned_of_unless_it_is_sampled() {
+    // farthest_assigned with three shepherds on two targets switches a shepherd between the
+    // targets as their distances cross; in continuous time it chatters there.
+    let base = [
+        "scenario.n_sheep=20",
+        "scenario.n_shepherds=3",
+        "scenario.n_targets=2",
+        "scenario.goals=[[-0.35, 0.0], [0.35, 0.0]]",
+        "controller.law=\"farthest_assigned\"",
+        "integrator.method=\"rkc\"",
+        "run.t_max=60.0",
+        "run.stop_radius=0.15",
+    ];
+    let switching = |w: &[String]| w.iter().any(|w| w.contains("controller.sample_period"));
+    let raw = common::experiment(&[&base[..], &["integrator.max_steps=200000"]].concat());
+    assert!(switching(&raw.warnings), "{:?}", raw.warnings);
+    // The warning is true: the steps collapse and the run ends at its step limit early.
+    let s = raw
+        .run(&mut Trace::default(), &Limits::default())
+        .expect("a run that ends at its step limit has a summary");
+    assert_eq!(s.stop_reason, StopReason::MaxSteps, "{:?}", s.failure);
+    assert!(s.t_end < 60.0);
+    // Sampled, no warning, and the run goes to its end in far fewer steps.
+    let sampled = common::experiment(&[&base[..], &["controller.sample_period=0.05"]].concat());
+    assert!(!switching(&sampled.warnings), "{:?}", sampled.warnings);
+    let (s, _) = common::run_experiment(&sampled);
+    assert_ne!(s.stop_reason, StopReason::MaxSteps, "{:?}", s.failure);
+    assert!(
+        s.stats.steps_accepted < 100_000,
+        "{}",
+        s.stats.steps_accepted
+    );
+    // One target: farthest_assigned is farthest, which does not switch.
+    let one = common::experiment(&[base[0], base[1], base[4], base[5]]);
+    assert!(!switching(&one.warnings), "{:?}", one.warnings);
 }
 
 #[test]
@@ -447,4 +504,36 @@ fn a_team_is_placed_as_documented_and_adding_shepherds_moves_no_sheep() {
     ]);
     let sheep = given.sheep_positions().unwrap();
     assert_eq!((sheep[0], sheep[1]), ([2.0, 3.0], [12.0, 1.0]));
+}
+
+#[test]
+fn a_sweep_varies_the_team_size_under_a_law_other_than_the_files() {
+    // The file's law is the default (lyapunov, which refuses M ≠ K); the sweep runs the
+    // baseline, so its cells of two and three shepherds are valid, and each task has its team.
+    let sets: Vec<String> = [
+        "sweep.n_sheep=[6]",
+        "sweep.seeds=[1, 2]",
+        "sweep.controllers=[\"farthest\"]",
+        "sweep.vary={\"scenario.n_shepherds\"=[1, 2, 3]}",
+        "run.t_max=2.0",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let def = shepherd::study::sweep::SweepDef::load(None, &sets).expect("valid sweep");
+    let teams: Vec<usize> = def
+        .tasks()
+        .iter()
+        .map(|t| def.experiment(t).unwrap().n_shepherds())
+        .collect();
+    assert_eq!(teams, [1, 1, 2, 2, 3, 3]);
+    // A law of the sweep that refuses a cell is still named.
+    let mut bad = sets.clone();
+    bad[2] = "sweep.controllers=[\"farthest\", \"lyapunov\"]".into();
+    let e = shepherd::study::sweep::SweepDef::load(None, &bad).unwrap_err();
+    assert!(
+        e.message.contains("scenario.n_shepherds = 2"),
+        "{}",
+        e.message
+    );
 }

@@ -526,6 +526,7 @@ impl Experiment {
         exp.warnings = keys::unused(&table, &exp.spec);
         exp.warnings
             .extend(team::warnings(&exp.team, exp.stop_radius));
+        exp.warnings.extend(exp.switching_warning()?);
         Ok(exp)
     }
 
@@ -729,6 +730,24 @@ impl Experiment {
         }
     }
 
+    /// The warning that the law switches ([`Controller::switching`]) and is applied in
+    /// continuous time (no `controller.sample_period`).
+    pub fn switching_warning(&self) -> Result<Option<String>, ConfigError> {
+        if self.spec.controller.sample_period.is_some() {
+            return Ok(None);
+        }
+        let c = self.controller()?;
+        Ok(c.switching(&self.law_context()).map(|what| {
+            format!(
+                "law {} switches {what} as distances cross; applied in continuous time it can \
+                 chatter on the switching surface (the steps collapse and the run ends at \
+                 integrator.max_steps): set controller.sample_period (e.g. 0.05) to hold it \
+                 between samples as a digital controller does",
+                c.name()
+            )
+        }))
+    }
+
     /// What the experiment's law is built for: the model, the sample period, the team's
     /// sizes.
     pub fn law_context(&self) -> LawContext {
@@ -736,13 +755,18 @@ impl Experiment {
             model: self.model,
             sample_period: self.spec.controller.sample_period,
             n_shepherds: self.n_shepherds(),
-            n_targets: self.team.targets.len(),
+            n_targets: self.n_targets(),
         }
     }
 
     /// Number of shepherds M.
     pub fn n_shepherds(&self) -> usize {
         self.team.shepherd_starts.len()
+    }
+
+    /// Number of target sheep K.
+    pub fn n_targets(&self) -> usize {
+        self.team.targets.len()
     }
 
     /// The index of the first target sheep (the only one of a one-target run).

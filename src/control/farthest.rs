@@ -19,7 +19,9 @@
 
 use std::sync::Arc;
 
-use super::{norm, ControlInput, Controller, Domain, FnLaw, Param, ParamValues, TeamInput};
+use super::{
+    norm, ControlInput, Controller, Domain, FnLaw, LawContext, Param, ParamValues, TeamInput,
+};
 use crate::model::Vec2;
 
 /// The farthest-agent baseline law.
@@ -43,15 +45,29 @@ impl Default for Farthest {
     }
 }
 
-/// The targets of `s` ranked farthest from their goals first (ties: by index).
-fn ranked(s: &TeamInput<'_>) -> Vec<usize> {
-    let dist = |k: usize| {
-        let (x, g) = (s.target_position(k), s.targets[k].goal);
-        norm([x[0] - g[0], x[1] - g[1]])
-    };
-    let mut order: Vec<usize> = (0..s.n_targets()).collect();
-    order.sort_by(|&a, &b| dist(b).total_cmp(&dist(a)).then(a.cmp(&b)));
-    order
+/// Target k's distance from its goal.
+fn from_goal(s: &TeamInput<'_>, k: usize) -> f64 {
+    let (x, g) = (s.target_position(k), s.targets[k].goal);
+    norm([x[0] - g[0], x[1] - g[1]])
+}
+
+/// The target farthest from its goal (ties: the first).
+fn farthest(s: &TeamInput<'_>) -> usize {
+    (1..s.n_targets()).fold(0, |best, k| {
+        if from_goal(s, k) > from_goal(s, best) {
+            k
+        } else {
+            best
+        }
+    })
+}
+
+/// Puts into `order` the targets of `s` ranked farthest from their goals first (ties: by
+/// index).
+fn rank_into(s: &TeamInput<'_>, order: &mut Vec<usize>) {
+    order.clear();
+    order.extend(0..s.n_targets());
+    order.sort_by(|&a, &b| from_goal(s, b).total_cmp(&from_goal(s, a)).then(a.cmp(&b)));
 }
 
 impl Farthest {
@@ -80,10 +96,14 @@ impl Controller for Farthest {
 
     /// Every shepherd on the target farthest from its goal.
     fn control_team(&self, s: &TeamInput<'_>, out: &mut [Vec2]) {
-        let k = ranked(s)[0];
+        let k = farthest(s);
         for (j, u) in out.iter_mut().enumerate() {
             *u = self.chase(&s.input_on(j, k));
         }
+    }
+
+    fn switching(&self, ctx: &LawContext) -> Option<String> {
+        (ctx.n_targets > 1).then(|| "which target the shepherds chase".to_string())
     }
 }
 
@@ -94,26 +114,39 @@ pub struct FarthestAssigned(pub Farthest);
 impl FarthestAssigned {
     /// Which target each shepherd chases at this instant (module doc).
     pub fn assignment(s: &TeamInput<'_>) -> Vec<usize> {
+        let (mut order, mut chase) = (Vec::new(), Vec::new());
+        Self::assign_into(s, &mut order, &mut chase);
+        chase
+    }
+
+    /// [`FarthestAssigned::assignment`] into `chase`, with `order` as scratch (the RHS calls
+    /// it with buffers it keeps, so that it allocates nothing).
+    fn assign_into(s: &TeamInput<'_>, order: &mut Vec<usize>, chase: &mut Vec<usize>) {
         let m = s.n_shepherds();
-        let order = ranked(s);
-        let mut chase = vec![usize::MAX; m];
+        rank_into(s, order);
+        chase.clear();
+        chase.resize(m, usize::MAX);
         for r in 0..m {
             let k = order[r % order.len()];
             let x = s.target_position(k);
+            let d = |j: usize| {
+                let y = s.shepherd(j);
+                norm([x[0] - y[0], x[1] - y[1]])
+            };
             let nearest = (0..m)
                 .filter(|&j| chase[j] == usize::MAX)
-                .min_by(|&a, &b| {
-                    let d = |j: usize| {
-                        let y = s.shepherd(j);
-                        norm([x[0] - y[0], x[1] - y[1]])
-                    };
-                    d(a).total_cmp(&d(b)).then(a.cmp(&b))
-                })
+                .min_by(|&a, &b| d(a).total_cmp(&d(b)).then(a.cmp(&b)))
                 .expect("a shepherd is left for each rank");
             chase[nearest] = k;
         }
-        chase
     }
+}
+
+thread_local! {
+    /// The ranking and the assignment of [`FarthestAssigned::control_team`], kept between
+    /// calls on this thread.
+    static SCRATCH: std::cell::RefCell<(Vec<usize>, Vec<usize>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
 }
 
 impl Controller for FarthestAssigned {
@@ -126,9 +159,17 @@ impl Controller for FarthestAssigned {
     }
 
     fn control_team(&self, s: &TeamInput<'_>, out: &mut [Vec2]) {
-        for (j, k) in Self::assignment(s).into_iter().enumerate() {
-            out[j] = self.0.chase(&s.input_on(j, k));
-        }
+        SCRATCH.with(|cell| {
+            let (order, chase) = &mut *cell.borrow_mut();
+            Self::assign_into(s, order, chase);
+            for (j, &k) in chase.iter().enumerate() {
+                out[j] = self.0.chase(&s.input_on(j, k));
+            }
+        });
+    }
+
+    fn switching(&self, ctx: &LawContext) -> Option<String> {
+        (ctx.n_targets > 1).then(|| "which target each shepherd chases".to_string())
     }
 }
 

@@ -255,6 +255,17 @@ pub trait Controller: Debug + Send + Sync {
         }
     }
 
+    /// What the law switches, if its velocity jumps as the state crosses a surface of its own
+    /// (which target a shepherd chases), for a team of `ctx`'s size; `None` (the default) for
+    /// a law continuous away from its singularities and its sliding surface. Integrated in
+    /// continuous time a switching rule can chatter: where the flow on both sides points at
+    /// the switching surface the state stays on it and every step crosses it, so the steps
+    /// collapse. The experiment warns of it unless `controller.sample_period` holds the
+    /// velocity between samples, as a digital controller would.
+    fn switching(&self, _ctx: &LawContext) -> Option<String> {
+        None
+    }
+
     /// A failure the law reports itself, once it has failed: a Python law keeps the exception
     /// it raised (`"ValueError: …"`) and returns NaN from then on. The run then stops as
     /// `controller_error` with this message instead of as the integrator's failure that the

@@ -35,5 +35,7 @@ pub use self::files::{recorders, Outputs, RunFiles};
 pub use self::mcap::McapRecorder;
 pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};
 pub use self::recover::{recover, Recovered};
-pub use self::rrd::{close, open_stream, overlay_layout, run_layout, Bounds, RrdRecorder, RrdSink};
+pub use self::rrd::{
+    close, lead_names, open_stream, overlay_layout, run_layout, Bounds, RrdRecorder, RrdSink,
+};
 pub use self::table::{Field, Table};

@@ -25,8 +25,9 @@ use rerun::{
     TextDocument, TextLog, TimeColumn, Transform3D,
 };
 
+pub use self::scene::lead_names;
 pub use self::scene::Bounds;
-use self::scene::{lead_names, Rows, Scene, SERIES};
+use self::scene::{Rows, Scene, SERIES};
 pub use self::views::{overlay_layout, run_layout};
 use super::partial::Partial;
 use crate::error::FileError;

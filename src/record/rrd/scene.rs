@@ -239,7 +239,7 @@ impl Lead {
 /// The leads' names, in the order of [`Scene::leads`]: the targets, then the shepherds. One
 /// target and one shepherd are `target` and `shepherd` (a one-shepherd run's entities, as
 /// they always were); a team's are `target_0`, … and `shepherd_0`, ….
-pub(super) fn lead_names(k: usize, m: usize) -> Vec<String> {
+pub fn lead_names(k: usize, m: usize) -> Vec<String> {
     if k == 1 && m == 1 {
         return vec!["target".into(), "shepherd".into()];
     }

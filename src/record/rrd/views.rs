@@ -75,8 +75,9 @@ pub fn run_layout(id: &str, bounds: &Bounds, leads: &[String]) -> Layout {
 
 /// The layout of several runs under `runs/<label>/` (a comparison): the targets' and
 /// shepherds' paths of every run overlaid on the first run's field, V and |x_T| of every run,
-/// and their events. Each run's entities are named, so the views show exactly the runs.
-pub fn overlay_layout(id: &str, labels: &[String], bounds: &Bounds) -> Layout {
+/// and their events. Each run's entities are named (`leads`: its targets' and shepherds', as
+/// [`lead_names`](super::lead_names) gives them), so the views show exactly the runs.
+pub fn overlay_layout(id: &str, labels: &[String], leads: &[String], bounds: &Bounds) -> Layout {
     let (x, y) = bounds.view_ranges();
     let per_run = |parts: &[&str]| -> Vec<String> {
         labels
@@ -84,13 +85,11 @@ pub fn overlay_layout(id: &str, labels: &[String], bounds: &Bounds) -> Layout {
             .flat_map(|l| parts.iter().map(move |p| format!("+ /runs/{l}/{p}")))
             .collect()
     };
-    let mut world = per_run(&[
-        "world/field",
-        "world/field/target",
-        "world/field/shepherd",
-        "world/field/trails/target/**",
-        "world/field/trails/shepherd/**",
-    ]);
+    let mut parts = vec!["world/field".to_string()];
+    parts.extend(leads.iter().map(|w| format!("world/field/{w}")));
+    parts.extend(leads.iter().map(|w| format!("world/field/trails/{w}/**")));
+    let parts: Vec<&str> = parts.iter().map(String::as_str).collect();
+    let mut world = per_run(&parts);
     if let Some(first) = labels.first() {
         world.push(format!("+ /runs/{first}/world/field/goal"));
         world.push(format!("+ /runs/{first}/world/field/grid/**"));

@@ -9,7 +9,9 @@ use crate::config::Experiment;
 use crate::error::Error;
 use crate::integrate::IntegratorSpec;
 use crate::observe::{Observer, SampleKind, Trace};
-use crate::record::{close, open_stream, overlay_layout, Bounds, Partial, RrdRecorder, RrdSink};
+use crate::record::{
+    close, lead_names, open_stream, overlay_layout, Bounds, Partial, RrdRecorder, RrdSink,
+};
 use crate::run::{simulate, Limits, Summary};
 use crate::study::ensemble::Ensemble;
 use crate::study::settle;
@@ -155,6 +157,8 @@ pub(super) struct Overlay {
     file: Partial,
     stream: rerun::RecordingStream,
     name: String,
+    /// The runs' targets' and shepherds' entity names (every run has the experiment's team).
+    leads: Vec<String>,
 }
 
 impl Overlay {
@@ -170,7 +174,13 @@ impl Overlay {
             "experiment",
             &rerun::TextDocument::new(exp.to_commented_toml()),
         );
-        Ok(Overlay { file, stream, name })
+        let leads = lead_names(exp.n_targets(), exp.n_shepherds());
+        Ok(Overlay {
+            file,
+            stream,
+            name,
+            leads,
+        })
     }
 
     /// A recorder of one run under `runs/<label>/`, drawn in its method's colour.
@@ -186,7 +196,7 @@ impl Overlay {
 
     /// Sends the layout (the runs `labels`, framed to `bounds`) and publishes the file.
     pub fn finish(self, labels: &[String], bounds: &Bounds) -> Result<PathBuf, Error> {
-        overlay_layout(&self.name, labels, bounds).send(&self.stream)?;
+        overlay_layout(&self.name, labels, &self.leads, bounds).send(&self.stream)?;
         close(&self.stream, &self.file)?;
         Ok(self.file.path().to_path_buf())
     }

@@ -285,7 +285,8 @@ impl SweepDef {
         let cells = if vary.is_empty() {
             vec![base.clone()]
         } else {
-            cell_experiments(&base, &vary)?
+            let law = (!controllers.contains(&base.law)).then(|| &controllers[0]);
+            cell_experiments(&base, &vary, law)?
         };
         let def = SweepDef {
             name: base.name.clone(),
@@ -530,10 +531,20 @@ fn toml_text(v: &toml::Value) -> String {
 }
 
 /// The base experiment with each cell's values set, each value checked on its own first
-/// (so a value of the wrong type is named with its key).
-fn cell_experiments(base: &Experiment, vary: &[Varied]) -> Result<Vec<Experiment>, ConfigError> {
+/// (so a value of the wrong type is named with its key). A cell is resolved with the base's
+/// law if the sweep runs it, else with the sweep's first law (`law`): the tasks run the
+/// sweep's laws, so a base law that refuses a cell (lyapunov, a team of M ≠ K) must not.
+fn cell_experiments(
+    base: &Experiment,
+    vary: &[Varied],
+    law: Option<&Law>,
+) -> Result<Vec<Experiment>, ConfigError> {
     let build = |values: &[(&str, &str)]| -> Result<Experiment, ConfigError> {
-        let sets: Vec<String> = values.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let mut sets: Vec<String> = law
+            .map(|l| format!("controller.law={:?}", l.as_str()))
+            .into_iter()
+            .collect();
+        sets.extend(values.iter().map(|(k, v)| format!("{k}={v}")));
         base.with_sets(&sets, "sweep.vary")
     };
     for v in vary {
