@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates the parameter studies in docs/ (docs/guide/studies.md, "Parameter studies"): the Fig. 2
 # campaign, the K1 × ℓ_y map of the proposed law, the baseline's gain grid, and Fig. 2 again
-# with each law at its best setting from those maps. About 3 minutes on 2 cores.
+# with each law at its best setting from those maps, and teams of the tuned baseline. About 7
+# minutes on 2 cores.
 #   scripts/docs-studies.sh [path/to/shepherd]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,4 +33,10 @@ run tuned-proposed experiments/fig2.toml --set model.K1=3.0 --set 'sweep.control
   tail -n +2 "$work/tuned-baseline/outcomes.csv"
   tail -n +2 "$work/tuned-proposed/outcomes.csv"
 } >docs/fig2-tuned-outcomes.csv
-echo "wrote docs/fig2*.{png,csv}, docs/k1-ly-map-*, docs/baseline-gains-*"
+# Teams of the tuned baseline on one target, and on two.
+run teams experiments/teams.toml
+cp "$work/teams/teams-success.png" docs/teams-success.png
+cp "$work/teams/outcomes.csv" docs/teams-outcomes.csv
+run two experiments/teams-two-targets.toml
+cp "$work/two/outcomes.csv" docs/teams-two-targets-outcomes.csv
+echo "wrote docs/fig2*.{png,csv}, docs/k1-ly-map-*, docs/baseline-gains-*, docs/teams-*"

@@ -41,6 +41,17 @@ pub struct Conditions {
     pub behind_target: bool,
 }
 
+/// Theorem 1's bound on γ1 for a team of `m` shepherds: M·γ1/ℓ_y < M_b, so γ1 < M_b·ℓ_y/M
+/// (M_b·ℓ_y for one, the paper's). Where f_y^max = γ1/ℓ_y, that is for ℓ_y ≤ 1.
+pub fn gamma1_bound(p: &ModelParams, m: usize) -> f64 {
+    let one = p.big_m_b * p.l_y;
+    if m == 1 {
+        one
+    } else {
+        one / m as f64
+    }
+}
+
 fn holds(b: bool) -> &'static str {
     if b {
         "holds"

@@ -30,7 +30,7 @@ const SHEPHERDS: [Rgb; 5] = [
     [148, 103, 189],
     [23, 190, 207],
     [20, 60, 120],
-    [127, 127, 127],
+    [40, 40, 40],
 ];
 
 /// The colour of target `k` of a team (target 0: [`TARGET`]).

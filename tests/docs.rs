@@ -92,6 +92,40 @@ fn the_key_reference_is_the_key_tables() {
 }
 
 #[test]
+fn every_built_in_law_is_named_where_the_laws_are_listed() {
+    // The key table's texts are written by hand: a law added to the registry must be added
+    // there (and to the guides that list the laws) too.
+    use shepherd::config::keys::{KEYS, SECTIONS};
+    let law_doc = KEYS
+        .iter()
+        .find(|k| k.path == "controller.law")
+        .unwrap()
+        .doc;
+    let section = SECTIONS.iter().find(|s| s.0 == "controller").unwrap().1;
+    let extending =
+        std::fs::read_to_string(Path::new(ROOT).join("docs/guide/extending.md")).unwrap();
+    for law in shepherd::control::builtin() {
+        let name = law.name().to_string();
+        let word = |text: &str| {
+            text.split(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .any(|w| w == name)
+        };
+        assert!(
+            word(law_doc),
+            "controller.law's doc does not name {name}: {law_doc}"
+        );
+        assert!(
+            word(section),
+            "[controller]'s doc does not name {name}: {section}"
+        );
+        assert!(
+            word(&extending),
+            "docs/guide/extending.md does not name {name}"
+        );
+    }
+}
+
+#[test]
 fn every_toml_block_of_the_guide_loads() {
     let dir = tempfile::tempdir().unwrap();
     let mut n = 0;

@@ -587,6 +587,19 @@ fn draw_lines<DB: DrawingBackend>(
             .map(|p| p.1)
             .chain(c.bars.iter().chain(&c.band).flat_map(|b| [b.0, b.1]))
     });
+    // Integer data (swarm sizes, team sizes) gets integer ticks only: no shepherd 2.5.
+    let integer_x = plot
+        .curves
+        .iter()
+        .flat_map(|c| &c.points)
+        .all(|p| p.0.fract() == 0.0);
+    let x_tick = |v: &f64| {
+        if integer_x && v.fract() != 0.0 {
+            String::new()
+        } else {
+            tick(*v)
+        }
+    };
     let (x0, x1) = range(xs, plot.log_x);
     let (y0, y1) = range(ys, plot.log_y);
     let mut builder = ChartBuilder::on(root);
@@ -602,7 +615,7 @@ fn draw_lines<DB: DrawingBackend>(
                 .configure_mesh()
                 .x_desc(plot.x_label.as_str())
                 .y_desc(plot.y_label.as_str())
-                .x_label_formatter(&|v: &f64| tick(*v))
+                .x_label_formatter(&x_tick)
                 .y_label_formatter(&|v: &f64| tick(*v))
                 .light_line_style(RGBColor(235, 235, 235))
                 .label_style(("sans-serif", 13))

@@ -13,7 +13,7 @@ use super::stats::{slid, v_rose, VRises};
 use super::sweep::{
     mean_curves, missing, outcomes, read_runs, run_sweep, Manifest, RunRecord, SweepDef,
 };
-use crate::conditions::Conditions;
+use crate::conditions::{gamma1_bound, Conditions};
 use crate::config::{ConfigError, Experiment, MAX_SHEEP};
 use crate::control::norm;
 use crate::error::Error;
@@ -258,10 +258,16 @@ fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunRes
         ));
     }
     // The measured margin: where, in γ1, the outcome of each threshold study first holds,
-    // against the theorem's bound γ1 = M_b·ℓ_y (f_y^max = γ1/ℓ_y = M_b).
-    let bound = exp.model.big_m_b * exp.model.l_y;
+    // against the theorem's bound for the study's team (γ1 = M_b·ℓ_y for one shepherd).
     for d in &o.threshold_dirs {
         let (def, records) = super::threshold::read_study(d)?;
+        let m = def.n_shepherds();
+        let bound = super::threshold::reference(&def).map_or(gamma1_bound(&exp.model, 1), |r| r.0);
+        let bound_text = if m == 1 {
+            format!("Theorem 1's bound is γ1 = M_b·ℓ_y = {bound}")
+        } else {
+            format!("Theorem 1's bound for M = {m} shepherds is γ1 = M_b·ℓ_y/M = {bound}")
+        };
         for size in super::threshold::by_size(&def, &records) {
             let (n, total, found) = (size.n_sheep, size.placements, &size.found);
             let above = size.verdicts[2];
@@ -296,7 +302,7 @@ fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunRes
                 )
             };
             numbers.push(format!(
-                "Measured margin ({}, N = {n}, tolerance {}): `{}` {measured}; Theorem 1's bound is γ1 = M_b·ℓ_y = {bound}.",
+                "Measured margin ({}, N = {n}, tolerance {}): `{}` {measured}; {bound_text}.",
                 d.display(),
                 def.tol,
                 def.until,

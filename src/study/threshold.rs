@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::ensemble::Ensemble;
+use crate::conditions::gamma1_bound;
 use crate::config::{keys, ConfigError, Experiment};
 use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::{Error, FileError};
@@ -235,6 +236,11 @@ const NOT_THRESHOLD: &[(&str, &str)] = &[
 ];
 
 impl ThresholdDef {
+    /// The number of shepherds of the study's experiment (1 where a folder does not say).
+    pub fn n_shepherds(&self) -> usize {
+        self.base.as_ref().map_or(1, |b| b.n_shepherds())
+    }
+
     /// A study of `key` over `range` on `base`, checked: the key exists and takes a number,
     /// the range is not empty (LO < HI) and positive for `log`, the tolerance and scan are sane,
     /// and a run can be built at both ends.
@@ -887,9 +893,10 @@ fn write_tables(
     Ok(files)
 }
 
-/// The reference value of a threshold where one is known: for γ1 and a collision, Theorem 1's
-/// bound γ1 = M_b·ℓ_y (f_y^max = γ1/ℓ_y < M_b is sufficient for no collision).
-pub fn reference(def: &ThresholdDef) -> Option<(f64, &'static str)> {
+/// The reference value of a threshold where one is known, with its label: for γ1 and a
+/// collision, Theorem 1's bound γ1 = M_b·ℓ_y (f_y^max = γ1/ℓ_y < M_b is sufficient for no
+/// collision), M_b·ℓ_y/M for a team of M ([`gamma1_bound`]).
+pub fn reference(def: &ThresholdDef) -> Option<(f64, String)> {
     let base = def.base.as_ref()?;
     let collision_like = matches!(
         def.until,
@@ -900,10 +907,13 @@ pub fn reference(def: &ThresholdDef) -> Option<(f64, &'static str)> {
                 ..
             }
     );
-    (def.key == "model.gamma1" && collision_like).then_some((
-        base.model.big_m_b * base.model.l_y,
-        "Theorem 1: γ1 = M_b·ℓ_y",
-    ))
+    let m = def.n_shepherds();
+    let label = if m == 1 {
+        "Theorem 1: γ1 = M_b·ℓ_y".to_string()
+    } else {
+        format!("Theorem 1 for M = {m} shepherds: γ1 = M_b·ℓ_y/M")
+    };
+    (def.key == "model.gamma1" && collision_like).then(|| (gamma1_bound(&base.model, m), label))
 }
 
 /// Where the strip plot puts a placement: against its seed for one size, else against N,
@@ -1083,17 +1093,37 @@ fn plot_thresholds(
             if counts.is_empty() { "" } else { ": " },
             counts.join(", ")
         ),
-        x_label: if strip.by_seed {
-            format!("placement (seed), N = {}", def.sizes[0])
-        } else {
-            "swarm size N".into()
-        },
+        x_label: format!(
+            "{}{}",
+            if strip.by_seed {
+                format!("placement (seed), N = {}", def.sizes[0])
+            } else {
+                "swarm size N".into()
+            },
+            team_label(def)
+        ),
         y_label: def.key.clone(),
         log_x: !strip.by_seed,
         log_y: def.log,
         curves,
     };
     Ok(plot::lines(stem, &plot)?)
+}
+
+/// The study's team for a plot's label (`, 4 shepherds, 4 targets`; nothing for one of each).
+fn team_label(def: &ThresholdDef) -> String {
+    match def.base.as_ref() {
+        Some(b) if b.n_shepherds() > 1 || b.n_targets() > 1 => {
+            let plural =
+                |k: usize, what: &str| format!("{k} {what}{}", if k == 1 { "" } else { "s" });
+            format!(
+                "; {}, {}",
+                plural(b.n_shepherds(), "shepherd"),
+                plural(b.n_targets(), "target")
+            )
+        }
+        _ => String::new(),
+    }
 }
 
 /// Records the runs at both ends of each found threshold's bracket in `brackets/`, named

@@ -225,7 +225,22 @@ impl SweepDef {
                 ));
             }
         }
-        let base = Experiment::resolve(spec, &source.stem, &source.base_dir)?;
+        // The base is resolved with its own law; where that law refuses it and the sweep does
+        // not run it (a team of M ≠ K under the default lyapunov, swept with the baseline),
+        // with the sweep's first law, which its tasks run.
+        let first = sweep
+            .controllers
+            .first()
+            .filter(|_| !sweep.controllers.contains(&spec.controller.law))
+            .cloned();
+        let base = match Experiment::resolve(spec.clone(), &source.stem, &source.base_dir) {
+            Ok(base) => base,
+            Err(e) => {
+                let Some(law) = first else { return Err(e) };
+                spec.controller.law = law;
+                Experiment::resolve(spec, &source.stem, &source.base_dir).map_err(|_| e)?
+            }
+        };
         SweepDef::new(base)
     }
 
