@@ -3,7 +3,8 @@
 //! Swarms are Section V's constants in two states: `placed`, the random non-overlapping
 //! placement (sparse: few pairs inside ℓ_b), and `herded`, the state a Section V run with the
 //! Lyapunov law reaches at t = 2 (the swarm contracted: nearly every pair inside ℓ_b), which
-//! is what an integrator meets for most of a run.
+//! is what an integrator meets for most of a run. `eval_farthest_m1`/`_m4`: the baseline's RHS
+//! with one shepherd and with a team of four.
 
 use std::hint::black_box;
 
@@ -58,6 +59,33 @@ fn rhs(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("eval", n), &n, |b, _| {
             b.iter(|| f.eval(0.0, black_box(&y), black_box(&mut dy)))
         });
+        // A team's RHS: the baseline law (one target) with M = 1 and M = 4 shepherds, so that
+        // the law's share is the same; M = 4 adds three shepherds' terms per sheep and the
+        // team's law input.
+        if n <= 200 {
+            for m in [1usize, 4] {
+                let team_exp = Experiment::load(
+                    None,
+                    &[
+                        format!("scenario.n_sheep={n}"),
+                        format!("scenario.side={side}"),
+                        "scenario.min_separation=0.3".into(),
+                        format!("scenario.n_shepherds={m}"),
+                        "controller.law=\"farthest\"".into(),
+                    ],
+                )
+                .and_then(|e| e.problem())
+                .expect("team experiment");
+                let ft = team_exp.rhs(Mode::Raw);
+                let yt = team_exp.initial.clone();
+                let mut dyt = vec![0.0; yt.len()];
+                g.bench_with_input(
+                    BenchmarkId::new(format!("eval_farthest_m{m}"), n),
+                    &n,
+                    |b, _| b.iter(|| ft.eval(0.0, black_box(&yt), black_box(&mut dyt))),
+                );
+            }
+        }
         if n <= 200 {
             let herd = Experiment::load(
                 Some(std::path::Path::new("experiments/section5.toml")),
