@@ -241,7 +241,7 @@ pub(super) fn interaction_on(
 }
 
 /// The whole pair loop of this CPU's kernel ([`kernel_name`]): adds Σ_{j≠i} φ_b(x_i − x_j)
-/// into (fx, fy), one thread, at any N (what [`Swarm::interactions`] runs below
+/// into (fx, fy), one thread, at any N (what [`Swarm::interactions`](crate::model::Swarm::interactions) runs below
 /// [`CHUNKED_FROM`]).
 pub fn pair_forces(xs: &[f64], ys: &[f64], fx: &mut [f64], fy: &mut [f64], l_b: f64, m_b: f64) {
     (kernel().pairs)(xs, ys, fx, fy, l_b, m_b)
@@ -394,7 +394,7 @@ mod avx512;
 
 /// The smallest pairwise distance between sheep, min_{i≠j} |x_i − x_j| (∞ for one sheep).
 /// Runs on the same kernel choice as the pair loop; the kernels agree to an ulp. A run takes
-/// it through [`Swarm::min_pair_distance`], on its threads.
+/// it through [`Swarm::min_pair_distance`](crate::model::Swarm::min_pair_distance), on its threads.
 pub fn min_pair_distance(xs: &[f64], ys: &[f64]) -> f64 {
     min_r2_rows(xs, ys, 0..xs.len()).sqrt()
 }

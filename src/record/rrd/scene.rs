@@ -236,7 +236,7 @@ impl Lead {
     }
 }
 
-/// The leads' names, in the order of [`Scene::leads`]: the targets, then the shepherds. One
+/// The leads' names, in the order of a scene's leads: the targets, then the shepherds. One
 /// target and one shepherd are `target` and `shepherd` (a one-shepherd run's entities, as
 /// they always were); a team's are `target_0`, … and `shepherd_0`, ….
 pub fn lead_names(k: usize, m: usize) -> Vec<String> {
