@@ -39,4 +39,6 @@ cp "$work/teams/teams-success.png" docs/teams-success.png
 cp "$work/teams/outcomes.csv" docs/teams-outcomes.csv
 run two experiments/teams-two-targets.toml
 cp "$work/two/outcomes.csv" docs/teams-two-targets-outcomes.csv
+run lyapunov-team experiments/teams-lyapunov.toml
+cp "$work/lyapunov-team/outcomes.csv" docs/teams-lyapunov-outcomes.csv
 echo "wrote docs/fig2*.{png,csv}, docs/k1-ly-map-*, docs/baseline-gains-*, docs/teams-*"
