@@ -126,6 +126,42 @@ fn every_built_in_law_is_named_where_the_laws_are_listed() {
 }
 
 #[test]
+fn a_keys_methods_are_the_methods_it_applies_to() {
+    // `integrator.h_max` applies to "dopri5, dop853 and rkc": the text names exactly the
+    // methods whose rule (`Method::takes_h_max`, …) says so.
+    use shepherd::config::keys::KEYS;
+    use shepherd::config::spec::ExperimentSpec;
+    use shepherd::integrate::Method;
+    let mut checked = 0;
+    for k in KEYS.iter().filter(|k| k.path.starts_with("integrator.")) {
+        let Some(a) = k.applies else { continue };
+        let named: Vec<Method> = Method::ALL
+            .iter()
+            .copied()
+            .filter(|m| {
+                a.by.split(|c: char| !c.is_alphanumeric())
+                    .any(|w| w == m.as_str())
+            })
+            .collect();
+        if named.is_empty() {
+            continue; // "the adaptive methods": a class, not a list
+        }
+        let applies: Vec<Method> = Method::ALL
+            .iter()
+            .copied()
+            .filter(|&m| {
+                let mut s = ExperimentSpec::default();
+                s.integrator.method = m;
+                (a.when)(&s)
+            })
+            .collect();
+        assert_eq!(named, applies, "{}: \"{}\"", k.path, a.by);
+        checked += 1;
+    }
+    assert!(checked >= 2, "h_max and stiffness_check name their methods");
+}
+
+#[test]
 fn every_toml_block_of_the_guide_loads() {
     let dir = tempfile::tempdir().unwrap();
     let mut n = 0;

@@ -3,8 +3,9 @@
 //! and the state located inside a step), a sheep pushed to the goal (the stop time and the
 //! located state) and two sheep relaxing to a collision distance (the collision time).
 //!
-//! Each method is held to the accuracy its settings promise ([`Method::bound`]); a new
-//! method is added to `METHODS` and is then checked on every problem.
+//! Each method is held to the accuracy its case in `METHODS` states for its settings (`smooth`,
+//! `event_time`, and its order where it has a fixed one); a new method is added to `METHODS`
+//! and is then checked on every problem.
 
 mod common;
 

@@ -183,11 +183,7 @@ fn a_full_disk_is_named_with_its_own_exit_code_and_leaves_no_final_file() {
     let dir = tempfile::tempdir().unwrap();
     let Some(disk) = TinyDisk::new(&dir.path().join("disk"), 160) else {
         eprintln!("skipped: mounting a tmpfs needs root");
-        assert_ne!(
-            std::env::var("CI").as_deref(),
-            Ok("true"),
-            "CI must be able to mount"
-        );
+        assert!(!common::on_ci(), "CI must be able to mount");
         return;
     };
     for only in ["--no-rrd", "--no-csv"] {

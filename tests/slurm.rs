@@ -41,7 +41,7 @@ fn a_job_array_and_its_merge_give_the_files_of_a_serial_run() {
     if !have_slurm() {
         // CI starts a cluster (.ci/slurm) and must not skip this.
         assert!(
-            std::env::var_os("CI").is_none(),
+            !common::on_ci(),
             "no Slurm cluster answers sinfo; CI runs .ci/slurm first"
         );
         eprintln!("skipped: no Slurm cluster (start one with .ci/slurm)");

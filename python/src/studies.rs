@@ -13,7 +13,7 @@ use crate::convert::overrides;
 use crate::experiment::PyExperiment;
 use crate::law::{clear_law_errors, take_law_error, PyController};
 use crate::threads::{detached, progress_mode, python_ensemble};
-use crate::{config_err, to_py, ConfigError};
+use crate::{config_err, to_py};
 
 /// Runs (or resumes) a sweep into `out`; returns the folder and the files written.
 #[pyfunction]
@@ -29,9 +29,7 @@ pub(crate) fn run_sweep(
     progress: Option<f64>,
     fresh: bool,
 ) -> PyResult<(String, Vec<String>, Vec<String>)> {
-    if jobs == Some(0) {
-        return Err(ConfigError::new_err("jobs must be at least 1"));
-    }
+    shepherd::study::check_jobs(jobs, "jobs").map_err(|e| config_err(py, e))?;
     let sets = overrides(set)?;
     let def = sweep::SweepDef::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
     let out = out.unwrap_or_else(|| def.base.out_dir.join(&def.name));
@@ -91,9 +89,7 @@ pub(crate) fn run_compare(
     progress: Option<f64>,
 ) -> PyResult<(String, Vec<String>, String)> {
     let cerr = |e| config_err(py, e);
-    if jobs == Some(0) {
-        return Err(ConfigError::new_err("jobs must be at least 1"));
-    }
+    shepherd::study::check_jobs(jobs, "jobs").map_err(cerr)?;
     let given = match controller {
         None => None,
         Some(c) => Some(Arc::new(PyController::from_py(&c)?)),
@@ -131,7 +127,7 @@ pub(crate) fn run_compare(
     }
     grid.reference = reference;
     let (points, reference) = grid.points(&exp).map_err(cerr)?;
-    let out = out.unwrap_or_else(|| exp.out_dir.join(format!("compare-{}", exp.name)));
+    let out = out.unwrap_or_else(|| compare::default_dir(&exp));
     let opts = compare::CompareOptions {
         grid: points,
         reference,

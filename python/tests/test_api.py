@@ -340,31 +340,41 @@ def test_ctrl_c_stops_the_run_with_its_files_finished(in_tmp):
 
 
 def test_two_threads_run_in_parallel_with_the_gil_released():
-    # Runs of some 0.2 s each (N = 50), so that the ticks below are many if the GIL is free
-    # and at most a couple if a run held it throughout.
+    # Two runs on two threads, each with a Python law that notes the time of every call it
+    # gets: the runs overlap in time (each has calls while the other is under way), which
+    # they could not if a run held the GIL from start to end. N = 50: the Rust RHS is most
+    # of the work, the law's call the only part that takes the GIL.
     exps = [
-        shepherd.load(set={"scenario.seed": s, "scenario.n_sheep": 50, "run.t_max": 30.0,
-                           "controller.law": "farthest"})
+        shepherd.load(set={"scenario.seed": s, "scenario.n_sheep": 50, "run.t_max": 30.0})
         for s in (1, 2)
     ]
-    alone = [e.run(states=False).summary for e in exps]
+    calls = [[], []]
+
+    def law_of(i):
+        def behind(x_T, y, w_T, xdot_T):
+            calls[i].append(time.monotonic())
+            return 2.0 * (x_T * (1.0 + 1.0 / np.hypot(*x_T)) - y)
+        return behind
+
+    alone = [e.run(states=False, controller=law_of(i)).summary for i, e in enumerate(exps)]
+    calls = [[], []]
     results = [None, None]
-    ticks = []
 
     def work(i):
-        results[i] = exps[i].run(states=False).summary
+        results[i] = exps[i].run(states=False, controller=law_of(i)).summary
 
     threads = [threading.Thread(target=work, args=(i,)) for i in (0, 1)]
     for t in threads:
         t.start()
-    # This thread keeps running Python while both runs are under way: the GIL is free.
-    while any(t.is_alive() for t in threads):
-        ticks.append(time.monotonic())
-        time.sleep(0.001)
     for t in threads:
         t.join()
     assert [without_wall(r) for r in results] == [without_wall(s) for s in alone]
-    assert len(ticks) >= 10
+    (a0, a1), (b0, b1) = [(c[0], c[-1]) for c in calls]
+    # Each run has law calls inside the other's span, on both sides of its own middle.
+    assert max(a0, b0) < min(a1, b1), (a0, a1, b0, b1)
+    overlap = min(a1, b1) - max(a0, b0)
+    inside = [sum(1 for t in c if max(a0, b0) <= t <= min(a1, b1)) for c in calls]
+    assert min(inside) >= 100, (overlap, inside, [len(c) for c in calls])
 
 
 def test_a_sweep_from_python_writes_the_command_lines_folder_byte_for_byte(in_tmp, cli):

@@ -73,13 +73,10 @@ fn adaptive(s: &ExperimentSpec) -> bool {
     !fixed_step(s)
 }
 fn bounded_step(s: &ExperimentSpec) -> bool {
-    matches!(
-        s.integrator.method,
-        Method::Dopri5 | Method::Dop853 | Method::Rkc
-    )
+    s.integrator.method.takes_h_max()
 }
 fn dormand_prince(s: &ExperimentSpec) -> bool {
-    matches!(s.integrator.method, Method::Dopri5 | Method::Dop853)
+    s.integrator.method.has_stiffness_check()
 }
 /// The placement a scenario uses: csv if a file is given and none is named.
 pub(crate) fn placement(s: &ExperimentSpec) -> PlacementKind {

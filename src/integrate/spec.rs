@@ -26,9 +26,31 @@ named_enum! {
 }
 
 impl Method {
+    // Each rule below matches every method by name (no `_` arm): a new method does not compile
+    // until it says how each applies to it.
+
     /// Whether the method takes a fixed step `dt` (else it chooses its steps to tolerances).
     pub fn is_fixed_step(&self) -> bool {
-        matches!(self, Method::Euler | Method::Rk4)
+        match self {
+            Method::Euler | Method::Rk4 => true,
+            Method::Dopri5 | Method::Dop853 | Method::Bdf | Method::Rkc => false,
+        }
+    }
+
+    /// Whether `integrator.h_max` bounds the method's steps.
+    pub fn takes_h_max(&self) -> bool {
+        match self {
+            Method::Dopri5 | Method::Dop853 | Method::Rkc => true,
+            Method::Euler | Method::Rk4 | Method::Bdf => false,
+        }
+    }
+
+    /// Whether the method has `integrator.stiffness_check` (ode_solvers' stiffness test).
+    pub fn has_stiffness_check(&self) -> bool {
+        match self {
+            Method::Dopri5 | Method::Dop853 => true,
+            Method::Euler | Method::Rk4 | Method::Bdf | Method::Rkc => false,
+        }
     }
 
     /// The method at one setting: the step `dt` of a fixed-step method, or the tolerance of an
@@ -45,7 +67,9 @@ impl Method {
         match self {
             Method::Euler => IntegratorSpec::Euler { dt: setting },
             Method::Rk4 => IntegratorSpec::Rk4 { dt: setting },
-            _ => self.adaptive(o).expect("an adaptive method"),
+            Method::Dopri5 | Method::Dop853 | Method::Bdf | Method::Rkc => {
+                self.adaptive(o).expect("an adaptive method")
+            }
         }
     }
 
@@ -151,7 +175,10 @@ impl IntegratorSpec {
     pub fn setting(&self) -> f64 {
         match self {
             IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } => *dt,
-            _ => self.adaptive().map_or(f64::NAN, |o| o.rtol),
+            IntegratorSpec::Dopri5(o)
+            | IntegratorSpec::Dop853(o)
+            | IntegratorSpec::Bdf(o)
+            | IntegratorSpec::Rkc(o) => o.rtol,
         }
     }
 

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
-use crate::error::Error;
+use crate::error::{ConfigError, Error};
 use crate::observe::{clock, progress_line, ProgressMode};
 use crate::run::Limits;
 
@@ -55,6 +55,15 @@ pub struct Ran {
     pub done: usize,
     /// Whether the interrupt stopped it before every task was done.
     pub interrupted: bool,
+}
+
+/// The number of worker threads a study may be given: at least one (`None`: every core). The
+/// message names the option as the caller spells it (`--jobs`, `jobs`).
+pub fn check_jobs(jobs: Option<usize>, option: &str) -> Result<(), ConfigError> {
+    if jobs == Some(0) {
+        return Err(ConfigError::new(format!("{option} must be at least 1")));
+    }
+    Ok(())
 }
 
 impl Ensemble {

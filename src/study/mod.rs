@@ -40,7 +40,7 @@ pub mod stats;
 pub mod sweep;
 pub mod threshold;
 
-pub use ensemble::{Ensemble, WorkerScope};
+pub use ensemble::{check_jobs, Ensemble, WorkerScope};
 
 /// The most runs one study may ask for (placements × sizes × laws × varied values): ten
 /// million, a month of one core at a quarter second each. A study holds its task list in

@@ -114,6 +114,13 @@ pub fn listing(dir: &std::path::Path) -> Vec<String> {
     v
 }
 
+/// Whether the tests run in CI (`CI` set to anything but empty, `0` or `false`, as CI services
+/// set it): tests that skip on a machine without a capability refuse to skip there.
+pub fn on_ci() -> bool {
+    std::env::var("CI")
+        .is_ok_and(|v| !matches!(v.trim().to_ascii_lowercase().as_str(), "" | "0" | "false"))
+}
+
 /// The default experiment with overrides.
 pub fn experiment(sets: &[&str]) -> Experiment {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();

@@ -8,7 +8,7 @@ use clap::{Args, Parser, Subcommand};
 use shepherd::config::{ConfigError, DynamicsChoice, Law, Override};
 use shepherd::integrate::Method;
 use shepherd::observe::ProgressMode;
-use shepherd::study::compare::Norm;
+use shepherd::study::compare::{self, Norm};
 
 /// A value parser from the choice enums' own `FromStr` (its refusal lists the choices).
 fn named<T: std::str::FromStr<Err = ConfigError>>(s: &str) -> Result<T, ConfigError> {
@@ -41,6 +41,27 @@ fn law_help() -> String {
 fn all_methods() -> &'static str {
     static ALL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     ALL.get_or_init(|| method_names(","))
+}
+
+/// A list of compare's default grid (`CompareGrid::default()`, the library's, which Python's
+/// `compare` uses too), as the flag takes it.
+fn grid_default(pick: fn(&compare::CompareGrid) -> &[f64]) -> String {
+    let grid = compare::CompareGrid::default();
+    pick(&grid)
+        .iter()
+        .map(|v| format!("{v:e}"))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+fn default_dts() -> &'static str {
+    static DTS: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    DTS.get_or_init(|| grid_default(|g| &g.dts))
+}
+
+fn default_tols() -> &'static str {
+    static TOLS: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    TOLS.get_or_init(|| grid_default(|g| &g.tols))
 }
 
 /// `--integrators`: a method, refused as an unknown integrator.
@@ -329,7 +350,7 @@ pub struct CompareArgs {
     #[arg(
         long = "dts",
         value_delimiter = ',',
-        default_value = "1e-3,5e-4,2.5e-4,1.25e-4",
+        default_value = default_dts(),
         allow_hyphen_values = true
     )]
     pub dts: Vec<f64>,
@@ -337,14 +358,14 @@ pub struct CompareArgs {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "1e-4,1e-6,1e-8",
+        default_value = default_tols(),
         allow_hyphen_values = true
     )]
     pub tol: Vec<f64>,
     /// atol = tol × this factor.
     #[arg(
         long = "atol-factor",
-        default_value_t = 1e-2,
+        default_value_t = compare::CompareGrid::default().atol_factor,
         allow_hyphen_values = true
     )]
     pub atol_factor: f64,

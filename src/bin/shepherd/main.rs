@@ -36,9 +36,7 @@ fn interrupt_flag() -> Arc<AtomicBool> {
 }
 
 fn ensemble(jobs: Option<usize>) -> Result<Ensemble, Error> {
-    if jobs == Some(0) {
-        return Err(ConfigError::new("--jobs must be at least 1").into());
-    }
+    shepherd::study::check_jobs(jobs, "--jobs")?;
     Ok(Ensemble::new(jobs, interrupt_flag()))
 }
 
@@ -367,7 +365,7 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
         .exp
         .out
         .clone()
-        .unwrap_or_else(|| exp.out_dir.join(format!("compare-{}", exp.name)));
+        .unwrap_or_else(|| compare::default_dir(&exp));
     let seeds = a
         .seeds
         .as_deref()

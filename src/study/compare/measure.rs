@@ -164,7 +164,7 @@ pub(super) struct Overlay {
 impl Overlay {
     pub fn open(exp: &Experiment, out: &Path) -> Result<Overlay, Error> {
         let file = Partial::create_held(&out.join("compare.rrd"))?.0;
-        let name = format!("compare-{}", exp.name);
+        let name = super::study_name(exp);
         let sink = RrdSink {
             file: Some(file.partial().to_path_buf()),
             viewer: None,

@@ -314,6 +314,17 @@ pub struct Comparison {
     pub files: Vec<PathBuf>,
 }
 
+/// The name of an experiment's comparison: its folder under the experiment's output folder
+/// (`recordings/compare-fig1a`, where `--out` does not name another) and its recording.
+pub fn study_name(exp: &Experiment) -> String {
+    format!("compare-{}", exp.name)
+}
+
+/// The folder a comparison of `exp` writes into when none is given.
+pub fn default_dir(exp: &Experiment) -> std::path::PathBuf {
+    exp.out_dir.join(study_name(exp))
+}
+
 /// Runs the comparison on `ensemble` and writes `results.csv`, `results-by-seed.csv`,
 /// `recommendation.csv`, the work-precision diagram and `compare.rrd`.
 pub fn compare(

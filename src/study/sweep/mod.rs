@@ -37,7 +37,7 @@ pub use def::{
     cell_label, cell_values, parse_shard, Manifest, Status, SweepDef, Task, Varied, DEFAULT_SWEEP,
 };
 pub use outcome::{by_group, outcomes, reached, Coverage, Group, Outcome};
-pub(crate) use store::read_jsonl;
+pub use store::read_jsonl;
 pub use store::{canonical, read_runs, record_line, RunLog, RunRecord};
 
 use super::ensemble::Ensemble;

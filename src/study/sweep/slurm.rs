@@ -94,9 +94,7 @@ pub fn script(j: &SlurmJob<'_>) -> Result<String, ConfigError> {
             o.shards, j.tasks, j.tasks
         )));
     }
-    if o.cpus == 0 {
-        return Err(ConfigError::new("--jobs must be at least 1"));
-    }
+    crate::study::check_jobs(Some(o.cpus), "--jobs")?;
     let mut args: Vec<String> = Vec::new();
     if let Some(f) = j.sweep {
         args.push(path(f));

@@ -35,7 +35,7 @@ pub fn read_runs(path: &Path) -> Result<(Vec<RunRecord>, u64), ConfigError> {
 /// Reads a log of one JSON record per line, as a study appends it: a torn last line (a kill
 /// in mid-write) is dropped, a second record of the same `key` ignored. Returns the records
 /// and the byte length of the intact part (where appending resumes). A missing file is empty.
-pub(crate) fn read_jsonl<T: DeserializeOwned, K: Ord>(
+pub fn read_jsonl<T: DeserializeOwned, K: Ord>(
     path: &Path,
     what: &str,
     key: impl Fn(&T) -> K,

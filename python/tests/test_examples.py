@@ -1,5 +1,5 @@
-"""The guide's "From Python" example (docs/guide/python.md) runs as written, and does what its
-text says."""
+"""The documents' Python examples run as written and do what their text says: the guide's
+"From Python" example (docs/guide/python.md) and the README's snippet."""
 
 import pathlib
 import re
@@ -15,7 +15,7 @@ def python_example() -> str:
     return blocks[0]
 
 
-def test_the_readme_example_runs(in_tmp, capsys):
+def test_the_python_guides_example_runs(in_tmp, capsys):
     namespace: dict = {}
     exec(compile(python_example(), "docs/guide/python.md", "exec"), namespace)
     out = capsys.readouterr().out.splitlines()
