@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
@@ -13,7 +12,7 @@ use shepherd::control::Controller;
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, Keep, Limits, RunRequest};
 
-use crate::convert::overrides;
+use crate::convert::{overrides, trace_arrays};
 use crate::law::PyController;
 use crate::threads::{detached, progress_mode};
 use crate::{config_err, to_py};
@@ -137,67 +136,10 @@ impl PyExperiment {
         let summary = serde_json::to_string(&r.summary).expect("a summary serialises");
         let failure = r.summary.failure_error().map(|e| e.to_string());
         let files = PyList::new(py, r.files.iter().map(|p| p.display().to_string()))?;
-        let arrays = PyDict::new(py);
-        if let Some(trace) = &r.trace {
-            let t: Vec<f64> = trace.samples.iter().map(|s| s.t).collect();
-            let s = t.len();
-            arrays.set_item("t", PyArray1::from_vec(py, t))?;
-            let col = |f: &dyn Fn(&shepherd::observe::TracePoint) -> f64| {
-                trace.samples.iter().map(f).collect::<Vec<f64>>()
-            };
-            arrays.set_item("V", PyArray1::from_vec(py, col(&|p| p.v)))?;
-            arrays.set_item(
-                "target_distance",
-                PyArray1::from_vec(py, col(&|p| p.target_distance)),
-            )?;
-            arrays.set_item(
-                "tracking_error",
-                PyArray1::from_vec(py, col(&|p| p.tracking_error)),
-            )?;
-            arrays.set_item(
-                "min_pair_distance",
-                PyArray1::from_vec(py, col(&|p| p.min_pair_distance)),
-            )?;
-            arrays.set_item(
-                "sliding",
-                PyArray1::from_vec(
-                    py,
-                    trace
-                        .samples
-                        .iter()
-                        .map(|p| p.mode == shepherd::Mode::Sliding)
-                        .collect::<Vec<bool>>(),
-                ),
-            )?;
-            if !trace.states.is_empty() {
-                // The layout says where everyone is in a state (no indexing by hand here).
-                let l = shepherd::model::Layout::team(exp.n_sheep(), exp.n_shepherds());
-                let targets: Vec<usize> = exp.team.targets.iter().map(|t| t.index).collect();
-                let (n, m, k) = (l.n, l.m, targets.len());
-                let mut sheep = Vec::with_capacity(s * n * 2);
-                let mut tgt = Vec::with_capacity(s * k * 2);
-                let mut shp = Vec::with_capacity(s * m * 2);
-                for st in &trace.states {
-                    for i in 0..n {
-                        sheep.extend(l.sheep(st, i));
-                    }
-                    for &i in &targets {
-                        tgt.extend(l.sheep(st, i));
-                    }
-                    shp.extend_from_slice(l.shepherds(st));
-                }
-                // `target` and `shepherd`, (S, 2): the first target's and shepherd's (the one's).
-                let first = |v: &[f64], per: usize| -> Vec<f64> {
-                    v.chunks(2 * per).flat_map(|c| [c[0], c[1]]).collect()
-                };
-                let (tgt0, shp0) = (first(&tgt, k), first(&shp, m));
-                arrays.set_item("sheep", PyArray1::from_vec(py, sheep).reshape([s, n, 2])?)?;
-                arrays.set_item("target", PyArray1::from_vec(py, tgt0).reshape([s, 2])?)?;
-                arrays.set_item("shepherd", PyArray1::from_vec(py, shp0).reshape([s, 2])?)?;
-                arrays.set_item("targets", PyArray1::from_vec(py, tgt).reshape([s, k, 2])?)?;
-                arrays.set_item("shepherds", PyArray1::from_vec(py, shp).reshape([s, m, 2])?)?;
-            }
-        }
+        let arrays = match &r.trace {
+            Some(trace) => trace_arrays(py, exp, trace)?,
+            None => PyDict::new(py),
+        };
         PyTuple::new(
             py,
             [

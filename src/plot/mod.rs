@@ -571,6 +571,75 @@ fn band_outline(c: &Curve, log_x: bool, log_y: bool) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// One curve of a line plot on `chart`: its line (solid, dashed or dotted), points or bars, its
+/// legend entry, its markers and its spread bars; what a log axis cannot show is left out.
+fn draw_curve<DB: DrawingBackend, X, Y>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    c: &Curve,
+    log_x: bool,
+    log_y: bool,
+) -> DrawResult<DB>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let color = rgb(c.color);
+    let pts: Vec<(f64, f64)> = c
+        .points
+        .iter()
+        .copied()
+        .filter(|&(x, y)| drawable(x, y, log_x, log_y))
+        .collect();
+    let style = color.stroke_width(2);
+    // (dash, gap) in pixels along the curve, and in the legend's short sample.
+    let pattern = match c.dash {
+        Dash::Solid | Dash::Points | Dash::Bars => None,
+        Dash::Dashed => Some(((8, 5), (5, 3))),
+        Dash::Dotted => Some(((2, 4), (2, 3))),
+    };
+    if c.dash == Dash::Bars {
+        // The legend's sample is a short bar; the bars are drawn below.
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+            .label(c.label.as_str())
+            .legend(move |(x, y)| {
+                PathElement::new([(x + 11, y - 6), (x + 11, y + 6)], color.stroke_width(4))
+            });
+    } else if c.dash == Dash::Points {
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?
+            .label(c.label.as_str())
+            .legend(move |(x, y)| Circle::new((x + 11, y), 3, color.filled()));
+    } else if let Some(((on, off), (lon, loff))) = pattern {
+        chart
+            .draw_series(DashedLineSeries::new(pts.clone(), on, off, style))?
+            .label(c.label.as_str())
+            .legend(move |(x, y)| {
+                plotters::element::DashedPathElement::new([(x, y), (x + 22, y)], lon, loff, style)
+            });
+    } else {
+        chart
+            .draw_series(LineSeries::new(pts.clone(), style))?
+            .label(c.label.as_str())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 22, y)], style));
+    }
+    if c.markers {
+        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+    }
+    let ok = |v: f64| v.is_finite() && (!log_y || v > 0.0);
+    let width = if c.dash == Dash::Bars { 4 } else { 1 };
+    let bars = c
+        .points
+        .iter()
+        .zip(&c.bars)
+        .filter(|&(&(x, _), &(lo, hi))| x.is_finite() && ok(lo) && ok(hi) && (!log_x || x > 0.0))
+        .map(|(&(x, _), &(lo, hi))| {
+            PathElement::new([(x, lo), (x, hi)], color.stroke_width(width))
+        });
+    chart.draw_series(bars)?;
+    Ok(())
+}
+
 fn draw_lines<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     plot: &LinePlot,
@@ -632,69 +701,7 @@ fn draw_lines<DB: DrawingBackend>(
                 }
             }
             for c in &plot.curves {
-                let color = rgb(c.color);
-                let pts: Vec<(f64, f64)> = c
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|&(x, y)| drawable(x, y, plot.log_x, plot.log_y))
-                    .collect();
-                let style = color.stroke_width(2);
-                // (dash, gap) in pixels along the curve, and in the legend's short sample.
-                let pattern = match c.dash {
-                    Dash::Solid | Dash::Points | Dash::Bars => None,
-                    Dash::Dashed => Some(((8, 5), (5, 3))),
-                    Dash::Dotted => Some(((2, 4), (2, 3))),
-                };
-                if c.dash == Dash::Bars {
-                    // The legend's sample is a short bar; the bars are drawn below.
-                    chart
-                        .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
-                        .label(c.label.as_str())
-                        .legend(move |(x, y)| {
-                            PathElement::new(
-                                [(x + 11, y - 6), (x + 11, y + 6)],
-                                color.stroke_width(4),
-                            )
-                        });
-                } else if c.dash == Dash::Points {
-                    chart
-                        .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?
-                        .label(c.label.as_str())
-                        .legend(move |(x, y)| Circle::new((x + 11, y), 3, color.filled()));
-                } else if let Some(((on, off), (lon, loff))) = pattern {
-                    chart
-                        .draw_series(DashedLineSeries::new(pts.clone(), on, off, style))?
-                        .label(c.label.as_str())
-                        .legend(move |(x, y)| {
-                            plotters::element::DashedPathElement::new(
-                                [(x, y), (x + 22, y)],
-                                lon,
-                                loff,
-                                style,
-                            )
-                        });
-                } else {
-                    chart
-                        .draw_series(LineSeries::new(pts.clone(), style))?
-                        .label(c.label.as_str())
-                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 22, y)], style));
-                }
-                if c.markers {
-                    chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
-                }
-                let ok = |v: f64| v.is_finite() && (!plot.log_y || v > 0.0);
-                let width = if c.dash == Dash::Bars { 4 } else { 1 };
-                let bars = c
-                    .points
-                    .iter()
-                    .zip(&c.bars)
-                    .filter_map(|(&(x, _), &(lo, hi))| {
-                        (x.is_finite() && ok(lo) && ok(hi) && (!plot.log_x || x > 0.0)).then(|| {
-                            PathElement::new([(x, lo), (x, hi)], color.stroke_width(width))
-                        })
-                    });
-                chart.draw_series(bars)?;
+                draw_curve(&mut chart, c, plot.log_x, plot.log_y)?;
             }
             chart
                 .configure_series_labels()

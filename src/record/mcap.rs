@@ -24,6 +24,7 @@ use mcap::records::MessageHeader;
 use mcap::{Compression, McapError, MessageStream, WriteOptions, Writer};
 
 use super::partial::Partial;
+use super::rrd::lead_names;
 use crate::error::{ConfigError, Error, FileError};
 
 use crate::observe::{Event, ObserveError, Observer, RunMeta, Sample, Summary};
@@ -117,6 +118,8 @@ pub struct McapRecorder {
     grey: String,
     /// The targets', then the shepherds' (one of each: red and blue).
     colors: Vec<String>,
+    /// The targets', then the shepherds' entity ids ([`lead_names`], as in the .rrd).
+    leads: Vec<String>,
 }
 
 /// A writer error, as a file error when it is one (a full disk is then named as such).
@@ -200,6 +203,7 @@ impl McapRecorder {
             spheres: String::new(),
             grey: rgba(crate::style::SHEEP),
             colors: Vec::new(),
+            leads: Vec::new(),
         }
     }
 
@@ -256,11 +260,146 @@ impl McapRecorder {
     }
 }
 
+impl McapRecorder {
+    /// The `/scene` message of a sample into `out`: the sheep, one entity per target and per
+    /// shepherd, and (the first time) the goals.
+    fn scene_json(&mut self, s: &Sample<'_>, stamp: &str, out: &mut String, spheres: &mut String) {
+        let l = s.layout;
+        let (xs, ys) = (l.xs(s.state), l.ys(s.state));
+        spheres.clear();
+        out.push_str("{\"deletions\":[],\"entities\":[");
+        let targets = &self.targets;
+        for i in (0..self.n).filter(|&i| !targets.iter().any(|t| t.index == i)) {
+            if !spheres.is_empty() {
+                spheres.push(',');
+            }
+            Self::sphere(spheres, xs[i], ys[i], 0.3, &self.grey);
+        }
+        Self::entity(out, stamp, "sheep", spheres, "");
+        let k = self.targets.len();
+        for (w, id) in self.leads.iter().enumerate() {
+            out.push(',');
+            spheres.clear();
+            let p = if w < k {
+                let i = self.targets[w].index;
+                [xs[i], ys[i]]
+            } else {
+                l.shepherd_at(s.state, w - k)
+            };
+            Self::sphere(spheres, p[0], p[1], 0.45, &self.colors[w]);
+            Self::entity(out, stamp, id, spheres, "");
+        }
+        if !self.goal_sent {
+            // Entities persist until replaced: the goals are sent once.
+            self.goal_sent = true;
+            out.push(',');
+            self.goals_json(stamp, out, spheres);
+        }
+        out.push_str("]}");
+    }
+
+    /// The goals' entity into `out`: each distinct goal a sphere and its stop circle.
+    fn goals_json(&self, stamp: &str, out: &mut String, spheres: &mut String) {
+        let green = rgba([44, 160, 44]);
+        let mut goals: Vec<[f64; 2]> = Vec::new();
+        for t in &self.targets {
+            if !goals.contains(&t.goal) {
+                goals.push(t.goal);
+            }
+        }
+        let mut circles = String::new();
+        spheres.clear();
+        for (c, g) in goals.iter().enumerate() {
+            if c > 0 {
+                circles.push(',');
+                spheres.push(',');
+            }
+            let _ = write!(
+                circles,
+                "{{\"type\":1,\"pose\":{{\"position\":{{\"x\":{},\"y\":{},\"z\":0}},{IDENTITY}}},\
+                 \"thickness\":0.03,\"scale_invariant\":false,\"points\":[",
+                g[0], g[1]
+            );
+            for k in 0..64 {
+                let a = k as f64 / 64.0 * std::f64::consts::TAU;
+                if k > 0 {
+                    circles.push(',');
+                }
+                let _ = write!(
+                    circles,
+                    "{{\"x\":{},\"y\":{},\"z\":0}}",
+                    self.stop_radius * a.cos(),
+                    self.stop_radius * a.sin()
+                );
+            }
+            let _ = write!(
+                circles,
+                "],\"color\":{green},\"colors\":[],\"indices\":[]}}"
+            );
+            Self::sphere(spheres, g[0], g[1], 0.15, &green);
+        }
+        Self::entity(out, stamp, "goal", spheres, &circles);
+    }
+}
+
+/// A mode as the metrics write it.
+fn mode_name(m: crate::problem::Mode) -> &'static str {
+    match m {
+        crate::problem::Mode::Raw => "raw",
+        crate::problem::Mode::Sliding => "sliding",
+    }
+}
+
+/// The `/metrics` message of a sample into `out`.
+fn metrics_json(s: &Sample<'_>, stamp: &str, out: &mut String) {
+    // The fastest shepherd's speed (the one's, with one).
+    let speed = s
+        .shepherd_velocities
+        .iter()
+        .map(|u| u[0].hypot(u[1]))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let _ = write!(out, "{{\"timestamp\":{stamp},\"t\":");
+    num(out, s.t);
+    let _ = write!(out, ",\"step\":{},\"V\":", s.step);
+    num(out, s.v);
+    out.push_str(",\"min_pair_distance\":");
+    num(out, s.min_pair_distance);
+    out.push_str(",\"target_distance\":");
+    num(out, s.target_distance);
+    out.push_str(",\"tracking_error\":");
+    num(out, s.tracking_error);
+    out.push_str(",\"shepherd_speed\":");
+    num(out, speed);
+    out.push_str(",\"sliding_margin\":");
+    num(out, s.sliding_margin.unwrap_or(f64::NAN));
+    out.push_str(",\"step_size\":");
+    num(out, s.step_size);
+    let _ = write!(
+        out,
+        ",\"rhs_evals\":{},\"mode\":\"{}\"",
+        s.rhs_evals,
+        mode_name(s.mode)
+    );
+    if s.modes.len() > 1 {
+        // A team's shepherds, each its own mode (`mode` is the first's).
+        out.push_str(",\"modes\":[");
+        for (j, m) in s.modes.iter().enumerate() {
+            if j > 0 {
+                out.push(',');
+            }
+            let _ = write!(out, "\"{}\"", mode_name(*m));
+        }
+        out.push(']');
+    }
+    out.push('}');
+}
+
 impl Observer for McapRecorder {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
         self.n = meta.n_sheep;
         self.targets = meta.targets.clone();
         self.m = meta.n_shepherds;
+        self.leads = lead_names(self.targets.len(), self.m);
         self.colors = (0..self.targets.len())
             .map(|k| rgba(crate::style::target_color(k)))
             .chain((0..self.m).map(|j| rgba(crate::style::shepherd_color(j))))
@@ -324,143 +463,14 @@ impl Observer for McapRecorder {
         let (scene, metrics) = (ch.scene, ch.metrics);
         let ns = nanos(s.t);
         let stamp = time_json(ns);
-        let l = s.layout;
-        let (xs, ys) = (l.xs(s.state), l.ys(s.state));
         // Both text buffers are reused from sample to sample.
         let mut out = std::mem::take(&mut self.buf);
         let mut spheres = std::mem::take(&mut self.spheres);
         out.clear();
-        spheres.clear();
-        out.push_str("{\"deletions\":[],\"entities\":[");
-        let targets = &self.targets;
-        for i in (0..self.n).filter(|&i| !targets.iter().any(|t| t.index == i)) {
-            if !spheres.is_empty() {
-                spheres.push(',');
-            }
-            Self::sphere(&mut spheres, xs[i], ys[i], 0.3, &self.grey);
-        }
-        Self::entity(&mut out, &stamp, "sheep", &spheres, "");
-        // One entity per target and per shepherd: `target` and `shepherd` for one of each, a
-        // team's `target_k` and `shepherd_j` (as in the .rrd).
-        let single = self.targets.len() == 1 && self.m == 1;
-        let k = self.targets.len();
-        for w in 0..k + self.m {
-            out.push(',');
-            spheres.clear();
-            let (p, id) = if w < k {
-                let i = self.targets[w].index;
-                (
-                    [xs[i], ys[i]],
-                    if single {
-                        "target".to_string()
-                    } else {
-                        format!("target_{w}")
-                    },
-                )
-            } else {
-                let j = w - k;
-                (
-                    l.shepherd_at(s.state, j),
-                    if single {
-                        "shepherd".to_string()
-                    } else {
-                        format!("shepherd_{j}")
-                    },
-                )
-            };
-            Self::sphere(&mut spheres, p[0], p[1], 0.45, &self.colors[w]);
-            Self::entity(&mut out, &stamp, &id, &spheres, "");
-        }
-        if !self.goal_sent {
-            self.goal_sent = true;
-            // The goals and their stop circles, once (entities persist until replaced).
-            let green = rgba([44, 160, 44]);
-            let mut goals: Vec<[f64; 2]> = Vec::new();
-            for t in &self.targets {
-                if !goals.contains(&t.goal) {
-                    goals.push(t.goal);
-                }
-            }
-            let mut circles = String::new();
-            spheres.clear();
-            for (c, g) in goals.iter().enumerate() {
-                if c > 0 {
-                    circles.push(',');
-                    spheres.push(',');
-                }
-                let _ = write!(
-                    circles,
-                    "{{\"type\":1,\"pose\":{{\"position\":{{\"x\":{},\"y\":{},\"z\":0}},{IDENTITY}}},\
-                     \"thickness\":0.03,\"scale_invariant\":false,\"points\":[",
-                    g[0], g[1]
-                );
-                for k in 0..64 {
-                    let a = k as f64 / 64.0 * std::f64::consts::TAU;
-                    if k > 0 {
-                        circles.push(',');
-                    }
-                    let _ = write!(
-                        circles,
-                        "{{\"x\":{},\"y\":{},\"z\":0}}",
-                        self.stop_radius * a.cos(),
-                        self.stop_radius * a.sin()
-                    );
-                }
-                let _ = write!(
-                    circles,
-                    "],\"color\":{green},\"colors\":[],\"indices\":[]}}"
-                );
-                Self::sphere(&mut spheres, g[0], g[1], 0.15, &green);
-            }
-            out.push(',');
-            Self::entity(&mut out, &stamp, "goal", &spheres, &circles);
-        }
-        out.push_str("]}");
+        self.scene_json(s, &stamp, &mut out, &mut spheres);
         self.write(scene, ns, out.as_bytes())?;
-
         out.clear();
-        // The fastest shepherd's speed (the one's, with one).
-        let speed = s
-            .shepherd_velocities
-            .iter()
-            .map(|u| u[0].hypot(u[1]))
-            .fold(f64::NEG_INFINITY, f64::max);
-        let _ = write!(out, "{{\"timestamp\":{stamp},\"t\":");
-        num(&mut out, s.t);
-        let _ = write!(out, ",\"step\":{},\"V\":", s.step);
-        num(&mut out, s.v);
-        out.push_str(",\"min_pair_distance\":");
-        num(&mut out, s.min_pair_distance);
-        out.push_str(",\"target_distance\":");
-        num(&mut out, s.target_distance);
-        out.push_str(",\"tracking_error\":");
-        num(&mut out, s.tracking_error);
-        out.push_str(",\"shepherd_speed\":");
-        num(&mut out, speed);
-        out.push_str(",\"sliding_margin\":");
-        num(&mut out, s.sliding_margin.unwrap_or(f64::NAN));
-        out.push_str(",\"step_size\":");
-        num(&mut out, s.step_size);
-        let mode = match s.mode {
-            crate::problem::Mode::Raw => "raw",
-            crate::problem::Mode::Sliding => "sliding",
-        };
-        let _ = write!(out, ",\"rhs_evals\":{},\"mode\":\"{mode}\"", s.rhs_evals);
-        if s.modes.len() > 1 {
-            // A team's shepherds, each its own mode (`mode` is the first's).
-            out.push_str(",\"modes\":[");
-            for (j, m) in s.modes.iter().enumerate() {
-                if j > 0 {
-                    out.push(',');
-                }
-                out.push_str(match m {
-                    crate::problem::Mode::Raw => "\"raw\"",
-                    crate::problem::Mode::Sliding => "\"sliding\"",
-                });
-            }
-            out.push(']');
-        }
-        out.push('}');
+        metrics_json(s, &stamp, &mut out);
         self.write(metrics, ns, out.as_bytes())?;
         self.buf = out;
         self.spheres = spheres;

@@ -197,6 +197,62 @@ fn runs(
     Ok(results.into_iter().flatten().collect())
 }
 
+/// The measured margins of the threshold study in `d`, one line per swarm size: where, in γ1,
+/// its outcome first holds, against the theorem's bound for the study's team (γ1 = M_b·ℓ_y
+/// for one shepherd).
+fn measured_margins(d: &Path, exp: &Experiment) -> Result<Vec<String>, Error> {
+    let mut out = Vec::new();
+    let (def, records) = super::threshold::read_study(d)?;
+    let m = def.n_shepherds();
+    let bound = super::threshold::reference(&def).map_or(gamma1_bound(&exp.model, 1), |r| r.0);
+    let bound_text = if m == 1 {
+        format!("Theorem 1's bound is γ1 = M_b·ℓ_y = {bound}")
+    } else {
+        format!("Theorem 1's bound for M = {m} shepherds is γ1 = M_b·ℓ_y/M = {bound}")
+    };
+    for size in super::threshold::by_size(&def, &records) {
+        let (n, total, found) = (size.n_sheep, size.placements, &size.found);
+        let above = size.verdicts[2];
+        let none = format!(
+            "up to γ1 = {} ({:.0}× the bound)",
+            def.range.1,
+            def.range.1 / bound
+        );
+        let measured = if found.is_empty() {
+            format!("holds in none of {total} placements {none}")
+        } else {
+            let (lo, hi) = (
+                found.iter().copied().fold(f64::INFINITY, f64::min),
+                found.iter().copied().fold(0.0, f64::max),
+            );
+            let rest = if above > 0 {
+                format!("; in {above} it never holds {none}")
+            } else {
+                String::new()
+            };
+            // The median over every placement, those beyond the range at its ends.
+            let median = match size.quantile(0.5) {
+                Some(Censored::Value(m)) => {
+                    format!("median {m:.3}, {:.1}× the bound", m / bound)
+                }
+                Some(Censored::Above) => format!("median above {}", def.range.1),
+                Some(Censored::Below) | None => format!("median below {}", def.range.0),
+            };
+            format!(
+                "first holds in {} of {total} placements at γ1 = {lo:.3}–{hi:.3} ({median}){rest}",
+                found.len(),
+            )
+        };
+        out.push(format!(
+            "Measured margin ({}, N = {n}, tolerance {}): `{}` {measured}; {bound_text}.",
+            d.display(),
+            def.tol,
+            def.until,
+        ));
+    }
+    Ok(out)
+}
+
 fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunResult>), Error> {
     let exp = base()?;
     let c = Conditions::of(&exp.model, 10);
@@ -257,57 +313,8 @@ fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunRes
             worst.n, worst.seed, worst.n, worst.seed
         ));
     }
-    // The measured margin: where, in γ1, the outcome of each threshold study first holds,
-    // against the theorem's bound for the study's team (γ1 = M_b·ℓ_y for one shepherd).
     for d in &o.threshold_dirs {
-        let (def, records) = super::threshold::read_study(d)?;
-        let m = def.n_shepherds();
-        let bound = super::threshold::reference(&def).map_or(gamma1_bound(&exp.model, 1), |r| r.0);
-        let bound_text = if m == 1 {
-            format!("Theorem 1's bound is γ1 = M_b·ℓ_y = {bound}")
-        } else {
-            format!("Theorem 1's bound for M = {m} shepherds is γ1 = M_b·ℓ_y/M = {bound}")
-        };
-        for size in super::threshold::by_size(&def, &records) {
-            let (n, total, found) = (size.n_sheep, size.placements, &size.found);
-            let above = size.verdicts[2];
-            let none = format!(
-                "up to γ1 = {} ({:.0}× the bound)",
-                def.range.1,
-                def.range.1 / bound
-            );
-            let measured = if found.is_empty() {
-                format!("holds in none of {total} placements {none}")
-            } else {
-                let (lo, hi) = (
-                    found.iter().copied().fold(f64::INFINITY, f64::min),
-                    found.iter().copied().fold(0.0, f64::max),
-                );
-                let rest = if above > 0 {
-                    format!("; in {above} it never holds {none}")
-                } else {
-                    String::new()
-                };
-                // The median over every placement, those beyond the range at its ends.
-                let median = match size.quantile(0.5) {
-                    Some(Censored::Value(m)) => {
-                        format!("median {m:.3}, {:.1}× the bound", m / bound)
-                    }
-                    Some(Censored::Above) => format!("median above {}", def.range.1),
-                    Some(Censored::Below) | None => format!("median below {}", def.range.0),
-                };
-                format!(
-                    "first holds in {} of {total} placements at γ1 = {lo:.3}–{hi:.3} ({median}){rest}",
-                    found.len(),
-                )
-            };
-            numbers.push(format!(
-                "Measured margin ({}, N = {n}, tolerance {}): `{}` {measured}; {bound_text}.",
-                d.display(),
-                def.tol,
-                def.until,
-            ));
-        }
+        numbers.extend(measured_margins(d, &exp)?);
     }
     let verdict = if !collided.is_empty() || min_held <= 0.0 {
         for r in &collided {

@@ -982,39 +982,11 @@ fn strip_curve(label: String, color: [u8; 3], dash: Dash, points: Vec<(f64, f64)
 /// for a placement whose outcome flips more than once), the median per size over every placement (censored at the range's
 /// ends, [`censored_quantile`]), the placements beyond either end drawn at it, and Theorem
 /// 1's bound where it applies.
-fn plot_thresholds(
-    def: &ThresholdDef,
-    records: &[ThresholdRecord],
-    stem: &Path,
-) -> Result<Vec<PathBuf>, Error> {
-    let strip = Strip::new(def);
+/// The median over every placement per N (censored at the range's ends: dotted where it lies
+/// beyond them) and, where one is known, the reference value ([`reference`]).
+fn median_curves(def: &ThresholdDef, records: &[ThresholdRecord], strip: &Strip<'_>) -> Vec<Curve> {
     let (lo, hi) = def.range;
-    let of = |v: Verdict| records.iter().filter(move |r| r.verdict == v);
-    let mut curves = vec![strip_curve(
-        "threshold per placement".into(),
-        [31, 119, 180],
-        Dash::Points,
-        of(Verdict::Found)
-            .map(|r| (strip.x(&r.placement), r.threshold.unwrap_or(f64::NAN)))
-            .collect(),
-    )];
-    // Where the outcome holds: every window the scan found, so that a placement whose outcome
-    // flips more than once shows each (a monotone one's is its threshold up to HI).
-    let mut windows = strip_curve(
-        "where it holds (every window found)".into(),
-        [140, 190, 225],
-        Dash::Bars,
-        Vec::new(),
-    );
-    for r in records {
-        for (a, b) in r.windows(def.range) {
-            windows.points.push((strip.x(&r.placement), a));
-            windows.bars.push((a, b));
-        }
-    }
-    if !windows.points.is_empty() {
-        curves.push(windows);
-    }
+    let mut curves = Vec::new();
     let (mut medians, mut beyond) = (Vec::new(), Vec::new());
     for s in by_size(def, records) {
         match s.quantile(0.5) {
@@ -1049,6 +1021,43 @@ fn plot_thresholds(
         ));
         curves.last_mut().expect("pushed").markers = false;
     }
+    curves
+}
+
+fn plot_thresholds(
+    def: &ThresholdDef,
+    records: &[ThresholdRecord],
+    stem: &Path,
+) -> Result<Vec<PathBuf>, Error> {
+    let strip = Strip::new(def);
+    let (lo, hi) = def.range;
+    let of = |v: Verdict| records.iter().filter(move |r| r.verdict == v);
+    let mut curves = vec![strip_curve(
+        "threshold per placement".into(),
+        [31, 119, 180],
+        Dash::Points,
+        of(Verdict::Found)
+            .map(|r| (strip.x(&r.placement), r.threshold.unwrap_or(f64::NAN)))
+            .collect(),
+    )];
+    // Where the outcome holds: every window the scan found, so that a placement whose outcome
+    // flips more than once shows each (a monotone one's is its threshold up to HI).
+    let mut windows = strip_curve(
+        "where it holds (every window found)".into(),
+        [140, 190, 225],
+        Dash::Bars,
+        Vec::new(),
+    );
+    for r in records {
+        for (a, b) in r.windows(def.range) {
+            windows.points.push((strip.x(&r.placement), a));
+            windows.bars.push((a, b));
+        }
+    }
+    if !windows.points.is_empty() {
+        curves.push(windows);
+    }
+    curves.extend(median_curves(def, records, &strip));
     // Placements whose outcome never flips to holding inside the range, drawn at its ends.
     let (above, below) = (
         of(Verdict::AboveRange).count(),

@@ -580,29 +580,18 @@ impl SweepDef {
     }
 }
 
-/// Merges shard folders: their manifests must agree; records are combined (a task found in
-/// several folders must have the same outcome) and aggregated into `out`. A set of folders
-/// that lacks runs of the sweep is refused, naming the missing shards, unless `partial`.
-/// With `record_failures` (K, ensemble), the merged sweep's failures are recorded as by
-/// [`record_failures_in`].
-pub fn merge(
-    dirs: &[PathBuf],
-    out: &Path,
-    partial: bool,
-    record_failures: Option<(usize, &Ensemble)>,
-) -> Result<(usize, Vec<PathBuf>), Error> {
-    // The merged tables would overwrite a shard's own: refuse before reading anything.
-    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => a == b,
-    };
-    if let Some(d) = dirs.iter().find(|d| same(d, out)) {
-        return Err(ConfigError::new(format!(
-            "--out {} is one of the shards to merge: give a new folder",
-            d.display()
-        ))
-        .into());
-    }
+/// What shard folders hold together.
+struct Shards {
+    /// Their manifest (they must agree, laws too); `None` without folders.
+    manifest: Option<Manifest>,
+    /// Their records (a task found in several must have the same outcome).
+    records: BTreeMap<Task, RunRecord>,
+    /// The shard counts their status files name.
+    shards: BTreeSet<usize>,
+}
+
+/// Reads shard folders ([`Shards`]).
+fn read_shards(dirs: &[PathBuf]) -> Result<Shards, Error> {
     let mut manifest: Option<Manifest> = None;
     let mut records: BTreeMap<Task, RunRecord> = BTreeMap::new();
     let mut shards = BTreeSet::new();
@@ -656,6 +645,41 @@ pub fn merge(
             records.insert(r.task.clone(), r);
         }
     }
+    Ok(Shards {
+        manifest,
+        records,
+        shards,
+    })
+}
+
+/// Merges shard folders: their manifests must agree; records are combined (a task found in
+/// several folders must have the same outcome) and aggregated into `out`. A set of folders
+/// that lacks runs of the sweep is refused, naming the missing shards, unless `partial`.
+/// With `record_failures` (K, ensemble), the merged sweep's failures are recorded as by
+/// [`record_failures_in`].
+pub fn merge(
+    dirs: &[PathBuf],
+    out: &Path,
+    partial: bool,
+    record_failures: Option<(usize, &Ensemble)>,
+) -> Result<(usize, Vec<PathBuf>), Error> {
+    // The merged tables would overwrite a shard's own: refuse before reading anything.
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    if let Some(d) = dirs.iter().find(|d| same(d, out)) {
+        return Err(ConfigError::new(format!(
+            "--out {} is one of the shards to merge: give a new folder",
+            d.display()
+        ))
+        .into());
+    }
+    let Shards {
+        manifest,
+        records,
+        shards,
+    } = read_shards(dirs)?;
     let manifest = manifest.ok_or_else(|| ConfigError::new("merge needs at least one folder"))?;
     let all: Vec<RunRecord> = records.into_values().collect();
     let absent = missing(&manifest, &all);
