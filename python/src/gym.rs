@@ -13,9 +13,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
 use shepherd::config::Experiment;
+use shepherd::control::assigned;
 use shepherd::error::Error;
 use shepherd::model::Vec2;
 use shepherd::plot::{frame_rgb, Frame};
+use shepherd::problem::Problem;
 use shepherd::record::Outputs;
 use shepherd::run::{Episode, EpisodeBatch, EpisodeSpec, Snapshot};
 
@@ -27,6 +29,8 @@ struct Report {
     snap: Snapshot,
     /// The observation rows, flattened (x, y per row).
     obs: Vec<f32>,
+    /// |x_k − g_k| of each target k.
+    target_distances: Vec<f64>,
     /// Events logged during the call: (t, kind, message).
     events: Vec<(f64, &'static str, String)>,
     /// The summary (JSON) when the episode ended during the call.
@@ -34,8 +38,9 @@ struct Report {
 }
 
 /// The observation layouts: the one rule of their rows, which the Python environments read
-/// ([`obs_rows`]).
-#[derive(Clone, Copy, PartialEq, Eq)]
+/// ([`obs_rows`]). The centralised ones (`Full`, `Paper`) are one observation per episode;
+/// the per-agent ones (`shepherd.gym.multi`) one per shepherd, shepherd after shepherd.
+#[derive(Clone, Copy, PartialEq)]
 enum Obs {
     /// Target, shepherd, then every sheep (N + 2 rows); a team: every target, every shepherd,
     /// then every sheep (K + M + N rows).
@@ -43,39 +48,165 @@ enum Obs {
     /// x_T, y, w_T, ẋ_T (4 rows): what the paper's shepherd knows; a team: those of each
     /// shepherd on its assigned target, shepherd after shepherd (4M rows).
     Paper,
+    /// One agent: its own position, then every target, every shepherd and every sheep
+    /// (1 + K + M + N rows, the field's coordinates).
+    AgentFull,
+    /// One agent: x_T, y, w_T, ẋ_T on its assigned target (in the frame of that target's
+    /// goal, as the laws see it), then the other shepherds in shepherd order, in the same
+    /// frame (4 + M − 1 rows).
+    AgentPaper,
+    /// One agent that senses within a radius (4 + N + M rows): its position y, its target's
+    /// goal g, (sheep seen, shepherds seen), (1 if its target is seen else 0, the target's
+    /// number k), the target's offset x_T − y (zeros unless seen), then the offsets of the
+    /// sheep seen (nearest first, the target among them) and of the other shepherds seen
+    /// (nearest first), each list padded with zero rows to N and M − 1.
+    AgentLocal(f64),
 }
 
 impl Obs {
-    fn parse(name: &str) -> PyResult<Obs> {
-        match name {
-            "full" => Ok(Obs::Full),
-            "paper" => Ok(Obs::Paper),
-            other => Err(PyValueError::new_err(format!(
+    /// The layout named `name`: centralised, or per agent (`agents`), the latter `"local"`
+    /// with a `sensing_radius`.
+    fn parse(name: &str, agents: bool, sensing_radius: Option<f64>) -> PyResult<Obs> {
+        if let Some(r) = sensing_radius {
+            if name != "local" {
+                return Err(PyValueError::new_err(format!(
+                    "sensing_radius is for obs=\"local\", not obs={name:?}"
+                )));
+            }
+            if !(r.is_finite() && r > 0.0) {
+                return Err(PyValueError::new_err(format!(
+                    "sensing_radius must be a positive number, not {r}"
+                )));
+            }
+        }
+        match (name, agents) {
+            ("full", false) => Ok(Obs::Full),
+            ("paper", false) => Ok(Obs::Paper),
+            ("full", true) => Ok(Obs::AgentFull),
+            ("paper", true) => Ok(Obs::AgentPaper),
+            ("local", true) => match sensing_radius {
+                Some(r) => Ok(Obs::AgentLocal(r)),
+                None => Err(PyValueError::new_err(
+                    "obs=\"local\" needs sensing_radius (how far each shepherd senses)",
+                )),
+            },
+            ("local", false) => Err(PyValueError::new_err(
+                "obs=\"local\" is per agent: use shepherd.gym.multi.parallel_env",
+            )),
+            (other, false) => Err(PyValueError::new_err(format!(
                 "obs must be \"full\" or \"paper\", not {other:?}"
+            ))),
+            (other, true) => Err(PyValueError::new_err(format!(
+                "obs must be \"paper\", \"full\" or \"local\", not {other:?}"
             ))),
         }
     }
 
-    /// Rows of an observation of `n` sheep, `m` shepherds and `k` targets.
+    /// Rows of an observation of `n` sheep, `m` shepherds and `k` targets (of every agent,
+    /// for the per-agent layouts).
     fn rows(self, n: usize, m: usize, k: usize) -> usize {
         match self {
             Obs::Full => n + k + m,
             Obs::Paper => 4 * m,
+            _ => m * self.agent_rows(n, m, k),
+        }
+    }
+
+    /// Rows of one agent's observation (a centralised layout: of the whole).
+    fn agent_rows(self, n: usize, m: usize, k: usize) -> usize {
+        match self {
+            Obs::Full | Obs::Paper => self.rows(n, m, k),
+            Obs::AgentFull => 1 + k + m + n,
+            Obs::AgentPaper => 4 + m - 1,
+            Obs::AgentLocal(_) => 4 + n + m,
         }
     }
 }
 
-/// Rows of an observation `obs` ("full" or "paper", else a ValueError) of `n_sheep` sheep,
-/// `n_shepherds` shepherds and `n_targets` targets: the observation space's shape is
-/// (rows, 2).
+/// Rows of an observation `obs` of `n_sheep` sheep, `n_shepherds` shepherds and `n_targets`
+/// targets: the observation space's shape is (rows, 2). Centralised ("full", "paper"), or
+/// one agent's (`agents`: "full", "paper", "local"); an unknown name is a ValueError.
 #[pyfunction]
+#[pyo3(signature = (obs, n_sheep, n_shepherds, n_targets, agents=false, sensing_radius=None))]
 pub fn obs_rows(
     obs: &str,
     n_sheep: usize,
     n_shepherds: usize,
     n_targets: usize,
+    agents: bool,
+    sensing_radius: Option<f64>,
 ) -> PyResult<usize> {
-    Ok(Obs::parse(obs)?.rows(n_sheep, n_shepherds, n_targets))
+    Ok(Obs::parse(obs, agents, sensing_radius)?.agent_rows(n_sheep, n_shepherds, n_targets))
+}
+
+/// Appends the whole field's rows to `rows`: every target, every shepherd, then every sheep
+/// (the centralised "full" observation and the multi-agent `state()`). With one shepherd and
+/// one target the target is x_T and the shepherd y, as the paper writes them.
+fn field_rows(p: &Problem, s: &[f64], rows: &mut Vec<f32>) {
+    let l = p.layout();
+    let push = |v: &mut Vec<f32>, q: Vec2| v.extend([q[0] as f32, q[1] as f32]);
+    for t in &p.targets {
+        push(rows, l.sheep(s, t.index));
+    }
+    for j in 0..l.m {
+        push(rows, l.shepherd_at(s, j));
+    }
+    for (x, y) in l.xs(s).iter().zip(l.ys(s)) {
+        rows.extend([*x as f32, *y as f32]);
+    }
+}
+
+/// Appends agent `j`'s rows of a per-agent layout `obs` to `rows`.
+fn agent_obs(p: &Problem, s: &[f64], obs: Obs, j: usize, rows: &mut Vec<f32>) {
+    let l = p.layout();
+    let push = |v: &mut Vec<f32>, q: Vec2| v.extend([q[0] as f32, q[1] as f32]);
+    let k = assigned(j, p.n_targets());
+    let goal = p.targets[k].goal;
+    let y = l.shepherd_at(s, j);
+    let others = (0..l.m).filter(|&i| i != j);
+    match obs {
+        Obs::Full | Obs::Paper => unreachable!("a centralised layout has no agent rows"),
+        Obs::AgentFull => {
+            push(rows, y);
+            field_rows(p, s, rows);
+        }
+        Obs::AgentPaper => {
+            let c = p.input_of(s, j);
+            for q in [c.x_t, c.y, c.w_t, c.xdot_t] {
+                push(rows, q);
+            }
+            for i in others {
+                let q = l.shepherd_at(s, i);
+                push(rows, [q[0] - goal[0], q[1] - goal[1]]);
+            }
+        }
+        Obs::AgentLocal(r) => {
+            let off = |q: Vec2| [q[0] - y[0], q[1] - y[1]];
+            let seen = |q: Vec2| {
+                let d = off(q);
+                let d2 = d[0] * d[0] + d[1] * d[1];
+                (d2 <= r * r).then_some((d2, d))
+            };
+            // Nearest first; equal distances in index order (a stable sort).
+            let mut sheep: Vec<(f64, Vec2)> = (0..l.n).filter_map(|i| seen(l.sheep(s, i))).collect();
+            sheep.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut shepherds: Vec<(f64, Vec2)> =
+                others.filter_map(|i| seen(l.shepherd_at(s, i))).collect();
+            shepherds.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let target = seen(l.sheep(s, p.targets[k].index));
+            push(rows, y);
+            push(rows, goal);
+            push(rows, [sheep.len() as f64, shepherds.len() as f64]);
+            push(rows, [f64::from(u8::from(target.is_some())), k as f64]);
+            push(rows, target.map_or([0.0, 0.0], |t| t.1));
+            for (list, slots) in [(&sheep, l.n), (&shepherds, l.m - 1)] {
+                for &(_, d) in list.iter() {
+                    push(rows, d);
+                }
+                rows.resize(rows.len() + 2 * (slots - list.len()), 0.0);
+            }
+        }
+    }
 }
 
 fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
@@ -85,6 +216,11 @@ fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
     let push = |v: &mut Vec<f32>, q: Vec2| v.extend([q[0] as f32, q[1] as f32]);
     let mut rows: Vec<f32> = Vec::with_capacity(2 * obs.rows(l.n, l.m, p.n_targets()));
     match obs {
+        Obs::AgentFull | Obs::AgentPaper | Obs::AgentLocal(_) => {
+            for j in 0..l.m {
+                agent_obs(p, s, obs, j, &mut rows);
+            }
+        }
         Obs::Paper if p.is_single() => {
             for q in [snap.x_t, snap.y, snap.w_t, snap.xdot_t] {
                 push(&mut rows, q);
@@ -98,24 +234,16 @@ fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
                 }
             }
         }
-        Obs::Full => {
-            if p.is_single() {
-                push(&mut rows, snap.x_t);
-                push(&mut rows, snap.y);
-            } else {
-                for t in &p.targets {
-                    push(&mut rows, l.sheep(s, t.index));
-                }
-                for j in 0..l.m {
-                    push(&mut rows, l.shepherd_at(s, j));
-                }
-            }
-            for (x, y) in l.xs(s).iter().zip(l.ys(s)) {
-                rows.push(*x as f32);
-                rows.push(*y as f32);
-            }
-        }
+        Obs::Full => field_rows(p, s, &mut rows),
     }
+    let target_distances = p
+        .targets
+        .iter()
+        .map(|t| {
+            let x = l.sheep(s, t.index);
+            (x[0] - t.goal[0]).hypot(x[1] - t.goal[1])
+        })
+        .collect();
     let events = e
         .take_events()
         .iter()
@@ -130,6 +258,7 @@ fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
     Report {
         snap,
         obs: rows,
+        target_distances,
         events,
         summary,
     }
@@ -172,6 +301,15 @@ impl PyEpisodes {
             PyArray1::from_vec(py, col(&|s| s.min_pair_distance)),
         )?;
         d.set_item("V", PyArray1::from_vec(py, col(&|s| s.v)))?;
+        let k = reports.first().map_or(0, |r| r.target_distances.len());
+        let dist: Vec<f64> = reports
+            .iter()
+            .flat_map(|r| r.target_distances.iter().copied())
+            .collect();
+        d.set_item(
+            "target_distances",
+            PyArray1::from_vec(py, dist).reshape([n, k])?,
+        )?;
         let stops: Vec<Option<&str>> = reports
             .iter()
             .map(|r| r.snap.stop.map(|s| s.as_str()))
@@ -201,11 +339,20 @@ impl PyEpisodes {
 
 #[pymethods]
 impl PyEpisodes {
-    /// `n` empty slots stepped on `threads` worker threads (default: one per core, at most n).
+    /// `n` empty slots stepped on `threads` worker threads (default: one per core, at most n);
+    /// `agents`: one observation per shepherd (`obs` "paper", "full" or "local" with a
+    /// `sensing_radius`), else one per episode.
     #[new]
-    #[pyo3(signature = (n, control_period, obs, threads=None))]
-    fn new(n: usize, control_period: f64, obs: &str, threads: Option<usize>) -> PyResult<Self> {
-        let obs = Obs::parse(obs)?;
+    #[pyo3(signature = (n, control_period, obs, threads=None, agents=false, sensing_radius=None))]
+    fn new(
+        n: usize,
+        control_period: f64,
+        obs: &str,
+        threads: Option<usize>,
+        agents: bool,
+        sensing_radius: Option<f64>,
+    ) -> PyResult<Self> {
+        let obs = Obs::parse(obs, agents, sensing_radius)?;
         if !(control_period.is_finite() && control_period > 0.0) {
             return Err(PyValueError::new_err(format!(
                 "control_period must be a positive number, not {control_period}"
@@ -426,6 +573,39 @@ impl PyEpisodes {
             list.append(r)?;
         }
         Ok(list)
+    }
+
+    /// The whole field of every slot as an (n, K + M + N, 2) float32 array: every target, every
+    /// shepherd, then every sheep (a centralised critic's state); a slot with no episode is
+    /// zeros.
+    fn field<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let out = py.detach(|| {
+            self.batch.map(Arc::new(|_, slot: &mut Option<Episode>| {
+                slot.as_ref().map(|e| {
+                    let mut rows = Vec::new();
+                    field_rows(e.problem(), e.state(), &mut rows);
+                    rows
+                })
+            }))
+        });
+        let per = out.map_err(|e| to_py(py, e))?;
+        let len = per.iter().flatten().map(Vec::len).max().unwrap_or(0);
+        let n = per.len();
+        let mut flat = Vec::with_capacity(n * len);
+        for r in per {
+            match r {
+                None => flat.resize(flat.len() + len, 0.0),
+                Some(r) if r.len() == len => flat.extend(r),
+                Some(_) => {
+                    return Err(PyValueError::new_err(
+                        "the episodes of a batch have different numbers of sheep",
+                    ))
+                }
+            }
+        }
+        Ok(PyArray1::from_vec(py, flat)
+            .reshape([n, len / 2, 2])?
+            .into_any())
     }
 
     /// Slot `i`'s sheep positions (N, 2), shepherds (M, 2), target indices, goals (K, 2) and

@@ -126,7 +126,8 @@ class _Batch:
 
     def __init__(self, n: int, experiment: Experiment, control_period: float, obs: str,
                  v_max: float, reward_fn: Optional[RewardFn], record: Sequence[str],
-                 out: Optional[str], threads: Optional[int]) -> None:
+                 out: Optional[str], threads: Optional[int], agents: bool = False,
+                 sensing_radius: Optional[float] = None) -> None:
         if not (np.isfinite(v_max) and v_max > 0):
             raise ValueError(f"v_max must be a positive number, not {v_max!r}")
         self.experiment = experiment
@@ -136,7 +137,8 @@ class _Batch:
         self.reward_fn: RewardFn = reward_fn if reward_fn is not None else Reward()
         self.record = list(record)
         self.out = out
-        self.native = _shepherd.Episodes(n, self.control_period, obs, threads)
+        self.native = _shepherd.Episodes(n, self.control_period, obs, threads, agents,
+                                         sensing_radius)
         self.n = n
         self.m = experiment.n_shepherds
         self.last: Optional[Dict[str, Any]] = None
@@ -203,6 +205,45 @@ def _info(d: Mapping[str, Any], i: int) -> Dict[str, Any]:
     return info
 
 
+class _Film:
+    """The trails of one episode and the frame drawn of it (slot 0 of a batch): the picture
+    both the single-agent and the multi-agent environments render."""
+
+    def __init__(self) -> None:
+        self.trail: List[Tuple[np.ndarray, np.ndarray]] = []
+        self.bounds: Any = None
+
+    def remember(self, b: _Batch) -> None:
+        sheep, shepherds, targets, _, _ = b.native.positions(0)
+        self.trail.append((sheep[targets], shepherds))
+
+    def frame(self, b: _Batch) -> np.ndarray:
+        sheep, shepherds, targets, goals, r = b.native.positions(0)
+        k, m = len(targets), len(shepherds)
+        target_trails = np.array([t for t, _ in self.trail]) if self.trail else np.zeros((0, k, 2))
+        shepherd_trails = np.array([s for _, s in self.trail]) if self.trail else np.zeros((0, m, 2))
+        # The frame holds the goals, the swarm and the whole of every trail; it only grows
+        # (a film of frames keeps its scale until something leaves it).
+        pts = np.vstack([sheep, shepherds, goals, target_trails.reshape(-1, 2),
+                         shepherd_trails.reshape(-1, 2)])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        if self.bounds is not None:
+            (x0, x1), (y0, y1) = self.bounds
+            if x0 <= lo[0] and y0 <= lo[1] and hi[0] <= x1 and hi[1] <= y1:
+                lo, hi = None, None
+        if lo is not None:
+            c, half = (lo + hi) / 2, 0.55 * float(np.max(hi - lo)) + 0.5
+            self.bounds = ((c[0] - half, c[0] + half), (c[1] - half, c[1] + half))
+        t = float(b.last["t"][0]) if b.last is not None else 0.0
+        dist = float(b.last["target_distance"][0]) if b.last is not None else 0.0
+        what = "|x_T|" if k == 1 else "max |x_k − g_k|"
+        return _shepherd.render_frame(
+            np.ascontiguousarray(sheep), [int(i) for i in targets], np.ascontiguousarray(shepherds),
+            np.ascontiguousarray(target_trails), np.ascontiguousarray(shepherd_trails),
+            np.ascontiguousarray(goals), float(r), self.bounds,
+            f"t = {t:.2f}   {what} = {dist:.3f}")
+
+
 class ShepherdingEnv(gymnasium.Env):
     """One shepherd, one target sheep, a swarm: the paper's model as a Gymnasium environment.
 
@@ -247,8 +288,7 @@ class ShepherdingEnv(gymnasium.Env):
         self.observation_space = _obs_space(obs, exp)
         self.action_space = spaces.Box(-self._b.v_max, self._b.v_max, shape=_action_shape(exp),
                                        dtype=np.float32)
-        self._trail: List[Tuple[np.ndarray, np.ndarray]] = []
-        self._bounds: Any = None
+        self._film = _Film()
         self._started = False
 
     @property
@@ -296,8 +336,7 @@ class ShepherdingEnv(gymnasium.Env):
             # Another swarm size (options n_sheep or positions): the observation follows it.
             self.observation_space = spaces.Box(-np.inf, np.inf, shape=(rows, 2), dtype=np.float32)
         self._started = True
-        self._trail = []
-        self._bounds = None
+        self._film = _Film()
         if self.render_mode == "rgb_array":
             self._remember(d)
         return d["obs"][0], _info(d, 0)
@@ -318,37 +357,13 @@ class ShepherdingEnv(gymnasium.Env):
         return d["obs"][0], reward, terminated, truncated, info
 
     def _remember(self, d: Mapping[str, Any]) -> None:
-        sheep, shepherds, targets, _, _ = self._b.native.positions(0)
-        self._trail.append((sheep[targets], shepherds))
+        self._film.remember(self._b)
 
     def render(self):
         """The field as an (H, W, 3) uint8 image (``"rgb_array"``); None otherwise."""
         if self.render_mode != "rgb_array" or not self._started:
             return None
-        sheep, shepherds, targets, goals, r = self._b.native.positions(0)
-        k, m = len(targets), len(shepherds)
-        target_trails = np.array([t for t, _ in self._trail]) if self._trail else np.zeros((0, k, 2))
-        shepherd_trails = np.array([s for _, s in self._trail]) if self._trail else np.zeros((0, m, 2))
-        # The frame holds the goals, the swarm and the whole of every trail; it only grows
-        # (a film of frames keeps its scale until something leaves it).
-        pts = np.vstack([sheep, shepherds, goals, target_trails.reshape(-1, 2),
-                         shepherd_trails.reshape(-1, 2)])
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        if self._bounds is not None:
-            (x0, x1), (y0, y1) = self._bounds
-            if x0 <= lo[0] and y0 <= lo[1] and hi[0] <= x1 and hi[1] <= y1:
-                lo, hi = None, None
-        if lo is not None:
-            c, half = (lo + hi) / 2, 0.55 * float(np.max(hi - lo)) + 0.5
-            self._bounds = ((c[0] - half, c[0] + half), (c[1] - half, c[1] + half))
-        t = float(self._b.last["t"][0]) if self._b.last is not None else 0.0
-        dist = float(self._b.last["target_distance"][0]) if self._b.last is not None else 0.0
-        what = "|x_T|" if k == 1 else "max |x_k − g_k|"
-        return _shepherd.render_frame(
-            np.ascontiguousarray(sheep), [int(i) for i in targets], np.ascontiguousarray(shepherds),
-            np.ascontiguousarray(target_trails), np.ascontiguousarray(shepherd_trails),
-            np.ascontiguousarray(goals), float(r), self._bounds,
-            f"t = {t:.2f}   {what} = {dist:.3f}")
+        return self._film.frame(self._b)
 
     def close(self):
         if self._started:

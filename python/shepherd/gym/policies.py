@@ -1,12 +1,13 @@
-"""The paper's laws as policies of the environment, so that a learned policy is scored
+"""The paper's laws (and their team forms) as policies of the environment, so that a learned policy is scored
 against them on the same footing: the same control period, the same action bound, the same
 reward and episodes.
 
 A policy here is evaluated by the library on the environment's current state (the same law
 code ``shepherd run`` integrates, built for the environment's model and control period) and
 returns the action to pass to ``step``; it works for :class:`ShepherdingEnv` (an action of
-shape (2,)) and :class:`ShepherdingVectorEnv` (shape (num_envs, 2)), in either observation
-mode::
+shape (2,); a team's (M, 2)) and :class:`ShepherdingVectorEnv` (shape (num_envs, 2) or
+(num_envs, M, 2)), in either observation mode, and for the multi-agent environments of
+:mod:`shepherd.gym.multi` (a dict of each live agent's velocity; (num_envs, M, 2))::
 
     env = gymnasium.make("shepherd/Shepherding-v0", obs="paper")
     act = policies.lyapunov(env)
@@ -28,14 +29,14 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-__all__ = ["LawPolicy", "farthest", "law", "lyapunov"]
+__all__ = ["LawPolicy", "farthest", "farthest_assigned", "law", "lyapunov"]
 
 
 class LawPolicy:
     """A registered law acting through an environment (see the module doc)."""
 
     def __init__(self, env: Any, name: str, params: Optional[Dict[str, float]] = None) -> None:
-        base = env.unwrapped
+        base = getattr(env, "unwrapped", env)
         if not hasattr(base, "_b"):
             raise TypeError(f"{env!r} is not a shepherd environment")
         self._base = base
@@ -51,10 +52,14 @@ class LawPolicy:
         # A law's non-finite velocity raises shepherd.SimulationError ("law … returned NaN at
         # t = …"), never an action the environment would refuse or silently zero.
         b = self._base._b
-        u = b.native.law(self.name, self.params)
+        u = b.native.law(self.name, self.params).astype(np.float32)
+        form = getattr(self._base, "_law_action", None)
+        if form is not None:
+            # A multi-agent environment: its own action form, from (n, M, 2).
+            return form(u.reshape(b.n, b.m, 2))
         if b.m > 1:
             u = u.reshape(b.n, b.m, 2)
-        return (u[0] if self._single else u).astype(np.float32)
+        return u[0] if self._single else u
 
     def __repr__(self) -> str:
         return f"<shepherd.gym.policies.LawPolicy {self.name} {self.params}>"
@@ -74,3 +79,9 @@ def farthest(env: Any, **params: float) -> LawPolicy:
     """The farthest-agent baseline (Tsunoda et al. 2018), with the experiment's c1, c2, c3
     unless given."""
     return LawPolicy(env, "farthest", params or None)
+
+
+def farthest_assigned(env: Any, **params: float) -> LawPolicy:
+    """The farthest-agent baseline for a team on several targets: the shepherds share the
+    targets out (``farthest_assigned``), with the experiment's gains unless given."""
+    return LawPolicy(env, "farthest_assigned", params or None)

@@ -1,0 +1,498 @@
+"""PettingZoo environments: each shepherd an agent.
+
+::
+
+    from shepherd.gym import multi
+    env = multi.parallel_env(set={"scenario.n_sheep": 20}, obs="paper")
+    obs, infos = env.reset(seed=1)
+    while env.agents:
+        actions = {a: env.action_space(a).sample() for a in env.agents}
+        obs, rewards, terminations, truncations, infos = env.step(actions)
+
+:func:`parallel_env` is a ``pettingzoo.ParallelEnv`` (:class:`ShepherdingParallelEnv`) whose
+agents ``shepherd_0 … shepherd_{M-1}`` are the experiment's shepherds. One ``step`` holds
+every agent's velocity for one control period and integrates the paper's swarm over it with
+the experiment's integrator, exactly as :class:`shepherd.gym.ShepherdingEnv` does for one
+shepherd (the stop radius and collisions are located inside the period). Without an
+experiment the environment runs the embedded default (Fig. 1a, N = 10) with two shepherds
+on its one target (``scenario.n_shepherds = 2``, ``controller.law = "farthest"``: the law
+only names the baseline and V; the agents act). M = 1 is allowed (one agent) and is the
+single environment's episode.
+
+Assignment: agent j works on target j mod K (``shepherd.control.assigned``, the rule the
+team laws use); ``infos[agent]["target"]`` is that k and ``["target_sheep"]`` the sheep.
+
+Observations (float32, per agent, ``observation_space(agent)`` of shape (rows, 2)):
+
+* ``obs="paper"`` (4 + M − 1 rows): x_T, y, w_T and ẋ_T on its target, in the frame of that
+  target's goal, as the team laws see them (w_T counts the other shepherds' pushes), then the
+  other shepherds' positions in shepherd order, in the same frame.
+* ``obs="full"`` (1 + K + M + N rows): the agent's own position, then every target, every
+  shepherd and every sheep (the field's coordinates).
+* ``obs="local"`` with ``sensing_radius=r`` (4 + N + M rows): row 0 the agent's position y,
+  row 1 its target's goal, row 2 (sheep seen, other shepherds seen), row 3 (1 if its target
+  is within r else 0, k), row 4 the target's offset x_T − y (zeros unless seen), then the
+  offsets of the sheep within r, nearest first (the target among them), padded with zero
+  rows to N, then those of the other shepherds within r, nearest first, padded to M − 1. The
+  counts of row 2 say how many rows of each list are real.
+
+``state()`` is the whole field, (K + M + N, 2): every target, every shepherd, every sheep
+(``state_space``), for centralised critics.
+
+Actions: ``action_space(agent)`` is ``Box(-v_max, v_max, (2,))``, the agent's velocity;
+``step`` takes a dict with one action for every live agent, clipped to the box
+(``infos[agent]["clipped"]``).
+
+Rewards (:class:`TeamReward`): ``reward="team"`` gives every agent the summed decrease of
+|x_k − g_k| over all targets in the step, ``reward="own"`` each agent that of its own target;
+both add ``reached_bonus`` when every target is in (the run's ``target_reached``) and take
+``collision_penalty`` at a collision, as the single environment's :class:`shepherd.gym.Reward`.
+``reward_fn(before, after, actions)`` replaces them: ``before``/``after`` are the step's
+info dicts (``t``, ``target_distance``, ``target_distances`` (K,), ``pair_distance``,
+``min_pair_distance``, ``V``, ``stop_reason``), ``actions`` the clipped action dict, and it
+returns a dict of rewards. Every agent is terminated when the targets are in, at a collision
+or a numerical failure, and truncated at ``t_max``; the episode is then over
+(``env.agents == []``).
+
+Seeding: ``reset(seed=s)`` is the placement of ``scenario.seed = s`` (and seeds the
+generator later resets without a seed draw their placements from), as the single
+environment. ``reset(options={"positions": (N, 2) array})`` starts the sheep there.
+
+:class:`ShepherdingParallelVectorEnv` steps ``num_envs`` such episodes in Rust worker threads
+with the GIL released, arrays shaped (num_envs, M, …), with the autoreset of
+:class:`shepherd.gym.ShepherdingVectorEnv` (next step); it equals the parallel environments
+stepped one by one, bit for bit.
+
+Rendering (:class:`ShepherdingParallelEnv`): ``render_mode="rgb_array"`` draws the field
+with every shepherd labelled, ``"rerun"`` records every episode as ``shepherd run`` does
+(``env.recordings``).
+"""
+
+from __future__ import annotations
+
+import os as _os
+import warnings
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from .. import Experiment, Overrides, load
+from .. import _shepherd
+from . import DEFAULT_V_MAX, _TERMINAL, _TRUNCATED, _Batch, _Film, _experiment, _info
+
+__all__ = [
+    "ShepherdingParallelEnv",
+    "ShepherdingParallelVectorEnv",
+    "TeamReward",
+    "parallel_env",
+]
+
+REWARDS = ("team", "own")
+"""The built-in rewards (:class:`TeamReward`'s scopes)."""
+
+# The default team when no experiment is given: the embedded default's one target, two
+# shepherds of the farthest-agent baseline (the Lyapunov law needs one shepherd per target).
+_DEFAULT_TEAM = {"scenario.n_shepherds": 2, "controller.law": "farthest"}
+
+
+@dataclass(frozen=True)
+class TeamReward:
+    """The built-in rewards: progress towards the goals, a bonus when every target is in, a
+    penalty at a collision; ``scope`` ``"team"`` (all targets' progress, shared) or ``"own"``
+    (each agent's target). Called on the batched arrays of a step, it returns (n, M)."""
+
+    scope: str = "team"
+    reached_bonus: float = 10.0
+    collision_penalty: float = 100.0
+
+    def __post_init__(self) -> None:
+        if self.scope not in REWARDS:
+            raise ValueError(f"reward must be one of {', '.join(map(repr, REWARDS))}, not {self.scope!r}")
+
+    def __call__(self, before: Mapping[str, Any], after: Mapping[str, Any], m: int) -> np.ndarray:
+        progress = np.asarray(before["target_distances"]) - np.asarray(after["target_distances"])
+        k = progress.shape[1]
+        if self.scope == "team":
+            per = np.repeat(progress.sum(axis=1, keepdims=True), m, axis=1)
+        else:
+            per = progress[:, [j % k for j in range(m)]]
+        stop = np.asarray(after["stop_reason"])
+        end = (self.reached_bonus * (stop == "target_reached")
+               - self.collision_penalty * (stop == "collision"))
+        return per + end[:, None]
+
+
+RewardFn = Callable[[Mapping[str, Any], Mapping[str, Any], Any], Any]
+
+
+def _team_experiment(experiment: Union[None, str, "_os.PathLike[str]", Experiment],
+                     set: Optional[Overrides]) -> Experiment:
+    if experiment is None:
+        exp = load(None, _DEFAULT_TEAM)
+        return exp.with_set(set) if set else exp
+    return _experiment(experiment, set)
+
+
+class _Team:
+    """The native episodes of a multi-agent environment and what both forms share: spaces,
+    the reward, the per-agent view of the batched answers."""
+
+    def __init__(self, n: int, experiment: Experiment, control_period: float, obs: str,
+                 sensing_radius: Optional[float], reward: str, reward_fn: Optional[RewardFn],
+                 v_max: float, record: Sequence[str], out: Optional[str],
+                 threads: Optional[int]) -> None:
+        if sensing_radius is not None:
+            sensing_radius = float(sensing_radius)
+        self.reward = TeamReward(scope=reward)
+        self.reward_fn = reward_fn
+        self.b = _Batch(n, experiment, control_period, obs, v_max, None, record, out, threads,
+                        agents=True, sensing_radius=sensing_radius)
+        exp = experiment
+        self.m, self.k = exp.n_shepherds, exp.n_targets
+        self.rows = _shepherd.obs_rows(obs, exp.n_sheep, self.m, self.k, True, sensing_radius)
+        self.agents = [f"shepherd_{j}" for j in range(self.m)]
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(self.rows, 2), dtype=np.float32)
+        self.action_space = spaces.Box(-self.b.v_max, self.b.v_max, shape=(2,), dtype=np.float32)
+        self.state_space = spaces.Box(-np.inf, np.inf, shape=(self.k + self.m + exp.n_sheep, 2),
+                                      dtype=np.float32)
+        self.target_sheep: List[int] = []
+
+    def start(self, index: Sequence[int], seeds: Sequence[Optional[int]],
+              positions: Optional[Sequence[Any]] = None) -> Dict[str, Any]:
+        d = self.b.start(index, seeds, positions)
+        if not self.target_sheep:
+            self.target_sheep = [int(i) for i in self.b.native.positions(int(index[0]))[2]]
+        return d
+
+    def obs(self, d: Mapping[str, Any]) -> np.ndarray:
+        """(n, M, rows, 2)."""
+        return d["obs"].reshape(self.b.n, self.m, self.rows, 2)
+
+    def step(self, actions: np.ndarray, active: Optional[np.ndarray] = None):
+        """Steps with (n, M, 2) actions; (answers, answers before, clipped actions, clipped
+        per agent (n, M))."""
+        a = np.asarray(actions, dtype=np.float64)
+        d, before, clipped_a = self.b.step(a, active)
+        clipped_a = clipped_a.reshape(self.b.n, self.m, 2)
+        d["clipped_agents"] = np.any(clipped_a != a.reshape(self.b.n, self.m, 2), axis=2)
+        return d, before, clipped_a
+
+
+def _agent_info(team: _Team, d: Mapping[str, Any], i: int, j: int) -> Dict[str, Any]:
+    info = _info(d, i)
+    info["target_distances"] = d["target_distances"][i].tolist()
+    k = j % team.k
+    info["target"] = k
+    info["target_sheep"] = team.target_sheep[k]
+    if "clipped_agents" in d:
+        info["clipped"] = bool(d["clipped_agents"][i, j])
+    return info
+
+
+class ShepherdingParallelEnv(ParallelEnv):
+    """A team of shepherds, each an agent, on the paper's model (see the module doc).
+
+    Parameters
+    ----------
+    experiment:
+        An experiment file, a :class:`shepherd.Experiment`, or None for the embedded default
+        with two shepherds on its target.
+    set:
+        Overrides, as ``shepherd run --set``: ``{"scenario.n_shepherds": 4}``.
+    control_period:
+        T: each step holds the actions for T simulated time units.
+    obs:
+        ``"paper"``, ``"full"`` or ``"local"`` (with ``sensing_radius``).
+    sensing_radius:
+        How far each agent senses (``obs="local"`` only).
+    reward:
+        ``"team"`` or ``"own"`` (:class:`TeamReward`).
+    render_mode:
+        None, ``"rgb_array"`` or ``"rerun"``.
+    v_max:
+        Bound of each action component.
+    reward_fn:
+        ``reward_fn(before, after, actions)`` returning a dict of rewards; replaces ``reward``.
+    out:
+        Folder of the ``"rerun"`` recordings (default: the experiment's ``output.dir``).
+    """
+
+    metadata = {"name": "shepherding_v0", "render_modes": ["rgb_array", "rerun"],
+                "render_fps": 20, "is_parallelizable": True}
+
+    def __init__(self, experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
+                 set: Optional[Overrides] = None, control_period: float = 0.05,
+                 obs: str = "paper", sensing_radius: Optional[float] = None,
+                 reward: str = "team", render_mode: Optional[str] = None,
+                 v_max: float = DEFAULT_V_MAX, reward_fn: Optional[RewardFn] = None,
+                 out: Optional[Union[str, "_os.PathLike[str]"]] = None) -> None:
+        if render_mode not in (None, "rgb_array", "rerun"):
+            raise ValueError(f'render_mode must be None, "rgb_array" or "rerun", not {render_mode!r}')
+        self.render_mode = render_mode
+        exp = _team_experiment(experiment, set)
+        record = ("rrd", "mcap") if render_mode == "rerun" else ()
+        self._t = _Team(1, exp, control_period, obs, sensing_radius, reward, reward_fn, v_max,
+                        record, None if out is None else _os.fspath(out), threads=1)
+        self._b = self._t.b
+        self.possible_agents: List[str] = list(self._t.agents)
+        self.agents: List[str] = []
+        self.state_space = self._t.state_space
+        self._np_random: Optional[np.random.Generator] = None
+        self._film = _Film()
+
+    @property
+    def experiment(self) -> Experiment:
+        """The experiment the episodes run."""
+        return self._b.experiment
+
+    @property
+    def control_period(self) -> float:
+        return self._b.control_period
+
+    @property
+    def recordings(self) -> List[str]:
+        """Files of the episodes recorded so far (``render_mode="rerun"``), finished ones."""
+        return list(self._b.recordings)
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        self._check_agent(agent)
+        return self._t.observation_space
+
+    def action_space(self, agent: str) -> spaces.Box:
+        self._check_agent(agent)
+        return self._t.action_space
+
+    def _check_agent(self, agent: str) -> None:
+        if agent not in self.possible_agents:
+            raise ValueError(f"{agent!r} is not an agent of this environment "
+                             f"({', '.join(self.possible_agents)})")
+
+    def reset(self, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None):
+        """Starts an episode: ``seed`` picks the placement (that of ``scenario.seed = seed``;
+        without one, a seed is drawn from the generator a seeded reset made). ``options``:
+        ``{"positions": (N, 2) array}`` starts the sheep there; other keys are ignored with a
+        warning (PettingZoo's API test passes some)."""
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"positions"})
+        if unknown:
+            warnings.warn(f"reset options {unknown} are not used (known: positions)", stacklevel=2)
+        if seed is not None or self._np_random is None:
+            self._np_random, _ = gymnasium.utils.seeding.np_random(seed)
+        placement = int(seed) if seed is not None else int(self._np_random.integers(0, 2**31 - 1))
+        positions = None
+        if "positions" in options:
+            positions = [np.asarray(options["positions"], dtype=np.float64)]
+        d = self._t.start([0], [placement], positions)
+        self.agents = list(self.possible_agents)
+        self._film = _Film()
+        if self.render_mode == "rgb_array":
+            self._film.remember(self._b)
+        obs = self._t.obs(d)[0]
+        return ({a: obs[j] for j, a in enumerate(self.agents)},
+                {a: _agent_info(self._t, d, 0, j) for j, a in enumerate(self.agents)})
+
+    def step(self, actions: Mapping[str, Any]):
+        if not self.agents:
+            raise RuntimeError("the episode is over (or never started): call reset()")
+        if not isinstance(actions, Mapping):
+            raise ValueError(f"actions must be a dict of agent → velocity, not {type(actions).__name__}")
+        for a in actions:
+            if a not in self.agents:
+                raise ValueError(f"actions: {a!r} is not a live agent ({', '.join(self.agents)})")
+        rows = []
+        for a in self.agents:
+            if a not in actions:
+                raise ValueError(f"actions: no action for {a}")
+            u = np.asarray(actions[a], dtype=np.float64)
+            if u.shape != (2,):
+                raise ValueError(f"actions[{a!r}] must have shape (2,), not {u.shape}")
+            rows.append(u)
+        d, before, clipped = self._t.step(np.stack(rows)[None])
+        obs = self._t.obs(d)[0]
+        infos = {a: _agent_info(self._t, d, 0, j) for j, a in enumerate(self.agents)}
+        if self._t.reward_fn is not None:
+            b_info = {"stop_reason": "", **_info(before, 0),
+                      "target_distances": before["target_distances"][0].tolist()}
+            a_info = {"stop_reason": "", **_info(d, 0),
+                      "target_distances": d["target_distances"][0].tolist()}
+            r = self._t.reward_fn(b_info, a_info, {a: clipped[0, j] for j, a in enumerate(self.agents)})
+            rewards = {a: float(r[a]) for a in self.agents}
+        else:
+            r = self._t.reward(before, d, self._t.m)[0]
+            rewards = {a: float(r[j]) for j, a in enumerate(self.agents)}
+        stop = d["stop_reason"][0]
+        term, trunc = stop in _TERMINAL, stop in _TRUNCATED
+        observations = {a: obs[j] for j, a in enumerate(self.agents)}
+        terminations = {a: term for a in self.agents}
+        truncations = {a: trunc for a in self.agents}
+        if self.render_mode == "rgb_array":
+            self._film.remember(self._b)
+        if term or trunc:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        """The whole field (K + M + N, 2): every target, every shepherd, every sheep."""
+        return self._b.native.field()[0]
+
+    def render(self):
+        """The field as an (H, W, 3) uint8 image (``"rgb_array"``); None otherwise."""
+        if self.render_mode != "rgb_array" or self._b.last is None:
+            return None
+        return self._film.frame(self._b)
+
+    def close(self) -> None:
+        if self._b.last is not None:
+            self._b.end([0])
+        self.agents = []
+
+    def _law_action(self, u: np.ndarray) -> Dict[str, np.ndarray]:
+        # A law's (M, 2) velocities as this environment's action dict (shepherd.gym.policies).
+        return {a: u[0, j] for j, a in enumerate(self.possible_agents) if a in self.agents}
+
+
+def parallel_env(experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
+                 set: Optional[Overrides] = None, control_period: float = 0.05,
+                 obs: str = "paper", sensing_radius: Optional[float] = None,
+                 reward: str = "team", render_mode: Optional[str] = None,
+                 **kwargs: Any) -> ShepherdingParallelEnv:
+    """A :class:`ShepherdingParallelEnv` (PettingZoo's Parallel API); see the module doc.
+    ``kwargs``: ``v_max``, ``reward_fn``, ``out``."""
+    return ShepherdingParallelEnv(experiment, set, control_period, obs, sensing_radius, reward,
+                                  render_mode, **kwargs)
+
+
+class ShepherdingParallelVectorEnv:
+    """``num_envs`` :class:`ShepherdingParallelEnv` episodes stepped together in Rust: one call
+    steps every episode on worker threads (``threads``, default one per core) with the GIL
+    released.
+
+    ``reset(seed=s)`` returns observations (num_envs, M, rows, 2) and infos; ``step(actions)``
+    takes (num_envs, M, 2) and returns observations, rewards (num_envs, M), terminations and
+    truncations (num_envs, M) and infos, a dict of arrays (``t``, ``target_distance``,
+    ``target_distances`` (num_envs, K), ``pair_distance``, ``min_pair_distance``, ``V``,
+    ``clipped`` (num_envs, M), ``stop_reason``; ``summary`` with its mask ``_summary`` where an
+    episode ended) and ``target`` (M,), each agent's target.
+
+    Autoreset as :class:`shepherd.gym.ShepherdingVectorEnv` (next step): the step after an
+    episode ends starts the next one in that slot (its actions are ignored; rewards 0, not
+    terminated) and returns its first observation. ``reset(seed=s)`` seeds environment i with
+    s + i; later episodes draw their placement from that generator, as a
+    :class:`ShepherdingParallelEnv` reset without a seed does, so that the two agree bit for
+    bit. ``reward_fn(before, after, actions)`` here takes the batched dicts and the clipped
+    (num_envs, M, 2) actions and returns (num_envs, M).
+    """
+
+    metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 8,
+                 experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
+                 set: Optional[Overrides] = None, control_period: float = 0.05,
+                 obs: str = "paper", sensing_radius: Optional[float] = None,
+                 reward: str = "team", v_max: float = DEFAULT_V_MAX,
+                 reward_fn: Optional[RewardFn] = None, threads: Optional[int] = None) -> None:
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be at least 1, not {num_envs}")
+        self.num_envs = int(num_envs)
+        exp = _team_experiment(experiment, set)
+        self._t = _Team(self.num_envs, exp, control_period, obs, sensing_radius, reward,
+                        reward_fn, v_max, (), None, threads)
+        self._b = self._t.b
+        self.possible_agents = list(self._t.agents)
+        self.single_observation_space = self._t.observation_space
+        self.single_action_space = self._t.action_space
+        self.observation_space = spaces.Box(-np.inf, np.inf,
+                                            shape=(self.num_envs, self._t.m, self._t.rows, 2),
+                                            dtype=np.float32)
+        self.action_space = spaces.Box(-self._b.v_max, self._b.v_max,
+                                       shape=(self.num_envs, self._t.m, 2), dtype=np.float32)
+        self.state_space = self._t.state_space
+        self._rngs: List[np.random.Generator] = []
+        self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        self._started = False
+
+    @property
+    def experiment(self) -> Experiment:
+        return self._b.experiment
+
+    @property
+    def threads(self) -> int:
+        """Worker threads stepping the episodes."""
+        return self._b.native.threads
+
+    def _placement(self, i: int) -> int:
+        return int(self._rngs[i].integers(0, 2**31 - 1))
+
+    def reset(self, *, seed: Union[None, int, Sequence[Optional[int]]] = None,
+              options: Optional[Dict[str, Any]] = None):
+        if options:
+            raise ValueError("the vector environment takes no reset options")
+        if seed is None:
+            seeds: List[Optional[int]] = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
+        self._rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
+        placements = [s if s is not None else self._placement(i) for i, s in enumerate(seeds)]
+        d = self._t.start(range(self.num_envs), placements)
+        self._needs_reset[:] = False
+        self._started = True
+        return self._t.obs(d), self._infos(d)
+
+    def step(self, actions: Any):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(actions, dtype=np.float64)
+        shape = (self.num_envs, self._t.m, 2)
+        if a.shape != shape:
+            raise ValueError(f"actions must have shape {shape}, not {a.shape}")
+        resetting = self._needs_reset.copy()
+        if resetting.any():
+            idx = np.flatnonzero(resetting)
+            self._t.start(idx.tolist(), [self._placement(int(i)) for i in idx])
+        d, before, clipped = self._t.step(a, active=~resetting)
+        if self._t.reward_fn is not None:
+            rewards = np.asarray(self._t.reward_fn(before, d, clipped), dtype=np.float64)
+        else:
+            rewards = self._t.reward(before, d, self._t.m)
+        rewards = np.where(resetting[:, None], 0.0, rewards)
+        stop = d["stop_reason"]
+        term = np.array([s in _TERMINAL for s in stop]) & ~resetting
+        trunc = np.array([s in _TRUNCATED for s in stop]) & ~resetting
+        self._needs_reset = term | trunc
+        m = self._t.m
+        return (self._t.obs(d), rewards, np.repeat(term[:, None], m, axis=1),
+                np.repeat(trunc[:, None], m, axis=1), self._infos(d))
+
+    def state(self) -> np.ndarray:
+        """Every episode's whole field, (num_envs, K + M + N, 2)."""
+        return self._b.native.field()
+
+    def _infos(self, d: Mapping[str, Any]) -> Dict[str, Any]:
+        infos: Dict[str, Any] = {k: d[k] for k in ("t", "target_distance", "target_distances",
+                                                    "pair_distance", "min_pair_distance", "V",
+                                                    "stop_reason")}
+        if "clipped_agents" in d:
+            infos["clipped"] = d["clipped_agents"]
+        infos["target"] = np.array([j % self._t.k for j in range(self._t.m)])
+        ended = np.array([s is not None for s in d["summary"]])
+        if ended.any():
+            summ = np.empty(self.num_envs, dtype=object)
+            summ[:] = d["summary"]
+            infos["summary"], infos["_summary"] = summ, ended
+        return infos
+
+    def close(self) -> None:
+        if self._started:
+            self._b.end(range(self.num_envs))
+            self._started = False
+
+    def _law_action(self, u: np.ndarray) -> np.ndarray:
+        return u
