@@ -1,6 +1,25 @@
 """Type stubs of the native module (shepherd._shepherd): conversions and library calls only."""
 
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union, final
+
+__all__ = [
+    "PROGRESS_EVERY",
+    "STOP_REASONS",
+    "ConfigError",
+    "SimulationError",
+    "OutputError",
+    "StudyError",
+    "Experiment",
+    "Episodes",
+    "render_frame",
+    "obs_rows",
+    "load",
+    "register_controller",
+    "controllers",
+    "run_sweep",
+    "run_compare",
+    "version",
+]
 
 __version__: str
 
@@ -14,6 +33,7 @@ class OutputError(OSError):
     path: Optional[str]
 class StudyError(RuntimeError): ...
 
+@final
 class Experiment:
     @property
     def name(self) -> str: ...
@@ -43,7 +63,8 @@ class Experiment:
 
 PROGRESS_EVERY: float
 
-def obs_rows(obs: str, n_sheep: int, n_shepherds: int, n_targets: int) -> int: ...
+def obs_rows(obs: str, n_sheep: int, n_shepherds: int, n_targets: int, agents: bool = ...,
+             sensing_radius: Optional[float] = ...) -> int: ...
 #: Every stop reason: {"failure": bool, "complete": bool, "ends_episode": "terminated" | "truncated"}.
 STOP_REASONS: Dict[str, Dict[str, Any]]
 
@@ -89,10 +110,12 @@ def run_compare(
 ) -> Tuple[str, List[str], str]: ...
 def version() -> str: ...
 
+@final
 class Episodes:
     """A batch of episodes stepped together (the engine of shepherd.gym; not for direct use)."""
 
-    def __init__(self, n: int, control_period: float, obs: str, threads: Optional[int] = ...) -> None: ...
+    def __new__(cls, n: int, control_period: float, obs: str, threads: Optional[int] = ...,
+                agents: bool = ..., sensing_radius: Optional[float] = ...) -> "Episodes": ...
     @property
     def threads(self) -> int: ...
     def start(self, index: List[int], experiment: Experiment, seeds: List[Optional[int]],
@@ -101,9 +124,10 @@ class Episodes:
     def step(self, actions: Any, active: Optional[List[bool]] = ...) -> Dict[str, Any]: ...
     def law(self, name: str, params: Optional[Dict[str, float]] = ...) -> Any: ...
     def end(self, index: List[int]) -> List[Optional[Tuple[str, List[str]]]]: ...
-    def positions(self, i: int) -> Tuple[Any, Any, int, float]: ...
+    def field(self) -> Any: ...
+    def positions(self, i: int) -> Tuple[Any, Any, List[int], Any, float]: ...
 
-def render_frame(sheep: Any, target: int, shepherd: Tuple[float, float], target_trail: Any,
-                 shepherd_trail: Any, stop_radius: float,
+def render_frame(sheep: Any, targets: List[int], shepherds: Any, target_trails: Any,
+                 shepherd_trails: Any, goals: Any, stop_radius: float,
                  bounds: Tuple[Tuple[float, float], Tuple[float, float]], title: str,
                  width: int = ..., height: int = ...) -> Any: ...

@@ -188,7 +188,8 @@ fn agent_obs(p: &Problem, s: &[f64], obs: Obs, j: usize, rows: &mut Vec<f32>) {
                 (d2 <= r * r).then_some((d2, d))
             };
             // Nearest first; equal distances in index order (a stable sort).
-            let mut sheep: Vec<(f64, Vec2)> = (0..l.n).filter_map(|i| seen(l.sheep(s, i))).collect();
+            let mut sheep: Vec<(f64, Vec2)> =
+                (0..l.n).filter_map(|i| seen(l.sheep(s, i))).collect();
             sheep.sort_by(|a, b| a.0.total_cmp(&b.0));
             let mut shepherds: Vec<(f64, Vec2)> =
                 others.filter_map(|i| seen(l.shepherd_at(s, i))).collect();

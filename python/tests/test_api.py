@@ -387,3 +387,15 @@ def test_a_sweep_from_python_writes_the_command_lines_folder_byte_for_byte(in_tm
     assert code == 0, err
     for name in ("runs.jsonl", "outcomes.csv", "summary.csv", "sweep.json"):
         assert (in_tmp / "py" / name).read_bytes() == (in_tmp / "cli" / name).read_bytes(), name
+
+
+def test_the_native_modules_type_stubs_match_it():
+    # mypy's stubtest compares _shepherd.pyi with the built module: every name, signature and
+    # default (the stub drifted once: render_frame's and positions' went out of date).
+    pytest.importorskip("mypy")
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "mypy.stubtest", "shepherd._shepherd"],
+                       capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-2000:]

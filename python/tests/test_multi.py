@@ -272,3 +272,22 @@ def test_bad_input_is_a_value_error_naming_it():
     vec.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
         vec.step(np.zeros((2, 2)))
+
+
+def test_the_team_training_example_runs_and_scores_against_both_baselines(tmp_path):
+    import pathlib
+    import subprocess
+    import sys
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    png = tmp_path / "curve.png"
+    p = subprocess.run(
+        [sys.executable, str(root / "examples" / "python" / "train_team.py"), "--iterations", "2",
+         "--population", "4", "--train-seeds", "1", "--test-seeds", "2", "--t-max", "3",
+         "--plot", str(png)],
+        capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "iteration  2:" in p.stdout
+    for name in ("learnt", "farthest", "farthest_assigned"):
+        assert name in p.stdout
+    assert png.stat().st_size > 10_000
