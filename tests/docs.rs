@@ -1,6 +1,7 @@
 //! The documentation stays true: the key reference is the key table's, every relative link
-//! and image resolves, every TOML block of the guide loads as an experiment (or sweep), and
-//! the architecture page names every source file.
+//! and image resolves, every TOML block of the guide loads as an experiment (or sweep), the
+//! architecture page names every source file, and every code name of the architecture,
+//! extending and Python pages exists in the code.
 
 use std::path::{Path, PathBuf};
 
@@ -208,5 +209,147 @@ fn the_architecture_page_names_every_source_file() {
     assert!(
         missing.is_empty(),
         "not in docs/guide/architecture.md: {missing:?}"
+    );
+}
+
+/// The inline code spans of `text` (between single backticks, outside fenced blocks).
+fn code_spans(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut fenced = false;
+    for line in text.lines() {
+        if line.trim_start().starts_with("```") {
+            fenced = !fenced;
+            continue;
+        }
+        if fenced {
+            continue;
+        }
+        let parts: Vec<&str> = line.split('`').collect();
+        out.extend(parts.iter().skip(1).step_by(2).map(|s| s.to_string()));
+    }
+    out
+}
+
+/// `span` up to its first `(` (a call's arguments), if it is a dotted or `::` path of
+/// identifiers joined by `sep`.
+fn code_path(span: &str, sep: &str) -> Option<Vec<String>> {
+    let head = span.split('(').next()?.trim();
+    let segs: Vec<String> = head.split(sep).map(str::to_string).collect();
+    let ident = |s: &String| {
+        s.chars()
+            .next()
+            .is_some_and(|c| c.is_alphabetic() || c == '_')
+            && s.chars().all(|c| c.is_alphanumeric() || c == '_')
+    };
+    (segs.len() > 1 && segs.iter().all(ident)).then_some(segs)
+}
+
+/// Whether `text` defines `name`: an item (`fn`, `struct`, …, `def`, `class`), an assignment
+/// or annotation at the start of a line, an enum variant, or a Python name given in Rust.
+fn defines(text: &str, name: &str) -> bool {
+    let item = [
+        "fn ",
+        "struct ",
+        "enum ",
+        "trait ",
+        "mod ",
+        "type ",
+        "const ",
+        "static ",
+        "macro_rules! ",
+        "def ",
+        "class ",
+    ];
+    let word_at = |rest: &str| {
+        rest.strip_prefix(name)
+            .is_some_and(|r| !r.starts_with(|c: char| c.is_alphanumeric() || c == '_'))
+    };
+    text.lines().any(|line| {
+        let t = line.trim_start();
+        let t = t
+            .strip_prefix("pub(crate) ")
+            .or(t.strip_prefix("pub "))
+            .unwrap_or(t);
+        let t = t.strip_prefix("async ").unwrap_or(t);
+        item.iter().any(|k| t.strip_prefix(k).is_some_and(word_at))
+            || (word_at(t) && {
+                let r = t[name.len()..].trim_start();
+                r.starts_with([',', '(', '{', '=', ':'])
+            })
+            || line.contains(&format!("name = \"{name}\""))
+    })
+}
+
+#[test]
+fn every_code_name_of_the_guide_pages_exists_in_the_code() {
+    // A Rust path (`compare::study_name`, `Controller::control_team`) names an item of the
+    // crate: its last segment is defined in the module its path names (any module when the
+    // path goes through a type). A Python name (`shepherd.gym.multi.parallel_env`) is defined
+    // in the package or given to Python by the native module.
+    let read = |ps: &[PathBuf]| -> Vec<(PathBuf, String)> {
+        ps.iter()
+            .map(|p| (p.clone(), std::fs::read_to_string(p).unwrap()))
+            .collect()
+    };
+    let mut rs = Vec::new();
+    for d in ["src", "python/src", "benches", "examples"] {
+        files(&Path::new(ROOT).join(d), "rs", &mut rs);
+    }
+    let rust = read(&rs);
+    let mut py = Vec::new();
+    files(&Path::new(ROOT).join("python/shepherd"), "py", &mut py);
+    files(&Path::new(ROOT).join("python/shepherd"), "pyi", &mut py);
+    let python = read(&py);
+    let in_module = |seg: &str, p: &Path| {
+        p.file_stem().is_some_and(|s| s == seg)
+            || p.parent()
+                .is_some_and(|d| d.components().any(|c| c.as_os_str() == seg))
+    };
+    let is_module =
+        |seg: &str, set: &[(PathBuf, String)]| set.iter().any(|(p, _)| in_module(seg, p));
+    let (mut bad, mut checked) = (Vec::new(), 0);
+    for page in ["architecture.md", "extending.md", "python.md"] {
+        let text = std::fs::read_to_string(Path::new(ROOT).join("docs/guide").join(page)).unwrap();
+        for span in code_spans(&text) {
+            let found = if let Some(segs) = code_path(&span, "::") {
+                let segs: Vec<&str> = segs
+                    .iter()
+                    .map(String::as_str)
+                    .filter(|s| !["shepherd", "crate", "self", "super", "std"].contains(s))
+                    .collect();
+                let Some((last, mods)) = segs.split_last() else {
+                    continue;
+                };
+                // The innermost module the path names, else the whole tree.
+                let scope: Vec<&(PathBuf, String)> =
+                    match mods.iter().rev().find(|m| is_module(m, &rust)) {
+                        Some(m) => rust.iter().filter(|(p, _)| in_module(m, p)).collect(),
+                        None => rust.iter().collect(),
+                    };
+                scope.iter().any(|(_, t)| defines(t, last)) || is_module(last, &rust)
+            } else if let Some(segs) = code_path(&span, ".").filter(|s| s[0] == "shepherd") {
+                let last = segs.last().unwrap();
+                python.iter().any(|(_, t)| defines(t, last))
+                    || is_module(last, &python)
+                    || rust.iter().any(|(p, t)| {
+                        p.starts_with(Path::new(ROOT).join("python/src")) && defines(t, last)
+                    })
+            } else {
+                continue;
+            };
+            checked += 1;
+            if !found {
+                bad.push(format!("{page}: `{span}`"));
+            }
+        }
+    }
+    assert!(
+        checked > 40,
+        "only {checked} code names found: is the scan broken?"
+    );
+    assert!(
+        bad.is_empty(),
+        "code names that do not exist:\n{}",
+        bad.join("\n")
     );
 }
