@@ -726,47 +726,7 @@ pub fn run_threshold(
     if fresh {
         super::sweep::remove_records(out, &["threshold.json", "thresholds.jsonl", "brackets"])?;
     }
-    let manifest_path = out.join("threshold.json");
-    match std::fs::read_to_string(&manifest_path) {
-        Ok(text) => {
-            let old: ThresholdDef = serde_json::from_str(&text).map_err(|e| {
-                ConfigError::new(format!(
-                    "{}: not a threshold manifest: {e}",
-                    manifest_path.display()
-                ))
-            })?;
-            if !old.same_as(def) {
-                return Err(Error::output(
-                    out,
-                    format!(
-                        "{} holds a different threshold study (its threshold.json differs); use another --out, or --fresh to start over there",
-                        out.display()
-                    ),
-                ));
-            }
-            let (was, now) = (old.law.as_slice(), def.law.as_slice());
-            if let Some(why) = identity_mismatch(was, now) {
-                return Err(Error::output(
-                    out,
-                    format!(
-                        "{}: {why}; run with --fresh to start over, or use another --out",
-                        out.display()
-                    ),
-                ));
-            }
-            if old.law.is_none() {
-                // A folder from before laws were recorded, whose built-in law passes: it now
-                // records it.
-                let text = serde_json::to_string_pretty(def).expect("a study serialises");
-                write_atomic(&manifest_path, text.as_bytes())?;
-            }
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            let text = serde_json::to_string_pretty(def).expect("a study serialises");
-            write_atomic(&manifest_path, text.as_bytes())?;
-        }
-        Err(e) => return Err(FileError::new("read", &manifest_path, e).into()),
-    }
+    open_manifest(def, out)?;
     let log_path = out.join("thresholds.jsonl");
     let (done, intact) = read_records(&log_path)?;
     let done_keys: BTreeSet<Placement> = done.iter().map(|r| r.placement).collect();
@@ -820,6 +780,53 @@ pub fn run_threshold(
         records,
         files,
     })
+}
+
+/// Writes the study's manifest `threshold.json` in `out`, or checks that the one there is this
+/// study's (the same definition and law identity): a folder answers one question.
+fn open_manifest(def: &ThresholdDef, out: &Path) -> Result<(), Error> {
+    let manifest_path = out.join("threshold.json");
+    match std::fs::read_to_string(&manifest_path) {
+        Ok(text) => {
+            let old: ThresholdDef = serde_json::from_str(&text).map_err(|e| {
+                ConfigError::new(format!(
+                    "{}: not a threshold manifest: {e}",
+                    manifest_path.display()
+                ))
+            })?;
+            if !old.same_as(def) {
+                return Err(Error::output(
+                    out,
+                    format!(
+                        "{} holds a different threshold study (its threshold.json differs); use another --out, or --fresh to start over there",
+                        out.display()
+                    ),
+                ));
+            }
+            let (was, now) = (old.law.as_slice(), def.law.as_slice());
+            if let Some(why) = identity_mismatch(was, now) {
+                return Err(Error::output(
+                    out,
+                    format!(
+                        "{}: {why}; run with --fresh to start over, or use another --out",
+                        out.display()
+                    ),
+                ));
+            }
+            if old.law.is_none() {
+                // A folder from before laws were recorded, whose built-in law passes: it now
+                // records it.
+                let text = serde_json::to_string_pretty(def).expect("a study serialises");
+                write_atomic(&manifest_path, text.as_bytes())?;
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let text = serde_json::to_string_pretty(def).expect("a study serialises");
+            write_atomic(&manifest_path, text.as_bytes())?;
+        }
+        Err(e) => return Err(FileError::new("read", &manifest_path, e).into()),
+    }
+    Ok(())
 }
 
 /// `thresholds.csv`, `quantiles.csv` and the plot.

@@ -282,6 +282,76 @@ fn norm_label(norm: Norm) -> &'static str {
     }
 }
 
+/// The curves of one work-precision diagram, errors against `x` of each cell: one per method
+/// and dynamics, and the reference's own error as a floor line.
+fn work_precision_curves(
+    cells: &[Cell],
+    info: &ReferenceInfo,
+    norm: Norm,
+    x: &dyn Fn(&Cell) -> f64,
+) -> Vec<Curve> {
+    let floor = 1e-16;
+    let mut curves: Vec<Curve> = groups(cells)
+        .into_iter()
+        .map(|(m, d)| {
+            // Joined in the order of the setting (loosest first), as work-precision
+            // diagrams are: a noisy timing then shows as a kink, not a reordering.
+            let mut pts: Vec<SortedPoint> = cells
+                .iter()
+                .filter(|c| {
+                    c.point.spec.method() == m && c.point.dynamics.name() == d && usable(c, norm)
+                })
+                .map(|c| {
+                    let y = c.errors.get(norm).max(floor);
+                    (
+                        c.point.setting,
+                        (x(c), y),
+                        (c.spread.0.max(floor), c.spread.1.max(floor)),
+                    )
+                })
+                .collect();
+            pts.sort_by(|a, b| b.0.total_cmp(&a.0));
+            // One colour per method, in every diagram; the dynamics is the line style.
+            Curve {
+                label: format!("{m} ({d})"),
+                color: method_color(m),
+                dash: if d == "raw" {
+                    Dash::Dashed
+                } else {
+                    Dash::Solid
+                },
+                markers: true,
+                points: pts.iter().map(|p| p.1).collect(),
+                bars: if cells.first().is_some_and(|c| c.seeds > 1) {
+                    pts.iter().map(|p| p.2).collect()
+                } else {
+                    Vec::new()
+                },
+                band: Vec::new(),
+            }
+        })
+        .filter(|c| !c.points.is_empty())
+        .collect();
+    let xs: Vec<f64> = curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.0))
+        .collect();
+    if info.error.is_finite() && info.error > 0.0 && !xs.is_empty() {
+        let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = xs.iter().copied().fold(0.0, f64::max);
+        curves.push(Curve {
+            label: "reference's own error".into(),
+            color: [150, 150, 150],
+            dash: Dash::Dashed,
+            markers: false,
+            points: vec![(lo, info.error.max(floor)), (hi, info.error.max(floor))],
+            bars: Vec::new(),
+            band: Vec::new(),
+        });
+    }
+    curves
+}
+
 /// The work-precision diagram: error (median over placements, bars: least to greatest)
 /// against wall time and against RHS evaluations; the reference's own error as a grey line.
 fn work_precision(
@@ -291,70 +361,7 @@ fn work_precision(
     norm: Norm,
     cells: &[Cell],
 ) -> Result<Vec<PathBuf>, Error> {
-    let floor = 1e-16;
-    let curves = |x: &dyn Fn(&Cell) -> f64| -> Vec<Curve> {
-        let mut curves: Vec<Curve> = groups(cells)
-            .into_iter()
-            .map(|(m, d)| {
-                // Joined in the order of the setting (loosest first), as work-precision
-                // diagrams are: a noisy timing then shows as a kink, not a reordering.
-                let mut pts: Vec<SortedPoint> = cells
-                    .iter()
-                    .filter(|c| {
-                        c.point.spec.method() == m
-                            && c.point.dynamics.name() == d
-                            && usable(c, norm)
-                    })
-                    .map(|c| {
-                        let y = c.errors.get(norm).max(floor);
-                        (
-                            c.point.setting,
-                            (x(c), y),
-                            (c.spread.0.max(floor), c.spread.1.max(floor)),
-                        )
-                    })
-                    .collect();
-                pts.sort_by(|a, b| b.0.total_cmp(&a.0));
-                // One colour per method, in every diagram; the dynamics is the line style.
-                Curve {
-                    label: format!("{m} ({d})"),
-                    color: method_color(m),
-                    dash: if d == "raw" {
-                        Dash::Dashed
-                    } else {
-                        Dash::Solid
-                    },
-                    markers: true,
-                    points: pts.iter().map(|p| p.1).collect(),
-                    bars: if cells.first().is_some_and(|c| c.seeds > 1) {
-                        pts.iter().map(|p| p.2).collect()
-                    } else {
-                        Vec::new()
-                    },
-                    band: Vec::new(),
-                }
-            })
-            .filter(|c| !c.points.is_empty())
-            .collect();
-        let xs: Vec<f64> = curves
-            .iter()
-            .flat_map(|c| c.points.iter().map(|p| p.0))
-            .collect();
-        if info.error.is_finite() && info.error > 0.0 && !xs.is_empty() {
-            let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = xs.iter().copied().fold(0.0, f64::max);
-            curves.push(Curve {
-                label: "reference's own error".into(),
-                color: [150, 150, 150],
-                dash: Dash::Dashed,
-                markers: false,
-                points: vec![(lo, info.error.max(floor)), (hi, info.error.max(floor))],
-                bars: Vec::new(),
-                band: Vec::new(),
-            });
-        }
-        curves
-    };
+    let curves = |x: &dyn Fn(&Cell) -> f64| work_precision_curves(cells, info, norm, x);
     let seeds = cells.first().map_or(1, |c| c.seeds);
     let title = format!(
         "{}: N = {}{}",

@@ -219,20 +219,7 @@ impl Opened<'_> {
         record_failures: usize,
     ) -> Result<SweepReport, Error> {
         let (def, todo, log) = (self.def, &self.todo, &mut self.log);
-        // Cost grows as N², and a law without a sliding surface (integrated raw, like the
-        // baseline) rarely stops early.
-        let raw: BTreeMap<Law, bool> = def
-            .controllers
-            .iter()
-            .map(|l| {
-                let sliding = def
-                    .base
-                    .with(|s| s.controller.law = l.clone())
-                    .and_then(|e| e.controller())
-                    .is_ok_and(|c| c.surface().is_some());
-                (l.clone(), !sliding)
-            })
-            .collect();
+        let raw = raw_laws(def);
         let cost = |t: &Task| {
             (t.n_sheep as f64) * 2.0 + f64::from(u8::from(raw.get(&t.controller) == Some(&true)))
         };
@@ -315,6 +302,22 @@ impl Opened<'_> {
             files,
         })
     }
+}
+
+/// Which of the sweep's laws are integrated raw (no sliding surface, like the baseline), for
+/// the cost order of its tasks: cost grows as N², and a raw law rarely stops early.
+fn raw_laws(def: &SweepDef) -> BTreeMap<Law, bool> {
+    def.controllers
+        .iter()
+        .map(|l| {
+            let sliding = def
+                .base
+                .with(|s| s.controller.law = l.clone())
+                .and_then(|e| e.controller())
+                .is_ok_and(|c| c.surface().is_some());
+            (l.clone(), !sliding)
+        })
+        .collect()
 }
 
 /// Removes the files and folders `names` of a study folder (those that exist).
