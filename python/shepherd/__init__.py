@@ -35,7 +35,6 @@ itself. Ctrl-C stops a run as ``interrupted`` with its files finished and raises
 from __future__ import annotations
 
 import csv as _csv
-import json as _json
 import os as _os
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
@@ -207,7 +206,7 @@ class Experiment:
     @property
     def config(self) -> Dict[str, Any]:
         """The resolved experiment as a dict of sections."""
-        return _json.loads(self._native.config_json())
+        return self._native.config()
 
     def to_toml(self) -> str:
         """The experiment as a commented TOML file that loads back to the same experiment."""
@@ -255,7 +254,7 @@ class Experiment:
             max_wall=max_wall,
             progress=_progress_every(progress),
         )
-        run = Run(summary=_json.loads(summary), files=list(files), **arrays)
+        run = Run(summary=summary, files=list(files), **arrays)
         if failure is not None:
             err = SimulationError(failure)
             err.run = run  # type: ignore[attr-defined]
@@ -424,7 +423,7 @@ def sweep(
     traceback, the folder's ``status.json`` says it is unfinished and which run failed, and
     running the sweep again runs that run again.
     """
-    folder, files, warnings = _shepherd.run_sweep(
+    folder, files, warnings, runs = _shepherd.run_sweep(
         None if path is None else _os.fspath(path),
         _overrides(set),
         jobs=_count("jobs", jobs, 1),
@@ -433,8 +432,6 @@ def sweep(
         progress=_progress_every(progress),
         fresh=bool(fresh),
     )
-    with open(_os.path.join(folder, "runs.jsonl")) as f:
-        runs = [_json.loads(line) for line in f if line.strip()]
     return Sweep(
         folder=folder,
         files=list(files),

@@ -1,9 +1,13 @@
 //! Values across the boundary: Python's `set=` overrides (a dict, or the command line's
-//! `key=value` strings) to the library's, and a run's trace to numpy arrays.
+//! `key=value` strings) to the library's; the library's records (a summary, a resolved
+//! experiment, a sweep's runs) to Python dicts and lists built here, no JSON text between; and
+//! a run's trace to numpy arrays.
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
+use serde::de::{DeserializeSeed, Deserializer, Error as DeError, MapAccess, SeqAccess, Visitor};
+use serde::Serialize;
 
 use shepherd::config::Experiment;
 use shepherd::observe::Trace;
@@ -173,4 +177,90 @@ pub(crate) fn trace_arrays<'py>(
         arrays.set_item("shepherds", PyArray1::from_vec(py, shp).reshape([s, m, 2])?)?;
     }
     Ok(arrays)
+}
+
+/// A serialisable library value as the Python value its JSON would read as (`None`, `bool`,
+/// `int`, `float`, `str`, `list`, `dict` with the keys in the struct's order), built here.
+pub(crate) fn to_python<'py, T: Serialize>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
+    // Through serde's own encoding so that the Python value is, key for key and in order,
+    // what `--json` prints; the text stays on this side of the boundary.
+    let text = serde_json::to_string(value).expect("a library record serialises");
+    let mut de = serde_json::Deserializer::from_str(&text);
+    PyValue(py)
+        .deserialize(&mut de)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
+}
+
+/// Builds the Python value of what it deserialises.
+struct PyValue<'py>(Python<'py>);
+
+impl<'de, 'py> DeserializeSeed<'de> for PyValue<'py> {
+    type Value = Bound<'py, PyAny>;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de, 'py> Visitor<'de> for PyValue<'py> {
+    type Value = Bound<'py, PyAny>;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a JSON value")
+    }
+
+    fn visit_unit<E: DeError>(self) -> Result<Self::Value, E> {
+        Ok(self.0.None().into_bound(self.0))
+    }
+
+    fn visit_none<E: DeError>(self) -> Result<Self::Value, E> {
+        self.visit_unit()
+    }
+
+    fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_any(self)
+    }
+
+    fn visit_bool<E: DeError>(self, v: bool) -> Result<Self::Value, E> {
+        Ok(v.into_pyobject(self.0)
+            .map_err(E::custom)?
+            .to_owned()
+            .into_any())
+    }
+
+    fn visit_i64<E: DeError>(self, v: i64) -> Result<Self::Value, E> {
+        Ok(v.into_pyobject(self.0).map_err(E::custom)?.into_any())
+    }
+
+    fn visit_u64<E: DeError>(self, v: u64) -> Result<Self::Value, E> {
+        Ok(v.into_pyobject(self.0).map_err(E::custom)?.into_any())
+    }
+
+    fn visit_f64<E: DeError>(self, v: f64) -> Result<Self::Value, E> {
+        Ok(v.into_pyobject(self.0).map_err(E::custom)?.into_any())
+    }
+
+    fn visit_str<E: DeError>(self, v: &str) -> Result<Self::Value, E> {
+        Ok(v.into_pyobject(self.0).map_err(E::custom)?.into_any())
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let list = PyList::empty(self.0);
+        while let Some(x) = seq.next_element_seed(PyValue(self.0))? {
+            list.append(x).map_err(A::Error::custom)?;
+        }
+        Ok(list.into_any())
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+        let d = PyDict::new(self.0);
+        while let Some(k) = map.next_key::<String>()? {
+            let v = map.next_value_seed(PyValue(self.0))?;
+            d.set_item(k, v).map_err(A::Error::custom)?;
+        }
+        Ok(d.into_any())
+    }
 }

@@ -12,7 +12,7 @@ use shepherd::control::Controller;
 use shepherd::record::Outputs;
 use shepherd::run::{run_experiment, Keep, Limits, RunRequest};
 
-use crate::convert::{overrides, trace_arrays};
+use crate::convert::{overrides, to_python, trace_arrays};
 use crate::law::PyController;
 use crate::threads::{detached, progress_mode};
 use crate::{config_err, to_py};
@@ -33,9 +33,9 @@ impl PyExperiment {
         self.exp.to_commented_toml()
     }
 
-    /// The resolved experiment as JSON text (every value explicit).
-    fn config_json(&self) -> String {
-        serde_json::to_string(&self.exp.canonical_spec()).expect("a spec serialises")
+    /// The resolved experiment as a dict of sections (every value explicit).
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, &self.exp.canonical_spec())
     }
 
     /// The experiment's name (its output files' stem).
@@ -133,7 +133,7 @@ impl PyExperiment {
             return Err(e);
         }
         let r = result.map_err(|e| to_py(py, e))?;
-        let summary = serde_json::to_string(&r.summary).expect("a summary serialises");
+        let summary = to_python(py, &r.summary)?;
         let failure = r.summary.failure_error().map(|e| e.to_string());
         let files = PyList::new(py, r.files.iter().map(|p| p.display().to_string()))?;
         let arrays = match &r.trace {
@@ -143,7 +143,7 @@ impl PyExperiment {
         PyTuple::new(
             py,
             [
-                summary.into_pyobject(py)?.into_any(),
+                summary,
                 arrays.into_any(),
                 files.into_any(),
                 failure.into_pyobject(py)?.into_any(),

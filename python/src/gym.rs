@@ -20,7 +20,9 @@ use shepherd::plot::{frame_rgb, Frame};
 use shepherd::problem::Problem;
 use shepherd::record::Outputs;
 use shepherd::run::{Episode, EpisodeBatch, EpisodeSpec, Snapshot};
+use shepherd::summary::Summary;
 
+use crate::convert::to_python;
 use crate::experiment::PyExperiment;
 use crate::to_py;
 
@@ -33,8 +35,8 @@ struct Report {
     target_distances: Vec<f64>,
     /// Events logged during the call: (t, kind, message).
     events: Vec<(f64, &'static str, String)>,
-    /// The summary (JSON) when the episode ended during the call.
-    summary: Option<String>,
+    /// The summary when the episode ended during the call.
+    summary: Option<Summary>,
 }
 
 /// The observation layouts: the one rule of their rows, which the Python environments read
@@ -251,8 +253,7 @@ fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
         .map(|ev| (ev.t, ev.kind.as_str(), ev.message.clone()))
         .collect();
     let summary = if ended_now {
-        e.summary()
-            .map(|s| serde_json::to_string(s).expect("a summary serialises"))
+        e.summary().cloned()
     } else {
         None
     };
@@ -332,8 +333,14 @@ impl PyEpisodes {
             events.append(evs)?;
         }
         d.set_item("events", events)?;
-        let summaries: Vec<Option<String>> = reports.into_iter().map(|r| r.summary).collect();
-        d.set_item("summary", PyList::new(py, summaries)?)?;
+        let summaries = PyList::empty(py);
+        for r in &reports {
+            match &r.summary {
+                Some(s) => summaries.append(to_python(py, s)?)?,
+                None => summaries.append(py.None())?,
+            }
+        }
+        d.set_item("summary", summaries)?;
         Ok(d)
     }
 }
@@ -551,7 +558,7 @@ impl PyEpisodes {
     }
 
     /// Ends the episodes in the slots `index` that are not over (their recordings are
-    /// finished); returns each one's summary JSON and files.
+    /// finished); returns each one's summary (a dict) and files.
     fn end<'py>(&mut self, py: Python<'py>, index: Vec<usize>) -> PyResult<Bound<'py, PyList>> {
         let index = Arc::new(index);
         let out = py.detach(|| {
@@ -563,15 +570,15 @@ impl PyEpisodes {
                     let Some(e) = slot.as_mut() else {
                         return Ok(None);
                     };
-                    let s = serde_json::to_string(e.end()?).expect("a summary serialises");
+                    let s = e.end()?.clone();
                     let files: Vec<String> =
                         e.files().iter().map(|p| p.display().to_string()).collect();
                     Ok::<_, Error>(Some((s, files)))
                 }))
         });
         let list = PyList::empty(py);
-        for r in collect(py, out)? {
-            list.append(r)?;
+        for (s, files) in collect(py, out)? {
+            list.append((to_python(py, &s)?, files))?;
         }
         Ok(list)
     }

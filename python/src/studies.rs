@@ -5,22 +5,27 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use pyo3::prelude::*;
+use pyo3::types::PyList;
 
 use shepherd::control::Controller;
 use shepherd::study::{compare, sweep};
 
-use crate::convert::overrides;
+use crate::convert::{overrides, to_python};
 use crate::experiment::PyExperiment;
 use crate::law::{clear_law_errors, take_law_error, PyController};
 use crate::threads::{detached, progress_mode, python_ensemble};
 use crate::{config_err, to_py};
 
-/// Runs (or resumes) a sweep into `out`; returns the folder and the files written.
+/// A sweep's answer: its folder, the files written, the warnings, the run records.
+type SweepAnswer<'py> = (String, Vec<String>, Vec<String>, Bound<'py, PyList>);
+
+/// Runs (or resumes) a sweep into `out`; returns the folder, the files written, the warnings
+/// and every run record of the folder in task order (dicts, as `runs.jsonl` holds them).
 #[pyfunction]
 #[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None, fresh=false))]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn run_sweep(
-    py: Python<'_>,
+pub(crate) fn run_sweep<'py>(
+    py: Python<'py>,
     path: Option<PathBuf>,
     set: Option<&Bound<'_, PyAny>>,
     jobs: Option<usize>,
@@ -28,7 +33,7 @@ pub(crate) fn run_sweep(
     record_failures: usize,
     progress: Option<f64>,
     fresh: bool,
-) -> PyResult<(String, Vec<String>, Vec<String>)> {
+) -> PyResult<SweepAnswer<'py>> {
     shepherd::study::check_jobs(jobs, "jobs").map_err(|e| config_err(py, e))?;
     let sets = overrides(set)?;
     let def = sweep::SweepDef::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
@@ -54,6 +59,10 @@ pub(crate) fn run_sweep(
             "interrupted; run the same sweep again to resume",
         ));
     }
+    let runs = PyList::empty(py);
+    for r in &report.runs {
+        runs.append(to_python(py, &sweep::record_value(r))?)?;
+    }
     Ok((
         out.display().to_string(),
         report
@@ -62,6 +71,7 @@ pub(crate) fn run_sweep(
             .map(|f| f.display().to_string())
             .collect(),
         warnings,
+        runs,
     ))
 }
 

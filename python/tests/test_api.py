@@ -379,7 +379,12 @@ def test_two_threads_run_in_parallel_with_the_gil_released():
 
 def test_a_sweep_from_python_writes_the_command_lines_folder_byte_for_byte(in_tmp, cli):
     sets = {"sweep.n_sheep": [5], "sweep.seeds": [1, 3], "run.t_max": 10.0}
-    shepherd.sweep(set=sets, jobs=2, out=in_tmp / "py")
+    sw = shepherd.sweep(set=sets, jobs=2, out=in_tmp / "py")
+    # The runs handed over from Rust are the folder's runs.jsonl, record for record and key
+    # for key in order.
+    lines = (in_tmp / "py" / "runs.jsonl").read_text().splitlines()
+    assert [list(r) for r in sw.runs] == [list(json.loads(line)) for line in lines]
+    assert sw.runs == [json.loads(line) for line in lines]
     args = ["sweep", "-q", "-j", "2", "--out", in_tmp / "cli"]
     for k, v in sets.items():
         args += ["--set", f"{k}={json.dumps(v)}"]
@@ -399,3 +404,19 @@ def test_the_native_modules_type_stubs_match_it():
     p = subprocess.run([sys.executable, "-m", "mypy.stubtest", "shepherd._shepherd"],
                        capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-2000:]
+
+
+def test_a_summary_and_a_config_come_over_as_the_command_lines_json(in_tmp, cli):
+    # Built in Rust as Python values, key for key and in the order `--json` prints them.
+    exp = shepherd.load(None, {"run.t_max": 2.0})
+    run = exp.run()
+    code, out, err = cli("run", "--t-max", "2", "--json", "--set", "output.csv=false",
+                         "--set", "output.rrd=false", "--set", "output.mcap=false", cwd=in_tmp)
+    assert code == 0, err
+    want = json.loads(out)
+    got = dict(run.summary)
+    assert list(got) == list(want)
+    got.pop("wall_s"), want.pop("wall_s")
+    assert got == want
+    assert all(type(got[k]) is type(want[k]) for k in want)
+    assert exp.config["run"]["t_max"] == 2.0 and list(exp.config)[0] == "name"

@@ -50,7 +50,6 @@ recorders ``shepherd run`` uses (the same viewer layout); paths in ``env.recordi
 
 from __future__ import annotations
 
-import json as _json
 import os as _os
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
@@ -178,12 +177,11 @@ class _Batch:
         for r in self.native.end(list(index)):
             if r is not None and r[1]:
                 self.recordings.extend(r[1])
-                self.recorded.append((_json.loads(r[0]), list(r[1])))
+                self.recorded.append((r[0], list(r[1])))
 
     @staticmethod
     def _arrays(d: Dict[str, Any]) -> Dict[str, Any]:
         d["stop_reason"] = np.array([s if s is not None else "" for s in d.pop("stop")], dtype=object)
-        d["summary"] = [None if s is None else _json.loads(s) for s in d["summary"]]
         return d
 
 

@@ -38,7 +38,7 @@ pub use def::{
 };
 pub use outcome::{by_group, outcomes, reached, Coverage, Group, Outcome};
 pub use store::read_jsonl;
-pub use store::{canonical, read_runs, record_line, RunLog, RunRecord};
+pub use store::{canonical, read_runs, record_line, record_value, RunLog, RunRecord};
 
 use super::ensemble::Ensemble;
 use crate::config::{ConfigError, Experiment, Law, Source};
@@ -75,6 +75,8 @@ pub struct SweepReport {
     pub interrupted: bool,
     /// Files written by the aggregation.
     pub files: Vec<PathBuf>,
+    /// Every run record of the folder, in task order (as `runs.jsonl` holds them once done).
+    pub runs: Vec<RunRecord>,
 }
 
 /// Reads a folder's manifest, if it has one.
@@ -294,12 +296,15 @@ impl Opened<'_> {
             None
         };
         let files = aggregate(&self.manifest, &all, out, reproduce.as_ref())?;
+        let mut runs = all;
+        runs.sort_by(|a, b| a.task.cmp(&b.task));
         Ok(SweepReport {
             total: self.mine.len(),
             already_done: self.done_before,
             ran: ran.done,
             interrupted: ran.interrupted,
             files,
+            runs,
         })
     }
 }

@@ -82,13 +82,19 @@ pub fn read_jsonl<T: DeserializeOwned, K: Ord>(
 /// One record as a line of `runs.jsonl`, without the run's wall time, so that the same run
 /// gives the same line on any machine, in any shard.
 pub fn record_line(rec: &RunRecord) -> String {
+    let mut line = serde_json::to_string(&record_value(rec)).expect("a record serialises");
+    line.push('\n');
+    line
+}
+
+/// A record as `runs.jsonl` holds it: its summary without the wall time (which differs
+/// between two runs of the same task, and would make two folders of the same runs differ).
+pub fn record_value(rec: &RunRecord) -> serde_json::Value {
     let mut v = serde_json::to_value(rec).expect("a record serialises");
     if let Some(s) = v.get_mut("summary").and_then(|s| s.as_object_mut()) {
         s.remove("wall_s");
     }
-    let mut line = serde_json::to_string(&v).expect("a record serialises");
-    line.push('\n');
-    line
+    v
 }
 
 /// The records in task order, as `runs.jsonl` holds them once a folder's runs are done.
