@@ -41,6 +41,13 @@ pub struct Conditions {
     pub behind_target: bool,
 }
 
+/// The swarm's stiffness: m_a·N, the magnitude of the attraction's eigenvalue −m_a·N (the
+/// linear attraction of eq. `fai` couples every pair alike). What `integrator.method =
+/// "auto"` chooses on and explicit methods are stability-limited by.
+pub fn stiffness(p: &ModelParams, n_sheep: usize) -> f64 {
+    p.m_a * n_sheep as f64
+}
+
 /// Theorem 1's bound on γ1 for a team of `m` shepherds: M·γ1/ℓ_y < M_b, so γ1 < M_b·ℓ_y/M
 /// (M_b·ℓ_y for one, the paper's). Where f_y^max = γ1/ℓ_y, that is for ℓ_y ≤ 1.
 pub fn gamma1_bound(p: &ModelParams, m: usize) -> f64 {

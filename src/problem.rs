@@ -170,6 +170,9 @@ pub struct Problem {
     /// Sampled-data control: u is computed at t_k = k·T and held until t_{k+1} (zero-order
     /// hold); `None`: the law acts continuously, at every RHS call.
     pub sample_period: Option<f64>,
+    /// Why the method was chosen, when `integrator.method = "auto"` chose it (`auto: rkc
+    /// (stiff: …)`), for the summary and recordings; the integration never reads it.
+    pub method_choice: Option<String>,
 }
 
 impl Problem {

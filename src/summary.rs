@@ -180,6 +180,10 @@ pub struct Summary {
     pub integrator: String,
     /// Integrator with settings.
     pub integrator_settings: String,
+    /// Why `integrator.method = "auto"` chose the integrator (`auto: rkc (stiff: m_a·N =
+    /// 100 ≥ 20)`); absent from the JSON of a run whose method was named.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method_choice: Option<String>,
     /// Controller name.
     pub controller: String,
     /// Shepherd dynamics.

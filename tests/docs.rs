@@ -152,7 +152,7 @@ fn a_keys_methods_are_the_methods_it_applies_to() {
             .copied()
             .filter(|&m| {
                 let mut s = ExperimentSpec::default();
-                s.integrator.method = m;
+                s.integrator.method = m.into();
                 (a.when)(&s)
             })
             .collect();

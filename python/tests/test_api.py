@@ -328,7 +328,8 @@ def test_an_exception_in_a_python_law_propagates_with_its_traceback():
 
 
 def test_ctrl_c_stops_the_run_with_its_files_finished(in_tmp):
-    exp = shepherd.load(set={"run.t_max": 1e6, "controller.law": "farthest"})
+    # No step limit (0): the long run is meant, and is interrupted long before its end.
+    exp = shepherd.load(set={"run.t_max": 1e6, "controller.law": "farthest", "integrator.max_steps": 0})
     timer = threading.Timer(0.5, _thread.interrupt_main)
     timer.start()
     t0 = time.monotonic()

@@ -199,12 +199,14 @@ def test_a_team_law_through_the_env_is_its_sampled_run():
     while env.agents:
         *_, info = env.step(act())
     got = info["shepherd_0"]["summary"]
-    want = shepherd.load(None, {**st, "scenario.seed": 3, "controller.sample_period": 0.05}).run().summary
+    want = env.experiment.with_set({"scenario.seed": 3, "controller.sample_period": 0.05}).run().summary
+    assert got["integrator"] == want["integrator"] == "rkc"  # the default team's auto choice
+    assert got["method_choice"] == want["method_choice"] == "auto: rkc (stiff: m_a·N = 100 ≥ 20)"
     assert got["stop_reason"] == want["stop_reason"] == "target_reached"
-    # Equal but for the float32 rounding of the commands (the action space's dtype): the
-    # same steps, the same arrival to ~1e-9.
-    assert got["steps_accepted"] == want["steps_accepted"]
-    assert got["t_end"] == pytest.approx(want["t_end"], rel=1e-7)
+    # Equal but for the float32 rounding of the commands (the action space's dtype): within a
+    # step or two of 13 000, the same arrival to ~1e-7.
+    assert abs(got["steps_accepted"] - want["steps_accepted"]) <= 2
+    assert got["t_end"] == pytest.approx(want["t_end"], rel=1e-6)
 
 
 @pytest.mark.parametrize("name", ["lyapunov", "farthest", "farthest_assigned"])

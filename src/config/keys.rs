@@ -14,7 +14,7 @@ use super::spec::{ExperimentSpec, PlacementKind};
 use super::Experiment;
 use crate::control;
 use crate::error::ConfigError;
-use crate::integrate::Method;
+use crate::integrate::MethodChoice;
 
 /// When a key applies, and how to say so when it does not.
 #[derive(Clone, Copy)]
@@ -219,7 +219,7 @@ pub const KEYS: &[Key] = &[
         "scenario.goals",
         "every target's goal, K points (default: all at the origin)",
     ),
-    key("integrator.method", Method::NAMES),
+    key("integrator.method", MethodChoice::NAMES),
     only(
         key("integrator.dt", "fixed step; stable below about 2/(m_a N)"),
         fixed_step,
@@ -252,6 +252,10 @@ pub const KEYS: &[Key] = &[
         "dopri5 and dop853",
     ),
     key("integrator.max_steps", "accepted-step limit, 0 = none"),
+    key(
+        "integrator.force",
+        "run an explicit method whose stability limit needs more steps than the default max_steps (refused otherwise)",
+    ),
     key("run.t_max", "end of the time span"),
     key("run.stop_radius", "stop when |x_T| < stop_radius"),
     key(

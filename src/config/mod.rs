@@ -35,7 +35,7 @@ pub use spec::{
 
 use crate::control::{self, Controller, LawContext, ParamValues};
 use crate::error::Num;
-use crate::integrate::{AdaptiveOptions, IntegratorSpec};
+use crate::integrate::{auto, AdaptiveOptions, IntegratorSpec, MethodChoice};
 use crate::model::{
     min_pair_distance, place_random_fixing, read_positions, Layout, ModelParams, ModelSpec, Swarm,
     Vec2,
@@ -103,8 +103,10 @@ pub struct Experiment {
     pub placement: Placement,
     /// The shepherds and targets: counts, starts, goals ([`team`]).
     pub team: team::Team,
-    /// Integration method.
+    /// Integration method (the one `auto` chose, if it was asked for).
     pub integrator: IntegratorSpec,
+    /// Why `integrator.method = "auto"` chose it (`None` for a method named in the file).
+    pub method_choice: Option<auto::Choice>,
     /// Accepted-step limit.
     pub max_steps: Option<u64>,
     /// Wall-clock budget of a run.
@@ -454,11 +456,64 @@ fn resolve_placement(spec: &ExperimentSpec, base_dir: &Path) -> Result<Placement
     Ok(placement)
 }
 
-/// The method with its settings, and the step limit (by default 2·10⁷ for adaptive methods).
-fn resolve_integrator(spec: &ExperimentSpec) -> Result<(IntegratorSpec, Option<u64>), ConfigError> {
+/// The integrator an experiment resolves to: the method with its settings, why `auto` chose
+/// it, the step limit (by default 2·10⁷ for adaptive methods).
+struct Resolved {
+    integrator: IntegratorSpec,
+    choice: Option<auto::Choice>,
+    max_steps: Option<u64>,
+}
+
+/// What an adaptive explicit method's stability limit costs over `t_max`: the sentence, and
+/// the steps (`None` for a method without such a limit).
+fn stability_cost(
+    integrator: &IntegratorSpec,
+    stiffness: f64,
+    t_max: f64,
+) -> Option<(String, f64)> {
+    if !integrator.is_adaptive() {
+        // A fixed-step method takes the steps its dt says (checked with t_max).
+        return None;
+    }
+    let method = integrator.method();
+    let steps = auto::explicit_steps(method, stiffness, t_max)?;
+    let what = format!(
+        "{method} needs at least {steps:.1e} steps to run.t_max = {} at its stability limit \
+         (stiff: m_a·N = {})",
+        Num(t_max),
+        Num(stiffness)
+    );
+    Some((what, steps))
+}
+
+/// Above this many steps at its stability limit an explicit method's run is warned of.
+const EXPENSIVE_STEPS: f64 = 1e6;
+
+/// Resolves `[integrator]` for a swarm of `n` sheep under `model` over `t_max` (module doc of
+/// [`crate::integrate::auto`]): `auto` chooses on the attraction's stiffness m_a·N; an
+/// explicit method whose stability limit alone needs more steps than the default step limit
+/// is refused unless `integrator.force`.
+fn resolve_integrator(
+    spec: &ExperimentSpec,
+    n: usize,
+    model: &ModelParams,
+    t_max: f64,
+) -> Result<Resolved, ConfigError> {
     let i = &spec.integrator;
-    let integrator = if i.method.is_fixed_step() {
-        i.method.at(positive("integrator.dt", i.dt)?, 0.0)
+    let stiffness = crate::conditions::stiffness(model, n);
+    let (method, choice) = match i.method {
+        MethodChoice::Given(m) => (m, None),
+        MethodChoice::Auto => {
+            let c = auto::choose(&auto::Facts {
+                stiffness,
+                stiffness_name: "m_a·N",
+                rtol: i.rtol,
+            });
+            (c.method, Some(c))
+        }
+    };
+    let integrator = if method.is_fixed_step() {
+        method.at(positive("integrator.dt", i.dt)?, 0.0)
     } else {
         let o = AdaptiveOptions {
             rtol: positive("integrator.rtol", i.rtol)?,
@@ -466,7 +521,7 @@ fn resolve_integrator(spec: &ExperimentSpec) -> Result<(IntegratorSpec, Option<u
             h_max: non_negative("integrator.h_max", i.h_max)?,
             stiffness_check: i.stiffness_check,
         };
-        i.method
+        method
             .adaptive(o)
             .expect("a method that is not fixed-step is adaptive")
     };
@@ -475,7 +530,26 @@ fn resolve_integrator(spec: &ExperimentSpec) -> Result<(IntegratorSpec, Option<u
         None if integrator.is_adaptive() => Some(DEFAULT_MAX_STEPS_ADAPTIVE),
         None => None,
     };
-    Ok((integrator, max_steps))
+    // Against the default limit only: a limit given explicitly says the user means it (a run
+    // that ends there, exit 3, is what they asked for).
+    if let (Some((what, steps)), Some(limit), None) = (
+        stability_cost(&integrator, stiffness, t_max),
+        max_steps,
+        i.max_steps,
+    ) {
+        if steps > limit as f64 && !i.force {
+            return err(format!(
+                "{what}, more than integrator.max_steps = {limit}: use integrator.method = \
+                 \"rkc\" or \"bdf\" (or \"auto\"), or set integrator.force = true to run it \
+                 anyway"
+            ));
+        }
+    }
+    Ok(Resolved {
+        integrator,
+        choice,
+        max_steps,
+    })
 }
 
 fn is_file_name(s: &str) -> bool {
@@ -527,6 +601,7 @@ impl Experiment {
         exp.warnings
             .extend(team::warnings(&exp.team, exp.stop_radius));
         exp.warnings.extend(exp.switching_warning()?);
+        exp.warnings.extend(exp.stability_warning());
         Ok(exp)
     }
 
@@ -550,9 +625,13 @@ impl Experiment {
             Placement::Csv { positions, .. } => positions.len(),
         };
         let team = team::resolve(&spec, n, matches!(placement, Placement::Random { .. }))?;
-        let (integrator, max_steps) = resolve_integrator(&spec)?;
         let r = &spec.run;
         let t_max = positive("run.t_max", r.t_max)?;
+        let Resolved {
+            integrator,
+            choice,
+            max_steps,
+        } = resolve_integrator(&spec, n, &model, t_max)?;
         let output_interval = positive("run.output_interval", r.output_interval)?;
         if t_max / output_interval > 1e8 {
             return err(format!(
@@ -590,6 +669,7 @@ impl Experiment {
             placement,
             team,
             integrator,
+            method_choice: choice,
             max_steps,
             max_wall,
             threads,
@@ -730,6 +810,25 @@ impl Experiment {
         }
     }
 
+    /// The integrator with its settings, and why `auto` chose it if it did: `rkc rtol=1e-6
+    /// atol=1e-9 (auto: stiff: m_a·N = 100 ≥ 20)`.
+    pub fn integrator_description(&self) -> String {
+        match &self.method_choice {
+            None => self.integrator.describe(),
+            Some(c) => format!("{} (auto: {})", self.integrator.describe(), c.reason),
+        }
+    }
+
+    /// The warning that an explicit method's stability limit makes the run expensive (more
+    /// than 10⁶ steps, the step limit not reached): `None` otherwise.
+    pub fn stability_warning(&self) -> Option<String> {
+        let stiffness = crate::conditions::stiffness(&self.model, self.n_sheep());
+        let (what, steps) = stability_cost(&self.integrator, stiffness, self.t_max)?;
+        (steps > EXPENSIVE_STEPS).then(|| {
+            format!("{what}: rkc or bdf take far fewer (integrator.method = \"auto\" chooses)")
+        })
+    }
+
     /// The warning that the law switches ([`Controller::switching`]) and is applied in
     /// continuous time (no `controller.sample_period`).
     pub fn switching_warning(&self) -> Result<Option<String>, ConfigError> {
@@ -847,6 +946,7 @@ impl Experiment {
             output_interval: self.output_interval,
             collision_distance: self.collision_distance,
             sample_period: self.spec.controller.sample_period,
+            method_choice: self.method_choice.as_ref().map(auto::Choice::describe),
         })
     }
 }

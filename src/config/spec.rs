@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::{self, ControlLaw};
 use crate::error::ConfigError;
-use crate::integrate::{AdaptiveOptions, Method};
+use crate::integrate::{AdaptiveOptions, Method, MethodChoice};
 use crate::model::{ModelSpec, Vec2};
 use crate::names::named_enum;
 
@@ -329,8 +329,9 @@ impl Default for ScenarioSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IntegratorSection {
-    /// The method.
-    pub method: Method,
+    /// The method, or `auto` (chosen from the problem, [`crate::integrate::auto`]). A file
+    /// that names none runs dopri5, as it always has.
+    pub method: MethodChoice,
     /// Fixed step (euler, rk4).
     pub dt: f64,
     /// Relative tolerance (adaptive methods).
@@ -344,6 +345,14 @@ pub struct IntegratorSection {
     /// Accepted-step limit, 0 = none (default: 2·10⁷ for adaptive methods, none otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<u64>,
+    /// Run an explicit method that its stability limit says cannot finish within
+    /// `max_steps` (refused otherwise).
+    #[serde(skip_serializing_if = "is_false")]
+    pub force: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 /// Default fixed step (both fixed-step methods).
@@ -355,13 +364,14 @@ impl Default for IntegratorSection {
     fn default() -> Self {
         let a = AdaptiveOptions::default();
         IntegratorSection {
-            method: Method::Dopri5,
+            method: MethodChoice::Given(Method::Dopri5),
             dt: DEFAULT_DT,
             rtol: a.rtol,
             atol: a.atol,
             h_max: a.h_max,
             stiffness_check: a.stiffness_check,
             max_steps: None,
+            force: false,
         }
     }
 }

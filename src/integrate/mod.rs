@@ -21,6 +21,7 @@
 //! ```
 
 mod adaptive;
+pub mod auto;
 mod bdf;
 mod dop853;
 mod dopri5;
@@ -33,6 +34,7 @@ mod state;
 use serde::{Deserialize, Serialize};
 
 pub use adaptive::{Adaptive, OdeSolversMethod};
+pub use auto::MethodChoice;
 pub use bdf::Bdf;
 pub use dop853::{Dop853, Dop853Method};
 pub use dopri5::{Dopri5, Dopri5Method};

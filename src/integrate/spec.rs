@@ -53,6 +53,19 @@ impl Method {
         }
     }
 
+    /// How far the method's stability region reaches along the negative real axis (β: steps
+    /// are stable for h·|λ| ≤ β), for an explicit method of bounded reach; `None` for bdf
+    /// (implicit) and rkc (its stages grow with the stiffness).
+    pub fn real_stability(&self) -> Option<f64> {
+        match self {
+            Method::Euler => Some(2.0),
+            Method::Rk4 => Some(2.785),
+            Method::Dopri5 => Some(3.3),
+            Method::Dop853 => Some(6.0),
+            Method::Bdf | Method::Rkc => None,
+        }
+    }
+
     /// The method at one setting: the step `dt` of a fixed-step method, or the tolerance of an
     /// adaptive one (rtol = setting, atol = setting·`atol_factor`).
     pub fn at(&self, setting: f64, atol_factor: f64) -> IntegratorSpec {

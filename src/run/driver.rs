@@ -767,6 +767,7 @@ impl<'a> Driver<'a> {
             name: p.name.clone(),
             integrator: self.integ.name().to_string(),
             integrator_settings: self.integ.describe(),
+            method_choice: p.method_choice.clone(),
             controller: p.controller.name().to_string(),
             shepherd_dynamics: p.dynamics.name().to_string(),
             n_sheep: layout.n,

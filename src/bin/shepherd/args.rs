@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 use shepherd::config::{ConfigError, DynamicsChoice, Law, Override};
-use shepherd::integrate::Method;
+use shepherd::integrate::{Method, MethodChoice};
 use shepherd::observe::ProgressMode;
 use shepherd::study::compare::{self, Norm};
 
@@ -22,7 +22,10 @@ fn method_names(sep: &str) -> String {
 }
 
 fn method_help() -> String {
-    format!("Integrator: {} (integrator.method)", Method::NAMES)
+    format!(
+        "Integrator: {} (integrator.method; auto chooses from the problem)",
+        MethodChoice::NAMES
+    )
 }
 
 /// The registered laws (the built-in ones: the command line registers no other).
@@ -217,8 +220,8 @@ pub struct ExperimentArgs {
     pub seed: Option<i64>,
     #[arg(long, value_parser = named::<Law>, value_name = "LAW", help = law_help())]
     pub controller: Option<Law>,
-    #[arg(long, value_parser = named::<Method>, value_name = "METHOD", help = method_help())]
-    pub integrator: Option<Method>,
+    #[arg(long, value_parser = named::<MethodChoice>, value_name = "METHOD", help = method_help())]
+    pub integrator: Option<MethodChoice>,
     /// Fixed step for euler/rk4 (integrator.dt).
     #[arg(long, allow_hyphen_values = true)]
     pub dt: Option<f64>,

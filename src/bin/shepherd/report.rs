@@ -23,7 +23,7 @@ pub fn run_header(exp: &Experiment, conditions: &Conditions) {
         exp.name,
         exp.law,
         exp.dynamics.name(),
-        exp.integrator.describe(),
+        exp.integrator_description(),
         exp.n_sheep(),
         exp.seed()
             .map(|s| format!(", seed {s}"))

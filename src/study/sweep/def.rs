@@ -13,7 +13,7 @@ use crate::config::{
 };
 use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::Num;
-use crate::integrate::Method;
+use crate::integrate::{Method, MethodChoice};
 use crate::study::check_runs;
 
 /// The embedded default campaign (`experiments/fig2.toml`).
@@ -362,12 +362,13 @@ impl SweepDef {
         )
     }
 
-    /// The method a law runs with.
-    pub fn method(&self, law: &Law) -> Method {
+    /// The method a law runs with: its `[sweep.methods]` entry, else the base's
+    /// `integrator.method` (`auto` chooses again for each task's N).
+    pub fn method(&self, law: &Law) -> MethodChoice {
         self.methods
             .get(law)
-            .copied()
-            .unwrap_or(self.base.integrator.method())
+            .map(|&m| MethodChoice::Given(m))
+            .unwrap_or(self.base.spec.integrator.method)
     }
 
     /// The experiment of one task: the base with N, seed and law set, the shepherd dynamics
