@@ -15,9 +15,17 @@ use shepherd::integrate::Method;
 use shepherd::study::sweep::{self, SweepDef};
 use shepherd::study::Ensemble;
 
+/// The embedded default with `sets` (its method: auto).
 fn load(sets: &[&str]) -> Result<Experiment, String> {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     Experiment::load(None, &sets).map_err(|e| e.to_string())
+}
+
+/// The preset it is made from, experiments/fig1a.toml (its method: dopri5), with `sets`.
+fn preset(sets: &[&str]) -> Result<Experiment, String> {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/fig1a.toml");
+    Experiment::load(Some(&path), &sets).map_err(|e| e.to_string())
 }
 
 /// One case of docs/auto-method.csv: its law, N, m_a·N, rtol, and every method's (error,
@@ -79,6 +87,7 @@ fn auto_picks_a_method_the_measurements_back_in_every_measured_case() {
             stiffness: c.stiffness,
             stiffness_name: "m_a·N",
             rtol: c.rtol,
+            chattering: false,
         })
         .method;
         let best = c.methods.iter().map(|m| m.1).fold(f64::INFINITY, f64::min);
@@ -106,7 +115,12 @@ fn auto_picks_a_method_the_measurements_back_in_every_measured_case() {
 
 #[test]
 fn auto_chooses_on_the_stiffness_and_says_why() {
-    let e = load(&["integrator.method=\"auto\""]).unwrap();
+    // The embedded default is the Fig. 1a preset under auto.
+    let e = load(&[]).unwrap();
+    assert_eq!(
+        e.spec.integrator.method,
+        shepherd::integrate::MethodChoice::Auto
+    );
     assert_eq!(e.integrator.method(), Method::Rkc);
     assert_eq!(stiffness(&e.model, e.n_sheep()), 100.0);
     let why = e.method_choice.as_ref().unwrap().describe();
@@ -126,16 +140,20 @@ fn auto_chooses_on_the_stiffness_and_says_why() {
         .unwrap()
         .reason
         .starts_with("not stiff: m_a·N = 10"));
+    // A sliding-mode law integrated raw chatters: dopri5, whose steps are the chattering's.
+    let raw = load(&["shepherd.dynamics=\"raw\""]).unwrap();
+    assert_eq!(raw.integrator.method(), Method::Dopri5);
+    assert!(raw.method_choice.unwrap().reason.contains("chatters"));
     // A named method is the file's, with no reason to give.
-    let named = load(&[]).unwrap();
+    let named = preset(&[]).unwrap();
     assert_eq!(named.integrator.method(), Method::Dopri5);
     assert!(named.method_choice.is_none());
 }
 
 #[test]
 fn an_auto_runs_summary_names_the_choice_and_keeps_the_outcome() {
-    let (auto, _) = common::run_experiment(&load(&["integrator.method=\"auto\""]).unwrap());
-    let (named, _) = common::run_experiment(&load(&[]).unwrap());
+    let (auto, _) = common::run_experiment(&load(&[]).unwrap());
+    let (named, _) = common::run_experiment(&preset(&[]).unwrap());
     assert_eq!(auto.integrator, "rkc");
     assert_eq!(
         auto.method_choice.as_deref(),
@@ -143,7 +161,8 @@ fn an_auto_runs_summary_names_the_choice_and_keeps_the_outcome() {
     );
     let json = serde_json::to_value(&auto).unwrap();
     assert_eq!(json["method_choice"], "auto: rkc (stiff: m_a·N = 100 ≥ 20)");
-    // The embedded default (Fig. 1a): the same ending, at the same time within tolerance.
+    // The embedded default and its preset (Fig. 1a, seed 1): the same ending, at the same
+    // time within tolerance.
     assert_eq!(auto.stop_reason, named.stop_reason);
     assert!(
         (auto.t_end - named.t_end).abs() < 1e-3 * named.t_end,
@@ -161,7 +180,7 @@ fn an_auto_runs_summary_names_the_choice_and_keeps_the_outcome() {
 #[test]
 fn an_explicit_method_its_stability_cannot_finish_is_refused_unless_forced() {
     let stiff = ["model.m_a=1e6", "scenario.n_sheep=10"];
-    let e = load(&stiff).unwrap_err();
+    let e = preset(&stiff).unwrap_err();
     assert!(
         e.contains("dopri5 needs at least 6.1e8 steps to run.t_max = 200")
             && e.contains("more than integrator.max_steps = 20000000")
@@ -169,14 +188,14 @@ fn an_explicit_method_its_stability_cannot_finish_is_refused_unless_forced() {
         "{e}"
     );
     assert!(!e.contains('\n'), "one line: {e}");
-    let forced = load(&[stiff[0], stiff[1], "integrator.force=true"]).unwrap();
+    let forced = preset(&[stiff[0], stiff[1], "integrator.force=true"]).unwrap();
     assert_eq!(forced.integrator.method(), Method::Dopri5);
     // rkc and bdf have no such limit; auto picks one of them.
     for m in ["rkc", "bdf", "auto"] {
-        load(&[stiff[0], stiff[1], &format!("integrator.method=\"{m}\"")]).unwrap();
+        preset(&[stiff[0], stiff[1], &format!("integrator.method=\"{m}\"")]).unwrap();
     }
     // Merely expensive (10⁶ to 2·10⁷ steps): a warning, with what to use instead.
-    let slow = load(&["model.m_a=3000", "scenario.n_sheep=10"]).unwrap();
+    let slow = preset(&["model.m_a=3000", "scenario.n_sheep=10"]).unwrap();
     assert!(
         slow.warnings
             .iter()
@@ -195,7 +214,14 @@ fn an_explicit_method_its_stability_cannot_finish_is_refused_unless_forced() {
 fn the_command_line_refuses_it_with_exit_2_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
-        .args(["run", "--set", "model.m_a=1e6", "--out"])
+        .args([
+            "run",
+            "--integrator",
+            "dopri5",
+            "--set",
+            "model.m_a=1e6",
+            "--out",
+        ])
         .arg(dir.path())
         .output()
         .unwrap();

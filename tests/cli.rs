@@ -48,7 +48,9 @@ fn default_run_prints_a_json_summary_with_the_documented_fields() {
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
-    assert_eq!(v["integrator"], "dopri5");
+    // The embedded default runs integrator.method = "auto", and says what it chose.
+    assert_eq!(v["integrator"], "rkc");
+    assert_eq!(v["method_choice"], "auto: rkc (stiff: m_a·N = 100 ≥ 20)");
     assert_eq!(v["controller"], "lyapunov");
     assert_eq!(v["shepherd_dynamics"], "ideal_sliding");
     assert_eq!(v["n_sheep"], 10);

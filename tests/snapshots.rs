@@ -12,7 +12,9 @@ use std::process::Command;
 
 /// (label, arguments to `shepherd run`).
 const CASES: &[(&str, &[&str])] = &[
-    ("fig1a dopri5", &["--t-max", "20"]),
+    ("fig1a dopri5", &["--t-max", "20", "--integrator", "dopri5"]),
+    // The embedded default runs auto: rkc at N = 10.
+    ("fig1a auto", &["--t-max", "20"]),
     ("fig1a dop853", &["--t-max", "20", "--integrator", "dop853"]),
     ("fig1a bdf", &["--t-max", "20", "--integrator", "bdf"]),
     ("fig1a rkc", &["--t-max", "20", "--integrator", "rkc"]),
@@ -26,11 +28,25 @@ const CASES: &[(&str, &[&str])] = &[
     ),
     (
         "fig1a raw dopri5",
-        &["--t-max", "0.2", "--set", "shepherd.dynamics=\"raw\""],
+        &[
+            "--t-max",
+            "0.2",
+            "--integrator",
+            "dopri5",
+            "--set",
+            "shepherd.dynamics=\"raw\"",
+        ],
     ),
     (
         "fig1b dopri5",
-        &["--t-max", "10", "--controller", "farthest"],
+        &[
+            "--t-max",
+            "10",
+            "--controller",
+            "farthest",
+            "--integrator",
+            "dopri5",
+        ],
     ),
     (
         "fig1b bdf",

@@ -40,7 +40,10 @@ def test_the_default_experiment_is_fig1a_and_its_config_is_resolved():
     assert exp.name == "fig1a" and exp.n_sheep == 10
     c = exp.config
     assert c["model"]["K1"] == 1.5 and c["controller"]["law"] == "lyapunov"
-    assert c["integrator"]["method"] == "dopri5"
+    # Fig. 1a under integrator.method = "auto" (the preset file itself names dopri5).
+    assert c["integrator"]["method"] == "auto"
+    assert shepherd.load(PRESETS[0].parent / "fig1a.toml").config["integrator"]["method"] == "dopri5"
+    assert exp.run(states=False).summary["method_choice"] == "auto: rkc (stiff: m_a·N = 100 ≥ 20)"
     assert shepherd.load(set={"model.K1": 3.0}).config["model"]["K1"] == 3.0
     assert exp.with_set({"model.K1": 3.0}).config == shepherd.load(set={"model.K1": 3.0}).config
     assert exp.with_set({"controller.c1": 3.0}).warnings == [

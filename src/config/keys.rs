@@ -659,6 +659,7 @@ mod tests {
         s.scenario.target_starts = Some(vec![[1.0, 1.0]]);
         s.scenario.goals = Some(vec![[0.0, 0.0]]);
         s.integrator.max_steps = Some(1);
+        s.integrator.force = true;
         s.run.max_wall = Some(1.0);
         s.run.threads = Some(2);
         s.controller.sample_period = Some(1.0);

@@ -42,8 +42,14 @@ use crate::model::{
 };
 use crate::problem::{Problem, ShepherdDynamics};
 
-/// The embedded default experiment (Fig. 1a: N = 10, lyapunov, dopri5).
+/// The embedded default experiment's file (Fig. 1a: N = 10, lyapunov), under
+/// [`DEFAULT_METHOD`].
 pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/fig1a.toml");
+
+/// The embedded default's integrator: `auto`, over the preset's own dopri5 (which keeps the
+/// preset's documented bytes), so that `shepherd run --sheep 200` runs the method a stiff
+/// swarm needs. At N = 10 auto picks rkc; the run ends as the preset's does (`tests/auto.rs`).
+pub const DEFAULT_METHOD: MethodChoice = MethodChoice::Auto;
 
 /// Largest swarm accepted (the pair kernel is O(N²): 10⁵ sheep is ~15 s per RHS call here).
 pub const MAX_SHEEP: usize = 100_000;
@@ -332,10 +338,12 @@ fn finite_point(what: &str, p: Vec2) -> Result<Vec2, ConfigError> {
 
 /// The law's parameter values (each key checked against the law's declaration) and the
 /// shepherd dynamics of its controller.
+/// The law's parameter values, the shepherd dynamics, and whether the control chatters (a
+/// sliding-mode law integrated raw in continuous time).
 fn resolve_controller(
     spec: &ExperimentSpec,
     model: &ModelParams,
-) -> Result<(ParamValues, ShepherdDynamics), ConfigError> {
+) -> Result<(ParamValues, ShepherdDynamics, bool), ConfigError> {
     let c = &spec.controller;
     let law = c.law.law();
     for k in c.params.keys() {
@@ -376,7 +384,10 @@ fn resolve_controller(
     let controller = law.build(&values, &ctx)?;
     let tol = positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?;
     let dynamics = dynamics_for(spec.shepherd.dynamics, tol, controller.as_ref(), sampled)?;
-    Ok((values, dynamics))
+    let chatters = sampled.is_none()
+        && controller.surface().is_some()
+        && matches!(dynamics, ShepherdDynamics::Raw);
+    Ok((values, dynamics, chatters))
 }
 
 /// The shepherd dynamics that `choice` gives `controller`: `auto` is ideal sliding for a law
@@ -498,6 +509,7 @@ fn resolve_integrator(
     n: usize,
     model: &ModelParams,
     t_max: f64,
+    chattering: bool,
 ) -> Result<Resolved, ConfigError> {
     let i = &spec.integrator;
     let stiffness = crate::conditions::stiffness(model, n);
@@ -508,6 +520,7 @@ fn resolve_integrator(
                 stiffness,
                 stiffness_name: "m_a·N",
                 rtol: i.rtol,
+                chattering,
             });
             (c.method, Some(c))
         }
@@ -595,7 +608,12 @@ impl Experiment {
     /// [`Experiment::load`] with parsed overrides.
     pub fn load_with(path: Option<&Path>, overrides: &[Override]) -> Result<Self, ConfigError> {
         let source = Source::read(path)?;
-        let (spec, table) = source.spec(overrides)?;
+        let mut all = Vec::with_capacity(overrides.len() + 1);
+        if path.is_none() {
+            all.push(Override::new("integrator.method", DEFAULT_METHOD.as_str()));
+        }
+        all.extend_from_slice(overrides);
+        let (spec, table) = source.spec(&all)?;
         let mut exp = Experiment::resolve(spec, &source.stem, &source.base_dir)?;
         exp.warnings = keys::unused(&table, &exp.spec);
         exp.warnings
@@ -618,7 +636,7 @@ impl Experiment {
             }
         };
         let model = ModelParams::resolve(&spec.model)?;
-        let (law_params, dynamics) = resolve_controller(&spec, &model)?;
+        let (law_params, dynamics, chatters) = resolve_controller(&spec, &model)?;
         let placement = resolve_placement(&spec, base_dir)?;
         let n = match &placement {
             Placement::Random { n_sheep, .. } => *n_sheep,
@@ -631,7 +649,7 @@ impl Experiment {
             integrator,
             choice,
             max_steps,
-        } = resolve_integrator(&spec, n, &model, t_max)?;
+        } = resolve_integrator(&spec, n, &model, t_max, chatters)?;
         let output_interval = positive("run.output_interval", r.output_interval)?;
         if t_max / output_interval > 1e8 {
             return err(format!(

@@ -111,6 +111,9 @@ pub struct Facts {
     pub stiffness_name: &'static str,
     /// The relative tolerance asked for.
     pub rtol: f64,
+    /// The control switches at every RHS call (a sliding-mode law integrated raw, without a
+    /// sample period): it chatters, and every method's steps collapse to the chattering's.
+    pub chattering: bool,
 }
 
 /// A method chosen, and why (what summaries and reports print after `auto: `).
@@ -134,9 +137,19 @@ impl Choice {
 pub const STIFF_FROM: f64 = 20.0;
 
 /// The method for a problem (module doc): rkc once it is stiff (its stages grow as the
-/// square root of the stiffness where dopri5's steps grow linearly), dopri5 below.
+/// square root of the stiffness where dopri5's steps grow linearly), dopri5 below, and
+/// dopri5 where the control chatters (its steps are the chattering's, not the stiffness's:
+/// rkc's stages do not pay there; `tests/snapshots/solver-stats.txt`: 16× the RHS calls).
 pub fn choose(f: &Facts) -> Choice {
     let lam = crate::error::Num(f.stiffness);
+    if f.chattering {
+        return Choice {
+            method: Method::Dopri5,
+            reason: "a sliding-mode law integrated raw chatters; shepherd.dynamics = \
+                     \"ideal_sliding\" is exact and fast"
+                .to_string(),
+        };
+    }
     if f.stiffness >= STIFF_FROM {
         Choice {
             method: Method::Rkc,

@@ -11,8 +11,8 @@ One ``step`` holds the action (the shepherd's velocity u) for one control period
 integrates the paper's swarm over it with the experiment's integrator and tolerances; the
 stop radius and collisions are located inside the period, as in any ``shepherd run``. The
 model, placement (``reset(seed=s)`` is the placement of ``scenario.seed = s``), stop radius,
-collision distance and ``t_max`` all come from the experiment (the embedded Fig. 1a default
-unless given).
+collision distance, ``t_max`` and integrator all come from the experiment (the embedded
+Fig. 1a default unless given, whose ``integrator.method = "auto"`` runs rkc).
 
 Observations (float32):
 

@@ -16,8 +16,8 @@ the experiment's integrator, exactly as :class:`shepherd.gym.ShepherdingEnv` doe
 shepherd (the stop radius and collisions are located inside the period). Without an
 experiment the environment runs the embedded default (Fig. 1a, N = 10) with two shepherds
 on its one target (``scenario.n_shepherds = 2``, ``controller.law = "farthest"``: the law
-only names the baseline and V; the agents act) and ``integrator.method = "auto"`` (rkc on
-the paper's stiff swarm, dopri5 below m_a·N = 20). M = 1 is allowed (one agent) and is the
+only names the baseline and V; the agents act), under the embedded default's
+``integrator.method = "auto"`` (rkc on the paper's stiff swarm, dopri5 below m_a·N = 20). M = 1 is allowed (one agent) and is the
 single environment's episode.
 
 Assignment: agent j works on target j mod K (``shepherd.control.assigned``, the rule the
@@ -95,12 +95,10 @@ __all__ = [
 REWARDS = ("team", "own")
 """The built-in rewards (:class:`TeamReward`'s scopes)."""
 
-# The default team when no experiment is given: the embedded default's one target, two
-# shepherds of the farthest-agent baseline (the Lyapunov law needs one shepherd per target),
-# and the method chosen from the problem (rkc on the paper's stiff swarm; the summary's
-# method_choice says why).
-_DEFAULT_TEAM = {"scenario.n_shepherds": 2, "controller.law": "farthest",
-                 "integrator.method": "auto"}
+# The default team when no experiment is given: the embedded default's one target (and its
+# integrator.method = "auto"), two shepherds of the farthest-agent baseline (the Lyapunov
+# law needs one shepherd per target).
+_DEFAULT_TEAM = {"scenario.n_shepherds": 2, "controller.law": "farthest"}
 
 
 @dataclass(frozen=True)
