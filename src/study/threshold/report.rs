@@ -1,0 +1,421 @@
+//! What a study's records say: the summaries per swarm size, `thresholds.csv`,
+//! `quantiles.csv`, and the strip plot with its medians and Theorem 1's reference line.
+
+use super::*;
+
+/// A threshold study's placements of one swarm size, summarised.
+pub struct SizeSummary {
+    /// N.
+    pub n_sheep: usize,
+    /// Placements of this size.
+    pub placements: usize,
+    /// Placements per verdict: found, below the range, above it, failed.
+    pub verdicts: [usize; 4],
+    /// Placements whose outcome flipped more than once over the scan.
+    pub non_monotone: usize,
+    /// The thresholds found, in placement order.
+    pub found: Vec<f64>,
+    /// Every placement's threshold but the failed ones', censored at the range's ends (a
+    /// placement below the range is [`Censored::Below`], above it [`Censored::Above`]): what
+    /// the quantiles are taken over.
+    pub censored: Vec<Censored>,
+    /// Runs per placement, on average.
+    pub runs_mean: f64,
+}
+
+impl SizeSummary {
+    /// The q-quantile of the thresholds of every placement (but the failed), the censored
+    /// counted at their ends ([`censored_quantile`]).
+    pub fn quantile(&self, q: f64) -> Option<Censored> {
+        censored_quantile(&self.censored, q)
+    }
+}
+
+impl ThresholdRecord {
+    /// The placement's threshold, censored at the range's ends; `None` for a failed one.
+    pub fn censored(&self) -> Option<Censored> {
+        match self.verdict {
+            Verdict::Found => self.threshold.map(Censored::Value),
+            Verdict::BelowRange => Some(Censored::Below),
+            Verdict::AboveRange => Some(Censored::Above),
+            Verdict::Failed => None,
+        }
+    }
+
+    /// The intervals of the parameter where the outcome holds, from the scan's flips: from LO
+    /// if it holds there, from each rising flip's upper end to the next falling flip's lower
+    /// end, the last one up to HI.
+    pub fn windows(&self, range: (f64, f64)) -> Vec<(f64, f64)> {
+        let mut out = Vec::new();
+        let mut from = (self.verdict == Verdict::BelowRange).then_some(range.0);
+        for f in &self.flips {
+            match (f.rising, from) {
+                (true, None) => from = Some(f.b),
+                (false, Some(start)) => {
+                    out.push((start, f.a));
+                    from = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(start) = from {
+            out.push((start, range.1));
+        }
+        out
+    }
+}
+
+/// The study's placements summarised per swarm size, in the definition's order.
+pub fn by_size(def: &ThresholdDef, records: &[ThresholdRecord]) -> Vec<SizeSummary> {
+    def.sizes
+        .iter()
+        .map(|&n| {
+            let rs: Vec<&ThresholdRecord> = records
+                .iter()
+                .filter(|r| r.placement.n_sheep == n)
+                .collect();
+            let count = |v: Verdict| rs.iter().filter(|r| r.verdict == v).count();
+            SizeSummary {
+                n_sheep: n,
+                placements: rs.len(),
+                verdicts: [
+                    Verdict::Found,
+                    Verdict::BelowRange,
+                    Verdict::AboveRange,
+                    Verdict::Failed,
+                ]
+                .map(count),
+                non_monotone: rs.iter().filter(|r| r.flips.len() > 1).count(),
+                found: rs
+                    .iter()
+                    .filter(|r| r.verdict == Verdict::Found)
+                    .filter_map(|r| r.threshold)
+                    .collect(),
+                censored: rs.iter().filter_map(|r| r.censored()).collect(),
+                runs_mean: rs.iter().map(|r| r.runs as f64).sum::<f64>() / rs.len().max(1) as f64,
+            }
+        })
+        .collect()
+}
+
+/// `thresholds.csv`, `quantiles.csv` and the plot.
+pub(super) fn write_tables(
+    def: &ThresholdDef,
+    records: &[ThresholdRecord],
+    out: &Path,
+) -> Result<Vec<PathBuf>, Error> {
+    let bracket =
+        |k: usize| move |r: &ThresholdRecord| Cell::sci_or_empty(r.bracket.map(|b| [b.0, b.1][k]));
+    let csv = Table::new()
+        .column("n_sheep", |r: &ThresholdRecord| {
+            Cell::Int(r.placement.n_sheep as u64)
+        })
+        .column("seed", |r: &ThresholdRecord| Cell::Int(r.placement.seed))
+        .column("verdict", |r: &ThresholdRecord| r.verdict.as_str().into())
+        .column("threshold", |r: &ThresholdRecord| {
+            Cell::sci_or_empty(r.threshold)
+        })
+        .column("bracket_lo", bracket(0))
+        .column("bracket_hi", bracket(1))
+        .column("flips", |r: &ThresholdRecord| {
+            let flips: Vec<String> = r
+                .flips
+                .iter()
+                .map(|f| format!("{}[{:e};{:e}]", if f.rising { "+" } else { "-" }, f.a, f.b))
+                .collect();
+            flips.join(" ").into()
+        })
+        .column("runs", |r: &ThresholdRecord| Cell::Int(r.runs as u64))
+        .column("failure", |r: &ThresholdRecord| {
+            Cell::quoted(r.failure.as_deref().unwrap_or(""))
+        })
+        .render(records);
+    let t_csv = out.join("thresholds.csv");
+    write_atomic(&t_csv, csv.as_bytes())?;
+    let rows = by_size(def, records);
+    let verdicts = |k: usize| move |r: &SizeSummary| Cell::Int(r.verdicts[k] as u64);
+    let (lo, hi) = def.range;
+    let q = |p: f64| {
+        move |r: &SizeSummary| match r.quantile(p) {
+            None => Cell::Empty,
+            Some(Censored::Value(v)) => Cell::Sci(v),
+            Some(Censored::Below) => Cell::text(&format!("<{lo:e}")),
+            Some(Censored::Above) => Cell::text(&format!(">{hi:e}")),
+        }
+    };
+    let q = Table::new()
+        .column("n_sheep", |r: &SizeSummary| Cell::Int(r.n_sheep as u64))
+        .column("placements", |r: &SizeSummary| {
+            Cell::Int(r.placements as u64)
+        })
+        .column("found", verdicts(0))
+        .column("below_range", verdicts(1))
+        .column("above_range", verdicts(2))
+        .column("failed", verdicts(3))
+        .column("non_monotone", |r: &SizeSummary| {
+            Cell::Int(r.non_monotone as u64)
+        })
+        .column("q10", q(0.1))
+        .column("median", q(0.5))
+        .column("q90", q(0.9))
+        .column("runs_mean", |r: &SizeSummary| {
+            format!("{:.1}", r.runs_mean).into()
+        })
+        .render(&rows);
+    let q_csv = out.join("quantiles.csv");
+    write_atomic(&q_csv, q.as_bytes())?;
+    let mut files = vec![t_csv, q_csv];
+    files.extend(plot_thresholds(def, records, &out.join("thresholds"))?);
+    Ok(files)
+}
+
+/// The reference value of a threshold where one is known, with its label: for γ1 and a
+/// collision, Theorem 1's bound γ1 = M_b·ℓ_y (f_y^max = γ1/ℓ_y < M_b is sufficient for no
+/// collision), M_b·ℓ_y/M for a team of M ([`gamma1_bound`]).
+pub fn reference(def: &ThresholdDef) -> Option<(f64, String)> {
+    let base = def.base.as_ref()?;
+    let collision_like = matches!(
+        def.until,
+        Until::Collision
+            | Until::Value {
+                field: Field::MinPairDistance,
+                below: true,
+                ..
+            }
+    );
+    let m = def.n_shepherds();
+    let label = if m == 1 {
+        "Theorem 1: γ1 = M_b·ℓ_y".to_string()
+    } else {
+        format!("Theorem 1 for M = {m} shepherds: γ1 = M_b·ℓ_y/M")
+    };
+    (def.key == "model.gamma1" && collision_like).then(|| (gamma1_bound(&base.model, m), label))
+}
+
+/// Where the strip plot puts a placement: against its seed for one size, else against N,
+/// spread a little so that equal values do not hide each other.
+pub(super) struct Strip<'d> {
+    def: &'d ThresholdDef,
+    by_seed: bool,
+    /// The x range the plot's reference lines span.
+    ends: (f64, f64),
+}
+
+impl<'d> Strip<'d> {
+    fn new(def: &'d ThresholdDef) -> Self {
+        let by_seed = def.sizes.len() == 1;
+        let span = |v: &mut dyn Iterator<Item = f64>| {
+            v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            })
+        };
+        let ends = if by_seed {
+            let (a, b) = span(&mut def.seeds.iter().map(|&s| s as f64));
+            (a - 0.5, b + 0.5)
+        } else {
+            let (a, b) = span(&mut def.sizes.iter().map(|&n| n as f64));
+            (a * 0.9, b * 1.1)
+        };
+        Strip { def, by_seed, ends }
+    }
+
+    fn x(&self, p: &Placement) -> f64 {
+        if self.by_seed {
+            return p.seed as f64;
+        }
+        let k = self
+            .def
+            .seeds
+            .iter()
+            .position(|&s| s == p.seed)
+            .unwrap_or(0);
+        p.n_sheep as f64 * (1.0 + 0.04 * ((k % 9) as f64 - 4.0) / 4.0)
+    }
+
+    /// A median's points: a level across the plot for one size, one point per size else.
+    fn level(&self, n: usize, y: f64) -> Vec<(f64, f64)> {
+        if self.by_seed {
+            vec![(self.ends.0, y), (self.ends.1, y)]
+        } else {
+            vec![(n as f64, y)]
+        }
+    }
+}
+
+pub(super) fn strip_curve(
+    label: String,
+    color: [u8; 3],
+    dash: Dash,
+    points: Vec<(f64, f64)>,
+) -> Curve {
+    Curve {
+        label,
+        color,
+        dash,
+        markers: dash != Dash::Points && dash != Dash::Bars,
+        points,
+        bars: Vec::new(),
+        band: Vec::new(),
+    }
+}
+
+/// The strip plot: each placement's threshold, every window where its outcome holds (several
+/// for a placement whose outcome flips more than once), the median per size over every placement (censored at the range's
+/// ends, [`censored_quantile`]), the placements beyond either end drawn at it, and Theorem
+/// 1's bound where it applies.
+/// The median over every placement per N (censored at the range's ends: dotted where it lies
+/// beyond them) and, where one is known, the reference value ([`reference`]).
+pub(super) fn median_curves(
+    def: &ThresholdDef,
+    records: &[ThresholdRecord],
+    strip: &Strip<'_>,
+) -> Vec<Curve> {
+    let (lo, hi) = def.range;
+    let mut curves = Vec::new();
+    let (mut medians, mut beyond) = (Vec::new(), Vec::new());
+    for s in by_size(def, records) {
+        match s.quantile(0.5) {
+            Some(Censored::Value(m)) => medians.extend(strip.level(s.n_sheep, m)),
+            Some(Censored::Below) => beyond.extend(strip.level(s.n_sheep, lo)),
+            Some(Censored::Above) => beyond.extend(strip.level(s.n_sheep, hi)),
+            None => {}
+        }
+    }
+    let red = [214, 39, 40];
+    curves.push(strip_curve(
+        "median over all placements (censored at the range's ends)".into(),
+        red,
+        Dash::Solid,
+        medians,
+    ));
+    if !beyond.is_empty() {
+        curves.push(strip_curve(
+            "median beyond the range (drawn at its end)".into(),
+            red,
+            Dash::Dotted,
+            beyond,
+        ));
+    }
+    if let Some((v, label)) = reference(def) {
+        let (x0, x1) = strip.ends;
+        curves.push(strip_curve(
+            format!("{label} = {v}"),
+            [44, 160, 44],
+            Dash::Dashed,
+            vec![(x0, v), (x1, v)],
+        ));
+        curves.last_mut().expect("pushed").markers = false;
+    }
+    curves
+}
+
+pub(super) fn plot_thresholds(
+    def: &ThresholdDef,
+    records: &[ThresholdRecord],
+    stem: &Path,
+) -> Result<Vec<PathBuf>, Error> {
+    let strip = Strip::new(def);
+    let (lo, hi) = def.range;
+    let of = |v: Verdict| records.iter().filter(move |r| r.verdict == v);
+    let mut curves = vec![strip_curve(
+        "threshold per placement".into(),
+        [31, 119, 180],
+        Dash::Points,
+        of(Verdict::Found)
+            .map(|r| (strip.x(&r.placement), r.threshold.unwrap_or(f64::NAN)))
+            .collect(),
+    )];
+    // Where the outcome holds: every window the scan found, so that a placement whose outcome
+    // flips more than once shows each (a monotone one's is its threshold up to HI).
+    let mut windows = strip_curve(
+        "where it holds (every window found)".into(),
+        [140, 190, 225],
+        Dash::Bars,
+        Vec::new(),
+    );
+    for r in records {
+        for (a, b) in r.windows(def.range) {
+            windows.points.push((strip.x(&r.placement), a));
+            windows.bars.push((a, b));
+        }
+    }
+    if !windows.points.is_empty() {
+        curves.push(windows);
+    }
+    curves.extend(median_curves(def, records, &strip));
+    // Placements whose outcome never flips to holding inside the range, drawn at its ends.
+    let (above, below) = (
+        of(Verdict::AboveRange).count(),
+        of(Verdict::BelowRange).count(),
+    );
+    for (verdict, y, label, color) in [
+        (
+            Verdict::AboveRange,
+            hi,
+            format!("none up to {hi} (drawn at it)"),
+            [150, 150, 150],
+        ),
+        (
+            Verdict::BelowRange,
+            lo,
+            format!("already at {lo} (drawn at it)"),
+            [0, 0, 0],
+        ),
+    ] {
+        let points: Vec<(f64, f64)> = of(verdict).map(|r| (strip.x(&r.placement), y)).collect();
+        if !points.is_empty() {
+            curves.push(strip_curve(label, color, Dash::Points, points));
+        }
+    }
+    let flipping = records.iter().filter(|r| r.flips.len() > 1).count();
+    // The counts that are not zero, short enough for the title's width.
+    let counts: Vec<String> = [
+        (above, format!("{above} above {hi}")),
+        (below, format!("{below} below {lo}")),
+        (flipping, format!("{flipping} non-monotone")),
+    ]
+    .into_iter()
+    .filter(|(k, _)| *k > 0)
+    .map(|(_, s)| s)
+    .collect();
+    let plot = LinePlot {
+        title: format!(
+            "{}: first {} ({} placements{}{})",
+            def.key,
+            def.until,
+            records.len(),
+            if counts.is_empty() { "" } else { ": " },
+            counts.join(", ")
+        ),
+        x_label: format!(
+            "{}{}",
+            if strip.by_seed {
+                format!("placement (seed), N = {}", def.sizes[0])
+            } else {
+                "swarm size N".into()
+            },
+            team_label(def)
+        ),
+        y_label: def.key.clone(),
+        log_x: !strip.by_seed,
+        log_y: def.log,
+        curves,
+    };
+    Ok(plot::lines(stem, &plot)?)
+}
+
+/// The study's team for a plot's label (`, 4 shepherds, 4 targets`; nothing for one of each).
+pub(super) fn team_label(def: &ThresholdDef) -> String {
+    match def.base.as_ref() {
+        Some(b) if b.n_shepherds() > 1 || b.n_targets() > 1 => {
+            let plural =
+                |k: usize, what: &str| format!("{k} {what}{}", if k == 1 { "" } else { "s" });
+            format!(
+                "; {}, {}",
+                plural(b.n_shepherds(), "shepherd"),
+                plural(b.n_targets(), "target")
+            )
+        }
+        _ => String::new(),
+    }
+}
