@@ -85,19 +85,7 @@ pub fn rewrite(input: &Path, out: File, path: &Path, tolerant: bool) -> Result<u
         .map(|(store, chunks)| merge(chunks).map(|c| (store, c)))
         .collect::<Result<_, _>>()
         .map_err(|e| failed(&e))?;
-    // Rows ranked within their entity; entities numbered in file order.
-    let mut ranks: BTreeMap<(StoreKey, String), Vec<u128>> = BTreeMap::new();
-    for (store, c) in &merged {
-        ranks
-            .entry((store_key(store), c.entity_path().to_string()))
-            .or_default()
-            .extend(c.row_ids_slice().iter().map(|r| r.as_u128()));
-    }
-    let entity_index: BTreeMap<(StoreKey, String), u128> =
-        ranks.keys().cloned().zip(0u128..).collect();
-    for ids in ranks.values_mut() {
-        ids.sort_unstable();
-    }
+    let (ranks, entity_index) = row_ranks(&merged);
 
     let mut enc = Encoder::new_eager(
         CrateVersion::LOCAL,
@@ -147,6 +135,25 @@ pub fn rewrite(input: &Path, out: File, path: &Path, tolerant: bool) -> Result<u
         .and_then(|_| w.flush())
         .map_err(|e| FileError::new("write", path, e))?;
     Ok(read)
+}
+
+/// Each entity's row ids, sorted (a row's rank within its entity is its new number), and
+/// each entity's number (in the order of the keys: store, then entity path).
+type Ranks = BTreeMap<(StoreKey, String), Vec<u128>>;
+
+fn row_ranks(merged: &[(StoreId, Chunk)]) -> (Ranks, BTreeMap<(StoreKey, String), u128>) {
+    let mut ranks: Ranks = BTreeMap::new();
+    for (store, c) in merged {
+        ranks
+            .entry((store_key(store), c.entity_path().to_string()))
+            .or_default()
+            .extend(c.row_ids_slice().iter().map(|r| r.as_u128()));
+    }
+    let entity_index = ranks.keys().cloned().zip(0u128..).collect();
+    for ids in ranks.values_mut() {
+        ids.sort_unstable();
+    }
+    (ranks, entity_index)
 }
 
 /// Puts the file's footer in a fixed order: its manifests (one per store: the recording and its

@@ -163,20 +163,9 @@ impl Ensemble {
                 });
             }
             drop(tx);
-            loop {
-                // In a log, wake at the report interval even when no run ends in it, so that a
-                // shard of long runs still shows it is alive.
-                let arrived = match &lines {
-                    Some(l) => match rx.recv_timeout(l.every) {
-                        Ok(m) => Some(m),
-                        Err(mpsc::RecvTimeoutError::Timeout) => None,
-                        Err(mpsc::RecvTimeoutError::Disconnected) => break,
-                    },
-                    None => match rx.recv() {
-                        Ok(m) => Some(m),
-                        Err(_) => break,
-                    },
-                };
+            // In a log, wake at the report interval even when no run ends in it, so that a
+            // shard of long runs still shows it is alive.
+            while let Some(arrived) = next_answer(&rx, lines.as_ref().map(|l| l.every)) {
                 // A run the interrupt ended (`Ok(None)`) is not reported, nor is anything
                 // after the sink failed.
                 if let Some((i, Some(result))) = arrived.map(|(i, r)| (i, r.transpose())) {
@@ -289,4 +278,17 @@ fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
         .map(|s| s.to_string())
         .or_else(|| p.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// The next answer of a worker: `Some(None)` when `every` (a log's report interval) passed
+/// without one, `None` once every worker is done.
+fn next_answer<M>(rx: &mpsc::Receiver<M>, every: Option<std::time::Duration>) -> Option<Option<M>> {
+    match every {
+        Some(e) => match rx.recv_timeout(e) {
+            Ok(m) => Some(Some(m)),
+            Err(mpsc::RecvTimeoutError::Timeout) => Some(None),
+            Err(mpsc::RecvTimeoutError::Disconnected) => None,
+        },
+        None => rx.recv().ok().map(Some),
+    }
 }

@@ -398,31 +398,7 @@ impl RrdRecorder {
             }
             self.log_static(&format!("world/field/{who}"), &lead)?;
         }
-        let circle: Vec<[f32; 2]> = (0..=64)
-            .map(|k| {
-                let a = k as f64 / 64.0 * std::f64::consts::TAU;
-                [
-                    (meta.stop_radius * a.cos()) as f32,
-                    (meta.stop_radius * a.sin()) as f32,
-                ]
-            })
-            .collect();
-        // Every goal (the origin, for one target) and its stop circle.
-        let mut goals: Vec<[f32; 2]> = Vec::new();
-        for t in &meta.targets {
-            let g = [t.goal[0] as f32, t.goal[1] as f32];
-            if !goals.contains(&g) {
-                goals.push(g);
-            }
-        }
-        let circles: Vec<Vec<[f32; 2]>> = goals
-            .iter()
-            .map(|g| circle.iter().map(|p| [p[0] + g[0], p[1] + g[1]]).collect())
-            .collect();
-        let labels: Vec<String> = match goals.len() {
-            1 => vec!["goal".into()],
-            _ => (0..goals.len()).map(|i| format!("goal {i}")).collect(),
-        };
+        let (goals, circles, labels) = goal_marks(meta);
         self.log_static(
             "world/field/goal",
             &Points2D::new(goals)
@@ -450,6 +426,37 @@ impl RrdRecorder {
             &SeriesLines::new().with_names(["sliding_margin"]),
         )
     }
+}
+
+/// Every goal (the origin, for one target: each point once), its stop circle, and its label
+/// (`goal`, or `goal 0`, `goal 1`, … for several).
+fn goal_marks(meta: &RunMeta) -> (Vec<[f32; 2]>, Vec<Vec<[f32; 2]>>, Vec<String>) {
+    let circle: Vec<[f32; 2]> = (0..=64)
+        .map(|k| {
+            let a = k as f64 / 64.0 * std::f64::consts::TAU;
+            [
+                (meta.stop_radius * a.cos()) as f32,
+                (meta.stop_radius * a.sin()) as f32,
+            ]
+        })
+        .collect();
+    // Every goal (the origin, for one target) and its stop circle.
+    let mut goals: Vec<[f32; 2]> = Vec::new();
+    for t in &meta.targets {
+        let g = [t.goal[0] as f32, t.goal[1] as f32];
+        if !goals.contains(&g) {
+            goals.push(g);
+        }
+    }
+    let circles: Vec<Vec<[f32; 2]>> = goals
+        .iter()
+        .map(|g| circle.iter().map(|p| [p[0] + g[0], p[1] + g[1]]).collect())
+        .collect();
+    let labels: Vec<String> = match goals.len() {
+        1 => vec!["goal".into()],
+        _ => (0..goals.len()).map(|i| format!("goal {i}")).collect(),
+    };
+    (goals, circles, labels)
 }
 
 fn level(e: &Event) -> &'static str {
