@@ -428,9 +428,12 @@ impl RrdRecorder {
     }
 }
 
+/// Every goal (each point once), its stop circle, and its label.
+type GoalMarks = (Vec<[f32; 2]>, Vec<Vec<[f32; 2]>>, Vec<String>);
+
 /// Every goal (the origin, for one target: each point once), its stop circle, and its label
 /// (`goal`, or `goal 0`, `goal 1`, … for several).
-fn goal_marks(meta: &RunMeta) -> (Vec<[f32; 2]>, Vec<Vec<[f32; 2]>>, Vec<String>) {
+fn goal_marks(meta: &RunMeta) -> GoalMarks {
     let circle: Vec<[f32; 2]> = (0..=64)
         .map(|k| {
             let a = k as f64 / 64.0 * std::f64::consts::TAU;
