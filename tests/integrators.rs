@@ -1,5 +1,7 @@
-//! Orders of convergence on smooth problems with known solutions, tolerance behaviour of the
-//! adaptive methods, exact landing on target times, and located states.
+//! What tests/harness.rs (every method's convergence, order and located states on problems
+//! with exact solutions) does not check: the fixed-step methods' last step shortened onto
+//! the target, the Dormand–Prince errors bounded by their tolerance, long output intervals
+//! integrated in chunks, and rkc on a stiff problem.
 
 mod common;
 
@@ -30,28 +32,6 @@ fn error_at(spec: &IntegratorSpec, rhs: &dyn Rhs, t_end: f64, exact: [f64; 2]) -
         m.name()
     );
     common::max_diff(m.state(), &exact)
-}
-
-fn observed_order(make: fn(f64) -> IntegratorSpec, dts: &[f64]) -> f64 {
-    let t_end: f64 = 1.0;
-    let exact = [t_end.cos(), -t_end.sin()];
-    let errs: Vec<f64> = dts
-        .iter()
-        .map(|&dt| error_at(&make(dt), &Oscillator, t_end, exact))
-        .collect();
-    common::log_slope(dts, &errs)
-}
-
-#[test]
-fn euler_is_first_order() {
-    let order = observed_order(|dt| IntegratorSpec::Euler { dt }, &[4e-3, 2e-3, 1e-3, 5e-4]);
-    assert!((order - 1.0).abs() < 0.1, "euler order {order}");
-}
-
-#[test]
-fn rk4_is_fourth_order() {
-    let order = observed_order(|dt| IntegratorSpec::Rk4 { dt }, &[0.1, 0.05, 0.025, 0.0125]);
-    assert!((order - 4.0).abs() < 0.3, "rk4 order {order}");
 }
 
 #[test]
@@ -99,48 +79,6 @@ fn adaptive_errors_fall_with_the_tolerance() {
     }
 }
 
-#[test]
-fn state_at_retakes_the_last_step_with_the_method_itself() {
-    for spec in [
-        IntegratorSpec::Rk4 { dt: 0.01 },
-        IntegratorSpec::Dopri5(AdaptiveOptions {
-            rtol: 1e-10,
-            atol: 1e-12,
-            ..Default::default()
-        }),
-        IntegratorSpec::Dop853(AdaptiveOptions {
-            rtol: 1e-10,
-            atol: 1e-12,
-            ..Default::default()
-        }),
-        // Second order: the global error at 1e-10 is already ~5e-8.
-        IntegratorSpec::Rkc(AdaptiveOptions {
-            rtol: 1e-12,
-            atol: 1e-14,
-            ..Default::default()
-        }),
-    ] {
-        let mut m = spec.build(2);
-        m.reset(0.0, &[1.0, 0.0]);
-        m.advance(&DampedRotation, 1.0, &mut |t, _| t > 0.5)
-            .unwrap();
-        let (ta, _) = m.step_start();
-        let tb = m.t();
-        assert!(
-            ta < tb && tb < 1.0,
-            "{}: stopped early inside the interval",
-            m.name()
-        );
-        let tm = 0.5 * (ta + tb);
-        let mut out = [0.0; 2];
-        m.state_at(&DampedRotation, tm, &mut out).unwrap();
-        let err = common::max_diff(&out, &damped_exact(tm));
-        assert!(err < 1e-8, "{}: located state error {err}", m.name());
-    }
-}
-
-/// An output interval of 100 000 steps is integrated in chunks (`ode_solvers` keeps every step
-/// of a call in memory): the solution and the step count are those of one long call.
 #[test]
 fn long_output_intervals_are_integrated_in_chunks_without_loss() {
     for spec in [
