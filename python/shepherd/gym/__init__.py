@@ -185,6 +185,68 @@ class _Batch:
         return d
 
 
+def _draw_placement(rng: np.random.Generator) -> int:
+    """The placement seed of an episode started without one, drawn from its generator."""
+    return int(rng.integers(0, 2**31 - 1))
+
+
+class _Autoreset:
+    """What both vector forms (single- and multi-agent) share: the seeds of ``reset(seed=s)``
+    (environment i gets s + i, its placement and its generator, later placements drawn from
+    that generator as a single environment reset without a seed does) and next-step autoreset
+    (the step after an episode ends starts the next one in its slot)."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.rngs: List[np.random.Generator] = []
+        self.needs_reset = np.zeros(n, dtype=bool)
+        self.started = False
+
+    def placements(self, seed: Union[None, int, Sequence[Optional[int]]]) -> List[int]:
+        """The placements of a reset, seeding every environment's generator."""
+        if seed is None:
+            seeds: List[Optional[int]] = [None] * self.n
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.n:
+                raise ValueError(f"{len(seeds)} seeds for {self.n} environments")
+        self.rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
+        self.needs_reset[:] = False
+        self.started = True
+        return [s if s is not None else _draw_placement(self.rngs[i]) for i, s in enumerate(seeds)]
+
+    def restart(self, start: Callable[[List[int], List[int]], Any]) -> np.ndarray:
+        """Starts the next episode (``start(slots, placements)``) in every slot whose episode
+        ended at the last step; returns the mask of those slots."""
+        if not self.started:
+            raise RuntimeError("call reset() before step()")
+        resetting = self.needs_reset.copy()
+        if resetting.any():
+            idx = [int(i) for i in np.flatnonzero(resetting)]
+            start(idx, [_draw_placement(self.rngs[i]) for i in idx])
+        return resetting
+
+    def ends(self, stop: Sequence[str], resetting: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """(terminated, truncated) of a step, by Rust's rule for each stop reason; the slots
+        that ended start again at the next step."""
+        terminated = np.array([s in _TERMINAL for s in stop]) & ~resetting
+        truncated = np.array([s in _TRUNCATED for s in stop]) & ~resetting
+        self.needs_reset = terminated | truncated
+        return terminated, truncated
+
+
+def _with_summaries(infos: Dict[str, Any], d: Mapping[str, Any]) -> Dict[str, Any]:
+    """``infos`` with ``summary`` and its mask ``_summary`` where an episode ended."""
+    ended = np.array([s is not None for s in d["summary"]])
+    if ended.any():
+        summ = np.empty(len(ended), dtype=object)
+        summ[:] = d["summary"]
+        infos["summary"], infos["_summary"] = summ, ended
+    return infos
+
+
 def _info(d: Mapping[str, Any], i: int) -> Dict[str, Any]:
     info: Dict[str, Any] = {
         "t": float(d["t"][i]),
@@ -324,7 +386,7 @@ class ShepherdingEnv(gymnasium.Env):
             raise ValueError(f"unknown reset options {sorted(unknown)}; known: n_sheep, positions")
         if "n_sheep" in options:
             self._exp = self._b.experiment = self._exp.with_set({"scenario.n_sheep": int(options["n_sheep"])})
-        placement = seed if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
+        placement = seed if seed is not None else _draw_placement(self.np_random)
         positions = None
         if "positions" in options:
             positions = [np.asarray(options["positions"], dtype=np.float64)]
@@ -407,9 +469,7 @@ class ShepherdingVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = None
-        self._rngs: List[np.random.Generator] = []
-        self._needs_reset = np.zeros(self.num_envs, dtype=bool)
-        self._started = False
+        self._auto = _Autoreset(self.num_envs)
 
     @property
     def experiment(self) -> Experiment:
@@ -420,42 +480,19 @@ class ShepherdingVectorEnv(VectorEnv):
         """Worker threads stepping the environments."""
         return self._b.native.threads
 
-    def _placement(self, i: int) -> int:
-        return int(self._rngs[i].integers(0, 2**31 - 1))
-
     def reset(self, *, seed: Union[None, int, Sequence[Optional[int]]] = None,
               options: Optional[Dict[str, Any]] = None):
         if options:
             raise ValueError("the vector environment takes no reset options (make one per swarm size)")
-        if seed is None:
-            seeds: List[Optional[int]] = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(self.num_envs)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
-        self._rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
-        placements = [s if s is not None else self._placement(i) for i, s in enumerate(seeds)]
-        d = self._b.start(range(self.num_envs), placements)
-        self._needs_reset[:] = False
-        self._started = True
+        d = self._b.start(range(self.num_envs), self._auto.placements(seed))
         return d["obs"], self._infos(d)
 
     def step(self, actions):
-        if not self._started:
-            raise RuntimeError("call reset() before step()")
-        resetting = self._needs_reset.copy()
-        if resetting.any():
-            idx = np.flatnonzero(resetting)
-            self._b.start(idx.tolist(), [self._placement(int(i)) for i in idx])
+        resetting = self._auto.restart(self._b.start)
         d, before, a = self._b.step(actions, active=~resetting)
         rewards = np.asarray(self._b.reward_fn(before, d, a), dtype=np.float64)
         rewards = np.where(resetting, 0.0, rewards)
-        stop = d["stop_reason"]
-        terminated = np.array([s in _TERMINAL for s in stop]) & ~resetting
-        truncated = np.array([s in _TRUNCATED for s in stop]) & ~resetting
-        self._needs_reset = terminated | truncated
+        terminated, truncated = self._auto.ends(d["stop_reason"], resetting)
         return d["obs"], rewards, terminated, truncated, self._infos(d)
 
     def _infos(self, d: Mapping[str, Any]) -> Dict[str, Any]:
@@ -463,17 +500,12 @@ class ShepherdingVectorEnv(VectorEnv):
                                                     "min_pair_distance", "V", "stop_reason")}
         if "clipped" in d:
             infos["clipped"] = d["clipped"]
-        ended = np.array([s is not None for s in d["summary"]])
-        if ended.any():
-            summ = np.empty(self.num_envs, dtype=object)
-            summ[:] = d["summary"]
-            infos["summary"], infos["_summary"] = summ, ended
-        return infos
+        return _with_summaries(infos, d)
 
     def close_extras(self, **kwargs: Any) -> None:
-        if self._started:
+        if self._auto.started:
             self._b.end(range(self.num_envs))
-            self._started = False
+            self._auto.started = False
 
 
 from . import policies  # noqa: E402  (after the environments it acts through)

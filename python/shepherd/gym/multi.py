@@ -83,7 +83,8 @@ from pettingzoo import ParallelEnv
 
 from .. import Experiment, Overrides, load
 from .. import _shepherd
-from . import DEFAULT_V_MAX, _TERMINAL, _TRUNCATED, _Batch, _Film, _experiment, _info
+from . import (DEFAULT_V_MAX, _TERMINAL, _TRUNCATED, _Autoreset, _Batch, _Film, _draw_placement,
+               _experiment, _info, _with_summaries)
 
 __all__ = [
     "ShepherdingParallelEnv",
@@ -115,13 +116,14 @@ class TeamReward:
         if self.scope not in REWARDS:
             raise ValueError(f"reward must be one of {', '.join(map(repr, REWARDS))}, not {self.scope!r}")
 
-    def __call__(self, before: Mapping[str, Any], after: Mapping[str, Any], m: int) -> np.ndarray:
+    def __call__(self, before: Mapping[str, Any], after: Mapping[str, Any],
+                 assignment: Sequence[int]) -> np.ndarray:
+        """(n, M) rewards; ``assignment[j]`` is agent j's target."""
         progress = np.asarray(before["target_distances"]) - np.asarray(after["target_distances"])
-        k = progress.shape[1]
         if self.scope == "team":
-            per = np.repeat(progress.sum(axis=1, keepdims=True), m, axis=1)
+            per = np.repeat(progress.sum(axis=1, keepdims=True), len(assignment), axis=1)
         else:
-            per = progress[:, [j % k for j in range(m)]]
+            per = progress[:, list(assignment)]
         stop = np.asarray(after["stop_reason"])
         end = (self.reached_bonus * (stop == "target_reached")
                - self.collision_penalty * (stop == "collision"))
@@ -155,6 +157,9 @@ class _Team:
                         agents=True, sensing_radius=sensing_radius)
         exp = experiment
         self.m, self.k = exp.n_shepherds, exp.n_targets
+        # Agent j works on target j mod K: Rust's rule (shepherd::control::assigned), the one
+        # the team laws and the "paper" observation use.
+        self.assignment = [j % self.k for j in range(self.m)]
         self.rows = _shepherd.obs_rows(obs, exp.n_sheep, self.m, self.k, True, sensing_radius)
         self.agents = [f"shepherd_{j}" for j in range(self.m)]
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(self.rows, 2), dtype=np.float32)
@@ -184,15 +189,19 @@ class _Team:
         return d, before, clipped_a
 
 
-def _agent_info(team: _Team, d: Mapping[str, Any], i: int, j: int) -> Dict[str, Any]:
-    info = _info(d, i)
-    info["target_distances"] = d["target_distances"][i].tolist()
-    k = j % team.k
-    info["target"] = k
-    info["target_sheep"] = team.target_sheep[k]
-    if "clipped_agents" in d:
-        info["clipped"] = bool(d["clipped_agents"][i, j])
-    return info
+def _agent_infos(team: _Team, d: Mapping[str, Any], agents: Sequence[str]) -> Dict[str, Dict[str, Any]]:
+    """Every agent's info of episode 0: the episode's, its target, whether its action was
+    clipped."""
+    base = _info(d, 0)
+    base["target_distances"] = d["target_distances"][0].tolist()
+    infos = {}
+    for j, a in enumerate(agents):
+        k = team.assignment[j]
+        info = dict(base, events=list(base["events"]), target=k, target_sheep=team.target_sheep[k])
+        if "clipped_agents" in d:
+            info["clipped"] = bool(d["clipped_agents"][0, j])
+        infos[a] = info
+    return infos
 
 
 class ShepherdingParallelEnv(ParallelEnv):
@@ -284,7 +293,7 @@ class ShepherdingParallelEnv(ParallelEnv):
             warnings.warn(f"reset options {unknown} are not used (known: positions)", stacklevel=2)
         if seed is not None or self._np_random is None:
             self._np_random, _ = gymnasium.utils.seeding.np_random(seed)
-        placement = int(seed) if seed is not None else int(self._np_random.integers(0, 2**31 - 1))
+        placement = int(seed) if seed is not None else _draw_placement(self._np_random)
         positions = None
         if "positions" in options:
             positions = [np.asarray(options["positions"], dtype=np.float64)]
@@ -295,7 +304,7 @@ class ShepherdingParallelEnv(ParallelEnv):
             self._film.remember(self._b)
         obs = self._t.obs(d)[0]
         return ({a: obs[j] for j, a in enumerate(self.agents)},
-                {a: _agent_info(self._t, d, 0, j) for j, a in enumerate(self.agents)})
+                _agent_infos(self._t, d, self.agents))
 
     def step(self, actions: Mapping[str, Any]):
         if not self.agents:
@@ -315,7 +324,7 @@ class ShepherdingParallelEnv(ParallelEnv):
             rows.append(u)
         d, before, clipped = self._t.step(np.stack(rows)[None])
         obs = self._t.obs(d)[0]
-        infos = {a: _agent_info(self._t, d, 0, j) for j, a in enumerate(self.agents)}
+        infos = _agent_infos(self._t, d, self.agents)
         if self._t.reward_fn is not None:
             b_info = {"stop_reason": "", **_info(before, 0),
                       "target_distances": before["target_distances"][0].tolist()}
@@ -324,7 +333,7 @@ class ShepherdingParallelEnv(ParallelEnv):
             r = self._t.reward_fn(b_info, a_info, {a: clipped[0, j] for j, a in enumerate(self.agents)})
             rewards = {a: float(r[a]) for a in self.agents}
         else:
-            r = self._t.reward(before, d, self._t.m)[0]
+            r = self._t.reward(before, d, self._t.assignment)[0]
             rewards = {a: float(r[j]) for j, a in enumerate(self.agents)}
         stop = d["stop_reason"][0]
         term, trunc = stop in _TERMINAL, stop in _TRUNCATED
@@ -413,9 +422,7 @@ class ShepherdingParallelVectorEnv:
         self.action_space = spaces.Box(-self._b.v_max, self._b.v_max,
                                        shape=(self.num_envs, self._t.m, 2), dtype=np.float32)
         self.state_space = self._t.state_space
-        self._rngs: List[np.random.Generator] = []
-        self._needs_reset = np.zeros(self.num_envs, dtype=bool)
-        self._started = False
+        self._auto = _Autoreset(self.num_envs)
 
     @property
     def experiment(self) -> Experiment:
@@ -426,49 +433,28 @@ class ShepherdingParallelVectorEnv:
         """Worker threads stepping the episodes."""
         return self._b.native.threads
 
-    def _placement(self, i: int) -> int:
-        return int(self._rngs[i].integers(0, 2**31 - 1))
-
     def reset(self, *, seed: Union[None, int, Sequence[Optional[int]]] = None,
               options: Optional[Dict[str, Any]] = None):
         if options:
             raise ValueError("the vector environment takes no reset options")
-        if seed is None:
-            seeds: List[Optional[int]] = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(self.num_envs)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
-        self._rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
-        placements = [s if s is not None else self._placement(i) for i, s in enumerate(seeds)]
-        d = self._t.start(range(self.num_envs), placements)
-        self._needs_reset[:] = False
-        self._started = True
+        d = self._t.start(range(self.num_envs), self._auto.placements(seed))
         return self._t.obs(d), self._infos(d)
 
     def step(self, actions: Any):
-        if not self._started:
+        if not self._auto.started:
             raise RuntimeError("call reset() before step()")
         a = np.asarray(actions, dtype=np.float64)
         shape = (self.num_envs, self._t.m, 2)
         if a.shape != shape:
             raise ValueError(f"actions must have shape {shape}, not {a.shape}")
-        resetting = self._needs_reset.copy()
-        if resetting.any():
-            idx = np.flatnonzero(resetting)
-            self._t.start(idx.tolist(), [self._placement(int(i)) for i in idx])
+        resetting = self._auto.restart(self._t.start)
         d, before, clipped = self._t.step(a, active=~resetting)
         if self._t.reward_fn is not None:
             rewards = np.asarray(self._t.reward_fn(before, d, clipped), dtype=np.float64)
         else:
-            rewards = self._t.reward(before, d, self._t.m)
+            rewards = self._t.reward(before, d, self._t.assignment)
         rewards = np.where(resetting[:, None], 0.0, rewards)
-        stop = d["stop_reason"]
-        term = np.array([s in _TERMINAL for s in stop]) & ~resetting
-        trunc = np.array([s in _TRUNCATED for s in stop]) & ~resetting
-        self._needs_reset = term | trunc
+        term, trunc = self._auto.ends(d["stop_reason"], resetting)
         m = self._t.m
         return (self._t.obs(d), rewards, np.repeat(term[:, None], m, axis=1),
                 np.repeat(trunc[:, None], m, axis=1), self._infos(d))
@@ -483,18 +469,13 @@ class ShepherdingParallelVectorEnv:
                                                     "stop_reason")}
         if "clipped_agents" in d:
             infos["clipped"] = d["clipped_agents"]
-        infos["target"] = np.array([j % self._t.k for j in range(self._t.m)])
-        ended = np.array([s is not None for s in d["summary"]])
-        if ended.any():
-            summ = np.empty(self.num_envs, dtype=object)
-            summ[:] = d["summary"]
-            infos["summary"], infos["_summary"] = summ, ended
-        return infos
+        infos["target"] = np.array(self._t.assignment)
+        return _with_summaries(infos, d)
 
     def close(self) -> None:
-        if self._started:
+        if self._auto.started:
             self._b.end(range(self.num_envs))
-            self._started = False
+            self._auto.started = False
 
     def _law_action(self, u: np.ndarray) -> np.ndarray:
         return u
