@@ -189,13 +189,15 @@ fn agent_obs(p: &Problem, s: &[f64], obs: Obs, j: usize, rows: &mut Vec<f32>) {
                 let d2 = d[0] * d[0] + d[1] * d[1];
                 (d2 <= r * r).then_some((d2, d))
             };
-            // Nearest first; equal distances in index order (a stable sort).
-            let mut sheep: Vec<(f64, Vec2)> =
-                (0..l.n).filter_map(|i| seen(l.sheep(s, i))).collect();
-            sheep.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let mut shepherds: Vec<(f64, Vec2)> =
-                others.filter_map(|i| seen(l.shepherd_at(s, i))).collect();
-            shepherds.sort_by(|a, b| a.0.total_cmp(&b.0));
+            // Nearest first, equal distances in index order; sorted in place in buffers this
+            // thread keeps (no allocation per agent and step).
+            let (mut sheep, mut shepherds) = SCRATCH.take();
+            nearest(&mut sheep, (0..l.n).map(|i| (i, l.sheep(s, i))), &seen);
+            nearest(
+                &mut shepherds,
+                others.map(|i| (i, l.shepherd_at(s, i))),
+                &seen,
+            );
             let target = seen(l.sheep(s, p.targets[k].index));
             push(rows, y);
             push(rows, goal);
@@ -203,13 +205,34 @@ fn agent_obs(p: &Problem, s: &[f64], obs: Obs, j: usize, rows: &mut Vec<f32>) {
             push(rows, [f64::from(u8::from(target.is_some())), k as f64]);
             push(rows, target.map_or([0.0, 0.0], |t| t.1));
             for (list, slots) in [(&sheep, l.n), (&shepherds, l.m - 1)] {
-                for &(_, d) in list.iter() {
+                for &(_, _, d) in list.iter() {
                     push(rows, d);
                 }
                 rows.resize(rows.len() + 2 * (slots - list.len()), 0.0);
             }
+            SCRATCH.set((sheep, shepherds));
         }
     }
+}
+
+/// What a "local" observation sorts: (squared distance, index, offset) of what is seen.
+type Seen = Vec<(f64, usize, Vec2)>;
+
+thread_local! {
+    /// The sheep and shepherds a "local" observation sorts, kept by each worker thread.
+    static SCRATCH: std::cell::Cell<(Seen, Seen)> = const { std::cell::Cell::new((Vec::new(), Vec::new())) };
+}
+
+/// Fills `out` with what `seen` keeps of `items` ((index, position) pairs), nearest first,
+/// equal distances in index order.
+fn nearest(
+    out: &mut Seen,
+    items: impl Iterator<Item = (usize, Vec2)>,
+    seen: &impl Fn(Vec2) -> Option<(f64, Vec2)>,
+) {
+    out.clear();
+    out.extend(items.filter_map(|(i, q)| seen(q).map(|(d2, d)| (d2, i, d))));
+    out.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
 }
 
 fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
