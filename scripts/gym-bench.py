@@ -4,7 +4,7 @@
 1. Environment steps per second (control period T = 0.05, the sampled-data Lyapunov policy
    acting, autoreset on) for one ShepherdingEnv and for a 64-env ShepherdingVectorEnv, at
    N = 10 and N = 50, with the experiment's dopri5 and with rkc.
-2. The same step written in plain numpy, as the public Python shepherding environments are: the
+2. The same step written in plain numpy (scripts/numpy_standin.py), as the public Python shepherding environments are: the
    same model (attraction, bounded repulsion, shepherd repulsion), forward Euler with the
    largest stable fixed step (dt = 1/(m_a·N), at least T/dt sub-steps per control period),
    one environment, timed side by side.
@@ -19,9 +19,10 @@ import time
 
 import numpy as np
 
-import shepherd
 import shepherd.gym as sg
 from shepherd.gym import policies
+
+from numpy_standin import euler_rate  # scripts/numpy_standin.py
 
 T = 0.05
 SECONDS = 3.0
@@ -38,40 +39,6 @@ def rate(env, n_envs):
         if n_envs == 1 and (term or trunc):
             obs, _ = env.reset()
     return steps * n_envs / (time.perf_counter() - t0)
-
-
-def numpy_euler_rate(n_sheep):
-    p = shepherd.load().config["model"]
-    m_a, m_b, M_b, g1, l_y = p["m_a"], p["m_b"], p["M_b"], p["gamma1"], p["l_y"]
-    l_b = m_b / M_b
-    g2 = g1 * np.exp(1.0 / l_y)
-    rng = np.random.default_rng(0)
-    x = rng.uniform(0, 30, size=(n_sheep, 2))
-    y = np.array([30.0, 30.0])
-    dt = 1.0 / (m_a * n_sheep)
-    sub = int(np.ceil(T / dt))
-    dt = T / sub
-
-    def rhs(x, y):
-        d = x[:, None, :] - x[None, :, :]
-        r2 = (d ** 2).sum(-1)
-        np.fill_diagonal(r2, np.inf)
-        far = r2 > l_b * l_b
-        s = np.where(far, m_b / r2, M_b / np.sqrt(r2))
-        f = (-m_a * d).sum(1) + (s[..., None] * d).sum(1)
-        e = x - y
-        q2 = (e ** 2).sum(-1)
-        sy = np.where(q2 > l_y * l_y, g1 / q2, g2 / q2 * np.exp(-1.0 / np.sqrt(q2)))
-        return f + sy[:, None] * e
-
-    u = np.array([-1.0, -1.0])
-    steps, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < SECONDS:
-        for _ in range(sub):
-            x = x + dt * rhs(x, y)
-            y = y + dt * u
-        steps += 1
-    return steps / (time.perf_counter() - t0), sub
 
 
 def saturation(path, v_max=sg.DEFAULT_V_MAX):
@@ -105,7 +72,7 @@ def main():
     print("\n| N | numpy forward Euler, one env (steps/s) | Euler sub-steps per step |")
     print("|---|---|---|")
     for n in (10, 50):
-        r, sub = numpy_euler_rate(n)
+        r, sub = euler_rate(n, 1, T, SECONDS)
         print(f"| {n} | {r:,.0f} | {sub} |")
     print(f"\nv_max = {sg.DEFAULT_V_MAX}: periods in which lyapunov_sampled asks for more")
     root = os.path.join(os.path.dirname(__file__), "..", "experiments")

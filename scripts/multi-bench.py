@@ -18,10 +18,9 @@ import os
 import platform
 import time
 
-import numpy as np
-
-import shepherd
 from shepherd.gym import multi, policies
+
+from numpy_standin import euler_rate  # scripts/numpy_standin.py
 
 T = 0.05
 SECONDS = 4.0
@@ -74,40 +73,6 @@ def parallel_rate(m, method):
     return steps / (time.perf_counter() - t0)
 
 
-def numpy_euler_rate(m):
-    p = shepherd.load().config["model"]
-    m_a, m_b, M_b, g1, l_y = p["m_a"], p["m_b"], p["M_b"], p["gamma1"], p["l_y"]
-    l_b = m_b / M_b
-    g2 = g1 * np.exp(1.0 / l_y)
-    rng = np.random.default_rng(0)
-    x = rng.uniform(0, 30, size=(N, 2))
-    y = np.array([[30.0, 30.0]] * m) + rng.uniform(-1, 1, size=(m, 2))
-    dt = 1.0 / (m_a * N)
-    sub = int(np.ceil(T / dt))
-    dt = T / sub
-
-    def rhs(x, y):
-        d = x[:, None, :] - x[None, :, :]
-        r2 = (d ** 2).sum(-1)
-        np.fill_diagonal(r2, np.inf)
-        far = r2 > l_b * l_b
-        s = np.where(far, m_b / r2, M_b / np.sqrt(r2))
-        f = (-m_a * d).sum(1) + (s[..., None] * d).sum(1)
-        e = x[:, None, :] - y[None, :, :]  # (N, M, 2)
-        q2 = (e ** 2).sum(-1)
-        sy = np.where(q2 > l_y * l_y, g1 / q2, g2 / q2 * np.exp(-1.0 / np.sqrt(q2)))
-        return f + (sy[..., None] * e).sum(1)
-
-    u = -np.ones((m, 2))
-    steps, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < SECONDS:
-        for _ in range(sub):
-            x = x + dt * rhs(x, y)
-            y = y + dt * u
-        steps += 1
-    return steps / (time.perf_counter() - t0), sub
-
-
 def main():
     print(f"CPU: {cpu()}, {os.cpu_count()} cores; N = {N}, T = {T}; {SECONDS} s per figure\n")
     print("| M | method | 64-env vector (env-steps/s) | one ParallelEnv (steps/s) |")
@@ -119,7 +84,7 @@ def main():
     print("\n| M | numpy forward Euler, one env (steps/s) | Euler sub-steps per step |")
     print("|---|---|---|")
     for m in (2, 4):
-        r, sub = numpy_euler_rate(m)
+        r, sub = euler_rate(N, m, T, SECONDS)
         print(f"| {m} | {r:,.0f} | {sub} |")
 
 
