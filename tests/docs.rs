@@ -32,18 +32,24 @@ fn pages() -> Vec<PathBuf> {
     out
 }
 
+/// The lines of `text` outside fenced code blocks.
+fn prose_lines(text: &str) -> Vec<&str> {
+    let mut fenced = false;
+    text.lines()
+        .filter(|line| {
+            if line.trim_start().starts_with("```") {
+                fenced = !fenced;
+                return false;
+            }
+            !fenced
+        })
+        .collect()
+}
+
 /// The targets of `[text](target)` and `![alt](target)` in `text`, outside code blocks.
 fn links(text: &str) -> Vec<String> {
     let mut out = Vec::new();
-    let mut fenced = false;
-    for line in text.lines() {
-        if line.trim_start().starts_with("```") {
-            fenced = !fenced;
-            continue;
-        }
-        if fenced {
-            continue;
-        }
+    for line in prose_lines(text) {
         let mut rest = line;
         while let Some(i) = rest.find("](") {
             let after = &rest[i + 2..];
@@ -214,20 +220,10 @@ fn the_architecture_page_names_every_source_file() {
 
 /// The inline code spans of `text` (between single backticks, outside fenced blocks).
 fn code_spans(text: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut fenced = false;
-    for line in text.lines() {
-        if line.trim_start().starts_with("```") {
-            fenced = !fenced;
-            continue;
-        }
-        if fenced {
-            continue;
-        }
-        let parts: Vec<&str> = line.split('`').collect();
-        out.extend(parts.iter().skip(1).step_by(2).map(|s| s.to_string()));
-    }
-    out
+    prose_lines(text)
+        .into_iter()
+        .flat_map(|line| line.split('`').skip(1).step_by(2).map(str::to_string))
+        .collect()
 }
 
 /// `span` up to its first `(` (a call's arguments), if it is a dotted or `::` path of

@@ -400,9 +400,18 @@ fn one_shepherd_and_one_target_are_the_papers_problem_with_its_summary_and_colum
         .events
         .iter()
         .all(|e| e.shepherd.is_none() && e.target.is_none()));
+    assert_eq!(
+        csv_of(&plain).lines().next().unwrap(),
+        "t,kind,mode,step,target_x,target_y,shepherd_x,shepherd_y,V,target_distance,\
+         tracking_error,min_pair_distance,shepherd_speed,sliding_margin,step_size,rhs_evals"
+    );
+}
+
+/// The CSV a run of `exp` writes.
+fn csv_of(exp: &Experiment) -> String {
     let dir = tempfile::tempdir().unwrap();
     let r = run_experiment(
-        &plain,
+        exp,
         RunRequest {
             outputs: shepherd::record::Outputs {
                 csv: true,
@@ -413,12 +422,7 @@ fn one_shepherd_and_one_target_are_the_papers_problem_with_its_summary_and_colum
         },
     )
     .unwrap();
-    let csv = std::fs::read_to_string(r.files.csv.unwrap()).unwrap();
-    assert_eq!(
-        csv.lines().next().unwrap(),
-        "t,kind,mode,step,target_x,target_y,shepherd_x,shepherd_y,V,target_distance,\
-         tracking_error,min_pair_distance,shepherd_speed,sliding_margin,step_size,rhs_evals"
-    );
+    std::fs::read_to_string(r.files.csv.unwrap()).unwrap()
 }
 
 #[test]
@@ -431,20 +435,7 @@ fn a_teams_csv_has_a_column_pair_per_target_and_shepherd() {
         "scenario.goals=[[0.0,0.0],[1.0,0.0],[2.0,0.0]]",
         "controller.law=\"farthest_assigned\"",
     ]);
-    let dir = tempfile::tempdir().unwrap();
-    let r = run_experiment(
-        &exp,
-        RunRequest {
-            outputs: shepherd::record::Outputs {
-                csv: true,
-                ..Default::default()
-            },
-            dir: Some(dir.path().into()),
-            ..RunRequest::default()
-        },
-    )
-    .unwrap();
-    let csv = std::fs::read_to_string(r.files.csv.unwrap()).unwrap();
+    let csv = csv_of(&exp);
     let header = csv.lines().next().unwrap();
     assert!(
         header.starts_with(
