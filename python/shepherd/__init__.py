@@ -34,7 +34,6 @@ itself. Ctrl-C stops a run as ``interrupted`` with its files finished and raises
 
 from __future__ import annotations
 
-import csv as _csv
 import os as _os
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
@@ -360,20 +359,6 @@ def controllers() -> Dict[str, Dict[str, Any]]:
     }
 
 
-def _number(s: str) -> Any:
-    for kind in (int, float):
-        try:
-            return kind(s)
-        except ValueError:
-            pass
-    return s
-
-
-def _read_csv(path: str) -> List[Dict[str, Any]]:
-    with open(path, newline="") as f:
-        return [{k: _number(v) for k, v in row.items()} for row in _csv.DictReader(f)]
-
-
 class _Rows:
     def to_pandas(self, what: str) -> Any:
         import pandas as pd  # optional
@@ -383,7 +368,8 @@ class _Rows:
 
 @dataclass
 class Sweep(_Rows):
-    """A finished sweep folder: ``outcomes`` (one dict per cell, N and law: outcomes.csv),
+    """A finished sweep folder: ``outcomes`` (one dict per cell, N and law: the rows of
+    outcomes.csv, typed: counts ``int``, rates and times ``float``, an empty field ``None``),
     ``runs`` (one dict per run: runs.jsonl), the folder and the files written."""
 
     folder: str
@@ -423,7 +409,7 @@ def sweep(
     traceback, the folder's ``status.json`` says it is unfinished and which run failed, and
     running the sweep again runs that run again.
     """
-    folder, files, warnings, runs = _shepherd.run_sweep(
+    folder, files, warnings, runs, outcomes = _shepherd.run_sweep(
         None if path is None else _os.fspath(path),
         _overrides(set),
         jobs=_count("jobs", jobs, 1),
@@ -436,7 +422,7 @@ def sweep(
         folder=folder,
         files=list(files),
         warnings=list(warnings),
-        outcomes=_read_csv(_os.path.join(folder, "outcomes.csv")),
+        outcomes=outcomes,
         runs=runs,
     )
 
@@ -444,7 +430,8 @@ def sweep(
 @dataclass
 class Comparison(_Rows):
     """A finished comparison: ``results`` (the rows of results.csv), ``recommendation`` (the
-    rows of recommendation.csv), the table ``shepherd compare`` prints, the folder, files."""
+    rows of recommendation.csv), typed as :class:`Sweep`'s outcomes; the table ``shepherd
+    compare`` prints, the folder, files."""
 
     folder: str
     files: List[str]
@@ -483,7 +470,7 @@ def compare(
     cell. ``controller`` runs the comparison on a Python law. ``progress`` is as
     :func:`sweep`'s.
     """
-    folder, files, table = _shepherd.run_compare(
+    folder, files, table, results, recommendation = _shepherd.run_compare(
         experiment._native,
         integrators=None if integrators is None else list(integrators),
         tol=None if tol is None else [float(x) for x in tol],
@@ -505,6 +492,6 @@ def compare(
         folder=folder,
         files=list(files),
         table=table,
-        results=_read_csv(_os.path.join(folder, "results.csv")),
-        recommendation=_read_csv(_os.path.join(folder, "recommendation.csv")),
+        results=results,
+        recommendation=recommendation,
     )

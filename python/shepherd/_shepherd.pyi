@@ -89,7 +89,7 @@ def run_sweep(
     record_failures: int = ...,
     progress: Optional[float] = ...,
     fresh: bool = ...,
-) -> Tuple[str, List[str], List[str], List[Dict[str, Any]]]: ...
+) -> Tuple[str, List[str], List[str], List[Dict[str, Any]], List[Dict[str, Any]]]: ...
 def run_compare(
     experiment: Experiment,
     integrators: Optional[List[str]] = ...,
@@ -107,7 +107,7 @@ def run_compare(
     jobs: Optional[int] = ...,
     controller: Any = ...,
     progress: Optional[float] = ...,
-) -> Tuple[str, List[str], str]: ...
+) -> Tuple[str, List[str], str, List[Dict[str, Any]], List[Dict[str, Any]]]: ...
 def version() -> str: ...
 
 @final

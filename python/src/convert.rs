@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use shepherd::config::Experiment;
 use shepherd::observe::Trace;
+use shepherd::record::{Field, Values};
 
 use crate::ConfigError;
 
@@ -192,6 +193,40 @@ pub(crate) fn to_python<'py, T: Serialize>(
     PyValue(py)
         .deserialize(&mut de)
         .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
+}
+
+/// A table's values as Python rows: one dict per row, the columns in the file's order, each
+/// field as its value (a number as `int` or `float`, a flag as `bool`, a varied key's TOML
+/// text as what it stands for, an empty field as `None`).
+pub(crate) fn table_rows<'py>(py: Python<'py>, values: &Values) -> PyResult<Bound<'py, PyList>> {
+    let rows = PyList::empty(py);
+    for row in &values.rows {
+        let d = PyDict::new(py);
+        for (name, field) in values.columns.iter().zip(row) {
+            d.set_item(name, field_value(py, field)?)?;
+        }
+        rows.append(d)?;
+    }
+    Ok(rows)
+}
+
+fn field_value<'py>(py: Python<'py>, field: &Field) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match field {
+        Field::Num(x) | Field::Sci(x) => x.into_pyobject(py)?.into_any(),
+        Field::Int(n) => n.into_pyobject(py)?.into_any(),
+        Field::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        Field::Text(s) | Field::Quoted(s) => s.as_ref().into_pyobject(py)?.into_any(),
+        Field::Toml(s) => match format!("v = {s}").parse::<toml::Table>() {
+            Ok(t) => match t.get("v") {
+                Some(toml::Value::Integer(i)) => i.into_pyobject(py)?.into_any(),
+                Some(toml::Value::Float(f)) => f.into_pyobject(py)?.into_any(),
+                Some(toml::Value::Boolean(b)) => b.into_pyobject(py)?.to_owned().into_any(),
+                _ => field.to_string().into_pyobject(py)?.into_any(),
+            },
+            Err(_) => field.to_string().into_pyobject(py)?.into_any(),
+        },
+        Field::Empty => py.None().into_bound(py),
+    })
 }
 
 /// Builds the Python value of what it deserialises.

@@ -10,17 +10,25 @@ use pyo3::types::PyList;
 use shepherd::control::Controller;
 use shepherd::study::{compare, sweep};
 
-use crate::convert::{overrides, to_python};
+use crate::convert::{overrides, table_rows, to_python};
 use crate::experiment::PyExperiment;
 use crate::law::{clear_law_errors, take_law_error, PyController};
 use crate::threads::{detached, progress_mode, python_ensemble};
 use crate::{config_err, to_py};
 
-/// A sweep's answer: its folder, the files written, the warnings, the run records.
-type SweepAnswer<'py> = (String, Vec<String>, Vec<String>, Bound<'py, PyList>);
+/// A sweep's answer: its folder, the files written, the warnings, the run records, the
+/// outcome rows.
+type SweepAnswer<'py> = (
+    String,
+    Vec<String>,
+    Vec<String>,
+    Bound<'py, PyList>,
+    Bound<'py, PyList>,
+);
 
-/// Runs (or resumes) a sweep into `out`; returns the folder, the files written, the warnings
-/// and every run record of the folder in task order (dicts, as `runs.jsonl` holds them).
+/// Runs (or resumes) a sweep into `out`; returns the folder, the files written, the warnings,
+/// every run record of the folder in task order (dicts, as `runs.jsonl` holds them) and the
+/// rows of `outcomes.csv` (dicts of typed values).
 #[pyfunction]
 #[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None, fresh=false))]
 #[allow(clippy::too_many_arguments)]
@@ -72,15 +80,27 @@ pub(crate) fn run_sweep<'py>(
             .collect(),
         warnings,
         runs,
+        table_rows(py, &report.outcomes)?,
     ))
 }
 
-/// Compares integrators on an experiment into `out`; returns the folder and the files.
+/// A comparison's answer: its folder, the files written, the printed table, the rows of
+/// `results.csv` and of `recommendation.csv`.
+type CompareAnswer<'py> = (
+    String,
+    Vec<String>,
+    String,
+    Bound<'py, PyList>,
+    Bound<'py, PyList>,
+);
+
+/// Compares integrators on an experiment into `out`; returns the folder, the files, the
+/// table `shepherd compare` prints and the rows of `results.csv` and `recommendation.csv`.
 #[pyfunction]
 #[pyo3(signature = (experiment, integrators=None, tol=None, dts=None, atol_factor=None, dynamics=None, reference=None, seeds=None, repeats=None, norm=None, max_wall=None, out=None, rrd=true, jobs=None, controller=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn run_compare(
-    py: Python<'_>,
+pub(crate) fn run_compare<'py>(
+    py: Python<'py>,
     experiment: &PyExperiment,
     integrators: Option<Vec<String>>,
     tol: Option<Vec<f64>>,
@@ -97,7 +117,7 @@ pub(crate) fn run_compare(
     jobs: Option<usize>,
     controller: Option<Bound<'_, PyAny>>,
     progress: Option<f64>,
-) -> PyResult<(String, Vec<String>, String)> {
+) -> PyResult<CompareAnswer<'py>> {
     let cerr = |e| config_err(py, e);
     shepherd::study::check_jobs(jobs, "jobs").map_err(cerr)?;
     let given = match controller {
@@ -174,5 +194,7 @@ pub(crate) fn run_compare(
         out.display().to_string(),
         c.files.iter().map(|f| f.display().to_string()).collect(),
         compare::table(&c),
+        table_rows(py, &compare::results(&c))?,
+        table_rows(py, &compare::recommendation(&c))?,
     ))
 }

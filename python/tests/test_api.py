@@ -398,6 +398,58 @@ def test_a_sweep_from_python_writes_the_command_lines_folder_byte_for_byte(in_tm
         assert (in_tmp / "py" / name).read_bytes() == (in_tmp / "cli" / name).read_bytes(), name
 
 
+def _as_written(v):
+    """A typed value as the CSV writes it (Rust's shortest float form is Python's repr, less
+    a whole number's ".0")."""
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if v != v:
+            return "NaN"
+        return str(int(v)) if v.is_integer() and abs(v) < 1e16 else repr(v)
+    return str(v)
+
+
+def _same_as_file(rows, path):
+    with open(path, newline="") as f:
+        written = list(csv.DictReader(f))
+    assert [list(r) for r in rows] == [list(w) for w in written]
+    for r, w in zip(rows, written):
+        for k, v in r.items():
+            if isinstance(v, float) and not v != v:
+                assert v == float(w[k]), (k, v, w[k])
+            else:
+                assert _as_written(v) == w[k], (k, v, w[k])
+
+
+def test_study_tables_are_handed_over_typed_and_equal_the_files(in_tmp):
+    # The rows a sweep and a comparison return are built in Rust from the values the CSV is
+    # written from: typed (counts int, rates float, empty None, varied keys as their values)
+    # and field for field what the file holds.
+    sw = shepherd.sweep(
+        set={"sweep.vary": {"model.K1": [1.5, 2]}, "sweep.n_sheep": [5], "sweep.seeds": [1, 2],
+             "sweep.controllers": ["lyapunov"], "run.t_max": 10.0},
+        jobs=2, out=in_tmp / "sw", progress=False,
+    )
+    _same_as_file(sw.outcomes, in_tmp / "sw" / "outcomes.csv")
+    assert [o["model.K1"] for o in sw.outcomes] == [1.5, 2]
+    for o in sw.outcomes:
+        assert type(o["runs"]) is int and type(o["success_rate"]) is float
+        assert o["runs"] == 2 and o["controller"] == "lyapunov"
+    cmp = shepherd.compare(
+        shepherd.load(set={"run.t_max": 3.0}), integrators=["dopri5", "rk4"], tol=[1e-5],
+        dts=[0.01], out=in_tmp / "cmp", rrd=False, repeats=1, progress=False,
+    )
+    _same_as_file(cmp.results, in_tmp / "cmp" / "results.csv")
+    _same_as_file(cmp.recommendation, in_tmp / "cmp" / "recommendation.csv")
+    by_method = {r["method"]: r for r in cmp.results}
+    # A fixed-step cell has no tolerance, an adaptive one no step: None, not "".
+    assert by_method["rk4"]["rtol"] is None and by_method["rk4"]["dt"] == 0.01
+    assert by_method["dopri5"]["dt"] is None and by_method["dopri5"]["rtol"] == 1e-5
+
+
 def test_the_native_modules_type_stubs_match_it():
     # mypy's stubtest compares _shepherd.pyi with the built module: every name, signature and
     # default (the stub drifted once: render_frame's and positions' went out of date).

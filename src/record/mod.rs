@@ -38,4 +38,4 @@ pub use self::recover::{recover, Recovered};
 pub use self::rrd::{
     close, lead_names, open_stream, overlay_layout, run_layout, Bounds, RrdRecorder, RrdSink,
 };
-pub use self::table::{Field, Table};
+pub use self::table::{plain, Field, Table, Values};

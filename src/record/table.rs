@@ -1,6 +1,8 @@
 //! CSV tables: a file's columns are one list of (name, field of a row), so its header and its
 //! rows come from the same place and cannot drift apart. Every CSV file shepherd writes (a run's
-//! time series, a study's results, outcomes and thresholds) is a [`Table`].
+//! time series, a study's results, outcomes and thresholds) is a [`Table`]. A table's
+//! [`Values`] are the file before it is text: what the Python module hands over as typed rows,
+//! so a caller gets what the file holds without reading it back.
 
 use std::borrow::Cow;
 use std::fmt::{self, Display, Write as _};
@@ -20,8 +22,19 @@ pub enum Field {
     Text(Cow<'static, str>),
     /// Text that may hold commas or quotes: always quoted, inner quotes doubled (RFC 4180).
     Quoted(Cow<'static, str>),
+    /// A value as its TOML text (a varied key's value: `1.5`, `"rkc"`), written without a
+    /// string's quotes ([`plain`]); a reader of [`Values`] parses it back to the value.
+    Toml(Cow<'static, str>),
     /// An empty field (a value this row does not have).
     Empty,
+}
+
+/// A TOML value's text as a label or a CSV field shows it: a string without its quotes.
+pub fn plain(value: &str) -> &str {
+    value
+        .strip_prefix('"')
+        .and_then(|v| v.strip_suffix('"'))
+        .unwrap_or(value)
 }
 
 impl Field {
@@ -72,6 +85,7 @@ impl Display for Field {
             Field::Bool(b) => write!(f, "{b}"),
             Field::Text(s) => f.write_str(s),
             Field::Quoted(s) => write!(f, "\"{}\"", s.replace('"', "\"\"")),
+            Field::Toml(s) => f.write_str(plain(s)),
             Field::Empty => Ok(()),
         }
     }
@@ -167,6 +181,49 @@ impl<'c, R> Table<'c, R> {
         }
         s
     }
+
+    /// The file's values: its column names and each row's fields, as [`Table::render`]
+    /// writes them.
+    pub fn values<'a>(&self, rows: impl IntoIterator<Item = &'a R>) -> Values
+    where
+        R: 'a,
+    {
+        Values {
+            columns: self.columns.iter().map(|(n, _)| n.to_string()).collect(),
+            rows: rows
+                .into_iter()
+                .map(|r| self.columns.iter().map(|(_, f)| f(r)).collect())
+                .collect(),
+        }
+    }
+}
+
+/// A table's contents before they are text: the column names and, per row, one field per
+/// column.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Values {
+    /// The header's names, in order.
+    pub columns: Vec<String>,
+    /// The rows, each as long as `columns`.
+    pub rows: Vec<Vec<Field>>,
+}
+
+impl Values {
+    /// The CSV file: byte for byte what [`Table::render`] writes for the same rows.
+    pub fn csv(&self) -> String {
+        let mut s = self.columns.join(",");
+        s.push('\n');
+        for row in &self.rows {
+            for (k, field) in row.iter().enumerate() {
+                if k > 0 {
+                    s.push(',');
+                }
+                let _ = write!(s, "{field}");
+            }
+            s.push('\n');
+        }
+        s
+    }
 }
 
 #[cfg(test)]
@@ -186,6 +243,22 @@ mod tests {
             r#""say ""hi"", then go""#
         );
         assert_eq!(f(Field::Bool(true)), "true");
+        assert_eq!(f(Field::Toml("\"rkc\"".into())), "rkc");
+        assert_eq!(f(Field::Toml("1.0".into())), "1.0");
+    }
+
+    #[test]
+    fn values_write_the_file_render_writes() {
+        let t = Table::new()
+            .column("n", |r: &(u64, Option<f64>, &str)| Field::Int(r.0))
+            .column("e", |r: &(u64, Option<f64>, &str)| Field::sci_or_empty(r.1))
+            .column("s", |r: &(u64, Option<f64>, &str)| Field::quoted(r.2));
+        let rows = [(1, Some(2.5e-7), "a, \"b\""), (20, None, "")];
+        let v = t.values(&rows);
+        assert_eq!(v.csv(), t.render(&rows));
+        assert_eq!(v.columns, ["n", "e", "s"]);
+        assert_eq!(v.rows[1][1], Field::Empty);
+        assert_eq!(t.values(&[]).csv(), t.header());
     }
 
     #[test]

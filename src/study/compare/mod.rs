@@ -26,7 +26,7 @@ mod reduce;
 mod report;
 
 pub use grid::{parse_reference, parse_seeds, CompareGrid, GridPoint, Reference};
-pub use report::{table, Recommendation};
+pub use report::{recommendation, results, table, Recommendation};
 
 use self::grid::references;
 use self::measure::{Overlay, Runs};

@@ -11,7 +11,7 @@ use crate::config::Experiment;
 use crate::error::Error;
 use crate::integrate::Method;
 use crate::plot::{self, Curve, Dash, LinePlot};
-use crate::record::{write_atomic, Field, Table};
+use crate::record::{write_atomic, Field, Table, Values};
 use crate::run::SolverStats;
 use crate::stats::{log_slope, quantile};
 use crate::style::method_color;
@@ -120,7 +120,7 @@ pub fn recommend(cells: &[Cell], norm: Norm, reference_error: f64) -> Vec<Recomm
 }
 
 /// `results.csv`: one row per cell, medians over the placements.
-fn results_csv(info: &ReferenceInfo, norm: Norm, cells: &[Cell]) -> String {
+fn results_values(info: &ReferenceInfo, norm: Norm, cells: &[Cell]) -> Values {
     // Tolerances for adaptive cells, the step for fixed-step ones.
     let tol = |c: &Cell, k: usize| match c.point.spec.adaptive() {
         Some(o) => Field::Sci([o.rtol, o.atol][k]),
@@ -179,7 +179,7 @@ fn results_csv(info: &ReferenceInfo, norm: Norm, cells: &[Cell]) -> String {
         })
         .column("reference", |_: &Cell| Field::quoted(&info.describe))
         .column("reference_error", |_: &Cell| Field::Sci(info.error))
-        .render(cells)
+        .values(cells)
 }
 
 /// `results-by-seed.csv`: one row per cell and placement.
@@ -245,7 +245,7 @@ fn by_seed_csv(cells: &[Cell]) -> String {
 }
 
 /// `recommendation.csv`: the cheapest cell per band (a band no cell reaches has only a note).
-fn recommendation_csv(norm: Norm, cells: &[Cell], recs: &[Recommendation]) -> String {
+fn recommendation_values(norm: Norm, cells: &[Cell], recs: &[Recommendation]) -> Values {
     let cell = |r: &Recommendation| r.cell.map(|i| &cells[i]);
     let of = |f: fn(&Cell) -> Field| move |r: &Recommendation| cell(r).map_or(Field::Empty, f);
     Table::new()
@@ -268,7 +268,7 @@ fn recommendation_csv(norm: Norm, cells: &[Cell], recs: &[Recommendation]) -> St
             }
             None => "no cell reaches this band on every placement".into(),
         })
-        .render(recs)
+        .values(recs)
 }
 
 /// (setting, (x, y), (spread low, high)) of one cell in a diagram.
@@ -409,9 +409,12 @@ pub fn write(
 ) -> Result<Vec<PathBuf>, Error> {
     let mut files = Vec::new();
     for (name, text) in [
-        ("results.csv", results_csv(info, norm, cells)),
+        ("results.csv", results_values(info, norm, cells).csv()),
         ("results-by-seed.csv", by_seed_csv(cells)),
-        ("recommendation.csv", recommendation_csv(norm, cells, recs)),
+        (
+            "recommendation.csv",
+            recommendation_values(norm, cells, recs).csv(),
+        ),
     ] {
         let path = out.join(name);
         write_atomic(&path, text.as_bytes())?;
@@ -419,6 +422,16 @@ pub fn write(
     }
     files.extend(work_precision(out, exp, info, norm, cells)?);
     Ok(files)
+}
+
+/// The values of a comparison's `results.csv`.
+pub fn results(c: &Comparison) -> Values {
+    results_values(&c.reference_info, c.norm, &c.cells)
+}
+
+/// The values of a comparison's `recommendation.csv`.
+pub fn recommendation(c: &Comparison) -> Values {
+    recommendation_values(c.norm, &c.cells, &c.recommendations)
 }
 
 /// One slope as a sentence.

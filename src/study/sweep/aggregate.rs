@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::def::{cell_label, cell_values, plain, Manifest, Task};
+use super::def::{cell_label, cell_values, Manifest, Task};
 use super::figures;
 use super::outcome::{by_group, outcomes, reached, Coverage, Group, Outcome};
 use super::store::RunRecord;
@@ -14,7 +14,7 @@ use crate::config::Law;
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::layout::{vertical, view, Class, Layout};
-use crate::record::{close, open_stream, write_atomic, Field, Partial, RrdSink, Table};
+use crate::record::{close, open_stream, write_atomic, Field, Partial, RrdSink, Table, Values};
 use crate::stats::{mean, quantile};
 use crate::style::{group_color, size_color};
 
@@ -63,15 +63,16 @@ struct Series {
 
 const STATS: [&str; 4] = ["mean", "median", "p10", "p90"];
 
-/// Writes `summary.csv`, `outcomes.csv`, the figures and `<name>.rrd` from the records.
-/// `reproduce` holds the command that reproduces each recorded failure (`--record-failures`);
-/// with it, `outcomes.csv` has a `reproduce` column.
+/// Writes `summary.csv`, `outcomes.csv`, the figures and `<name>.rrd` from the records;
+/// returns the files and the values of `outcomes.csv`. `reproduce` holds the command that
+/// reproduces each recorded failure (`--record-failures`); with it, `outcomes.csv` has a
+/// `reproduce` column.
 pub fn aggregate(
     manifest: &Manifest,
     records: &[RunRecord],
     out: &Path,
     reproduce: Option<&BTreeMap<Task, String>>,
-) -> Result<Vec<PathBuf>, Error> {
+) -> Result<(Vec<PathBuf>, Values), Error> {
     let series = grid_series(manifest, records);
     let outcomes = outcomes(manifest, records);
     let cov = Coverage::of(manifest, records);
@@ -84,10 +85,8 @@ pub fn aggregate(
     files.push(summary_path);
     let oc_path = out.join("outcomes.csv");
     let groups = by_group(records);
-    write_atomic(
-        &oc_path,
-        outcomes_csv(manifest, &outcomes, &groups, reproduce, &cov).as_bytes(),
-    )?;
+    let table = outcomes_values(manifest, &outcomes, &groups, reproduce, &cov);
+    write_atomic(&oc_path, table.csv().as_bytes())?;
     files.push(oc_path);
     if manifest.vary.is_empty() {
         files.extend(mean_plot(manifest, &series, out, &cov)?);
@@ -96,7 +95,7 @@ pub fn aggregate(
     }
     files.extend(figures::boxes(manifest, &outcomes, &groups, out, &cov)?);
     files.push(write_curves_rrd(manifest, &series, out)?);
-    Ok(files)
+    Ok((files, table))
 }
 
 /// The grid statistics of every group, with the fraction that has reached by each t.
@@ -151,9 +150,7 @@ fn vary_table<'c, R: 'c>(manifest: &'c Manifest, cell: fn(&R) -> usize) -> Table
         .enumerate()
         .fold(Table::new(), |t, (k, v)| {
             t.column(v.key.as_str(), move |r: &R| {
-                plain(cell_values(&manifest.vary, cell(r))[k].1)
-                    .to_string()
-                    .into()
+                Field::Toml(cell_values(&manifest.vary, cell(r))[k].1.to_string().into())
             })
         })
 }
@@ -182,13 +179,13 @@ fn summary_csv(manifest: &Manifest, series: &[Series], cov: &Coverage) -> String
         .render(&rows)
 }
 
-fn outcomes_csv(
+fn outcomes_values(
     manifest: &Manifest,
     outcomes: &[Outcome],
     groups: &BTreeMap<Group, Vec<&RunRecord>>,
     reproduce: Option<&BTreeMap<Task, String>>,
     cov: &Coverage,
-) -> String {
+) -> Values {
     let x_t = |k: usize| move |o: &Outcome| Field::Num(o.final_x_t[k]);
     // The commands that reproduce a group's recorded failures, `; `-separated.
     let commands = move |o: &Outcome| {
@@ -232,7 +229,7 @@ fn outcomes_csv(
         .column_if(cov.is_partial(), "complete", |o: &Outcome| {
             cov.complete(o.runs)
         })
-        .render(outcomes)
+        .values(outcomes)
 }
 
 /// Mean |x_T(t)|: solid for the proposed law, dashed for the baseline, one colour per N.

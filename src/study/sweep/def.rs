@@ -14,6 +14,7 @@ use crate::config::{
 use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::Num;
 use crate::integrate::{Method, MethodChoice};
+use crate::record::plain;
 use crate::study::check_runs;
 
 /// The embedded default campaign (`experiments/fig2.toml`).
@@ -83,14 +84,6 @@ pub fn cell_values(vary: &[Varied], cell: usize) -> Vec<(&str, &str)> {
         .zip(vary)
         .map(|(i, v)| (v.key.as_str(), v.values[i].as_str()))
         .collect()
-}
-
-/// A value's TOML text as a CSV field or label: strings without their quotes.
-pub fn plain(value: &str) -> &str {
-    value
-        .strip_prefix('"')
-        .and_then(|v| v.strip_suffix('"'))
-        .unwrap_or(value)
 }
 
 /// `K1=1.5 l_y=0.5`: a cell's values, short keys.

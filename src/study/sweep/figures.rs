@@ -6,12 +6,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::def::{cell_indices, cell_label, plain, Manifest};
+use super::def::{cell_indices, cell_label, Manifest};
 use super::outcome::{reached, Coverage, Group, Outcome};
 use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::Error;
 use crate::plot::{self, BoxPlot, BoxRow, Curve, Dash, HeatMap, LinePlot};
+use crate::record::plain;
 
 /// One colour per (N, controller) group: per N from the palette, each law after the sweep's
 /// first a shade lighter (the baseline of Fig. 2 half-way to white).

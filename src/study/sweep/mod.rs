@@ -44,7 +44,7 @@ use super::ensemble::Ensemble;
 use crate::config::{ConfigError, Experiment, Law, Source};
 use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample, SampleKind};
-use crate::record::{create_dir, write_atomic, FolderLock, Outputs};
+use crate::record::{create_dir, write_atomic, FolderLock, Outputs, Values};
 use crate::run::{run_experiment, Limits, RunRequest, RunResult, StopReason};
 
 /// Collects |x_T| at grid samples.
@@ -77,6 +77,8 @@ pub struct SweepReport {
     pub files: Vec<PathBuf>,
     /// Every run record of the folder, in task order (as `runs.jsonl` holds them once done).
     pub runs: Vec<RunRecord>,
+    /// The values of `outcomes.csv`, one row per cell, N and law.
+    pub outcomes: Values,
 }
 
 /// Reads a folder's manifest, if it has one.
@@ -295,7 +297,7 @@ impl Opened<'_> {
         } else {
             None
         };
-        let files = aggregate(&self.manifest, &all, out, reproduce.as_ref())?;
+        let (files, outcomes) = aggregate(&self.manifest, &all, out, reproduce.as_ref())?;
         let mut runs = all;
         runs.sort_by(|a, b| a.task.cmp(&b.task));
         Ok(SweepReport {
@@ -305,6 +307,7 @@ impl Opened<'_> {
             interrupted: ran.interrupted,
             files,
             runs,
+            outcomes,
         })
     }
 }
@@ -735,6 +738,6 @@ pub fn merge(
         }
         _ => None,
     };
-    let files = aggregate(&manifest, &all, out, reproduce.as_ref())?;
+    let (files, _) = aggregate(&manifest, &all, out, reproduce.as_ref())?;
     Ok((all.len(), files))
 }
