@@ -1,5 +1,8 @@
 //! Small statistics on numbers: means, quantiles (also of censored samples), binomial
-//! confidence intervals, log-log slopes. A leaf: the studies and the plots both use it.
+//! confidence intervals, log-log slopes, and the anytime-valid ones adaptive studies stop on
+//! ([`sequential`]). A leaf: the studies and the plots both use it.
+
+pub mod sequential;
 
 /// Mean of the finite values (NaN if none).
 pub fn mean(v: &[f64]) -> f64 {
