@@ -490,6 +490,87 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             &["compare", "--seeds", "1..1000000000000"],
             "at most 10000000",
         ),
+        // [sweep.adaptive]: each setting out of its range, and adaptive runs only locally.
+        (
+            &["sweep", "--set", "sweep.adaptive={half_width=0.5}"],
+            "half_width must be in (0, 0.5), got 0.5",
+        ),
+        (
+            &[
+                "sweep",
+                "--set",
+                "sweep.adaptive={half_width=0.1, confidence=1.0}",
+            ],
+            "confidence must be in (0, 1)",
+        ),
+        (
+            &["sweep", "--set", "sweep.adaptive={half_width=0.1, batch=0}"],
+            "batch must be at least 1",
+        ),
+        (
+            &[
+                "sweep",
+                "--set",
+                "sweep.adaptive={half_width=0.1, batch=20, max_seeds=10}",
+            ],
+            "max_seeds (10) is smaller than batch (20)",
+        ),
+        (
+            &[
+                "sweep",
+                "--set",
+                "sweep.adaptive={half_width=0.1, max_seeds=500}",
+            ],
+            "more than the 100 seeds of sweep.seeds",
+        ),
+        (
+            &["sweep", "--set", "sweep.adaptive={decide=1.5}"],
+            "decide must be a rate in (0, 1)",
+        ),
+        (
+            &[
+                "sweep",
+                "--set",
+                "sweep.adaptive={half_width=0.1}",
+                "--set",
+                "sweep.seeds=[5]",
+            ],
+            "sweep.seeds must be [first, last]",
+        ),
+        (
+            &[
+                "sweep",
+                "--set",
+                "sweep.adaptive={confidence=0.9}",
+                "--set",
+                "sweep.controllers=[\"lyapunov\"]",
+            ],
+            "give half_width or decide",
+        ),
+        (
+            &[
+                "sweep",
+                "--set",
+                "sweep.adaptive={half_width=0.1}",
+                "--shard",
+                "1/2",
+            ],
+            "runs on one machine",
+        ),
+        (
+            &[
+                "sweep",
+                "--set",
+                "sweep.adaptive={half_width=0.1}",
+                "--slurm-script",
+                "4",
+            ],
+            "runs on one machine",
+        ),
+        (
+            &["sweep", "--set", "sweep.adaptive={half_width=0.1, width=2}"],
+            "width",
+        ),
         (
             &["run", "--set", "scenario.target_start=[nan, 1.0]"],
             "target_start",

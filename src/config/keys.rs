@@ -290,6 +290,10 @@ pub const KEYS: &[Key] = &[
         "sweep.vary",
         "experiment keys to vary, e.g. { \"model.K1\" = [1.5, 2] }; cells are their product",
     ),
+    key(
+        "sweep.adaptive",
+        "add seeds per cell in batches until the answer is known: { half_width = 0.1, confidence = 0.95, batch = 10, max_seeds = 1000, decide = 0.5 } (any of them; studies guide, \"Adaptive sweeps\")",
+    ),
 ];
 
 /// The key with this path, if any.
@@ -648,6 +652,13 @@ mod tests {
             sweep: Some(SweepSpec {
                 n_sheep: Some(vec![1]),
                 vary: "\"model.K1\" = [1.5]".parse().unwrap(),
+                adaptive: Some(crate::config::spec::AdaptiveSpec {
+                    half_width: Some(0.1),
+                    confidence: 0.95,
+                    batch: 10,
+                    max_seeds: Some(100),
+                    decide: Some(0.5),
+                }),
                 ..SweepSpec::default()
             }),
             ..ExperimentSpec::default()

@@ -38,7 +38,8 @@ use resolve::{
 pub use set::Override;
 pub use source::{parse_table, spec_from_table, spec_values, Source};
 pub use spec::{
-    DynamicsChoice, ExperimentSpec, Law, PlacementKind, DEFAULT_DT, DEFAULT_MAX_STEPS_ADAPTIVE,
+    AdaptiveSpec, DynamicsChoice, ExperimentSpec, Law, PlacementKind, DEFAULT_DT,
+    DEFAULT_MAX_STEPS_ADAPTIVE,
 };
 
 use crate::control::{Controller, LawContext, ParamValues};

@@ -454,6 +454,43 @@ pub struct SweepSpec {
     /// the sweep are the product of their values (× sizes × controllers).
     #[serde(skip_serializing_if = "toml::Table::is_empty")]
     pub vary: toml::Table,
+    /// `[sweep.adaptive]`: seeds added per cell in batches until the answer is known (none:
+    /// every seed of `seeds`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adaptive: Option<AdaptiveSpec>,
+}
+
+/// `[sweep.adaptive]`: when a cell has run enough seeds. Checked by the sweep
+/// (`study::sweep::Adaptive`), where what each key means is said once.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveSpec {
+    /// Stop a law's cell when its confidence sequence reaches at most this far from the rate
+    /// on each side.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_width: Option<f64>,
+    /// The sequences' and the paired test's level.
+    #[serde(default = "AdaptiveSpec::default_confidence")]
+    pub confidence: f64,
+    /// Seeds added per look.
+    #[serde(default = "AdaptiveSpec::default_batch")]
+    pub batch: u64,
+    /// The most seeds a cell runs (default: all of `sweep.seeds`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_seeds: Option<u64>,
+    /// Stop a law's cell as soon as its sequence lies above or below this rate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decide: Option<f64>,
+}
+
+impl AdaptiveSpec {
+    fn default_confidence() -> f64 {
+        0.95
+    }
+
+    fn default_batch() -> u64 {
+        10
+    }
 }
 
 impl Default for SweepSpec {
@@ -465,6 +502,7 @@ impl Default for SweepSpec {
             grid: 0.5,
             methods: BTreeMap::new(),
             vary: toml::Table::new(),
+            adaptive: None,
         }
     }
 }

@@ -606,8 +606,8 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
                 "N = {n}: proposed reached in {}/{} runs (95 % CI {:.2}–{:.2}), mean time {:.2}; baseline {}; ∫ mean |x_T| dt: proposed {}, baseline {}.",
                 l.reached,
                 l.runs,
-                l.success_ci95.0,
-                l.success_ci95.1,
+                l.success_ci.0,
+                l.success_ci.1,
                 l.time_to_reach_mean,
                 far.map(|f| format!("reached in {}/{} runs, mean time {:.2}", f.reached, f.runs, f.time_to_reach_mean))
                     .unwrap_or_else(|| "not run".into()),

@@ -6,6 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use super::adaptive;
 use super::def::{cell_label, cell_values, Manifest, Task};
 use super::figures;
 use super::outcome::{by_group, outcomes, reached, Coverage, Group, Outcome};
@@ -73,9 +74,18 @@ pub fn aggregate(
     out: &Path,
     reproduce: Option<&BTreeMap<Task, String>>,
 ) -> Result<(Vec<PathBuf>, Values), Error> {
-    let series = grid_series(manifest, records);
     let outcomes = outcomes(manifest, records);
     let cov = Coverage::of(manifest, records);
+    // An adaptive sweep's tables are made of the seeds each cell was judged on.
+    let judged;
+    let records = match &manifest.adaptive {
+        Some(a) => {
+            judged = adaptive::judged(manifest, a, records);
+            &judged[..]
+        }
+        None => records,
+    };
+    let series = grid_series(manifest, records);
     let mut files = Vec::new();
     let summary_path = out.join("summary.csv");
     write_atomic(
@@ -174,7 +184,7 @@ fn summary_csv(manifest: &Manifest, series: &[Series], cov: &Coverage) -> String
         .column(STATS[3], stat(3))
         .column("reached_fraction", |(s, i): &R| Field::Num(s.reached[*i]))
         .column_if(cov.is_partial(), "complete", |(s, _): &R| {
-            cov.complete(s.runs)
+            cov.complete((s.cell, s.n_sheep), s.runs)
         })
         .render(&rows)
 }
@@ -187,6 +197,10 @@ fn outcomes_values(
     cov: &Coverage,
 ) -> Values {
     let x_t = |k: usize| move |o: &Outcome| Field::Num(o.final_x_t[k]);
+    let adaptive = manifest.adaptive;
+    fn pairing(o: &Outcome) -> Option<&adaptive::Pairing> {
+        o.adaptive.as_ref().and_then(|v| v.pairing.as_ref())
+    }
     // The commands that reproduce a group's recorded failures, `; `-separated.
     let commands = move |o: &Outcome| {
         let cmds: Vec<&str> = groups
@@ -205,8 +219,26 @@ fn outcomes_values(
         .column("success_rate", |o: &Outcome| {
             Field::Num(o.reached as f64 / o.runs as f64)
         })
-        .column("success_lo95", |o: &Outcome| Field::Num(o.success_ci95.0))
-        .column("success_hi95", |o: &Outcome| Field::Num(o.success_ci95.1))
+        // An adaptive sweep's interval is the confidence sequence, at its level, and says so.
+        .column(
+            if adaptive.is_some() {
+                "success_lo"
+            } else {
+                "success_lo95"
+            },
+            |o: &Outcome| Field::Num(o.success_ci.0),
+        )
+        .column(
+            if adaptive.is_some() {
+                "success_hi"
+            } else {
+                "success_hi95"
+            },
+            |o: &Outcome| Field::Num(o.success_ci.1),
+        )
+        .column_if(adaptive.is_some(), "interval", move |_: &Outcome| {
+            manifest.interval_name().into()
+        })
         .column("time_to_reach_mean", |o: &Outcome| {
             Field::Num(o.time_to_reach_mean)
         })
@@ -225,9 +257,34 @@ fn outcomes_values(
             let seeds: Vec<String> = o.not_reached_seeds.iter().map(u64::to_string).collect();
             seeds.join(" ").into()
         })
+        .column_if(adaptive.is_some(), "stopped", |o: &Outcome| {
+            match o.adaptive.as_ref().and_then(|v| v.stop) {
+                Some(s) => s.as_str().into(),
+                None => "going on".into(),
+            }
+        })
+        .column_if(adaptive.is_some(), "versus", |o: &Outcome| {
+            pairing(o).map_or(Field::Empty, |p| p.versus.to_string().into())
+        })
+        .column_if(adaptive.is_some(), "won", |o: &Outcome| {
+            Field::int_or_empty(pairing(o).map(|p| p.won))
+        })
+        .column_if(adaptive.is_some(), "lost", |o: &Outcome| {
+            Field::int_or_empty(pairing(o).map(|p| p.lost))
+        })
+        .column_if(adaptive.is_some(), "e_value", |o: &Outcome| {
+            Field::num_or_empty(pairing(o).map(|p| p.e_value))
+        })
+        .column_if(adaptive.is_some(), "verdict", |o: &Outcome| {
+            pairing(o).map_or(Field::Empty, |p| match p.better {
+                Some(true) => "better".into(),
+                Some(false) => "worse".into(),
+                None => "undecided".into(),
+            })
+        })
         .column_if(reproduce.is_some(), "reproduce", commands)
         .column_if(cov.is_partial(), "complete", |o: &Outcome| {
-            cov.complete(o.runs)
+            cov.complete((o.cell, o.n_sheep), o.runs)
         })
         .values(outcomes)
 }

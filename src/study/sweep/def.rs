@@ -7,6 +7,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::adaptive::Adaptive;
 use crate::config::{
     keys, parse_table, spec_from_table, ConfigError, DynamicsChoice, Experiment, Law, Override,
     Source, MAX_SHEEP,
@@ -41,6 +42,9 @@ pub struct SweepDef {
     pub base: Experiment,
     /// The base with each cell's values set, in cell order (the base alone without `vary`).
     cells: Vec<Experiment>,
+    /// `[sweep.adaptive]`: seeds in batches until the answer is known (`seeds` is then the
+    /// first `max_seeds` of the range).
+    pub adaptive: Option<Adaptive>,
 }
 
 /// One key of `[sweep.vary]` and its values, each as TOML text (`1.5`, `"rkc"`).
@@ -154,6 +158,9 @@ pub struct Manifest {
     /// written before sweeps recorded it.
     #[serde(default)]
     pub laws: Vec<LawIdentity>,
+    /// `[sweep.adaptive]` (a fixed sweep: not written).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptive: Option<Adaptive>,
 }
 
 fn bad<T>(msg: impl Into<String>) -> Result<T, ConfigError> {
@@ -283,6 +290,13 @@ impl SweepDef {
             .collect();
         let vary = varied(&sweep.vary, !methods.is_empty())?;
         let sizes = dedup(sizes);
+        let adaptive = sweep
+            .adaptive
+            .as_ref()
+            .map(|a| Adaptive::new(a, (last - first).saturating_add(1), controllers.len()))
+            .transpose()?;
+        // An adaptive sweep runs at most max_seeds of the range per cell.
+        let last = adaptive.map_or(last, |a| first + a.max_seeds - 1);
         let runs = [cell_count(&vary), sizes.len(), controllers.len()]
             .iter()
             .fold((last - first).saturating_add(1), |p, &k| {
@@ -306,6 +320,7 @@ impl SweepDef {
             vary,
             base,
             cells,
+            adaptive,
         };
         // Every task must be a valid experiment; build the first of each (cell, size, law).
         for cell in 0..def.cells.len() {
@@ -420,6 +435,7 @@ impl SweepDef {
                     LawIdentity::of(law.law().as_ref(), &values)
                 })
                 .collect(),
+            adaptive: self.adaptive,
         }
     }
 }
@@ -457,6 +473,15 @@ impl Manifest {
     /// the law whose identity differs, with both ([`identity_mismatch`]); `None` if they are.
     pub fn law_mismatch(&self, now: &Manifest) -> Option<String> {
         identity_mismatch(&self.laws, &now.laws)
+    }
+
+    /// The name of the success rates' interval, as tables and figures say it: `Wilson 95 %`
+    /// (fixed n), or an adaptive sweep's `confidence sequence 95 %` (valid at every look).
+    pub fn interval_name(&self) -> String {
+        match &self.adaptive {
+            None => "Wilson 95 %".into(),
+            Some(a) => format!("confidence sequence {} %", Num(100.0 * a.confidence)),
+        }
     }
 
     /// Where `law` stands in the sweep's list of controllers (0 for the first): figures draw

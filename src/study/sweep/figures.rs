@@ -46,7 +46,7 @@ pub fn maps(
     }
 }
 
-/// Success rate (Wilson 95 % band) and median final |x_T| (10–90 % band) against the varied
+/// Success rate (band: its interval, [`Manifest::interval_name`]) and median final |x_T| (10–90 % band) against the varied
 /// key, one curve per (N, controller).
 fn curves(
     manifest: &Manifest,
@@ -80,8 +80,8 @@ fn curves(
     let rate = |o: &Outcome| {
         (
             o.reached as f64 / o.runs as f64,
-            o.success_ci95.0,
-            o.success_ci95.1,
+            o.success_ci.0,
+            o.success_ci.1,
         )
     };
     let finals = |o: &Outcome| (o.final_x_t[0], o.final_x_t[1], o.final_x_t[2]);
@@ -94,7 +94,10 @@ fn curves(
     let log_x = lo > 0.0 && hi / lo >= 100.0;
     let plots = [
         LinePlot {
-            title: format!("{name}: success rate ({placements}; band: Wilson 95 %)"),
+            title: format!(
+                "{name}: success rate ({placements}; band: {})",
+                manifest.interval_name()
+            ),
             x_label: key.key.clone(),
             log_x,
             y_label: format!("fraction reaching |x_T| < {}", manifest.stop_radius),

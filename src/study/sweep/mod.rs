@@ -22,6 +22,7 @@
 //! aggregate is computed from the sorted records alone, so a whole, a resumed and a
 //! sharded-then-merged sweep give byte-identical `summary.csv` and `outcomes.csv`.
 
+pub mod adaptive;
 mod aggregate;
 mod def;
 mod figures;
@@ -40,7 +41,7 @@ pub use outcome::{by_group, outcomes, reached, Coverage, Group, Outcome};
 pub use store::read_jsonl;
 pub use store::{canonical, read_runs, record_line, record_value, RunLog, RunRecord};
 
-use super::ensemble::Ensemble;
+use super::ensemble::{Ensemble, Ran};
 use crate::config::{ConfigError, Experiment, Law, Source};
 use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample, SampleKind};
@@ -96,6 +97,20 @@ fn read_manifest(dir: &Path) -> Result<Option<Manifest>, ConfigError> {
     }
 }
 
+/// Why an adaptive sweep is not sharded: which cells run on is decided after each round.
+pub const ADAPTIVE_LOCALLY: &str = "sweep.adaptive: an adaptive sweep decides after each batch \
+     which cells go on, so it runs on one machine: drop --shard/--slurm (or [sweep.adaptive])";
+
+/// The tasks of `tasks` without a record in `records`.
+fn unrecorded(tasks: &[Task], records: &[RunRecord]) -> Vec<Task> {
+    let present: BTreeSet<&Task> = records.iter().map(|r| &r.task).collect();
+    tasks
+        .iter()
+        .filter(|t| !present.contains(t))
+        .cloned()
+        .collect()
+}
+
 /// A sweep folder held for one shard: validated, locked, its records read.
 pub struct Opened<'d> {
     def: &'d SweepDef,
@@ -137,6 +152,9 @@ fn open_as<'d>(
     fresh: bool,
 ) -> Result<Opened<'d>, Error> {
     let manifest = def.manifest();
+    if manifest.adaptive.is_some() && shard.1 > 1 {
+        return Err(ConfigError::new(ADAPTIVE_LOCALLY).into());
+    }
     let lock = FolderLock::create(out, "sweep")?;
     if fresh {
         remove_records(out, &RECORDS)?;
@@ -176,20 +194,18 @@ fn open_as<'d>(
     }
     let runs_path = out.join("runs.jsonl");
     let (done, intact) = read_runs(&runs_path)?;
-    let done_keys: BTreeSet<Task> = done.iter().map(|r| r.task.clone()).collect();
     let (k, m) = shard;
-    let mine: Vec<Task> = def
-        .tasks()
-        .into_iter()
-        .enumerate()
-        .filter(|(i, _)| i % m == k - 1)
-        .map(|(_, t)| t)
-        .collect();
-    let todo: Vec<Task> = mine
-        .iter()
-        .filter(|t| !done_keys.contains(t))
-        .cloned()
-        .collect();
+    let mine: Vec<Task> = match &manifest.adaptive {
+        Some(a) => adaptive::wanted(&manifest, a, &done),
+        None => def
+            .tasks()
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| i % m == k - 1)
+            .map(|(_, t)| t)
+            .collect(),
+    };
+    let todo = unrecorded(&mine, &done);
     Ok(Opened {
         def,
         out: out.to_path_buf(),
@@ -216,58 +232,28 @@ impl Opened<'_> {
 
     /// Runs what is left on `ensemble`, then aggregates what the folder holds; with
     /// `record_failures` K > 0, the first K runs of each group that did not reach are recorded
-    /// in `failures/` first (see `record_failures`).
+    /// in `failures/` first (see `record_failures`). An adaptive sweep runs in rounds, each the
+    /// next batch of seeds of every (cell, N) that goes on, until none does.
     pub fn run(
         mut self,
         ensemble: &Ensemble,
         record_failures: usize,
     ) -> Result<SweepReport, Error> {
-        let (def, todo, log) = (self.def, &self.todo, &mut self.log);
-        let raw = raw_laws(def);
-        let cost = |t: &Task| {
-            (t.n_sheep as f64) * 2.0 + f64::from(u8::from(raw.get(&t.controller) == Some(&true)))
-        };
-        let mut failed_at = None;
-        let ran = ensemble.run(
-            todo,
-            cost,
-            |task, limits| run_task(def, task, limits),
-            |i, rec| {
-                let rec = rec.inspect_err(|_| failed_at = Some(i))?;
-                log.append(&rec)?;
-                Ok(format!(
-                    "last: {} → {}",
-                    def.describe(&todo[i]),
-                    rec.summary.stop_reason.as_str()
-                ))
-            },
-        );
-        let out = &self.out;
-        let ran = match ran {
-            Ok(ran) => ran,
-            Err(e) => {
-                // The folder says it is unfinished and why; the failed run has no record, so
-                // the same command runs it again.
-                let (all, _) = read_runs(&out.join("runs.jsonl"))?;
-                let present: BTreeSet<&Task> = all.iter().map(|r| &r.task).collect();
-                let done = self.mine.iter().filter(|t| present.contains(t)).count();
-                let error = match failed_at {
-                    Some(i) => format!("{}: {e}", def.describe(&todo[i])),
-                    None => e.to_string(),
-                };
-                write_status(
-                    out,
-                    &Status {
-                        shard: self.shard,
-                        tasks: self.mine.len(),
-                        done,
-                        complete: false,
-                        error: Some(error),
-                    },
-                )?;
-                return Err(e);
+        let mut ran = self.run_round(ensemble)?;
+        while let (Some(a), false) = (self.manifest.adaptive, ran.interrupted) {
+            let (all, _) = read_runs(&self.out.join("runs.jsonl"))?;
+            self.mine = adaptive::wanted(&self.manifest, &a, &all);
+            self.todo = unrecorded(&self.mine, &all);
+            if self.todo.is_empty() {
+                break;
             }
-        };
+            let round = self.run_round(ensemble)?;
+            ran = Ran {
+                done: ran.done + round.done,
+                interrupted: round.interrupted,
+            };
+        }
+        let (def, out) = (self.def, &self.out);
         let (all, _) = read_runs(&out.join("runs.jsonl"))?;
         // The log in task order, replacing the order the runs happened to finish in: a whole,
         // a resumed and a merged folder then hold the same runs.jsonl.
@@ -309,6 +295,56 @@ impl Opened<'_> {
             runs,
             outcomes,
         })
+    }
+
+    /// Runs the tasks in `todo`; a run that fails leaves the folder's status saying so.
+    fn run_round(&mut self, ensemble: &Ensemble) -> Result<Ran, Error> {
+        let (def, todo, log) = (self.def, &self.todo, &mut self.log);
+        let raw = raw_laws(def);
+        let cost = |t: &Task| {
+            (t.n_sheep as f64) * 2.0 + f64::from(u8::from(raw.get(&t.controller) == Some(&true)))
+        };
+        let mut failed_at = None;
+        let ran = ensemble.run(
+            todo,
+            cost,
+            |task, limits| run_task(def, task, limits),
+            |i, rec| {
+                let rec = rec.inspect_err(|_| failed_at = Some(i))?;
+                log.append(&rec)?;
+                Ok(format!(
+                    "last: {} → {}",
+                    def.describe(&todo[i]),
+                    rec.summary.stop_reason.as_str()
+                ))
+            },
+        );
+        let out = &self.out;
+        match ran {
+            Ok(ran) => Ok(ran),
+            Err(e) => {
+                // The folder says it is unfinished and why; the failed run has no record, so
+                // the same command runs it again.
+                let (all, _) = read_runs(&out.join("runs.jsonl"))?;
+                let present: BTreeSet<&Task> = all.iter().map(|r| &r.task).collect();
+                let done = self.mine.iter().filter(|t| present.contains(t)).count();
+                let error = match failed_at {
+                    Some(i) => format!("{}: {e}", def.describe(&todo[i])),
+                    None => e.to_string(),
+                };
+                write_status(
+                    out,
+                    &Status {
+                        shard: self.shard,
+                        tasks: self.mine.len(),
+                        done,
+                        complete: false,
+                        error: Some(error),
+                    },
+                )?;
+                Err(e)
+            }
+        }
     }
 }
 
@@ -487,14 +523,20 @@ pub fn read_status(dir: &Path) -> Option<Status> {
     serde_json::from_str(&text).ok()
 }
 
-/// The tasks of a sweep without a record in `records`.
+/// The tasks of a sweep without a record in `records` (of an adaptive sweep: those its
+/// looks under way want), with their places in the task order.
 pub fn missing(manifest: &Manifest, records: &[RunRecord]) -> Vec<(usize, Task)> {
     let present: BTreeSet<&Task> = records.iter().map(|r| &r.task).collect();
+    let wanted: Option<BTreeSet<Task>> = manifest.adaptive.map(|a| {
+        adaptive::wanted(manifest, &a, records)
+            .into_iter()
+            .collect()
+    });
     manifest
         .tasks()
         .into_iter()
         .enumerate()
-        .filter(|(_, t)| !present.contains(t))
+        .filter(|(_, t)| !present.contains(t) && wanted.as_ref().is_none_or(|w| w.contains(t)))
         .collect()
 }
 

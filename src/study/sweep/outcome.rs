@@ -3,10 +3,11 @@
 //! times, final |x_T|, collisions, failures) and how much of the sweep the records cover.
 //! The tables and figures are made from these ([`super::aggregate`], [`super::figures`]).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use serde::Serialize;
 
+use super::adaptive::{self, GroupVerdict, Unit};
 use super::def::{cell_values, Manifest};
 use super::store::RunRecord;
 use crate::config::Law;
@@ -29,8 +30,9 @@ pub struct Outcome {
     pub runs: usize,
     /// Runs that reached |x_T| < r_stop before t_max.
     pub reached: usize,
-    /// Wilson 95 % interval of the success rate.
-    pub success_ci95: (f64, f64),
+    /// The interval of the success rate: Wilson 95 % in a fixed sweep, the confidence
+    /// sequence at the sweep's level in an adaptive one (see `adaptive`).
+    pub success_ci: (f64, f64),
     /// Mean time to reach, over the runs that reached.
     pub time_to_reach_mean: f64,
     /// Median time to reach.
@@ -45,6 +47,9 @@ pub struct Outcome {
     pub min_pair_distance: f64,
     /// Seeds that did not reach.
     pub not_reached_seeds: Vec<u64>,
+    /// An adaptive sweep's verdict for the group (why its cell stopped, its pairing with the
+    /// first law); `None` in a fixed sweep.
+    pub adaptive: Option<GroupVerdict>,
 }
 
 /// How much of its sweep a folder's records cover. The tables and figures of a partial folder
@@ -52,14 +57,16 @@ pub struct Outcome {
 /// `fig2 (partial: 56 of 120 runs)`, and `outcomes.csv` and `summary.csv` gain a last
 /// column `complete` (whether the row's group has all its runs); a complete folder's tables
 /// have no such column.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Coverage {
     /// Runs recorded.
     pub runs: usize,
-    /// Runs of the sweep.
+    /// Runs of the sweep (of an adaptive one: those its looks under way want).
     pub tasks: usize,
-    /// Runs of each group (one per seed).
+    /// Runs of each group (one per seed; an adaptive sweep's most).
     pub per_group: usize,
+    /// An adaptive sweep's (cell, N) that have stopped.
+    pub stopped: Option<BTreeSet<Unit>>,
 }
 
 impl Coverage {
@@ -69,16 +76,35 @@ impl Coverage {
         let groups = super::def::cell_count(&manifest.vary)
             * manifest.sizes.len()
             * manifest.controllers.len();
-        Coverage {
-            runs: records.len(),
-            tasks: groups * per_group,
-            per_group,
+        match &manifest.adaptive {
+            None => Coverage {
+                runs: records.len(),
+                tasks: groups * per_group,
+                per_group,
+                stopped: None,
+            },
+            Some(a) => Coverage {
+                runs: records.len(),
+                tasks: adaptive::wanted(manifest, a, records).len(),
+                per_group,
+                stopped: Some(
+                    adaptive::plan(manifest, a, records)
+                        .into_iter()
+                        .filter(|(_, s)| s.stop.is_some())
+                        .map(|(u, _)| u)
+                        .collect(),
+                ),
+            },
         }
     }
 
-    /// A `complete` cell: whether a group of `runs` has all its runs.
-    pub(crate) fn complete(&self, runs: usize) -> Field {
-        Field::Bool(runs == self.per_group)
+    /// A `complete` cell: whether the group of (cell, N) `unit` with `runs` has all its runs
+    /// (in an adaptive sweep: whether its cell has stopped).
+    pub(crate) fn complete(&self, unit: Unit, runs: usize) -> Field {
+        Field::Bool(match &self.stopped {
+            Some(s) => s.contains(&unit),
+            None => runs == self.per_group,
+        })
     }
 
     /// Whether runs are missing.
@@ -129,8 +155,17 @@ pub fn reached(r: &RunRecord) -> bool {
     r.summary.stop_reason == StopReason::TargetReached
 }
 
-/// Per-group outcomes, in (cell, N, controller) order.
+/// Per-group outcomes, in (cell, N, controller) order. Of an adaptive sweep, from the seeds
+/// each (cell, N) has been judged on ([`adaptive::judged`]).
 pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
+    let judged;
+    let (records, mut verdicts) = match &manifest.adaptive {
+        Some(a) => {
+            judged = adaptive::judged(manifest, a, records);
+            (&judged[..], adaptive::verdicts(manifest, a, records))
+        }
+        None => (records, BTreeMap::new()),
+    };
     by_group(records)
         .into_iter()
         .map(|((cell, n_sheep, controller), rs)| {
@@ -145,6 +180,7 @@ pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
                     .filter(|r| r.summary.stop_reason == reason)
                     .count()
             };
+            let adaptive = verdicts.remove(&(cell, n_sheep, controller.clone()));
             Outcome {
                 cell,
                 values: cell_values(&manifest.vary, cell)
@@ -155,7 +191,9 @@ pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
                 controller,
                 runs: rs.len(),
                 reached: times.len(),
-                success_ci95: wilson95(times.len(), rs.len()),
+                success_ci: adaptive
+                    .as_ref()
+                    .map_or_else(|| wilson95(times.len(), rs.len()), |v| v.interval),
                 time_to_reach_mean: mean(&times),
                 time_to_reach_median: quantile(&times, 0.5),
                 final_x_t: [
@@ -177,6 +215,7 @@ pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
                     .filter(|r| !reached(r))
                     .map(|r| r.task.seed)
                     .collect(),
+                adaptive,
             }
         })
         .collect()

@@ -50,6 +50,9 @@ pub fn script_for(
     out: &Path,
     o: ScriptOptions,
 ) -> Result<String, ConfigError> {
+    if def.adaptive.is_some() {
+        return Err(ConfigError::new(super::ADAPTIVE_LOCALLY));
+    }
     let absolute = |p: &Path| {
         std::path::absolute(p)
             .map_err(|e| ConfigError::new(format!("cannot resolve {}: {e}", p.display())))
