@@ -517,3 +517,100 @@ fn the_claims_report_gives_every_claim_a_verdict_from_its_runs() {
     // The Theorem 1 numbers count the runs that were made: 2 seeds × 1 size.
     assert!(md.contains("2 runs (N ∈ [5]"), "{md}");
 }
+
+#[test]
+fn an_adaptive_sweep_stops_each_cell_on_its_own_records_and_is_a_prefix_of_the_fixed_one() {
+    let sets = |adaptive: bool| -> Vec<String> {
+        let mut s: Vec<String> = [
+            "sweep.n_sheep=[4, 6]",
+            "sweep.seeds=[1, 40]",
+            "run.t_max=30.0",
+            "name=\"adaptive\"",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        if adaptive {
+            s.push("sweep.adaptive={half_width=0.3, batch=5}".into());
+        }
+        s
+    };
+    let def = SweepDef::load(None, &sets(true)).unwrap();
+    let root = tempfile::tempdir().unwrap();
+    let whole = root.path().join("whole");
+    let r = run_sweep(&def, &whole, (1, 1), &flag()).unwrap();
+    assert!(!r.interrupted && r.ran == r.total && r.total < 2 * 2 * 40);
+    let status: serde_json::Value =
+        serde_json::from_str(&read(&whole.join("status.json"))).unwrap();
+    assert_eq!(status["complete"], true, "{status}");
+    let outcomes = read(&whole.join("outcomes.csv"));
+    let mut rows = csv_rows(&outcomes);
+    assert_eq!(rows.len(), 4);
+    for row in &mut rows {
+        let (runs, reached): (u64, u64) = (
+            row["runs"].parse().unwrap(),
+            row["reached"].parse().unwrap(),
+        );
+        // Looks are at multiples of the batch; the laws of a size ran the same seeds.
+        assert_eq!(runs % 5, 0, "{row:?}");
+        let (lo, hi) = shepherd::stats::sequential::interval(reached, runs, 0.95);
+        assert_eq!(row["success_lo"].parse::<f64>().unwrap(), lo);
+        assert_eq!(row["success_hi"].parse::<f64>().unwrap(), hi);
+        assert_eq!(row["interval"], "confidence sequence 95 %");
+        let p = reached as f64 / runs as f64;
+        match row["stopped"].as_str() {
+            "rates" => assert!(p - lo <= 0.3 && hi - p <= 0.3, "{row:?}"),
+            "paired" => assert!(row["e_value"].parse::<f64>().unwrap() >= 20.0, "{row:?}"),
+            "max_seeds" => assert_eq!(runs, 40),
+            other => panic!("stopped {other}"),
+        }
+    }
+    assert_eq!(rows[0]["runs"], rows[1]["runs"], "the two laws of N = 4");
+    assert_eq!(rows[0]["won"], rows[1]["lost"]);
+
+    // Each record is the fixed sweep's record of the same task.
+    let fixed_def = SweepDef::load(None, &sets(false)).unwrap();
+    let fixed = root.path().join("fixed");
+    run_sweep(&fixed_def, &fixed, (1, 1), &flag()).unwrap();
+    let (fixed_runs, _) = shepherd::study::sweep::read_runs(&fixed.join("runs.jsonl")).unwrap();
+    for rec in &r.runs {
+        let same = fixed_runs.iter().find(|f| f.task == rec.task).unwrap();
+        assert_eq!(same.x_T, rec.x_T);
+        assert_eq!(same.summary.t_end.to_bits(), rec.summary.t_end.to_bits());
+    }
+
+    // Killed in mid-round: the folder with its first records only, the last one torn. Run
+    // again, the same cells stop at the same looks.
+    let resumed = root.path().join("resumed");
+    std::fs::create_dir_all(&resumed).unwrap();
+    std::fs::copy(whole.join("sweep.json"), resumed.join("sweep.json")).unwrap();
+    let log = read(&whole.join("runs.jsonl"));
+    let lines: Vec<&str> = log.lines().collect();
+    let keep = lines.len() / 3;
+    let mut torn = lines[..keep].join("\n");
+    torn.push('\n');
+    torn.push_str(&lines[keep][..lines[keep].len() / 2]);
+    std::fs::write(resumed.join("runs.jsonl"), torn).unwrap();
+    let again = run_sweep(&def, &resumed, (1, 1), &flag()).unwrap();
+    assert_eq!((again.already_done, again.ran), (keep, r.total - keep));
+    assert_eq!(read(&resumed.join("outcomes.csv")), outcomes);
+    assert_eq!(
+        read(&resumed.join("runs.jsonl")),
+        read(&whole.join("runs.jsonl"))
+    );
+}
+
+/// A CSV without quoted fields as rows of column → value.
+fn csv_rows(text: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .zip(l.split(','))
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}

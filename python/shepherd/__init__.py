@@ -392,6 +392,7 @@ def sweep(
     record_failures: int = 0,
     progress: Union[bool, float] = True,
     fresh: bool = False,
+    adaptive: Optional[Mapping[str, Any]] = None,
 ) -> Sweep:
     """Runs (or resumes) a sweep, as ``shepherd sweep``: the Fig. 2 campaign by default.
 
@@ -405,6 +406,13 @@ def sweep(
     :func:`register_controller`), is refused (:class:`OutputError`); ``fresh=True`` removes
     the folder's records and starts over.
 
+    ``adaptive`` is ``[sweep.adaptive]`` (``{"half_width": 0.1}``; also ``confidence``,
+    ``batch``, ``max_seeds``, ``decide``): each (cell, N) runs its seeds a batch at a time and
+    stops when every law's confidence sequence is that narrow, the paired test has decided
+    between the laws, or at ``max_seeds``; the outcomes then carry the sequence (``interval``),
+    why each stopped (``stopped``) and the pairing (``versus``, ``won``, ``lost``, ``e_value``,
+    ``verdict``). The studies guide, "Adaptive sweeps", says what is guaranteed.
+
     An exception raised by a Python law stops the sweep: the exception propagates with its
     traceback, the folder's ``status.json`` says it is unfinished and which run failed, and
     running the sweep again runs that run again.
@@ -417,6 +425,7 @@ def sweep(
         record_failures=_count("record_failures", record_failures, 0),
         progress=_progress_every(progress),
         fresh=bool(fresh),
+        adaptive=None if adaptive is None else dict(adaptive),
     )
     return Sweep(
         folder=folder,

@@ -89,6 +89,7 @@ def run_sweep(
     record_failures: int = ...,
     progress: Optional[float] = ...,
     fresh: bool = ...,
+    adaptive: Optional[Dict[str, Any]] = ...,
 ) -> Tuple[str, List[str], List[str], List[Dict[str, Any]], List[Dict[str, Any]]]: ...
 def run_compare(
     experiment: Experiment,

@@ -10,7 +10,7 @@ use pyo3::types::PyList;
 use shepherd::control::Controller;
 use shepherd::study::{compare, sweep};
 
-use crate::convert::{overrides, table_rows, to_python};
+use crate::convert::{overrides, table_rows, to_python, to_toml};
 use crate::experiment::PyExperiment;
 use crate::law::{clear_law_errors, take_law_error, PyController};
 use crate::threads::{detached, progress_mode, python_ensemble};
@@ -30,7 +30,7 @@ type SweepAnswer<'py> = (
 /// every run record of the folder in task order (dicts, as `runs.jsonl` holds them) and the
 /// rows of `outcomes.csv` (dicts of typed values).
 #[pyfunction]
-#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None, fresh=false))]
+#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None, fresh=false, adaptive=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run_sweep<'py>(
     py: Python<'py>,
@@ -41,9 +41,16 @@ pub(crate) fn run_sweep<'py>(
     record_failures: usize,
     progress: Option<f64>,
     fresh: bool,
+    adaptive: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<SweepAnswer<'py>> {
     shepherd::study::check_jobs(jobs, "jobs").map_err(|e| config_err(py, e))?;
-    let sets = overrides(set)?;
+    let mut sets = overrides(set)?;
+    // `adaptive={...}` is `[sweep.adaptive]`, after (and over) any `set=` entry of it.
+    if let Some(a) = adaptive {
+        let value =
+            to_toml(a).map_err(|why| crate::ConfigError::new_err(format!("adaptive: {why}")))?;
+        sets.push(format!("sweep.adaptive={value}"));
+    }
     let def = sweep::SweepDef::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
     let out = out.unwrap_or_else(|| def.base.out_dir.join(&def.name));
     let warnings = def.warnings();

@@ -476,3 +476,23 @@ def test_a_summary_and_a_config_come_over_as_the_command_lines_json(in_tmp, cli)
     assert got == want
     assert all(type(got[k]) is type(want[k]) for k in want)
     assert exp.config["run"]["t_max"] == 2.0 and list(exp.config)[0] == "name"
+
+
+def test_an_adaptive_sweep_from_python_stops_cells_and_says_why(in_tmp):
+    sw = shepherd.sweep(
+        set={"sweep.n_sheep": [4], "sweep.seeds": [1, 30], "run.t_max": 30.0},
+        adaptive={"half_width": 0.3, "batch": 5},
+        jobs=2, out=in_tmp / "ad", progress=False,
+    )
+    _same_as_file(sw.outcomes, in_tmp / "ad" / "outcomes.csv")
+    assert {o["controller"] for o in sw.outcomes} == {"lyapunov", "farthest"}
+    for o in sw.outcomes:
+        assert o["stopped"] in ("rates", "paired", "max_seeds")
+        assert o["interval"] == "confidence sequence 95 %"
+        assert o["runs"] % 5 == 0 and o["runs"] < 30 or o["stopped"] == "max_seeds"
+        assert o["verdict"] in ("better", "worse", "undecided")
+        assert o["success_lo"] <= o["success_rate"] <= o["success_hi"]
+    assert len(sw.runs) == sum(o["runs"] for o in sw.outcomes)
+    with pytest.raises(shepherd.ConfigError, match="half_width must be in"):
+        shepherd.sweep(adaptive={"half_width": 0.7}, out=in_tmp / "bad", progress=False)
+    assert not (in_tmp / "bad").exists()

@@ -1,6 +1,7 @@
 //! The claims report: each of the paper's claims, what was run to test it, the numbers, and a
 //! verdict computed from those numbers.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -11,15 +12,17 @@ use serde::Serialize;
 use super::ensemble::Ensemble;
 use super::stats::{slid, v_rose, VRises};
 use super::sweep::{
-    mean_curves, missing, outcomes, read_runs, run_sweep, Manifest, RunRecord, SweepDef,
+    adaptive, mean_curves, missing, outcomes, reached, read_runs, run_sweep, Manifest, RunRecord,
+    SweepDef,
 };
 use crate::conditions::{gamma1_bound, Conditions};
-use crate::config::{ConfigError, Experiment, MAX_SHEEP};
+use crate::config::{AdaptiveSpec, ConfigError, Experiment, MAX_SHEEP};
 use crate::control::norm;
-use crate::error::Error;
+use crate::error::{Error, Num};
 use crate::observe::{Trace, TracePoint};
 use crate::record::{write_atomic, FolderLock};
 use crate::run::{Limits, StopReason};
+use crate::stats::sequential::paired_e_value;
 use crate::stats::{quantile, Censored};
 
 /// A verdict.
@@ -513,6 +516,15 @@ fn fig2_evidence(
                 let sweep = s.sweep.get_or_insert_with(Default::default);
                 sweep.seeds = vec![1, o.seeds];
                 sweep.n_sheep = Some(o.sizes.iter().map(|&n| n as u64).collect());
+                // Adaptive: a size stops once both rates are known to ±0.1 or the paired
+                // test has decided between the laws; at most --seeds seeds.
+                sweep.adaptive = Some(AdaptiveSpec {
+                    half_width: Some(0.1),
+                    confidence: 0.95,
+                    batch: o.seeds.min(10),
+                    max_seeds: Some(o.seeds),
+                    decide: None,
+                });
             })?;
             let def = SweepDef::new(fig2)?;
             let dir = o.out.join("claims-fig2");
@@ -562,8 +574,35 @@ fn stall_note(manifest: &Manifest, records: &[RunRecord]) -> Result<Option<Strin
     )))
 }
 
+/// The paired comparison of the two laws at size `n` on the seeds both ran: (seeds the
+/// proposed law alone reached, seeds the baseline alone reached, the e-value of a difference).
+fn paired_at(records: &[RunRecord], n: usize) -> (u64, u64, f64) {
+    let at = |law: &str| -> BTreeMap<u64, bool> {
+        records
+            .iter()
+            .filter(|r| r.task.n_sheep == n && r.task.controller.is(law))
+            .map(|r| (r.task.seed, reached(r)))
+            .collect()
+    };
+    let (lyap, far) = (at("lyapunov"), at("farthest"));
+    let (mut won, mut lost) = (0, 0);
+    for (seed, l) in &lyap {
+        if let Some(f) = far.get(seed) {
+            won += u64::from(*l && !f);
+            lost += u64::from(*f && !l);
+        }
+    }
+    (won, lost, paired_e_value(won, lost))
+}
+
 fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
-    let (manifest, records) = fig2_evidence(o, ensemble)?;
+    let (manifest, all) = fig2_evidence(o, ensemble)?;
+    // An adaptive sweep's numbers are of the seeds each size was judged on.
+    let records = match &manifest.adaptive {
+        Some(a) => adaptive::judged(&manifest, a, &all),
+        None => all.clone(),
+    };
+    let confidence = manifest.adaptive.map_or(0.95, |a| a.confidence);
     let outs = outcomes(&manifest, &records);
     let mut numbers = Vec::new();
     let mut cases = Vec::new();
@@ -602,10 +641,20 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
                 _ => true,
             };
             beats &= better;
+            let (won, lost, e) = paired_at(&records, *n);
+            let paired = if e >= 1.0 / (1.0 - confidence) {
+                format!(
+                    "the {} law reaches more often",
+                    if won > lost { "proposed" } else { "baseline" }
+                )
+            } else {
+                "undecided".to_string()
+            };
             numbers.push(format!(
-                "N = {n}: proposed reached in {}/{} runs (95 % CI {:.2}–{:.2}), mean time {:.2}; baseline {}; ∫ mean |x_T| dt: proposed {}, baseline {}.",
+                "N = {n}: proposed reached in {}/{} runs ({} {:.2}–{:.2}), mean time {:.2}; baseline {}; ∫ mean |x_T| dt: proposed {}, baseline {}; paired on the same seeds: proposed alone reached {won}, baseline alone {lost}, e-value {e:.3} ({paired} at {} %).",
                 l.reached,
                 l.runs,
+                manifest.interval_name(),
                 l.success_ci.0,
                 l.success_ci.1,
                 l.time_to_reach_mean,
@@ -613,6 +662,7 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
                     .unwrap_or_else(|| "not run".into()),
                 al.map_or("–".into(), |a| format!("{a:.2}")),
                 af.map_or("–".into(), |a| format!("{a:.2}")),
+                Num(100.0 * confidence),
             ));
             if !better {
                 cases.push(format!(
@@ -624,7 +674,7 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
     if let Some(note) = stall_note(&manifest, &records)? {
         numbers.push(note);
     }
-    let absent = missing(&manifest, &records);
+    let absent = missing(&manifest, &all);
     if !absent.is_empty() {
         numbers.insert(
             0,
@@ -645,8 +695,16 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
         id: "fig2".into(),
         claim: "Fig. 2: the proposed method brings the target within |x_T| < 0.1 before t = 200 for every swarm size, and faster than the farthest-agent baseline.".into(),
         ran: format!(
-            "{} runs: N ∈ {:?}, seeds {}–{}, both controllers (baseline gains C1, C2, C3 = 2, 0.5, 1){}.",
+            "{} runs{}: N ∈ {:?}, seeds {}–{}, both controllers (baseline gains C1, C2, C3 = 2, 0.5, 1){}.",
             records.len(),
+            match &manifest.adaptive {
+                Some(_) => format!(
+                    " of at most {} (adaptive: each size stopped when the paired test decided, both \
+                     rates were known, or at the last seed)",
+                    manifest.tasks().len()
+                ),
+                None => String::new(),
+            },
             sizes,
             manifest.seeds.first().copied().unwrap_or(0),
             manifest.seeds.last().copied().unwrap_or(0),

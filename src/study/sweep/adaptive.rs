@@ -12,83 +12,22 @@
 
 use std::collections::BTreeMap;
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use super::def::{cell_count, Manifest, Task};
-use super::outcome::{reached, Group};
+pub use super::def::Adaptive;
+use super::def::{cell_count, Group, Manifest, Task};
 use super::store::RunRecord;
-use crate::config::{AdaptiveSpec, ConfigError, Law};
-use crate::error::Num;
+use crate::config::Law;
 use crate::stats::sequential::{excludes, interval, paired_e_value};
 
-/// When a (cell, N) has run enough seeds: `[sweep.adaptive]` checked.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Adaptive {
-    /// A law's rate is known once its sequence is at most this far from it on each side.
-    pub half_width: Option<f64>,
-    /// The level of the sequences and of the paired test.
-    pub confidence: f64,
-    /// Seeds added per look.
-    pub batch: u64,
-    /// The most seeds a (cell, N) runs.
-    pub max_seeds: u64,
-    /// A law's rate is known once its sequence lies above or below this rate.
-    pub decide: Option<f64>,
+/// The rules of the looks, on the checked settings.
+trait Looks {
+    fn next_look(&self, n: u64) -> u64;
+    fn e_bound(&self, laws: usize) -> f64;
+    fn settled(&self, s: u64, n: u64) -> bool;
 }
 
-impl Adaptive {
-    /// `[sweep.adaptive]` checked against the sweep's `seeds` (how many the range holds) and
-    /// its number of `laws`.
-    pub fn new(spec: &AdaptiveSpec, seeds: u64, laws: usize) -> Result<Self, ConfigError> {
-        let bad = |m: String| Err(ConfigError::new(format!("sweep.adaptive: {m}")));
-        if let Some(h) = spec.half_width {
-            if !(h > 0.0 && h < 0.5) {
-                return bad(format!("half_width must be in (0, 0.5), got {}", Num(h)));
-            }
-        }
-        if !(spec.confidence > 0.0 && spec.confidence < 1.0) {
-            return bad(format!(
-                "confidence must be in (0, 1), got {}",
-                Num(spec.confidence)
-            ));
-        }
-        if spec.batch == 0 {
-            return bad("batch must be at least 1 seed".into());
-        }
-        let max_seeds = spec.max_seeds.unwrap_or(seeds);
-        if max_seeds < spec.batch {
-            return bad(format!(
-                "max_seeds ({max_seeds}) is smaller than batch ({})",
-                spec.batch
-            ));
-        }
-        if max_seeds > seeds {
-            return bad(format!(
-                "max_seeds ({max_seeds}) is more than the {seeds} seeds of sweep.seeds; widen \
-                 sweep.seeds"
-            ));
-        }
-        if let Some(p) = spec.decide {
-            if !(p > 0.0 && p < 1.0) {
-                return bad(format!("decide must be a rate in (0, 1), got {}", Num(p)));
-            }
-        }
-        if spec.half_width.is_none() && spec.decide.is_none() && laws < 2 {
-            return bad(
-                "give half_width or decide (with two or more laws, the paired test alone can \
-                 stop a cell)"
-                    .into(),
-            );
-        }
-        Ok(Adaptive {
-            half_width: spec.half_width,
-            confidence: spec.confidence,
-            batch: spec.batch,
-            max_seeds,
-            decide: spec.decide,
-        })
-    }
-
+impl Looks for Adaptive {
     /// The looks: batch, 2·batch, … seeds, and `max_seeds` last.
     fn next_look(&self, n: u64) -> u64 {
         (n + self.batch).min(self.max_seeds)
@@ -197,7 +136,7 @@ fn flags(manifest: &Manifest, records: &[RunRecord]) -> BTreeMap<Unit, Vec<Vec<O
             (units.get_mut(&(r.task.cell, r.task.n_sheep)), law, at)
         {
             if let Some(slot) = unit[law].get_mut(at) {
-                *slot = Some(reached(r));
+                *slot = Some(r.reached());
             }
         }
     }

@@ -7,10 +7,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::adaptive::Adaptive;
 use crate::config::{
-    keys, parse_table, spec_from_table, ConfigError, DynamicsChoice, Experiment, Law, Override,
-    Source, MAX_SHEEP,
+    keys, parse_table, spec_from_table, AdaptiveSpec, ConfigError, DynamicsChoice, Experiment, Law,
+    Override, Source, MAX_SHEEP,
 };
 use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::Num;
@@ -112,6 +111,79 @@ const NOT_VARIABLE: &[(&str, &str)] = &[
     ),
     ("run.output_interval", "a sweep samples on sweep.grid"),
 ];
+
+/// When a (cell, N) has run enough seeds: `[sweep.adaptive]` checked (its looks:
+/// [`super::adaptive`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Adaptive {
+    /// A law's rate is known once its sequence is at most this far from it on each side.
+    pub half_width: Option<f64>,
+    /// The level of the sequences and of the paired test.
+    pub confidence: f64,
+    /// Seeds added per look.
+    pub batch: u64,
+    /// The most seeds a (cell, N) runs.
+    pub max_seeds: u64,
+    /// A law's rate is known once its sequence lies above or below this rate.
+    pub decide: Option<f64>,
+}
+
+impl Adaptive {
+    /// `[sweep.adaptive]` checked against the sweep's `seeds` (how many the range holds) and
+    /// its number of `laws`.
+    pub fn new(spec: &AdaptiveSpec, seeds: u64, laws: usize) -> Result<Self, ConfigError> {
+        let bad = |m: String| Err(ConfigError::new(format!("sweep.adaptive: {m}")));
+        if let Some(h) = spec.half_width {
+            if !(h > 0.0 && h < 0.5) {
+                return bad(format!("half_width must be in (0, 0.5), got {}", Num(h)));
+            }
+        }
+        if !(spec.confidence > 0.0 && spec.confidence < 1.0) {
+            return bad(format!(
+                "confidence must be in (0, 1), got {}",
+                Num(spec.confidence)
+            ));
+        }
+        if spec.batch == 0 {
+            return bad("batch must be at least 1 seed".into());
+        }
+        let max_seeds = spec.max_seeds.unwrap_or(seeds);
+        if max_seeds < spec.batch {
+            return bad(format!(
+                "max_seeds ({max_seeds}) is smaller than batch ({})",
+                spec.batch
+            ));
+        }
+        if max_seeds > seeds {
+            return bad(format!(
+                "max_seeds ({max_seeds}) is more than the {seeds} seeds of sweep.seeds; widen \
+                 sweep.seeds"
+            ));
+        }
+        if let Some(p) = spec.decide {
+            if !(p > 0.0 && p < 1.0) {
+                return bad(format!("decide must be a rate in (0, 1), got {}", Num(p)));
+            }
+        }
+        if spec.half_width.is_none() && spec.decide.is_none() && laws < 2 {
+            return bad(
+                "give half_width or decide (with two or more laws, the paired test alone can \
+                 stop a cell)"
+                    .into(),
+            );
+        }
+        Ok(Adaptive {
+            half_width: spec.half_width,
+            confidence: spec.confidence,
+            batch: spec.batch,
+            max_seeds,
+            decide: spec.decide,
+        })
+    }
+}
+
+/// A group of runs: (cell, N, controller).
+pub type Group = (usize, usize, Law);
 
 /// One run of a sweep.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, Hash)]

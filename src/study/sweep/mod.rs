@@ -288,7 +288,8 @@ impl Opened<'_> {
         runs.sort_by(|a, b| a.task.cmp(&b.task));
         Ok(SweepReport {
             total: self.mine.len(),
-            already_done: self.done_before,
+            // Of an adaptive sweep, the records of the looks it ended on that were there before.
+            already_done: done_now - ran.done,
             ran: ran.done,
             interrupted: ran.interrupted,
             files,
@@ -590,7 +591,7 @@ impl SweepDef {
             format!("{} cells of {} × ", self.cell_count(), keys.join(" × "))
         };
         format!(
-            "shepherd sweep {}: {cells}N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {todo} to do, \
+            "shepherd sweep {}: {cells}N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {todo} to do{}, \
              {jobs} thread{}, into {}",
             self.name,
             self.sizes,
@@ -598,10 +599,15 @@ impl SweepDef {
             self.seeds[0],
             self.seeds[self.seeds.len() - 1],
             self.tasks().len(),
-            if shard.1 > 1 {
-                format!(" (shard {}/{})", shard.0, shard.1)
+            match (&self.adaptive, shard.1 > 1) {
+                (Some(a), _) => format!(" at most (adaptive, {} seeds a look)", a.batch),
+                (None, true) => format!(" (shard {}/{})", shard.0, shard.1),
+                (None, false) => String::new(),
+            },
+            if self.adaptive.is_some() {
+                " in the first round"
             } else {
-                String::new()
+                ""
             },
             if jobs == 1 { "" } else { "s" },
             out.display()

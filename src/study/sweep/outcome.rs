@@ -132,8 +132,7 @@ impl Coverage {
     }
 }
 
-/// A group of runs: (cell, N, controller).
-pub type Group = (usize, usize, Law);
+pub use super::def::Group;
 
 /// The records of each group, in seed order.
 pub fn by_group(records: &[RunRecord]) -> BTreeMap<Group, Vec<&RunRecord>> {
@@ -152,7 +151,7 @@ pub fn by_group(records: &[RunRecord]) -> BTreeMap<Group, Vec<&RunRecord>> {
 
 /// Whether a run reached the stop radius.
 pub fn reached(r: &RunRecord) -> bool {
-    r.summary.stop_reason == StopReason::TargetReached
+    r.reached()
 }
 
 /// Per-group outcomes, in (cell, N, controller) order. Of an adaptive sweep, from the seeds

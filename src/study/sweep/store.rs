@@ -25,6 +25,13 @@ pub struct RunRecord {
     pub x_T: Vec<f64>,
 }
 
+impl RunRecord {
+    /// Whether the run reached the stop radius.
+    pub fn reached(&self) -> bool {
+        self.summary.stop_reason == crate::run::StopReason::TargetReached
+    }
+}
+
 /// Reads `runs.jsonl`, ignoring a torn last line left by a kill and any second record of a
 /// task (a task is counted once, by its first record). Returns the records and the byte length
 /// of the intact part.
