@@ -179,6 +179,12 @@ impl Experiment {
         Experiment::load(None, &[])
     }
 
+    /// The embedded Fig. 1a preset as its file is written (its own dopri5, not
+    /// [`DEFAULT_METHOD`]): for studies whose documented numbers were made with it.
+    pub fn fig1a_preset() -> Result<Self, ConfigError> {
+        Experiment::from_source(Source::read(None)?, &[])
+    }
+
     /// Read an experiment file (the embedded default if `None`), apply `--set` overrides,
     /// validate.
     pub fn load(path: Option<&Path>, sets: &[String]) -> Result<Self, ConfigError> {
@@ -213,7 +219,12 @@ impl Experiment {
             all.push(Override::new("integrator.method", DEFAULT_METHOD.as_str()));
         }
         all.extend_from_slice(overrides);
-        let (spec, table) = source.spec(&all)?;
+        Experiment::from_source(source, &all)
+    }
+
+    /// An experiment from its text and overrides, with its load-time warnings.
+    fn from_source(source: Source, all: &[Override]) -> Result<Self, ConfigError> {
+        let (spec, table) = source.spec(all)?;
         let mut exp = Experiment::resolve(spec, &source.stem, &source.base_dir)?;
         exp.warnings = keys::unused(&table, &exp.spec);
         exp.warnings

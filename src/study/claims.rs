@@ -138,9 +138,10 @@ impl ClaimsOptions {
     }
 }
 
-/// The default experiment (Section V's constants), recording nothing.
+/// The Fig. 1a preset (Section V's constants) with its own method, recording nothing: the
+/// theorem runs of `docs/claims.md` (the embedded default's `auto` would change their bits).
 fn base() -> Result<Experiment, ConfigError> {
-    Experiment::default_experiment()?.with(|s| {
+    Experiment::fig1a_preset()?.with(|s| {
         s.output.csv = false;
         s.output.rrd = false;
         s.output.mcap = false;
@@ -757,4 +758,19 @@ pub fn to_markdown(claims: &[Claim]) -> String {
 /// Writes the Markdown report atomically.
 pub fn write_report(path: &Path, claims: &[Claim]) -> Result<(), Error> {
     Ok(write_atomic(path, to_markdown(claims).as_bytes())?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_theorem_runs_use_the_presets_own_method_not_the_defaults_auto() {
+        // docs/claims.md was made with the preset's dopri5; the embedded default's `auto`
+        // (rkc at N = 50) changed its numbers once without a word.
+        let preset: toml::Table = crate::config::DEFAULT_EXPERIMENT.parse().unwrap();
+        let written = preset["integrator"]["method"].as_str().unwrap();
+        assert_eq!(base().unwrap().spec.integrator.method.as_str(), written);
+        assert_ne!(written, crate::config::DEFAULT_METHOD.as_str());
+    }
 }
