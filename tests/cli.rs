@@ -490,6 +490,28 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             &["compare", "--seeds", "1..1000000000000"],
             "at most 10000000",
         ),
+        // Errors in the user's words: the override blamed where it was typed, no Rust type
+        // names, the nearest key suggested, a sweep's seeds explained.
+        (
+            &["run", "--set", "model.K1=abc"],
+            "--set model.K1=\"abc\": [model] K1: invalid type: string \"abc\", expected a number",
+        ),
+        (
+            &["run", "--set", "scenario.n_sheep=-3"],
+            "expected a whole number ≥ 0",
+        ),
+        (
+            &["run", "--set", "model.gama1=2"],
+            "(did you mean `gamma1`?)",
+        ),
+        (
+            &["run", "--set", "modle.K1=2"],
+            "unknown section [modle] (did you mean [model]?)",
+        ),
+        (
+            &["sweep", "--seeds", "3"],
+            "a sweep takes its seeds from its file",
+        ),
         // [sweep.adaptive]: each setting out of its range, and adaptive runs only locally.
         (
             &["sweep", "--set", "sweep.adaptive={half_width=0.5}"],

@@ -59,7 +59,7 @@ pub(crate) fn to_py(py: Python<'_>, e: Error) -> PyErr {
     let msg = e.to_string();
     match e {
         Error::Config(c) => {
-            let err = ConfigError::new_err(msg);
+            let err = ConfigError::new_err(in_python_words(&msg));
             let _ = err.value(py).setattr("key", c.key);
             err
         }
@@ -83,6 +83,15 @@ pub(crate) fn to_py(py: Python<'_>, e: Error) -> PyErr {
 
 pub(crate) fn config_err(py: Python<'_>, e: shepherd::config::ConfigError) -> PyErr {
     to_py(py, Error::Config(e))
+}
+
+/// A message of the command line's in a Python caller's words: an override is a `set=`
+/// entry there, not `--set`.
+fn in_python_words(message: &str) -> String {
+    match message.strip_prefix("--set ") {
+        Some(rest) => format!("set entry {rest}"),
+        None => message.to_string(),
+    }
 }
 
 /// Every stop reason and what it means, from the one place that says (`StopReason`):

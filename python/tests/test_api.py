@@ -496,3 +496,19 @@ def test_an_adaptive_sweep_from_python_stops_cells_and_says_why(in_tmp):
     with pytest.raises(shepherd.ConfigError, match="half_width must be in"):
         shepherd.sweep(adaptive={"half_width": 0.7}, out=in_tmp / "bad", progress=False)
     assert not (in_tmp / "bad").exists()
+
+
+def test_config_errors_name_the_set_entry_and_the_key(in_tmp):
+    with pytest.raises(shepherd.ConfigError) as e:
+        shepherd.load(set={"model.K1": "abc"})
+    msg = str(e.value)
+    assert msg.startswith('set entry model.K1="abc"') and "expected a number" in msg, msg
+    assert "--set" not in msg and "default experiment" not in msg and "f64" not in msg
+    assert e.value.key == "model.K1"
+    (in_tmp / "typo.toml").write_text("[model]\ngama1 = 1.0\n")
+    with pytest.raises(shepherd.ConfigError, match=r"did you mean `gamma1`") as e:
+        shepherd.load(in_tmp / "typo.toml")
+    assert e.value.key == "model.gama1"
+    with pytest.raises(shepherd.ConfigError) as e:
+        shepherd.load(set={"scenario.n_sheep": 0})
+    assert e.value.key == "scenario.n_sheep"

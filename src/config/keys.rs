@@ -323,18 +323,30 @@ pub fn is_key(path: &str) -> bool {
 /// choose from.
 pub fn unknown_key(context: &str, key: &str) -> ConfigError {
     let section = key.split('.').next().unwrap_or("");
-    let near: Vec<String> = paths()
-        .into_iter()
+    let all = paths();
+    let near: Vec<&String> = all
+        .iter()
         .filter(|p| p.split('.').next() == Some(section) && !p.starts_with("sweep."))
         .collect();
-    ConfigError::new(format!(
-        "{context}: unknown key {key}{}",
-        if near.is_empty() {
-            " (keys are section.key, e.g. \"model.K1\")".to_string()
-        } else {
-            format!(" (keys of [{section}]: {})", near.join(", "))
-        }
-    ))
+    let guess = super::source::nearest(key, all.iter().map(String::as_str))
+        .map_or(String::new(), |n| format!(" (did you mean {n}?)"));
+    ConfigError::at(
+        key,
+        format!(
+            "{context}: unknown key {key}{guess}{}",
+            if near.is_empty() {
+                " (keys are section.key, e.g. \"model.K1\")".to_string()
+            } else {
+                format!(
+                    " (keys of [{section}]: {})",
+                    near.iter()
+                        .map(|s| s.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            }
+        ),
+    )
 }
 
 /// Every key path: the table's, then the registered laws' parameters.

@@ -149,9 +149,12 @@ pub(super) fn resolve_placement(
             }
             let n_sheep = usize::try_from(s.n_sheep).unwrap_or(usize::MAX);
             if n_sheep == 0 || n_sheep > MAX_SHEEP {
-                return err(format!(
-                    "scenario.n_sheep must be between 1 and {MAX_SHEEP}, got {}",
-                    s.n_sheep
+                return Err(ConfigError::at(
+                    "scenario.n_sheep",
+                    format!(
+                        "scenario.n_sheep must be between 1 and {MAX_SHEEP}, got {}",
+                        s.n_sheep
+                    ),
                 ));
             }
             Placement::Random {

@@ -59,7 +59,9 @@ impl Override {
             [_] => Err(usage()),
             [section, ..] if !SECTIONS.iter().any(|(s, _)| s == section) => {
                 Err(ConfigError::new(format!(
-                    "--set {assignment}: unknown section [{section}] (sections: {})",
+                    "--set {assignment}: unknown section [{section}]{} (sections: {})",
+                    super::source::nearest(section, SECTIONS.iter().map(|(s, _)| *s))
+                        .map_or(String::new(), |n| format!(" (did you mean [{n}]?)")),
                     SECTIONS
                         .iter()
                         .map(|(s, _)| *s)

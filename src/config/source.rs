@@ -62,16 +62,27 @@ pub fn spec_from_table(table: Table, origin: &str) -> Result<ExperimentSpec, Con
         let msg = msg.trim();
         // TOML's own message ends with the dotted key (`… in `run.t_max``); kept, it names
         // the key as validation errors do.
-        let mut msg = msg.to_string();
+        let mut msg = in_words(msg);
         if let Some(rest) = msg.strip_prefix("unknown field") {
             // The path ends with the unknown key itself, which the message names.
-            path.pop();
+            let unknown = path.pop().unwrap_or_default();
             let what = if path.is_empty() {
                 "section or key"
             } else {
                 "key"
             };
-            msg = format!("unknown {what}{rest}");
+            msg = format!("unknown {what}{rest}{}", did_you_mean(&unknown, rest));
+            let key = match path.first() {
+                Some(section) => format!("{section}.{unknown}"),
+                None => unknown,
+            };
+            return ConfigError::at(
+                &key,
+                match path.first() {
+                    Some(section) => format!("{origin}: [{section}] {msg}"),
+                    None => format!("{origin}: {msg}"),
+                },
+            );
         }
         match path.split_first() {
             None => ConfigError::new(format!("{origin}: {msg}")),
@@ -85,6 +96,56 @@ pub fn spec_from_table(table: Table, origin: &str) -> Result<ExperimentSpec, Con
             ),
         }
     })
+}
+
+/// A deserialiser's message in a user's words: the types it expected named as a file's values
+/// are (`expected a number`, not `expected f64`).
+fn in_words(msg: &str) -> String {
+    const WORDS: [(&str, &str); 8] = [
+        ("expected f64", "expected a number"),
+        ("expected f32", "expected a number"),
+        ("expected u64", "expected a whole number ≥ 0"),
+        ("expected u32", "expected a whole number ≥ 0"),
+        ("expected usize", "expected a whole number ≥ 0"),
+        ("expected u8", "expected a whole number ≥ 0"),
+        ("expected i64", "expected a whole number"),
+        ("expected i32", "expected a whole number"),
+    ];
+    WORDS
+        .iter()
+        .fold(msg.to_string(), |m, (rust, words)| m.replace(rust, words))
+}
+
+/// ` (did you mean `gamma1`?)` when one of the names a message lists (`expected one of `a`,
+/// `b``) is within a couple of edits of `unknown`; empty otherwise.
+fn did_you_mean(unknown: &str, listed: &str) -> String {
+    nearest(unknown, listed.split('`').skip(3).step_by(2))
+        .map_or(String::new(), |n| format!(" (did you mean `{n}`?)"))
+}
+
+/// The name among `names` within a couple of edits of `unknown` (case aside), the nearest.
+pub(crate) fn nearest<'a>(unknown: &str, names: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    names
+        .map(|n| (edits(&unknown.to_lowercase(), &n.to_lowercase()), n))
+        .filter(|(d, n)| *d <= 2.max(n.chars().count() / 3) && *d < n.chars().count())
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, n)| n)
+}
+
+/// The Levenshtein distance between two short names.
+fn edits(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != *cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
 }
 
 /// The values an experiment's text stands for: read as a spec (every key it leaves out at
@@ -151,6 +212,25 @@ impl Source {
         for o in overrides {
             o.apply(&mut table)?;
         }
-        Ok((spec_from_table(table.clone(), &self.origin)?, table))
+        match spec_from_table(table.clone(), &self.origin) {
+            Ok(spec) => Ok((spec, table)),
+            Err(e) => Err(blame_override(e, &self.origin, overrides)),
+        }
+    }
+}
+
+/// An error of a key an override set, told as the override's (`--set model.K1=abc: …`), not
+/// the file's: the user typed it there.
+fn blame_override(e: ConfigError, origin: &str, overrides: &[Override]) -> ConfigError {
+    let Some(key) = e.key.clone() else { return e };
+    let by = overrides.iter().rev().find(|o| {
+        let d = o.dotted();
+        d == key || key.starts_with(&format!("{d}.")) || d.starts_with(&format!("{key}."))
+    });
+    match (by, e.message.strip_prefix(&format!("{origin}: "))) {
+        (Some(o), Some(rest)) => {
+            ConfigError::at(&key, format!("--set {}={}: {rest}", o.dotted(), o.value))
+        }
+        _ => e,
     }
 }

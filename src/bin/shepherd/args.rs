@@ -513,6 +513,19 @@ pub struct ClaimsArgs {
 
 /// A parser error on one line: the message, then the hint, without the usage block.
 pub fn one_line(e: &clap::Error) -> String {
+    // A study's seeds are a key of its file, not a flag: say how it takes them, not clap's
+    // "use '-- --seeds'" tip.
+    if e.kind() == clap::error::ErrorKind::UnknownArgument {
+        if let Some(clap::error::ContextValue::String(arg)) =
+            e.get(clap::error::ContextKind::InvalidArg)
+        {
+            if arg.starts_with("--seeds") && std::env::args().nth(1).as_deref() == Some("sweep") {
+                return "a sweep takes its seeds from its file: --set 'sweep.seeds=[1, 100]' \
+                        (the first and last seed, inclusive); see --help"
+                    .into();
+            }
+        }
+    }
     let rendered = e.render().to_string();
     let mut parts: Vec<String> = rendered
         .lines()
