@@ -268,3 +268,26 @@ def test_the_guide_gym_example_runs():
     assert ns["obs"].shape == (4, 2) and ns["info"]["t"] == pytest.approx(0.05)
     assert ns["envs"].num_envs == 64
     ns["envs"].close()
+
+
+def test_actions_of_the_wrong_shape_are_refused_in_the_spaces_terms():
+    env = sg.ShepherdingEnv(set={"scenario.n_sheep": 5})
+    env.reset(seed=1)
+    for bad in ([0.1, 0.2, 0.3], [[0.1, 0.2]], 0.5):
+        with pytest.raises(ValueError, match=r"action must have shape \(2,\), got"):
+            env.step(bad)
+    # The environment was not stepped by the refused actions.
+    obs, *_ = env.step([0.0, 0.0])
+    assert env.observation_space.contains(obs)
+    venv = sg.ShepherdingVectorEnv(3, set={"scenario.n_sheep": 5})
+    venv.reset(seed=1)
+    with pytest.raises(ValueError, match=r"actions must have shape \(3, 2\), got \(2,\)"):
+        venv.step(np.zeros(2))
+    venv.close()
+
+
+def test_render_without_a_render_mode_warns_and_returns_none():
+    env = sg.ShepherdingEnv(set={"scenario.n_sheep": 5})
+    env.reset(seed=1)
+    with pytest.warns(UserWarning, match="without a render_mode"):
+        assert env.render() is None

@@ -115,6 +115,23 @@ def _obs_space(obs: str, exp: Experiment) -> spaces.Box:
     return spaces.Box(-np.inf, np.inf, shape=(rows, 2), dtype=np.float32)
 
 
+def _checked_action(action: Any, shape: Tuple[int, ...], what: str = "action") -> np.ndarray:
+    """``action`` as float64 of exactly ``shape`` (an action space's), or a ValueError saying
+    what was given: no silent reshape of a (1, 2) or a (4,) into (2,)."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != tuple(shape):
+        raise ValueError(f"{what} must have shape {tuple(shape)}, got {a.shape}")
+    return a
+
+
+def _no_render_mode(cls: str) -> None:
+    """The warning Gymnasium's own environments give for render() without a render_mode."""
+    gymnasium.logger.warn(
+        f"{cls}.render() was called without a render_mode: make the environment with "
+        'render_mode="rgb_array" (frames) or "rerun" (recordings); render() returns None'
+    )
+
+
 def _action_shape(exp: Experiment) -> Tuple[int, ...]:
     """One shepherd's velocity, (2,); a team's, one per shepherd, (M, 2)."""
     return (2,) if exp.n_shepherds == 1 else (exp.n_shepherds, 2)
@@ -404,7 +421,8 @@ class ShepherdingEnv(gymnasium.Env):
     def step(self, action):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        d, before, a = self._b.step(np.asarray(action).reshape(1, *self.action_space.shape))
+        a = _checked_action(action, self.action_space.shape)
+        d, before, a = self._b.step(a[None])
         info = _info(d, 0)
         # The reward sees a stop reason on both sides ("" while the episode runs).
         reward = float(self._b.reward_fn({"stop_reason": "", **_info(before, 0)},
@@ -420,7 +438,10 @@ class ShepherdingEnv(gymnasium.Env):
         self._film.remember(self._b)
 
     def render(self):
-        """The field as an (H, W, 3) uint8 image (``"rgb_array"``); None otherwise."""
+        """The field as an (H, W, 3) uint8 image (``"rgb_array"``); None otherwise (with a
+        warning if the environment has no render_mode)."""
+        if self.render_mode is None:
+            _no_render_mode(type(self).__name__)
         if self.render_mode != "rgb_array" or not self._started:
             return None
         return self._film.frame(self._b)
@@ -489,6 +510,7 @@ class ShepherdingVectorEnv(VectorEnv):
 
     def step(self, actions):
         resetting = self._auto.restart(self._b.start)
+        actions = _checked_action(actions, self.action_space.shape, "actions")
         d, before, a = self._b.step(actions, active=~resetting)
         rewards = np.asarray(self._b.reward_fn(before, d, a), dtype=np.float64)
         rewards = np.where(resetting, 0.0, rewards)

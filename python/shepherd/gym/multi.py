@@ -83,7 +83,8 @@ from pettingzoo import ParallelEnv
 
 from .. import Experiment, Overrides, load
 from .. import _shepherd
-from . import (DEFAULT_V_MAX, _TERMINAL, _TRUNCATED, _Autoreset, _Batch, _Film, _draw_placement,
+from . import (DEFAULT_V_MAX, _TERMINAL, _TRUNCATED, _Autoreset, _Batch, _Film, _checked_action,
+               _draw_placement, _no_render_mode,
                _experiment, _info, _with_summaries)
 
 __all__ = [
@@ -318,10 +319,7 @@ class ShepherdingParallelEnv(ParallelEnv):
         for a in self.agents:
             if a not in actions:
                 raise ValueError(f"actions: no action for {a}")
-            u = np.asarray(actions[a], dtype=np.float64)
-            if u.shape != (2,):
-                raise ValueError(f"actions[{a!r}] must have shape (2,), not {u.shape}")
-            rows.append(u)
+            rows.append(_checked_action(actions[a], (2,), f"actions[{a!r}]"))
         d, before, clipped = self._t.step(np.stack(rows)[None])
         obs = self._t.obs(d)[0]
         infos = _agent_infos(self._t, d, self.agents)
@@ -351,7 +349,10 @@ class ShepherdingParallelEnv(ParallelEnv):
         return self._b.native.field()[0]
 
     def render(self):
-        """The field as an (H, W, 3) uint8 image (``"rgb_array"``); None otherwise."""
+        """The field as an (H, W, 3) uint8 image (``"rgb_array"``); None otherwise (with a
+        warning if the environment has no render_mode)."""
+        if self.render_mode is None:
+            _no_render_mode(type(self).__name__)
         if self.render_mode != "rgb_array" or self._b.last is None:
             return None
         return self._film.frame(self._b)
@@ -443,10 +444,7 @@ class ShepherdingParallelVectorEnv:
     def step(self, actions: Any):
         if not self._auto.started:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(actions, dtype=np.float64)
-        shape = (self.num_envs, self._t.m, 2)
-        if a.shape != shape:
-            raise ValueError(f"actions must have shape {shape}, not {a.shape}")
+        a = _checked_action(actions, (self.num_envs, self._t.m, 2), "actions")
         resetting = self._auto.restart(self._t.start)
         d, before, clipped = self._t.step(a, active=~resetting)
         if self._t.reward_fn is not None:
