@@ -1090,3 +1090,85 @@ fn a_sweep_file_run_as_one_experiment_says_its_sweep_is_ignored() {
     let out = shepherd(dir.path(), &["config", p]);
     assert!(!String::from_utf8_lossy(&out.stderr).contains("[sweep] is ignored"));
 }
+
+#[test]
+fn sweep_and_threshold_print_their_result_tables_when_they_finish() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = shepherd(
+        d,
+        &[
+            "sweep",
+            "--set",
+            "sweep.n_sheep=[4]",
+            "--set",
+            "sweep.seeds=[1,3]",
+            "--set",
+            "run.t_max=20",
+            "--out",
+            "sw",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let table: Vec<&str> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("n_sheep  controller"))
+        .take_while(|l| !l.is_empty())
+        .collect();
+    assert!(
+        table
+            .first()
+            .is_some_and(|h| h.contains("success_rate") && h.contains("success_hi95")),
+        "{text}"
+    );
+    // One row per law, each the file's: N, law, runs, reached.
+    let csv = std::fs::read_to_string(d.join("sw/outcomes.csv")).unwrap();
+    for (row, line) in table[1..].iter().zip(csv.lines().skip(1)) {
+        let f: Vec<&str> = line.split(',').collect();
+        let shown: Vec<&str> = row.split_whitespace().collect();
+        assert_eq!(&shown[..4], &f[..4], "{row} against {line}");
+    }
+    assert_eq!(table.len(), 3, "{text}");
+
+    let out = shepherd(
+        d,
+        &[
+            "threshold",
+            "--key",
+            "model.gamma1",
+            "--range",
+            "1,40",
+            "--until",
+            "reached",
+            "--seeds",
+            "1..2",
+            "--sizes",
+            "4",
+            "--set",
+            "run.t_max=20",
+            "--out",
+            "th",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("model.gamma1 threshold per size"), "{text}");
+    // The row of N = 4 is the file's: placements, found, below and above the range.
+    let q = std::fs::read_to_string(d.join("th/quantiles.csv")).unwrap();
+    let f: Vec<&str> = q.lines().nth(1).unwrap().split(',').collect();
+    let row = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("4 "))
+        .unwrap();
+    let shown: Vec<&str> = row.split_whitespace().collect();
+    assert_eq!(&shown[..5], &f[..5], "{row} against {q}");
+}

@@ -209,6 +209,74 @@ pub struct Values {
 }
 
 impl Values {
+    /// The `columns` of the table that it has (in the order given), as aligned text for a
+    /// terminal: numbers right-aligned and shortened (`0.333`, `1.23e-6`), text left-aligned,
+    /// an empty field as `–`.
+    pub fn text(&self, columns: &[&str]) -> String {
+        let at: Vec<usize> = columns
+            .iter()
+            .filter_map(|c| self.columns.iter().position(|n| n == c))
+            .collect();
+        let short = |f: &Field| match f {
+            Field::Num(x) if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 => {
+                format!("{x}")
+            }
+            Field::Num(x) if x.is_finite() => format!("{x:.3}"),
+            Field::Sci(x) => format!("{x:.2e}"),
+            Field::Empty => "–".into(),
+            other => other.to_string(),
+        };
+        let numeric = |f: &Field| matches!(f, Field::Num(_) | Field::Sci(_) | Field::Int(_));
+        let cells: Vec<Vec<(String, bool)>> = self
+            .rows
+            .iter()
+            .map(|r| at.iter().map(|&k| (short(&r[k]), numeric(&r[k]))).collect())
+            .collect();
+        let widths: Vec<usize> = at
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| {
+                cells
+                    .iter()
+                    .map(|r| r[i].0.chars().count())
+                    .chain([self.columns[k].chars().count()])
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let mut s = String::new();
+        let line = |s: &mut String, row: &[(String, bool)]| {
+            let parts: Vec<String> = row
+                .iter()
+                .zip(&widths)
+                .map(|((t, num), &w)| {
+                    if *num {
+                        format!("{t:>w$}")
+                    } else {
+                        format!("{t:<w$}")
+                    }
+                })
+                .collect();
+            s.push_str(parts.join("  ").trim_end());
+            s.push('\n');
+        };
+        // A column of numbers is right-aligned, its name and empty fields with it.
+        let num: Vec<bool> = (0..at.len())
+            .map(|i| cells.iter().any(|r| r[i].1))
+            .collect();
+        let aligned = |row: Vec<String>| -> Vec<(String, bool)> {
+            row.into_iter().zip(num.iter().copied()).collect()
+        };
+        line(
+            &mut s,
+            &aligned(at.iter().map(|&k| self.columns[k].clone()).collect()),
+        );
+        for r in cells {
+            line(&mut s, &aligned(r.into_iter().map(|(t, _)| t).collect()));
+        }
+        s
+    }
+
     /// The CSV file: byte for byte what [`Table::render`] writes for the same rows.
     pub fn csv(&self) -> String {
         let mut s = self.columns.join(",");
@@ -259,6 +327,8 @@ mod tests {
         assert_eq!(v.columns, ["n", "e", "s"]);
         assert_eq!(v.rows[1][1], Field::Empty);
         assert_eq!(t.values(&[]).csv(), t.header());
+        let text = v.text(&["e", "n", "absent"]);
+        assert_eq!(text, "      e   n\n2.50e-7   1\n      –  20\n");
     }
 
     #[test]

@@ -187,12 +187,39 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
     } else {
         "runs".to_string()
     };
-    resumable_done(
+    let code = resumable_done(
         &what,
         (r.already_done, r.ran, r.total),
         &r.files,
         r.interrupted,
-    )
+    )?;
+    // The result on screen, as `run` prints its summary: each cell's success with its
+    // interval (the varied keys first), and an adaptive sweep's stops and verdicts.
+    let o = &r.outcomes;
+    let mut columns: Vec<&str> = o
+        .columns
+        .iter()
+        .take_while(|c| *c != "n_sheep")
+        .map(String::as_str)
+        .collect();
+    columns.extend([
+        "n_sheep",
+        "controller",
+        "runs",
+        "reached",
+        "success_rate",
+        "success_lo95",
+        "success_hi95",
+        "success_lo",
+        "success_hi",
+        "time_to_reach_median",
+        "stopped",
+        "verdict",
+        "e_value",
+        "complete",
+    ]);
+    out!("\n{}", o.text(&columns));
+    Ok(code)
 }
 
 /// What a resumable study says when it stops: how much is done, the files it wrote, and an
@@ -340,12 +367,29 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
         ))
     });
     let r = threshold::run_threshold(&def, &out, &ensemble, a.record_brackets, a.fresh)?;
-    resumable_done(
+    let code = resumable_done(
         "placements",
         (r.already_done, r.ran, r.total),
         &r.files,
         r.interrupted,
-    )
+    )?;
+    // The thresholds on screen: per size, how many placements have one, and its quantiles.
+    out!(
+        "\n{} threshold per size (< or > : beyond the range):\n{}",
+        a.key,
+        r.quantiles.text(&[
+            "n_sheep",
+            "placements",
+            "found",
+            "below_range",
+            "above_range",
+            "failed",
+            "q10",
+            "median",
+            "q90",
+        ])
+    );
+    Ok(code)
 }
 
 fn compare(a: &args::CompareArgs) -> Result<u8, Error> {

@@ -23,7 +23,7 @@ use crate::config::{keys, ConfigError, Experiment};
 use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, Dash, LinePlot};
-use crate::record::{create_dir, write_atomic, Field as Cell, FolderLock, Outputs, Table};
+use crate::record::{create_dir, write_atomic, Field as Cell, FolderLock, Outputs, Table, Values};
 use crate::run::{run_experiment, Limits, RunRequest, StopReason, Summary};
 use crate::stats::{censored_quantile, Censored};
 

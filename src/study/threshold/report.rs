@@ -98,12 +98,13 @@ pub fn by_size(def: &ThresholdDef, records: &[ThresholdRecord]) -> Vec<SizeSumma
         .collect()
 }
 
-/// `thresholds.csv`, `quantiles.csv` and the plot.
+/// `thresholds.csv`, `quantiles.csv` and the plot; the files and the values of
+/// `quantiles.csv`.
 pub(super) fn write_tables(
     def: &ThresholdDef,
     records: &[ThresholdRecord],
     out: &Path,
-) -> Result<Vec<PathBuf>, Error> {
+) -> Result<(Vec<PathBuf>, Values), Error> {
     let bracket =
         |k: usize| move |r: &ThresholdRecord| Cell::sci_or_empty(r.bracket.map(|b| [b.0, b.1][k]));
     let csv = Table::new()
@@ -161,12 +162,12 @@ pub(super) fn write_tables(
         .column("runs_mean", |r: &SizeSummary| {
             format!("{:.1}", r.runs_mean).into()
         })
-        .render(&rows);
+        .values(&rows);
     let q_csv = out.join("quantiles.csv");
-    write_atomic(&q_csv, q.as_bytes())?;
+    write_atomic(&q_csv, q.csv().as_bytes())?;
     let mut files = vec![t_csv, q_csv];
     files.extend(plot_thresholds(def, records, &out.join("thresholds"))?);
-    Ok(files)
+    Ok((files, q))
 }
 
 /// The reference value of a threshold where one is known, with its label: for γ1 and a

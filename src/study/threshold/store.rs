@@ -18,6 +18,8 @@ pub struct ThresholdReport {
     pub records: Vec<ThresholdRecord>,
     /// Files written.
     pub files: Vec<PathBuf>,
+    /// The values of `quantiles.csv` (none if interrupted).
+    pub quantiles: Values,
 }
 
 pub(super) fn read_records(path: &Path) -> Result<(Vec<ThresholdRecord>, u64), ConfigError> {
@@ -106,10 +108,13 @@ pub fn run_threshold(
     let (mut records, _) = read_records(&log_path)?;
     records.sort_by_key(|r| r.placement);
     let mut files = Vec::new();
+    let mut quantiles = Values::default();
     if !ran.interrupted {
         let canonical: String = records.iter().map(record_line).collect();
         write_atomic(&log_path, canonical.as_bytes())?;
-        files.extend(write_tables(def, &records, out)?);
+        let (written, q) = write_tables(def, &records, out)?;
+        files.extend(written);
+        quantiles = q;
         if record_brackets {
             files.extend(record_bracket_ends(def, &records, out)?);
         }
@@ -121,6 +126,7 @@ pub fn run_threshold(
         interrupted: ran.interrupted,
         records,
         files,
+        quantiles,
     })
 }
 
