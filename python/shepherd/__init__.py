@@ -165,6 +165,23 @@ class Run:
         """Why the run ended: target_reached, t_max, collision, non_finite, ..."""
         return self.summary["stop_reason"]
 
+    def to_pandas(self) -> Any:
+        """The samples as a pandas DataFrame, one row per sample: ``t``, ``V``,
+        ``target_distance``, ``tracking_error``, ``min_pair_distance``, ``sliding`` and, where
+        the run kept its states, ``target_x``/``target_y`` and ``shepherd_x``/``shepherd_y``
+        (the first of each; ``sheep`` and the teams' arrays stay arrays). pandas is an
+        optional extra: ``pip install 'shepherding[pandas]'``."""
+        pd = _pandas()
+        columns: Dict[str, Any] = {
+            k: getattr(self, k)
+            for k in ("t", "V", "target_distance", "tracking_error", "min_pair_distance", "sliding")
+        }
+        for name in ("target", "shepherd"):
+            xy = getattr(self, name)
+            if xy is not None:
+                columns[f"{name}_x"], columns[f"{name}_y"] = xy[:, 0], xy[:, 1]
+        return pd.DataFrame(columns)
+
 
 class Experiment:
     """A validated experiment (an experiment file with overrides applied).
@@ -300,6 +317,7 @@ def register_controller(
     swarm: bool = False,
     describe: str = "",
     team: bool = False,
+    replace: bool = False,
 ) -> None:
     """Makes a Python law available by name, as the built-in ``lyapunov`` and ``farthest``.
 
@@ -308,7 +326,9 @@ def register_controller(
     of ``(x_T, y, w_T, xdot_T)``) or ``factory``: called once per run with the parameter
     values as keywords, it returns the law. ``params`` maps each parameter (the key
     ``controller.<param>``) to its default, or to ``(default, doc)``. A name already taken is
-    refused with :class:`ConfigError`. ``team=True`` registers a team law (see
+    refused with :class:`ConfigError`, unless ``replace=True`` (a notebook cell run again):
+    then the new law takes the name; experiments loaded before keep the old one, and the
+    built-in laws cannot be replaced. ``team=True`` registers a team law (see
     :class:`Controller`: one call for the whole team, (M, 2) out).
 
     A sweep records the law's identity with its runs: the name, the parameter values and a
@@ -347,7 +367,7 @@ def register_controller(
         declared.append((key, default, doc or f"parameter of {name}"))
     _shepherd.register_controller(
         name, factory, declared, swarm=swarm, describe=describe, fingerprint=fingerprint,
-        team=team,
+        team=team, replace=bool(replace),
     )
 
 
@@ -359,24 +379,35 @@ def controllers() -> Dict[str, Dict[str, Any]]:
     }
 
 
+def _pandas() -> Any:
+    """pandas, or an ImportError that says how to get it (it is an optional extra)."""
+    try:
+        import pandas as pd
+    except ImportError:
+        raise ImportError(
+            "to_pandas() needs pandas: pip install 'shepherding[pandas]' (or pip install pandas)"
+        ) from None
+    return pd
+
+
 class _Rows:
     def to_pandas(self, what: str) -> Any:
-        import pandas as pd  # optional
-
-        return pd.DataFrame(getattr(self, what))
+        return _pandas().DataFrame(getattr(self, what))
 
 
 @dataclass
 class Sweep(_Rows):
     """A finished sweep folder: ``outcomes`` (one dict per cell, N and law: the rows of
     outcomes.csv, typed: counts ``int``, rates and times ``float``, an empty field ``None``),
-    ``runs`` (one dict per run: runs.jsonl), the folder and the files written."""
+    ``runs`` (one dict per run: runs.jsonl), the folder and the files written, and which
+    sweep file ran (``experiment``: its path, or ``"the embedded Fig. 2 campaign"``)."""
 
     folder: str
     files: List[str]
     warnings: List[str]
     outcomes: List[Dict[str, Any]]
     runs: List[Dict[str, Any]]
+    experiment: str = "the embedded Fig. 2 campaign"
 
     def to_pandas(self, what: str = "outcomes") -> Any:  # type: ignore[override]
         """``outcomes`` or ``runs`` as a pandas DataFrame (pandas must be installed)."""
@@ -394,9 +425,11 @@ def sweep(
     fresh: bool = False,
     adaptive: Optional[Mapping[str, Any]] = None,
 ) -> Sweep:
-    """Runs (or resumes) a sweep, as ``shepherd sweep``: the Fig. 2 campaign by default.
+    """Runs (or resumes) a sweep, as ``shepherd sweep``: the file at ``path``, or the embedded
+    Fig. 2 campaign (both laws, N = 10 … 200, seeds 1–100) if none is given.
 
-    ``set`` overrides keys of the file (``{"sweep.seeds": [1, 10]}``); ``jobs`` worker
+    ``set`` overrides keys of the file (``{"sweep.seeds": [1, 10]}``: the first and the last
+    seed, inclusive — ten placements); ``jobs`` worker
     threads (default: all cores); ``out`` the folder (default ``<output.dir>/<name>``);
     ``record_failures`` records that many failed runs per group; ``progress`` draws the
     command line's progress bar on a terminal's stderr, and elsewhere (a notebook, a batch
@@ -433,6 +466,7 @@ def sweep(
         warnings=list(warnings),
         outcomes=outcomes,
         runs=runs,
+        experiment="the embedded Fig. 2 campaign" if path is None else _os.fspath(path),
     )
 
 

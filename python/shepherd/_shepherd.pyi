@@ -79,6 +79,7 @@ def register_controller(
     describe: str = ...,
     fingerprint: Optional[Callable[[], str]] = ...,
     team: bool = ...,
+    replace: bool = ...,
 ) -> None: ...
 def controllers() -> List[Tuple[str, str, List[Tuple[str, float, str]]]]: ...
 def run_sweep(

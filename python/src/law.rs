@@ -319,7 +319,7 @@ pub(crate) fn clear_law_errors() {
 /// is called with the parameter values as keywords and returns the law for one run;
 /// `fingerprint()` gives the law's version each time a study asks for it.
 #[pyfunction]
-#[pyo3(signature = (name, factory, params, swarm=false, describe=String::new(), fingerprint=None, team=false))]
+#[pyo3(signature = (name, factory, params, swarm=false, describe=String::new(), fingerprint=None, team=false, replace=false))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn register_controller(
     py: Python<'_>,
@@ -330,6 +330,7 @@ pub(crate) fn register_controller(
     describe: String,
     fingerprint: Option<Py<PyAny>>,
     team: bool,
+    replace: bool,
 ) -> PyResult<()> {
     if !factory.is_callable() {
         return Err(ConfigError::new_err(format!(
@@ -380,7 +381,13 @@ pub(crate) fn register_controller(
         }),
         None => law,
     };
-    control::register(Arc::new(law)).map_err(|e| config_err(py, e))?;
+    let law = Arc::new(law);
+    if replace {
+        control::register_replacing(law)
+    } else {
+        control::register(law)
+    }
+    .map_err(|e| config_err(py, e))?;
     py_law_errors()
         .lock()
         .unwrap_or_else(|e| e.into_inner())

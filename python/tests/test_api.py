@@ -512,3 +512,42 @@ def test_config_errors_name_the_set_entry_and_the_key(in_tmp):
     with pytest.raises(shepherd.ConfigError) as e:
         shepherd.load(set={"scenario.n_sheep": 0})
     assert e.value.key == "scenario.n_sheep"
+
+
+def test_a_law_registered_again_with_replace_takes_the_name():
+    # A notebook cell run twice: the second registration replaces the first only when asked.
+    shepherd.register_controller("cell_law", law=lambda x_T, y, w_T, xdot_T: [0.0, 0.0])
+    with pytest.raises(shepherd.ConfigError, match="already registered"):
+        shepherd.register_controller("cell_law", law=lambda x_T, y, w_T, xdot_T: [1.0, 0.0])
+    still = shepherd.load(set={"controller.law": "cell_law", "run.t_max": 1.0}).run(states=True)
+    shepherd.register_controller("cell_law", law=lambda x_T, y, w_T, xdot_T: [1.0, 0.0],
+                                 replace=True)
+    moved = shepherd.load(set={"controller.law": "cell_law", "run.t_max": 1.0}).run(states=True)
+    # The first law stands still, the second moves the shepherd along x at speed 1.
+    assert np.allclose(still.shepherd[-1], still.shepherd[0])
+    assert moved.shepherd[-1][0] - moved.shepherd[0][0] == pytest.approx(1.0, rel=1e-6)
+    with pytest.raises(shepherd.ConfigError, match="built-in controller and cannot be replaced"):
+        shepherd.register_controller("lyapunov", law=lambda x_T, y, w_T, xdot_T: [0.0, 0.0],
+                                     replace=True)
+
+
+def test_a_run_and_a_sweep_as_pandas_frames(in_tmp, monkeypatch):
+    pd = pytest.importorskip("pandas")
+    run = shepherd.load(set={"run.t_max": 2.0}).run(states=True)
+    df = run.to_pandas()
+    assert list(df.columns)[:6] == ["t", "V", "target_distance", "tracking_error",
+                                    "min_pair_distance", "sliding"]
+    assert len(df) == len(run.t) and np.array_equal(df["shepherd_x"].to_numpy(), run.shepherd[:, 0])
+    assert isinstance(df, pd.DataFrame)
+    # Without pandas: an ImportError that says what to install.
+    import builtins
+    real = builtins.__import__
+
+    def no_pandas(name, *a, **k):
+        if name == "pandas":
+            raise ImportError("no pandas here")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_pandas)
+    with pytest.raises(ImportError, match=r"pip install 'shepherding\[pandas\]'"):
+        run.to_pandas()

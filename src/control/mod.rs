@@ -588,6 +588,17 @@ fn is_law_name(s: &str) -> bool {
 /// A name already registered is refused (a law cannot be replaced while experiments may hold
 /// it), as is a name that is not letters, digits, `_` and `-`, or a parameter named `law`.
 pub fn register(law: Arc<dyn ControlLaw>) -> Result<(), ConfigError> {
+    register_as(law, false)
+}
+
+/// [`register`], replacing a law of the same name that a program registered (a notebook cell
+/// run again); the crate's own laws cannot be replaced. Experiments already loaded keep the
+/// law they were loaded with; a study started afterwards records the new law's version.
+pub fn register_replacing(law: Arc<dyn ControlLaw>) -> Result<(), ConfigError> {
+    register_as(law, true)
+}
+
+fn register_as(law: Arc<dyn ControlLaw>, replace: bool) -> Result<(), ConfigError> {
     let name = law.name().to_string();
     if !is_law_name(&name) {
         return Err(ConfigError::new(format!(
@@ -606,13 +617,26 @@ pub fn register(law: Arc<dyn ControlLaw>) -> Result<(), ConfigError> {
         p.check(p.default)?;
     }
     let mut laws = registry().write().unwrap_or_else(|e| e.into_inner());
-    if laws.iter().any(|l| l.name() == name) {
-        return Err(ConfigError::new(format!(
-            "a controller named \"{name}\" is already registered"
-        )));
+    match laws.iter().position(|l| l.name() == name) {
+        Some(_) if replace && builtin().iter().any(|b| b.name() == name) => {
+            Err(ConfigError::new(format!(
+                "\"{name}\" is a built-in controller and cannot be replaced; register yours \
+                 under another name"
+            )))
+        }
+        Some(at) if replace => {
+            laws[at] = law;
+            Ok(())
+        }
+        Some(_) => Err(ConfigError::new(format!(
+            "a controller named \"{name}\" is already registered (to replace it: replace=True \
+             in Python, register_replacing in Rust)"
+        ))),
+        None => {
+            laws.push(law);
+            Ok(())
+        }
     }
-    laws.push(law);
-    Ok(())
 }
 
 /// The law registered as `name`.
