@@ -1172,3 +1172,39 @@ fn sweep_and_threshold_print_their_result_tables_when_they_finish() {
     let shown: Vec<&str> = row.split_whitespace().collect();
     assert_eq!(&shown[..5], &f[..5], "{row} against {q}");
 }
+
+#[test]
+fn completions_and_the_man_page_come_from_the_command_lines_definitions() {
+    let dir = tempfile::tempdir().unwrap();
+    for shell in ["bash", "zsh", "fish"] {
+        let out = shepherd(dir.path(), &["completions", shell]);
+        assert!(out.status.success(), "{shell}");
+        let text = String::from_utf8_lossy(&out.stdout);
+        // Every subcommand and a flag of one are offered.
+        for word in ["sweep", "threshold", "compare", "--record-failures"] {
+            assert!(text.contains(word), "{shell} completions lack {word}");
+        }
+    }
+    if Command::new("bash").arg("--version").output().is_ok() {
+        // The bash script is valid bash.
+        let script = dir.path().join("c.bash");
+        std::fs::write(
+            &script,
+            shepherd(dir.path(), &["completions", "bash"]).stdout,
+        )
+        .unwrap();
+        let ok = Command::new("bash")
+            .arg("-n")
+            .arg(&script)
+            .status()
+            .unwrap();
+        assert!(ok.success());
+    }
+    let man = shepherd(dir.path(), &["man"]);
+    assert!(man.status.success());
+    let text = String::from_utf8_lossy(&man.stdout);
+    assert!(
+        text.contains(".TH shepherd 1") && text.contains("sweep"),
+        "{text}"
+    );
+}

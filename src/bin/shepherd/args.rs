@@ -159,6 +159,18 @@ pub enum Command {
     /// (a coarse scan, then bisection of every flip); resumable.
     #[command(allow_negative_numbers = true)]
     Threshold(ThresholdArgs),
+    /// Print a shell's completion script for shepherd (bash, zsh, fish, elvish, powershell):
+    /// `shepherd completions bash > ~/.local/share/bash-completion/completions/shepherd`.
+    Completions(CompletionsArgs),
+    /// Print shepherd's man page (roff): `shepherd man > ~/.local/share/man/man1/shepherd.1`.
+    Man,
+}
+
+#[derive(Args)]
+pub struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
 }
 
 #[derive(Args)]

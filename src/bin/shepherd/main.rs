@@ -436,6 +436,17 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
     Ok(0)
 }
 
+/// Writes `bytes` to stdout; a reader that stops early (`| head`) is not an error.
+fn print_bytes(bytes: &[u8], what: &str) -> Result<u8, Error> {
+    use std::io::Write as _;
+    match std::io::stdout().write_all(bytes) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(ConfigError::new(format!("cannot write {what}: {e}")).into())
+        }
+        _ => Ok(0),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
@@ -460,6 +471,21 @@ fn main() -> ExitCode {
         Command::Claims(a) => claims(a),
         Command::Compare(a) => compare(a),
         Command::Threshold(a) => threshold(a),
+        Command::Completions(a) => {
+            use clap::CommandFactory as _;
+            // Made in memory first: clap_complete panics on a closed pipe (`| head`).
+            let mut text = Vec::new();
+            clap_complete::generate(a.shell, &mut args::Cli::command(), "shepherd", &mut text);
+            print_bytes(&text, "the completion script")
+        }
+        Command::Man => {
+            use clap::CommandFactory as _;
+            let mut text = Vec::new();
+            clap_mangen::Man::new(args::Cli::command())
+                .render(&mut text)
+                .map_err(|e| Error::from(ConfigError::new(format!("the man page: {e}"))))
+                .and_then(|_| print_bytes(&text, "the man page"))
+        }
     };
     match result {
         Ok(code) => ExitCode::from(code),
