@@ -1208,3 +1208,61 @@ fn completions_and_the_man_page_come_from_the_command_lines_definitions() {
         "{text}"
     );
 }
+
+#[test]
+fn a_starter_file_runs_without_warnings_and_sweeps_over_a_key_it_leaves_commented() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = shepherd(d, &["new", "mine"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(d.join("mine.toml")).unwrap();
+    // Named after NAME, short of values: only the starter's keys are set.
+    assert!(
+        text.contains("name = \"mine\"") && text.contains("# K1 = 1.5"),
+        "{text}"
+    );
+    let set: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('[') && l.contains(" = "))
+        .collect();
+    assert_eq!(set.len(), 6, "{set:?}");
+    let run = shepherd(d, &["run", "mine.toml", "--t-max", "1", "--json"]);
+    assert!(run.status.success());
+    assert!(
+        String::from_utf8_lossy(&run.stderr).trim().is_empty(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(d.join("recordings/mine.csv").exists());
+    let sweep = shepherd(
+        d,
+        &[
+            "sweep",
+            "mine.toml",
+            "--set",
+            "sweep.vary={\"model.K1\"=[1.5,2]}",
+            "--set",
+            "sweep.seeds=[1,1]",
+            "--set",
+            "run.t_max=2",
+            "--set",
+            "sweep.controllers=[\"lyapunov\"]",
+        ],
+    );
+    assert!(
+        sweep.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sweep.stderr)
+    );
+    // A second `new` of the same name is refused; --force overwrites.
+    let again = shepherd(d, &["new", "mine"]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("exists"));
+    assert!(shepherd(d, &["new", "mine", "--force"]).status.success());
+    let bad = shepherd(d, &["new", "a b"]);
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -572,6 +572,58 @@ pub fn reference() -> String {
     s
 }
 
+/// The keys a starter file sets (`shepherd new`): what one usually changes first. Every other
+/// key is in the file commented out at its default, so that a sweep may vary it.
+const STARTER_KEYS: [&str; 6] = [
+    "name",
+    "controller.law",
+    "scenario.n_sheep",
+    "scenario.seed",
+    "integrator.method",
+    "run.t_max",
+];
+
+/// A starter experiment file named `name`: the defaults (Section V of the paper) under the
+/// `auto` method, [`STARTER_KEYS`] set and every other key shown commented out with its
+/// default and meaning. It loads without a warning, and a sweep may vary any key it leaves
+/// commented.
+pub fn starter(name: &str) -> Result<String, ConfigError> {
+    let mut spec = ExperimentSpec {
+        name: Some(name.to_string()),
+        ..ExperimentSpec::default()
+    };
+    spec.integrator.method = MethodChoice::Auto;
+    let exp = Experiment::resolve(spec, name, std::path::Path::new("."))?;
+    let full = render(&exp);
+    let mut s = format!(
+        "# {name}: a shepherd experiment, started by `shepherd new {name}`. The keys one usually\n\
+         # changes first are set; every other key is shown commented out at its default (the\n\
+         # paper's Section V): remove the `#` to change it. `shepherd config {name}.toml` prints\n\
+         # the whole experiment, resolved. Equation labels refer to Deng, Li, Ogura, Wakamiya,\n\
+         # \"Collision-free shepherding\".\n"
+    );
+    let mut section = String::new();
+    for line in full.lines().skip_while(|l| l.starts_with('#')) {
+        if let Some(rest) = line.strip_prefix('[') {
+            section = rest.split(']').next().unwrap_or_default().to_string();
+            let _ = writeln!(s, "{line}");
+            continue;
+        }
+        let key = line.split(" = ").next().unwrap_or_default();
+        let path = if section.is_empty() {
+            key.to_string()
+        } else {
+            format!("{section}.{key}")
+        };
+        if line.is_empty() || line.starts_with('#') || STARTER_KEYS.contains(&path.as_str()) {
+            let _ = writeln!(s, "{line}");
+        } else {
+            let _ = writeln!(s, "# {line}");
+        }
+    }
+    Ok(s)
+}
+
 /// The experiment as a commented TOML file that loads back to the same experiment: every key
 /// with its value and meaning; derived values and keys that do not apply commented out.
 pub fn render(exp: &Experiment) -> String {

@@ -137,7 +137,8 @@ pub enum Command {
     /// Print the Theorem 1 and controllability verdicts; exit 1 if Theorem 1's condition fails.
     #[command(allow_negative_numbers = true)]
     Check(ExperimentArgs),
-    /// Print the fully resolved experiment (or sweep) as commented TOML, to start a new one from.
+    /// Print the fully resolved experiment (or sweep) as commented TOML: the full reference of
+    /// every key and value (`shepherd new NAME` writes a short starter instead).
     #[command(allow_negative_numbers = true)]
     Config(ConfigArgs),
     /// Regenerate a figure of the paper (fig1: trajectories of the four panels, recorded).
@@ -159,11 +160,26 @@ pub enum Command {
     /// (a coarse scan, then bisection of every flip); resumable.
     #[command(allow_negative_numbers = true)]
     Threshold(ThresholdArgs),
+    /// Write a short starter experiment NAME.toml: the keys one usually changes, every other
+    /// key commented out at its default (`shepherd config` prints the full reference).
+    New(NewArgs),
     /// Print a shell's completion script for shepherd (bash, zsh, fish, elvish, powershell):
     /// `shepherd completions bash > ~/.local/share/bash-completion/completions/shepherd`.
     Completions(CompletionsArgs),
     /// Print shepherd's man page (roff): `shepherd man > ~/.local/share/man/man1/shepherd.1`.
     Man,
+}
+
+#[derive(Args)]
+pub struct NewArgs {
+    /// The experiment's name: the file NAME.toml and its outputs NAME.*.
+    pub name: String,
+    /// The folder to write NAME.toml into.
+    #[arg(long, default_value = ".")]
+    pub dir: std::path::PathBuf,
+    /// Overwrite NAME.toml if it exists.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args)]

@@ -128,7 +128,32 @@ fn config(a: &args::ConfigArgs) -> Result<u8, Error> {
         out!("{}", shepherd::config::keys::reference().trim_end());
         return Ok(0);
     }
-    out!("{}", load(&a.exp, true)?.to_commented_toml().trim_end());
+    // The full reference, and it says so: a user who wants a short file is pointed to `new`.
+    out!(
+        "# The full reference: every key with its value. `shepherd new NAME` writes a short \
+         starter instead.\n{}",
+        load(&a.exp, true)?.to_commented_toml().trim_end()
+    );
+    Ok(0)
+}
+
+fn new_experiment(a: &args::NewArgs) -> Result<u8, Error> {
+    let text = shepherd::config::keys::starter(&a.name)?;
+    shepherd::record::check_dir(&a.dir)?;
+    let path = a.dir.join(format!("{}.toml", a.name));
+    if path.exists() && !a.force {
+        return Err(ConfigError::new(format!(
+            "{} exists; give another name, or --force to overwrite it",
+            path.display()
+        ))
+        .into());
+    }
+    shepherd::record::write_atomic(&path, text.as_bytes())?;
+    out!(
+        "wrote {}: run it with `shepherd run {}`",
+        path.display(),
+        path.display()
+    );
     Ok(0)
 }
 
@@ -471,6 +496,7 @@ fn main() -> ExitCode {
         Command::Claims(a) => claims(a),
         Command::Compare(a) => compare(a),
         Command::Threshold(a) => threshold(a),
+        Command::New(a) => new_experiment(a),
         Command::Completions(a) => {
             use clap::CommandFactory as _;
             // Made in memory first: clap_complete panics on a closed pipe (`| head`).
