@@ -195,7 +195,7 @@ fn a_sweep_plot_has_the_expected_size_and_bad_sweeps_exit_2() {
     assert_eq!(png_size(&dir.path().join("small.png")), (900, 600));
     let (w, h) = png_size(&dir.path().join("small-boxes.png"));
     assert!(
-        w > 1000 && h >= 110 + 24 * 4,
+        w > 1000 && h >= 110 + 32 * 4 && 3 * h >= w / 2,
         "two panels, a row per group: {w}×{h}"
     );
     for (args, needle) in [

@@ -346,5 +346,8 @@ pub fn boxplots(stem: &Path, plots: &[BoxPlot]) -> Result<Vec<PathBuf>, FileErro
         .max()
         .unwrap_or(4) as u32;
     let w = 560 + 7 * label;
-    both(stem, (w * n, 110 + 24 * rows), &SideBySide(plots))
+    // Rows tall enough to read a box and its whiskers, and a panel at least a third as tall
+    // as it is wide: two panels of a few rows were a strip (1484 × 206 for four rows).
+    let h = (110 + 32 * rows).max(w / 3 + 60);
+    both(stem, (w * n, h), &SideBySide(plots))
 }
