@@ -455,6 +455,18 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
     eprintln!("{}", opts.banner(&exp, ensemble.jobs)?);
     let c = compare::compare(&exp, &opts, &ensemble)?;
     out!("{}", compare::table(&c).trim_end());
+    // A window cut short (--t-max) is compared, and recommended for, only as far as it goes.
+    if let Ok(own) = shepherd::config::Experiment::load(a.exp.experiment.as_deref(), &[]) {
+        if exp.t_max < own.t_max {
+            out!(
+                "note: compared over t ∈ [0, {}], shorter than the experiment's own span (t_max = \
+                 {}): the errors and the recommendation are for that window; a longer run can \
+                 favour another cell",
+                shepherd::error::Num(exp.t_max),
+                shepherd::error::Num(own.t_max)
+            );
+        }
+    }
     for f in &c.files {
         out!("wrote {}", f.display());
     }

@@ -599,6 +599,22 @@ fn table_cells(c: &Comparison, s: &mut String) {
             format!("{lo}–{hi}")
         }
     );
+    // The columns in words, for a reader who has not read the guide.
+    let _ = writeln!(
+        s,
+        "err {}: the {} against the reference; |Δx_T|max: the largest error of the target's \
+         position; Δt_end: the end time's difference from the reference's; RHS evals, steps, \
+         rejected: the solver's counts{}; min dist: the smallest distance between two sheep; \
+         V↑ sl/raw: sample intervals in which V rose while sliding / off the surface; stop: why \
+         the runs ended; ≈ref: within 10× of the reference's own error",
+        c.norm.as_str(),
+        norm_label(c.norm),
+        if c.seeds.len() > 1 {
+            " (medians over the placements)"
+        } else {
+            ""
+        }
+    );
 }
 
 /// The slopes, or the sentence that says why there is none.
