@@ -1266,3 +1266,22 @@ fn a_starter_file_runs_without_warnings_and_sweeps_over_a_key_it_leaves_commente
     let bad = shepherd(d, &["new", "a b"]);
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn compare_explains_its_columns_and_says_when_its_window_is_cut_short() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "compare", "--integrators", "dopri5", "--tol", "1e-5", "--no-rrd", "--repeats", "1",
+    ];
+    let short = shepherd(dir.path(), &[&args[..], &["--t-max", "2", "--out", "a"]].concat());
+    assert!(short.status.success(), "{}", String::from_utf8_lossy(&short.stderr));
+    let text = String::from_utf8_lossy(&short.stdout);
+    assert!(text.contains("V↑ sl/raw: sample intervals in which V rose"), "{text}");
+    assert!(text.contains("min dist: the smallest distance between two sheep"), "{text}");
+    assert!(text.contains("note: compared over t ∈ [0, 2], shorter than the experiment's own span (t_max = 200)"), "{text}");
+    // A file whose own span is the window compared: no note.
+    std::fs::write(dir.path().join("short.toml"), "[run]\nt_max = 2.0\n").unwrap();
+    let whole = shepherd(dir.path(), &[&args[..], &["short.toml", "--out", "b"]].concat());
+    assert!(whole.status.success(), "{}", String::from_utf8_lossy(&whole.stderr));
+    assert!(!String::from_utf8_lossy(&whole.stdout).contains("note: compared over"));
+}
