@@ -85,6 +85,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 mcap: true,
                 viewer: None,
                 force: true,
+                ..Default::default()
             },
             dir: Some(out.clone()),
             ..RunRequest::default()

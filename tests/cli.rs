@@ -1271,17 +1271,92 @@ fn a_starter_file_runs_without_warnings_and_sweeps_over_a_key_it_leaves_commente
 fn compare_explains_its_columns_and_says_when_its_window_is_cut_short() {
     let dir = tempfile::tempdir().unwrap();
     let args = [
-        "compare", "--integrators", "dopri5", "--tol", "1e-5", "--no-rrd", "--repeats", "1",
+        "compare",
+        "--integrators",
+        "dopri5",
+        "--tol",
+        "1e-5",
+        "--no-rrd",
+        "--repeats",
+        "1",
     ];
-    let short = shepherd(dir.path(), &[&args[..], &["--t-max", "2", "--out", "a"]].concat());
-    assert!(short.status.success(), "{}", String::from_utf8_lossy(&short.stderr));
+    let short = shepherd(
+        dir.path(),
+        &[&args[..], &["--t-max", "2", "--out", "a"]].concat(),
+    );
+    assert!(
+        short.status.success(),
+        "{}",
+        String::from_utf8_lossy(&short.stderr)
+    );
     let text = String::from_utf8_lossy(&short.stdout);
-    assert!(text.contains("V↑ sl/raw: sample intervals in which V rose"), "{text}");
-    assert!(text.contains("min dist: the smallest distance between two sheep"), "{text}");
-    assert!(text.contains("note: compared over t ∈ [0, 2], shorter than the experiment's own span (t_max = 200)"), "{text}");
+    assert!(
+        text.contains("V↑ sl/raw: sample intervals in which V rose"),
+        "{text}"
+    );
+    assert!(
+        text.contains("min dist: the smallest distance between two sheep"),
+        "{text}"
+    );
+    assert!(
+        text.contains(
+            "note: compared over t ∈ [0, 2], shorter than the experiment's own span (t_max = 200)"
+        ),
+        "{text}"
+    );
     // A file whose own span is the window compared: no note.
     std::fs::write(dir.path().join("short.toml"), "[run]\nt_max = 2.0\n").unwrap();
-    let whole = shepherd(dir.path(), &[&args[..], &["short.toml", "--out", "b"]].concat());
-    assert!(whole.status.success(), "{}", String::from_utf8_lossy(&whole.stderr));
+    let whole = shepherd(
+        dir.path(),
+        &[&args[..], &["short.toml", "--out", "b"]].concat(),
+    );
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
     assert!(!String::from_utf8_lossy(&whole.stdout).contains("note: compared over"));
+}
+
+#[test]
+fn the_csv_holds_every_sheep_when_asked_and_keeps_its_columns_otherwise() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |extra: &[&str], name: &str| {
+        let mut args = vec![
+            "run",
+            "--sheep",
+            "4",
+            "--t-max",
+            "0.5",
+            "--no-rrd",
+            "--no-mcap",
+        ];
+        args.extend_from_slice(extra);
+        let name = format!("name=\"{name}\"");
+        args.extend_from_slice(&["--set", &name, "-q"]);
+        assert!(shepherd(d, &args).status.success());
+    };
+    run(&[], "plain");
+    run(&["--set", "output.csv_sheep=true"], "herd");
+    let plain = std::fs::read_to_string(d.join("recordings/plain.csv")).unwrap();
+    let herd = std::fs::read_to_string(d.join("recordings/herd.csv")).unwrap();
+    let header: Vec<&str> = herd.lines().next().unwrap().split(',').collect();
+    let plain_header = plain.lines().next().unwrap();
+    assert!(!plain_header.contains("sheep_"), "{plain_header}");
+    // The same columns first, then a pair per sheep; the target's pair is its sheep's.
+    assert_eq!(header[..header.len() - 8].join(","), plain_header);
+    assert_eq!(
+        &header[header.len() - 8..header.len() - 6],
+        &["sheep_0_x", "sheep_0_y"]
+    );
+    for (a, b) in plain.lines().zip(herd.lines()).skip(1) {
+        let f: Vec<&str> = b.split(',').collect();
+        assert!(b.starts_with(a), "the shared columns agree");
+        let at = |c: &str| f[header.iter().position(|h| *h == c).unwrap()];
+        assert_eq!(
+            (at("target_x"), at("target_y")),
+            (at("sheep_0_x"), at("sheep_0_y"))
+        );
+    }
 }

@@ -108,6 +108,7 @@ impl PyExperiment {
             mcap,
             viewer: None,
             force,
+            csv_sheep: exp.csv_sheep,
         };
         let ctrl = given.clone().map(|c| c as Arc<dyn Controller>);
         let progress = progress_mode(progress)?;

@@ -278,6 +278,10 @@ pub const KEYS: &[Key] = &[
     key("output.csv", "write <dir>/<name>.csv (one row per sample)"),
     key("output.rrd", "write <dir>/<name>.rrd (Rerun)"),
     key("output.mcap", "write <dir>/<name>.mcap (Foxglove)"),
+    key(
+        "output.csv_sheep",
+        "the CSV holds every sheep's position too (sheep_i_x, sheep_i_y; default false)",
+    ),
     key("sweep.n_sheep", "swarm sizes (default: scenario.n_sheep)"),
     key("sweep.controllers", "laws, each run on every size and seed"),
     key("sweep.seeds", "[first, last] placement seeds, inclusive"),
@@ -733,6 +737,7 @@ mod tests {
         s.scenario.targets = Some(vec![0]);
         s.scenario.target_starts = Some(vec![[1.0, 1.0]]);
         s.scenario.goals = Some(vec![[0.0, 0.0]]);
+        s.output.csv_sheep = true;
         s.integrator.max_steps = Some(1);
         s.integrator.force = true;
         s.run.max_wall = Some(1.0);

@@ -139,6 +139,8 @@ pub struct Experiment {
     pub out_dir: PathBuf,
     /// Write the CSV time series.
     pub write_csv: bool,
+    /// The CSV holds every sheep's position (`output.csv_sheep`).
+    pub csv_sheep: bool,
     /// Write the Rerun recording.
     pub write_rrd: bool,
     /// Write the MCAP recording.
@@ -308,6 +310,7 @@ impl Experiment {
             collision_distance: non_negative("run.collision_distance", r.collision_distance)?,
             out_dir: spec.output.dir.clone(),
             write_csv: spec.output.csv,
+            csv_sheep: spec.output.csv_sheep,
             write_rrd: spec.output.rrd,
             write_mcap: spec.output.mcap,
             warnings: Vec::new(),

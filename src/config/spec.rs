@@ -422,6 +422,10 @@ pub struct OutputSpec {
     pub rrd: bool,
     /// Write `<dir>/<name>.mcap`.
     pub mcap: bool,
+    /// The CSV holds every sheep's position too (`sheep_i_x`, `sheep_i_y`); off: not written,
+    /// so that files of experiments without it keep their bytes.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub csv_sheep: bool,
 }
 
 impl Default for OutputSpec {
@@ -431,6 +435,7 @@ impl Default for OutputSpec {
             csv: true,
             rrd: true,
             mcap: true,
+            csv_sheep: false,
         }
     }
 }

@@ -26,6 +26,8 @@ pub struct CsvRecorder {
     /// The row being written (its lists refilled per sample).
     row: Row,
     line: String,
+    /// Every sheep's position as well (`output.csv_sheep`).
+    sheep: bool,
 }
 
 impl std::fmt::Debug for CsvRecorder {
@@ -55,6 +57,8 @@ struct Row {
     sliding_margin: Option<f64>,
     step_size: f64,
     rhs_evals: u64,
+    /// Every sheep's position, when the file holds them.
+    sheep: Vec<[f64; 2]>,
 }
 
 impl Row {
@@ -74,6 +78,7 @@ impl Row {
             sliding_margin: None,
             step_size: 0.0,
             rhs_evals: 0,
+            sheep: Vec::new(),
         }
     }
 }
@@ -87,7 +92,7 @@ fn mode_name(m: Mode) -> Field {
 
 /// The file's columns for `m` shepherds and `k` targets (docs/guide/recordings.md lists them):
 /// one's, as a one-shepherd run always had them, or a team's.
-fn table(m: usize, k: usize) -> Table<'static, Row> {
+fn table(m: usize, k: usize, sheep: Option<usize>) -> Table<'static, Row> {
     let mut t = Table::new()
         .column("t", |r: &Row| Field::Num(r.t))
         .column("kind", |r: &Row| {
@@ -128,7 +133,8 @@ fn table(m: usize, k: usize) -> Table<'static, Row> {
                 });
         }
     }
-    t.column("V", |r: &Row| Field::Num(r.v))
+    let t = t
+        .column("V", |r: &Row| Field::Num(r.v))
         .column("target_distance", |r: &Row| Field::Num(r.target_distance))
         .column("tracking_error", |r: &Row| Field::Num(r.tracking_error))
         .column("min_pair_distance", |r: &Row| {
@@ -138,8 +144,19 @@ fn table(m: usize, k: usize) -> Table<'static, Row> {
         .column("sliding_margin", |r: &Row| {
             Field::num_or_empty(r.sliding_margin)
         })
-        .column("step_size", |r: &Row| Field::Num(r.step_size))
-        .column("rhs_evals", |r: &Row| Field::Int(r.rhs_evals))
+        .column("step_size", |r: &Row| Field::Num(r.step_size));
+    let mut t = t.column("rhs_evals", |r: &Row| Field::Int(r.rhs_evals));
+    // Every sheep last, where asked for (`output.csv_sheep`).
+    for i in 0..sheep.unwrap_or(0) {
+        t = t
+            .column(format!("sheep_{i}_x"), move |r: &Row| {
+                Field::Num(r.sheep[i][0])
+            })
+            .column(format!("sheep_{i}_y"), move |r: &Row| {
+                Field::Num(r.sheep[i][1])
+            });
+    }
+    t
 }
 
 fn io(path: &Path, e: std::io::Error) -> ObserveError {
@@ -154,9 +171,10 @@ impl CsvRecorder {
             path: path.into(),
             claimed: None,
             out: None,
-            table: table(1, 1),
+            table: table(1, 1, None),
             row: Row::empty(),
             line: String::new(),
+            sheep: false,
         }
     }
 
@@ -166,10 +184,17 @@ impl CsvRecorder {
             path: partial.path().to_path_buf(),
             claimed: Some((partial, file)),
             out: None,
-            table: table(1, 1),
+            table: table(1, 1, None),
             row: Row::empty(),
             line: String::new(),
+            sheep: false,
         }
+    }
+
+    /// The file holds every sheep's position too (`sheep_i_x`, `sheep_i_y`, last).
+    pub fn with_sheep(mut self, sheep: bool) -> Self {
+        self.sheep = sheep;
+        self
     }
 
     /// Where the finished file goes.
@@ -180,7 +205,11 @@ impl CsvRecorder {
 
 impl Observer for CsvRecorder {
     fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
-        self.table = table(meta.n_shepherds, meta.targets.len());
+        self.table = table(
+            meta.n_shepherds,
+            meta.targets.len(),
+            self.sheep.then_some(meta.n_sheep),
+        );
         let (partial, f) = match self.claimed.take() {
             Some(c) => c,
             None => Partial::create(&self.path, true)?,
@@ -208,6 +237,11 @@ impl Observer for CsvRecorder {
         r.shepherds.clear();
         r.shepherds
             .extend((0..s.layout.m).map(|j| s.layout.shepherd_at(s.state, j)));
+        if self.sheep {
+            r.sheep.clear();
+            r.sheep
+                .extend((0..s.layout.n).map(|i| s.layout.sheep(s.state, i)));
+        }
         r.v = s.v;
         r.target_distance = s.target_distance;
         r.tracking_error = s.tracking_error;

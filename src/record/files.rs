@@ -24,6 +24,8 @@ pub struct Outputs {
     pub viewer: Option<String>,
     /// Overwrite existing files instead of choosing a fresh stem.
     pub force: bool,
+    /// The CSV holds every sheep's position (`output.csv_sheep`).
+    pub csv_sheep: bool,
 }
 
 /// Paths of the files a run writes.
@@ -83,7 +85,9 @@ pub fn recorders(
     };
     if let Some((p, f)) = take("csv") {
         files.csv = Some(p.path().to_path_buf());
-        observers.push(Box::new(CsvRecorder::claimed(p, f)));
+        observers.push(Box::new(
+            CsvRecorder::claimed(p, f).with_sheep(outputs.csv_sheep),
+        ));
     }
     let rrd = take("rrd");
     if rrd.is_some() || outputs.viewer.is_some() {

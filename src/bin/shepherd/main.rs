@@ -74,6 +74,7 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
         mcap: exp.write_mcap && !a.no_mcap,
         viewer: a.viewer.clone(),
         force: a.force,
+        csv_sheep: exp.csv_sheep,
     };
     if !a.json {
         report::run_header(&exp, &conditions);
@@ -172,6 +173,7 @@ fn figure(a: &args::FigureArgs) -> Result<u8, Error> {
         mcap: !a.no_record,
         viewer: None,
         force: a.force,
+        csv_sheep: false,
     };
     shepherd::record::check_dir(&a.out)?;
     eprintln!("shepherd figure fig1: running 4 panels …");

@@ -454,6 +454,7 @@ pub fn record_failures_in(
                 mcap: true,
                 viewer: None,
                 force: true,
+                csv_sheep: false,
             };
             let RunResult { summary, files, .. } = run_experiment(
                 exp,
