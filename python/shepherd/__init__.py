@@ -57,6 +57,7 @@ __all__ = [
     "compare",
     "controllers",
     "load",
+    "read",
     "register_controller",
     "sweep",
 ]
@@ -295,6 +296,79 @@ def _progress_every(progress: Union[bool, float, None]) -> Optional[float]:
         raise ConfigError(
             f"progress: {progress!r} is not True, False or a number of seconds"
         ) from None
+
+
+def read(path: PathLike) -> Run:
+    """A run's saved CSV (``<name>.csv``) back as a :class:`Run`, the arrays as the run gave
+    them (the CSV writes every float in its shortest exact form, so they are the same bits).
+
+    What a CSV holds: ``t``, ``V``, ``target_distance``, ``tracking_error``,
+    ``min_pair_distance``, ``sliding`` (the first shepherd's mode), ``target``/``targets`` and
+    ``shepherd``/``shepherds``, and ``sheep`` only if the run wrote them
+    (``output.csv_sheep = true``; else ``None``). Its ``summary`` has what the rows tell
+    (``t_end``, ``samples``, ``steps_accepted``, ``rhs_evals``, ``min_pair_distance``,
+    ``x_T_norm_final``), not what only the run knew (the stop reason, the events, the
+    experiment): those are in ``shepherd run --json`` and in the ``.rrd``/``.mcap``, which
+    this does not read yet (open them in Rerun or Foxglove). A file that is not a shepherd CSV
+    is a :class:`ConfigError` naming what is missing.
+    """
+    import csv as _csv_module
+
+    name = _os.fspath(path)
+    if not name.endswith(".csv"):
+        raise ConfigError(f"{name}: shepherd.read reads a run's CSV; .rrd and .mcap: open them "
+                          "in Rerun or Foxglove")
+    try:
+        with open(name, newline="") as f:
+            rows = list(_csv_module.reader(f))
+    except OSError as e:
+        raise OutputError(f"cannot read {name}: {e.strerror}") from None
+    if not rows:
+        raise ConfigError(f"{name}: empty, not a shepherd CSV")
+    header, body = rows[0], rows[1:]
+    col = {c: i for i, c in enumerate(header)}
+    need = ["t", "V", "target_distance", "tracking_error", "min_pair_distance", "step", "rhs_evals"]
+    missing = [c for c in need if c not in col]
+    if missing:
+        raise ConfigError(f"{name}: not a shepherd CSV (no column {', '.join(missing)})")
+
+    def numbers(c: str) -> np.ndarray:
+        return np.array([float(r[col[c]]) for r in body], dtype=np.float64)
+
+    def pairs(prefix: str) -> Optional[np.ndarray]:
+        """(S, k, 2) from the columns <prefix>_0_x, <prefix>_0_y, …; None if there are none."""
+        k = 0
+        while f"{prefix}_{k}_x" in col:
+            k += 1
+        if k == 0:
+            return None
+        return np.stack([np.stack([numbers(f"{prefix}_{i}_x"), numbers(f"{prefix}_{i}_y")], axis=1)
+                         for i in range(k)], axis=1)
+
+    targets = pairs("target")
+    if targets is None:
+        targets = np.stack([numbers("target_x"), numbers("target_y")], axis=1)[:, None, :]
+    shepherds = pairs("shepherd")
+    if shepherds is None:
+        shepherds = np.stack([numbers("shepherd_x"), numbers("shepherd_y")], axis=1)[:, None, :]
+    mode = "mode" if "mode" in col else "shepherd_0_mode"
+    sheep = pairs("sheep")
+    t = numbers("t")
+    summary: Dict[str, Any] = {
+        "t_end": float(t[-1]) if len(t) else 0.0,
+        "samples": len(body),
+        "steps_accepted": int(body[-1][col["step"]]) if body else 0,
+        "rhs_evals": int(body[-1][col["rhs_evals"]]) if body else 0,
+        "min_pair_distance": float(numbers("min_pair_distance").min()) if body else float("nan"),
+        "x_T_norm_final": float(numbers("target_distance")[-1]) if body else float("nan"),
+    }
+    return Run(
+        summary=summary, t=t, V=numbers("V"), target_distance=numbers("target_distance"),
+        tracking_error=numbers("tracking_error"), min_pair_distance=numbers("min_pair_distance"),
+        sliding=np.array([r[col[mode]] == "sliding" for r in body], dtype=bool),
+        sheep=sheep, target=targets[:, 0, :], shepherd=shepherds[:, 0, :], targets=targets,
+        shepherds=shepherds, files=[name],
+    )
 
 
 def load(path: Optional[PathLike] = None, set: Optional[Overrides] = None) -> Experiment:

@@ -551,3 +551,24 @@ def test_a_run_and_a_sweep_as_pandas_frames(in_tmp, monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_pandas)
     with pytest.raises(ImportError, match=r"pip install 'shepherding\[pandas\]'"):
         run.to_pandas()
+
+
+def test_a_saved_csv_reads_back_into_the_runs_arrays_bit_for_bit(in_tmp):
+    exp = shepherd.load(set={"run.t_max": 3.0, "scenario.n_sheep": 6, "output.csv_sheep": True})
+    run = exp.run(out=in_tmp, csv=True, states=True)
+    (path,) = [f for f in run.files if f.endswith(".csv")]
+    back = shepherd.read(path)
+    for k in ("t", "V", "target_distance", "tracking_error", "min_pair_distance", "sliding",
+              "target", "shepherd", "sheep"):
+        assert np.array_equal(getattr(back, k), getattr(run, k)), k
+    assert back.summary["t_end"] == run.summary["t_end"]
+    assert back.summary["rhs_evals"] == run.summary["rhs_evals"]
+    # Without the sheep columns the CSV cannot give them.
+    plain = shepherd.load(set={"run.t_max": 1.0}).run(out=in_tmp / "p", csv=True)
+    (p,) = [f for f in plain.files if f.endswith(".csv")]
+    assert shepherd.read(p).sheep is None
+    (in_tmp / "other.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(shepherd.ConfigError, match="not a shepherd CSV"):
+        shepherd.read(in_tmp / "other.csv")
+    with pytest.raises(shepherd.ConfigError, match="open them in Rerun or Foxglove"):
+        shepherd.read(in_tmp / "x.rrd")
