@@ -512,6 +512,8 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             &["sweep", "--seeds", "3"],
             "a sweep takes its seeds from its file",
         ),
+        (&["summary", "afile"], "afile: not a run's CSV"),
+        (&["summary", "."], "not a study folder"),
         // [sweep.adaptive]: each setting out of its range, and adaptive runs only locally.
         (
             &["sweep", "--set", "sweep.adaptive={half_width=0.5}"],
@@ -1359,4 +1361,60 @@ fn the_csv_holds_every_sheep_when_asked_and_keeps_its_columns_otherwise() {
             (at("sheep_0_x"), at("sheep_0_y"))
         );
     }
+}
+
+#[test]
+fn summary_reads_a_study_folder_alone_and_says_whether_it_is_complete() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sweep = shepherd(
+        d,
+        &[
+            "sweep",
+            "--set",
+            "sweep.n_sheep=[4]",
+            "--set",
+            "sweep.seeds=[1,4]",
+            "--set",
+            "run.t_max=20",
+            "--out",
+            "sw",
+            "-q",
+        ],
+    );
+    assert!(sweep.status.success());
+    let printed = String::from_utf8_lossy(&sweep.stdout).to_string();
+    let s = shepherd(d, &["summary", "sw"]);
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let text = String::from_utf8_lossy(&s.stdout).to_string();
+    assert!(
+        text.starts_with("sweep fig2: 8 of 8 runs, complete"),
+        "{text}"
+    );
+    // The same table the sweep printed when it finished.
+    let table = |t: &str| -> Vec<String> {
+        t.lines()
+            .skip_while(|l| !l.starts_with("n_sheep"))
+            .take_while(|l| !l.is_empty())
+            .map(str::to_string)
+            .collect()
+    };
+    assert_eq!(table(&text), table(&printed));
+    // Runs lost from the log: the folder alone says it is partial.
+    let log = d.join("sw/runs.jsonl");
+    let lines: Vec<String> = std::fs::read_to_string(&log)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
+    std::fs::write(&log, lines[..5].join("\n") + "\n").unwrap();
+    let text = String::from_utf8_lossy(&shepherd(d, &["summary", "sw"]).stdout).to_string();
+    assert!(
+        text.starts_with("sweep fig2: 5 of 8 runs, partial"),
+        "{text}"
+    );
+    assert!(
+        text.contains("complete"),
+        "the partial table has its complete column: {text}"
+    );
 }

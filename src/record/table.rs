@@ -209,6 +209,44 @@ pub struct Values {
 }
 
 impl Values {
+    /// A CSV file shepherd wrote, read back for a terminal: numbers as numbers, an empty field
+    /// as empty, anything else as text (RFC 4180 quotes undone). `None` if it has no header.
+    pub fn from_csv(text: &str) -> Option<Values> {
+        fn fields(line: &str) -> Vec<String> {
+            let (mut out, mut cur, mut quoted) = (Vec::new(), String::new(), false);
+            let mut chars = line.chars().peekable();
+            while let Some(c) = chars.next() {
+                match (c, quoted) {
+                    ('"', true) if chars.peek() == Some(&'"') => {
+                        cur.push('"');
+                        chars.next();
+                    }
+                    ('"', _) => quoted = !quoted,
+                    (',', false) => out.push(std::mem::take(&mut cur)),
+                    (c, _) => cur.push(c),
+                }
+            }
+            out.push(cur);
+            out
+        }
+        let mut lines = text.lines();
+        let columns = fields(lines.next()?);
+        let rows = lines
+            .map(|l| {
+                fields(l)
+                    .into_iter()
+                    .map(|f| match f.parse::<f64>() {
+                        _ if f.is_empty() => Field::Empty,
+                        Ok(x) if f.contains(['e', 'E']) && !f.contains("NaN") => Field::Sci(x),
+                        Ok(x) => Field::Num(x),
+                        Err(_) => Field::Text(Cow::Owned(f)),
+                    })
+                    .collect()
+            })
+            .collect();
+        Some(Values { columns, rows })
+    }
+
     /// The `columns` of the table that it has (in the order given), as aligned text for a
     /// terminal: numbers right-aligned and shortened (`0.333`, `1.23e-6`), text left-aligned,
     /// an empty field as `–`.

@@ -37,6 +37,7 @@ pub mod compare;
 pub mod ensemble;
 pub mod figures;
 pub mod stats;
+pub mod summary;
 pub mod sweep;
 pub mod threshold;
 

@@ -160,6 +160,9 @@ pub enum Command {
     /// (a coarse scan, then bisection of every flip); resumable.
     #[command(allow_negative_numbers = true)]
     Threshold(ThresholdArgs),
+    /// Print what a study folder (sweep, threshold, compare, claims) or a run's CSV holds, and
+    /// whether it is complete, from the folder alone.
+    Summary(SummaryArgs),
     /// Write a short starter experiment NAME.toml: the keys one usually changes, every other
     /// key commented out at its default (`shepherd config` prints the full reference).
     New(NewArgs),
@@ -168,6 +171,12 @@ pub enum Command {
     Completions(CompletionsArgs),
     /// Print shepherd's man page (roff): `shepherd man > ~/.local/share/man/man1/shepherd.1`.
     Man,
+}
+
+#[derive(Args)]
+pub struct SummaryArgs {
+    /// A study folder, or a run's CSV.
+    pub path: std::path::PathBuf,
 }
 
 #[derive(Args)]

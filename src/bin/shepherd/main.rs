@@ -222,30 +222,7 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
     )?;
     // The result on screen, as `run` prints its summary: each cell's success with its
     // interval (the varied keys first), and an adaptive sweep's stops and verdicts.
-    let o = &r.outcomes;
-    let mut columns: Vec<&str> = o
-        .columns
-        .iter()
-        .take_while(|c| *c != "n_sheep")
-        .map(String::as_str)
-        .collect();
-    columns.extend([
-        "n_sheep",
-        "controller",
-        "runs",
-        "reached",
-        "success_rate",
-        "success_lo95",
-        "success_hi95",
-        "success_lo",
-        "success_hi",
-        "time_to_reach_median",
-        "stopped",
-        "verdict",
-        "e_value",
-        "complete",
-    ]);
-    out!("\n{}", o.text(&columns));
+    out!("\n{}", sweep::screen_table(&r.outcomes));
     Ok(code)
 }
 
@@ -404,17 +381,7 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
     out!(
         "\n{} threshold per size (< or > : beyond the range):\n{}",
         a.key,
-        r.quantiles.text(&[
-            "n_sheep",
-            "placements",
-            "found",
-            "below_range",
-            "above_range",
-            "failed",
-            "q10",
-            "median",
-            "q90",
-        ])
+        r.quantiles.text(&threshold::SCREEN_COLUMNS)
     );
     Ok(code)
 }
@@ -511,6 +478,10 @@ fn main() -> ExitCode {
         Command::Compare(a) => compare(a),
         Command::Threshold(a) => threshold(a),
         Command::New(a) => new_experiment(a),
+        Command::Summary(a) => study::summary::summary(&a.path).map(|s| {
+            out!("{}", s.trim_end());
+            0
+        }),
         Command::Completions(a) => {
             use clap::CommandFactory as _;
             // Made in memory first: clap_complete panics on a closed pipe (`| head`).

@@ -289,6 +289,53 @@ fn outcomes_values(
         .values(outcomes)
 }
 
+/// The columns of `outcomes.csv` a terminal shows, after the varied keys: success with its
+/// interval (Wilson's or the confidence sequence, whichever the sweep has) and an adaptive
+/// sweep's stops and verdicts.
+const SCREEN_COLUMNS: [&str; 14] = [
+    "n_sheep",
+    "controller",
+    "runs",
+    "reached",
+    "success_rate",
+    "success_lo95",
+    "success_hi95",
+    "success_lo",
+    "success_hi",
+    "time_to_reach_median",
+    "stopped",
+    "verdict",
+    "e_value",
+    "complete",
+];
+
+/// An outcome table as a terminal shows it: the varied keys, then [`SCREEN_COLUMNS`].
+pub fn screen_table(outcomes: &Values) -> String {
+    let mut columns: Vec<&str> = outcomes
+        .columns
+        .iter()
+        .take_while(|c| *c != "n_sheep")
+        .map(String::as_str)
+        .collect();
+    columns.extend(SCREEN_COLUMNS);
+    outcomes.text(&columns)
+}
+
+/// The values of `outcomes.csv` from a folder's records, without writing anything.
+pub fn outcome_values(manifest: &Manifest, records: &[RunRecord]) -> Values {
+    let outcomes = outcomes(manifest, records);
+    let cov = Coverage::of(manifest, records);
+    let judged;
+    let records = match &manifest.adaptive {
+        Some(a) => {
+            judged = adaptive::judged(manifest, a, records);
+            &judged[..]
+        }
+        None => records,
+    };
+    outcomes_values(manifest, &outcomes, &by_group(records), None, &cov)
+}
+
 /// Mean |x_T(t)|: solid for the proposed law, dashed for the baseline, one colour per N.
 fn mean_plot(
     manifest: &Manifest,

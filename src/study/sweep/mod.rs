@@ -33,7 +33,7 @@ mod store;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-pub use aggregate::{aggregate, held_curves, mean_curves};
+pub use aggregate::{aggregate, held_curves, mean_curves, outcome_values, screen_table};
 pub use def::{
     cell_label, cell_values, parse_shard, Manifest, Status, SweepDef, Task, Varied, DEFAULT_SWEEP,
 };

@@ -32,7 +32,7 @@ mod search;
 mod store;
 
 use report::*;
-pub use report::{by_size, reference, SizeSummary};
+pub use report::{by_size, quantile_values, reference, SizeSummary, SCREEN_COLUMNS};
 pub use search::{find, Flip, Placement, ThresholdRecord, Verdict};
 pub use store::{read_study, run_threshold, ThresholdReport};
 

@@ -133,6 +133,17 @@ pub(super) fn write_tables(
         .render(records);
     let t_csv = out.join("thresholds.csv");
     write_atomic(&t_csv, csv.as_bytes())?;
+    let q = quantile_values(def, records);
+    let q_csv = out.join("quantiles.csv");
+    write_atomic(&q_csv, q.csv().as_bytes())?;
+    let mut files = vec![t_csv, q_csv];
+    files.extend(plot_thresholds(def, records, &out.join("thresholds"))?);
+    Ok((files, q))
+}
+
+/// The values of `quantiles.csv`: per swarm size, the verdicts' counts and the thresholds'
+/// quantiles.
+pub fn quantile_values(def: &ThresholdDef, records: &[ThresholdRecord]) -> Values {
     let rows = by_size(def, records);
     let verdicts = |k: usize| move |r: &SizeSummary| Cell::Int(r.verdicts[k] as u64);
     let (lo, hi) = def.range;
@@ -144,7 +155,7 @@ pub(super) fn write_tables(
             Some(Censored::Above) => Cell::text(&format!(">{hi:e}")),
         }
     };
-    let q = Table::new()
+    Table::new()
         .column("n_sheep", |r: &SizeSummary| Cell::Int(r.n_sheep as u64))
         .column("placements", |r: &SizeSummary| {
             Cell::Int(r.placements as u64)
@@ -162,13 +173,21 @@ pub(super) fn write_tables(
         .column("runs_mean", |r: &SizeSummary| {
             format!("{:.1}", r.runs_mean).into()
         })
-        .values(&rows);
-    let q_csv = out.join("quantiles.csv");
-    write_atomic(&q_csv, q.csv().as_bytes())?;
-    let mut files = vec![t_csv, q_csv];
-    files.extend(plot_thresholds(def, records, &out.join("thresholds"))?);
-    Ok((files, q))
+        .values(&rows)
 }
+
+/// The columns of `quantiles.csv` a terminal shows.
+pub const SCREEN_COLUMNS: [&str; 9] = [
+    "n_sheep",
+    "placements",
+    "found",
+    "below_range",
+    "above_range",
+    "failed",
+    "q10",
+    "median",
+    "q90",
+];
 
 /// The reference value of a threshold where one is known, with its label: for γ1 and a
 /// collision, Theorem 1's bound γ1 = M_b·ℓ_y (f_y^max = γ1/ℓ_y < M_b is sufficient for no

@@ -1,0 +1,145 @@
+//! `shepherd summary`: what a study folder (a sweep, a threshold study, a comparison, a claims
+//! report) or a run's CSV holds, and whether it is complete, read from the folder alone and
+//! written nowhere.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::sweep::{self, Manifest};
+use super::threshold;
+use crate::error::{ConfigError, Error};
+use crate::record::Values;
+
+/// The summary of `path`, as text for a terminal.
+pub fn summary(path: &Path) -> Result<String, Error> {
+    let read = |p: &Path| {
+        std::fs::read_to_string(p)
+            .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", p.display())))
+    };
+    if path.is_file() {
+        return run_csv(path, &read(path)?);
+    }
+    if path.join("sweep.json").is_file() {
+        let manifest: Manifest =
+            serde_json::from_str(&read(&path.join("sweep.json"))?).map_err(|e| {
+                ConfigError::new(format!("{}: not a sweep manifest: {e}", path.display()))
+            })?;
+        let (records, _) = sweep::read_runs(&path.join("runs.jsonl"))?;
+        let missing = sweep::missing(&manifest, &records).len();
+        let mut s = format!(
+            "sweep {}: {} of {} runs, {}{}\n\n",
+            manifest.name,
+            records.len(),
+            records.len() + missing,
+            if missing == 0 { "complete" } else { "partial" },
+            if manifest.adaptive.is_some() {
+                " (adaptive: the runs its looks want)"
+            } else {
+                ""
+            }
+        );
+        s.push_str(&sweep::screen_table(&sweep::outcome_values(
+            &manifest, &records,
+        )));
+        return Ok(s);
+    }
+    if path.join("threshold.json").is_file() {
+        let (def, records) = threshold::read_study(path)?;
+        let total = def.placements().len();
+        let mut s = format!(
+            "threshold study of {} ({}): {} of {total} placements, {}\n\n",
+            def.key,
+            def.until,
+            records.len(),
+            if records.len() >= total {
+                "complete"
+            } else {
+                "partial"
+            }
+        );
+        s.push_str(&threshold::quantile_values(&def, &records).text(&threshold::SCREEN_COLUMNS));
+        return Ok(s);
+    }
+    if path.join("results.csv").is_file() && path.join("recommendation.csv").is_file() {
+        let table = |name: &str, cols: &[&str]| -> Result<String, Error> {
+            let text = read(&path.join(name))?;
+            let v = Values::from_csv(&text)
+                .ok_or_else(|| ConfigError::new(format!("{}: empty", path.join(name).display())))?;
+            Ok(v.text(cols))
+        };
+        let mut s = String::from("comparison of integrators (results.csv):\n");
+        s.push_str(&table(
+            "results.csv",
+            &[
+                "label",
+                "stops",
+                "failures",
+                "state_error_max",
+                "x_T_error_max",
+                "rhs_evals",
+                "wall_s_min",
+                "at_reference_accuracy",
+            ],
+        )?);
+        s.push_str("\ncheapest cell per accuracy band (recommendation.csv):\n");
+        s.push_str(&table(
+            "recommendation.csv",
+            &["band", "label", "error", "wall_s_min", "rhs_evals", "note"],
+        )?);
+        return Ok(s);
+    }
+    if path.join("claims.md").is_file() {
+        let text = read(&path.join("claims.md"))?;
+        let mut s = String::from("claims report (claims.md):\n");
+        for line in text.lines().filter_map(|l| l.strip_prefix("## ")) {
+            let _ = writeln!(s, "  {}", line.replace("**", ""));
+        }
+        return Ok(s);
+    }
+    Err(ConfigError::new(format!(
+        "{}: not a study folder (no sweep.json, threshold.json, results.csv or claims.md) nor a \
+         run's CSV",
+        path.display()
+    ))
+    .into())
+}
+
+/// A run's CSV: its samples, its span, and whether it is complete (a file under its final
+/// name is; a killed run's is `.<name>.partial` until `shepherd recover`).
+fn run_csv(path: &Path, text: &str) -> Result<String, Error> {
+    let partial = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with('.') && n.ends_with(".partial"));
+    let v = Values::from_csv(text)
+        .filter(|v| {
+            ["t", "target_distance", "min_pair_distance"]
+                .iter()
+                .all(|c| v.columns.iter().any(|n| n == c))
+        })
+        .ok_or_else(|| ConfigError::new(format!("{}: not a run's CSV", path.display())))?;
+    let col = |c: &str| v.columns.iter().position(|n| n == c);
+    let num = |r: &[crate::record::Field], c: &str| match col(c).map(|k| &r[k]) {
+        Some(crate::record::Field::Num(x) | crate::record::Field::Sci(x)) => *x,
+        _ => f64::NAN,
+    };
+    let last = v.rows.last();
+    let min_pair = v
+        .rows
+        .iter()
+        .map(|r| num(r, "min_pair_distance"))
+        .fold(f64::INFINITY, f64::min);
+    Ok(format!(
+        "run's CSV {}: {} samples, t = 0 … {}, |x_T| at the end {}, smallest pair distance {}; {}\n",
+        path.display(),
+        v.rows.len(),
+        last.map_or(f64::NAN, |r| num(r, "t")),
+        last.map_or(f64::NAN, |r| num(r, "target_distance")),
+        min_pair,
+        if partial {
+            "partial (a killed run's; `shepherd recover` finishes it)"
+        } else {
+            "complete (under its final name)"
+        }
+    ))
+}
