@@ -588,7 +588,7 @@ const STARTER_KEYS: [&str; 6] = [
 ];
 
 /// A starter experiment file named `name`: the defaults (Section V of the paper) under the
-/// `auto` method, [`STARTER_KEYS`] set and every other key shown commented out with its
+/// `auto` method, the name, law, N, seed, method and t_max set and every other key shown commented out with its
 /// default and meaning. It loads without a warning, and a sweep may vary any key it leaves
 /// commented.
 pub fn starter(name: &str) -> Result<String, ConfigError> {

@@ -309,7 +309,7 @@ const SCREEN_COLUMNS: [&str; 14] = [
     "complete",
 ];
 
-/// An outcome table as a terminal shows it: the varied keys, then [`SCREEN_COLUMNS`].
+/// An outcome table as a terminal shows it: the varied keys, then the screen columns.
 pub fn screen_table(outcomes: &Values) -> String {
     let mut columns: Vec<&str> = outcomes
         .columns
