@@ -104,6 +104,14 @@ pub fn paired_e_value(wins: u64, losses: u64) -> f64 {
     ln_mixture(wins, wins + losses, 0.5).exp()
 }
 
+/// The discordant pairs of two laws run on the same seeds, from each seed's (first reached,
+/// second reached): (seeds the first alone reached, seeds the second alone reached).
+pub fn discordant(pairs: impl IntoIterator<Item = (bool, bool)>) -> (u64, u64) {
+    pairs.into_iter().fold((0, 0), |(w, l), (x, y)| {
+        (w + u64::from(x && !y), l + u64::from(y && !x))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -137,6 +145,19 @@ mod tests {
         assert_eq!(interval(20, 20, 0.95).1, 1.0);
         assert!(interval(0, 20, 0.95).1 < 0.25);
         assert_eq!(interval(0, 0, 0.95), (0.0, 1.0));
+    }
+
+    #[test]
+    fn discordant_pairs_count_lone_successes_only() {
+        let pairs = [
+            (true, true),
+            (true, false),
+            (false, true),
+            (false, false),
+            (true, false),
+        ];
+        assert_eq!(discordant(pairs), (2, 1));
+        assert_eq!(discordant(pairs.map(|(x, y)| (y, x))), (1, 2));
     }
 
     #[test]

@@ -22,7 +22,7 @@ use crate::error::{Error, Num};
 use crate::observe::{Trace, TracePoint};
 use crate::record::{write_atomic, FolderLock};
 use crate::run::{Limits, StopReason};
-use crate::stats::sequential::paired_e_value;
+use crate::stats::sequential::{discordant, paired_e_value};
 use crate::stats::{quantile, Censored};
 
 /// A verdict.
@@ -586,25 +586,20 @@ fn paired_at(records: &[RunRecord], n: usize) -> (u64, u64, f64) {
             .collect()
     };
     let (lyap, far) = (at("lyapunov"), at("farthest"));
-    let (mut won, mut lost) = (0, 0);
-    for (seed, l) in &lyap {
-        if let Some(f) = far.get(seed) {
-            won += u64::from(*l && !f);
-            lost += u64::from(*f && !l);
-        }
-    }
+    let (won, lost) = discordant(
+        lyap.iter()
+            .filter_map(|(seed, l)| far.get(seed).map(|f| (*l, *f))),
+    );
     (won, lost, paired_e_value(won, lost))
 }
 
 fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
     let (manifest, all) = fig2_evidence(o, ensemble)?;
     // An adaptive sweep's numbers are of the seeds each size was judged on.
-    let records = match &manifest.adaptive {
-        Some(a) => adaptive::judged(&manifest, a, &all),
-        None => all.clone(),
-    };
+    let judged = adaptive::judge(&manifest, &all);
+    let records = &judged.records[..];
     let confidence = manifest.adaptive.map_or(0.95, |a| a.confidence);
-    let outs = outcomes(&manifest, &records);
+    let outs = outcomes(&manifest, &judged);
     let mut numbers = Vec::new();
     let mut cases = Vec::new();
     let mut all_reach = true;
@@ -614,7 +609,7 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
         s.dedup();
         s
     };
-    let curves = mean_curves(&manifest, &records);
+    let curves = mean_curves(&manifest, records);
     for n in &sizes {
         let lyap = outs
             .iter()
@@ -642,7 +637,7 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
                 _ => true,
             };
             beats &= better;
-            let (won, lost, e) = paired_at(&records, *n);
+            let (won, lost, e) = paired_at(records, *n);
             let paired = if e >= 1.0 / (1.0 - confidence) {
                 format!(
                     "the {} law reaches more often",
@@ -672,7 +667,7 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
             }
         }
     }
-    if let Some(note) = stall_note(&manifest, &records)? {
+    if let Some(note) = stall_note(&manifest, records)? {
         numbers.push(note);
     }
     let absent = missing(&manifest, &all);

@@ -10,6 +10,7 @@
 //! interrupted-and-resumed and a re-aggregated sweep stop every cell at the same look with the
 //! same records. An adaptive cell is a prefix of the fixed sweep of the same seeds.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 
 use serde::Serialize;
@@ -18,16 +19,10 @@ pub use super::def::Adaptive;
 use super::def::{cell_count, Group, Manifest, Task};
 use super::store::RunRecord;
 use crate::config::Law;
-use crate::stats::sequential::{excludes, interval, paired_e_value};
+use crate::stats::sequential::{discordant, excludes, interval, paired_e_value};
 
 /// The rules of the looks, on the checked settings.
-trait Looks {
-    fn next_look(&self, n: u64) -> u64;
-    fn e_bound(&self, laws: usize) -> f64;
-    fn settled(&self, s: u64, n: u64) -> bool;
-}
-
-impl Looks for Adaptive {
+impl Adaptive {
     /// The looks: batch, 2·batch, … seeds, and `max_seeds` last.
     fn next_look(&self, n: u64) -> u64 {
         (n + self.batch).min(self.max_seeds)
@@ -152,11 +147,13 @@ fn successes(law: &[Option<bool>], n: u64) -> u64 {
 }
 
 fn pairing(a: &Adaptive, laws: usize, runs: &[Vec<Option<bool>>], j: usize, n: u64) -> Paired {
-    let (mut wins, mut losses) = (0, 0);
-    for (x, y) in runs[0][..n as usize].iter().zip(&runs[j][..n as usize]) {
-        wins += u64::from(*x == Some(true) && *y == Some(false));
-        losses += u64::from(*y == Some(true) && *x == Some(false));
-    }
+    // Every seed before a look has run for every law, so the flags are all known here.
+    let (wins, losses) = discordant(
+        runs[0][..n as usize]
+            .iter()
+            .zip(&runs[j][..n as usize])
+            .map(|(x, y)| (*x == Some(true), *y == Some(true))),
+    );
     let e_value = paired_e_value(wins, losses);
     Paired {
         wins,
@@ -213,7 +210,10 @@ pub fn plan(manifest: &Manifest, a: &Adaptive, records: &[RunRecord]) -> BTreeMa
 /// The runs a sweep wants now, in its task order: every (cell, N)'s seeds up to its last look
 /// once it has stopped, up to its next look while it goes on (recorded or not).
 pub fn wanted(manifest: &Manifest, a: &Adaptive, records: &[RunRecord]) -> Vec<Task> {
-    let plan = plan(manifest, a, records);
+    wanted_by(manifest, &plan(manifest, a, records))
+}
+
+fn wanted_by(manifest: &Manifest, plan: &BTreeMap<Unit, UnitState>) -> Vec<Task> {
     manifest
         .tasks()
         .into_iter()
@@ -225,18 +225,60 @@ pub fn wanted(manifest: &Manifest, a: &Adaptive, records: &[RunRecord]) -> Vec<T
         .collect()
 }
 
-/// The records the outcomes are made of: each (cell, N)'s seeds up to its last look.
-pub fn judged(manifest: &Manifest, a: &Adaptive, records: &[RunRecord]) -> Vec<RunRecord> {
-    let plan = plan(manifest, a, records);
-    records
+/// A folder's records as its sweep judges them, worked out once for every table and figure
+/// made of them. A fixed sweep judges every record.
+pub struct Judged<'a> {
+    /// Records the folder holds.
+    pub recorded: usize,
+    /// The records the outcomes are made of: each (cell, N)'s seeds up to its last look.
+    pub records: Cow<'a, [RunRecord]>,
+    /// Every (cell, N)'s state; `None` in a fixed sweep.
+    pub plan: Option<BTreeMap<Unit, UnitState>>,
+    /// Every group's verdict; empty in a fixed sweep.
+    pub verdicts: BTreeMap<Group, GroupVerdict>,
+}
+
+impl Judged<'_> {
+    /// The runs the sweep wants now (see [`wanted`]); `None` in a fixed sweep.
+    pub fn wanted(&self, manifest: &Manifest) -> Option<Vec<Task>> {
+        self.plan.as_ref().map(|p| wanted_by(manifest, p))
+    }
+}
+
+/// Judges `records` (a folder's, each a task of the sweep).
+pub fn judge<'a>(manifest: &Manifest, records: &'a [RunRecord]) -> Judged<'a> {
+    let Some(a) = &manifest.adaptive else {
+        return Judged {
+            recorded: records.len(),
+            records: Cow::Borrowed(records),
+            plan: None,
+            verdicts: BTreeMap::new(),
+        };
+    };
+    let laws = &manifest.controllers;
+    let mut plan = BTreeMap::new();
+    let mut verdicts = BTreeMap::new();
+    for (unit, runs) in flags(manifest, records) {
+        let st = state(a, laws, &runs);
+        verdicts.extend(unit_verdicts(a, laws, unit, &runs, &st));
+        plan.insert(unit, st);
+    }
+    let first = manifest.seeds[0];
+    let judged = records
         .iter()
         .filter(|r| {
-            let at = r.task.seed.wrapping_sub(manifest.seeds[0]);
+            let at = r.task.seed.wrapping_sub(first);
             plan.get(&(r.task.cell, r.task.n_sheep))
-                .is_some_and(|s| at < s.seeds)
+                .is_some_and(|s: &UnitState| at < s.seeds)
         })
         .cloned()
-        .collect()
+        .collect();
+    Judged {
+        recorded: records.len(),
+        records: Cow::Owned(judged),
+        plan: Some(plan),
+        verdicts,
+    }
 }
 
 /// What an adaptive group's row says besides its rate: why its (cell, N) stopped (if it
@@ -252,17 +294,17 @@ pub struct GroupVerdict {
     pub pairing: Option<Pairing>,
 }
 
-/// Every group's verdict after the seeds judged.
-pub fn verdicts(
-    manifest: &Manifest,
+/// The verdicts of a (cell, N)'s groups after the seeds judged.
+fn unit_verdicts(
     a: &Adaptive,
-    records: &[RunRecord],
-) -> BTreeMap<Group, GroupVerdict> {
-    let laws = &manifest.controllers;
-    let mut out = BTreeMap::new();
-    for ((cell, n_sheep), runs) in flags(manifest, records) {
-        let st = state(a, laws, &runs);
-        for (j, law) in laws.iter().enumerate() {
+    laws: &[Law],
+    (cell, n_sheep): Unit,
+    runs: &[Vec<Option<bool>>],
+    st: &UnitState,
+) -> Vec<(Group, GroupVerdict)> {
+    laws.iter()
+        .enumerate()
+        .map(|(j, law)| {
             // Law j ≥ 1 against the first; the first against the second when there are two.
             let pair_with = match (j, laws.len()) {
                 (0, 2) => Some(1),
@@ -270,7 +312,7 @@ pub fn verdicts(
                 (j, _) => Some(j),
             };
             let pairing = pair_with.map(|k| {
-                let p = pairing(a, laws.len(), &runs, k, st.seeds);
+                let p = pairing(a, laws.len(), runs, k, st.seeds);
                 let (won, lost) = if j == 0 {
                     (p.wins, p.losses)
                 } else {
@@ -284,15 +326,12 @@ pub fn verdicts(
                     better: p.decided.then_some(won > lost),
                 }
             });
-            out.insert(
-                (cell, n_sheep, law.clone()),
-                GroupVerdict {
-                    stop: st.stop,
-                    interval: interval(successes(&runs[j], st.seeds), st.seeds, a.confidence),
-                    pairing,
-                },
-            );
-        }
-    }
-    out
+            let verdict = GroupVerdict {
+                stop: st.stop,
+                interval: interval(successes(&runs[j], st.seeds), st.seeds, a.confidence),
+                pairing,
+            };
+            ((cell, n_sheep, law.clone()), verdict)
+        })
+        .collect()
 }

@@ -74,17 +74,11 @@ pub fn aggregate(
     out: &Path,
     reproduce: Option<&BTreeMap<Task, String>>,
 ) -> Result<(Vec<PathBuf>, Values), Error> {
-    let outcomes = outcomes(manifest, records);
-    let cov = Coverage::of(manifest, records);
     // An adaptive sweep's tables are made of the seeds each cell was judged on.
-    let judged;
-    let records = match &manifest.adaptive {
-        Some(a) => {
-            judged = adaptive::judged(manifest, a, records);
-            &judged[..]
-        }
-        None => records,
-    };
+    let judged = adaptive::judge(manifest, records);
+    let outcomes = outcomes(manifest, &judged);
+    let cov = Coverage::of(manifest, &judged);
+    let records = &judged.records[..];
     let series = grid_series(manifest, records);
     let mut files = Vec::new();
     let summary_path = out.join("summary.csv");
@@ -323,17 +317,10 @@ pub fn screen_table(outcomes: &Values) -> String {
 
 /// The values of `outcomes.csv` from a folder's records, without writing anything.
 pub fn outcome_values(manifest: &Manifest, records: &[RunRecord]) -> Values {
-    let outcomes = outcomes(manifest, records);
-    let cov = Coverage::of(manifest, records);
-    let judged;
-    let records = match &manifest.adaptive {
-        Some(a) => {
-            judged = adaptive::judged(manifest, a, records);
-            &judged[..]
-        }
-        None => records,
-    };
-    outcomes_values(manifest, &outcomes, &by_group(records), None, &cov)
+    let judged = adaptive::judge(manifest, records);
+    let outcomes = outcomes(manifest, &judged);
+    let cov = Coverage::of(manifest, &judged);
+    outcomes_values(manifest, &outcomes, &by_group(&judged.records), None, &cov)
 }
 
 /// Mean |x_T(t)|: solid for the proposed law, dashed for the baseline, one colour per N.

@@ -7,7 +7,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use serde::Serialize;
 
-use super::adaptive::{self, GroupVerdict, Unit};
+use super::adaptive::{GroupVerdict, Judged, Unit};
 use super::def::{cell_values, Manifest};
 use super::store::RunRecord;
 use crate::config::Law;
@@ -70,28 +70,27 @@ pub struct Coverage {
 }
 
 impl Coverage {
-    /// The coverage of `records` (each a task of the sweep, as a folder holds them).
-    pub fn of(manifest: &Manifest, records: &[RunRecord]) -> Self {
+    /// The coverage of a folder's records, as its sweep judges them.
+    pub fn of(manifest: &Manifest, judged: &Judged) -> Self {
         let per_group = manifest.seeds.len();
         let groups = super::def::cell_count(&manifest.vary)
             * manifest.sizes.len()
             * manifest.controllers.len();
-        match &manifest.adaptive {
+        match &judged.plan {
             None => Coverage {
-                runs: records.len(),
+                runs: judged.recorded,
                 tasks: groups * per_group,
                 per_group,
                 stopped: None,
             },
-            Some(a) => Coverage {
-                runs: records.len(),
-                tasks: adaptive::wanted(manifest, a, records).len(),
+            Some(plan) => Coverage {
+                runs: judged.recorded,
+                tasks: judged.wanted(manifest).map_or(0, |w| w.len()),
                 per_group,
                 stopped: Some(
-                    adaptive::plan(manifest, a, records)
-                        .into_iter()
+                    plan.iter()
                         .filter(|(_, s)| s.stop.is_some())
-                        .map(|(u, _)| u)
+                        .map(|(u, _)| *u)
                         .collect(),
                 ),
             },
@@ -155,17 +154,9 @@ pub fn reached(r: &RunRecord) -> bool {
 }
 
 /// Per-group outcomes, in (cell, N, controller) order. Of an adaptive sweep, from the seeds
-/// each (cell, N) has been judged on ([`adaptive::judged`]).
-pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
-    let judged;
-    let (records, mut verdicts) = match &manifest.adaptive {
-        Some(a) => {
-            judged = adaptive::judged(manifest, a, records);
-            (&judged[..], adaptive::verdicts(manifest, a, records))
-        }
-        None => (records, BTreeMap::new()),
-    };
-    by_group(records)
+/// each (cell, N) has been judged on ([`adaptive::judge`]).
+pub fn outcomes(manifest: &Manifest, judged: &Judged) -> Vec<Outcome> {
+    by_group(&judged.records)
         .into_iter()
         .map(|((cell, n_sheep, controller), rs)| {
             let finals: Vec<f64> = rs.iter().map(|r| r.summary.x_T_norm_final).collect();
@@ -179,7 +170,10 @@ pub fn outcomes(manifest: &Manifest, records: &[RunRecord]) -> Vec<Outcome> {
                     .filter(|r| r.summary.stop_reason == reason)
                     .count()
             };
-            let adaptive = verdicts.remove(&(cell, n_sheep, controller.clone()));
+            let adaptive = judged
+                .verdicts
+                .get(&(cell, n_sheep, controller.clone()))
+                .cloned();
             Outcome {
                 cell,
                 values: cell_values(&manifest.vary, cell)
