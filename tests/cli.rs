@@ -1418,3 +1418,69 @@ fn summary_reads_a_study_folder_alone_and_says_whether_it_is_complete() {
         "the partial table has its complete column: {text}"
     );
 }
+
+#[test]
+fn the_work_precision_diagram_labels_its_points_rings_the_recommended_and_names_the_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = shepherd(
+        dir.path(),
+        &[
+            "compare",
+            "--integrators",
+            "dopri5,rk4",
+            "--tol",
+            "1e-4,1e-6",
+            "--dts",
+            "0.01",
+            "--t-max",
+            "2",
+            "--repeats",
+            "1",
+            "--no-rrd",
+            "--out",
+            "c",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let svg = std::fs::read_to_string(dir.path().join("c/work-precision.svg")).unwrap();
+    // The coloured texts of the diagram (the notes by the points; titles, ticks and legend
+    // entries are black).
+    let texts: Vec<&str> = svg
+        .split("<text")
+        .skip(1)
+        .filter_map(|t| t.split_once('>'))
+        .filter(|(attrs, _)| !attrs.contains(r##"fill="#000000""##))
+        .filter_map(|(_, rest)| rest.split('<').next())
+        .map(str::trim)
+        .collect();
+    let count = |s: &str| texts.iter().filter(|t| **t == s).count();
+    // Each cell's point is labelled with its setting in both panels (wall time, RHS evaluations).
+    assert_eq!(count("1e-4"), 2, "{texts:?}");
+    assert_eq!(count("1e-6"), 2, "{texts:?}");
+    assert_eq!(count("dt 0.01"), 2, "{texts:?}");
+    assert_eq!(
+        texts
+            .iter()
+            .filter(|t| t.starts_with("reference&apos;s own error "))
+            .count(),
+        2,
+        "{texts:?}"
+    );
+    // A ring around each recommended cell in each panel.
+    let recs = std::fs::read_to_string(dir.path().join("c/recommendation.csv")).unwrap();
+    let mut chosen: Vec<&str> = recs
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap())
+        .filter(|label| !label.is_empty())
+        .collect();
+    chosen.sort_unstable();
+    chosen.dedup();
+    assert!(!chosen.is_empty(), "{recs}");
+    assert_eq!(svg.matches(r#"r="8""#).count(), 2 * chosen.len(), "{recs}");
+    assert!(svg.contains("recommended (recommendation.csv)"));
+}

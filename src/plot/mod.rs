@@ -52,7 +52,7 @@ pub struct Panel {
 }
 
 /// One curve of a line plot.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Curve {
     /// Legend label.
     pub label: String,
@@ -68,6 +68,8 @@ pub struct Curve {
     pub bars: Vec<(f64, f64)>,
     /// A shaded band (low, high) along the curve (an interval), or none.
     pub band: Vec<(f64, f64)>,
+    /// A short text by each point (a setting, a value; empty for none), or none.
+    pub notes: Vec<String>,
 }
 
 /// How a curve's line is drawn: one style per law of a study (the first solid).
@@ -85,6 +87,9 @@ pub enum Dash {
     /// No line and no points: each point's bar alone, drawn wide (intervals, such as the
     /// windows where an outcome holds).
     Bars,
+    /// No line: a ring around each point, marking points of other curves (the recommended
+    /// cells of a comparison).
+    Rings,
 }
 
 impl Dash {
@@ -104,6 +109,7 @@ impl Dash {
             Dash::Dotted => "dotted",
             Dash::Points => "points",
             Dash::Bars => "bars",
+            Dash::Rings => "rings",
         }
     }
 }
@@ -593,7 +599,7 @@ where
     let style = color.stroke_width(2);
     // (dash, gap) in pixels along the curve, and in the legend's short sample.
     let pattern = match c.dash {
-        Dash::Solid | Dash::Points | Dash::Bars => None,
+        Dash::Solid | Dash::Points | Dash::Bars | Dash::Rings => None,
         Dash::Dashed => Some(((8, 5), (5, 3))),
         Dash::Dotted => Some(((2, 4), (2, 3))),
     };
@@ -605,6 +611,12 @@ where
             .legend(move |(x, y)| {
                 PathElement::new([(x + 11, y - 6), (x + 11, y + 6)], color.stroke_width(4))
             });
+    } else if c.dash == Dash::Rings {
+        let ring = color.stroke_width(2);
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 8, ring)))?
+            .label(c.label.as_str())
+            .legend(move |(x, y)| Circle::new((x + 11, y), 6, ring));
     } else if c.dash == Dash::Points {
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?
@@ -626,6 +638,21 @@ where
     if c.markers {
         chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
     }
+    // Notes sit just above and right of their points, in the curve's colour.
+    let notes = c
+        .points
+        .iter()
+        .zip(&c.notes)
+        .filter(|(&(x, y), note)| !note.is_empty() && drawable(x, y, log_x, log_y))
+        .map(|(&p, note)| {
+            EmptyElement::at(p)
+                + Text::new(
+                    note.clone(),
+                    (5, -15),
+                    ("sans-serif", 11).into_font().color(&color),
+                )
+        });
+    chart.draw_series(notes)?;
     let ok = |v: f64| v.is_finite() && (!log_y || v > 0.0);
     let width = if c.dash == Dash::Bars { 4 } else { 1 };
     let bars = c

@@ -271,8 +271,8 @@ fn recommendation_values(norm: Norm, cells: &[Cell], recs: &[Recommendation]) ->
         .values(recs)
 }
 
-/// (setting, (x, y), (spread low, high)) of one cell in a diagram.
-type SortedPoint = (f64, (f64, f64), (f64, f64));
+/// (setting, (x, y), (spread low, high), the setting as labelled) of one cell in a diagram.
+type SortedPoint = (f64, (f64, f64), (f64, f64), String);
 
 fn norm_label(norm: Norm) -> &'static str {
     match norm {
@@ -282,12 +282,24 @@ fn norm_label(norm: Norm) -> &'static str {
     }
 }
 
+/// A cell's setting as its point in a work-precision diagram is labelled: the tolerance of
+/// an adaptive method (`1e-6`), the step of a fixed-step one (`dt 0.01`).
+fn setting_note(c: &Cell) -> String {
+    if !c.point.spec.is_adaptive() {
+        format!("dt {}", c.point.setting)
+    } else {
+        format!("{:.0e}", c.point.setting)
+    }
+}
+
 /// The curves of one work-precision diagram, errors against `x` of each cell: one per method
-/// and dynamics, and the reference's own error as a floor line.
+/// and dynamics (each point labelled with its setting), rings around the recommended cells,
+/// and the reference's own error as a labelled floor line.
 fn work_precision_curves(
     cells: &[Cell],
     info: &ReferenceInfo,
     norm: Norm,
+    recs: &[Recommendation],
     x: &dyn Fn(&Cell) -> f64,
 ) -> Vec<Curve> {
     let floor = 1e-16;
@@ -307,6 +319,7 @@ fn work_precision_curves(
                         c.point.setting,
                         (x(c), y),
                         (c.spread.0.max(floor), c.spread.1.max(floor)),
+                        setting_note(c),
                     )
                 })
                 .collect();
@@ -328,10 +341,26 @@ fn work_precision_curves(
                     Vec::new()
                 },
                 band: Vec::new(),
+                notes: pts.iter().map(|p| p.3.clone()).collect(),
             }
         })
         .filter(|c| !c.points.is_empty())
         .collect();
+    let mut chosen: Vec<usize> = recs.iter().filter_map(|r| r.cell).collect();
+    chosen.sort_unstable();
+    chosen.dedup();
+    if !chosen.is_empty() {
+        curves.push(Curve {
+            label: "recommended (recommendation.csv)".into(),
+            color: [20, 20, 20],
+            dash: Dash::Rings,
+            points: chosen
+                .iter()
+                .map(|&i| (x(&cells[i]), cells[i].errors.get(norm).max(floor)))
+                .collect(),
+            ..Curve::default()
+        });
+    }
     let xs: Vec<f64> = curves
         .iter()
         .flat_map(|c| c.points.iter().map(|p| p.0))
@@ -344,24 +373,35 @@ fn work_precision_curves(
             color: [150, 150, 150],
             dash: Dash::Dashed,
             markers: false,
-            points: vec![(lo, info.error.max(floor)), (hi, info.error.max(floor))],
+            // Labelled in the middle (the x axes are logarithmic), clear of a legend in a
+            // corner.
+            points: [lo, (lo * hi).sqrt(), hi]
+                .map(|x| (x, info.error.max(floor)))
+                .to_vec(),
             bars: Vec::new(),
             band: Vec::new(),
+            notes: vec![
+                String::new(),
+                format!("reference's own error {:.1e}", info.error),
+                String::new(),
+            ],
         });
     }
     curves
 }
 
 /// The work-precision diagram: error (median over placements, bars: least to greatest)
-/// against wall time and against RHS evaluations; the reference's own error as a grey line.
+/// against wall time and against RHS evaluations, each point labelled with its tolerance or
+/// step, the recommended cells ringed; the reference's own error as a grey line.
 fn work_precision(
     out: &Path,
     exp: &Experiment,
     info: &ReferenceInfo,
     norm: Norm,
     cells: &[Cell],
+    recs: &[Recommendation],
 ) -> Result<Vec<PathBuf>, Error> {
-    let curves = |x: &dyn Fn(&Cell) -> f64| work_precision_curves(cells, info, norm, x);
+    let curves = |x: &dyn Fn(&Cell) -> f64| work_precision_curves(cells, info, norm, recs, x);
     let seeds = cells.first().map_or(1, |c| c.seeds);
     let title = format!(
         "{}: N = {}{}",
@@ -420,7 +460,7 @@ pub fn write(
         write_atomic(&path, text.as_bytes())?;
         files.push(path);
     }
-    files.extend(work_precision(out, exp, info, norm, cells)?);
+    files.extend(work_precision(out, exp, info, norm, cells, recs)?);
     Ok(files)
 }
 

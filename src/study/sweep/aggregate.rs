@@ -349,6 +349,7 @@ fn mean_plot(
                     .collect(),
                 bars: Vec::new(),
                 band: Vec::new(),
+                notes: Vec::new(),
             }
         })
         .collect();

@@ -75,6 +75,7 @@ fn curves(
             points: pts.iter().map(|(x, v)| (*x, v.0)).collect(),
             bars: Vec::new(),
             band: pts.iter().map(|(_, v)| (v.1, v.2)).collect(),
+            notes: Vec::new(),
         }
     };
     let rate = |o: &Outcome| {

@@ -276,6 +276,7 @@ pub(super) fn strip_curve(
         points,
         bars: Vec::new(),
         band: Vec::new(),
+        notes: Vec::new(),
     }
 }
 
