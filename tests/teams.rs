@@ -1,7 +1,8 @@
 //! Teams: M shepherds and K targets. The summed force law against an independent evaluation,
 //! the team's Lyapunov law (both targets in, each shepherd sliding on its own surface, V per
 //! target falling off the surface), the located per-target entries, the team laws' choices,
-//! and one shepherd with one target as it always was.
+//! one shepherd with one target as it always was, and where episodes start (random target
+//! and shepherd starts, the settled start).
 
 mod common;
 
@@ -527,4 +528,152 @@ fn a_sweep_varies_the_team_size_under_a_law_other_than_the_files() {
         "{}",
         e.message
     );
+}
+
+fn load(sets: &[&str]) -> Result<Experiment, shepherd::error::ConfigError> {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Experiment::load(None, &sets)
+}
+
+#[test]
+fn random_starts_vary_the_target_and_shepherds_with_the_seed_and_leave_the_default_alone() {
+    let side = 17.0;
+    let mut targets = Vec::new();
+    let mut shepherds = Vec::new();
+    for seed in 1..=6 {
+        let fixed = load(&[
+            "scenario.placement=\"random\"",
+            &format!("scenario.seed={seed}"),
+        ])
+        .unwrap();
+        let sheep = fixed.sheep_positions().unwrap();
+        assert_eq!(sheep[fixed.target()], fixed.spec.scenario.target_start);
+        assert_eq!(
+            fixed.team.shepherd_starts,
+            vec![fixed.spec.scenario.shepherd_start]
+        );
+        let random = load(&[
+            "scenario.placement=\"random\"",
+            &format!("scenario.seed={seed}"),
+            "scenario.random_target_start=true",
+            "scenario.random_shepherd_start=true",
+            "scenario.n_shepherds=2",
+            "controller.law=\"farthest\"",
+        ])
+        .unwrap();
+        let x = random.sheep_positions().unwrap();
+        let t = x[random.target()];
+        assert!(
+            (0.0..=side).contains(&t[0]) && (0.0..=side).contains(&t[1]),
+            "{t:?}"
+        );
+        // Every shepherd on a far edge (x = side or y = side, in its far half).
+        for y in &random.team.shepherd_starts {
+            let on_edge =
+                (y[0] == side && y[1] >= side / 2.0) || (y[1] == side && y[0] >= side / 2.0);
+            assert!(on_edge, "{y:?}");
+        }
+        // The same seed gives the same starts.
+        let again = load(&[
+            "scenario.placement=\"random\"",
+            &format!("scenario.seed={seed}"),
+            "scenario.random_target_start=true",
+            "scenario.random_shepherd_start=true",
+            "scenario.n_shepherds=2",
+            "controller.law=\"farthest\"",
+        ])
+        .unwrap();
+        assert_eq!(again.sheep_positions().unwrap(), x);
+        assert_eq!(again.team.shepherd_starts, random.team.shepherd_starts);
+        targets.push(t);
+        shepherds.push(random.team.shepherd_starts[0]);
+    }
+    targets.dedup();
+    shepherds.dedup();
+    assert_eq!(targets.len(), 6, "{targets:?}");
+    assert_eq!(shepherds.len(), 6, "{shepherds:?}");
+    // Two ways to place the same agents are refused, naming the key.
+    for (sets, key) in [
+        (
+            &[
+                "scenario.random_shepherd_start=true",
+                "scenario.shepherd_starts=[[1.0, 20.0]]",
+            ][..],
+            "scenario.random_shepherd_start",
+        ),
+        (
+            &[
+                "scenario.placement=\"random\"",
+                "scenario.random_target_start=true",
+                "scenario.target_starts=[[1.0, 2.0]]",
+            ][..],
+            "scenario.random_target_start",
+        ),
+    ] {
+        let e = load(sets).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some(key), "{e}");
+    }
+}
+
+#[test]
+fn a_settled_start_is_the_swarm_at_rest_without_the_shepherd() {
+    let p = ModelParams::default();
+    let speed = |x: &[Vec2]| {
+        reference_rhs(&p, x, &[])
+            .iter()
+            .map(|v| v[0].hypot(v[1]))
+            .fold(0.0, f64::max)
+    };
+    for sets in [
+        &["scenario.placement=\"random\"", "scenario.seed=3"][..],
+        &[
+            "scenario.placement=\"random\"",
+            "scenario.n_sheep=50",
+            "integrator.method=\"rkc\"",
+        ][..],
+    ] {
+        let placed = load(sets).unwrap();
+        let settled = load(&[sets, &["scenario.settle=0.5"]].concat()).unwrap();
+        let (x0, x1) = (
+            placed.sheep_positions().unwrap(),
+            settled.sheep_positions().unwrap(),
+        );
+        // The placed swarm moves fast (it contracts); the settled one barely moves.
+        assert!(speed(&x0) > 1.0, "{}", speed(&x0));
+        assert!(
+            speed(&x1) < 1e-2 * speed(&x0),
+            "{} vs {}",
+            speed(&x1),
+            speed(&x0)
+        );
+        // Its sheep stay apart, and the same settle gives the same bits.
+        let d = x1
+            .iter()
+            .enumerate()
+            .flat_map(|(i, a)| {
+                x1[i + 1..]
+                    .iter()
+                    .map(move |b| (a[0] - b[0]).hypot(a[1] - b[1]))
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(d > 0.1, "{d}");
+        assert_eq!(
+            load(&[sets, &["scenario.settle=0.5"]].concat())
+                .unwrap()
+                .sheep_positions()
+                .unwrap(),
+            x1
+        );
+        // The run starts there.
+        let initial = &settled.problem().unwrap().initial;
+        let n = x1.len();
+        for (i, x) in x1.iter().enumerate() {
+            assert_eq!([initial[i], initial[n + i]], *x);
+        }
+    }
+    for (v, says) in [("-1", "finite number ≥ 0"), ("1e4", "more than 1000 s")] {
+        let e = load(&[&format!("scenario.settle={v}")]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("scenario.settle"));
+        assert!(e.to_string().contains(says), "{e}");
+    }
 }

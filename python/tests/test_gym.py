@@ -243,6 +243,41 @@ def test_reset_options_set_the_swarm_size_and_the_positions():
     assert info["target_distance"] == 5.0
 
 
+def test_random_starts_vary_the_target_and_shepherd_by_seed_and_are_reproducible():
+    env = sg.ShepherdingEnv()
+    fixed = [env.reset(seed=s)[0][:2].copy() for s in (1, 2, 3)]
+    # By default the target and the shepherd start at the same points in every episode.
+    assert all(np.array_equal(f, fixed[0]) for f in fixed)
+    opts = {"random_target_start": True, "random_shepherd_start": True}
+    starts = [env.reset(seed=s, options=opts)[0][:2].copy() for s in (1, 2, 3)]
+    assert len({tuple(x[0]) for x in starts}) == 3 and len({tuple(x[1]) for x in starts}) == 3
+    side = 17.0
+    for x in starts:
+        shepherd_y = x[1]
+        assert shepherd_y[0] == side or shepherd_y[1] == side
+    # The options hold for later episodes, and the same seed starts the same way.
+    again = env.reset(seed=2)[0][:2]
+    assert np.array_equal(again, starts[1])
+
+
+def test_a_settled_start_takes_the_placements_collapse_out_of_the_first_reward():
+    placed = sg.ShepherdingEnv()
+    settled = sg.ShepherdingEnv(set={"scenario.settle": 0.5})
+    for seed in (1, 2, 3):
+        placed.reset(seed=seed)
+        settled.reset(seed=seed)
+        r0 = placed.step(np.zeros(2))[1]
+        r1 = settled.step(np.zeros(2))[1]
+        # Placed: the swarm contracts onto the target whatever the action; settled: it is at rest.
+        assert r0 > 1.0 and abs(r1) < 0.05, (seed, r0, r1)
+    opt = sg.ShepherdingEnv()
+    obs, _ = opt.reset(seed=2, options={"settle": 0.5})
+    assert np.array_equal(obs, settled.reset(seed=2)[0])
+    with pytest.raises(shepherd.ConfigError, match="scenario.settle") as e:
+        opt.reset(options={"settle": -1.0})
+    assert e.value.key == "scenario.settle"
+
+
 def test_the_training_example_runs_and_scores_against_both_laws(tmp_path):
     root = pathlib.Path(__file__).resolve().parents[2]
     png = tmp_path / "curve.png"

@@ -191,6 +191,22 @@ pub const KEYS: &[Key] = &[
     ),
     key("scenario.target", "index of the target sheep T"),
     key("scenario.shepherd_start", "y(0)"),
+    only(
+        key(
+            "scenario.random_target_start",
+            "true: the targets start where the placement puts any sheep (seeded), not at target_start",
+        ),
+        random,
+        "a random placement",
+    ),
+    key(
+        "scenario.random_shepherd_start",
+        "true: every shepherd starts on the square's far edges (x = side or y = side, seeded), not at shepherd_start",
+    ),
+    key(
+        "scenario.settle",
+        "seconds the placed swarm relaxes without the shepherds before t = 0 (0: none; the placed swarm contracts in the first 0.05 s)",
+    ),
     key(
         "scenario.n_shepherds",
         "number of shepherds M; every sheep feels the sum of their repulsions (a team from 2)",

@@ -63,6 +63,11 @@ pub const DEFAULT_METHOD: MethodChoice = MethodChoice::Auto;
 pub const MAX_SHEEP: usize = 100_000;
 /// Most steps a fixed-step run may need to reach t_max unless a step limit is given.
 pub const MAX_FIXED_STEPS: u64 = 1_000_000_000;
+
+/// The longest settled start (`scenario.settle`, seconds): a swarm relaxes in well under a
+/// second (its contraction rate is m_a·N), so more is a slip.
+pub const MAX_SETTLE: f64 = 1000.0;
+
 /// Default reaching tolerance of ideal sliding.
 pub const DEFAULT_SLIDING_TOL: f64 = 1e-9;
 
@@ -290,6 +295,16 @@ impl Experiment {
             Some(t) => return err(format!("run.threads = {t}: need at least 1")),
             None => std::thread::available_parallelism().map_or(1, |c| c.get()),
         };
+        let settle = non_negative("scenario.settle", spec.scenario.settle)?;
+        if settle > MAX_SETTLE {
+            return Err(ConfigError::at(
+                "scenario.settle",
+                format!(
+                    "scenario.settle = {} is more than {MAX_SETTLE} s; the swarm is at rest long before",
+                    Num(settle)
+                ),
+            ));
+        }
         let e = Experiment {
             name,
             model,
@@ -529,8 +544,28 @@ impl Experiment {
             && self.controller().is_ok_and(|c| c.surface().is_some())
     }
 
-    /// Initial sheep positions.
+    /// Initial sheep positions: the placement's, relaxed for `scenario.settle` seconds
+    /// without the shepherds if that is set ([`crate::problem::settle`], by the experiment's
+    /// own integrator).
     pub fn sheep_positions(&self) -> Result<Vec<Vec2>, ConfigError> {
+        let placed = self.placed_positions()?;
+        let settle = self.spec.scenario.settle;
+        if settle == 0.0 {
+            return Ok(placed);
+        }
+        crate::problem::settle(self.model, &placed, settle, &self.integrator).map_err(|e| {
+            ConfigError::at(
+                "scenario.settle",
+                format!(
+                    "the swarm could not be settled for scenario.settle = {}: {e}",
+                    Num(settle)
+                ),
+            )
+        })
+    }
+
+    /// The placement's sheep positions, as placed.
+    fn placed_positions(&self) -> Result<Vec<Vec2>, ConfigError> {
         match &self.placement {
             Placement::Csv { positions, .. } => Ok(positions.clone()),
             Placement::Random {

@@ -301,6 +301,12 @@ pub struct ScenarioSpec {
     /// Every target's goal (K points; default: all the origin).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goals: Option<Vec<Vec2>>,
+    /// The targets start where the placement puts any sheep (seeded), not at `target_start`.
+    pub random_target_start: bool,
+    /// Every shepherd starts on the square's far edges, seeded, not at `shepherd_start`.
+    pub random_shepherd_start: bool,
+    /// Seconds the placed swarm relaxes without the shepherds before t = 0.
+    pub settle: f64,
 }
 
 impl Default for ScenarioSpec {
@@ -321,6 +327,9 @@ impl Default for ScenarioSpec {
             targets: None,
             target_starts: None,
             goals: None,
+            random_target_start: false,
+            random_shepherd_start: false,
+            settle: 0.0,
         }
     }
 }

@@ -13,6 +13,9 @@
 //!   the others on the far edges of the square (x = side or y = side, the far half of each,
 //!   chosen uniformly by a PCG64 stream of the placement's seed that the sheep's placement
 //!   does not use, so adding shepherds never moves a sheep);
+//! - `random_target_start` places the targets as any sheep, and `random_shepherd_start` puts
+//!   every shepherd (the first too) on those far edges: episodes of an environment, one per
+//!   seed, then vary where the target and the shepherd begin, not only the other sheep;
 //! - every goal is `goals[k]` if given, else the origin.
 
 use rand::{Rng, SeedableRng};
@@ -180,7 +183,13 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
         k,
         "scenario.n_targets",
     )?;
-    let target_starts = if !random {
+    if s.random_target_start && starts.is_some() {
+        return Err(at(
+            "scenario.random_target_start",
+            "scenario.random_target_start and scenario.target_starts both place the targets; give one".into(),
+        ));
+    }
+    let target_starts = if !random || s.random_target_start {
         Vec::new()
     } else if let Some(starts) = starts {
         indices
@@ -192,13 +201,21 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
         finite("scenario.target_start", &[s.target_start])?;
         vec![(indices[0], s.target_start)]
     };
-    let shepherd_starts = match points(
+    let given = points(
         "scenario.shepherd_starts",
         &s.shepherd_starts,
         m,
         "scenario.n_shepherds",
-    )? {
+    )?;
+    if s.random_shepherd_start && given.is_some() {
+        return Err(at(
+            "scenario.random_shepherd_start",
+            "scenario.random_shepherd_start and scenario.shepherd_starts both place the shepherds; give one".into(),
+        ));
+    }
+    let shepherd_starts = match given {
         Some(list) => list.to_vec(),
+        None if s.random_shepherd_start => far_edges(m, s.seed, s.side),
         None => {
             finite("scenario.shepherd_start", &[s.shepherd_start])?;
             let mut all = vec![s.shepherd_start];

@@ -14,6 +14,18 @@ model, placement (``reset(seed=s)`` is the placement of ``scenario.seed = s``), 
 collision distance, ``t_max`` and integrator all come from the experiment (the embedded
 Fig. 1a default unless given, whose ``integrator.method = "auto"`` runs rkc).
 
+Where episodes start: ``reset(seed=s)`` places the non-target sheep uniformly in the square
+(the placement of ``scenario.seed = s``); by default the target starts at
+``scenario.target_start`` and the shepherd at ``shepherd_start`` in every episode. Set
+``scenario.random_target_start`` (the target placed as any sheep) and
+``scenario.random_shepherd_start`` (the shepherd on the square's far edges), both seeded by
+``s``, for episodes that vary those too. A placed swarm is far from its own equilibrium: it
+contracts in the first 0.05 s whatever the shepherd does, so the first step's reward is
+large (about 6 on the Fig. 1a default) and owes nothing to the action.
+``scenario.settle = T`` relaxes the placed swarm for T seconds without the shepherd before
+the episode begins (deterministic, so still one start per seed); 0.5 is plenty for the
+presets. Each is a key of the experiment and a reset option of the same name.
+
 Observations (float32):
 
 * ``obs="full"``: shape (N + 2, 2): row 0 the target x_T, row 1 the shepherd y, rows 2..N+1
@@ -200,6 +212,15 @@ class _Batch:
     def _arrays(d: Dict[str, Any]) -> Dict[str, Any]:
         d["stop_reason"] = np.array([s if s is not None else "" for s in d.pop("stop")], dtype=object)
         return d
+
+
+#: Reset options that change the experiment, and the key each sets (they hold afterwards).
+_START_OPTIONS = {
+    "n_sheep": "scenario.n_sheep",
+    "random_target_start": "scenario.random_target_start",
+    "random_shepherd_start": "scenario.random_shepherd_start",
+    "settle": "scenario.settle",
+}
 
 
 def _draw_placement(rng: np.random.Generator) -> int:
@@ -395,14 +416,19 @@ class ShepherdingEnv(gymnasium.Env):
         """Starts an episode. ``seed`` picks the placement (that of ``scenario.seed = seed``;
         without one, a seed is drawn from ``np_random``). ``options``: ``{"n_sheep": N}``
         changes the swarm size (and the ``"full"`` observation space), ``{"positions": (N, 2)
-        array}`` starts the sheep there (row T is the target)."""
+        array}`` starts the sheep there (row T is the target); ``random_target_start``,
+        ``random_shepherd_start`` (bools) and ``settle`` (seconds) set the scenario keys of the
+        same names (see "Where episodes start" in the module doc). Like ``n_sheep``, they hold
+        for the later episodes too."""
         super().reset(seed=seed)
         options = dict(options or {})
-        unknown = set(options) - {"n_sheep", "positions"}
+        unknown = set(options) - {"positions", *_START_OPTIONS}
         if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; known: n_sheep, positions")
-        if "n_sheep" in options:
-            self._exp = self._b.experiment = self._exp.with_set({"scenario.n_sheep": int(options["n_sheep"])})
+            raise ValueError(f"unknown reset options {sorted(unknown)}; known: "
+                             f"{', '.join(sorted(['positions', *_START_OPTIONS]))}")
+        changes = {key: options[name] for name, key in _START_OPTIONS.items() if name in options}
+        if changes:
+            self._exp = self._b.experiment = self._exp.with_set(changes)
         placement = seed if seed is not None else _draw_placement(self.np_random)
         positions = None
         if "positions" in options:
