@@ -298,26 +298,78 @@ def _progress_every(progress: Union[bool, float, None]) -> Optional[float]:
         ) from None
 
 
-def read(path: PathLike) -> Run:
-    """A run's saved CSV (``<name>.csv``) back as a :class:`Run`, the arrays as the run gave
-    them (the CSV writes every float in its shortest exact form, so they are the same bits).
+def _summary_of_samples(t: np.ndarray, steps: int, rhs_evals: int, pair: np.ndarray,
+                        distance: np.ndarray) -> Dict[str, Any]:
+    """What a saved run's samples tell of its summary (both readers of :func:`read`)."""
+    return {
+        "t_end": float(t[-1]) if len(t) else 0.0,
+        "samples": len(t),
+        "steps_accepted": steps,
+        "rhs_evals": rhs_evals,
+        "min_pair_distance": float(pair.min()) if len(t) else float("nan"),
+        "x_T_norm_final": float(distance[-1]) if len(t) else float("nan"),
+    }
 
-    What a CSV holds: ``t``, ``V``, ``target_distance``, ``tracking_error``,
-    ``min_pair_distance``, ``sliding`` (the first shepherd's mode), ``target``/``targets`` and
-    ``shepherd``/``shepherds``, and ``sheep`` only if the run wrote them
-    (``output.csv_sheep = true``; else ``None``). Its ``summary`` has what the rows tell
+
+def _read_mcap(name: str) -> Run:
+    d = _shepherd.read_mcap(name)
+    meta, events = d.pop("meta"), d.pop("events")
+    steps, rhs = d.pop("steps"), d.pop("rhs_evals")
+    summary = _summary_of_samples(d["t"], int(steps[-1]), int(rhs[-1]), d["min_pair_distance"],
+                                  d["target_distance"])
+    stops = [e for e in events if e["kind"] in _shepherd.STOP_REASONS]
+    entries = [e["t"] for e in events if e["kind"] == "sliding_entry"]
+    summary.update({
+        "name": meta.get("name"),
+        "controller": meta.get("controller"),
+        "integrator": meta.get("integrator", "").split(" ")[0] or None,
+        "integrator_settings": meta.get("integrator"),
+        "shepherd_dynamics": meta.get("shepherd_dynamics"),
+        "n_sheep": int(meta["n_sheep"]) if "n_sheep" in meta else None,
+        "seed": int(meta["seed"]) if meta.get("seed", "").isdigit() else None,
+        "stop_reason": stops[-1]["kind"] if stops else None,
+        "events": events,
+        "V_initial": float(d["V"][0]),
+        "V_final": float(d["V"][-1]),
+        "sliding_entry_time": entries[0] if entries else None,
+        "sliding_exits": sum(e["kind"] == "sliding_exit" for e in events),
+        "experiment_toml": meta.get("experiment_toml"),
+    })
+    return Run(summary=summary, files=[name], **d)
+
+
+def read(path: PathLike) -> Run:
+    """A run's saved CSV (``<name>.csv``) or MCAP (``<name>.mcap``) back as a :class:`Run`.
+
+    From the CSV, the arrays are as the run gave them (the CSV writes every float in its
+    shortest exact form, so they are the same bits): ``t``, ``V``, ``target_distance``,
+    ``tracking_error``, ``min_pair_distance``, ``sliding`` (the first shepherd's mode),
+    ``target``/``targets`` and ``shepherd``/``shepherds``, and ``sheep`` only if the run wrote
+    them (``output.csv_sheep = true``; else ``None``). Its ``summary`` has what the rows tell
     (``t_end``, ``samples``, ``steps_accepted``, ``rhs_evals``, ``min_pair_distance``,
     ``x_T_norm_final``), not what only the run knew (the stop reason, the events, the
-    experiment): those are in ``shepherd run --json`` and in the ``.rrd``/``.mcap``, which
-    this does not read yet (open them in Rerun or Foxglove). A file that is not a shepherd CSV
-    is a :class:`ConfigError` naming what is missing.
+    experiment).
+
+    From the MCAP, the same samples: the series the same bits, the positions (every sheep,
+    target and shepherd) as the file keeps them, float32 widened to float64 (within 6e-8
+    relative of the run's); and the summary besides has ``stop_reason``, ``events`` (as the
+    run listed them), ``name``, ``controller``, ``integrator``, ``integrator_settings``,
+    ``shepherd_dynamics``,
+    ``n_sheep``, ``seed``, ``V_initial``, ``V_final``, ``sliding_entry_time``,
+    ``sliding_exits`` and ``experiment_toml`` (the resolved experiment). From both, the
+    summary's ``min_pair_distance`` is the least over the samples (the run's own is over every
+    step, so it can be smaller). The ``.rrd`` is not read: open it in Rerun.
+
+    A file that is not a shepherd CSV or MCAP is a :class:`ConfigError` naming what is missing.
     """
     import csv as _csv_module
 
     name = _os.fspath(path)
+    if name.endswith(".mcap"):
+        return _read_mcap(name)
     if not name.endswith(".csv"):
-        raise ConfigError(f"{name}: shepherd.read reads a run's CSV; .rrd and .mcap: open them "
-                          "in Rerun or Foxglove")
+        raise ConfigError(f"{name}: shepherd.read reads a run's .csv or .mcap; open a .rrd in "
+                          "Rerun")
     try:
         with open(name, newline="") as f:
             rows = list(_csv_module.reader(f))
@@ -354,14 +406,9 @@ def read(path: PathLike) -> Run:
     mode = "mode" if "mode" in col else "shepherd_0_mode"
     sheep = pairs("sheep")
     t = numbers("t")
-    summary: Dict[str, Any] = {
-        "t_end": float(t[-1]) if len(t) else 0.0,
-        "samples": len(body),
-        "steps_accepted": int(body[-1][col["step"]]) if body else 0,
-        "rhs_evals": int(body[-1][col["rhs_evals"]]) if body else 0,
-        "min_pair_distance": float(numbers("min_pair_distance").min()) if body else float("nan"),
-        "x_T_norm_final": float(numbers("target_distance")[-1]) if body else float("nan"),
-    }
+    summary = _summary_of_samples(t, int(body[-1][col["step"]]) if body else 0,
+                                  int(body[-1][col["rhs_evals"]]) if body else 0,
+                                  numbers("min_pair_distance"), numbers("target_distance"))
     return Run(
         summary=summary, t=t, V=numbers("V"), target_distance=numbers("target_distance"),
         tracking_error=numbers("tracking_error"), min_pair_distance=numbers("min_pair_distance"),

@@ -17,6 +17,7 @@ mod law;
 mod studies;
 mod threads;
 
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -114,6 +115,68 @@ fn stop_reasons(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 }
 
 /// The version of the native module (the crate's).
+/// A run's MCAP read back (`shepherd.read`): `meta` (the file's `shepherd` metadata), the
+/// arrays of [`convert::trace_arrays`] (positions as the file keeps them, float32 widened),
+/// `steps` and `rhs_evals` per sample, and `events` as a run's summary lists them.
+#[pyfunction]
+fn read_mcap<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let r = shepherd::record::read_mcap(&path).map_err(|e| to_py(py, e.into()))?;
+    let d = PyDict::new(py);
+    d.set_item("meta", r.meta.clone())?;
+    let (s, n) = (r.t.len(), r.sheep.first().map_or(0, Vec::len));
+    let (k, m) = (
+        r.targets.first().map_or(0, Vec::len),
+        r.shepherds.first().map_or(0, Vec::len),
+    );
+    let flat = |rows: &[Vec<shepherd::model::Vec2>]| -> Vec<f64> {
+        rows.iter().flatten().flatten().copied().collect()
+    };
+    let first = |rows: &[Vec<shepherd::model::Vec2>]| -> Vec<f64> {
+        rows.iter().flat_map(|r| r[0]).collect()
+    };
+    d.set_item("t", PyArray1::from_vec(py, r.t))?;
+    d.set_item("V", PyArray1::from_vec(py, r.v))?;
+    d.set_item("target_distance", PyArray1::from_vec(py, r.target_distance))?;
+    d.set_item("tracking_error", PyArray1::from_vec(py, r.tracking_error))?;
+    d.set_item(
+        "min_pair_distance",
+        PyArray1::from_vec(py, r.min_pair_distance),
+    )?;
+    d.set_item("sliding", PyArray1::from_vec(py, r.sliding))?;
+    d.set_item("steps", PyArray1::from_vec(py, r.steps))?;
+    d.set_item("rhs_evals", PyArray1::from_vec(py, r.rhs_evals))?;
+    d.set_item(
+        "sheep",
+        PyArray1::from_vec(py, flat(&r.sheep)).reshape([s, n, 2])?,
+    )?;
+    d.set_item(
+        "targets",
+        PyArray1::from_vec(py, flat(&r.targets)).reshape([s, k, 2])?,
+    )?;
+    d.set_item(
+        "shepherds",
+        PyArray1::from_vec(py, flat(&r.shepherds)).reshape([s, m, 2])?,
+    )?;
+    d.set_item(
+        "target",
+        PyArray1::from_vec(py, first(&r.targets)).reshape([s, 2])?,
+    )?;
+    d.set_item(
+        "shepherd",
+        PyArray1::from_vec(py, first(&r.shepherds)).reshape([s, 2])?,
+    )?;
+    let events = pyo3::types::PyList::empty(py);
+    for e in &r.events {
+        let ev = PyDict::new(py);
+        ev.set_item("t", e.t)?;
+        ev.set_item("kind", &e.kind)?;
+        ev.set_item("message", &e.message)?;
+        events.append(ev)?;
+    }
+    d.set_item("events", events)?;
+    Ok(d)
+}
+
 #[pyfunction]
 fn version() -> &'static str {
     env!("CARGO_PKG_VERSION")
@@ -155,6 +218,7 @@ fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controllers, m)?)?;
     m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(run_compare, m)?)?;
+    m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())
 }

@@ -570,5 +570,34 @@ def test_a_saved_csv_reads_back_into_the_runs_arrays_bit_for_bit(in_tmp):
     (in_tmp / "other.csv").write_text("a,b\n1,2\n")
     with pytest.raises(shepherd.ConfigError, match="not a shepherd CSV"):
         shepherd.read(in_tmp / "other.csv")
-    with pytest.raises(shepherd.ConfigError, match="open them in Rerun or Foxglove"):
+    with pytest.raises(shepherd.ConfigError, match="open a .rrd in Rerun"):
         shepherd.read(in_tmp / "x.rrd")
+
+
+@pytest.mark.parametrize("team", [False, True])
+def test_a_saved_mcap_reads_back_its_series_bit_for_bit_its_positions_in_float32_and_its_events(
+        in_tmp, team):
+    sets = {"run.t_max": 3.0, "scenario.n_sheep": 6, "scenario.target": 2}
+    if team:
+        sets.update({"scenario.n_shepherds": 2, "scenario.n_targets": 2,
+                     "scenario.goals": [[0.0, 0.0], [3.0, 0.0]], "controller.law": "farthest_assigned"})
+    run = shepherd.load(set=sets).run(out=in_tmp, mcap=True, states=True)
+    (path,) = [f for f in run.files if f.endswith(".mcap")]
+    back = shepherd.read(path)
+    for k in ("t", "V", "target_distance", "tracking_error", "min_pair_distance", "sliding"):
+        assert np.array_equal(getattr(back, k), getattr(run, k)), k
+    # Positions: float32 as the file keeps them, every sheep in index order (the targets too).
+    for k in ("sheep", "targets", "shepherds", "target", "shepherd"):
+        a, b = getattr(back, k), getattr(run, k)
+        assert a.shape == b.shape, k
+        assert np.array_equal(a, b.astype(np.float32).astype(np.float64)), k
+    for k in ("stop_reason", "events", "name", "controller", "integrator", "integrator_settings",
+              "shepherd_dynamics", "n_sheep", "seed", "V_initial", "V_final", "t_end", "samples",
+              "steps_accepted", "rhs_evals", "sliding_entry_time", "sliding_exits",
+              "x_T_norm_final"):
+        assert back.summary[k] == run.summary[k], k
+    assert back.summary["min_pair_distance"] >= run.summary["min_pair_distance"]
+    assert "[scenario]" in back.summary["experiment_toml"]
+    (in_tmp / "junk.mcap").write_bytes(b"not an mcap")
+    with pytest.raises(shepherd.ConfigError, match="not a shepherd run's MCAP"):
+        shepherd.read(in_tmp / "junk.mcap")

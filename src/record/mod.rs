@@ -23,6 +23,7 @@ mod dirs;
 mod files;
 pub mod layout;
 mod mcap;
+mod mcap_read;
 mod partial;
 mod recover;
 mod rrd;
@@ -33,6 +34,7 @@ pub use self::csv::CsvRecorder;
 pub use self::dirs::{check_dir, create_dir};
 pub use self::files::{recorders, Outputs, RunFiles};
 pub use self::mcap::McapRecorder;
+pub use self::mcap_read::{read_mcap, Recorded, RecordedEvent};
 pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};
 pub use self::recover::{recover, Recovered};
 pub use self::rrd::{
