@@ -33,6 +33,7 @@ mod names;
 pub mod observe;
 pub mod plot;
 pub mod problem;
+pub mod provenance;
 pub mod record;
 pub mod run;
 pub mod stats;

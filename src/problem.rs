@@ -173,6 +173,9 @@ pub struct Problem {
     /// Why the method was chosen, when `integrator.method = "auto"` chose it (`auto: rkc
     /// (stiff: …)`), for the summary and recordings; the integration never reads it.
     pub method_choice: Option<String>,
+    /// SHA-256 of the experiment's canonical TOML, when the problem came from one
+    /// ([`crate::config::Experiment::sha256`]), for the recordings' provenance.
+    pub experiment_sha256: Option<String>,
 }
 
 impl Problem {

@@ -107,7 +107,8 @@ fn a_large_run_is_the_same_on_one_thread_and_on_two() {
 }
 
 /// `shepherd run --json` with `threads` threads and the kernel `kernel`, its summary without
-/// the wall time.
+/// the wall time and the provenance (whose command line and kernel differ by design; its
+/// kernel is checked to be the one forced).
 fn cli_summary(threads: &str, kernel: &str) -> serde_json::Value {
     let dir = tempfile::tempdir().unwrap();
     let out = common::succeed(
@@ -120,6 +121,10 @@ fn cli_summary(threads: &str, kernel: &str) -> serde_json::Value {
     );
     let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     v.as_object_mut().unwrap().remove("wall_s");
+    let provenance = v.as_object_mut().unwrap().remove("provenance").unwrap();
+    if kernel != "auto" {
+        assert_eq!(provenance["kernel"], kernel);
+    }
     v
 }
 

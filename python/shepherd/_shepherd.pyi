@@ -1,8 +1,10 @@
 """Type stubs of the native module (shepherd._shepherd): conversions and library calls only."""
 
+import os
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union, final
 
 __all__ = [
+    "read_mcap",
     "PROGRESS_EVERY",
     "STOP_REASONS",
     "ConfigError",

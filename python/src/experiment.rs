@@ -134,7 +134,7 @@ impl PyExperiment {
             return Err(e);
         }
         let r = result.map_err(|e| to_py(py, e))?;
-        let summary = to_python(py, &r.summary)?;
+        let summary = to_python(py, &r.reported())?;
         let failure = r.summary.failure_error().map(|e| e.to_string());
         let files = PyList::new(py, r.files.iter().map(|p| p.display().to_string()))?;
         let arrays = match &r.trace {

@@ -18,7 +18,13 @@ PRESETS = sorted((pathlib.Path(__file__).resolve().parents[2] / "experiments").g
 
 
 def without_wall(summary):
-    return {k: v for k, v in summary.items() if k != "wall_s"}
+    """A summary less what differs between two calls of the same run: the wall time, and the
+    provenance's command line (the rest of the provenance, the build and the experiment's
+    hash and seed, must agree)."""
+    out = {k: v for k, v in summary.items() if k != "wall_s"}
+    if "provenance" in out:
+        out["provenance"] = {k: v for k, v in out["provenance"].items() if k != "command"}
+    return out
 
 
 @pytest.mark.parametrize("preset", PRESETS, ids=lambda p: p.stem)
@@ -472,7 +478,7 @@ def test_a_summary_and_a_config_come_over_as_the_command_lines_json(in_tmp, cli)
     want = json.loads(out)
     got = dict(run.summary)
     assert list(got) == list(want)
-    got.pop("wall_s"), want.pop("wall_s")
+    got, want = without_wall(got), without_wall(want)
     assert got == want
     assert all(type(got[k]) is type(want[k]) for k in want)
     assert exp.config["run"]["t_max"] == 2.0 and list(exp.config)[0] == "name"
@@ -597,6 +603,9 @@ def test_a_saved_mcap_reads_back_its_series_bit_for_bit_its_positions_in_float32
               "x_T_norm_final"):
         assert back.summary[k] == run.summary[k], k
     assert back.summary["min_pair_distance"] >= run.summary["min_pair_distance"]
+    # The recording's provenance is the run's, less the command line.
+    want = {k: v for k, v in run.summary["provenance"].items() if k != "command"}
+    assert back.summary["provenance"] == want
     assert "[scenario]" in back.summary["experiment_toml"]
     (in_tmp / "junk.mcap").write_bytes(b"not an mcap")
     with pytest.raises(shepherd.ConfigError, match="not a shepherd run's MCAP"):

@@ -448,6 +448,23 @@ impl Experiment {
         }
     }
 
+    /// SHA-256 of the experiment's canonical TOML: its values as serialised in a fixed order,
+    /// so the comments, layout and key order of the file it came from do not count; and only
+    /// the values that decide the run's results: `[output]` (where and what it writes) and
+    /// `run.threads` (which gives the same bits on any count) are left out.
+    pub fn sha256(&self) -> String {
+        let mut spec = self.spec.clone();
+        spec.output = Default::default();
+        spec.run.threads = None;
+        crate::provenance::sha256_hex(&toml::to_string(&spec).unwrap_or_default())
+    }
+
+    /// What made a run of this experiment: the process's build and the experiment's hash
+    /// and seed.
+    pub fn provenance(&self) -> crate::provenance::Provenance {
+        crate::provenance::Provenance::of_run(self.sha256(), self.seed())
+    }
+
     /// The experiment's controller: the one a program gave ([`Experiment::with_controller`]),
     /// else its law built with its parameters and the model's constants.
     pub fn controller(&self) -> Result<Arc<dyn Controller>, ConfigError> {
@@ -614,6 +631,7 @@ impl Experiment {
             collision_distance: self.collision_distance,
             sample_period: self.spec.controller.sample_period,
             method_choice: self.method_choice.as_ref().map(auto::Choice::describe),
+            experiment_sha256: Some(self.sha256()),
         })
     }
 }

@@ -39,13 +39,15 @@ pub struct RunMeta {
     pub stop_radius: f64,
     /// End of the time span.
     pub t_max: f64,
+    /// SHA-256 of the experiment's canonical TOML, if the run came from an experiment.
+    pub experiment_sha256: Option<String>,
 }
 
 impl RunMeta {
     /// What the run is, as (key, value) pairs: every recording stores these (the `.rrd` as its
     /// properties, the MCAP file as its metadata).
     pub fn properties(&self) -> Vec<(&'static str, String)> {
-        vec![
+        let mut props = vec![
             ("name", self.name.clone()),
             ("seed", self.seed.map_or("none".into(), |s| s.to_string())),
             ("controller", self.controller.clone()),
@@ -53,7 +55,22 @@ impl RunMeta {
             ("integrator", self.integrator.clone()),
             ("n_sheep", self.n_sheep.to_string()),
             ("shepherd_version", env!("CARGO_PKG_VERSION").into()),
-        ]
+        ];
+        // The build's provenance ([`crate::provenance`]), less the command line: the same
+        // run made by another command (a thread count, the Python API) keeps its bytes.
+        let p = crate::provenance::Provenance::process();
+        props.extend([
+            ("git_revision", p.git_revision.clone()),
+            ("git_dirty", p.git_dirty.clone()),
+            ("rustc", p.rustc.clone()),
+            ("target", p.target.clone()),
+            ("kernel", p.kernel.clone()),
+            ("os", p.os.clone()),
+        ]);
+        if let Some(h) = &self.experiment_sha256 {
+            props.push(("experiment_sha256", h.clone()));
+        }
+        props
     }
 }
 

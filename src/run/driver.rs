@@ -257,6 +257,7 @@ impl<'a> Driver<'a> {
             seed: problem.seed,
             stop_radius: problem.stop_radius,
             t_max: problem.t_max,
+            experiment_sha256: problem.experiment_sha256.clone(),
         })?;
         let conditions = Conditions::of_team(problem.params(), layout.n, layout.m);
         self.event(EventKind::Start, conditions.one_line())?;

@@ -6,6 +6,8 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use serde::Serialize;
+
 use crate::config::Experiment;
 use crate::control::Controller;
 use crate::error::Error;
@@ -92,6 +94,29 @@ pub struct RunResult {
     pub files: RunFiles,
     /// The samples and events, when asked for.
     pub trace: Option<Trace>,
+    /// What made it: the build, the experiment's hash and seed.
+    pub provenance: crate::provenance::Provenance,
+}
+
+/// A run's summary as `run --json` prints it and Python's `Run.summary` holds it: every key
+/// of the [`Summary`], then `provenance`.
+#[derive(Serialize)]
+pub struct ReportedSummary<'a> {
+    /// The summary's keys.
+    #[serde(flatten)]
+    pub summary: &'a Summary,
+    /// What made the run.
+    pub provenance: &'a crate::provenance::Provenance,
+}
+
+impl RunResult {
+    /// The summary with its provenance, as reported.
+    pub fn reported(&self) -> ReportedSummary<'_> {
+        ReportedSummary {
+            summary: &self.summary,
+            provenance: &self.provenance,
+        }
+    }
 }
 
 /// The recorders of a run of `exp` writing `outputs` into `dir` (default: its `output.dir`),
@@ -155,5 +180,6 @@ pub fn run_experiment(exp: &Experiment, request: RunRequest<'_>) -> Result<RunRe
         summary,
         files,
         trace,
+        provenance: exp.provenance(),
     })
 }

@@ -726,6 +726,7 @@ pub fn claims(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Vec<Claim>, Pat
     let claims = vec![t1, t2, f2];
     let path = o.out.join("claims.md");
     write_report(&path, &claims)?;
+    super::stamp_folder(&o.out)?;
     Ok((claims, path))
 }
 

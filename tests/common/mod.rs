@@ -66,6 +66,7 @@ pub fn still_problem(params: ModelParams, sheep: &[Vec2], y: Vec2, t_max: f64) -
         collision_distance: 1e-9,
         sample_period: None,
         method_choice: None,
+        experiment_sha256: None,
     }
 }
 

@@ -80,7 +80,8 @@ fn integrator(s: &str) -> Result<Method, ConfigError> {
 #[derive(Parser)]
 #[command(
     name = "shepherd",
-    version,
+    // The version and the git revision built (`shepherd provenance` says the rest).
+    version = concat!(env!("CARGO_PKG_VERSION"), " (", env!("SHEPHERD_GIT_REVISION"), ")"),
     about = "Simulate collision-free shepherding of a target sheep in a swarm (Deng, Li, Ogura, Wakamiya)",
     long_about = "Simulate one shepherd guiding a target sheep to the origin through a swarm, with the \
                   paper's model (Section II), its Lyapunov controller (eq. uy) or the farthest-agent \
@@ -163,6 +164,10 @@ pub enum Command {
     /// Print what a study folder (sweep, threshold, compare, claims) or a run's CSV holds, and
     /// whether it is complete, from the folder alone.
     Summary(SummaryArgs),
+    /// Print what made an output: the build (version, git revision, compiler, target), the
+    /// kernel, the command and the experiment's hash, of a run's summary JSON or .mcap, or of
+    /// a study folder (and whether a sweep's records came from more than one build).
+    Provenance(ProvenanceArgs),
     /// Write a short starter experiment NAME.toml: the keys one usually changes, every other
     /// key commented out at its default (`shepherd config` prints the full reference).
     New(NewArgs),
@@ -176,6 +181,12 @@ pub enum Command {
 #[derive(Args)]
 pub struct SummaryArgs {
     /// A study folder, or a run's CSV.
+    pub path: std::path::PathBuf,
+}
+
+#[derive(Args)]
+pub struct ProvenanceArgs {
+    /// A run's summary JSON (`run --json > run.json`) or .mcap, or a study folder.
     pub path: std::path::PathBuf,
 }
 

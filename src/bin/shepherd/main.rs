@@ -95,13 +95,15 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
         progress: a.progress.mode(),
         ..RunRequest::default()
     };
-    let RunResult { summary, files, .. } = run_experiment(&exp, request)?;
+    let result = run_experiment(&exp, request)?;
     if a.json {
         out!(
             "{}",
-            serde_json::to_string(&summary).expect("a summary serialises")
+            serde_json::to_string(&result.reported()).expect("a summary serialises")
         );
-    } else {
+    }
+    let RunResult { summary, files, .. } = result;
+    if !a.json {
         report::human(&exp, &summary, &files);
     }
     if summary.stop_reason == StopReason::Interrupted {
@@ -207,6 +209,9 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
     } else {
         sweep::open(&def, &out, shard)?
     };
+    for w in opened.warnings() {
+        eprintln!("warning: {w}");
+    }
     eprintln!("{}", def.banner(shard, opened.todo(), ensemble.jobs, &out));
     let r = opened.run(&ensemble, a.record_failures)?;
     let what = if shard.1 > 1 {
@@ -371,6 +376,9 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
         ))
     });
     let r = threshold::run_threshold(&def, &out, &ensemble, a.record_brackets, a.fresh)?;
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
     let code = resumable_done(
         "placements",
         (r.already_done, r.ran, r.total),
@@ -478,6 +486,10 @@ fn main() -> ExitCode {
         Command::Compare(a) => compare(a),
         Command::Threshold(a) => threshold(a),
         Command::New(a) => new_experiment(a),
+        Command::Provenance(a) => study::provenance::provenance_of(&a.path).map(|s| {
+            out!("{s}");
+            0
+        }),
         Command::Summary(a) => study::summary::summary(&a.path).map(|s| {
             out!("{}", s.trim_end());
             0

@@ -447,6 +447,7 @@ pub fn write(
     cells: &[Cell],
     recs: &[Recommendation],
 ) -> Result<Vec<PathBuf>, Error> {
+    crate::study::stamp_folder(out)?;
     let mut files = Vec::new();
     for (name, text) in [
         ("results.csv", results_values(info, norm, cells).csv()),

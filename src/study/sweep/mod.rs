@@ -114,6 +114,8 @@ fn unrecorded(tasks: &[Task], records: &[RunRecord]) -> Vec<Task> {
 /// A sweep folder held for one shard: validated, locked, its records read.
 pub struct Opened<'d> {
     def: &'d SweepDef,
+    /// What to warn of (a folder begun by another build).
+    warnings: Vec<String>,
     out: PathBuf,
     shard: (usize, usize),
     manifest: Manifest,
@@ -143,7 +145,13 @@ pub fn open_fresh<'d>(
 
 /// What a sweep keeps in its folder besides the tables and figures it makes from it: removed
 /// by `--fresh`.
-const RECORDS: [&str; 4] = ["sweep.json", "runs.jsonl", "status.json", "failures"];
+const RECORDS: [&str; 5] = [
+    "sweep.json",
+    "runs.jsonl",
+    "status.json",
+    "failures",
+    super::FOLDER_FILE,
+];
 
 fn open_as<'d>(
     def: &'d SweepDef,
@@ -192,6 +200,7 @@ fn open_as<'d>(
             write_atomic(&out.join("sweep.json"), text.as_bytes())?;
         }
     }
+    let warnings = super::claim_folder(out)?.into_iter().collect();
     let runs_path = out.join("runs.jsonl");
     let (done, intact) = read_runs(&runs_path)?;
     let (k, m) = shard;
@@ -208,6 +217,7 @@ fn open_as<'d>(
     let todo = unrecorded(&mine, &done);
     Ok(Opened {
         def,
+        warnings,
         out: out.to_path_buf(),
         shard,
         manifest,
@@ -220,6 +230,12 @@ fn open_as<'d>(
 }
 
 impl Opened<'_> {
+    /// What to warn of before running: a folder begun by another build (its records then
+    /// come from both; `shepherd provenance` says which).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
     /// Tasks of the shard still to run.
     pub fn todo(&self) -> usize {
         self.todo.len()
@@ -511,6 +527,7 @@ fn run_task(def: &SweepDef, task: &Task, limits: &Limits) -> Result<Option<RunRe
         task: task.clone(),
         summary,
         x_T: curve.values,
+        build: Some(crate::provenance::Provenance::process().build()),
     }))
 }
 
@@ -762,6 +779,7 @@ pub fn merge(
         .into());
     }
     let _lock = FolderLock::create(out, "merge")?;
+    super::stamp_folder(out)?;
     write_atomic(&out.join("runs.jsonl"), canonical(&all).as_bytes())?;
     write_atomic(
         &out.join("sweep.json"),

@@ -23,6 +23,10 @@ pub struct RunRecord {
     pub summary: Summary,
     /// |x_T| on the grid k·grid up to the run's end.
     pub x_T: Vec<f64>,
+    /// The build that ran it ([`crate::provenance::Provenance::build`]); absent from records
+    /// written before records said so.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub build: Option<String>,
 }
 
 impl RunRecord {

@@ -20,6 +20,8 @@ pub struct ThresholdReport {
     pub files: Vec<PathBuf>,
     /// The values of `quantiles.csv` (none if interrupted).
     pub quantiles: Values,
+    /// What to warn of: a folder begun by another build.
+    pub warnings: Vec<String>,
 }
 
 pub(super) fn read_records(path: &Path) -> Result<(Vec<ThresholdRecord>, u64), ConfigError> {
@@ -67,10 +69,16 @@ pub fn run_threshold(
     if fresh {
         crate::study::sweep::remove_records(
             out,
-            &["threshold.json", "thresholds.jsonl", "brackets"],
+            &[
+                "threshold.json",
+                "thresholds.jsonl",
+                "brackets",
+                crate::study::FOLDER_FILE,
+            ],
         )?;
     }
     open_manifest(def, out)?;
+    let warnings: Vec<String> = crate::study::claim_folder(out)?.into_iter().collect();
     let log_path = out.join("thresholds.jsonl");
     let (done, intact) = read_records(&log_path)?;
     let done_keys: BTreeSet<Placement> = done.iter().map(|r| r.placement).collect();
@@ -127,6 +135,7 @@ pub fn run_threshold(
         records,
         files,
         quantiles,
+        warnings,
     })
 }
 
