@@ -154,7 +154,7 @@ pub fn reached(r: &RunRecord) -> bool {
 }
 
 /// Per-group outcomes, in (cell, N, controller) order. Of an adaptive sweep, from the seeds
-/// each (cell, N) has been judged on ([`adaptive::judge`]).
+/// each (cell, N) has been judged on ([`super::adaptive::judge`]).
 pub fn outcomes(manifest: &Manifest, judged: &Judged) -> Vec<Outcome> {
     by_group(&judged.records)
         .into_iter()
