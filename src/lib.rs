@@ -23,6 +23,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod cli;
 pub mod conditions;
 pub mod config;
 pub mod control;

@@ -16,6 +16,7 @@ const LAYERS: &[&[&str]] = &[
     &["record"],
     &["run"],
     &["study"],
+    &["cli"],
 ];
 
 type Module = Vec<String>;

@@ -4,6 +4,7 @@ import os
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union, final
 
 __all__ = [
+    "cli_main",
     "read_mcap",
     "PROGRESS_EVERY",
     "STOP_REASONS",
@@ -112,6 +113,7 @@ def run_compare(
     controller: Any = ...,
     progress: Optional[float] = ...,
 ) -> Tuple[str, List[str], str, List[Dict[str, Any]], List[Dict[str, Any]]]: ...
+def cli_main(argv: List[str]) -> int: ...
 def read_mcap(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]: ...
 def version() -> str: ...
 

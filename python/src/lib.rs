@@ -177,6 +177,14 @@ fn read_mcap<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'
     Ok(d)
 }
 
+/// The `shepherd` command line run in this process (`python -m shepherd`, the `shepherd`
+/// script a wheel installs): the binary's program, `shepherd::cli::main`, with `argv` (the
+/// program's name first). Returns its exit code.
+#[pyfunction]
+fn cli_main(py: Python<'_>, argv: Vec<String>) -> u8 {
+    py.detach(|| shepherd::cli::main(argv))
+}
+
 #[pyfunction]
 fn version() -> &'static str {
     env!("CARGO_PKG_VERSION")
@@ -219,6 +227,7 @@ fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(run_compare, m)?)?;
     m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
+    m.add_function(wrap_pyfunction!(cli_main, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())
 }

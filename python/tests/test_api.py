@@ -610,3 +610,24 @@ def test_a_saved_mcap_reads_back_its_series_bit_for_bit_its_positions_in_float32
     (in_tmp / "junk.mcap").write_bytes(b"not an mcap")
     with pytest.raises(shepherd.ConfigError, match="not a shepherd run's MCAP"):
         shepherd.read(in_tmp / "junk.mcap")
+
+
+def test_python_m_shepherd_is_the_binarys_command_line(in_tmp, cli):
+    import subprocess
+    import sys
+
+    def py(*args):
+        p = subprocess.run([sys.executable, "-m", "shepherd", *args], capture_output=True,
+                           text=True, cwd=in_tmp)
+        return p.returncode, p.stdout, p.stderr
+
+    args = ("run", "--t-max", "2", "--json", "--no-csv", "--no-rrd", "--no-mcap")
+    (c1, o1, e1), (c2, o2, e2) = cli(*args), py(*args)
+    assert c1 == c2 == 0, (e1, e2)
+    assert without_wall(json.loads(o1)) == without_wall(json.loads(o2))
+    # The same --version (the revision), the same help, the same refusal and exit code.
+    assert cli("--version")[1] == py("--version")[1]
+    assert cli("sweep", "--help")[1] == py("sweep", "--help")[1]
+    bad = ("run", "--set", "model.K1=abc")
+    (c1, _, e1), (c2, _, e2) = cli(*bad), py(*bad)
+    assert c1 == c2 == 2 and e1 == e2 and "--set model.K1" in e1

@@ -1,11 +1,11 @@
 //! What the command line prints: the human summary of a run, and `out!`, the report's
 //! `println!`.
 
-use shepherd::conditions::Conditions;
-use shepherd::config::Experiment;
-use shepherd::record::RunFiles;
-use shepherd::run::Summary;
-use shepherd::study::figures::PanelRun;
+use crate::conditions::Conditions;
+use crate::config::Experiment;
+use crate::record::RunFiles;
+use crate::run::Summary;
+use crate::study::figures::PanelRun;
 
 /// `println!` that goes on when stdout is closed (`shepherd run | head`): the work and its
 /// files matter more than the rest of the report.
@@ -140,7 +140,7 @@ fn finish(s: &Summary, files: &RunFiles) {
 
 /// The counts only some methods have (rkc's stages and ρ estimates, bdf's Jacobians and
 /// factorisations), as one line; none for the others.
-fn method_counts(s: &shepherd::run::SolverStats) -> Option<String> {
+fn method_counts(s: &crate::run::SolverStats) -> Option<String> {
     let attempts = s.steps_accepted + s.steps_rejected;
     let mut parts = Vec::new();
     if let Some(stages) = s.stages {

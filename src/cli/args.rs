@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use shepherd::config::{ConfigError, DynamicsChoice, Law, Override};
-use shepherd::integrate::{Method, MethodChoice};
-use shepherd::observe::ProgressMode;
-use shepherd::study::compare::{self, Norm};
+use crate::config::{ConfigError, DynamicsChoice, Law, Override};
+use crate::integrate::{Method, MethodChoice};
+use crate::observe::ProgressMode;
+use crate::study::compare::{self, Norm};
 
 /// A value parser from the choice enums' own `FromStr` (its refusal lists the choices).
 fn named<T: std::str::FromStr<Err = ConfigError>>(s: &str) -> Result<T, ConfigError> {
@@ -30,7 +30,7 @@ fn method_help() -> String {
 
 /// The registered laws (the built-in ones: the command line registers no other).
 fn law_help() -> String {
-    let laws = shepherd::control::laws();
+    let laws = crate::control::laws();
     format!(
         "Controller: {} (controller.law)",
         laws.iter()
@@ -109,7 +109,7 @@ pub struct ProgressArgs {
     #[arg(
         long = "progress-every",
         value_name = "SECONDS",
-        default_value_t = shepherd::observe::PROGRESS_EVERY.as_secs_f64(),
+        default_value_t = crate::observe::PROGRESS_EVERY.as_secs_f64(),
         value_parser = seconds
     )]
     pub every: f64,
@@ -122,12 +122,12 @@ impl ProgressArgs {
     }
 }
 
-/// A progress interval in seconds, checked by [`shepherd::observe::progress_interval`].
+/// A progress interval in seconds, checked by [`crate::observe::progress_interval`].
 fn seconds(s: &str) -> Result<f64, String> {
     let x: f64 = s
         .parse()
         .map_err(|_| "not a number of seconds".to_string())?;
-    shepherd::observe::progress_interval(x).map(|_| x)
+    crate::observe::progress_interval(x).map(|_| x)
 }
 
 #[derive(Subcommand)]

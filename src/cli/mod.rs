@@ -1,22 +1,24 @@
 //! The `shepherd` command line: flags → validated settings → one library call → exit code.
+//! [`main`] is the whole of it: the `shepherd` binary calls it, and so does the Python
+//! module's `shepherd` command (`python -m shepherd`), so both are the same program.
 
 #[macro_use]
 mod report;
 mod args;
 
-use std::process::ExitCode;
+use std::ffi::OsString;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 
 use clap::Parser;
 
+use crate::conditions::Conditions;
+use crate::config::{ConfigError, Experiment, Override};
+use crate::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
+use crate::record::Outputs;
+use crate::run::{run_experiment, RunRequest, RunResult, StopReason};
+use crate::study::{self, compare, sweep, threshold, Ensemble};
 use args::{Cli, Command};
-use shepherd::conditions::Conditions;
-use shepherd::config::{ConfigError, Experiment, Override};
-use shepherd::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
-use shepherd::record::Outputs;
-use shepherd::run::{run_experiment, RunRequest, RunResult, StopReason};
-use shepherd::study::{self, compare, sweep, threshold, Ensemble};
 
 /// The process-wide Ctrl-C flag: the first Ctrl-C asks runs to stop and finish their files;
 /// a second one exits at once.
@@ -36,7 +38,7 @@ fn interrupt_flag() -> Arc<AtomicBool> {
 }
 
 fn ensemble(jobs: Option<usize>) -> Result<Ensemble, Error> {
-    shepherd::study::check_jobs(jobs, "--jobs")?;
+    crate::study::check_jobs(jobs, "--jobs")?;
     Ok(Ensemble::new(jobs, interrupt_flag()))
 }
 
@@ -88,9 +90,9 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
     }
     let request = RunRequest {
         outputs,
-        limits: shepherd::Limits {
+        limits: crate::Limits {
             interrupt: Some(interrupt_flag()),
-            ..shepherd::Limits::default()
+            ..crate::Limits::default()
         },
         progress: a.progress.mode(),
         ..RunRequest::default()
@@ -128,7 +130,7 @@ fn check(a: &args::ExperimentArgs) -> Result<u8, Error> {
 
 fn config(a: &args::ConfigArgs) -> Result<u8, Error> {
     if a.reference {
-        out!("{}", shepherd::config::keys::reference().trim_end());
+        out!("{}", crate::config::keys::reference().trim_end());
         return Ok(0);
     }
     // The full reference, and it says so: a user who wants a short file is pointed to `new`.
@@ -141,8 +143,8 @@ fn config(a: &args::ConfigArgs) -> Result<u8, Error> {
 }
 
 fn new_experiment(a: &args::NewArgs) -> Result<u8, Error> {
-    let text = shepherd::config::keys::starter(&a.name)?;
-    shepherd::record::check_dir(&a.dir)?;
+    let text = crate::config::keys::starter(&a.name)?;
+    crate::record::check_dir(&a.dir)?;
     let path = a.dir.join(format!("{}.toml", a.name));
     if path.exists() && !a.force {
         return Err(ConfigError::new(format!(
@@ -151,7 +153,7 @@ fn new_experiment(a: &args::NewArgs) -> Result<u8, Error> {
         ))
         .into());
     }
-    shepherd::record::write_atomic(&path, text.as_bytes())?;
+    crate::record::write_atomic(&path, text.as_bytes())?;
     out!(
         "wrote {}: run it with `shepherd run {}`",
         path.display(),
@@ -177,7 +179,7 @@ fn figure(a: &args::FigureArgs) -> Result<u8, Error> {
         force: a.force,
         csv_sheep: false,
     };
-    shepherd::record::check_dir(&a.out)?;
+    crate::record::check_dir(&a.out)?;
     eprintln!("shepherd figure fig1: running 4 panels …");
     let (runs, images) = study::figures::fig1(&exps, &a.out, &outputs, &ensemble(None)?)?;
     report::panels(&runs);
@@ -311,7 +313,7 @@ fn merge(a: &args::MergeArgs) -> Result<u8, Error> {
 
 fn recover(a: &args::RecoverArgs) -> Result<u8, Error> {
     for f in &a.files {
-        let r = shepherd::record::recover(f)?;
+        let r = crate::record::recover(f)?;
         out!(
             "recovered {} messages of {} into {}",
             r.messages,
@@ -433,14 +435,14 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
     let c = compare::compare(&exp, &opts, &ensemble)?;
     out!("{}", compare::table(&c).trim_end());
     // A window cut short (--t-max) is compared, and recommended for, only as far as it goes.
-    if let Ok(own) = shepherd::config::Experiment::load(a.exp.experiment.as_deref(), &[]) {
+    if let Ok(own) = crate::config::Experiment::load(a.exp.experiment.as_deref(), &[]) {
         if exp.t_max < own.t_max {
             out!(
                 "note: compared over t ∈ [0, {}], shorter than the experiment's own span (t_max = \
                  {}): the errors and the recommendation are for that window; a longer run can \
                  favour another cell",
-                shepherd::error::Num(exp.t_max),
-                shepherd::error::Num(own.t_max)
+                crate::error::Num(exp.t_max),
+                crate::error::Num(own.t_max)
             );
         }
     }
@@ -461,18 +463,23 @@ fn print_bytes(bytes: &[u8], what: &str) -> Result<u8, Error> {
     }
 }
 
-fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+/// Runs the command line `argv` (the program's name first) and returns its exit code.
+pub fn main(argv: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> u8 {
+    let cli = match Cli::try_parse_from(argv) {
         Ok(cli) => cli,
-        Err(e) if !e.use_stderr() => e.exit(), // --help, --version
+        Err(e) if !e.use_stderr() => {
+            // --help, --version
+            let _ = e.print();
+            return 0;
+        }
         Err(e) => {
             eprintln!("shepherd: error: {}", args::one_line(&e));
-            return ExitCode::from(EXIT_BAD_INPUT);
+            return EXIT_BAD_INPUT;
         }
     };
-    if let Err(why) = shepherd::model::check_kernel_request() {
+    if let Err(why) = crate::model::check_kernel_request() {
         eprintln!("shepherd: error: {why}");
-        return ExitCode::from(EXIT_BAD_INPUT);
+        return EXIT_BAD_INPUT;
     }
     let result = match &cli.command {
         Command::Run(a) => run(a),
@@ -511,10 +518,10 @@ fn main() -> ExitCode {
         }
     };
     match result {
-        Ok(code) => ExitCode::from(code),
+        Ok(code) => code,
         Err(e) => {
             eprintln!("shepherd: error: {e}");
-            ExitCode::from(e.exit_code())
+            e.exit_code()
         }
     }
 }
