@@ -111,6 +111,17 @@ fn a_job_array_and_its_merge_give_the_files_of_a_serial_run() {
         "{names:?}"
     );
     for n in &names {
+        if n == "provenance.json" {
+            // Which command made the folder (a merge, a sweep): the same build, by design
+            // different commands.
+            let build = |d: &Path| {
+                let p: shepherd::provenance::Provenance =
+                    serde_json::from_slice(&std::fs::read(d.join(n)).unwrap()).unwrap();
+                p.build()
+            };
+            assert_eq!(build(&a), build(&s));
+            continue;
+        }
         assert!(
             std::fs::read(a.join(n)).unwrap() == std::fs::read(s.join(n)).unwrap(),
             "{n} differs between the job array and the serial run"

@@ -448,15 +448,19 @@ impl Experiment {
         }
     }
 
-    /// SHA-256 of the experiment's canonical TOML: its values as serialised in a fixed order,
-    /// so the comments, layout and key order of the file it came from do not count; and only
-    /// the values that decide the run's results: `[output]` (where and what it writes) and
-    /// `run.threads` (which gives the same bits on any count) are left out.
+    /// SHA-256 of the experiment's canonical TOML: the values of its resolved text, as a
+    /// sweep's manifest compares them ([`spec_values`]), serialised in a fixed order — so the
+    /// comments, layout and key order of the file it came from do not count, and an
+    /// experiment read back from a manifest hashes as the file did; and only the values that
+    /// decide the run's results: `[output]` (where and what it writes) and `run.threads`
+    /// (which gives the same bits on any count) are left out.
     pub fn sha256(&self) -> String {
-        let mut spec = self.spec.clone();
-        spec.output = Default::default();
-        spec.run.threads = None;
-        crate::provenance::sha256_hex(&toml::to_string(&spec).unwrap_or_default())
+        let mut values = spec_values(&self.to_commented_toml()).unwrap_or_default();
+        values.remove("output");
+        if let Some(toml::Value::Table(run)) = values.get_mut("run") {
+            run.remove("threads");
+        }
+        crate::provenance::sha256_hex(&toml::to_string(&values).unwrap_or_default())
     }
 
     /// What made a run of this experiment: the process's build and the experiment's hash
