@@ -173,8 +173,9 @@ pub struct Problem {
     /// Why the method was chosen, when `integrator.method = "auto"` chose it (`auto: rkc
     /// (stiff: …)`), for the summary and recordings; the integration never reads it.
     pub method_choice: Option<String>,
-    /// SHA-256 of the experiment's canonical TOML, when the problem came from one
-    /// ([`crate::config::Experiment::sha256`]), for the recordings' provenance.
+    /// SHA-256 of the experiment's canonical TOML ([`crate::config::Experiment::sha256`]),
+    /// for the recordings' provenance: set by the runs that record (`run_experiment`, an
+    /// episode with outputs), `None` in a problem as an experiment builds it.
     pub experiment_sha256: Option<String>,
 }
 

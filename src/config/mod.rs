@@ -635,7 +635,8 @@ impl Experiment {
             collision_distance: self.collision_distance,
             sample_period: self.spec.controller.sample_period,
             method_choice: self.method_choice.as_ref().map(auto::Choice::describe),
-            experiment_sha256: Some(self.sha256()),
+            // Hashing renders the whole experiment: left to the runs that record it.
+            experiment_sha256: None,
         })
     }
 }

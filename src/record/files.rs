@@ -28,6 +28,14 @@ pub struct Outputs {
     pub csv_sheep: bool,
 }
 
+impl Outputs {
+    /// Whether anything is written or streamed (a run that records nothing skips rendering
+    /// its experiment's text and hashing it).
+    pub fn records(&self) -> bool {
+        self.csv || self.rrd || self.mcap || self.viewer.is_some()
+    }
+}
+
 /// Paths of the files a run writes.
 #[derive(Debug, Clone, Default)]
 pub struct RunFiles {

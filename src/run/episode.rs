@@ -94,6 +94,9 @@ impl Episode {
             .into());
         }
         let mut problem = exp.problem()?;
+        if spec.outputs.records() {
+            problem.experiment_sha256 = Some(exp.sha256());
+        }
         // The caller's velocity is held for T: there is no sliding mode to follow.
         problem.sample_period = Some(t);
         problem.dynamics = ShepherdDynamics::Raw;

@@ -12,6 +12,7 @@ use crate::config::Experiment;
 use crate::control::Controller;
 use crate::error::Error;
 use crate::observe::{Observer, Progress, ProgressMode, Trace};
+use crate::problem::Problem;
 use crate::record::{recorders, Outputs, RunFiles};
 use crate::run::{simulate, Limits, Summary};
 
@@ -44,10 +45,19 @@ impl Experiment {
     /// Runs the experiment with its integrator under `outside` limits (interrupt, wall time)
     /// and its own step limit, reporting to `observer`.
     pub fn run(&self, observer: &mut dyn Observer, outside: &Limits) -> Result<Summary, Error> {
-        let problem = self.problem()?;
+        self.run_problem(&self.problem()?, observer, outside)
+    }
+
+    /// [`Experiment::run`] of `problem`, one of this experiment's (with its hash set, say).
+    fn run_problem(
+        &self,
+        problem: &Problem,
+        observer: &mut dyn Observer,
+        outside: &Limits,
+    ) -> Result<Summary, Error> {
         let limits = self.limits_within(outside);
         let mut integrator = self.integrator.build(problem.layout().len());
-        Ok(simulate(&problem, integrator.as_mut(), observer, &limits)?)
+        Ok(simulate(problem, integrator.as_mut(), observer, &limits)?)
     }
 }
 
@@ -128,13 +138,12 @@ pub(crate) fn experiment_recorders(
     dir: Option<&std::path::Path>,
 ) -> Result<(Vec<Box<dyn Observer>>, RunFiles), Error> {
     let dir = dir.map_or_else(|| exp.out_dir.clone(), |d| d.to_path_buf());
-    let o = outputs;
-    let toml = if o.csv || o.rrd || o.mcap || o.viewer.is_some() {
+    let toml = if outputs.records() {
         exp.to_commented_toml()
     } else {
         String::new()
     };
-    recorders(&dir, &exp.name, &toml, o)
+    recorders(&dir, &exp.name, &toml, outputs)
 }
 
 /// Runs `exp` as `request` asks: builds the problem (with the given controller, if any),
@@ -151,6 +160,10 @@ pub fn run_experiment(exp: &Experiment, request: RunRequest<'_>) -> Result<RunRe
         }
         None => exp,
     };
+    // The experiment is hashed once, for the result and the recordings alike.
+    let provenance = exp.provenance();
+    let mut problem = exp.problem()?;
+    problem.experiment_sha256 = provenance.experiment_sha256.clone();
     let (files_observers, files) =
         experiment_recorders(exp, &request.outputs, request.dir.as_deref())?;
     let mut trace = match request.keep {
@@ -174,12 +187,12 @@ pub fn run_experiment(exp: &Experiment, request: RunRequest<'_>) -> Result<RunRe
         if let Some(mode) = request.progress {
             observers.push(Box::new(Progress::new(exp.t_max, mode)));
         }
-        exp.run(&mut observers, &request.limits)?
+        exp.run_problem(&problem, &mut observers, &request.limits)?
     };
     Ok(RunResult {
         summary,
         files,
         trace,
-        provenance: exp.provenance(),
+        provenance,
     })
 }

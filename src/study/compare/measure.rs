@@ -292,6 +292,9 @@ impl Runs<'_> {
                 let recorder = overlay
                     .filter(|_| *k == 0 && !matches!(job, Job::Check))
                     .map(|o| o.recorder(g));
+                if recorder.is_some() {
+                    problem.experiment_sha256 = Some(e.sha256());
+                }
                 measure(&problem, &g.spec, &limits, self.opts.repeats, recorder)
             },
             |i, m| {
