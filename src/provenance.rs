@@ -6,6 +6,7 @@
 //! It holds no time of day and no host name: identical inputs and build still give
 //! identical bytes.
 
+use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
 use serde::{Deserialize, Serialize};
@@ -28,7 +29,9 @@ pub struct Provenance {
     pub kernel: String,
     /// The operating system and architecture.
     pub os: String,
-    /// The process's command line (a Python process: the interpreter's).
+    /// The process's command line (a Python process: the interpreter's); empty in a
+    /// recording's record, which leaves it out.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub command: Vec<String>,
     /// SHA-256 of the experiment's canonical TOML (its values, not its comments).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -64,6 +67,45 @@ impl Provenance {
             seed,
             ..Provenance::process().clone()
         }
+    }
+
+    /// The record as a recording's properties, in their order (`shepherd_version`, the
+    /// build, the kernel, the OS, then `experiment_sha256` if known): all but the command
+    /// line, so that the same run made by another command (a thread count, the Python API)
+    /// keeps its bytes, and the seed, which a recording keeps among the run's own keys.
+    pub fn to_properties(&self) -> Vec<(&'static str, String)> {
+        let mut props = vec![
+            ("shepherd_version", self.version.clone()),
+            ("git_revision", self.git_revision.clone()),
+            ("git_dirty", self.git_dirty.clone()),
+            ("rustc", self.rustc.clone()),
+            ("target", self.target.clone()),
+            ("kernel", self.kernel.clone()),
+            ("os", self.os.clone()),
+        ];
+        if let Some(h) = &self.experiment_sha256 {
+            props.push(("experiment_sha256", h.clone()));
+        }
+        props
+    }
+
+    /// The record a recording's properties hold ([`Provenance::to_properties`], and the
+    /// run's `seed`), without a command line; `None` for a recording made before they
+    /// held it.
+    pub fn from_properties(meta: &BTreeMap<String, String>) -> Option<Provenance> {
+        let get = |k: &str| meta.get(k).cloned();
+        Some(Provenance {
+            version: get("shepherd_version")?,
+            git_revision: get("git_revision")?,
+            git_dirty: get("git_dirty")?,
+            rustc: get("rustc")?,
+            target: get("target")?,
+            kernel: get("kernel")?,
+            os: get("os")?,
+            command: Vec::new(),
+            experiment_sha256: get("experiment_sha256"),
+            seed: get("seed").and_then(|s| s.parse().ok()),
+        })
     }
 
     /// The build in a few words: `0.1.0 3f2a9c1d0b7e (dirty)`.

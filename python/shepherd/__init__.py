@@ -335,15 +335,9 @@ def _read_mcap(name: str) -> Run:
         "sliding_exits": sum(e["kind"] == "sliding_exit" for e in events),
         "experiment_toml": meta.get("experiment_toml"),
     })
-    if "git_revision" in meta:
-        # The recording's provenance: the build's, less the command line it leaves out.
-        summary["provenance"] = {
-            "version": meta.get("shepherd_version"),
-            **{k: meta.get(k) for k in ("git_revision", "git_dirty", "rustc", "target", "kernel",
-                                        "os")},
-            "experiment_sha256": meta.get("experiment_sha256"),
-            "seed": summary["seed"],
-        }
+    provenance = d.pop("provenance", None)
+    if provenance is not None:
+        summary["provenance"] = provenance
     return Run(summary=summary, files=[name], **d)
 
 

@@ -166,18 +166,41 @@ pub(crate) fn trace_arrays<'py>(
             }
             shp.extend_from_slice(l.shepherds(st));
         }
-        // `target` and `shepherd`, (S, 2): the first target's and shepherd's (the one's).
-        let first = |v: &[f64], per: usize| -> Vec<f64> {
-            v.chunks(2 * per).flat_map(|c| [c[0], c[1]]).collect()
-        };
-        let (tgt0, shp0) = (first(&tgt, k), first(&shp, m));
-        arrays.set_item("sheep", PyArray1::from_vec(py, sheep).reshape([s, n, 2])?)?;
-        arrays.set_item("target", PyArray1::from_vec(py, tgt0).reshape([s, 2])?)?;
-        arrays.set_item("shepherd", PyArray1::from_vec(py, shp0).reshape([s, 2])?)?;
-        arrays.set_item("targets", PyArray1::from_vec(py, tgt).reshape([s, k, 2])?)?;
-        arrays.set_item("shepherds", PyArray1::from_vec(py, shp).reshape([s, m, 2])?)?;
+        set_positions(&arrays, [s, n, k, m], sheep, tgt, shp)?;
     }
     Ok(arrays)
+}
+
+/// Sets a run's positions from flat rows, `[samples, sheep, targets, shepherds]` long:
+/// `sheep` (S, N, 2), `targets` (S, K, 2), `shepherds` (S, M, 2), and `target` and
+/// `shepherd` (S, 2), the first target's and shepherd's (the one's). A run's trace and a
+/// read-back recording alike.
+pub(crate) fn set_positions(
+    arrays: &Bound<'_, PyDict>,
+    [s, n, k, m]: [usize; 4],
+    sheep: Vec<f64>,
+    targets: Vec<f64>,
+    shepherds: Vec<f64>,
+) -> PyResult<()> {
+    let py = arrays.py();
+    let first = |v: &[f64], per: usize| -> Vec<f64> {
+        v.chunks(2 * per.max(1))
+            .flat_map(|c| [c[0], c[1]])
+            .collect()
+    };
+    let (tgt0, shp0) = (first(&targets, k), first(&shepherds, m));
+    arrays.set_item("sheep", PyArray1::from_vec(py, sheep).reshape([s, n, 2])?)?;
+    arrays.set_item("target", PyArray1::from_vec(py, tgt0).reshape([s, 2])?)?;
+    arrays.set_item("shepherd", PyArray1::from_vec(py, shp0).reshape([s, 2])?)?;
+    arrays.set_item(
+        "targets",
+        PyArray1::from_vec(py, targets).reshape([s, k, 2])?,
+    )?;
+    arrays.set_item(
+        "shepherds",
+        PyArray1::from_vec(py, shepherds).reshape([s, m, 2])?,
+    )?;
+    Ok(())
 }
 
 /// A serialisable library value as the Python value its JSON would read as (`None`, `bool`,

@@ -117,7 +117,8 @@ fn stop_reasons(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 /// The version of the native module (the crate's).
 /// A run's MCAP read back (`shepherd.read`): `meta` (the file's `shepherd` metadata), the
 /// arrays of [`convert::trace_arrays`] (positions as the file keeps them, float32 widened),
-/// `steps` and `rhs_evals` per sample, and `events` as a run's summary lists them.
+/// `steps` and `rhs_evals` per sample, `events` as a run's summary lists them, and its
+/// `provenance` (if it holds one: the run's, less the command line).
 #[pyfunction]
 fn read_mcap<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
     let r = shepherd::record::read_mcap(&path).map_err(|e| to_py(py, e.into()))?;
@@ -131,9 +132,7 @@ fn read_mcap<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'
     let flat = |rows: &[Vec<shepherd::model::Vec2>]| -> Vec<f64> {
         rows.iter().flatten().flatten().copied().collect()
     };
-    let first = |rows: &[Vec<shepherd::model::Vec2>]| -> Vec<f64> {
-        rows.iter().flat_map(|r| r[0]).collect()
-    };
+    let (sheep, targets, shepherds) = (flat(&r.sheep), flat(&r.targets), flat(&r.shepherds));
     d.set_item("t", PyArray1::from_vec(py, r.t))?;
     d.set_item("V", PyArray1::from_vec(py, r.v))?;
     d.set_item("target_distance", PyArray1::from_vec(py, r.target_distance))?;
@@ -145,26 +144,11 @@ fn read_mcap<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'
     d.set_item("sliding", PyArray1::from_vec(py, r.sliding))?;
     d.set_item("steps", PyArray1::from_vec(py, r.steps))?;
     d.set_item("rhs_evals", PyArray1::from_vec(py, r.rhs_evals))?;
-    d.set_item(
-        "sheep",
-        PyArray1::from_vec(py, flat(&r.sheep)).reshape([s, n, 2])?,
-    )?;
-    d.set_item(
-        "targets",
-        PyArray1::from_vec(py, flat(&r.targets)).reshape([s, k, 2])?,
-    )?;
-    d.set_item(
-        "shepherds",
-        PyArray1::from_vec(py, flat(&r.shepherds)).reshape([s, m, 2])?,
-    )?;
-    d.set_item(
-        "target",
-        PyArray1::from_vec(py, first(&r.targets)).reshape([s, 2])?,
-    )?;
-    d.set_item(
-        "shepherd",
-        PyArray1::from_vec(py, first(&r.shepherds)).reshape([s, 2])?,
-    )?;
+    convert::set_positions(&d, [s, n, k, m], sheep, targets, shepherds)?;
+    // The recording's provenance: the build's, less the command line it leaves out.
+    if let Some(p) = shepherd::provenance::Provenance::from_properties(&r.meta) {
+        d.set_item("provenance", convert::to_python(py, &p)?)?;
+    }
     let events = pyo3::types::PyList::empty(py);
     for e in &r.events {
         let ev = PyDict::new(py);

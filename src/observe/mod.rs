@@ -45,7 +45,8 @@ pub struct RunMeta {
 
 impl RunMeta {
     /// What the run is, as (key, value) pairs: every recording stores these (the `.rrd` as its
-    /// properties, the MCAP file as its metadata).
+    /// properties, the MCAP file as its metadata): the run's keys, then the build's
+    /// provenance ([`crate::provenance::Provenance::to_properties`]).
     pub fn properties(&self) -> Vec<(&'static str, String)> {
         let mut props = vec![
             ("name", self.name.clone()),
@@ -54,22 +55,12 @@ impl RunMeta {
             ("shepherd_dynamics", self.shepherd_dynamics.clone()),
             ("integrator", self.integrator.clone()),
             ("n_sheep", self.n_sheep.to_string()),
-            ("shepherd_version", env!("CARGO_PKG_VERSION").into()),
         ];
-        // The build's provenance ([`crate::provenance`]), less the command line: the same
-        // run made by another command (a thread count, the Python API) keeps its bytes.
-        let p = crate::provenance::Provenance::process();
-        props.extend([
-            ("git_revision", p.git_revision.clone()),
-            ("git_dirty", p.git_dirty.clone()),
-            ("rustc", p.rustc.clone()),
-            ("target", p.target.clone()),
-            ("kernel", p.kernel.clone()),
-            ("os", p.os.clone()),
-        ]);
-        if let Some(h) = &self.experiment_sha256 {
-            props.push(("experiment_sha256", h.clone()));
-        }
+        let provenance = crate::provenance::Provenance {
+            experiment_sha256: self.experiment_sha256.clone(),
+            ..crate::provenance::Provenance::process().clone()
+        };
+        props.extend(provenance.to_properties());
         props
     }
 }

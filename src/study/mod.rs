@@ -101,8 +101,7 @@ pub fn claim_folder(dir: &Path) -> Result<Option<String>, crate::error::FileErro
             )
         }));
     }
-    let text = serde_json::to_string_pretty(now).expect("a provenance record serialises");
-    crate::record::write_atomic(&path, text.as_bytes())?;
+    stamp_folder(dir)?;
     Ok(None)
 }
 

@@ -21,7 +21,7 @@ pub fn provenance_of(path: &Path) -> Result<String, Error> {
     match ext {
         "mcap" => {
             let r = crate::record::read_mcap(path)?;
-            Ok(from_properties(&r.meta)
+            Ok(Provenance::from_properties(&r.meta)
                 .ok_or_else(|| {
                     unreadable(
                         path,
@@ -49,24 +49,6 @@ pub fn provenance_of(path: &Path) -> Result<String, Error> {
             "give a run's summary JSON or .mcap, or a study folder",
         )),
     }
-}
-
-/// The provenance a recording's properties hold ([`crate::observe::RunMeta::properties`]):
-/// all but the command line, which recordings leave out.
-pub fn from_properties(meta: &BTreeMap<String, String>) -> Option<Provenance> {
-    let get = |k: &str| meta.get(k).cloned();
-    Some(Provenance {
-        version: get("shepherd_version")?,
-        git_revision: get("git_revision")?,
-        git_dirty: get("git_dirty")?,
-        rustc: get("rustc")?,
-        target: get("target")?,
-        kernel: get("kernel")?,
-        os: get("os")?,
-        command: Vec::new(),
-        experiment_sha256: get("experiment_sha256"),
-        seed: get("seed").and_then(|s| s.parse().ok()),
-    })
 }
 
 /// A study folder's `provenance.json`, and for a sweep the builds its records came from.
