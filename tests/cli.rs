@@ -1071,16 +1071,7 @@ fn a_sweep_file_run_as_one_experiment_says_its_sweep_is_ignored() {
     let p = preset.to_str().unwrap();
     let out = shepherd(
         dir.path(),
-        &[
-            "run",
-            p,
-            "--t-max",
-            "0.1",
-            "--json",
-            "--no-csv",
-            "--no-rrd",
-            "--no-mcap",
-        ],
+        &[&["run", p, "--t-max", "0.1"], &common::JSON_ONLY[..]].concat(),
     );
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);

@@ -71,16 +71,7 @@ fn the_experiment_hash_follows_its_values_not_its_comments_or_outputs() {
         std::fs::write(d.join("e.toml"), toml).unwrap();
         let out = shepherd(
             d,
-            &[
-                "run",
-                "e.toml",
-                "--t-max",
-                "0.1",
-                "--json",
-                "--no-csv",
-                "--no-rrd",
-                "--no-mcap",
-            ],
+            &[&["run", "e.toml", "--t-max", "0.1"], &common::JSON_ONLY[..]].concat(),
         );
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         v["provenance"]["experiment_sha256"]

@@ -552,15 +552,19 @@ fn random_starts_vary_the_target_and_shepherds_with_the_seed_and_leave_the_defau
             fixed.team.shepherd_starts,
             vec![fixed.spec.scenario.shepherd_start]
         );
-        let random = load(&[
-            "scenario.placement=\"random\"",
-            &format!("scenario.seed={seed}"),
-            "scenario.random_target_start=true",
-            "scenario.random_shepherd_start=true",
-            "scenario.n_shepherds=2",
-            "controller.law=\"farthest\"",
-        ])
-        .unwrap();
+        // Every agent placed by the seed: the target and the two shepherds.
+        let placed = || {
+            load(&[
+                "scenario.placement=\"random\"",
+                &format!("scenario.seed={seed}"),
+                "scenario.random_target_start=true",
+                "scenario.random_shepherd_start=true",
+                "scenario.n_shepherds=2",
+                "controller.law=\"farthest\"",
+            ])
+            .unwrap()
+        };
+        let random = placed();
         let x = random.sheep_positions().unwrap();
         let t = x[random.target()];
         assert!(
@@ -574,15 +578,7 @@ fn random_starts_vary_the_target_and_shepherds_with_the_seed_and_leave_the_defau
             assert!(on_edge, "{y:?}");
         }
         // The same seed gives the same starts.
-        let again = load(&[
-            "scenario.placement=\"random\"",
-            &format!("scenario.seed={seed}"),
-            "scenario.random_target_start=true",
-            "scenario.random_shepherd_start=true",
-            "scenario.n_shepherds=2",
-            "controller.law=\"farthest\"",
-        ])
-        .unwrap();
+        let again = placed();
         assert_eq!(again.sheep_positions().unwrap(), x);
         assert_eq!(again.team.shepherd_starts, random.team.shepherd_starts);
         targets.push(t);

@@ -155,15 +155,8 @@ fn every_kernel_this_cpu_runs_forced_gives_the_portable_loops_results() {
     // A kernel the CPU does not run (or no kernel) is refused before any work.
     let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
         .env("SHEPHERD_KERNEL", "sse9")
-        .args([
-            "run",
-            "--t-max",
-            "0.1",
-            "--json",
-            "--no-csv",
-            "--no-rrd",
-            "--no-mcap",
-        ])
+        .args(["run", "--t-max", "0.1"])
+        .args(common::JSON_ONLY)
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));

@@ -170,6 +170,10 @@ pub fn run_experiment(exp: &Experiment) -> (Summary, Trace) {
     (s, trace)
 }
 
+/// `shepherd run` arguments that print the summary as JSON and write no file (after the
+/// experiment and its own flags).
+pub const JSON_ONLY: [&str; 4] = ["--json", "--no-csv", "--no-rrd", "--no-mcap"];
+
 /// Runs `cmd` and asserts that it exits 0, showing its stderr if not; returns its output.
 pub fn succeed(cmd: &mut Command) -> Output {
     let out = cmd.output().unwrap();
