@@ -13,18 +13,9 @@ import numpy as np
 import pytest
 
 import shepherd
+from conftest import without_wall
 
 PRESETS = sorted((pathlib.Path(__file__).resolve().parents[2] / "experiments").glob("*.toml"))
-
-
-def without_wall(summary):
-    """A summary less what differs between two calls of the same run: the wall time, and the
-    provenance's command line (the rest of the provenance, the build and the experiment's
-    hash and seed, must agree)."""
-    out = {k: v for k, v in summary.items() if k != "wall_s"}
-    if "provenance" in out:
-        out["provenance"] = {k: v for k, v in out["provenance"].items() if k != "command"}
-    return out
 
 
 @pytest.mark.parametrize("preset", PRESETS, ids=lambda p: p.stem)
