@@ -289,3 +289,81 @@ fn a_sweep_with_auto_chooses_again_for_each_size() {
         .iter()
         .all(|r| r.2.as_deref().is_some_and(|w| w.starts_with("auto: "))));
 }
+
+#[test]
+fn a_sweeps_law_may_take_auto_and_chooses_for_each_size() {
+    // The file's method is dopri5; `[sweep.methods]` gives the proposed law auto and the
+    // baseline bdf. m_a = 1: N = 10 is not stiff (auto: dopri5), N = 30 is (auto: rkc).
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("per-law.toml");
+    std::fs::write(
+        &file,
+        "name = \"per-law\"\n\
+         [sweep]\nn_sheep = [10, 30]\ncontrollers = [\"lyapunov\", \"farthest\"]\nseeds = [1, 1]\n\
+         grid = 0.5\n[sweep.methods]\nlyapunov = \"auto\"\nfarthest = \"bdf\"\n\
+         [model]\nm_a = 1.0\n[integrator]\nmethod = \"dopri5\"\n[run]\nt_max = 2.0\n",
+    )
+    .unwrap();
+    let def = SweepDef::load(Some(&file), &[]).unwrap();
+    let report = sweep::open(&def, &dir.path().join("out"), (1, 1))
+        .unwrap()
+        .run(&Ensemble::new(Some(2), Ensemble::no_interrupt()), 0)
+        .unwrap();
+    let mut ran: Vec<(String, usize, String, bool)> = report
+        .runs
+        .iter()
+        .map(|r| {
+            (
+                r.summary.controller.clone(),
+                r.summary.n_sheep,
+                r.summary.integrator.clone(),
+                r.summary.method_choice.is_some(),
+            )
+        })
+        .collect();
+    ran.sort();
+    let want = [
+        ("farthest", 10, "bdf", false),
+        ("farthest", 30, "bdf", false),
+        ("lyapunov", 10, "dopri5", true),
+        ("lyapunov", 30, "rkc", true),
+    ];
+    assert_eq!(ran.len(), want.len());
+    for (got, want) in ran.iter().zip(want) {
+        assert_eq!(
+            (got.0.as_str(), got.1, got.2.as_str(), got.3),
+            want,
+            "{ran:?}"
+        );
+    }
+    // The manifest keeps the word, so the folder resumes with the same rule.
+    let manifest = std::fs::read_to_string(dir.path().join("out/sweep.json")).unwrap();
+    assert!(manifest.contains("\"lyapunov\": \"auto\""), "{manifest}");
+}
+
+#[test]
+fn a_comparison_takes_auto_as_the_method_it_picks() {
+    use shepherd::integrate::MethodChoice;
+    use shepherd::study::compare::CompareGrid;
+    for (m_a, picked) in [(1.0, Method::Dopri5), (10.0, Method::Rkc)] {
+        let exp = preset(&[&format!("model.m_a={m_a}")]).unwrap();
+        let grid = CompareGrid {
+            methods: vec![
+                MethodChoice::Auto,
+                MethodChoice::Given(Method::Rkc),
+                MethodChoice::Given(Method::Dopri5),
+            ],
+            ..CompareGrid::default()
+        };
+        let (methods, choice) = grid.methods(&exp).unwrap();
+        // auto first, as the method it picks, and each method once.
+        assert_eq!(methods[0], picked);
+        assert_eq!(methods.len(), 2, "{methods:?}");
+        let choice = choice.unwrap();
+        assert_eq!(choice.method, picked);
+        assert!(choice.describe().starts_with(&format!("auto: {picked} (")));
+        let (points, _) = grid.points(&exp).unwrap();
+        assert_eq!(points.len(), 2 * grid.tols.len());
+        assert_eq!(points[0].spec.method(), picked);
+    }
+}

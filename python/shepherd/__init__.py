@@ -634,8 +634,9 @@ def compare(
 
     Every method and setting is run against a reference (DOP853 1000x tighter than the
     grid, with its own error checked); ``results`` has the errors, costs and timings of each
-    cell. ``controller`` runs the comparison on a Python law. ``progress`` is as
-    :func:`sweep`'s.
+    cell. ``integrators`` names the methods (default: all); ``"auto"`` among them is the one
+    ``integrator.method = "auto"`` picks for the experiment. ``controller`` runs the
+    comparison on a Python law. ``progress`` is as :func:`sweep`'s.
     """
     folder, files, table, results, recommendation = _shepherd.run_compare(
         experiment._native,

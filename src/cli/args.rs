@@ -67,12 +67,12 @@ fn default_tols() -> &'static str {
     TOLS.get_or_init(|| grid_default(|g| &g.tols))
 }
 
-/// `--integrators`: a method, refused as an unknown integrator.
-fn integrator(s: &str) -> Result<Method, ConfigError> {
+/// `--integrators`: a method or `auto`, refused as an unknown integrator.
+fn integrator(s: &str) -> Result<MethodChoice, ConfigError> {
     s.parse().map_err(|_| {
         ConfigError::new(format!(
             "unknown integrator \"{s}\" ({})",
-            Method::choices()
+            MethodChoice::choices()
         ))
     })
 }
@@ -389,14 +389,15 @@ pub const DEFAULT_VIEWER: &str = "rerun+http://127.0.0.1:9876/proxy";
 pub struct CompareArgs {
     #[command(flatten)]
     pub exp: ExperimentArgs,
-    /// Methods to compare (comma-separated; default: all).
+    /// Methods to compare (comma-separated; default: all); `auto` is the one
+    /// integrator.method = "auto" picks for the experiment.
     #[arg(
         long,
         value_delimiter = ',',
         value_parser = integrator,
         default_value = all_methods()
     )]
-    pub integrators: Vec<Method>,
+    pub integrators: Vec<MethodChoice>,
     /// Step sizes of the fixed-step methods (comma-separated).
     #[arg(
         long = "dts",

@@ -304,7 +304,7 @@ pub const KEYS: &[Key] = &[
     key("sweep.grid", "aggregation grid spacing of |x_T(t)|"),
     key(
         "sweep.methods",
-        "integrator per law, e.g. { farthest = \"rkc\" }; others take integrator.method",
+        "integrator per law, e.g. { farthest = \"rkc\" } (\"auto\": chosen for each size); others take integrator.method",
     ),
     key(
         "sweep.vary",

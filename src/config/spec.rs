@@ -463,7 +463,7 @@ pub struct SweepSpec {
     /// Aggregation grid spacing (simulated time).
     pub grid: f64,
     /// Integrator per law; a law without an entry takes the experiment's method.
-    pub methods: BTreeMap<Law, Method>,
+    pub methods: BTreeMap<Law, MethodChoice>,
     /// Experiment keys to vary, in the order written: `"model.K1" = [1.5, 2]`; the cells of
     /// the sweep are the product of their values (× sizes × controllers).
     #[serde(skip_serializing_if = "toml::Table::is_empty")]

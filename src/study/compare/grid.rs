@@ -5,7 +5,8 @@ use serde::Serialize;
 
 use super::CompareOptions;
 use crate::config::{ConfigError, DynamicsChoice, Experiment, DEFAULT_SLIDING_TOL};
-use crate::integrate::{IntegratorSpec, Method};
+use crate::integrate::auto::Choice;
+use crate::integrate::{IntegratorSpec, Method, MethodChoice};
 use crate::problem::ShepherdDynamics;
 
 /// The default reference is this much tighter than the grid's tightest tolerance (the issue's
@@ -46,8 +47,9 @@ pub type Reference = (IntegratorSpec, ShepherdDynamics);
 /// A comparison as asked for on the command line: methods, their settings, the dynamics.
 #[derive(Debug, Clone)]
 pub struct CompareGrid {
-    /// Methods to compare.
-    pub methods: Vec<Method>,
+    /// Methods to compare; `auto` stands for the method `integrator.method = "auto"` picks
+    /// for the experiment ([`CompareGrid::methods`]).
+    pub methods: Vec<MethodChoice>,
     /// Steps of the fixed-step methods.
     pub dts: Vec<f64>,
     /// Tolerances of the adaptive methods (rtol; atol = tol·`atol_factor`).
@@ -65,7 +67,7 @@ pub struct CompareGrid {
 impl Default for CompareGrid {
     fn default() -> Self {
         CompareGrid {
-            methods: Method::ALL.to_vec(),
+            methods: Method::ALL.iter().map(|&m| m.into()).collect(),
             dts: vec![1e-3, 5e-4, 2.5e-4, 1.25e-4],
             tols: vec![1e-4, 1e-6, 1e-8],
             atol_factor: 1e-2,
@@ -76,6 +78,31 @@ impl Default for CompareGrid {
 }
 
 impl CompareGrid {
+    /// The methods compared on `exp`, each once, in the order given: `auto` is the method
+    /// the automatic choice picks for it (the choice, with its reason, is returned too).
+    pub fn methods(&self, exp: &Experiment) -> Result<(Vec<Method>, Option<Choice>), ConfigError> {
+        let mut choice = None;
+        let mut methods = Vec::with_capacity(self.methods.len());
+        for m in &self.methods {
+            let m = match m {
+                MethodChoice::Given(m) => *m,
+                MethodChoice::Auto => {
+                    let auto = exp.with(|s| s.integrator.method = MethodChoice::Auto)?;
+                    let c = auto
+                        .method_choice
+                        .expect("an experiment resolved with auto has its choice");
+                    let m = c.method;
+                    choice = Some(c);
+                    m
+                }
+            };
+            if !methods.contains(&m) {
+                methods.push(m);
+            }
+        }
+        Ok((methods, choice))
+    }
+
     /// The grid points and the reference, checked against the experiment.
     pub fn points(
         &self,
@@ -89,10 +116,11 @@ impl CompareGrid {
                 None => Ok(()),
             };
         positive("dts", &self.dts)?;
+        let (methods, _) = self.methods(exp)?;
         // A fixed step that `shepherd run` would refuse (more than MAX_FIXED_STEPS to t_max
         // without an explicit step limit) is refused here before any cell runs, not found
         // at the step limit after minutes.
-        let fixed = self.methods.iter().any(|m| m.is_fixed_step());
+        let fixed = methods.iter().any(|m| m.is_fixed_step());
         if let (true, Some(&dt)) = (fixed, self.dts.iter().min_by(|a, b| a.total_cmp(b))) {
             let steps = exp.t_max / dt;
             if steps > crate::config::MAX_FIXED_STEPS as f64
@@ -131,7 +159,7 @@ impl CompareGrid {
         };
         let mut grid = Vec::new();
         for d in &dynamics {
-            for m in &self.methods {
+            for m in &methods {
                 let settings = if m.is_fixed_step() {
                     &self.dts
                 } else {

@@ -13,7 +13,7 @@ use crate::config::{
 };
 use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::Num;
-use crate::integrate::{Method, MethodChoice};
+use crate::integrate::MethodChoice;
 use crate::record::plain;
 use crate::study::check_runs;
 
@@ -34,7 +34,7 @@ pub struct SweepDef {
     /// Aggregation grid spacing.
     pub grid: f64,
     /// Integrator per controller law (`[sweep.methods]`); the base experiment's otherwise.
-    pub methods: BTreeMap<Law, Method>,
+    pub methods: BTreeMap<Law, MethodChoice>,
     /// The varied keys and their values (`[sweep.vary]`), in the order written.
     pub vary: Vec<Varied>,
     /// The experiment every task starts from.
@@ -215,7 +215,7 @@ pub struct Manifest {
     pub grid: f64,
     /// Integrator per controller.
     #[serde(default)]
-    pub methods: BTreeMap<Law, Method>,
+    pub methods: BTreeMap<Law, MethodChoice>,
     /// The varied keys (none: not written).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub vary: Vec<Varied>,
@@ -355,7 +355,7 @@ impl SweepDef {
         // A law the sweep does not run may keep its method entry (a preset narrowed by
         // --set sweep.controllers): it is not used.
         let controllers = dedup(sweep.controllers);
-        let methods: BTreeMap<Law, Method> = sweep
+        let methods: BTreeMap<Law, MethodChoice> = sweep
             .methods
             .into_iter()
             .filter(|(law, _)| controllers.contains(law))
@@ -447,7 +447,7 @@ impl SweepDef {
     pub fn method(&self, law: &Law) -> MethodChoice {
         self.methods
             .get(law)
-            .map(|&m| MethodChoice::Given(m))
+            .copied()
             .unwrap_or(self.base.spec.integrator.method)
     }
 
