@@ -26,7 +26,9 @@ def test_pettingzoo_api_and_seed_tests_pass(obs, radius):
         warnings.simplefilter("always")
         parallel_api_test(env, num_cycles=1000)
     # The one warning is ours: the API test passes a reset option the env does not know.
-    assert [str(w.message) for w in caught] == ["reset options ['options'] are not used (known: positions)"]
+    assert [str(w.message) for w in caught] == [
+        "reset options ['options'] are not used (known: positions, random_target_start, "
+        "random_shepherd_start, settle)"]
     parallel_seed_test(lambda: multi.parallel_env(obs=obs, sensing_radius=radius))
 
 
@@ -293,3 +295,26 @@ def test_the_team_training_example_runs_and_scores_against_both_baselines(tmp_pa
     for name in ("learnt", "farthest", "farthest_assigned"):
         assert name in p.stdout
     assert png.stat().st_size > 10_000
+
+
+def test_reset_options_place_the_agents_by_the_seed_and_settle_the_swarm():
+    env = multi.parallel_env(set={"scenario.n_shepherds": 2}, obs="full")
+    env.reset(seed=1)
+    fixed = env.state()[:3].copy()  # the target, then the two shepherds
+    opts = {"random_target_start": True, "random_shepherd_start": True, "settle": 0.2}
+    env.reset(seed=1, options=opts)
+    moved = env.state().copy()
+    assert not np.array_equal(moved[0], fixed[0]) and not np.array_equal(moved[1:3], fixed[1:3])
+    # As the experiment with those keys starts (the placement of that seed, settled), and the
+    # options hold for the later episodes.
+    keys = {"scenario.n_shepherds": 2, "scenario.random_target_start": True,
+            "scenario.random_shepherd_start": True, "scenario.settle": 0.2}
+    same = multi.parallel_env(set=keys, obs="full")
+    same.reset(seed=1)
+    assert np.array_equal(same.state(), moved)
+    env.reset(seed=1)
+    assert np.array_equal(env.state(), moved)
+    with pytest.raises(ValueError, match="n_sheep"):
+        env.reset(options={"n_sheep": 20})
+    with pytest.raises(shepherd.ConfigError, match="scenario.settle"):
+        env.reset(options={"settle": -1.0})

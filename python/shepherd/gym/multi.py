@@ -85,7 +85,7 @@ from .. import Experiment, Overrides, load
 from .. import _shepherd
 from . import (DEFAULT_V_MAX, _TERMINAL, _TRUNCATED, _Autoreset, _Batch, _Film, _checked_action,
                _draw_placement, _no_render_mode,
-               _experiment, _info, _with_summaries)
+               _START_OPTIONS, _experiment, _info, _with_summaries)
 
 __all__ = [
     "ShepherdingParallelEnv",
@@ -286,12 +286,24 @@ class ShepherdingParallelEnv(ParallelEnv):
     def reset(self, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None):
         """Starts an episode: ``seed`` picks the placement (that of ``scenario.seed = seed``;
         without one, a seed is drawn from the generator a seeded reset made). ``options``:
-        ``{"positions": (N, 2) array}`` starts the sheep there; other keys are ignored with a
-        warning (PettingZoo's API test passes some)."""
+        ``{"positions": (N, 2) array}`` starts the sheep there; ``random_target_start``,
+        ``random_shepherd_start`` and ``settle`` set the ``scenario`` keys of those names
+        (where episodes start, as in :meth:`shepherd.gym.ShepherdingEnv.reset`; they hold for
+        the later episodes too); ``n_sheep`` is refused (the spaces are fixed: make another
+        environment). Other keys are ignored with a warning (PettingZoo's API test passes
+        some)."""
         options = dict(options or {})
-        unknown = sorted(set(options) - {"positions"})
+        if "n_sheep" in options:
+            raise ValueError("reset option n_sheep: a multi-agent environment's spaces are fixed; "
+                             "make another with set={'scenario.n_sheep': …}")
+        starts = {name: key for name, key in _START_OPTIONS.items() if name != "n_sheep"}
+        unknown = sorted(set(options) - {"positions", *starts})
         if unknown:
-            warnings.warn(f"reset options {unknown} are not used (known: positions)", stacklevel=2)
+            warnings.warn(f"reset options {unknown} are not used (known: "
+                          f"{', '.join(['positions', *starts])})", stacklevel=2)
+        changes = {key: options[name] for name, key in starts.items() if name in options}
+        if changes:
+            self._b.experiment = self._b.experiment.with_set(changes)
         if seed is not None or self._np_random is None:
             self._np_random, _ = gymnasium.utils.seeding.np_random(seed)
         placement = int(seed) if seed is not None else _draw_placement(self._np_random)
