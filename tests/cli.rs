@@ -1475,3 +1475,44 @@ fn the_work_precision_diagram_labels_its_points_rings_the_recommended_and_names_
     assert_eq!(svg.matches(r#"r="8""#).count(), 2 * chosen.len(), "{recs}");
     assert!(svg.contains("recommended (recommendation.csv)"));
 }
+
+#[test]
+fn summary_of_a_runs_mcap_tells_how_it_stopped_and_which_build_made_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = shepherd(
+        d,
+        &[
+            "run", "--t-max", "30", "--json", "--no-csv", "--no-rrd", "-q",
+        ],
+    );
+    assert!(run.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let s = shepherd(d, &["summary", "recordings/fig1a.mcap"]);
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let text = String::from_utf8_lossy(&s.stdout).to_string();
+    let stop = format!(
+        "stopped: {} at t = {}",
+        v["stop_reason"].as_str().unwrap(),
+        v["t_end"].as_f64().unwrap()
+    );
+    assert!(text.contains(&stop), "{stop}\n{text}");
+    assert!(
+        text.contains(&format!("{} samples", v["samples"])),
+        "{text}"
+    );
+    let build = v["provenance"]["git_revision"].as_str().unwrap();
+    assert!(
+        text.contains(&format!("made by build 0.1.0 {}", &build[..12])),
+        "{text}"
+    );
+    // Not an MCAP of a run: one line, exit 2.
+    std::fs::write(d.join("junk.mcap"), "not mcap").unwrap();
+    let bad = shepherd(d, &["summary", "junk.mcap"]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("not a shepherd run's MCAP") && err.lines().count() == 1,
+        "{err}"
+    );
+}

@@ -161,8 +161,8 @@ pub enum Command {
     /// (a coarse scan, then bisection of every flip); resumable.
     #[command(allow_negative_numbers = true)]
     Threshold(ThresholdArgs),
-    /// Print what a study folder (sweep, threshold, compare, claims) or a run's CSV holds, and
-    /// whether it is complete, from the folder alone.
+    /// Print what a study folder (sweep, threshold, compare, claims) or a run's CSV or MCAP
+    /// holds, and whether it is complete, from the folder alone.
     Summary(SummaryArgs),
     /// Print what made an output: the build (version, git revision, compiler, target), the
     /// kernel, the command and the experiment's hash, of a run's summary JSON or .mcap, or of
@@ -180,7 +180,7 @@ pub enum Command {
 
 #[derive(Args)]
 pub struct SummaryArgs {
-    /// A study folder, or a run's CSV.
+    /// A study folder, or a run's CSV or .mcap.
     pub path: std::path::PathBuf,
 }
 

@@ -1,5 +1,5 @@
 //! `shepherd summary`: what a study folder (a sweep, a threshold study, a comparison, a claims
-//! report) or a run's CSV holds, and whether it is complete, read from the folder alone and
+//! report), a run's CSV or its MCAP holds, and whether it is complete, read from the folder alone and
 //! written nowhere.
 
 use std::fmt::Write as _;
@@ -16,6 +16,9 @@ pub fn summary(path: &Path) -> Result<String, Error> {
         std::fs::read_to_string(p)
             .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", p.display())))
     };
+    if path.is_file() && path.extension().is_some_and(|e| e == "mcap") {
+        return run_mcap(path);
+    }
     if path.is_file() {
         return run_csv(path, &read(path)?);
     }
@@ -98,7 +101,7 @@ pub fn summary(path: &Path) -> Result<String, Error> {
     }
     Err(ConfigError::new(format!(
         "{}: not a study folder (no sweep.json, threshold.json, results.csv or claims.md) nor a \
-         run's CSV",
+         run's CSV or MCAP",
         path.display()
     ))
     .into())
@@ -142,4 +145,56 @@ fn run_csv(path: &Path, text: &str) -> Result<String, Error> {
             "complete (under its final name)"
         }
     ))
+}
+
+/// A run's MCAP: what ran, how it stopped and when, its samples, the build that made it. The
+/// MCAP keeps the events, so unlike the CSV it tells the stop reason.
+fn run_mcap(path: &Path) -> Result<String, Error> {
+    use crate::run::StopReason;
+    let r = crate::record::read_mcap(path)?;
+    let meta = |k: &str| r.meta.get(k).map_or("?", String::as_str);
+    let stop = r
+        .events
+        .iter()
+        .rev()
+        .find(|e| StopReason::ALL.iter().any(|s| s.as_str() == e.kind));
+    let min_pair = r
+        .min_pair_distance
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let mut s = format!(
+        "run's MCAP {}: {}, {} sheep, seed {}, {}, {}\n",
+        path.display(),
+        meta("name"),
+        meta("n_sheep"),
+        meta("seed"),
+        meta("controller"),
+        meta("integrator"),
+    );
+    let _ = writeln!(
+        s,
+        "  {}",
+        match stop {
+            Some(e) => format!("stopped: {} at t = {} ({})", e.kind, e.t, e.message),
+            None => "no stop recorded (the run did not finish)".to_string(),
+        }
+    );
+    let _ = writeln!(
+        s,
+        "  {} samples, t = 0 … {}, |x_T| at the end {}, smallest pair distance {}; {} events",
+        r.t.len(),
+        r.t.last().copied().unwrap_or(f64::NAN),
+        r.target_distance.last().copied().unwrap_or(f64::NAN),
+        min_pair,
+        r.events.len(),
+    );
+    if let Some(p) = crate::provenance::Provenance::from_properties(&r.meta) {
+        let _ = writeln!(
+            s,
+            "  made by build {} (`shepherd provenance` says more)",
+            p.build()
+        );
+    }
+    Ok(s)
 }
