@@ -29,9 +29,9 @@ struct Worker {
 pub struct EpisodeBatch {
     workers: Vec<Worker>,
     n: usize,
-    /// Whether waiting threads spin before they sleep: only when a core is left for every
-    /// spinner (fewer workers than cores), or spinning would steal the workers' cores.
-    spin: bool,
+    /// Whether a core is free for every waiting thread (fewer workers than cores): then a
+    /// waiting thread busy-spins; else it yields its core between polls.
+    free_cores: bool,
 }
 
 impl EpisodeBatch {
@@ -39,7 +39,7 @@ impl EpisodeBatch {
     pub fn new(n: usize, threads: usize) -> Result<EpisodeBatch, Error> {
         let w = threads.clamp(1, n.max(1));
         let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-        let spin = w < cores;
+        let free_cores = w < cores;
         let mut workers = Vec::with_capacity(w);
         for k in 0..w {
             let (first, end) = (k * n / w, (k + 1) * n / w);
@@ -61,7 +61,7 @@ impl EpisodeBatch {
                         return;
                     }
                     slots.resize_with(count, || None);
-                    while let Some(job) = receive(&rx, spin) {
+                    while let Some(job) = receive(&rx, free_cores) {
                         job(&mut slots, first);
                     }
                     // Episodes still running when the batch goes finish their recordings.
@@ -84,7 +84,11 @@ impl EpisodeBatch {
                 count,
             });
         }
-        Ok(EpisodeBatch { workers, n, spin })
+        Ok(EpisodeBatch {
+            workers,
+            n,
+            free_cores,
+        })
     }
 
     /// Number of slots.
@@ -122,7 +126,7 @@ impl EpisodeBatch {
         }
         let mut out = Vec::with_capacity(self.n);
         for (k, (sent, rx, count)) in answers.into_iter().enumerate() {
-            match receive(&rx, self.spin) {
+            match receive(&rx, self.free_cores) {
                 Some(part) if sent && part.len() == count => out.extend(part),
                 _ => {
                     return Err(Error::Worker(format!(
@@ -137,25 +141,32 @@ impl EpisodeBatch {
     }
 }
 
-/// How long a waiting thread spins before it sleeps. An environment's caller sends the next
+/// How long a waiting thread polls before it sleeps. An environment's caller sends the next
 /// step within microseconds of the last answer, and waking a sleeping thread costs tens of
 /// microseconds on a virtual machine (measured: a sleeping round trip 70–85 µs, against a
-/// few µs spinning), more than a small swarm's whole step.
+/// few µs polling), more than a small swarm's whole step.
 const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
 
-/// The next message, spinning for [`SPIN`] (if `spin`) before blocking; `None` once the
-/// sender is gone.
-fn receive<T>(rx: &Receiver<T>, spin: bool) -> Option<T> {
-    if !spin {
-        return rx.recv().ok();
-    }
+/// The next message, polling for [`SPIN`] before blocking; `None` once the sender is gone.
+/// With a core free for it (`free_cores`) the thread busy-spins between polls. Without, one
+/// waiting thread shares a core with the caller, whose Python runs between steps: it yields
+/// that core between polls, where a busy spin would halve the caller's speed and sleeping at
+/// once pays the wake-up every step (measured, 2 cores, 64 envs, best of 3: N = 10, 137 000
+/// env-steps/s yielding against 57 000 spinning and 87 000 sleeping; N = 50, 42 000 against
+/// 28 000 and 36 000; one env, one worker: spinning 13 800 against yielding 10 000; the
+/// performance guide).
+fn receive<T>(rx: &Receiver<T>, free_cores: bool) -> Option<T> {
     let start = std::time::Instant::now();
     loop {
         match rx.try_recv() {
             Ok(m) => return Some(m),
             Err(std::sync::mpsc::TryRecvError::Disconnected) => return None,
             Err(std::sync::mpsc::TryRecvError::Empty) if start.elapsed() < SPIN => {
-                std::hint::spin_loop();
+                if free_cores {
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::yield_now();
+                }
             }
             Err(std::sync::mpsc::TryRecvError::Empty) => return rx.recv().ok(),
         }
