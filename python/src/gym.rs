@@ -7,7 +7,10 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
@@ -19,7 +22,7 @@ use shepherd::model::Vec2;
 use shepherd::plot::{frame_rgb, Frame};
 use shepherd::problem::Problem;
 use shepherd::record::Outputs;
-use shepherd::run::{Episode, EpisodeBatch, EpisodeSpec, Snapshot};
+use shepherd::run::{Episode, EpisodeBatch, EpisodeEnd, EpisodeSpec, Snapshot};
 use shepherd::summary::Summary;
 
 use crate::convert::to_python;
@@ -335,11 +338,33 @@ impl PyEpisodes {
             "target_distances",
             PyArray1::from_vec(py, dist).reshape([n, k])?,
         )?;
-        let stops: Vec<Option<&str>> = reports
+        // The stop reasons ("" while an episode runs) and how each ends the episode, by the
+        // library's rule (`StopReason::ends_episode_as`): masks, so that Python matches no
+        // strings per step.
+        let stops: Vec<Py<PyAny>> = reports
             .iter()
-            .map(|r| r.snap.stop.map(|s| s.as_str()))
+            .map(|r| {
+                let s = r.snap.stop.map_or("", |s| s.as_str());
+                pyo3::types::PyString::new(py, s).into_any().unbind()
+            })
             .collect();
-        d.set_item("stop", PyList::new(py, stops)?)?;
+        d.set_item("stop_reason", PyArray1::from_vec(py, stops))?;
+        let ends = |end: EpisodeEnd| -> Vec<bool> {
+            reports
+                .iter()
+                .map(|r| r.snap.stop.is_some_and(|s| s.ends_episode_as() == end))
+                .collect()
+        };
+        d.set_item(
+            "terminated",
+            PyArray1::from_vec(py, ends(EpisodeEnd::Terminated)),
+        )?;
+        d.set_item(
+            "truncated",
+            PyArray1::from_vec(py, ends(EpisodeEnd::Truncated)),
+        )?;
+        let ended: Vec<bool> = reports.iter().map(|r| r.summary.is_some()).collect();
+        d.set_item("ended", PyArray1::from_vec(py, ended))?;
         let events = PyList::empty(py);
         for r in &reports {
             let evs = PyList::empty(py);
@@ -500,12 +525,13 @@ impl PyEpisodes {
     /// Holds `actions[i]` for one control period in every episode i with `active[i]` (all by
     /// default); answers with batched arrays. A team's episodes take M rows each, episode
     /// after episode (an (n·M, 2) array).
-    #[pyo3(signature = (actions, active=None))]
+    #[pyo3(signature = (actions, active=None, v_max=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f64>,
-        active: Option<Vec<bool>>,
+        active: Option<PyReadonlyArray1<'py, bool>>,
+        v_max: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.batch.len();
         let a = actions.as_array();
@@ -516,16 +542,30 @@ impl PyEpisodes {
             )));
         }
         let m = a.nrows() / n;
-        let u: Vec<Vec2> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
+        let mut u: Vec<Vec2> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
         if u.iter().flatten().any(|v| !v.is_finite()) {
             return Err(PyValueError::new_err("an action is not finite"));
         }
-        let active = active.unwrap_or_else(|| vec![true; n]);
+        // Each component bounded by v_max (the action space's bound), and which rows it
+        // changed.
+        let mut clipped_rows = vec![false; u.len()];
+        if let Some(v) = v_max {
+            for (row, c) in u.iter_mut().zip(&mut clipped_rows) {
+                let bounded = [row[0].clamp(-v, v), row[1].clamp(-v, v)];
+                *c = bounded != *row;
+                *row = bounded;
+            }
+        }
+        let active = match active {
+            Some(a) => a.as_slice()?.to_vec(),
+            None => vec![true; n],
+        };
         if active.len() != n {
             return Err(PyValueError::new_err(
                 "active must have one entry per episode",
             ));
         }
+        let held: Vec<f64> = u.iter().flatten().copied().collect();
         let (u, active) = (Arc::new(u), Arc::new(active));
         let obs = self.obs;
         let reports = py.detach(|| {
@@ -543,7 +583,17 @@ impl PyEpisodes {
                 }))
         });
         let reports = collect(py, reports)?;
-        self.reports(py, reports)
+        let d = self.reports(py, reports)?;
+        // The actions as held, (n·M, 2), and whether any of an episode's (n) or an agent's
+        // (n, M) was clipped.
+        d.set_item("actions", PyArray1::from_vec(py, held).reshape([n * m, 2])?)?;
+        let per_episode: Vec<bool> = clipped_rows.chunks(m).map(|c| c.contains(&true)).collect();
+        d.set_item("clipped", PyArray1::from_vec(py, per_episode))?;
+        d.set_item(
+            "clipped_agents",
+            PyArray1::from_vec(py, clipped_rows).reshape([n, m])?,
+        )?;
+        Ok(d)
     }
 
     /// The velocities the registered law `name` (with `params`) commands in every episode now,

@@ -326,3 +326,23 @@ def test_render_without_a_render_mode_warns_and_returns_none():
     env.reset(seed=1)
     with pytest.warns(UserWarning, match="without a render_mode"):
         assert env.render() is None
+
+
+def test_actions_beyond_v_max_are_clipped_per_component_and_said_so():
+    # One env and the vector env: a component beyond ±v_max is held at the bound, the episode
+    # is the one stepped with the bounded action, and info says which episodes were clipped.
+    v = 3.0
+    one, bounded = sg.ShepherdingEnv(set=SHORT, v_max=v), sg.ShepherdingEnv(set=SHORT, v_max=v)
+    one.reset(seed=5), bounded.reset(seed=5)
+    o1, r1, *_, i1 = one.step(np.array([7.5, -1.0]))
+    o2, r2, *_, i2 = bounded.step(np.array([3.0, -1.0]))
+    assert i1["clipped"] and not i2["clipped"]
+    assert np.array_equal(o1, o2) and r1 == r2
+    vec = sg.ShepherdingVectorEnv(3, set=SHORT, v_max=v)
+    vec.reset(seed=5)
+    a = np.array([[7.5, -1.0], [1.0, 2.0], [-3.5, -9.0]])
+    obs, rewards, _, _, info = vec.step(a)
+    assert info["clipped"].tolist() == [True, False, True]
+    assert np.array_equal(obs[0], o1)
+    with pytest.raises(ValueError, match="an action is not finite"):
+        vec.step(np.array([[np.nan, 0.0], [0.0, 0.0], [0.0, 0.0]]))

@@ -184,20 +184,17 @@ class _Batch:
             self.end(index)
         d = self.native.start(list(index), exp._native, [None if s is None else int(s) for s in seeds],
                               pos, self.record, self.out)
-        self.last = self._arrays(d)
-        return self.last
+        self.last = d
+        return d
 
     def step(self, actions: np.ndarray, active: Optional[np.ndarray] = None) -> Tuple[Dict[str, Any], np.ndarray, np.ndarray]:
-        # (n, 2) for one shepherd, (n, M, 2) for a team: every episode's M rows.
-        a = np.asarray(actions, dtype=np.float64).reshape(self.n, self.m, 2)
-        if not np.all(np.isfinite(a)):
-            raise ValueError("an action is not finite")
-        clipped_a = np.clip(a, -self.v_max, self.v_max)
-        clipped = np.any(clipped_a != a, axis=(1, 2))
-        d = self.native.step(clipped_a.reshape(self.n * self.m, 2),
-                             None if active is None else [bool(x) for x in active])
-        d = self._arrays(d)
-        d["clipped"] = clipped
+        # (n, 2) for one shepherd, (n, M, 2) for a team: every episode's M rows. Rust checks
+        # them, clips them to v_max and says which it clipped (`clipped`, `clipped_agents`).
+        a = np.asarray(actions, dtype=np.float64).reshape(self.n * self.m, 2)
+        if active is not None:
+            active = np.ascontiguousarray(active, dtype=bool)
+        d = self.native.step(a, active, self.v_max)
+        clipped_a = d.pop("actions").reshape(self.n, self.m, 2)
         before = self.last
         self.last = d
         return d, before, clipped_a if self.m > 1 else clipped_a[:, 0, :]
@@ -207,11 +204,6 @@ class _Batch:
             if r is not None and r[1]:
                 self.recordings.extend(r[1])
                 self.recorded.append((r[0], list(r[1])))
-
-    @staticmethod
-    def _arrays(d: Dict[str, Any]) -> Dict[str, Any]:
-        d["stop_reason"] = np.array([s if s is not None else "" for s in d.pop("stop")], dtype=object)
-        return d
 
 
 #: Reset options that change the experiment, and the key each sets (they hold afterwards).
@@ -266,18 +258,18 @@ class _Autoreset:
             start(idx, [_draw_placement(self.rngs[i]) for i in idx])
         return resetting
 
-    def ends(self, stop: Sequence[str], resetting: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-        """(terminated, truncated) of a step, by Rust's rule for each stop reason; the slots
-        that ended start again at the next step."""
-        terminated = np.array([s in _TERMINAL for s in stop]) & ~resetting
-        truncated = np.array([s in _TRUNCATED for s in stop]) & ~resetting
+    def ends(self, d: Mapping[str, Any], resetting: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """(terminated, truncated) of a step's answers, by Rust's rule for each stop reason
+        (its masks); the slots that ended start again at the next step."""
+        terminated = d["terminated"] & ~resetting
+        truncated = d["truncated"] & ~resetting
         self.needs_reset = terminated | truncated
         return terminated, truncated
 
 
 def _with_summaries(infos: Dict[str, Any], d: Mapping[str, Any]) -> Dict[str, Any]:
     """``infos`` with ``summary`` and its mask ``_summary`` where an episode ended."""
-    ended = np.array([s is not None for s in d["summary"]])
+    ended = d["ended"]
     if ended.any():
         summ = np.empty(len(ended), dtype=object)
         summ[:] = d["summary"]
@@ -540,7 +532,7 @@ class ShepherdingVectorEnv(VectorEnv):
         d, before, a = self._b.step(actions, active=~resetting)
         rewards = np.asarray(self._b.reward_fn(before, d, a), dtype=np.float64)
         rewards = np.where(resetting, 0.0, rewards)
-        terminated, truncated = self._auto.ends(d["stop_reason"], resetting)
+        terminated, truncated = self._auto.ends(d, resetting)
         return d["obs"], rewards, terminated, truncated, self._infos(d)
 
     def _infos(self, d: Mapping[str, Any]) -> Dict[str, Any]:

@@ -183,11 +183,8 @@ class _Team:
     def step(self, actions: np.ndarray, active: Optional[np.ndarray] = None):
         """Steps with (n, M, 2) actions; (answers, answers before, clipped actions, clipped
         per agent (n, M))."""
-        a = np.asarray(actions, dtype=np.float64)
-        d, before, clipped_a = self.b.step(a, active)
-        clipped_a = clipped_a.reshape(self.b.n, self.m, 2)
-        d["clipped_agents"] = np.any(clipped_a != a.reshape(self.b.n, self.m, 2), axis=2)
-        return d, before, clipped_a
+        d, before, clipped_a = self.b.step(actions, active)
+        return d, before, clipped_a.reshape(self.b.n, self.m, 2)
 
 
 def _agent_infos(team: _Team, d: Mapping[str, Any], agents: Sequence[str]) -> Dict[str, Dict[str, Any]]:
@@ -464,7 +461,7 @@ class ShepherdingParallelVectorEnv:
         else:
             rewards = self._t.reward(before, d, self._t.assignment)
         rewards = np.where(resetting[:, None], 0.0, rewards)
-        term, trunc = self._auto.ends(d["stop_reason"], resetting)
+        term, trunc = self._auto.ends(d, resetting)
         m = self._t.m
         return (self._t.obs(d), rewards, np.repeat(term[:, None], m, axis=1),
                 np.repeat(trunc[:, None], m, axis=1), self._infos(d))
