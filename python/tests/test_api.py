@@ -6,6 +6,7 @@ import _thread
 import csv
 import json
 import pathlib
+import signal
 import threading
 import time
 
@@ -327,7 +328,13 @@ def test_an_exception_in_a_python_law_propagates_with_its_traceback():
         shepherd.load().run(controller=lambda *a: "ab")
 
 
-def test_ctrl_c_stops_the_run_with_its_files_finished(in_tmp):
+def test_ctrl_c_stops_the_run_with_its_files_finished(in_tmp, request):
+    # A process that started with SIGINT ignored (a background job of a non-interactive
+    # shell) has no Python handler for it, and interrupt_main would be lost: give it one.
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is not signal.default_int_handler:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        request.addfinalizer(lambda: signal.signal(signal.SIGINT, previous))
     # No step limit (0): the long run is meant, and is interrupted long before its end.
     exp = shepherd.load(set={"run.t_max": 1e6, "controller.law": "farthest", "integrator.max_steps": 0})
     timer = threading.Timer(0.5, _thread.interrupt_main)
