@@ -69,11 +69,13 @@ impl Provenance {
         }
     }
 
-    /// The record as a recording's properties, in their order (`shepherd_version`, the
-    /// build, the kernel, the OS, then `experiment_sha256` if known): all but the command
-    /// line, so that the same run made by another command (a thread count, the Python API)
-    /// keeps its bytes, and the seed, which a recording keeps among the run's own keys.
-    pub fn to_properties(&self) -> Vec<(&'static str, String)> {
+    /// The build's record as a recording's properties, in their order (`shepherd_version`,
+    /// the build, the kernel, the OS, then `experiment_sha256` if known: the one given, else
+    /// the record's own, so that the process's record serves any run without a copy): all
+    /// but the command line, so that the same run made by another command (a thread count,
+    /// the Python API) keeps its bytes, and the seed, which a recording keeps among the run's
+    /// own keys.
+    pub fn to_properties(&self, experiment_sha256: Option<&str>) -> Vec<(&'static str, String)> {
         let mut props = vec![
             ("shepherd_version", self.version.clone()),
             ("git_revision", self.git_revision.clone()),
@@ -83,8 +85,8 @@ impl Provenance {
             ("kernel", self.kernel.clone()),
             ("os", self.os.clone()),
         ];
-        if let Some(h) = &self.experiment_sha256 {
-            props.push(("experiment_sha256", h.clone()));
+        if let Some(h) = experiment_sha256.or(self.experiment_sha256.as_deref()) {
+            props.push(("experiment_sha256", h.to_string()));
         }
         props
     }

@@ -56,11 +56,10 @@ impl RunMeta {
             ("integrator", self.integrator.clone()),
             ("n_sheep", self.n_sheep.to_string()),
         ];
-        let provenance = crate::provenance::Provenance {
-            experiment_sha256: self.experiment_sha256.clone(),
-            ..crate::provenance::Provenance::process().clone()
-        };
-        props.extend(provenance.to_properties());
+        props.extend(
+            crate::provenance::Provenance::process()
+                .to_properties(self.experiment_sha256.as_deref()),
+        );
         props
     }
 }

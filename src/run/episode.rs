@@ -94,13 +94,11 @@ impl Episode {
             .into());
         }
         let mut problem = exp.problem()?;
-        if spec.outputs.records() {
-            problem.experiment_sha256 = Some(exp.sha256());
-        }
         // The caller's velocity is held for T: there is no sliding mode to follow.
         problem.sample_period = Some(t);
         problem.dynamics = ShepherdDynamics::Raw;
-        let (observer, files) = experiment_recorders(exp, &spec.outputs, spec.dir.as_deref())?;
+        let (observer, files) =
+            experiment_recorders(exp, &mut problem, &spec.outputs, spec.dir.as_deref())?;
         // The step limit, not the wall budget: an episode's wall time is mostly its caller's.
         let limits = Limits {
             max_steps: exp.max_steps,

@@ -131,14 +131,20 @@ impl RunResult {
 
 /// The recorders of a run of `exp` writing `outputs` into `dir` (default: its `output.dir`),
 /// with the experiment's text stored in the recordings (a run that records nothing skips
-/// rendering it). [`run_experiment`] and [`super::Episode`] attach theirs here.
+/// rendering it, and hashing it). A recording names the experiment by its hash: `problem`
+/// gets it here, unless the caller hashed already. [`run_experiment`] and [`super::Episode`]
+/// attach theirs here.
 pub(crate) fn experiment_recorders(
     exp: &Experiment,
+    problem: &mut Problem,
     outputs: &Outputs,
     dir: Option<&std::path::Path>,
 ) -> Result<(Vec<Box<dyn Observer>>, RunFiles), Error> {
     let dir = dir.map_or_else(|| exp.out_dir.clone(), |d| d.to_path_buf());
     let toml = if outputs.records() {
+        if problem.experiment_sha256.is_none() {
+            problem.experiment_sha256 = Some(exp.sha256());
+        }
         exp.to_commented_toml()
     } else {
         String::new()
@@ -165,7 +171,7 @@ pub fn run_experiment(exp: &Experiment, request: RunRequest<'_>) -> Result<RunRe
     let mut problem = exp.problem()?;
     problem.experiment_sha256 = provenance.experiment_sha256.clone();
     let (files_observers, files) =
-        experiment_recorders(exp, &request.outputs, request.dir.as_deref())?;
+        experiment_recorders(exp, &mut problem, &request.outputs, request.dir.as_deref())?;
     let mut trace = match request.keep {
         Keep::Nothing => None,
         Keep::Scalars => Some(Trace::default()),

@@ -273,6 +273,12 @@ impl Runs<'_> {
             })
             .collect();
         let ensemble = ensemble.clone().with_max_wall(self.opts.max_wall);
+        // The overlay records the first placement's runs: its experiment is hashed once.
+        let overlay_sha256 = self
+            .experiments
+            .first()
+            .filter(|_| overlay.is_some())
+            .map(Experiment::sha256);
         let mut slots: Vec<Slots> = (0..self.experiments.len())
             .map(|_| Slots {
                 reference: None,
@@ -293,7 +299,7 @@ impl Runs<'_> {
                     .filter(|_| *k == 0 && !matches!(job, Job::Check))
                     .map(|o| o.recorder(g));
                 if recorder.is_some() {
-                    problem.experiment_sha256 = Some(e.sha256());
+                    problem.experiment_sha256 = overlay_sha256.clone();
                 }
                 measure(&problem, &g.spec, &limits, self.opts.repeats, recorder)
             },
