@@ -254,23 +254,29 @@ fn the_command_line_refuses_it_with_exit_2_and_writes_nothing() {
     assert_eq!(v["method_choice"], "auto: rkc (stiff: m_a·N = 100 ≥ 20)");
 }
 
+/// Writes `toml` as `name.toml` in `dir`, opens its sweep in `dir/out` and runs it on two
+/// threads.
+fn run_sweep(dir: &std::path::Path, name: &str, toml: &str) -> sweep::SweepReport {
+    let file = dir.join(format!("{name}.toml"));
+    std::fs::write(&file, toml).unwrap();
+    let def = SweepDef::load(Some(&file), &[]).unwrap();
+    sweep::open(&def, &dir.join("out"), (1, 1))
+        .unwrap()
+        .run(&Ensemble::new(Some(2), Ensemble::no_interrupt()), 0)
+        .unwrap()
+}
+
 #[test]
 fn a_sweep_with_auto_chooses_again_for_each_size() {
     // m_a = 1: N = 10 is not stiff (dopri5), N = 30 is (rkc).
     let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("auto-sweep.toml");
-    std::fs::write(
-        &file,
+    let report = run_sweep(
+        dir.path(),
+        "auto-sweep",
         "name = \"auto-sweep\"\n\
          [sweep]\nn_sheep = [10, 30]\ncontrollers = [\"lyapunov\"]\nseeds = [1, 1]\ngrid = 0.5\n\
          [model]\nm_a = 1.0\n[integrator]\nmethod = \"auto\"\n[run]\nt_max = 2.0\n",
-    )
-    .unwrap();
-    let def = SweepDef::load(Some(&file), &[]).unwrap();
-    let report = sweep::open(&def, &dir.path().join("out"), (1, 1))
-        .unwrap()
-        .run(&Ensemble::new(Some(2), Ensemble::no_interrupt()), 0)
-        .unwrap();
+    );
     let by_n: Vec<(usize, String, Option<String>)> = report
         .runs
         .iter()
@@ -295,20 +301,14 @@ fn a_sweeps_law_may_take_auto_and_chooses_for_each_size() {
     // The file's method is dopri5; `[sweep.methods]` gives the proposed law auto and the
     // baseline bdf. m_a = 1: N = 10 is not stiff (auto: dopri5), N = 30 is (auto: rkc).
     let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("per-law.toml");
-    std::fs::write(
-        &file,
+    let report = run_sweep(
+        dir.path(),
+        "per-law",
         "name = \"per-law\"\n\
          [sweep]\nn_sheep = [10, 30]\ncontrollers = [\"lyapunov\", \"farthest\"]\nseeds = [1, 1]\n\
          grid = 0.5\n[sweep.methods]\nlyapunov = \"auto\"\nfarthest = \"bdf\"\n\
          [model]\nm_a = 1.0\n[integrator]\nmethod = \"dopri5\"\n[run]\nt_max = 2.0\n",
-    )
-    .unwrap();
-    let def = SweepDef::load(Some(&file), &[]).unwrap();
-    let report = sweep::open(&def, &dir.path().join("out"), (1, 1))
-        .unwrap()
-        .run(&Ensemble::new(Some(2), Ensemble::no_interrupt()), 0)
-        .unwrap();
+    );
     let mut ran: Vec<(String, usize, String, bool)> = report
         .runs
         .iter()
@@ -362,8 +362,9 @@ fn a_comparison_takes_auto_as_the_method_it_picks() {
         let choice = choice.unwrap();
         assert_eq!(choice.method, picked);
         assert!(choice.describe().starts_with(&format!("auto: {picked} (")));
-        let (points, _) = grid.points(&exp).unwrap();
-        assert_eq!(points.len(), 2 * grid.tols.len());
-        assert_eq!(points[0].spec.method(), picked);
+        let points = grid.points(&exp).unwrap();
+        assert_eq!(points.grid.len(), 2 * grid.tols.len());
+        assert_eq!(points.grid[0].spec.method(), picked);
+        assert_eq!(points.auto.map(|c| c.method), Some(picked));
     }
 }

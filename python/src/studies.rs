@@ -163,7 +163,11 @@ pub(crate) fn run_compare<'py>(
             .map_err(cerr)?;
     }
     grid.reference = reference;
-    let (points, reference) = grid.points(&exp).map_err(cerr)?;
+    let compare::Points {
+        grid: points,
+        reference,
+        ..
+    } = grid.points(&exp).map_err(cerr)?;
     let out = out.unwrap_or_else(|| compare::default_dir(&exp));
     let opts = compare::CompareOptions {
         grid: points,

@@ -406,10 +406,14 @@ fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
         dynamics: a.dynamics.clone(),
         reference: a.reference.clone(),
     };
-    if let (_, Some(c)) = grid.methods(&exp)? {
+    let compare::Points {
+        grid,
+        reference,
+        auto,
+    } = grid.points(&exp)?;
+    if let Some(c) = auto {
         eprintln!("--integrators auto is {}", c.describe());
     }
-    let (grid, reference) = grid.points(&exp)?;
     let ensemble = ensemble(a.jobs)?.with_progress("compare", a.progress.mode());
     // --out names the comparison's own folder here.
     let out = a

@@ -157,7 +157,7 @@ fn run_mcap(path: &Path) -> Result<String, Error> {
         .events
         .iter()
         .rev()
-        .find(|e| StopReason::ALL.iter().any(|s| s.as_str() == e.kind));
+        .find(|e| e.kind.parse::<StopReason>().is_ok());
     let min_pair = r
         .min_pair_distance
         .iter()

@@ -103,11 +103,9 @@ impl CompareGrid {
         Ok((methods, choice))
     }
 
-    /// The grid points and the reference, checked against the experiment.
-    pub fn points(
-        &self,
-        exp: &Experiment,
-    ) -> Result<(Vec<GridPoint>, Option<Reference>), ConfigError> {
+    /// The grid points and the reference, checked against the experiment, with the
+    /// automatic choice if `auto` was among the methods.
+    pub fn points(&self, exp: &Experiment) -> Result<Points, ConfigError> {
         let positive =
             |name: &str, v: &[f64]| match v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
                 Some(x) => Err(ConfigError::new(format!(
@@ -116,7 +114,7 @@ impl CompareGrid {
                 None => Ok(()),
             };
         positive("dts", &self.dts)?;
-        let (methods, _) = self.methods(exp)?;
+        let (methods, auto) = self.methods(exp)?;
         // A fixed step that `shepherd run` would refuse (more than MAX_FIXED_STEPS to t_max
         // without an explicit step limit) is refused here before any cell runs, not found
         // at the step limit after minutes.
@@ -185,8 +183,23 @@ impl CompareGrid {
             )),
             None => None,
         };
-        Ok((grid, reference))
+        Ok(Points {
+            grid,
+            reference,
+            auto,
+        })
     }
+}
+
+/// What [`CompareGrid::points`] makes of a grid on one experiment.
+#[derive(Debug, Clone)]
+pub struct Points {
+    /// The grid points, method by method, in the order given.
+    pub grid: Vec<GridPoint>,
+    /// The reference given, if any (else the comparison's default).
+    pub reference: Option<Reference>,
+    /// What `auto` picked, with its reason, if it was among the methods.
+    pub auto: Option<Choice>,
 }
 
 /// `method:setting`, e.g. `dop853:1e-12`.

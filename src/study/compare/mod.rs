@@ -25,7 +25,7 @@ mod measure;
 mod reduce;
 mod report;
 
-pub use grid::{parse_reference, parse_seeds, CompareGrid, GridPoint, Reference};
+pub use grid::{parse_reference, parse_seeds, CompareGrid, GridPoint, Points, Reference};
 pub use report::{recommendation, results, table, Recommendation};
 
 use self::grid::references;
