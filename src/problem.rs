@@ -757,4 +757,18 @@ impl Rhs for ShepherdingRhs<'_> {
             out[2 * n + 2 * j + 1] = (u1[j][1] - u0[j][1]) / eps;
         }
     }
+
+    /// With held velocities the shepherds' rows of f are the held values and the sheep's
+    /// rows depend on positions alone: a new hold rewrites the shepherds' rows, with the bits
+    /// an evaluation would write.
+    fn refresh_held(&self, _state: &[f64], d: &mut [f64]) -> bool {
+        let Some(h) = self.held else {
+            return false;
+        };
+        let n = self.problem.layout().n;
+        for (row, u) in d[2 * n..].chunks_exact_mut(2).zip(h) {
+            row.copy_from_slice(u);
+        }
+        true
+    }
 }

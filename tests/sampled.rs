@@ -1,6 +1,7 @@
 //! Sampled-data (zero-order-hold) control, `controller.sample_period`: the held law against
 //! an exact solution, located events inside a hold, every integrator, convergence to the
-//! continuous run as the period shrinks, and what is refused.
+//! continuous run as the period shrinks, what is refused, and the soft restart of a new hold
+//! (the shepherds' rows rewritten, not evaluated).
 
 mod common;
 
@@ -8,8 +9,11 @@ use std::sync::Arc;
 
 use shepherd::config::Experiment;
 use shepherd::control::{ControlInput, Controller};
+use shepherd::integrate::{AdaptiveOptions, Integrator, Rhs, Rkc};
 use shepherd::model::Vec2;
+use shepherd::problem::Modes;
 use shepherd::run::{run_experiment, Keep, RunRequest};
+use shepherd::Mode;
 
 /// ẏ = −c·y, independent of the sheep: held for T, y(t_k) = (1 − cT)^k·y(0) exactly.
 #[derive(Debug)]
@@ -226,4 +230,106 @@ fn the_sampled_data_form_of_the_law_keeps_the_continuous_outcome_where_the_liter
     let e =
         Experiment::load(None, &["controller.law=\"lyapunov_sampled\"".to_string()]).unwrap_err();
     assert_eq!(e.key.as_deref(), Some("controller.sample_period"));
+}
+
+/// Forwards a system, counting its evaluations, and forwards `refresh_held` or not.
+struct Forward<'a, R: Rhs> {
+    rhs: R,
+    evals: &'a std::cell::Cell<u64>,
+    refresh: bool,
+}
+
+impl<R: Rhs> Rhs for Forward<'_, R> {
+    fn dim(&self) -> usize {
+        self.rhs.dim()
+    }
+    fn eval(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.evals.set(self.evals.get() + 1);
+        self.rhs.eval(t, y, dy)
+    }
+    fn refresh_held(&self, y: &[f64], dy: &mut [f64]) -> bool {
+        self.refresh && self.rhs.refresh_held(y, dy)
+    }
+}
+
+/// The held velocities of period k, one per shepherd: they change every period.
+fn held(k: usize, m: usize) -> Vec<Vec2> {
+    (0..m)
+        .map(|j| {
+            let a = 0.7 * k as f64 + j as f64;
+            [2.0 * a.cos(), 2.0 * a.sin()]
+        })
+        .collect()
+}
+
+#[test]
+fn a_new_hold_rewrites_the_shepherds_rows_with_the_bits_an_evaluation_gives() {
+    for m in [1usize, 3] {
+        let e = exp(&[
+            &format!("scenario.n_shepherds={m}"),
+            "scenario.n_sheep=12",
+            "controller.law=\"farthest\"",
+        ]);
+        let p = e.problem().unwrap();
+        let y = p.initial.clone();
+        let (h0, h1) = (held(0, m), held(1, m));
+        let mut refreshed = vec![0.0; y.len()];
+        p.rhs_in(Modes::All(Mode::Raw), Some(&h0))
+            .eval(0.0, &y, &mut refreshed);
+        let new = p.rhs_in(Modes::All(Mode::Raw), Some(&h1));
+        assert!(new.refresh_held(&y, &mut refreshed), "M = {m}");
+        let mut evaluated = vec![0.0; y.len()];
+        new.eval(0.0, &y, &mut evaluated);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&refreshed), bits(&evaluated), "M = {m}");
+        // Without a hold the shepherds' rows are the law's, of the state: no rewrite.
+        assert!(!p
+            .rhs_in(Modes::All(Mode::Raw), None)
+            .refresh_held(&y, &mut refreshed));
+    }
+}
+
+#[test]
+fn rkc_restarts_a_new_hold_without_evaluating_and_takes_the_same_steps() {
+    // Twenty periods of a held control, restarting softly at each: once with the rows
+    // rewritten, once evaluating f again. The same states to the bit; one evaluation fewer a
+    // restart.
+    let e = exp(&[
+        "scenario.n_sheep=20",
+        "scenario.n_shepherds=2",
+        "controller.law=\"farthest\"",
+    ]);
+    let p = e.problem().unwrap();
+    let (period, periods) = (0.05, 20usize);
+    let run = |refresh: bool| {
+        let evals = std::cell::Cell::new(0u64);
+        let mut integ = Rkc::new(AdaptiveOptions::default(), p.initial.len());
+        integ.reset(0.0, &p.initial);
+        let mut states = Vec::new();
+        for k in 0..periods {
+            let h = held(k, 2);
+            let rhs = Forward {
+                rhs: p.rhs_in(Modes::All(Mode::Raw), Some(&h)),
+                evals: &evals,
+                refresh,
+            };
+            integ
+                .advance(&rhs, (k + 1) as f64 * period, &mut |_, _| false)
+                .unwrap();
+            states.push(
+                integ
+                    .state()
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>(),
+            );
+            let (t, y) = (integ.t(), integ.state().to_vec());
+            integ.restart(t, &y);
+        }
+        (states, evals.get())
+    };
+    let (rewritten, fewer) = run(true);
+    let (evaluated, more) = run(false);
+    assert_eq!(rewritten, evaluated);
+    assert_eq!(more - fewer, periods as u64 - 1);
 }

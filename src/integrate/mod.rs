@@ -70,6 +70,15 @@ pub trait Rhs {
             *o = (*o - f) / eps;
         }
     }
+
+    /// `dy` holds f at `y` from before a held input changed (an
+    /// [`Integrator::restart`]); make it f at `y` now by rewriting only the components the
+    /// input enters, and say whether that was done. The default cannot (false): the caller
+    /// evaluates f again. A system overrides it only where the result is the bits an
+    /// evaluation would give.
+    fn refresh_held(&self, _y: &[f64], _dy: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// Why an integrator could not continue.

@@ -39,6 +39,9 @@ pub struct Rkc {
     f: Vec<f64>,
     f_prev: Vec<f64>,
     have_f: bool,
+    /// After a soft restart from the state `f` belongs to: `f` needs only the held input's
+    /// rows rewritten ([`Rhs::refresh_held`]), not a new evaluation.
+    f_held: bool,
     // Stage buffers.
     y_new: Vec<f64>,
     f_new: Vec<f64>,
@@ -70,6 +73,7 @@ impl Rkc {
             f: z.clone(),
             f_prev: z.clone(),
             have_f: false,
+            f_held: false,
             y_new: z.clone(),
             f_new: z.clone(),
             stage_a: z.clone(),
@@ -392,6 +396,7 @@ impl Integrator for Rkc {
     fn reset(&mut self, t0: f64, y0: &[f64]) {
         self.state.reset(t0, y0);
         self.have_f = false;
+        self.f_held = false;
         // After an event the vector field may change (sliding entry): estimate again.
         self.rho_age = RHO_EVERY;
         self.h_next = 0.0;
@@ -403,6 +408,7 @@ impl Integrator for Rkc {
     fn restart(&mut self, t0: f64, y0: &[f64]) {
         // A held control adds a constant to ẏ: the Jacobian, hence ρ, is unchanged, and the
         // last proposed step is a good first guess.
+        self.f_held = self.have_f && t0 == self.state.t && y0 == self.state.y.as_slice();
         self.state.reset(t0, y0);
         self.have_f = false;
     }
@@ -414,7 +420,9 @@ impl Integrator for Rkc {
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError> {
         if !self.have_f {
-            rhs.eval(self.state.t, &self.state.y, &mut self.f);
+            if !(std::mem::take(&mut self.f_held) && rhs.refresh_held(&self.state.y, &mut self.f)) {
+                rhs.eval(self.state.t, &self.state.y, &mut self.f);
+            }
             self.f_prev.copy_from_slice(&self.f);
             self.have_f = true;
         }

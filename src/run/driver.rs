@@ -34,6 +34,10 @@ impl Rhs for Counted<'_> {
     fn jac_vec(&self, t: f64, y: &[f64], v: &[f64], out: &mut [f64]) {
         self.rhs.jac_vec(t, y, v, out);
     }
+    // Not an evaluation: not counted.
+    fn refresh_held(&self, y: &[f64], dy: &mut [f64]) -> bool {
+        self.rhs.refresh_held(y, dy)
+    }
 }
 
 /// Whether the run goes on after a step.
