@@ -298,6 +298,37 @@ pub struct PyEpisodes {
     batch: EpisodeBatch,
     control_period: f64,
     obs: Obs,
+    /// The law a policy asks for at every step, computed ahead ([`LawAhead`]).
+    ahead: Option<LawAhead>,
+}
+
+/// A built-in law's velocities computed at the end of each step, where the step already runs
+/// on the workers, for the law asked for since the last step: a baseline policy acting
+/// through the environment then costs one hand-off to the workers a step, not two (law, then
+/// step). A built-in law is a function of the state alone, so this is the same call on the
+/// same state, the same bits as asking after the step; a law registered from outside may keep
+/// state between calls or read the world and is always called when asked. A step with no ask
+/// since the last one stops it; a start or an end of slots clears what was computed.
+struct LawAhead {
+    name: Arc<String>,
+    params: Arc<BTreeMap<String, f64>>,
+    /// Every slot's answer at its current state, until handed out.
+    answers: Option<Vec<Result<Vec<Vec2>, Error>>>,
+    /// Whether the law was asked for since the last step.
+    asked: bool,
+}
+
+/// The velocities the law `name` commands in slot `slot` now (a slot with no episode yet
+/// stands still).
+fn law_answer(
+    slot: &mut Option<Episode>,
+    name: &str,
+    params: &BTreeMap<String, f64>,
+) -> Result<Vec<Vec2>, Error> {
+    match slot.as_mut() {
+        Some(e) => e.law_velocities(name, params),
+        None => Ok(vec![[0.0, 0.0]]),
+    }
 }
 
 impl PyEpisodes {
@@ -421,6 +452,7 @@ impl PyEpisodes {
             batch,
             control_period,
             obs,
+            ahead: None,
         })
     }
 
@@ -502,6 +534,9 @@ impl PyEpisodes {
         }
         let specs = Arc::new(specs);
         let obs = self.obs;
+        if let Some(a) = self.ahead.as_mut() {
+            a.answers = None;
+        }
         let reports = py.detach(|| {
             self.batch
                 .map(Arc::new(move |i, slot: &mut Option<Episode>| {
@@ -568,21 +603,49 @@ impl PyEpisodes {
         let held: Vec<f64> = u.iter().flatten().copied().collect();
         let (u, active) = (Arc::new(u), Arc::new(active));
         let obs = self.obs;
-        let reports = py.detach(|| {
+        // The law asked for since the last step is computed at the states this step ends in.
+        let law = match self.ahead.take() {
+            Some(a) if a.asked => {
+                let law = (a.name.clone(), a.params.clone());
+                self.ahead = Some(LawAhead {
+                    answers: None,
+                    asked: false,
+                    ..a
+                });
+                Some(law)
+            }
+            _ => None,
+        };
+        let ahead = law.is_some();
+        let answers = py.detach(|| {
             self.batch
                 .map(Arc::new(move |i, slot: &mut Option<Episode>| {
-                    let Some(e) = slot.as_mut() else {
-                        return Ok(None);
-                    };
-                    let was_over = e.summary().is_some();
-                    if active[i] && !was_over {
-                        e.step_team(&u[i * m..(i + 1) * m])?;
-                    }
-                    let ended = !was_over && e.summary().is_some();
-                    Ok::<_, Error>(Some(report(e, obs, ended)))
+                    let r = slot.as_mut().map_or(Ok(None), |e| {
+                        let was_over = e.summary().is_some();
+                        if active[i] && !was_over {
+                            e.step_team(&u[i * m..(i + 1) * m])?;
+                        }
+                        let ended = !was_over && e.summary().is_some();
+                        Ok::<_, Error>(Some(report(e, obs, ended)))
+                    });
+                    let velocities = law
+                        .as_ref()
+                        .filter(|_| r.is_ok())
+                        .map(|(name, params)| law_answer(slot, name, params));
+                    (r, velocities)
                 }))
         });
+        let (reports, velocities) = match answers {
+            Ok(a) => {
+                let (r, v): (Vec<_>, Vec<_>) = a.into_iter().unzip();
+                (Ok(r), v)
+            }
+            Err(e) => (Err(e), Vec::new()),
+        };
         let reports = collect(py, reports)?;
+        if let Some(a) = self.ahead.as_mut().filter(|_| ahead) {
+            a.answers = velocities.into_iter().collect();
+        }
         let d = self.reports(py, reports)?;
         // The actions as held, (n·M, 2), and whether any of an episode's (n) or an agent's
         // (n, M) was clipped.
@@ -600,23 +663,37 @@ impl PyEpisodes {
     /// as an (n·M, 2) array (M rows per episode): the baselines act through this.
     #[pyo3(signature = (name, params=None))]
     fn law<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         name: String,
         params: Option<BTreeMap<String, f64>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let params = Arc::new(params.unwrap_or_default());
-        let name = Arc::new(name);
-        let out = py.detach(|| {
-            self.batch
-                .map(Arc::new(move |_, slot: &mut Option<Episode>| {
-                    match slot.as_mut() {
-                        Some(e) => e.law_velocities(&name, &params),
-                        // A slot with no episode yet stands still.
-                        None => Ok(vec![[0.0, 0.0]]),
-                    }
-                }))
-        });
+        let params = params.unwrap_or_default();
+        let computed = match self.ahead.as_mut() {
+            Some(a) if *a.name == name && *a.params == params => {
+                a.asked = true;
+                a.answers.take()
+            }
+            _ => None,
+        };
+        let out = match computed {
+            Some(answers) => Ok(answers),
+            None => {
+                let (name, params) = (Arc::new(name), Arc::new(params));
+                self.ahead = shepherd::control::is_builtin(&name).then(|| LawAhead {
+                    name: name.clone(),
+                    params: params.clone(),
+                    answers: None,
+                    asked: true,
+                });
+                py.detach(|| {
+                    self.batch
+                        .map(Arc::new(move |_, slot: &mut Option<Episode>| {
+                            law_answer(slot, &name, &params)
+                        }))
+                })
+            }
+        };
         let per: Vec<Vec<Vec2>> = match out {
             Ok(v) => v
                 .into_iter()
@@ -633,6 +710,9 @@ impl PyEpisodes {
     /// Ends the episodes in the slots `index` that are not over (their recordings are
     /// finished); returns each one's summary (a dict) and files.
     fn end<'py>(&mut self, py: Python<'py>, index: Vec<usize>) -> PyResult<Bound<'py, PyList>> {
+        if let Some(a) = self.ahead.as_mut() {
+            a.answers = None;
+        }
         let index = Arc::new(index);
         let out = py.detach(|| {
             self.batch

@@ -104,6 +104,44 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
     assert sum(d.sum() for d in v_done) >= n * 2  # the autoresets were exercised
 
 
+def test_a_law_policy_computed_with_the_step_acts_as_one_asked_after_it():
+    # Env a's Lyapunov policy is answered from what the step computed at its end (one
+    # hand-off a step); env b asks for another law in between, so its Lyapunov law is
+    # computed fresh each time it is asked. Through autoresets and a reset mid-way, both
+    # act alike to the bit. A law registered from Python is called when asked, never ahead.
+    n = 3
+    a, b = (sg.ShepherdingVectorEnv(n, set=SHORT, threads=2) for _ in range(2))
+    act_a, act_b, other = policies.lyapunov(a), policies.lyapunov(b), policies.farthest(b)
+    oa, _ = a.reset(seed=4)
+    ob, _ = b.reset(seed=4)
+    ends = 0
+    for k in range(60):
+        if k == 33:
+            oa, _ = a.reset(seed=9)
+            ob, _ = b.reset(seed=9)
+        ua = act_a(oa)
+        ub = act_b(ob)
+        other(ob)
+        assert np.array_equal(ua, ub), k
+        oa, _, ta, tra, _ = a.step(ua)
+        ob, *_ = b.step(ub)
+        assert np.array_equal(oa, ob), k
+        ends += int((ta | tra).sum())
+    assert ends >= n  # the autoresets were exercised
+    a.close()
+    b.close()
+    calls = []
+    shepherd.register_controller("counted_policy", law=lambda x_T, y, w_T, xdot_T: (
+        calls.append(1) or (0.0, 0.0)), replace=True)
+    env = sg.ShepherdingVectorEnv(n, set=SHORT, threads=1)
+    obs, _ = env.reset(seed=1)
+    act = policies.law(env, "counted_policy")
+    for _ in range(5):
+        obs, *_ = env.step(act(obs))
+    env.close()
+    assert len(calls) == 5 * n
+
+
 def test_a_vector_env_too_large_for_memory_is_an_error_not_an_abort():
     # 10**12 slots are more than an address space holds, with any overcommit policy; the
     # worker threads used to abort the interpreter failing to allocate them.

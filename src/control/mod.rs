@@ -578,6 +578,12 @@ pub fn builtin() -> Vec<Arc<dyn ControlLaw>> {
     .into()
 }
 
+/// Whether `name` is one of the crate's own laws ([`builtin`]): they cannot be replaced, and
+/// each is a function of the state alone (no memory between calls, no outside input).
+pub fn is_builtin(name: &str) -> bool {
+    builtin().iter().any(|b| b.name() == name)
+}
+
 fn is_law_name(s: &str) -> bool {
     !s.is_empty()
         && s.chars()
@@ -618,12 +624,10 @@ fn register_as(law: Arc<dyn ControlLaw>, replace: bool) -> Result<(), ConfigErro
     }
     let mut laws = registry().write().unwrap_or_else(|e| e.into_inner());
     match laws.iter().position(|l| l.name() == name) {
-        Some(_) if replace && builtin().iter().any(|b| b.name() == name) => {
-            Err(ConfigError::new(format!(
-                "\"{name}\" is a built-in controller and cannot be replaced; register yours \
+        Some(_) if replace && is_builtin(&name) => Err(ConfigError::new(format!(
+            "\"{name}\" is a built-in controller and cannot be replaced; register yours \
                  under another name"
-            )))
-        }
+        ))),
         Some(at) if replace => {
             laws[at] = law;
             Ok(())
