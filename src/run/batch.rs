@@ -29,17 +29,12 @@ struct Worker {
 pub struct EpisodeBatch {
     workers: Vec<Worker>,
     n: usize,
-    /// Whether a core is free for every waiting thread (fewer workers than cores): then a
-    /// waiting thread busy-spins; else it yields its core between polls.
-    free_cores: bool,
 }
 
 impl EpisodeBatch {
     /// `n` empty slots on `threads` workers (at most one per slot, at least one).
     pub fn new(n: usize, threads: usize) -> Result<EpisodeBatch, Error> {
         let w = threads.clamp(1, n.max(1));
-        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-        let free_cores = w < cores;
         let mut workers = Vec::with_capacity(w);
         for k in 0..w {
             let (first, end) = (k * n / w, (k + 1) * n / w);
@@ -61,7 +56,7 @@ impl EpisodeBatch {
                         return;
                     }
                     slots.resize_with(count, || None);
-                    while let Some(job) = receive(&rx, free_cores) {
+                    while let Some(job) = receive(&rx) {
                         job(&mut slots, first);
                     }
                     // Episodes still running when the batch goes finish their recordings.
@@ -84,11 +79,7 @@ impl EpisodeBatch {
                 count,
             });
         }
-        Ok(EpisodeBatch {
-            workers,
-            n,
-            free_cores,
-        })
+        Ok(EpisodeBatch { workers, n })
     }
 
     /// Number of slots.
@@ -126,7 +117,7 @@ impl EpisodeBatch {
         }
         let mut out = Vec::with_capacity(self.n);
         for (k, (sent, rx, count)) in answers.into_iter().enumerate() {
-            match receive(&rx, self.free_cores) {
+            match receive(&rx) {
                 Some(part) if sent && part.len() == count => out.extend(part),
                 _ => {
                     return Err(Error::Worker(format!(
@@ -148,25 +139,20 @@ impl EpisodeBatch {
 const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
 
 /// The next message, polling for [`SPIN`] before blocking; `None` once the sender is gone.
-/// With a core free for it (`free_cores`) the thread busy-spins between polls. Without, one
-/// waiting thread shares a core with the caller, whose Python runs between steps: it yields
-/// that core between polls, where a busy spin would halve the caller's speed and sleeping at
-/// once pays the wake-up every step (measured, 2 cores, 64 envs, best of 3: N = 10, 137 000
-/// env-steps/s yielding against 57 000 spinning and 87 000 sleeping; N = 50, 42 000 against
-/// 28 000 and 36 000; one env, one worker: spinning 13 800 against yielding 10 000; the
-/// performance guide).
-fn receive<T>(rx: &Receiver<T>, free_cores: bool) -> Option<T> {
+/// A waiting thread yields its core between polls: a caller's Python, another waiting
+/// thread or another process may need it. Measured (2 cores, rkc, best of 3, one session):
+/// 64 envs at N = 10, 137 000 env-steps/s yielding against 57 000 busy-spinning and 87 000
+/// sleeping at once (which pays the wake-up every step); one env, N = 10, 21 000 steps/s
+/// yielding against 16 000 busy-spinning, and with another process busy on the machine
+/// 11 500 against 3 700 (N = 50: 8 600 against 2 600); the performance guide.
+fn receive<T>(rx: &Receiver<T>) -> Option<T> {
     let start = std::time::Instant::now();
     loop {
         match rx.try_recv() {
             Ok(m) => return Some(m),
             Err(std::sync::mpsc::TryRecvError::Disconnected) => return None,
             Err(std::sync::mpsc::TryRecvError::Empty) if start.elapsed() < SPIN => {
-                if free_cores {
-                    std::hint::spin_loop();
-                } else {
-                    std::thread::yield_now();
-                }
+                std::thread::yield_now();
             }
             Err(std::sync::mpsc::TryRecvError::Empty) => return rx.recv().ok(),
         }
