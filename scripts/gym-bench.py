@@ -29,27 +29,17 @@ within minutes, so only figures taken this way compare.
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import time
 
 import numpy as np
 
+from machine import cpu  # scripts/machine.py
+
 T = 0.05
 SIZES = (10, 50)
 METHODS = ("auto", "dopri5", "rkc")
-
-
-def cpu():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def settings(n, method):

@@ -15,27 +15,16 @@
 """
 
 import os
-import platform
 import time
 
 from shepherd.gym import multi, policies
 
+from machine import cpu  # scripts/machine.py
 from numpy_standin import euler_rate  # scripts/numpy_standin.py
 
 T = 0.05
 SECONDS = 4.0
 N = 50
-
-
-def cpu():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def settings(m, method):

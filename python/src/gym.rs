@@ -332,6 +332,13 @@ fn law_answer(
 }
 
 impl PyEpisodes {
+    /// Slots start or end: what the step computed of the law no longer holds.
+    fn forget_law_answers(&mut self) {
+        if let Some(a) = self.ahead.as_mut() {
+            a.answers = None;
+        }
+    }
+
     fn reports<'py>(&self, py: Python<'py>, reports: Vec<Report>) -> PyResult<Bound<'py, PyDict>> {
         let n = reports.len();
         let rows = reports.first().map_or(0, |r| r.obs.len() / 2);
@@ -534,9 +541,7 @@ impl PyEpisodes {
         }
         let specs = Arc::new(specs);
         let obs = self.obs;
-        if let Some(a) = self.ahead.as_mut() {
-            a.answers = None;
-        }
+        self.forget_law_answers();
         let reports = py.detach(|| {
             self.batch
                 .map(Arc::new(move |i, slot: &mut Option<Episode>| {
@@ -604,19 +609,17 @@ impl PyEpisodes {
         let (u, active) = (Arc::new(u), Arc::new(active));
         let obs = self.obs;
         // The law asked for since the last step is computed at the states this step ends in.
-        let law = match self.ahead.take() {
+        let law = match self.ahead.as_mut() {
             Some(a) if a.asked => {
-                let law = (a.name.clone(), a.params.clone());
-                self.ahead = Some(LawAhead {
-                    answers: None,
-                    asked: false,
-                    ..a
-                });
-                Some(law)
+                a.asked = false;
+                a.answers = None;
+                Some((a.name.clone(), a.params.clone()))
             }
-            _ => None,
+            _ => {
+                self.ahead = None;
+                None
+            }
         };
-        let ahead = law.is_some();
         let answers = py.detach(|| {
             self.batch
                 .map(Arc::new(move |i, slot: &mut Option<Episode>| {
@@ -643,7 +646,7 @@ impl PyEpisodes {
             Err(e) => (Err(e), Vec::new()),
         };
         let reports = collect(py, reports)?;
-        if let Some(a) = self.ahead.as_mut().filter(|_| ahead) {
+        if let Some(a) = self.ahead.as_mut() {
             a.answers = velocities.into_iter().collect();
         }
         let d = self.reports(py, reports)?;
@@ -710,9 +713,7 @@ impl PyEpisodes {
     /// Ends the episodes in the slots `index` that are not over (their recordings are
     /// finished); returns each one's summary (a dict) and files.
     fn end<'py>(&mut self, py: Python<'py>, index: Vec<usize>) -> PyResult<Bound<'py, PyList>> {
-        if let Some(a) = self.ahead.as_mut() {
-            a.answers = None;
-        }
+        self.forget_law_answers();
         let index = Arc::new(index);
         let out = py.detach(|| {
             self.batch
