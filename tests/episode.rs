@@ -115,15 +115,15 @@ fn a_standing_shepherd_leaves_the_swarm_to_its_own_dynamics_and_a_collision_is_l
     );
 }
 
-#[test]
-fn a_batch_on_worker_threads_equals_the_episodes_stepped_one_by_one() {
-    let base = exp(&["integrator.method=\"rkc\"", "run.t_max=3"]);
-    let seeds = [1u64, 2, 3, 4, 5];
-    let specs: Vec<EpisodeSpec> = seeds
+/// Five seeded episodes of `method`, each stepped alone with the baseline law to its end:
+/// their specs and final states.
+fn alone(method: &str) -> (Vec<EpisodeSpec>, Vec<Vec<f64>>) {
+    let base = exp(&[&format!("integrator.method=\"{method}\""), "run.t_max=3"]);
+    let specs: Vec<EpisodeSpec> = [1u64, 2, 3, 4, 5]
         .iter()
         .map(|&s| spec(base.with(|x| x.scenario.seed = s).unwrap(), 0.1))
         .collect();
-    let alone: Vec<Vec<f64>> = specs
+    let ends = specs
         .iter()
         .map(|sp| {
             let mut e = Episode::start(sp).unwrap();
@@ -131,14 +131,23 @@ fn a_batch_on_worker_threads_equals_the_episodes_stepped_one_by_one() {
             e.state().to_vec()
         })
         .collect();
-    let batch = EpisodeBatch::new(specs.len(), 2).unwrap();
+    (specs, ends)
+}
+
+/// Starts every slot of `batch` from `specs`.
+fn start_all(batch: &EpisodeBatch, specs: Vec<EpisodeSpec>) {
     let specs = Arc::new(specs);
     batch
         .map(Arc::new(move |i, slot: &mut Option<Episode>| {
             *slot = Some(Episode::start(&specs[i]).unwrap());
         }))
         .unwrap();
-    loop {
+}
+
+/// Steps every episode of `batch` with the baseline law, at most `steps` times (to its end
+/// if `None`); answers whether all are over.
+fn drive_all(batch: &EpisodeBatch, steps: Option<usize>) -> bool {
+    for _ in 0..steps.unwrap_or(usize::MAX) {
         let over = batch
             .map(Arc::new(|_, slot: &mut Option<Episode>| {
                 let e = slot.as_mut().unwrap();
@@ -150,15 +159,95 @@ fn a_batch_on_worker_threads_equals_the_episodes_stepped_one_by_one() {
             }))
             .unwrap();
         if over.iter().all(|&o| o) {
-            break;
+            return true;
         }
     }
-    let together = batch
+    false
+}
+
+fn states(batch: &EpisodeBatch) -> Vec<Vec<f64>> {
+    batch
         .map(Arc::new(|_, slot: &mut Option<Episode>| {
             slot.as_ref().unwrap().state().to_vec()
         }))
+        .unwrap()
+}
+
+#[test]
+fn a_batch_on_any_number_of_threads_equals_the_episodes_stepped_one_by_one() {
+    // BDF too: its solver holds shared ownership of its own parts, moved as one.
+    for method in ["rkc", "bdf"] {
+        let (specs, ends) = alone(method);
+        for threads in [1, 2, 3, 8] {
+            let batch = EpisodeBatch::new(specs.len(), threads).unwrap();
+            // The caller's thread steps a share: 1 thread is the caller alone, and there are
+            // never more threads than slots.
+            assert_eq!(batch.threads(), threads.min(specs.len()));
+            start_all(&batch, specs.clone());
+            assert!(drive_all(&batch, None));
+            assert_eq!(states(&batch), ends, "{method} on {threads} threads");
+        }
+    }
+}
+
+#[test]
+fn a_batch_moved_to_another_thread_steps_on_there_with_the_same_bits() {
+    // The caller's share lives with the batch, not with the thread that made it: a caller
+    // may step from one thread, then another.
+    let (specs, ends) = alone("bdf");
+    let batch = EpisodeBatch::new(specs.len(), 2).unwrap();
+    start_all(&batch, specs);
+    assert!(!drive_all(&batch, Some(5)));
+    let batch = std::thread::spawn(move || {
+        assert!(drive_all(&batch, None));
+        batch
+    })
+    .join()
+    .unwrap();
+    assert_eq!(states(&batch), ends);
+}
+
+#[test]
+fn a_thread_held_up_in_one_episode_leaves_the_rest_of_its_share_to_the_others() {
+    // Two threads over six slots: the caller's share 0..3, the worker's 3..6. Every slot the
+    // worker steps takes it 200 ms (as when the system takes it off its core): the caller,
+    // done with its own share, steps what is left of the worker's.
+    let batch = EpisodeBatch::new(6, 2).unwrap();
+    let caller = std::thread::current().id();
+    let ran = batch
+        .map(Arc::new(move |i, _: &mut Option<Episode>| {
+            let here = std::thread::current().id();
+            if here != caller {
+                std::thread::sleep(std::time::Duration::from_millis(200));
+            }
+            (i, here == caller)
+        }))
         .unwrap();
-    assert_eq!(together, alone);
+    assert_eq!(
+        ran.iter().map(|r| r.0).collect::<Vec<_>>(),
+        [0, 1, 2, 3, 4, 5]
+    );
+    let by_caller = ran.iter().filter(|r| r.1).count();
+    assert!(by_caller >= 5, "{ran:?}");
+}
+
+#[test]
+fn a_step_that_panics_stops_the_batch_with_an_error_naming_the_episode() {
+    // Whichever thread steps it; the batch answers every later call with the error too, as
+    // that episode is in an unknown state.
+    for bad in [0usize, 3] {
+        let batch = EpisodeBatch::new(4, 2).unwrap();
+        let err = batch
+            .map(Arc::new(move |i, _: &mut Option<Episode>| {
+                assert_ne!(i, bad, "a deliberate panic");
+            }))
+            .unwrap_err()
+            .to_string();
+        let whose = format!("episode {bad} stopped: a step panicked");
+        assert!(err.contains(&whose), "{err}");
+        let again = batch.map(Arc::new(|_, _: &mut Option<Episode>| ()));
+        assert!(again.unwrap_err().to_string().contains(&whose));
+    }
 }
 
 #[test]

@@ -216,3 +216,39 @@ fn an_rkc_run_does_not_depend_on_its_output_interval() {
     let (na, nb) = (ta.samples.len(), tb.samples.len());
     assert!(na > 5 * nb, "{na} vs {nb} samples");
 }
+
+#[test]
+fn a_team_whose_helpers_hold_its_jobs_up_runs_alone_for_a_while_then_tries_again() {
+    use std::time::Duration;
+    use team::{Ledger, ALONE, WINDOW};
+    let us = Duration::from_micros;
+    // A quiet machine: the caller waits microseconds for a helper's last chunk.
+    let quiet = Ledger::default();
+    for _ in 0..3 * WINDOW {
+        quiet.after_job(8, 4, us(600), us(6));
+        assert!(!quiet.run_alone());
+    }
+    // A busy neighbour (measured at N = 1 000 on two cores): every sixth job held up for a
+    // time slice, more than half of what the helpers save.
+    let busy = Ledger::default();
+    for k in 0..WINDOW {
+        assert!(!busy.run_alone(), "alone before the window closed ({k})");
+        busy.after_job(8, 4, us(600), if k % 6 == 5 { us(4000) } else { us(5) });
+    }
+    for _ in 0..ALONE {
+        assert!(busy.run_alone());
+    }
+    assert!(!busy.run_alone(), "the team is tried again");
+    // Jobs the helpers ran entirely say nothing of what they save.
+    let idle = Ledger::default();
+    for _ in 0..2 * WINDOW {
+        idle.after_job(8, 0, us(0), us(4000));
+    }
+    assert!(!idle.run_alone());
+    // A rare hold-up (one a window) is worth the team.
+    let rare = Ledger::default();
+    for k in 0..WINDOW {
+        rare.after_job(8, 4, us(600), if k == 7 { us(4000) } else { us(5) });
+    }
+    assert!(!rare.run_alone());
+}

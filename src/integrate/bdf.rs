@@ -239,6 +239,14 @@ impl Bdf {
     }
 }
 
+// SAFETY: what makes `Bdf` not `Send` by itself is shared ownership confined to the value:
+// the `Rc` of `slot`, whose only other clones live in the closures of `live.problem`; the
+// solver's `&'static` borrow of that problem, which lives in the same `Live`; and diffsol's
+// `RefCell`s inside it. Nothing outside a `Bdf` holds any of them (the slot's pointer is set
+// only for the duration of one `&mut self` call), so moving the whole value to another thread
+// moves every owner together and no count or cell is ever touched from two threads.
+unsafe impl Send for Bdf {}
+
 impl Integrator for Bdf {
     fn name(&self) -> &'static str {
         "bdf"

@@ -143,8 +143,9 @@ pub struct SolverStats {
     pub rho_estimates: Option<u64>,
 }
 
-/// One integration method.
-pub trait Integrator {
+/// One integration method. `Send`, so that an episode can move between threads with it (the
+/// vector environment steps a share of its episodes on the caller's thread).
+pub trait Integrator: Send {
     /// The method's name.
     fn name(&self) -> &'static str;
 

@@ -7,8 +7,17 @@
 //! on the number of threads. Helpers spin between jobs for `SPIN` (2 ms) before they sleep: the
 //! integrator calls the RHS back to back, and waking a sleeping thread costs 70–85 µs on the
 //! machines we measured, as much as a whole evaluation at N = 1 000.
+//!
+//! A helper that the system takes off its core in the middle of a chunk (another busy process
+//! on the machine) holds the whole job up for a time slice, milliseconds against a chunk's
+//! tens of microseconds: on two cores beside a busy process a team of two ran 20–30 % slower
+//! than one thread. The caller keeps an account of what its helpers save and what they hold
+//! up ([`Ledger`]) and runs jobs by itself while they cost more than they save; the result is
+//! the same bits either way.
 
-use std::sync::atomic::{AtomicPtr, AtomicU64, AtomicUsize, Ordering::SeqCst};
+use std::sync::atomic::{
+    AtomicPtr, AtomicU32, AtomicU64, AtomicUsize, Ordering::Relaxed, Ordering::SeqCst,
+};
 use std::sync::{Arc, Condvar, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
@@ -35,6 +44,62 @@ struct Shared {
     wake: Condvar,
 }
 
+/// Jobs over which the caller weighs what the helpers save against what they hold up.
+pub const WINDOW: u32 = 32;
+
+/// Jobs the caller runs alone once the helpers cost more than they save, before it tries
+/// them again (at N = 1 000 about a third of a second; a window that shows the same again
+/// costs a few per cent of that).
+pub const ALONE: u32 = 256;
+
+/// The caller's account of its team, job by job: the helpers save the time their chunks would
+/// have cost the caller, and cost the time the caller waits for them once its own chunks are
+/// done. On a quiet machine it waits microseconds for a helper's last chunk; with another
+/// process busy on the machine a helper taken off its core mid-chunk holds the job up for a
+/// time slice (measured: 4 ms, every sixth job, against 0.6 ms of helpers' work a job at
+/// N = 1 000 on two cores). When the waits of a [`WINDOW`] exceed half of what the helpers
+/// saved, the next [`ALONE`] jobs run on the caller alone.
+#[derive(Debug, Default)]
+pub struct Ledger {
+    jobs: AtomicU32,
+    saved_ns: AtomicU64,
+    waited_ns: AtomicU64,
+    alone_left: AtomicU32,
+}
+
+impl Ledger {
+    /// Whether the next job runs on the caller alone (counting it down if so).
+    pub fn run_alone(&self) -> bool {
+        let left = self.alone_left.load(Relaxed);
+        if left > 0 {
+            self.alone_left.store(left - 1, Relaxed);
+        }
+        left > 0
+    }
+
+    /// Notes a job of `count` chunks on the team: the caller ran `mine` of them in `own` and
+    /// then `waited` for the rest.
+    pub fn after_job(&self, count: usize, mine: usize, own: Duration, waited: Duration) {
+        if mine == 0 {
+            // The helpers ran every chunk: nothing to weigh their share against.
+            return;
+        }
+        let saved = own.as_nanos() as u64 * (count - mine) as u64 / mine as u64;
+        let saved = self.saved_ns.fetch_add(saved, Relaxed) + saved;
+        let waited =
+            self.waited_ns.fetch_add(waited.as_nanos() as u64, Relaxed) + waited.as_nanos() as u64;
+        if self.jobs.fetch_add(1, Relaxed) + 1 < WINDOW {
+            return;
+        }
+        if 2 * waited > saved {
+            self.alone_left.store(ALONE, Relaxed);
+        }
+        self.jobs.store(0, Relaxed);
+        self.saved_ns.store(0, Relaxed);
+        self.waited_ns.store(0, Relaxed);
+    }
+}
+
 /// `threads − 1` helpers and the calling thread.
 pub struct Team {
     shared: Arc<Shared>,
@@ -42,6 +107,8 @@ pub struct Team {
     requested: usize,
     /// One caller at a time; a second caller runs its chunks alone (same result).
     busy: Mutex<()>,
+    /// What the helpers save and cost (used under `busy`).
+    ledger: Ledger,
 }
 
 impl Team {
@@ -68,6 +135,7 @@ impl Team {
             threads: started,
             requested: threads,
             busy: Mutex::new(()),
+            ledger: Ledger::default(),
         }
     }
 
@@ -80,10 +148,12 @@ impl Team {
     /// all are done.
     pub fn run(&self, count: usize, run: &(dyn Fn(usize) + Sync)) {
         assert!(count <= MAX_CHUNKS, "too many chunks for one job");
-        let Ok(_guard) = self.busy.try_lock() else {
+        // The ledger is consulted only by the caller holding the team.
+        let guard = self.busy.try_lock();
+        if guard.is_err() || self.ledger.run_alone() {
             (0..count).for_each(run);
             return;
-        };
+        }
         let job = Job {
             run,
             done: AtomicUsize::new(0),
@@ -99,13 +169,19 @@ impl Team {
             let _l = s.lock.lock();
             s.wake.notify_all();
         }
+        let start = Instant::now();
+        let mut mine = 0;
         while let Some(i) = claim(s, gen) {
             run(i);
             job.done.fetch_add(1, SeqCst);
+            mine += 1;
         }
+        let own = start.elapsed();
         while job.done.load(SeqCst) < count {
             std::hint::spin_loop();
         }
+        self.ledger
+            .after_job(count, mine, own, start.elapsed() - own);
     }
 }
 
@@ -184,6 +260,19 @@ thread_local! {
 /// on it keep one thread each, whatever their `run.threads`.
 pub fn serial_here() {
     SERIAL.with(|s| s.set(true));
+}
+
+/// Runs `f` with the calling thread marked as [`serial_here`] for its duration (the caller's
+/// share of a vector environment's step), then restores the mark it had.
+pub fn serial_while<R>(f: impl FnOnce() -> R) -> R {
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            SERIAL.with(|s| s.set(self.0));
+        }
+    }
+    let _restore = Restore(SERIAL.with(|s| s.replace(true)));
+    f()
 }
 
 /// Whether the calling thread keeps its runs on one thread ([`serial_here`]).

@@ -116,8 +116,9 @@ pub struct Sample<'a> {
     pub rhs_evals: u64,
 }
 
-/// Something that watches a run.
-pub trait Observer {
+/// Something that watches a run. `Send`, as [`crate::integrate::Integrator`]: an episode moves
+/// between threads with its recorders.
+pub trait Observer: Send {
     /// Before the first sample.
     fn begin(&mut self, _meta: &RunMeta) -> Result<(), ObserveError> {
         Ok(())

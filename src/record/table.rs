@@ -91,7 +91,8 @@ impl Display for Field {
     }
 }
 
-type Getter<'c, R> = Box<dyn Fn(&R) -> Field + 'c>;
+/// `Send`, so that a recorder holding a table can move with its episode.
+type Getter<'c, R> = Box<dyn Fn(&R) -> Field + Send + 'c>;
 
 /// The columns of a CSV file whose rows are `R`s.
 ///
@@ -126,7 +127,7 @@ impl<'c, R> Table<'c, R> {
     pub fn column(
         mut self,
         name: impl Into<Cow<'c, str>>,
-        field: impl Fn(&R) -> Field + 'c,
+        field: impl Fn(&R) -> Field + Send + 'c,
     ) -> Self {
         self.columns.push((name.into(), Box::new(field)));
         self
@@ -137,7 +138,7 @@ impl<'c, R> Table<'c, R> {
         self,
         present: bool,
         name: impl Into<Cow<'c, str>>,
-        field: impl Fn(&R) -> Field + 'c,
+        field: impl Fn(&R) -> Field + Send + 'c,
     ) -> Self {
         if present {
             self.column(name, field)

@@ -1,12 +1,22 @@
-//! Many [`Episode`]s on worker threads, all stepped in one call: the vectorized environment's
-//! engine. Episode i lives on worker ⌊i·W/n⌋ from its start to its end (an episode is not
-//! `Send`: the BDF integrator keeps non-`Send` state), and a call sends every worker one job
-//! over its own episodes and collects the answers in episode order. Episodes do not interact,
-//! so results do not depend on the number of workers.
+//! Many [`Episode`]s stepped in one call: the vectorized environment's engine. `t` threads
+//! step the slots, the caller's (thread 0) and `t − 1` workers. Thread k's share is the slots
+//! ⌊k·n/t⌋ ..⌊(k+1)·n/t⌋: a call hands every worker the round, every thread takes the slots of
+//! its own share one at a time from the share's counter, and a thread done with its own takes
+//! what is left of the others' (episodes can move between threads); each answer is kept in its
+//! slot's place. So on a quiet machine every episode stays on its thread's core and cache,
+//! and a thread the system takes off its core (another process busy on the machine) holds up
+//! only the episode it is stepping: the others take the rest of its share. The caller steps
+//! instead of waiting, so there is no thread more than the cores, and one environment (`t` = 1)
+//! is stepped with no hand-off at all.
+//! Episodes do not interact, so results do not depend on the number of threads or on which
+//! thread stepped which episode.
 
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
 use std::sync::mpsc::{channel, Receiver, Sender};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use super::Episode;
 use crate::error::Error;
@@ -14,117 +24,156 @@ use crate::error::Error;
 /// What [`EpisodeBatch::map`] calls for every slot: its index and its episode (if any).
 pub type SlotFn<R> = Arc<dyn Fn(usize, &mut Option<Episode>) -> R + Send + Sync>;
 
-/// A job for one worker: its episodes and their global indices.
-type Job = Box<dyn FnOnce(&mut [Option<Episode>], usize) + Send>;
+/// The slots, shared by the caller and the workers.
+type Slots = Arc<Vec<Mutex<Option<Episode>>>>;
+
+/// A round's work for a worker.
+type Task = Box<dyn FnOnce() + Send>;
 
 struct Worker {
-    jobs: Option<Sender<Job>>,
+    tasks: Option<Sender<Task>>,
     handle: Option<JoinHandle<()>>,
-    /// Index of its first episode; it holds `count`.
-    first: usize,
-    count: usize,
 }
 
-/// `n` episode slots on worker threads (a slot is empty until an episode starts in it).
+/// `n` episode slots stepped on the caller's thread and worker threads (a slot is empty until
+/// an episode starts in it).
 pub struct EpisodeBatch {
+    slots: Slots,
     workers: Vec<Worker>,
-    n: usize,
+    /// The first slot whose step panicked, if one did: its episode is in an unknown state,
+    /// and the batch answers every later call with an error.
+    broken: Mutex<Option<usize>>,
+}
+
+/// One call of [`EpisodeBatch::map`]: the slots of share k are claimed one at a time from
+/// `next[k]` up to `end[k]`.
+struct Round<R> {
+    f: SlotFn<R>,
+    slots: Slots,
+    next: Vec<AtomicUsize>,
+    end: Vec<usize>,
+    done: AtomicUsize,
+    /// Each slot's answer (`None` inside: its step panicked).
+    answers: Vec<Mutex<Option<Option<R>>>>,
+}
+
+impl<R> Round<R> {
+    /// Thread `k`'s part: the slots left of its own share, then of the others'.
+    fn work(&self, k: usize) {
+        let t = self.end.len();
+        for share in (k..t).chain(0..k) {
+            while let Some(i) = self.claim(share) {
+                self.run(i);
+            }
+        }
+    }
+
+    /// The next unclaimed slot of `share`, if any.
+    fn claim(&self, share: usize) -> Option<usize> {
+        let i = self.next[share].fetch_add(1, SeqCst);
+        (i < self.end[share]).then_some(i)
+    }
+
+    /// Runs slot `i`, keeping its answer (`None` if its step panicked: the panic is caught so
+    /// that the thread lives on and the round ends).
+    fn run(&self, i: usize) {
+        let answer = {
+            let mut slot = self.slots[i].lock().unwrap_or_else(|e| e.into_inner());
+            catch_unwind(AssertUnwindSafe(|| (self.f)(i, &mut slot))).ok()
+        };
+        *self.answers[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(answer);
+        self.done.fetch_add(1, SeqCst);
+    }
 }
 
 impl EpisodeBatch {
-    /// `n` empty slots on `threads` workers (at most one per slot, at least one).
+    /// `n` empty slots on `threads` threads, the caller's and `threads − 1` workers (at most
+    /// one thread per slot, at least the caller's).
     pub fn new(n: usize, threads: usize) -> Result<EpisodeBatch, Error> {
-        let w = threads.clamp(1, n.max(1));
-        let mut workers = Vec::with_capacity(w);
-        for k in 0..w {
-            let (first, end) = (k * n / w, (k + 1) * n / w);
-            let (tx, rx): (Sender<Job>, Receiver<Job>) = channel();
-            let count = end - first;
-            // A worker says whether it could make its slots (episodes are not `Send`, so it
-            // makes them itself): a batch too large for memory is an error of `new`, not an
-            // abort of the process in a worker thread.
-            let (made_tx, made_rx) = channel::<bool>();
+        let t = threads.clamp(1, n.max(1));
+        let mut slots = Vec::new();
+        slots
+            .try_reserve_exact(n)
+            .map_err(|_| Error::Worker(format!("cannot hold {n} episodes: not enough memory")))?;
+        slots.resize_with(n, || Mutex::new(None));
+        let mut workers = Vec::with_capacity(t - 1);
+        for k in 1..t {
+            let (tx, rx): (Sender<Task>, Receiver<Task>) = channel();
             let handle = std::thread::Builder::new()
                 .name(format!("shepherd-episodes-{k}"))
                 .spawn(move || {
-                    // The workers are the parallelism: one thread per episode.
+                    // The threads are the parallelism: one thread per episode.
                     crate::model::team::serial_here();
-                    let mut slots: Vec<Option<Episode>> = Vec::new();
-                    let made = slots.try_reserve_exact(count).is_ok();
-                    let _ = made_tx.send(made);
-                    if !made {
-                        return;
-                    }
-                    slots.resize_with(count, || None);
-                    while let Some(job) = receive(&rx) {
-                        job(&mut slots, first);
-                    }
-                    // Episodes still running when the batch goes finish their recordings.
-                    for e in slots.iter_mut().flatten() {
-                        let _ = e.end();
+                    while let Some(task) = receive(&rx) {
+                        task();
                     }
                 })
                 .map_err(|e| Error::Worker(format!("cannot start a worker thread: {e}")))?;
-            if made_rx.recv() != Ok(true) {
-                drop(tx);
-                let _ = handle.join();
-                return Err(Error::Worker(format!(
-                    "cannot hold {n} episodes: not enough memory"
-                )));
-            }
             workers.push(Worker {
-                jobs: Some(tx),
+                tasks: Some(tx),
                 handle: Some(handle),
-                first,
-                count,
             });
         }
-        Ok(EpisodeBatch { workers, n })
+        Ok(EpisodeBatch {
+            slots: Arc::new(slots),
+            workers,
+            broken: Mutex::new(None),
+        })
     }
 
     /// Number of slots.
     pub fn len(&self) -> usize {
-        self.n
+        self.slots.len()
     }
 
     /// Whether there are no slots.
     pub fn is_empty(&self) -> bool {
-        self.n == 0
+        self.slots.is_empty()
     }
 
-    /// Number of worker threads.
+    /// Number of threads stepping the episodes: the caller's and the workers.
     pub fn threads(&self) -> usize {
-        self.workers.len()
+        self.workers.len() + 1
     }
 
-    /// Calls `f(i, slot_i)` for every slot, each on its worker, all workers at once; returns
-    /// the answers in slot order.
+    /// Calls `f(i, slot_i)` for every slot, the slots spread over the caller's thread (on one
+    /// core: [`crate::model::team::serial_while`]) and the workers; returns the answers in
+    /// slot order.
     pub fn map<R: Send + 'static>(&self, f: SlotFn<R>) -> Result<Vec<R>, Error> {
-        let mut answers = Vec::with_capacity(self.workers.len());
-        for w in &self.workers {
-            let (tx, rx) = channel::<Vec<R>>();
-            let f = f.clone();
-            let job: Job = Box::new(move |slots, first| {
-                let out = slots
-                    .iter_mut()
-                    .enumerate()
-                    .map(|(k, e)| f(first + k, e))
-                    .collect();
-                let _ = tx.send(out);
-            });
-            let sent = w.jobs.as_ref().is_some_and(|j| j.send(job).is_ok());
-            answers.push((sent, rx, w.count));
+        let stopped = |i: usize| Error::Worker(format!("episode {i} stopped: a step panicked"));
+        let mut broken = self.broken.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(i) = *broken {
+            return Err(stopped(i));
         }
-        let mut out = Vec::with_capacity(self.n);
-        for (k, (sent, rx, count)) in answers.into_iter().enumerate() {
-            match receive(&rx) {
-                Some(part) if sent && part.len() == count => out.extend(part),
+        let n = self.slots.len();
+        let mut answers = Vec::with_capacity(n);
+        answers.resize_with(n, || Mutex::new(None));
+        let t = self.threads();
+        let round = Arc::new(Round {
+            f,
+            slots: self.slots.clone(),
+            next: (0..t).map(|k| AtomicUsize::new(k * n / t)).collect(),
+            end: (0..t).map(|k| (k + 1) * n / t).collect(),
+            done: AtomicUsize::new(0),
+            answers,
+        });
+        for (k, w) in self.workers.iter().enumerate() {
+            let r = round.clone();
+            if let Some(tasks) = &w.tasks {
+                // A worker that is gone (it cannot be: tasks catch their panics) leaves its
+                // share to the others.
+                let _ = tasks.send(Box::new(move || r.work(k + 1)));
+            }
+        }
+        crate::model::team::serial_while(|| round.work(0));
+        wait_until(|| round.done.load(SeqCst) == n);
+        let mut out = Vec::with_capacity(n);
+        for (i, a) in round.answers.iter().enumerate() {
+            match a.lock().unwrap_or_else(|e| e.into_inner()).take() {
+                Some(Some(r)) => out.push(r),
                 _ => {
-                    return Err(Error::Worker(format!(
-                        "episode worker {k} (episodes {}..{}) stopped: a step panicked",
-                        self.workers[k].first,
-                        self.workers[k].first + count
-                    )))
+                    *broken = Some(i);
+                    return Err(stopped(i));
                 }
             }
         }
@@ -132,11 +181,24 @@ impl EpisodeBatch {
     }
 }
 
+/// Waits until `done()`, polling for [`SPIN`] yielding the core, then in naps of 20 µs (the
+/// threads still stepping were taken off their cores: the wait is a time slice).
+fn wait_until(done: impl Fn() -> bool) {
+    let start = Instant::now();
+    while !done() {
+        if start.elapsed() < SPIN {
+            std::thread::yield_now();
+        } else {
+            std::thread::sleep(Duration::from_micros(20));
+        }
+    }
+}
+
 /// How long a waiting thread polls before it sleeps. An environment's caller sends the next
 /// step within microseconds of the last answer, and waking a sleeping thread costs tens of
 /// microseconds on a virtual machine (measured: a sleeping round trip 70–85 µs, against a
 /// few µs polling), more than a small swarm's whole step.
-const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
+const SPIN: Duration = Duration::from_micros(200);
 
 /// The next message, polling for [`SPIN`] before blocking; `None` once the sender is gone.
 /// A waiting thread yields its core between polls: a caller's Python, another waiting
@@ -146,7 +208,7 @@ const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
 /// yielding against 16 000 busy-spinning, and with another process busy on the machine
 /// 11 500 against 3 700 (N = 50: 8 600 against 2 600); the performance guide.
 fn receive<T>(rx: &Receiver<T>) -> Option<T> {
-    let start = std::time::Instant::now();
+    let start = Instant::now();
     loop {
         match rx.try_recv() {
             Ok(m) => return Some(m),
@@ -162,11 +224,17 @@ fn receive<T>(rx: &Receiver<T>) -> Option<T> {
 impl Drop for EpisodeBatch {
     fn drop(&mut self) {
         for w in &mut self.workers {
-            w.jobs.take();
+            w.tasks.take();
         }
         for w in &mut self.workers {
             if let Some(h) = w.handle.take() {
                 let _ = h.join();
+            }
+        }
+        // Episodes still running when the batch goes finish their recordings.
+        for slot in self.slots.iter() {
+            if let Some(e) = slot.lock().unwrap_or_else(|e| e.into_inner()).as_mut() {
+                let _ = e.end();
             }
         }
     }

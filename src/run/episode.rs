@@ -4,8 +4,8 @@
 //! with the experiment's integrator and tolerances, locating the stop radius and collisions
 //! inside the period as in any run. Recorders attached to an episode see it as one run.
 //!
-//! [`EpisodeBatch`] keeps many episodes on worker threads (each episode stays on the thread
-//! that made it: the BDF integrator is not `Send`) and steps them all in one call.
+//! [`EpisodeBatch`] keeps many episodes on the caller's thread and worker threads and steps
+//! them all in one call.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
