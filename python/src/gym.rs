@@ -1,7 +1,7 @@
 //! The environment's native half: [`PyEpisodes`], a batch of episodes ([`EpisodeBatch`]) that
-//! `shepherd.gym` steps. One call steps every episode on the library's worker threads with the
-//! GIL released and answers with batched numpy arrays; rewards, spaces, seeding and autoreset
-//! live in Python.
+//! `shepherd.gym` steps. One call steps every episode with the GIL released, on the caller's
+//! thread and the library's worker threads, and answers with batched numpy arrays; rewards,
+//! spaces, seeding and autoreset live in Python.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -11,7 +11,7 @@ use numpy::{
     PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
@@ -303,32 +303,32 @@ pub struct PyEpisodes {
 }
 
 /// A built-in law's velocities computed at the end of each step, where the step already runs
-/// on the workers, for the law asked for since the last step: a baseline policy acting
-/// through the environment then costs one hand-off to the workers a step, not two (law, then
-/// step). A built-in law is a function of the state alone, so this is the same call on the
-/// same state, the same bits as asking after the step; a law registered from outside may keep
-/// state between calls or read the world and is always called when asked. A step with no ask
+/// (the caller's thread and the workers), for the law asked for since the last step: a
+/// baseline policy acting through the environment then costs one hand-off to the workers a
+/// step, not two (law, then step). A built-in law is a function of the state alone, so this
+/// is the same call on the same state, the same bits as asking after the step; a law
+/// registered from outside may keep state between calls or read the world and is always
+/// called when asked. A step with no ask
 /// since the last one stops it; a start or an end of slots clears what was computed.
 struct LawAhead {
     name: Arc<String>,
     params: Arc<BTreeMap<String, f64>>,
     /// Every slot's answer at its current state, until handed out.
-    answers: Option<Vec<Result<Vec<Vec2>, Error>>>,
+    answers: Option<Vec<Result<Option<Vec<Vec2>>, Error>>>,
     /// Whether the law was asked for since the last step.
     asked: bool,
 }
 
-/// The velocities the law `name` commands in slot `slot` now (a slot with no episode yet
-/// stands still).
+/// The velocities the law `name` commands in slot `slot` now; `None` for a slot with no
+/// episode yet (there is no state to ask the law about).
 fn law_answer(
     slot: &mut Option<Episode>,
     name: &str,
     params: &BTreeMap<String, f64>,
-) -> Result<Vec<Vec2>, Error> {
-    match slot.as_mut() {
-        Some(e) => e.law_velocities(name, params),
-        None => Ok(vec![[0.0, 0.0]]),
-    }
+) -> Result<Option<Vec<Vec2>>, Error> {
+    slot.as_mut()
+        .map(|e| e.law_velocities(name, params))
+        .transpose()
 }
 
 impl PyEpisodes {
@@ -353,20 +353,20 @@ impl PyEpisodes {
         let col = |f: &dyn Fn(&Snapshot) -> f64| -> Vec<f64> {
             reports.iter().map(|r| f(&r.snap)).collect()
         };
-        d.set_item("t", PyArray1::from_vec(py, col(&|s| s.t)))?;
+        d.set_item("t", PyArray1::from_slice(py, &col(&|s| s.t)))?;
         d.set_item(
             "target_distance",
-            PyArray1::from_vec(py, col(&|s| s.target_distance)),
+            PyArray1::from_slice(py, &col(&|s| s.target_distance)),
         )?;
         d.set_item(
             "pair_distance",
-            PyArray1::from_vec(py, col(&|s| s.pair_distance)),
+            PyArray1::from_slice(py, &col(&|s| s.pair_distance)),
         )?;
         d.set_item(
             "min_pair_distance",
-            PyArray1::from_vec(py, col(&|s| s.min_pair_distance)),
+            PyArray1::from_slice(py, &col(&|s| s.min_pair_distance)),
         )?;
-        d.set_item("V", PyArray1::from_vec(py, col(&|s| s.v)))?;
+        d.set_item("V", PyArray1::from_slice(py, &col(&|s| s.v)))?;
         let k = reports.first().map_or(0, |r| r.target_distances.len());
         let dist: Vec<f64> = reports
             .iter()
@@ -374,7 +374,7 @@ impl PyEpisodes {
             .collect();
         d.set_item(
             "target_distances",
-            PyArray1::from_vec(py, dist).reshape([n, k])?,
+            PyArray1::from_slice(py, &dist).reshape([n, k])?,
         )?;
         // The stop reasons ("" while an episode runs) and how each ends the episode, by the
         // library's rule (`StopReason::ends_episode_as`): masks, so that Python matches no
@@ -395,14 +395,14 @@ impl PyEpisodes {
         };
         d.set_item(
             "terminated",
-            PyArray1::from_vec(py, ends(EpisodeEnd::Terminated)),
+            PyArray1::from_slice(py, &ends(EpisodeEnd::Terminated)),
         )?;
         d.set_item(
             "truncated",
-            PyArray1::from_vec(py, ends(EpisodeEnd::Truncated)),
+            PyArray1::from_slice(py, &ends(EpisodeEnd::Truncated)),
         )?;
         let ended: Vec<bool> = reports.iter().map(|r| r.summary.is_some()).collect();
-        d.set_item("ended", PyArray1::from_vec(py, ended))?;
+        d.set_item("ended", PyArray1::from_slice(py, &ended))?;
         let events = PyList::empty(py);
         for r in &reports {
             let evs = PyList::empty(py);
@@ -433,8 +433,8 @@ impl PyEpisodes {
 
 #[pymethods]
 impl PyEpisodes {
-    /// `n` empty slots stepped on `threads` worker threads (default: one per core, at most n);
-    /// `agents`: one observation per shepherd (`obs` "paper", "full" or "local" with a
+    /// `n` empty slots stepped on `threads` threads, the caller's and workers (default: one per
+    /// core, at most n); `agents`: one observation per shepherd (`obs` "paper", "full" or "local" with a
     /// `sensing_radius`), else one per episode.
     #[new]
     #[pyo3(signature = (n, control_period, obs, threads=None, agents=false, sensing_radius=None))]
@@ -463,7 +463,7 @@ impl PyEpisodes {
         })
     }
 
-    /// Number of worker threads.
+    /// Number of threads stepping the episodes (the caller's and the workers).
     #[getter]
     fn threads(&self) -> usize {
         self.batch.threads()
@@ -697,12 +697,13 @@ impl PyEpisodes {
                 })
             }
         };
-        let per: Vec<Vec<Vec2>> = match out {
-            Ok(v) => v
-                .into_iter()
-                .collect::<Result<_, _>>()
-                .map_err(|e| to_py(py, e))?,
-            Err(e) => return Err(to_py(py, e)),
+        let per: Vec<Option<Vec<Vec2>>> = out
+            .and_then(|v| v.into_iter().collect())
+            .map_err(|e| to_py(py, e))?;
+        let Some(per) = per.into_iter().collect::<Option<Vec<_>>>() else {
+            return Err(PyRuntimeError::new_err(
+                "call reset() before asking a policy for an action: an episode has not started",
+            ));
         };
         let rows: Vec<Vec2> = per.into_iter().flatten().collect();
         let n = rows.len();
@@ -891,8 +892,7 @@ pub fn render_frame<'py>(
         stop_radius,
         bounds,
     };
-    let rgb =
-        frame_rgb(&frame, width, height).map_err(pyo3::exceptions::PyRuntimeError::new_err)?;
+    let rgb = frame_rgb(&frame, width, height).map_err(PyRuntimeError::new_err)?;
     Ok(PyArray1::from_vec(py, rgb)
         .reshape([height as usize, width as usize, 3])?
         .into_any())

@@ -262,6 +262,16 @@ def test_bad_input_raises_a_typed_error():
     env = sg.ShepherdingEnv(set=SHORT)
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(2))
+    # A policy has no state to act on before the first reset (it used to answer zeros for one
+    # shepherd and a shape error for a team).
+    with pytest.raises(RuntimeError, match="call reset"):
+        policies.lyapunov(env)()
+    team = sg.ShepherdingVectorEnv(2, set={**SHORT, "scenario.n_shepherds": 2,
+                                           "controller.law": "farthest"})
+    with pytest.raises(RuntimeError, match="call reset"):
+        policies.farthest(team)()
+    team.reset(seed=1)
+    assert policies.farthest(team)().shape == (2, 2, 2)
     env.reset(seed=1)
     with pytest.raises(ValueError, match="not finite"):
         env.step(np.array([np.nan, 0.0]))

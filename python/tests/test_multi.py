@@ -261,6 +261,8 @@ def test_bad_input_is_a_value_error_naming_it():
     env = multi.parallel_env()
     with pytest.raises(RuntimeError, match="reset"):
         env.step({})
+    with pytest.raises(RuntimeError, match="call reset"):
+        policies.farthest(env)()
     env.reset(seed=1)
     with pytest.raises(ValueError, match="shepherd_1"):
         env.step({"shepherd_0": np.zeros(2)})

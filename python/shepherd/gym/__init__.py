@@ -101,6 +101,13 @@ class Reward:
 
     def __call__(self, before: Mapping[str, Any], after: Mapping[str, Any], action: Any) -> Any:
         stop = after["stop_reason"]
+        if isinstance(stop, str):
+            # One environment: the same operations on Python floats (the same bits), without
+            # the array machinery, which cost a third of a small swarm's step.
+            progress = float(before["target_distance"]) - float(after["target_distance"])
+            reached = 1.0 if stop == "target_reached" else 0.0
+            collided = 1.0 if stop == "collision" else 0.0
+            return progress + self.reached_bonus * reached - self.collision_penalty * collided
         reached = np.asarray(stop == "target_reached", dtype=float)
         collided = np.asarray(stop == "collision", dtype=float)
         progress = np.asarray(before["target_distance"]) - np.asarray(after["target_distance"])
@@ -380,6 +387,7 @@ class ShepherdingEnv(gymnasium.Env):
                                        dtype=np.float32)
         self._film = _Film()
         self._started = False
+        self._seen: Dict[str, Any] = {}
 
     @property
     def experiment(self) -> Experiment:
@@ -434,17 +442,22 @@ class ShepherdingEnv(gymnasium.Env):
         self._film = _Film()
         if self.render_mode == "rgb_array":
             self._remember(d)
-        return d["obs"][0], _info(d, 0)
+        info = _info(d, 0)
+        self._seen = {"stop_reason": "", **info}
+        return d["obs"][0], info
 
     def step(self, action):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         a = _checked_action(action, self.action_space.shape)
-        d, before, a = self._b.step(a[None])
+        d, _, a = self._b.step(a[None])
         info = _info(d, 0)
-        # The reward sees a stop reason on both sides ("" while the episode runs).
-        reward = float(self._b.reward_fn({"stop_reason": "", **_info(before, 0)},
-                                         {"stop_reason": "", **info}, a[0]))
+        # The reward sees a stop reason on both sides ("" while the episode runs); what it saw
+        # as `after` is the next step's `before` (a copy, so that neither it nor the caller
+        # changes what the next reward sees).
+        before, after = self._seen, {"stop_reason": "", **info}
+        self._seen = dict(after)
+        reward = float(self._b.reward_fn(before, after, a[0]))
         stop = d["stop_reason"][0]
         terminated = stop in _TERMINAL
         truncated = stop in _TRUNCATED
@@ -473,7 +486,8 @@ class ShepherdingEnv(gymnasium.Env):
 
 class ShepherdingVectorEnv(VectorEnv):
     """``num_envs`` :class:`ShepherdingEnv` s stepped together in Rust: one call steps every
-    environment on worker threads (``threads``, default one per core) with the GIL released.
+    environment with the GIL released, a share on the calling thread and the others on worker
+    threads (``threads`` in all, default one per core; 1: the caller's thread alone).
 
     Autoreset: ``AutoresetMode.NEXT_STEP`` (in ``metadata["autoreset_mode"]``): the step after
     an episode ends resets that environment (its action is ignored; reward 0, not terminated)
@@ -516,7 +530,7 @@ class ShepherdingVectorEnv(VectorEnv):
 
     @property
     def threads(self) -> int:
-        """Worker threads stepping the environments."""
+        """Threads stepping the environments: the caller's and its workers."""
         return self._b.native.threads
 
     def reset(self, *, seed: Union[None, int, Sequence[Optional[int]]] = None,

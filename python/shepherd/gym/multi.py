@@ -59,10 +59,10 @@ Seeding: ``reset(seed=s)`` is the placement of ``scenario.seed = s`` (and seeds 
 generator later resets without a seed draw their placements from), as the single
 environment. ``reset(options={"positions": (N, 2) array})`` starts the sheep there.
 
-:class:`ShepherdingParallelVectorEnv` steps ``num_envs`` such episodes in Rust worker threads
-with the GIL released, arrays shaped (num_envs, M, …), with the autoreset of
-:class:`shepherd.gym.ShepherdingVectorEnv` (next step); it equals the parallel environments
-stepped one by one, bit for bit.
+:class:`ShepherdingParallelVectorEnv` steps ``num_envs`` such episodes in Rust, on the calling
+thread and worker threads with the GIL released, arrays shaped (num_envs, M, …), with the
+autoreset of :class:`shepherd.gym.ShepherdingVectorEnv` (next step); it equals the parallel
+environments stepped one by one, bit for bit.
 
 Rendering (:class:`ShepherdingParallelEnv`): ``render_mode="rgb_array"`` draws the field
 with every shepherd labelled, ``"rerun"`` records every episode as ``shepherd run`` does
@@ -389,8 +389,8 @@ def parallel_env(experiment: Union[None, str, "_os.PathLike[str]", Experiment] =
 
 class ShepherdingParallelVectorEnv:
     """``num_envs`` :class:`ShepherdingParallelEnv` episodes stepped together in Rust: one call
-    steps every episode on worker threads (``threads``, default one per core) with the GIL
-    released.
+    steps every episode with the GIL released, a share on the calling thread and the others on
+    worker threads (``threads`` in all, default one per core; 1: the caller's thread alone).
 
     ``reset(seed=s)`` returns observations (num_envs, M, rows, 2) and infos; ``step(actions)``
     takes (num_envs, M, 2) and returns observations, rewards (num_envs, M), terminations and
@@ -440,7 +440,7 @@ class ShepherdingParallelVectorEnv:
 
     @property
     def threads(self) -> int:
-        """Worker threads stepping the episodes."""
+        """Threads stepping the episodes: the caller's and its workers."""
         return self._b.native.threads
 
     def reset(self, *, seed: Union[None, int, Sequence[Optional[int]]] = None,
