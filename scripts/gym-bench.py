@@ -26,16 +26,12 @@ within minutes, so only figures taken this way compare.
     python3 scripts/gym-bench.py --baseline /tmp/main
 """
 
-import argparse
-import json
 import os
-import subprocess
-import sys
 import time
 
 import numpy as np
 
-from machine import cpu  # scripts/machine.py
+from machine import bench_cli, cpu, fmt, side_by_side  # scripts/machine.py
 
 T = 0.05
 SIZES = (10, 50)
@@ -106,55 +102,21 @@ def measure(kind, n, method, seconds):
     return rate
 
 
-def in_process(kind, n, method, seconds, path):
-    """The figure measured in a fresh interpreter importing shepherd from ``path`` (None:
-    this build); None if that build cannot (e.g. a method it does not know)."""
-    env = dict(os.environ)
-    if path:
-        env["PYTHONPATH"] = os.pathsep.join([path, env.get("PYTHONPATH", "")])
-    cmd = [sys.executable, __file__, "--figure", kind, str(n), method, str(seconds)]
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    if r.returncode != 0:
-        return None
-    return json.loads(r.stdout)
-
-
 def best(values, kind):
-    values = [v for v in values if v is not None]
-    if not values:
-        return None
     if kind == "parts":
         # The round with the fastest whole step, its parts as measured together.
         return min(values, key=lambda v: v["acting step"])
     return max(values)
 
 
-def fmt(v):
-    return "–" if v is None else f"{v:,.0f}".replace(",", " ")
-
-
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--baseline", metavar="DIR",
-                    help="a folder with another build's shepherd package, measured side by side")
-    ap.add_argument("--rounds", type=int, default=3, help="rounds per figure; the best is kept (3)")
-    ap.add_argument("--seconds", type=float, default=2.0, help="seconds per measurement (2)")
-    ap.add_argument("--figure", nargs=4, help=argparse.SUPPRESS)
-    args = ap.parse_args()
-    if args.figure:
-        kind, n, method, seconds = args.figure
-        print(json.dumps(measure(kind, int(n), method, float(seconds))))
-        return
-    builds = [("this build", None)] + ([("baseline", args.baseline)] if args.baseline else [])
+    args, builds = bench_cli(__doc__, measure)
     print(f"CPU: {cpu()}, {os.cpu_count()} cores; T = {T}; best of {args.rounds} "
           f"{args.seconds}-s runs, builds interleaved\n")
 
     def figure(kind, n, method):
-        runs = {name: [] for name, _ in builds}
-        for _ in range(args.rounds):
-            for name, path in builds:
-                runs[name].append(in_process(kind, n, method, args.seconds, path))
-        return {name: best(v, kind) for name, v in runs.items()}
+        return side_by_side(__file__, [kind, n, method, args.seconds], builds, args.rounds,
+                            lambda v: best(v, kind))
 
     names = [name for name, _ in builds]
     head = " | ".join(f"one env, {b}" for b in names) + " | " + \

@@ -4,77 +4,94 @@
 1. Multi-agent environment steps per second (control period T = 0.05, the farthest-agent
    baseline acting for every shepherd, autoreset on) for a 64-env
    ShepherdingParallelVectorEnv at N = 50 with M = 2 and M = 4 shepherds on one target, with
-   the experiment's dopri5 (the default) and with rkc; and one ShepherdingParallelEnv
+   the default method (auto) and with dopri5 and rkc given; and one ShepherdingParallelEnv
    stepped through PettingZoo's dict API.
 2. The same step written in plain numpy, as the public Python multi-herder environments are:
    the same model (attraction, bounded repulsion, every shepherd's repulsion), forward Euler
    with the largest stable fixed step (dt = 1/(m_a·N), at least T/dt sub-steps per control
    period), one environment, timed side by side.
 
-    python3 scripts/multi-bench.py
+With ``--baseline DIR`` (a folder holding another build's ``shepherd`` package), every figure
+of 1 is measured for both builds, interleaved round by round in fresh processes, best of
+``--rounds`` (scripts/gym-bench.py says why).
+
+    python3 scripts/multi-bench.py [--baseline DIR] [--rounds 3] [--seconds 2]
 """
 
 import os
 import time
 
-from shepherd.gym import multi, policies
-
-from machine import cpu  # scripts/machine.py
-from numpy_standin import euler_rate  # scripts/numpy_standin.py
+from machine import bench_cli, cpu, fmt, side_by_side  # scripts/machine.py
 
 T = 0.05
-SECONDS = 4.0
 N = 50
+METHODS = ("auto", "dopri5", "rkc")
 
 
 def settings(m, method):
-    return {"scenario.side": 30.0, "scenario.n_sheep": N, "scenario.n_shepherds": m,
-            "integrator.method": method}
+    s = {"scenario.side": 30.0, "scenario.n_sheep": N, "scenario.n_shepherds": m}
+    if method != "auto":
+        s["integrator.method"] = method
+    return s
 
 
-def vector_rate(m, method, n_envs=64):
-    env = multi.ShepherdingParallelVectorEnv(n_envs, set=settings(m, method), control_period=T)
-    env.reset(seed=0)
-    act = policies.farthest(env)
-    # The law's commands are taken once: the figure is the environment's step alone.
+def rate(step, seconds):
+    """Calls ``step()`` for ``seconds``; answers the calls per second."""
     steps, t0 = 0, time.perf_counter()
-    u = act()
-    while time.perf_counter() - t0 < SECONDS:
-        env.step(u)
+    while time.perf_counter() - t0 < seconds:
+        step()
         steps += 1
-        if steps % 10 == 0:
-            u = act()
-    rate = steps * n_envs / (time.perf_counter() - t0)
-    env.close()
-    return rate
-
-
-def parallel_rate(m, method):
-    env = multi.parallel_env(set=settings(m, method), control_period=T)
-    env.reset(seed=0)
-    act = policies.farthest(env)
-    steps, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < SECONDS:
-        env.step(act())
-        steps += 1
-        if not env.agents:
-            env.reset()
     return steps / (time.perf_counter() - t0)
 
 
+def measure(kind, m, method, seconds, n_envs=64):
+    """One figure, in this process: env-steps/s of the vector form (``vector``) or steps/s of
+    one ParallelEnv through the dict API (``parallel``)."""
+    from shepherd.gym import multi, policies
+
+    if kind == "vector":
+        env = multi.ShepherdingParallelVectorEnv(n_envs, set=settings(m, method),
+                                                 control_period=T)
+        env.reset(seed=0)
+        act = policies.farthest(env)
+        r = n_envs * rate(lambda: env.step(act()), seconds)
+        env.close()
+        return r
+    env = multi.parallel_env(set=settings(m, method), control_period=T)
+    env.reset(seed=0)
+    act = policies.farthest(env)
+
+    def step():
+        env.step(act())
+        if not env.agents:
+            env.reset()
+
+    return rate(step, seconds)
+
+
 def main():
-    print(f"CPU: {cpu()}, {os.cpu_count()} cores; N = {N}, T = {T}; {SECONDS} s per figure\n")
-    print("| M | method | 64-env vector (env-steps/s) | one ParallelEnv (steps/s) |")
-    print("|---|---|---|---|")
+    args, builds = bench_cli(__doc__, measure)
+    names = [name for name, _ in builds]
+    print(f"CPU: {cpu()}, {os.cpu_count()} cores; N = {N}, T = {T}; best of {args.rounds} "
+          f"{args.seconds}-s runs, builds interleaved\n")
+    head = " | ".join(f"64-env vector, {b}" for b in names) + " | " + \
+        " | ".join(f"one ParallelEnv, {b}" for b in names)
+    print(f"| M | method | {head} |")
+    print("|---|---|" + "---|" * (2 * len(names)))
     for m in (2, 4):
-        for method in ("dopri5", "rkc"):
-            print(f"| {m} | {method} | {vector_rate(m, method):,.0f} | {parallel_rate(m, method):,.0f} |",
-                  flush=True)
+        for method in METHODS:
+            vec, one = (side_by_side(__file__, [kind, m, method, args.seconds], builds,
+                                     args.rounds) for kind in ("vector", "parallel"))
+            cells = [fmt(vec[b]) for b in names] + [fmt(one[b]) for b in names]
+            print(f"| {m} | {method} | " + " | ".join(cells) + " |", flush=True)
+
+    from numpy_standin import euler_rate  # scripts/numpy_standin.py
+
     print("\n| M | numpy forward Euler, one env (steps/s) | Euler sub-steps per step |")
     print("|---|---|---|")
     for m in (2, 4):
-        r, sub = euler_rate(N, m, T, SECONDS)
-        print(f"| {m} | {r:,.0f} | {sub} |")
+        r, sub = euler_rate(N, m, T, args.seconds)
+        print(f"| {m} | {fmt(r)} | {sub} |")
 
 
 if __name__ == "__main__":
