@@ -38,8 +38,10 @@ struct Report {
     target_distances: Vec<f64>,
     /// Events logged during the call: (t, kind, message).
     events: Vec<(f64, &'static str, String)>,
-    /// The summary when the episode ended during the call.
-    summary: Option<Summary>,
+    /// The summary when the episode ended during the call (boxed: a report is moved several
+    /// times on its way out of a batch, and a summary inline made each move a large copy,
+    /// a sixth of a small swarm's report work).
+    summary: Option<Box<Summary>>,
 }
 
 /// The observation layouts: the one rule of their rows, which the Python environments read
@@ -279,7 +281,7 @@ fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
         .map(|ev| (ev.t, ev.kind.as_str(), ev.message.clone()))
         .collect();
     let summary = if ended_now {
-        e.summary().cloned()
+        e.summary().cloned().map(Box::new)
     } else {
         None
     };
@@ -349,44 +351,67 @@ impl PyEpisodes {
         }
         let d = PyDict::new(py);
         let obs: Vec<f32> = reports.iter().flat_map(|r| r.obs.iter().copied()).collect();
-        d.set_item("obs", PyArray1::from_vec(py, obs).reshape([n, rows, 2])?)?;
+        d.set_item(
+            pyo3::intern!(py, "obs"),
+            PyArray1::from_vec(py, obs).reshape([n, rows, 2])?,
+        )?;
         let col = |f: &dyn Fn(&Snapshot) -> f64| -> Vec<f64> {
             reports.iter().map(|r| f(&r.snap)).collect()
         };
-        d.set_item("t", PyArray1::from_slice(py, &col(&|s| s.t)))?;
         d.set_item(
-            "target_distance",
+            pyo3::intern!(py, "t"),
+            PyArray1::from_slice(py, &col(&|s| s.t)),
+        )?;
+        d.set_item(
+            pyo3::intern!(py, "target_distance"),
             PyArray1::from_slice(py, &col(&|s| s.target_distance)),
         )?;
         d.set_item(
-            "pair_distance",
+            pyo3::intern!(py, "pair_distance"),
             PyArray1::from_slice(py, &col(&|s| s.pair_distance)),
         )?;
         d.set_item(
-            "min_pair_distance",
+            pyo3::intern!(py, "min_pair_distance"),
             PyArray1::from_slice(py, &col(&|s| s.min_pair_distance)),
         )?;
-        d.set_item("V", PyArray1::from_slice(py, &col(&|s| s.v)))?;
+        d.set_item(
+            pyo3::intern!(py, "V"),
+            PyArray1::from_slice(py, &col(&|s| s.v)),
+        )?;
         let k = reports.first().map_or(0, |r| r.target_distances.len());
         let dist: Vec<f64> = reports
             .iter()
             .flat_map(|r| r.target_distances.iter().copied())
             .collect();
         d.set_item(
-            "target_distances",
+            pyo3::intern!(py, "target_distances"),
             PyArray1::from_slice(py, &dist).reshape([n, k])?,
         )?;
         // The stop reasons ("" while an episode runs) and how each ends the episode, by the
         // library's rule (`StopReason::ends_episode_as`): masks, so that Python matches no
         // strings per step.
+        // One Python string per reason, not per episode.
+        let mut names: Vec<(&'static str, Py<PyAny>)> = Vec::new();
         let stops: Vec<Py<PyAny>> = reports
             .iter()
             .map(|r| {
                 let s = r.snap.stop.map_or("", |s| s.as_str());
-                pyo3::types::PyString::new(py, s).into_any().unbind()
+                if let Some((_, o)) = names.iter().find(|(n, _)| *n == s) {
+                    return o.clone_ref(py);
+                }
+                let o = pyo3::types::PyString::new(py, s).into_any().unbind();
+                names.push((s, o.clone_ref(py)));
+                o
             })
             .collect();
-        d.set_item("stop_reason", PyArray1::from_vec(py, stops))?;
+        // How many episodes have a stop reason: 0 lets the Python side skip the masks and
+        // string matches of a step where every episode runs on.
+        let stopped = reports.iter().filter(|r| r.snap.stop.is_some()).count();
+        d.set_item(pyo3::intern!(py, "n_stopped"), stopped)?;
+        d.set_item(
+            pyo3::intern!(py, "stop_reason"),
+            PyArray1::from_vec(py, stops),
+        )?;
         let ends = |end: EpisodeEnd| -> Vec<bool> {
             reports
                 .iter()
@@ -394,17 +419,23 @@ impl PyEpisodes {
                 .collect()
         };
         d.set_item(
-            "terminated",
+            pyo3::intern!(py, "terminated"),
             PyArray1::from_slice(py, &ends(EpisodeEnd::Terminated)),
         )?;
         d.set_item(
-            "truncated",
+            pyo3::intern!(py, "truncated"),
             PyArray1::from_slice(py, &ends(EpisodeEnd::Truncated)),
         )?;
         let ended: Vec<bool> = reports.iter().map(|r| r.summary.is_some()).collect();
-        d.set_item("ended", PyArray1::from_slice(py, &ended))?;
+        d.set_item(pyo3::intern!(py, "ended"), PyArray1::from_slice(py, &ended))?;
+        // An episode's events: a list of (t, kind, message); the empty tuple (one shared
+        // object) where there were none, the usual case.
         let events = PyList::empty(py);
         for r in &reports {
+            if r.events.is_empty() {
+                events.append(PyTuple::empty(py))?;
+                continue;
+            }
             let evs = PyList::empty(py);
             for (t, k, m) in &r.events {
                 evs.append(PyTuple::new(
@@ -418,15 +449,15 @@ impl PyEpisodes {
             }
             events.append(evs)?;
         }
-        d.set_item("events", events)?;
+        d.set_item(pyo3::intern!(py, "events"), events)?;
         let summaries = PyList::empty(py);
         for r in &reports {
             match &r.summary {
-                Some(s) => summaries.append(to_python(py, s)?)?,
+                Some(s) => summaries.append(to_python(py, s.as_ref())?)?,
                 None => summaries.append(py.None())?,
             }
         }
-        d.set_item("summary", summaries)?;
+        d.set_item(pyo3::intern!(py, "summary"), summaries)?;
         Ok(d)
     }
 }
@@ -652,11 +683,17 @@ impl PyEpisodes {
         let d = self.reports(py, reports)?;
         // The actions as held, (n·M, 2), and whether any of an episode's (n) or an agent's
         // (n, M) was clipped.
-        d.set_item("actions", PyArray1::from_vec(py, held).reshape([n * m, 2])?)?;
-        let per_episode: Vec<bool> = clipped_rows.chunks(m).map(|c| c.contains(&true)).collect();
-        d.set_item("clipped", PyArray1::from_vec(py, per_episode))?;
         d.set_item(
-            "clipped_agents",
+            pyo3::intern!(py, "actions"),
+            PyArray1::from_vec(py, held).reshape([n * m, 2])?,
+        )?;
+        let per_episode: Vec<bool> = clipped_rows.chunks(m).map(|c| c.contains(&true)).collect();
+        d.set_item(
+            pyo3::intern!(py, "clipped"),
+            PyArray1::from_vec(py, per_episode),
+        )?;
+        d.set_item(
+            pyo3::intern!(py, "clipped_agents"),
             PyArray1::from_vec(py, clipped_rows).reshape([n, m])?,
         )?;
         Ok(d)

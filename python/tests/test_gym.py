@@ -203,6 +203,29 @@ def test_the_proposed_law_reaches_the_goal_through_the_env_and_the_reward_adds_u
         assert total == pytest.approx(d0 - info["target_distance"] + bonus)
 
 
+def test_the_vector_reward_without_a_stop_is_the_full_formula_to_the_bit():
+    # A step where no episode stopped skips the string matches: the same bits as the full
+    # formula (its zeros added), signed zeros and non-finite values included.
+    rng = np.random.default_rng(3)
+    before = {"target_distance": np.r_[rng.uniform(0, 9, 60), 0.0, -0.0, np.inf, np.nan]}
+    after = {"target_distance": np.r_[rng.uniform(0, 9, 60), 0.0, 0.0, 1.0, 1.0]}
+    stops = np.full(64, "", dtype=object)
+    fast = sg.Reward()(before, {**after, "stop_reason": stops, "n_stopped": 0}, None)
+    full = sg.Reward()(before, {**after, "stop_reason": stops}, None)
+    assert fast.tobytes() == full.tobytes()
+    # The count the vector env gives is what its stop reasons say, before and after an end.
+    env = sg.ShepherdingVectorEnv(3, set={"run.t_max": 0.2}, control_period=0.05)
+    env.reset(seed=0)
+    counts = []
+    for _ in range(6):
+        env.step(np.zeros((3, 2)))
+        d = env._b.last
+        counts.append(d["n_stopped"])
+        assert d["n_stopped"] == sum(1 for s in d["stop_reason"] if s)
+    assert max(counts) == 3 and counts[-1] < 3, counts
+    env.close()
+
+
 def test_a_reward_fn_replaces_the_default():
     env = sg.ShepherdingEnv(set=SHORT, reward_fn=lambda before, after, a: -after["t"])
     env.reset(seed=1)

@@ -149,6 +149,18 @@ def test_team_and_own_rewards_are_the_progress_of_the_targets():
     assert [info[a]["target"] for a in team.possible_agents] == [0, 1]
 
 
+def test_the_team_reward_without_a_stop_is_the_full_formula_to_the_bit():
+    rng = np.random.default_rng(4)
+    before = {"target_distances": np.r_[rng.uniform(0, 9, 14), 0.0, -0.0].reshape(8, 2)}
+    after = {"target_distances": np.r_[rng.uniform(0, 9, 14), 0.0, 0.0].reshape(8, 2)}
+    stops = np.full(8, "", dtype=object)
+    for scope in ("team", "own"):
+        r = multi.TeamReward(scope)
+        fast = r(before, {**after, "stop_reason": stops, "n_stopped": 0}, [1, 0])
+        full = r(before, {**after, "stop_reason": stops}, [1, 0])
+        assert fast.shape == (8, 2) and fast.tobytes() == full.tobytes()
+
+
 def test_a_reward_fn_returns_a_dict():
     def fn(before, after, actions):
         return {a: after["t"] + float(np.sum(u)) for a, u in actions.items()}

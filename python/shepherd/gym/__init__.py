@@ -108,9 +108,14 @@ class Reward:
             reached = 1.0 if stop == "target_reached" else 0.0
             collided = 1.0 if stop == "collision" else 0.0
             return progress + self.reached_bonus * reached - self.collision_penalty * collided
+        progress = np.asarray(before["target_distance"]) - np.asarray(after["target_distance"])
+        if after.get("n_stopped") == 0:
+            # No episode of the batch has a stop reason (the count the environments give):
+            # no bonus, no penalty, the same bits as adding their zeros, without matching
+            # strings.
+            return progress + 0.0
         reached = np.asarray(stop == "target_reached", dtype=float)
         collided = np.asarray(stop == "collision", dtype=float)
-        progress = np.asarray(before["target_distance"]) - np.asarray(after["target_distance"])
         return progress + self.reached_bonus * reached - self.collision_penalty * collided
 
 
@@ -237,6 +242,8 @@ class _Autoreset:
         self.n = n
         self.rngs: List[np.random.Generator] = []
         self.needs_reset = np.zeros(n, dtype=bool)
+        # Whether any slot needs a reset: most steps none does, and they skip the masks.
+        self.pending = False
         self.started = False
 
     def placements(self, seed: Union[None, int, Sequence[Optional[int]]]) -> List[int]:
@@ -251,33 +258,47 @@ class _Autoreset:
                 raise ValueError(f"{len(seeds)} seeds for {self.n} environments")
         self.rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
         self.needs_reset[:] = False
+        self.pending = False
         self.started = True
         return [s if s is not None else _draw_placement(self.rngs[i]) for i, s in enumerate(seeds)]
 
-    def restart(self, start: Callable[[List[int], List[int]], Any]) -> np.ndarray:
+    def restart(self, start: Callable[[List[int], List[int]], Any]) -> Optional[np.ndarray]:
         """Starts the next episode (``start(slots, placements)``) in every slot whose episode
-        ended at the last step; returns the mask of those slots."""
+        ended at the last step; returns the mask of those slots, or None if there are none
+        (the usual step)."""
         if not self.started:
             raise RuntimeError("call reset() before step()")
+        if not self.pending:
+            return None
         resetting = self.needs_reset.copy()
-        if resetting.any():
-            idx = [int(i) for i in np.flatnonzero(resetting)]
-            start(idx, [_draw_placement(self.rngs[i]) for i in idx])
+        idx = [int(i) for i in np.flatnonzero(resetting)]
+        start(idx, [_draw_placement(self.rngs[i]) for i in idx])
         return resetting
 
-    def ends(self, d: Mapping[str, Any], resetting: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    @staticmethod
+    def active(resetting: Optional[np.ndarray]) -> Optional[np.ndarray]:
+        """The slots a step advances: all but those just reset (None: all)."""
+        return None if resetting is None else ~resetting
+
+    def ends(self, d: Mapping[str, Any],
+             resetting: Optional[np.ndarray]) -> Tuple[np.ndarray, np.ndarray]:
         """(terminated, truncated) of a step's answers, by Rust's rule for each stop reason
         (its masks); the slots that ended start again at the next step."""
-        terminated = d["terminated"] & ~resetting
-        truncated = d["truncated"] & ~resetting
-        self.needs_reset = terminated | truncated
+        if resetting is None:
+            terminated, truncated = d["terminated"], d["truncated"]
+        else:
+            terminated, truncated = d["terminated"] & ~resetting, d["truncated"] & ~resetting
+        # With no episode stopped (Rust's count) both masks are all False as they stand.
+        self.pending = bool(d["n_stopped"]) and bool((terminated | truncated).any())
+        if self.pending:
+            self.needs_reset = terminated | truncated
         return terminated, truncated
 
 
 def _with_summaries(infos: Dict[str, Any], d: Mapping[str, Any]) -> Dict[str, Any]:
     """``infos`` with ``summary`` and its mask ``_summary`` where an episode ended."""
     ended = d["ended"]
-    if ended.any():
+    if d["n_stopped"] and ended.any():
         summ = np.empty(len(ended), dtype=object)
         summ[:] = d["summary"]
         infos["summary"], infos["_summary"] = summ, ended
@@ -543,9 +564,10 @@ class ShepherdingVectorEnv(VectorEnv):
     def step(self, actions):
         resetting = self._auto.restart(self._b.start)
         actions = _checked_action(actions, self.action_space.shape, "actions")
-        d, before, a = self._b.step(actions, active=~resetting)
+        d, before, a = self._b.step(actions, active=self._auto.active(resetting))
         rewards = np.asarray(self._b.reward_fn(before, d, a), dtype=np.float64)
-        rewards = np.where(resetting, 0.0, rewards)
+        if resetting is not None:
+            rewards = np.where(resetting, 0.0, rewards)
         terminated, truncated = self._auto.ends(d, resetting)
         return d["obs"], rewards, terminated, truncated, self._infos(d)
 

@@ -125,6 +125,9 @@ class TeamReward:
             per = np.repeat(progress.sum(axis=1, keepdims=True), len(assignment), axis=1)
         else:
             per = progress[:, list(assignment)]
+        if after.get("n_stopped") == 0:
+            # No episode has a stop reason: the bonus and penalty are zeros (the same bits).
+            return per + 0.0
         stop = np.asarray(after["stop_reason"])
         end = (self.reached_bonus * (stop == "target_reached")
                - self.collision_penalty * (stop == "collision"))
@@ -455,12 +458,13 @@ class ShepherdingParallelVectorEnv:
             raise RuntimeError("call reset() before step()")
         a = _checked_action(actions, (self.num_envs, self._t.m, 2), "actions")
         resetting = self._auto.restart(self._t.start)
-        d, before, clipped = self._t.step(a, active=~resetting)
+        d, before, clipped = self._t.step(a, active=self._auto.active(resetting))
         if self._t.reward_fn is not None:
             rewards = np.asarray(self._t.reward_fn(before, d, clipped), dtype=np.float64)
         else:
             rewards = self._t.reward(before, d, self._t.assignment)
-        rewards = np.where(resetting[:, None], 0.0, rewards)
+        if resetting is not None:
+            rewards = np.where(resetting[:, None], 0.0, rewards)
         term, trunc = self._auto.ends(d, resetting)
         m = self._t.m
         return (self._t.obs(d), rewards, np.repeat(term[:, None], m, axis=1),
