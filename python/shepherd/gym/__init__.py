@@ -519,7 +519,9 @@ class ShepherdingVectorEnv(VectorEnv):
 
     ``infos`` is a dict of arrays (``t``, ``target_distance``, ``pair_distance``,
     ``min_pair_distance``, ``V``, ``clipped``, ``stop_reason``) and ``summary`` with its
-    mask ``_summary`` where an episode ended.
+    mask ``_summary`` where an episode ended. A ``reward_fn`` is called on the batch's arrays,
+    with ``n_stopped`` in ``after``: how many episodes have a stop reason (0 on most steps;
+    :class:`Reward` then skips its string matches).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
