@@ -122,7 +122,7 @@ class TeamReward:
         """(n, M) rewards; ``assignment[j]`` is agent j's target."""
         progress = np.asarray(before["target_distances"]) - np.asarray(after["target_distances"])
         if self.scope == "team":
-            per = np.repeat(progress.sum(axis=1, keepdims=True), len(assignment), axis=1)
+            per = progress.sum(axis=1, keepdims=True).repeat(len(assignment), axis=1)
         else:
             per = progress[:, list(assignment)]
         if after.get("n_stopped") == 0:
@@ -195,12 +195,13 @@ def _agent_infos(team: _Team, d: Mapping[str, Any], agents: Sequence[str]) -> Di
     clipped."""
     base = _info(d, 0)
     base["target_distances"] = d["target_distances"][0].tolist()
+    clipped = d["clipped_agents"][0].tolist() if "clipped_agents" in d else None
     infos = {}
     for j, a in enumerate(agents):
         k = team.assignment[j]
         info = dict(base, events=list(base["events"]), target=k, target_sheep=team.target_sheep[k])
-        if "clipped_agents" in d:
-            info["clipped"] = bool(d["clipped_agents"][0, j])
+        if clipped is not None:
+            info["clipped"] = clipped[j]
         infos[a] = info
     return infos
 
@@ -322,17 +323,19 @@ class ShepherdingParallelEnv(ParallelEnv):
     def step(self, actions: Mapping[str, Any]):
         if not self.agents:
             raise RuntimeError("the episode is over (or never started): call reset()")
-        if not isinstance(actions, Mapping):
+        # A dict first: the Mapping check alone (an abstract class's) cost 6 µs a step.
+        if not (isinstance(actions, dict) or isinstance(actions, Mapping)):
             raise ValueError(f"actions must be a dict of agent → velocity, not {type(actions).__name__}")
         for a in actions:
             if a not in self.agents:
                 raise ValueError(f"actions: {a!r} is not a live agent ({', '.join(self.agents)})")
-        rows = []
-        for a in self.agents:
+        # The (1, M, 2) batch written row by row (np.stack cost 12 µs a step).
+        rows = np.empty((1, len(self.agents), 2))
+        for j, a in enumerate(self.agents):
             if a not in actions:
                 raise ValueError(f"actions: no action for {a}")
-            rows.append(_checked_action(actions[a], (2,), f"actions[{a!r}]"))
-        d, before, clipped = self._t.step(np.stack(rows)[None])
+            rows[0, j] = _checked_action(actions[a], (2,), f"actions[{a!r}]")
+        d, before, clipped = self._t.step(rows)
         obs = self._t.obs(d)[0]
         infos = _agent_infos(self._t, d, self.agents)
         if self._t.reward_fn is not None:
@@ -467,8 +470,8 @@ class ShepherdingParallelVectorEnv:
             rewards = np.where(resetting[:, None], 0.0, rewards)
         term, trunc = self._auto.ends(d, resetting)
         m = self._t.m
-        return (self._t.obs(d), rewards, np.repeat(term[:, None], m, axis=1),
-                np.repeat(trunc[:, None], m, axis=1), self._infos(d))
+        return (self._t.obs(d), rewards, term[:, None].repeat(m, axis=1),
+                trunc[:, None].repeat(m, axis=1), self._infos(d))
 
     def state(self) -> np.ndarray:
         """Every episode's whole field, (num_envs, K + M + N, 2)."""
