@@ -387,10 +387,9 @@ impl PyEpisodes {
             pyo3::intern!(py, "target_distances"),
             PyArray1::from_slice(py, &dist).reshape([n, k])?,
         )?;
-        // The stop reasons ("" while an episode runs) and how each ends the episode, by the
-        // library's rule (`StopReason::ends_episode_as`): masks, so that Python matches no
-        // strings per step.
-        // One Python string per reason, not per episode.
+        // The stop reasons ("" while an episode runs; one Python string per reason, not per
+        // episode) and how each ends the episode, by the library's rule
+        // (`StopReason::ends_episode_as`): masks, so that Python matches no strings per step.
         let mut names: Vec<(&'static str, Py<PyAny>)> = Vec::new();
         let stops: Vec<Py<PyAny>> = reports
             .iter()
