@@ -7,9 +7,10 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use numpy::ndarray::{Dimension, IntoDimension};
 use numpy::{
-    PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
-    PyUntypedArrayMethods,
+    Element, PyArray, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadonlyArray3, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -351,10 +352,7 @@ impl PyEpisodes {
         }
         let d = PyDict::new(py);
         let obs: Vec<f32> = reports.iter().flat_map(|r| r.obs.iter().copied()).collect();
-        d.set_item(
-            pyo3::intern!(py, "obs"),
-            PyArray1::from_vec(py, obs).reshape([n, rows, 2])?,
-        )?;
+        d.set_item(pyo3::intern!(py, "obs"), array_of(py, &obs, [n, rows, 2])?)?;
         let col = |f: &dyn Fn(&Snapshot) -> f64| -> Vec<f64> {
             reports.iter().map(|r| f(&r.snap)).collect()
         };
@@ -385,7 +383,7 @@ impl PyEpisodes {
             .collect();
         d.set_item(
             pyo3::intern!(py, "target_distances"),
-            PyArray1::from_slice(py, &dist).reshape([n, k])?,
+            array_of(py, &dist, [n, k])?,
         )?;
         // The stop reasons ("" while an episode runs; one Python string per reason, not per
         // episode) and how each ends the episode, by the library's rule
@@ -684,16 +682,16 @@ impl PyEpisodes {
         // (n, M) was clipped.
         d.set_item(
             pyo3::intern!(py, "actions"),
-            PyArray1::from_vec(py, held).reshape([n * m, 2])?,
+            array_of(py, &held, [n * m, 2])?,
         )?;
         let per_episode: Vec<bool> = clipped_rows.chunks(m).map(|c| c.contains(&true)).collect();
         d.set_item(
             pyo3::intern!(py, "clipped"),
-            PyArray1::from_vec(py, per_episode),
+            PyArray1::from_slice(py, &per_episode),
         )?;
         d.set_item(
             pyo3::intern!(py, "clipped_agents"),
-            PyArray1::from_vec(py, clipped_rows).reshape([n, m])?,
+            array_of(py, &clipped_rows, [n, m])?,
         )?;
         Ok(d)
     }
@@ -744,7 +742,7 @@ impl PyEpisodes {
         let rows: Vec<Vec2> = per.into_iter().flatten().collect();
         let n = rows.len();
         let flat: Vec<f64> = rows.into_iter().flatten().collect();
-        Ok(PyArray1::from_vec(py, flat).reshape([n, 2])?.into_any())
+        Ok(array_of(py, &flat, [n, 2])?.into_any())
     }
 
     /// Ends the episodes in the slots `index` that are not over (their recordings are
@@ -802,9 +800,7 @@ impl PyEpisodes {
                 }
             }
         }
-        Ok(PyArray1::from_vec(py, flat)
-            .reshape([n, len / 2, 2])?
-            .into_any())
+        Ok(array_of(py, &flat, [n, len / 2, 2])?.into_any())
     }
 
     /// Slot `i`'s sheep positions (N, 2), shepherds (M, 2), target indices, goals (K, 2) and
@@ -856,6 +852,30 @@ impl PyEpisodes {
 }
 
 /// The answers of every slot, or the first error raised as its Python exception.
+/// A new C-ordered array of shape `dims` holding `data`: one Python object, where `from_vec`
+/// adds an owner of the Rust buffer and `reshape` a view (a small batch's step made a dozen of
+/// them, a fifth of its fixed cost).
+fn array_of<'py, T: Element + Copy, D: Dimension>(
+    py: Python<'py>,
+    data: &[T],
+    dims: impl IntoDimension<Dim = D>,
+) -> PyResult<Bound<'py, PyArray<T, D>>> {
+    let dims = dims.into_dimension();
+    if dims.size() != data.len() {
+        return Err(PyValueError::new_err(format!(
+            "{} values for an array of shape {:?}",
+            data.len(),
+            dims.slice()
+        )));
+    }
+    let a = PyArray::<T, D>::zeros(py, dims, false);
+    // SAFETY: `a` is new (no other reference to its data exists) and C-contiguous, of
+    // `data.len()` initialised elements.
+    let out = unsafe { a.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    out.copy_from_slice(data);
+    Ok(a)
+}
+
 fn collect<R>(
     py: Python<'_>,
     answers: Result<Vec<Result<Option<R>, Error>>, Error>,
