@@ -14,7 +14,7 @@ use numpy::{
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
 use shepherd::config::Experiment;
 use shepherd::control::assigned;
@@ -44,6 +44,9 @@ struct Report {
     /// a sixth of a small swarm's report work).
     summary: Option<Box<Summary>>,
 }
+
+/// One scalar of an episode's snapshot, a column of a batch's answer.
+type Column = fn(&Snapshot) -> f64;
 
 /// The observation layouts: the one rule of their rows, which the Python environments read
 /// ([`obs_rows`]). The centralised ones (`Full`, `Paper`) are one observation per episode;
@@ -353,29 +356,18 @@ impl PyEpisodes {
         let d = PyDict::new(py);
         let obs: Vec<f32> = reports.iter().flat_map(|r| r.obs.iter().copied()).collect();
         d.set_item(pyo3::intern!(py, "obs"), array_of(py, &obs, [n, rows, 2])?)?;
-        let col = |f: &dyn Fn(&Snapshot) -> f64| -> Vec<f64> {
-            reports.iter().map(|r| f(&r.snap)).collect()
-        };
-        d.set_item(
-            pyo3::intern!(py, "t"),
-            PyArray1::from_slice(py, &col(&|s| s.t)),
-        )?;
-        d.set_item(
-            pyo3::intern!(py, "target_distance"),
-            PyArray1::from_slice(py, &col(&|s| s.target_distance)),
-        )?;
-        d.set_item(
-            pyo3::intern!(py, "pair_distance"),
-            PyArray1::from_slice(py, &col(&|s| s.pair_distance)),
-        )?;
-        d.set_item(
-            pyo3::intern!(py, "min_pair_distance"),
-            PyArray1::from_slice(py, &col(&|s| s.min_pair_distance)),
-        )?;
-        d.set_item(
-            pyo3::intern!(py, "V"),
-            PyArray1::from_slice(py, &col(&|s| s.v)),
-        )?;
+        // Each episode's scalars, a column apiece.
+        let columns: [(&str, Column); 5] = [
+            ("t", |s| s.t),
+            ("target_distance", |s| s.target_distance),
+            ("pair_distance", |s| s.pair_distance),
+            ("min_pair_distance", |s| s.min_pair_distance),
+            ("V", |s| s.v),
+        ];
+        for (key, f) in columns {
+            let col: Vec<f64> = reports.iter().map(|r| f(&r.snap)).collect();
+            d.set_item(PyString::intern(py, key), PyArray1::from_slice(py, &col))?;
+        }
         let k = reports.first().map_or(0, |r| r.target_distances.len());
         let dist: Vec<f64> = reports
             .iter()
@@ -396,7 +388,7 @@ impl PyEpisodes {
                 if let Some((_, o)) = names.iter().find(|(n, _)| *n == s) {
                     return o.clone_ref(py);
                 }
-                let o = pyo3::types::PyString::new(py, s).into_any().unbind();
+                let o = PyString::new(py, s).into_any().unbind();
                 names.push((s, o.clone_ref(py)));
                 o
             })

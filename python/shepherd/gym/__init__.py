@@ -109,9 +109,8 @@ class Reward:
             collided = 1.0 if stop == "collision" else 0.0
             return progress + self.reached_bonus * reached - self.collision_penalty * collided
         progress = np.asarray(before["target_distance"]) - np.asarray(after["target_distance"])
-        if after.get("n_stopped") == 0:
-            # No episode of the batch has a stop reason (the count the environments give):
-            # no bonus, no penalty, the same bits as adding their zeros, without matching
+        if _none_stopped(after):
+            # No bonus, no penalty: the same bits as adding their zeros, without matching
             # strings.
             return progress + 0.0
         reached = np.asarray(stop == "target_reached", dtype=float)
@@ -120,6 +119,12 @@ class Reward:
 
 
 RewardFn = Callable[[Mapping[str, Any], Mapping[str, Any], Any], Any]
+
+
+def _none_stopped(d: Mapping[str, Any]) -> bool:
+    """Whether a batch's answers say that no episode has a stop reason (``n_stopped``, Rust's
+    count; a mapping without it may have some)."""
+    return d.get("n_stopped") == 0
 
 
 def _experiment(experiment: Union[None, str, "_os.PathLike[str]", Experiment],
@@ -289,16 +294,18 @@ class _Autoreset:
         else:
             terminated, truncated = d["terminated"] & ~resetting, d["truncated"] & ~resetting
         # With no episode stopped (Rust's count) both masks are all False as they stand.
-        self.pending = bool(d["n_stopped"]) and bool((terminated | truncated).any())
-        if self.pending:
+        if _none_stopped(d):
+            self.pending = False
+        else:
             self.needs_reset = terminated | truncated
+            self.pending = bool(self.needs_reset.any())
         return terminated, truncated
 
 
 def _with_summaries(infos: Dict[str, Any], d: Mapping[str, Any]) -> Dict[str, Any]:
     """``infos`` with ``summary`` and its mask ``_summary`` where an episode ended."""
     ended = d["ended"]
-    if d["n_stopped"] and ended.any():
+    if not _none_stopped(d) and ended.any():
         summ = np.empty(len(ended), dtype=object)
         summ[:] = d["summary"]
         infos["summary"], infos["_summary"] = summ, ended

@@ -84,7 +84,7 @@ from pettingzoo import ParallelEnv
 from .. import Experiment, Overrides, load
 from .. import _shepherd
 from . import (DEFAULT_V_MAX, _TERMINAL, _TRUNCATED, _Autoreset, _Batch, _Film, _checked_action,
-               _draw_placement, _no_render_mode,
+               _draw_placement, _no_render_mode, _none_stopped,
                _START_OPTIONS, _experiment, _info, _with_summaries)
 
 __all__ = [
@@ -125,7 +125,7 @@ class TeamReward:
             per = progress.sum(axis=1, keepdims=True).repeat(len(assignment), axis=1)
         else:
             per = progress[:, list(assignment)]
-        if after.get("n_stopped") == 0:
+        if _none_stopped(after):
             # No episode has a stop reason: the bonus and penalty are zeros (the same bits).
             return per + 0.0
         stop = np.asarray(after["stop_reason"])
