@@ -333,3 +333,44 @@ fn rkc_restarts_a_new_hold_without_evaluating_and_takes_the_same_steps() {
     assert_eq!(rewritten, evaluated);
     assert_eq!(more - fewer, periods as u64 - 1);
 }
+
+/// The driver builds a sample (V, the distances, the shepherds' velocities) only for an
+/// observer that reads it: a run observed by none (an environment's episode, a sweep's run)
+/// is the same run, to the bit, as one whose every sample is kept.
+#[test]
+fn a_run_nobody_samples_is_the_run_whose_samples_are_kept() {
+    for sets in [
+        &["controller.sample_period=0.05", "run.t_max=30"][..],
+        &["controller.law=\"farthest\"", "run.t_max=30"][..],
+        &[
+            "scenario.n_shepherds=2",
+            "scenario.n_targets=2",
+            "run.t_max=30",
+        ][..],
+    ] {
+        let e = exp(sets);
+        let summary = |keep| {
+            let mut s = run_experiment(
+                &e,
+                RunRequest {
+                    keep,
+                    ..RunRequest::default()
+                },
+            )
+            .unwrap()
+            .summary;
+            s.wall_s = 0.0;
+            s
+        };
+        let kept = run_experiment(
+            &e,
+            RunRequest {
+                keep: Keep::Scalars,
+                ..RunRequest::default()
+            },
+        )
+        .unwrap();
+        assert!(kept.trace.as_ref().is_some_and(|t| !t.samples.is_empty()));
+        assert_eq!(summary(Keep::Nothing), summary(Keep::Scalars), "{sets:?}");
+    }
+}

@@ -119,6 +119,11 @@ pub struct Sample<'a> {
 /// Something that watches a run. `Send`, as [`crate::integrate::Integrator`]: an episode moves
 /// between threads with its recorders.
 pub trait Observer: Send {
+    /// Whether [`Observer::observe`] reads its samples: the driver builds a sample (V, the
+    /// distances, the shepherds' velocities) only for an observer that does.
+    fn observes_samples(&self) -> bool {
+        true
+    }
     /// Before the first sample.
     fn begin(&mut self, _meta: &RunMeta) -> Result<(), ObserveError> {
         Ok(())
@@ -138,9 +143,16 @@ pub trait Observer: Send {
 }
 
 /// Observes nothing.
-impl Observer for () {}
+impl Observer for () {
+    fn observes_samples(&self) -> bool {
+        false
+    }
+}
 
 impl<O: Observer + ?Sized> Observer for Vec<Box<O>> {
+    fn observes_samples(&self) -> bool {
+        self.iter().any(|o| o.observes_samples())
+    }
     fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
         self.iter_mut().try_for_each(|o| o.begin(meta))
     }
@@ -232,6 +244,9 @@ impl Observer for Trace {
 
 /// A borrowed observer observes, so callers can keep ownership (e.g. of a [`Trace`]).
 impl<O: Observer + ?Sized> Observer for &mut O {
+    fn observes_samples(&self) -> bool {
+        (**self).observes_samples()
+    }
     fn begin(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
         (**self).begin(meta)
     }

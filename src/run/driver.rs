@@ -836,6 +836,19 @@ impl<'a> Driver<'a> {
         let l = p.layout();
         let state = &self.s.state;
         let min_pair = p.swarm.min_pair_distance(l.xs(state), l.ys(state));
+        if self.observer.observes_samples() {
+            self.observe(kind, min_pair)?;
+        }
+        self.s.samples += 1;
+        self.s.sampled_pair = (self.s.t, min_pair);
+        Ok(min_pair)
+    }
+
+    /// The sample the observer sees, built.
+    fn observe(&mut self, kind: SampleKind, min_pair: f64) -> Result<(), SimError> {
+        let p = self.problem;
+        let l = p.layout();
+        let state = &self.s.state;
         match &self.s.held {
             Some(h) => self.s.velocities.copy_from_slice(h),
             None => p.velocities(
@@ -871,9 +884,7 @@ impl<'a> Driver<'a> {
             step_size: self.integ.last_step_size(),
             rhs_evals: self.s.count.get(),
         })?;
-        self.s.samples += 1;
-        self.s.sampled_pair = (self.s.t, min_pair);
-        Ok(min_pair)
+        Ok(())
     }
 
     fn event(&mut self, kind: EventKind, message: String) -> Result<(), SimError> {
