@@ -337,6 +337,15 @@ fn law_answer(
         .transpose()
 }
 
+/// Episodes still running when the environment goes finish their recordings without the
+/// GIL (a Rerun recording's file is written then; other Python threads go on meanwhile).
+impl Drop for PyEpisodes {
+    fn drop(&mut self) {
+        let batch = &mut self.batch;
+        Python::attach(|py| py.detach(|| batch.end_running()));
+    }
+}
+
 impl PyEpisodes {
     /// Slots start or end: what the step computed of the law no longer holds.
     fn forget_law_answers(&mut self) {
@@ -356,17 +365,20 @@ impl PyEpisodes {
         let d = PyDict::new(py);
         let obs: Vec<f32> = reports.iter().flat_map(|r| r.obs.iter().copied()).collect();
         d.set_item(pyo3::intern!(py, "obs"), array_of(py, &obs, [n, rows, 2])?)?;
-        // Each episode's scalars, a column apiece.
-        let columns: [(&str, Column); 5] = [
-            ("t", |s| s.t),
-            ("target_distance", |s| s.target_distance),
-            ("pair_distance", |s| s.pair_distance),
-            ("min_pair_distance", |s| s.min_pair_distance),
-            ("V", |s| s.v),
+        // Each episode's scalars, a column apiece (the keys interned once: `intern!` keeps
+        // the string, where `PyString::intern` looks it up at every call).
+        let columns: [(&Bound<'py, PyString>, Column); 5] = [
+            (pyo3::intern!(py, "t"), |s| s.t),
+            (pyo3::intern!(py, "target_distance"), |s| s.target_distance),
+            (pyo3::intern!(py, "pair_distance"), |s| s.pair_distance),
+            (pyo3::intern!(py, "min_pair_distance"), |s| {
+                s.min_pair_distance
+            }),
+            (pyo3::intern!(py, "V"), |s| s.v),
         ];
         for (key, f) in columns {
             let col: Vec<f64> = reports.iter().map(|r| f(&r.snap)).collect();
-            d.set_item(PyString::intern(py, key), PyArray1::from_slice(py, &col))?;
+            d.set_item(key, PyArray1::from_slice(py, &col))?;
         }
         let k = reports.first().map_or(0, |r| r.target_distances.len());
         let dist: Vec<f64> = reports

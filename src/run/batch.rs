@@ -179,6 +179,17 @@ impl EpisodeBatch {
         }
         Ok(out)
     }
+
+    /// Ends every episode still running (as [`Episode::end`]: `interrupted`, its recordings
+    /// finished); what dropping the batch does, for a caller that would rather do it at a
+    /// time of its choosing (the Python module, without the GIL).
+    pub fn end_running(&mut self) {
+        for slot in self.slots.iter() {
+            if let Some(e) = slot.lock().unwrap_or_else(|e| e.into_inner()).as_mut() {
+                let _ = e.end();
+            }
+        }
+    }
 }
 
 /// Waits until `done()`, polling for [`SPIN`] yielding the core, then in naps of 20 µs (the
@@ -231,11 +242,6 @@ impl Drop for EpisodeBatch {
                 let _ = h.join();
             }
         }
-        // Episodes still running when the batch goes finish their recordings.
-        for slot in self.slots.iter() {
-            if let Some(e) = slot.lock().unwrap_or_else(|e| e.into_inner()).as_mut() {
-                let _ = e.end();
-            }
-        }
+        self.end_running();
     }
 }
