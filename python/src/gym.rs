@@ -14,7 +14,7 @@ use numpy::{
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 
 use shepherd::config::Experiment;
 use shepherd::control::assigned;
@@ -43,6 +43,16 @@ struct Report {
     /// times on its way out of a batch, and a summary inline made each move a large copy,
     /// a sixth of a small swarm's report work).
     summary: Option<Box<Summary>>,
+}
+
+/// What a step did, before its answer is built: each episode's report, the velocities as
+/// held (n·M rows of two, flattened; each component within `v_max`), which rows `v_max`
+/// changed, and M.
+struct Advanced {
+    reports: Vec<Report>,
+    held: Vec<f64>,
+    clipped_rows: Vec<bool>,
+    m: usize,
 }
 
 /// One scalar of an episode's snapshot, a column of a batch's answer.
@@ -354,6 +364,99 @@ impl PyEpisodes {
         }
     }
 
+    /// One control period of every episode i with `active[i]` (all by default): `step`'s
+    /// work before its answer is built.
+    fn advance(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray2<'_, f64>,
+        active: Option<PyReadonlyArray1<'_, bool>>,
+        v_max: Option<f64>,
+    ) -> PyResult<Advanced> {
+        let n = self.batch.len();
+        let a = actions.as_array();
+        if a.ncols() != 2 || a.nrows() == 0 || !a.nrows().is_multiple_of(n) {
+            return Err(PyValueError::new_err(format!(
+                "actions must have shape ({n}·M, 2), M rows per episode, not {:?}",
+                actions.shape()
+            )));
+        }
+        let m = a.nrows() / n;
+        let mut u: Vec<Vec2> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
+        if u.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err("an action is not finite"));
+        }
+        // Each component bounded by v_max (the action space's bound), and which rows it
+        // changed.
+        let mut clipped_rows = vec![false; u.len()];
+        if let Some(v) = v_max {
+            for (row, c) in u.iter_mut().zip(&mut clipped_rows) {
+                let bounded = [row[0].clamp(-v, v), row[1].clamp(-v, v)];
+                *c = bounded != *row;
+                *row = bounded;
+            }
+        }
+        let active = match active {
+            Some(a) => a.as_slice()?.to_vec(),
+            None => vec![true; n],
+        };
+        if active.len() != n {
+            return Err(PyValueError::new_err(
+                "active must have one entry per episode",
+            ));
+        }
+        let held: Vec<f64> = u.iter().flatten().copied().collect();
+        let (u, active) = (Arc::new(u), Arc::new(active));
+        let obs = self.obs;
+        // The law asked for since the last step is computed at the states this step ends in.
+        let law = match self.ahead.as_mut() {
+            Some(a) if a.asked => {
+                a.asked = false;
+                a.answers = None;
+                Some((a.name.clone(), a.params.clone()))
+            }
+            _ => {
+                self.ahead = None;
+                None
+            }
+        };
+        let answers = py.detach(|| {
+            self.batch
+                .map(Arc::new(move |i, slot: &mut Option<Episode>| {
+                    let r = slot.as_mut().map_or(Ok(None), |e| {
+                        let was_over = e.summary().is_some();
+                        if active[i] && !was_over {
+                            e.step_team(&u[i * m..(i + 1) * m])?;
+                        }
+                        let ended = !was_over && e.summary().is_some();
+                        Ok::<_, Error>(Some(report(e, obs, ended)))
+                    });
+                    let velocities = law
+                        .as_ref()
+                        .filter(|_| r.is_ok())
+                        .map(|(name, params)| law_answer(slot, name, params));
+                    (r, velocities)
+                }))
+        });
+        let (reports, velocities) = match answers {
+            Ok(a) => {
+                let (r, v): (Vec<_>, Vec<_>) = a.into_iter().unzip();
+                (Ok(r), v)
+            }
+            Err(e) => (Err(e), Vec::new()),
+        };
+        let reports = collect(py, reports)?;
+        if let Some(a) = self.ahead.as_mut() {
+            a.answers = velocities.into_iter().collect();
+        }
+        Ok(Advanced {
+            reports,
+            held,
+            clipped_rows,
+            m,
+        })
+    }
+
     fn reports<'py>(&self, py: Python<'py>, reports: Vec<Report>) -> PyResult<Bound<'py, PyDict>> {
         let n = reports.len();
         let rows = reports.first().map_or(0, |r| r.obs.len() / 2);
@@ -435,20 +538,9 @@ impl PyEpisodes {
         for r in &reports {
             if r.events.is_empty() {
                 events.append(PyTuple::empty(py))?;
-                continue;
+            } else {
+                events.append(events_list(py, &r.events)?)?;
             }
-            let evs = PyList::empty(py);
-            for (t, k, m) in &r.events {
-                evs.append(PyTuple::new(
-                    py,
-                    [
-                        t.into_pyobject(py)?.into_any(),
-                        k.into_pyobject(py)?.into_any(),
-                        m.into_pyobject(py)?.into_any(),
-                    ],
-                )?)?;
-            }
-            events.append(evs)?;
         }
         d.set_item(pyo3::intern!(py, "events"), events)?;
         let summaries = PyList::empty(py);
@@ -606,81 +698,12 @@ impl PyEpisodes {
         v_max: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.batch.len();
-        let a = actions.as_array();
-        if a.ncols() != 2 || a.nrows() == 0 || !a.nrows().is_multiple_of(n) {
-            return Err(PyValueError::new_err(format!(
-                "actions must have shape ({n}·M, 2), M rows per episode, not {:?}",
-                actions.shape()
-            )));
-        }
-        let m = a.nrows() / n;
-        let mut u: Vec<Vec2> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
-        if u.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err("an action is not finite"));
-        }
-        // Each component bounded by v_max (the action space's bound), and which rows it
-        // changed.
-        let mut clipped_rows = vec![false; u.len()];
-        if let Some(v) = v_max {
-            for (row, c) in u.iter_mut().zip(&mut clipped_rows) {
-                let bounded = [row[0].clamp(-v, v), row[1].clamp(-v, v)];
-                *c = bounded != *row;
-                *row = bounded;
-            }
-        }
-        let active = match active {
-            Some(a) => a.as_slice()?.to_vec(),
-            None => vec![true; n],
-        };
-        if active.len() != n {
-            return Err(PyValueError::new_err(
-                "active must have one entry per episode",
-            ));
-        }
-        let held: Vec<f64> = u.iter().flatten().copied().collect();
-        let (u, active) = (Arc::new(u), Arc::new(active));
-        let obs = self.obs;
-        // The law asked for since the last step is computed at the states this step ends in.
-        let law = match self.ahead.as_mut() {
-            Some(a) if a.asked => {
-                a.asked = false;
-                a.answers = None;
-                Some((a.name.clone(), a.params.clone()))
-            }
-            _ => {
-                self.ahead = None;
-                None
-            }
-        };
-        let answers = py.detach(|| {
-            self.batch
-                .map(Arc::new(move |i, slot: &mut Option<Episode>| {
-                    let r = slot.as_mut().map_or(Ok(None), |e| {
-                        let was_over = e.summary().is_some();
-                        if active[i] && !was_over {
-                            e.step_team(&u[i * m..(i + 1) * m])?;
-                        }
-                        let ended = !was_over && e.summary().is_some();
-                        Ok::<_, Error>(Some(report(e, obs, ended)))
-                    });
-                    let velocities = law
-                        .as_ref()
-                        .filter(|_| r.is_ok())
-                        .map(|(name, params)| law_answer(slot, name, params));
-                    (r, velocities)
-                }))
-        });
-        let (reports, velocities) = match answers {
-            Ok(a) => {
-                let (r, v): (Vec<_>, Vec<_>) = a.into_iter().unzip();
-                (Ok(r), v)
-            }
-            Err(e) => (Err(e), Vec::new()),
-        };
-        let reports = collect(py, reports)?;
-        if let Some(a) = self.ahead.as_mut() {
-            a.answers = velocities.into_iter().collect();
-        }
+        let Advanced {
+            reports,
+            held,
+            clipped_rows,
+            m,
+        } = self.advance(py, actions, active, v_max)?;
         let d = self.reports(py, reports)?;
         // The actions as held, (n·M, 2), and whether any of an episode's (n) or an agent's
         // (n, M) was clipped.
@@ -698,6 +721,67 @@ impl PyEpisodes {
             array_of(py, &clipped_rows, [n, m])?,
         )?;
         Ok(d)
+    }
+
+    /// `step` for a batch of one episode (the single environment), answered in Python's own
+    /// objects rather than arrays of one: `(obs, info, terminated, truncated, actions)`, with
+    /// `info` the environment's (`t`, `target_distance`, `pair_distance`,
+    /// `min_pair_distance`, `V`, `events`, `clipped`, and once the episode is over
+    /// `stop_reason` and, at the step it ended, `summary`), the ends by the stop reason's
+    /// rule, and the velocities as held, (M, 2). The same step as `step`, the same bits.
+    #[pyo3(signature = (actions, v_max=None))]
+    fn step_one<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+        v_max: Option<f64>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        if self.batch.len() != 1 {
+            return Err(PyValueError::new_err(format!(
+                "step_one steps a batch of one episode, not {}",
+                self.batch.len()
+            )));
+        }
+        let Advanced {
+            reports,
+            held,
+            clipped_rows,
+            m,
+        } = self.advance(py, actions, None, v_max)?;
+        let Some(r) = reports.into_iter().next() else {
+            return Err(PyRuntimeError::new_err("no episode was started: call reset() first"));
+        };
+        let obs = array_of(py, &r.obs, [r.obs.len() / 2, 2])?;
+        let info = PyDict::new(py);
+        let scalars: [(&Bound<'py, PyString>, f64); 5] = [
+            (pyo3::intern!(py, "t"), r.snap.t),
+            (pyo3::intern!(py, "target_distance"), r.snap.target_distance),
+            (pyo3::intern!(py, "pair_distance"), r.snap.pair_distance),
+            (pyo3::intern!(py, "min_pair_distance"), r.snap.min_pair_distance),
+            (pyo3::intern!(py, "V"), r.snap.v),
+        ];
+        for (key, v) in scalars {
+            info.set_item(key, v)?;
+        }
+        info.set_item(pyo3::intern!(py, "events"), events_list(py, &r.events)?)?;
+        info.set_item(pyo3::intern!(py, "clipped"), clipped_rows.contains(&true))?;
+        if let Some(stop) = r.snap.stop {
+            info.set_item(pyo3::intern!(py, "stop_reason"), stop.as_str())?;
+        }
+        if let Some(summary) = &r.summary {
+            info.set_item(pyo3::intern!(py, "summary"), to_python(py, summary.as_ref())?)?;
+        }
+        let ends = |end: EpisodeEnd| r.snap.stop.is_some_and(|s| s.ends_episode_as() == end);
+        PyTuple::new(
+            py,
+            [
+                obs.into_any(),
+                info.into_any(),
+                PyBool::new(py, ends(EpisodeEnd::Terminated)).to_owned().into_any(),
+                PyBool::new(py, ends(EpisodeEnd::Truncated)).to_owned().into_any(),
+                array_of(py, &held, [m, 2])?.into_any(),
+            ],
+        )
     }
 
     /// The velocities the registered law `name` (with `params`) commands in every episode now,
@@ -878,6 +962,25 @@ fn array_of<'py, T: Element + Copy, D: Dimension>(
     let out = unsafe { a.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?;
     out.copy_from_slice(data);
     Ok(a)
+}
+
+/// An episode's events as Python's list of (t, kind, message).
+fn events_list<'py>(
+    py: Python<'py>,
+    events: &[(f64, &'static str, String)],
+) -> PyResult<Bound<'py, PyList>> {
+    let out = PyList::empty(py);
+    for (t, k, m) in events {
+        out.append(PyTuple::new(
+            py,
+            [
+                t.into_pyobject(py)?.into_any(),
+                k.into_pyobject(py)?.into_any(),
+                m.into_pyobject(py)?.into_any(),
+            ],
+        )?)?;
+    }
+    Ok(out)
 }
 
 fn collect<R>(

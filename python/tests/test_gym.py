@@ -79,12 +79,14 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
     rng = np.random.default_rng(1)
     actions = rng.uniform(-8, 8, size=(steps, n, 2)).astype(np.float32)
     vobs, _ = venv.reset(seed=10)
-    v_obs, v_rew, v_done = [vobs], [], []
+    v_obs, v_rew, v_done, v_ends, v_info = [vobs], [], [], [], []
     for k in range(steps):
-        o, r, te, tr, _ = venv.step(actions[k])
+        o, r, te, tr, info = venv.step(actions[k])
         v_obs.append(o)
         v_rew.append(r)
         v_done.append(te | tr)
+        v_ends.append((te, tr))
+        v_info.append(info)
     venv.close()
     for i in range(n):
         env = sg.ShepherdingEnv(set=SHORT)
@@ -96,8 +98,20 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
                 o, _ = env.reset()
                 r, d = 0.0, False
             else:
-                o, r, te, tr, _ = env.step(actions[k][i])
+                o, r, te, tr, info = env.step(actions[k][i])
                 d = te or tr
+                # The single env's info (built in Rust from the same step) is the vector's row.
+                assert (te, tr) == (v_ends[k][0][i], v_ends[k][1][i]), (i, k)
+                vi = v_info[k]
+                for key in ("t", "target_distance", "pair_distance", "min_pair_distance", "V"):
+                    assert type(info[key]) is float and info[key] == vi[key][i], (i, k, key)
+                assert info["clipped"] == vi["clipped"][i]
+                assert all(type(t) is float and kind in message for t, kind, message in info["events"])
+                assert info.get("stop_reason", "") == vi["stop_reason"][i], (i, k)
+                assert ("summary" in info) == bool(vi.get("_summary", [False] * n)[i]), (i, k)
+                if "summary" in info:
+                    drop = lambda summary: {k: v for k, v in summary.items() if k != "wall_s"}  # noqa: E731
+                    assert drop(info["summary"]) == drop(vi["summary"][i])
             assert np.array_equal(o, v_obs[k + 1][i]), (i, k)
             assert r == v_rew[k][i] and d == v_done[k][i], (i, k)
             done = d

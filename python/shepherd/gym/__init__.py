@@ -216,6 +216,15 @@ class _Batch:
         self.last = d
         return d, before, clipped_a if self.m > 1 else clipped_a[:, 0, :]
 
+    def step_one(self, action: np.ndarray) -> Tuple[np.ndarray, Dict[str, Any], bool, bool, np.ndarray]:
+        """One environment's step (a batch of one), answered in Python's own objects:
+        (obs, info, terminated, truncated, the action as held and clipped: (2,), or (M, 2) for a
+        team). The batch keeps no ``last`` answer: the single environment keeps its own."""
+        a = np.asarray(action, dtype=np.float64).reshape(self.m, 2)
+        obs, info, terminated, truncated, held = self.native.step_one(a, self.v_max)
+        self.last = None
+        return obs, info, terminated, truncated, held if self.m > 1 else held[0]
+
     def end(self, index: Sequence[int]) -> None:
         for r in self.native.end(list(index)):
             if r is not None and r[1]:
@@ -342,7 +351,8 @@ class _Film:
         sheep, shepherds, targets, _, _ = b.native.positions(0)
         self.trail.append((sheep[targets], shepherds))
 
-    def frame(self, b: _Batch) -> np.ndarray:
+    def frame(self, b: _Batch, t: float, dist: float) -> np.ndarray:
+        """The frame at time ``t``, titled with the target distance ``dist``."""
         sheep, shepherds, targets, goals, r = b.native.positions(0)
         k, m = len(targets), len(shepherds)
         target_trails = np.array([t for t, _ in self.trail]) if self.trail else np.zeros((0, k, 2))
@@ -359,8 +369,6 @@ class _Film:
         if lo is not None:
             c, half = (lo + hi) / 2, 0.55 * float(np.max(hi - lo)) + 0.5
             self.bounds = ((c[0] - half, c[0] + half), (c[1] - half, c[1] + half))
-        t = float(b.last["t"][0]) if b.last is not None else 0.0
-        dist = float(b.last["target_distance"][0]) if b.last is not None else 0.0
         what = "|x_T|" if k == 1 else "max |x_k − g_k|"
         return _shepherd.render_frame(
             np.ascontiguousarray(sheep), [int(i) for i in targets], np.ascontiguousarray(shepherds),
@@ -469,7 +477,7 @@ class ShepherdingEnv(gymnasium.Env):
         self._started = True
         self._film = _Film()
         if self.render_mode == "rgb_array":
-            self._remember(d)
+            self._film.remember(self._b)
         info = _info(d, 0)
         self._seen = {"stop_reason": "", **info}
         return d["obs"][0], info
@@ -478,23 +486,17 @@ class ShepherdingEnv(gymnasium.Env):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         a = _checked_action(action, self.action_space.shape)
-        d, _, a = self._b.step(a[None])
-        info = _info(d, 0)
+        # Rust builds the info and says how the stop reason ends the episode.
+        obs, info, terminated, truncated, held = self._b.step_one(a)
         # The reward sees a stop reason on both sides ("" while the episode runs); what it saw
         # as `after` is the next step's `before` (a copy, so that neither it nor the caller
         # changes what the next reward sees).
         before, after = self._seen, {"stop_reason": "", **info}
         self._seen = dict(after)
-        reward = float(self._b.reward_fn(before, after, a[0]))
-        stop = d["stop_reason"][0]
-        terminated = stop in _TERMINAL
-        truncated = stop in _TRUNCATED
+        reward = float(self._b.reward_fn(before, after, held))
         if self.render_mode == "rgb_array":
-            self._remember(d)
-        return d["obs"][0], reward, terminated, truncated, info
-
-    def _remember(self, d: Mapping[str, Any]) -> None:
-        self._film.remember(self._b)
+            self._film.remember(self._b)
+        return obs, reward, terminated, truncated, info
 
     def render(self):
         """The field as an (H, W, 3) uint8 image (``"rgb_array"``); None otherwise (with a
@@ -503,7 +505,7 @@ class ShepherdingEnv(gymnasium.Env):
             _no_render_mode(type(self).__name__)
         if self.render_mode != "rgb_array" or not self._started:
             return None
-        return self._film.frame(self._b)
+        return self._film.frame(self._b, self._seen["t"], self._seen["target_distance"])
 
     def close(self):
         if self._started:

@@ -370,7 +370,8 @@ class ShepherdingParallelEnv(ParallelEnv):
             _no_render_mode(type(self).__name__)
         if self.render_mode != "rgb_array" or self._b.last is None:
             return None
-        return self._film.frame(self._b)
+        last = self._b.last
+        return self._film.frame(self._b, float(last["t"][0]), float(last["target_distance"][0]))
 
     def close(self) -> None:
         if self._b.last is not None:
