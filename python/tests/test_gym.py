@@ -86,7 +86,7 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
         v_rew.append(r)
         v_done.append(te | tr)
         v_ends.append((te, tr))
-        v_info.append(info)
+        v_info.append(venv.unwrapped._b.last)  # the batch answer the infos come from
     venv.close()
     for i in range(n):
         env = sg.ShepherdingEnv(set=SHORT)
@@ -100,18 +100,16 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
             else:
                 o, r, te, tr, info = env.step(actions[k][i])
                 d = te or tr
-                # The single env's info (built in Rust from the same step) is the vector's row.
+                # The single env's info (built in Rust from the same step) is the one the batch
+                # answer gives for this slot: the same keys in the same order, the same values
+                # (a summary's wall time aside), Python floats.
                 assert (te, tr) == (v_ends[k][0][i], v_ends[k][1][i]), (i, k)
-                vi = v_info[k]
-                for key in ("t", "target_distance", "pair_distance", "min_pair_distance", "V"):
-                    assert type(info[key]) is float and info[key] == vi[key][i], (i, k, key)
-                assert info["clipped"] == vi["clipped"][i]
-                assert all(type(t) is float and kind in message for t, kind, message in info["events"])
-                assert info.get("stop_reason", "") == vi["stop_reason"][i], (i, k)
-                assert ("summary" in info) == bool(vi.get("_summary", [False] * n)[i]), (i, k)
-                if "summary" in info:
-                    drop = lambda summary: {k: v for k, v in summary.items() if k != "wall_s"}  # noqa: E731
-                    assert drop(info["summary"]) == drop(vi["summary"][i])
+                want = sg._info(v_info[k], i)
+                if "summary" in want:
+                    for s in (info["summary"], want["summary"]):
+                        s.pop("wall_s")
+                assert list(info) == list(want) and info == want, (i, k)
+                assert all(type(info[key]) is float for key in ("t", "V", "target_distance"))
             assert np.array_equal(o, v_obs[k + 1][i]), (i, k)
             assert r == v_rew[k][i] and d == v_done[k][i], (i, k)
             done = d
