@@ -749,7 +749,9 @@ impl PyEpisodes {
             m,
         } = self.advance(py, actions, None, v_max)?;
         let Some(r) = reports.into_iter().next() else {
-            return Err(PyRuntimeError::new_err("no episode was started: call reset() first"));
+            return Err(PyRuntimeError::new_err(
+                "no episode was started: call reset() first",
+            ));
         };
         let obs = array_of(py, &r.obs, [r.obs.len() / 2, 2])?;
         let info = PyDict::new(py);
@@ -757,7 +759,10 @@ impl PyEpisodes {
             (pyo3::intern!(py, "t"), r.snap.t),
             (pyo3::intern!(py, "target_distance"), r.snap.target_distance),
             (pyo3::intern!(py, "pair_distance"), r.snap.pair_distance),
-            (pyo3::intern!(py, "min_pair_distance"), r.snap.min_pair_distance),
+            (
+                pyo3::intern!(py, "min_pair_distance"),
+                r.snap.min_pair_distance,
+            ),
             (pyo3::intern!(py, "V"), r.snap.v),
         ];
         for (key, v) in scalars {
@@ -769,7 +774,10 @@ impl PyEpisodes {
             info.set_item(pyo3::intern!(py, "stop_reason"), stop.as_str())?;
         }
         if let Some(summary) = &r.summary {
-            info.set_item(pyo3::intern!(py, "summary"), to_python(py, summary.as_ref())?)?;
+            info.set_item(
+                pyo3::intern!(py, "summary"),
+                to_python(py, summary.as_ref())?,
+            )?;
         }
         let ends = |end: EpisodeEnd| r.snap.stop.is_some_and(|s| s.ends_episode_as() == end);
         PyTuple::new(
@@ -777,8 +785,12 @@ impl PyEpisodes {
             [
                 obs.into_any(),
                 info.into_any(),
-                PyBool::new(py, ends(EpisodeEnd::Terminated)).to_owned().into_any(),
-                PyBool::new(py, ends(EpisodeEnd::Truncated)).to_owned().into_any(),
+                PyBool::new(py, ends(EpisodeEnd::Terminated))
+                    .to_owned()
+                    .into_any(),
+                PyBool::new(py, ends(EpisodeEnd::Truncated))
+                    .to_owned()
+                    .into_any(),
                 array_of(py, &held, [m, 2])?.into_any(),
             ],
         )
