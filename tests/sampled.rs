@@ -349,28 +349,20 @@ fn a_run_nobody_samples_is_the_run_whose_samples_are_kept() {
         ][..],
     ] {
         let e = exp(sets);
-        let summary = |keep| {
-            let mut s = run_experiment(
+        let run = |keep| {
+            let mut r = run_experiment(
                 &e,
                 RunRequest {
                     keep,
                     ..RunRequest::default()
                 },
             )
-            .unwrap()
-            .summary;
-            s.wall_s = 0.0;
-            s
+            .unwrap();
+            r.summary.wall_s = 0.0;
+            r
         };
-        let kept = run_experiment(
-            &e,
-            RunRequest {
-                keep: Keep::Scalars,
-                ..RunRequest::default()
-            },
-        )
-        .unwrap();
+        let (unobserved, kept) = (run(Keep::Nothing), run(Keep::Scalars));
         assert!(kept.trace.as_ref().is_some_and(|t| !t.samples.is_empty()));
-        assert_eq!(summary(Keep::Nothing), summary(Keep::Scalars), "{sets:?}");
+        assert_eq!(unobserved.summary, kept.summary, "{sets:?}");
     }
 }
