@@ -45,6 +45,14 @@ struct Report {
     summary: Option<Box<Summary>>,
 }
 
+impl Report {
+    /// Whether the episode's stop reason ends it as `end` (the library's rule,
+    /// `StopReason::ends_episode_as`); false while it runs.
+    fn ends_as(&self, end: EpisodeEnd) -> bool {
+        self.snap.stop.is_some_and(|s| s.ends_episode_as() == end)
+    }
+}
+
 /// What a step did, before its answer is built: each episode's report, the velocities as
 /// held (n·M rows of two, flattened; each component within `v_max`), which rows `v_max`
 /// changed, and M.
@@ -57,6 +65,21 @@ struct Advanced {
 
 /// One scalar of an episode's snapshot, a column of a batch's answer.
 type Column = fn(&Snapshot) -> f64;
+
+/// An episode's scalars as the environments hand them out, key and value: a batch's columns
+/// and one environment's info alike (the keys interned once: `intern!` keeps the string,
+/// where `PyString::intern` looks it up at every call).
+fn scalars(py: Python<'_>) -> [(&Bound<'_, PyString>, Column); 5] {
+    [
+        (pyo3::intern!(py, "t"), |s| s.t),
+        (pyo3::intern!(py, "target_distance"), |s| s.target_distance),
+        (pyo3::intern!(py, "pair_distance"), |s| s.pair_distance),
+        (pyo3::intern!(py, "min_pair_distance"), |s| {
+            s.min_pair_distance
+        }),
+        (pyo3::intern!(py, "V"), |s| s.v),
+    ]
+}
 
 /// The observation layouts: the one rule of their rows, which the Python environments read
 /// ([`obs_rows`]). The centralised ones (`Full`, `Paper`) are one observation per episode;
@@ -468,18 +491,8 @@ impl PyEpisodes {
         let d = PyDict::new(py);
         let obs: Vec<f32> = reports.iter().flat_map(|r| r.obs.iter().copied()).collect();
         d.set_item(pyo3::intern!(py, "obs"), array_of(py, &obs, [n, rows, 2])?)?;
-        // Each episode's scalars, a column apiece (the keys interned once: `intern!` keeps
-        // the string, where `PyString::intern` looks it up at every call).
-        let columns: [(&Bound<'py, PyString>, Column); 5] = [
-            (pyo3::intern!(py, "t"), |s| s.t),
-            (pyo3::intern!(py, "target_distance"), |s| s.target_distance),
-            (pyo3::intern!(py, "pair_distance"), |s| s.pair_distance),
-            (pyo3::intern!(py, "min_pair_distance"), |s| {
-                s.min_pair_distance
-            }),
-            (pyo3::intern!(py, "V"), |s| s.v),
-        ];
-        for (key, f) in columns {
+        // Each episode's scalars, a column apiece.
+        for (key, f) in scalars(py) {
             let col: Vec<f64> = reports.iter().map(|r| f(&r.snap)).collect();
             d.set_item(key, PyArray1::from_slice(py, &col))?;
         }
@@ -516,12 +529,8 @@ impl PyEpisodes {
             pyo3::intern!(py, "stop_reason"),
             PyArray1::from_vec(py, stops),
         )?;
-        let ends = |end: EpisodeEnd| -> Vec<bool> {
-            reports
-                .iter()
-                .map(|r| r.snap.stop.is_some_and(|s| s.ends_episode_as() == end))
-                .collect()
-        };
+        let ends =
+            |end: EpisodeEnd| -> Vec<bool> { reports.iter().map(|r| r.ends_as(end)).collect() };
         d.set_item(
             pyo3::intern!(py, "terminated"),
             PyArray1::from_slice(py, &ends(EpisodeEnd::Terminated)),
@@ -755,18 +764,8 @@ impl PyEpisodes {
         };
         let obs = array_of(py, &r.obs, [r.obs.len() / 2, 2])?;
         let info = PyDict::new(py);
-        let scalars: [(&Bound<'py, PyString>, f64); 5] = [
-            (pyo3::intern!(py, "t"), r.snap.t),
-            (pyo3::intern!(py, "target_distance"), r.snap.target_distance),
-            (pyo3::intern!(py, "pair_distance"), r.snap.pair_distance),
-            (
-                pyo3::intern!(py, "min_pair_distance"),
-                r.snap.min_pair_distance,
-            ),
-            (pyo3::intern!(py, "V"), r.snap.v),
-        ];
-        for (key, v) in scalars {
-            info.set_item(key, v)?;
+        for (key, f) in scalars(py) {
+            info.set_item(key, f(&r.snap))?;
         }
         info.set_item(pyo3::intern!(py, "events"), events_list(py, &r.events)?)?;
         info.set_item(pyo3::intern!(py, "clipped"), clipped_rows.contains(&true))?;
@@ -779,16 +778,15 @@ impl PyEpisodes {
                 to_python(py, summary.as_ref())?,
             )?;
         }
-        let ends = |end: EpisodeEnd| r.snap.stop.is_some_and(|s| s.ends_episode_as() == end);
         PyTuple::new(
             py,
             [
                 obs.into_any(),
                 info.into_any(),
-                PyBool::new(py, ends(EpisodeEnd::Terminated))
+                PyBool::new(py, r.ends_as(EpisodeEnd::Terminated))
                     .to_owned()
                     .into_any(),
-                PyBool::new(py, ends(EpisodeEnd::Truncated))
+                PyBool::new(py, r.ends_as(EpisodeEnd::Truncated))
                     .to_owned()
                     .into_any(),
                 array_of(py, &held, [m, 2])?.into_any(),
