@@ -844,7 +844,8 @@ impl<'a> Driver<'a> {
         Ok(min_pair)
     }
 
-    /// The sample the observer sees, built.
+    /// Builds the sample of the current point (V, the distances, the velocities) and hands it
+    /// to the observer.
     fn observe(&mut self, kind: SampleKind, min_pair: f64) -> Result<(), SimError> {
         let p = self.problem;
         let l = p.layout();
