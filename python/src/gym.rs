@@ -146,6 +146,11 @@ impl Obs {
         }
     }
 
+    /// Whether the layout is one observation per shepherd (`shepherd.gym.multi`).
+    fn per_agent(self) -> bool {
+        !matches!(self, Obs::Full | Obs::Paper)
+    }
+
     /// Rows of an observation of `n` sheep, `m` shepherds and `k` targets (of every agent,
     /// for the per-agent layouts).
     fn rows(self, n: usize, m: usize, k: usize) -> usize {
@@ -480,6 +485,145 @@ impl PyEpisodes {
         })
     }
 
+    /// Refuses a call made for a batch of one episode on a larger batch.
+    fn one(&self, what: &str) -> PyResult<()> {
+        match self.batch.len() {
+            1 => Ok(()),
+            n => Err(PyValueError::new_err(format!(
+                "{what} answers a batch of one episode, not {n}"
+            ))),
+        }
+    }
+
+    /// One episode's info as the single environments hand it out (the one builder of it):
+    /// its scalars, its events, whether `v_max` clipped the actions just held (`clipped`: one
+    /// bool; per shepherd, a list, where the batch is per agent), once it is over its
+    /// `stop_reason` and, at the call it ended, its `summary`; per agent also every target's
+    /// distance to its goal (`target_distances`).
+    fn info<'py>(
+        &self,
+        py: Python<'py>,
+        r: &Report,
+        clipped_rows: Option<&[bool]>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let info = PyDict::new(py);
+        for (key, f) in scalars(py) {
+            info.set_item(key, f(&r.snap))?;
+        }
+        info.set_item(pyo3::intern!(py, "events"), events_list(py, &r.events)?)?;
+        let agents = self.obs.per_agent();
+        if let Some(rows) = clipped_rows {
+            let key = pyo3::intern!(py, "clipped");
+            if agents {
+                info.set_item(key, rows)?;
+            } else {
+                info.set_item(key, rows.contains(&true))?;
+            }
+        }
+        if let Some(stop) = r.snap.stop {
+            info.set_item(pyo3::intern!(py, "stop_reason"), stop.as_str())?;
+        }
+        if let Some(summary) = &r.summary {
+            info.set_item(
+                pyo3::intern!(py, "summary"),
+                to_python(py, summary.as_ref())?,
+            )?;
+        }
+        if agents {
+            info.set_item(pyo3::intern!(py, "target_distances"), &r.target_distances)?;
+        }
+        Ok(info)
+    }
+
+    /// `start`'s work before its answer is built: each slot's report.
+    #[allow(clippy::too_many_arguments)]
+    fn begin<'py>(
+        &mut self,
+        py: Python<'py>,
+        index: Vec<usize>,
+        experiment: &PyExperiment,
+        seeds: Vec<Option<u64>>,
+        positions: Option<Vec<Option<PyReadonlyArray2<'py, f64>>>>,
+        record: Vec<String>,
+        out: Option<PathBuf>,
+    ) -> PyResult<Vec<Report>> {
+        let n = self.batch.len();
+        if seeds.len() != index.len() || index.iter().any(|&i| i >= n) {
+            return Err(PyValueError::new_err("start: bad slot indices or seeds"));
+        }
+        let mut outputs = Outputs::default();
+        for r in &record {
+            match r.as_str() {
+                "csv" => outputs.csv = true,
+                "rrd" => outputs.rrd = true,
+                "mcap" => outputs.mcap = true,
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "record: {other:?} is not one of \"csv\", \"rrd\", \"mcap\""
+                    )))
+                }
+            }
+        }
+        // The experiments are made here (bad input is raised before anything starts).
+        let mut specs: BTreeMap<usize, EpisodeSpec> = BTreeMap::new();
+        for (k, (&i, seed)) in index.iter().zip(&seeds).enumerate() {
+            let given = positions
+                .as_ref()
+                .and_then(|p| p.get(k))
+                .and_then(|p| p.as_ref());
+            let exp: Experiment = match (given, seed) {
+                (Some(p), _) => {
+                    let a = p.as_array();
+                    if a.ncols() != 2 {
+                        return Err(PyValueError::new_err(format!(
+                            "positions must have shape (N, 2), not {:?}",
+                            p.shape()
+                        )));
+                    }
+                    let rows: Vec<Vec2> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
+                    experiment
+                        .exp
+                        .with_positions(rows, "reset options positions")
+                        .map_err(|e| to_py(py, e.into()))?
+                }
+                (None, Some(s)) => experiment
+                    .exp
+                    .with(|spec| spec.scenario.seed = *s)
+                    .map_err(|e| to_py(py, e.into()))?,
+                (None, None) => experiment.exp.clone(),
+            };
+            specs.insert(
+                i,
+                EpisodeSpec {
+                    experiment: Arc::new(exp),
+                    control_period: self.control_period,
+                    outputs: outputs.clone(),
+                    dir: out.clone(),
+                },
+            );
+        }
+        let specs = Arc::new(specs);
+        let obs = self.obs;
+        self.forget_law_answers();
+        let reports = py.detach(|| {
+            self.batch
+                .map(Arc::new(move |i, slot: &mut Option<Episode>| {
+                    let Some(spec) = specs.get(&i) else {
+                        return Ok(slot.as_mut().map(|e| report(e, obs, false)));
+                    };
+                    if let Some(old) = slot.as_mut() {
+                        old.end()?;
+                    }
+                    let mut e = Episode::start(spec)?;
+                    let over = e.summary().is_some();
+                    let r = report(&mut e, obs, over);
+                    *slot = Some(e);
+                    Ok::<_, Error>(Some(r))
+                }))
+        });
+        collect(py, reports)
+    }
+
     fn reports<'py>(&self, py: Python<'py>, reports: Vec<Report>) -> PyResult<Bound<'py, PyDict>> {
         let n = reports.len();
         let rows = reports.first().map_or(0, |r| r.obs.len() / 2);
@@ -617,82 +761,38 @@ impl PyEpisodes {
         record: Vec<String>,
         out: Option<PathBuf>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.batch.len();
-        if seeds.len() != index.len() || index.iter().any(|&i| i >= n) {
-            return Err(PyValueError::new_err("start: bad slot indices or seeds"));
-        }
-        let mut outputs = Outputs::default();
-        for r in &record {
-            match r.as_str() {
-                "csv" => outputs.csv = true,
-                "rrd" => outputs.rrd = true,
-                "mcap" => outputs.mcap = true,
-                other => {
-                    return Err(PyValueError::new_err(format!(
-                        "record: {other:?} is not one of \"csv\", \"rrd\", \"mcap\""
-                    )))
-                }
-            }
-        }
-        // The experiments are made here (bad input is raised before anything starts).
-        let mut specs: BTreeMap<usize, EpisodeSpec> = BTreeMap::new();
-        for (k, (&i, seed)) in index.iter().zip(&seeds).enumerate() {
-            let given = positions
-                .as_ref()
-                .and_then(|p| p.get(k))
-                .and_then(|p| p.as_ref());
-            let exp: Experiment = match (given, seed) {
-                (Some(p), _) => {
-                    let a = p.as_array();
-                    if a.ncols() != 2 {
-                        return Err(PyValueError::new_err(format!(
-                            "positions must have shape (N, 2), not {:?}",
-                            p.shape()
-                        )));
-                    }
-                    let rows: Vec<Vec2> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
-                    experiment
-                        .exp
-                        .with_positions(rows, "reset options positions")
-                        .map_err(|e| to_py(py, e.into()))?
-                }
-                (None, Some(s)) => experiment
-                    .exp
-                    .with(|spec| spec.scenario.seed = *s)
-                    .map_err(|e| to_py(py, e.into()))?,
-                (None, None) => experiment.exp.clone(),
-            };
-            specs.insert(
-                i,
-                EpisodeSpec {
-                    experiment: Arc::new(exp),
-                    control_period: self.control_period,
-                    outputs: outputs.clone(),
-                    dir: out.clone(),
-                },
-            );
-        }
-        let specs = Arc::new(specs);
-        let obs = self.obs;
-        self.forget_law_answers();
-        let reports = py.detach(|| {
-            self.batch
-                .map(Arc::new(move |i, slot: &mut Option<Episode>| {
-                    let Some(spec) = specs.get(&i) else {
-                        return Ok(slot.as_mut().map(|e| report(e, obs, false)));
-                    };
-                    if let Some(old) = slot.as_mut() {
-                        old.end()?;
-                    }
-                    let mut e = Episode::start(spec)?;
-                    let over = e.summary().is_some();
-                    let r = report(&mut e, obs, over);
-                    *slot = Some(e);
-                    Ok::<_, Error>(Some(r))
-                }))
-        });
-        let reports = collect(py, reports)?;
+        let reports = self.begin(py, index, experiment, seeds, positions, record, out)?;
         self.reports(py, reports)
+    }
+
+    /// `start` for a batch of one episode (the single environments), answered in Python's
+    /// own objects: `(obs, info)`, the info as `step_one` builds it (without `clipped`: no
+    /// action was held yet).
+    #[pyo3(signature = (experiment, seed, positions=None, record=Vec::new(), out=None))]
+    fn start_one<'py>(
+        &mut self,
+        py: Python<'py>,
+        experiment: &PyExperiment,
+        seed: Option<u64>,
+        positions: Option<PyReadonlyArray2<'py, f64>>,
+        record: Vec<String>,
+        out: Option<PathBuf>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        self.one("start_one")?;
+        let reports = self.begin(
+            py,
+            vec![0],
+            experiment,
+            vec![seed],
+            Some(vec![positions]),
+            record,
+            out,
+        )?;
+        let r = reports
+            .first()
+            .ok_or_else(|| PyRuntimeError::new_err("no episode was started"))?;
+        let obs = array_of(py, &r.obs, [r.obs.len() / 2, 2])?;
+        PyTuple::new(py, [obs.into_any(), self.info(py, r, None)?.into_any()])
     }
 
     /// Holds `actions[i]` for one control period in every episode i with `active[i]` (all by
@@ -736,8 +836,9 @@ impl PyEpisodes {
     /// objects rather than arrays of one: `(obs, info, terminated, truncated, actions)`, with
     /// `info` the environment's (`t`, `target_distance`, `pair_distance`,
     /// `min_pair_distance`, `V`, `events`, `clipped`, and once the episode is over
-    /// `stop_reason` and, at the step it ended, `summary`), the ends by the stop reason's
-    /// rule, and the velocities as held, (M, 2). The same step as `step`, the same bits.
+    /// `stop_reason` and, at the step it ended, `summary`; a per-agent batch's: `clipped` per
+    /// shepherd and `target_distances`), the ends by the stop reason's rule, and the
+    /// velocities as held, (M, 2). The same step as `step`, the same bits.
     #[pyo3(signature = (actions, v_max=None))]
     fn step_one<'py>(
         &mut self,
@@ -745,12 +846,7 @@ impl PyEpisodes {
         actions: PyReadonlyArray2<'py, f64>,
         v_max: Option<f64>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        if self.batch.len() != 1 {
-            return Err(PyValueError::new_err(format!(
-                "step_one steps a batch of one episode, not {}",
-                self.batch.len()
-            )));
-        }
+        self.one("step_one")?;
         let Advanced {
             reports,
             held,
@@ -763,21 +859,7 @@ impl PyEpisodes {
             ));
         };
         let obs = array_of(py, &r.obs, [r.obs.len() / 2, 2])?;
-        let info = PyDict::new(py);
-        for (key, f) in scalars(py) {
-            info.set_item(key, f(&r.snap))?;
-        }
-        info.set_item(pyo3::intern!(py, "events"), events_list(py, &r.events)?)?;
-        info.set_item(pyo3::intern!(py, "clipped"), clipped_rows.contains(&true))?;
-        if let Some(stop) = r.snap.stop {
-            info.set_item(pyo3::intern!(py, "stop_reason"), stop.as_str())?;
-        }
-        if let Some(summary) = &r.summary {
-            info.set_item(
-                pyo3::intern!(py, "summary"),
-                to_python(py, summary.as_ref())?,
-            )?;
-        }
+        let info = self.info(py, &r, Some(&clipped_rows))?;
         PyTuple::new(
             py,
             [

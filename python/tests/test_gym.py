@@ -72,6 +72,31 @@ def test_reset_seed_is_the_placement_of_scenario_seed():
     assert np.array_equal(obs[1], run.shepherd[0].astype(np.float32))
 
 
+def _slot_info(d, i):
+    """What one environment's info is, read off a batch answer's columns for slot i."""
+    info = {"t": float(d["t"][i]), "target_distance": float(d["target_distance"][i]),
+            "pair_distance": float(d["pair_distance"][i]),
+            "min_pair_distance": float(d["min_pair_distance"][i]), "V": float(d["V"][i]),
+            "events": list(d["events"][i])}
+    if "clipped" in d:
+        info["clipped"] = bool(d["clipped"][i])
+    if d["stop_reason"][i]:
+        info["stop_reason"] = d["stop_reason"][i]
+    if d["summary"][i] is not None:
+        info["summary"] = d["summary"][i]
+    return info
+
+
+def _same_info(got, want):
+    """The same keys in the same order, the same values (a summary's wall time aside),
+    Python floats."""
+    if "summary" in want:
+        for s in (got["summary"], want["summary"]):
+            s.pop("wall_s")
+    assert list(got) == list(want) and got == want
+    assert all(type(got[key]) is float for key in ("t", "V", "target_distance"))
+
+
 def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets():
     n, steps = 3, 50  # t_max = 1 at T = 0.05: every episode truncates at step 20
     venv = sg.ShepherdingVectorEnv(n, set=SHORT, threads=2)
@@ -79,6 +104,7 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
     rng = np.random.default_rng(1)
     actions = rng.uniform(-8, 8, size=(steps, n, 2)).astype(np.float32)
     vobs, _ = venv.reset(seed=10)
+    v_start = venv.unwrapped._b.last  # the batch answer of the reset
     v_obs, v_rew, v_done, v_ends, v_info = [vobs], [], [], [], []
     for k in range(steps):
         o, r, te, tr, info = venv.step(actions[k])
@@ -90,8 +116,9 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
     venv.close()
     for i in range(n):
         env = sg.ShepherdingEnv(set=SHORT)
-        o, _ = env.reset(seed=10 + i)
+        o, info = env.reset(seed=10 + i)
         assert np.array_equal(o, v_obs[0][i])
+        _same_info(info, _slot_info(v_start, i))  # a reset's info too is built in Rust
         done = False
         for k in range(steps):
             if done:  # next-step autoreset: the vector env resets, ignoring the action
@@ -101,15 +128,9 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
                 o, r, te, tr, info = env.step(actions[k][i])
                 d = te or tr
                 # The single env's info (built in Rust from the same step) is the one the batch
-                # answer gives for this slot: the same keys in the same order, the same values
-                # (a summary's wall time aside), Python floats.
+                # answer gives for this slot.
                 assert (te, tr) == (v_ends[k][0][i], v_ends[k][1][i]), (i, k)
-                want = sg._info(v_info[k], i)
-                if "summary" in want:
-                    for s in (info["summary"], want["summary"]):
-                        s.pop("wall_s")
-                assert list(info) == list(want) and info == want, (i, k)
-                assert all(type(info[key]) is float for key in ("t", "V", "target_distance"))
+                _same_info(info, _slot_info(v_info[k], i))
             assert np.array_equal(o, v_obs[k + 1][i]), (i, k)
             assert r == v_rew[k][i] and d == v_done[k][i], (i, k)
             done = d

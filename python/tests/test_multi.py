@@ -196,7 +196,16 @@ def test_the_vector_env_equals_parallel_envs_stepped_one_by_one_through_autorese
                 assert list(rv[i]) == [r[x] for x in e.possible_agents]
                 assert list(tv[i]) == [t[x] for x in e.possible_agents]
                 assert list(trv[i]) == [tr[x] for x in e.possible_agents]
-                assert iv["t"][i] == info["shepherd_0"]["t"]
+                # Every agent's info (built in Rust for the one episode) is what the vector
+                # env's infos say of this slot, key for key.
+                for j, x in enumerate(e.possible_agents):
+                    got = info[x]
+                    for key in ("t", "target_distance", "pair_distance", "min_pair_distance", "V"):
+                        assert type(got[key]) is float and got[key] == iv[key][i], (key, i)
+                    assert got["target_distances"] == list(iv["target_distances"][i])
+                    assert got["clipped"] == iv["clipped"][i, j] and got["target"] == iv["target"][j]
+                    assert got.get("stop_reason", "") == iv["stop_reason"][i]
+                    assert ("summary" in got) == bool(iv.get("_summary", np.zeros(n, bool))[i])
             assert np.array_equal(ov[i], np.stack([o[x] for x in e.possible_agents]))
     assert resets >= n  # every slot went through at least one autoreset
     assert np.array_equal(vec.state()[0], envs[0].state())

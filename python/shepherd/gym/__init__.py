@@ -204,6 +204,21 @@ class _Batch:
         self.last = d
         return d
 
+    def start_one(self, seed: Optional[int], positions: Any = None,
+                  experiment: Optional[Experiment] = None) -> Tuple[np.ndarray, Dict[str, Any]]:
+        """One environment's start (a batch of one), answered in Python's own objects:
+        (obs, info), the info built in Rust as ``step_one``'s. The batch keeps no ``last``
+        answer."""
+        exp = experiment or self.experiment
+        if positions is not None:
+            positions = np.ascontiguousarray(positions, dtype=np.float64)
+        if self.record:
+            self.end([0])
+        obs, info = self.native.start_one(exp._native, None if seed is None else int(seed),
+                                          positions, self.record, self.out)
+        self.last = None
+        return obs, info
+
     def step(self, actions: np.ndarray, active: Optional[np.ndarray] = None) -> Tuple[Dict[str, Any], np.ndarray, np.ndarray]:
         # (n, 2) for one shepherd, (n, M, 2) for a team: every episode's M rows. Rust checks
         # them, clips them to v_max and says which it clipped (`clipped`, `clipped_agents`).
@@ -319,24 +334,6 @@ def _with_summaries(infos: Dict[str, Any], d: Mapping[str, Any]) -> Dict[str, An
         summ[:] = d["summary"]
         infos["summary"], infos["_summary"] = summ, ended
     return infos
-
-
-def _info(d: Mapping[str, Any], i: int) -> Dict[str, Any]:
-    info: Dict[str, Any] = {
-        "t": float(d["t"][i]),
-        "target_distance": float(d["target_distance"][i]),
-        "pair_distance": float(d["pair_distance"][i]),
-        "min_pair_distance": float(d["min_pair_distance"][i]),
-        "V": float(d["V"][i]),
-        "events": list(d["events"][i]),
-    }
-    if "clipped" in d:
-        info["clipped"] = bool(d["clipped"][i])
-    if d["stop_reason"][i]:
-        info["stop_reason"] = d["stop_reason"][i]
-    if d["summary"][i] is not None:
-        info["summary"] = d["summary"][i]
-    return info
 
 
 class _Film:
@@ -466,11 +463,8 @@ class ShepherdingEnv(gymnasium.Env):
         if changes:
             self._exp = self._b.experiment = self._exp.with_set(changes)
         placement = seed if seed is not None else _draw_placement(self.np_random)
-        positions = None
-        if "positions" in options:
-            positions = [np.asarray(options["positions"], dtype=np.float64)]
-        d = self._b.start([0], [placement], positions, self._exp)
-        rows = len(d["obs"][0])
+        obs, info = self._b.start_one(placement, options.get("positions"), self._exp)
+        rows = len(obs)
         if self.observation_space.shape[0] != rows:
             # Another swarm size (options n_sheep or positions): the observation follows it.
             self.observation_space = spaces.Box(-np.inf, np.inf, shape=(rows, 2), dtype=np.float32)
@@ -478,9 +472,8 @@ class ShepherdingEnv(gymnasium.Env):
         self._film = _Film()
         if self.render_mode == "rgb_array":
             self._film.remember(self._b)
-        info = _info(d, 0)
         self._seen = {"stop_reason": "", **info}
-        return d["obs"][0], info
+        return obs, info
 
     def step(self, action):
         if not self._started:

@@ -83,9 +83,9 @@ from pettingzoo import ParallelEnv
 
 from .. import Experiment, Overrides, load
 from .. import _shepherd
-from . import (DEFAULT_V_MAX, _TERMINAL, _TRUNCATED, _Autoreset, _Batch, _Film, _checked_action,
+from . import (DEFAULT_V_MAX, _Autoreset, _Batch, _Film, _checked_action,
                _draw_placement, _no_render_mode, _none_stopped,
-               _START_OPTIONS, _experiment, _info, _with_summaries)
+               _START_OPTIONS, _experiment, _with_summaries)
 
 __all__ = [
     "ShepherdingParallelEnv",
@@ -133,6 +133,15 @@ class TeamReward:
                - self.collision_penalty * (stop == "collision"))
         return per + end[:, None]
 
+    def one(self, before: Mapping[str, Any], after: Mapping[str, Any],
+            assignment: Sequence[int]) -> np.ndarray:
+        """(M,) rewards of one episode from its info dicts (``target_distances`` a list of K,
+        ``stop_reason`` a string): the batched formula on a batch of one, so its bits."""
+        stop = after["stop_reason"]
+        row = {"target_distances": [after["target_distances"]],
+               "stop_reason": np.array([stop], dtype=object), "n_stopped": int(stop != "")}
+        return self({"target_distances": [before["target_distances"]]}, row, assignment)[0]
+
 
 RewardFn = Callable[[Mapping[str, Any], Mapping[str, Any], Any], Any]
 
@@ -179,6 +188,20 @@ class _Team:
             self.target_sheep = [int(i) for i in self.b.native.positions(int(index[0]))[2]]
         return d
 
+    def start_one(self, seed: Optional[int], positions: Any = None):
+        """One episode's start (a batch of one): (every agent's observation (M, rows, 2),
+        the episode's info)."""
+        obs, info = self.b.start_one(seed, positions)
+        if not self.target_sheep:
+            self.target_sheep = [int(i) for i in self.b.native.positions(0)[2]]
+        return obs.reshape(self.m, self.rows, 2), info
+
+    def step_one(self, actions: np.ndarray):
+        """One episode's step with (M, 2) actions: (observations (M, rows, 2), info,
+        terminated, truncated, the actions as held (M, 2))."""
+        obs, info, terminated, truncated, held = self.b.step_one(actions)
+        return obs.reshape(self.m, self.rows, 2), info, terminated, truncated, held.reshape(self.m, 2)
+
     def obs(self, d: Mapping[str, Any]) -> np.ndarray:
         """(n, M, rows, 2)."""
         return d["obs"].reshape(self.b.n, self.m, self.rows, 2)
@@ -190,19 +213,17 @@ class _Team:
         return d, before, clipped_a.reshape(self.b.n, self.m, 2)
 
 
-def _agent_infos(team: _Team, d: Mapping[str, Any], agents: Sequence[str]) -> Dict[str, Dict[str, Any]]:
-    """Every agent's info of episode 0: the episode's, its target, whether its action was
-    clipped."""
-    base = _info(d, 0)
-    base["target_distances"] = d["target_distances"][0].tolist()
-    clipped = d["clipped_agents"][0].tolist() if "clipped_agents" in d else None
+def _agent_infos(team: _Team, info: Mapping[str, Any], agents: Sequence[str]) -> Dict[str, Dict[str, Any]]:
+    """Every agent's info from its episode's (built in Rust): the episode's, its target,
+    whether its action was clipped."""
+    clipped = info.get("clipped")
     infos = {}
     for j, a in enumerate(agents):
         k = team.assignment[j]
-        info = dict(base, events=list(base["events"]), target=k, target_sheep=team.target_sheep[k])
+        agent = dict(info, events=list(info["events"]), target=k, target_sheep=team.target_sheep[k])
         if clipped is not None:
-            info["clipped"] = clipped[j]
-        infos[a] = info
+            agent["clipped"] = clipped[j]
+        infos[a] = agent
     return infos
 
 
@@ -256,6 +277,9 @@ class ShepherdingParallelEnv(ParallelEnv):
         self.state_space = self._t.state_space
         self._np_random: Optional[np.random.Generator] = None
         self._film = _Film()
+        self._started = False
+        # The last step's info (the next reward's `before`, the frame's title).
+        self._seen: Dict[str, Any] = {}
 
     @property
     def experiment(self) -> Experiment:
@@ -308,17 +332,15 @@ class ShepherdingParallelEnv(ParallelEnv):
         if seed is not None or self._np_random is None:
             self._np_random, _ = gymnasium.utils.seeding.np_random(seed)
         placement = int(seed) if seed is not None else _draw_placement(self._np_random)
-        positions = None
-        if "positions" in options:
-            positions = [np.asarray(options["positions"], dtype=np.float64)]
-        d = self._t.start([0], [placement], positions)
+        obs, info = self._t.start_one(placement, options.get("positions"))
         self.agents = list(self.possible_agents)
+        self._started = True
+        self._seen = {"stop_reason": "", **info}
         self._film = _Film()
         if self.render_mode == "rgb_array":
             self._film.remember(self._b)
-        obs = self._t.obs(d)[0]
         return ({a: obs[j] for j, a in enumerate(self.agents)},
-                _agent_infos(self._t, d, self.agents))
+                _agent_infos(self._t, info, self.agents))
 
     def step(self, actions: Mapping[str, Any]):
         if not self.agents:
@@ -335,21 +357,19 @@ class ShepherdingParallelEnv(ParallelEnv):
             if a not in actions:
                 raise ValueError(f"actions: no action for {a}")
             rows[0, j] = _checked_action(actions[a], (2,), f"actions[{a!r}]")
-        d, before, clipped = self._t.step(rows)
-        obs = self._t.obs(d)[0]
-        infos = _agent_infos(self._t, d, self.agents)
+        obs, info, term, trunc, clipped = self._t.step_one(rows[0])
+        infos = _agent_infos(self._t, info, self.agents)
+        # The reward sees a stop reason on both sides ("" while the episode runs); what it saw
+        # as `after` is the next step's `before` (a copy: neither it nor the caller changes
+        # what the next reward sees).
+        before, after = self._seen, {"stop_reason": "", **info}
+        self._seen = dict(after)
         if self._t.reward_fn is not None:
-            b_info = {"stop_reason": "", **_info(before, 0),
-                      "target_distances": before["target_distances"][0].tolist()}
-            a_info = {"stop_reason": "", **_info(d, 0),
-                      "target_distances": d["target_distances"][0].tolist()}
-            r = self._t.reward_fn(b_info, a_info, {a: clipped[0, j] for j, a in enumerate(self.agents)})
+            r = self._t.reward_fn(before, after, {a: clipped[j] for j, a in enumerate(self.agents)})
             rewards = {a: float(r[a]) for a in self.agents}
         else:
-            r = self._t.reward(before, d, self._t.assignment)[0]
+            r = self._t.reward.one(before, after, self._t.assignment)
             rewards = {a: float(r[j]) for j, a in enumerate(self.agents)}
-        stop = d["stop_reason"][0]
-        term, trunc = stop in _TERMINAL, stop in _TRUNCATED
         observations = {a: obs[j] for j, a in enumerate(self.agents)}
         terminations = {a: term for a in self.agents}
         truncations = {a: trunc for a in self.agents}
@@ -368,14 +388,14 @@ class ShepherdingParallelEnv(ParallelEnv):
         warning if the environment has no render_mode)."""
         if self.render_mode is None:
             _no_render_mode(type(self).__name__)
-        if self.render_mode != "rgb_array" or self._b.last is None:
+        if self.render_mode != "rgb_array" or not self._started:
             return None
-        last = self._b.last
-        return self._film.frame(self._b, float(last["t"][0]), float(last["target_distance"][0]))
+        return self._film.frame(self._b, self._seen["t"], self._seen["target_distance"])
 
     def close(self) -> None:
-        if self._b.last is not None:
+        if self._started:
             self._b.end([0])
+            self._started = False
         self.agents = []
 
     def _law_action(self, u: np.ndarray) -> Dict[str, np.ndarray]:
