@@ -6,7 +6,11 @@
    ShepherdingParallelVectorEnv at N = 50 with M = 2 and M = 4 shepherds on one target, with
    the default method (auto) and with dopri5 and rkc given; and one ShepherdingParallelEnv
    stepped through PettingZoo's dict API.
-2. The same step written in plain numpy, as the public Python multi-herder environments are:
+2. The 64-env vector form again with the stand-in's own commands (every shepherd held at
+   u = (−1, −1), as in 3), the like-for-like figure against it, and with uniformly random
+   actions (an untrained learner's): the baseline circles inside the swarm, where sheep keep
+   crossing ℓ_y, and takes about twice the RHS calls a step (scripts/env-ceiling.py).
+3. The same step written in plain numpy, as the public Python multi-herder environments are:
    the same model (attraction, bounded repulsion, every shepherd's repulsion), forward Euler
    with the largest stable fixed step (dt = 1/(m_a·N), at least T/dt sub-steps per control
    period), one environment, timed side by side.
@@ -45,15 +49,27 @@ def rate(step, seconds):
 
 
 def measure(kind, m, method, seconds, n_envs=64):
-    """One figure, in this process: env-steps/s of the vector form (``vector``) or steps/s of
-    one ParallelEnv through the dict API (``parallel``)."""
+    """One figure, in this process: env-steps/s of the vector form (``vector``; the farthest
+    baseline acting, or ``vector:constant`` the stand-in's commands, ``vector:random``
+    uniformly random actions) or steps/s of one ParallelEnv through the dict API
+    (``parallel``)."""
+    import numpy as np
     from shepherd.gym import multi, policies
 
+    kind, _, policy = kind.partition(":")
     if kind == "vector":
         env = multi.ShepherdingParallelVectorEnv(n_envs, set=settings(m, method),
                                                  control_period=T)
         env.reset(seed=0)
-        act = policies.farthest(env)
+        if policy == "constant":
+            u = np.full(env.action_space.shape, -1.0, dtype=np.float32)
+            act = lambda: u  # noqa: E731
+        elif policy == "random":
+            rng = np.random.default_rng(0)
+            lo, hi = env.action_space.low, env.action_space.high
+            act = lambda: rng.uniform(lo, hi).astype(np.float32)  # noqa: E731
+        else:
+            act = policies.farthest(env)
         r = n_envs * rate(lambda: env.step(act()), seconds)
         env.close()
         return r
@@ -84,6 +100,16 @@ def main():
                                      args.rounds) for kind in ("vector", "parallel"))
             cells = [fmt(vec[b]) for b in names] + [fmt(one[b]) for b in names]
             print(f"| {m} | {method} | " + " | ".join(cells) + " |", flush=True)
+
+    print("\nThe 64-env vector form with other commands (auto): the stand-in's u = (−1, −1) for "
+          "every shepherd, and uniformly random actions\n")
+    head = " | ".join(f"{p}, {b}" for p in ("constant", "random") for b in names)
+    print(f"| M | {head} |")
+    print("|---|" + "---|" * (2 * len(names)))
+    for m in (2, 4):
+        figs = [side_by_side(__file__, [f"vector:{p}", m, "auto", args.seconds], builds, args.rounds)
+                for p in ("constant", "random")]
+        print(f"| {m} | " + " | ".join(fmt(f[b]) for f in figs for b in names) + " |", flush=True)
 
     from numpy_standin import euler_rate  # scripts/numpy_standin.py
 
