@@ -10,7 +10,7 @@ use std::sync::Arc;
 use numpy::ndarray::{Dimension, IntoDimension};
 use numpy::{
     Element, PyArray, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
-    PyReadonlyArray3, PyUntypedArrayMethods,
+    PyReadonlyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -394,23 +394,22 @@ impl PyEpisodes {
 
     /// One control period of every episode i with `active[i]` (all by default): `step`'s
     /// work before its answer is built.
+    /// `u`: every episode's M rows, episode after episode (checked here: n·M rows, M ≥ 1).
     fn advance(
         &mut self,
         py: Python<'_>,
-        actions: PyReadonlyArray2<'_, f64>,
+        mut u: Vec<Vec2>,
         active: Option<PyReadonlyArray1<'_, bool>>,
         v_max: Option<f64>,
     ) -> PyResult<Advanced> {
         let n = self.batch.len();
-        let a = actions.as_array();
-        if a.ncols() != 2 || a.nrows() == 0 || !a.nrows().is_multiple_of(n) {
+        if u.is_empty() || !u.len().is_multiple_of(n) {
             return Err(PyValueError::new_err(format!(
-                "actions must have shape ({n}·M, 2), M rows per episode, not {:?}",
-                actions.shape()
+                "actions must have shape ({n}·M, 2), M rows per episode, not ({}, 2)",
+                u.len()
             )));
         }
-        let m = a.nrows() / n;
-        let mut u: Vec<Vec2> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
+        let m = u.len() / n;
         if u.iter().flatten().any(|v| !v.is_finite()) {
             return Err(PyValueError::new_err("an action is not finite"));
         }
@@ -807,12 +806,20 @@ impl PyEpisodes {
         v_max: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.batch.len();
+        let a = actions.as_array();
+        if a.ncols() != 2 {
+            return Err(PyValueError::new_err(format!(
+                "actions must have shape ({n}·M, 2), M rows per episode, not {:?}",
+                actions.shape()
+            )));
+        }
+        let u: Vec<Vec2> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
         let Advanced {
             reports,
             held,
             clipped_rows,
             m,
-        } = self.advance(py, actions, active, v_max)?;
+        } = self.advance(py, u, active, v_max)?;
         let d = self.reports(py, reports)?;
         // The actions as held, (n·M, 2), and whether any of an episode's (n) or an agent's
         // (n, M) was clipped.
@@ -843,7 +850,7 @@ impl PyEpisodes {
     fn step_one<'py>(
         &mut self,
         py: Python<'py>,
-        actions: PyReadonlyArray2<'py, f64>,
+        actions: &Bound<'py, PyAny>,
         v_max: Option<f64>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         self.one("step_one")?;
@@ -852,7 +859,7 @@ impl PyEpisodes {
             held,
             clipped_rows,
             m,
-        } = self.advance(py, actions, None, v_max)?;
+        } = self.advance(py, velocity_rows(actions)?, None, v_max)?;
         let Some(r) = reports.into_iter().next() else {
             return Err(PyRuntimeError::new_err(
                 "no episode was started: call reset() first",
@@ -877,13 +884,15 @@ impl PyEpisodes {
     }
 
     /// The velocities the registered law `name` (with `params`) commands in every episode now,
-    /// as an (n·M, 2) array (M rows per episode): the baselines act through this.
-    #[pyo3(signature = (name, params=None))]
+    /// as an (n·M, 2) array (M rows per episode; `float32`: in the action spaces' dtype): the
+    /// baselines act through this.
+    #[pyo3(signature = (name, params=None, float32=false))]
     fn law<'py>(
         &mut self,
         py: Python<'py>,
         name: String,
         params: Option<BTreeMap<String, f64>>,
+        float32: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
         let params = params.unwrap_or_default();
         let computed = match self.ahead.as_mut() {
@@ -921,6 +930,11 @@ impl PyEpisodes {
         };
         let rows: Vec<Vec2> = per.into_iter().flatten().collect();
         let n = rows.len();
+        if float32 {
+            // Rounded to nearest as numpy's astype(float32) rounds: the same values.
+            let flat: Vec<f32> = rows.iter().flatten().map(|&v| v as f32).collect();
+            return Ok(array_of(py, &flat, [n, 2])?.into_any());
+        }
         let flat: Vec<f64> = rows.into_iter().flatten().collect();
         Ok(array_of(py, &flat, [n, 2])?.into_any())
     }
@@ -1054,6 +1068,33 @@ fn array_of<'py, T: Element + Copy, D: Dimension>(
     let out = unsafe { a.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?;
     out.copy_from_slice(data);
     Ok(a)
+}
+
+/// The rows (vx, vy) of a float64 or float32 array of any shape, in C order: one
+/// environment's action as its space gives it ((2,), or (M, 2) for a team), with no
+/// conversion on the Python side; float32 widens exactly.
+fn velocity_rows(actions: &Bound<'_, PyAny>) -> PyResult<Vec<Vec2>> {
+    fn rows(len: usize, mut v: impl Iterator<Item = f64>) -> PyResult<Vec<Vec2>> {
+        if len == 0 || !len.is_multiple_of(2) {
+            return Err(PyValueError::new_err(format!(
+                "actions must hold two values per shepherd, not {len}"
+            )));
+        }
+        Ok((0..len / 2)
+            .map(|_| [v.next().unwrap_or(f64::NAN), v.next().unwrap_or(f64::NAN)])
+            .collect())
+    }
+    if let Ok(a) = actions.extract::<PyReadonlyArrayDyn<'_, f64>>() {
+        let a = a.as_array();
+        return rows(a.len(), a.iter().copied());
+    }
+    if let Ok(a) = actions.extract::<PyReadonlyArrayDyn<'_, f32>>() {
+        let a = a.as_array();
+        return rows(a.len(), a.iter().map(|&x| f64::from(x)));
+    }
+    Err(PyValueError::new_err(
+        "actions must be a float64 or float32 numpy array",
+    ))
 }
 
 /// An episode's events as Python's list of (t, kind, message).

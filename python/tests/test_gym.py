@@ -137,6 +137,18 @@ def test_the_vector_env_equals_single_envs_stepped_one_by_one_through_autoresets
     assert sum(d.sum() for d in v_done) >= n * 2  # the autoresets were exercised
 
 
+def test_a_law_answered_in_float32_is_the_float64_answer_rounded():
+    # The policies ask Rust for float32 (the action spaces' dtype) instead of rounding in numpy.
+    env = sg.ShepherdingVectorEnv(3, set={**SHORT, "scenario.n_sheep": 12}, threads=1)
+    env.reset(seed=2)
+    native = env.unwrapped._b.native
+    for name in ("lyapunov_sampled", "farthest"):
+        wide, narrow = native.law(name, {}), native.law(name, {}, True)
+        assert narrow.dtype == np.float32 and narrow.shape == wide.shape == (3, 2)
+        assert narrow.tobytes() == wide.astype(np.float32).tobytes()
+    env.close()
+
+
 def test_a_law_policy_computed_with_the_step_acts_as_one_asked_after_it():
     # Env a's Lyapunov policy is answered from what the step computed at its end (one
     # hand-off a step); env b asks for another law in between, so its Lyapunov law is

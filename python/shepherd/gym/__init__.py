@@ -144,10 +144,18 @@ def _obs_space(obs: str, exp: Experiment) -> spaces.Box:
     return spaces.Box(-np.inf, np.inf, shape=(rows, 2), dtype=np.float32)
 
 
+_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
+
+
 def _checked_action(action: Any, shape: Tuple[int, ...], what: str = "action") -> np.ndarray:
-    """``action`` as float64 of exactly ``shape`` (an action space's), or a ValueError saying
-    what was given: no silent reshape of a (1, 2) or a (4,) into (2,)."""
-    a = np.asarray(action, dtype=np.float64)
+    """``action`` as a float array of exactly ``shape`` (an action space's), or a ValueError
+    saying what was given: no silent reshape of a (1, 2) or a (4,) into (2,). A float32 or
+    float64 array passes as it is (the layers below read either), anything else becomes
+    float64."""
+    if isinstance(action, np.ndarray) and action.dtype in _FLOATS:
+        a = action
+    else:
+        a = np.asarray(action, dtype=np.float64)
     if a.shape != tuple(shape):
         raise ValueError(f"{what} must have shape {tuple(shape)}, got {a.shape}")
     return a
@@ -234,9 +242,9 @@ class _Batch:
     def step_one(self, action: np.ndarray) -> Tuple[np.ndarray, Dict[str, Any], bool, bool, np.ndarray]:
         """One environment's step (a batch of one), answered in Python's own objects:
         (obs, info, terminated, truncated, the action as held and clipped: (2,), or (M, 2) for a
-        team). The batch keeps no ``last`` answer: the single environment keeps its own."""
-        a = np.asarray(action, dtype=np.float64).reshape(self.m, 2)
-        obs, info, terminated, truncated, held = self.native.step_one(a, self.v_max)
+        team; float32 or float64, as ``_checked_action`` passes it). The batch keeps no
+        ``last`` answer: the single environment keeps its own."""
+        obs, info, terminated, truncated, held = self.native.step_one(action, self.v_max)
         self.last = None
         return obs, info, terminated, truncated, held if self.m > 1 else held[0]
 

@@ -52,7 +52,7 @@ class LawPolicy:
         # A law's non-finite velocity raises shepherd.SimulationError ("law … returned NaN at
         # t = …"), never an action the environment would refuse or silently zero.
         b = self._base._b
-        u = b.native.law(self.name, self.params).astype(np.float32)
+        u = b.native.law(self.name, self.params, True)  # float32, the action spaces' dtype
         form = getattr(self._base, "_law_action", None)
         if form is not None:
             # A multi-agent environment: its own action form, from (n, M, 2).
