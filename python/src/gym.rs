@@ -845,7 +845,9 @@ impl PyEpisodes {
     /// `min_pair_distance`, `V`, `events`, `clipped`, and once the episode is over
     /// `stop_reason` and, at the step it ended, `summary`; a per-agent batch's: `clipped` per
     /// shepherd and `target_distances`), the ends by the stop reason's rule, and the
-    /// velocities as held, (M, 2). The same step as `step`, the same bits.
+    /// velocities as held, (M, 2). `actions`: the M velocities as a float64 or float32 array
+    /// of any shape holding 2·M values in C order (an action space's (2,) or (M, 2)). The same
+    /// step as `step`, the same bits.
     #[pyo3(signature = (actions, v_max=None))]
     fn step_one<'py>(
         &mut self,
