@@ -347,6 +347,9 @@ def test_bad_input_raises_a_typed_error():
         env.reset(options={"sheep": 3})
     with pytest.raises(shepherd.ConfigError, match="at least 2"):
         env.reset(options={"positions": np.zeros((1, 2))})
+    for bad in (np.zeros(4), np.zeros((10, 3)), np.zeros((2, 5, 2))):
+        with pytest.raises(ValueError, match=r"positions must have shape \(N, 2\)"):
+            env.reset(options={"positions": bad})
 
 
 def test_reset_options_set_the_swarm_size_and_the_positions():

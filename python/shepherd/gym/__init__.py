@@ -220,6 +220,8 @@ class _Batch:
         exp = experiment or self.experiment
         if positions is not None:
             positions = np.ascontiguousarray(positions, dtype=np.float64)
+            if positions.ndim != 2:
+                raise ValueError(f"positions must have shape (N, 2), not {positions.shape}")
         if self.record:
             self.end([0])
         obs, info = self.native.start_one(exp._native, None if seed is None else int(seed),
