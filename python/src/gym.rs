@@ -46,6 +46,11 @@ struct Report {
 }
 
 impl Report {
+    /// The observation as one environment hands it out: an (rows, 2) float32 array.
+    fn obs_array<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(array_of(py, &self.obs, [self.obs.len() / 2, 2])?.into_any())
+    }
+
     /// Whether the episode's stop reason ends it as `end` (the library's rule,
     /// `StopReason::ends_episode_as`); false while it runs.
     fn ends_as(&self, end: EpisodeEnd) -> bool {
@@ -54,11 +59,11 @@ impl Report {
 }
 
 /// What a step did, before its answer is built: each episode's report, the velocities as
-/// held (n·M rows of two, flattened; each component within `v_max`), which rows `v_max`
-/// changed, and M.
+/// held (n·M rows, each component within `v_max`: the rows the episodes were given), which
+/// rows `v_max` changed, and M.
 struct Advanced {
     reports: Vec<Report>,
-    held: Vec<f64>,
+    held: Arc<Vec<Vec2>>,
     clipped_rows: Vec<bool>,
     m: usize,
 }
@@ -432,8 +437,8 @@ impl PyEpisodes {
                 "active must have one entry per episode",
             ));
         }
-        let held: Vec<f64> = u.iter().flatten().copied().collect();
         let (u, active) = (Arc::new(u), Arc::new(active));
+        let held = u.clone();
         let obs = self.obs;
         // The law asked for since the last step is computed at the states this step ends in.
         let law = match self.ahead.as_mut() {
@@ -790,8 +795,7 @@ impl PyEpisodes {
         let r = reports
             .first()
             .ok_or_else(|| PyRuntimeError::new_err("no episode was started"))?;
-        let obs = array_of(py, &r.obs, [r.obs.len() / 2, 2])?;
-        PyTuple::new(py, [obs.into_any(), self.info(py, r, None)?.into_any()])
+        PyTuple::new(py, [r.obs_array(py)?, self.info(py, r, None)?.into_any()])
     }
 
     /// Holds `actions[i]` for one control period in every episode i with `active[i]` (all by
@@ -825,7 +829,7 @@ impl PyEpisodes {
         // (n, M) was clipped.
         d.set_item(
             pyo3::intern!(py, "actions"),
-            array_of(py, &held, [n * m, 2])?,
+            array_of(py, held.as_flattened(), [n * m, 2])?,
         )?;
         let per_episode: Vec<bool> = clipped_rows.chunks(m).map(|c| c.contains(&true)).collect();
         d.set_item(
@@ -867,12 +871,11 @@ impl PyEpisodes {
                 "no episode was started: call reset() first",
             ));
         };
-        let obs = array_of(py, &r.obs, [r.obs.len() / 2, 2])?;
         let info = self.info(py, &r, Some(&clipped_rows))?;
         PyTuple::new(
             py,
             [
-                obs.into_any(),
+                r.obs_array(py)?,
                 info.into_any(),
                 PyBool::new(py, r.ends_as(EpisodeEnd::Terminated))
                     .to_owned()
@@ -880,7 +883,7 @@ impl PyEpisodes {
                 PyBool::new(py, r.ends_as(EpisodeEnd::Truncated))
                     .to_owned()
                     .into_any(),
-                array_of(py, &held, [m, 2])?.into_any(),
+                array_of(py, held.as_flattened(), [m, 2])?.into_any(),
             ],
         )
     }
