@@ -126,12 +126,14 @@ def test_an_exception_in_a_sweep_stops_it_unfinished_and_a_rerun_runs_those_runs
 
 
 def test_how_each_stop_reason_ends_an_episode_comes_from_rust():
-    import shepherd.gym as g
-
+    # The environments take each episode's ends from Rust (StopReason::ends_episode_as); the
+    # table Rust exports says the same of every reason.
     reasons = shepherd._shepherd.STOP_REASONS
-    assert set(reasons) == g._TERMINAL | g._TRUNCATED and not g._TERMINAL & g._TRUNCATED
-    assert {"controller_error", "controller_non_finite", "target_reached", "collision"} <= g._TERMINAL
-    assert g._TRUNCATED == {"t_max", "wall_limit", "interrupted"}
+    terminal = frozenset(k for k, v in reasons.items() if v["ends_episode"] == "terminated")
+    truncated = frozenset(k for k, v in reasons.items() if v["ends_episode"] == "truncated")
+    assert set(reasons) == terminal | truncated and not terminal & truncated
+    assert {"controller_error", "controller_non_finite", "target_reached", "collision"} <= terminal
+    assert truncated == {"t_max", "wall_limit", "interrupted"}
     assert all(reasons[r]["failure"] for r in ("controller_error", "controller_non_finite"))
 
 

@@ -86,9 +86,6 @@ __all__ = [
 DEFAULT_V_MAX = 20.0
 """Default bound of each action component."""
 
-# How each stop reason ends an episode is Rust's rule (StopReason::ends_episode_as), read here.
-_TERMINAL = frozenset(k for k, v in _shepherd.STOP_REASONS.items() if v["ends_episode"] == "terminated")
-_TRUNCATED = frozenset(k for k, v in _shepherd.STOP_REASONS.items() if v["ends_episode"] == "truncated")
 
 
 @dataclass(frozen=True)
@@ -242,13 +239,13 @@ class _Batch:
         return d, before, clipped_a if self.m > 1 else clipped_a[:, 0, :]
 
     def step_one(self, action: np.ndarray) -> Tuple[np.ndarray, Dict[str, Any], bool, bool, np.ndarray]:
-        """One environment's step (a batch of one), answered in Python's own objects:
-        (obs, info, terminated, truncated, the action as held and clipped: (2,), or (M, 2) for a
-        team; float32 or float64, as ``_checked_action`` passes it). The batch keeps no
+        """One environment's step (a batch of one; ``action`` float32 or float64, as
+        ``_checked_action`` passes it), answered in Python's own objects: (obs, info,
+        terminated, truncated, the actions as held and clipped, (M, 2)). The batch keeps no
         ``last`` answer: the single environment keeps its own."""
         obs, info, terminated, truncated, held = self.native.step_one(action, self.v_max)
         self.last = None
-        return obs, info, terminated, truncated, held if self.m > 1 else held[0]
+        return obs, info, terminated, truncated, held
 
     def end(self, index: Sequence[int]) -> None:
         for r in self.native.end(list(index)):
@@ -346,6 +343,24 @@ def _with_summaries(infos: Dict[str, Any], d: Mapping[str, Any]) -> Dict[str, An
     return infos
 
 
+class _Seen:
+    """One environment's last info, as its reward reads it: with a stop reason on both sides
+    ("" while the episode runs), and what the reward saw as ``after`` is the next step's
+    ``before`` (a copy, so that neither it nor the caller changes what the next reward sees)."""
+
+    def __init__(self) -> None:
+        self.last: Dict[str, Any] = {}
+
+    def start(self, info: Mapping[str, Any]) -> None:
+        self.last = {"stop_reason": "", **info}
+
+    def step(self, info: Mapping[str, Any]) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+        """(before, after) of a step whose info is ``info``."""
+        before, after = self.last, {"stop_reason": "", **info}
+        self.last = dict(after)
+        return before, after
+
+
 class _Film:
     """The trails of one episode and the frame drawn of it (slot 0 of a batch): the picture
     both the single-agent and the multi-agent environments render."""
@@ -358,8 +373,9 @@ class _Film:
         sheep, shepherds, targets, _, _ = b.native.positions(0)
         self.trail.append((sheep[targets], shepherds))
 
-    def frame(self, b: _Batch, t: float, dist: float) -> np.ndarray:
-        """The frame at time ``t``, titled with the target distance ``dist``."""
+    def frame(self, b: _Batch, info: Mapping[str, Any]) -> np.ndarray:
+        """The frame of the episode's last info (its ``t``, titled with its target distance)."""
+        t, dist = info["t"], info["target_distance"]
         sheep, shepherds, targets, goals, r = b.native.positions(0)
         k, m = len(targets), len(shepherds)
         target_trails = np.array([t for t, _ in self.trail]) if self.trail else np.zeros((0, k, 2))
@@ -430,7 +446,7 @@ class ShepherdingEnv(gymnasium.Env):
                                        dtype=np.float32)
         self._film = _Film()
         self._started = False
-        self._seen: Dict[str, Any] = {}
+        self._seen = _Seen()
 
     @property
     def experiment(self) -> Experiment:
@@ -482,7 +498,7 @@ class ShepherdingEnv(gymnasium.Env):
         self._film = _Film()
         if self.render_mode == "rgb_array":
             self._film.remember(self._b)
-        self._seen = {"stop_reason": "", **info}
+        self._seen.start(info)
         return obs, info
 
     def step(self, action):
@@ -491,12 +507,8 @@ class ShepherdingEnv(gymnasium.Env):
         a = _checked_action(action, self.action_space.shape)
         # Rust builds the info and says how the stop reason ends the episode.
         obs, info, terminated, truncated, held = self._b.step_one(a)
-        # The reward sees a stop reason on both sides ("" while the episode runs); what it saw
-        # as `after` is the next step's `before` (a copy, so that neither it nor the caller
-        # changes what the next reward sees).
-        before, after = self._seen, {"stop_reason": "", **info}
-        self._seen = dict(after)
-        reward = float(self._b.reward_fn(before, after, held))
+        before, after = self._seen.step(info)
+        reward = float(self._b.reward_fn(before, after, held.reshape(self.action_space.shape)))
         if self.render_mode == "rgb_array":
             self._film.remember(self._b)
         return obs, reward, terminated, truncated, info
@@ -508,7 +520,7 @@ class ShepherdingEnv(gymnasium.Env):
             _no_render_mode(type(self).__name__)
         if self.render_mode != "rgb_array" or not self._started:
             return None
-        return self._film.frame(self._b, self._seen["t"], self._seen["target_distance"])
+        return self._film.frame(self._b, self._seen.last)
 
     def close(self):
         if self._started:

@@ -83,7 +83,7 @@ from pettingzoo import ParallelEnv
 
 from .. import Experiment, Overrides, load
 from .. import _shepherd
-from . import (DEFAULT_V_MAX, _Autoreset, _Batch, _Film, _checked_action,
+from . import (DEFAULT_V_MAX, _Autoreset, _Batch, _Film, _Seen, _checked_action,
                _draw_placement, _no_render_mode, _none_stopped,
                _START_OPTIONS, _experiment, _with_summaries)
 
@@ -200,7 +200,7 @@ class _Team:
         """One episode's step with (M, 2) actions: (observations (M, rows, 2), info,
         terminated, truncated, the actions as held (M, 2))."""
         obs, info, terminated, truncated, held = self.b.step_one(actions)
-        return obs.reshape(self.m, self.rows, 2), info, terminated, truncated, held.reshape(self.m, 2)
+        return obs.reshape(self.m, self.rows, 2), info, terminated, truncated, held
 
     def obs(self, d: Mapping[str, Any]) -> np.ndarray:
         """(n, M, rows, 2)."""
@@ -278,8 +278,7 @@ class ShepherdingParallelEnv(ParallelEnv):
         self._np_random: Optional[np.random.Generator] = None
         self._film = _Film()
         self._started = False
-        # The last step's info (the next reward's `before`, the frame's title).
-        self._seen: Dict[str, Any] = {}
+        self._seen = _Seen()
 
     @property
     def experiment(self) -> Experiment:
@@ -335,7 +334,7 @@ class ShepherdingParallelEnv(ParallelEnv):
         obs, info = self._t.start_one(placement, options.get("positions"))
         self.agents = list(self.possible_agents)
         self._started = True
-        self._seen = {"stop_reason": "", **info}
+        self._seen.start(info)
         self._film = _Film()
         if self.render_mode == "rgb_array":
             self._film.remember(self._b)
@@ -359,11 +358,7 @@ class ShepherdingParallelEnv(ParallelEnv):
             rows[0, j] = _checked_action(actions[a], (2,), f"actions[{a!r}]")
         obs, info, term, trunc, clipped = self._t.step_one(rows[0])
         infos = _agent_infos(self._t, info, self.agents)
-        # The reward sees a stop reason on both sides ("" while the episode runs); what it saw
-        # as `after` is the next step's `before` (a copy: neither it nor the caller changes
-        # what the next reward sees).
-        before, after = self._seen, {"stop_reason": "", **info}
-        self._seen = dict(after)
+        before, after = self._seen.step(info)
         if self._t.reward_fn is not None:
             r = self._t.reward_fn(before, after, {a: clipped[j] for j, a in enumerate(self.agents)})
             rewards = {a: float(r[a]) for a in self.agents}
@@ -390,7 +385,7 @@ class ShepherdingParallelEnv(ParallelEnv):
             _no_render_mode(type(self).__name__)
         if self.render_mode != "rgb_array" or not self._started:
             return None
-        return self._film.frame(self._b, self._seen["t"], self._seen["target_distance"])
+        return self._film.frame(self._b, self._seen.last)
 
     def close(self) -> None:
         if self._started:
