@@ -40,6 +40,17 @@ struct Held<'a> {
     calls: Cell<u64>,
 }
 
+impl<'a> Held<'a> {
+    fn new(problem: &'a Problem, held: &[Vec2], split: bool) -> Self {
+        Held {
+            problem,
+            held: held.to_vec(),
+            split,
+            calls: Cell::new(0),
+        }
+    }
+}
+
 impl Rhs for Held<'_> {
     fn dim(&self) -> usize {
         self.problem.layout().len()
@@ -130,12 +141,7 @@ fn by_method(
     let (mut ends, mut calls) = (Vec::new(), 0);
     it.reset(SKIP as f64 * T, &x);
     for (k, u) in commands.iter().enumerate() {
-        let rhs = Held {
-            problem: p,
-            held: u.clone(),
-            split: false,
-            calls: Cell::new(0),
-        };
+        let rhs = Held::new(p, u, false);
         let t0 = (SKIP + k) as f64 * T;
         it.restart(t0, &x);
         it.advance(&rhs, t0 + T, &mut |_, _| false)
@@ -153,12 +159,7 @@ fn by_etd(p: &Problem, steps: usize, x0: &[f64], commands: &[Vec<Vec2>]) -> (Vec
     let (mut ends, mut calls) = (Vec::new(), 0);
     let h = T / steps as f64;
     for (k, u) in commands.iter().enumerate() {
-        let g = Held {
-            problem: p,
-            held: u.clone(),
-            split: true,
-            calls: Cell::new(0),
-        };
+        let g = Held::new(p, u, true);
         let mut gx = vec![0.0; x.len()];
         let t0 = (SKIP + k) as f64 * T;
         g.eval(t0, &x, &mut gx);
@@ -237,12 +238,7 @@ fn main() {
         if k >= SKIP {
             commands.push(u.clone());
         }
-        let rhs = Held {
-            problem: &p,
-            held: u,
-            split: false,
-            calls: Cell::new(0),
-        };
+        let rhs = Held::new(&p, &u, false);
         it.restart(k as f64 * T, &x);
         it.advance(&rhs, (k + 1) as f64 * T, &mut |_, _| false)
             .expect("the reference integrates");
@@ -250,18 +246,8 @@ fn main() {
     }
     let (reference, _) = by_method(&p, &tight(1e-12), &x0, &commands);
     println!("N = 50, T = {T}, periods {SKIP}..{}, errors against dop853 rtol 1e-12 (max norm, every period end)\n", SKIP + PERIODS);
-    let whole = Held {
-        problem: &p,
-        held: commands[0].clone(),
-        split: false,
-        calls: Cell::new(0),
-    };
-    let g = Held {
-        problem: &p,
-        held: commands[0].clone(),
-        split: true,
-        calls: Cell::new(0),
-    };
+    let whole = Held::new(&p, &commands[0], false);
+    let g = Held::new(&p, &commands[0], true);
     println!(
         "spectral radius at t = {}: the whole RHS {:.0}, g (without the attraction) {:.0}, m_a·N = {:.0}\n",
         SKIP as f64 * T,
