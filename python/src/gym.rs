@@ -415,8 +415,19 @@ impl PyEpisodes {
             )));
         }
         let m = u.len() / n;
-        if u.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err("an action is not finite"));
+        if let Some(r) = u.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+            // Which environment's (and which shepherd's) action, in the caller's indices.
+            let (i, j) = (r / m, r % m);
+            let whose = match (n, m) {
+                (1, 1) => "the action".to_string(),
+                (1, _) => format!("the action of shepherd {j}"),
+                (_, 1) => format!("the action of environment {i}"),
+                _ => format!("the action of environment {i}, shepherd {j}"),
+            };
+            return Err(PyValueError::new_err(format!(
+                "{whose} is not finite: [{}, {}]",
+                u[r][0], u[r][1]
+            )));
         }
         // Each component bounded by v_max (the action space's bound), and which rows it
         // changed.

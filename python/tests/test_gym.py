@@ -345,7 +345,7 @@ def test_bad_input_raises_a_typed_error():
         env.step(np.array([np.nan, 0.0]))
     with pytest.raises(ValueError, match="unknown reset options"):
         env.reset(options={"sheep": 3})
-    with pytest.raises(shepherd.ConfigError, match="at least 2"):
+    with pytest.raises(ValueError, match="positions has 1 rows, but this environment has N = 10"):
         env.reset(options={"positions": np.zeros((1, 2))})
     for bad in (np.zeros(4), np.zeros((10, 3)), np.zeros((2, 5, 2))):
         with pytest.raises(ValueError, match=r"positions must have shape \(N, 2\)"):
@@ -353,9 +353,12 @@ def test_bad_input_raises_a_typed_error():
 
 
 def test_reset_options_set_the_swarm_size_and_the_positions():
-    env = sg.ShepherdingEnv()
-    obs, _ = env.reset(seed=1, options={"n_sheep": 20})
-    assert obs.shape == (22, 2) and env.observation_space.shape == (22, 2)
+    # The swarm size where the spaces do not depend on it ("paper"); the positions of the
+    # environment's N sheep.
+    env = sg.ShepherdingEnv(obs="paper")
+    obs, info = env.reset(seed=1, options={"n_sheep": 20})
+    assert obs.shape == (4, 2) and env.experiment.n_sheep == 20
+    env = sg.ShepherdingEnv(set={"scenario.n_sheep": 3})
     pos = np.array([[3.0, 4.0], [5.0, 5.0], [6.0, 2.0]])
     obs, info = env.reset(options={"positions": pos})
     assert np.array_equal(obs[2:], pos.astype(np.float32))
@@ -463,5 +466,5 @@ def test_actions_beyond_v_max_are_clipped_per_component_and_said_so():
     obs, rewards, _, _, info = vec.step(a)
     assert info["clipped"].tolist() == [True, False, True]
     assert np.array_equal(obs[0], o1)
-    with pytest.raises(ValueError, match="an action is not finite"):
+    with pytest.raises(ValueError, match="the action of environment 0 is not finite"):
         vec.step(np.array([[np.nan, 0.0], [0.0, 0.0], [0.0, 0.0]]))

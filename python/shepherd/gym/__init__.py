@@ -47,7 +47,9 @@ presets in most periods (``scripts/gym-bench.py`` measures how often it saturate
 Reward (:class:`Reward`, override with ``reward_fn``): the decrease of |x_T| over the step,
 plus ``reached_bonus`` when the target enters the stop radius, minus ``collision_penalty`` at a
 collision. ``terminated`` at the stop radius or a collision (or a numerical failure, with the
-failure in ``info["summary"]``); ``truncated`` at ``t_max``.
+failure in ``info["summary"]``); ``truncated`` at ``t_max``. The episode is then over: a
+further ``step`` raises RuntimeError until ``reset`` (the vector environments reset it
+themselves, at the next step).
 
 ``info``: ``t``, ``target_distance``, ``pair_distance`` (smallest sheep distance now),
 ``min_pair_distance`` (over the episode), ``V`` (eq. ``V``), ``events`` (logged in the
@@ -151,8 +153,15 @@ def _checked_action(action: Any, shape: Tuple[int, ...], what: str = "action") -
     float64."""
     if isinstance(action, np.ndarray) and action.dtype in _FLOATS:
         a = action
+    elif isinstance(action, Mapping):
+        # The dict form is the parallel environment's (one velocity per agent name).
+        raise ValueError(f"{what} must be an array of shape {tuple(shape)}, not a dict")
     else:
-        a = np.asarray(action, dtype=np.float64)
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"{what} must be an array of shape {tuple(shape)} of numbers, "
+                             f"not {type(action).__name__}") from None
     if a.shape != tuple(shape):
         raise ValueError(f"{what} must have shape {tuple(shape)}, got {a.shape}")
     return a
@@ -201,7 +210,7 @@ class _Batch:
         exp = experiment or self.experiment
         pos = None
         if positions is not None:
-            pos = [None if p is None else np.ascontiguousarray(p, dtype=np.float64) for p in positions]
+            pos = [None if p is None else _positions(p, exp) for p in positions]
         if self.record:
             self.end(index)
         d = self.native.start(list(index), exp._native, [None if s is None else int(s) for s in seeds],
@@ -216,9 +225,7 @@ class _Batch:
         answer."""
         exp = experiment or self.experiment
         if positions is not None:
-            positions = np.ascontiguousarray(positions, dtype=np.float64)
-            if positions.ndim != 2:
-                raise ValueError(f"positions must have shape (N, 2), not {positions.shape}")
+            positions = _positions(positions, exp)
         if self.record:
             self.end([0])
         obs, info = self.native.start_one(exp._native, None if seed is None else int(seed),
@@ -252,6 +259,19 @@ class _Batch:
             if r is not None and r[1]:
                 self.recordings.extend(r[1])
                 self.recorded.append((r[0], list(r[1])))
+
+
+def _positions(positions: Any, exp: Experiment) -> np.ndarray:
+    """The ``positions`` reset option as a float64 (N, 2) array, N the experiment's: an
+    environment's spaces are fixed for its life, so another count is refused, naming both."""
+    p = np.ascontiguousarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"positions must have shape (N, 2), not {p.shape}")
+    if p.shape[0] != exp.n_sheep:
+        raise ValueError(f"positions has {p.shape[0]} rows, but this environment has N = "
+                         f"{exp.n_sheep} sheep; its spaces are fixed for its life (make another "
+                         f"with set={{'scenario.n_sheep': {p.shape[0]}}})")
+    return p
 
 
 #: Reset options that change the experiment, and the key each sets (they hold afterwards).
@@ -446,6 +466,7 @@ class ShepherdingEnv(gymnasium.Env):
                                        dtype=np.float32)
         self._film = _Film()
         self._started = False
+        self._over = False
         self._seen = _Seen()
 
     @property
@@ -474,8 +495,10 @@ class ShepherdingEnv(gymnasium.Env):
     def reset(self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None):
         """Starts an episode. ``seed`` picks the placement (that of ``scenario.seed = seed``;
         without one, a seed is drawn from ``np_random``). ``options``: ``{"n_sheep": N}``
-        changes the swarm size (and the ``"full"`` observation space), ``{"positions": (N, 2)
-        array}`` starts the sheep there (row T is the target); ``random_target_start``,
+        changes the swarm size where the spaces do not depend on it (``obs="paper"``; with
+        ``"full"`` another N is a ValueError: the spaces are fixed for the environment's
+        life), ``{"positions": (N, 2) array}`` starts the sheep there (row T is the target;
+        N rows, the environment's); ``random_target_start``,
         ``random_shepherd_start`` (bools) and ``settle`` (seconds) set the scenario keys of the
         same names (see "Where episodes start" in the module doc). Like ``n_sheep``, they hold
         for the later episodes too."""
@@ -487,14 +510,20 @@ class ShepherdingEnv(gymnasium.Env):
                              f"{', '.join(sorted(['positions', *_START_OPTIONS]))}")
         changes = {key: options[name] for name, key in _START_OPTIONS.items() if name in options}
         if changes:
-            self._exp = self._b.experiment = self._exp.with_set(changes)
+            exp = self._exp.with_set(changes)
+            shape = _obs_space(self._b.obs, exp).shape
+            if shape != self.observation_space.shape:
+                raise ValueError(
+                    f"reset option n_sheep = {exp.n_sheep}: this environment has N = "
+                    f"{self._exp.n_sheep} sheep and its observation space {self.observation_space.shape}"
+                    f" would become {shape}; spaces are fixed for an environment's life (make "
+                    f"another with set={{'scenario.n_sheep': {exp.n_sheep}}}, or use obs=\"paper\", "
+                    f"whose space does not depend on N)")
+            self._exp = self._b.experiment = exp
         placement = seed if seed is not None else _draw_placement(self.np_random)
         obs, info = self._b.start_one(placement, options.get("positions"), self._exp)
-        rows = len(obs)
-        if self.observation_space.shape[0] != rows:
-            # Another swarm size (options n_sheep or positions): the observation follows it.
-            self.observation_space = spaces.Box(-np.inf, np.inf, shape=(rows, 2), dtype=np.float32)
         self._started = True
+        self._over = False
         self._film = _Film()
         if self.render_mode == "rgb_array":
             self._film.remember(self._b)
@@ -504,9 +533,14 @@ class ShepherdingEnv(gymnasium.Env):
     def step(self, action):
         if not self._started:
             raise RuntimeError("call reset() before step()")
+        if self._over:
+            # A step after the end would hold the last answer again (and pay its reward
+            # again): refused, as the multi-agent environment does.
+            raise RuntimeError("the episode is over (terminated or truncated): call reset()")
         a = _checked_action(action, self.action_space.shape)
         # Rust builds the info and says how the stop reason ends the episode.
         obs, info, terminated, truncated, held = self._b.step_one(a)
+        self._over = terminated or truncated
         before, after = self._seen.step(info)
         reward = float(self._b.reward_fn(before, after, held.reshape(self.action_space.shape)))
         if self.render_mode == "rgb_array":
@@ -555,7 +589,7 @@ class ShepherdingVectorEnv(VectorEnv):
                  set: Optional[Overrides] = None, control_period: float = 0.05,
                  obs: str = "full", v_max: float = DEFAULT_V_MAX,
                  reward_fn: Optional[RewardFn] = None, threads: Optional[int] = None,
-                 render_mode: Optional[str] = None, **_ignored: Any) -> None:
+                 render_mode: Optional[str] = None) -> None:
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be at least 1, not {num_envs}")
         if render_mode is not None:
