@@ -130,8 +130,9 @@ impl Conditions {
         )
     }
 
-    /// The multi-line report printed by `shepherd check` and before `shepherd run`.
-    pub fn report(&self) -> String {
+    /// The multi-line report printed by `shepherd check` and before `shepherd run`; the line
+    /// on K1 (eq. `ey`) only for a law that steers by it (`uses_k1`).
+    pub fn report(&self, uses_k1: bool) -> String {
         let mut s = String::new();
         if self.n_shepherds > 1 {
             let m = self.n_shepherds;
@@ -154,7 +155,7 @@ impl Conditions {
                 "  (one shepherd: f_y^max = {:.6})\n",
                 self.f_y_max
             ));
-            return s + &self.rest();
+            return s + &self.rest(uses_k1);
         }
         s.push_str(&format!(
             "Theorem 1 (collision-free): f_y^max = {:.6} {} M_b = {} → {}\n",
@@ -177,13 +178,25 @@ impl Conditions {
             self.n_sheep,
             holds(self.controllable)
         ));
-        s + &self.rest()
+        s + &self.rest(uses_k1)
     }
 
-    /// The report's lines on K1 and stiffness.
-    fn rest(&self) -> String {
+    /// The report's lines on K1 (for a law that uses it) and stiffness.
+    fn rest(&self, uses_k1: bool) -> String {
         let mut s = String::new();
+        if uses_k1 {
+            s.push_str(&self.k1_line());
+        }
         s.push_str(&format!(
+            "Stiffness: attraction eigenvalue −m_a·N; explicit steps stable below ≈ 2/(m_a·N) = {:.3e}\n",
+            self.explicit_step_limit
+        ));
+        s
+    }
+
+    /// The line on K1 of eq. `ey`.
+    fn k1_line(&self) -> String {
+        format!(
             "Desired position (eq. ey): K1 = {} {} 1, y_d = K1·x_T {} the target → {}{}\n",
             self.k1,
             if self.behind_target { ">" } else { "≤" },
@@ -198,11 +211,6 @@ impl Conditions {
             } else {
                 " (the lyapunov law refuses to run)"
             }
-        ));
-        s.push_str(&format!(
-            "Stiffness: attraction eigenvalue −m_a·N; explicit steps stable below ≈ 2/(m_a·N) = {:.3e}\n",
-            self.explicit_step_limit
-        ));
-        s
+        )
     }
 }

@@ -177,6 +177,10 @@ pub struct Problem {
     /// for the recordings' provenance: set by the runs that record (`run_experiment`, an
     /// episode with outputs), `None` in a problem as an experiment builds it.
     pub experiment_sha256: Option<String>,
+    /// When the placed swarm's own transient is over, in the run's time: the model's
+    /// [`ModelParams::transient`] less the settled start that came before t = 0 (0 once it
+    /// covers it). The summary's `min_pair_distance_settled` is taken from then on.
+    pub settled_from: f64,
 }
 
 impl Problem {

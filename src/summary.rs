@@ -212,6 +212,14 @@ pub struct Summary {
     /// in JSON) for a single sheep.
     #[serde(with = "infinite_as_null")]
     pub min_pair_distance: f64,
+    /// The smallest pairwise distance once the placed swarm has settled: from t =
+    /// max(0, 5/m_a − `scenario.settle`) on ([`crate::model::ModelParams::transient`]), so
+    /// the placement's own contraction (which `min_pair_distance` holds, alike for every law)
+    /// is left out and what remains is what the shepherds did; equal to `min_pair_distance`
+    /// under a settled start of 5/m_a or more. Null when the run ended before (or has one
+    /// sheep); absent from summaries written before it was kept.
+    #[serde(default)]
+    pub min_pair_distance_settled: Option<f64>,
     /// First sliding entry, if any.
     pub sliding_entry_time: Option<f64>,
     /// Number of sliding exits.

@@ -409,7 +409,92 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
     std::fs::write(d.join("badrow.toml"), "[scenario]\ncsv = \"row.csv\"\n").unwrap();
     std::fs::write(d.join("dup.csv"), "x,y\n1,2\n1,2\n").unwrap();
     std::fs::write(d.join("dup.toml"), "[scenario]\ncsv = \"dup.csv\"\n").unwrap();
+    // Folders that hold a study of one kind (told by the file each kind keeps), and one that
+    // holds only a provenance.json.
+    for (dir, files) in [
+        ("thr", &["threshold.json"][..]),
+        ("swp", &["sweep.json"][..]),
+        ("cmp", &["results.csv", "recommendation.csv"][..]),
+        ("prov", &["provenance.json"][..]),
+    ] {
+        std::fs::create_dir(d.join(dir)).unwrap();
+        for f in files {
+            std::fs::write(d.join(dir).join(f), "{}").unwrap();
+        }
+    }
+    std::fs::write(
+        d.join("x.rrd"),
+        [0x52u8, 0x52, 0x46, 0x32, 0xff, 0xfe, 0x00],
+    )
+    .unwrap();
+    std::fs::write(d.join("binary.bin"), [0xffu8, 0xfe, 0x00, 0x81]).unwrap();
+    let one_seed = "sweep.seeds=[1,1]";
     let cases: &[(&[&str], &str)] = &[
+        // A study never writes into a folder of another kind of study.
+        (
+            &["sweep", "--out", "thr", "--set", one_seed],
+            "thr holds a threshold study (threshold.json); a sweep needs a folder of its own",
+        ),
+        (
+            &["sweep", "--out", "cmp", "--set", one_seed],
+            "holds a comparison of integrators",
+        ),
+        (
+            &["sweep", "--out", "prov", "--set", one_seed],
+            "prov holds a provenance.json of no study",
+        ),
+        (
+            &["compare", "--out", "swp", "--t-max", "1"],
+            "swp holds a sweep (sweep.json); a comparison of integrators needs a folder",
+        ),
+        (
+            &[
+                "threshold",
+                "--key",
+                "model.gamma1",
+                "--range",
+                "1,2",
+                "--until",
+                "collision",
+                "--out",
+                "swp",
+            ],
+            "swp holds a sweep",
+        ),
+        (
+            &["claims", "--seeds", "1", "--out", "thr"],
+            "thr holds a threshold study",
+        ),
+        // The words of a file's values, not Rust's types.
+        (
+            &["sweep", "--set", "sweep.adaptive=0.1"],
+            "expected a table { key = value, … }",
+        ),
+        (
+            &["run", "--set", "scenario.target_start=[1,2,3]"],
+            "a list of length 3, expected fewer",
+        ),
+        (
+            &["run", "--set", "run.t_max=[1]"],
+            "invalid type: list, expected a number",
+        ),
+        (
+            &["run", "--set", "scenario.n_shepherds=-1"],
+            "expected a whole number from 1 to 1000",
+        ),
+        (
+            &["sweep", "--set", "sweep.n_sheep=[0.5]"],
+            "expected a whole number from 1 to 100000",
+        ),
+        // `summary` says what it reads and what is missing.
+        (&["summary", "x.rrd"], "x.rrd: a Rerun recording"),
+        (
+            &["summary", "binary.bin"],
+            "binary.bin: not a run's CSV (not text)",
+        ),
+        (&["summary", "nothere"], "nothere: no such file or folder"),
+        // A user's string with a newline stays on the one line, escaped.
+        (&["run", "--set", "name=\"multi\\n\""], "got \"multi\\n\""),
         (&["run", "nope.toml"], "cannot read experiment"),
         (
             &["run", "--viewer", "rerun+http://127.0.0.1:9/proxy"],
@@ -498,7 +583,7 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         ),
         (
             &["run", "--set", "scenario.n_sheep=-3"],
-            "expected a whole number ≥ 0",
+            "expected a whole number from 1 to 100000",
         ),
         (
             &["run", "--set", "model.gama1=2"],
@@ -878,10 +963,22 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         );
         assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
         assert_eq!(err.trim().lines().count(), 1, "{args:?}: one line: {err}");
+        // Refused before anything is printed (a run's header, a study's banner).
         assert!(
-            out.stdout.is_empty() || !String::from_utf8_lossy(&out.stdout).contains("stop:"),
-            "{args:?} ran"
+            out.stdout.is_empty(),
+            "{args:?} printed before refusing: {}",
+            String::from_utf8_lossy(&out.stdout)
         );
+        // No Rust type or serde word in a message.
+        for word in [
+            "expected struct",
+            "sequence",
+            "expected a map",
+            "usize",
+            "f64",
+        ] {
+            assert!(!err.contains(word), "{args:?}: {word:?} in {err}");
+        }
     }
     assert_eq!(common::listing(d), before, "nothing written for bad input");
 }
@@ -1222,7 +1319,9 @@ fn a_starter_file_runs_without_warnings_and_sweeps_over_a_key_it_leaves_commente
         .lines()
         .filter(|l| !l.starts_with('#') && !l.starts_with('[') && l.contains(" = "))
         .collect();
-    assert_eq!(set.len(), 6, "{set:?}");
+    assert_eq!(set.len(), 7, "{set:?}");
+    // It settles the placed swarm, so its smallest pair distance measures the shepherd.
+    assert!(text.contains("settle = 0.5"), "{text}");
     let run = shepherd(d, &["run", "mine.toml", "--t-max", "1", "--json"]);
     assert!(run.status.success());
     assert!(
@@ -1258,6 +1357,19 @@ fn a_starter_file_runs_without_warnings_and_sweeps_over_a_key_it_leaves_commente
     assert!(shepherd(d, &["new", "mine", "--force"]).status.success());
     let bad = shepherd(d, &["new", "a b"]);
     assert_eq!(bad.status.code(), Some(2));
+    // A name given as the file it makes, or with a folder, is that file (not mine.toml.toml).
+    std::fs::create_dir(d.join("sub")).unwrap();
+    for (arg, file) in [
+        ("other.toml", "other.toml"),
+        ("sub/third.toml", "sub/third.toml"),
+    ] {
+        let out = shepherd(d, &["new", arg]);
+        assert!(out.status.success(), "{arg}: {out:?}");
+        let text = std::fs::read_to_string(d.join(file)).unwrap();
+        let stem = file.rsplit('/').next().unwrap().trim_end_matches(".toml");
+        assert!(text.contains(&format!("name = \"{stem}\"")), "{text}");
+    }
+    assert!(!d.join("other.toml.toml").exists());
 }
 
 #[test]
@@ -1515,4 +1627,293 @@ fn summary_of_a_runs_mcap_tells_how_it_stopped_and_which_build_made_it() {
         err.contains("not a shepherd run's MCAP") && err.lines().count() == 1,
         "{err}"
     );
+}
+
+#[test]
+fn summary_of_a_runs_files_says_which_smallest_pair_distance_it_gives() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = shepherd(d, &["run", "--t-max", "5", "--json"]);
+    assert!(run.status.success());
+    let v = json(&run);
+    let located = v["min_pair_distance"].as_f64().unwrap();
+    let settled = v["min_pair_distance_settled"].as_f64().unwrap();
+    // The MCAP keeps the run's own values: the same numbers, said to be over every step.
+    let mcap = shepherd(d, &["summary", "recordings/fig1a.mcap"]);
+    let text = String::from_utf8_lossy(&mcap.stdout).to_string();
+    assert!(
+        text.contains(&format!(
+            "smallest pair distance {located} (over every step), {settled} once the placed swarm settled"
+        )),
+        "{text}"
+    );
+    // The CSV holds samples, and says so: its figure is the samples', no smaller.
+    let csv = shepherd(d, &["summary", "recordings/fig1a.csv"]);
+    let text = String::from_utf8_lossy(&csv.stdout).to_string();
+    let sampled: f64 = text
+        .split("smallest pair distance over the samples ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        sampled > located,
+        "{sampled} {located}"
+    );
+}
+
+#[test]
+fn a_baseline_is_reported_with_what_it_uses_and_k1_it_ignores_is_warned_of() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = shepherd(
+        d,
+        &[
+            "run",
+            "--controller",
+            "farthest",
+            "--t-max",
+            "1",
+            "--no-rrd",
+        ],
+    );
+    assert!(base.status.success());
+    let (out, err) = (
+        String::from_utf8_lossy(&base.stdout).to_string(),
+        String::from_utf8_lossy(&base.stderr).to_string(),
+    );
+    // Fig. 1a sets model.K1, which the baseline does not read.
+    assert!(
+        err.contains(
+            "warning: model.K1 applies only to the laws that steer to y_d = K1·x_T (lyapunov, \
+             lyapunov_sampled) and is ignored"
+        ),
+        "{err}"
+    );
+    assert!(
+        !out.contains("Desired position") && !out.contains("Lyapunov V"),
+        "{out}"
+    );
+    let check = shepherd(d, &["check", "--controller", "farthest"]);
+    assert!(!String::from_utf8_lossy(&check.stdout).contains("K1"));
+    // The proposed law reports both, and warns of nothing.
+    let law = shepherd(d, &["run", "--t-max", "1", "--no-rrd"]);
+    let out = String::from_utf8_lossy(&law.stdout).to_string();
+    assert!(
+        out.contains("Desired position (eq. ey): K1 = 1.5") && out.contains("Lyapunov V"),
+        "{out}"
+    );
+    assert!(!String::from_utf8_lossy(&law.stderr).contains("K1"));
+}
+
+#[test]
+fn a_sweep_prints_the_warnings_of_its_cells_once_each_with_the_cells() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Two targets with the default goals share the origin: those cells cannot succeed.
+    let out = shepherd(
+        d,
+        &[
+            "sweep",
+            "--set",
+            "sweep.vary={\"scenario.n_targets\"=[1,2]}",
+            "--set",
+            "sweep.controllers=[\"farthest\"]",
+            "--set",
+            "sweep.n_sheep=[6, 7]",
+            "--set",
+            "sweep.seeds=[1,1]",
+            "--set",
+            "run.t_max=0.5",
+            "--set",
+            "controller.sample_period=0.05",
+            "-q",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    let shared: Vec<&str> = err.lines().filter(|l| l.contains("share a goal")).collect();
+    assert_eq!(shared.len(), 1, "{err}");
+    assert!(
+        shared[0].starts_with("warning: scenario.goals: targets 0 and 1 share a goal")
+            && shared[0].ends_with("(in n_targets=2, N = 6; n_targets=2, N = 7)"),
+        "{}",
+        shared[0]
+    );
+    // The file's K1, which no law of this sweep reads, is told once too.
+    assert_eq!(err.matches("model.K1 applies only to").count(), 1, "{err}");
+}
+
+#[test]
+fn compare_and_summary_name_which_error_they_print() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = shepherd(
+        d,
+        &[
+            "compare",
+            "--integrators",
+            "rk4",
+            "--dts",
+            "1e-2,5e-3",
+            "--seeds",
+            "1,2",
+            "--t-max",
+            "1",
+            "--repeats",
+            "1",
+            "--no-rrd",
+            "--out",
+            "c",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8_lossy(&out.stdout).to_string();
+    let rec = std::fs::read_to_string(d.join("c/recommendation.csv")).unwrap();
+    let header: Vec<&str> = rec.lines().next().unwrap().split(',').collect();
+    let col = |row: &str, name: &str| -> f64 {
+        let i = header.iter().position(|c| *c == name).unwrap();
+        row.split(',').nth(i).unwrap().parse().unwrap()
+    };
+    let label = header.iter().position(|c| *c == "label").unwrap();
+    let row = rec
+        .lines()
+        .skip(1)
+        .find(|r| !r.split(',').nth(label).unwrap().is_empty())
+        .expect("a recommended cell");
+    let worst = col(row, "error_worst");
+    assert!(
+        worst > col(row, "error"),
+        "two placements: the worst is above the median"
+    );
+    assert!(
+        table.contains(&format!("worst error over the placements {worst:.1e}")),
+        "{table}"
+    );
+    let summary = shepherd(d, &["summary", "c"]);
+    let text = String::from_utf8_lossy(&summary.stdout).to_string();
+    assert!(
+        text.contains("error_median") && text.contains("error_worst"),
+        "{text}"
+    );
+}
+
+#[test]
+fn study_folders_of_different_kinds_do_not_mix_and_keep_their_provenance() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sweep = shepherd(
+        d,
+        &[
+            "sweep",
+            "--out",
+            "sw",
+            "--set",
+            "sweep.seeds=[1,1]",
+            "--set",
+            "sweep.n_sheep=[5]",
+            "--set",
+            "run.t_max=0.5",
+            "-q",
+        ],
+    );
+    assert!(
+        sweep.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sweep.stderr)
+    );
+    let threshold = shepherd(
+        d,
+        &[
+            "threshold",
+            "--key",
+            "model.gamma1",
+            "--range",
+            "1,2",
+            "--until",
+            "collision",
+            "--seeds",
+            "1..1",
+            "--sizes",
+            "5",
+            "--set",
+            "run.t_max=0.5",
+            "--out",
+            "th",
+            "-q",
+        ],
+    );
+    assert!(
+        threshold.status.success(),
+        "{}",
+        String::from_utf8_lossy(&threshold.stderr)
+    );
+    let contents = |dir: &str| -> Vec<(String, Vec<u8>)> {
+        let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(d.join(dir))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_file())
+            .map(|p| (p.display().to_string(), std::fs::read(&p).unwrap()))
+            .collect();
+        v.sort();
+        v
+    };
+    let (sw, th) = (contents("sw"), contents("th"));
+    let cases: [&[&str]; 3] = [
+        &[
+            "compare",
+            "--integrators",
+            "rk4",
+            "--dts",
+            "1e-2",
+            "--t-max",
+            "0.5",
+            "--out",
+            "sw",
+        ],
+        &[
+            "sweep",
+            "--set",
+            "sweep.seeds=[1,1]",
+            "--set",
+            "sweep.n_sheep=[5]",
+            "--out",
+            "th",
+        ],
+        &[
+            "threshold",
+            "--key",
+            "model.K1",
+            "--range",
+            "1.5,2",
+            "--until",
+            "reached",
+            "--seeds",
+            "1..1",
+            "--sizes",
+            "5",
+            "--out",
+            "sw",
+        ],
+    ];
+    for args in cases {
+        let out = shepherd(d, args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("needs a folder of its own") && err.trim().lines().count() == 1,
+            "{err}"
+        );
+    }
+    // Nothing in either folder changed, their provenance.json among it.
+    assert_eq!(contents("sw"), sw);
+    assert_eq!(contents("th"), th);
 }

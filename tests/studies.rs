@@ -559,7 +559,7 @@ fn an_adaptive_sweep_stops_each_cell_on_its_own_records_and_is_a_prefix_of_the_f
         assert_eq!(row["interval"], "confidence sequence 95 %");
         let p = reached as f64 / runs as f64;
         match row["stopped"].as_str() {
-            "rates" => assert!(p - lo <= 0.3 && hi - p <= 0.3, "{row:?}"),
+            "half_width" => assert!(p - lo <= 0.3 && hi - p <= 0.3, "{row:?}"),
             "paired" => assert!(row["e_value"].parse::<f64>().unwrap() >= 20.0, "{row:?}"),
             "max_seeds" => assert_eq!(runs, 40),
             other => panic!("stopped {other}"),
@@ -597,6 +597,46 @@ fn an_adaptive_sweep_stops_each_cell_on_its_own_records_and_is_a_prefix_of_the_f
     assert_eq!(
         read(&resumed.join("runs.jsonl")),
         read(&whole.join("runs.jsonl"))
+    );
+}
+
+#[test]
+fn an_adaptive_sweeps_stopped_column_names_the_rule_that_stopped_each_cell() {
+    // Runs too short to reach: every rate is 0, known after the first batch of 10 to lie
+    // below one half (decide) and, with a wide enough half_width, within it.
+    let stopped = |adaptive: &str| -> Vec<String> {
+        let sets: Vec<String> = [
+            "sweep.n_sheep=[4]",
+            "sweep.seeds=[1, 40]",
+            "run.t_max=1.0",
+            "sweep.controllers=[\"lyapunov\"]",
+            "name=\"rule\"",
+            &format!("sweep.adaptive={adaptive}"),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let def = SweepDef::load(None, &sets).unwrap();
+        let root = tempfile::tempdir().unwrap();
+        run_sweep(&def, root.path(), (1, 1), &flag()).unwrap();
+        csv_rows(&read(&root.path().join("outcomes.csv")))
+            .into_iter()
+            .map(|r| {
+                assert_eq!(r["runs"], "10", "{r:?}");
+                r["stopped"].clone()
+            })
+            .collect()
+    };
+    assert_eq!(stopped("{decide=0.5, batch=10}"), ["decide"]);
+    assert_eq!(stopped("{half_width=0.45, batch=10}"), ["half_width"]);
+    // Both rules hold: half_width is asked first.
+    assert_eq!(
+        stopped("{half_width=0.45, decide=0.5, batch=10}"),
+        ["half_width"]
+    );
+    assert_eq!(
+        stopped("{half_width=0.01, decide=0.5, batch=10}"),
+        ["decide"]
     );
 }
 

@@ -435,3 +435,49 @@ fn the_identity_check_names_the_law_and_both_versions() {
     assert_eq!(control::identity_mismatch(&[], &[builtin]), None);
     assert!(control::identity_mismatch(&[], &[id("a")]).is_some());
 }
+
+#[test]
+fn the_smallest_pair_distance_once_the_swarm_settled_leaves_out_the_placements_contraction() {
+    // Fig. 1a placed, the shepherd far off: the swarm contracts in its first instants, and
+    // its smallest pair distance then is the placement's, whatever the law.
+    let dense = ["run.t_max=3", "run.output_interval=0.01"];
+    let placed = common::experiment(&dense);
+    let r = run_experiment(
+        &placed,
+        RunRequest {
+            keep: shepherd::run::Keep::Scalars,
+            ..RunRequest::default()
+        },
+    )
+    .unwrap();
+    let s = &r.summary;
+    let settled = s.min_pair_distance_settled.unwrap();
+    assert!(s.min_pair_distance < 0.26 && settled > 0.3, "{s:?}");
+    // From 5/m_a = 0.5 s on: the samples of that span (every 0.01 s) agree with it, to the
+    // difference between a located minimum and a sampled one.
+    let after: f64 = r
+        .trace
+        .unwrap()
+        .samples
+        .iter()
+        .filter(|p| p.t >= 0.5)
+        .map(|p| p.min_pair_distance)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        (after - settled).abs() < 2e-3 * settled,
+        "{after} {settled}"
+    );
+    // A settled start of the transient or more: the run's whole span counts.
+    let at_rest = common::experiment(&["run.t_max=3", "scenario.settle=0.5"]);
+    let s = run_experiment(&at_rest, RunRequest::default())
+        .unwrap()
+        .summary;
+    assert_eq!(s.min_pair_distance_settled, Some(s.min_pair_distance));
+    // A run that ends within the transient has none.
+    let short = common::experiment(&["run.t_max=0.3"]);
+    let s = run_experiment(&short, RunRequest::default())
+        .unwrap()
+        .summary;
+    assert_eq!(s.min_pair_distance_settled, None);
+    assert!(s.min_pair_distance.is_finite());
+}

@@ -35,6 +35,7 @@ itself. Ctrl-C stops a run as ``interrupted`` with its files finished and raises
 from __future__ import annotations
 
 import os as _os
+import warnings as _warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
 
@@ -307,13 +308,14 @@ def _summary_of_samples(t: np.ndarray, steps: int, rhs_evals: int, pair: np.ndar
         "steps_accepted": steps,
         "rhs_evals": rhs_evals,
         "min_pair_distance": float(pair.min()) if len(t) else float("nan"),
+        "min_pair_distance_sampled": float(pair.min()) if len(t) else float("nan"),
         "x_T_norm_final": float(distance[-1]) if len(t) else float("nan"),
     }
 
 
 def _read_mcap(name: str) -> Run:
     d = _shepherd.read_mcap(name)
-    meta, events = d.pop("meta"), d.pop("events")
+    meta, events, record = d.pop("meta"), d.pop("events"), d.pop("summary_record")
     steps, rhs = d.pop("steps"), d.pop("rhs_evals")
     summary = _summary_of_samples(d["t"], int(steps[-1]), int(rhs[-1]), d["min_pair_distance"],
                                   d["target_distance"])
@@ -335,6 +337,11 @@ def _read_mcap(name: str) -> Run:
         "sliding_exits": sum(e["kind"] == "sliding_exit" for e in events),
         "experiment_toml": meta.get("experiment_toml"),
     })
+    # A finished run's own smallest pair distances (over every step and event), which its
+    # file keeps; the samples' stays as min_pair_distance_sampled.
+    for key in ("min_pair_distance", "min_pair_distance_settled"):
+        if key in record:
+            summary[key] = float(record[key]) if record[key] else None
     provenance = d.pop("provenance", None)
     if provenance is not None:
         summary["provenance"] = provenance
@@ -359,9 +366,12 @@ def read(path: PathLike) -> Run:
     run listed them), ``name``, ``controller``, ``integrator``, ``integrator_settings``,
     ``shepherd_dynamics``,
     ``n_sheep``, ``seed``, ``V_initial``, ``V_final``, ``sliding_entry_time``,
-    ``sliding_exits`` and ``experiment_toml`` (the resolved experiment). From both, the
-    summary's ``min_pair_distance`` is the least over the samples (the run's own is over every
-    step, so it can be smaller). The ``.rrd`` is not read: open it in Rerun.
+    ``sliding_exits`` and ``experiment_toml`` (the resolved experiment). The summary's
+    ``min_pair_distance_sampled`` is the least over the samples; its ``min_pair_distance`` is
+    the run's own (over every step and event, so it can be smaller), with
+    ``min_pair_distance_settled``, from a finished run's MCAP, which keeps them — from a CSV
+    (or a killed run's MCAP) it is the samples' too. The ``.rrd`` is not read: open it in
+    Rerun.
 
     A file that is not a shepherd CSV or MCAP is a :class:`ConfigError` naming what is missing.
     """
@@ -570,6 +580,10 @@ def sweep(
     why each stopped (``stopped``) and the pairing (``versus``, ``won``, ``lost``, ``e_value``,
     ``verdict``). The studies guide, "Adaptive sweeps", says what is guaranteed.
 
+    What ``shepherd sweep`` warns of (a key no law of the sweep uses, cells that cannot
+    succeed, a switching law in continuous time, a folder begun by another build) is
+    ``warnings.warn``-ed before any run, and kept in :attr:`Sweep.warnings`.
+
     An exception raised by a Python law stops the sweep: the exception propagates with its
     traceback, the folder's ``status.json`` says it is unfinished and which run failed, and
     running the sweep again runs that run again.
@@ -583,6 +597,8 @@ def sweep(
         progress=_progress_every(progress),
         fresh=bool(fresh),
         adaptive=None if adaptive is None else dict(adaptive),
+        # The lines `shepherd sweep` prints, before any run.
+        warn=lambda line: _warnings.warn(line, stacklevel=3),
     )
     return Sweep(
         folder=folder,

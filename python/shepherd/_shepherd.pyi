@@ -94,6 +94,7 @@ def run_sweep(
     progress: Optional[float] = ...,
     fresh: bool = ...,
     adaptive: Optional[Dict[str, Any]] = ...,
+    warn: Optional[Callable[[str], Any]] = ...,
 ) -> Tuple[str, List[str], List[str], List[Dict[str, Any]], List[Dict[str, Any]]]: ...
 def run_compare(
     experiment: Experiment,

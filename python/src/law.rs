@@ -220,10 +220,31 @@ impl PyController {
         let u = self.law.bind(py).call1(args)?;
         let u: (f64, f64) = u.extract().or_else(|_| {
             let seq: Vec<f64> = u.extract().map_err(|_| {
+                // One velocity per shepherd, (M, 2): a team law given as a plain function.
+                let rows = u
+                    .getattr("shape")
+                    .ok()
+                    .and_then(|s| s.extract::<Vec<usize>>().ok())
+                    .is_some_and(|s| s.len() == 2)
+                    || u.extract::<Vec<Vec<f64>>>().is_ok();
                 ConfigError::new_err(format!(
-                    "controller {} returned {}; it must return (ux, uy), two numbers",
+                    "controller {} returned {}; it must return (ux, uy), two numbers{}",
                     self.name,
-                    u.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                    u.repr().map_or_else(
+                        |_| "?".into(),
+                        |r| {
+                            r.to_string()
+                                .split_whitespace()
+                                .collect::<Vec<_>>()
+                                .join(" ")
+                        }
+                    ),
+                    if rows {
+                        " (for a team law, one velocity per shepherd, use \
+                         shepherd.Controller(law, team=True))"
+                    } else {
+                        ""
+                    }
                 ))
             })?;
             match seq.as_slice() {

@@ -115,7 +115,8 @@ fn stop_reasons(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 }
 
 /// The version of the native module (the crate's).
-/// A run's MCAP read back (`shepherd.read`): `meta` (the file's `shepherd` metadata), the
+/// A run's MCAP read back (`shepherd.read`): `meta` (the file's `shepherd` metadata),
+/// `summary_record` (its `shepherd.summary` metadata: a finished run's own values), the
 /// arrays of [`convert::trace_arrays`] (positions as the file keeps them, float32 widened),
 /// `steps` and `rhs_evals` per sample, `events` as a run's summary lists them, and its
 /// `provenance` (if it holds one: the run's, less the command line).
@@ -124,6 +125,7 @@ fn read_mcap<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'
     let r = shepherd::record::read_mcap(&path).map_err(|e| to_py(py, e.into()))?;
     let d = PyDict::new(py);
     d.set_item("meta", r.meta.clone())?;
+    d.set_item("summary_record", r.summary.clone())?;
     let (s, n) = (r.t.len(), r.sheep.first().map_or(0, Vec::len));
     let (k, m) = (
         r.targets.first().map_or(0, Vec::len),

@@ -28,9 +28,10 @@ type SweepAnswer<'py> = (
 
 /// Runs (or resumes) a sweep into `out`; returns the folder, the files written, the warnings,
 /// every run record of the folder in task order (dicts, as `runs.jsonl` holds them) and the
-/// rows of `outcomes.csv` (dicts of typed values).
+/// rows of `outcomes.csv` (dicts of typed values). `warn` is called with each warning once
+/// the folder is open, before any run (the lines `shepherd sweep` prints).
 #[pyfunction]
-#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None, fresh=false, adaptive=None))]
+#[pyo3(signature = (path=None, set=None, jobs=None, out=None, record_failures=0, progress=None, fresh=false, adaptive=None, warn=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run_sweep<'py>(
     py: Python<'py>,
@@ -42,6 +43,7 @@ pub(crate) fn run_sweep<'py>(
     progress: Option<f64>,
     fresh: bool,
     adaptive: Option<&Bound<'_, PyAny>>,
+    warn: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<SweepAnswer<'py>> {
     shepherd::study::check_jobs(jobs, "jobs").map_err(|e| config_err(py, e))?;
     let mut sets = overrides(set)?;
@@ -53,17 +55,20 @@ pub(crate) fn run_sweep<'py>(
     }
     let def = sweep::SweepDef::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
     let out = out.unwrap_or_else(|| def.base.out_dir.join(&def.name));
-    let warnings = def.warnings();
     clear_law_errors();
     let mode = progress_mode(progress)?;
+    let opened = py
+        .detach(|| sweep::open_as(&def, &out, (1, 1), fresh))
+        .map_err(|e| to_py(py, e))?;
+    let warnings = opened.warnings();
+    if let Some(w) = warn {
+        for line in &warnings {
+            w.call1((line,))?;
+        }
+    }
     let report = detached(py, |flag| {
         let ensemble = python_ensemble(jobs, flag).with_progress(def.name.clone(), mode);
-        let opened = if fresh {
-            sweep::open_fresh(&def, &out, (1, 1))
-        } else {
-            sweep::open(&def, &out, (1, 1))
-        };
-        opened.and_then(|o| o.run(&ensemble, record_failures))
+        opened.run(&ensemble, record_failures)
     })?;
     if let Some(e) = take_law_error() {
         return Err(e);

@@ -491,7 +491,7 @@ def test_an_adaptive_sweep_from_python_stops_cells_and_says_why(in_tmp):
     _same_as_file(sw.outcomes, in_tmp / "ad" / "outcomes.csv")
     assert {o["controller"] for o in sw.outcomes} == {"lyapunov", "farthest"}
     for o in sw.outcomes:
-        assert o["stopped"] in ("rates", "paired", "max_seeds")
+        assert o["stopped"] in ("half_width", "decide", "half_width+decide", "paired", "max_seeds")
         assert o["interval"] == "confidence sequence 95 %"
         assert o["runs"] % 5 == 0 and o["runs"] < 30 or o["stopped"] == "max_seeds"
         assert o["verdict"] in ("better", "worse", "undecided")
@@ -600,7 +600,12 @@ def test_a_saved_mcap_reads_back_its_series_bit_for_bit_its_positions_in_float32
               "steps_accepted", "rhs_evals", "sliding_entry_time", "sliding_exits",
               "x_T_norm_final"):
         assert back.summary[k] == run.summary[k], k
-    assert back.summary["min_pair_distance"] >= run.summary["min_pair_distance"]
+    # The run's own smallest pair distances, kept in the file: the same numbers; the
+    # samples' own is no smaller.
+    assert back.summary["min_pair_distance"] == run.summary["min_pair_distance"]
+    assert back.summary["min_pair_distance_settled"] == run.summary["min_pair_distance_settled"]
+    assert back.summary["min_pair_distance_sampled"] >= run.summary["min_pair_distance"]
+    assert back.summary["min_pair_distance_sampled"] == run.min_pair_distance.min()
     # The recording's provenance is the run's, less the command line.
     want = {k: v for k, v in run.summary["provenance"].items() if k != "command"}
     assert back.summary["provenance"] == want

@@ -192,7 +192,8 @@ pub struct ProvenanceArgs {
 
 #[derive(Args)]
 pub struct NewArgs {
-    /// The experiment's name: the file NAME.toml and its outputs NAME.*.
+    /// The experiment's name: the file NAME.toml and its outputs NAME.* (`mine`,
+    /// `mine.toml` and `folder/mine` all name the file they say).
     pub name: String,
     /// The folder to write NAME.toml into.
     #[arg(long, default_value = ".")]

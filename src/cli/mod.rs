@@ -78,6 +78,8 @@ fn run(a: &args::RunArgs) -> Result<u8, Error> {
         force: a.force,
         csv_sheep: exp.csv_sheep,
     };
+    // Bad input is refused before the header is printed.
+    outputs.check(&exp.out_dir)?;
     if !a.json {
         report::run_header(&exp, &conditions);
     }
@@ -124,7 +126,7 @@ fn check(a: &args::ExperimentArgs) -> Result<u8, Error> {
     let exp = load_one(a, true)?;
     let c = Conditions::of_team(&exp.model, exp.n_sheep(), exp.n_shepherds());
     out!("{}: N = {}", exp.name, exp.n_sheep());
-    out!("{}", c.report().trim_end());
+    out!("{}", c.report(exp.uses_k1()).trim_end());
     Ok(if c.theorem1 { 0 } else { EXIT_FAILED })
 }
 
@@ -143,9 +145,21 @@ fn config(a: &args::ConfigArgs) -> Result<u8, Error> {
 }
 
 fn new_experiment(a: &args::NewArgs) -> Result<u8, Error> {
-    let text = crate::config::keys::starter(&a.name)?;
-    crate::record::check_dir(&a.dir)?;
-    let path = a.dir.join(format!("{}.toml", a.name));
+    // `new mine.toml` and `new experiments/mine` mean the file they name: NAME is what is
+    // left of it without its folder and `.toml` (a folder given both ways is the path's).
+    let given = std::path::Path::new(&a.name);
+    let name = given
+        .file_name()
+        .and_then(|n| n.to_str())
+        .map(|n| n.strip_suffix(".toml").unwrap_or(n))
+        .unwrap_or(&a.name);
+    let dir = match given.parent().filter(|p| !p.as_os_str().is_empty()) {
+        Some(p) => a.dir.join(p),
+        None => a.dir.clone(),
+    };
+    let text = crate::config::keys::starter(name)?;
+    crate::record::check_dir(&dir)?;
+    let path = dir.join(format!("{name}.toml"));
     if path.exists() && !a.force {
         return Err(ConfigError::new(format!(
             "{} exists; give another name, or --force to overwrite it",
@@ -203,14 +217,7 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
     if let Some(m) = a.slurm_script {
         return slurm_script(a, &def, &out, m);
     }
-    for w in def.warnings() {
-        eprintln!("warning: {w}");
-    }
-    let opened = if a.fresh {
-        sweep::open_fresh(&def, &out, shard)?
-    } else {
-        sweep::open(&def, &out, shard)?
-    };
+    let opened = sweep::open_as(&def, &out, shard, a.fresh)?;
     for w in opened.warnings() {
         eprintln!("warning: {w}");
     }
@@ -527,8 +534,22 @@ pub fn main(argv: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> u8 {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("shepherd: error: {e}");
+            eprintln!("shepherd: error: {}", one_line(&e.to_string()));
             e.exit_code()
         }
     }
+}
+
+/// An error message as one line, whatever a user's string in it holds: a newline or another
+/// control character is shown escaped (`\n`), as a file name with one is.
+fn one_line(msg: &str) -> String {
+    msg.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }

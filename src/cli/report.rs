@@ -29,7 +29,7 @@ pub fn run_header(exp: &Experiment, conditions: &Conditions) {
             .map(|s| format!(", seed {s}"))
             .unwrap_or_default()
     );
-    out!("{}", conditions.report().trim_end());
+    out!("{}", conditions.report(exp.uses_k1()).trim_end());
 }
 
 /// One line per panel of `figure`, with the files it recorded.
@@ -69,7 +69,11 @@ pub fn human(exp: &Experiment, s: &Summary, files: &RunFiles) {
     } else {
         team(exp, s);
     }
-    out!("Lyapunov V:         {:.6} → {:.6}", s.V_initial, s.V_final);
+    // V (eq. V) is the proposed law's Lyapunov function: a baseline's run reports it in its
+    // JSON summary only.
+    if exp.uses_k1() {
+        out!("Lyapunov V:         {:.6} → {:.6}", s.V_initial, s.V_final);
+    }
     out!("min pair distance:  {:.6}", s.min_pair_distance);
     if s.n_shepherds > 1 {
         return finish(s, files);

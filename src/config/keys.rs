@@ -322,6 +322,19 @@ pub fn find(path: &str) -> Option<&'static Key> {
 }
 
 /// The laws that declare parameter `key` (`controller.<key>`), by name.
+/// The key of eq. `ey`'s K1, which only the laws that steer to y_d = K1·x_T use
+/// ([`control::ControlLaw::uses_k1`]).
+const K1: &str = "model.K1";
+
+/// The registered laws that steer to y_d = K1·x_T.
+fn k1_laws() -> Vec<String> {
+    control::laws()
+        .iter()
+        .filter(|l| l.uses_k1())
+        .map(|l| l.name().to_string())
+        .collect()
+}
+
 fn laws_with_param(key: &str) -> Vec<String> {
     control::laws()
         .iter()
@@ -458,6 +471,14 @@ pub fn unused(table: &Table, spec: &ExperimentSpec) -> Vec<String> {
 /// the key applies to `spec` (or is not a key). One answer for the table's keys and the laws'
 /// parameters, for the load-time warnings and the sweep's.
 pub fn applies_only_to(spec: &ExperimentSpec, path: &str) -> Option<String> {
+    if path == K1 && !spec.controller.law.law().uses_k1() {
+        // Not the table's `applies`: a key that does not apply is rendered at its default,
+        // which would change what a baseline's experiment hashes to.
+        return Some(format!(
+            "the laws that steer to y_d = K1·x_T ({})",
+            k1_laws().join(", ")
+        ));
+    }
     if let Some(k) = find(path) {
         let a = k.applies?;
         return (!(a.when)(spec)).then(|| a.by.to_string());
@@ -594,17 +615,18 @@ pub fn reference() -> String {
 
 /// The keys a starter file sets (`shepherd new`): what one usually changes first. Every other
 /// key is in the file commented out at its default, so that a sweep may vary it.
-const STARTER_KEYS: [&str; 6] = [
+const STARTER_KEYS: [&str; 7] = [
     "name",
     "controller.law",
     "scenario.n_sheep",
     "scenario.seed",
+    "scenario.settle",
     "integrator.method",
     "run.t_max",
 ];
 
 /// A starter experiment file named `name`: the defaults (Section V of the paper) under the
-/// `auto` method, the name, law, N, seed, method and t_max set and every other key shown commented out with its
+/// `auto` method and a settled start, the name, law, N, seed, settle, method and t_max set and every other key shown commented out with its
 /// default and meaning. It loads without a warning, and a sweep may vary any key it leaves
 /// commented.
 pub fn starter(name: &str) -> Result<String, ConfigError> {
@@ -613,6 +635,10 @@ pub fn starter(name: &str) -> Result<String, ConfigError> {
         ..ExperimentSpec::default()
     };
     spec.integrator.method = MethodChoice::Auto;
+    // A settled start: a placed swarm contracts in its first instants whatever the shepherd
+    // does, and the smallest pair distance of a run without it is the placement's. The
+    // model's transient (0.5 s) settles it.
+    spec.scenario.settle = crate::model::ModelParams::default().transient();
     let exp = Experiment::resolve(spec, name, std::path::Path::new("."))?;
     let full = render(&exp);
     let mut s = format!(

@@ -61,6 +61,21 @@ pub const DEFAULT_METHOD: MethodChoice = MethodChoice::Auto;
 
 /// Largest swarm accepted (the pair kernel is O(N²): 10⁵ sheep is ~15 s per RHS call here).
 pub const MAX_SHEEP: usize = 100_000;
+/// The counts of an experiment and the largest each may be (each at least 1): the one place
+/// the ranges are written, for their validation and for the type error of a count given as a
+/// negative or fractional number.
+pub const COUNTS: [(&str, u64); 4] = [
+    ("scenario.n_sheep", MAX_SHEEP as u64),
+    ("sweep.n_sheep", MAX_SHEEP as u64),
+    ("scenario.n_shepherds", team::MAX_TEAM),
+    ("scenario.n_targets", team::MAX_TEAM),
+];
+
+/// The largest value of the count `key` ([`COUNTS`]), if it is one.
+pub fn count_max(key: &str) -> Option<u64> {
+    COUNTS.iter().find(|(k, _)| *k == key).map(|(_, m)| *m)
+}
+
 /// Most steps a fixed-step run may need to reach t_max unless a step limit is given.
 pub const MAX_FIXED_STEPS: u64 = 1_000_000_000;
 
@@ -234,11 +249,19 @@ impl Experiment {
         let (spec, table) = source.spec(all)?;
         let mut exp = Experiment::resolve(spec, &source.stem, &source.base_dir)?;
         exp.warnings = keys::unused(&table, &exp.spec);
-        exp.warnings
-            .extend(team::warnings(&exp.team, exp.stop_radius));
-        exp.warnings.extend(exp.switching_warning()?);
-        exp.warnings.extend(exp.stability_warning());
+        exp.warnings.extend(exp.run_warnings()?);
         Ok(exp)
+    }
+
+    /// What to warn of in running this experiment, whatever file it came from: targets that
+    /// share a goal, a switching law in continuous time, an explicit method's cost at its
+    /// stability limit. (A file's keys that the law or method ignores are its load's own
+    /// warnings.) Every command that runs experiments tells these: `run` and `sweep` alike.
+    pub fn run_warnings(&self) -> Result<Vec<String>, ConfigError> {
+        let mut w = team::warnings(&self.team, self.stop_radius);
+        w.extend(self.switching_warning()?);
+        w.extend(self.stability_warning());
+        Ok(w)
     }
 
     /// Validate a spec. `stem` names the experiment if it has no `name`; relative CSV paths
@@ -249,7 +272,7 @@ impl Experiment {
             Some(s) if is_file_name(s) => s.clone(),
             Some(v) => {
                 return err(format!(
-                    "name must be a plain file name (letters, digits, - _ .), got \"{v}\""
+                    "name must be a plain file name (letters, digits, - _ .), got {v:?}"
                 ))
             }
         };
@@ -469,6 +492,12 @@ impl Experiment {
         crate::provenance::Provenance::of_run(self.sha256(), self.seed())
     }
 
+    /// Whether the experiment's law steers by y_d = K1·x_T ([`Controller`]s a program gives
+    /// are taken to, as a law of one's own is): what reports K1's line and V.
+    pub fn uses_k1(&self) -> bool {
+        self.given.is_some() || self.law.law().uses_k1()
+    }
+
     /// The experiment's controller: the one a program gave ([`Experiment::with_controller`]),
     /// else its law built with its parameters and the model's constants.
     pub fn controller(&self) -> Result<Arc<dyn Controller>, ConfigError> {
@@ -637,6 +666,7 @@ impl Experiment {
             method_choice: self.method_choice.as_ref().map(auto::Choice::describe),
             // Hashing renders the whole experiment: left to the runs that record it.
             experiment_sha256: None,
+            settled_from: (self.model.transient() - self.spec.scenario.settle).max(0.0),
         })
     }
 }

@@ -148,6 +148,7 @@ pub(super) fn resolve_placement(
                 return err("scenario.csv is given but scenario.placement = \"random\"; use placement = \"csv\"");
             }
             let n_sheep = usize::try_from(s.n_sheep).unwrap_or(usize::MAX);
+            // MAX_SHEEP is the count's largest (super::COUNTS).
             if n_sheep == 0 || n_sheep > MAX_SHEEP {
                 return Err(ConfigError::at(
                     "scenario.n_sheep",

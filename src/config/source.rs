@@ -87,33 +87,81 @@ pub fn spec_from_table(table: Table, origin: &str) -> Result<ExperimentSpec, Con
         match path.split_first() {
             None => ConfigError::new(format!("{origin}: {msg}")),
             Some((section, [])) => ConfigError::new(format!("{origin}: [{section}] {msg}")),
-            Some((section, rest)) => ConfigError::at(
-                &format!("{section}.{}", rest[0]),
-                format!(
-                    "{origin}: [{section}] {}: {msg}",
-                    rest.join(".").replace(".[", "[")
-                ),
-            ),
+            Some((section, rest)) => {
+                let key = format!("{section}.{}", rest[0]);
+                // A count's type error names its real range (0 is refused too).
+                if let Some(max) = super::count_max(&key) {
+                    msg = msg.replace(
+                        WHOLE_NUMBER,
+                        &format!("expected a whole number from 1 to {max}"),
+                    );
+                }
+                ConfigError::at(
+                    &key,
+                    format!(
+                        "{origin}: [{section}] {}: {msg}",
+                        rest.join(".").replace(".[", "[")
+                    ),
+                )
+            }
         }
     })
 }
 
+/// What an unsigned key expects, in a user's words.
+const WHOLE_NUMBER: &str = "expected a whole number ≥ 0";
+
 /// A deserialiser's message in a user's words: the types it expected named as a file's values
-/// are (`expected a number`, not `expected f64`).
+/// are (`expected a number`, not `expected f64`; a table, not `struct AdaptiveSpec` or a map;
+/// a list, not a sequence), and no Rust type name left in it.
 fn in_words(msg: &str) -> String {
-    const WORDS: [(&str, &str); 8] = [
+    const WORDS: [(&str, &str); 16] = [
         ("expected f64", "expected a number"),
         ("expected f32", "expected a number"),
-        ("expected u64", "expected a whole number ≥ 0"),
-        ("expected u32", "expected a whole number ≥ 0"),
-        ("expected usize", "expected a whole number ≥ 0"),
-        ("expected u8", "expected a whole number ≥ 0"),
+        ("expected u64", WHOLE_NUMBER),
+        ("expected u32", WHOLE_NUMBER),
+        ("expected usize", WHOLE_NUMBER),
+        ("expected u8", WHOLE_NUMBER),
         ("expected i64", "expected a whole number"),
         ("expected i32", "expected a whole number"),
+        ("invalid type: floating point", "invalid type: number"),
+        ("invalid type: sequence", "invalid type: list"),
+        ("invalid type: map", "invalid type: table"),
+        ("expected a sequence", "expected a list [ … ]"),
+        ("expected a map", "expected a table { … }"),
+        ("expected fewer elements in array", "expected fewer"),
+        ("expected an array of length", "expected a list of length"),
+        ("invalid length", "a list of length"),
     ];
-    WORDS
+    let words = WORDS
         .iter()
-        .fold(msg.to_string(), |m, (rust, words)| m.replace(rust, words))
+        .fold(msg.to_string(), |m, (rust, words)| m.replace(rust, words));
+    // `expected struct AdaptiveSpec` (a section of keys), `expected enum …`: the type's name
+    // means nothing in a file.
+    let mut out = String::new();
+    let mut rest = words.as_str();
+    while let Some(i) = rest
+        .find("expected struct ")
+        .or_else(|| rest.find("expected enum "))
+    {
+        let kind = if rest[i..].starts_with("expected struct ") {
+            "expected a table { key = value, … }"
+        } else {
+            "expected one of its names"
+        };
+        out.push_str(&rest[..i]);
+        out.push_str(kind);
+        let after = &rest[i..];
+        let skip = after
+            .split_whitespace()
+            .take(3)
+            .map(str::len)
+            .sum::<usize>()
+            + 2;
+        rest = &after[skip.min(after.len())..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// ` (did you mean `gamma1`?)` when one of the names a message lists (`expected one of `a`,

@@ -90,14 +90,15 @@ fn points<'a>(
     Ok(Some(list))
 }
 
-/// The count under `key`: 1 … [`MAX_TEAM`].
+/// The count under `key`: 1 … its largest ([`super::COUNTS`]).
 fn count(key: &str, v: u64) -> Result<usize, ConfigError> {
-    if (1..=MAX_TEAM).contains(&v) {
+    let max = super::count_max(key).unwrap_or(MAX_TEAM);
+    if (1..=max).contains(&v) {
         Ok(v as usize)
     } else {
         Err(at(
             key,
-            format!("{key} must be between 1 and {MAX_TEAM}, got {v}"),
+            format!("{key} must be between 1 and {max}, got {v}"),
         ))
     }
 }

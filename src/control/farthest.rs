@@ -214,6 +214,7 @@ pub(super) fn law() -> FnLaw {
         gains(),
         |v, _| Ok(Arc::new(with_gains(v))),
     )
+    .without_k1()
 }
 
 /// `law = "farthest_assigned"`: a team's shepherds share the targets out.
@@ -224,4 +225,5 @@ pub(super) fn assigned_law() -> FnLaw {
         gains(),
         |v, _| Ok(Arc::new(FarthestAssigned(with_gains(v)))),
     )
+    .without_k1()
 }

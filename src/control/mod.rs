@@ -453,6 +453,15 @@ pub trait ControlLaw: Debug + Send + Sync {
     fn version(&self) -> String {
         UNVERSIONED.to_string()
     }
+
+    /// Whether the law steers by the desired position y_d = K1·x_T of eq. `ey`: then
+    /// `model.K1`, the conditions' line on it and V of eq. `V` (that law's Lyapunov function)
+    /// are the law's own, and are reported with its runs. The baselines do not (K1 is then
+    /// ignored, with a warning, and V is left out of the human summary). A law of your own
+    /// may read K1 from its context: the default is true.
+    fn uses_k1(&self) -> bool {
+        true
+    }
 }
 
 /// What a law is built for, besides its own parameters.
@@ -495,6 +504,7 @@ pub struct FnLaw {
     params: Vec<Param>,
     build: Box<BuildFn>,
     version: Box<VersionFn>,
+    uses_k1: bool,
 }
 
 impl FnLaw {
@@ -514,7 +524,15 @@ impl FnLaw {
             params,
             build: Box::new(build),
             version: Box::new(|| UNVERSIONED.to_string()),
+            uses_k1: true,
         }
+    }
+
+    /// The same law, declaring that it does not steer by y_d = K1·x_T
+    /// ([`ControlLaw::uses_k1`]).
+    pub fn without_k1(mut self) -> Self {
+        self.uses_k1 = false;
+        self
     }
 
     /// The same law, declaring `version` ([`ControlLaw::version`]).
@@ -556,6 +574,9 @@ impl ControlLaw for FnLaw {
     }
     fn version(&self) -> String {
         (self.version)()
+    }
+    fn uses_k1(&self) -> bool {
+        self.uses_k1
     }
 }
 

@@ -17,6 +17,6 @@ pub use kernel::{
     CHUNKED_FROM, KERNEL_VARIABLE,
 };
 pub use layout::Layout;
-pub use params::{section_v, ModelParams, ModelSpec};
+pub use params::{section_v, ModelParams, ModelSpec, TRANSIENT_RATES};
 pub use placement::{place_random, place_random_fixing, read_positions};
 pub use swarm::Swarm;

@@ -195,4 +195,20 @@ impl ModelParams {
     pub fn f_y_max_paper(&self) -> f64 {
         self.gamma1 / self.l_y
     }
+
+    /// How long a placed swarm takes to settle on its own: [`TRANSIENT_RATES`]/m_a (0.5 s
+    /// with Section V's m_a = 10). A placement puts the sheep far from the balance of the
+    /// attraction (eq. `fai`) and the repulsion; the swarm contracts, overshoots and spreads
+    /// back, and its smallest pair distance in that time is the placement's, whatever any
+    /// shepherd does.
+    pub fn transient(&self) -> f64 {
+        TRANSIENT_RATES / self.m_a
+    }
 }
+
+/// The placed swarm's transient in units of 1/m_a. Measured on Fig. 1a's placement (seed 1,
+/// the smallest pair distance sampled every 0.01 s over 6 s): with m_a = 10 it is within
+/// 1.5 % of its value at 6 s from t = 0.2 (N = 10) and 0.5 (N = 50, 200); with m_a = 100
+/// (N = 10) from 0.05; with m_a = 1 from 0.5 at N = 10, while at N = 50 it still creeps up by
+/// 5 % after 5 s (the contraction's fast part goes as m_a·N, the spreading back slower).
+pub const TRANSIENT_RATES: f64 = 5.0;

@@ -34,6 +34,20 @@ impl Outputs {
     pub fn records(&self) -> bool {
         self.csv || self.rrd || self.mcap || self.viewer.is_some()
     }
+
+    /// Refuses, before the run, an output folder `dir` that cannot be one (a file) where files
+    /// are written, and a viewer URL where no viewer answers: for a caller that reports
+    /// before the run starts, so that bad input is refused before anything is printed.
+    /// ([`recorders`] checks the viewer again when it connects.)
+    pub fn check(&self, dir: &Path) -> Result<(), Error> {
+        if self.csv || self.rrd || self.mcap {
+            super::dirs::check_dir(dir)?;
+        }
+        if let Some(url) = &self.viewer {
+            check_viewer(url)?;
+        }
+        Ok(())
+    }
 }
 
 /// Paths of the files a run writes.

@@ -7,7 +7,8 @@
 //! | `/events` | `foxglove.Log` | located events and the stop reason |
 //! | `/config` | `shepherd.Config` | the resolved experiment (TOML), once |
 //!
-//! A Metadata record `shepherd` holds the resolved experiment and the version. log_time =
+//! A Metadata record `shepherd` holds the resolved experiment and the version; a finished run
+//! adds `shepherd.summary` ([`SUMMARY_RECORD`]), its summary's values. log_time =
 //! publish_time = simulated time in ns. The partial file is chunked (LZ4), its chunks closed and
 //! flushed on a bounded interval of wall time, so a killed run leaves a file readable up to the
 //! last flush; at the end the final file is written again from it, chunked by size, with summary
@@ -28,6 +29,35 @@ use super::rrd::lead_names;
 use crate::error::{ConfigError, Error, FileError};
 
 use crate::observe::{Event, ObserveError, Observer, RunMeta, Sample, Summary};
+
+/// The Metadata record a finished run writes last: the values of its summary a reader of the
+/// file alone cannot get from the samples (the smallest pair distances located in time, not
+/// sampled), and how it ended. Deterministic: no wall time.
+pub const SUMMARY_RECORD: &str = "shepherd.summary";
+
+/// The [`SUMMARY_RECORD`] fields of `s`.
+fn summary_fields(s: &Summary) -> BTreeMap<String, String> {
+    let num = |v: f64| {
+        if v.is_finite() {
+            v.to_string()
+        } else {
+            String::new()
+        }
+    };
+    [
+        ("stop_reason", s.stop_reason.as_str().to_string()),
+        ("t_end", s.t_end.to_string()),
+        ("x_T_norm_final", s.x_T_norm_final.to_string()),
+        ("min_pair_distance", num(s.min_pair_distance)),
+        (
+            "min_pair_distance_settled",
+            s.min_pair_distance_settled.map_or(String::new(), num),
+        ),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
 
 const SCENE_SCHEMA: &str = r##"{
  "title": "foxglove.SceneUpdate", "type": "object",
@@ -502,8 +532,13 @@ impl Observer for McapRecorder {
         self.write(channel, ns, msg.as_bytes())
     }
 
-    fn finish(&mut self, _summary: &Summary) -> Result<(), ObserveError> {
+    fn finish(&mut self, summary: &Summary) -> Result<(), ObserveError> {
         if let Some(mut w) = self.writer.take() {
+            w.write_metadata(&mcap::records::Metadata {
+                name: SUMMARY_RECORD.into(),
+                metadata: summary_fields(summary),
+            })
+            .map_err(|e| io(&self.path, e))?;
             w.finish().map_err(|e| io(&self.path, e))?;
             let mut inner = w.into_inner();
             std::io::Write::flush(&mut inner).map_err(|e| io(&self.path, e))?;

@@ -31,6 +31,10 @@ pub struct Recorded {
     /// The metadata record `shepherd`: name, controller, integrator, n_sheep, seed,
     /// shepherd_dynamics, experiment_toml, shepherd_version.
     pub meta: BTreeMap<String, String>,
+    /// The metadata record `shepherd.summary` a finished run writes last
+    /// ([`super::mcap::SUMMARY_RECORD`]): its summary's values, the smallest pair distances
+    /// located in time among them; empty for a file of a killed run or from before it.
+    pub summary: BTreeMap<String, String>,
     /// Sample times.
     pub t: Vec<f64>,
     /// V (eq. `V`) per sample.
@@ -102,6 +106,8 @@ pub fn read_mcap(path: &Path) -> Result<Recorded, ConfigError> {
         if let mcap::records::Record::Metadata(m) = rec.map_err(|e| bad(path, e))? {
             if m.name == "shepherd" {
                 r.meta = m.metadata.into_iter().collect();
+            } else if m.name == super::mcap::SUMMARY_RECORD {
+                r.summary = m.metadata.into_iter().collect();
             }
         }
     }

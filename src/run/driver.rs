@@ -6,7 +6,7 @@
 use std::cell::Cell;
 use std::time::Instant;
 
-use super::events::{locate, Fired, Located, Watch};
+use super::events::{locate, Fired, Located, PairMinima, Watch};
 use super::{Event, EventKind, Limits, SimError, SolverStats, StopReason, Summary};
 use crate::conditions::Conditions;
 use crate::control::norm;
@@ -125,8 +125,8 @@ pub(crate) struct RunState {
     modes: Vec<Mode>,
     pub t: f64,
     pub state: Vec<f64>,
-    /// Smallest pair distance at t = 0 and at located events (the watch keeps the steps').
-    min_dist: f64,
+    /// Smallest pair distances at t = 0 and at located events (the watch keeps the steps').
+    min: PairMinima,
     v_initial: f64,
     samples: u64,
     pub events: Vec<Event>,
@@ -187,7 +187,7 @@ impl RunState {
             modes: raw,
             t: 0.0,
             state: problem.initial.clone(),
-            min_dist: f64::INFINITY,
+            min: PairMinima::new(problem.settled_from),
             v_initial: problem.lyapunov_v(&problem.initial),
             samples: 0,
             events: Vec::new(),
@@ -208,7 +208,12 @@ impl RunState {
 
     /// Smallest pair distance so far.
     pub fn min_pair_distance(&self) -> f64 {
-        self.min_dist.min(self.watch.min_dist)
+        self.minima().all
+    }
+
+    /// Smallest pair distances so far: of the whole run, and once the swarm settled.
+    pub(crate) fn minima(&self) -> PairMinima {
+        self.min.with(self.watch.min)
     }
 }
 
@@ -265,7 +270,8 @@ impl<'a> Driver<'a> {
         })?;
         let conditions = Conditions::of_team(problem.params(), layout.n, layout.m);
         self.event(EventKind::Start, conditions.one_line())?;
-        self.s.min_dist = self.sample(SampleKind::Grid)?;
+        let d0 = self.sample(SampleKind::Grid)?;
+        self.s.min.see(self.s.t, d0);
         Ok(())
     }
 
@@ -393,7 +399,7 @@ impl<'a> Driver<'a> {
         let (watch, faults) = (&mut self.s.watch, &self.s.faults);
         let advanced = self.integ.advance(&rhs, t_target, &mut |t, y| {
             // `|`, not `||`: the watch checks every step.
-            watch.check(p, y) | law_failed(p, faults) | (dense && t >= t_output && t < t_target)
+            watch.check(p, t, y) | law_failed(p, faults) | (dense && t >= t_output && t < t_target)
         });
         if advanced.is_ok() && law_failed(p, &self.s.faults) {
             // The step ran with a law that failed: it is not kept (the stop names the law).
@@ -608,11 +614,11 @@ impl<'a> Driver<'a> {
         };
         self.s.t = t_star;
         let l = self.problem.layout();
-        self.s.min_dist = self.s.min_dist.min(
-            self.problem
-                .swarm
-                .min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state)),
-        );
+        let d = self
+            .problem
+            .swarm
+            .min_pair_distance(l.xs(&self.s.state), l.ys(&self.s.state));
+        self.s.min.see(t_star, d);
         Ok(())
     }
 
@@ -785,7 +791,8 @@ impl<'a> Driver<'a> {
             y_final: layout.shepherd(state),
             V_initial: self.s.v_initial,
             V_final: p.lyapunov_v(state),
-            min_pair_distance: self.s.min_dist.min(self.s.watch.min_dist),
+            min_pair_distance: self.s.minima().all,
+            min_pair_distance_settled: Some(self.s.minima().settled).filter(|d| d.is_finite()),
             sliding_entry_time: self
                 .s
                 .sliding_entries

@@ -81,6 +81,56 @@ impl Fired {
     }
 }
 
+/// The smallest pair distance of a run at the points it looks at (t = 0, accepted steps,
+/// located events): over the whole run, and from `settled_from` on, once the placed swarm's
+/// own contraction is over ([`Problem::settled_from`]). The second is what a shepherd did to
+/// the swarm; the first also holds the placement's transient.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PairMinima {
+    /// Over the whole run (+∞ until a point is seen).
+    pub all: f64,
+    /// Over the points at or after `from` (+∞ until one is seen).
+    pub settled: f64,
+    from: f64,
+}
+
+impl PairMinima {
+    pub fn new(from: f64) -> Self {
+        PairMinima {
+            all: f64::INFINITY,
+            settled: f64::INFINITY,
+            from,
+        }
+    }
+
+    /// The distance `d` at time `t`.
+    pub fn see(&mut self, t: f64, d: f64) {
+        self.all = self.all.min(d);
+        if t >= self.from {
+            self.settled = self.settled.min(d);
+        }
+    }
+
+    /// The distance at or above which a point at time `t` changes neither minimum.
+    pub fn floor(&self, t: f64) -> f64 {
+        if t >= self.from {
+            // settled ≥ all: a point below it may lower it, whatever `all` says.
+            self.settled
+        } else {
+            self.all
+        }
+    }
+
+    /// Both minima over the points of `self` and `other`.
+    pub fn with(self, other: PairMinima) -> PairMinima {
+        PairMinima {
+            all: self.all.min(other.all),
+            settled: self.settled.min(other.settled),
+            from: self.from,
+        }
+    }
+}
+
 /// The step monitor's state: cheap checks at every accepted step.
 pub(crate) struct Watch {
     limits: Limits,
@@ -93,8 +143,8 @@ pub(crate) struct Watch {
     pub e_start: Vec<Vec2>,
     /// Which of several targets have been in (their entries are logged once).
     pub target_in: Vec<bool>,
-    /// Smallest pair distance over accepted steps not cut short by an event.
-    pub min_dist: f64,
+    /// Smallest pair distances over accepted steps not cut short by an event.
+    pub min: PairMinima,
     steps: u64,
     pub fired: Fired,
     wall: Instant,
@@ -106,9 +156,10 @@ pub(crate) struct Watch {
 /// relative to a common shift c since a step where the distance was d₀, then every pair
 /// distance is at least d₀ − 2δ (|(x_i − x_j) − (x_i⁰ − x_j⁰)| = |(Δx_i − c) − (Δx_j − c)|);
 /// c is the mean displacement, so a herd moving as one keeps δ small. While the bound stays
-/// above both the collision distance and the smallest distance seen so far, the distance at
-/// this step is known to change neither the collision test nor the run's minimum, so the
-/// skipped steps leave every result the same, bit for bit.
+/// above both the collision distance and the smallest distances seen so far
+/// ([`PairMinima::floor`]), the distance at this step is known to change neither the
+/// collision test nor the run's minima, so the skipped steps leave every result the same, bit
+/// for bit.
 #[derive(Debug)]
 struct PairBound {
     /// The distance at the reference step (+∞: none yet).
@@ -166,7 +217,7 @@ impl Watch {
                 })
                 .collect(),
             target_in: vec![false; if k > 1 { k } else { 0 }],
-            min_dist: f64::INFINITY,
+            min: PairMinima::new(problem.settled_from),
             steps: 0,
             fired: Fired::default(),
             wall: Instant::now(),
@@ -186,9 +237,9 @@ impl Watch {
         self.fired = Fired::default();
     }
 
-    /// Checks the state after an accepted step; true if anything fired (the integrator then
-    /// stops at this step).
-    pub fn check(&mut self, p: &Problem, y: &[f64]) -> bool {
+    /// Checks the state `y` at `t` after an accepted step; true if anything fired (the
+    /// integrator then stops at this step).
+    pub fn check(&mut self, p: &Problem, t: f64, y: &[f64]) -> bool {
         self.steps += 1;
         let mut f = Fired::default();
         if !y.iter().all(|v| v.is_finite()) {
@@ -200,7 +251,7 @@ impl Watch {
         let (xs, ys) = (l.xs(y), l.ys(y));
         let d = if self
             .pairs
-            .certainly_above(xs, ys, self.min_dist.max(p.collision_distance))
+            .certainly_above(xs, ys, self.min.floor(t).max(p.collision_distance))
         {
             f64::INFINITY
         } else {
@@ -258,7 +309,7 @@ impl Watch {
         // A step that an event cuts short is not kept past the event: the driver accounts
         // for the located state instead.
         if !f.any_located() {
-            self.min_dist = self.min_dist.min(d);
+            self.min.see(t, d);
         }
         let any = f.any();
         self.fired = f;

@@ -20,7 +20,7 @@ use crate::config::{AdaptiveSpec, ConfigError, Experiment, MAX_SHEEP};
 use crate::control::norm;
 use crate::error::{Error, Num};
 use crate::observe::{Trace, TracePoint};
-use crate::record::{write_atomic, FolderLock};
+use crate::record::write_atomic;
 use crate::run::{Limits, StopReason};
 use crate::stats::sequential::{discordant, paired_e_value};
 use crate::stats::{quantile, Censored};
@@ -719,14 +719,14 @@ fn fig2(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<Claim, Error> {
 /// returns the claims with verdicts and the report's path.
 pub fn claims(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Vec<Claim>, PathBuf), Error> {
     o.validate()?;
-    let _lock = FolderLock::create(&o.out, "claims")?;
+    let _lock = super::StudyKind::Claims.open(&o.out, "claims")?;
     let (t1, held) = theorem1(o, ensemble)?;
     let t2 = theorem2(o, &held)?;
     let f2 = fig2(o, ensemble)?;
     let claims = vec![t1, t2, f2];
     let path = o.out.join("claims.md");
     write_report(&path, &claims)?;
-    super::stamp_folder(&o.out)?;
+    super::folder::stamp_folder(&o.out)?;
     Ok((claims, path))
 }
 

@@ -36,6 +36,7 @@ pub mod claims;
 pub mod compare;
 pub mod ensemble;
 pub mod figures;
+pub mod folder;
 pub mod provenance;
 pub mod stats;
 pub mod summary;
@@ -43,10 +44,7 @@ pub mod sweep;
 pub mod threshold;
 
 pub use ensemble::{check_jobs, Ensemble, WorkerScope};
-
-use std::path::Path;
-
-use crate::provenance::Provenance;
+pub use folder::StudyKind;
 
 /// The most runs one study may ask for (placements × sizes × laws × varied values): ten
 /// million, a month of one core at a quarter second each. A study holds its task list in
@@ -76,39 +74,4 @@ pub fn check_runs(what: &str, runs: u64) -> Result<(), crate::config::ConfigErro
         )));
     }
     Ok(())
-}
-
-/// The file a study folder keeps the provenance of the build that began it in.
-pub const FOLDER_FILE: &str = "provenance.json";
-
-/// Claims a study folder for this build: writes `provenance.json` into a folder that has none,
-/// and says (as a warning to print) when the folder was begun by another build, naming both:
-/// its records then come from both, which `shepherd provenance DIR` reports. Never refuses
-/// (a study refuses a folder only for a different experiment).
-pub fn claim_folder(dir: &Path) -> Result<Option<String>, crate::error::FileError> {
-    let path = dir.join(FOLDER_FILE);
-    let now = Provenance::process();
-    if let Some(old) = std::fs::read_to_string(&path)
-        .ok()
-        .and_then(|t| serde_json::from_str::<Provenance>(&t).ok())
-    {
-        return Ok((!old.same_build(now)).then(|| {
-            format!(
-                "{} was begun by build {}; this is build {}: its records will come from both",
-                dir.display(),
-                old.build(),
-                now.build()
-            )
-        }));
-    }
-    stamp_folder(dir)?;
-    Ok(None)
-}
-
-/// Writes this build's `provenance.json` into a study folder whose every output it remakes
-/// (a comparison, a claims report, a merge).
-pub fn stamp_folder(dir: &Path) -> Result<(), crate::error::FileError> {
-    let text = serde_json::to_string_pretty(Provenance::process())
-        .expect("a provenance record serialises");
-    crate::record::write_atomic(&dir.join(FOLDER_FILE), text.as_bytes())
 }

@@ -53,7 +53,7 @@ pub fn provenance_of(path: &Path) -> Result<String, Error> {
 
 /// A study folder's `provenance.json`, and for a sweep the builds its records came from.
 fn folder(dir: &Path) -> Result<String, Error> {
-    let file = dir.join(crate::study::FOLDER_FILE);
+    let file = dir.join(crate::study::folder::FOLDER_FILE);
     let text = std::fs::read_to_string(&file).map_err(|_| {
         unreadable(
             dir,

@@ -16,13 +16,36 @@ pub fn summary(path: &Path) -> Result<String, Error> {
         std::fs::read_to_string(p)
             .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", p.display())))
     };
-    if path.is_file() && path.extension().is_some_and(|e| e == "mcap") {
-        return run_mcap(path);
+    if !path.exists() {
+        return Err(ConfigError::new(format!("{}: no such file or folder", path.display())).into());
     }
     if path.is_file() {
-        return run_csv(path, &read(path)?);
+        return match path.extension().and_then(|e| e.to_str()) {
+            Some("mcap") => run_mcap(path),
+            Some("rrd") => Err(ConfigError::new(format!(
+                "{}: a Rerun recording, which `shepherd summary` does not read (open it with \
+                 `rerun {}`); give the run's CSV or MCAP, or a study folder",
+                path.display(),
+                path.display()
+            ))
+            .into()),
+            _ => {
+                let bytes = std::fs::read(path).map_err(|e| {
+                    ConfigError::new(format!("cannot read {}: {e}", path.display()))
+                })?;
+                let text = String::from_utf8(bytes).map_err(|_| {
+                    ConfigError::new(format!(
+                        "{}: not a run's CSV (not text); `shepherd summary` reads a run's CSV or \
+                         MCAP, or a study folder",
+                        path.display()
+                    ))
+                })?;
+                run_csv(path, &text)
+            }
+        };
     }
-    if path.join("sweep.json").is_file() {
+    let kind = super::StudyKind::of(path);
+    if kind == Some(super::StudyKind::Sweep) {
         let manifest: Manifest =
             serde_json::from_str(&read(&path.join("sweep.json"))?).map_err(|e| {
                 ConfigError::new(format!("{}: not a sweep manifest: {e}", path.display()))
@@ -46,7 +69,7 @@ pub fn summary(path: &Path) -> Result<String, Error> {
         )));
         return Ok(s);
     }
-    if path.join("threshold.json").is_file() {
+    if kind == Some(super::StudyKind::Threshold) {
         let (def, records) = threshold::read_study(path)?;
         let total = def.placements().len();
         let mut s = format!(
@@ -63,11 +86,18 @@ pub fn summary(path: &Path) -> Result<String, Error> {
         s.push_str(&threshold::quantile_values(&def, &records).text(&threshold::SCREEN_COLUMNS));
         return Ok(s);
     }
-    if path.join("results.csv").is_file() && path.join("recommendation.csv").is_file() {
+    if kind == Some(super::StudyKind::Comparison) {
         let table = |name: &str, cols: &[&str]| -> Result<String, Error> {
             let text = read(&path.join(name))?;
-            let v = Values::from_csv(&text)
+            let mut v = Values::from_csv(&text)
                 .ok_or_else(|| ConfigError::new(format!("{}: empty", path.join(name).display())))?;
+            // recommendation.csv's `error` is the median over the placements (its
+            // `error_worst` the worst, which compare's table prints): shown by what it is.
+            for c in &mut v.columns {
+                if c == "error" {
+                    *c = "error_median".into();
+                }
+            }
             Ok(v.text(cols))
         };
         let mut s = String::from("comparison of integrators (results.csv):\n");
@@ -87,11 +117,19 @@ pub fn summary(path: &Path) -> Result<String, Error> {
         s.push_str("\ncheapest cell per accuracy band (recommendation.csv):\n");
         s.push_str(&table(
             "recommendation.csv",
-            &["band", "label", "error", "wall_s_min", "rhs_evals", "note"],
+            &[
+                "band",
+                "label",
+                "error_median",
+                "error_worst",
+                "wall_s_min",
+                "rhs_evals",
+                "note",
+            ],
         )?);
         return Ok(s);
     }
-    if path.join("claims.md").is_file() {
+    if kind == Some(super::StudyKind::Claims) {
         let text = read(&path.join("claims.md"))?;
         let mut s = String::from("claims report (claims.md):\n");
         for line in text.lines().filter_map(|l| l.strip_prefix("## ")) {
@@ -132,8 +170,11 @@ fn run_csv(path: &Path, text: &str) -> Result<String, Error> {
         .iter()
         .map(|r| num(r, "min_pair_distance"))
         .fold(f64::INFINITY, f64::min);
+    // The CSV holds samples: their smallest pair distance, not the run's (located at every
+    // step and event, in its summary and MCAP), which lies between samples and may be lower.
     Ok(format!(
-        "run's CSV {}: {} samples, t = 0 … {}, |x_T| at the end {}, smallest pair distance {}; {}\n",
+        "run's CSV {}: {} samples, t = 0 … {}, |x_T| at the end {}, smallest pair distance over \
+         the samples {} (the run's summary, and its MCAP, give the smallest over every step); {}\n",
         path.display(),
         v.rows.len(),
         last.map_or(f64::NAN, |r| num(r, "t")),
@@ -158,11 +199,23 @@ fn run_mcap(path: &Path) -> Result<String, Error> {
         .iter()
         .rev()
         .find(|e| e.kind.parse::<StopReason>().is_ok());
-    let min_pair = r
+    // The run's own smallest pair distances (every step and event), which a finished run's
+    // MCAP keeps; a killed run's file has only its samples'.
+    let sampled = r
         .min_pair_distance
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min);
+    let min_pair = match r.summary.get("min_pair_distance") {
+        Some(d) => format!(
+            "smallest pair distance {d} (over every step), {} once the placed swarm settled",
+            r.summary
+                .get("min_pair_distance_settled")
+                .filter(|s| !s.is_empty())
+                .map_or("none", String::as_str)
+        ),
+        None => format!("smallest pair distance over the samples {sampled}"),
+    };
     let mut s = format!(
         "run's MCAP {}: {}, {} sheep, seed {}, {}, {}\n",
         path.display(),
@@ -182,7 +235,7 @@ fn run_mcap(path: &Path) -> Result<String, Error> {
     );
     let _ = writeln!(
         s,
-        "  {} samples, t = 0 … {}, |x_T| at the end {}, smallest pair distance {}; {} events",
+        "  {} samples, t = 0 … {}, |x_T| at the end {}, {}; {} events",
         r.t.len(),
         r.t.last().copied().unwrap_or(f64::NAN),
         r.target_distance.last().copied().unwrap_or(f64::NAN),

@@ -36,7 +36,7 @@ use crate::config::{ConfigError, Experiment};
 use crate::error::Error;
 use crate::integrate::Method;
 use crate::names::named_enum;
-use crate::record::{check_dir, FolderLock};
+use crate::record::check_dir;
 use crate::run::Summary;
 use crate::stats::quantile;
 
@@ -120,7 +120,7 @@ impl CompareOptions {
 
     /// Refuses what cannot be run before anything is run or written: an empty grid, a bad
     /// bound or repeat count, placements for a file-read swarm, an output path that is not a
-    /// folder. Returns the placements.
+    /// folder or holds another kind of study. Returns the placements.
     pub fn check(&self, exp: &Experiment) -> Result<Vec<Option<u64>>, Error> {
         if self.grid.is_empty() {
             return Err(ConfigError::new("the comparison grid is empty").into());
@@ -134,6 +134,7 @@ impl CompareOptions {
             return Err(ConfigError::new("--repeats must be at least 1").into());
         }
         check_dir(&self.out)?;
+        crate::study::StudyKind::Comparison.check(&self.out)?;
         let seeds: Vec<Option<u64>> = if self.seeds.is_empty() {
             vec![exp.seed()]
         } else if exp.seed().is_none() {
@@ -248,6 +249,10 @@ pub struct Cell {
     pub repeats: usize,
     /// Error within 10× of the reference's own.
     pub at_reference: bool,
+    /// Past its method's floor: its error, or that of a looser cell of its method, did not
+    /// fall when the setting was tightened (halving dt, a smaller tolerance). Left out of the
+    /// fits, as `at_reference` cells are.
+    pub past_floor: bool,
     /// Smallest pair distance over the placements.
     pub min_pair_distance: f64,
     /// Sample intervals in which V rose, summed.
@@ -263,7 +268,8 @@ pub enum Slope {
     Order(f64),
     /// Against the tolerance: 1 when the error follows it.
     Tolerance(f64),
-    /// Against RHS evaluations, where the cost spans at least 2×: minus the order per unit work.
+    /// Against RHS evaluations, where the cost spans at least 2×: p in error ∝ work^(−p),
+    /// minus the log-log slope (a rate of convergence in work, not a method's order).
     Work(f64),
     /// The cost does not follow the tolerance: RHS calls span less than 2× (this factor).
     StabilityLimited(f64),
@@ -341,7 +347,7 @@ pub fn compare(
         })
         .collect::<Result<_, _>>()?;
     let (reference, check) = references(exp, opts);
-    let _lock = FolderLock::create(&opts.out, "compare")?;
+    let _lock = crate::study::StudyKind::Comparison.open(&opts.out, "compare")?;
     let overlay = if opts.rrd {
         Some(Overlay::open(exp, &opts.out)?)
     } else {

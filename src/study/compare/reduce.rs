@@ -51,7 +51,60 @@ pub(super) fn reduce(
             cell(g.clone(), rows, norm, reference_error)
         })
         .collect();
+    let mut cells: Vec<Cell> = cells;
+    mark_floors(&mut cells, norm);
     (cells, reference_errors)
+}
+
+/// Marks the cells past their method's floor ([`past_floor`]), each (method, dynamics) apart.
+fn mark_floors(cells: &mut [Cell], norm: Norm) {
+    let mut keys: Vec<(crate::integrate::Method, &'static str)> = Vec::new();
+    for c in cells.iter() {
+        let k = (c.point.spec.method(), c.point.dynamics.name());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    for key in keys {
+        let mine: Vec<usize> = (0..cells.len())
+            .filter(|&i| (cells[i].point.spec.method(), cells[i].point.dynamics.name()) == key)
+            .collect();
+        let points: Vec<(f64, Option<f64>)> = mine
+            .iter()
+            .map(|&i| {
+                let c = &cells[i];
+                let e = c.errors.get(norm);
+                (
+                    c.point.setting,
+                    (c.failures == 0 && e.is_finite()).then_some(e),
+                )
+            })
+            .collect();
+        for (&i, past) in mine.iter().zip(past_floor(&points)) {
+            cells[i].past_floor = past;
+        }
+    }
+}
+
+/// Which of one method's points (its setting, dt or tolerance, and its error where it
+/// finished) lie past its floor: going from the loosest setting to the tightest, the first
+/// finished point whose error did not fall below the previous finished point's, and every
+/// tighter one. There the error is the round-off's or the reference's, not the method's: a
+/// fit through it reports an order the method does not have (rk4's 1.4e-5 → 2.4e-5 at dt/2
+/// on a team gave 2.59). Unfinished points are never marked.
+pub(super) fn past_floor(points: &[(f64, Option<f64>)]) -> Vec<bool> {
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&a, &b| points[b].0.total_cmp(&points[a].0));
+    let mut marks = vec![false; points.len()];
+    let (mut last, mut past) = (f64::INFINITY, false);
+    for i in order {
+        if let Some(e) = points[i].1 {
+            past = past || e >= last;
+            marks[i] = past;
+            last = e;
+        }
+    }
+    marks
 }
 
 /// A cell's rows reduced: medians and spreads over the placements.
@@ -131,6 +184,7 @@ fn cell(point: super::GridPoint, rows: Vec<SeedRow>, norm: Norm, reference_error
         wall_median: median(rows.iter().map(|r| quantile(&r.walls, 0.5)).collect()),
         repeats: rows.iter().map(|r| r.walls.len()).min().unwrap_or(0),
         at_reference: failures == 0 && error.is_finite() && error <= AT_REFERENCE * reference_error,
+        past_floor: false,
         min_pair_distance: rows
             .iter()
             .map(|r| r.summary.min_pair_distance)
@@ -138,5 +192,36 @@ fn cell(point: super::GridPoint, rows: Vec<SeedRow>, norm: Norm, reference_error
         v_rises,
         point,
         rows,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::past_floor;
+
+    #[test]
+    fn a_point_whose_error_rose_when_the_step_was_halved_and_every_tighter_one_are_past_the_floor()
+    {
+        // rk4 at dt 4e-2 … 5e-3: falls as dt⁴, then rises at dt/2 (round-off, the reference).
+        let pts = [
+            (4e-2, Some(2.3e-3)),
+            (2e-2, Some(1.43e-5)),
+            (1e-2, Some(2.40e-5)),
+            (5e-3, Some(1.0e-6)),
+        ];
+        assert_eq!(past_floor(&pts), [false, false, true, true]);
+        // In any order of the grid, and an unfinished cell is skipped, not marked.
+        let pts = [
+            (1e-2, Some(1e-6)),
+            (4e-2, None),
+            (2e-2, Some(1e-4)),
+            (8e-2, Some(1e-2)),
+        ];
+        assert_eq!(past_floor(&pts), [false, false, false, false]);
+        // An error that stays put is past the floor too.
+        assert_eq!(
+            past_floor(&[(1e-3, Some(1e-8)), (1e-4, Some(1e-8))]),
+            [false, true]
+        );
     }
 }

@@ -61,7 +61,10 @@ pub fn slopes(cells: &[Cell], norm: Norm) -> Vec<Slopes> {
                 .filter(|c| c.point.spec.method() == method && c.point.dynamics.name() == dynamics)
                 .filter(|c| usable(c, norm))
                 .collect();
-            let fit: Vec<&&Cell> = mine.iter().filter(|c| !c.at_reference).collect();
+            let fit: Vec<&&Cell> = mine
+                .iter()
+                .filter(|c| !c.at_reference && !c.past_floor)
+                .collect();
             let errs: Vec<f64> = fit.iter().map(|c| c.errors.get(norm)).collect();
             let settings: Vec<f64> = fit.iter().map(|c| c.point.setting).collect();
             let mut slopes = Vec::new();
@@ -154,6 +157,7 @@ fn results_values(info: &ReferenceInfo, norm: Norm, cells: &[Cell]) -> Values {
         .column("at_reference_accuracy", |c: &Cell| {
             Field::Bool(c.at_reference)
         })
+        .column("past_floor", |c: &Cell| Field::Bool(c.past_floor))
         .column("rhs_evals", |c: &Cell| Field::Num(c.rhs_evals))
         .column("steps_accepted", |c: &Cell| Field::Num(c.steps_accepted))
         .column("steps_rejected", |c: &Cell| Field::Num(c.steps_rejected))
@@ -447,7 +451,6 @@ pub fn write(
     cells: &[Cell],
     recs: &[Recommendation],
 ) -> Result<Vec<PathBuf>, Error> {
-    crate::study::stamp_folder(out)?;
     let mut files = Vec::new();
     for (name, text) in [
         ("results.csv", results_values(info, norm, cells).csv()),
@@ -461,6 +464,8 @@ pub fn write(
         write_atomic(&path, text.as_bytes())?;
         files.push(path);
     }
+    // After the tables that make the folder a comparison's (StudyKind::Comparison).
+    crate::study::folder::stamp_folder(out)?;
     files.extend(work_precision(out, exp, info, norm, cells, recs)?);
     Ok(files)
 }
@@ -487,9 +492,10 @@ fn sentence(s: &Slope) -> String {
                 "the error does not follow it proportionally"
             }
         ),
-        Slope::Work(p) => {
-            format!("order per unit work {p:.2} (minus the slope against RHS evaluations)")
-        }
+        Slope::Work(p) => format!(
+            "error ∝ work^−{p:.2} (minus the slope of the error against RHS evaluations; a rate \
+             in work, not the method's order)"
+        ),
         Slope::StabilityLimited(span) => format!(
             "cost does not follow the tolerance (RHS evaluations span {span:.2}×, under 2×): \
              stability-limited (or bounded by the output grid), not accuracy; no slope against work"
@@ -622,7 +628,13 @@ fn table_cells(c: &Comparison, s: &mut String) {
             cell.min_pair_distance,
             cell.v_rises.sliding,
             cell.v_rises.raw,
-            if cell.at_reference { "  ≈ref" } else { "" }
+            if cell.at_reference {
+                "  ≈ref"
+            } else if cell.past_floor {
+                "  floor"
+            } else {
+                ""
+            }
         );
     }
     let reps: Vec<usize> = c.cells.iter().map(|x| x.repeats).collect();
@@ -647,7 +659,9 @@ fn table_cells(c: &Comparison, s: &mut String) {
          position; Δt_end: the end time's difference from the reference's; RHS evals, steps, \
          rejected: the solver's counts{}; min dist: the smallest distance between two sheep; \
          V↑ sl/raw: sample intervals in which V rose while sliding / off the surface; stop: why \
-         the runs ended; ≈ref: within 10× of the reference's own error",
+         the runs ended; ≈ref: within 10× of the reference's own error; floor: past the \
+         method's floor (its error, or a looser cell's, did not fall when dt was halved or the \
+         tolerance tightened); ≈ref and floor cells are left out of the fits",
         c.norm.as_str(),
         norm_label(c.norm),
         if c.seeds.len() > 1 {
@@ -663,7 +677,7 @@ fn table_slopes(c: &Comparison, s: &mut String) {
     if !c.slopes.is_empty() {
         let _ = writeln!(
             s,
-            "\nslopes ({} norm, cells above reference accuracy):",
+            "\nslopes ({} norm, cells above reference accuracy and short of their floor):",
             c.norm.as_str()
         );
         for sl in &c.slopes {
@@ -690,7 +704,7 @@ fn table_recommendations(c: &Comparison, s: &mut String) {
     for r in &c.recommendations {
         let what = match r.cell.map(|i| &c.cells[i]) {
             Some(cell) => format!(
-                "{} ({:.4} s, {:.0} RHS evals, error {:.1e})",
+                "{} ({:.4} s, {:.0} RHS evals, worst error over the placements {:.1e})",
                 cell.point.label(),
                 cell.wall_min,
                 cell.rhs_evals,

@@ -34,25 +34,33 @@ impl Adaptive {
         laws.saturating_sub(1).max(1) as f64 / (1.0 - self.confidence)
     }
 
-    /// Whether a law's rate is known after `s` of `n`.
-    fn settled(&self, s: u64, n: u64) -> bool {
+    /// By which rule a law's rate is known after `s` of `n`, if it is: its interval within
+    /// `half_width` of it ([`Stop::HalfWidth`], asked first), or wholly above or below
+    /// `decide` ([`Stop::Decide`]).
+    fn settled(&self, s: u64, n: u64) -> Option<Stop> {
         let p = s as f64 / n as f64;
         let narrow = self.half_width.is_some_and(|h| {
             let (lo, hi) = interval(s, n, self.confidence);
             p - lo <= h && hi - p <= h
         });
-        narrow
-            || self
-                .decide
-                .is_some_and(|p0| excludes(s, n, p0, self.confidence))
+        if narrow {
+            return Some(Stop::HalfWidth);
+        }
+        self.decide
+            .is_some_and(|p0| excludes(s, n, p0, self.confidence))
+            .then_some(Stop::Decide)
     }
 }
 
-/// Why a (cell, N) stopped.
+/// Why a (cell, N) stopped: each rule its own value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum Stop {
-    /// Every law's rate is known (`half_width`, `decide`).
-    Rates,
+    /// Every law's interval is within `half_width` of its rate on each side.
+    HalfWidth,
+    /// Every law's interval lies wholly above or below `decide`.
+    Decide,
+    /// Every law's rate is known, some by `half_width` and the others by `decide`.
+    HalfWidthOrDecide,
     /// The paired test decided between the first law and every other.
     Paired,
     /// `max_seeds` ran.
@@ -63,7 +71,9 @@ impl Stop {
     /// The name `outcomes.csv` gives it.
     pub fn as_str(self) -> &'static str {
         match self {
-            Stop::Rates => "rates",
+            Stop::HalfWidth => "half_width",
+            Stop::Decide => "decide",
+            Stop::HalfWidthOrDecide => "half_width+decide",
             Stop::Paired => "paired",
             Stop::MaxSeeds => "max_seeds",
         }
@@ -165,8 +175,13 @@ fn pairing(a: &Adaptive, laws: usize, runs: &[Vec<Option<bool>>], j: usize, n: u
 
 /// The first look's rule that holds after `n` seeds of every law.
 fn rule(a: &Adaptive, laws: &[Law], runs: &[Vec<Option<bool>>], n: u64) -> Option<Stop> {
-    if runs.iter().all(|r| a.settled(successes(r, n), n)) {
-        return Some(Stop::Rates);
+    let rules: Option<Vec<Stop>> = runs.iter().map(|r| a.settled(successes(r, n), n)).collect();
+    if let Some(rules) = rules {
+        return Some(if rules.iter().all(|r| *r == rules[0]) {
+            rules[0]
+        } else {
+            Stop::HalfWidthOrDecide
+        });
     }
     if laws.len() > 1 && (1..laws.len()).all(|j| pairing(a, laws.len(), runs, j, n).decided) {
         return Some(Stop::Paired);

@@ -247,6 +247,9 @@ fn outcomes_values(
         .column("min_pair_distance", |o: &Outcome| {
             Field::Num(o.min_pair_distance)
         })
+        .column("min_pair_distance_settled", |o: &Outcome| {
+            Field::Num(o.min_pair_distance_settled)
+        })
         .column("not_reached_seeds", |o: &Outcome| {
             let seeds: Vec<String> = o.not_reached_seeds.iter().map(u64::to_string).collect();
             seeds.join(" ").into()

@@ -44,6 +44,10 @@ pub struct SweepDef {
     /// `[sweep.adaptive]`: seeds in batches until the answer is known (`seeds` is then the
     /// first `max_seeds` of the range).
     pub adaptive: Option<Adaptive>,
+    /// What its experiments warn of, each once: their own warnings (a shared goal, a
+    /// switching law in continuous time, …), with the cells and laws they concern, and the
+    /// file's keys that no law of the sweep uses.
+    notes: Vec<String>,
 }
 
 /// One key of `[sweep.vary]` and its values, each as TOML text (`1.5`, `"rkc"`).
@@ -313,7 +317,7 @@ impl SweepDef {
                 Experiment::resolve(spec, &source.stem, &source.base_dir).map_err(|_| e)?
             }
         };
-        SweepDef::new(base)
+        Ok(SweepDef::new(base)?.with_key_notes(&table))
     }
 
     /// The sweep of an experiment with a `[sweep]` section; every task is checked.
@@ -393,22 +397,91 @@ impl SweepDef {
             base,
             cells,
             adaptive,
+            notes: Vec::new(),
         };
-        // Every task must be a valid experiment; build the first of each (cell, size, law).
+        // Every task must be a valid experiment; build the first of each (cell, size, law),
+        // and gather what each warns of, once per warning, with where it holds.
+        let mut notes: Vec<(String, Vec<String>)> = Vec::new();
+        let kinds = def.cells.len() * def.sizes.len() * def.controllers.len();
         for cell in 0..def.cells.len() {
             for &n_sheep in &def.sizes {
                 for controller in &def.controllers {
-                    def.experiment(&Task {
-                        cell,
-                        n_sheep,
-                        controller: controller.clone(),
-                        seed: def.seeds[0],
-                    })
-                    .map_err(|e| def.in_cell(cell, e))?;
+                    let e = def
+                        .experiment(&Task {
+                            cell,
+                            n_sheep,
+                            controller: controller.clone(),
+                            seed: def.seeds[0],
+                        })
+                        .map_err(|e| def.in_cell(cell, e))?;
+                    let place = def.place(cell, n_sheep, controller);
+                    for w in e.run_warnings().map_err(|e| def.in_cell(cell, e))? {
+                        match notes.iter_mut().find(|(m, _)| *m == w) {
+                            Some((_, at)) => at.push(place.clone()),
+                            None => notes.push((w, vec![place.clone()])),
+                        }
+                    }
                 }
             }
         }
-        Ok(def)
+        let notes = notes
+            .into_iter()
+            .map(|(w, at)| {
+                if at.len() == kinds {
+                    return w;
+                }
+                let shown: Vec<&str> = at.iter().take(3).map(String::as_str).collect();
+                let more = at.len().saturating_sub(shown.len());
+                format!(
+                    "{w} (in {}{})",
+                    shown.join("; "),
+                    if more > 0 {
+                        format!("; and {more} more")
+                    } else {
+                        String::new()
+                    }
+                )
+            })
+            .collect();
+        Ok(SweepDef { notes, ..def })
+    }
+
+    /// Where a warning of one (cell, size, law) holds, for a reader: `scenario.n_targets = 2,
+    /// N = 20, farthest` (the parts the sweep varies).
+    fn place(&self, cell: usize, n_sheep: usize, law: &Law) -> String {
+        let mut parts: Vec<String> = Vec::new();
+        if !self.vary.is_empty() {
+            parts.push(cell_label(&self.vary, cell));
+        }
+        if self.sizes.len() > 1 {
+            parts.push(format!("N = {n_sheep}"));
+        }
+        if self.controllers.len() > 1 {
+            parts.push(law.to_string());
+        }
+        parts.join(", ")
+    }
+
+    /// The warnings of its experiments ([`SweepDef::new`]) and, given the file's table, of
+    /// the keys it sets that no law of the sweep uses.
+    fn with_key_notes(mut self, table: &toml::Table) -> Self {
+        let mut unused: Option<Vec<String>> = None;
+        for law in &self.controllers {
+            let mut spec = self.base.spec.clone();
+            spec.controller.law = law.clone();
+            let mine = crate::config::keys::unused(table, &spec);
+            unused = Some(match unused {
+                None => mine,
+                Some(before) => before.into_iter().filter(|w| mine.contains(w)).collect(),
+            });
+        }
+        self.notes.extend(unused.unwrap_or_default());
+        self
+    }
+
+    /// What its experiments warn of (see the field).
+    pub(super) fn notes(&self) -> &[String] {
+        &self.notes
     }
 
     /// An error of a cell's experiment, prefixed with the cell's values.

@@ -114,7 +114,7 @@ fn unrecorded(tasks: &[Task], records: &[RunRecord]) -> Vec<Task> {
 /// A sweep folder held for one shard: validated, locked, its records read.
 pub struct Opened<'d> {
     def: &'d SweepDef,
-    /// What to warn of (a folder begun by another build).
+    /// What the folder warns of (begun by another build).
     warnings: Vec<String>,
     out: PathBuf,
     shard: (usize, usize),
@@ -150,10 +150,11 @@ const RECORDS: [&str; 5] = [
     "runs.jsonl",
     "status.json",
     "failures",
-    super::FOLDER_FILE,
+    super::folder::FOLDER_FILE,
 ];
 
-fn open_as<'d>(
+/// [`open_fresh`] with `fresh`, else [`open`]: what both skins call.
+pub fn open_as<'d>(
     def: &'d SweepDef,
     out: &Path,
     shard: (usize, usize),
@@ -163,7 +164,7 @@ fn open_as<'d>(
     if manifest.adaptive.is_some() && shard.1 > 1 {
         return Err(ConfigError::new(ADAPTIVE_LOCALLY).into());
     }
-    let lock = FolderLock::create(out, "sweep")?;
+    let lock = super::StudyKind::Sweep.open(out, "sweep")?;
     if fresh {
         remove_records(out, &RECORDS)?;
     }
@@ -200,7 +201,7 @@ fn open_as<'d>(
             write_atomic(&out.join("sweep.json"), text.as_bytes())?;
         }
     }
-    let warnings = super::claim_folder(out)?.into_iter().collect();
+    let warnings = super::folder::claim_folder(out)?.into_iter().collect();
     let runs_path = out.join("runs.jsonl");
     let (done, intact) = read_runs(&runs_path)?;
     let (k, m) = shard;
@@ -230,10 +231,13 @@ fn open_as<'d>(
 }
 
 impl Opened<'_> {
-    /// What to warn of before running: a folder begun by another build (its records then
-    /// come from both; `shepherd provenance` says which).
-    pub fn warnings(&self) -> &[String] {
-        &self.warnings
+    /// Everything to warn of before running, for the command line to print and Python to
+    /// `warnings.warn` alike: the sweep's own ([`SweepDef::warnings`]), then a folder begun by
+    /// another build (its records then come from both; `shepherd provenance` says which).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = self.def.warnings();
+        w.extend(self.warnings.iter().cloned());
+        w
     }
 
     /// Tasks of the shard still to run.
@@ -575,7 +579,8 @@ fn describe_in(vary: &[Varied], t: &Task) -> String {
 
 impl SweepDef {
     /// What to warn of before running: varied keys that a controller of the sweep ignores
-    /// (its cells would repeat the same runs).
+    /// (its cells would repeat the same runs), and what its experiments warn of, each once
+    /// with the cells it concerns ([`SweepDef::new`]).
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
         for v in &self.vary {
@@ -590,6 +595,7 @@ impl SweepDef {
                 }
             }
         }
+        w.extend(self.notes().iter().cloned());
         w
     }
 
@@ -778,8 +784,7 @@ pub fn merge(
         ))
         .into());
     }
-    let _lock = FolderLock::create(out, "merge")?;
-    super::stamp_folder(out)?;
+    let _lock = super::StudyKind::Sweep.open(out, "merge")?;
     write_atomic(&out.join("runs.jsonl"), canonical(&all).as_bytes())?;
     write_atomic(
         &out.join("sweep.json"),
@@ -787,6 +792,8 @@ pub fn merge(
             .expect("a manifest serialises")
             .as_bytes(),
     )?;
+    // After sweep.json: the folder is a sweep's when its provenance is written.
+    super::folder::stamp_folder(out)?;
     let tasks = manifest.tasks().len();
     write_status(
         out,

@@ -45,6 +45,9 @@ pub struct Outcome {
     pub failures: usize,
     /// Smallest pair distance over all runs.
     pub min_pair_distance: f64,
+    /// Smallest pair distance once the placed swarm settled, over the runs that have one
+    /// (`Summary::min_pair_distance_settled`): the figure that compares laws; NaN if none.
+    pub min_pair_distance_settled: f64,
     /// Seeds that did not reach.
     pub not_reached_seeds: Vec<u64>,
     /// An adaptive sweep's verdict for the group (why its cell stopped, its pairing with the
@@ -203,6 +206,11 @@ pub fn outcomes(manifest: &Manifest, judged: &Judged) -> Vec<Outcome> {
                     .iter()
                     .map(|r| r.summary.min_pair_distance)
                     .fold(f64::INFINITY, f64::min),
+                min_pair_distance_settled: rs
+                    .iter()
+                    .filter_map(|r| r.summary.min_pair_distance_settled)
+                    .reduce(f64::min)
+                    .unwrap_or(f64::NAN),
                 not_reached_seeds: rs
                     .iter()
                     .filter(|r| !reached(r))

@@ -23,7 +23,7 @@ use crate::config::{keys, ConfigError, Experiment};
 use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, Dash, LinePlot};
-use crate::record::{create_dir, write_atomic, Field as Cell, FolderLock, Outputs, Table, Values};
+use crate::record::{create_dir, write_atomic, Field as Cell, Outputs, Table, Values};
 use crate::run::{run_experiment, Limits, RunRequest, StopReason, Summary};
 use crate::stats::{censored_quantile, Censored};
 
@@ -62,6 +62,9 @@ pub enum Until {
 pub enum Field {
     /// Smallest distance between two sheep over the run.
     MinPairDistance,
+    /// The same once the placed swarm settled (`Summary::min_pair_distance_settled`; +∞ for
+    /// a run that ended before).
+    MinPairDistanceSettled,
     /// Time the run ended.
     TEnd,
     /// |x_T| at the end.
@@ -71,8 +74,9 @@ pub enum Field {
 }
 
 impl Field {
-    const ALL: [(Field, &'static str); 4] = [
+    const ALL: [(Field, &'static str); 5] = [
         (Field::MinPairDistance, "min_pair_distance"),
+        (Field::MinPairDistanceSettled, "min_pair_distance_settled"),
         (Field::TEnd, "t_end"),
         (Field::TargetDistance, "x_T_norm_final"),
         (Field::VFinal, "V_final"),
@@ -88,6 +92,7 @@ impl Field {
     fn of(self, s: &Summary) -> f64 {
         match self {
             Field::MinPairDistance => s.min_pair_distance,
+            Field::MinPairDistanceSettled => s.min_pair_distance_settled.unwrap_or(f64::INFINITY),
             Field::TEnd => s.t_end,
             Field::TargetDistance => s.x_T_norm_final,
             Field::VFinal => s.V_final,
@@ -131,9 +136,11 @@ impl Until {
             .filter(|v: &f64| v.is_finite())
             .ok_or_else(|| bad(format!("{} is not a finite number", rest[1..].trim())))?;
         let never = match field {
-            Field::MinPairDistance | Field::TargetDistance | Field::TEnd | Field::VFinal => {
-                below && bound <= 0.0
-            }
+            Field::MinPairDistance
+            | Field::MinPairDistanceSettled
+            | Field::TargetDistance
+            | Field::TEnd
+            | Field::VFinal => below && bound <= 0.0,
         };
         if never {
             return Err(bad(format!(

@@ -198,7 +198,7 @@ pub fn reference(def: &ThresholdDef) -> Option<(f64, String)> {
         def.until,
         Until::Collision
             | Until::Value {
-                field: Field::MinPairDistance,
+                field: Field::MinPairDistance | Field::MinPairDistanceSettled,
                 below: true,
                 ..
             }

@@ -65,7 +65,7 @@ pub fn run_threshold(
     record_brackets: bool,
     fresh: bool,
 ) -> Result<ThresholdReport, Error> {
-    let _lock = FolderLock::create(out, "threshold study")?;
+    let _lock = crate::study::StudyKind::Threshold.open(out, "threshold study")?;
     if fresh {
         crate::study::sweep::remove_records(
             out,
@@ -73,12 +73,14 @@ pub fn run_threshold(
                 "threshold.json",
                 "thresholds.jsonl",
                 "brackets",
-                crate::study::FOLDER_FILE,
+                crate::study::folder::FOLDER_FILE,
             ],
         )?;
     }
     open_manifest(def, out)?;
-    let warnings: Vec<String> = crate::study::claim_folder(out)?.into_iter().collect();
+    let warnings: Vec<String> = crate::study::folder::claim_folder(out)?
+        .into_iter()
+        .collect();
     let log_path = out.join("thresholds.jsonl");
     let (done, intact) = read_records(&log_path)?;
     let done_keys: BTreeSet<Placement> = done.iter().map(|r| r.placement).collect();
