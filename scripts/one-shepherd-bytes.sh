@@ -5,7 +5,12 @@
 #
 #   scripts/one-shepherd-bytes.sh /tmp/shepherd-old /tmp/old
 #   scripts/one-shepherd-bytes.sh target/release/shepherd /tmp/new
-#   diff -r /tmp/old /tmp/new && echo identical
+#   diff -r /tmp/old /tmp/new && echo identical      # the same build, or one that adds nothing
+#   python3 scripts/compare-recordings.py /tmp/old /tmp/new   # two builds: every value
+#
+# Two builds differ in their provenance (git revision, dirty tree) by definition, and a build
+# may add a summary key or an MCAP record; compare-recordings.py leaves those out and compares
+# every other value (the CSVs byte for byte).
 #
 # Both builds must run on the same machine (the pair kernel is chosen per CPU).
 set -euo pipefail
