@@ -217,8 +217,7 @@ impl Problem {
     /// Target `k`'s position relative to its goal.
     fn relative_to_goal(&self, state: &[f64], k: usize) -> Vec2 {
         let t = self.targets[k];
-        let x = self.layout().sheep(state, t.index);
-        [x[0] - t.goal[0], x[1] - t.goal[1]]
+        t.from_goal(self.layout().sheep(state, t.index))
     }
 
     /// What the paper's shepherd sees at `state`, in O(N) (only the target's forces are
@@ -385,7 +384,8 @@ impl Problem {
 
     /// Target `k`'s distance to its goal.
     pub fn target_distance_of(&self, state: &[f64], k: usize) -> f64 {
-        norm(self.relative_to_goal(state, k))
+        let t = self.targets[k];
+        t.distance(self.layout().sheep(state, t.index))
     }
 
     /// The first shepherd's velocity under `mode` (every shepherd's: [`Problem::velocities`]).
@@ -742,17 +742,13 @@ impl Rhs for ShepherdingRhs<'_> {
         if !raw {
             return;
         }
-        let norm_v = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        if norm_v == 0.0 {
+        let Some((eps, shifted)) = crate::integrate::difference_step(state, v) else {
             for j in (0..m).filter(|&j| self.modes.of(j) == Mode::Raw || surface.is_none()) {
                 out[2 * n + 2 * j] = 0.0;
                 out[2 * n + 2 * j + 1] = 0.0;
             }
             return;
-        }
-        let norm_y = state.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let eps = f64::EPSILON.sqrt() * (1.0 + norm_y) / norm_v;
-        let shifted: Vec<f64> = state.iter().zip(v).map(|(a, b)| a + eps * b).collect();
+        };
         let (mut u0, mut u1) = (vec![[0.0; 2]; m], vec![[0.0; 2]; m]);
         p.velocities(t, state, Modes::All(Mode::Raw), None, &mut u0);
         p.velocities(t, &shifted, Modes::All(Mode::Raw), None, &mut u1);

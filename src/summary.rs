@@ -99,14 +99,23 @@ pub enum EventKind {
 }
 
 impl EventKind {
+    /// The names of the kinds that are not a stop (a stop is named by its reason): the one
+    /// list both directions of the JSON read.
+    const NAMED: [(EventKind, &'static str); 4] = [
+        (EventKind::Start, "start"),
+        (EventKind::SlidingEntry, "sliding_entry"),
+        (EventKind::SlidingExit, "sliding_exit"),
+        (EventKind::TargetIn, "target_in"),
+    ];
+
     /// snake_case name, as in the JSON summary (a stop is named by its reason).
     pub fn as_str(&self) -> &'static str {
         match self {
-            EventKind::Start => "start",
-            EventKind::SlidingEntry => "sliding_entry",
-            EventKind::SlidingExit => "sliding_exit",
-            EventKind::TargetIn => "target_in",
             EventKind::Stop(r) => r.as_str(),
+            other => EventKind::NAMED
+                .iter()
+                .find(|(k, _)| k == other)
+                .map_or("?", |(_, n)| n),
         }
     }
 
@@ -130,13 +139,12 @@ impl Serialize for EventKind {
 impl<'de> Deserialize<'de> for EventKind {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let s = String::deserialize(d)?;
-        Ok(match s.as_str() {
-            "start" => EventKind::Start,
-            "sliding_entry" => EventKind::SlidingEntry,
-            "sliding_exit" => EventKind::SlidingExit,
-            "target_in" => EventKind::TargetIn,
-            other => EventKind::Stop(other.parse().map_err(serde::de::Error::custom)?),
-        })
+        match EventKind::NAMED.iter().find(|(_, n)| *n == s) {
+            Some((k, _)) => Ok(*k),
+            None => Ok(EventKind::Stop(
+                s.parse().map_err(serde::de::Error::custom)?,
+            )),
+        }
     }
 }
 

@@ -1656,10 +1656,7 @@ fn summary_of_a_runs_files_says_which_smallest_pair_distance_it_gives() {
         .and_then(|r| r.split_whitespace().next())
         .and_then(|x| x.parse().ok())
         .unwrap_or_else(|| panic!("{text}"));
-    assert!(
-        sampled > located,
-        "{sampled} {located}"
-    );
+    assert!(sampled > located, "{sampled} {located}");
 }
 
 #[test]

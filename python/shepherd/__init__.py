@@ -671,6 +671,8 @@ def compare(
         jobs=_count("jobs", jobs, 1),
         controller=_controller(controller),
         progress=_progress_every(progress),
+        # The lines `shepherd compare` tells first (the method auto stands for).
+        warn=lambda line: _warnings.warn(line, stacklevel=3),
     )
     return Comparison(
         folder=folder,

@@ -314,13 +314,8 @@ fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
         }
         Obs::Full => field_rows(p, s, &mut rows),
     }
-    let target_distances = p
-        .targets
-        .iter()
-        .map(|t| {
-            let x = l.sheep(s, t.index);
-            (x[0] - t.goal[0]).hypot(x[1] - t.goal[1])
-        })
+    let target_distances = (0..p.n_targets())
+        .map(|k| p.target_distance_of(s, k))
         .collect();
     let events = e
         .take_events()

@@ -54,7 +54,7 @@ pub(crate) fn run_sweep<'py>(
         sets.push(format!("sweep.adaptive={value}"));
     }
     let def = sweep::SweepDef::load(path.as_deref(), &sets).map_err(|e| config_err(py, e))?;
-    let out = out.unwrap_or_else(|| def.base.out_dir.join(&def.name));
+    let out = out.unwrap_or_else(|| def.default_out());
     clear_law_errors();
     let mode = progress_mode(progress)?;
     let opened = py
@@ -108,8 +108,9 @@ type CompareAnswer<'py> = (
 
 /// Compares integrators on an experiment into `out`; returns the folder, the files, the
 /// table `shepherd compare` prints and the rows of `results.csv` and `recommendation.csv`.
+/// `warn` is called with each line the command line tells before it runs.
 #[pyfunction]
-#[pyo3(signature = (experiment, integrators=None, tol=None, dts=None, atol_factor=None, dynamics=None, reference=None, seeds=None, repeats=None, norm=None, max_wall=None, out=None, rrd=true, jobs=None, controller=None, progress=None))]
+#[pyo3(signature = (experiment, integrators=None, tol=None, dts=None, atol_factor=None, dynamics=None, reference=None, seeds=None, repeats=None, norm=None, max_wall=None, out=None, rrd=true, jobs=None, controller=None, progress=None, warn=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run_compare<'py>(
     py: Python<'py>,
@@ -129,6 +130,7 @@ pub(crate) fn run_compare<'py>(
     jobs: Option<usize>,
     controller: Option<Bound<'_, PyAny>>,
     progress: Option<f64>,
+    warn: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<CompareAnswer<'py>> {
     let cerr = |e| config_err(py, e);
     shepherd::study::check_jobs(jobs, "jobs").map_err(cerr)?;
@@ -143,7 +145,15 @@ pub(crate) fn run_compare<'py>(
             .with_controller(c.clone() as Arc<dyn Controller>)
             .map_err(cerr)?,
     };
-    let mut grid = compare::CompareGrid::default();
+    let mut settings = compare::CompareSettings {
+        seeds,
+        repeats,
+        max_wall,
+        out,
+        rrd,
+        ..compare::CompareSettings::default()
+    };
+    let grid = &mut settings.grid;
     if let Some(m) = integrators {
         grid.methods = m
             .iter()
@@ -168,30 +178,19 @@ pub(crate) fn run_compare<'py>(
             .map_err(cerr)?;
     }
     grid.reference = reference;
-    let compare::Points {
-        grid: points,
-        reference,
-        ..
-    } = grid.points(&exp).map_err(cerr)?;
-    let out = out.unwrap_or_else(|| compare::default_dir(&exp));
-    let opts = compare::CompareOptions {
-        grid: points,
-        reference,
-        seeds: seeds
-            .as_deref()
-            .map(compare::parse_seeds)
-            .transpose()
-            .map_err(cerr)?
-            .unwrap_or_default(),
-        repeats: compare::Repeats::from_flag(repeats).map_err(cerr)?,
-        norm: match norm {
-            Some(n) => n.parse().map_err(cerr)?,
-            None => compare::Norm::Max,
-        },
-        max_wall,
-        out: out.clone(),
-        rrd,
-    };
+    if let Some(n) = norm {
+        settings.norm = n.parse().map_err(cerr)?;
+    }
+    let compare::Prepared {
+        options: opts,
+        notes,
+    } = settings.prepare(&exp).map_err(|e| to_py(py, e))?;
+    if let Some(w) = warn {
+        for line in &notes {
+            w.call1((line,))?;
+        }
+    }
+    let out = opts.out.clone();
     clear_law_errors();
     let mode = progress_mode(progress)?;
     let result = detached(py, |flag| {

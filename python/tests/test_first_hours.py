@@ -2,6 +2,7 @@
 environments' conventions, the sweep's warnings, a plain law's answer for a team). Each test
 failed on the tree before the fix."""
 
+import json
 import warnings
 
 import numpy as np
@@ -129,3 +130,45 @@ def test_a_plain_law_that_answers_for_a_team_is_told_how_to_be_a_team_law():
     assert "it must return (ux, uy), two numbers" in msg
     assert "shepherd.Controller(law, team=True)" in msg
     assert "\n" not in msg and "  " not in msg
+
+
+def test_the_command_line_and_python_tell_a_study_the_same_warnings(in_tmp, cli):
+    # A sweep: its cells' warnings, and on a second run the folder's (begun by another build:
+    # its provenance.json names another revision).
+    sets = ["sweep.vary={\"scenario.n_targets\"=[1,2]}", "sweep.controllers=[\"farthest\"]",
+            "sweep.n_sheep=[6]", "sweep.seeds=[1,1]", "run.t_max=0.5",
+            "controller.sample_period=0.05"]
+    flags = [a for s in sets for a in ("--set", s)]
+
+    def by_cli():
+        code, _, err = cli("sweep", *flags, "--out", "by-cli", "-q", cwd=in_tmp)
+        assert code == 0, err
+        return [l.removeprefix("warning: ") for l in err.splitlines() if l.startswith("warning: ")]
+
+    def by_python():
+        with pytest.warns(UserWarning) as caught:
+            sw = shepherd.sweep(set=sets, out="by-python", jobs=1, progress=False)
+        told = [str(w.message) for w in caught]
+        assert told == sw.warnings
+        return [w.replace("by-python", "by-cli") for w in told]
+
+    first = by_cli()
+    assert first and first == by_python()
+    for folder in ("by-cli", "by-python"):
+        prov = in_tmp / folder / "provenance.json"
+        doc = json.loads(prov.read_text())
+        doc.update({"version": "0.0.0", "git_revision": "0" * 40})
+        prov.write_text(json.dumps(doc))
+    again = by_cli()
+    assert again == by_python()
+    assert again[:-1] == first and "was begun by build" in again[-1]
+    # A comparison: the method `auto` stands for.
+    code, _, err = cli("compare", "--integrators", "auto", "--tol", "1e-4", "--t-max", "0.5",
+                       "--no-rrd", "--repeats", "1", "--out", "c1", cwd=in_tmp)
+    assert code == 0, err
+    first = err.splitlines()[0]
+    assert first.startswith("--integrators auto is auto: rkc")
+    with pytest.warns(UserWarning) as caught:
+        shepherd.compare(shepherd.load(set={"run.t_max": 0.5}), integrators=["auto"],
+                         tol=[1e-4], rrd=False, repeats=1, out="c2", progress=False)
+    assert [str(w.message) for w in caught] == [first]

@@ -21,23 +21,13 @@ fn method_names(sep: &str) -> String {
     names.join(sep)
 }
 
-fn method_help() -> String {
-    format!(
-        "Integrator: {} (integrator.method; auto chooses from the problem)",
-        MethodChoice::NAMES
-    )
-}
-
 /// The registered laws (the built-in ones: the command line registers no other).
-fn law_help() -> String {
-    let laws = crate::control::laws();
-    format!(
-        "Controller: {} (controller.law)",
-        laws.iter()
-            .map(|l| l.name())
-            .collect::<Vec<_>>()
-            .join(" | ")
-    )
+fn law_names() -> String {
+    crate::control::laws()
+        .iter()
+        .map(|l| l.name())
+        .collect::<Vec<_>>()
+        .join(" | ")
 }
 
 /// Every method, comma-separated (built once: clap keeps a default as a `&'static str`).
@@ -261,75 +251,137 @@ pub struct ExperimentArgs {
     /// over the named flags).
     #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
     pub set: Vec<String>,
-    /// Number of sheep (scenario.n_sheep).
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    #[arg(long, value_name = "N", allow_hyphen_values = true, help = flag_help("--sheep"))]
     pub sheep: Option<i64>,
-    /// Placement seed (scenario.seed).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, help = flag_help("--seed"))]
     pub seed: Option<i64>,
-    #[arg(long, value_parser = named::<Law>, value_name = "LAW", help = law_help())]
+    #[arg(long, value_parser = named::<Law>, value_name = "LAW", help = flag_help("--controller"))]
     pub controller: Option<Law>,
-    #[arg(long, value_parser = named::<MethodChoice>, value_name = "METHOD", help = method_help())]
+    #[arg(long, value_parser = named::<MethodChoice>, value_name = "METHOD", help = flag_help("--integrator"))]
     pub integrator: Option<MethodChoice>,
-    /// Fixed step for euler/rk4 (integrator.dt).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, help = flag_help("--dt"))]
     pub dt: Option<f64>,
-    /// Relative tolerance of the adaptive methods (integrator.rtol).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, help = flag_help("--rtol"))]
     pub rtol: Option<f64>,
-    /// Absolute tolerance of the adaptive methods (integrator.atol).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, help = flag_help("--atol"))]
     pub atol: Option<f64>,
-    /// End time (run.t_max).
-    #[arg(long = "t-max", allow_hyphen_values = true)]
+    #[arg(long = "t-max", allow_hyphen_values = true, help = flag_help("--t-max"))]
     pub t_max: Option<f64>,
-    /// Output folder (output.dir).
-    #[arg(long)]
+    #[arg(long, help = flag_help("--out"))]
     pub out: Option<PathBuf>,
 }
 
-/// The experiment key each named flag sets (for messages naming both).
-pub const FLAG_KEYS: &[(&str, &str)] = &[
-    ("--sheep", "scenario.n_sheep"),
-    ("--seed", "scenario.seed"),
-    ("--controller", "controller.law"),
-    ("--integrator", "integrator.method"),
-    ("--dt", "integrator.dt"),
-    ("--rtol", "integrator.rtol"),
-    ("--atol", "integrator.atol"),
-    ("--t-max", "run.t_max"),
-    ("--out", "output.dir"),
+/// A named flag of an experiment: the key it sets, and what it is (its help is this, with the
+/// key, and the laws' or methods' names where it takes one).
+pub struct FlagKey {
+    /// The flag, `--sheep`.
+    pub flag: &'static str,
+    /// The experiment key it sets.
+    pub key: &'static str,
+    /// What it is.
+    pub what: &'static str,
+}
+
+/// Every named flag of an experiment, once: the overrides they make, their help, and the
+/// messages that name a flag's key are all read from here.
+pub const FLAG_KEYS: &[FlagKey] = &[
+    FlagKey {
+        flag: "--sheep",
+        key: "scenario.n_sheep",
+        what: "Number of sheep",
+    },
+    FlagKey {
+        flag: "--seed",
+        key: "scenario.seed",
+        what: "Placement seed",
+    },
+    FlagKey {
+        flag: "--controller",
+        key: "controller.law",
+        what: "Controller",
+    },
+    FlagKey {
+        flag: "--integrator",
+        key: "integrator.method",
+        what: "Integrator",
+    },
+    FlagKey {
+        flag: "--dt",
+        key: "integrator.dt",
+        what: "Fixed step for euler/rk4",
+    },
+    FlagKey {
+        flag: "--rtol",
+        key: "integrator.rtol",
+        what: "Relative tolerance of the adaptive methods",
+    },
+    FlagKey {
+        flag: "--atol",
+        key: "integrator.atol",
+        what: "Absolute tolerance of the adaptive methods",
+    },
+    FlagKey {
+        flag: "--t-max",
+        key: "run.t_max",
+        what: "End time",
+    },
+    FlagKey {
+        flag: "--out",
+        key: "output.dir",
+        what: "Output folder",
+    },
 ];
+
+/// The key a named flag sets ([`FLAG_KEYS`]).
+fn key_of(flag: &str) -> &'static str {
+    FLAG_KEYS
+        .iter()
+        .find(|f| f.flag == flag)
+        .map_or("", |f| f.key)
+}
+
+/// A named flag's help: what it is, its choices where it has some, and its key.
+fn flag_help(flag: &str) -> String {
+    let f = FLAG_KEYS
+        .iter()
+        .find(|f| f.flag == flag)
+        .expect("every named flag is in FLAG_KEYS");
+    let (choices, note) = match flag {
+        "--controller" => (format!(": {}", law_names()), ""),
+        "--integrator" => (
+            format!(": {}", MethodChoice::NAMES),
+            "; auto chooses from the problem",
+        ),
+        _ => (String::new(), ""),
+    };
+    format!("{}{choices} ({}{note})", f.what, f.key)
+}
 
 impl ExperimentArgs {
     /// The named flags as overrides, then `--set` (which wins).
     pub fn overrides(&self, out_is_output_dir: bool) -> Result<Vec<Override>, ConfigError> {
         let mut o = Vec::new();
-        let mut int = |key: &str, v: Option<i64>| {
+        let mut set = |flag: &str, v: Option<toml::Value>| {
             if let Some(v) = v {
-                o.push(Override::new(key, v));
+                o.push(Override::new(key_of(flag), v));
             }
         };
-        int("scenario.n_sheep", self.sheep);
-        int("scenario.seed", self.seed);
-        if let Some(law) = &self.controller {
-            o.push(Override::new("controller.law", law.as_str()));
-        }
-        if let Some(m) = self.integrator {
-            o.push(Override::new("integrator.method", m.as_str()));
-        }
-        for (key, v) in [
-            ("integrator.dt", self.dt),
-            ("integrator.rtol", self.rtol),
-            ("integrator.atol", self.atol),
-            ("run.t_max", self.t_max),
-        ] {
-            if let Some(v) = v {
-                o.push(Override::new(key, v));
-            }
-        }
-        if let (true, Some(dir)) = (out_is_output_dir, &self.out) {
-            o.push(Override::new("output.dir", dir.display().to_string()));
+        set("--sheep", self.sheep.map(toml::Value::from));
+        set("--seed", self.seed.map(toml::Value::from));
+        set(
+            "--controller",
+            self.controller.as_ref().map(|l| l.as_str().into()),
+        );
+        set("--integrator", self.integrator.map(|m| m.as_str().into()));
+        set("--dt", self.dt.map(toml::Value::from));
+        set("--rtol", self.rtol.map(toml::Value::from));
+        set("--atol", self.atol.map(toml::Value::from));
+        set("--t-max", self.t_max.map(toml::Value::from));
+        if out_is_output_dir {
+            set(
+                "--out",
+                self.out.as_ref().map(|d| d.display().to_string().into()),
+            );
         }
         for s in &self.set {
             o.push(Override::parse(s)?);
@@ -438,7 +490,7 @@ pub struct CompareArgs {
     pub repeats: Option<i64>,
     /// Error norm drawn, fitted and recommended on: end (state at the last common output
     /// time), max (over the output grid), rms (over the grid and the components).
-    #[arg(long, value_parser = named::<Norm>, default_value = "max", value_name = "NORM")]
+    #[arg(long, value_parser = named::<Norm>, default_value = compare::DEFAULT_NORM.as_str(), value_name = "NORM")]
     pub norm: Norm,
     /// Stop any run after this many wall seconds (it becomes a row with reason wall_limit).
     #[arg(long = "max-wall", allow_hyphen_values = true)]
@@ -586,7 +638,7 @@ pub fn one_line(e: &clap::Error) -> String {
         .map(|l| l.strip_prefix("error: ").unwrap_or(l).to_string())
         .collect();
     if let Some(first) = parts.first_mut() {
-        for (flag, key) in FLAG_KEYS {
+        for FlagKey { flag, key, .. } in FLAG_KEYS {
             let at = format!("'{flag} ");
             if first.contains(&at) || first.contains(&format!("'{flag}'")) {
                 *first = format!("{first} [{flag} sets {key}]");

@@ -210,10 +210,7 @@ fn sweep(a: &args::SweepArgs) -> Result<u8, Error> {
         None => (1, 1),
     };
     let ensemble = ensemble(a.jobs)?.with_progress(def.name.clone(), a.progress.mode());
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| def.base.out_dir.join(&def.name));
+    let out = a.out.clone().unwrap_or_else(|| def.default_out());
     if let Some(m) = a.slurm_script {
         return slurm_script(a, &def, &out, m);
     }
@@ -405,46 +402,31 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
 
 fn compare(a: &args::CompareArgs) -> Result<u8, Error> {
     let exp = load_one(&a.exp, false)?;
-    let grid = compare::CompareGrid {
-        methods: a.integrators.clone(),
-        dts: a.dts.clone(),
-        tols: a.tol.clone(),
-        atol_factor: a.atol_factor,
-        dynamics: a.dynamics.clone(),
-        reference: a.reference.clone(),
-    };
-    let compare::Points {
-        grid,
-        reference,
-        auto,
-    } = grid.points(&exp)?;
-    if let Some(c) = auto {
-        eprintln!("--integrators auto is {}", c.describe());
-    }
-    let ensemble = ensemble(a.jobs)?.with_progress("compare", a.progress.mode());
-    // --out names the comparison's own folder here.
-    let out = a
-        .exp
-        .out
-        .clone()
-        .unwrap_or_else(|| compare::default_dir(&exp));
-    let seeds = a
-        .seeds
-        .as_deref()
-        .map(compare::parse_seeds)
-        .transpose()?
-        .unwrap_or_default();
-    let repeats = compare::Repeats::from_flag(a.repeats)?;
-    let opts = compare::CompareOptions {
-        grid,
-        reference,
-        seeds,
-        repeats,
+    let settings = compare::CompareSettings {
+        grid: compare::CompareGrid {
+            methods: a.integrators.clone(),
+            dts: a.dts.clone(),
+            tols: a.tol.clone(),
+            atol_factor: a.atol_factor,
+            dynamics: a.dynamics.clone(),
+            reference: a.reference.clone(),
+        },
+        seeds: a.seeds.clone(),
+        repeats: a.repeats,
         norm: a.norm,
         max_wall: a.max_wall,
-        out,
+        // --out names the comparison's own folder here.
+        out: a.exp.out.clone(),
         rrd: !a.no_rrd,
     };
+    let compare::Prepared {
+        options: opts,
+        notes,
+    } = settings.prepare(&exp)?;
+    for n in notes {
+        eprintln!("{n}");
+    }
+    let ensemble = ensemble(a.jobs)?.with_progress("compare", a.progress.mode());
     eprintln!("{}", opts.banner(&exp, ensemble.jobs)?);
     let c = compare::compare(&exp, &opts, &ensemble)?;
     out!("{}", compare::table(&c).trim_end());

@@ -95,7 +95,7 @@ pub fn human(exp: &Experiment, s: &Summary, files: &RunFiles) {
 /// (where each ended, when it slid).
 fn team(exp: &Experiment, s: &Summary) {
     for (k, (x, t)) in s.targets_final.iter().zip(&exp.team.targets).enumerate() {
-        let d = (x[0] - t.goal[0]).hypot(x[1] - t.goal[1]);
+        let d = t.distance(*x);
         let when = match s.target_reached_times.get(k).copied().flatten() {
             Some(at) => format!(", in at t = {at:.6}"),
             None if s.n_targets > 1 => ", never in".to_string(),

@@ -82,16 +82,20 @@ impl Controller for Lyapunov {
     }
 }
 
+/// The laws' names, in files, summaries and messages.
+const LYAPUNOV: &str = "lyapunov";
+const SAMPLED: &str = "lyapunov_sampled";
+
 /// `law = "lyapunov"`: no parameters of its own (its constants are the model's γ1, γ2, ℓ_y
 /// and K1); refuses K1 ≤ 1.
 pub(super) fn law() -> FnLaw {
     FnLaw::new(
-        "lyapunov",
+        LYAPUNOV,
         "the proposed sliding-mode law of Theorem 2 (eq. uy), surface y = K1·x_T",
         Vec::new(),
         |_, ctx| {
-            check_k1(&ctx.model, "lyapunov")?;
-            check_team(ctx, "lyapunov")?;
+            check_k1(&ctx.model, LYAPUNOV)?;
+            check_team(ctx, LYAPUNOV)?;
             Ok(Arc::new(Lyapunov::new(ctx.model)))
         },
     )
@@ -143,7 +147,7 @@ pub struct LyapunovSampled {
 
 impl Controller for LyapunovSampled {
     fn name(&self) -> &str {
-        "lyapunov_sampled"
+        SAMPLED
     }
 
     fn control(&self, s: &ControlInput<'_>) -> Vec2 {
@@ -166,17 +170,19 @@ impl Controller for LyapunovSampled {
 /// `controller.sample_period`.
 pub(super) fn sampled_law() -> FnLaw {
     FnLaw::new(
-        "lyapunov_sampled",
+        SAMPLED,
         "eq. uy for a zero-order hold: K1·ẋ_T + e_y/T, capped by the law's gain",
         Vec::new(),
         |_, ctx| {
-            check_k1(&ctx.model, "lyapunov_sampled")?;
-            check_team(ctx, "lyapunov_sampled")?;
+            check_k1(&ctx.model, SAMPLED)?;
+            check_team(ctx, SAMPLED)?;
             let Some(period) = ctx.sample_period else {
                 return Err(ConfigError::at(
                     "controller.sample_period",
-                    "the lyapunov_sampled law is the sampled-data form of eq. uy: give it \
-                     controller.sample_period (the continuous law is lyapunov)",
+                    format!(
+                        "the {SAMPLED} law is the sampled-data form of eq. uy: give it \
+                         controller.sample_period (the continuous law is {LYAPUNOV})"
+                    ),
                 ));
             };
             Ok(Arc::new(LyapunovSampled {

@@ -71,6 +71,18 @@ pub struct Target {
     pub goal: Vec2,
 }
 
+impl Target {
+    /// The target at `x` relative to its goal (the paper's x_T, whose goal is the origin).
+    pub fn from_goal(&self, x: Vec2) -> Vec2 {
+        [x[0] - self.goal[0], x[1] - self.goal[1]]
+    }
+
+    /// Its distance to its goal at `x`: |x_T| for the paper's one target.
+    pub fn distance(&self, x: Vec2) -> f64 {
+        norm(self.from_goal(x))
+    }
+}
+
 /// The target shepherd `j` works on when a law does not choose for itself, among `k` targets:
 /// target j mod K (shepherd j on target j when M = K). The sliding surfaces, the tracking
 /// error and V of a team are taken over this assignment.

@@ -55,14 +55,10 @@ pub trait Rhs {
     /// Write the Jacobian product (∂f/∂y)(t, y)·v into `out`, for implicit methods. The
     /// default is a forward difference; systems with an analytic Jacobian override it.
     fn jac_vec(&self, t: f64, y: &[f64], v: &[f64], out: &mut [f64]) {
-        let norm_v = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        if norm_v == 0.0 {
+        let Some((eps, shifted)) = difference_step(y, v) else {
             out.fill(0.0);
             return;
-        }
-        let norm_y = y.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let eps = f64::EPSILON.sqrt() * (1.0 + norm_y) / norm_v;
-        let shifted: Vec<f64> = y.iter().zip(v).map(|(a, b)| a + eps * b).collect();
+        };
         let mut f0 = vec![0.0; y.len()];
         self.eval(t, y, &mut f0);
         self.eval(t, &shifted, out);
@@ -79,6 +75,19 @@ pub trait Rhs {
     fn refresh_held(&self, _y: &[f64], _dy: &mut [f64]) -> bool {
         false
     }
+}
+
+/// The step of a forward difference along `v` at `y`: ε = √ε_mach·(1 + |y|∞)/|v|∞ and the
+/// shifted point y + ε·v, or `None` for v = 0 (the product is then zero). [`Rhs::jac_vec`]'s
+/// default and a system's own difference of a part of f take the same step.
+pub fn difference_step(y: &[f64], v: &[f64]) -> Option<(f64, Vec<f64>)> {
+    let norm_v = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if norm_v == 0.0 {
+        return None;
+    }
+    let norm_y = y.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let eps = f64::EPSILON.sqrt() * (1.0 + norm_y) / norm_v;
+    Some((eps, y.iter().zip(v).map(|(a, b)| a + eps * b).collect()))
 }
 
 /// Why an integrator could not continue.

@@ -24,6 +24,7 @@ use crate::record::write_atomic;
 use crate::run::{Limits, StopReason};
 use crate::stats::sequential::{discordant, paired_e_value};
 use crate::stats::{quantile, Censored};
+use crate::study::folder::files;
 
 /// A verdict.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -127,7 +128,7 @@ impl ClaimsOptions {
             }
         }
         if let Some(d) = &self.sweep_dir {
-            if !d.join("sweep.json").is_file() {
+            if !d.join(files::SWEEP_MANIFEST).is_file() {
                 return Err(ConfigError::new(format!(
                     "--from-sweep {}: not a sweep folder (no sweep.json)",
                     d.display()
@@ -495,11 +496,12 @@ fn fig2_evidence(
 ) -> Result<(Manifest, Vec<RunRecord>), Error> {
     Ok(match &o.sweep_dir {
         Some(d) => {
-            let m: Manifest =
-                serde_json::from_str(&std::fs::read_to_string(d.join("sweep.json")).map_err(
-                    |e| ConfigError::new(format!("{}: not a sweep folder ({e})", d.display())),
-                )?)
-                .map_err(|e| ConfigError::new(format!("{}: {e}", d.display())))?;
+            let m: Manifest = serde_json::from_str(
+                &std::fs::read_to_string(d.join(files::SWEEP_MANIFEST)).map_err(|e| {
+                    ConfigError::new(format!("{}: not a sweep folder ({e})", d.display()))
+                })?,
+            )
+            .map_err(|e| ConfigError::new(format!("{}: {e}", d.display())))?;
             if !m.vary.is_empty() {
                 return Err(ConfigError::new(format!(
                     "{}: a sweep over [sweep.vary] mixes parameter cells; the Fig. 2 claim \
@@ -508,7 +510,7 @@ fn fig2_evidence(
                 ))
                 .into());
             }
-            let (r, _) = read_runs(&d.join("runs.jsonl"))?;
+            let (r, _) = read_runs(&d.join(files::RUNS))?;
             (m, r)
         }
         None => {
@@ -536,7 +538,7 @@ fn fig2_evidence(
                     dir.display()
                 )));
             }
-            let (r, _) = read_runs(&dir.join("runs.jsonl"))?;
+            let (r, _) = read_runs(&dir.join(files::RUNS))?;
             (def.manifest(), r)
         }
     })
@@ -724,7 +726,7 @@ pub fn claims(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Vec<Claim>, Pat
     let t2 = theorem2(o, &held)?;
     let f2 = fig2(o, ensemble)?;
     let claims = vec![t1, t2, f2];
-    let path = o.out.join("claims.md");
+    let path = o.out.join(files::CLAIMS);
     write_report(&path, &claims)?;
     super::folder::stamp_folder(&o.out)?;
     Ok((claims, path))

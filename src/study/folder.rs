@@ -11,6 +11,36 @@ use crate::record::FolderLock;
 /// The file a study folder keeps the provenance of the build that began it in.
 pub const FOLDER_FILE: &str = "provenance.json";
 
+/// The files of study folders, each name written once.
+pub mod files {
+    /// A sweep's manifest: what must agree between folders of the same sweep.
+    pub const SWEEP_MANIFEST: &str = "sweep.json";
+    /// A sweep's run log, one record a line (resumed).
+    pub const RUNS: &str = "runs.jsonl";
+    /// How far a sweep folder's share has come.
+    pub const STATUS: &str = "status.json";
+    /// A sweep's outcomes per cell, size and law.
+    pub const OUTCOMES: &str = "outcomes.csv";
+    /// A sweep's mean curves.
+    pub const SWEEP_SUMMARY: &str = "summary.csv";
+    /// A threshold study's manifest.
+    pub const THRESHOLD_MANIFEST: &str = "threshold.json";
+    /// A threshold study's record log (resumed).
+    pub const THRESHOLD_RECORDS: &str = "thresholds.jsonl";
+    /// A threshold study's thresholds per placement.
+    pub const THRESHOLDS: &str = "thresholds.csv";
+    /// A threshold study's quantiles per size.
+    pub const QUANTILES: &str = "quantiles.csv";
+    /// A comparison's cells.
+    pub const RESULTS: &str = "results.csv";
+    /// A comparison's cells per placement.
+    pub const RESULTS_BY_SEED: &str = "results-by-seed.csv";
+    /// A comparison's cheapest cell per accuracy band.
+    pub const RECOMMENDATION: &str = "recommendation.csv";
+    /// A claims report.
+    pub const CLAIMS: &str = "claims.md";
+}
+
 /// The kinds of study that keep a folder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StudyKind {
@@ -36,10 +66,10 @@ impl StudyKind {
     /// The files whose presence says a folder holds this kind (all of them).
     pub fn markers(self) -> &'static [&'static str] {
         match self {
-            StudyKind::Sweep => &["sweep.json"],
-            StudyKind::Threshold => &["threshold.json"],
-            StudyKind::Comparison => &["results.csv", "recommendation.csv"],
-            StudyKind::Claims => &["claims.md"],
+            StudyKind::Sweep => &[files::SWEEP_MANIFEST],
+            StudyKind::Threshold => &[files::THRESHOLD_MANIFEST],
+            StudyKind::Comparison => &[files::RESULTS, files::RECOMMENDATION],
+            StudyKind::Claims => &[files::CLAIMS],
         }
     }
 

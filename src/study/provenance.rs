@@ -7,6 +7,7 @@ use std::path::Path;
 
 use crate::error::{ConfigError, Error};
 use crate::provenance::Provenance;
+use crate::study::folder::files;
 
 fn unreadable(path: &Path, why: impl std::fmt::Display) -> Error {
     ConfigError::new(format!("{}: {why}", path.display())).into()
@@ -63,7 +64,7 @@ fn folder(dir: &Path) -> Result<String, Error> {
     let p: Provenance =
         serde_json::from_str(&text).map_err(|e| unreadable(&file, format!("unreadable ({e})")))?;
     let mut out = format!("begun by:\n{}", p.text());
-    let runs = dir.join("runs.jsonl");
+    let runs = dir.join(files::RUNS);
     if runs.exists() {
         let (records, _) = crate::study::sweep::read_runs(&runs)?;
         let mut builds: BTreeMap<String, usize> = BTreeMap::new();

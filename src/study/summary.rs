@@ -9,6 +9,7 @@ use super::sweep::{self, Manifest};
 use super::threshold;
 use crate::error::{ConfigError, Error};
 use crate::record::Values;
+use crate::study::folder::files;
 
 /// The summary of `path`, as text for a terminal.
 pub fn summary(path: &Path) -> Result<String, Error> {
@@ -46,11 +47,11 @@ pub fn summary(path: &Path) -> Result<String, Error> {
     }
     let kind = super::StudyKind::of(path);
     if kind == Some(super::StudyKind::Sweep) {
-        let manifest: Manifest =
-            serde_json::from_str(&read(&path.join("sweep.json"))?).map_err(|e| {
+        let manifest: Manifest = serde_json::from_str(&read(&path.join(files::SWEEP_MANIFEST))?)
+            .map_err(|e| {
                 ConfigError::new(format!("{}: not a sweep manifest: {e}", path.display()))
             })?;
-        let (records, _) = sweep::read_runs(&path.join("runs.jsonl"))?;
+        let (records, _) = sweep::read_runs(&path.join(files::RUNS))?;
         let missing = sweep::missing(&manifest, &records).len();
         let mut s = format!(
             "sweep {}: {} of {} runs, {}{}\n\n",
@@ -102,7 +103,7 @@ pub fn summary(path: &Path) -> Result<String, Error> {
         };
         let mut s = String::from("comparison of integrators (results.csv):\n");
         s.push_str(&table(
-            "results.csv",
+            files::RESULTS,
             &[
                 "label",
                 "stops",
@@ -116,7 +117,7 @@ pub fn summary(path: &Path) -> Result<String, Error> {
         )?);
         s.push_str("\ncheapest cell per accuracy band (recommendation.csv):\n");
         s.push_str(&table(
-            "recommendation.csv",
+            files::RECOMMENDATION,
             &[
                 "band",
                 "label",
@@ -130,7 +131,7 @@ pub fn summary(path: &Path) -> Result<String, Error> {
         return Ok(s);
     }
     if kind == Some(super::StudyKind::Claims) {
-        let text = read(&path.join("claims.md"))?;
+        let text = read(&path.join(files::CLAIMS))?;
         let mut s = String::from("claims report (claims.md):\n");
         for line in text.lines().filter_map(|l| l.strip_prefix("## ")) {
             let _ = writeln!(s, "  {}", line.replace("**", ""));

@@ -79,6 +79,85 @@ const AT_REFERENCE: f64 = 10.0;
 /// The accuracy bands of the recommendation.
 pub const BANDS: [f64; 5] = [1e-2, 1e-4, 1e-6, 1e-8, 1e-10];
 
+/// The norm a comparison draws, fits and recommends on unless asked for another.
+pub const DEFAULT_NORM: Norm = Norm::Max;
+
+/// What a user asks of a comparison, as both skins take it (the command line's flags,
+/// Python's keyword arguments): what is not given is the library's default. Made into the
+/// comparison's options by [`CompareSettings::prepare`], the one assembly both call.
+#[derive(Debug, Clone)]
+pub struct CompareSettings {
+    /// The grid (its `Default` is the command line's).
+    pub grid: CompareGrid,
+    /// Placement seeds as written: `1..5` or `3,7,11`; `None`: the experiment's own.
+    pub seeds: Option<String>,
+    /// Timed repeats after the warm-up (at least 1); `None`: until 0.2 s or five.
+    pub repeats: Option<i64>,
+    /// The norm drawn, fitted and recommended on.
+    pub norm: Norm,
+    /// Wall-time bound per run.
+    pub max_wall: Option<f64>,
+    /// Output folder; `None`: [`default_dir`].
+    pub out: Option<PathBuf>,
+    /// Write `compare.rrd`.
+    pub rrd: bool,
+}
+
+impl Default for CompareSettings {
+    fn default() -> Self {
+        CompareSettings {
+            grid: CompareGrid::default(),
+            seeds: None,
+            repeats: None,
+            norm: DEFAULT_NORM,
+            max_wall: None,
+            out: None,
+            rrd: true,
+        }
+    }
+}
+
+/// A comparison made ready to run: its options, and what both skins tell before it runs
+/// (the command line on stderr, Python as `warnings.warn`): the method `auto` stands for.
+pub struct Prepared {
+    /// The comparison's options.
+    pub options: CompareOptions,
+    /// The lines to tell first.
+    pub notes: Vec<String>,
+}
+
+impl CompareSettings {
+    /// The comparison of `exp` these settings ask for, checked ([`CompareOptions::check`]).
+    pub fn prepare(self, exp: &Experiment) -> Result<Prepared, Error> {
+        let Points {
+            grid,
+            reference,
+            auto,
+        } = self.grid.points(exp)?;
+        let options = CompareOptions {
+            grid,
+            reference,
+            seeds: self
+                .seeds
+                .as_deref()
+                .map(parse_seeds)
+                .transpose()?
+                .unwrap_or_default(),
+            repeats: Repeats::from_flag(self.repeats)?,
+            norm: self.norm,
+            max_wall: self.max_wall,
+            out: self.out.unwrap_or_else(|| default_dir(exp)),
+            rrd: self.rrd,
+        };
+        options.check(exp)?;
+        let notes = auto
+            .map(|c| format!("--integrators auto is {}", c.describe()))
+            .into_iter()
+            .collect();
+        Ok(Prepared { options, notes })
+    }
+}
+
 /// Settings of a comparison.
 pub struct CompareOptions {
     /// The grid.

@@ -14,6 +14,7 @@ use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{write_atomic, Field, Table, Values};
 use crate::run::SolverStats;
 use crate::stats::{log_slope, quantile};
+use crate::study::folder::files;
 use crate::style::method_color;
 
 /// The cost of an adaptive method must span at least this factor over its tolerances for a
@@ -453,10 +454,10 @@ pub fn write(
 ) -> Result<Vec<PathBuf>, Error> {
     let mut files = Vec::new();
     for (name, text) in [
-        ("results.csv", results_values(info, norm, cells).csv()),
-        ("results-by-seed.csv", by_seed_csv(cells)),
+        (files::RESULTS, results_values(info, norm, cells).csv()),
+        (files::RESULTS_BY_SEED, by_seed_csv(cells)),
         (
-            "recommendation.csv",
+            files::RECOMMENDATION,
             recommendation_values(norm, cells, recs).csv(),
         ),
     ] {

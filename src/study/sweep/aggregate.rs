@@ -17,6 +17,7 @@ use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::layout::{vertical, view, Class, Layout};
 use crate::record::{close, open_stream, write_atomic, Field, Partial, RrdSink, Table, Values};
 use crate::stats::{mean, quantile};
+use crate::study::folder::files;
 use crate::style::{group_color, size_color};
 
 /// |x_T| of each run on the full grid 0..=t_max, holding each run's last value after it
@@ -81,13 +82,13 @@ pub fn aggregate(
     let records = &judged.records[..];
     let series = grid_series(manifest, records);
     let mut files = Vec::new();
-    let summary_path = out.join("summary.csv");
+    let summary_path = out.join(files::SWEEP_SUMMARY);
     write_atomic(
         &summary_path,
         summary_csv(manifest, &series, &cov).as_bytes(),
     )?;
     files.push(summary_path);
-    let oc_path = out.join("outcomes.csv");
+    let oc_path = out.join(files::OUTCOMES);
     let groups = by_group(records);
     let table = outcomes_values(manifest, &outcomes, &groups, reproduce, &cov);
     write_atomic(&oc_path, table.csv().as_bytes())?;

@@ -47,6 +47,7 @@ use crate::error::Error;
 use crate::observe::{ObserveError, Observer, Sample, SampleKind};
 use crate::record::{create_dir, write_atomic, FolderLock, Outputs, Values};
 use crate::run::{run_experiment, Limits, RunRequest, RunResult, StopReason};
+use crate::study::folder::files;
 
 /// Collects |x_T| at grid samples.
 #[derive(Default)]
@@ -84,7 +85,7 @@ pub struct SweepReport {
 
 /// Reads a folder's manifest, if it has one.
 fn read_manifest(dir: &Path) -> Result<Option<Manifest>, ConfigError> {
-    let path = dir.join("sweep.json");
+    let path = dir.join(files::SWEEP_MANIFEST);
     match std::fs::read_to_string(&path) {
         Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| {
             ConfigError::new(format!("{}: not a sweep manifest: {e}", path.display()))
@@ -146,9 +147,9 @@ pub fn open_fresh<'d>(
 /// What a sweep keeps in its folder besides the tables and figures it makes from it: removed
 /// by `--fresh`.
 const RECORDS: [&str; 5] = [
-    "sweep.json",
-    "runs.jsonl",
-    "status.json",
+    files::SWEEP_MANIFEST,
+    files::RUNS,
+    files::STATUS,
     "failures",
     super::folder::FOLDER_FILE,
 ];
@@ -193,16 +194,16 @@ pub fn open_as<'d>(
                 // A folder from before laws were recorded, whose built-in laws pass: it now
                 // records them.
                 let text = serde_json::to_string_pretty(&manifest).expect("a manifest serialises");
-                write_atomic(&out.join("sweep.json"), text.as_bytes())?;
+                write_atomic(&out.join(files::SWEEP_MANIFEST), text.as_bytes())?;
             }
         }
         None => {
             let text = serde_json::to_string_pretty(&manifest).expect("a manifest serialises");
-            write_atomic(&out.join("sweep.json"), text.as_bytes())?;
+            write_atomic(&out.join(files::SWEEP_MANIFEST), text.as_bytes())?;
         }
     }
     let warnings = super::folder::claim_folder(out)?.into_iter().collect();
-    let runs_path = out.join("runs.jsonl");
+    let runs_path = out.join(files::RUNS);
     let (done, intact) = read_runs(&runs_path)?;
     let (k, m) = shard;
     let mine: Vec<Task> = match &manifest.adaptive {
@@ -261,7 +262,7 @@ impl Opened<'_> {
     ) -> Result<SweepReport, Error> {
         let mut ran = self.run_round(ensemble)?;
         while let (Some(a), false) = (self.manifest.adaptive, ran.interrupted) {
-            let (all, _) = read_runs(&self.out.join("runs.jsonl"))?;
+            let (all, _) = read_runs(&self.out.join(files::RUNS))?;
             self.mine = adaptive::wanted(&self.manifest, &a, &all);
             self.todo = unrecorded(&self.mine, &all);
             if self.todo.is_empty() {
@@ -274,11 +275,11 @@ impl Opened<'_> {
             };
         }
         let (def, out) = (self.def, &self.out);
-        let (all, _) = read_runs(&out.join("runs.jsonl"))?;
+        let (all, _) = read_runs(&out.join(files::RUNS))?;
         // The log in task order, replacing the order the runs happened to finish in: a whole,
         // a resumed and a merged folder then hold the same runs.jsonl.
         if !ran.interrupted {
-            write_atomic(&out.join("runs.jsonl"), canonical(&all).as_bytes())?;
+            write_atomic(&out.join(files::RUNS), canonical(&all).as_bytes())?;
         }
         let present: BTreeSet<&Task> = all.iter().map(|r| &r.task).collect();
         let done_now = self.mine.iter().filter(|t| present.contains(t)).count();
@@ -346,7 +347,7 @@ impl Opened<'_> {
             Err(e) => {
                 // The folder says it is unfinished and why; the failed run has no record, so
                 // the same command runs it again.
-                let (all, _) = read_runs(&out.join("runs.jsonl"))?;
+                let (all, _) = read_runs(&out.join(files::RUNS))?;
                 let present: BTreeSet<&Task> = all.iter().map(|r| &r.task).collect();
                 let done = self.mine.iter().filter(|t| present.contains(t)).count();
                 let error = match failed_at {
@@ -537,12 +538,12 @@ fn run_task(def: &SweepDef, task: &Task, limits: &Limits) -> Result<Option<RunRe
 
 fn write_status(dir: &Path, s: &Status) -> Result<(), Error> {
     let text = serde_json::to_string_pretty(s).expect("a status serialises");
-    Ok(write_atomic(&dir.join("status.json"), text.as_bytes())?)
+    Ok(write_atomic(&dir.join(files::STATUS), text.as_bytes())?)
 }
 
 /// A folder's `status.json`, if it has one.
 pub fn read_status(dir: &Path) -> Option<Status> {
-    let text = std::fs::read_to_string(dir.join("status.json")).ok()?;
+    let text = std::fs::read_to_string(dir.join(files::STATUS)).ok()?;
     serde_json::from_str(&text).ok()
 }
 
@@ -597,6 +598,11 @@ impl SweepDef {
         }
         w.extend(self.notes().iter().cloned());
         w
+    }
+
+    /// The folder a sweep writes into unless given one: `<output.dir>/<name>`.
+    pub fn default_out(&self) -> PathBuf {
+        self.base.out_dir.join(&self.name)
     }
 
     /// The line a sweep starts with: what it runs, how much of it is left, where it goes.
@@ -714,7 +720,7 @@ fn read_shards(dirs: &[PathBuf]) -> Result<Shards, Error> {
         if manifest.as_ref().is_none_or(|f| f.laws.is_empty()) {
             manifest = Some(m);
         }
-        let (runs, _) = read_runs(&d.join("runs.jsonl"))?;
+        let (runs, _) = read_runs(&d.join(files::RUNS))?;
         for r in runs {
             if let Some(prev) = records.get(&r.task) {
                 if prev.x_T != r.x_T || prev.summary.t_end != r.summary.t_end {
@@ -785,9 +791,9 @@ pub fn merge(
         .into());
     }
     let _lock = super::StudyKind::Sweep.open(out, "merge")?;
-    write_atomic(&out.join("runs.jsonl"), canonical(&all).as_bytes())?;
+    write_atomic(&out.join(files::RUNS), canonical(&all).as_bytes())?;
     write_atomic(
-        &out.join("sweep.json"),
+        &out.join(files::SWEEP_MANIFEST),
         serde_json::to_string_pretty(&manifest)
             .expect("a manifest serialises")
             .as_bytes(),

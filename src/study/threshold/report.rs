@@ -2,6 +2,7 @@
 //! `quantiles.csv`, and the strip plot with its medians and Theorem 1's reference line.
 
 use super::*;
+use crate::study::folder::files;
 
 /// A threshold study's placements of one swarm size, summarised.
 pub struct SizeSummary {
@@ -131,10 +132,10 @@ pub(super) fn write_tables(
             Cell::quoted(r.failure.as_deref().unwrap_or(""))
         })
         .render(records);
-    let t_csv = out.join("thresholds.csv");
+    let t_csv = out.join(files::THRESHOLDS);
     write_atomic(&t_csv, csv.as_bytes())?;
     let q = quantile_values(def, records);
-    let q_csv = out.join("quantiles.csv");
+    let q_csv = out.join(files::QUANTILES);
     write_atomic(&q_csv, q.csv().as_bytes())?;
     let mut files = vec![t_csv, q_csv];
     files.extend(plot_thresholds(def, records, &out.join("thresholds"))?);

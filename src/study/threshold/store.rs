@@ -2,6 +2,7 @@
 //! where a killed study left it), the run over what is left, the recorded bracket ends.
 
 use super::*;
+use crate::study::folder::files;
 
 /// What [`run_threshold`] did.
 #[derive(Debug)]
@@ -31,7 +32,7 @@ pub(super) fn read_records(path: &Path) -> Result<(Vec<ThresholdRecord>, u64), C
 /// A finished study folder: its definition (without the base experiment object: the
 /// resolved TOML is in `experiment`) and its records, sorted.
 pub fn read_study(dir: &Path) -> Result<(ThresholdDef, Vec<ThresholdRecord>), ConfigError> {
-    let path = dir.join("threshold.json");
+    let path = dir.join(files::THRESHOLD_MANIFEST);
     let text = std::fs::read_to_string(&path).map_err(|e| {
         ConfigError::new(format!(
             "{}: not a threshold study folder ({}: {e})",
@@ -42,7 +43,7 @@ pub fn read_study(dir: &Path) -> Result<(ThresholdDef, Vec<ThresholdRecord>), Co
     let def: ThresholdDef = serde_json::from_str(&text).map_err(|e| {
         ConfigError::new(format!("{}: not a threshold manifest: {e}", path.display()))
     })?;
-    let (mut records, _) = read_records(&dir.join("thresholds.jsonl"))?;
+    let (mut records, _) = read_records(&dir.join(files::THRESHOLD_RECORDS))?;
     records.sort_by_key(|r| r.placement);
     Ok((def, records))
 }
@@ -70,8 +71,8 @@ pub fn run_threshold(
         crate::study::sweep::remove_records(
             out,
             &[
-                "threshold.json",
-                "thresholds.jsonl",
+                files::THRESHOLD_MANIFEST,
+                files::THRESHOLD_RECORDS,
                 "brackets",
                 crate::study::folder::FOLDER_FILE,
             ],
@@ -81,7 +82,7 @@ pub fn run_threshold(
     let warnings: Vec<String> = crate::study::folder::claim_folder(out)?
         .into_iter()
         .collect();
-    let log_path = out.join("thresholds.jsonl");
+    let log_path = out.join(files::THRESHOLD_RECORDS);
     let (done, intact) = read_records(&log_path)?;
     let done_keys: BTreeSet<Placement> = done.iter().map(|r| r.placement).collect();
     let all = def.placements();
@@ -144,7 +145,7 @@ pub fn run_threshold(
 /// Writes the study's manifest `threshold.json` in `out`, or checks that the one there is this
 /// study's (the same definition and law identity): a folder answers one question.
 pub(super) fn open_manifest(def: &ThresholdDef, out: &Path) -> Result<(), Error> {
-    let manifest_path = out.join("threshold.json");
+    let manifest_path = out.join(files::THRESHOLD_MANIFEST);
     match std::fs::read_to_string(&manifest_path) {
         Ok(text) => {
             let old: ThresholdDef = serde_json::from_str(&text).map_err(|e| {
