@@ -490,7 +490,7 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["summary", "x.rrd"], "x.rrd: a Rerun recording"),
         (
             &["summary", "binary.bin"],
-            "binary.bin: not a run's CSV (not text)",
+            "binary.bin: not a shepherd run's CSV (not text)",
         ),
         (&["summary", "nothere"], "nothere: no such file or folder"),
         // A user's string with a newline stays on the one line, escaped.
@@ -597,7 +597,10 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             &["sweep", "--seeds", "3"],
             "a sweep takes its seeds from its file",
         ),
-        (&["summary", "afile"], "afile: not a run's CSV"),
+        (
+            &["summary", "afile"],
+            "afile: not a shepherd run's CSV (no column t, V",
+        ),
         (&["summary", "."], "not a study folder"),
         // [sweep.adaptive]: each setting out of its range, and adaptive runs only locally.
         (

@@ -63,7 +63,7 @@ __all__ = [
     "sweep",
 ]
 
-__version__ = _shepherd.version()
+__version__ = _shepherd.__version__
 
 PathLike = Union[str, "_os.PathLike[str]"]
 #: Overrides as ``shepherd run --set`` takes them: a mapping ``{"model.K1": 3.0}``, or
@@ -299,55 +299,6 @@ def _progress_every(progress: Union[bool, float, None]) -> Optional[float]:
         ) from None
 
 
-def _summary_of_samples(t: np.ndarray, steps: int, rhs_evals: int, pair: np.ndarray,
-                        distance: np.ndarray) -> Dict[str, Any]:
-    """What a saved run's samples tell of its summary (both readers of :func:`read`)."""
-    return {
-        "t_end": float(t[-1]) if len(t) else 0.0,
-        "samples": len(t),
-        "steps_accepted": steps,
-        "rhs_evals": rhs_evals,
-        "min_pair_distance": float(pair.min()) if len(t) else float("nan"),
-        "min_pair_distance_sampled": float(pair.min()) if len(t) else float("nan"),
-        "x_T_norm_final": float(distance[-1]) if len(t) else float("nan"),
-    }
-
-
-def _read_mcap(name: str) -> Run:
-    d = _shepherd.read_mcap(name)
-    meta, events, record = d.pop("meta"), d.pop("events"), d.pop("summary_record")
-    steps, rhs = d.pop("steps"), d.pop("rhs_evals")
-    summary = _summary_of_samples(d["t"], int(steps[-1]), int(rhs[-1]), d["min_pair_distance"],
-                                  d["target_distance"])
-    stops = [e for e in events if e["kind"] in _shepherd.STOP_REASONS]
-    entries = [e["t"] for e in events if e["kind"] == "sliding_entry"]
-    summary.update({
-        "name": meta.get("name"),
-        "controller": meta.get("controller"),
-        "integrator": meta.get("integrator", "").split(" ")[0] or None,
-        "integrator_settings": meta.get("integrator"),
-        "shepherd_dynamics": meta.get("shepherd_dynamics"),
-        "n_sheep": int(meta["n_sheep"]) if "n_sheep" in meta else None,
-        "seed": int(meta["seed"]) if meta.get("seed", "").isdigit() else None,
-        "stop_reason": stops[-1]["kind"] if stops else None,
-        "events": events,
-        "V_initial": float(d["V"][0]),
-        "V_final": float(d["V"][-1]),
-        "sliding_entry_time": entries[0] if entries else None,
-        "sliding_exits": sum(e["kind"] == "sliding_exit" for e in events),
-        "experiment_toml": meta.get("experiment_toml"),
-    })
-    # A finished run's own smallest pair distances (over every step and event), which its
-    # file keeps; the samples' stays as min_pair_distance_sampled.
-    for key in ("min_pair_distance", "min_pair_distance_settled"):
-        if key in record:
-            summary[key] = float(record[key]) if record[key] else None
-    provenance = d.pop("provenance", None)
-    if provenance is not None:
-        summary["provenance"] = provenance
-    return Run(summary=summary, files=[name], **d)
-
-
 def read(path: PathLike) -> Run:
     """A run's saved CSV (``<name>.csv``) or MCAP (``<name>.mcap``) back as a :class:`Run`.
 
@@ -373,62 +324,16 @@ def read(path: PathLike) -> Run:
     (or a killed run's MCAP) it is the samples' too. The ``.rrd`` is not read: open it in
     Rerun.
 
-    A file that is not a shepherd CSV or MCAP is a :class:`ConfigError` naming what is missing.
+    A file that is not a shepherd run's CSV or MCAP is a :class:`ConfigError` naming what is
+    missing (what is read, and the summary, are the same ones ``shepherd summary`` prints).
     """
-    import csv as _csv_module
-
-    name = _os.fspath(path)
-    if name.endswith(".mcap"):
-        return _read_mcap(name)
-    if not name.endswith(".csv"):
-        raise ConfigError(f"{name}: shepherd.read reads a run's .csv or .mcap; open a .rrd in "
-                          "Rerun")
-    try:
-        with open(name, newline="") as f:
-            rows = list(_csv_module.reader(f))
-    except OSError as e:
-        raise OutputError(f"cannot read {name}: {e.strerror}") from None
-    if not rows:
-        raise ConfigError(f"{name}: empty, not a shepherd CSV")
-    header, body = rows[0], rows[1:]
-    col = {c: i for i, c in enumerate(header)}
-    need = ["t", "V", "target_distance", "tracking_error", "min_pair_distance", "step", "rhs_evals"]
-    missing = [c for c in need if c not in col]
-    if missing:
-        raise ConfigError(f"{name}: not a shepherd CSV (no column {', '.join(missing)})")
-
-    def numbers(c: str) -> np.ndarray:
-        return np.array([float(r[col[c]]) for r in body], dtype=np.float64)
-
-    def pairs(prefix: str) -> Optional[np.ndarray]:
-        """(S, k, 2) from the columns <prefix>_0_x, <prefix>_0_y, …; None if there are none."""
-        k = 0
-        while f"{prefix}_{k}_x" in col:
-            k += 1
-        if k == 0:
-            return None
-        return np.stack([np.stack([numbers(f"{prefix}_{i}_x"), numbers(f"{prefix}_{i}_y")], axis=1)
-                         for i in range(k)], axis=1)
-
-    targets = pairs("target")
-    if targets is None:
-        targets = np.stack([numbers("target_x"), numbers("target_y")], axis=1)[:, None, :]
-    shepherds = pairs("shepherd")
-    if shepherds is None:
-        shepherds = np.stack([numbers("shepherd_x"), numbers("shepherd_y")], axis=1)[:, None, :]
-    mode = "mode" if "mode" in col else "shepherd_0_mode"
-    sheep = pairs("sheep")
-    t = numbers("t")
-    summary = _summary_of_samples(t, int(body[-1][col["step"]]) if body else 0,
-                                  int(body[-1][col["rhs_evals"]]) if body else 0,
-                                  numbers("min_pair_distance"), numbers("target_distance"))
-    return Run(
-        summary=summary, t=t, V=numbers("V"), target_distance=numbers("target_distance"),
-        tracking_error=numbers("tracking_error"), min_pair_distance=numbers("min_pair_distance"),
-        sliding=np.array([r[col[mode]] == "sliding" for r in body], dtype=bool),
-        sheep=sheep, target=targets[:, 0, :], shepherd=shepherds[:, 0, :], targets=targets,
-        shepherds=shepherds, files=[name],
-    )
+    # Both files are read in Rust, with the columns and records their writers define.
+    d = _shepherd.read_run(_os.fspath(path))
+    summary = d.pop("summary")
+    provenance = d.pop("provenance", None)
+    if provenance is not None:
+        summary["provenance"] = provenance
+    return Run(summary=summary, files=[_os.fspath(path)], **d)
 
 
 def load(path: Optional[PathLike] = None, set: Optional[Overrides] = None) -> Experiment:

@@ -4,8 +4,9 @@ import os
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union, final
 
 __all__ = [
+    "__version__",
     "cli_main",
-    "read_mcap",
+    "read_run",
     "PROGRESS_EVERY",
     "STOP_REASONS",
     "ConfigError",
@@ -21,10 +22,15 @@ __all__ = [
     "controllers",
     "run_sweep",
     "run_compare",
-    "version",
+    "info_keys",
+    "assignment",
+    "TARGET_REACHED",
+    "COLLISION",
 ]
 
 __version__: str
+TARGET_REACHED: str
+COLLISION: str
 
 class ConfigError(ValueError):
     key: Optional[str]
@@ -116,8 +122,9 @@ def run_compare(
     warn: Optional[Callable[[str], Any]] = ...,
 ) -> Tuple[str, List[str], str, List[Dict[str, Any]], List[Dict[str, Any]]]: ...
 def cli_main(argv: List[str]) -> int: ...
-def read_mcap(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]: ...
-def version() -> str: ...
+def read_run(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]: ...
+def info_keys(agents: bool) -> List[str]: ...
+def assignment(m: int, k: int) -> List[int]: ...
 
 @final
 class Episodes:

@@ -110,44 +110,66 @@ pub(crate) fn to_toml(v: &Bound<'_, PyAny>) -> Result<toml::Value, String> {
     ))
 }
 
-/// A run's samples as numpy arrays, one entry per sample: `t`, `V`, `target_distance`,
-/// `tracking_error`, `min_pair_distance`, `sliding`, and with states `sheep` (S, N, 2),
-/// `targets` (S, K, 2), `shepherds` (S, M, 2), `target` and `shepherd` (S, 2; the first's).
+/// The scalar series of a run (a trace's, or a saved run's read back), under the names
+/// `shepherd.Run` gives them: the one list of those names.
+pub(crate) struct Series {
+    pub t: Vec<f64>,
+    pub v: Vec<f64>,
+    pub target_distance: Vec<f64>,
+    pub tracking_error: Vec<f64>,
+    pub min_pair_distance: Vec<f64>,
+    pub sliding: Vec<bool>,
+}
+
+/// Sets `series` into `arrays` as numpy arrays: `t`, `V`, `target_distance`,
+/// `tracking_error`, `min_pair_distance`, `sliding`.
+pub(crate) fn set_series(arrays: &Bound<'_, PyDict>, series: Series) -> PyResult<()> {
+    let py = arrays.py();
+    arrays.set_item("t", PyArray1::from_vec(py, series.t))?;
+    arrays.set_item("V", PyArray1::from_vec(py, series.v))?;
+    arrays.set_item(
+        "target_distance",
+        PyArray1::from_vec(py, series.target_distance),
+    )?;
+    arrays.set_item(
+        "tracking_error",
+        PyArray1::from_vec(py, series.tracking_error),
+    )?;
+    arrays.set_item(
+        "min_pair_distance",
+        PyArray1::from_vec(py, series.min_pair_distance),
+    )?;
+    arrays.set_item("sliding", PyArray1::from_vec(py, series.sliding))?;
+    Ok(())
+}
+
+/// A run's samples as numpy arrays, one entry per sample: the [`Series`], and with states
+/// `sheep` (S, N, 2), `targets` (S, K, 2), `shepherds` (S, M, 2), `target` and `shepherd`
+/// (S, 2; the first's).
 pub(crate) fn trace_arrays<'py>(
     py: Python<'py>,
     exp: &Experiment,
     trace: &Trace,
 ) -> PyResult<Bound<'py, PyDict>> {
     let arrays = PyDict::new(py);
-    let t: Vec<f64> = trace.samples.iter().map(|s| s.t).collect();
-    let s = t.len();
-    arrays.set_item("t", PyArray1::from_vec(py, t))?;
+    let s = trace.samples.len();
     let col = |f: &dyn Fn(&shepherd::observe::TracePoint) -> f64| {
         trace.samples.iter().map(f).collect::<Vec<f64>>()
     };
-    arrays.set_item("V", PyArray1::from_vec(py, col(&|p| p.v)))?;
-    arrays.set_item(
-        "target_distance",
-        PyArray1::from_vec(py, col(&|p| p.target_distance)),
-    )?;
-    arrays.set_item(
-        "tracking_error",
-        PyArray1::from_vec(py, col(&|p| p.tracking_error)),
-    )?;
-    arrays.set_item(
-        "min_pair_distance",
-        PyArray1::from_vec(py, col(&|p| p.min_pair_distance)),
-    )?;
-    arrays.set_item(
-        "sliding",
-        PyArray1::from_vec(
-            py,
-            trace
+    set_series(
+        &arrays,
+        Series {
+            t: col(&|p| p.t),
+            v: col(&|p| p.v),
+            target_distance: col(&|p| p.target_distance),
+            tracking_error: col(&|p| p.tracking_error),
+            min_pair_distance: col(&|p| p.min_pair_distance),
+            sliding: trace
                 .samples
                 .iter()
                 .map(|p| p.mode == shepherd::Mode::Sliding)
-                .collect::<Vec<bool>>(),
-        ),
+                .collect(),
+        },
     )?;
     if !trace.states.is_empty() {
         // The layout says where everyone is in a state (no indexing by hand here).
@@ -201,6 +223,47 @@ pub(crate) fn set_positions(
         PyArray1::from_vec(py, shepherds).reshape([s, m, 2])?,
     )?;
     Ok(())
+}
+
+/// A saved run read back ([`shepherd::record::Recorded`]) as `shepherd.read` returns it:
+/// the [`Series`], the positions (`sheep` only where the file holds them, else None),
+/// `summary` (what the file tells of the run's summary) and `provenance` (an MCAP's: the
+/// run's, less the command line).
+pub(crate) fn saved_arrays<'py>(
+    py: Python<'py>,
+    r: shepherd::record::Recorded,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("summary", to_python(py, &r.summary())?)?;
+    if let Some(p) = shepherd::provenance::Provenance::from_properties(&r.meta) {
+        d.set_item("provenance", to_python(py, &p)?)?;
+    }
+    let (s, n) = (r.t.len(), r.sheep.first().map_or(0, Vec::len));
+    let (k, m) = (
+        r.targets.first().map_or(0, Vec::len),
+        r.shepherds.first().map_or(0, Vec::len),
+    );
+    let flat = |rows: &[Vec<shepherd::model::Vec2>]| -> Vec<f64> {
+        rows.iter().flatten().flatten().copied().collect()
+    };
+    let (sheep, targets, shepherds) = (flat(&r.sheep), flat(&r.targets), flat(&r.shepherds));
+    let no_sheep = r.sheep.is_empty();
+    set_series(
+        &d,
+        Series {
+            t: r.t,
+            v: r.v,
+            target_distance: r.target_distance,
+            tracking_error: r.tracking_error,
+            min_pair_distance: r.min_pair_distance,
+            sliding: r.sliding,
+        },
+    )?;
+    set_positions(&d, [s, n, k, m], sheep, targets, shepherds)?;
+    if no_sheep {
+        d.set_item("sheep", py.None())?;
+    }
+    Ok(d)
 }
 
 /// A serialisable library value as the Python value its JSON would read as (`None`, `bool`,

@@ -72,18 +72,43 @@ struct Advanced {
 type Column = fn(&Snapshot) -> f64;
 
 /// An episode's scalars as the environments hand them out, key and value: a batch's columns
-/// and one environment's info alike (the keys interned once: `intern!` keeps the string,
-/// where `PyString::intern` looks it up at every call).
-fn scalars(py: Python<'_>) -> [(&Bound<'_, PyString>, Column); 5] {
-    [
-        (pyo3::intern!(py, "t"), |s| s.t),
-        (pyo3::intern!(py, "target_distance"), |s| s.target_distance),
-        (pyo3::intern!(py, "pair_distance"), |s| s.pair_distance),
-        (pyo3::intern!(py, "min_pair_distance"), |s| {
-            s.min_pair_distance
-        }),
-        (pyo3::intern!(py, "V"), |s| s.v),
-    ]
+/// and one environment's info alike, and the keys the vector environments' infos take
+/// ([`info_keys`]).
+const SCALARS: [(&str, Column); 5] = [
+    ("t", |s| s.t),
+    ("target_distance", |s| s.target_distance),
+    ("pair_distance", |s| s.pair_distance),
+    ("min_pair_distance", |s| s.min_pair_distance),
+    ("V", |s| s.v),
+];
+
+/// [`SCALARS`] with their keys as Python strings, made once (`PyString::intern` would look
+/// each up at every call).
+fn scalars(py: Python<'_>) -> impl Iterator<Item = (&Bound<'_, PyString>, Column)> {
+    static KEYS: pyo3::sync::PyOnceLock<Vec<Py<PyString>>> = pyo3::sync::PyOnceLock::new();
+    let keys = KEYS.get_or_init(py, || {
+        SCALARS
+            .iter()
+            .map(|(k, _)| PyString::intern(py, k).unbind())
+            .collect()
+    });
+    keys.iter()
+        .zip(SCALARS)
+        .map(move |(k, (_, f))| (k.bind(py), f))
+}
+
+/// The keys of a vector environment's infos that are an episode's values (its scalars, its
+/// targets' distances with `agents`, its stop reason), in their order: the Python vector
+/// environments read them here.
+#[pyfunction]
+pub fn info_keys(agents: bool) -> Vec<&'static str> {
+    let mut keys: Vec<&str> = SCALARS.iter().map(|(k, _)| *k).collect();
+    if agents {
+        // After the largest target distance, each target's.
+        keys.insert(2, "target_distances");
+    }
+    keys.push("stop_reason");
+    keys
 }
 
 /// The observation layouts: the one rule of their rows, which the Python environments read

@@ -17,7 +17,6 @@ mod law;
 mod studies;
 mod threads;
 
-use numpy::PyArray1;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -114,53 +113,12 @@ fn stop_reasons(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(all)
 }
 
-/// The version of the native module (the crate's).
-/// A run's MCAP read back (`shepherd.read`): `meta` (the file's `shepherd` metadata),
-/// `summary_record` (its `shepherd.summary` metadata: a finished run's own values), the
-/// arrays of [`convert::trace_arrays`] (positions as the file keeps them, float32 widened),
-/// `steps` and `rhs_evals` per sample, `events` as a run's summary lists them, and its
-/// `provenance` (if it holds one: the run's, less the command line).
+/// A run's saved CSV or MCAP read back (`shepherd.read`), by its extension: the arrays and
+/// summary of [`convert::saved_arrays`].
 #[pyfunction]
-fn read_mcap<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let r = shepherd::record::read_mcap(&path).map_err(|e| to_py(py, e.into()))?;
-    let d = PyDict::new(py);
-    d.set_item("meta", r.meta.clone())?;
-    d.set_item("summary_record", r.summary.clone())?;
-    let (s, n) = (r.t.len(), r.sheep.first().map_or(0, Vec::len));
-    let (k, m) = (
-        r.targets.first().map_or(0, Vec::len),
-        r.shepherds.first().map_or(0, Vec::len),
-    );
-    let flat = |rows: &[Vec<shepherd::model::Vec2>]| -> Vec<f64> {
-        rows.iter().flatten().flatten().copied().collect()
-    };
-    let (sheep, targets, shepherds) = (flat(&r.sheep), flat(&r.targets), flat(&r.shepherds));
-    d.set_item("t", PyArray1::from_vec(py, r.t))?;
-    d.set_item("V", PyArray1::from_vec(py, r.v))?;
-    d.set_item("target_distance", PyArray1::from_vec(py, r.target_distance))?;
-    d.set_item("tracking_error", PyArray1::from_vec(py, r.tracking_error))?;
-    d.set_item(
-        "min_pair_distance",
-        PyArray1::from_vec(py, r.min_pair_distance),
-    )?;
-    d.set_item("sliding", PyArray1::from_vec(py, r.sliding))?;
-    d.set_item("steps", PyArray1::from_vec(py, r.steps))?;
-    d.set_item("rhs_evals", PyArray1::from_vec(py, r.rhs_evals))?;
-    convert::set_positions(&d, [s, n, k, m], sheep, targets, shepherds)?;
-    // The recording's provenance: the build's, less the command line it leaves out.
-    if let Some(p) = shepherd::provenance::Provenance::from_properties(&r.meta) {
-        d.set_item("provenance", convert::to_python(py, &p)?)?;
-    }
-    let events = pyo3::types::PyList::empty(py);
-    for e in &r.events {
-        let ev = PyDict::new(py);
-        ev.set_item("t", e.t)?;
-        ev.set_item("kind", &e.kind)?;
-        ev.set_item("message", &e.message)?;
-        events.append(ev)?;
-    }
-    d.set_item("events", events)?;
-    Ok(d)
+fn read_run<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let r = shepherd::record::read_run(&path).map_err(|e| to_py(py, e.into()))?;
+    convert::saved_arrays(py, r)
 }
 
 /// The `shepherd` command line run in this process (`python -m shepherd`, the `shepherd`
@@ -171,9 +129,15 @@ fn cli_main(py: Python<'_>, argv: Vec<String>) -> u8 {
     py.detach(|| shepherd::cli::main(argv))
 }
 
+/// Each of `m` shepherds' target among `k` when a law does not choose
+/// (`shepherd::control::assigned`): the rule the team laws, the observations and the
+/// multi-agent environments' infos share.
 #[pyfunction]
-fn version() -> &'static str {
-    env!("CARGO_PKG_VERSION")
+fn assignment(m: usize, k: usize) -> PyResult<Vec<usize>> {
+    if k == 0 {
+        return Err(crate::ConfigError::new_err("assignment: no targets"));
+    }
+    Ok((0..m).map(|j| shepherd::control::assigned(j, k)).collect())
 }
 
 #[pymodule]
@@ -198,7 +162,15 @@ fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "PROGRESS_EVERY",
         shepherd::observe::PROGRESS_EVERY.as_secs_f64(),
     )?;
+    // The crate's version, the package's `shepherd.__version__`.
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("STOP_REASONS", stop_reasons(py)?)?;
+    // The stop reasons the built-in rewards score.
+    m.add(
+        "TARGET_REACHED",
+        shepherd::run::StopReason::TargetReached.as_str(),
+    )?;
+    m.add("COLLISION", shepherd::run::StopReason::Collision.as_str())?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add("OutputError", py.get_type::<OutputError>())?;
@@ -207,13 +179,14 @@ fn _shepherd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<gym::PyEpisodes>()?;
     m.add_function(wrap_pyfunction!(gym::render_frame, m)?)?;
     m.add_function(wrap_pyfunction!(gym::obs_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(gym::info_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(assignment, m)?)?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(register_controller, m)?)?;
     m.add_function(wrap_pyfunction!(controllers, m)?)?;
     m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(run_compare, m)?)?;
-    m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
+    m.add_function(wrap_pyfunction!(read_run, m)?)?;
     m.add_function(wrap_pyfunction!(cli_main, m)?)?;
-    m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())
 }

@@ -464,6 +464,18 @@ def test_the_native_modules_type_stubs_match_it():
     p = subprocess.run([sys.executable, "-m", "mypy.stubtest", "shepherd._shepherd"],
                        capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-2000:]
+    # stubtest leaves out the module dunders (__version__ among them): every one the stub
+    # declares must be there too (the stub once declared a __version__ the module lacked).
+    import ast
+    import pathlib
+
+    import shepherd._shepherd as native
+    stub = ast.parse((pathlib.Path(shepherd.__file__).parent / "_shepherd.pyi").read_text())
+    declared = [n.target.id for n in stub.body
+                if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name)]
+    assert "__version__" in declared
+    assert [d for d in declared if not hasattr(native, d)] == []
+    assert native.__version__ == shepherd.__version__
 
 
 def test_a_summary_and_a_config_come_over_as_the_command_lines_json(in_tmp, cli):
@@ -572,7 +584,7 @@ def test_a_saved_csv_reads_back_into_the_runs_arrays_bit_for_bit(in_tmp):
     (p,) = [f for f in plain.files if f.endswith(".csv")]
     assert shepherd.read(p).sheep is None
     (in_tmp / "other.csv").write_text("a,b\n1,2\n")
-    with pytest.raises(shepherd.ConfigError, match="not a shepherd CSV"):
+    with pytest.raises(shepherd.ConfigError, match="not a shepherd run.s CSV \(no column t, V,"):
         shepherd.read(in_tmp / "other.csv")
     with pytest.raises(shepherd.ConfigError, match="open a .rrd in Rerun"):
         shepherd.read(in_tmp / "x.rrd")

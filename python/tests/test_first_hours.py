@@ -3,6 +3,9 @@ environments' conventions, the sweep's warnings, a plain law's answer for a team
 failed on the tree before the fix."""
 
 import json
+import subprocess
+import sys
+import textwrap
 import warnings
 
 import numpy as np
@@ -146,11 +149,20 @@ def test_the_command_line_and_python_tell_a_study_the_same_warnings(in_tmp, cli)
         return [l.removeprefix("warning: ") for l in err.splitlines() if l.startswith("warning: ")]
 
     def by_python():
-        with pytest.warns(UserWarning) as caught:
-            sw = shepherd.sweep(set=sets, out="by-python", jobs=1, progress=False)
-        told = [str(w.message) for w in caught]
-        assert told == sw.warnings
-        return [w.replace("by-python", "by-cli") for w in told]
+        # In a process of its own: the laws this test session registered would be named too.
+        script = textwrap.dedent(f"""
+            import json, warnings, shepherd
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                sw = shepherd.sweep(set={sets!r}, out="by-python", jobs=1, progress=False)
+            told = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
+            assert told == sw.warnings, (told, sw.warnings)
+            print(json.dumps(told))
+        """)
+        p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                           cwd=in_tmp)
+        assert p.returncode == 0, p.stderr
+        return [w.replace("by-python", "by-cli") for w in json.loads(p.stdout)]
 
     first = by_cli()
     assert first and first == by_python()

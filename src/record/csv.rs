@@ -270,3 +270,89 @@ impl Observer for CsvRecorder {
         Ok(())
     }
 }
+
+/// A run's CSV read back ([`super::read_run`]): its samples as the run gave them (the file
+/// writes every float in its shortest exact form, so they are the same bits), its targets'
+/// and shepherds' positions, and every sheep where it holds them (`output.csv_sheep`). The
+/// columns are this module's ([`table`]); a file without them is refused, naming what is
+/// missing.
+pub fn read_csv(path: &Path) -> Result<super::Recorded, crate::error::ConfigError> {
+    use crate::error::ConfigError;
+    let bad = |why: String| {
+        ConfigError::new(format!(
+            "{}: not a shepherd run's CSV ({why})",
+            path.display()
+        ))
+    };
+    let bytes = std::fs::read(path)
+        .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", path.display())))?;
+    let text = String::from_utf8(bytes).map_err(|_| bad("not text".into()))?;
+    let v = super::Values::from_csv(&text).ok_or_else(|| bad("empty".into()))?;
+    let at = |c: &str| v.columns.iter().position(|n| n == c);
+    let need = [
+        "t",
+        "V",
+        "target_distance",
+        "tracking_error",
+        "min_pair_distance",
+        "step",
+        "rhs_evals",
+    ];
+    let missing: Vec<&str> = need.iter().copied().filter(|c| at(c).is_none()).collect();
+    if !missing.is_empty() {
+        return Err(bad(format!("no column {}", missing.join(", "))));
+    }
+    let num = |row: &[Field], c: usize| match &row[c] {
+        Field::Num(x) | Field::Sci(x) => *x,
+        _ => f64::NAN,
+    };
+    let column = |c: &str| -> Vec<f64> {
+        let i = at(c).expect("checked above");
+        v.rows.iter().map(|r| num(r, i)).collect()
+    };
+    // (x, y) column pairs of `prefix`: `prefix_0_x`, … (a team's), else `prefix_x` (one's).
+    let pairs = |prefix: &str| -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        while let (Some(x), Some(y)) = (
+            at(&format!("{prefix}_{}_x", out.len())),
+            at(&format!("{prefix}_{}_y", out.len())),
+        ) {
+            out.push((x, y));
+        }
+        if out.is_empty() && prefix != "sheep" {
+            if let (Some(x), Some(y)) = (at(&format!("{prefix}_x")), at(&format!("{prefix}_y"))) {
+                out.push((x, y));
+            }
+        }
+        out
+    };
+    let positions = |cols: &[(usize, usize)]| -> Vec<Vec<[f64; 2]>> {
+        if cols.is_empty() {
+            return Vec::new();
+        }
+        v.rows
+            .iter()
+            .map(|r| cols.iter().map(|&(x, y)| [num(r, x), num(r, y)]).collect())
+            .collect()
+    };
+    let mode = at("mode").or_else(|| at("shepherd_0_mode"));
+    let count = |c: &str| column(c).into_iter().map(|x| x as u64).collect();
+    Ok(super::Recorded {
+        t: column("t"),
+        v: column("V"),
+        target_distance: column("target_distance"),
+        tracking_error: column("tracking_error"),
+        min_pair_distance: column("min_pair_distance"),
+        steps: count("step"),
+        rhs_evals: count("rhs_evals"),
+        sliding: v
+            .rows
+            .iter()
+            .map(|r| mode.is_some_and(|i| matches!(&r[i], Field::Text(t) if t == "sliding")))
+            .collect(),
+        sheep: positions(&pairs("sheep")),
+        targets: positions(&pairs("target")),
+        shepherds: positions(&pairs("shepherd")),
+        ..super::Recorded::default()
+    })
+}

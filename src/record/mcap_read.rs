@@ -1,65 +1,18 @@
 //! A run's MCAP read back ([`read_mcap`]): the samples of `/metrics` (f64, as the run gave
 //! them), the positions of `/scene` (as the file keeps them: float32), the located events of
-//! `/events` and the resolved experiment of the `shepherd` metadata record. What the run's
-//! summary says and a file can tell is rebuilt from these ([`Recorded::summary`]).
+//! `/events`, the resolved experiment of the `shepherd` metadata record and a finished run's
+//! `shepherd.summary` record, into a [`Recorded`].
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use serde_json::Value as Json;
 
 use super::rrd::lead_names;
+use super::saved::{Recorded, RecordedEvent};
 use crate::config::spec::ExperimentSpec;
 use crate::config::team;
 use crate::error::ConfigError;
 use crate::model::Vec2;
-
-/// A located event as the file logs it: `[kind] t = {t}: {message}`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecordedEvent {
-    /// When.
-    pub t: f64,
-    /// Its kind (`start`, `sliding_entry`, …, the stop reason last).
-    pub kind: String,
-    /// What it says.
-    pub message: String,
-}
-
-/// What a run's MCAP holds, sample by sample.
-#[derive(Debug, Clone, Default)]
-pub struct Recorded {
-    /// The metadata record `shepherd`: name, controller, integrator, n_sheep, seed,
-    /// shepherd_dynamics, experiment_toml, shepherd_version.
-    pub meta: BTreeMap<String, String>,
-    /// The metadata record `shepherd.summary` a finished run writes last
-    /// ([`super::mcap::SUMMARY_RECORD`]): its summary's values, the smallest pair distances
-    /// located in time among them; empty for a file of a killed run or from before it.
-    pub summary: BTreeMap<String, String>,
-    /// Sample times.
-    pub t: Vec<f64>,
-    /// V (eq. `V`) per sample.
-    pub v: Vec<f64>,
-    /// |x_T| (a team's largest target distance) per sample.
-    pub target_distance: Vec<f64>,
-    /// |e_y| per sample.
-    pub tracking_error: Vec<f64>,
-    /// The smallest pair distance at each sample.
-    pub min_pair_distance: Vec<f64>,
-    /// Accepted steps by each sample.
-    pub steps: Vec<u64>,
-    /// RHS evaluations by each sample.
-    pub rhs_evals: Vec<u64>,
-    /// Whether the first shepherd slides at each sample.
-    pub sliding: Vec<bool>,
-    /// Every sheep (index order) at each sample, float32 as kept.
-    pub sheep: Vec<Vec<Vec2>>,
-    /// Every target at each sample.
-    pub targets: Vec<Vec<Vec2>>,
-    /// Every shepherd at each sample.
-    pub shepherds: Vec<Vec<Vec2>>,
-    /// The located events, in order.
-    pub events: Vec<RecordedEvent>,
-}
 
 fn bad(path: &Path, what: impl std::fmt::Display) -> ConfigError {
     ConfigError::new(format!(
@@ -107,7 +60,7 @@ pub fn read_mcap(path: &Path) -> Result<Recorded, ConfigError> {
             if m.name == "shepherd" {
                 r.meta = m.metadata.into_iter().collect();
             } else if m.name == super::mcap::SUMMARY_RECORD {
-                r.summary = m.metadata.into_iter().collect();
+                r.summary_record = m.metadata.into_iter().collect();
             }
         }
     }

@@ -28,16 +28,18 @@ mod partial;
 mod recover;
 mod rrd;
 mod rrd_file;
+mod saved;
 mod table;
 
-pub use self::csv::CsvRecorder;
+pub use self::csv::{read_csv, CsvRecorder};
 pub use self::dirs::{check_dir, create_dir};
 pub use self::files::{recorders, Outputs, RunFiles};
 pub use self::mcap::McapRecorder;
-pub use self::mcap_read::{read_mcap, Recorded, RecordedEvent};
+pub use self::mcap_read::read_mcap;
 pub use self::partial::{partial_path, write_atomic, FolderLock, Partial};
 pub use self::recover::{recover, Recovered};
 pub use self::rrd::{
     close, lead_names, open_stream, overlay_layout, run_layout, Bounds, RrdRecorder, RrdSink,
 };
+pub use self::saved::{read_run, Recorded, RecordedEvent, SavedRun, SavedSummary};
 pub use self::table::{plain, Field, Table, Values};

@@ -30,19 +30,8 @@ pub fn summary(path: &Path) -> Result<String, Error> {
                 path.display()
             ))
             .into()),
-            _ => {
-                let bytes = std::fs::read(path).map_err(|e| {
-                    ConfigError::new(format!("cannot read {}: {e}", path.display()))
-                })?;
-                let text = String::from_utf8(bytes).map_err(|_| {
-                    ConfigError::new(format!(
-                        "{}: not a run's CSV (not text); `shepherd summary` reads a run's CSV or \
-                         MCAP, or a study folder",
-                        path.display()
-                    ))
-                })?;
-                run_csv(path, &text)
-            }
+            // A run's CSV, under its final name or a killed run's `.<name>.csv.partial`.
+            _ => run_csv(path),
         };
     }
     let kind = super::StudyKind::of(path);
@@ -148,39 +137,22 @@ pub fn summary(path: &Path) -> Result<String, Error> {
 
 /// A run's CSV: its samples, its span, and whether it is complete (a file under its final
 /// name is; a killed run's is `.<name>.partial` until `shepherd recover`).
-fn run_csv(path: &Path, text: &str) -> Result<String, Error> {
+fn run_csv(path: &Path) -> Result<String, Error> {
     let partial = path
         .file_name()
         .and_then(|n| n.to_str())
         .is_some_and(|n| n.starts_with('.') && n.ends_with(".partial"));
-    let v = Values::from_csv(text)
-        .filter(|v| {
-            ["t", "target_distance", "min_pair_distance"]
-                .iter()
-                .all(|c| v.columns.iter().any(|n| n == c))
-        })
-        .ok_or_else(|| ConfigError::new(format!("{}: not a run's CSV", path.display())))?;
-    let col = |c: &str| v.columns.iter().position(|n| n == c);
-    let num = |r: &[crate::record::Field], c: &str| match col(c).map(|k| &r[k]) {
-        Some(crate::record::Field::Num(x) | crate::record::Field::Sci(x)) => *x,
-        _ => f64::NAN,
-    };
-    let last = v.rows.last();
-    let min_pair = v
-        .rows
-        .iter()
-        .map(|r| num(r, "min_pair_distance"))
-        .fold(f64::INFINITY, f64::min);
+    let s = crate::record::read_csv(path)?.summary();
     // The CSV holds samples: their smallest pair distance, not the run's (located at every
     // step and event, in its summary and MCAP), which lies between samples and may be lower.
     Ok(format!(
         "run's CSV {}: {} samples, t = 0 … {}, |x_T| at the end {}, smallest pair distance over \
          the samples {} (the run's summary, and its MCAP, give the smallest over every step); {}\n",
         path.display(),
-        v.rows.len(),
-        last.map_or(f64::NAN, |r| num(r, "t")),
-        last.map_or(f64::NAN, |r| num(r, "target_distance")),
-        min_pair,
+        s.samples,
+        s.t_end,
+        s.x_T_norm_final,
+        s.min_pair_distance_sampled,
         if partial {
             "partial (a killed run's; `shepherd recover` finishes it)"
         } else {
@@ -190,34 +162,13 @@ fn run_csv(path: &Path, text: &str) -> Result<String, Error> {
 }
 
 /// A run's MCAP: what ran, how it stopped and when, its samples, the build that made it. The
-/// MCAP keeps the events, so unlike the CSV it tells the stop reason.
+/// MCAP keeps the events, so unlike the CSV it tells the stop reason; a finished run's keeps
+/// its own smallest pair distances (over every step), a killed run's only its samples'.
 fn run_mcap(path: &Path) -> Result<String, Error> {
-    use crate::run::StopReason;
     let r = crate::record::read_mcap(path)?;
+    let s = r.summary();
     let meta = |k: &str| r.meta.get(k).map_or("?", String::as_str);
-    let stop = r
-        .events
-        .iter()
-        .rev()
-        .find(|e| e.kind.parse::<StopReason>().is_ok());
-    // The run's own smallest pair distances (every step and event), which a finished run's
-    // MCAP keeps; a killed run's file has only its samples'.
-    let sampled = r
-        .min_pair_distance
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
-    let min_pair = match r.summary.get("min_pair_distance") {
-        Some(d) => format!(
-            "smallest pair distance {d} (over every step), {} once the placed swarm settled",
-            r.summary
-                .get("min_pair_distance_settled")
-                .filter(|s| !s.is_empty())
-                .map_or("none", String::as_str)
-        ),
-        None => format!("smallest pair distance over the samples {sampled}"),
-    };
-    let mut s = format!(
+    let mut out = format!(
         "run's MCAP {}: {}, {} sheep, seed {}, {}, {}\n",
         path.display(),
         meta("name"),
@@ -227,28 +178,40 @@ fn run_mcap(path: &Path) -> Result<String, Error> {
         meta("integrator"),
     );
     let _ = writeln!(
-        s,
+        out,
         "  {}",
-        match stop {
+        match r.stop() {
             Some(e) => format!("stopped: {} at t = {} ({})", e.kind, e.t, e.message),
             None => "no stop recorded (the run did not finish)".to_string(),
         }
     );
+    let settled = s.run.as_ref().and_then(|run| run.min_pair_distance_settled);
+    let min_pair = match settled {
+        Some(settled) => format!(
+            "smallest pair distance {} (over every step), {} once the placed swarm settled",
+            s.min_pair_distance,
+            settled.map_or("none".to_string(), |d| d.to_string())
+        ),
+        None => format!(
+            "smallest pair distance over the samples {}",
+            s.min_pair_distance_sampled
+        ),
+    };
     let _ = writeln!(
-        s,
+        out,
         "  {} samples, t = 0 … {}, |x_T| at the end {}, {}; {} events",
-        r.t.len(),
-        r.t.last().copied().unwrap_or(f64::NAN),
-        r.target_distance.last().copied().unwrap_or(f64::NAN),
+        s.samples,
+        s.t_end,
+        s.x_T_norm_final,
         min_pair,
         r.events.len(),
     );
     if let Some(p) = crate::provenance::Provenance::from_properties(&r.meta) {
         let _ = writeln!(
-            s,
+            out,
             "  made by build {} (`shepherd provenance` says more)",
             p.build()
         );
     }
-    Ok(s)
+    Ok(out)
 }

@@ -78,7 +78,10 @@ from .. import Experiment, Overrides, load
 from .. import _shepherd
 
 __all__ = [
+    "COLLISION_PENALTY",
+    "DEFAULT_CONTROL_PERIOD",
     "DEFAULT_V_MAX",
+    "REACHED_BONUS",
     "Reward",
     "ShepherdingEnv",
     "ShepherdingVectorEnv",
@@ -88,6 +91,27 @@ __all__ = [
 DEFAULT_V_MAX = 20.0
 """Default bound of each action component."""
 
+DEFAULT_CONTROL_PERIOD = 0.05
+"""Default control period T: each step holds the action this long (every environment's)."""
+
+REACHED_BONUS = 10.0
+"""The built-in rewards' bonus when the target (every target) is in."""
+
+COLLISION_PENALTY = 100.0
+"""The built-in rewards' penalty at a collision."""
+
+# The stop reasons the rewards score, by Rust's names.
+_REACHED = _shepherd.TARGET_REACHED
+_COLLISION = _shepherd.COLLISION
+
+#: The render modes of the environments that render.
+RENDER_MODES = (None, "rgb_array", "rerun")
+
+
+def _check_render_mode(render_mode: Optional[str]) -> None:
+    if render_mode not in RENDER_MODES:
+        raise ValueError(f'render_mode must be None, "rgb_array" or "rerun", not {render_mode!r}')
+
 
 
 @dataclass(frozen=True)
@@ -95,8 +119,8 @@ class Reward:
     """The default reward: progress of the target towards the goal, a bonus on arrival, a
     penalty at a collision. Works on scalars (one env) and on arrays (a vector env)."""
 
-    reached_bonus: float = 10.0
-    collision_penalty: float = 100.0
+    reached_bonus: float = REACHED_BONUS
+    collision_penalty: float = COLLISION_PENALTY
 
     def __call__(self, before: Mapping[str, Any], after: Mapping[str, Any], action: Any) -> Any:
         stop = after["stop_reason"]
@@ -104,16 +128,16 @@ class Reward:
             # One environment: the same operations on Python floats (the same bits), without
             # the array machinery, which cost a third of a small swarm's step.
             progress = float(before["target_distance"]) - float(after["target_distance"])
-            reached = 1.0 if stop == "target_reached" else 0.0
-            collided = 1.0 if stop == "collision" else 0.0
+            reached = 1.0 if stop == _REACHED else 0.0
+            collided = 1.0 if stop == _COLLISION else 0.0
             return progress + self.reached_bonus * reached - self.collision_penalty * collided
         progress = np.asarray(before["target_distance"]) - np.asarray(after["target_distance"])
         if _none_stopped(after):
             # No bonus, no penalty: the same bits as adding their zeros, without matching
             # strings.
             return progress + 0.0
-        reached = np.asarray(stop == "target_reached", dtype=float)
-        collided = np.asarray(stop == "collision", dtype=float)
+        reached = np.asarray(stop == _REACHED, dtype=float)
+        collided = np.asarray(stop == _COLLISION, dtype=float)
         return progress + self.reached_bonus * reached - self.collision_penalty * collided
 
 
@@ -449,12 +473,12 @@ class ShepherdingEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array", "rerun"], "render_fps": 20}
 
     def __init__(self, experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
-                 set: Optional[Overrides] = None, control_period: float = 0.05,
+                 set: Optional[Overrides] = None,
+                 control_period: float = DEFAULT_CONTROL_PERIOD,
                  obs: str = "full", render_mode: Optional[str] = None,
                  v_max: float = DEFAULT_V_MAX, reward_fn: Optional[RewardFn] = None,
                  out: Optional[Union[str, "_os.PathLike[str]"]] = None) -> None:
-        if render_mode not in (None, "rgb_array", "rerun"):
-            raise ValueError(f'render_mode must be None, "rgb_array" or "rerun", not {render_mode!r}')
+        _check_render_mode(render_mode)
         self.render_mode = render_mode
         exp = _experiment(experiment, set)
         record = ("rrd", "mcap") if render_mode == "rerun" else ()
@@ -586,7 +610,8 @@ class ShepherdingVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 8,
                  experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
-                 set: Optional[Overrides] = None, control_period: float = 0.05,
+                 set: Optional[Overrides] = None,
+                 control_period: float = DEFAULT_CONTROL_PERIOD,
                  obs: str = "full", v_max: float = DEFAULT_V_MAX,
                  reward_fn: Optional[RewardFn] = None, threads: Optional[int] = None,
                  render_mode: Optional[str] = None) -> None:
@@ -631,9 +656,10 @@ class ShepherdingVectorEnv(VectorEnv):
         terminated, truncated = self._auto.ends(d, resetting)
         return d["obs"], rewards, terminated, truncated, self._infos(d)
 
+    _INFO_KEYS = tuple(_shepherd.info_keys(False))
+
     def _infos(self, d: Mapping[str, Any]) -> Dict[str, Any]:
-        infos: Dict[str, Any] = {k: d[k] for k in ("t", "target_distance", "pair_distance",
-                                                    "min_pair_distance", "V", "stop_reason")}
+        infos: Dict[str, Any] = {k: d[k] for k in self._INFO_KEYS}
         if "clipped" in d:
             infos["clipped"] = d["clipped"]
         return _with_summaries(infos, d)

@@ -83,8 +83,9 @@ from pettingzoo import ParallelEnv
 
 from .. import Experiment, Overrides, load
 from .. import _shepherd
-from . import (DEFAULT_V_MAX, _Autoreset, _Batch, _Film, _Seen, _checked_action,
-               _draw_placement, _no_render_mode, _none_stopped,
+from . import (COLLISION_PENALTY, DEFAULT_CONTROL_PERIOD, DEFAULT_V_MAX, REACHED_BONUS,
+               _COLLISION, _REACHED, _Autoreset, _Batch, _Film, _Seen, _check_render_mode,
+               _checked_action, _draw_placement, _no_render_mode, _none_stopped,
                _START_OPTIONS, _experiment, _with_summaries)
 
 __all__ = [
@@ -110,8 +111,8 @@ class TeamReward:
     (each agent's target). Called on the batched arrays of a step, it returns (n, M)."""
 
     scope: str = "team"
-    reached_bonus: float = 10.0
-    collision_penalty: float = 100.0
+    reached_bonus: float = REACHED_BONUS
+    collision_penalty: float = COLLISION_PENALTY
 
     def __post_init__(self) -> None:
         if self.scope not in REWARDS:
@@ -129,8 +130,8 @@ class TeamReward:
             # No episode has a stop reason: the bonus and penalty are zeros (the same bits).
             return per + 0.0
         stop = np.asarray(after["stop_reason"])
-        end = (self.reached_bonus * (stop == "target_reached")
-               - self.collision_penalty * (stop == "collision"))
+        end = (self.reached_bonus * (stop == _REACHED)
+               - self.collision_penalty * (stop == _COLLISION))
         return per + end[:, None]
 
     def one(self, before: Mapping[str, Any], after: Mapping[str, Any],
@@ -170,9 +171,9 @@ class _Team:
                         agents=True, sensing_radius=sensing_radius)
         exp = experiment
         self.m, self.k = exp.n_shepherds, exp.n_targets
-        # Agent j works on target j mod K: Rust's rule (shepherd::control::assigned), the one
-        # the team laws and the "paper" observation use.
-        self.assignment = [j % self.k for j in range(self.m)]
+        # Agent j's target: Rust's rule (shepherd::control::assigned), the one the team laws
+        # and the "paper" observation use.
+        self.assignment = _shepherd.assignment(self.m, self.k)
         self.rows = _shepherd.obs_rows(obs, exp.n_sheep, self.m, self.k, True, sensing_radius)
         self.agents = [f"shepherd_{j}" for j in range(self.m)]
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(self.rows, 2), dtype=np.float32)
@@ -259,13 +260,12 @@ class ShepherdingParallelEnv(ParallelEnv):
                 "render_fps": 20, "is_parallelizable": True}
 
     def __init__(self, experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
-                 set: Optional[Overrides] = None, control_period: float = 0.05,
+                 set: Optional[Overrides] = None, control_period: float = DEFAULT_CONTROL_PERIOD,
                  obs: str = "paper", sensing_radius: Optional[float] = None,
                  reward: str = "team", render_mode: Optional[str] = None,
                  v_max: float = DEFAULT_V_MAX, reward_fn: Optional[RewardFn] = None,
                  out: Optional[Union[str, "_os.PathLike[str]"]] = None) -> None:
-        if render_mode not in (None, "rgb_array", "rerun"):
-            raise ValueError(f'render_mode must be None, "rgb_array" or "rerun", not {render_mode!r}')
+        _check_render_mode(render_mode)
         self.render_mode = render_mode
         exp = _team_experiment(experiment, set)
         record = ("rrd", "mcap") if render_mode == "rerun" else ()
@@ -399,7 +399,7 @@ class ShepherdingParallelEnv(ParallelEnv):
 
 
 def parallel_env(experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
-                 set: Optional[Overrides] = None, control_period: float = 0.05,
+                 set: Optional[Overrides] = None, control_period: float = DEFAULT_CONTROL_PERIOD,
                  obs: str = "paper", sensing_radius: Optional[float] = None,
                  reward: str = "team", render_mode: Optional[str] = None,
                  **kwargs: Any) -> ShepherdingParallelEnv:
@@ -434,7 +434,7 @@ class ShepherdingParallelVectorEnv:
 
     def __init__(self, num_envs: int = 8,
                  experiment: Union[None, str, "_os.PathLike[str]", Experiment] = None,
-                 set: Optional[Overrides] = None, control_period: float = 0.05,
+                 set: Optional[Overrides] = None, control_period: float = DEFAULT_CONTROL_PERIOD,
                  obs: str = "paper", sensing_radius: Optional[float] = None,
                  reward: str = "team", v_max: float = DEFAULT_V_MAX,
                  reward_fn: Optional[RewardFn] = None, threads: Optional[int] = None) -> None:
@@ -493,10 +493,10 @@ class ShepherdingParallelVectorEnv:
         """Every episode's whole field, (num_envs, K + M + N, 2)."""
         return self._b.native.field()
 
+    _INFO_KEYS = tuple(_shepherd.info_keys(True))
+
     def _infos(self, d: Mapping[str, Any]) -> Dict[str, Any]:
-        infos: Dict[str, Any] = {k: d[k] for k in ("t", "target_distance", "target_distances",
-                                                    "pair_distance", "min_pair_distance", "V",
-                                                    "stop_reason")}
+        infos: Dict[str, Any] = {k: d[k] for k in self._INFO_KEYS}
         if "clipped_agents" in d:
             infos["clipped"] = d["clipped_agents"]
         infos["target"] = np.array(self._t.assignment)
