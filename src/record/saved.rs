@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::error::ConfigError;
 use crate::model::Vec2;
-use crate::run::StopReason;
+use crate::summary::StopReason;
 
 /// A located event as the file logs it: `[kind] t = {t}: {message}`.
 #[derive(Debug, Clone, PartialEq, Serialize)]

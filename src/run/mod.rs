@@ -26,6 +26,7 @@ mod driver;
 mod episode;
 mod events;
 mod experiment;
+mod observation;
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -34,6 +35,7 @@ pub use crate::summary::{EpisodeEnd, Event, EventKind, SolverStats, StopReason, 
 pub use batch::{EpisodeBatch, SlotFn};
 pub use episode::{Episode, EpisodeSpec, Snapshot};
 pub use experiment::{run_experiment, Keep, RunRequest, RunResult};
+pub use observation::{field_rows, Observation};
 
 pub use crate::error::SimError;
 use crate::integrate::Integrator;

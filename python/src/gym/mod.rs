@@ -1,206 +1,39 @@
 //! The environment's native half: [`PyEpisodes`], a batch of episodes ([`EpisodeBatch`]) that
 //! `shepherd.gym` steps. One call steps every episode with the GIL released, on the caller's
 //! thread and the library's worker threads, and answers with batched numpy arrays; rewards,
-//! spaces, seeding and autoreset live in Python.
+//! spaces, seeding and autoreset live in Python, the observations in the library
+//! (`shepherd::run::Observation`). Its answers are built in [`answer`], frames drawn in
+//! [`render`].
+
+mod answer;
+mod render;
+
+pub use answer::info_keys;
+pub use render::render_frame;
+
+use answer::{array_of, report, Report};
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use numpy::ndarray::{Dimension, IntoDimension};
 use numpy::{
-    Element, PyArray, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
-    PyReadonlyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+    PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
 
 use shepherd::config::Experiment;
-use shepherd::control::assigned;
 use shepherd::error::Error;
 use shepherd::model::Vec2;
-use shepherd::plot::{frame_rgb, Frame};
-use shepherd::problem::Problem;
 use shepherd::record::Outputs;
-use shepherd::run::{Episode, EpisodeBatch, EpisodeEnd, EpisodeSpec, Snapshot};
-use shepherd::summary::Summary;
+use shepherd::run::{field_rows, Episode, EpisodeBatch, EpisodeEnd, EpisodeSpec, Observation};
 
 use crate::convert::to_python;
 use crate::experiment::PyExperiment;
 use crate::to_py;
-
-/// What one episode reports after a call.
-struct Report {
-    snap: Snapshot,
-    /// The observation rows, flattened (x, y per row).
-    obs: Vec<f32>,
-    /// |x_k − g_k| of each target k.
-    target_distances: Vec<f64>,
-    /// Events logged during the call: (t, kind, message).
-    events: Vec<(f64, &'static str, String)>,
-    /// The summary when the episode ended during the call (boxed: a report is moved several
-    /// times on its way out of a batch, and a summary inline made each move a large copy,
-    /// a sixth of a small swarm's report work).
-    summary: Option<Box<Summary>>,
-}
-
-impl Report {
-    /// The observation as one environment hands it out: an (rows, 2) float32 array.
-    fn obs_array<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        Ok(array_of(py, &self.obs, [self.obs.len() / 2, 2])?.into_any())
-    }
-
-    /// Whether the episode's stop reason ends it as `end` (the library's rule,
-    /// `StopReason::ends_episode_as`); false while it runs.
-    fn ends_as(&self, end: EpisodeEnd) -> bool {
-        self.snap.stop.is_some_and(|s| s.ends_episode_as() == end)
-    }
-}
-
-/// What a step did, before its answer is built: each episode's report, the velocities as
-/// held (n·M rows, each component within `v_max`: the rows the episodes were given), which
-/// rows `v_max` changed, and M.
-struct Advanced {
-    reports: Vec<Report>,
-    held: Arc<Vec<Vec2>>,
-    clipped_rows: Vec<bool>,
-    m: usize,
-}
-
-/// One scalar of an episode's snapshot, a column of a batch's answer.
-type Column = fn(&Snapshot) -> f64;
-
-/// An episode's scalars as the environments hand them out, key and value: a batch's columns
-/// and one environment's info alike, and the keys the vector environments' infos take
-/// ([`info_keys`]).
-const SCALARS: [(&str, Column); 5] = [
-    ("t", |s| s.t),
-    ("target_distance", |s| s.target_distance),
-    ("pair_distance", |s| s.pair_distance),
-    ("min_pair_distance", |s| s.min_pair_distance),
-    ("V", |s| s.v),
-];
-
-/// [`SCALARS`] with their keys as Python strings, made once (`PyString::intern` would look
-/// each up at every call).
-fn scalars(py: Python<'_>) -> impl Iterator<Item = (&Bound<'_, PyString>, Column)> {
-    static KEYS: pyo3::sync::PyOnceLock<Vec<Py<PyString>>> = pyo3::sync::PyOnceLock::new();
-    let keys = KEYS.get_or_init(py, || {
-        SCALARS
-            .iter()
-            .map(|(k, _)| PyString::intern(py, k).unbind())
-            .collect()
-    });
-    keys.iter()
-        .zip(SCALARS)
-        .map(move |(k, (_, f))| (k.bind(py), f))
-}
-
-/// The keys of a vector environment's infos that are an episode's values (its scalars, its
-/// targets' distances with `agents`, its stop reason), in their order: the Python vector
-/// environments read them here.
-#[pyfunction]
-pub fn info_keys(agents: bool) -> Vec<&'static str> {
-    let mut keys: Vec<&str> = SCALARS.iter().map(|(k, _)| *k).collect();
-    if agents {
-        // After the largest target distance, each target's.
-        keys.insert(2, "target_distances");
-    }
-    keys.push("stop_reason");
-    keys
-}
-
-/// The observation layouts: the one rule of their rows, which the Python environments read
-/// ([`obs_rows`]). The centralised ones (`Full`, `Paper`) are one observation per episode;
-/// the per-agent ones (`shepherd.gym.multi`) one per shepherd, shepherd after shepherd.
-#[derive(Clone, Copy, PartialEq)]
-enum Obs {
-    /// Target, shepherd, then every sheep (N + 2 rows); a team: every target, every shepherd,
-    /// then every sheep (K + M + N rows).
-    Full,
-    /// x_T, y, w_T, ẋ_T (4 rows): what the paper's shepherd knows; a team: those of each
-    /// shepherd on its assigned target, shepherd after shepherd (4M rows).
-    Paper,
-    /// One agent: its own position, then every target, every shepherd and every sheep
-    /// (1 + K + M + N rows, the field's coordinates).
-    AgentFull,
-    /// One agent: x_T, y, w_T, ẋ_T on its assigned target (in the frame of that target's
-    /// goal, as the laws see it), then the other shepherds in shepherd order, in the same
-    /// frame (4 + M − 1 rows).
-    AgentPaper,
-    /// One agent that senses within a radius (4 + N + M rows): its position y, its target's
-    /// goal g, (sheep seen, shepherds seen), (1 if its target is seen else 0, the target's
-    /// number k), the target's offset x_T − y (zeros unless seen), then the offsets of the
-    /// sheep seen (nearest first, the target among them) and of the other shepherds seen
-    /// (nearest first), each list padded with zero rows to N and M − 1.
-    AgentLocal(f64),
-}
-
-impl Obs {
-    /// The layout named `name`: centralised, or per agent (`agents`), the latter `"local"`
-    /// with a `sensing_radius`.
-    fn parse(name: &str, agents: bool, sensing_radius: Option<f64>) -> PyResult<Obs> {
-        if let Some(r) = sensing_radius {
-            if name != "local" {
-                return Err(PyValueError::new_err(format!(
-                    "sensing_radius is for obs=\"local\", not obs={name:?}"
-                )));
-            }
-            if !(r.is_finite() && r > 0.0) {
-                return Err(PyValueError::new_err(format!(
-                    "sensing_radius must be a positive number, not {r}"
-                )));
-            }
-        }
-        match (name, agents) {
-            ("full", false) => Ok(Obs::Full),
-            ("paper", false) => Ok(Obs::Paper),
-            ("full", true) => Ok(Obs::AgentFull),
-            ("paper", true) => Ok(Obs::AgentPaper),
-            ("local", true) => match sensing_radius {
-                Some(r) => Ok(Obs::AgentLocal(r)),
-                None => Err(PyValueError::new_err(
-                    "obs=\"local\" needs sensing_radius (how far each shepherd senses)",
-                )),
-            },
-            ("local", false) => Err(PyValueError::new_err(
-                "obs=\"local\" is per agent: use shepherd.gym.multi.parallel_env",
-            )),
-            (other, false) => Err(PyValueError::new_err(format!(
-                "obs must be \"full\" or \"paper\", not {other:?}"
-            ))),
-            (other, true) => Err(PyValueError::new_err(format!(
-                "obs must be \"paper\", \"full\" or \"local\", not {other:?}"
-            ))),
-        }
-    }
-
-    /// Whether the layout is one observation per shepherd (`shepherd.gym.multi`).
-    fn per_agent(self) -> bool {
-        !matches!(self, Obs::Full | Obs::Paper)
-    }
-
-    /// Rows of an observation of `n` sheep, `m` shepherds and `k` targets (of every agent,
-    /// for the per-agent layouts).
-    fn rows(self, n: usize, m: usize, k: usize) -> usize {
-        match self {
-            Obs::Full => n + k + m,
-            Obs::Paper => 4 * m,
-            _ => m * self.agent_rows(n, m, k),
-        }
-    }
-
-    /// Rows of one agent's observation (a centralised layout: of the whole).
-    fn agent_rows(self, n: usize, m: usize, k: usize) -> usize {
-        match self {
-            Obs::Full | Obs::Paper => self.rows(n, m, k),
-            Obs::AgentFull => 1 + k + m + n,
-            Obs::AgentPaper => 4 + m - 1,
-            Obs::AgentLocal(_) => 4 + n + m,
-        }
-    }
-}
 
 /// Rows of an observation `obs` of `n_sheep` sheep, `n_shepherds` shepherds and `n_targets`
 /// targets: the observation space's shape is (rows, 2). Centralised ("full", "paper"), or
@@ -215,150 +48,19 @@ pub fn obs_rows(
     agents: bool,
     sensing_radius: Option<f64>,
 ) -> PyResult<usize> {
-    Ok(Obs::parse(obs, agents, sensing_radius)?.agent_rows(n_sheep, n_shepherds, n_targets))
+    let obs = Observation::parse(obs, agents, sensing_radius)
+        .map_err(|e| Python::attach(|py| crate::config_err(py, e)))?;
+    Ok(obs.agent_rows(n_sheep, n_shepherds, n_targets))
 }
 
-/// Appends the whole field's rows to `rows`: every target, every shepherd, then every sheep
-/// (the centralised "full" observation and the multi-agent `state()`). With one shepherd and
-/// one target the target is x_T and the shepherd y, as the paper writes them.
-fn field_rows(p: &Problem, s: &[f64], rows: &mut Vec<f32>) {
-    let l = p.layout();
-    let push = |v: &mut Vec<f32>, q: Vec2| v.extend([q[0] as f32, q[1] as f32]);
-    for t in &p.targets {
-        push(rows, l.sheep(s, t.index));
-    }
-    for j in 0..l.m {
-        push(rows, l.shepherd_at(s, j));
-    }
-    for (x, y) in l.xs(s).iter().zip(l.ys(s)) {
-        rows.extend([*x as f32, *y as f32]);
-    }
-}
-
-/// Appends agent `j`'s rows of a per-agent layout `obs` to `rows`.
-fn agent_obs(p: &Problem, s: &[f64], obs: Obs, j: usize, rows: &mut Vec<f32>) {
-    let l = p.layout();
-    let push = |v: &mut Vec<f32>, q: Vec2| v.extend([q[0] as f32, q[1] as f32]);
-    let k = assigned(j, p.n_targets());
-    let goal = p.targets[k].goal;
-    let y = l.shepherd_at(s, j);
-    let others = (0..l.m).filter(|&i| i != j);
-    match obs {
-        Obs::Full | Obs::Paper => unreachable!("a centralised layout has no agent rows"),
-        Obs::AgentFull => {
-            push(rows, y);
-            field_rows(p, s, rows);
-        }
-        Obs::AgentPaper => {
-            let c = p.input_of(s, j);
-            for q in [c.x_t, c.y, c.w_t, c.xdot_t] {
-                push(rows, q);
-            }
-            for i in others {
-                let q = l.shepherd_at(s, i);
-                push(rows, [q[0] - goal[0], q[1] - goal[1]]);
-            }
-        }
-        Obs::AgentLocal(r) => {
-            let off = |q: Vec2| [q[0] - y[0], q[1] - y[1]];
-            let seen = |q: Vec2| {
-                let d = off(q);
-                let d2 = d[0] * d[0] + d[1] * d[1];
-                (d2 <= r * r).then_some((d2, d))
-            };
-            // Nearest first, equal distances in index order; sorted in place in buffers this
-            // thread keeps (no allocation per agent and step).
-            let (mut sheep, mut shepherds) = SCRATCH.take();
-            nearest(&mut sheep, (0..l.n).map(|i| (i, l.sheep(s, i))), &seen);
-            nearest(
-                &mut shepherds,
-                others.map(|i| (i, l.shepherd_at(s, i))),
-                &seen,
-            );
-            let target = seen(l.sheep(s, p.targets[k].index));
-            push(rows, y);
-            push(rows, goal);
-            push(rows, [sheep.len() as f64, shepherds.len() as f64]);
-            push(rows, [f64::from(u8::from(target.is_some())), k as f64]);
-            push(rows, target.map_or([0.0, 0.0], |t| t.1));
-            for (list, slots) in [(&sheep, l.n), (&shepherds, l.m - 1)] {
-                for &(_, _, d) in list.iter() {
-                    push(rows, d);
-                }
-                rows.resize(rows.len() + 2 * (slots - list.len()), 0.0);
-            }
-            SCRATCH.set((sheep, shepherds));
-        }
-    }
-}
-
-/// What a "local" observation sorts: (squared distance, index, offset) of what is seen.
-type Seen = Vec<(f64, usize, Vec2)>;
-
-thread_local! {
-    /// The sheep and shepherds a "local" observation sorts, kept by each worker thread.
-    static SCRATCH: std::cell::Cell<(Seen, Seen)> = const { std::cell::Cell::new((Vec::new(), Vec::new())) };
-}
-
-/// Fills `out` with what `seen` keeps of `items` ((index, position) pairs), nearest first,
-/// equal distances in index order.
-fn nearest(
-    out: &mut Seen,
-    items: impl Iterator<Item = (usize, Vec2)>,
-    seen: &impl Fn(Vec2) -> Option<(f64, Vec2)>,
-) {
-    out.clear();
-    out.extend(items.filter_map(|(i, q)| seen(q).map(|(d2, d)| (d2, i, d))));
-    out.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-}
-
-fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
-    let snap = e.snapshot();
-    let p = e.problem();
-    let (l, s) = (p.layout(), e.state());
-    let push = |v: &mut Vec<f32>, q: Vec2| v.extend([q[0] as f32, q[1] as f32]);
-    let mut rows: Vec<f32> = Vec::with_capacity(2 * obs.rows(l.n, l.m, p.n_targets()));
-    match obs {
-        Obs::AgentFull | Obs::AgentPaper | Obs::AgentLocal(_) => {
-            for j in 0..l.m {
-                agent_obs(p, s, obs, j, &mut rows);
-            }
-        }
-        Obs::Paper if p.is_single() => {
-            for q in [snap.x_t, snap.y, snap.w_t, snap.xdot_t] {
-                push(&mut rows, q);
-            }
-        }
-        Obs::Paper => {
-            for j in 0..l.m {
-                let c = p.input_of(s, j);
-                for q in [c.x_t, c.y, c.w_t, c.xdot_t] {
-                    push(&mut rows, q);
-                }
-            }
-        }
-        Obs::Full => field_rows(p, s, &mut rows),
-    }
-    let target_distances = (0..p.n_targets())
-        .map(|k| p.target_distance_of(s, k))
-        .collect();
-    let events = e
-        .take_events()
-        .iter()
-        .map(|ev| (ev.t, ev.kind.as_str(), ev.message.clone()))
-        .collect();
-    let summary = if ended_now {
-        e.summary().cloned().map(Box::new)
-    } else {
-        None
-    };
-    Report {
-        snap,
-        obs: rows,
-        target_distances,
-        events,
-        summary,
-    }
+/// What a step did, before its answer is built: each episode's report, the velocities as
+/// held (n·M rows, each component within `v_max`: the rows the episodes were given), which
+/// rows `v_max` changed, and M.
+struct Advanced {
+    reports: Vec<Report>,
+    held: Arc<Vec<Vec2>>,
+    clipped_rows: Vec<bool>,
+    m: usize,
 }
 
 /// A batch of episodes stepped together (`shepherd.gym`'s engine; not for direct use).
@@ -366,7 +68,7 @@ fn report(e: &mut Episode, obs: Obs, ended_now: bool) -> Report {
 pub struct PyEpisodes {
     batch: EpisodeBatch,
     control_period: f64,
-    obs: Obs,
+    obs: Observation,
     /// The law a policy asks for at every step, computed ahead ([`LawAhead`]).
     ahead: Option<LawAhead>,
 }
@@ -530,46 +232,6 @@ impl PyEpisodes {
         }
     }
 
-    /// One episode's info as the single environments hand it out (the one builder of it):
-    /// its scalars, its events, whether `v_max` clipped the actions just held (`clipped`: one
-    /// bool; per shepherd, a list, where the batch is per agent), once it is over its
-    /// `stop_reason` and, at the call it ended, its `summary`; per agent also every target's
-    /// distance to its goal (`target_distances`).
-    fn info<'py>(
-        &self,
-        py: Python<'py>,
-        r: &Report,
-        clipped_rows: Option<&[bool]>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let info = PyDict::new(py);
-        for (key, f) in scalars(py) {
-            info.set_item(key, f(&r.snap))?;
-        }
-        info.set_item(pyo3::intern!(py, "events"), events_list(py, &r.events)?)?;
-        let agents = self.obs.per_agent();
-        if let Some(rows) = clipped_rows {
-            let key = pyo3::intern!(py, "clipped");
-            if agents {
-                info.set_item(key, rows)?;
-            } else {
-                info.set_item(key, rows.contains(&true))?;
-            }
-        }
-        if let Some(stop) = r.snap.stop {
-            info.set_item(pyo3::intern!(py, "stop_reason"), stop.as_str())?;
-        }
-        if let Some(summary) = &r.summary {
-            info.set_item(
-                pyo3::intern!(py, "summary"),
-                to_python(py, summary.as_ref())?,
-            )?;
-        }
-        if agents {
-            info.set_item(pyo3::intern!(py, "target_distances"), &r.target_distances)?;
-        }
-        Ok(info)
-    }
-
     /// `start`'s work before its answer is built: each slot's report.
     #[allow(clippy::too_many_arguments)]
     fn begin<'py>(
@@ -658,89 +320,6 @@ impl PyEpisodes {
         });
         collect(py, reports)
     }
-
-    fn reports<'py>(&self, py: Python<'py>, reports: Vec<Report>) -> PyResult<Bound<'py, PyDict>> {
-        let n = reports.len();
-        let rows = reports.first().map_or(0, |r| r.obs.len() / 2);
-        if reports.iter().any(|r| r.obs.len() != 2 * rows) {
-            return Err(PyValueError::new_err(
-                "the episodes of a batch have different numbers of sheep",
-            ));
-        }
-        let d = PyDict::new(py);
-        let obs: Vec<f32> = reports.iter().flat_map(|r| r.obs.iter().copied()).collect();
-        d.set_item(pyo3::intern!(py, "obs"), array_of(py, &obs, [n, rows, 2])?)?;
-        // Each episode's scalars, a column apiece.
-        for (key, f) in scalars(py) {
-            let col: Vec<f64> = reports.iter().map(|r| f(&r.snap)).collect();
-            d.set_item(key, PyArray1::from_slice(py, &col))?;
-        }
-        let k = reports.first().map_or(0, |r| r.target_distances.len());
-        let dist: Vec<f64> = reports
-            .iter()
-            .flat_map(|r| r.target_distances.iter().copied())
-            .collect();
-        d.set_item(
-            pyo3::intern!(py, "target_distances"),
-            array_of(py, &dist, [n, k])?,
-        )?;
-        // The stop reasons ("" while an episode runs; one Python string per reason, not per
-        // episode) and how each ends the episode, by the library's rule
-        // (`StopReason::ends_episode_as`): masks, so that Python matches no strings per step.
-        let mut names: Vec<(&'static str, Py<PyAny>)> = Vec::new();
-        let stops: Vec<Py<PyAny>> = reports
-            .iter()
-            .map(|r| {
-                let s = r.snap.stop.map_or("", |s| s.as_str());
-                if let Some((_, o)) = names.iter().find(|(n, _)| *n == s) {
-                    return o.clone_ref(py);
-                }
-                let o = PyString::new(py, s).into_any().unbind();
-                names.push((s, o.clone_ref(py)));
-                o
-            })
-            .collect();
-        // How many episodes have a stop reason: 0 lets the Python side skip the masks and
-        // string matches of a step where every episode runs on.
-        let stopped = reports.iter().filter(|r| r.snap.stop.is_some()).count();
-        d.set_item(pyo3::intern!(py, "n_stopped"), stopped)?;
-        d.set_item(
-            pyo3::intern!(py, "stop_reason"),
-            PyArray1::from_vec(py, stops),
-        )?;
-        let ends =
-            |end: EpisodeEnd| -> Vec<bool> { reports.iter().map(|r| r.ends_as(end)).collect() };
-        d.set_item(
-            pyo3::intern!(py, "terminated"),
-            PyArray1::from_slice(py, &ends(EpisodeEnd::Terminated)),
-        )?;
-        d.set_item(
-            pyo3::intern!(py, "truncated"),
-            PyArray1::from_slice(py, &ends(EpisodeEnd::Truncated)),
-        )?;
-        let ended: Vec<bool> = reports.iter().map(|r| r.summary.is_some()).collect();
-        d.set_item(pyo3::intern!(py, "ended"), PyArray1::from_slice(py, &ended))?;
-        // An episode's events: a list of (t, kind, message); the empty tuple (one shared
-        // object) where there were none, the usual case.
-        let events = PyList::empty(py);
-        for r in &reports {
-            if r.events.is_empty() {
-                events.append(PyTuple::empty(py))?;
-            } else {
-                events.append(events_list(py, &r.events)?)?;
-            }
-        }
-        d.set_item(pyo3::intern!(py, "events"), events)?;
-        let summaries = PyList::empty(py);
-        for r in &reports {
-            match &r.summary {
-                Some(s) => summaries.append(to_python(py, s.as_ref())?)?,
-                None => summaries.append(py.None())?,
-            }
-        }
-        d.set_item(pyo3::intern!(py, "summary"), summaries)?;
-        Ok(d)
-    }
 }
 
 #[pymethods]
@@ -758,7 +337,8 @@ impl PyEpisodes {
         agents: bool,
         sensing_radius: Option<f64>,
     ) -> PyResult<Self> {
-        let obs = Obs::parse(obs, agents, sensing_radius)?;
+        let obs = Observation::parse(obs, agents, sensing_radius)
+            .map_err(|e| Python::attach(|py| crate::config_err(py, e)))?;
         if !(control_period.is_finite() && control_period > 0.0) {
             return Err(PyValueError::new_err(format!(
                 "control_period must be a positive number, not {control_period}"
@@ -1081,31 +661,6 @@ impl PyEpisodes {
     }
 }
 
-/// The answers of every slot, or the first error raised as its Python exception.
-/// A new C-ordered array of shape `dims` holding `data`: one Python object, where `from_vec`
-/// adds an owner of the Rust buffer and `reshape` a view (a small batch's step made a dozen of
-/// them, a fifth of its fixed cost).
-fn array_of<'py, T: Element + Copy, D: Dimension>(
-    py: Python<'py>,
-    data: &[T],
-    dims: impl IntoDimension<Dim = D>,
-) -> PyResult<Bound<'py, PyArray<T, D>>> {
-    let dims = dims.into_dimension();
-    if dims.size() != data.len() {
-        return Err(PyValueError::new_err(format!(
-            "{} values for an array of shape {:?}",
-            data.len(),
-            dims.slice()
-        )));
-    }
-    let a = PyArray::<T, D>::zeros(py, dims, false);
-    // SAFETY: `a` is new (no other reference to its data exists) and C-contiguous, of
-    // `data.len()` initialised elements.
-    let out = unsafe { a.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?;
-    out.copy_from_slice(data);
-    Ok(a)
-}
-
 /// The rows (vx, vy) of a float64 or float32 array of any shape, in C order: one
 /// environment's action as its space gives it ((2,), or (M, 2) for a team), with no
 /// conversion on the Python side; float32 widens exactly.
@@ -1133,25 +688,6 @@ fn velocity_rows(actions: &Bound<'_, PyAny>) -> PyResult<Vec<Vec2>> {
     ))
 }
 
-/// An episode's events as Python's list of (t, kind, message).
-fn events_list<'py>(
-    py: Python<'py>,
-    events: &[(f64, &'static str, String)],
-) -> PyResult<Bound<'py, PyList>> {
-    let out = PyList::empty(py);
-    for (t, k, m) in events {
-        out.append(PyTuple::new(
-            py,
-            [
-                t.into_pyobject(py)?.into_any(),
-                k.into_pyobject(py)?.into_any(),
-                m.into_pyobject(py)?.into_any(),
-            ],
-        )?)?;
-    }
-    Ok(out)
-}
-
 fn collect<R>(
     py: Python<'_>,
     answers: Result<Vec<Result<Option<R>, Error>>, Error>,
@@ -1166,66 +702,4 @@ fn collect<R>(
         }
     }
     Ok(out)
-}
-
-/// The field drawn as an RGB image (height, width, 3) uint8, +y up, as the figures: every
-/// sheep, the targets (indices into `sheep`) and shepherds (M, 2) with their trails
-/// ((T, K, 2) and (T, M, 2)), each goal (K, 2) with its stop radius; a team's agents labelled.
-#[pyfunction]
-#[pyo3(signature = (sheep, targets, shepherds, target_trails, shepherd_trails, goals, stop_radius, bounds, title, width=480, height=480))]
-#[allow(clippy::too_many_arguments)]
-pub fn render_frame<'py>(
-    py: Python<'py>,
-    sheep: PyReadonlyArray2<'py, f64>,
-    targets: Vec<usize>,
-    shepherds: PyReadonlyArray2<'py, f64>,
-    target_trails: PyReadonlyArray3<'py, f64>,
-    shepherd_trails: PyReadonlyArray3<'py, f64>,
-    goals: PyReadonlyArray2<'py, f64>,
-    stop_radius: f64,
-    bounds: ((f64, f64), (f64, f64)),
-    title: String,
-    width: u32,
-    height: u32,
-) -> PyResult<Bound<'py, PyAny>> {
-    let pts = |a: &PyReadonlyArray2<'py, f64>| -> Vec<[f64; 2]> {
-        a.as_array()
-            .rows()
-            .into_iter()
-            .map(|r| [r[0], r[1]])
-            .collect()
-    };
-    // (T, A, 2) trails as one trail per agent.
-    let trails = |a: &PyReadonlyArray3<'py, f64>| -> Vec<Vec<[f64; 2]>> {
-        let a = a.as_array();
-        (0..a.shape()[1])
-            .map(|w| {
-                (0..a.shape()[0])
-                    .map(|t| [a[[t, w, 0]], a[[t, w, 1]]])
-                    .collect()
-            })
-            .collect()
-    };
-    let sheep = pts(&sheep);
-    if let Some(&i) = targets.iter().find(|&&i| i >= sheep.len()) {
-        return Err(PyValueError::new_err(format!(
-            "target {i} is not one of the {} sheep",
-            sheep.len()
-        )));
-    }
-    let frame = Frame {
-        title,
-        sheep,
-        targets,
-        shepherds: pts(&shepherds),
-        target_trails: trails(&target_trails),
-        shepherd_trails: trails(&shepherd_trails),
-        goals: pts(&goals),
-        stop_radius,
-        bounds,
-    };
-    let rgb = frame_rgb(&frame, width, height).map_err(PyRuntimeError::new_err)?;
-    Ok(PyArray1::from_vec(py, rgb)
-        .reshape([height as usize, width as usize, 3])?
-        .into_any())
 }
