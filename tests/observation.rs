@@ -49,7 +49,7 @@ fn close(a: &[f32], b: &[f32], what: &str) {
 /// The swarm's force on sheep `t` (eq. `wt`): attraction and bounded repulsion of every other.
 fn w_t(p: &ModelParams, sheep: &[Vec2], t: usize) -> Vec2 {
     let mut w = [0.0, 0.0];
-    for (i, x) in sheep.iter().enumerate().filter(|(i, _)| *i != t) {
+    for (_, x) in sheep.iter().enumerate().filter(|(i, _)| *i != t) {
         let d = [sheep[t][0] - x[0], sheep[t][1] - x[1]];
         let (a, b) = (phi_a(p, d), phi_b(p, d));
         w = [w[0] + a[0] + b[0], w[1] + a[1] + b[1]];
