@@ -24,7 +24,6 @@
 #![warn(missing_docs)]
 
 pub mod cli;
-pub mod conditions;
 pub mod config;
 pub mod control;
 pub mod error;

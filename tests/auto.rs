@@ -8,7 +8,7 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-use shepherd::conditions::stiffness;
+use shepherd::model::conditions::stiffness;
 use shepherd::config::Experiment;
 use shepherd::integrate::auto::{choose, Facts};
 use shepherd::integrate::Method;

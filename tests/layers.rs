@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 const LAYERS: &[&[&str]] = &[
     &["error", "stats"],
     &["names", "model"],
-    &["integrate", "control", "conditions", "provenance"],
+    &["integrate", "control", "provenance"],
     &["style", "problem", "summary"],
     &["observe", "plot", "config"],
     &["record"],

@@ -12,7 +12,7 @@ use std::sync::{Arc, OnceLock};
 
 use clap::Parser;
 
-use crate::conditions::Conditions;
+use crate::model::conditions::Conditions;
 use crate::config::{ConfigError, Experiment, Override};
 use crate::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
 use crate::record::Outputs;

@@ -1,7 +1,7 @@
 //! What the command line prints: the human summary of a run, and `out!`, the report's
 //! `println!`.
 
-use crate::conditions::Conditions;
+use crate::model::conditions::Conditions;
 use crate::config::Experiment;
 use crate::record::RunFiles;
 use crate::run::Summary;

@@ -519,7 +519,7 @@ impl Experiment {
     /// The warning that an explicit method's stability limit makes the run expensive (more
     /// than 10⁶ steps, the step limit not reached): `None` otherwise.
     pub fn stability_warning(&self) -> Option<String> {
-        let stiffness = crate::conditions::stiffness(&self.model, self.n_sheep());
+        let stiffness = crate::model::conditions::stiffness(&self.model, self.n_sheep());
         let (what, steps) = stability_cost(&self.integrator, stiffness, self.t_max)?;
         (steps > EXPENSIVE_STEPS).then(|| {
             format!("{what}: rkc or bdf take far fewer (integrator.method = \"auto\" chooses)")

@@ -227,7 +227,7 @@ pub(super) fn resolve_integrator(
     chattering: bool,
 ) -> Result<Resolved, ConfigError> {
     let i = &spec.integrator;
-    let stiffness = crate::conditions::stiffness(model, n);
+    let stiffness = crate::model::conditions::stiffness(model, n);
     let (method, choice) = match i.method {
         MethodChoice::Given(m) => (m, None),
         MethodChoice::Auto => {

@@ -1,6 +1,7 @@
 //! The shepherding swarm model of Section II: constants, force laws, the RHS kernel and the
 //! initial placements.
 
+pub mod conditions;
 pub mod forces;
 mod jacobian;
 mod kernel;

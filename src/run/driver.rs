@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use super::events::{locate, Fired, Located, PairMinima, Watch};
 use super::{Event, EventKind, Limits, SimError, SolverStats, StopReason, Summary};
-use crate::conditions::Conditions;
+use crate::model::conditions::Conditions;
 use crate::control::norm;
 use crate::integrate::{IntegrateError, Integrator, Rhs};
 use crate::model::{Layout, Vec2};

@@ -11,7 +11,7 @@
 use serde::Serialize;
 
 use crate::error::Num;
-use crate::model::ModelParams;
+use super::ModelParams;
 
 /// Verdicts for one set of constants and swarm size.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
