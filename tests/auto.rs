@@ -8,10 +8,10 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-use shepherd::model::conditions::stiffness;
 use shepherd::config::Experiment;
 use shepherd::integrate::auto::{choose, Facts};
 use shepherd::integrate::Method;
+use shepherd::model::conditions::stiffness;
 use shepherd::study::sweep::{self, SweepDef};
 use shepherd::study::Ensemble;
 

@@ -12,9 +12,9 @@ use std::sync::{Arc, OnceLock};
 
 use clap::Parser;
 
-use crate::model::conditions::Conditions;
 use crate::config::{ConfigError, Experiment, Override};
 use crate::error::{Error, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED};
+use crate::model::conditions::Conditions;
 use crate::record::Outputs;
 use crate::run::{run_experiment, RunRequest, RunResult, StopReason};
 use crate::study::{self, compare, sweep, threshold, Ensemble};

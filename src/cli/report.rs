@@ -1,8 +1,8 @@
 //! What the command line prints: the human summary of a run, and `out!`, the report's
 //! `println!`.
 
-use crate::model::conditions::Conditions;
 use crate::config::Experiment;
+use crate::model::conditions::Conditions;
 use crate::record::RunFiles;
 use crate::run::Summary;
 use crate::study::figures::PanelRun;

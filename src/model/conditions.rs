@@ -10,8 +10,8 @@
 
 use serde::Serialize;
 
-use crate::error::Num;
 use super::ModelParams;
+use crate::error::Num;
 
 /// Verdicts for one set of constants and swarm size.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

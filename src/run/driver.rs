@@ -8,9 +8,9 @@ use std::time::Instant;
 
 use super::events::{locate, Fired, Located, PairMinima, Watch};
 use super::{Event, EventKind, Limits, SimError, SolverStats, StopReason, Summary};
-use crate::model::conditions::Conditions;
 use crate::control::norm;
 use crate::integrate::{IntegrateError, Integrator, Rhs};
+use crate::model::conditions::Conditions;
 use crate::model::{Layout, Vec2};
 use crate::observe::{Observer, RunMeta, Sample, SampleKind};
 use crate::problem::{

@@ -15,10 +15,10 @@ use super::sweep::{
     adaptive, mean_curves, missing, outcomes, reached, read_runs, run_sweep, Manifest, RunRecord,
     SweepDef,
 };
-use crate::model::conditions::{gamma1_bound, Conditions};
 use crate::config::{AdaptiveSpec, ConfigError, Experiment, MAX_SHEEP};
 use crate::control::norm;
 use crate::error::{Error, Num};
+use crate::model::conditions::{gamma1_bound, Conditions};
 use crate::observe::{Trace, TracePoint};
 use crate::record::write_atomic;
 use crate::run::{Limits, StopReason};

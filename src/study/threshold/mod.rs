@@ -18,10 +18,10 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::ensemble::Ensemble;
-use crate::model::conditions::gamma1_bound;
 use crate::config::{keys, ConfigError, Experiment};
 use crate::control::{identity_mismatch, LawIdentity};
 use crate::error::{Error, FileError};
+use crate::model::conditions::gamma1_bound;
 use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{create_dir, write_atomic, Field as Cell, Outputs, Table, Values};
 use crate::run::{run_experiment, Limits, RunRequest, StopReason, Summary};

@@ -12,8 +12,6 @@
 //! j mod K), and slides or not on its own. One shepherd and one target at the origin is the
 //! paper's problem, computed the same way to the bit.
 
-use std::cell::OnceCell;
-use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
 
 use serde::Serialize;
@@ -21,8 +19,16 @@ use serde::Serialize;
 use crate::control::{
     assigned, lyapunov_v, norm, ControlInput, Controller, SwarmView, Target, TeamInput,
 };
-use crate::integrate::{IntegratorSpec, Rhs};
 use crate::model::{Layout, ModelParams, Swarm, Vec2};
+
+mod law;
+mod rhs;
+mod settle;
+
+pub(crate) use law::velocity_text;
+pub use law::{LawFault, LawFaults};
+pub use rhs::ShepherdingRhs;
+pub use settle::settle;
 
 /// How the shepherd's ẏ = u_y is integrated.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -61,49 +67,6 @@ pub enum Mode {
     Sliding,
 }
 
-/// What went wrong inside the control law during a run. A run keeps the first one
-/// ([`LawFaults`]) and its stop reports it, so that a law's own failure is not taken for the
-/// integrator's (a NaN velocity otherwise shows up as step-size underflow).
-#[derive(Debug, Clone, PartialEq)]
-pub enum LawFault {
-    /// The law panicked at time `t` (the panic's message).
-    Panicked {
-        /// When.
-        t: f64,
-        /// The panic's message.
-        message: String,
-    },
-    /// The law returned the non-finite velocity `u` at a finite state at time `t`.
-    NonFinite {
-        /// When.
-        t: f64,
-        /// What it returned.
-        u: Vec2,
-    },
-}
-
-impl LawFault {
-    /// When it happened.
-    pub fn t(&self) -> f64 {
-        match self {
-            LawFault::Panicked { t, .. } | LawFault::NonFinite { t, .. } => *t,
-        }
-    }
-}
-
-/// A velocity a law returned, for messages: `NaN` when both components are, else both
-/// (`(NaN, 3)`).
-pub(crate) fn velocity_text(u: Vec2) -> String {
-    if u[0].is_nan() && u[1].is_nan() {
-        "NaN".to_string()
-    } else {
-        format!("({}, {})", u[0], u[1])
-    }
-}
-
-/// Where a run keeps the first [`LawFault`] (one per run, on the thread that integrates it).
-pub type LawFaults = OnceCell<LawFault>;
-
 /// The modes of a team's shepherds: all in one mode, or each in its own.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Modes<'a> {
@@ -134,11 +97,6 @@ impl Modes<'_> {
 pub struct TeamScratch {
     w: Vec<Vec2>,
     xdot: Vec<Vec2>,
-}
-
-thread_local! {
-    /// The right-hand side's [`TeamScratch`] (a team's only; one per thread).
-    static RHS_SCRATCH: std::cell::RefCell<TeamScratch> = std::cell::RefCell::default();
 }
 
 /// A shepherding problem, ready to solve.
@@ -476,299 +434,5 @@ impl Problem {
         let p = s.point(self.relative_to_goal(state, k));
         self.layout()
             .set_shepherd_at(state, j, [p[0] + g[0], p[1] + g[1]]);
-    }
-
-    /// The law's velocity for `c` at time `t`. With `faults`, a panic of the law is caught and
-    /// kept there (the velocity is then NaN, so the run stops at once), as is a non-finite
-    /// velocity; without, a panic goes on unwinding.
-    pub fn law(&self, t: f64, c: &ControlInput<'_>, faults: Option<&LawFaults>) -> Vec2 {
-        let Some(faults) = faults else {
-            return self.controller.control(c);
-        };
-        let u = match catch_unwind(AssertUnwindSafe(|| self.controller.control(c))) {
-            Ok(u) => u,
-            Err(p) => {
-                let _ = faults.set(LawFault::Panicked {
-                    t,
-                    message: panic_text(&p),
-                });
-                return [f64::NAN, f64::NAN];
-            }
-        };
-        // A law fed a non-finite state (an overflowing step) is not at fault.
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !finite(&u)
-            && finite(&[c.x_t, c.y, c.w_t, c.xdot_t].concat())
-            && finite(c.swarm.xs)
-            && finite(c.swarm.ys)
-        {
-            let _ = faults.set(LawFault::NonFinite { t, u });
-        }
-        u
-    }
-
-    /// A team law's velocities ([`Controller::control_team`]) at time `t` into `out`, its
-    /// faults kept as [`Problem::law`] keeps them.
-    fn law_team(&self, t: f64, team: &TeamInput<'_>, faults: Option<&LawFaults>, out: &mut [Vec2]) {
-        let Some(faults) = faults else {
-            return self.controller.control_team(team, out);
-        };
-        if let Err(p) = catch_unwind(AssertUnwindSafe(|| self.controller.control_team(team, out))) {
-            let _ = faults.set(LawFault::Panicked {
-                t,
-                message: panic_text(&p),
-            });
-            out.fill([f64::NAN, f64::NAN]);
-            return;
-        }
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if let Some(u) = out.iter().find(|u| !finite(&u[..])) {
-            let fed = finite(team.xs) && finite(team.ys) && finite(team.shepherds);
-            if fed {
-                let _ = faults.set(LawFault::NonFinite { t, u: *u });
-            }
-        }
-    }
-
-    /// The right-hand side with every shepherd in `mode`.
-    pub fn rhs(&self, mode: Mode) -> ShepherdingRhs<'_> {
-        self.rhs_in(Modes::All(mode), None)
-    }
-
-    /// The right-hand side with the shepherds' velocities held at `held` (sampled-data
-    /// control, one per shepherd), or each shepherd in its mode if `held` is `None`.
-    pub fn rhs_in<'a>(&'a self, modes: Modes<'a>, held: Option<&'a [Vec2]>) -> ShepherdingRhs<'a> {
-        ShepherdingRhs {
-            problem: self,
-            modes,
-            held,
-            faults: None,
-        }
-    }
-}
-
-/// The sheep alone, no shepherd: the swarm a settled start relaxes (eqs. `dot xi` without
-/// the f_y terms), state `[xs, ys]`.
-struct Unherded<'a>(&'a Swarm);
-
-impl Rhs for Unherded<'_> {
-    fn dim(&self) -> usize {
-        2 * self.0.layout.n
-    }
-
-    fn eval(&self, _t: f64, state: &[f64], d: &mut [f64]) {
-        let (dxs, dys) = d.split_at_mut(self.0.layout.n);
-        self.0.sheep_velocity(state, dxs, dys);
-    }
-
-    fn jac_vec(&self, _t: f64, state: &[f64], v: &[f64], out: &mut [f64]) {
-        self.0.jac_vec(state, v, out);
-    }
-}
-
-/// Where the sheep at `sheep` are after relaxing for `duration` without a shepherd (attraction
-/// and repulsion only), integrated by `integrator`: a settled start (`scenario.settle`). The
-/// swarm placed uniformly at random first contracts fast, by a contraction rate of about
-/// m_a·N; a settled start begins the task after that, near the swarm's own equilibrium.
-/// Deterministic: the same sheep, duration and method give the same positions.
-pub fn settle(
-    params: ModelParams,
-    sheep: &[Vec2],
-    duration: f64,
-    integrator: &IntegratorSpec,
-) -> Result<Vec<Vec2>, String> {
-    let n = sheep.len();
-    let swarm = Swarm::herded(params, n, 0);
-    let rhs = Unherded(&swarm);
-    let mut y0: Vec<f64> = sheep.iter().map(|p| p[0]).collect();
-    y0.extend(sheep.iter().map(|p| p[1]));
-    let mut method = integrator.build(2 * n);
-    method.reset(0.0, &y0);
-    method
-        .advance(&rhs, duration, &mut |_, _| false)
-        .map_err(|e| e.to_string())?;
-    let y = &method.step_state().y;
-    Ok((0..n).map(|i| [y[i], y[n + i]]).collect())
-}
-
-fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
-    p.downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "a panic without a message".into())
-}
-
-/// ẋ_i = f_ai + f_bi + Σ_j f_yi(y_j) (eq. `dot xi`, summed over a team's shepherds) and
-/// ẏ_j = u_j (eq. `u_y`) or its equivalent control.
-#[derive(Debug, Clone, Copy)]
-pub struct ShepherdingRhs<'a> {
-    problem: &'a Problem,
-    modes: Modes<'a>,
-    /// Held controls (zero-order hold between sample instants), one per shepherd.
-    held: Option<&'a [Vec2]>,
-    /// Where the law's faults are kept (a run's), if anywhere.
-    faults: Option<&'a LawFaults>,
-}
-
-impl<'a> ShepherdingRhs<'a> {
-    /// The same right-hand side, keeping the law's faults in `faults` ([`Problem::law`]).
-    pub fn watching(mut self, faults: &'a LawFaults) -> Self {
-        self.faults = Some(faults);
-        self
-    }
-
-    /// The paper's right-hand side: one shepherd, one target (the hot path, as it always was).
-    fn eval_single(&self, t: f64, state: &[f64], d: &mut [f64]) {
-        let p = self.problem;
-        let l = p.layout();
-        let n = l.n;
-        let (xs, ys) = (l.xs(state), l.ys(state));
-        let y = l.shepherd(state);
-        let target = p.targets[0];
-        let (dsheep, dshepherd) = d.split_at_mut(2 * n);
-        let (dxs, dys) = dsheep.split_at_mut(n);
-        p.swarm.interactions(xs, ys, dxs, dys);
-        let w_t = [dxs[target.index], dys[target.index]];
-        p.swarm.add_shepherd(xs, ys, y, dxs, dys);
-        let xdot_t = [dxs[target.index], dys[target.index]];
-        let g = target.goal;
-        let x_t = [xs[target.index] - g[0], ys[target.index] - g[1]];
-        let u = match (self.held, self.modes.of(0), p.controller.surface()) {
-            (Some(u), _, _) => u[0],
-            (None, Mode::Sliding, Some(s)) => s.equivalent_control(x_t, xdot_t),
-            _ => p.law(
-                t,
-                &ControlInput {
-                    x_t,
-                    y: [y[0] - g[0], y[1] - g[1]],
-                    w_t,
-                    xdot_t,
-                    swarm: SwarmView {
-                        xs,
-                        ys,
-                        target: target.index,
-                        origin: g,
-                    },
-                },
-                self.faults,
-            ),
-        };
-        dshepherd[0] = u[0];
-        dshepherd[1] = u[1];
-    }
-
-    /// A team's right-hand side: the shepherds' pushes summed, each target's w and ẋ read off
-    /// the sheep rows, the law called once for every raw shepherd.
-    fn eval_team(&self, t: f64, state: &[f64], d: &mut [f64]) {
-        let p = self.problem;
-        let l = p.layout();
-        let n = l.n;
-        let (xs, ys) = (l.xs(state), l.ys(state));
-        let (dsheep, dshepherds) = d.split_at_mut(2 * n);
-        let (dxs, dys) = dsheep.split_at_mut(n);
-        let u: &mut [Vec2] = dshepherds.as_chunks_mut::<2>().0;
-        if let Some(h) = self.held {
-            p.swarm.sheep_velocity(state, dxs, dys);
-            u.copy_from_slice(h);
-            return;
-        }
-        RHS_SCRATCH.with_borrow_mut(|scratch| {
-            p.swarm.interactions(xs, ys, dxs, dys);
-            scratch.w.clear();
-            scratch
-                .w
-                .extend(p.targets.iter().map(|t| [dxs[t.index], dys[t.index]]));
-            p.swarm.add_shepherds(xs, ys, l.shepherds(state), dxs, dys);
-            scratch.xdot.clear();
-            scratch
-                .xdot
-                .extend(p.targets.iter().map(|t| [dxs[t.index], dys[t.index]]));
-            let team = TeamInput {
-                targets: &p.targets,
-                w: &scratch.w,
-                xdot: &scratch.xdot,
-                shepherds: l.shepherds(state),
-                xs,
-                ys,
-                model: p.params(),
-            };
-            p.team_velocities(t, &team, self.modes, self.faults, u);
-        });
-    }
-}
-
-impl Rhs for ShepherdingRhs<'_> {
-    fn dim(&self) -> usize {
-        self.problem.layout().len()
-    }
-
-    fn eval(&self, t: f64, state: &[f64], d: &mut [f64]) {
-        if self.problem.is_single() {
-            self.eval_single(t, state, d)
-        } else {
-            self.eval_team(t, state, d)
-        }
-    }
-
-    /// Sheep rows analytic ([`crate::model::Swarm::jac_vec`]). Shepherd rows: held, zero;
-    /// sliding, the surface's equivalent control of the assigned target's rows (K1 times them
-    /// for ẏ = K1·ẋ_T); raw, a forward difference of the control law along v (the law's own
-    /// derivative is long and is not where the stiffness is).
-    fn jac_vec(&self, t: f64, state: &[f64], v: &[f64], out: &mut [f64]) {
-        let p = self.problem;
-        let l = p.layout();
-        let (n, m) = (l.n, l.m);
-        p.swarm.jac_vec(state, v, out);
-        if self.held.is_some() {
-            // ẏ = u is constant over the hold.
-            out[2 * n..].fill(0.0);
-            return;
-        }
-        let surface = p.controller.surface();
-        let mut raw = false;
-        for j in 0..m {
-            match (self.modes.of(j), surface) {
-                (Mode::Sliding, Some(s)) => {
-                    let k = assigned(j, p.targets.len());
-                    let i = p.targets[k].index;
-                    let jv =
-                        s.equivalent_control(p.relative_to_goal(state, k), [out[i], out[n + i]]);
-                    out[2 * n + 2 * j] = jv[0];
-                    out[2 * n + 2 * j + 1] = jv[1];
-                }
-                _ => raw = true,
-            }
-        }
-        if !raw {
-            return;
-        }
-        let Some((eps, shifted)) = crate::integrate::difference_step(state, v) else {
-            for j in (0..m).filter(|&j| self.modes.of(j) == Mode::Raw || surface.is_none()) {
-                out[2 * n + 2 * j] = 0.0;
-                out[2 * n + 2 * j + 1] = 0.0;
-            }
-            return;
-        };
-        let (mut u0, mut u1) = (vec![[0.0; 2]; m], vec![[0.0; 2]; m]);
-        p.velocities(t, state, Modes::All(Mode::Raw), None, &mut u0);
-        p.velocities(t, &shifted, Modes::All(Mode::Raw), None, &mut u1);
-        for j in (0..m).filter(|&j| self.modes.of(j) == Mode::Raw || surface.is_none()) {
-            out[2 * n + 2 * j] = (u1[j][0] - u0[j][0]) / eps;
-            out[2 * n + 2 * j + 1] = (u1[j][1] - u0[j][1]) / eps;
-        }
-    }
-
-    /// With held velocities the shepherds' rows of f are the held values and the sheep's
-    /// rows depend on positions alone: a new hold rewrites the shepherds' rows, with the bits
-    /// an evaluation would write.
-    fn refresh_held(&self, _state: &[f64], d: &mut [f64]) -> bool {
-        let Some(h) = self.held else {
-            return false;
-        };
-        let n = self.problem.layout().n;
-        for (row, u) in d[2 * n..].chunks_exact_mut(2).zip(h) {
-            row.copy_from_slice(u);
-        }
-        true
     }
 }
