@@ -489,11 +489,11 @@ pub fn main(argv: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> u8 {
         Command::Compare(a) => compare(a),
         Command::Threshold(a) => threshold(a),
         Command::New(a) => new_experiment(a),
-        Command::Provenance(a) => study::provenance::provenance_of(&a.path).map(|s| {
+        Command::Provenance(a) => study::origin::provenance_of(&a.path).map(|s| {
             out!("{s}");
             0
         }),
-        Command::Summary(a) => study::summary::summary(&a.path).map(|s| {
+        Command::Summary(a) => study::contents::summary(&a.path).map(|s| {
             out!("{}", s.trim_end());
             0
         }),

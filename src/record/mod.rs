@@ -18,10 +18,10 @@
 //! assert!(files.mcap.unwrap().ends_with("fig1a.mcap"));
 //! ```
 
+pub mod blueprint;
 mod csv;
 mod dirs;
 mod files;
-pub mod layout;
 mod mcap;
 mod mcap_read;
 mod partial;

@@ -10,11 +10,11 @@ use rand_pcg::Pcg64;
 use serde::Serialize;
 
 use super::ensemble::Ensemble;
-use super::stats::{slid, v_rose, VRises};
 use super::sweep::{
     adaptive, mean_curves, missing, outcomes, reached, read_runs, run_sweep, Manifest, RunRecord,
     SweepDef,
 };
+use super::v_rises::{slid, v_rose, VRises};
 use crate::config::{AdaptiveSpec, ConfigError, Experiment, MAX_SHEEP};
 use crate::control::norm;
 use crate::error::{Error, Num};
@@ -149,7 +149,7 @@ fn base() -> Result<Experiment, ConfigError> {
     })
 }
 
-struct RunResult {
+struct ClaimRun {
     n: usize,
     seed: u64,
     stop: StopReason,
@@ -164,12 +164,12 @@ fn runs(
     sizes: &[usize],
     seeds: u64,
     ensemble: &Ensemble,
-) -> Result<Vec<RunResult>, Error> {
+) -> Result<Vec<ClaimRun>, Error> {
     let tasks: Vec<(usize, u64)> = sizes
         .iter()
         .flat_map(|&n| (1..=seeds).map(move |s| (n, s)))
         .collect();
-    let mut results: Vec<Option<RunResult>> = (0..tasks.len()).map(|_| None).collect();
+    let mut results: Vec<Option<ClaimRun>> = (0..tasks.len()).map(|_| None).collect();
     let ran = ensemble.run(
         &tasks,
         |&(n, _)| n as f64,
@@ -179,10 +179,10 @@ fn runs(
                 s.scenario.seed = seed;
             })?;
             let mut trace = Trace::default();
-            let Some(sum) = super::settle(exp.run(&mut trace, limits)?)? else {
+            let Some(sum) = super::admit(exp.run(&mut trace, limits)?)? else {
                 return Ok(None);
             };
-            Ok(Some(RunResult {
+            Ok(Some(ClaimRun {
                 n,
                 seed,
                 stop: sum.stop_reason,
@@ -258,7 +258,7 @@ fn measured_margins(d: &Path, exp: &Experiment) -> Result<Vec<String>, Error> {
     Ok(out)
 }
 
-fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunResult>), Error> {
+fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<ClaimRun>), Error> {
     let exp = base()?;
     let c = Conditions::of(&exp.model, 10);
     let held = runs(&exp, &o.theorem_sizes, o.seeds, ensemble)?;
@@ -266,7 +266,7 @@ fn theorem1(o: &ClaimsOptions, ensemble: &Ensemble) -> Result<(Claim, Vec<RunRes
         .iter()
         .map(|r| r.min_pair)
         .fold(f64::INFINITY, f64::min);
-    let collided: Vec<&RunResult> = held
+    let collided: Vec<&ClaimRun> = held
         .iter()
         .filter(|r| r.stop == StopReason::Collision)
         .collect();
@@ -410,7 +410,7 @@ fn vdot_off_surface(samples: usize) -> Result<VdotSamples, Error> {
 }
 
 /// V along real runs: the rises, split by mode, and the largest rise as a case.
-fn v_along_runs(held: &[RunResult]) -> (VRises, String) {
+fn v_along_runs(held: &[ClaimRun]) -> (VRises, String) {
     let mut rises = VRises::default();
     let mut largest_rise: f64 = 0.0;
     let mut rise_case = String::new();
@@ -439,7 +439,7 @@ fn v_along_runs(held: &[RunResult]) -> (VRises, String) {
     (rises, rise_case)
 }
 
-fn theorem2(o: &ClaimsOptions, held: &[RunResult]) -> Result<Claim, Error> {
+fn theorem2(o: &ClaimsOptions, held: &[ClaimRun]) -> Result<Claim, Error> {
     let VdotSamples {
         taken,
         negative,

@@ -98,7 +98,7 @@ pub fn fig1(
                     ..RunRequest::default()
                 },
             )?;
-            let Some(summary) = super::settle(summary)? else {
+            let Some(summary) = super::admit(summary)? else {
                 return Ok(None);
             };
             let outcome = match summary.stop_reason {

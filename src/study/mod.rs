@@ -34,14 +34,14 @@
 
 pub mod claims;
 pub mod compare;
+pub mod contents;
 pub mod ensemble;
 pub mod figures;
 pub mod folder;
-pub mod provenance;
-pub mod stats;
-pub mod summary;
+pub mod origin;
 pub mod sweep;
 pub mod threshold;
+pub mod v_rises;
 
 pub use ensemble::{check_jobs, Ensemble, WorkerScope};
 pub use folder::StudyKind;
@@ -56,7 +56,7 @@ pub const MAX_RUNS: u64 = 10_000_000;
 /// recorded), an error for a run whose law failed (it raised or panicked: the study stops
 /// there, and running it again runs that run again), the summary otherwise. Every study takes
 /// its runs' summaries through here.
-pub fn settle(s: crate::run::Summary) -> Result<Option<crate::run::Summary>, crate::Error> {
+pub fn admit(s: crate::run::Summary) -> Result<Option<crate::run::Summary>, crate::Error> {
     use crate::run::StopReason;
     match s.stop_reason {
         StopReason::Interrupted => Ok(None),

@@ -2,13 +2,13 @@
 //! Both open framed to the region the agents covered.
 
 use super::scene::Bounds;
-use crate::record::layout::{horizontal, tabs, vertical, view, Class, Layout};
+use crate::record::blueprint::{horizontal, tabs, vertical, view, Blueprint, Class};
 
 /// The layout of one run (`leads`: the names of its targets' and shepherds' entities): the
 /// field with whole paths on the left; on the right the last
 /// five seconds of every agent (a window that follows the time cursor), V, the distances, and
 /// the event log with the experiment and the summary in tabs. Opens framed to `bounds`.
-pub fn run_layout(id: &str, bounds: &Bounds, leads: &[String]) -> Layout {
+pub fn run_layout(id: &str, bounds: &Bounds, leads: &[String]) -> Blueprint {
     let (x, y) = bounds.view_ranges();
     // The targets' and shepherds' entities (`target`, `shepherd`; a team's one each).
     let leads: Vec<String> = leads
@@ -21,7 +21,7 @@ pub fn run_layout(id: &str, bounds: &Bounds, leads: &[String]) -> Layout {
     let recent = view(Class::Spatial2D, "last 5 s", "/world", &recent_paths)
         .bounds(x, y)
         .window(5.0);
-    Layout {
+    Blueprint {
         id: id.to_string(),
         root: horizontal(vec![
             (
@@ -77,7 +77,7 @@ pub fn run_layout(id: &str, bounds: &Bounds, leads: &[String]) -> Layout {
 /// shepherds' paths of every run overlaid on the first run's field, V and |x_T| of every run,
 /// and their events. Each run's entities are named (`leads`: its targets' and shepherds', as
 /// [`lead_names`](super::lead_names) gives them), so the views show exactly the runs.
-pub fn overlay_layout(id: &str, labels: &[String], leads: &[String], bounds: &Bounds) -> Layout {
+pub fn overlay_layout(id: &str, labels: &[String], leads: &[String], bounds: &Bounds) -> Blueprint {
     let (x, y) = bounds.view_ranges();
     let per_run = |parts: &[&str]| -> Vec<String> {
         labels
@@ -104,7 +104,7 @@ pub fn overlay_layout(id: &str, labels: &[String], leads: &[String], bounds: &Bo
         let c: Vec<&str> = contents.iter().map(String::as_str).collect();
         view(class, name, "/runs", &c)
     };
-    Layout {
+    Blueprint {
         id: id.to_string(),
         root: horizontal(vec![
             (

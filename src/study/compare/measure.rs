@@ -13,8 +13,8 @@ use crate::record::{
     close, lead_names, open_stream, overlay_layout, Bounds, Partial, RrdRecorder, RrdSink,
 };
 use crate::run::{simulate, Limits, Summary};
+use crate::study::admit;
 use crate::study::ensemble::Ensemble;
-use crate::study::settle;
 use crate::style::method_color;
 
 /// Wall time the automatic repeats of a cell add up to at least (unless five come first).
@@ -56,14 +56,14 @@ fn measure(
         }
         simulate(problem, integrator.as_mut(), &mut obs, limits)?
     };
-    let Some(summary) = settle(summary)? else {
+    let Some(summary) = admit(summary)? else {
         return Ok(None);
     };
     let mut walls = Vec::new();
     if summary.stop_reason.is_complete() {
         loop {
             let mut integrator = spec.build(dim);
-            let Some(s) = settle(simulate(problem, integrator.as_mut(), &mut (), limits)?)? else {
+            let Some(s) = admit(simulate(problem, integrator.as_mut(), &mut (), limits)?)? else {
                 return Ok(None);
             };
             walls.push(s.wall_s);

@@ -31,7 +31,7 @@ pub use report::{recommendation, results, table, Recommendation};
 use self::grid::references;
 use self::measure::{Overlay, Runs};
 use super::ensemble::Ensemble;
-use super::stats::VRises;
+use super::v_rises::VRises;
 use crate::config::{ConfigError, Experiment};
 use crate::error::Error;
 use crate::integrate::Method;

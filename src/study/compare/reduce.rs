@@ -6,7 +6,7 @@ use super::measure::{errors, PlacementRuns};
 use super::{Cell, Errors, Norm, SeedRow, AT_REFERENCE};
 use crate::run::SolverStats;
 use crate::stats::quantile;
-use crate::study::stats::VRises;
+use crate::study::v_rises::VRises;
 
 /// The cells, in grid order, and each placement's reference error (NaN where the check did
 /// not finish).

@@ -14,7 +14,7 @@ use super::store::RunRecord;
 use crate::config::Law;
 use crate::error::{Error, FileError};
 use crate::plot::{self, Curve, Dash, LinePlot};
-use crate::record::layout::{vertical, view, Class, Layout};
+use crate::record::blueprint::{vertical, view, Blueprint, Class};
 use crate::record::{close, open_stream, write_atomic, Field, Partial, RrdSink, Table, Values};
 use crate::stats::{mean, quantile};
 use crate::study::folder::files;
@@ -399,7 +399,7 @@ fn write_curves_rrd(manifest: &Manifest, series: &[Series], out: &Path) -> Resul
         .map(|s| format!("+ /{}/mean", base(s)))
         .collect();
     let means: Vec<&str> = means.iter().map(String::as_str).collect();
-    Layout {
+    Blueprint {
         id: manifest.name.clone(),
         root: vertical(vec![
             (

@@ -486,7 +486,7 @@ pub fn record_failures_in(
                     ..RunRequest::default()
                 },
             )?;
-            let summary = match super::settle(summary) {
+            let summary = match super::admit(summary) {
                 Ok(Some(s)) => s,
                 interrupted_or_failed => {
                     // Not the recorded run: its files must not stand under its name.
@@ -525,7 +525,7 @@ pub fn record_failures_in(
 /// One task; `None` if it was interrupted (it is then not recorded).
 fn run_task(def: &SweepDef, task: &Task, limits: &Limits) -> Result<Option<RunRecord>, Error> {
     let mut curve = GridCurve::default();
-    let Some(summary) = super::settle(def.experiment(task)?.run(&mut curve, limits)?)? else {
+    let Some(summary) = super::admit(def.experiment(task)?.run(&mut curve, limits)?)? else {
         return Ok(None);
     };
     Ok(Some(RunRecord {

@@ -107,7 +107,7 @@ pub fn find(
             },
         )?;
         runs += 1;
-        let Some(summary) = crate::study::settle(r.summary)? else {
+        let Some(summary) = crate::study::admit(r.summary)? else {
             return Ok(None);
         };
         let h = def.until.holds(&summary);

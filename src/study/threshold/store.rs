@@ -218,7 +218,7 @@ pub(super) fn record_bracket_ends(
                 },
             )?;
             files.extend(res.files.iter().cloned());
-            crate::study::settle(res.summary)?;
+            crate::study::admit(res.summary)?;
         }
     }
     Ok(files)

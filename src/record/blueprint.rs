@@ -118,7 +118,7 @@ pub fn tabs(children: Vec<Node>) -> Node {
 
 /// A layout: its root and the name its identifiers are derived from.
 #[derive(Debug, Clone)]
-pub struct Layout {
+pub struct Blueprint {
     /// Identifies the layout (the recording's id): identifiers are derived from it.
     pub id: String,
     /// The root node.
@@ -150,7 +150,7 @@ fn uuid_text(b: &[u8; 16]) -> String {
     )
 }
 
-impl Layout {
+impl Blueprint {
     /// The blueprint's store id: the recording's id with `-blueprint`.
     fn recording_id(&self) -> String {
         format!("{}-blueprint", self.id)
