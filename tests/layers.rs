@@ -319,8 +319,12 @@ fn no_files_import_each_other_in_a_circle() {
     // The graph has its edges: this test reads the code it checks.
     let total: usize = edges.values().map(BTreeSet::len).sum();
     assert!(total > 100, "only {total} imports found");
-    assert!(edges[&vec!["run".to_string(), "driver".to_string()]]
-        .contains(&vec!["run".to_string(), "events".to_string()]));
+    let events = vec![
+        "run".to_string(),
+        "driver".to_string(),
+        "events".to_string(),
+    ];
+    assert!(edges[&events].contains(&vec!["problem".to_string()]));
 }
 
 #[test]

@@ -1,5 +1,8 @@
 //! Running one problem: `simulate(&problem, integrator, observer, &limits) → Summary`, and
-//! the verb above it that runs a whole experiment with its recorders ([`run_experiment`]).
+//! the verbs above it that wire recorders to it: a whole experiment ([`run_experiment`]), an
+//! episode stepped by its caller ([`Episode`]) and a batch of them ([`EpisodeBatch`]), with
+//! what an agent observes of one ([`Observation`]). The executor is `driver/` (the loop and
+//! its events); the files beside it orchestrate.
 //!
 //! The driver owns the output clock (samples at k·Δt, exactly, and at every event), the events
 //! (`events`: watched at every accepted step through the integrator's step monitor, then
@@ -24,7 +27,6 @@
 mod batch;
 mod driver;
 mod episode;
-mod events;
 mod experiment;
 mod observation;
 

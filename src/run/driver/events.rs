@@ -16,11 +16,11 @@
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-use super::{Limits, StopReason};
 use crate::control::norm;
 use crate::integrate::IntegrateError;
 use crate::model::Vec2;
 use crate::problem::{Mode, Problem};
+use crate::run::{Limits, StopReason};
 
 /// A located event, in the order that wins a tie.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

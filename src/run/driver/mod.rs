@@ -6,7 +6,8 @@
 use std::cell::Cell;
 use std::time::Instant;
 
-use super::events::{locate, Fired, Located, PairMinima, Watch};
+mod events;
+
 use super::{Event, EventKind, Limits, SimError, SolverStats, StopReason, Summary};
 use crate::control::norm;
 use crate::integrate::{IntegrateError, Integrator, Rhs};
@@ -16,6 +17,7 @@ use crate::observe::{Observer, RunMeta, Sample, SampleKind};
 use crate::problem::{
     velocity_text, LawFault, LawFaults, Mode, Modes, Problem, ShepherdDynamics, ShepherdingRhs,
 };
+use events::{locate, Fired, Located, PairMinima, Watch};
 
 /// Counts evaluations so every method reports them the same way.
 struct Counted<'a> {
