@@ -3,7 +3,7 @@
 //! (cell, size, controller, seed), and the manifest that folders of the same sweep share.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -12,7 +12,7 @@ use crate::config::{
     Override, Source, MAX_SHEEP,
 };
 use crate::control::{identity_mismatch, LawIdentity};
-use crate::error::Num;
+use crate::error::{Error, Num};
 use crate::integrate::MethodChoice;
 use crate::record::plain;
 use crate::study::check_runs;
@@ -775,5 +775,110 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), ConfigError> {
         _ => bad(format!(
             "--shard {s}: expected K/M with 1 ≤ K ≤ M, e.g. 3/8"
         )),
+    }
+}
+
+/// `N=50 lyapunov seed 7`, with the cell's values first when the sweep varies keys.
+pub fn describe_task(manifest: &Manifest, t: &Task) -> String {
+    describe_in(&manifest.vary, t)
+}
+
+fn describe_in(vary: &[Varied], t: &Task) -> String {
+    let cell = if vary.is_empty() {
+        String::new()
+    } else {
+        format!("{} ", cell_label(vary, t.cell))
+    };
+    format!("{cell}N={} {} seed {}", t.n_sheep, t.controller, t.seed)
+}
+
+impl SweepDef {
+    /// What to warn of before running: varied keys that a controller of the sweep ignores
+    /// (its cells would repeat the same runs), and what its experiments warn of, each once
+    /// with the cells it concerns ([`SweepDef::new`]).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        for v in &self.vary {
+            for law in &self.controllers {
+                let mut spec = self.base.spec.clone();
+                spec.controller.law = law.clone();
+                if let Some(by) = crate::config::keys::applies_only_to(&spec, &v.key) {
+                    w.push(format!(
+                        "sweep.vary: {} applies only to {by}; the {law} cells repeat the same runs",
+                        v.key
+                    ));
+                }
+            }
+        }
+        w.extend(self.notes().iter().cloned());
+        w
+    }
+
+    /// The folder a sweep writes into unless given one: `<output.dir>/<name>`.
+    pub fn default_out(&self) -> PathBuf {
+        self.base.out_dir.join(&self.name)
+    }
+
+    /// The line a sweep starts with: what it runs, how much of it is left, where it goes.
+    pub fn banner(&self, shard: (usize, usize), todo: usize, jobs: usize, out: &Path) -> String {
+        // The threads that will work: no more than runs to do.
+        let jobs = jobs.min(todo).max(1);
+        let laws: Vec<&str> = self.controllers.iter().map(|l| l.as_str()).collect();
+        let cells = if self.vary.is_empty() {
+            String::new()
+        } else {
+            let keys: Vec<String> = self
+                .vary
+                .iter()
+                .map(|v| format!("{} ({})", v.key, v.values.len()))
+                .collect();
+            format!("{} cells of {} × ", self.cell_count(), keys.join(" × "))
+        };
+        format!(
+            "shepherd sweep {}: {cells}N ∈ {:?}, {:?}, seeds {}–{}: {} runs{}, {todo} to do{}, \
+             {jobs} thread{}, into {}",
+            self.name,
+            self.sizes,
+            laws,
+            self.seeds[0],
+            self.seeds[self.seeds.len() - 1],
+            self.tasks().len(),
+            match (&self.adaptive, shard.1 > 1) {
+                (Some(a), _) => format!(" at most (adaptive, {} seeds a look)", a.batch),
+                (None, true) => format!(" (shard {}/{})", shard.0, shard.1),
+                (None, false) => String::new(),
+            },
+            if self.adaptive.is_some() {
+                " in the first round"
+            } else {
+                ""
+            },
+            if jobs == 1 { "" } else { "s" },
+            out.display()
+        )
+    }
+
+    /// One task for messages ([`describe_task`]).
+    pub fn describe(&self, t: &Task) -> String {
+        describe_in(&self.vary, t)
+    }
+
+    /// The sweep a manifest was written by (its experiment is stored in it), for re-running
+    /// its tasks after a merge.
+    pub fn from_manifest(m: &Manifest) -> Result<SweepDef, Error> {
+        let source = Source {
+            text: m.experiment.clone(),
+            origin: "the sweep's manifest".into(),
+            stem: m.name.clone(),
+            base_dir: PathBuf::from("."),
+        };
+        let (spec, _) = source.spec(&[])?;
+        let def = SweepDef::new(Experiment::resolve(spec, &m.name, &source.base_dir)?)?;
+        if !def.manifest().same_sweep(m) {
+            return Err(Error::study(
+                "the sweep cannot be rebuilt from its manifest (written by another version?)",
+            ));
+        }
+        Ok(def)
     }
 }
