@@ -1,6 +1,7 @@
 //! The documentation stays true: the key reference is the key table's, every relative link
 //! and image resolves, every TOML block of the guide loads as an experiment (or sweep), the
-//! architecture page names every source file, and every code name of the architecture,
+//! architecture page names every source file, every file and flag a page names exists, and
+//! every code name of the architecture,
 //! extending and Python pages exists in the code.
 
 use std::path::{Path, PathBuf};
@@ -346,6 +347,160 @@ fn every_code_name_of_the_guide_pages_exists_in_the_code() {
     assert!(
         bad.is_empty(),
         "code names that do not exist:\n{}",
+        bad.join("\n")
+    );
+}
+
+/// Every file under the tree's top folders, as paths relative to the root.
+fn tree_files() -> Vec<String> {
+    let mut out: Vec<String> = std::fs::read_dir(ROOT)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    for d in [
+        "src",
+        "python",
+        "tests",
+        "benches",
+        "examples",
+        "scripts",
+        "experiments",
+        "docs",
+        ".ci",
+    ] {
+        for ext in [
+            "rs", "py", "pyi", "sh", "toml", "md", "csv", "png", "svg", "json", "txt",
+        ] {
+            let mut ps = Vec::new();
+            files(&Path::new(ROOT).join(d), ext, &mut ps);
+            out.extend(
+                ps.iter()
+                    .map(|p| p.strip_prefix(ROOT).unwrap().to_string_lossy().into_owned()),
+            );
+        }
+    }
+    out
+}
+
+#[test]
+fn every_file_the_pages_name_exists() {
+    // A code span that is a path in the tree (`src/study/sweep/status.rs`, `scripts/x.sh`)
+    // names a file or folder that is there; a bare source file name (`files.rs`) or a path
+    // inside a folder (`sweep/figures.rs`) names one that is somewhere in the tree. Spans that
+    // are patterns (`*`, `{…}`, `<…>`, `…`) or commands (a space) are not names.
+    let tree = tree_files();
+    let tops = [
+        "src/",
+        "python/",
+        "tests/",
+        "benches/",
+        "examples/",
+        "scripts/",
+        "experiments/",
+        "docs/",
+        ".ci/",
+    ];
+    let source = [".rs", ".py", ".pyi", ".sh"];
+    let (mut bad, mut checked) = (Vec::new(), 0);
+    for page in pages() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        let name = page.strip_prefix(ROOT).unwrap().display().to_string();
+        for span in code_spans(&text) {
+            let s = span.trim_end_matches([',', '.', ':']);
+            if s.is_empty() || s.contains([' ', '*', '{', '<', '…', '=', '|']) {
+                continue;
+            }
+            let s = s.trim_end_matches('/');
+            let found = if tops.iter().any(|t| s.starts_with(t)) {
+                Path::new(ROOT).join(s).exists()
+            } else if source.iter().any(|e| s.ends_with(e)) && !s.starts_with('.') {
+                tree.iter().any(|f| f == s || f.ends_with(&format!("/{s}")))
+            } else {
+                continue;
+            };
+            checked += 1;
+            if !found {
+                bad.push(format!("{name}: `{span}`"));
+            }
+        }
+    }
+    assert!(
+        checked > 100,
+        "only {checked} file names found: is the scan broken?"
+    );
+    assert!(
+        bad.is_empty(),
+        "files that are not there:\n{}",
+        bad.join("\n")
+    );
+}
+
+#[test]
+fn every_flag_the_pages_name_is_a_flag_of_a_command() {
+    // A code span that starts with a long flag (`--record-failures`, `--until 'x<1'`) names a
+    // flag that some `shepherd` command takes, or one of a script under scripts/ (argparse's
+    // `add_argument("--name"`), or sbatch's `--array` (the Slurm section).
+    let mut flags = vec![
+        "--help".to_string(),
+        "--version".to_string(),
+        "--array".to_string(),
+    ];
+    let mut scripts = Vec::new();
+    files(&Path::new(ROOT).join("scripts"), "py", &mut scripts);
+    for p in &scripts {
+        let text = std::fs::read_to_string(p).unwrap();
+        for part in text.split("add_argument(").skip(1) {
+            let arg = part.trim_start().trim_start_matches(['"', '\'']);
+            if let Some(name) = arg.strip_prefix("--") {
+                let name: String = name
+                    .chars()
+                    .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+                    .collect();
+                flags.push(format!("--{name}"));
+            }
+        }
+    }
+    fn collect(c: &clap::Command, out: &mut Vec<String>) {
+        out.extend(
+            c.get_arguments()
+                .filter_map(|a| a.get_long())
+                .map(|l| format!("--{l}")),
+        );
+        for sub in c.get_subcommands() {
+            collect(sub, out);
+        }
+    }
+    collect(&shepherd::cli::command(), &mut flags);
+    let (mut bad, mut checked) = (Vec::new(), 0);
+    for page in pages() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        let name = page.strip_prefix(ROOT).unwrap().display().to_string();
+        for span in code_spans(&text) {
+            let Some(rest) = span.strip_prefix("--") else {
+                continue;
+            };
+            let flag: String = rest
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+                .collect();
+            if flag.is_empty() {
+                continue;
+            }
+            checked += 1;
+            if !flags.contains(&format!("--{flag}")) {
+                bad.push(format!("{name}: `{span}`"));
+            }
+        }
+    }
+    assert!(
+        checked > 30,
+        "only {checked} flags found: is the scan broken?"
+    );
+    assert!(
+        bad.is_empty(),
+        "flags no command takes:\n{}",
         bad.join("\n")
     );
 }

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 
+use shepherd::config::Experiment;
 use shepherd::control::Controller;
 use shepherd::study::{compare, sweep};
 
@@ -106,6 +107,24 @@ type CompareAnswer<'py> = (
     Bound<'py, PyList>,
 );
 
+/// The experiment with the caller's controller object in place of its law, if one is given,
+/// and that controller (whose errors are asked for after the run).
+fn with_given(
+    py: Python<'_>,
+    experiment: &PyExperiment,
+    controller: Option<Bound<'_, PyAny>>,
+) -> PyResult<(Experiment, Option<Arc<PyController>>)> {
+    let Some(c) = controller else {
+        return Ok((experiment.exp.clone(), None));
+    };
+    let c = Arc::new(PyController::from_py(&c)?);
+    let exp = experiment
+        .exp
+        .with_controller(c.clone() as Arc<dyn Controller>)
+        .map_err(|e| config_err(py, e))?;
+    Ok((exp, Some(c)))
+}
+
 /// Compares integrators on an experiment into `out`; returns the folder, the files, the
 /// table `shepherd compare` prints and the rows of `results.csv` and `recommendation.csv`.
 /// `warn` is called with each line the command line tells before it runs.
@@ -134,17 +153,7 @@ pub(crate) fn run_compare<'py>(
 ) -> PyResult<CompareAnswer<'py>> {
     let cerr = |e| config_err(py, e);
     shepherd::study::check_jobs(jobs, "jobs").map_err(cerr)?;
-    let given = match controller {
-        None => None,
-        Some(c) => Some(Arc::new(PyController::from_py(&c)?)),
-    };
-    let exp = match &given {
-        None => experiment.exp.clone(),
-        Some(c) => experiment
-            .exp
-            .with_controller(c.clone() as Arc<dyn Controller>)
-            .map_err(cerr)?,
-    };
+    let (exp, given) = with_given(py, experiment, controller)?;
     let mut settings = compare::CompareSettings {
         seeds,
         repeats,

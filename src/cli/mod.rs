@@ -459,6 +459,13 @@ fn print_bytes(bytes: &[u8], what: &str) -> Result<u8, Error> {
     }
 }
 
+/// The command line as clap describes it (every command and flag, their help): what the
+/// completions, the man page and the docs test read.
+pub fn command() -> clap::Command {
+    use clap::CommandFactory as _;
+    args::Cli::command()
+}
+
 /// Runs the command line `argv` (the program's name first) and returns its exit code.
 pub fn main(argv: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> u8 {
     let cli = match Cli::try_parse_from(argv) {
@@ -498,16 +505,14 @@ pub fn main(argv: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> u8 {
             0
         }),
         Command::Completions(a) => {
-            use clap::CommandFactory as _;
             // Made in memory first: clap_complete panics on a closed pipe (`| head`).
             let mut text = Vec::new();
-            clap_complete::generate(a.shell, &mut args::Cli::command(), "shepherd", &mut text);
+            clap_complete::generate(a.shell, &mut command(), "shepherd", &mut text);
             print_bytes(&text, "the completion script")
         }
         Command::Man => {
-            use clap::CommandFactory as _;
             let mut text = Vec::new();
-            clap_mangen::Man::new(args::Cli::command())
+            clap_mangen::Man::new(command())
                 .render(&mut text)
                 .map_err(|e| Error::from(ConfigError::new(format!("the man page: {e}"))))
                 .and_then(|_| print_bytes(&text, "the man page"))

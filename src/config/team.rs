@@ -21,7 +21,7 @@
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
-use super::spec::ExperimentSpec;
+use super::spec::{ExperimentSpec, ScenarioSpec};
 use crate::control::Target;
 use crate::error::{ConfigError, Num};
 use crate::model::Vec2;
@@ -125,50 +125,7 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
             format!("scenario.n_targets = {k} is more than the {n} sheep"),
         ));
     }
-    let indices: Vec<usize> = match &s.targets {
-        Some(list) => {
-            if list.len() != k {
-                return Err(at(
-                    "scenario.targets",
-                    format!(
-                        "scenario.targets has {} indices, but scenario.n_targets = {k}",
-                        list.len()
-                    ),
-                ));
-            }
-            for (i, &t) in list.iter().enumerate() {
-                if t >= n as u64 {
-                    return Err(at(
-                        "scenario.targets",
-                        format!(
-                            "scenario.targets[{i}] = {t} is out of range for {n} sheep (0..{})",
-                            n - 1
-                        ),
-                    ));
-                }
-                if list[..i].contains(&t) {
-                    return Err(at(
-                        "scenario.targets",
-                        format!("scenario.targets lists sheep {t} twice; the targets are distinct sheep"),
-                    ));
-                }
-            }
-            list.iter().map(|&t| t as usize).collect()
-        }
-        None => {
-            if s.target >= n as u64 {
-                return Err(at(
-                    "scenario.target",
-                    format!(
-                        "scenario.target = {} is out of range for {n} sheep (0..{})",
-                        s.target,
-                        n - 1
-                    ),
-                ));
-            }
-            (0..k).map(|j| (s.target as usize + j) % n).collect()
-        }
-    };
+    let indices = target_indices(s, k, n)?;
     let goals = points("scenario.goals", &s.goals, k, "scenario.n_targets")?;
     let targets = indices
         .iter()
@@ -202,6 +159,66 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
         finite("scenario.target_start", &[s.target_start])?;
         vec![(indices[0], s.target_start)]
     };
+    let shepherd_starts = shepherd_starts(s, m)?;
+    Ok(Team {
+        targets,
+        target_starts,
+        shepherd_starts,
+    })
+}
+
+/// The sheep indices of the K targets: `scenario.targets` checked (K distinct indices below N),
+/// or K consecutive sheep from `scenario.target` on.
+fn target_indices(s: &ScenarioSpec, k: usize, n: usize) -> Result<Vec<usize>, ConfigError> {
+    Ok(match &s.targets {
+        Some(list) => {
+            if list.len() != k {
+                return Err(at(
+                    "scenario.targets",
+                    format!(
+                        "scenario.targets has {} indices, but scenario.n_targets = {k}",
+                        list.len()
+                    ),
+                ));
+            }
+            for (i, &t) in list.iter().enumerate() {
+                if t >= n as u64 {
+                    return Err(at(
+                        "scenario.targets",
+                        format!(
+                            "scenario.targets[{i}] = {t} is out of range for {n} sheep (0..{})",
+                            n - 1
+                        ),
+                    ));
+                }
+                if list[..i].contains(&t) {
+                    return Err(at(
+                    "scenario.targets",
+                    format!("scenario.targets lists sheep {t} twice; the targets are distinct sheep"),
+                ));
+                }
+            }
+            list.iter().map(|&t| t as usize).collect()
+        }
+        None => {
+            if s.target >= n as u64 {
+                return Err(at(
+                    "scenario.target",
+                    format!(
+                        "scenario.target = {} is out of range for {n} sheep (0..{})",
+                        s.target,
+                        n - 1
+                    ),
+                ));
+            }
+            (0..k).map(|j| (s.target as usize + j) % n).collect()
+        }
+    })
+}
+
+/// The M shepherds' starts: `scenario.shepherd_starts`, random on the far edges, or the
+/// first at `scenario.shepherd_start` and the others on the far edges.
+fn shepherd_starts(s: &ScenarioSpec, m: usize) -> Result<Vec<Vec2>, ConfigError> {
     let given = points(
         "scenario.shepherd_starts",
         &s.shepherd_starts,
@@ -214,7 +231,7 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
             "scenario.random_shepherd_start and scenario.shepherd_starts both place the shepherds; give one".into(),
         ));
     }
-    let shepherd_starts = match given {
+    Ok(match given {
         Some(list) => list.to_vec(),
         None if s.random_shepherd_start => far_edges(m, s.seed, s.side),
         None => {
@@ -223,11 +240,6 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
             all.extend(far_edges(m - 1, s.seed, s.side));
             all
         }
-    };
-    Ok(Team {
-        targets,
-        target_starts,
-        shepherd_starts,
     })
 }
 

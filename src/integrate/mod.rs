@@ -90,25 +90,18 @@ pub fn difference_step(y: &[f64], v: &[f64]) -> Option<(f64, Vec<f64>)> {
     Some((eps, y.iter().zip(v).map(|(a, b)| a + eps * b).collect()))
 }
 
-/// Why an integrator could not continue.
+/// Why an integrator could not continue, in the integrator's terms: what a failure means for a
+/// model (its likely cause and remedy) is the model's to say ([`crate::problem::explain`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IntegrateError {
     /// The adaptive step size fell below what f64 can resolve at time `t`.
-    #[error(
-        "step size underflow at t = {t}: the solution is not resolvable at this tolerance \
-         (a chattering sliding-mode law integrated raw does this; try \
-         shepherd.dynamics = \"ideal_sliding\" or a fixed-step method)"
-    )]
+    #[error("step size underflow at t = {t}: the solution is not resolvable at this tolerance")]
     StepSizeUnderflow {
         /// Time of the failure.
         t: f64,
     },
     /// The stiffness test of the Dormand–Prince codes fired at time `t`.
-    #[error(
-        "the stiffness test fired at t = {t}: the swarm's attraction makes the system \
-         stiff (eigenvalue ≈ −m_a·N); set integrator.stiffness_check = false to go on, \
-         or use a fixed-step method with dt below 2/(m_a·N)"
-    )]
+    #[error("the stiffness test fired at t = {t}: the system is stiff")]
     Stiffness {
         /// Time of the failure.
         t: f64,

@@ -227,6 +227,23 @@ impl Plot for BoxPlot {
     }
 }
 
+/// The value axis of `p`: every row's values and the marker, widened where they are all equal
+/// (one value would give a span of rounding noise).
+fn value_range(p: &BoxPlot) -> (f64, f64) {
+    let xs = p
+        .rows
+        .iter()
+        .flat_map(|r| r.values.iter().copied())
+        .chain(p.marker);
+    let (x0, x1) = range(xs, p.log_x);
+    let mid = 0.5 * (x0 + x1);
+    if !p.log_x && x1 - x0 < 1e-6 * mid.abs().max(1.0) {
+        let half = (0.05 * mid.abs()).max(0.5);
+        return (mid - half, mid + half);
+    }
+    (x0, x1)
+}
+
 fn draw_boxes<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &BoxPlot) -> DrawResult<DB> {
     let n = p.rows.len().max(1);
     let label_w = 24
@@ -236,18 +253,7 @@ fn draw_boxes<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &BoxPlot) ->
             .map(|r| r.label.chars().count())
             .max()
             .unwrap_or(4) as u32;
-    let xs = p
-        .rows
-        .iter()
-        .flat_map(|r| r.values.iter().copied())
-        .chain(p.marker);
-    let (mut x0, mut x1) = range(xs, p.log_x);
-    // One value (or all equal) would give a span of rounding noise.
-    let mid = 0.5 * (x0 + x1);
-    if !p.log_x && x1 - x0 < 1e-6 * mid.abs().max(1.0) {
-        let half = (0.05 * mid.abs()).max(0.5);
-        (x0, x1) = (mid - half, mid + half);
-    }
+    let (x0, x1) = value_range(p);
     let mut builder = ChartBuilder::on(area);
     builder
         .caption(&p.title, ("sans-serif", 17))

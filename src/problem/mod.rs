@@ -19,6 +19,7 @@ use serde::Serialize;
 use crate::control::{
     assigned, lyapunov_v, norm, ControlInput, Controller, SwarmView, Target, TeamInput,
 };
+use crate::integrate::IntegrateError;
 use crate::model::{Layout, ModelParams, Swarm, Vec2};
 
 mod law;
@@ -29,6 +30,24 @@ pub(crate) use law::velocity_text;
 pub use law::{LawFault, LawFaults};
 pub use rhs::ShepherdingRhs;
 pub use settle::settle;
+
+/// An integrator's failure on the swarm, told with its likely cause here and the remedy: the
+/// integrators report what happened in their own terms ([`IntegrateError`]); the shepherding
+/// model knows why (a raw sliding-mode law chatters; the attraction's eigenvalue is −m_a·N).
+pub fn explain(e: &IntegrateError) -> String {
+    match e {
+        IntegrateError::StepSizeUnderflow { .. } => format!(
+            "{e} (a chattering sliding-mode law integrated raw does this; try \
+             shepherd.dynamics = \"ideal_sliding\" or a fixed-step method)"
+        ),
+        IntegrateError::Stiffness { t } => format!(
+            "the stiffness test fired at t = {t}: the swarm's attraction makes the system \
+             stiff (eigenvalue ≈ −m_a·N); set integrator.stiffness_check = false to go on, \
+             or use a fixed-step method with dt below 2/(m_a·N)"
+        ),
+        IntegrateError::Solver { .. } => e.to_string(),
+    }
+}
 
 /// How the shepherd's ẏ = u_y is integrated.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

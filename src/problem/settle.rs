@@ -43,7 +43,7 @@ pub fn settle(
     method.reset(0.0, &y0);
     method
         .advance(&rhs, duration, &mut |_, _| false)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| super::explain(&e))?;
     let y = &method.step_state().y;
     Ok((0..n).map(|i| [y[i], y[n + i]]).collect())
 }

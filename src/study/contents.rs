@@ -13,10 +13,6 @@ use crate::study::folder::files;
 
 /// The summary of `path`, as text for a terminal.
 pub fn summary(path: &Path) -> Result<String, Error> {
-    let read = |p: &Path| {
-        std::fs::read_to_string(p)
-            .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", p.display())))
-    };
     if !path.exists() {
         return Err(ConfigError::new(format!("{}: no such file or folder", path.display())).into());
     }
@@ -34,105 +30,121 @@ pub fn summary(path: &Path) -> Result<String, Error> {
             _ => run_csv(path),
         };
     }
-    let kind = super::StudyKind::of(path);
-    if kind == Some(super::StudyKind::Sweep) {
-        let manifest: Manifest = serde_json::from_str(&read(&path.join(files::SWEEP_MANIFEST))?)
-            .map_err(|e| {
-                ConfigError::new(format!("{}: not a sweep manifest: {e}", path.display()))
-            })?;
-        let (records, _) = sweep::read_runs(&path.join(files::RUNS))?;
-        let missing = sweep::missing(&manifest, &records).len();
-        let mut s = format!(
-            "sweep {}: {} of {} runs, {}{}\n\n",
-            manifest.name,
-            records.len(),
-            records.len() + missing,
-            if missing == 0 { "complete" } else { "partial" },
-            if manifest.adaptive.is_some() {
-                " (adaptive: the runs its looks want)"
-            } else {
-                ""
-            }
-        );
-        s.push_str(&sweep::screen_table(&sweep::outcome_values(
-            &manifest, &records,
-        )));
-        return Ok(s);
+    match super::StudyKind::of(path) {
+        Some(super::StudyKind::Sweep) => sweep_folder(path),
+        Some(super::StudyKind::Threshold) => threshold_folder(path),
+        Some(super::StudyKind::Comparison) => comparison_folder(path),
+        Some(super::StudyKind::Claims) => claims_folder(path),
+        _ => Err(ConfigError::new(format!(
+            "{}: not a study folder (no sweep.json, threshold.json, results.csv or claims.md) nor a \
+             run's CSV or MCAP",
+            path.display()
+        ))
+        .into()),
     }
-    if kind == Some(super::StudyKind::Threshold) {
-        let (def, records) = threshold::read_study(path)?;
-        let total = def.placements().len();
-        let mut s = format!(
-            "threshold study of {} ({}): {} of {total} placements, {}\n\n",
-            def.key,
-            def.until,
-            records.len(),
-            if records.len() >= total {
-                "complete"
-            } else {
-                "partial"
-            }
-        );
-        s.push_str(&threshold::quantile_values(&def, &records).text(&threshold::SCREEN_COLUMNS));
-        return Ok(s);
-    }
-    if kind == Some(super::StudyKind::Comparison) {
-        let table = |name: &str, cols: &[&str]| -> Result<String, Error> {
-            let text = read(&path.join(name))?;
-            let mut v = Values::from_csv(&text)
-                .ok_or_else(|| ConfigError::new(format!("{}: empty", path.join(name).display())))?;
-            // recommendation.csv's `error` is the median over the placements (its
-            // `error_worst` the worst, which compare's table prints): shown by what it is.
-            for c in &mut v.columns {
-                if c == "error" {
-                    *c = "error_median".into();
-                }
-            }
-            Ok(v.text(cols))
-        };
-        let mut s = String::from("comparison of integrators (results.csv):\n");
-        s.push_str(&table(
-            files::RESULTS,
-            &[
-                "label",
-                "stops",
-                "failures",
-                "state_error_max",
-                "x_T_error_max",
-                "rhs_evals",
-                "wall_s_min",
-                "at_reference_accuracy",
-            ],
-        )?);
-        s.push_str("\ncheapest cell per accuracy band (recommendation.csv):\n");
-        s.push_str(&table(
-            files::RECOMMENDATION,
-            &[
-                "band",
-                "label",
-                "error_median",
-                "error_worst",
-                "wall_s_min",
-                "rhs_evals",
-                "note",
-            ],
-        )?);
-        return Ok(s);
-    }
-    if kind == Some(super::StudyKind::Claims) {
-        let text = read(&path.join(files::CLAIMS))?;
-        let mut s = String::from("claims report (claims.md):\n");
-        for line in text.lines().filter_map(|l| l.strip_prefix("## ")) {
-            let _ = writeln!(s, "  {}", line.replace("**", ""));
+}
+
+fn read(p: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(p)
+        .map_err(|e| ConfigError::new(format!("cannot read {}: {e}", p.display())))
+}
+
+/// A sweep folder: how many of its runs are there, and its outcomes.
+fn sweep_folder(path: &Path) -> Result<String, Error> {
+    let manifest: Manifest = serde_json::from_str(&read(&path.join(files::SWEEP_MANIFEST))?)
+        .map_err(|e| ConfigError::new(format!("{}: not a sweep manifest: {e}", path.display())))?;
+    let (records, _) = sweep::read_runs(&path.join(files::RUNS))?;
+    let missing = sweep::missing(&manifest, &records).len();
+    let mut s = format!(
+        "sweep {}: {} of {} runs, {}{}\n\n",
+        manifest.name,
+        records.len(),
+        records.len() + missing,
+        if missing == 0 { "complete" } else { "partial" },
+        if manifest.adaptive.is_some() {
+            " (adaptive: the runs its looks want)"
+        } else {
+            ""
         }
-        return Ok(s);
+    );
+    s.push_str(&sweep::screen_table(&sweep::outcome_values(
+        &manifest, &records,
+    )));
+    Ok(s)
+}
+
+/// A threshold study: how many placements are done, and the quantiles of the threshold.
+fn threshold_folder(path: &Path) -> Result<String, Error> {
+    let (def, records) = threshold::read_study(path)?;
+    let total = def.placements().len();
+    let mut s = format!(
+        "threshold study of {} ({}): {} of {total} placements, {}\n\n",
+        def.key,
+        def.until,
+        records.len(),
+        if records.len() >= total {
+            "complete"
+        } else {
+            "partial"
+        }
+    );
+    s.push_str(&threshold::quantile_values(&def, &records).text(&threshold::SCREEN_COLUMNS));
+    Ok(s)
+}
+
+/// A comparison of integrators: its results and the cheapest cell per accuracy band.
+fn comparison_folder(path: &Path) -> Result<String, Error> {
+    let table = |name: &str, cols: &[&str]| -> Result<String, Error> {
+        let text = read(&path.join(name))?;
+        let mut v = Values::from_csv(&text)
+            .ok_or_else(|| ConfigError::new(format!("{}: empty", path.join(name).display())))?;
+        // recommendation.csv's `error` is the median over the placements (its
+        // `error_worst` the worst, which compare's table prints): shown by what it is.
+        for c in &mut v.columns {
+            if c == "error" {
+                *c = "error_median".into();
+            }
+        }
+        Ok(v.text(cols))
+    };
+    let mut s = String::from("comparison of integrators (results.csv):\n");
+    s.push_str(&table(
+        files::RESULTS,
+        &[
+            "label",
+            "stops",
+            "failures",
+            "state_error_max",
+            "x_T_error_max",
+            "rhs_evals",
+            "wall_s_min",
+            "at_reference_accuracy",
+        ],
+    )?);
+    s.push_str("\ncheapest cell per accuracy band (recommendation.csv):\n");
+    s.push_str(&table(
+        files::RECOMMENDATION,
+        &[
+            "band",
+            "label",
+            "error_median",
+            "error_worst",
+            "wall_s_min",
+            "rhs_evals",
+            "note",
+        ],
+    )?);
+    Ok(s)
+}
+
+/// A claims report: each claim's heading with its verdict.
+fn claims_folder(path: &Path) -> Result<String, Error> {
+    let text = read(&path.join(files::CLAIMS))?;
+    let mut s = String::from("claims report (claims.md):\n");
+    for line in text.lines().filter_map(|l| l.strip_prefix("## ")) {
+        let _ = writeln!(s, "  {}", line.replace("**", ""));
     }
-    Err(ConfigError::new(format!(
-        "{}: not a study folder (no sweep.json, threshold.json, results.csv or claims.md) nor a \
-         run's CSV or MCAP",
-        path.display()
-    ))
-    .into())
+    Ok(s)
 }
 
 /// A run's CSV: its samples, its span, and whether it is complete (a file under its final

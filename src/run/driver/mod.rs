@@ -408,7 +408,7 @@ impl<'a> Driver<'a> {
             return self.stop(Ending::new(At::StepStart, StopReason::ControllerError, ""));
         }
         if let Err(e) = advanced {
-            let msg = e.to_string();
+            let msg = crate::problem::explain(&e);
             let failure = format!("{} failed: {msg}", self.integ.name());
             return self
                 .stop(Ending::new(At::Current, StopReason::SolverFailure, msg).failure(failure));
@@ -508,7 +508,7 @@ impl<'a> Driver<'a> {
         let first = match self.locate(&fired) {
             Ok(first) => first,
             Err(e) => {
-                let msg = e.to_string();
+                let msg = crate::problem::explain(&e);
                 let failure = format!("{} failed locating an event: {msg}", self.integ.name());
                 return self.stop(
                     Ending::new(At::StepStart, StopReason::SolverFailure, msg).failure(failure),
@@ -528,7 +528,7 @@ impl<'a> Driver<'a> {
             );
         };
         if let Err(e) = self.move_to(t_star) {
-            let msg = e.to_string();
+            let msg = crate::problem::explain(&e);
             return self.stop(Ending::new(At::StepStart, StopReason::SolverFailure, msg).failed());
         }
         if let Flow::Stop(s) = self.apply(which)? {

@@ -563,7 +563,7 @@ fn table_reference(c: &Comparison) -> String {
     s
 }
 
-/// One row per cell, and how the times were taken.
+/// One row per cell under its header, then the legend.
 fn table_cells(c: &Comparison, s: &mut String) {
     let many = c.seeds.len() > 1;
     let (lw, sw) = c.cells.iter().fold((4, 4), |(l, w), x| {
@@ -638,6 +638,11 @@ fn table_cells(c: &Comparison, s: &mut String) {
             }
         );
     }
+    table_legend(c, s);
+}
+
+/// Under the table: how the times were taken, and the columns in words.
+fn table_legend(c: &Comparison, s: &mut String) {
     let reps: Vec<usize> = c.cells.iter().map(|x| x.repeats).collect();
     let (lo, hi) = (
         reps.iter().copied().min().unwrap_or(0),

@@ -184,6 +184,40 @@ fn summary_csv(manifest: &Manifest, series: &[Series], cov: &Coverage) -> String
         .render(&rows)
 }
 
+/// An adaptive sweep's columns of `outcomes.csv` (none for a fixed one): why each group
+/// stopped and its paired verdict against the law it was compared with.
+fn adaptive_columns<'c>(table: Table<'c, Outcome>, shown: bool) -> Table<'c, Outcome> {
+    fn pairing(o: &Outcome) -> Option<&adaptive::Pairing> {
+        o.adaptive.as_ref().and_then(|v| v.pairing.as_ref())
+    }
+    table
+        .column_if(shown, "stopped", |o: &Outcome| {
+            match o.adaptive.as_ref().and_then(|v| v.stop) {
+                Some(s) => s.as_str().into(),
+                None => "going on".into(),
+            }
+        })
+        .column_if(shown, "versus", |o: &Outcome| {
+            pairing(o).map_or(Field::Empty, |p| p.versus.to_string().into())
+        })
+        .column_if(shown, "won", |o: &Outcome| {
+            Field::int_or_empty(pairing(o).map(|p| p.won))
+        })
+        .column_if(shown, "lost", |o: &Outcome| {
+            Field::int_or_empty(pairing(o).map(|p| p.lost))
+        })
+        .column_if(shown, "e_value", |o: &Outcome| {
+            Field::num_or_empty(pairing(o).map(|p| p.e_value))
+        })
+        .column_if(shown, "verdict", |o: &Outcome| {
+            pairing(o).map_or(Field::Empty, |p| match p.better {
+                Some(true) => "better".into(),
+                Some(false) => "worse".into(),
+                None => "undecided".into(),
+            })
+        })
+}
+
 fn outcomes_values(
     manifest: &Manifest,
     outcomes: &[Outcome],
@@ -193,9 +227,6 @@ fn outcomes_values(
 ) -> Values {
     let x_t = |k: usize| move |o: &Outcome| Field::Num(o.final_x_t[k]);
     let adaptive = manifest.adaptive;
-    fn pairing(o: &Outcome) -> Option<&adaptive::Pairing> {
-        o.adaptive.as_ref().and_then(|v| v.pairing.as_ref())
-    }
     // The commands that reproduce a group's recorded failures, `; `-separated.
     let commands = move |o: &Outcome| {
         let cmds: Vec<&str> = groups
@@ -206,7 +237,7 @@ fn outcomes_values(
             .collect();
         Field::Quoted(cmds.join("; ").into())
     };
-    vary_table(manifest, |o: &Outcome| o.cell)
+    let table = vary_table(manifest, |o: &Outcome| o.cell)
         .column("n_sheep", |o: &Outcome| Field::Int(o.n_sheep as u64))
         .column("controller", |o: &Outcome| o.controller.to_string().into())
         .column("runs", |o: &Outcome| Field::Int(o.runs as u64))
@@ -254,32 +285,8 @@ fn outcomes_values(
         .column("not_reached_seeds", |o: &Outcome| {
             let seeds: Vec<String> = o.not_reached_seeds.iter().map(u64::to_string).collect();
             seeds.join(" ").into()
-        })
-        .column_if(adaptive.is_some(), "stopped", |o: &Outcome| {
-            match o.adaptive.as_ref().and_then(|v| v.stop) {
-                Some(s) => s.as_str().into(),
-                None => "going on".into(),
-            }
-        })
-        .column_if(adaptive.is_some(), "versus", |o: &Outcome| {
-            pairing(o).map_or(Field::Empty, |p| p.versus.to_string().into())
-        })
-        .column_if(adaptive.is_some(), "won", |o: &Outcome| {
-            Field::int_or_empty(pairing(o).map(|p| p.won))
-        })
-        .column_if(adaptive.is_some(), "lost", |o: &Outcome| {
-            Field::int_or_empty(pairing(o).map(|p| p.lost))
-        })
-        .column_if(adaptive.is_some(), "e_value", |o: &Outcome| {
-            Field::num_or_empty(pairing(o).map(|p| p.e_value))
-        })
-        .column_if(adaptive.is_some(), "verdict", |o: &Outcome| {
-            pairing(o).map_or(Field::Empty, |p| match p.better {
-                Some(true) => "better".into(),
-                Some(false) => "worse".into(),
-                None => "undecided".into(),
-            })
-        })
+        });
+    adaptive_columns(table, adaptive.is_some())
         .column_if(reproduce.is_some(), "reproduce", commands)
         .column_if(cov.is_partial(), "complete", |o: &Outcome| {
             cov.complete((o.cell, o.n_sheep), o.runs)

@@ -399,23 +399,28 @@ impl SweepDef {
             adaptive,
             notes: Vec::new(),
         };
-        // Every task must be a valid experiment; build the first of each (cell, size, law),
-        // and gather what each warns of, once per warning, with where it holds.
+        let notes = def.task_notes()?;
+        Ok(SweepDef { notes, ..def })
+    }
+
+    /// Every task checked as an experiment (the first seed of each cell, size and law) and
+    /// what they warn of, once per warning, with where it holds unless it holds everywhere.
+    fn task_notes(&self) -> Result<Vec<String>, ConfigError> {
         let mut notes: Vec<(String, Vec<String>)> = Vec::new();
-        let kinds = def.cells.len() * def.sizes.len() * def.controllers.len();
-        for cell in 0..def.cells.len() {
-            for &n_sheep in &def.sizes {
-                for controller in &def.controllers {
-                    let e = def
+        let kinds = self.cells.len() * self.sizes.len() * self.controllers.len();
+        for cell in 0..self.cells.len() {
+            for &n_sheep in &self.sizes {
+                for controller in &self.controllers {
+                    let e = self
                         .experiment(&Task {
                             cell,
                             n_sheep,
                             controller: controller.clone(),
-                            seed: def.seeds[0],
+                            seed: self.seeds[0],
                         })
-                        .map_err(|e| def.in_cell(cell, e))?;
-                    let place = def.place(cell, n_sheep, controller);
-                    for w in e.run_warnings().map_err(|e| def.in_cell(cell, e))? {
+                        .map_err(|e| self.in_cell(cell, e))?;
+                    let place = self.place(cell, n_sheep, controller);
+                    for w in e.run_warnings().map_err(|e| self.in_cell(cell, e))? {
                         match notes.iter_mut().find(|(m, _)| *m == w) {
                             Some((_, at)) => at.push(place.clone()),
                             None => notes.push((w, vec![place.clone()])),
@@ -424,7 +429,7 @@ impl SweepDef {
                 }
             }
         }
-        let notes = notes
+        Ok(notes
             .into_iter()
             .map(|(w, at)| {
                 if at.len() == kinds {
@@ -442,8 +447,7 @@ impl SweepDef {
                     }
                 )
             })
-            .collect();
-        Ok(SweepDef { notes, ..def })
+            .collect())
     }
 
     /// Where a warning of one (cell, size, law) holds, for a reader: `scenario.n_targets = 2,

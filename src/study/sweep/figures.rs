@@ -126,6 +126,41 @@ fn curves(
     )?)
 }
 
+/// Outcomes by heat-map panel: (N, law, indices of the keys beyond the first two).
+type Panels<'o> = BTreeMap<(usize, Law, Vec<usize>), Vec<&'o Outcome>>;
+
+/// The heat maps' panels: the outcomes grouped by (N, law, indices of the varied keys beyond
+/// the first two).
+fn panels<'o>(manifest: &Manifest, outcomes: &'o [Outcome]) -> Panels<'o> {
+    let mut panels = Panels::new();
+    for o in outcomes {
+        let idx = cell_indices(&manifest.vary, o.cell);
+        let rest = idx.get(2..).map(<[usize]>::to_vec).unwrap_or_default();
+        panels
+            .entry((o.n_sheep, o.controller.clone(), rest))
+            .or_default()
+            .push(o);
+    }
+    panels
+}
+
+/// The colour range of the final-|x_T| maps (a log scale): from the smallest positive median
+/// or the stop radius, whichever is smaller, to the largest median, at least a decade.
+fn final_range(manifest: &Manifest, outcomes: &[Outcome]) -> (f64, f64) {
+    let finals: Vec<f64> = outcomes
+        .iter()
+        .map(|o| o.final_x_t[0])
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    let lo = finals
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .min(manifest.stop_radius);
+    let hi = finals.iter().copied().fold(0.0, f64::max).max(lo * 10.0);
+    (lo, hi)
+}
+
 /// Maps over the first two varied keys (the first along x; a single non-numeric key gives
 /// one row): one panel per N, controller and combination of the further keys.
 fn heat(
@@ -137,16 +172,7 @@ fn heat(
     let vary = &manifest.vary;
     let (kx, ky) = (&vary[0], vary.get(1));
     let ny = ky.map_or(1, |k| k.values.len());
-    // Panels: (N, law, indices of keys beyond the first two).
-    let mut panels: BTreeMap<(usize, Law, Vec<usize>), Vec<&Outcome>> = BTreeMap::new();
-    for o in outcomes {
-        let idx = cell_indices(vary, o.cell);
-        let rest = idx.get(2..).map(<[usize]>::to_vec).unwrap_or_default();
-        panels
-            .entry((o.n_sheep, o.controller.clone(), rest))
-            .or_default()
-            .push(o);
-    }
+    let panels = panels(manifest, outcomes);
     let title = |n: usize, law: &Law, rest: &[usize], os: &[&Outcome]| {
         let extra: Vec<String> = rest
             .iter()
@@ -206,22 +232,11 @@ fn heat(
         (0.0, 1.0),
         false,
     );
-    let finals: Vec<f64> = outcomes
-        .iter()
-        .map(|o| o.final_x_t[0])
-        .filter(|v| v.is_finite() && *v > 0.0)
-        .collect();
-    let lo = finals
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min)
-        .min(manifest.stop_radius);
-    let hi = finals.iter().copied().fold(0.0, f64::max).max(lo * 10.0);
     let fin = build(
         "median final |x_T|",
         &|o| o.final_x_t[0],
         &|o| (format!("{:.2}", o.final_x_t[0]), String::new()),
-        (lo, hi),
+        final_range(manifest, outcomes),
         true,
     );
     let mut files = plot::heatmaps(
