@@ -1,6 +1,7 @@
 //! Threshold studies (`shepherd threshold`, `study::threshold`): a threshold known in closed
 //! form is found to the tolerance, the ends of the range are reported as such, a non-monotone
-//! outcome is reported with every flip, and a study killed part-way resumes to the same files.
+//! outcome is reported with every flip, a key of whole numbers is searched over integers, and a
+//! study killed part-way resumes to the same files.
 
 mod common;
 
@@ -94,6 +95,74 @@ fn the_ends_of_the_range_are_reported_as_such() {
         .unwrap();
     assert_eq!(above.verdict, Verdict::AboveRange);
     assert_eq!((above.threshold, above.runs), (None, 3));
+}
+
+#[test]
+fn a_key_of_whole_numbers_is_searched_over_integers_to_neighbours() {
+    // Shepherds of the baseline, all on the one target, N = 10: at t = 5 the target is the
+    // nearer its goal the more shepherds push it (|x_T| falls with M on these placements), so
+    // `x_T_norm_final<11.3` first holds at some M, found by bisection from a scan of the two
+    // ends alone. It must be the smallest M where the outcome holds, run by run.
+    let base = exp(&["controller.law=\"farthest\"", "run.t_max=5"]);
+    let until = Until::parse("x_T_norm_final<11.3").unwrap();
+    let def = ThresholdDef::new(
+        &base,
+        "scenario.n_shepherds",
+        (1.0, 8.0),
+        false,
+        until.clone(),
+        vec![1, 2, 3],
+        None,
+        1e-2,
+        2,
+    )
+    .unwrap();
+    assert_eq!(def.scan_values(), vec![1.0, 8.0]);
+    let holds = |n: usize, seed: u64, m: usize| {
+        let e = def.experiment_at(n, seed, m as f64).unwrap();
+        assert_eq!(e.n_shepherds(), m);
+        let s = e
+            .run(&mut shepherd::observe::Trace::default(), &Limits::default())
+            .unwrap();
+        until.holds(&s).unwrap()
+    };
+    let mut thresholds = Vec::new();
+    for p in def.placements() {
+        let r = find(&def, p, &Limits::default()).unwrap().unwrap();
+        assert_eq!(r.verdict, Verdict::Found, "{r:?}");
+        let (a, b) = r.bracket.unwrap();
+        assert!(
+            a.fract() == 0.0 && b == a + 1.0,
+            "not neighbours: [{a}, {b}]"
+        );
+        let smallest = (1..=8).find(|&m| holds(p.n_sheep, p.seed, m)).unwrap();
+        assert_eq!(r.threshold, Some(smallest as f64), "{r:?}");
+        // Two ends and a bisection of 1..8: at most 2 + 3 runs, every one at a whole M.
+        assert!(r.runs <= 5, "{} runs", r.runs);
+        thresholds.push(smallest);
+    }
+    // The placements differ, so the search did not find one value by luck.
+    thresholds.dedup();
+    assert!(thresholds.len() > 1, "{thresholds:?}");
+    // A range with an end that is not whole is refused, naming the key.
+    let err = ThresholdDef::new(
+        &base,
+        "scenario.n_shepherds",
+        (1.5, 4.0),
+        false,
+        until,
+        vec![1],
+        None,
+        1e-2,
+        3,
+    )
+    .unwrap_err();
+    assert!(
+        err.message
+            .contains("scenario.n_shepherds takes whole numbers"),
+        "{}",
+        err.message
+    );
 }
 
 fn csv(dir: &Path) -> String {

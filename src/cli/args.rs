@@ -220,7 +220,8 @@ pub struct ThresholdArgs {
     /// Placements: A..B (inclusive) or a comma-separated list.
     #[arg(long, default_value = "1..10")]
     pub seeds: String,
-    /// Relative tolerance of each threshold.
+    /// Relative tolerance of each threshold (a key that takes whole numbers, such as
+    /// scenario.n_shepherds, is searched over integers to a bracket of neighbours).
     #[arg(long = "tol", default_value_t = 1e-2)]
     pub rel_tol: f64,
     /// Swarm sizes (comma-separated; default: the experiment's).

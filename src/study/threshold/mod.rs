@@ -224,6 +224,11 @@ pub struct ThresholdDef {
     pub range: (f64, f64),
     /// Log-spaced scan and geometric bisection.
     pub log: bool,
+    /// The key takes whole numbers (`scenario.n_shepherds`, `scenario.n_targets`): the scan
+    /// and the bisection visit integers only, and a threshold is exact (a bracket of
+    /// neighbours). Absent, false, from folders of real keys.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub integer: bool,
     /// The outcome whose onset is sought.
     pub until: Until,
     /// Placement seeds.
@@ -242,6 +247,15 @@ pub struct ThresholdDef {
     pub law: Option<LawIdentity>,
     #[serde(skip)]
     base: Option<Experiment>,
+}
+
+/// Whether `key` takes whole numbers in `base` (its value in the resolved experiment is an
+/// integer, as `scenario.n_shepherds` is).
+fn takes_integer(base: &Experiment, key: &str) -> bool {
+    toml::Table::try_from(base.canonical_spec())
+        .ok()
+        .and_then(|t| keys::lookup(&t, key).cloned())
+        .is_some_and(|v| v.is_integer())
 }
 
 /// Keys a threshold study sets itself or that are not numbers of a run.
@@ -313,10 +327,17 @@ impl ThresholdDef {
         if sizes.is_empty() || sizes.contains(&0) {
             return Err(ConfigError::new("--sizes: swarm sizes are at least 1"));
         }
+        let integer = takes_integer(base, key);
+        if integer && (lo.fract() != 0.0 || hi.fract() != 0.0) {
+            return Err(ConfigError::new(format!(
+                "--range {lo},{hi}: {key} takes whole numbers; give whole ends"
+            )));
+        }
         let def = ThresholdDef {
             key: key.to_string(),
             range,
             log,
+            integer,
             until,
             seeds,
             sizes,
@@ -331,7 +352,8 @@ impl ThresholdDef {
             def.experiment_at(def.sizes[0], def.seeds[0], v)
                 .map_err(|e| {
                     ConfigError::new(format!(
-                        "--key {key} = {v:?}: {}",
+                        "--key {key} = {}: {}",
+                        def.show(v),
                         e.message.trim_start_matches("threshold: ")
                     ))
                 })?;
@@ -352,7 +374,7 @@ impl ThresholdDef {
             .expect("a study made by new() has its base");
         base.with_sets(
             &[
-                format!("{}={value:?}", self.key),
+                format!("{}={}", self.key, self.show(value)),
                 format!("scenario.n_sheep={n}"),
                 format!("scenario.seed={seed}"),
             ],
@@ -372,34 +394,60 @@ impl ThresholdDef {
             .collect()
     }
 
-    /// The coarse scan's values.
+    /// The coarse scan's values (for an integer key, rounded to whole numbers, each once).
     pub fn scan_values(&self) -> Vec<f64> {
         let (lo, hi) = self.range;
         let k = self.scan - 1;
-        (0..=k)
+        let mut values: Vec<f64> = (0..=k)
             .map(|i| {
                 let f = i as f64 / k as f64;
-                if i == k {
+                let v = if i == k {
                     hi
                 } else if self.log {
                     lo * (hi / lo).powf(f)
                 } else {
                     lo + f * (hi - lo)
+                };
+                if self.integer {
+                    v.round()
+                } else {
+                    v
                 }
             })
-            .collect()
+            .collect();
+        values.dedup();
+        values
     }
 
+    /// A value strictly inside (a, b) that halves the bracket (for an integer key, a whole
+    /// number; a bracket of neighbours has none and is [`ThresholdDef::narrow_enough`]).
     fn middle(&self, a: f64, b: f64) -> f64 {
-        if self.log {
+        let m = if self.log {
             (a * b).sqrt()
         } else {
             0.5 * (a + b)
+        };
+        if self.integer {
+            m.floor().max(a + 1.0)
+        } else {
+            m
         }
     }
 
     fn narrow_enough(&self, a: f64, b: f64) -> bool {
+        if self.integer {
+            return b - a <= 1.0;
+        }
         (b - a) <= self.tol * b.abs().max(a.abs())
+    }
+
+    /// A value of the key as an experiment file writes it: whole for an integer key.
+    pub fn show(&self, v: f64) -> String {
+        if self.integer {
+            format!("{}", v as i64)
+        } else {
+            format!("{v:?}")
+        }
     }
 
     /// Whether a folder's study is this one (same key, range, outcome, placements, tolerance

@@ -113,8 +113,9 @@ pub fn find(
         let h = def.until.holds(&summary);
         if h.is_none() && failure.is_none() {
             failure = Some(format!(
-                "{} = {v:?}: {}",
+                "{} = {}: {}",
                 def.key,
+                def.show(v),
                 summary
                     .failure
                     .clone()
