@@ -519,6 +519,34 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
         (&["run", "--set", "model.m_a=-1"], "model.m_a"),
         // Non-finite, also where the law ignores the key (the baseline's gain under lyapunov).
         (&["run", "--set", "controller.c1=nan"], "controller.c1"),
+        // The arc formation's spread beyond a half circle, and a negative one.
+        (
+            &["run", "--controller", "arc", "--set", "controller.spread=4"],
+            "controller.spread = 4 is wider than a half circle",
+        ),
+        (
+            &[
+                "run",
+                "--controller",
+                "arc",
+                "--set",
+                "controller.spread=-1",
+            ],
+            "controller.spread",
+        ),
+        // A team key of the threshold study with an end that is not whole.
+        (
+            &[
+                "threshold",
+                "--key",
+                "scenario.n_shepherds",
+                "--range",
+                "1,2.5",
+                "--until",
+                "reached",
+            ],
+            "scenario.n_shepherds takes whole numbers",
+        ),
         (&["check", "--set", "run.t_max=inf"], "run.t_max"),
         (
             &["compare", "--integrators", "euler", "--dts", "1e-300"],

@@ -33,6 +33,15 @@ fn pages() -> Vec<PathBuf> {
     out
 }
 
+/// The pages that describe the tree as it is: every page but the CHANGELOG, which names the
+/// files and flags of its time.
+fn current_pages() -> Vec<PathBuf> {
+    pages()
+        .into_iter()
+        .filter(|p| !p.ends_with("CHANGELOG.md"))
+        .collect()
+}
+
 /// The lines of `text` outside fenced code blocks.
 fn prose_lines(text: &str) -> Vec<&str> {
     let mut fenced = false;
@@ -404,7 +413,7 @@ fn every_file_the_pages_name_exists() {
     ];
     let source = [".rs", ".py", ".pyi", ".sh"];
     let (mut bad, mut checked) = (Vec::new(), 0);
-    for page in pages() {
+    for page in current_pages() {
         let text = std::fs::read_to_string(&page).unwrap();
         let name = page.strip_prefix(ROOT).unwrap().display().to_string();
         for span in code_spans(&text) {
@@ -474,7 +483,7 @@ fn every_flag_the_pages_name_is_a_flag_of_a_command() {
     }
     collect(&shepherd::cli::command(), &mut flags);
     let (mut bad, mut checked) = (Vec::new(), 0);
-    for page in pages() {
+    for page in current_pages() {
         let text = std::fs::read_to_string(&page).unwrap();
         let name = page.strip_prefix(ROOT).unwrap().display().to_string();
         for span in code_spans(&text) {

@@ -9,7 +9,9 @@ mod common;
 use std::sync::Arc;
 
 use shepherd::config::Experiment;
-use shepherd::control::{ControlInput, Controller, Farthest, FarthestAssigned, Target, TeamInput};
+use shepherd::control::{
+    ArcFormation, ControlInput, Controller, Farthest, FarthestAssigned, Target, TeamInput,
+};
 use shepherd::model::forces::{f_y, phi_a, phi_b};
 use shepherd::model::{ModelParams, Vec2};
 use shepherd::observe::Trace;
@@ -322,6 +324,112 @@ fn farthest_assigned_shares_the_targets_out_and_farthest_chases_one() {
             "farthest_assigned, shepherd {j}"
         );
     }
+}
+
+#[test]
+fn the_arc_formation_spreads_each_targets_shepherds_behind_it_facing_its_goal() {
+    // Target 0 (sheep 1) at (4, 5) with its goal at (1, 1): 5 from it, "behind" is the
+    // direction (0.6, 0.8). Target 1 (sheep 2) at (−2, 0) with its goal at (0, 0).
+    let xs = [0.0, 4.0, -2.0];
+    let ys = [0.0, 5.0, 0.0];
+    let targets = [
+        Target {
+            index: 1,
+            goal: [1.0, 1.0],
+        },
+        Target {
+            index: 2,
+            goal: [0.0, 0.0],
+        },
+    ];
+    let zero = [[0.0; 2]; 2];
+    let p = ModelParams::default();
+    let law = ArcFormation {
+        standoff: 2.0,
+        spread: std::f64::consts::FRAC_PI_2,
+        gain: 3.0,
+    };
+    // The arc's points, by angle from the target's away-from-goal direction: shepherds
+    // 0, 2, 4 on target 0 at −π/4, 0, π/4; shepherds 1, 3 on target 1 at −π/4, π/4.
+    let point = |target: Vec2, goal: Vec2, phi: f64| {
+        let theta = (target[1] - goal[1]).atan2(target[0] - goal[0]) + phi;
+        [target[0] + 2.0 * theta.cos(), target[1] + 2.0 * theta.sin()]
+    };
+    let q = std::f64::consts::FRAC_PI_4;
+    let points = [
+        point([4.0, 5.0], [1.0, 1.0], -q),
+        point([-2.0, 0.0], [0.0, 0.0], -q),
+        point([4.0, 5.0], [1.0, 1.0], 0.0),
+        point([-2.0, 0.0], [0.0, 0.0], q),
+        point([4.0, 5.0], [1.0, 1.0], q),
+    ];
+    let team = |shepherds: &[f64], out: &mut [Vec2]| {
+        let t = TeamInput {
+            targets: &targets,
+            w: &zero,
+            xdot: &zero,
+            shepherds,
+            xs: &xs,
+            ys: &ys,
+            model: &p,
+        };
+        law.control_team(&t, out);
+    };
+    // Shepherds on their points stay there.
+    let on: Vec<f64> = points.iter().flatten().copied().collect();
+    let mut out = [[1.0; 2]; 5];
+    team(&on, &mut out);
+    for (j, u) in out.iter().enumerate() {
+        assert!(
+            u[0].abs() < 1e-12 && u[1].abs() < 1e-12,
+            "shepherd {j}: {u:?}"
+        );
+    }
+    // Elsewhere each closes on its point with the gain.
+    let off: Vec<f64> = (0..10).map(|i| i as f64 - 3.0).collect();
+    team(&off, &mut out);
+    for (j, u) in out.iter().enumerate() {
+        let y = [off[2 * j], off[2 * j + 1]];
+        let want = [3.0 * (points[j][0] - y[0]), 3.0 * (points[j][1] - y[1])];
+        assert!(
+            (u[0] - want[0]).abs() < 1e-12 && (u[1] - want[1]).abs() < 1e-12,
+            "shepherd {j}: {u:?} against {want:?}"
+        );
+    }
+    // Every point is the standoff from its target and farther from the goal than the target.
+    for (j, pt) in points.iter().enumerate() {
+        let (x, g) = if j % 2 == 0 {
+            ([4.0, 5.0], [1.0, 1.0])
+        } else {
+            ([-2.0, 0.0], [0.0, 0.0])
+        };
+        let d = |a: Vec2, b: Vec2| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        assert!((d(*pt, x) - 2.0).abs() < 1e-12);
+        assert!(
+            d(*pt, g) > d(x, g),
+            "shepherd {j}'s point is not behind its target"
+        );
+    }
+    // A lone shepherd drives from straight behind: `control` is the team law for M = K = 1.
+    let one = [Target {
+        index: 1,
+        goal: [1.0, 1.0],
+    }];
+    let y = [9.0, 9.0];
+    let t = TeamInput {
+        targets: &one,
+        w: &zero[..1],
+        xdot: &zero[..1],
+        shepherds: &y,
+        xs: &xs,
+        ys: &ys,
+        model: &p,
+    };
+    let mut u = [[0.0; 2]; 1];
+    law.control_team(&t, &mut u);
+    assert_eq!(u[0], law.control(&t.input(0)));
+    let behind = point([4.0, 5.0], [1.0, 1.0], 0.0);
+    assert!((u[0][0] - 3.0 * (behind[0] - 9.0)).abs() < 1e-12);
 }
 
 #[test]

@@ -13,6 +13,7 @@
 //! the figures exactly as they do. Integrators never see controllers; the problem's RHS calls
 //! them.
 
+mod arc;
 mod farthest;
 mod lyapunov;
 
@@ -22,6 +23,7 @@ use std::fmt::Debug;
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, OnceLock, RwLock};
 
+pub use arc::ArcFormation;
 pub use farthest::{Farthest, FarthestAssigned};
 pub use lyapunov::{lyapunov_v, Lyapunov, LyapunovSampled};
 
@@ -606,6 +608,7 @@ pub fn builtin() -> Vec<Arc<dyn ControlLaw>> {
         farthest::law(),
         lyapunov::sampled_law(),
         farthest::assigned_law(),
+        arc::law(),
     ]
     .map(|l| Arc::new(l.with_version(BUILTIN_VERSION)) as Arc<dyn ControlLaw>)
     .into()

@@ -29,7 +29,7 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-__all__ = ["LawPolicy", "farthest", "farthest_assigned", "law", "lyapunov"]
+__all__ = ["LawPolicy", "arc", "farthest", "farthest_assigned", "law", "lyapunov"]
 
 
 class LawPolicy:
@@ -85,3 +85,10 @@ def farthest_assigned(env: Any, **params: float) -> LawPolicy:
     """The farthest-agent baseline for a team on several targets: the shepherds share the
     targets out (``farthest_assigned``), with the experiment's gains unless given."""
     return LawPolicy(env, "farthest_assigned", params or None)
+
+
+def arc(env: Any, **params: float) -> LawPolicy:
+    """The arc formation (``arc``, after Pierson & Schwager 2018): each target's shepherds
+    spread on an arc behind it, facing its goal, with the experiment's standoff, spread and
+    gain unless given; the team law for which more shepherds help."""
+    return LawPolicy(env, "arc", params or None)

@@ -1,0 +1,145 @@
+//! The arc formation: a team's shepherds hold an arc behind their target, facing its goal, so
+//! that they push side by side instead of merging onto one shepherd's path. After Pierson &
+//! Schwager (IEEE T-RO 2018), whose herders spread on an arc behind a cohesive herd; here the
+//! arc is centred on the target (the sheep the task is about), in the frame of its goal g:
+//!
+//! p_j = x_T + d·R(φ_j)·x_T/|x_T|,  u_j = k·(p_j − y_j),
+//!
+//! with d the standoff (`controller.standoff`), R(φ) the rotation by φ, and the m shepherds on
+//! one target spread evenly over the arc's angle Δ (`controller.spread`): φ_s = Δ·(s/(m − 1) − ½)
+//! for the s-th of them (s = 0 … m − 1, in shepherd order), φ = 0 for a lone shepherd. Each
+//! shepherd tracks its point with the gain k (`controller.gain`). With several targets,
+//! shepherd j works on target j mod K ([`super::assigned`]), each target's shepherds on their
+//! own arc. With one shepherd the law drives from straight behind the target.
+//!
+//! A function of the state alone and continuous away from x_T = 0 (where "behind" has no
+//! direction and p_j = x_T); its velocity has no bound of its own (k times the distance to the
+//! arc). What it assumes: a cohesive swarm (the linear attraction drags the swarm after its
+//! target), and shepherds that start behind the swarm (a shepherd whose straight path to its
+//! point crosses the swarm pushes sheep on its way).
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use super::{norm, ControlInput, Controller, Domain, FnLaw, Param, TeamInput};
+use crate::error::ConfigError;
+use crate::model::Vec2;
+
+/// The arc formation law (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArcFormation {
+    /// The standoff d: the arc's radius about the target.
+    pub standoff: f64,
+    /// The arc's angle Δ (radians, 0 … π).
+    pub spread: f64,
+    /// The tracking gain k.
+    pub gain: f64,
+}
+
+impl Default for ArcFormation {
+    fn default() -> Self {
+        // experiments/arc-gains.toml's pick: every placement brought home at every M of the
+        // sweep, the time to goal falling with M (docs/guide/studies.md, "Teams that work").
+        ArcFormation {
+            standoff: 1.5,
+            spread: PI / 2.0,
+            gain: 4.0,
+        }
+    }
+}
+
+impl ArcFormation {
+    /// The velocity of a shepherd at angle `phi` on the arc of its target (input `s`).
+    fn hold(&self, s: &ControlInput<'_>, phi: f64) -> Vec2 {
+        let r = norm(s.x_t);
+        let (e0, e1) = if r > 0.0 {
+            (s.x_t[0] / r, s.x_t[1] / r)
+        } else {
+            (0.0, 0.0)
+        };
+        let (sin, cos) = phi.sin_cos();
+        let p = [
+            s.x_t[0] + self.standoff * (cos * e0 - sin * e1),
+            s.x_t[1] + self.standoff * (sin * e0 + cos * e1),
+        ];
+        [self.gain * (p[0] - s.y[0]), self.gain * (p[1] - s.y[1])]
+    }
+
+    /// The angle of the s-th of m shepherds on one arc.
+    fn angle(&self, s: usize, m: usize) -> f64 {
+        if m < 2 {
+            0.0
+        } else {
+            self.spread * (s as f64 / (m - 1) as f64 - 0.5)
+        }
+    }
+}
+
+impl Controller for ArcFormation {
+    fn name(&self) -> &str {
+        "arc"
+    }
+
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
+        self.hold(s, 0.0)
+    }
+
+    /// Shepherd j on target j mod K, the s-th (s = j div K) of that target's shepherds.
+    fn control_team(&self, s: &TeamInput<'_>, out: &mut [Vec2]) {
+        let (m, k) = (s.n_shepherds(), s.n_targets());
+        for (j, u) in out.iter_mut().enumerate() {
+            let target = s.assigned(j);
+            // Shepherds j ≡ target (mod K): ⌈(m − target) / K⌉ of them.
+            let on_target = (m - target).div_ceil(k);
+            *u = self.hold(&s.input(j), self.angle(j / k, on_target));
+        }
+    }
+}
+
+/// `law = "arc"` (module doc).
+pub(super) fn law() -> FnLaw {
+    let d = ArcFormation::default();
+    FnLaw::new(
+        "arc",
+        "the arc formation (after Pierson & Schwager 2018): each target's shepherds spread on an arc behind it, facing its goal, each tracking its point",
+        vec![
+            Param::new(
+                "standoff",
+                d.standoff,
+                "arc: the arc's radius about the target",
+                Domain::Positive,
+            ),
+            Param::new(
+                "spread",
+                d.spread,
+                "arc: the arc's angle in radians (0 … π; 0 puts every shepherd straight behind)",
+                Domain::NonNegative,
+            ),
+            Param::new(
+                "gain",
+                d.gain,
+                "arc: how fast a shepherd closes on its point (1/s)",
+                Domain::Positive,
+            ),
+        ],
+        |v, _| {
+            let spread = v.get("spread");
+            if spread > PI {
+                return Err(ConfigError::at(
+                    "controller.spread",
+                    format!(
+                        "controller.spread = {} is wider than a half circle (π); the arc \
+                         lies behind the target, 0 … π",
+                        crate::error::Num(spread)
+                    ),
+                ));
+            }
+            Ok(Arc::new(ArcFormation {
+                standoff: v.get("standoff"),
+                spread,
+                gain: v.get("gain"),
+            }))
+        },
+    )
+    .without_k1()
+}
