@@ -534,6 +534,19 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             ],
             "controller.spread",
         ),
+        // A goal layout whose goals crowd within 2·stop_radius.
+        (
+            &[
+                "run",
+                "--controller",
+                "arc",
+                "--set",
+                "scenario.n_targets=2",
+                "--set",
+                "scenario.goal_circle=0.01",
+            ],
+            "scenario.goal_circle = 0.01 puts neighbouring goals",
+        ),
         // A team key of the threshold study with an end that is not whole.
         (
             &[

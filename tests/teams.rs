@@ -638,6 +638,98 @@ fn a_sweep_varies_the_team_size_under_a_law_other_than_the_files() {
     );
 }
 
+#[test]
+fn a_goal_layout_places_the_goals_for_any_number_of_targets() {
+    // Under a law that takes any team (lyapunov needs M = K).
+    let arc = |sets: &[&str]| {
+        let mut all = vec!["controller.law=\"arc\""];
+        all.extend_from_slice(sets);
+        load(&all)
+    };
+    let goals = |sets: &[&str]| -> Vec<Vec2> {
+        arc(sets)
+            .unwrap()
+            .team
+            .targets
+            .iter()
+            .map(|t| t.goal)
+            .collect()
+    };
+    let near = |a: Vec2, b: Vec2| (a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12;
+    // Three goals on the circle of radius 2, 120° apart from (2, 0).
+    let c = goals(&["scenario.n_targets=3", "scenario.goal_circle=2.0"]);
+    let h = 3f64.sqrt();
+    for (g, want) in c.iter().zip([[2.0, 0.0], [-1.0, h], [-1.0, -h]]) {
+        assert!(near(*g, want), "{c:?}");
+    }
+    // Three on a line 1.5 apart, centred on the origin; one target's goal is the origin.
+    let l = goals(&["scenario.n_targets=3", "scenario.goal_line=1.5"]);
+    for (g, want) in l.iter().zip([[-1.5, 0.0], [0.0, 0.0], [1.5, 0.0]]) {
+        assert!(near(*g, want), "{l:?}");
+    }
+    assert!(near(goals(&["scenario.goal_line=1.5"])[0], [0.0, 0.0]));
+    // So a sweep varies the number of targets alone, each cell with goals of its own.
+    let sets = [
+        "sweep.n_sheep=[8]",
+        "sweep.seeds=[1, 1]",
+        "sweep.controllers=[\"farthest_assigned\"]",
+        "sweep.vary={\"scenario.n_targets\"=[1, 2, 4]}",
+        "scenario.goal_circle=1.5",
+        "scenario.n_shepherds=2",
+        "run.t_max=1.0",
+    ]
+    .map(String::from);
+    let def = shepherd::study::sweep::SweepDef::load(None, &sets).expect("valid sweep");
+    let mut ks = Vec::new();
+    for t in def.tasks() {
+        let g: Vec<Vec2> = def
+            .experiment(&t)
+            .unwrap()
+            .team
+            .targets
+            .iter()
+            .map(|t| t.goal)
+            .collect();
+        for (a, b) in (0..g.len()).flat_map(|a| (a + 1..g.len()).map(move |b| (a, b))) {
+            let d = (g[a][0] - g[b][0]).hypot(g[a][1] - g[b][1]);
+            assert!(d > 0.2, "goals {a} and {b} of {g:?} are {d} apart");
+        }
+        ks.push(g.len());
+    }
+    assert_eq!(ks, [1, 2, 4]);
+    // Refused, naming the key: two layouts, a layout whose goals crowd within 2·stop_radius,
+    // a size that is not positive.
+    for (sets, key, says) in [
+        (
+            &["scenario.goal_line=1.0", "scenario.goals=[[0.0, 0.0]]"][..],
+            "scenario.goal_line",
+            "both place the goals",
+        ),
+        (
+            &["scenario.n_targets=2", "scenario.goal_circle=0.05"][..],
+            "scenario.goal_circle",
+            "within 2·run.stop_radius",
+        ),
+        (
+            &["scenario.n_targets=3", "scenario.goal_line=0.1"][..],
+            "scenario.goal_line",
+            "within 2·run.stop_radius",
+        ),
+        (
+            &["scenario.goal_line=-1"][..],
+            "scenario.goal_line",
+            "positive",
+        ),
+    ] {
+        let e = arc(sets).unwrap_err();
+        assert!(
+            e.message.contains(key) && e.message.contains(says),
+            "{sets:?}: {}",
+            e.message
+        );
+    }
+}
+
 fn load(sets: &[&str]) -> Result<Experiment, shepherd::error::ConfigError> {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     Experiment::load(None, &sets)

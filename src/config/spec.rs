@@ -301,6 +301,14 @@ pub struct ScenarioSpec {
     /// Every target's goal (K points; default: all the origin).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goals: Option<Vec<Vec2>>,
+    /// The K goals evenly on the circle of this radius about the origin, the first at (r, 0)
+    /// (a layout for any K, in place of `goals`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_circle: Option<f64>,
+    /// The K goals on the x axis this far apart, centred on the origin (a layout for any K,
+    /// in place of `goals`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_line: Option<f64>,
     /// The targets start where the placement puts any sheep (seeded), not at `target_start`.
     pub random_target_start: bool,
     /// Every shepherd starts on the square's far edges, seeded, not at `shepherd_start`.
@@ -327,6 +335,8 @@ impl Default for ScenarioSpec {
             targets: None,
             target_starts: None,
             goals: None,
+            goal_circle: None,
+            goal_line: None,
             random_target_start: false,
             random_shepherd_start: false,
             settle: 0.0,

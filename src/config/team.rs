@@ -1,6 +1,7 @@
 //! The team of an experiment: how many shepherds and targets, which sheep the targets are,
 //! where everyone starts and where each target must go (`scenario.n_shepherds`,
-//! `n_targets`, `shepherd_starts`, `targets`, `target_starts`, `goals`), resolved and checked.
+//! `n_targets`, `shepherd_starts`, `targets`, `target_starts`, `goals`, `goal_circle`,
+//! `goal_line`), resolved and checked.
 //!
 //! One shepherd and one target is the paper's problem and today's placement: the target is
 //! sheep `scenario.target`, placed at `target_start`, the shepherd at `shepherd_start`, the
@@ -16,7 +17,10 @@
 //! - `random_target_start` places the targets as any sheep, and `random_shepherd_start` puts
 //!   every shepherd (the first too) on those far edges: episodes of an environment, one per
 //!   seed, then vary where the target and the shepherd begin, not only the other sheep;
-//! - every goal is `goals[k]` if given, else the origin.
+//! - every goal is `goals[k]` if given; else, for a layout that serves any K (so that a sweep
+//!   can vary `n_targets` alone), the k-th of K points evenly on the circle of radius
+//!   `goal_circle` about the origin (angle 2πk/K), or at x = (k − (K − 1)/2)·`goal_line` on
+//!   the x axis; else the origin.
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -126,13 +130,13 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
         ));
     }
     let indices = target_indices(s, k, n)?;
-    let goals = points("scenario.goals", &s.goals, k, "scenario.n_targets")?;
+    let goals = goals(spec, k)?;
     let targets = indices
         .iter()
         .enumerate()
         .map(|(j, &index)| Target {
             index,
-            goal: goals.map_or([0.0, 0.0], |g| g[j]),
+            goal: goals.as_ref().map_or([0.0, 0.0], |g| g[j]),
         })
         .collect();
     let starts = points(
@@ -165,6 +169,72 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
         target_starts,
         shepherd_starts,
     })
+}
+
+/// The K goals: `scenario.goals`, or a layout (`goal_circle`, `goal_line`), or none (every
+/// goal the origin). At most one of the three; a layout's size must be positive and leave its
+/// neighbouring goals at least 2·`run.stop_radius` apart (sheep keep apart, so two targets
+/// could not both come within the stop radius of goals closer than that).
+fn goals(spec: &ExperimentSpec, k: usize) -> Result<Option<Vec<Vec2>>, ConfigError> {
+    let s = &spec.scenario;
+    let given = [
+        ("scenario.goals", s.goals.is_some()),
+        ("scenario.goal_circle", s.goal_circle.is_some()),
+        ("scenario.goal_line", s.goal_line.is_some()),
+    ];
+    let named: Vec<&str> = given.iter().filter(|g| g.1).map(|g| g.0).collect();
+    if named.len() > 1 {
+        return Err(at(
+            named[1],
+            format!(
+                "{} and {} both place the goals; give one",
+                named[0], named[1]
+            ),
+        ));
+    }
+    let (key, size, gap) = match (s.goal_circle, s.goal_line) {
+        (Some(r), _) => (
+            "scenario.goal_circle",
+            r,
+            2.0 * r * (std::f64::consts::PI / k as f64).sin(),
+        ),
+        (_, Some(d)) => ("scenario.goal_line", d, d),
+        _ => {
+            let given = points("scenario.goals", &s.goals, k, "scenario.n_targets")?;
+            return Ok(given.map(<[Vec2]>::to_vec));
+        }
+    };
+    if !(size.is_finite() && size > 0.0) {
+        return Err(at(
+            key,
+            format!("{key} must be a positive finite number, got {}", Num(size)),
+        ));
+    }
+    let stop = spec.run.stop_radius;
+    if k > 1 && gap < 2.0 * stop {
+        return Err(at(
+            key,
+            format!(
+                "{key} = {} puts neighbouring goals {} apart for {k} targets, within \
+                 2·run.stop_radius = {}: sheep keep apart, so two targets cannot both come that \
+                 close; make it larger",
+                Num(size),
+                Num(gap),
+                Num(2.0 * stop)
+            ),
+        ));
+    }
+    Ok(Some(
+        (0..k)
+            .map(|j| match s.goal_circle {
+                Some(r) => {
+                    let (sin, cos) = (2.0 * std::f64::consts::PI * j as f64 / k as f64).sin_cos();
+                    [r * cos, r * sin]
+                }
+                None => [(j as f64 - (k as f64 - 1.0) / 2.0) * size, 0.0],
+            })
+            .collect(),
+    ))
 }
 
 /// The sheep indices of the K targets: `scenario.targets` checked (K distinct indices below N),

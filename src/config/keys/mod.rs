@@ -237,6 +237,14 @@ pub const KEYS: &[Key] = &[
         "scenario.goals",
         "every target's goal, K points (default: all at the origin)",
     ),
+    key(
+        "scenario.goal_circle",
+        "the K goals evenly on the circle of this radius about the origin, the first at (r, 0): a layout for any K, in place of goals",
+    ),
+    key(
+        "scenario.goal_line",
+        "the K goals on the x axis this far apart, centred on the origin: a layout for any K, in place of goals",
+    ),
     key("integrator.method", MethodChoice::NAMES),
     only(
         key("integrator.dt", "fixed step; stable below about 2/(m_a N)"),
@@ -538,6 +546,8 @@ mod tests {
         s.scenario.targets = Some(vec![0]);
         s.scenario.target_starts = Some(vec![[1.0, 1.0]]);
         s.scenario.goals = Some(vec![[0.0, 0.0]]);
+        s.scenario.goal_circle = Some(1.0);
+        s.scenario.goal_line = Some(1.0);
         s.output.csv_sheep = true;
         s.integrator.max_steps = Some(1);
         s.integrator.force = true;
