@@ -274,7 +274,7 @@ impl Observer for CsvRecorder {
 /// A run's CSV read back ([`super::read_run`]): its samples as the run gave them (the file
 /// writes every float in its shortest exact form, so they are the same bits), its targets'
 /// and shepherds' positions, and every sheep where it holds them (`output.csv_sheep`). The
-/// columns are this module's ([`table`]); a file without them is refused, naming what is
+/// columns are this module's (`table`); a file without them is refused, naming what is
 /// missing.
 pub fn read_csv(path: &Path) -> Result<super::Recorded, crate::error::ConfigError> {
     use crate::error::ConfigError;

@@ -30,7 +30,7 @@ pub struct Recorded {
     /// shepherd_dynamics, experiment_toml, shepherd_version and the build's provenance.
     pub meta: BTreeMap<String, String>,
     /// The MCAP's metadata record `shepherd.summary` a finished run writes last
-    /// ([`super::mcap::SUMMARY_RECORD`]): its summary's values, the smallest pair distances
+    /// (`mcap::SUMMARY_RECORD`): its summary's values, the smallest pair distances
     /// located in time among them; empty for a CSV, a killed run's file, or one from before.
     pub summary_record: BTreeMap<String, String>,
     /// Sample times.
