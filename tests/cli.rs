@@ -547,6 +547,23 @@ fn bad_input_gets_exit_2_and_one_line_naming_the_problem() {
             ],
             "scenario.goal_circle = 0.01 puts neighbouring goals",
         ),
+        // A smallest-team rate outside (0, 1).
+        (
+            &[
+                "threshold",
+                "--key",
+                "scenario.n_shepherds",
+                "--range",
+                "1,4",
+                "--until",
+                "reached",
+                "--rate",
+                "1.5",
+                "--controller",
+                "arc",
+            ],
+            "--rate 1.5: a success rate in (0, 1)",
+        ),
         // A team key of the threshold study with an end that is not whole.
         (
             &[

@@ -1,7 +1,8 @@
 //! Threshold studies (`shepherd threshold`, `study::threshold`): a threshold known in closed
 //! form is found to the tolerance, the ends of the range are reported as such, a non-monotone
-//! outcome is reported with every flip, a key of whole numbers is searched over integers, and a
-//! study killed part-way resumes to the same files.
+//! outcome is reported with every flip, a key of whole numbers is searched over integers (and
+//! its smallest value reaching a success rate found with its confidence), and a study killed
+//! part-way resumes to the same files.
 
 mod common;
 
@@ -10,7 +11,7 @@ use std::process::Command;
 
 use shepherd::config::Experiment;
 use shepherd::run::Limits;
-use shepherd::study::threshold::{find, run_threshold, ThresholdDef, Until, Verdict};
+use shepherd::study::threshold::{find, run_threshold, smallest, ThresholdDef, Until, Verdict};
 use shepherd::study::Ensemble;
 
 fn exp(sets: &[&str]) -> Experiment {
@@ -163,6 +164,100 @@ fn a_key_of_whole_numbers_is_searched_over_integers_to_neighbours() {
         "{}",
         err.message
     );
+}
+
+#[test]
+fn the_smallest_team_reaching_a_rate_is_the_smallest_m_where_enough_placements_hold() {
+    // The baseline's shepherds on one target at t = 5 (the test above): per placement the
+    // outcome holds from some M on. Over 8 placements, the smallest M at which at least 60 %
+    // hold must be the brute force's, run by run, with the confidence sequence's interval of
+    // the counts there and one below.
+    let base = exp(&["controller.law=\"farthest\"", "run.t_max=5"]);
+    let until = Until::parse("x_T_norm_final<11.3").unwrap();
+    let seeds: Vec<u64> = (1..=8).collect();
+    let def = ThresholdDef::new(
+        &base,
+        "scenario.n_shepherds",
+        (1.0, 6.0),
+        false,
+        until.clone(),
+        seeds.clone(),
+        None,
+        1e-2,
+        2,
+    )
+    .unwrap()
+    .with_rate(0.6)
+    .unwrap();
+    // Every value of the range is run.
+    assert_eq!(def.scan_values(), vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+    let records: Vec<_> = def
+        .placements()
+        .into_iter()
+        .map(|p| find(&def, p, &Limits::default()).unwrap().unwrap())
+        .collect();
+    let holding = |m: usize| {
+        seeds
+            .iter()
+            .filter(|&&seed| {
+                let e = def.experiment_at(10, seed, m as f64).unwrap();
+                let s = e
+                    .run(&mut shepherd::observe::Trace::default(), &Limits::default())
+                    .unwrap();
+                until.holds(&s).unwrap()
+            })
+            .count() as u64
+    };
+    let counts: Vec<u64> = (1..=6).map(holding).collect();
+    let want = (1..=6)
+        .find(|&m| counts[m - 1] as f64 >= 0.6 * 8.0)
+        .unwrap();
+    let got = &smallest(&def, &records)[0];
+    assert_eq!(
+        got.value,
+        Some(want as f64),
+        "{got:?} against counts {counts:?}"
+    );
+    let ci = |s: u64| (s, shepherd::stats::sequential::interval(s, 8, 0.95));
+    assert_eq!(got.at, Some(ci(counts[want - 1])));
+    assert_eq!(got.below, (want > 1).then(|| ci(counts[want - 2])));
+    // Eight placements cannot show a rate ≥ 0.6 at 95 %: the answer says so.
+    assert_eq!(got.verdict, "undecided");
+    // Refused: a rate outside (0, 1), a key of real numbers, a range too long to run whole.
+    let study = |key: &str, range| {
+        ThresholdDef::new(
+            &base,
+            key,
+            range,
+            false,
+            until.clone(),
+            vec![1],
+            None,
+            1e-2,
+            3,
+        )
+        .unwrap()
+    };
+    for (def, p, says) in [
+        (
+            study("scenario.n_shepherds", (1.0, 4.0)),
+            1.5,
+            "--rate 1.5: a success rate in (0, 1)",
+        ),
+        (
+            study("model.gamma1", (1.0, 4.0)),
+            0.9,
+            "needs a key of whole numbers",
+        ),
+        (
+            study("scenario.n_shepherds", (1.0, 200.0)),
+            0.9,
+            "has 200 values",
+        ),
+    ] {
+        let e = def.with_rate(p).unwrap_err();
+        assert!(e.message.contains(says), "{}", e.message);
+    }
 }
 
 fn csv(dir: &Path) -> String {

@@ -230,6 +230,12 @@ pub struct ThresholdArgs {
     /// Points of the coarse scan, ends included.
     #[arg(long, default_value_t = 5)]
     pub scan: usize,
+    /// The smallest team: for a key of whole numbers, also report per size the smallest value
+    /// at which the outcome holds on at least this share of the placements (0 < P < 1), with
+    /// its 95 % confidence sequence there and one below (smallest.csv). Every value of the
+    /// range is run.
+    #[arg(long, value_name = "P")]
+    pub rate: Option<f64>,
     /// Record the runs at both ends of each found bracket (.rrd, .mcap) in <out>/brackets/.
     #[arg(long = "record-brackets")]
     pub record_brackets: bool,

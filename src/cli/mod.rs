@@ -346,6 +346,10 @@ fn claims(a: &args::ClaimsArgs) -> Result<u8, Error> {
 }
 
 fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
+    // Checked before the experiment loads (and warns): bad input is one line.
+    if let Some(p) = a.rate {
+        threshold::check_rate(p)?;
+    }
     // A sweep file's sizes do not apply; that matters only when --sizes does not replace them.
     let exp = if a.sizes.is_none() {
         load_one(&a.exp, false)?
@@ -373,6 +377,10 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
         a.rel_tol,
         a.scan,
     )?;
+    let def = match a.rate {
+        Some(p) => def.with_rate(p)?,
+        None => def,
+    };
     let ensemble = ensemble(a.jobs)?.with_progress("threshold", a.progress.mode());
     let out = a.exp.out.clone().unwrap_or_else(|| {
         exp.out_dir.join(format!(
@@ -397,6 +405,11 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
         a.key,
         r.quantiles.text(&threshold::SCREEN_COLUMNS)
     );
+    if !r.interrupted {
+        for size in threshold::smallest(&def, &r.records) {
+            out!("{}", size.line(&def));
+        }
+    }
     Ok(code)
 }
 

@@ -73,7 +73,8 @@ fn sweep_folder(path: &Path) -> Result<String, Error> {
     Ok(s)
 }
 
-/// A threshold study: how many placements are done, and the quantiles of the threshold.
+/// A threshold study: how many placements are done, the quantiles of the threshold, and a
+/// `--rate` study's smallest value.
 fn threshold_folder(path: &Path) -> Result<String, Error> {
     let (def, records) = threshold::read_study(path)?;
     let total = def.placements().len();
@@ -89,6 +90,12 @@ fn threshold_folder(path: &Path) -> Result<String, Error> {
         }
     );
     s.push_str(&threshold::quantile_values(&def, &records).text(&threshold::SCREEN_COLUMNS));
+    // A `--rate` study's smallest value per size (smallest.csv), when every placement is in.
+    if records.len() >= total {
+        for size in threshold::smallest(&def, &records) {
+            let _ = writeln!(s, "{}", size.line(&def));
+        }
+    }
     Ok(s)
 }
 

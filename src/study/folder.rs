@@ -31,6 +31,8 @@ pub mod files {
     pub const THRESHOLDS: &str = "thresholds.csv";
     /// A threshold study's quantiles per size.
     pub const QUANTILES: &str = "quantiles.csv";
+    /// A threshold study's smallest value reaching a success rate (`--rate`).
+    pub const SMALLEST: &str = "smallest.csv";
     /// A comparison's cells.
     pub const RESULTS: &str = "results.csv";
     /// A comparison's cells per placement.

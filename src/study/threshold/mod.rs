@@ -20,19 +20,22 @@ use serde::{Deserialize, Serialize};
 use super::ensemble::Ensemble;
 use crate::config::{keys, ConfigError, Experiment};
 use crate::control::{identity_mismatch, LawIdentity};
+use crate::error::Num;
 use crate::error::{Error, FileError};
 use crate::model::conditions::gamma1_bound;
 use crate::plot::{self, Curve, Dash, LinePlot};
 use crate::record::{create_dir, write_atomic, Field as Cell, Outputs, Table, Values};
 use crate::run::{run_experiment, Limits, RunRequest, StopReason, Summary};
-use crate::stats::{censored_quantile, Censored};
+use crate::stats::{censored_quantile, sequential, Censored};
 
 mod report;
 mod search;
 mod store;
 
 use report::*;
-pub use report::{by_size, quantile_values, reference, SizeSummary, SCREEN_COLUMNS};
+pub use report::{
+    by_size, quantile_values, reference, smallest, SizeSummary, Smallest, SCREEN_COLUMNS,
+};
 pub use search::{find, Flip, Placement, ThresholdRecord, Verdict};
 pub use store::{read_study, run_threshold, ThresholdReport};
 
@@ -231,6 +234,12 @@ pub struct ThresholdDef {
     pub integer: bool,
     /// The outcome whose onset is sought.
     pub until: Until,
+    /// The success rate whose smallest value is sought (`--rate P`, a key of whole numbers):
+    /// per N, the smallest M at which the outcome holds on at least a share P of the
+    /// placements, with its confidence. Every integer of the range is run. Absent from other
+    /// studies.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate: Option<f64>,
     /// Placement seeds.
     pub seeds: Vec<u64>,
     /// Swarm sizes.
@@ -248,6 +257,20 @@ pub struct ThresholdDef {
     #[serde(skip)]
     base: Option<Experiment>,
 }
+
+/// `p` if it is a success rate a `--rate` study can seek: in (0, 1).
+pub fn check_rate(p: f64) -> Result<f64, ConfigError> {
+    if p.is_finite() && p > 0.0 && p < 1.0 {
+        return Ok(p);
+    }
+    Err(ConfigError::new(format!(
+        "--rate {}: a success rate in (0, 1)",
+        Num(p)
+    )))
+}
+
+/// The most values a `--rate` study runs on each placement.
+pub const MAX_RATE_VALUES: usize = 100;
 
 /// Whether `key` takes whole numbers in `base` (its value in the resolved experiment is an
 /// integer, as `scenario.n_shepherds` is).
@@ -339,6 +362,7 @@ impl ThresholdDef {
             log,
             integer,
             until,
+            rate: None,
             seeds,
             sizes,
             tol,
@@ -359,6 +383,34 @@ impl ThresholdDef {
                 })?;
         }
         Ok(def)
+    }
+
+    /// The same study asking for the smallest value whose success rate over the placements
+    /// is at least `p` (`--rate`): for a key of whole numbers, over a range of at most
+    /// [`MAX_RATE_VALUES`] values, each of which is then run (the scan covers them all, so
+    /// every placement's outcome is known at every value).
+    pub fn with_rate(mut self, p: f64) -> Result<Self, ConfigError> {
+        check_rate(p)?;
+        if !self.integer {
+            return Err(ConfigError::new(format!(
+                "--rate: the smallest value reaching a rate needs a key of whole numbers \
+                 (scenario.n_shepherds, scenario.n_targets), not {}",
+                self.key
+            )));
+        }
+        let values = (self.range.1 - self.range.0) as usize + 1;
+        if values > MAX_RATE_VALUES {
+            return Err(ConfigError::new(format!(
+                "--rate: the range {}..{} has {values} values; at most {MAX_RATE_VALUES} \
+                 (each is run on every placement)",
+                self.show(self.range.0),
+                self.show(self.range.1)
+            )));
+        }
+        self.rate = Some(p);
+        self.scan = values;
+        self.log = false;
+        Ok(self)
     }
 
     /// The experiment of placement (N, seed) with the key at `value`.

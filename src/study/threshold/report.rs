@@ -101,6 +101,146 @@ pub fn by_size(def: &ThresholdDef, records: &[ThresholdRecord]) -> Vec<SizeSumma
 
 /// `thresholds.csv`, `quantiles.csv` and the plot; the files and the values of
 /// `quantiles.csv`.
+/// The confidence of a `--rate` study's intervals (the adaptive sweeps' default).
+const RATE_CONFIDENCE: f64 = 0.95;
+
+/// What a `--rate` study found at one swarm size: the smallest value at which the outcome holds
+/// on at least the rate's share of the placements, with the confidence sequence's interval
+/// there and one below (the anytime-valid interval of the adaptive sweeps, so a study resumed
+/// with more seeds stays valid).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Smallest {
+    /// Swarm size N.
+    pub n_sheep: usize,
+    /// Placements whose outcome is known at every value (failed ones are left out).
+    pub placements: u64,
+    /// The smallest value whose observed rate is at least the study's rate (None: none in the
+    /// range).
+    pub value: Option<f64>,
+    /// (holding, interval) there.
+    pub at: Option<(u64, (f64, f64))>,
+    /// (holding, interval) one below it, if it is inside the range.
+    pub below: Option<(u64, (f64, f64))>,
+    /// `decided` (the interval there lies above the rate, and one below lies under it or the
+    /// value is the range's low end), or `undecided` (more placements would tell), or `none`.
+    pub verdict: &'static str,
+}
+
+/// Whether a placement's outcome holds at `v`, from its record: where it holds at LO (below
+/// the range) and every flip up to v (a `--rate` study runs every value, so no flip is missed).
+fn holds_at(r: &ThresholdRecord, v: f64) -> bool {
+    r.flips
+        .iter()
+        .rfind(|f| f.b <= v)
+        .map_or(r.verdict == Verdict::BelowRange, |f| f.rising)
+}
+
+/// The smallest value reaching the study's rate, per swarm size (empty unless `--rate`).
+pub fn smallest(def: &ThresholdDef, records: &[ThresholdRecord]) -> Vec<Smallest> {
+    let Some(p) = def.rate else {
+        return Vec::new();
+    };
+    let values = def.scan_values();
+    def.sizes
+        .iter()
+        .map(|&n| {
+            let rs: Vec<&ThresholdRecord> = records
+                .iter()
+                .filter(|r| r.placement.n_sheep == n && r.verdict != Verdict::Failed)
+                .collect();
+            let total = rs.len() as u64;
+            let holding = |v: f64| rs.iter().filter(|r| holds_at(r, v)).count() as u64;
+            let with_ci = |s: u64| (s, sequential::interval(s, total, RATE_CONFIDENCE));
+            let first = values
+                .iter()
+                .position(|&v| total > 0 && holding(v) as f64 >= p * total as f64);
+            let at = first.map(|i| with_ci(holding(values[i])));
+            let below = first
+                .filter(|&i| i > 0)
+                .map(|i| with_ci(holding(values[i - 1])));
+            let verdict = match (at, below) {
+                (None, _) => "none",
+                (Some((_, (lo, _))), b) if lo >= p && b.is_none_or(|(_, (_, hi))| hi < p) => {
+                    "decided"
+                }
+                _ => "undecided",
+            };
+            Smallest {
+                n_sheep: n,
+                placements: total,
+                value: first.map(|i| values[i]),
+                at,
+                below,
+                verdict,
+            }
+        })
+        .collect()
+}
+
+impl Smallest {
+    /// One line for a terminal: `N = 20: smallest scenario.n_shepherds = 3, its rate ≥ 0.9
+    /// with 95 % confidence: 20 of 20 hold there [0.84, 1.00]; at 2: 4 [0.03, 0.55]`.
+    pub fn line(&self, def: &ThresholdDef) -> String {
+        let rate = def.rate.unwrap_or(f64::NAN);
+        let conf = Num(100.0 * RATE_CONFIDENCE);
+        let (Some(v), Some((s, (lo, hi)))) = (self.value, self.at) else {
+            return format!(
+                "N = {}: no {} in {}..{} reaches a rate of {rate} ({} placements)",
+                self.n_sheep,
+                def.key,
+                def.show(def.range.0),
+                def.show(def.range.1),
+                self.placements
+            );
+        };
+        let how = if self.verdict == "decided" {
+            format!("its rate ≥ {rate} with {conf} % confidence")
+        } else {
+            format!("not decided at {conf} % confidence (give more placements)")
+        };
+        let below = self
+            .below
+            .map(|(s, (lo, hi))| format!("; at {}: {s} [{lo:.2}, {hi:.2}]", def.show(v - 1.0)))
+            .unwrap_or_default();
+        format!(
+            "N = {}: smallest {} = {}, {how}: {s} of {} hold there [{lo:.2}, {hi:.2}]{below}",
+            self.n_sheep,
+            def.key,
+            def.show(v),
+            self.placements
+        )
+    }
+}
+
+/// `smallest.csv`: one row per swarm size.
+fn smallest_csv(def: &ThresholdDef, rows: &[Smallest]) -> String {
+    let part = |k: usize, below: bool| {
+        move |r: &Smallest| {
+            let x = if below { r.below } else { r.at };
+            match (k, x) {
+                (0, Some((s, _))) => Cell::Int(s),
+                (1, Some((_, (lo, _)))) => Cell::Num(lo),
+                (2, Some((_, (_, hi)))) => Cell::Num(hi),
+                _ => Cell::Empty,
+            }
+        }
+    };
+    let rate = def.rate.unwrap_or(f64::NAN);
+    Table::new()
+        .column("n_sheep", |r: &Smallest| Cell::Int(r.n_sheep as u64))
+        .column("rate", move |_: &Smallest| Cell::Num(rate))
+        .column("placements", |r: &Smallest| Cell::Int(r.placements))
+        .column("smallest", |r: &Smallest| Cell::sci_or_empty(r.value))
+        .column("holding", part(0, false))
+        .column("lo", part(1, false))
+        .column("hi", part(2, false))
+        .column("holding_below", part(0, true))
+        .column("lo_below", part(1, true))
+        .column("hi_below", part(2, true))
+        .column("verdict", |r: &Smallest| r.verdict.into())
+        .render(rows)
+}
+
 pub(super) fn write_tables(
     def: &ThresholdDef,
     records: &[ThresholdRecord],
@@ -138,6 +278,14 @@ pub(super) fn write_tables(
     let q_csv = out.join(files::QUANTILES);
     write_atomic(&q_csv, q.csv().as_bytes())?;
     let mut files = vec![t_csv, q_csv];
+    if def.rate.is_some() {
+        let s_csv = out.join(files::SMALLEST);
+        write_atomic(
+            &s_csv,
+            smallest_csv(def, &smallest(def, records)).as_bytes(),
+        )?;
+        files.push(s_csv);
+    }
     files.extend(plot_thresholds(def, records, &out.join("thresholds"))?);
     Ok((files, q))
 }
