@@ -1744,7 +1744,7 @@ fn a_baseline_is_reported_with_what_it_uses_and_k1_it_ignores_is_warned_of() {
     assert!(
         err.contains(
             "warning: model.K1 applies only to the laws that steer to y_d = K1·x_T (lyapunov, \
-             lyapunov_sampled) and is ignored"
+             lyapunov_sampled, lyapunov_arc) and is ignored"
         ),
         "{err}"
     );

@@ -10,7 +10,8 @@ use std::sync::Arc;
 
 use shepherd::config::Experiment;
 use shepherd::control::{
-    ArcFormation, ControlInput, Controller, Farthest, FarthestAssigned, Target, TeamInput,
+    ArcFormation, ControlInput, Controller, Farthest, FarthestAssigned, Lyapunov, LyapunovArc,
+    Target, TeamInput,
 };
 use shepherd::model::forces::{f_y, phi_a, phi_b};
 use shepherd::model::{ModelParams, Vec2};
@@ -728,6 +729,95 @@ fn a_goal_layout_places_the_goals_for_any_number_of_targets() {
             e.message
         );
     }
+}
+
+#[test]
+fn the_proposed_law_in_a_team_slides_shepherd_zero_and_puts_the_others_on_the_arc() {
+    // With one shepherd it is the paper's law: the same run to the bit.
+    let summary = |sets: &[&str]| {
+        load(sets)
+            .unwrap()
+            .run(&mut Trace::default(), &Limits::default())
+            .unwrap()
+    };
+    let paper = summary(&["run.t_max=20"]);
+    let alone = summary(&["run.t_max=20", "controller.law=\"lyapunov_arc\""]);
+    assert_eq!(alone.controller, "lyapunov_arc");
+    assert_eq!(
+        (
+            alone.t_end,
+            alone.x_T_final,
+            alone.y_final,
+            alone.stats.rhs_evals
+        ),
+        (
+            paper.t_end,
+            paper.x_T_final,
+            paper.y_final,
+            paper.stats.rhs_evals
+        )
+    );
+    assert_eq!(alone.sliding_entry_time, paper.sliding_entry_time);
+    // With three, shepherd 0 enters its sliding surface and the others, which have none, never.
+    let team = summary(&[
+        "run.t_max=20",
+        "controller.law=\"lyapunov_arc\"",
+        "scenario.n_shepherds=3",
+    ]);
+    let entries = &team.sliding_entry_times;
+    assert_eq!(entries.len(), 3, "{entries:?}");
+    assert!(entries[0].is_some() && entries[1].is_none() && entries[2].is_none());
+    // Its velocities: eq. uy for shepherd 0 on its input (the others' pushes in w_T), and for
+    // shepherds 1 and 2 the arc of a team of two on the same target.
+    let p = ModelParams::default();
+    let (xs, ys) = ([0.0, 4.0, 1.0], [0.0, 5.0, 2.0]);
+    let targets = [Target {
+        index: 1,
+        goal: [0.0, 0.0],
+    }];
+    let (w, xdot) = ([[0.3, -0.2]], [[0.1, 0.4]]);
+    let shepherds = [7.0, 8.0, 6.0, 9.0, 9.0, 4.0];
+    let t = TeamInput {
+        targets: &targets,
+        w: &w,
+        xdot: &xdot,
+        shepherds: &shepherds,
+        xs: &xs,
+        ys: &ys,
+        model: &p,
+    };
+    let arc = ArcFormation::default();
+    let law = LyapunovArc {
+        lyapunov: Lyapunov::new(p),
+        arc,
+    };
+    let mut out = [[0.0; 2]; 3];
+    law.control_team(&t, &mut out);
+    assert_eq!(out[0], Lyapunov::new(p).control(&t.input(0)));
+    let rest = TeamInput {
+        shepherds: &shepherds[2..],
+        ..t
+    };
+    let mut want = [[0.0; 2]; 2];
+    arc.control_team(&rest, &mut want);
+    assert_eq!(&out[1..], &want[..]);
+    assert!(law.surface_of(0).is_some() && law.surface_of(1).is_none());
+    // Refused: several targets; K1 ≤ 1 (as for the paper's law).
+    let e = load(&[
+        "controller.law=\"lyapunov_arc\"",
+        "scenario.n_shepherds=2",
+        "scenario.n_targets=2",
+        "scenario.goals=[[-1.0, 0.0], [1.0, 0.0]]",
+    ])
+    .unwrap_err();
+    assert_eq!(
+        e.key.as_deref(),
+        Some("scenario.n_targets"),
+        "{}",
+        e.message
+    );
+    let e = load(&["controller.law=\"lyapunov_arc\"", "model.K1=0.9"]).unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("model.K1"), "{}", e.message);
 }
 
 fn load(sets: &[&str]) -> Result<Experiment, shepherd::error::ConfigError> {

@@ -17,11 +17,24 @@
 //! arc). What it assumes: a cohesive swarm (the linear attraction drags the swarm after its
 //! target), and shepherds that start behind the swarm (a shepherd whose straight path to its
 //! point crosses the swarm pushes sheep on its way).
+//!
+//! [`LyapunovArc`] (`lyapunov_arc`) puts the proposed law in such a team: on one target,
+//! shepherd 0 runs eq. `uy` (its surface y_0 = K1·x_T, slid on exactly as the paper's shepherd
+//! is) and shepherds 1 … M − 1 hold the arc behind the target (the s-th of them at φ_s for
+//! m = M − 1). With M = 1 it is the paper's law. What of the theorems still holds: Theorem 1's
+//! collision bound becomes the team's M·f_y^max < M_b (Numerics, "Teams"); Theorem 2's
+//! decrease of V along shepherd 0's surface holds with w_T counting the other shepherds'
+//! pushes, as for any team (its proof takes w_T as given), but the others are not steered by
+//! V, so V of the whole task is not a Lyapunov function of the team.
 
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-use super::{norm, ControlInput, Controller, Domain, FnLaw, Param, TeamInput};
+use super::lyapunov::{check_k1, Lyapunov};
+use super::{
+    norm, ControlInput, Controller, Domain, FnLaw, LawContext, Param, ParamValues, SlidingSurface,
+    TeamInput,
+};
 use crate::error::ConfigError;
 use crate::model::Vec2;
 
@@ -96,50 +109,137 @@ impl Controller for ArcFormation {
     }
 }
 
+/// The arc's parameters, defaulting to [`ArcFormation::default`].
+fn arc_params() -> Vec<Param> {
+    let d = ArcFormation::default();
+    vec![
+        Param::new(
+            "standoff",
+            d.standoff,
+            "arc: the arc's radius about the target",
+            Domain::Positive,
+        ),
+        Param::new(
+            "spread",
+            d.spread,
+            "arc: the arc's angle in radians (0 … π; 0 puts every shepherd straight behind)",
+            Domain::NonNegative,
+        ),
+        Param::new(
+            "gain",
+            d.gain,
+            "arc: how fast a shepherd closes on its point (1/s)",
+            Domain::Positive,
+        ),
+    ]
+}
+
+/// The arc of `v`, its spread checked to lie behind the target (0 … π).
+fn arc_of(v: &ParamValues) -> Result<ArcFormation, ConfigError> {
+    let spread = v.get("spread");
+    if spread > PI {
+        return Err(ConfigError::at(
+            "controller.spread",
+            format!(
+                "controller.spread = {} is wider than a half circle (π); the arc lies behind \
+                 the target, 0 … π",
+                crate::error::Num(spread)
+            ),
+        ));
+    }
+    Ok(ArcFormation {
+        standoff: v.get("standoff"),
+        spread,
+        gain: v.get("gain"),
+    })
+}
+
 /// `law = "arc"` (module doc).
 pub(super) fn law() -> FnLaw {
-    let d = ArcFormation::default();
     FnLaw::new(
         "arc",
         "the arc formation (after Pierson & Schwager 2018): each target's shepherds spread on an arc behind it, facing its goal, each tracking its point",
-        vec![
-            Param::new(
-                "standoff",
-                d.standoff,
-                "arc: the arc's radius about the target",
-                Domain::Positive,
-            ),
-            Param::new(
-                "spread",
-                d.spread,
-                "arc: the arc's angle in radians (0 … π; 0 puts every shepherd straight behind)",
-                Domain::NonNegative,
-            ),
-            Param::new(
-                "gain",
-                d.gain,
-                "arc: how fast a shepherd closes on its point (1/s)",
-                Domain::Positive,
-            ),
-        ],
-        |v, _| {
-            let spread = v.get("spread");
-            if spread > PI {
-                return Err(ConfigError::at(
-                    "controller.spread",
-                    format!(
-                        "controller.spread = {} is wider than a half circle (π); the arc \
-                         lies behind the target, 0 … π",
-                        crate::error::Num(spread)
-                    ),
-                ));
-            }
-            Ok(Arc::new(ArcFormation {
-                standoff: v.get("standoff"),
-                spread,
-                gain: v.get("gain"),
+        arc_params(),
+        |v, _| Ok(Arc::new(arc_of(v)?)),
+    )
+    .without_k1()
+}
+
+/// The proposed law in a team (module doc): shepherd 0 on eq. `uy`, the others on the arc.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LyapunovArc {
+    /// Shepherd 0's law.
+    pub lyapunov: Lyapunov,
+    /// The other shepherds' arc.
+    pub arc: ArcFormation,
+}
+
+/// The law's name, in files, summaries and messages.
+const LYAPUNOV_ARC: &str = "lyapunov_arc";
+
+impl Controller for LyapunovArc {
+    fn name(&self) -> &str {
+        LYAPUNOV_ARC
+    }
+
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
+        self.lyapunov.control(s)
+    }
+
+    fn surface(&self) -> Option<&dyn SlidingSurface> {
+        self.lyapunov.surface()
+    }
+
+    /// Shepherd 0 slides on y = K1·x_T; the arc's shepherds have no surface.
+    fn surface_of(&self, j: usize) -> Option<&dyn SlidingSurface> {
+        if j == 0 {
+            self.lyapunov.surface()
+        } else {
+            None
+        }
+    }
+
+    fn sliding_gain(&self, s: &ControlInput<'_>) -> Option<f64> {
+        self.lyapunov.sliding_gain(s)
+    }
+
+    fn control_team(&self, s: &TeamInput<'_>, out: &mut [Vec2]) {
+        let m = s.n_shepherds();
+        out[0] = self.lyapunov.control(&s.input(0));
+        for (j, u) in out.iter_mut().enumerate().skip(1) {
+            *u = self.arc.hold(&s.input(j), self.arc.angle(j - 1, m - 1));
+        }
+    }
+}
+
+/// One target: the law's shepherds all herd target 0.
+fn check_one_target(ctx: &LawContext) -> Result<(), ConfigError> {
+    if ctx.n_targets == 1 {
+        return Ok(());
+    }
+    Err(ConfigError::at(
+        "scenario.n_targets",
+        format!(
+            "the {LYAPUNOV_ARC} law herds one target (shepherd 0 on eq. uy, the others on the \
+             arc behind it): scenario.n_targets = {}; lyapunov (M = K) and arc herd several",
+            ctx.n_targets
+        ),
+    ))
+}
+
+/// `law = "lyapunov_arc"` (module doc).
+pub(super) fn lyapunov_arc_law() -> FnLaw {
+    FnLaw::new(
+        LYAPUNOV_ARC,
+        "the proposed law in a team on one target: shepherd 0 on eq. uy (surface y = K1·x_T), the others on the arc behind the target",
+        arc_params(),
+        |v, ctx| {
+            check_k1(&ctx.model, LYAPUNOV_ARC)?;
+            check_one_target(ctx)?;
+            Ok(Arc::new(LyapunovArc {
+                lyapunov: Lyapunov::new(ctx.model),
+                arc: arc_of(v)?,
             }))
         },
     )
-    .without_k1()
 }

@@ -118,7 +118,7 @@ fn check_team(ctx: &LawContext, law: &str) -> Result<(), ConfigError> {
 }
 
 /// K1 > 1, or the desired position is not behind the target.
-fn check_k1(model: &ModelParams, law: &str) -> Result<(), ConfigError> {
+pub(super) fn check_k1(model: &ModelParams, law: &str) -> Result<(), ConfigError> {
     if model.k1 > 1.0 {
         return Ok(());
     }

@@ -23,7 +23,7 @@ use std::fmt::Debug;
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, OnceLock, RwLock};
 
-pub use arc::ArcFormation;
+pub use arc::{ArcFormation, LyapunovArc};
 pub use farthest::{Farthest, FarthestAssigned};
 pub use lyapunov::{lyapunov_v, Lyapunov, LyapunovSampled};
 
@@ -249,6 +249,13 @@ pub trait Controller: Debug + Send + Sync {
     /// always integrated raw.
     fn surface(&self) -> Option<&dyn SlidingSurface> {
         None
+    }
+
+    /// Shepherd `j`'s sliding surface: the law's [`Controller::surface`] for every shepherd by
+    /// default. A law whose shepherds play different roles (one on eq. `uy`, the others in a
+    /// formation) gives it to some only; the others are integrated raw.
+    fn surface_of(&self, _j: usize) -> Option<&dyn SlidingSurface> {
+        self.surface()
     }
 
     /// For a sliding-mode law on its surface: the magnitude |u_y| of the switching control at
@@ -609,6 +616,7 @@ pub fn builtin() -> Vec<Arc<dyn ControlLaw>> {
         lyapunov::sampled_law(),
         farthest::assigned_law(),
         arc::law(),
+        arc::lyapunov_arc_law(),
     ]
     .map(|l| Arc::new(l.with_version(BUILTIN_VERSION)) as Arc<dyn ControlLaw>)
     .into()

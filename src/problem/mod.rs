@@ -303,7 +303,7 @@ impl Problem {
     /// The error e = φ(x_T) − y of shepherd `j` from its sliding surface, if the controller
     /// declares one (for the paper's law, e_y = K1·x_T − y, relative to the target's goal).
     pub fn surface_error(&self, state: &[f64], j: usize) -> Option<Vec2> {
-        let s = self.controller.surface()?;
+        let s = self.controller.surface_of(j)?;
         let (x, y) = self.frame_of(state, j);
         Some(s.error(x, y))
     }
@@ -384,7 +384,7 @@ impl Problem {
     ) {
         if self.is_single() {
             let c = self.control_input(state);
-            out[0] = match (modes.of(0), self.controller.surface()) {
+            out[0] = match (modes.of(0), self.controller.surface_of(0)) {
                 (Mode::Sliding, Some(s)) => s.equivalent_control(c.x_t, c.xdot_t),
                 _ => self.law(t, &c, faults),
             };
@@ -422,12 +422,10 @@ impl Problem {
         if modes.any_raw(m) {
             self.law_team(t, team, faults, out);
         }
-        if let Some(s) = self.controller.surface() {
-            for (j, u) in out.iter_mut().enumerate() {
-                if modes.of(j) == Mode::Sliding {
-                    let c = team.input(j);
-                    *u = s.equivalent_control(c.x_t, c.xdot_t);
-                }
+        for (j, u) in out.iter_mut().enumerate() {
+            if let (Mode::Sliding, Some(s)) = (modes.of(j), self.controller.surface_of(j)) {
+                let c = team.input(j);
+                *u = s.equivalent_control(c.x_t, c.xdot_t);
             }
         }
     }
@@ -435,7 +433,7 @@ impl Problem {
     /// The sliding margin |u_y| − |Dφ·ẋ_T| of shepherd `j` for a sliding-mode controller (for
     /// the paper's law |u_y| − K1·|ẋ_T|), else `None`.
     pub fn sliding_margin(&self, state: &[f64], j: usize) -> Option<f64> {
-        let surface = self.controller.surface()?;
+        let surface = self.controller.surface_of(j)?;
         let c = self.input_of(state, j);
         self.controller
             .sliding_gain(&c)
@@ -445,7 +443,7 @@ impl Problem {
     /// Put shepherd `j` on its sliding surface, y := φ(x_T) (for the paper's law y := K1·x_T);
     /// nothing for a law without one.
     pub fn project_onto_surface(&self, state: &mut [f64], j: usize) {
-        let Some(s) = self.controller.surface() else {
+        let Some(s) = self.controller.surface_of(j) else {
             return;
         };
         let k = assigned(j, self.targets.len());

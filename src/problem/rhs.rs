@@ -66,7 +66,7 @@ impl<'a> ShepherdingRhs<'a> {
         let xdot_t = [dxs[target.index], dys[target.index]];
         let g = target.goal;
         let x_t = [xs[target.index] - g[0], ys[target.index] - g[1]];
-        let u = match (self.held, self.modes.of(0), p.controller.surface()) {
+        let u = match (self.held, self.modes.of(0), p.controller.surface_of(0)) {
             (Some(u), _, _) => u[0],
             (None, Mode::Sliding, Some(s)) => s.equivalent_control(x_t, xdot_t),
             _ => p.law(
@@ -157,10 +157,10 @@ impl Rhs for ShepherdingRhs<'_> {
             out[2 * n..].fill(0.0);
             return;
         }
-        let surface = p.controller.surface();
+        let surface = |j: usize| p.controller.surface_of(j);
         let mut raw = false;
         for j in 0..m {
-            match (self.modes.of(j), surface) {
+            match (self.modes.of(j), surface(j)) {
                 (Mode::Sliding, Some(s)) => {
                     let k = assigned(j, p.targets.len());
                     let i = p.targets[k].index;
@@ -176,7 +176,7 @@ impl Rhs for ShepherdingRhs<'_> {
             return;
         }
         let Some((eps, shifted)) = crate::integrate::difference_step(state, v) else {
-            for j in (0..m).filter(|&j| self.modes.of(j) == Mode::Raw || surface.is_none()) {
+            for j in (0..m).filter(|&j| self.modes.of(j) == Mode::Raw || surface(j).is_none()) {
                 out[2 * n + 2 * j] = 0.0;
                 out[2 * n + 2 * j + 1] = 0.0;
             }
@@ -185,7 +185,7 @@ impl Rhs for ShepherdingRhs<'_> {
         let (mut u0, mut u1) = (vec![[0.0; 2]; m], vec![[0.0; 2]; m]);
         p.velocities(t, state, Modes::All(Mode::Raw), None, &mut u0);
         p.velocities(t, &shifted, Modes::All(Mode::Raw), None, &mut u1);
-        for j in (0..m).filter(|&j| self.modes.of(j) == Mode::Raw || surface.is_none()) {
+        for j in (0..m).filter(|&j| self.modes.of(j) == Mode::Raw || surface(j).is_none()) {
             out[2 * n + 2 * j] = (u1[j][0] - u0[j][0]) / eps;
             out[2 * n + 2 * j + 1] = (u1[j][1] - u0[j][1]) / eps;
         }
