@@ -160,3 +160,27 @@ pub fn stamp_folder(dir: &Path) -> Result<(), FileError> {
         .expect("a provenance record serialises");
     crate::record::write_atomic(&dir.join(FOLDER_FILE), text.as_bytes())
 }
+
+/// The refusal of a folder whose manifest is another study's: `what` is the study
+/// (`a different sweep`), `manifest` its file.
+pub fn different_study(out: &Path, what: &str, manifest: &str) -> Error {
+    Error::output(
+        out,
+        format!(
+            "{} holds {what} (its {manifest} differs); use another --out, or --fresh to start \
+             over there",
+            out.display()
+        ),
+    )
+}
+
+/// The refusal of a folder whose records were made by another law: `why` names both.
+pub fn other_law(out: &Path, why: &str) -> Error {
+    Error::output(
+        out,
+        format!(
+            "{}: {why}; run with --fresh to start over, or use another --out",
+            out.display()
+        ),
+    )
+}

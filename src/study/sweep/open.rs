@@ -118,24 +118,15 @@ pub fn open_as<'d>(
     }
     match read_manifest(out)? {
         Some(old) if !old.same_sweep(&manifest) => {
-            return Err(Error::output(
+            return Err(crate::study::folder::different_study(
                 out,
-                format!(
-                    "{} holds a different sweep (its sweep.json differs); use another --out, or \
-                     --fresh to start over there",
-                    out.display()
-                ),
+                "a different sweep",
+                files::SWEEP_MANIFEST,
             ))
         }
         Some(old) => {
             if let Some(why) = old.law_mismatch(&manifest) {
-                return Err(Error::output(
-                    out,
-                    format!(
-                        "{}: {why}; run with --fresh to start over, or use another --out",
-                        out.display()
-                    ),
-                ));
+                return Err(crate::study::folder::other_law(out, &why));
             }
             if old.laws.is_empty() {
                 // A folder from before laws were recorded, whose built-in laws pass: it now

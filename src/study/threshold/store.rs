@@ -155,23 +155,15 @@ pub(super) fn open_manifest(def: &ThresholdDef, out: &Path) -> Result<(), Error>
                 ))
             })?;
             if !old.same_as(def) {
-                return Err(Error::output(
+                return Err(crate::study::folder::different_study(
                     out,
-                    format!(
-                        "{} holds a different threshold study (its threshold.json differs); use another --out, or --fresh to start over there",
-                        out.display()
-                    ),
+                    "a different threshold study",
+                    files::THRESHOLD_MANIFEST,
                 ));
             }
             let (was, now) = (old.law.as_slice(), def.law.as_slice());
             if let Some(why) = identity_mismatch(was, now) {
-                return Err(Error::output(
-                    out,
-                    format!(
-                        "{}: {why}; run with --fresh to start over, or use another --out",
-                        out.display()
-                    ),
-                ));
+                return Err(crate::study::folder::other_law(out, &why));
             }
             if old.law.is_none() {
                 // A folder from before laws were recorded, whose built-in law passes: it now
