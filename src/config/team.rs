@@ -145,12 +145,13 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
         k,
         "scenario.n_targets",
     )?;
-    if s.random_target_start && starts.is_some() {
-        return Err(at(
-            "scenario.random_target_start",
-            "scenario.random_target_start and scenario.target_starts both place the targets; give one".into(),
-        ));
-    }
+    one_of(
+        "the targets",
+        &[
+            ("scenario.random_target_start", s.random_target_start),
+            ("scenario.target_starts", starts.is_some()),
+        ],
+    )?;
     let target_starts = if !random || s.random_target_start {
         Vec::new()
     } else if let Some(starts) = starts {
@@ -171,27 +172,30 @@ pub fn resolve(spec: &ExperimentSpec, n: usize, random: bool) -> Result<Team, Co
     })
 }
 
+/// At most one of the keys `given` (each with whether the file sets it) that place `what`:
+/// two are refused, naming the first.
+fn one_of(what: &str, given: &[(&str, bool)]) -> Result<(), ConfigError> {
+    let mut named = given.iter().filter(|g| g.1).map(|g| g.0);
+    match (named.next(), named.next()) {
+        (Some(a), Some(b)) => Err(at(a, format!("{a} and {b} both place {what}; give one"))),
+        _ => Ok(()),
+    }
+}
+
 /// The K goals: `scenario.goals`, or a layout (`goal_circle`, `goal_line`), or none (every
 /// goal the origin). At most one of the three; a layout's size must be positive and leave its
 /// neighbouring goals at least 2·`run.stop_radius` apart (sheep keep apart, so two targets
 /// could not both come within the stop radius of goals closer than that).
 fn goals(spec: &ExperimentSpec, k: usize) -> Result<Option<Vec<Vec2>>, ConfigError> {
     let s = &spec.scenario;
-    let given = [
-        ("scenario.goals", s.goals.is_some()),
-        ("scenario.goal_circle", s.goal_circle.is_some()),
-        ("scenario.goal_line", s.goal_line.is_some()),
-    ];
-    let named: Vec<&str> = given.iter().filter(|g| g.1).map(|g| g.0).collect();
-    if named.len() > 1 {
-        return Err(at(
-            named[1],
-            format!(
-                "{} and {} both place the goals; give one",
-                named[0], named[1]
-            ),
-        ));
-    }
+    one_of(
+        "the goals",
+        &[
+            ("scenario.goals", s.goals.is_some()),
+            ("scenario.goal_circle", s.goal_circle.is_some()),
+            ("scenario.goal_line", s.goal_line.is_some()),
+        ],
+    )?;
     let (key, size, gap) = match (s.goal_circle, s.goal_line) {
         (Some(r), _) => (
             "scenario.goal_circle",
@@ -295,12 +299,13 @@ fn shepherd_starts(s: &ScenarioSpec, m: usize) -> Result<Vec<Vec2>, ConfigError>
         m,
         "scenario.n_shepherds",
     )?;
-    if s.random_shepherd_start && given.is_some() {
-        return Err(at(
-            "scenario.random_shepherd_start",
-            "scenario.random_shepherd_start and scenario.shepherd_starts both place the shepherds; give one".into(),
-        ));
-    }
+    one_of(
+        "the shepherds",
+        &[
+            ("scenario.random_shepherd_start", s.random_shepherd_start),
+            ("scenario.shepherd_starts", given.is_some()),
+        ],
+    )?;
     Ok(match given {
         Some(list) => list.to_vec(),
         None if s.random_shepherd_start => far_edges(m, s.seed, s.side),
