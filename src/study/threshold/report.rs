@@ -149,15 +149,17 @@ pub fn smallest(def: &ThresholdDef, records: &[ThresholdRecord]) -> Vec<Smallest
                 .filter(|r| r.placement.n_sheep == n && r.verdict != Verdict::Failed)
                 .collect();
             let total = rs.len() as u64;
-            let holding = |v: f64| rs.iter().filter(|r| holds_at(r, v)).count() as u64;
-            let with_ci = |s: u64| (s, sequential::interval(s, total, RATE_CONFIDENCE));
-            let first = values
+            // How many placements hold at each value of the range, counted once.
+            let holding: Vec<u64> = values
                 .iter()
-                .position(|&v| total > 0 && holding(v) as f64 >= p * total as f64);
-            let at = first.map(|i| with_ci(holding(values[i])));
-            let below = first
-                .filter(|&i| i > 0)
-                .map(|i| with_ci(holding(values[i - 1])));
+                .map(|&v| rs.iter().filter(|r| holds_at(r, v)).count() as u64)
+                .collect();
+            let with_ci = |s: u64| (s, sequential::interval(s, total, RATE_CONFIDENCE));
+            let first = holding
+                .iter()
+                .position(|&s| total > 0 && s as f64 >= p * total as f64);
+            let at = first.map(|i| with_ci(holding[i]));
+            let below = first.filter(|&i| i > 0).map(|i| with_ci(holding[i - 1]));
             let verdict = match (at, below) {
                 (None, _) => "none",
                 (Some((_, (lo, _))), b) if lo >= p && b.is_none_or(|(_, (_, hi))| hi < p) => {
