@@ -360,37 +360,51 @@ fn every_code_name_of_the_guide_pages_exists_in_the_code() {
     );
 }
 
-/// Every file under the tree's top folders, as paths relative to the root.
-fn tree_files() -> Vec<String> {
-    let mut out: Vec<String> = std::fs::read_dir(ROOT)
+/// The source files of the tree (the root's own, such as build.rs, and every `.rs`, `.py`,
+/// `.pyi` and `.sh` under its top folders), as paths relative to the root.
+fn source_files() -> Vec<String> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(ROOT)
         .unwrap()
         .filter_map(|e| e.ok())
-        .filter(|e| e.path().is_file())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .map(|e| e.path())
+        .filter(|p| p.is_file())
         .collect();
-    for d in [
-        "src",
-        "python",
-        "tests",
-        "benches",
-        "examples",
-        "scripts",
-        "experiments",
-        "docs",
-        ".ci",
-    ] {
-        for ext in [
-            "rs", "py", "pyi", "sh", "toml", "md", "csv", "png", "svg", "json", "txt",
-        ] {
-            let mut ps = Vec::new();
-            files(&Path::new(ROOT).join(d), ext, &mut ps);
-            out.extend(
-                ps.iter()
-                    .map(|p| p.strip_prefix(ROOT).unwrap().to_string_lossy().into_owned()),
-            );
+    for d in TOPS {
+        for ext in ["rs", "py", "pyi", "sh"] {
+            files(&Path::new(ROOT).join(d), ext, &mut paths);
         }
     }
-    out
+    paths
+        .iter()
+        .map(|p| p.strip_prefix(ROOT).unwrap().to_string_lossy().into_owned())
+        .collect()
+}
+
+/// The tree's top folders, as a page names a path in them.
+const TOPS: [&str; 9] = [
+    "src/",
+    "python/",
+    "tests/",
+    "benches/",
+    "examples/",
+    "scripts/",
+    "experiments/",
+    "docs/",
+    ".ci/",
+];
+
+/// Every inline code span of the pages that describe the tree as it is, with its page.
+fn current_spans() -> Vec<(String, String)> {
+    current_pages()
+        .iter()
+        .flat_map(|page| {
+            let name = page.strip_prefix(ROOT).unwrap().display().to_string();
+            let text = std::fs::read_to_string(page).unwrap();
+            code_spans(&text)
+                .into_iter()
+                .map(move |span| (name.clone(), span))
+        })
+        .collect()
 }
 
 #[test]
@@ -399,40 +413,25 @@ fn every_file_the_pages_name_exists() {
     // names a file or folder that is there; a bare source file name (`files.rs`) or a path
     // inside a folder (`sweep/figures.rs`) names one that is somewhere in the tree. Spans that
     // are patterns (`*`, `{…}`, `<…>`, `…`) or commands (a space) are not names.
-    let tree = tree_files();
-    let tops = [
-        "src/",
-        "python/",
-        "tests/",
-        "benches/",
-        "examples/",
-        "scripts/",
-        "experiments/",
-        "docs/",
-        ".ci/",
-    ];
+    let tree = source_files();
     let source = [".rs", ".py", ".pyi", ".sh"];
     let (mut bad, mut checked) = (Vec::new(), 0);
-    for page in current_pages() {
-        let text = std::fs::read_to_string(&page).unwrap();
-        let name = page.strip_prefix(ROOT).unwrap().display().to_string();
-        for span in code_spans(&text) {
-            let s = span.trim_end_matches([',', '.', ':']);
-            if s.is_empty() || s.contains([' ', '*', '{', '<', '…', '=', '|']) {
-                continue;
-            }
-            let s = s.trim_end_matches('/');
-            let found = if tops.iter().any(|t| s.starts_with(t)) {
-                Path::new(ROOT).join(s).exists()
-            } else if source.iter().any(|e| s.ends_with(e)) && !s.starts_with('.') {
-                tree.iter().any(|f| f == s || f.ends_with(&format!("/{s}")))
-            } else {
-                continue;
-            };
-            checked += 1;
-            if !found {
-                bad.push(format!("{name}: `{span}`"));
-            }
+    for (name, span) in current_spans() {
+        let s = span.trim_end_matches([',', '.', ':']);
+        if s.is_empty() || s.contains([' ', '*', '{', '<', '…', '=', '|']) {
+            continue;
+        }
+        let s = s.trim_end_matches('/');
+        let found = if TOPS.iter().any(|t| s.starts_with(t)) {
+            Path::new(ROOT).join(s).exists()
+        } else if source.iter().any(|e| s.ends_with(e)) && !s.starts_with('.') {
+            tree.iter().any(|f| f == s || f.ends_with(&format!("/{s}")))
+        } else {
+            continue;
+        };
+        checked += 1;
+        if !found {
+            bad.push(format!("{name}: `{span}`"));
         }
     }
     assert!(
@@ -483,24 +482,20 @@ fn every_flag_the_pages_name_is_a_flag_of_a_command() {
     }
     collect(&shepherd::cli::command(), &mut flags);
     let (mut bad, mut checked) = (Vec::new(), 0);
-    for page in current_pages() {
-        let text = std::fs::read_to_string(&page).unwrap();
-        let name = page.strip_prefix(ROOT).unwrap().display().to_string();
-        for span in code_spans(&text) {
-            let Some(rest) = span.strip_prefix("--") else {
-                continue;
-            };
-            let flag: String = rest
-                .chars()
-                .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
-                .collect();
-            if flag.is_empty() {
-                continue;
-            }
-            checked += 1;
-            if !flags.contains(&format!("--{flag}")) {
-                bad.push(format!("{name}: `{span}`"));
-            }
+    for (name, span) in current_spans() {
+        let Some(rest) = span.strip_prefix("--") else {
+            continue;
+        };
+        let flag: String = rest
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+            .collect();
+        if flag.is_empty() {
+            continue;
+        }
+        checked += 1;
+        if !flags.contains(&format!("--{flag}")) {
+            bad.push(format!("{name}: `{span}`"));
         }
     }
     assert!(
