@@ -253,6 +253,27 @@ fn each_targets_v_falls_while_its_shepherd_is_off_its_surface() {
     }
 }
 
+/// A team's input with its targets at rest (`zero` as both w and ẋ): what the laws that
+/// place their shepherds by positions alone are tested on.
+fn at_rest<'a>(
+    targets: &'a [Target],
+    zero: &'a [Vec2],
+    shepherds: &'a [f64],
+    xs: &'a [f64],
+    ys: &'a [f64],
+    p: &'a ModelParams,
+) -> TeamInput<'a> {
+    TeamInput {
+        targets,
+        w: zero,
+        xdot: zero,
+        shepherds,
+        xs,
+        ys,
+        model: p,
+    }
+}
+
 #[test]
 fn farthest_assigned_shares_the_targets_out_and_farthest_chases_one() {
     let xs = [0.0, 5.0, 1.0, 9.0];
@@ -273,25 +294,7 @@ fn farthest_assigned_shares_the_targets_out_and_farthest_chases_one() {
     ];
     let zero = [[0.0; 2]; 3];
     let p = ModelParams::default();
-    fn team<'a>(
-        targets: &'a [Target],
-        zero: &'a [Vec2],
-        shepherds: &'a [f64],
-        xs: &'a [f64],
-        ys: &'a [f64],
-        p: &'a ModelParams,
-    ) -> TeamInput<'a> {
-        TeamInput {
-            targets,
-            w: zero,
-            xdot: zero,
-            shepherds,
-            xs,
-            ys,
-            model: p,
-        }
-    }
-    let team = |shepherds| team(&targets, &zero, shepherds, &xs, &ys, &p);
+    let team = |shepherds| at_rest(&targets, &zero, shepherds, &xs, &ys, &p);
     // Ranked farthest first: target 1 (sheep 3, 9 away), target 0 (5), target 2 (√2). The
     // shepherd nearest sheep 3 takes it, then the nearest free one sheep 1.
     let s = [8.0, 1.0, 6.0, 1.0];
@@ -365,16 +368,7 @@ fn the_arc_formation_spreads_each_targets_shepherds_behind_it_facing_its_goal() 
         point([4.0, 5.0], [1.0, 1.0], q),
     ];
     let team = |shepherds: &[f64], out: &mut [Vec2]| {
-        let t = TeamInput {
-            targets: &targets,
-            w: &zero,
-            xdot: &zero,
-            shepherds,
-            xs: &xs,
-            ys: &ys,
-            model: &p,
-        };
-        law.control_team(&t, out);
+        law.control_team(&at_rest(&targets, &zero, shepherds, &xs, &ys, &p), out);
     };
     // Shepherds on their points stay there.
     let on: Vec<f64> = points.iter().flatten().copied().collect();
@@ -417,15 +411,7 @@ fn the_arc_formation_spreads_each_targets_shepherds_behind_it_facing_its_goal() 
         goal: [1.0, 1.0],
     }];
     let y = [9.0, 9.0];
-    let t = TeamInput {
-        targets: &one,
-        w: &zero[..1],
-        xdot: &zero[..1],
-        shepherds: &y,
-        xs: &xs,
-        ys: &ys,
-        model: &p,
-    };
+    let t = at_rest(&one, &zero[..1], &y, &xs, &ys, &p);
     let mut u = [[0.0; 2]; 1];
     law.control_team(&t, &mut u);
     assert_eq!(u[0], law.control(&t.input(0)));
