@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates the parameter studies in docs/ (docs/guide/studies.md, "Parameter studies"): the Fig. 2
 # campaign, the K1 × ℓ_y map of the proposed law, the baseline's gain grid, and Fig. 2 again
-# with each law at its best setting from those maps, and teams of the tuned baseline. About 7
-# minutes on 2 cores.
+# with each law at its best setting from those maps, teams (the team laws, their tuning of the
+# sector law, two targets). About 10 minutes on 2 cores.
 #   scripts/docs-studies.sh [path/to/shepherd]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,10 +33,14 @@ run tuned-proposed experiments/fig2.toml --set model.K1=3.0 --set 'sweep.control
   tail -n +2 "$work/tuned-baseline/outcomes.csv"
   tail -n +2 "$work/tuned-proposed/outcomes.csv"
 } >docs/fig2-tuned-outcomes.csv
-# Teams of the tuned baseline on one target, and on two.
+# Teams on one target (the team laws; the tuning of the sector law), and on two.
 run teams experiments/teams.toml
 cp "$work/teams/teams-success.png" docs/teams-success.png
+cp "$work/teams/teams-boxes.png" docs/teams-boxes.png
 cp "$work/teams/outcomes.csv" docs/teams-outcomes.csv
+python3 scripts/teams-figure.py docs/teams-outcomes.csv docs/teams-laws.png >/dev/null
+run sectors-gains experiments/sectors-gains.toml
+cp "$work/sectors-gains/outcomes.csv" docs/sectors-gains-outcomes.csv
 run two experiments/teams-two-targets.toml
 cp "$work/two/outcomes.csv" docs/teams-two-targets-outcomes.csv
 run lyapunov-team experiments/teams-lyapunov.toml

@@ -740,3 +740,54 @@ fn the_recordings_open_as_the_paper_draws_and_validate_against_foxglove() {
         String::from_utf8_lossy(&check.stderr)
     );
 }
+
+/// The labels a static `Points2D` of `entity` carries.
+fn rrd_labels(chunks: &[Chunk], entity: &str) -> Vec<String> {
+    let component = rerun::Points2D::descriptor_labels().component;
+    let mut out = Vec::new();
+    for c in chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == entity && c.is_static())
+    {
+        for labels in c.iter_slices::<String>(component) {
+            out.extend(labels.iter().map(|t| t.to_string()));
+        }
+    }
+    out
+}
+
+#[test]
+fn a_teams_shepherds_are_labelled_with_the_role_each_plays_in_its_law() {
+    let label = |sets: &[&str], entity: &str| {
+        let dir = tempfile::tempdir().unwrap();
+        let (_, _, rrd, _) = record(sets, dir.path());
+        let (chunks, clean) = rrd_chunks(&rrd);
+        assert!(clean);
+        rrd_labels(&chunks, entity)
+    };
+    let team = [
+        "controller.law=\"lyapunov_arc\"",
+        "scenario.n_shepherds=3",
+        "run.t_max=0.5",
+    ];
+    assert_eq!(label(&team, "/world/field/shepherd_0"), ["S0 eq. uy"]);
+    assert_eq!(label(&team, "/world/field/shepherd_1"), ["S1 arc -45°"]);
+    assert_eq!(label(&team, "/world/field/shepherd_2"), ["S2 arc +45°"]);
+    assert_eq!(label(&team, "/world/field/target_0"), ["T0"]);
+    // Two targets: the arc names each shepherd's target; copies of the baseline have no roles.
+    let two = [
+        "controller.law=\"arc\"",
+        "scenario.n_shepherds=3",
+        "scenario.n_targets=2",
+        "scenario.goal_line=2.0",
+        "run.t_max=0.5",
+    ];
+    assert_eq!(label(&two, "/world/field/shepherd_1"), ["S1 arc T1 0°"]);
+    assert_eq!(label(&two, "/world/field/shepherd_2"), ["S2 arc T0 +45°"]);
+    let copies = [
+        "controller.law=\"farthest\"",
+        "scenario.n_shepherds=2",
+        "run.t_max=0.5",
+    ];
+    assert_eq!(label(&copies, "/world/field/shepherd_1"), ["S1"]);
+}

@@ -10,8 +10,8 @@ use std::sync::Arc;
 
 use shepherd::config::Experiment;
 use shepherd::control::{
-    ArcFormation, ControlInput, Controller, Farthest, FarthestAssigned, Lyapunov, LyapunovArc,
-    Target, TeamInput,
+    ArcFormation, ControlInput, Controller, Farthest, FarthestAssigned, FarthestSectors, Lyapunov,
+    LyapunovArc, Target, TeamInput,
 };
 use shepherd::model::forces::{f_y, phi_a, phi_b};
 use shepherd::model::{ModelParams, Vec2};
@@ -948,4 +948,112 @@ fn a_settled_start_is_the_swarm_at_rest_without_the_shepherd() {
         assert_eq!(e.key.as_deref(), Some("scenario.settle"));
         assert!(e.to_string().contains(says), "{e}");
     }
+}
+
+#[test]
+fn the_sector_law_puts_each_shepherd_on_its_own_side_of_its_target() {
+    // Target 0 (sheep 1) at (4, 5), its goal at (1, 1): "behind" is the angle θ of (0.6, 0.8).
+    let (xs, ys) = ([0.0, 4.0], [0.0, 5.0]);
+    let targets = [Target {
+        index: 1,
+        goal: [1.0, 1.0],
+    }];
+    let zero = [[0.0; 2]; 1];
+    let p = ModelParams::default();
+    let law = FarthestSectors {
+        gains: Farthest {
+            c1: 8.0,
+            c2: 2.0,
+            c3: 4.0,
+        },
+        spread: std::f64::consts::FRAC_PI_2,
+    };
+    let theta = 0.8f64.atan2(0.6);
+    let q = std::f64::consts::FRAC_PI_4;
+    // The law, written out: C1·r/|r| − C2·r/|r|³ + C3·(cos, sin)(θ + φ_j), r = x_T − y.
+    let want = |y: Vec2, phi: f64| {
+        let r = [4.0 - y[0], 5.0 - y[1]];
+        let d = (r[0] * r[0] + r[1] * r[1]).sqrt();
+        let a = 8.0 / d - 2.0 / d.powi(3);
+        let (s, c) = (theta + phi).sin_cos();
+        [a * r[0] + 4.0 * c, a * r[1] + 4.0 * s]
+    };
+    let shepherds = [9.0, 2.0, 6.0, 9.0, -1.0, 7.0];
+    let mut out = [[0.0; 2]; 3];
+    law.control_team(
+        &at_rest(&targets, &zero, &shepherds, &xs, &ys, &p),
+        &mut out,
+    );
+    for (j, phi) in [-q, 0.0, q].into_iter().enumerate() {
+        let w = want([shepherds[2 * j], shepherds[2 * j + 1]], phi);
+        assert!(
+            (out[j][0] - w[0]).abs() < 1e-12 && (out[j][1] - w[1]).abs() < 1e-12,
+            "shepherd {j}: {:?} against {w:?}",
+            out[j]
+        );
+    }
+    // Each rests √(C2/(C1 − C3)) from the resting target in its own direction: three points,
+    // not one (copies of the baseline would all rest on the same one).
+    let rho = (2.0f64 / (8.0 - 4.0)).sqrt();
+    let rest: Vec<f64> = [-q, 0.0, q]
+        .iter()
+        .flat_map(|phi| {
+            let (s, c) = (theta + phi).sin_cos();
+            [4.0 + rho * c, 5.0 + rho * s]
+        })
+        .collect();
+    law.control_team(&at_rest(&targets, &zero, &rest, &xs, &ys, &p), &mut out);
+    for (j, u) in out.iter().enumerate() {
+        assert!(
+            u[0].abs() < 1e-12 && u[1].abs() < 1e-12,
+            "shepherd {j}: {u:?}"
+        );
+    }
+    // The roles the recordings label them with.
+    let roles: Vec<_> = (0..3).map(|j| law.role(j, 3, 1)).collect();
+    assert_eq!(
+        roles,
+        [
+            Some("sector -45°".to_string()),
+            Some("sector 0°".to_string()),
+            Some("sector +45°".to_string())
+        ]
+    );
+    // Through a run: three shepherds bring Fig. 1a's target home, none merging onto another.
+    let run = load(&[
+        "controller.law=\"farthest_sectors\"",
+        "scenario.n_shepherds=3",
+        "run.t_max=60",
+    ])
+    .unwrap()
+    .run(&mut Trace::default(), &Limits::default())
+    .unwrap();
+    assert_eq!(run.stop_reason, StopReason::TargetReached, "{run:?}");
+    let y = &run.shepherds_final;
+    for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+        let d = ((y[a][0] - y[b][0]).powi(2) + (y[a][1] - y[b][1]).powi(2)).sqrt();
+        assert!(d > 0.3, "shepherds {a} and {b} end {d} apart");
+    }
+    // A spread wider than a half circle is refused, naming the key.
+    let e = load(&[
+        "controller.law=\"farthest_sectors\"",
+        "controller.spread=3.5",
+    ])
+    .unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("controller.spread"), "{}", e.message);
+    // So is a push that outweighs the approach (no resting point behind the target).
+    let e = load(&[
+        "controller.law=\"farthest_sectors\"",
+        "controller.c1=2",
+        "controller.c3=4",
+    ])
+    .unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("controller.c1"), "{}", e.message);
+    // Given by its standoff: a shepherd rests there behind a resting target.
+    let law = FarthestSectors::new(8.0, 4.0, 1.5, 0.0);
+    let (s, c) = theta.sin_cos();
+    let rest = [4.0 + 1.5 * c, 5.0 + 1.5 * s];
+    let mut u = [[1.0; 2]; 1];
+    law.control_team(&at_rest(&targets, &zero, &rest, &xs, &ys, &p), &mut u);
+    assert!(u[0][0].abs() < 1e-12 && u[0][1].abs() < 1e-12, "{u:?}");
 }

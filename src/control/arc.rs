@@ -80,11 +80,46 @@ impl ArcFormation {
 
     /// The angle of the s-th of m shepherds on one arc.
     fn angle(&self, s: usize, m: usize) -> f64 {
-        if m < 2 {
-            0.0
-        } else {
-            self.spread * (s as f64 / (m - 1) as f64 - 0.5)
-        }
+        angle(self.spread, s, m)
+    }
+}
+
+/// The angle φ_s = Δ·(s/(m − 1) − ½) of the s-th of m shepherds spread over an arc of angle Δ
+/// (0 for a lone shepherd).
+fn angle(spread: f64, s: usize, m: usize) -> f64 {
+    if m < 2 {
+        0.0
+    } else {
+        spread * (s as f64 / (m - 1) as f64 - 0.5)
+    }
+}
+
+/// Where shepherd `j` of a team stands among its target's shepherds, spread over an arc of
+/// angle `spread`: its target j mod K ([`super::assigned`]) and its angle φ_s, the s-th
+/// (s = j div K) of that target's ⌈(M − target)/K⌉ shepherds. The arc formation and the
+/// sectors of [`super::FarthestSectors`] place their shepherds by this one rule.
+pub(super) fn place(j: usize, m: usize, k: usize, spread: f64) -> (usize, f64) {
+    let target = super::assigned(j, k);
+    (target, angle(spread, j / k, (m - target).div_ceil(k)))
+}
+
+/// A role's angle as the recordings label it: whole degrees with their sign (`+45°`).
+pub(super) fn degrees(phi: f64) -> String {
+    let d = phi.to_degrees().round();
+    if d == 0.0 {
+        "0°".to_string()
+    } else {
+        format!("{d:+}°")
+    }
+}
+
+/// The role of shepherd `j` at angle `phi` on target `target` of `k`: the angle, and the
+/// target when there are several.
+pub(super) fn role_at(what: &str, phi: f64, target: usize, k: usize) -> String {
+    if k > 1 {
+        format!("{what} T{target} {}", degrees(phi))
+    } else {
+        format!("{what} {}", degrees(phi))
     }
 }
 
@@ -101,11 +136,14 @@ impl Controller for ArcFormation {
     fn control_team(&self, s: &TeamInput<'_>, out: &mut [Vec2]) {
         let (m, k) = (s.n_shepherds(), s.n_targets());
         for (j, u) in out.iter_mut().enumerate() {
-            let target = s.assigned(j);
-            // Shepherds j ≡ target (mod K): ⌈(m − target) / K⌉ of them.
-            let on_target = (m - target).div_ceil(k);
-            *u = self.hold(&s.input(j), self.angle(j / k, on_target));
+            let (_, phi) = place(j, m, k, self.spread);
+            *u = self.hold(&s.input(j), phi);
         }
+    }
+
+    fn role(&self, j: usize, m: usize, k: usize) -> Option<String> {
+        let (target, phi) = place(j, m, k, self.spread);
+        Some(role_at("arc", phi, target, k))
     }
 }
 
@@ -134,22 +172,28 @@ fn arc_params() -> Vec<Param> {
     ]
 }
 
-/// The arc of `v`, its spread checked to lie behind the target (0 … π).
-fn arc_of(v: &ParamValues) -> Result<ArcFormation, ConfigError> {
+/// `controller.spread` of `v`, checked to lie behind the target (0 … π; its domain has
+/// refused a negative one).
+pub(super) fn spread_of(v: &ParamValues) -> Result<f64, ConfigError> {
     let spread = v.get("spread");
     if spread > PI {
         return Err(ConfigError::at(
             "controller.spread",
             format!(
-                "controller.spread = {} is wider than a half circle (π); the arc lies behind \
-                 the target, 0 … π",
+                "controller.spread = {} is wider than a half circle (π); the shepherds stand \
+                 behind the target, 0 … π",
                 crate::error::Num(spread)
             ),
         ));
     }
+    Ok(spread)
+}
+
+/// The arc of `v`.
+fn arc_of(v: &ParamValues) -> Result<ArcFormation, ConfigError> {
     Ok(ArcFormation {
         standoff: v.get("standoff"),
-        spread,
+        spread: spread_of(v)?,
         gain: v.get("gain"),
     })
 }
@@ -209,6 +253,13 @@ impl Controller for LyapunovArc {
         for (j, u) in out.iter_mut().enumerate().skip(1) {
             *u = self.arc.hold(&s.input(j), self.arc.angle(j - 1, m - 1));
         }
+    }
+
+    fn role(&self, j: usize, m: usize, _k: usize) -> Option<String> {
+        Some(match j {
+            0 => "eq. uy".to_string(),
+            _ => role_at("arc", self.arc.angle(j - 1, m - 1), 0, 1),
+        })
     }
 }
 

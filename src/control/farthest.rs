@@ -16,6 +16,21 @@
 //!   enough. The targets are ranked farthest from their goals first (ties by index), and the
 //!   r-th of that ranking (r = 0, 1, …; after K, round again) gets the nearest shepherd not yet
 //!   assigned (ties by index). With M ≤ K the M farthest targets get one shepherd each.
+//!
+//! `farthest_sectors` gives each shepherd a sector of its own instead (the division of labour
+//! by sectors that the farthest-agent rule's team forms lack; ours): shepherd j works on
+//! target j mod K, as the s-th of that target's m shepherds, and the third term pushes it
+//! along its sector's direction behind the target instead of away from the goal,
+//!
+//! u_j = C1·(x_T − y)/|x_T − y| − C2·(x_T − y)/|x_T − y|³ + C3·R(φ_s)·x_T/|x_T|,
+//!
+//! with φ_s spread over the angle Δ (`controller.spread`) exactly as the arc formation's
+//! ([`super::ArcFormation`]). Where the first two terms balance the third (C1 > C3), the
+//! shepherd rests at |x_T − y| = √(C2/(C1 − C3)) from a resting target in its sector's
+//! direction, so the copies no longer merge: each pushes from its own side. The law is
+//! given by that standoff d (`controller.standoff`, C2 = d²·(C1 − C3)) with C1 and C3. With one shepherd (φ = 0) it differs from the
+//! baseline only in the third term's direction (x_T/|x_T| for y/|y|, the same on the far side
+//! of the goal).
 
 use std::sync::Arc;
 
@@ -71,16 +86,21 @@ fn rank_into(s: &TeamInput<'_>, order: &mut Vec<usize>) {
 }
 
 impl Farthest {
-    /// u for one shepherd on one target (the law's formula).
-    fn chase(&self, s: &ControlInput<'_>) -> Vec2 {
+    /// The first two terms' factor a = C1/|r| − C2/|r|³ and r = x_T − y (the law's formula
+    /// is a·r plus its third term); `None` at x_T = y, where the law is singular.
+    fn approach(&self, s: &ControlInput<'_>) -> Option<(f64, Vec2)> {
         let r = [s.x_t[0] - s.y[0], s.x_t[1] - s.y[1]];
         let d = norm(r);
-        if d == 0.0 {
+        (d != 0.0).then(|| (self.c1 / d - self.c2 / (d * d * d), r))
+    }
+
+    /// u for one shepherd on one target (the law's formula).
+    fn chase(&self, s: &ControlInput<'_>) -> Vec2 {
+        let Some((a, r)) = self.approach(s) else {
             return [f64::NAN, f64::NAN];
-        }
+        };
         let ny = norm(s.y);
         let away = if ny > 0.0 { self.c3 / ny } else { 0.0 };
-        let a = self.c1 / d - self.c2 / (d * d * d);
         [a * r[0] + away * s.y[0], a * r[1] + away * s.y[1]]
     }
 }
@@ -173,6 +193,84 @@ impl Controller for FarthestAssigned {
     }
 }
 
+/// The farthest-agent rule with its shepherds in sectors (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FarthestSectors {
+    /// The rule's gains; C3 pushes along the shepherd's sector instead of away from the goal,
+    /// and C2 = d²·(C1 − C3) puts the resting point at the standoff d.
+    pub gains: Farthest,
+    /// The angle Δ (radians, 0 … π) over which a target's sectors are spread.
+    pub spread: f64,
+}
+
+impl FarthestSectors {
+    /// The law whose shepherds rest `standoff` behind their target (C1 > C3).
+    pub fn new(c1: f64, c3: f64, standoff: f64, spread: f64) -> Self {
+        FarthestSectors {
+            gains: Farthest {
+                c1,
+                c2: standoff * standoff * (c1 - c3),
+                c3,
+            },
+            spread,
+        }
+    }
+}
+
+impl Default for FarthestSectors {
+    fn default() -> Self {
+        // experiments/sectors-gains.toml's pick (docs/guide/studies.md, "Teams that work").
+        FarthestSectors::new(8.0, 4.0, 2.5, 2.5)
+    }
+}
+
+impl FarthestSectors {
+    /// u for a shepherd whose sector is at angle `phi` behind its target (input `s`).
+    fn chase_in(&self, s: &ControlInput<'_>, phi: f64) -> Vec2 {
+        let Some((a, r)) = self.gains.approach(s) else {
+            return [f64::NAN, f64::NAN];
+        };
+        let n = norm(s.x_t);
+        let (e0, e1) = if n > 0.0 {
+            (s.x_t[0] / n, s.x_t[1] / n)
+        } else {
+            (0.0, 0.0)
+        };
+        let (sin, cos) = phi.sin_cos();
+        let c3 = self.gains.c3;
+        [
+            a * r[0] + c3 * (cos * e0 - sin * e1),
+            a * r[1] + c3 * (sin * e0 + cos * e1),
+        ]
+    }
+}
+
+impl Controller for FarthestSectors {
+    fn name(&self) -> &str {
+        SECTORS
+    }
+
+    fn control(&self, s: &ControlInput<'_>) -> Vec2 {
+        self.chase_in(s, 0.0)
+    }
+
+    fn control_team(&self, s: &TeamInput<'_>, out: &mut [Vec2]) {
+        let (m, k) = (s.n_shepherds(), s.n_targets());
+        for (j, u) in out.iter_mut().enumerate() {
+            let (_, phi) = super::arc::place(j, m, k, self.spread);
+            *u = self.chase_in(&s.input(j), phi);
+        }
+    }
+
+    fn role(&self, j: usize, m: usize, k: usize) -> Option<String> {
+        let (target, phi) = super::arc::place(j, m, k, self.spread);
+        Some(super::arc::role_at("sector", phi, target, k))
+    }
+}
+
+/// The sector law's name, in files, summaries and messages.
+const SECTORS: &str = "farthest_sectors";
+
 /// The baseline's parameters: `c1 > 0`, `c2 > 0`, `c3 ≥ 0`, defaulting to this crate's gains.
 fn gains() -> Vec<Param> {
     let g = Farthest::default();
@@ -224,6 +322,65 @@ pub(super) fn assigned_law() -> FnLaw {
         "the farthest-agent baseline with the targets shared out: the farthest targets first, each the nearest free shepherd",
         gains(),
         |v, _| Ok(Arc::new(FarthestAssigned(with_gains(v)))),
+    )
+    .without_k1()
+}
+
+/// `law = "farthest_sectors"` (module doc): C1, C3, the standoff and the spread.
+pub(super) fn sectors_law() -> FnLaw {
+    let d = FarthestSectors::default();
+    let standoff = (d.gains.c2 / (d.gains.c1 - d.gains.c3)).sqrt();
+    let params = vec![
+        Param::new(
+            "c1",
+            d.gains.c1,
+            "sectors: approach the target (greater than c3)",
+            Domain::Positive,
+        ),
+        Param::new(
+            "c3",
+            d.gains.c3,
+            "sectors: push along the shepherd's own sector behind the target",
+            Domain::NonNegative,
+        ),
+        Param::new(
+            "standoff",
+            standoff,
+            "sectors: how far behind its target a shepherd rests (sets c2 = standoff²·(c1 − c3))",
+            Domain::Positive,
+        ),
+        Param::new(
+            "spread",
+            d.spread,
+            "sectors: the angle in radians over which a target's sectors are spread (0 … π)",
+            Domain::NonNegative,
+        ),
+    ];
+    FnLaw::new(
+        SECTORS,
+        "the farthest-agent baseline with a sector each: shepherd j pushes along its own direction behind its target (spread as the arc's) instead of away from the goal",
+        params,
+        |v, _| {
+            let (c1, c3) = (v.get("c1"), v.get("c3"));
+            if c1 <= c3 {
+                return Err(crate::error::ConfigError::at(
+                    "controller.c1",
+                    format!(
+                        "controller.c1 = {} is not greater than controller.c3 = {}: a \
+                         {SECTORS} shepherd rests behind its target only where its approach \
+                         outweighs its push (c1 > c3)",
+                        crate::error::Num(c1),
+                        crate::error::Num(c3)
+                    ),
+                ));
+            }
+            Ok(Arc::new(FarthestSectors::new(
+                c1,
+                c3,
+                v.get("standoff"),
+                super::arc::spread_of(v)?,
+            )))
+        },
     )
     .without_k1()
 }

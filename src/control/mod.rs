@@ -7,8 +7,8 @@
 //! - a [`ControlLaw`] is a named factory: its parameters ([`Param`], the `[controller]` keys
 //!   besides `law`) and how to build a [`Controller`] from their values and the model.
 //!
-//! Laws are found by name in one process-wide registry ([`register`], [`lookup`]); the two
-//! built-in laws (`lyapunov`, `farthest`) are registered the same way a user's law is, so a
+//! Laws are found by name in one process-wide registry ([`register`], [`lookup`]); the
+//! built-in laws ([`builtin`]) are registered the same way a user's law is, so a
 //! law defined outside this crate runs through `run`, the recorders, `compare`, `sweep` and
 //! the figures exactly as they do. Integrators never see controllers; the problem's RHS calls
 //! them.
@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::{Arc, OnceLock, RwLock};
 
 pub use arc::{ArcFormation, LyapunovArc};
-pub use farthest::{Farthest, FarthestAssigned};
+pub use farthest::{Farthest, FarthestAssigned, FarthestSectors};
 pub use lyapunov::{lyapunov_v, Lyapunov, LyapunovSampled};
 
 use crate::error::ConfigError;
@@ -292,6 +292,13 @@ pub trait Controller: Debug + Send + Sync {
     /// `controller_error` with this message instead of as the integrator's failure that the
     /// NaN would cause. `None` (the default) for laws that cannot fail so.
     fn failure(&self) -> Option<String> {
+        None
+    }
+
+    /// The role shepherd `j` of `m` plays on `k` targets, when the law gives its shepherds
+    /// different ones (`"eq. uy"`, `"arc +45°"`): the recordings label each shepherd with it.
+    /// `None` (the default) for a law whose shepherds are alike.
+    fn role(&self, _j: usize, _m: usize, _k: usize) -> Option<String> {
         None
     }
 }
@@ -617,6 +624,7 @@ pub fn builtin() -> Vec<Arc<dyn ControlLaw>> {
         farthest::assigned_law(),
         arc::law(),
         arc::lyapunov_arc_law(),
+        farthest::sectors_law(),
     ]
     .map(|l| Arc::new(l.with_version(BUILTIN_VERSION)) as Arc<dyn ControlLaw>)
     .into()

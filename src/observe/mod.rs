@@ -29,6 +29,9 @@ pub struct RunMeta {
     pub n_shepherds: usize,
     /// Controller name.
     pub controller: String,
+    /// The role each shepherd plays in the law, in shepherd order, where the law gives its
+    /// shepherds different ones ([`crate::control::Controller::role`]; `None` otherwise).
+    pub roles: Vec<Option<String>>,
     /// Shepherd dynamics name.
     pub shepherd_dynamics: String,
     /// Integrator description.

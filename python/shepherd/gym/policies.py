@@ -29,7 +29,7 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-__all__ = ["LawPolicy", "arc", "farthest", "farthest_assigned", "law", "lyapunov"]
+__all__ = ["LawPolicy", "arc", "farthest", "farthest_assigned", "farthest_sectors", "law", "lyapunov"]
 
 
 class LawPolicy:
@@ -85,6 +85,13 @@ def farthest_assigned(env: Any, **params: float) -> LawPolicy:
     """The farthest-agent baseline for a team on several targets: the shepherds share the
     targets out (``farthest_assigned``), with the experiment's gains unless given."""
     return LawPolicy(env, "farthest_assigned", params or None)
+
+
+def farthest_sectors(env: Any, **params: float) -> LawPolicy:
+    """The farthest-agent baseline with a sector each (``farthest_sectors``): each target's
+    shepherds push from their own directions behind it, spread over ``spread`` as the arc's,
+    with the experiment's gains unless given."""
+    return LawPolicy(env, "farthest_sectors", params or None)
 
 
 def arc(env: Any, **params: float) -> LawPolicy:

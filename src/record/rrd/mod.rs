@@ -388,11 +388,16 @@ impl RrdRecorder {
             if let Some((label, _)) = self.overlay.as_ref().filter(|_| w < k) {
                 lead = lead.with_labels([label.as_str()]).with_show_labels(true);
             } else if team {
-                // A team's agents are labelled: T0, T1, … and S0, S1, ….
+                // A team's agents are labelled: T0, T1, … and S0, S1, …, each shepherd with
+                // its role in the law when the law gives the shepherds different ones.
                 let label = if w < k {
                     format!("T{w}")
                 } else {
-                    format!("S{}", w - k)
+                    let j = w - k;
+                    match meta.roles.get(j).and_then(|r| r.as_deref()) {
+                        Some(role) => format!("S{j} {role}"),
+                        None => format!("S{j}"),
+                    }
                 };
                 lead = lead.with_labels([label]).with_show_labels(true);
             }

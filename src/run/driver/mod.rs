@@ -263,6 +263,9 @@ impl<'a> Driver<'a> {
             targets: problem.targets.clone(),
             n_shepherds: layout.m,
             controller: problem.controller.name().to_string(),
+            roles: (0..layout.m)
+                .map(|j| problem.controller.role(j, layout.m, problem.n_targets()))
+                .collect(),
             shepherd_dynamics: problem.dynamics.name().to_string(),
             integrator: self.integ.describe(),
             seed: problem.seed,
