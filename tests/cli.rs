@@ -1975,3 +1975,43 @@ fn study_folders_of_different_kinds_do_not_mix_and_keep_their_provenance() {
     assert_eq!(contents("sw"), sw);
     assert_eq!(contents("th"), th);
 }
+
+#[test]
+fn summary_of_a_team_runs_files_names_its_shepherds_and_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", "--t-max", "0.5", "--out", "out", "--force", "-q"];
+        args.extend_from_slice(extra);
+        assert!(shepherd(dir.path(), &args).status.success());
+    };
+    run(&[
+        "--controller",
+        "arc",
+        "--set",
+        "scenario.n_shepherds=3",
+        "--set",
+        "scenario.n_targets=2",
+        "--set",
+        "scenario.goal_line=1.0",
+    ]);
+    for f in ["out/fig1a.mcap", "out/fig1a.csv"] {
+        let out = shepherd(dir.path(), &["summary", f]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("3 shepherds, 2 targets, "), "{f}: {text}");
+        assert!(
+            text.contains("the farthest target's |x_T| at the end"),
+            "{f}: {text}"
+        );
+    }
+    // The paper's one shepherd and one target: the summary says nothing of a team.
+    run(&[]);
+    for f in ["out/fig1a.mcap", "out/fig1a.csv"] {
+        let out = shepherd(dir.path(), &["summary", f]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            !text.contains("shepherd,") && !text.contains("target,"),
+            "{f}: {text}"
+        );
+        assert!(text.contains(", |x_T| at the end"), "{f}: {text}");
+    }
+}

@@ -4,6 +4,7 @@
 mod common;
 
 use shepherd::integrate::{AdaptiveOptions, IntegratorSpec, Method, Rhs};
+use shepherd::observe::Trace;
 use shepherd::study::compare::{compare, CompareOptions, GridPoint, Norm, Repeats, Slope, BANDS};
 use shepherd::study::Ensemble;
 use shepherd::Mode;
@@ -307,5 +308,93 @@ fn compare_measures_every_cell_on_each_placement_against_an_independent_referenc
             std::fs::metadata(dir.path().join(f)).unwrap().len() > 0,
             "{f}"
         );
+    }
+}
+
+/// On a team, compare's errors are over everything the run integrates: the state's over every
+/// sheep and shepherd, |Δx_T| over every target; each equals the largest of the per-agent
+/// errors computed here from the runs' own trajectories.
+#[test]
+fn compare_on_a_team_measures_every_target_and_shepherd() {
+    let exp = common::experiment(&[
+        "scenario.n_sheep=6",
+        "scenario.n_shepherds=3",
+        "scenario.n_targets=2",
+        "scenario.goal_line=1.0",
+        "controller.law=\"arc\"",
+        "run.t_max=2.0",
+    ]);
+    let grid: Vec<GridPoint> = [("euler", 1e-2), ("rk4", 2e-2)]
+        .iter()
+        .map(|&(m, dt)| GridPoint {
+            spec: m.parse::<Method>().unwrap().at(dt, 1e-2),
+            dynamics: exp.dynamics,
+            setting: dt,
+        })
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let opts = CompareOptions {
+        grid: grid.clone(),
+        reference: None,
+        seeds: vec![],
+        repeats: Repeats::Fixed(1),
+        norm: Norm::Max,
+        max_wall: Some(120.0),
+        out: dir.path().to_path_buf(),
+        rrd: false,
+    };
+    let c = compare(&exp, &opts, &Ensemble::new(None, Ensemble::no_interrupt())).unwrap();
+    assert_eq!(
+        (c.task.n_sheep, c.task.n_shepherds, c.task.n_targets),
+        (6, 3, 2)
+    );
+    let table = shepherd::study::compare::table(&c);
+    assert!(
+        table.contains("task: 6 sheep, 3 shepherds, 2 targets"),
+        "{table}"
+    );
+    // An independent reference, far tighter than the cells' errors.
+    let problem = exp.problem().unwrap();
+    let reference = "dop853".parse::<Method>().unwrap().at(1e-12, 1e-2);
+    let (_, rt) = common::run_traced(&problem, &reference);
+    let n = exp.n_sheep();
+    let targets: Vec<usize> = exp.team.targets.iter().map(|t| t.index).collect();
+    let grid_states = |t: &Trace| -> Vec<(f64, Vec<f64>)> {
+        t.samples
+            .iter()
+            .zip(&t.states)
+            .filter(|(s, _)| s.kind == shepherd::observe::SampleKind::Grid)
+            .map(|(s, x)| (s.t, x.clone()))
+            .collect()
+    };
+    let want = grid_states(&rt);
+    for (cell, g) in c.cells.iter().zip(&grid) {
+        let (_, tr) = common::run_traced(&problem, &g.spec);
+        let got = grid_states(&tr);
+        assert_eq!(got.len(), want.len(), "{}", g.spec.describe());
+        let (mut per_target, mut state) = (vec![0.0f64; targets.len()], 0.0f64);
+        for ((ta, a), (tb, b)) in got.iter().zip(&want) {
+            assert_eq!(ta, tb);
+            for (e, &k) in per_target.iter_mut().zip(&targets) {
+                *e = e.max((a[k] - b[k]).hypot(a[n + k] - b[n + k]));
+            }
+            state = state.max(common::max_diff(a, b));
+        }
+        let x_t = per_target.iter().copied().fold(0.0, f64::max);
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-6 * y.abs().max(1e-12);
+        assert!(
+            close(cell.errors.x_t_max, x_t),
+            "{}: |Δx_T|max {:e} against the per-target largest {x_t:e} ({per_target:?})",
+            g.spec.describe(),
+            cell.errors.x_t_max
+        );
+        assert!(
+            close(cell.errors.state_max, state),
+            "{}: state {:e} against {state:e}",
+            g.spec.describe(),
+            cell.errors.state_max
+        );
+        // The state is longer than the sheep: the shepherds' positions are in it.
+        assert_eq!(got[0].1.len(), 2 * n + 2 * exp.n_shepherds());
     }
 }

@@ -436,6 +436,22 @@ fn a_switching_team_law_is_warned_of_unless_it_is_sampled() {
     let switching = |w: &[String]| w.iter().any(|w| w.contains("controller.sample_period"));
     let raw = common::experiment(&[&base[..], &["integrator.max_steps=200000"]].concat());
     assert!(switching(&raw.warnings), "{:?}", raw.warnings);
+    // It names the law and suggests the run's own output interval as the period.
+    let w = raw
+        .warnings
+        .iter()
+        .find(|w| switching(&[w.to_string()]))
+        .unwrap();
+    assert!(w.contains("law farthest_assigned switches"), "{w}");
+    assert!(w.contains("controller.sample_period = 0.05"), "{w}");
+    let slow = common::experiment(&[&base[..], &["run.output_interval=0.2"]].concat());
+    assert!(
+        slow.warnings
+            .iter()
+            .any(|w| w.contains("controller.sample_period = 0.2")),
+        "{:?}",
+        slow.warnings
+    );
     // The warning is true: the steps collapse and the run ends at its step limit early.
     let s = raw
         .run(&mut Trace::default(), &Limits::default())

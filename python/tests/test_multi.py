@@ -232,7 +232,7 @@ def test_a_team_law_through_the_env_is_its_sampled_run():
     assert got["t_end"] == pytest.approx(want["t_end"], rel=1e-6)
 
 
-@pytest.mark.parametrize("name", ["lyapunov", "farthest", "farthest_assigned", "arc"])
+@pytest.mark.parametrize("name", ["lyapunov", "farthest", "farthest_assigned", "arc", "farthest_sectors"])
 def test_the_team_baselines_act_in_both_forms(name):
     st = {**SHORT, "scenario.n_shepherds": 2, "scenario.n_targets": 2, "controller.law": "lyapunov",
           "scenario.n_sheep": 8}

@@ -537,9 +537,12 @@ impl Experiment {
             format!(
                 "law {} switches {what} as distances cross; applied in continuous time it can \
                  chatter on the switching surface (the steps collapse and the run ends at \
-                 integrator.max_steps): set controller.sample_period (e.g. 0.05) to hold it \
-                 between samples as a digital controller does",
-                c.name()
+                 integrator.max_steps): set controller.sample_period to hold it between \
+                 samples as a digital controller does, e.g. to this run's output interval \
+                 (controller.sample_period = {}: the law then acts at the pace the run is \
+                 recorded)",
+                c.name(),
+                crate::error::Num(self.output_interval)
             )
         }))
     }

@@ -420,15 +420,11 @@ fn draw_frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &Frame) -> D
             .filter(|(i, _)| !f.targets.contains(i))
             .map(|(_, q)| Circle::new((q[0], q[1]), 3, grey.filled())),
     )?;
-    let label = |text: String, q: [f64; 2], c: RGBColor| {
-        Text::new(text, (q[0], q[1]), ("sans-serif", 12).into_font().color(&c))
-    };
+    let mut labels: Vec<(String, [f64; 2], RGBColor)> = Vec::new();
     for (k, &i) in f.targets.iter().enumerate() {
         if let Some(q) = f.sheep.get(i) {
             chart.draw_series([Circle::new((q[0], q[1]), 5, target_color(k).filled())])?;
-            if team {
-                chart.draw_series([label(format!(" T{k}"), *q, target_color(k))])?;
-            }
+            labels.push((format!("T{k}"), *q, target_color(k)));
         }
     }
     for (j, y) in f.shepherds.iter().enumerate() {
@@ -437,11 +433,94 @@ fn draw_frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &Frame) -> D
             6,
             shepherd_color(j).filled(),
         )])?;
-        if team {
-            chart.draw_series([label(format!(" S{j}"), *y, shepherd_color(j))])?;
+        labels.push((format!("S{j}"), *y, shepherd_color(j)));
+    }
+    if team {
+        let at: Vec<(i32, i32)> = labels
+            .iter()
+            .map(|(_, q, _)| chart.backend_coord(&(q[0], q[1])))
+            .collect();
+        let texts: Vec<&str> = labels.iter().map(|(t, _, _)| t.as_str()).collect();
+        for (((text, _, c), anchor), place) in labels.iter().zip(&at).zip(place_labels(&at, &texts))
+        {
+            if place.leader {
+                root.draw(&PathElement::new(
+                    [*anchor, place.line_end],
+                    c.mix(0.7).stroke_width(1),
+                ))?;
+            }
+            root.draw(&Text::new(
+                text.clone(),
+                place.at,
+                ("sans-serif", 12).into_font().color(c),
+            ))?;
         }
     }
     Ok(())
+}
+
+/// Where a label of a frame goes: its text's top-left pixel, and a leader line back to its
+/// agent when it had to move away from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LabelPlace {
+    at: (i32, i32),
+    leader: bool,
+    line_end: (i32, i32),
+}
+
+/// Places the labels `texts` of agents at the pixels `at` so that no two overlap and none
+/// covers another agent: each takes the first free spot of a ring of eight about its agent
+/// (right first), then of a ring twice as far with a leader line back; where every spot is
+/// taken, the last one tried. About 7 px a character, 12 px high (the frame's label font).
+fn place_labels(at: &[(i32, i32)], texts: &[&str]) -> Vec<LabelPlace> {
+    type Box2 = (i32, i32, i32, i32);
+    let overlaps = |a: Box2, b: Box2| a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3;
+    // Every agent's marker, kept free of labels.
+    let markers: Vec<Box2> = at
+        .iter()
+        .map(|&(x, y)| (x - 5, y - 5, x + 5, y + 5))
+        .collect();
+    let mut taken: Vec<Box2> = Vec::new();
+    let mut out = Vec::with_capacity(at.len());
+    for (&(x, y), text) in at.iter().zip(texts) {
+        let (w, h) = (7 * text.chars().count() as i32, 12);
+        let spots = |r: i32| {
+            [
+                (x + r, y - h / 2),
+                (x + r, y - h - r / 2),
+                (x + r, y + r / 2),
+                (x - w / 2, y - h - r),
+                (x - w / 2, y + r),
+                (x - w - r, y - h / 2),
+                (x - w - r, y - h - r / 2),
+                (x - w - r, y + r / 2),
+            ]
+        };
+        let candidates = spots(8)
+            .into_iter()
+            .map(|p| (p, false))
+            .chain(spots(22).into_iter().map(|p| (p, true)));
+        let mut chosen = None;
+        let mut last = ((x + 8, y - h / 2), false);
+        for (p, leader) in candidates {
+            last = (p, leader);
+            let b = (p.0, p.1, p.0 + w, p.1 + h);
+            if taken.iter().chain(&markers).all(|&o| !overlaps(b, o)) {
+                chosen = Some((p, leader));
+                break;
+            }
+        }
+        let (p, leader) = chosen.unwrap_or(last);
+        taken.push((p.0, p.1, p.0 + w, p.1 + h));
+        // The leader runs to the label's nearest edge midpoint.
+        let line_end = (x.clamp(p.0, p.0 + w), p.1 + h / 2);
+        out.push(LabelPlace {
+            at: p,
+            leader,
+            line_end,
+        });
+    }
+    out
 }
 
 /// Trajectory panels in a grid of `cols` columns, written to `<stem>.png` and `<stem>.svg`.
@@ -477,14 +556,23 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     }
 }
 
-/// The corner whose legend box covers the least of the data: points, spread bars and the
-/// lines between points, sampled, in the axes' own (log or linear) unit square.
-fn legend_corner(
+/// The plot area of a panel of `(width, height)` px, about: less the caption, the margins
+/// and the axis labels.
+fn plot_area((width, height): (u32, u32)) -> (f64, f64) {
+    (
+        (f64::from(width) - 100.0).max(100.0),
+        (f64::from(height) - 110.0).max(100.0),
+    )
+}
+
+/// What a legend must not cover: the points, spread bars, the lines between points and the
+/// notes by the points of `plot`, sampled, in the axes' own (log or linear) unit square.
+fn data_cloud(
     plot: &LinePlot,
     (x0, x1): (f64, f64),
     (y0, y1): (f64, f64),
-    (width, height): (u32, u32),
-) -> SeriesLabelPosition {
+    size: (u32, u32),
+) -> Vec<(f64, f64)> {
     let unit = |v: f64, lo: f64, hi: f64, log: bool| {
         if log {
             (v.max(f64::MIN_POSITIVE).log10() - lo.log10()) / (hi.log10() - lo.log10())
@@ -493,6 +581,7 @@ fn legend_corner(
         }
     };
     let to_unit = |(x, y): (f64, f64)| (unit(x, x0, x1, plot.log_x), unit(y, y0, y1, plot.log_y));
+    let (area_w, area_h) = plot_area(size);
     let mut cloud: Vec<(f64, f64)> = Vec::new();
     for c in &plot.curves {
         let pts: Vec<(f64, f64)> = c
@@ -518,12 +607,53 @@ fn legend_corner(
                 cloud.extend((0..=8).map(|k| (lo.0, lo.1 + f64::from(k) / 8.0 * (hi.1 - lo.1))));
             }
         }
+        // A note runs from 5 px right of its point, about 6 px a character, 15 px above it.
+        for (p, note) in c.points.iter().zip(&c.notes) {
+            let (x, y) = to_unit(*p);
+            if note.is_empty() || !x.is_finite() || !y.is_finite() {
+                continue;
+            }
+            let len = (5.0 + 6.0 * note.chars().count() as f64) / area_w;
+            let up = 15.0 / area_h;
+            cloud.extend((0..=8).map(|k| (x + f64::from(k) / 8.0 * len, y + up)));
+        }
     }
-    // The box a legend of this many entries takes, as fractions of the plot area (the
-    // entries are about 19 px high and the labels about 190 px wide).
-    let w = (200.0 / f64::from(width).max(1.0)).min(0.6);
-    let area_height = f64::from(height).max(200.0) - 100.0;
-    let h = ((plot.curves.len() as f64 + 0.5) * 19.0 / area_height).min(0.9);
+    cloud.retain(|p| p.0.is_finite() && p.1.is_finite());
+    cloud
+}
+
+/// The legend's box as fractions of the plot area: about 17 px an entry and 12 of padding,
+/// as wide as the longest label (about 7 px a character) and the sample line before it.
+fn legend_box(plot: &LinePlot, size: (u32, u32)) -> (f64, f64) {
+    let (area_w, area_h) = plot_area(size);
+    let labelled = plot.curves.iter().filter(|c| !c.label.is_empty());
+    let (n, longest) = labelled.fold((0usize, 0usize), |(n, l), c| {
+        (n + 1, l.max(c.label.chars().count()))
+    });
+    (
+        ((40.0 + 7.0 * longest as f64) / area_w).min(0.9),
+        ((n as f64 * 17.0 + 12.0) / area_h).min(0.9),
+    )
+}
+
+/// The corners a legend may take: (position, on the left, at the bottom).
+const CORNERS: [(SeriesLabelPosition, bool, bool); 4] = [
+    (SeriesLabelPosition::UpperRight, false, false),
+    (SeriesLabelPosition::LowerLeft, true, true),
+    (SeriesLabelPosition::UpperLeft, true, false),
+    (SeriesLabelPosition::LowerRight, false, true),
+];
+
+/// The corner whose legend box covers the least of the data ([`data_cloud`]), with how much
+/// of it that corner still covers (0: none).
+fn legend_corner(
+    plot: &LinePlot,
+    x: (f64, f64),
+    y: (f64, f64),
+    size: (u32, u32),
+) -> (SeriesLabelPosition, usize) {
+    let cloud = data_cloud(plot, x, y, size);
+    let (w, h) = legend_box(plot, size);
     let covered = |left: bool, low: bool| {
         cloud
             .iter()
@@ -534,15 +664,45 @@ fn legend_corner(
             })
             .count()
     };
-    [
-        (SeriesLabelPosition::UpperRight, false, false),
-        (SeriesLabelPosition::LowerLeft, true, true),
-        (SeriesLabelPosition::UpperLeft, true, false),
-        (SeriesLabelPosition::LowerRight, false, true),
-    ]
-    .into_iter()
-    .min_by_key(|&(_, left, low)| covered(left, low))
-    .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
+    CORNERS
+        .into_iter()
+        .map(|(p, left, low)| (p, covered(left, low)))
+        .min_by_key(|c| c.1)
+        .unwrap_or((SeriesLabelPosition::UpperRight, 0))
+}
+
+/// The y range with room above the data for the legend, when every corner of `(y0, y1)`
+/// would cover some of the data: the top raised just enough that the data under the upper
+/// corner that needs the least room end below the legend's box (in the axis's own unit, log
+/// or linear). Unchanged where a corner is free.
+fn legend_room(
+    plot: &LinePlot,
+    x: (f64, f64),
+    (y0, y1): (f64, f64),
+    size: (u32, u32),
+) -> (f64, f64) {
+    if legend_corner(plot, x, (y0, y1), size).1 == 0 {
+        return (y0, y1);
+    }
+    let cloud = data_cloud(plot, x, (y0, y1), size);
+    let (w, h) = legend_box(plot, size);
+    // The highest data under each upper corner's width, as a share of the axis.
+    let top = |left: bool| {
+        cloud
+            .iter()
+            .filter(|&&(x, _)| if left { x <= w } else { x >= 1.0 - w })
+            .map(|p| p.1)
+            .fold(0.0f64, f64::max)
+    };
+    let need = top(true).min(top(false));
+    // The axis stretched so that `need` ends 2 % below the box.
+    let stretch = (need / (1.0 - h - 0.02).max(0.1)).max(1.0);
+    if plot.log_y {
+        let (a, b) = (y0.log10(), y1.log10());
+        (y0, 10f64.powf(a + (b - a) * stretch))
+    } else {
+        (y0, y0 + (y1 - y0) * stretch)
+    }
 }
 
 /// Axis numbers: plain in [0.01, 10⁴), else 1e-5 style.
@@ -697,7 +857,8 @@ fn draw_lines<DB: DrawingBackend>(
         }
     };
     let (x0, x1) = range(xs, plot.log_x);
-    let (y0, y1) = range(ys, plot.log_y);
+    // Room for the legend above the data where no corner is free of it.
+    let (y0, y1) = legend_room(plot, (x0, x1), range(ys, plot.log_y), root.dim_in_pixel());
     let mut builder = ChartBuilder::on(root);
     builder
         .caption(&plot.title, ("sans-serif", 20))
@@ -735,7 +896,7 @@ fn draw_lines<DB: DrawingBackend>(
                 .background_style(WHITE.mix(0.85))
                 .border_style(RGBColor(200, 200, 200))
                 .label_font(("sans-serif", 13))
-                .position(legend_corner(plot, (x0, x1), (y0, y1), root.dim_in_pixel()))
+                .position(legend_corner(plot, (x0, x1), (y0, y1), root.dim_in_pixel()).0)
                 .draw()?;
         }};
     }
@@ -759,4 +920,61 @@ pub fn lines(stem: &Path, plot: &LinePlot) -> Result<Vec<PathBuf>, FileError> {
 pub fn lines_side_by_side(stem: &Path, plots: &[LinePlot]) -> Result<Vec<PathBuf>, FileError> {
     let n = plots.len().max(1) as u32;
     both(stem, (760 * n, 560), &SideBySide(plots))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::place_labels;
+
+    /// The pixel box of a placed label of `text`.
+    fn bbox(at: (i32, i32), text: &str) -> (i32, i32, i32, i32) {
+        (
+            at.0,
+            at.1,
+            at.0 + 7 * text.chars().count() as i32,
+            at.1 + 12,
+        )
+    }
+
+    #[test]
+    fn labels_of_agents_close_together_do_not_overlap_or_cover_an_agent() {
+        // Ten agents within a few pixels of each other (two targets under eight shepherds:
+        // more than the first ring's eight spots), and one far away whose label stays beside it.
+        let mut at: Vec<(i32, i32)> = (0..10).map(|i| (100 + i % 4, 100 + i / 4)).collect();
+        at.push((300, 300));
+        let texts = [
+            "T0", "T1", "S0", "S1", "S2", "S3", "S4", "S5", "S6", "S7", "S8",
+        ];
+        let places = place_labels(&at, &texts);
+        let boxes: Vec<_> = places
+            .iter()
+            .zip(texts)
+            .map(|(p, t)| bbox(p.at, t))
+            .collect();
+        let overlaps = |a: (i32, i32, i32, i32), b: (i32, i32, i32, i32)| {
+            a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3
+        };
+        for i in 0..boxes.len() {
+            for j in i + 1..boxes.len() {
+                assert!(
+                    !overlaps(boxes[i], boxes[j]),
+                    "{} and {}",
+                    texts[i],
+                    texts[j]
+                );
+            }
+            for &(x, y) in &at {
+                assert!(
+                    !overlaps(boxes[i], (x - 5, y - 5, x + 5, y + 5)),
+                    "{}",
+                    texts[i]
+                );
+            }
+        }
+        // The lone agent's label sits right beside it, with no leader line.
+        assert_eq!(places[10].at, (308, 294));
+        assert!(!places[10].leader);
+        // In the crowd some label had to move out, and is tied back by its line.
+        assert!(places.iter().any(|p| p.leader));
+    }
 }

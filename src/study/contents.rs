@@ -154,6 +154,23 @@ fn claims_folder(path: &Path) -> Result<String, Error> {
     Ok(s)
 }
 
+/// A team run's size as the summaries say it (`3 shepherds, 2 targets, `; nothing for the
+/// paper's one shepherd and one target), and what its |x_T| is (the farthest target's).
+fn team_of(r: &crate::record::Recorded) -> (String, &'static str) {
+    let m = r.shepherds.last().map_or(1, Vec::len);
+    let k = r.targets.last().map_or(1, Vec::len);
+    if m == 1 && k == 1 {
+        return (String::new(), "|x_T|");
+    }
+    let s = |n: usize| if n == 1 { "" } else { "s" };
+    let x_t = if k > 1 {
+        "the farthest target's |x_T|"
+    } else {
+        "|x_T|"
+    };
+    (format!("{m} shepherd{}, {k} target{}, ", s(m), s(k)), x_t)
+}
+
 /// A run's CSV: its samples, its span, and whether it is complete (a file under its final
 /// name is; a killed run's is `.<name>.partial` until `shepherd recover`).
 fn run_csv(path: &Path) -> Result<String, Error> {
@@ -161,12 +178,15 @@ fn run_csv(path: &Path) -> Result<String, Error> {
         .file_name()
         .and_then(|n| n.to_str())
         .is_some_and(|n| n.starts_with('.') && n.ends_with(".partial"));
-    let s = crate::record::read_csv(path)?.summary();
+    let r = crate::record::read_csv(path)?;
+    let (team, x_t) = team_of(&r);
+    let s = r.summary();
     // The CSV holds samples: their smallest pair distance, not the run's (located at every
     // step and event, in its summary and MCAP), which lies between samples and may be lower.
     Ok(format!(
-        "run's CSV {}: {} samples, t = 0 … {}, |x_T| at the end {}, smallest pair distance over \
-         the samples {} (the run's summary, and its MCAP, give the smallest over every step); {}\n",
+        "run's CSV {}: {team}{} samples, t = 0 … {}, {x_t} at the end {}, smallest pair distance \
+         over the samples {} (the run's summary, and its MCAP, give the smallest over every \
+         step); {}\n",
         path.display(),
         s.samples,
         s.t_end,
@@ -185,10 +205,11 @@ fn run_csv(path: &Path) -> Result<String, Error> {
 /// its own smallest pair distances (over every step), a killed run's only its samples'.
 fn run_mcap(path: &Path) -> Result<String, Error> {
     let r = crate::record::read_mcap(path)?;
+    let (team, x_t) = team_of(&r);
     let s = r.summary();
     let meta = |k: &str| r.meta.get(k).map_or("?", String::as_str);
     let mut out = format!(
-        "run's MCAP {}: {}, {} sheep, seed {}, {}, {}\n",
+        "run's MCAP {}: {}, {} sheep, {team}seed {}, {}, {}\n",
         path.display(),
         meta("name"),
         meta("n_sheep"),
@@ -218,7 +239,7 @@ fn run_mcap(path: &Path) -> Result<String, Error> {
     };
     let _ = writeln!(
         out,
-        "  {} samples, t = 0 … {}, |x_T| at the end {}, {}; {} events",
+        "  {} samples, t = 0 … {}, {x_t} at the end {}, {}; {} events",
         s.samples,
         s.t_end,
         s.x_T_norm_final,

@@ -103,7 +103,7 @@ pub const SECTIONS: &[(&str, &str)] = &[
     ),
     (
         "controller",
-        "the law and its own parameters: lyapunov (eq. uy), lyapunov_sampled, farthest, farthest_assigned, arc, lyapunov_arc, or a registered one",
+        "the law and its own parameters: lyapunov (eq. uy), lyapunov_sampled, farthest, farthest_assigned, arc, lyapunov_arc, farthest_sectors, or a registered one",
     ),
     ("shepherd", "how the shepherd's ẏ = u_y is integrated"),
     ("scenario", "the initial state"),
@@ -143,7 +143,7 @@ pub const KEYS: &[Key] = &[
     ),
     key(
         "controller.law",
-        "lyapunov (eq. uy) | farthest (Tsunoda et al. 2018) | farthest_assigned (the baseline, the targets shared out) | arc (a team on an arc behind each target, after Pierson & Schwager 2018) | lyapunov_arc (eq. uy for shepherd 0, the arc for the others) | lyapunov_sampled (eq. uy for a sample period) | a law a program registered",
+        "lyapunov (eq. uy) | farthest (Tsunoda et al. 2018) | farthest_assigned (the baseline, the targets shared out) | arc (a team on an arc behind each target, after Pierson & Schwager 2018) | lyapunov_arc (eq. uy for shepherd 0, the arc for the others) | farthest_sectors (the baseline, a sector behind the target each) | lyapunov_sampled (eq. uy for a sample period) | a law a program registered",
     ),
     key(
         "controller.sample_period",
@@ -592,7 +592,7 @@ mod tests {
             w,
             [
                 "integrator.dt applies only to euler and rk4 and is ignored",
-                "controller.c1 applies only to the farthest, farthest_assigned laws and is ignored",
+                "controller.c1 applies only to the farthest, farthest_assigned, farthest_sectors laws and is ignored",
             ]
         );
     }

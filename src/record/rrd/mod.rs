@@ -107,6 +107,15 @@ pub struct RrdRecorder {
     scene: Scene,
     /// The targets' and shepherds' entity names ([`lead_names`]).
     leads: Vec<String>,
+    /// A team's agents are labelled on entities of their own (`world/field/labels/<lead>`, at
+    /// the agents' positions), so that the "last 5 s" view, which shows every position of its
+    /// window, draws the agents without a label at each.
+    labels: bool,
+}
+
+/// Where a team's lead `who` is labelled (module doc of [`RrdRecorder::labels`]).
+fn label_path(who: &str) -> String {
+    format!("world/field/labels/{who}")
 }
 
 fn rr_err(e: impl std::fmt::Display) -> ObserveError {
@@ -157,6 +166,7 @@ impl RrdRecorder {
             last_flush: Instant::now(),
             scene: Scene::default(),
             leads: lead_names(1, 1),
+            labels: false,
         }
     }
 
@@ -250,6 +260,9 @@ impl RrdRecorder {
         self.send_points("world/field/sheep", &scene.sheep)?;
         for (who, lead) in self.leads.iter().zip(&scene.leads) {
             self.send_points(&format!("world/field/{who}"), &lead.position)?;
+            if self.labels {
+                self.send_points(&label_path(who), &lead.position)?;
+            }
         }
         for (who, lead) in self.leads.iter().zip(&scene.leads) {
             for (seg, r) in &lead.trail_rows {
@@ -344,7 +357,7 @@ impl RrdRecorder {
     }
 
     /// The static entities of a run: what it is, and how its agents, goal and series look.
-    fn log_run(&self, meta: &RunMeta) -> Result<(), ObserveError> {
+    fn log_run(&mut self, meta: &RunMeta) -> Result<(), ObserveError> {
         if let Stream::Own { experiment_toml } = &self.stream {
             self.log_static(
                 "experiment",
@@ -380,6 +393,7 @@ impl RrdRecorder {
         let colors = self.lead_colors();
         let k = self.scene.targets.len();
         let team = self.leads.len() > 2;
+        self.labels = team && self.overlay.is_none();
         for (w, (who, rgb)) in self.leads.iter().zip(colors).enumerate() {
             let mut lead = Points2D::update_fields()
                 .with_colors([color(rgb)])
@@ -399,7 +413,19 @@ impl RrdRecorder {
                         None => format!("S{j}"),
                     }
                 };
-                lead = lead.with_labels([label]).with_show_labels(true);
+                if self.labels {
+                    self.log_static(
+                        &label_path(who),
+                        &Points2D::update_fields()
+                            .with_colors([color(rgb)])
+                            .with_radii([0.0])
+                            .with_labels([label])
+                            .with_show_labels(true)
+                            .with_draw_order(31.0),
+                    )?;
+                } else {
+                    lead = lead.with_labels([label]).with_show_labels(true);
+                }
             }
             self.log_static(&format!("world/field/{who}"), &lead)?;
         }
@@ -491,7 +517,8 @@ impl Observer for RrdRecorder {
             // The viewer opens framed to where the run starts, the grid around it.
             self.draw_grid()?;
             if let Some(id) = &self.layout {
-                run_layout(id, &self.scene.bounds, &self.leads).send(&self.rec)?;
+                let b = &self.scene.bounds;
+                run_layout(id, b, b, &self.leads).send(&self.rec)?;
             }
         }
         let colors = self.lead_colors();
@@ -545,10 +572,17 @@ impl Observer for RrdRecorder {
             "summary",
             &TextDocument::new(json).with_media_type("text/plain"),
         )?;
-        // Framed to the whole run, with the grid under all of it.
+        // Framed to the whole run, with the grid under all of it; a team's "last 5 s" view
+        // on where its herd and shepherds ended (the paper's one-shepherd layout keeps the
+        // whole run's framing there too, as its recordings always had).
         self.draw_grid()?;
         if let Some(id) = &self.layout {
-            run_layout(id, &self.scene.bounds, &self.leads).send(&self.rec)?;
+            let recent = if self.leads.len() > 2 {
+                self.scene.recent_bounds()
+            } else {
+                self.scene.bounds
+            };
+            run_layout(id, &self.scene.bounds, &recent, &self.leads).send(&self.rec)?;
         }
         if let Stream::Own { .. } = self.stream {
             match self.partial.take() {

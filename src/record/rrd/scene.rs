@@ -280,9 +280,22 @@ pub(super) struct Scene {
     /// The step of the last sample: an event's place on the `step` timeline (kept apart from
     /// the rows, which a send empties).
     pub last_step: i64,
+    /// What every sheep and shepherd covered at each sample of the last [`RECENT`] seconds.
+    pub recent: std::collections::VecDeque<(f64, Bounds)>,
 }
 
+/// The window of the layout's "last 5 s" view (seconds).
+pub(super) const RECENT: f64 = 5.0;
+
 impl Scene {
+    /// What every sheep and shepherd covered over the last [`RECENT`] seconds of samples, and
+    /// the goal (where the herd is brought).
+    pub fn recent_bounds(&self) -> Bounds {
+        self.recent
+            .iter()
+            .fold(Bounds::default(), |b, &(_, r)| b.union(r))
+    }
+
     /// A scene of `n` sheep whose targets are the sheep `targets`, herded by `m` shepherds.
     pub fn new(n: usize, targets: Vec<usize>, m: usize) -> Self {
         let others = n.saturating_sub(targets.len());
@@ -326,12 +339,21 @@ impl Scene {
         let l = s.layout;
         let (xs, ys) = (l.xs(s.state), l.ys(s.state));
         let p = |i: usize| [xs[i] as f32, ys[i] as f32];
+        let mut now = Bounds {
+            min: [f64::INFINITY; 2],
+            max: [f64::NEG_INFINITY; 2],
+        };
         for i in 0..self.n {
-            self.bounds.include([xs[i], ys[i]]);
+            now.include([xs[i], ys[i]]);
         }
         for j in 0..self.m {
-            self.bounds.include(l.shepherd_at(s.state, j));
+            now.include(l.shepherd_at(s.state, j));
         }
+        self.bounds = self.bounds.union(now);
+        while self.recent.front().is_some_and(|&(t0, _)| t0 < t - RECENT) {
+            self.recent.pop_front();
+        }
+        self.recent.push_back((t, now));
         self.sheep.push_at(t, step);
         self.sheep.values.extend((0..self.n).map(p));
         self.sheep.lengths.push(self.n);

@@ -7,9 +7,12 @@ use crate::record::blueprint::{horizontal, tabs, vertical, view, Blueprint, Clas
 /// The layout of one run (`leads`: the names of its targets' and shepherds' entities): the
 /// field with whole paths on the left; on the right the last
 /// five seconds of every agent (a window that follows the time cursor), V, the distances, and
-/// the event log with the experiment and the summary in tabs. Opens framed to `bounds`.
-pub fn run_layout(id: &str, bounds: &Bounds, leads: &[String]) -> Blueprint {
+/// the event log with the experiment and the summary in tabs. Opens framed to `bounds`, the
+/// "last 5 s" view to `recent` (a close-up of where the herd and the shepherds ended, or the
+/// same bounds).
+pub fn run_layout(id: &str, bounds: &Bounds, recent: &Bounds, leads: &[String]) -> Blueprint {
     let (x, y) = bounds.view_ranges();
+    let (rx, ry) = recent.view_ranges();
     // The targets' and shepherds' entities (`target`, `shepherd`; a team's one each).
     let leads: Vec<String> = leads
         .iter()
@@ -19,8 +22,8 @@ pub fn run_layout(id: &str, bounds: &Bounds, leads: &[String]) -> Blueprint {
     recent_paths.extend(leads.iter().map(String::as_str));
     recent_paths.extend(["+ /world/field/goal", "+ /world/field/grid/**"]);
     let recent = view(Class::Spatial2D, "last 5 s", "/world", &recent_paths)
-        .bounds(x, y)
-        .window(5.0);
+        .bounds(rx, ry)
+        .window(super::scene::RECENT);
     Blueprint {
         id: id.to_string(),
         root: horizontal(vec![

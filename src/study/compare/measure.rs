@@ -97,10 +97,12 @@ fn grid_samples(t: &Trace) -> Vec<(f64, usize)> {
         .collect()
 }
 
-/// Errors of `run` against `reference` on their common output grid; a run that became NaN
-/// counts as infinitely wrong, and one that did not finish (a wall limit, a numerical failure)
-/// has no error (NaN): its common grid would be only the part it covered.
-pub(super) fn errors(n: usize, target: usize, run: &Measured, reference: &Measured) -> Errors {
+/// Errors of `run` against `reference` on their common output grid: the state's over every
+/// sheep and shepherd, x_T's the largest over the `targets` (sheep indices; one for the
+/// paper's task). A run that became NaN counts as infinitely wrong, and one that did not
+/// finish (a wall limit, a numerical failure) has no error (NaN): its common grid would be
+/// only the part it covered.
+pub(super) fn errors(n: usize, targets: &[usize], run: &Measured, reference: &Measured) -> Errors {
     if !run.summary.stop_reason.is_complete() {
         return Errors {
             state_end: f64::NAN,
@@ -140,7 +142,10 @@ pub(super) fn errors(n: usize, target: usize, run: &Measured, reference: &Measur
             sq += nan_inf((p - q).powi(2));
         }
         count += ya.len();
-        let xe = nan_inf((ya[target] - yb[target]).hypot(ya[n + target] - yb[n + target]));
+        let xe = targets
+            .iter()
+            .map(|&k| nan_inf((ya[k] - yb[k]).hypot(ya[n + k] - yb[n + k])))
+            .fold(0.0, f64::max);
         e.x_t_max = e.x_t_max.max(xe);
         e.state_max = e.state_max.max(se);
         e.x_t_end = xe;

@@ -237,7 +237,7 @@ pub struct Errors {
     pub state_max: f64,
     /// RMS over the common grid and the components.
     pub state_rms: f64,
-    /// |x_T − x_T,ref| at the last common grid time.
+    /// |x_T − x_T,ref| at the last common grid time: the largest over every target of a team.
     pub x_t_end: f64,
     /// Its maximum over the common grid.
     pub x_t_max: f64,
@@ -389,6 +389,8 @@ pub struct Comparison {
     pub norm: Norm,
     /// The placements.
     pub seeds: Vec<Option<u64>>,
+    /// The task compared: N sheep, M shepherds, K targets (the errors are over all of them).
+    pub task: Task,
     /// The cells, in grid order.
     pub cells: Vec<Cell>,
     /// Slopes per (method, dynamics).
@@ -397,6 +399,42 @@ pub struct Comparison {
     pub recommendations: Vec<Recommendation>,
     /// Files written.
     pub files: Vec<PathBuf>,
+}
+
+/// The size of the task a comparison ran: its errors are over every sheep and shepherd (the
+/// state) and every target (x_T).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Task {
+    /// Sheep N.
+    pub n_sheep: usize,
+    /// Shepherds M.
+    pub n_shepherds: usize,
+    /// Targets K.
+    pub n_targets: usize,
+}
+
+impl Task {
+    /// The task of `exp`.
+    pub fn of(exp: &Experiment) -> Task {
+        Task {
+            n_sheep: exp.n_sheep(),
+            n_shepherds: exp.n_shepherds(),
+            n_targets: exp.n_targets(),
+        }
+    }
+
+    /// `20 sheep, 3 shepherds, 2 targets`.
+    pub fn describe(&self) -> String {
+        let s = |n: usize| if n == 1 { "" } else { "s" };
+        format!(
+            "{} sheep, {} shepherd{}, {} target{}",
+            self.n_sheep,
+            self.n_shepherds,
+            s(self.n_shepherds),
+            self.n_targets,
+            s(self.n_targets)
+        )
+    }
 }
 
 /// The name of an experiment's comparison: its folder under the experiment's output folder
@@ -453,7 +491,7 @@ pub fn compare(
     let (cells, reference_errors) = reduce::reduce(
         &opts.grid,
         exp.n_sheep(),
-        exp.target(),
+        &exp.team.targets.iter().map(|t| t.index).collect::<Vec<_>>(),
         opts.norm,
         &placements,
     );
@@ -485,6 +523,7 @@ pub fn compare(
         reference_info: info,
         norm: opts.norm,
         seeds,
+        task: Task::of(exp),
         cells,
         slopes,
         recommendations,

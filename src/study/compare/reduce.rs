@@ -13,7 +13,7 @@ use crate::study::v_rises::VRises;
 pub(super) fn reduce(
     grid: &[super::GridPoint],
     n: usize,
-    target: usize,
+    targets: &[usize],
     norm: Norm,
     placements: &[PlacementRuns],
 ) -> (Vec<Cell>, Vec<f64>) {
@@ -21,7 +21,7 @@ pub(super) fn reduce(
         .iter()
         .map(|p| {
             if p.check.summary.stop_reason.is_complete() {
-                errors(n, target, &p.check, &p.reference).get(norm)
+                errors(n, targets, &p.check, &p.reference).get(norm)
             } else {
                 f64::NAN
             }
@@ -41,7 +41,7 @@ pub(super) fn reduce(
                         label: g.label(),
                         seed: p.seed,
                         summary: m.summary.clone(),
-                        errors: errors(n, target, m, &p.reference),
+                        errors: errors(n, targets, m, &p.reference),
                         walls: m.walls.clone(),
                         v_rises: VRises::of(&m.trace.samples),
                         reference_error,

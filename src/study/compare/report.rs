@@ -534,8 +534,10 @@ fn table_reference(c: &Comparison) -> String {
         String::new()
     };
     let mut s = format!(
-        "reference: {}\n  its own error ({} norm, against {}): {:.1e}{spread}; cells within 10× \
+        "task: {} (errors over every sheep and shepherd, |Δx_T| over every target)\n\
+         reference: {}\n  its own error ({} norm, against {}): {:.1e}{spread}; cells within 10× \
          of it are marked ≈ref and left out of the fits\n",
+        c.task.describe(),
         info.describe,
         c.norm.as_str(),
         info.check,
@@ -661,8 +663,8 @@ fn table_legend(c: &Comparison, s: &mut String) {
     // The columns in words, for a reader who has not read the guide.
     let _ = writeln!(
         s,
-        "err {}: the {} against the reference; |Δx_T|max: the largest error of the target's \
-         position; Δt_end: the end time's difference from the reference's; RHS evals, steps, \
+        "err {}: the {} against the reference (every sheep's and shepherd's position); \
+         |Δx_T|max: the largest error of {} position; Δt_end: the end time's difference from the reference's; RHS evals, steps, \
          rejected: the solver's counts{}; min dist: the smallest distance between two sheep; \
          V↑ sl/raw: sample intervals in which V rose while sliding / off the surface; stop: why \
          the runs ended; ≈ref: within 10× of the reference's own error; floor: past the \
@@ -670,6 +672,11 @@ fn table_legend(c: &Comparison, s: &mut String) {
          tolerance tightened); ≈ref and floor cells are left out of the fits",
         c.norm.as_str(),
         norm_label(c.norm),
+        if c.task.n_targets > 1 {
+            "any target's"
+        } else {
+            "the target's"
+        },
         if c.seeds.len() > 1 {
             " (medians over the placements)"
         } else {
