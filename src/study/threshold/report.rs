@@ -572,9 +572,10 @@ pub(super) fn plot_thresholds(
         // A log axis for sizes a decade apart or more; below that its ticks fall between
         // the sizes (20 and 50 got none) and a linear one reads as well.
         log_x: !strip.by_seed && {
-            let (lo, hi) = def.sizes.iter().fold((usize::MAX, 0), |(a, b), &n| {
-                (a.min(n), b.max(n))
-            });
+            let (lo, hi) = def
+                .sizes
+                .iter()
+                .fold((usize::MAX, 0), |(a, b), &n| (a.min(n), b.max(n)));
             hi as f64 >= 10.0 * lo as f64
         },
         log_y: def.log,
