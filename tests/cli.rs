@@ -2003,6 +2003,13 @@ fn summary_of_a_team_runs_files_names_its_shepherds_and_targets() {
             "{f}: {text}"
         );
     }
+    // The MCAP keeps which shepherd plays which role.
+    let out = shepherd(dir.path(), &["summary", "out/fig1a.mcap"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("roles: S0 arc T0 -45°; S1 arc T1 0°; S2 arc T0 +45°"),
+        "{text}"
+    );
     // The paper's one shepherd and one target: the summary says nothing of a team.
     run(&[]);
     for f in ["out/fig1a.mcap", "out/fig1a.csv"] {
@@ -2013,5 +2020,6 @@ fn summary_of_a_team_runs_files_names_its_shepherds_and_targets() {
             "{f}: {text}"
         );
         assert!(text.contains(", |x_T| at the end"), "{f}: {text}");
+        assert!(!text.contains("roles"), "{f}: {text}");
     }
 }

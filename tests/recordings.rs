@@ -758,70 +758,67 @@ fn rrd_labels(chunks: &[Chunk], entity: &str) -> Vec<String> {
 
 #[test]
 fn a_teams_shepherds_are_labelled_with_the_role_each_plays_in_its_law() {
-    let label = |sets: &[&str], entity: &str| {
+    // One recording per team, its chunks read back.
+    let chunks_of = |sets: &[&str]| {
         let dir = tempfile::tempdir().unwrap();
         let (_, _, rrd, _) = record(sets, dir.path());
         let (chunks, clean) = rrd_chunks(&rrd);
         assert!(clean);
-        rrd_labels(&chunks, entity)
+        chunks
     };
-    let team = [
+    let expect = |chunks: &[Chunk], want: &[(&str, &str)]| {
+        for (lead, label) in want {
+            let entity = format!("/world/field/labels/{lead}");
+            assert_eq!(rrd_labels(chunks, &entity), [*label], "{entity}");
+        }
+    };
+    let team = chunks_of(&[
         "controller.law=\"lyapunov_arc\"",
         "scenario.n_shepherds=3",
         "run.t_max=0.5",
-    ];
-    assert_eq!(
-        label(&team, "/world/field/labels/shepherd_0"),
-        ["S0 eq. uy"]
+    ]);
+    expect(
+        &team,
+        &[
+            ("shepherd_0", "S0 eq. uy"),
+            ("shepherd_1", "S1 arc -45°"),
+            ("shepherd_2", "S2 arc +45°"),
+            ("target_0", "T0"),
+        ],
     );
-    assert_eq!(
-        label(&team, "/world/field/labels/shepherd_1"),
-        ["S1 arc -45°"]
-    );
-    assert_eq!(
-        label(&team, "/world/field/labels/shepherd_2"),
-        ["S2 arc +45°"]
-    );
-    assert_eq!(label(&team, "/world/field/labels/target_0"), ["T0"]);
     // Two targets: the arc names each shepherd's target; copies of the baseline have no roles.
-    let two = [
+    let two = chunks_of(&[
         "controller.law=\"arc\"",
         "scenario.n_shepherds=3",
         "scenario.n_targets=2",
         "scenario.goal_line=2.0",
         "run.t_max=0.5",
-    ];
-    assert_eq!(
-        label(&two, "/world/field/labels/shepherd_1"),
-        ["S1 arc T1 0°"]
+    ]);
+    expect(
+        &two,
+        &[
+            ("shepherd_1", "S1 arc T1 0°"),
+            ("shepherd_2", "S2 arc T0 +45°"),
+        ],
     );
-    assert_eq!(
-        label(&two, "/world/field/labels/shepherd_2"),
-        ["S2 arc T0 +45°"]
-    );
-    let copies = [
+    let copies = chunks_of(&[
         "controller.law=\"farthest\"",
         "scenario.n_shepherds=2",
         "run.t_max=0.5",
-    ];
-    assert_eq!(label(&copies, "/world/field/labels/shepherd_1"), ["S1"]);
+    ]);
+    expect(&copies, &[("shepherd_1", "S1")]);
     // The agents' own entities carry no label (the "last 5 s" view draws every position of
     // its window, each would be labelled), and the labels follow the agents.
-    assert!(label(&copies, "/world/field/shepherd_1").is_empty());
-    let dir = tempfile::tempdir().unwrap();
-    let (_, _, rrd, _) = record(&copies, dir.path());
-    let (chunks, _) = rrd_chunks(&rrd);
-    let rows = |e: &str| rrd_rows(&chunks, e);
+    assert!(rrd_labels(&copies, "/world/field/shepherd_1").is_empty());
+    let rows = |e: &str| rrd_rows(&copies, e);
     assert!(rows("/world/field/shepherd_1") > 0);
     assert_eq!(
         rows("/world/field/labels/shepherd_1"),
         rows("/world/field/shepherd_1")
     );
     // The paper's one shepherd: no label entities at all.
-    let dir = tempfile::tempdir().unwrap();
-    let (_, _, rrd, _) = record(&["run.t_max=0.5"], dir.path());
-    let (chunks, _) = rrd_chunks(&rrd);
-    assert!(chunks.iter().all(|c| !c
+    let paper = chunks_of(&["run.t_max=0.5"]);
+    assert!(paper.iter().all(|c| !c
         .entity_path()
         .to_string()
         .starts_with("/world/field/labels")));

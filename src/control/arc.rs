@@ -64,16 +64,10 @@ impl Default for ArcFormation {
 impl ArcFormation {
     /// The velocity of a shepherd at angle `phi` on the arc of its target (input `s`).
     fn hold(&self, s: &ControlInput<'_>, phi: f64) -> Vec2 {
-        let r = norm(s.x_t);
-        let (e0, e1) = if r > 0.0 {
-            (s.x_t[0] / r, s.x_t[1] / r)
-        } else {
-            (0.0, 0.0)
-        };
-        let (sin, cos) = phi.sin_cos();
+        let d = behind(s.x_t, phi);
         let p = [
-            s.x_t[0] + self.standoff * (cos * e0 - sin * e1),
-            s.x_t[1] + self.standoff * (sin * e0 + cos * e1),
+            s.x_t[0] + self.standoff * d[0],
+            s.x_t[1] + self.standoff * d[1],
         ];
         [self.gain * (p[0] - s.y[0]), self.gain * (p[1] - s.y[1])]
     }
@@ -82,6 +76,20 @@ impl ArcFormation {
     fn angle(&self, s: usize, m: usize) -> f64 {
         angle(self.spread, s, m)
     }
+}
+
+/// The unit direction R(φ)·x_T/|x_T|: "behind" the target, away from its goal, turned by φ
+/// (zero at x_T = 0, where behind has no direction). The arc's points and the sectors' pushes
+/// are taken along it.
+pub(super) fn behind(x_t: Vec2, phi: f64) -> Vec2 {
+    let r = norm(x_t);
+    let (e0, e1) = if r > 0.0 {
+        (x_t[0] / r, x_t[1] / r)
+    } else {
+        (0.0, 0.0)
+    };
+    let (sin, cos) = phi.sin_cos();
+    [cos * e0 - sin * e1, sin * e0 + cos * e1]
 }
 
 /// The angle φ_s = Δ·(s/(m − 1) − ½) of the s-th of m shepherds spread over an arc of angle Δ

@@ -230,18 +230,9 @@ impl FarthestSectors {
         let Some((a, r)) = self.gains.approach(s) else {
             return [f64::NAN, f64::NAN];
         };
-        let n = norm(s.x_t);
-        let (e0, e1) = if n > 0.0 {
-            (s.x_t[0] / n, s.x_t[1] / n)
-        } else {
-            (0.0, 0.0)
-        };
-        let (sin, cos) = phi.sin_cos();
+        let d = super::arc::behind(s.x_t, phi);
         let c3 = self.gains.c3;
-        [
-            a * r[0] + c3 * (cos * e0 - sin * e1),
-            a * r[1] + c3 * (sin * e0 + cos * e1),
-        ]
+        [a * r[0] + c3 * d[0], a * r[1] + c3 * d[1]]
     }
 }
 

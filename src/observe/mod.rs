@@ -48,8 +48,8 @@ pub struct RunMeta {
 
 impl RunMeta {
     /// What the run is, as (key, value) pairs: every recording stores these (the `.rrd` as its
-    /// properties, the MCAP file as its metadata): the run's keys, then the build's
-    /// provenance ([`crate::provenance::Provenance::to_properties`]).
+    /// properties, the MCAP file as its metadata): the run's keys (a team's size and roles
+    /// too), then the build's provenance ([`crate::provenance::Provenance::to_properties`]).
     pub fn properties(&self) -> Vec<(&'static str, String)> {
         let mut props = vec![
             ("name", self.name.clone()),
@@ -59,6 +59,21 @@ impl RunMeta {
             ("integrator", self.integrator.clone()),
             ("n_sheep", self.n_sheep.to_string()),
         ];
+        // A team's size and its shepherds' roles (the paper's one shepherd and one target
+        // keep the properties they always had).
+        if self.n_shepherds > 1 || self.targets.len() > 1 {
+            props.push(("n_shepherds", self.n_shepherds.to_string()));
+            props.push(("n_targets", self.targets.len().to_string()));
+            let roles: Vec<String> = self
+                .roles
+                .iter()
+                .enumerate()
+                .filter_map(|(j, r)| r.as_ref().map(|r| format!("S{j} {r}")))
+                .collect();
+            if !roles.is_empty() {
+                props.push(("roles", roles.join("; ")));
+            }
+        }
         props.extend(
             crate::provenance::Provenance::process()
                 .to_properties(self.experiment_sha256.as_deref()),

@@ -217,6 +217,9 @@ fn run_mcap(path: &Path) -> Result<String, Error> {
         meta("controller"),
         meta("integrator"),
     );
+    if let Some(roles) = r.meta.get("roles") {
+        let _ = writeln!(out, "  roles: {roles}");
+    }
     let _ = writeln!(
         out,
         "  {}",

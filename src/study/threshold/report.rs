@@ -569,19 +569,20 @@ pub(super) fn plot_thresholds(
             team_label(def)
         ),
         y_label: def.key.clone(),
-        // A log axis for sizes a decade apart or more; below that its ticks fall between
-        // the sizes (20 and 50 got none) and a linear one reads as well.
-        log_x: !strip.by_seed && {
-            let (lo, hi) = def
-                .sizes
-                .iter()
-                .fold((usize::MAX, 0), |(a, b), &n| (a.min(n), b.max(n)));
-            hi as f64 >= 10.0 * lo as f64
-        },
+        log_x: !strip.by_seed && decade_apart(&def.sizes),
         log_y: def.log,
         curves,
     };
     Ok(plot::lines(stem, &plot)?)
+}
+
+/// Whether the sizes span a decade or more: a log axis for them then; below that its ticks
+/// fall between the sizes (20 and 50 got none) and a linear one reads as well.
+fn decade_apart(sizes: &[usize]) -> bool {
+    let (lo, hi) = sizes
+        .iter()
+        .fold((usize::MAX, 0), |(a, b), &n| (a.min(n), b.max(n)));
+    hi as f64 >= 10.0 * lo as f64
 }
 
 /// The study's team for a plot's label (`, 4 shepherds, 4 targets`; nothing for one of each).
