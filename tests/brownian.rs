@@ -1,7 +1,7 @@
-//! The seeded Brownian path (`model::brownian`): one path whatever the times asked and their
+//! The seeded Brownian path (`integrate::brownian`): one path whatever the times asked and their
 //! order, W(t0) = 0, and the statistics of Brownian motion over many seeds.
 
-use shepherd::model::brownian::BrownianPath;
+use shepherd::integrate::brownian::BrownianPath;
 
 fn path(seed: u64, dim: usize) -> BrownianPath {
     BrownianPath::new(seed, dim, 0.0, 2.0, 1e-6).unwrap()

@@ -1,8 +1,6 @@
 //! The shepherding swarm model of Section II: constants, force laws, the RHS kernel and the
-//! initial placements; and the seeded Brownian path ([`brownian`]) on which noisy dynamics
-//! will be built (not yet used by any integrator).
+//! initial placements.
 
-pub mod brownian;
 pub mod conditions;
 pub mod forces;
 mod jacobian;
