@@ -47,6 +47,23 @@ impl EulerMaruyama {
     }
 }
 
+impl EulerMaruyama {
+    /// The step loop and what one step needs, borrowed apart.
+    fn parts<'a>(&'a mut self, rhs: &'a dyn Rhs) -> (&'a mut FixedStep, Stepper<'a>) {
+        (
+            &mut self.fixed,
+            Stepper {
+                rhs,
+                sigma: &self.sigma,
+                path: &mut self.path,
+                k: &mut self.k,
+                dw: &mut self.dw,
+                scratch: &mut self.scratch,
+            },
+        )
+    }
+}
+
 /// Bundles what one step needs, so `advance` and `state_at` take it the same way.
 struct Stepper<'a> {
     rhs: &'a dyn Rhs,
@@ -91,30 +108,14 @@ impl Integrator for EulerMaruyama {
         t_target: f64,
         monitor: &mut StepMonitor<'_>,
     ) -> Result<(), IntegrateError> {
-        let mut s = Stepper {
-            rhs,
-            sigma: &self.sigma,
-            path: &mut self.path,
-            k: &mut self.k,
-            dw: &mut self.dw,
-            scratch: &mut self.scratch,
-        };
-        self.fixed
-            .advance(t_target, monitor, |t, h, y0, y1| s.step(t, h, y0, y1));
+        let (fixed, mut s) = self.parts(rhs);
+        fixed.advance(t_target, monitor, |t, h, y0, y1| s.step(t, h, y0, y1));
         Ok(())
     }
 
     fn state_at(&mut self, rhs: &dyn Rhs, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        let mut s = Stepper {
-            rhs,
-            sigma: &self.sigma,
-            path: &mut self.path,
-            k: &mut self.k,
-            dw: &mut self.dw,
-            scratch: &mut self.scratch,
-        };
-        self.fixed
-            .state_at(t, out, |t0, h, y0, y1| s.step(t0, h, y0, y1));
+        let (fixed, mut s) = self.parts(rhs);
+        fixed.state_at(t, out, |t0, h, y0, y1| s.step(t0, h, y0, y1));
         Ok(())
     }
 
