@@ -144,7 +144,7 @@ fn a_registered_law_is_chosen_by_name_with_its_own_keys_checked_and_shown() {
     let exp = Experiment::load(None, &sets(&["controller.c1=3"])).unwrap();
     assert_eq!(
         exp.warnings,
-        ["controller.c1 applies only to the farthest, farthest_assigned laws and is ignored"]
+        ["controller.c1 applies only to the farthest, farthest_assigned, farthest_sectors laws and is ignored"]
     );
     assert!(control::register(Arc::new(TowardsLaw(Vec::new())))
         .unwrap_err()

@@ -300,8 +300,8 @@ fn a_varied_sweep_reports_each_cell_and_merges_like_a_whole_one() {
     assert_eq!(
         def.warnings(),
         [
-            "sweep.vary: controller.c1 applies only to the farthest, farthest_assigned laws; the \
-             lyapunov cells repeat the same runs"
+            "sweep.vary: controller.c1 applies only to the farthest, farthest_assigned, \
+             farthest_sectors laws; the lyapunov cells repeat the same runs"
         ]
     );
     let k1: std::collections::BTreeSet<String> = def

@@ -45,7 +45,7 @@ def test_the_default_experiment_is_fig1a_and_its_config_is_resolved():
     assert shepherd.load(set={"model.K1": 3.0}).config["model"]["K1"] == 3.0
     assert exp.with_set({"model.K1": 3.0}).config == shepherd.load(set={"model.K1": 3.0}).config
     assert exp.with_set({"controller.c1": 3.0}).warnings == [
-        "controller.c1 applies only to the farthest, farthest_assigned laws and is ignored"
+        "controller.c1 applies only to the farthest, farthest_assigned, farthest_sectors laws and is ignored"
     ]
     assert "[controller]" in exp.to_toml()
     # A sweep file is its base experiment here, and says so, as `shepherd run` does.
