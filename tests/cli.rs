@@ -2023,3 +2023,49 @@ fn summary_of_a_team_runs_files_names_its_shepherds_and_targets() {
         assert!(!text.contains("roles"), "{f}: {text}");
     }
 }
+
+#[test]
+fn a_threshold_warns_of_the_runs_it_makes_not_of_goals_its_key_replaces() {
+    // Two targets with no goals given would share the origin; the study places them with its
+    // key, so it must not warn of a shared goal — and still warns of what does apply.
+    let dir = tempfile::tempdir().unwrap();
+    let out = shepherd(
+        dir.path(),
+        &[
+            "threshold",
+            "--key",
+            "scenario.goal_line",
+            "--range",
+            "1,2",
+            "--until",
+            "reached",
+            "--controller",
+            "arc",
+            "--set",
+            "scenario.n_shepherds=2",
+            "--set",
+            "scenario.n_targets=2",
+            "--set",
+            "model.K1=2",
+            "--sizes",
+            "10",
+            "--seeds",
+            "1",
+            "--scan",
+            "2",
+            "--t-max",
+            "1",
+            "--out",
+            "t",
+            "-q",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("share a goal"), "{err}");
+    assert!(err.contains("model.K1 applies only"), "{err}");
+}

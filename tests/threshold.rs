@@ -145,6 +145,28 @@ fn a_key_of_whole_numbers_is_searched_over_integers_to_neighbours() {
     // The placements differ, so the search did not find one value by luck.
     thresholds.dedup();
     assert!(thresholds.len() > 1, "{thresholds:?}");
+    // Its table reads whole numbers as whole numbers (`3`, not `3e0`).
+    let records: Vec<_> = def
+        .placements()
+        .into_iter()
+        .map(|p| find(&def, p, &Limits::default()).unwrap().unwrap())
+        .collect();
+    let table = shepherd::study::threshold::quantile_values(&def, &records).csv();
+    let cells = |k: usize| -> Vec<String> {
+        table
+            .lines()
+            .nth(k)
+            .unwrap()
+            .split(',')
+            .map(str::to_string)
+            .collect()
+    };
+    let median = cells(0).iter().position(|c| c == "median").unwrap();
+    let m: f64 = cells(1)[median].parse().unwrap();
+    assert!(
+        m.fract() == 0.0 && !cells(1)[median].contains('e'),
+        "{table}"
+    );
     // A range with an end that is not whole is refused, naming the key.
     let err = ThresholdDef::new(
         &base,

@@ -350,12 +350,19 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
     if let Some(p) = a.rate {
         threshold::check_rate(p)?;
     }
+    let exp = Experiment::load_with(a.exp.experiment.as_deref(), &a.exp.overrides(false)?)?;
+    // The base's warnings, but of goals when the key places them (the base's goals are never
+    // run with: two targets without goals would share the origin).
+    let places_goals = crate::config::team::GOAL_KEYS.contains(&a.key.as_str());
+    for w in &exp.warnings {
+        if !(places_goals && w.starts_with("scenario.goals:")) {
+            eprintln!("warning: {w}");
+        }
+    }
     // A sweep file's sizes do not apply; that matters only when --sizes does not replace them.
-    let exp = if a.sizes.is_none() {
-        load_one(&a.exp, false)?
-    } else {
-        load(&a.exp, false)?
-    };
+    if let Some(w) = exp.ignored_sweep().filter(|_| a.sizes.is_none()) {
+        eprintln!("warning: {w}");
+    }
     let range = a
         .range
         .split_once(',')

@@ -182,6 +182,13 @@ fn one_of(what: &str, given: &[(&str, bool)]) -> Result<(), ConfigError> {
     }
 }
 
+/// The keys that place the goals, one at a time.
+pub const GOAL_KEYS: [&str; 3] = [
+    "scenario.goals",
+    "scenario.goal_circle",
+    "scenario.goal_line",
+];
+
 /// The K goals: `scenario.goals`, or a layout (`goal_circle`, `goal_line`), or none (every
 /// goal the origin). At most one of the three; a layout's size must be positive and leave its
 /// neighbouring goals at least 2·`run.stop_radius` apart (sheep keep apart, so two targets
@@ -191,9 +198,9 @@ fn goals(spec: &ExperimentSpec, k: usize) -> Result<Option<Vec<Vec2>>, ConfigErr
     one_of(
         "the goals",
         &[
-            ("scenario.goals", s.goals.is_some()),
-            ("scenario.goal_circle", s.goal_circle.is_some()),
-            ("scenario.goal_line", s.goal_line.is_some()),
+            (GOAL_KEYS[0], s.goals.is_some()),
+            (GOAL_KEYS[1], s.goal_circle.is_some()),
+            (GOAL_KEYS[2], s.goal_line.is_some()),
         ],
     )?;
     let (key, size, gap) = match (s.goal_circle, s.goal_line) {

@@ -298,12 +298,22 @@ pub fn quantile_values(def: &ThresholdDef, records: &[ThresholdRecord]) -> Value
     let rows = by_size(def, records);
     let verdicts = |k: usize| move |r: &SizeSummary| Cell::Int(r.verdicts[k] as u64);
     let (lo, hi) = def.range;
+    // A key of whole numbers (a team size) reads as whole numbers: `3`, `>6`, not `3e0`.
+    let whole = |v: f64| def.integer && v.fract() == 0.0 && v >= 0.0;
+    let bound = move |v: f64| {
+        if whole(v) {
+            format!("{v}")
+        } else {
+            format!("{v:e}")
+        }
+    };
     let q = |p: f64| {
         move |r: &SizeSummary| match r.quantile(p) {
             None => Cell::Empty,
+            Some(Censored::Value(v)) if whole(v) => Cell::Int(v as u64),
             Some(Censored::Value(v)) => Cell::Sci(v),
-            Some(Censored::Below) => Cell::text(&format!("<{lo:e}")),
-            Some(Censored::Above) => Cell::text(&format!(">{hi:e}")),
+            Some(Censored::Below) => Cell::text(&format!("<{}", bound(lo))),
+            Some(Censored::Above) => Cell::text(&format!(">{}", bound(hi))),
         }
     };
     Table::new()
