@@ -236,6 +236,10 @@ pub struct Summary {
     /// of a continuous run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sample_period: Option<f64>,
+    /// The model's noise (σ, σ_y, the Brownian path's seed and resolution); absent from the
+    /// JSON of a deterministic run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<crate::model::Noise>,
     /// Shepherds M (absent from the JSON of a one-shepherd run, as are the team's other
     /// fields below of a run they do not concern).
     #[serde(default = "one", skip_serializing_if = "is_one")]

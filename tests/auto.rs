@@ -88,6 +88,7 @@ fn auto_picks_a_method_the_measurements_back_in_every_measured_case() {
             stiffness_name: "m_a·N",
             rtol: c.rtol,
             chattering: false,
+            noisy: false,
         })
         .method;
         let best = c.methods.iter().map(|m| m.1).fold(f64::INFINITY, f64::min);

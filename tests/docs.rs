@@ -156,7 +156,7 @@ fn a_keys_methods_are_the_methods_it_applies_to() {
             .iter()
             .copied()
             .filter(|m| {
-                a.by.split(|c: char| !c.is_alphanumeric())
+                a.by.split(|c: char| !(c.is_alphanumeric() || c == '_'))
                     .any(|w| w == m.as_str())
             })
             .collect();

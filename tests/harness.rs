@@ -70,6 +70,15 @@ const METHODS: &[Case] = &[
         event_time: 1e-7,
         order: None,
     },
+    // Without noise Euler–Maruyama is forward Euler (its noisy cases: tests/sde.rs and
+    // tests/noise.rs).
+    Case {
+        method: Method::EulerMaruyama,
+        settings: [4e-4, 2e-4, 1e-4],
+        smooth: 5e-4,
+        event_time: 1e-4,
+        order: Some(1.0),
+    },
 ];
 
 fn spec(c: &Case, setting: f64) -> IntegratorSpec {

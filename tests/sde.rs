@@ -3,8 +3,7 @@
 //! σ → 0 limit (forward Euler to the bit); a step re-taken to a time inside it samples the same
 //! path.
 
-use shepherd::integrate::brownian::BrownianPath;
-use shepherd::integrate::{Euler, EulerMaruyama, Integrator, Rhs};
+use shepherd::integrate::{AdditiveNoise, BrownianPath, Euler, EulerMaruyama, Integrator, Rhs};
 
 /// dy = −λ·y dt + σ dW in two dimensions, λ = (1, 3).
 struct Ou;
@@ -19,10 +18,17 @@ impl Rhs for Ou {
     }
 }
 
+fn noise(sigma: f64, path: BrownianPath) -> AdditiveNoise {
+    AdditiveNoise {
+        sigma: vec![sigma; 2],
+        path,
+    }
+}
+
 /// y(T) by Euler–Maruyama at `dt` on the path of `seed`.
 fn solve(dt: f64, sigma: f64, seed: u64) -> Vec<f64> {
     let path = BrownianPath::new(seed, 2, 0.0, 1.0, 1e-6).unwrap();
-    let mut em = EulerMaruyama::new(dt, vec![sigma; 2], path);
+    let mut em = EulerMaruyama::new(dt, 2, Some(noise(sigma, path)));
     em.reset(0.0, &[1.0, -0.5]);
     em.advance(&Ou, 1.0, &mut |_, _| false).unwrap();
     em.state().to_vec()
@@ -65,15 +71,19 @@ fn euler_maruyama_converges_strongly_at_order_one_for_additive_noise() {
 
 #[test]
 fn without_noise_it_is_forward_euler_and_a_retaken_step_samples_the_same_path() {
-    // σ = 0: the same bits as forward Euler.
+    // σ = 0, and no noise at all: the same bits as forward Euler.
     let mut euler = Euler::new(0.01, 2);
     euler.reset(0.0, &[1.0, -0.5]);
     euler.advance(&Ou, 1.0, &mut |_, _| false).unwrap();
     assert_eq!(solve(0.01, 0.0, 3), euler.state());
+    let mut plain = EulerMaruyama::new(0.01, 2, None);
+    plain.reset(0.0, &[1.0, -0.5]);
+    plain.advance(&Ou, 1.0, &mut |_, _| false).unwrap();
+    assert_eq!(plain.state(), euler.state());
     // One step of 0.1 re-taken to its end by `state_at` is the step itself; re-taken to its
     // middle it uses W(0.05) − W(0) of the same path, which two steps of 0.05 use too.
     let path = || BrownianPath::new(9, 2, 0.0, 1.0, 1e-6).unwrap();
-    let mut one = EulerMaruyama::new(0.1, vec![0.7; 2], path());
+    let mut one = EulerMaruyama::new(0.1, 2, Some(noise(0.7, path())));
     one.reset(0.0, &[1.0, -0.5]);
     one.advance(&Ou, 0.1, &mut |_, _| false).unwrap();
     let end = one.state().to_vec();
@@ -81,7 +91,7 @@ fn without_noise_it_is_forward_euler_and_a_retaken_step_samples_the_same_path() 
     one.state_at(&Ou, 0.1, &mut out).unwrap();
     assert_eq!(out, end);
     one.state_at(&Ou, 0.05, &mut out).unwrap();
-    let mut half = EulerMaruyama::new(0.05, vec![0.7; 2], path());
+    let mut half = EulerMaruyama::new(0.05, 2, Some(noise(0.7, path())));
     half.reset(0.0, &[1.0, -0.5]);
     half.advance(&Ou, 0.05, &mut |_, _| false).unwrap();
     assert_eq!(out, half.state());

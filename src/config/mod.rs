@@ -32,8 +32,8 @@ use toml::Table;
 pub use crate::error::ConfigError;
 pub use resolve::dynamics_for;
 use resolve::{
-    non_negative, positive, resolve_controller, resolve_integrator, resolve_placement,
-    stability_cost, Resolved, EXPENSIVE_STEPS,
+    non_negative, positive, resolve_controller, resolve_integrator, resolve_noise,
+    resolve_placement, stability_cost, Resolved, EXPENSIVE_STEPS,
 };
 pub use set::Override;
 pub use source::{parse_table, spec_from_table, spec_values, Source};
@@ -46,7 +46,7 @@ use crate::control::{Controller, LawContext, ParamValues};
 use crate::error::Num;
 use crate::integrate::{auto, IntegratorSpec, MethodChoice};
 use crate::model::{
-    min_pair_distance, place_random_fixing, Layout, ModelParams, ModelSpec, Swarm, Vec2,
+    min_pair_distance, place_random_fixing, Layout, ModelParams, ModelSpec, Noise, Swarm, Vec2,
 };
 use crate::problem::{Problem, ShepherdDynamics};
 
@@ -125,6 +125,8 @@ pub struct Experiment {
     pub name: String,
     /// Model constants.
     pub model: ModelParams,
+    /// The model's noise, if it has any (`model.noise`, `model.shepherd_noise`).
+    pub noise: Option<Noise>,
     /// Control law.
     pub law: Law,
     /// Its parameter values (`[controller]` keys besides `law`, defaults filled in).
@@ -277,6 +279,7 @@ impl Experiment {
             }
         };
         let model = ModelParams::resolve(&spec.model)?;
+        let noise = resolve_noise(&spec, spec.run.t_max)?;
         let (law_params, dynamics, chatters) = resolve_controller(&spec, &model)?;
         let placement = resolve_placement(&spec, base_dir)?;
         let n = match &placement {
@@ -331,6 +334,7 @@ impl Experiment {
         let e = Experiment {
             name,
             model,
+            noise,
             law: spec.controller.law.clone(),
             law_params,
             dynamics,
@@ -439,6 +443,8 @@ impl Experiment {
             gamma2: None,
             l_y: Some(m.l_y),
             k1: Some(m.k1),
+            noise: self.spec.model.noise,
+            shepherd_noise: self.spec.model.shepherd_noise,
         };
         s.scenario.placement = Some(keys::placement(&s));
         s.integrator.max_steps = Some(self.max_steps.unwrap_or(0));
@@ -529,7 +535,9 @@ impl Experiment {
     /// The warning that the law switches ([`Controller::switching`]) and is applied in
     /// continuous time (no `controller.sample_period`).
     pub fn switching_warning(&self) -> Result<Option<String>, ConfigError> {
-        if self.spec.controller.sample_period.is_some() {
+        // An SDE method's fixed step holds the law over each step: its steps cannot collapse.
+        if self.spec.controller.sample_period.is_some() || self.integrator.method().is_stochastic()
+        {
             return Ok(None);
         }
         let c = self.controller()?;
@@ -584,6 +592,7 @@ impl Experiment {
             self.sliding_tol,
             controller.as_ref(),
             self.spec.controller.sample_period,
+            self.noise.is_some(),
         )?;
         e.given = Some(GivenController(controller));
         e.problem()?;
@@ -591,9 +600,11 @@ impl Experiment {
     }
 
     /// Whether the experiment can be integrated with ideal sliding: its controller declares a
-    /// sliding surface and acts continuously (a held law has no sliding mode).
+    /// sliding surface and acts continuously (a held law has no sliding mode), on a
+    /// deterministic model ([`dynamics_for`]).
     pub fn can_slide(&self) -> bool {
-        self.spec.controller.sample_period.is_none()
+        self.noise.is_none()
+            && self.spec.controller.sample_period.is_none()
             && self.controller().is_ok_and(|c| c.surface().is_some())
     }
 
@@ -670,6 +681,7 @@ impl Experiment {
             // Hashing renders the whole experiment: left to the runs that record it.
             experiment_sha256: None,
             settled_from: (self.model.transient() - self.spec.scenario.settle).max(0.0),
+            noise: self.noise,
         })
     }
 }

@@ -9,7 +9,8 @@ use super::{err, keys, team, Placement, MAX_SHEEP};
 use crate::control::{self, Controller, LawContext, ParamValues};
 use crate::error::{ConfigError, Num};
 use crate::integrate::{auto, AdaptiveOptions, IntegratorSpec, MethodChoice};
-use crate::model::{read_positions, ModelParams, Vec2};
+use crate::model::noise::{DEFAULT_RESOLUTION, LEAVES_PER_STEP};
+use crate::model::{read_positions, ModelParams, Noise, Vec2};
 use crate::problem::ShepherdDynamics;
 
 pub(super) fn positive(what: &str, v: f64) -> Result<f64, ConfigError> {
@@ -43,6 +44,45 @@ pub(super) fn finite_point(what: &str, p: Vec2) -> Result<Vec2, ConfigError> {
             format!("{what} must be finite, got [{}, {}]", p[0], p[1]),
         ))
     }
+}
+
+/// The model's noise ([`crate::model::noise`]): σ and σ_y finite and ≥ 0, the path's
+/// resolution positive and below `t_max`; `None` for the deterministic model (both σ 0 or
+/// absent).
+pub(super) fn resolve_noise(
+    spec: &ExperimentSpec,
+    t_max: f64,
+) -> Result<Option<Noise>, ConfigError> {
+    let m = &spec.model;
+    let sigma = m
+        .noise
+        .map(|v| non_negative("model.noise", v))
+        .transpose()?;
+    let sigma_y = m
+        .shepherd_noise
+        .map(|v| non_negative("model.shepherd_noise", v))
+        .transpose()?;
+    let s = &spec.scenario;
+    let resolution = match s.noise_resolution {
+        Some(r) => positive("scenario.noise_resolution", r)?,
+        None => DEFAULT_RESOLUTION,
+    };
+    if resolution >= t_max {
+        return Err(ConfigError::at(
+            "scenario.noise_resolution",
+            format!(
+                "scenario.noise_resolution = {} is not below run.t_max = {}: the path would be one straight line",
+                Num(resolution),
+                Num(t_max)
+            ),
+        ));
+    }
+    Ok(Noise::of(
+        sigma.unwrap_or(0.0),
+        sigma_y.unwrap_or(0.0),
+        s.noise_seed.unwrap_or(s.seed),
+        resolution,
+    ))
 }
 
 /// The law's parameter values (each key checked against the law's declaration), the shepherd
@@ -91,8 +131,18 @@ pub(super) fn resolve_controller(
     };
     let controller = law.build(&values, &ctx)?;
     let tol = positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?;
-    let dynamics = dynamics_for(spec.shepherd.dynamics, tol, controller.as_ref(), sampled)?;
-    let chatters = sampled.is_none()
+    let noisy = keys::noisy(spec);
+    let dynamics = dynamics_for(
+        spec.shepherd.dynamics,
+        tol,
+        controller.as_ref(),
+        sampled,
+        noisy,
+    )?;
+    // A fixed step holds the law over each step: a noisy run's raw law does not chatter the
+    // steps down (they are fixed).
+    let chatters = !noisy
+        && sampled.is_none()
         && controller.surface().is_some()
         && matches!(dynamics, ShepherdDynamics::Raw);
     Ok((values, dynamics, chatters))
@@ -100,13 +150,33 @@ pub(super) fn resolve_controller(
 
 /// The shepherd dynamics that `choice` gives `controller`: `auto` is ideal sliding for a law
 /// that declares a sliding surface and raw otherwise; `ideal_sliding` needs a surface, and a
-/// continuous law (a zero-order-held law, `sample_period`, has no sliding mode).
+/// continuous law (a zero-order-held law, `sample_period`, has no sliding mode), and a
+/// deterministic model.
+///
+/// Under noise (`noisy`) a sliding shepherd is not defined: ideal sliding keeps y = K1·x_T
+/// by ẏ = K1·ẋ_T, and ẋ_T now has a Brownian part (no value; a shepherd that followed it
+/// would move as fast as Brownian motion, beyond any speed bound), while following the drift
+/// alone would leave e_y to wander as K1·σ·W with nothing to bring it back. What runs is the
+/// law as written (raw), on the SDE method's fixed step: u is evaluated at each step's start
+/// and held over the step, the sampled-data form at the step's period, whose discontinuous
+/// term keeps pulling e_y back as a real shepherd's would. `auto` is that; `ideal_sliding` is
+/// refused.
 pub fn dynamics_for(
     choice: DynamicsChoice,
     sliding_tol: f64,
     controller: &dyn Controller,
     sample_period: Option<f64>,
+    noisy: bool,
 ) -> Result<ShepherdDynamics, ConfigError> {
+    if noisy {
+        if choice == DynamicsChoice::IdealSliding {
+            return Err(ConfigError::at(
+                "shepherd.dynamics",
+                "shepherd.dynamics = \"ideal_sliding\" cannot be used with model.noise: a sliding shepherd would follow the target's Brownian velocity, which has no value; the law runs raw on the SDE method's fixed step (use \"auto\" or \"raw\")".to_string(),
+            ));
+        }
+        return Ok(ShepherdDynamics::Raw);
+    }
     if let Some(t) = sample_period {
         if choice == DynamicsChoice::IdealSliding {
             return Err(ConfigError::at(
@@ -215,6 +285,47 @@ pub(super) fn stability_cost(
 /// Above this many steps at its stability limit an explicit method's run is warned of.
 pub(super) const EXPENSIVE_STEPS: f64 = 1e6;
 
+/// An SDE method's fixed step `dt`: within its drift's stability limit (a step above it
+/// diverges whatever the noise), and at least [`LEAVES_PER_STEP`] intervals of the Brownian
+/// path's resolution (the path is linear inside them, not Brownian).
+fn check_sde_step(
+    method: crate::integrate::Method,
+    dt: f64,
+    stiffness: f64,
+    spec: &ExperimentSpec,
+) -> Result<(), ConfigError> {
+    if let Some(beta) = method.real_stability() {
+        let limit = beta / stiffness;
+        if dt > limit {
+            return Err(ConfigError::at(
+                "integrator.dt",
+                format!(
+                    "integrator.dt = {} is above {method}'s stability limit {beta}/(m_a·N) = {} for this swarm (m_a·N = {}): lower it",
+                    Num(dt),
+                    Num(limit),
+                    Num(stiffness)
+                ),
+            ));
+        }
+    }
+    let resolution = spec
+        .scenario
+        .noise_resolution
+        .unwrap_or(crate::model::noise::DEFAULT_RESOLUTION);
+    if keys::noisy(spec) && LEAVES_PER_STEP * resolution > dt * (1.0 + 1e-9) {
+        return Err(ConfigError::at(
+            "integrator.dt",
+            format!(
+                "integrator.dt = {} spans fewer than {LEAVES_PER_STEP} intervals of scenario.noise_resolution = {}: the Brownian path is linear inside them and the step's increment would miss up to {:.0} % of its variance; lower scenario.noise_resolution to dt/{LEAVES_PER_STEP} or below",
+                Num(dt),
+                Num(resolution),
+                50.0 * resolution / dt
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Resolves `[integrator]` for a swarm of `n` sheep under `model` over `t_max` (module doc of
 /// [`crate::integrate::auto`]): `auto` chooses on the attraction's stiffness m_a·N; an
 /// explicit method whose stability limit alone needs more steps than the default step limit
@@ -236,12 +347,39 @@ pub(super) fn resolve_integrator(
                 stiffness_name: "m_a·N",
                 rtol: i.rtol,
                 chattering,
+                noisy: keys::noisy(spec),
             });
             (c.method, Some(c))
         }
     };
+    if keys::noisy(spec) && !method.is_stochastic() {
+        let (key, sigma) = match spec.model.noise.filter(|&s| s > 0.0) {
+            Some(s) => ("model.noise", s),
+            None => (
+                "model.shepherd_noise",
+                spec.model.shepherd_noise.unwrap_or(0.0),
+            ),
+        };
+        let sde: Vec<&str> = crate::integrate::Method::ALL
+            .iter()
+            .filter(|m| m.is_stochastic())
+            .map(|m| m.as_str())
+            .collect();
+        return Err(ConfigError::at(
+            "integrator.method",
+            format!(
+                "integrator.method = \"{method}\" integrates ODEs only and {key} = {} adds noise: use an SDE method ({}) or \"auto\"",
+                Num(sigma),
+                sde.join(", ")
+            ),
+        ));
+    }
     let integrator = if method.is_fixed_step() {
-        method.at(positive("integrator.dt", i.dt)?, 0.0)
+        let dt = positive("integrator.dt", i.dt)?;
+        if method.is_stochastic() {
+            check_sde_step(method, dt, stiffness, spec)?;
+        }
+        method.at(dt, 0.0)
     } else {
         let o = AdaptiveOptions {
             rtol: positive("integrator.rtol", i.rtol)?,

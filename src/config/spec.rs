@@ -309,6 +309,13 @@ pub struct ScenarioSpec {
     /// in place of `goals`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_line: Option<f64>,
+    /// Seed of the Brownian path of a noisy model (default: `seed`; the path's own stream).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_seed: Option<u64>,
+    /// The Brownian path's finest interval (default
+    /// [`crate::model::noise::DEFAULT_RESOLUTION`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_resolution: Option<f64>,
     /// The targets start where the placement puts any sheep (seeded), not at `target_start`.
     pub random_target_start: bool,
     /// Every shepherd starts on the square's far edges, seeded, not at `shepherd_start`.
@@ -337,6 +344,8 @@ impl Default for ScenarioSpec {
             goals: None,
             goal_circle: None,
             goal_line: None,
+            noise_seed: None,
+            noise_resolution: None,
             random_target_start: false,
             random_shepherd_start: false,
             settle: 0.0,

@@ -27,7 +27,8 @@ pub enum MethodChoice {
 
 impl MethodChoice {
     /// The names, `|`-separated, as the key reference and `--help` list them.
-    pub const NAMES: &'static str = "auto | euler | rk4 | dopri5 | dop853 | bdf | rkc";
+    pub const NAMES: &'static str =
+        "auto | euler | rk4 | dopri5 | dop853 | bdf | rkc | euler_maruyama";
 
     /// The name used in files, flags and summaries.
     pub fn as_str(&self) -> &'static str {
@@ -114,6 +115,8 @@ pub struct Facts {
     /// The control switches at every RHS call (a sliding-mode law integrated raw, without a
     /// sample period): it chatters, and every method's steps collapse to the chattering's.
     pub chattering: bool,
+    /// The system has noise: only an SDE method can integrate it.
+    pub noisy: bool,
 }
 
 /// A method chosen, and why (what summaries and reports print after `auto: `).
@@ -136,12 +139,19 @@ impl Choice {
 /// problems measured, and wins (`docs/auto-method.csv`).
 pub const STIFF_FROM: f64 = 20.0;
 
-/// The method for a problem (module doc): rkc once it is stiff (its stages grow as the
+/// The method for a problem (module doc): euler_maruyama for a noisy one (the one SDE
+/// method; at `integrator.dt`), else rkc once it is stiff (its stages grow as the
 /// square root of the stiffness where dopri5's steps grow linearly), dopri5 below, and
 /// dopri5 where the control chatters (its steps are the chattering's, not the stiffness's:
 /// rkc's stages do not pay there; `tests/snapshots/solver-stats.txt`: 16× the RHS calls).
 pub fn choose(f: &Facts) -> Choice {
     let lam = crate::error::Num(f.stiffness);
+    if f.noisy {
+        return Choice {
+            method: Method::EulerMaruyama,
+            reason: "noise: the SDE method built so far".to_string(),
+        };
+    }
     if f.chattering {
         return Choice {
             method: Method::Dopri5,

@@ -182,3 +182,15 @@ impl BrownianPath {
         }
     }
 }
+
+/// Additive noise on a system: σ per state component (0 where a component has none) and the
+/// Brownian path that drives it, one path component per state component. What the noise
+/// means for a model (which components, what σ) is the model's to say; an SDE method reads
+/// only this.
+#[derive(Debug, Clone)]
+pub struct AdditiveNoise {
+    /// σ_k of component k: dy_k = f_k dt + σ_k dW_k.
+    pub sigma: Vec<f64>,
+    /// W.
+    pub path: BrownianPath,
+}

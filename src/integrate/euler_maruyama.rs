@@ -6,12 +6,10 @@
 //! of the same path — sample one and the same Brownian motion, and strong errors can be
 //! measured against a finer run. With additive noise the method's strong order is 1 (the
 //! Milstein correction vanishes), its weak order 1. Its stability limit is forward Euler's
-//! (h < 2/(m_a·N) on the swarm).
-//!
-//! Part of #53: built and tested at this layer (tests/sde.rs); no experiment key selects it
-//! yet.
+//! (h < 2/(m_a·N) on the swarm). Without noise it is forward Euler, to the bit: the noise
+//! term is not added at all (not added as zero).
 
-use super::brownian::BrownianPath;
+use super::brownian::{AdditiveNoise, BrownianPath};
 use super::spec::describe_fixed;
 use super::{FixedStep, IntegrateError, Integrator, Rhs, StepMonitor, StepState};
 
@@ -19,43 +17,40 @@ use super::{FixedStep, IntegrateError, Integrator, Rhs, StepMonitor, StepState};
 #[derive(Debug, Clone)]
 pub struct EulerMaruyama {
     fixed: FixedStep,
-    sigma: Vec<f64>,
-    path: BrownianPath,
+    noise: Option<AdditiveNoise>,
     k: Vec<f64>,
     dw: Vec<f64>,
     scratch: Vec<f64>,
 }
 
 impl EulerMaruyama {
-    /// The method with step `dt` for noise of amplitude `sigma` per component (0 where a
-    /// component has none), driven by `path` (as many dimensions as `sigma`).
-    pub fn new(dt: f64, sigma: Vec<f64>, path: BrownianPath) -> Self {
-        let dim = sigma.len();
-        assert_eq!(
-            path.dim(),
-            dim,
-            "one Brownian component per state component"
-        );
+    /// The method with step `dt` for a system of dimension `dim`, driven by `noise` (σ per
+    /// component, 0 where a component has none, and the path; as many dimensions as the
+    /// system), or by none.
+    pub fn new(dt: f64, dim: usize, noise: Option<AdditiveNoise>) -> Self {
+        if let Some(n) = &noise {
+            assert!(
+                n.sigma.len() == dim && n.path.dim() == dim,
+                "one σ and one Brownian component per state component"
+            );
+        }
+        let room = if noise.is_some() { dim } else { 0 };
         EulerMaruyama {
             fixed: FixedStep::new(dt, dim),
-            sigma,
-            path,
+            noise,
             k: vec![0.0; dim],
-            dw: vec![0.0; dim],
-            scratch: vec![0.0; dim],
+            dw: vec![0.0; room],
+            scratch: vec![0.0; room],
         }
     }
-}
 
-impl EulerMaruyama {
     /// The step loop and what one step needs, borrowed apart.
     fn parts<'a>(&'a mut self, rhs: &'a dyn Rhs) -> (&'a mut FixedStep, Stepper<'a>) {
         (
             &mut self.fixed,
             Stepper {
                 rhs,
-                sigma: &self.sigma,
-                path: &mut self.path,
+                noise: self.noise.as_mut().map(|n| (&n.sigma[..], &mut n.path)),
                 k: &mut self.k,
                 dw: &mut self.dw,
                 scratch: &mut self.scratch,
@@ -67,8 +62,7 @@ impl EulerMaruyama {
 /// Bundles what one step needs, so `advance` and `state_at` take it the same way.
 struct Stepper<'a> {
     rhs: &'a dyn Rhs,
-    sigma: &'a [f64],
-    path: &'a mut BrownianPath,
+    noise: Option<(&'a [f64], &'a mut BrownianPath)>,
     k: &'a mut [f64],
     dw: &'a mut [f64],
     scratch: &'a mut [f64],
@@ -77,12 +71,18 @@ struct Stepper<'a> {
 impl Stepper<'_> {
     fn step(&mut self, t: f64, h: f64, y0: &[f64], y1: &mut [f64]) {
         self.rhs.eval(t, y0, self.k);
-        self.path.increment_into(t, t + h, self.dw, self.scratch);
+        let Some((sigma, path)) = self.noise.as_mut() else {
+            for ((o, &a), &d) in y1.iter_mut().zip(y0).zip(self.k.iter()) {
+                *o = a + h * d;
+            }
+            return;
+        };
+        path.increment_into(t, t + h, self.dw, self.scratch);
         for (((o, &a), &d), (&s, &w)) in y1
             .iter_mut()
             .zip(y0)
             .zip(self.k.iter())
-            .zip(self.sigma.iter().zip(self.dw.iter()))
+            .zip(sigma.iter().zip(self.dw.iter()))
         {
             *o = a + h * d + s * w;
         }

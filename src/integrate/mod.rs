@@ -38,6 +38,7 @@ use serde::{Deserialize, Serialize};
 pub use adaptive::{Adaptive, OdeSolversMethod};
 pub use auto::MethodChoice;
 pub use bdf::Bdf;
+pub use brownian::{AdditiveNoise, BrownianPath};
 pub use dop853::{Dop853, Dop853Method};
 pub use dopri5::{Dopri5, Dopri5Method};
 pub use euler::Euler;

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Bdf, Dop853, Dopri5, Euler, Integrator, Rk4, Rkc};
+use super::{AdditiveNoise, Bdf, Dop853, Dopri5, Euler, EulerMaruyama, Integrator, Rk4, Rkc};
 use crate::names::named_enum;
 
 named_enum! {
@@ -22,6 +22,8 @@ named_enum! {
         Bdf = "bdf",
         /// Second-order Runge–Kutta–Chebyshev, adaptive, explicit.
         Rkc = "rkc",
+        /// Euler–Maruyama, fixed step: the SDE method for additive noise (`model.noise`).
+        EulerMaruyama = "euler_maruyama",
     }
 }
 
@@ -32,8 +34,23 @@ impl Method {
     /// Whether the method takes a fixed step `dt` (else it chooses its steps to tolerances).
     pub fn is_fixed_step(&self) -> bool {
         match self {
-            Method::Euler | Method::Rk4 => true,
+            Method::Euler | Method::Rk4 | Method::EulerMaruyama => true,
             Method::Dopri5 | Method::Dop853 | Method::Bdf | Method::Rkc => false,
+        }
+    }
+
+    /// Whether the method integrates a stochastic differential equation (it reads a
+    /// Brownian path; an ODE method cannot take noise). Without noise an SDE method is its
+    /// deterministic counterpart (Euler–Maruyama is forward Euler, to the bit).
+    pub fn is_stochastic(&self) -> bool {
+        match self {
+            Method::EulerMaruyama => true,
+            Method::Euler
+            | Method::Rk4
+            | Method::Dopri5
+            | Method::Dop853
+            | Method::Bdf
+            | Method::Rkc => false,
         }
     }
 
@@ -41,7 +58,7 @@ impl Method {
     pub fn takes_h_max(&self) -> bool {
         match self {
             Method::Dopri5 | Method::Dop853 | Method::Rkc => true,
-            Method::Euler | Method::Rk4 | Method::Bdf => false,
+            Method::Euler | Method::Rk4 | Method::Bdf | Method::EulerMaruyama => false,
         }
     }
 
@@ -49,7 +66,9 @@ impl Method {
     pub fn has_stiffness_check(&self) -> bool {
         match self {
             Method::Dopri5 | Method::Dop853 => true,
-            Method::Euler | Method::Rk4 | Method::Bdf | Method::Rkc => false,
+            Method::Euler | Method::Rk4 | Method::Bdf | Method::Rkc | Method::EulerMaruyama => {
+                false
+            }
         }
     }
 
@@ -58,7 +77,9 @@ impl Method {
     /// (implicit) and rkc (its stages grow with the stiffness).
     pub fn real_stability(&self) -> Option<f64> {
         match self {
-            Method::Euler => Some(2.0),
+            // Euler–Maruyama's drift step is forward Euler's (mean-square stability of additive
+            // noise is the drift's).
+            Method::Euler | Method::EulerMaruyama => Some(2.0),
             Method::Rk4 => Some(2.785),
             Method::Dopri5 => Some(3.3),
             Method::Dop853 => Some(6.0),
@@ -80,6 +101,7 @@ impl Method {
         match self {
             Method::Euler => IntegratorSpec::Euler { dt: setting },
             Method::Rk4 => IntegratorSpec::Rk4 { dt: setting },
+            Method::EulerMaruyama => IntegratorSpec::EulerMaruyama { dt: setting },
             Method::Dopri5 | Method::Dop853 | Method::Bdf | Method::Rkc => {
                 self.adaptive(o).expect("an adaptive method")
             }
@@ -90,7 +112,7 @@ impl Method {
     /// named here, so a new one must be placed (no catch-all).
     pub fn adaptive(&self, o: AdaptiveOptions) -> Option<IntegratorSpec> {
         match self {
-            Method::Euler | Method::Rk4 => None,
+            Method::Euler | Method::Rk4 | Method::EulerMaruyama => None,
             Method::Dopri5 => Some(IntegratorSpec::Dopri5(o)),
             Method::Dop853 => Some(IntegratorSpec::Dop853(o)),
             Method::Bdf => Some(IntegratorSpec::Bdf(o)),
@@ -148,6 +170,11 @@ pub enum IntegratorSpec {
     /// Runge–Kutta–Chebyshev, second order, explicit with as many stages as the spectral
     /// radius asks; for stiff swarms.
     Rkc(AdaptiveOptions),
+    /// Euler–Maruyama, fixed step `dt`, for additive noise on one Brownian path.
+    EulerMaruyama {
+        /// Step size.
+        dt: f64,
+    },
 }
 
 impl IntegratorSpec {
@@ -160,6 +187,7 @@ impl IntegratorSpec {
             IntegratorSpec::Dop853(_) => Method::Dop853,
             IntegratorSpec::Bdf(_) => Method::Bdf,
             IntegratorSpec::Rkc(_) => Method::Rkc,
+            IntegratorSpec::EulerMaruyama { .. } => Method::EulerMaruyama,
         }
     }
 
@@ -176,7 +204,9 @@ impl IntegratorSpec {
     /// The adaptive options, if adaptive.
     pub fn adaptive(&self) -> Option<&AdaptiveOptions> {
         match self {
-            IntegratorSpec::Euler { .. } | IntegratorSpec::Rk4 { .. } => None,
+            IntegratorSpec::Euler { .. }
+            | IntegratorSpec::Rk4 { .. }
+            | IntegratorSpec::EulerMaruyama { .. } => None,
             IntegratorSpec::Dopri5(o)
             | IntegratorSpec::Dop853(o)
             | IntegratorSpec::Bdf(o)
@@ -187,7 +217,9 @@ impl IntegratorSpec {
     /// The setting a study varies: dt for fixed-step methods, rtol for adaptive ones.
     pub fn setting(&self) -> f64 {
         match self {
-            IntegratorSpec::Euler { dt } | IntegratorSpec::Rk4 { dt } => *dt,
+            IntegratorSpec::Euler { dt }
+            | IntegratorSpec::Rk4 { dt }
+            | IntegratorSpec::EulerMaruyama { dt } => *dt,
             IntegratorSpec::Dopri5(o)
             | IntegratorSpec::Dop853(o)
             | IntegratorSpec::Bdf(o)
@@ -203,16 +235,34 @@ impl IntegratorSpec {
         }
     }
 
-    /// Make the integrator for a system of dimension `dim`.
+    /// Make the integrator for a system of dimension `dim` without noise (an SDE method is
+    /// then its deterministic counterpart).
     pub fn build(&self, dim: usize) -> Box<dyn Integrator> {
-        match self {
+        self.build_with(dim, None)
+            .expect("an integrator without noise is built for any method")
+    }
+
+    /// Make the integrator for a system of dimension `dim` driven by `noise` (additive, on
+    /// one Brownian path), if any; `None` for an ODE method given noise (it cannot take it).
+    pub fn build_with(
+        &self,
+        dim: usize,
+        noise: Option<AdditiveNoise>,
+    ) -> Option<Box<dyn Integrator>> {
+        if let Some(n) = &noise {
+            if !self.method().is_stochastic() || n.sigma.len() != dim || n.path.dim() != dim {
+                return None;
+            }
+        }
+        Some(match self {
+            IntegratorSpec::EulerMaruyama { dt } => Box::new(EulerMaruyama::new(*dt, dim, noise)),
             IntegratorSpec::Euler { dt } => Box::new(Euler::new(*dt, dim)),
             IntegratorSpec::Rk4 { dt } => Box::new(Rk4::new(*dt, dim)),
             IntegratorSpec::Dopri5(o) => Box::new(Dopri5::new(o.clone(), dim)),
             IntegratorSpec::Dop853(o) => Box::new(Dop853::new(o.clone(), dim)),
             IntegratorSpec::Bdf(o) => Box::new(Bdf::new(o.clone(), dim)),
             IntegratorSpec::Rkc(o) => Box::new(Rkc::new(o.clone(), dim)),
-        }
+        })
     }
 }
 

@@ -6,6 +6,7 @@ pub mod forces;
 mod jacobian;
 mod kernel;
 mod layout;
+pub mod noise;
 mod params;
 mod placement;
 mod swarm;
@@ -18,6 +19,7 @@ pub use kernel::{
     CHUNKED_FROM, KERNEL_VARIABLE,
 };
 pub use layout::Layout;
+pub use noise::Noise;
 pub use params::{section_v, ModelParams, ModelSpec, TRANSIENT_RATES};
 pub use placement::{place_random, place_random_fixing, read_positions};
 pub use swarm::Swarm;

@@ -57,6 +57,13 @@ pub struct ModelSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[serde(rename = "K1")]
     pub k1: Option<f64>,
+    /// σ of the sheep's additive noise ([`super::noise`]); none or 0: the paper's
+    /// deterministic model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<f64>,
+    /// σ_y of the shepherds' additive noise; none or 0: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shepherd_noise: Option<f64>,
 }
 
 /// Fully resolved, consistent model constants.
@@ -175,6 +182,8 @@ impl ModelParams {
             gamma2: Some(self.gamma2),
             l_y: Some(self.l_y),
             k1: Some(self.k1),
+            noise: None,
+            shepherd_noise: None,
         }
     }
 

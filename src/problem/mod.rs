@@ -19,8 +19,9 @@ use serde::Serialize;
 use crate::control::{
     assigned, lyapunov_v, norm, ControlInput, Controller, SwarmView, Target, TeamInput,
 };
-use crate::integrate::IntegrateError;
-use crate::model::{Layout, ModelParams, Swarm, Vec2};
+use crate::error::ConfigError;
+use crate::integrate::{AdditiveNoise, BrownianPath, IntegrateError, Integrator, IntegratorSpec};
+use crate::model::{Layout, ModelParams, Noise, Swarm, Vec2};
 
 mod law;
 mod rhs;
@@ -158,6 +159,9 @@ pub struct Problem {
     /// [`ModelParams::transient`] less the settled start that came before t = 0 (0 once it
     /// covers it). The summary's `min_pair_distance_settled` is taken from then on.
     pub settled_from: f64,
+    /// The model's additive noise, if any ([`crate::model::noise`]); `None`: the paper's
+    /// deterministic model.
+    pub noise: Option<Noise>,
 }
 
 impl Problem {
@@ -174,6 +178,34 @@ impl Problem {
     /// Number of shepherds M.
     pub fn n_shepherds(&self) -> usize {
         self.swarm.layout.m
+    }
+
+    /// `spec`'s integrator for this problem, driven by the model's noise if it has any; an
+    /// ODE method cannot take noise and is refused (one line naming the key).
+    pub fn integrator(&self, spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, ConfigError> {
+        let dim = self.layout().len();
+        spec.build_with(dim, self.additive_noise()).ok_or_else(|| {
+            ConfigError::at(
+                "integrator.method",
+                format!(
+                    "integrator.method = \"{}\" integrates ODEs only and this model has noise (model.noise): use an SDE method",
+                    spec.name()
+                ),
+            )
+        })
+    }
+
+    /// The noise an SDE method integrates, σ per state component and the Brownian path over
+    /// [0, t_max] at the noise's resolution; `None` for the deterministic model.
+    pub fn additive_noise(&self) -> Option<AdditiveNoise> {
+        let noise = self.noise?;
+        let layout = self.layout();
+        let path = BrownianPath::new(noise.seed, layout.len(), 0.0, self.t_max, noise.resolution)
+            .expect("t_max > resolution > 0 and a state, as the experiment checked");
+        Some(AdditiveNoise {
+            sigma: noise.per_component(layout),
+            path,
+        })
     }
 
     /// Number of targets K.

@@ -104,7 +104,7 @@ impl Episode {
             max_steps: exp.max_steps,
             ..Limits::default()
         };
-        let mut integ = exp.integrator.build(problem.layout().len());
+        let mut integ = problem.integrator(&exp.integrator)?;
         let mut s = RunState::new(&problem, &limits, Hold::Caller);
         let mut observer = observer;
         let summary = {

@@ -56,7 +56,7 @@ impl Experiment {
         outside: &Limits,
     ) -> Result<Summary, Error> {
         let limits = self.limits_within(outside);
-        let mut integrator = self.integrator.build(problem.layout().len());
+        let mut integrator = problem.integrator(&self.integrator)?;
         Ok(simulate(problem, integrator.as_mut(), observer, &limits)?)
     }
 }

@@ -68,6 +68,7 @@ pub fn still_problem(params: ModelParams, sheep: &[Vec2], y: Vec2, t_max: f64) -
         method_choice: None,
         experiment_sha256: None,
         settled_from: 0.0,
+        noise: None,
     }
 }
 

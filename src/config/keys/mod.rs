@@ -88,6 +88,10 @@ pub(crate) fn placement(s: &ExperimentSpec) -> PlacementKind {
         PlacementKind::Random
     })
 }
+/// Whether the model has noise (σ or σ_y above 0).
+pub(crate) fn noisy(s: &ExperimentSpec) -> bool {
+    s.model.noise.is_some_and(|v| v > 0.0) || s.model.shepherd_noise.is_some_and(|v| v > 0.0)
+}
 fn random(s: &ExperimentSpec) -> bool {
     placement(s) == PlacementKind::Random
 }
@@ -140,6 +144,14 @@ pub const KEYS: &[Key] = &[
     key(
         "model.K1",
         "desired shepherd position y_d = K1·x_T (eq. ey)",
+    ),
+    key(
+        "model.noise",
+        "σ of additive noise on every sheep, dx_i = f_i dt + σ dW_i (D = σ²/2; default none: the paper's deterministic model); needs an SDE method (euler_maruyama, or auto)",
+    ),
+    key(
+        "model.shepherd_noise",
+        "σ_y of additive noise on every shepherd, dy_j = u_j dt + σ_y dB_j (default none)",
     ),
     key(
         "controller.law",
@@ -245,11 +257,27 @@ pub const KEYS: &[Key] = &[
         "scenario.goal_line",
         "the K goals on the x axis this far apart, centred on the origin: a layout for any K, in place of goals",
     ),
+    only(
+        key(
+            "scenario.noise_seed",
+            "seed of the Brownian path (default: scenario.seed; its own stream, independent of the placement's)",
+        ),
+        noisy,
+        "a noisy model (model.noise or model.shepherd_noise > 0)",
+    ),
+    only(
+        key(
+            "scenario.noise_resolution",
+            "the Brownian path's finest interval: one path for every method and step, linear below it; a step spans at least ten (default 1e-5)",
+        ),
+        noisy,
+        "a noisy model (model.noise or model.shepherd_noise > 0)",
+    ),
     key("integrator.method", MethodChoice::NAMES),
     only(
         key("integrator.dt", "fixed step; stable below about 2/(m_a N)"),
         fixed_step,
-        "euler and rk4",
+        "euler, rk4 and euler_maruyama",
     ),
     only(
         key("integrator.rtol", "relative tolerance"),
@@ -525,6 +553,8 @@ mod tests {
                 gamma2: Some(1.0),
                 l_y: Some(1.0),
                 k1: Some(1.0),
+                noise: Some(1.0),
+                shepherd_noise: Some(1.0),
             },
             sweep: Some(SweepSpec {
                 n_sheep: Some(vec![1]),
@@ -548,6 +578,8 @@ mod tests {
         s.scenario.goals = Some(vec![[0.0, 0.0]]);
         s.scenario.goal_circle = Some(1.0);
         s.scenario.goal_line = Some(1.0);
+        s.scenario.noise_seed = Some(1);
+        s.scenario.noise_resolution = Some(1.0);
         s.output.csv_sheep = true;
         s.integrator.max_steps = Some(1);
         s.integrator.force = true;
@@ -591,7 +623,7 @@ mod tests {
         assert_eq!(
             w,
             [
-                "integrator.dt applies only to euler and rk4 and is ignored",
+                "integrator.dt applies only to euler, rk4 and euler_maruyama and is ignored",
                 "controller.c1 applies only to the farthest, farthest_assigned, farthest_sectors laws and is ignored",
             ]
         );

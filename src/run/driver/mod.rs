@@ -807,6 +807,7 @@ impl<'a> Driver<'a> {
                 .reduce(f64::min),
             sliding_exits: self.s.sliding_exits.iter().sum(),
             sample_period: p.sample_period,
+            noise: p.noise,
             n_shepherds: m,
             n_targets: p.n_targets(),
             targets_final: match team {

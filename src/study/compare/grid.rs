@@ -62,12 +62,17 @@ pub struct CompareGrid {
     pub reference: Option<String>,
 }
 
-/// The command line's defaults: every method, four steps, three tolerances, atol = tol/100,
+/// The command line's defaults: every ODE method (an SDE method without noise is its ODE
+/// counterpart: euler_maruyama is euler), four steps, three tolerances, atol = tol/100,
 /// the experiment's dynamics, the default reference.
 impl Default for CompareGrid {
     fn default() -> Self {
         CompareGrid {
-            methods: Method::ALL.iter().map(|&m| m.into()).collect(),
+            methods: Method::ALL
+                .iter()
+                .filter(|m| !m.is_stochastic())
+                .map(|&m| m.into())
+                .collect(),
             dts: vec![1e-3, 5e-4, 2.5e-4, 1.25e-4],
             tols: vec![1e-4, 1e-6, 1e-8],
             atol_factor: 1e-2,
@@ -81,6 +86,16 @@ impl CompareGrid {
     /// The methods compared on `exp`, each once, in the order given: `auto` is the method
     /// the automatic choice picks for it (the choice, with its reason, is returned too).
     pub fn methods(&self, exp: &Experiment) -> Result<(Vec<Method>, Option<Choice>), ConfigError> {
+        if let Some(n) = exp.noise {
+            return Err(ConfigError::at(
+                "model.noise",
+                format!(
+                    "compare measures ODE methods against a reference on one deterministic run; this model has noise (σ = {}, σ_y = {}), whose strong and weak errors on shared Brownian paths compare does not measure yet: run euler_maruyama at several integrator.dt with the same scenario.noise_seed",
+                    crate::error::Num(n.sigma),
+                    crate::error::Num(n.sigma_shepherd)
+                ),
+            ));
+        }
         let mut choice = None;
         let mut methods = Vec::with_capacity(self.methods.len());
         for m in &self.methods {

@@ -46,9 +46,8 @@ fn measure(
     repeats: Repeats,
     recorder: Option<RrdRecorder>,
 ) -> Result<Option<Measured>, Error> {
-    let dim = problem.layout().len();
     let mut trace = Trace::with_states();
-    let mut integrator = spec.build(dim);
+    let mut integrator = problem.integrator(spec)?;
     let summary = {
         let mut obs: Vec<Box<dyn Observer + '_>> = vec![Box::new(&mut trace)];
         if let Some(r) = recorder {
@@ -62,7 +61,7 @@ fn measure(
     let mut walls = Vec::new();
     if summary.stop_reason.is_complete() {
         loop {
-            let mut integrator = spec.build(dim);
+            let mut integrator = problem.integrator(spec)?;
             let Some(s) = admit(simulate(problem, integrator.as_mut(), &mut (), limits)?)? else {
                 return Ok(None);
             };

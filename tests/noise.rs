@@ -1,0 +1,206 @@
+//! The noisy model (`model.noise`, #53) through the experiment layer: σ = 0 is the
+//! deterministic model to the bit; a noisy run is a function of its seeds alone (the same
+//! on any thread count, another path under another noise seed); Euler–Maruyama converges
+//! strongly at order 1 on the swarm, each step size sampling one Brownian path; bad noise
+//! input is one line naming its key, exit 2, nothing written.
+
+mod common;
+
+use std::process::Command;
+
+use shepherd::config::Experiment;
+use shepherd::{Limits, Summary};
+
+fn load(sets: &[&str]) -> Result<Experiment, String> {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Experiment::load(None, &sets).map_err(|e| e.to_string())
+}
+
+/// A run's summary as JSON, its wall time left out (the one field that is not the run's).
+fn json(mut s: Summary) -> String {
+    s.wall_s = 0.0;
+    serde_json::to_string(&s).unwrap()
+}
+
+fn summary(sets: &[&str]) -> Summary {
+    load(sets)
+        .unwrap()
+        .run(&mut (), &Limits::default())
+        .unwrap()
+}
+
+/// N = 10, σ = 0.3 for two seconds on Euler–Maruyama's step of 1e-3.
+const NOISY: [&str; 4] = [
+    "model.noise=0.3",
+    "integrator.method=euler_maruyama",
+    "integrator.dt=1e-3",
+    "run.t_max=2",
+];
+
+#[test]
+fn zero_noise_is_the_deterministic_model_to_the_bit() {
+    let base = ["run.t_max=2", "integrator.method=rk4", "integrator.dt=1e-3"];
+    let plain = json(summary(&base));
+    let zero = json(summary(
+        &[&base[..], &["model.noise=0", "model.shepherd_noise=0"]].concat(),
+    ));
+    assert_eq!(plain, zero);
+    assert!(!plain.contains("noise"), "{plain}");
+    // An ODE method is fine at σ = 0, and Euler–Maruyama without noise is forward Euler.
+    let euler = json(summary(&[
+        "run.t_max=2",
+        "integrator.method=euler",
+        "integrator.dt=1e-3",
+    ]));
+    let em = json(summary(&[
+        "run.t_max=2",
+        "integrator.method=euler_maruyama",
+        "integrator.dt=1e-3",
+        "model.noise=0",
+    ]));
+    assert_eq!(em.replace("euler_maruyama", "euler"), euler);
+}
+
+#[test]
+fn a_noisy_run_is_a_function_of_its_seeds_on_any_thread_count() {
+    let a = summary(&NOISY);
+    let noise = a.noise.expect("a noisy run's summary names its noise");
+    assert_eq!(
+        (noise.sigma, noise.sigma_shepherd, noise.seed),
+        (0.3, 0.0, 1)
+    );
+    assert_eq!(a.shepherd_dynamics, "raw", "no sliding mode under noise");
+    let a = json(a);
+    assert!(a.contains("\"noise\":{\"sigma\":0.3"), "{a}");
+    assert_eq!(a, json(summary(&NOISY)), "the same seeds, the same run");
+    let threads = [&NOISY[..], &["run.threads=2"]].concat();
+    assert_eq!(a, json(summary(&threads)));
+    // The noise seed defaults to the placement's, and names the path alone.
+    let same = [&NOISY[..], &["scenario.noise_seed=1"]].concat();
+    assert_eq!(a, json(summary(&same)));
+    let other = json(summary(&[&NOISY[..], &["scenario.noise_seed=2"]].concat()));
+    assert_ne!(a, other);
+    // The deterministic run of the same experiment differs from both.
+    let still = json(summary(&[&NOISY[..], &["model.noise=0"]].concat()));
+    assert_ne!(a, still);
+}
+
+/// The state at t = 1 of the swarm herded by the arc law (a continuous law: the switching
+/// ones turn a step's error into a different decision) with σ = 0.5, at step `dt`, on the
+/// path of `seed`.
+fn final_state(dt: f64, seed: u64) -> Vec<f64> {
+    let exp = load(&[
+        "model.noise=0.5",
+        "integrator.method=euler_maruyama",
+        &format!("integrator.dt={dt}"),
+        "scenario.noise_resolution=1e-6",
+        &format!("scenario.noise_seed={seed}"),
+        "scenario.settle=0.5",
+        "controller.law=arc",
+        "run.t_max=1",
+        "run.stop_radius=0",
+    ])
+    .unwrap();
+    let (s, trace) = common::run_experiment(&exp);
+    assert_eq!(s.stop_reason.as_str(), "t_max", "{s:?}");
+    trace.states.last().unwrap().clone()
+}
+
+#[test]
+fn euler_maruyama_converges_strongly_at_order_one_on_the_swarm() {
+    let dts = [2e-3, 1e-3, 5e-4, 2.5e-4];
+    let seeds = 12u64;
+    let mut err = vec![0.0; dts.len()];
+    for seed in 1..=seeds {
+        // The reference: 1/16 of the finest step, on the same path.
+        let reference = final_state(2.5e-4 / 16.0, seed);
+        for (e, &dt) in err.iter_mut().zip(&dts) {
+            *e += common::max_diff(&final_state(dt, seed), &reference) / seeds as f64;
+        }
+    }
+    let slope = common::log_slope(&dts, &err);
+    eprintln!("strong errors {err:?}, order {slope}");
+    assert!((0.85..=1.15).contains(&slope), "order {slope}: {err:?}");
+}
+
+#[test]
+fn auto_picks_the_sde_method_for_a_noisy_model() {
+    let e = load(&["model.noise=0.3", "integrator.dt=1e-3"]).unwrap();
+    assert_eq!(e.integrator.name(), "euler_maruyama");
+    assert!(
+        e.integrator_description().contains("noise"),
+        "{}",
+        e.integrator_description()
+    );
+}
+
+#[test]
+fn bad_noise_input_is_one_line_naming_the_key() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["model.noise=-1"], "model.noise"),
+        (&["model.noise=nan"], "model.noise"),
+        (&["model.shepherd_noise=inf"], "model.shepherd_noise"),
+        (
+            &["model.noise=0.3", "integrator.method=dopri5"],
+            "use an SDE method (euler_maruyama)",
+        ),
+        (
+            &["model.shepherd_noise=0.3", "integrator.method=rkc"],
+            "model.shepherd_noise = 0.3",
+        ),
+        (
+            &["model.noise=0.3", "shepherd.dynamics=ideal_sliding"],
+            "shepherd.dynamics",
+        ),
+        (
+            &[
+                "model.noise=0.3",
+                "integrator.method=euler_maruyama",
+                "integrator.dt=0.05",
+            ],
+            "stability limit 2/(m_a·N) = 0.02",
+        ),
+        (
+            &[
+                "model.noise=0.3",
+                "integrator.method=euler_maruyama",
+                "integrator.dt=1e-6",
+            ],
+            "scenario.noise_resolution",
+        ),
+        (
+            &["model.noise=0.3", "scenario.noise_resolution=0"],
+            "scenario.noise_resolution",
+        ),
+        (
+            &["model.noise=0.3", "scenario.noise_resolution=500"],
+            "not below run.t_max",
+        ),
+        (&["model.noise=0.3", "scenario.noise_seed=-1"], "noise_seed"),
+    ];
+    for (sets, want) in cases {
+        let e = load(sets).expect_err(&format!("{sets:?} is refused"));
+        assert!(e.contains(want), "{sets:?}: {e}");
+        assert!(!e.contains('\n'), "{sets:?}: one line: {e}");
+    }
+    // The command line: exit 2, the one line, nothing written.
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_shepherd"))
+        .current_dir(dir.path())
+        .args([
+            "run",
+            "--set",
+            "model.noise=0.3",
+            "--set",
+            "integrator.method=dopri5",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("integrator.method") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
