@@ -124,6 +124,46 @@ fn euler_maruyama_converges_strongly_at_order_one_on_the_swarm() {
 }
 
 #[test]
+fn a_noisy_runs_recording_names_its_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    let shepherd = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_shepherd"))
+            .current_dir(dir.path())
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let mut args = vec!["run", "--no-rrd", "--set", "output.dir=\"out\""];
+    for s in NOISY {
+        args.extend(["--set", s]);
+    }
+    args.extend(["--set", "scenario.noise_seed=7"]);
+    assert!(shepherd(&args).status.success());
+    let out = shepherd(&["summary", "out/fig1a.mcap"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains(
+            "noise: σ = 0.3, σ_y = 0, on the Brownian path of seed 7 (resolution 0.00001)"
+        ),
+        "{text}"
+    );
+    // A deterministic run's says nothing of noise.
+    assert!(shepherd(&[
+        "run",
+        "--no-rrd",
+        "--set",
+        "output.dir=\"plain\"",
+        "--t-max",
+        "1"
+    ])
+    .status
+    .success());
+    let out = shepherd(&["summary", "plain/fig1a.mcap"]);
+    assert!(out.status.success());
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("noise"));
+}
+
+#[test]
 fn auto_picks_the_sde_method_for_a_noisy_model() {
     let e = load(&["model.noise=0.3", "integrator.dt=1e-3"]).unwrap();
     assert_eq!(e.integrator.name(), "euler_maruyama");
@@ -132,6 +172,11 @@ fn auto_picks_the_sde_method_for_a_noisy_model() {
         "{}",
         e.integrator_description()
     );
+    // Its step is integrator.dt, which applies: no warning that it is ignored, and the
+    // recorded experiment holds it.
+    assert!(e.warnings.is_empty(), "{:?}", e.warnings);
+    assert_eq!(e.integrator.setting(), 1e-3);
+    assert!(e.to_commented_toml().contains("\ndt = 0.001  #"));
 }
 
 #[test]

@@ -44,12 +44,14 @@ pub struct RunMeta {
     pub t_max: f64,
     /// SHA-256 of the experiment's canonical TOML, if the run came from an experiment.
     pub experiment_sha256: Option<String>,
+    /// The model's noise, if it has any.
+    pub noise: Option<crate::model::Noise>,
 }
 
 impl RunMeta {
     /// What the run is, as (key, value) pairs: every recording stores these (the `.rrd` as its
     /// properties, the MCAP file as its metadata): the run's keys (a team's size and roles
-    /// too), then the build's provenance ([`crate::provenance::Provenance::to_properties`]).
+    /// too, a noisy run's σ and path), then the build's provenance ([`crate::provenance::Provenance::to_properties`]).
     pub fn properties(&self) -> Vec<(&'static str, String)> {
         let mut props = vec![
             ("name", self.name.clone()),
@@ -73,6 +75,13 @@ impl RunMeta {
             if !roles.is_empty() {
                 props.push(("roles", roles.join("; ")));
             }
+        }
+        // A noisy run's σ and its path (a deterministic one keeps the properties it had).
+        if let Some(n) = &self.noise {
+            props.push(("noise_sigma", n.sigma.to_string()));
+            props.push(("noise_sigma_shepherd", n.sigma_shepherd.to_string()));
+            props.push(("noise_seed", n.seed.to_string()));
+            props.push(("noise_resolution", n.resolution.to_string()));
         }
         props.extend(
             crate::provenance::Provenance::process()

@@ -220,6 +220,15 @@ fn run_mcap(path: &Path) -> Result<String, Error> {
     if let Some(roles) = r.meta.get("roles") {
         let _ = writeln!(out, "  roles: {roles}");
     }
+    if let Some(sigma) = r.meta.get("noise_sigma") {
+        let _ = writeln!(
+            out,
+            "  noise: σ = {sigma}, σ_y = {}, on the Brownian path of seed {} (resolution {})",
+            meta("noise_sigma_shepherd"),
+            meta("noise_seed"),
+            meta("noise_resolution")
+        );
+    }
     let _ = writeln!(
         out,
         "  {}",

@@ -69,7 +69,8 @@ const fn derived(mut k: Key, value: fn(&Experiment) -> Value, how: &'static str)
 }
 
 fn fixed_step(s: &ExperimentSpec) -> bool {
-    s.integrator.method.is_fixed_step()
+    // `auto` under noise is euler_maruyama, at integrator.dt.
+    s.integrator.method.is_fixed_step() || (s.integrator.method == MethodChoice::Auto && noisy(s))
 }
 fn adaptive(s: &ExperimentSpec) -> bool {
     !fixed_step(s)

@@ -272,6 +272,7 @@ impl<'a> Driver<'a> {
             stop_radius: problem.stop_radius,
             t_max: problem.t_max,
             experiment_sha256: problem.experiment_sha256.clone(),
+            noise: problem.noise,
         })?;
         let conditions = Conditions::of_team(problem.params(), layout.n, layout.m);
         self.event(EventKind::Start, conditions.one_line())?;
