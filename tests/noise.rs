@@ -222,6 +222,9 @@ fn bad_noise_input_is_one_line_naming_the_key() {
             "not below run.t_max",
         ),
         (&["model.noise=0.3", "scenario.noise_seed=-1"], "noise_seed"),
+        // The span is checked first, noise or not.
+        (&["model.noise=0.3", "run.t_max=-1"], "run.t_max must be"),
+        (&["run.t_max=-1"], "run.t_max must be"),
     ];
     for (sets, want) in cases {
         let e = load(sets).expect_err(&format!("{sets:?} is refused"));

@@ -279,7 +279,9 @@ impl Experiment {
             }
         };
         let model = ModelParams::resolve(&spec.model)?;
-        let noise = resolve_noise(&spec, spec.run.t_max)?;
+        // The span first: the noise's path is laid over it.
+        let t_max = positive("run.t_max", spec.run.t_max)?;
+        let noise = resolve_noise(&spec, t_max)?;
         let (law_params, dynamics, chatters) = resolve_controller(&spec, &model)?;
         let placement = resolve_placement(&spec, base_dir)?;
         let n = match &placement {
@@ -288,7 +290,6 @@ impl Experiment {
         };
         let team = team::resolve(&spec, n, matches!(placement, Placement::Random { .. }))?;
         let r = &spec.run;
-        let t_max = positive("run.t_max", r.t_max)?;
         let Resolved {
             integrator,
             choice,

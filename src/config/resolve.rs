@@ -67,7 +67,13 @@ pub(super) fn resolve_noise(
         Some(r) => positive("scenario.noise_resolution", r)?,
         None => DEFAULT_RESOLUTION,
     };
-    if resolution >= t_max {
+    let noise = Noise::of(
+        sigma.unwrap_or(0.0),
+        sigma_y.unwrap_or(0.0),
+        s.noise_seed.unwrap_or(s.seed),
+        resolution,
+    );
+    if noise.is_some() && resolution >= t_max {
         return Err(ConfigError::at(
             "scenario.noise_resolution",
             format!(
@@ -77,12 +83,7 @@ pub(super) fn resolve_noise(
             ),
         ));
     }
-    Ok(Noise::of(
-        sigma.unwrap_or(0.0),
-        sigma_y.unwrap_or(0.0),
-        s.noise_seed.unwrap_or(s.seed),
-        resolution,
-    ))
+    Ok(noise)
 }
 
 /// The law's parameter values (each key checked against the law's declaration), the shepherd
