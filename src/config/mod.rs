@@ -282,7 +282,7 @@ impl Experiment {
         // The span first: the noise's path is laid over it.
         let t_max = positive("run.t_max", spec.run.t_max)?;
         let noise = resolve_noise(&spec, t_max)?;
-        let (law_params, dynamics, chatters) = resolve_controller(&spec, &model)?;
+        let (law_params, dynamics, chatters) = resolve_controller(&spec, &model, noise.is_some())?;
         let placement = resolve_placement(&spec, base_dir)?;
         let n = match &placement {
             Placement::Random { n_sheep, .. } => *n_sheep,
@@ -294,7 +294,7 @@ impl Experiment {
             integrator,
             choice,
             max_steps,
-        } = resolve_integrator(&spec, n, &model, t_max, chatters)?;
+        } = resolve_integrator(&spec, n, &model, t_max, chatters, noise.as_ref())?;
         let output_interval = positive("run.output_interval", r.output_interval)?;
         if t_max / output_interval > 1e8 {
             return err(format!(

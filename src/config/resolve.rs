@@ -87,11 +87,12 @@ pub(super) fn resolve_noise(
 }
 
 /// The law's parameter values (each key checked against the law's declaration), the shepherd
-/// dynamics of its controller, and whether the control chatters (a sliding-mode law
-/// integrated raw in continuous time).
+/// dynamics of its controller (on a `noisy` model, raw: [`dynamics_for`]), and whether the
+/// control chatters (a sliding-mode law integrated raw in continuous time).
 pub(super) fn resolve_controller(
     spec: &ExperimentSpec,
     model: &ModelParams,
+    noisy: bool,
 ) -> Result<(ParamValues, ShepherdDynamics, bool), ConfigError> {
     let c = &spec.controller;
     let law = c.law.law();
@@ -132,7 +133,6 @@ pub(super) fn resolve_controller(
     };
     let controller = law.build(&values, &ctx)?;
     let tol = positive("shepherd.sliding_tol", spec.shepherd.sliding_tol)?;
-    let noisy = keys::noisy(spec);
     let dynamics = dynamics_for(
         spec.shepherd.dynamics,
         tol,
@@ -293,7 +293,7 @@ fn check_sde_step(
     method: crate::integrate::Method,
     dt: f64,
     stiffness: f64,
-    spec: &ExperimentSpec,
+    noise: Option<&Noise>,
 ) -> Result<(), ConfigError> {
     if let Some(beta) = method.real_stability() {
         let limit = beta / stiffness;
@@ -309,11 +309,10 @@ fn check_sde_step(
             ));
         }
     }
-    let resolution = spec
-        .scenario
-        .noise_resolution
-        .unwrap_or(crate::model::noise::DEFAULT_RESOLUTION);
-    if keys::noisy(spec) && LEAVES_PER_STEP * resolution > dt * (1.0 + 1e-9) {
+    let Some(resolution) = noise.map(|n| n.resolution) else {
+        return Ok(());
+    };
+    if LEAVES_PER_STEP * resolution > dt * (1.0 + 1e-9) {
         return Err(ConfigError::at(
             "integrator.dt",
             format!(
@@ -330,13 +329,15 @@ fn check_sde_step(
 /// Resolves `[integrator]` for a swarm of `n` sheep under `model` over `t_max` (module doc of
 /// [`crate::integrate::auto`]): `auto` chooses on the attraction's stiffness m_a·N; an
 /// explicit method whose stability limit alone needs more steps than the default step limit
-/// is refused unless `integrator.force`.
+/// is refused unless `integrator.force`. Under `noise` only an SDE method is accepted (auto
+/// picks one).
 pub(super) fn resolve_integrator(
     spec: &ExperimentSpec,
     n: usize,
     model: &ModelParams,
     t_max: f64,
     chattering: bool,
+    noise: Option<&Noise>,
 ) -> Result<Resolved, ConfigError> {
     let i = &spec.integrator;
     let stiffness = crate::model::conditions::stiffness(model, n);
@@ -348,37 +349,26 @@ pub(super) fn resolve_integrator(
                 stiffness_name: "m_a·N",
                 rtol: i.rtol,
                 chattering,
-                noisy: keys::noisy(spec),
+                noisy: noise.is_some(),
             });
             (c.method, Some(c))
         }
     };
-    if keys::noisy(spec) && !method.is_stochastic() {
-        let (key, sigma) = match spec.model.noise.filter(|&s| s > 0.0) {
-            Some(s) => ("model.noise", s),
-            None => (
-                "model.shepherd_noise",
-                spec.model.shepherd_noise.unwrap_or(0.0),
-            ),
-        };
-        let sde: Vec<&str> = crate::integrate::Method::ALL
-            .iter()
-            .filter(|m| m.is_stochastic())
-            .map(|m| m.as_str())
-            .collect();
+    if let Some(n) = noise.filter(|_| !method.is_stochastic()) {
+        let (key, sigma) = n.key();
         return Err(ConfigError::at(
             "integrator.method",
             format!(
                 "integrator.method = \"{method}\" integrates ODEs only and {key} = {} adds noise: use an SDE method ({}) or \"auto\"",
                 Num(sigma),
-                sde.join(", ")
+                crate::integrate::Method::stochastic_names()
             ),
         ));
     }
     let integrator = if method.is_fixed_step() {
         let dt = positive("integrator.dt", i.dt)?;
         if method.is_stochastic() {
-            check_sde_step(method, dt, stiffness, spec)?;
+            check_sde_step(method, dt, stiffness, noise)?;
         }
         method.at(dt, 0.0)
     } else {

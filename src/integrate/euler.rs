@@ -22,7 +22,9 @@ impl Euler {
     }
 }
 
-fn step(rhs: &dyn Rhs, k: &mut [f64], t: f64, h: f64, y0: &[f64], y1: &mut [f64]) {
+/// One forward Euler step from `y0` at `t` to `y1` (`k` holds f(t, y0)): Euler–Maruyama's
+/// drift step too, its whole step without noise.
+pub(super) fn step(rhs: &dyn Rhs, k: &mut [f64], t: f64, h: f64, y0: &[f64], y1: &mut [f64]) {
     rhs.eval(t, y0, k);
     for ((o, &a), &d) in y1.iter_mut().zip(y0).zip(k.iter()) {
         *o = a + h * d;

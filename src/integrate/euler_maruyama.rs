@@ -70,13 +70,11 @@ struct Stepper<'a> {
 
 impl Stepper<'_> {
     fn step(&mut self, t: f64, h: f64, y0: &[f64], y1: &mut [f64]) {
-        self.rhs.eval(t, y0, self.k);
         let Some((sigma, path)) = self.noise.as_mut() else {
-            for ((o, &a), &d) in y1.iter_mut().zip(y0).zip(self.k.iter()) {
-                *o = a + h * d;
-            }
+            super::euler::step(self.rhs, self.k, t, h, y0, y1);
             return;
         };
+        self.rhs.eval(t, y0, self.k);
         path.increment_into(t, t + h, self.dw, self.scratch);
         for (((o, &a), &d), (&s, &w)) in y1
             .iter_mut()

@@ -54,6 +54,16 @@ impl Method {
         }
     }
 
+    /// The SDE methods' names, comma-separated (what a refusal of noise offers instead).
+    pub fn stochastic_names() -> String {
+        Method::ALL
+            .iter()
+            .filter(|m| m.is_stochastic())
+            .map(|m| m.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
     /// Whether `integrator.h_max` bounds the method's steps.
     pub fn takes_h_max(&self) -> bool {
         match self {

@@ -43,14 +43,30 @@ pub struct Noise {
 }
 
 impl Noise {
+    /// Whether σ and σ_y add noise at all (either above 0): the one rule of what a noisy
+    /// model is.
+    pub fn adds(sigma: f64, sigma_shepherd: f64) -> bool {
+        sigma > 0.0 || sigma_shepherd > 0.0
+    }
+
     /// The noise of σ and σ_y, or `None` when both are 0 (the deterministic model).
     pub fn of(sigma: f64, sigma_shepherd: f64, seed: u64, resolution: f64) -> Option<Self> {
-        (sigma > 0.0 || sigma_shepherd > 0.0).then_some(Noise {
+        Noise::adds(sigma, sigma_shepherd).then_some(Noise {
             sigma,
             sigma_shepherd,
             seed,
             resolution,
         })
+    }
+
+    /// The key that adds it and its σ, for messages: `model.noise` if the sheep have noise,
+    /// else `model.shepherd_noise`.
+    pub fn key(&self) -> (&'static str, f64) {
+        if self.sigma > 0.0 {
+            ("model.noise", self.sigma)
+        } else {
+            ("model.shepherd_noise", self.sigma_shepherd)
+        }
     }
 
     /// The sheep's diffusion coefficient D = σ²/2.

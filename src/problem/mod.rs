@@ -188,8 +188,9 @@ impl Problem {
             ConfigError::at(
                 "integrator.method",
                 format!(
-                    "integrator.method = \"{}\" integrates ODEs only and this model has noise (model.noise): use an SDE method",
-                    spec.name()
+                    "integrator.method = \"{}\" integrates ODEs only and this model has noise (model.noise): use an SDE method ({})",
+                    spec.name(),
+                    crate::integrate::Method::stochastic_names()
                 ),
             )
         })

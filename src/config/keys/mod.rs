@@ -91,7 +91,10 @@ pub(crate) fn placement(s: &ExperimentSpec) -> PlacementKind {
 }
 /// Whether the model has noise (σ or σ_y above 0).
 pub(crate) fn noisy(s: &ExperimentSpec) -> bool {
-    s.model.noise.is_some_and(|v| v > 0.0) || s.model.shepherd_noise.is_some_and(|v| v > 0.0)
+    crate::model::Noise::adds(
+        s.model.noise.unwrap_or(0.0),
+        s.model.shepherd_noise.unwrap_or(0.0),
+    )
 }
 fn random(s: &ExperimentSpec) -> bool {
     placement(s) == PlacementKind::Random
