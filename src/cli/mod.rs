@@ -351,13 +351,16 @@ fn threshold(a: &args::ThresholdArgs) -> Result<u8, Error> {
         threshold::check_rate(p)?;
     }
     let exp = Experiment::load_with(a.exp.experiment.as_deref(), &a.exp.overrides(false)?)?;
-    // The base's warnings, but of goals when the key places them (the base's goals are never
-    // run with: two targets without goals would share the origin).
-    let places_goals = crate::config::team::GOAL_KEYS.contains(&a.key.as_str());
-    for w in &exp.warnings {
-        if !(places_goals && w.starts_with("scenario.goals:")) {
-            eprintln!("warning: {w}");
-        }
+    // The base's warnings, but those of its goals (the rule that made them, team::warnings)
+    // when the key places them: the base's goals are never run with (two targets without
+    // goals would share the origin).
+    let goal_warnings = if crate::config::team::GOAL_KEYS.contains(&a.key.as_str()) {
+        crate::config::team::warnings(&exp.team, exp.stop_radius)
+    } else {
+        Vec::new()
+    };
+    for w in exp.warnings.iter().filter(|w| !goal_warnings.contains(w)) {
+        eprintln!("warning: {w}");
     }
     // A sweep file's sizes do not apply; that matters only when --sizes does not replace them.
     if let Some(w) = exp.ignored_sweep().filter(|_| a.sizes.is_none()) {

@@ -182,6 +182,13 @@ fn one_of(what: &str, given: &[(&str, bool)]) -> Result<(), ConfigError> {
     }
 }
 
+/// A team's size in words, as every report spells it: `3 shepherds, 2 targets`,
+/// `1 shepherd, 4 targets`.
+pub fn size_text(m: usize, k: usize) -> String {
+    let s = |n: usize| if n == 1 { "" } else { "s" };
+    format!("{m} shepherd{}, {k} target{}", s(m), s(k))
+}
+
 /// The keys that place the goals, one at a time.
 pub const GOAL_KEYS: [&str; 3] = [
     "scenario.goals",

@@ -215,16 +215,12 @@ impl FarthestSectors {
             spread,
         }
     }
-}
 
-impl Default for FarthestSectors {
-    fn default() -> Self {
-        // experiments/sectors-gains.toml's pick (docs/guide/studies.md, "Teams that work").
-        FarthestSectors::new(8.0, 4.0, 2.5, 2.5)
+    /// The standoff d at which a shepherd rests behind a resting target, √(C2/(C1 − C3)).
+    pub fn standoff(&self) -> f64 {
+        (self.gains.c2 / (self.gains.c1 - self.gains.c3)).sqrt()
     }
-}
 
-impl FarthestSectors {
     /// u for a shepherd whose sector is at angle `phi` behind its target (input `s`).
     fn chase_in(&self, s: &ControlInput<'_>, phi: f64) -> Vec2 {
         let Some((a, r)) = self.gains.approach(s) else {
@@ -233,6 +229,13 @@ impl FarthestSectors {
         let d = super::arc::behind(s.x_t, phi);
         let c3 = self.gains.c3;
         [a * r[0] + c3 * d[0], a * r[1] + c3 * d[1]]
+    }
+}
+
+impl Default for FarthestSectors {
+    fn default() -> Self {
+        // experiments/sectors-gains.toml's pick (docs/guide/studies.md, "Teams that work").
+        FarthestSectors::new(8.0, 4.0, 2.5, 2.5)
     }
 }
 
@@ -320,7 +323,6 @@ pub(super) fn assigned_law() -> FnLaw {
 /// `law = "farthest_sectors"` (module doc): C1, C3, the standoff and the spread.
 pub(super) fn sectors_law() -> FnLaw {
     let d = FarthestSectors::default();
-    let standoff = (d.gains.c2 / (d.gains.c1 - d.gains.c3)).sqrt();
     let params = vec![
         Param::new(
             "c1",
@@ -336,7 +338,7 @@ pub(super) fn sectors_law() -> FnLaw {
         ),
         Param::new(
             "standoff",
-            standoff,
+            d.standoff(),
             "sectors: how far behind its target a shepherd rests (sets c2 = standoff²·(c1 − c3))",
             Domain::Positive,
         ),

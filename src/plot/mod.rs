@@ -652,8 +652,11 @@ fn legend_corner(
     y: (f64, f64),
     size: (u32, u32),
 ) -> (SeriesLabelPosition, usize) {
-    let cloud = data_cloud(plot, x, y, size);
-    let (w, h) = legend_box(plot, size);
+    least_covered(&data_cloud(plot, x, y, size), legend_box(plot, size))
+}
+
+/// The corner whose box of `(w, h)` covers the fewest points of `cloud`, and how many.
+fn least_covered(cloud: &[(f64, f64)], (w, h): (f64, f64)) -> (SeriesLabelPosition, usize) {
     let covered = |left: bool, low: bool| {
         cloud
             .iter()
@@ -681,11 +684,11 @@ fn legend_room(
     (y0, y1): (f64, f64),
     size: (u32, u32),
 ) -> (f64, f64) {
-    if legend_corner(plot, x, (y0, y1), size).1 == 0 {
-        return (y0, y1);
-    }
     let cloud = data_cloud(plot, x, (y0, y1), size);
     let (w, h) = legend_box(plot, size);
+    if least_covered(&cloud, (w, h)).1 == 0 {
+        return (y0, y1);
+    }
     // The highest data under each upper corner's width, as a share of the axis.
     let top = |left: bool| {
         cloud

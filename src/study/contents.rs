@@ -162,13 +162,12 @@ fn team_of(r: &crate::record::Recorded) -> (String, &'static str) {
     if m == 1 && k == 1 {
         return (String::new(), "|x_T|");
     }
-    let s = |n: usize| if n == 1 { "" } else { "s" };
     let x_t = if k > 1 {
         "the farthest target's |x_T|"
     } else {
         "|x_T|"
     };
-    (format!("{m} shepherd{}, {k} target{}, ", s(m), s(k)), x_t)
+    (format!("{}, ", crate::config::team::size_text(m, k)), x_t)
 }
 
 /// A run's CSV: its samples, its span, and whether it is complete (a file under its final

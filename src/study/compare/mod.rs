@@ -425,14 +425,10 @@ impl Task {
 
     /// `20 sheep, 3 shepherds, 2 targets`.
     pub fn describe(&self) -> String {
-        let s = |n: usize| if n == 1 { "" } else { "s" };
         format!(
-            "{} sheep, {} shepherd{}, {} target{}",
+            "{} sheep, {}",
             self.n_sheep,
-            self.n_shepherds,
-            s(self.n_shepherds),
-            self.n_targets,
-            s(self.n_targets)
+            crate::config::team::size_text(self.n_shepherds, self.n_targets)
         )
     }
 }

@@ -99,8 +99,6 @@ pub fn by_size(def: &ThresholdDef, records: &[ThresholdRecord]) -> Vec<SizeSumma
         .collect()
 }
 
-/// `thresholds.csv`, `quantiles.csv` and the plot; the files and the values of
-/// `quantiles.csv`.
 /// The confidence of a `--rate` study's intervals (the adaptive sweeps' default).
 const RATE_CONFIDENCE: f64 = 0.95;
 
@@ -243,6 +241,8 @@ fn smallest_csv(def: &ThresholdDef, rows: &[Smallest]) -> String {
         .render(rows)
 }
 
+/// `thresholds.csv`, `quantiles.csv` (and a `--rate` study's `smallest.csv`) and the plot;
+/// the files and the values of `quantiles.csv`.
 pub(super) fn write_tables(
     def: &ThresholdDef,
     records: &[ThresholdRecord],
@@ -598,15 +598,10 @@ fn decade_apart(sizes: &[usize]) -> bool {
 /// The study's team for a plot's label (`, 4 shepherds, 4 targets`; nothing for one of each).
 pub(super) fn team_label(def: &ThresholdDef) -> String {
     match def.base.as_ref() {
-        Some(b) if b.n_shepherds() > 1 || b.n_targets() > 1 => {
-            let plural =
-                |k: usize, what: &str| format!("{k} {what}{}", if k == 1 { "" } else { "s" });
-            format!(
-                "; {}, {}",
-                plural(b.n_shepherds(), "shepherd"),
-                plural(b.n_targets(), "target")
-            )
-        }
+        Some(b) if b.n_shepherds() > 1 || b.n_targets() > 1 => format!(
+            "; {}",
+            crate::config::team::size_text(b.n_shepherds(), b.n_targets())
+        ),
         _ => String::new(),
     }
 }
