@@ -1,6 +1,8 @@
 //! The noisy model (`model.noise`, #53) through the experiment layer: σ = 0 is the
 //! deterministic model to the bit; a noisy run is a function of its seeds alone (the same
-//! on any thread count, another path under another noise seed); Euler–Maruyama converges
+//! on any thread count, another path under another noise seed); one step is the drift's step
+//! plus σ times the path's increment, component by component, built apart from the method;
+//! Euler–Maruyama converges
 //! strongly at order 1 on the swarm, each step size sampling one Brownian path; bad noise
 //! input is one line naming its key, exit 2, nothing written.
 
@@ -9,6 +11,8 @@ mod common;
 use std::process::Command;
 
 use shepherd::config::Experiment;
+use shepherd::integrate::{BrownianPath, Rhs};
+use shepherd::problem::Mode;
 use shepherd::{Limits, Summary};
 
 fn load(sets: &[&str]) -> Result<Experiment, String> {
@@ -83,6 +87,45 @@ fn a_noisy_run_is_a_function_of_its_seeds_on_any_thread_count() {
     // The deterministic run of the same experiment differs from both.
     let still = json(summary(&[&NOISY[..], &["model.noise=0"]].concat()));
     assert_ne!(a, still);
+}
+
+#[test]
+fn one_step_is_the_drift_step_plus_sigma_times_the_paths_increment_per_component() {
+    // Built apart from the method: the raw drift's Euler step, and σ (sheep) or σ_y
+    // (shepherds) times W(h) − W(0) of the path the noise keys name, queried on its own.
+    let exp = load(&[
+        "model.noise=0.3",
+        "model.shepherd_noise=0.2",
+        "scenario.n_shepherds=2",
+        "controller.law=arc",
+        "integrator.method=euler_maruyama",
+        "integrator.dt=1e-3",
+        "scenario.seed=4",
+        "run.t_max=2",
+    ])
+    .unwrap();
+    let p = exp.problem().unwrap();
+    let (h, dim, n) = (1e-3, p.layout().len(), p.layout().n);
+    let rhs = p.rhs(Mode::Raw);
+    let mut integ = p.integrator(&exp.integrator).unwrap();
+    integ.reset(0.0, &p.initial);
+    integ.advance(&rhs, h, &mut |_, _| false).unwrap();
+    let mut f = vec![0.0; dim];
+    rhs.eval(0.0, &p.initial, &mut f);
+    // The noise seed is the placement's (4) by default; the path spans [0, t_max].
+    let mut path = BrownianPath::new(4, dim, 0.0, 2.0, 1e-5).unwrap();
+    let (mut w, mut w0) = (vec![0.0; dim], vec![0.0; dim]);
+    path.value_into(h, &mut w);
+    path.value_into(0.0, &mut w0);
+    for k in 0..dim {
+        let sigma = if k < 2 * n { 0.3 } else { 0.2 };
+        let want = p.initial[k] + h * f[k] + sigma * (w[k] - w0[k]);
+        assert!(
+            (integ.state()[k] - want).abs() <= 1e-15 * want.abs().max(1.0),
+            "component {k}: {} against {want}",
+            integ.state()[k]
+        );
+    }
 }
 
 /// The state at t = 1 of the swarm herded by the arc law (a continuous law: the switching
